@@ -1,0 +1,54 @@
+"""robust_impedance: robust impedance control (VSMRC) of robot arms, on Pinocchio.
+
+Implements Chan, Yao, Gao and Cheng, "Robust Impedance Control of Robot Manipulators":
+a dynamic compensator z shapes the switching function s = ė + F1 e + F2 z so that the
+sliding mode s = 0 is the desired impedance M_m ë + B_m ė + K_m e = -K_f (F - F_d), and a
+switching term sized by element-wise bounds on the modelling errors drives s to zero in
+finite time.
+
+Start with :func:`load_robot` (any URDF arm) or :func:`paper_arm` (the paper's two-link).
+"""
+
+from .errors import (
+    ConfigurationError,
+    InertialParameterError,
+    MissingExtraError,
+    NonFiniteError,
+    RobotLoadError,
+    RobustImpedanceError,
+    ShapeError,
+    SimulationDiverged,
+    SingularJacobianError,
+    TaskSpaceError,
+    UnknownNameError,
+)
+from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
+from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BodyInertia",
+    "ConfigurationError",
+    "EXAMPLE_ROBOTS",
+    "InertialParameterError",
+    "MissingExtraError",
+    "NonFiniteError",
+    "Payload",
+    "Robot",
+    "RobotLoadError",
+    "RobustImpedanceError",
+    "ShapeError",
+    "SimulationDiverged",
+    "SingularJacobianError",
+    "TaskSpace",
+    "TaskSpaceError",
+    "Terms",
+    "UnknownNameError",
+    "inertials",
+    "load_robot",
+    "paper_arm",
+    "perturbed",
+    "surface_position",
+    "write_urdf",
+]

@@ -1,0 +1,43 @@
+"""Small input-checking helpers shared by the modules (not part of the public API)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import NonFiniteError, ShapeError
+
+
+def as_vector(value, n: int, name: str) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape ``(n,)``.
+
+    Raises:
+        ShapeError: wrong shape.
+        NonFiniteError: NaN or infinity in it.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(name, (n,), ()) from exc
+    if arr.ndim == 0 and n == 1:
+        arr = arr.reshape(1)
+    if arr.shape != (n,):
+        raise ShapeError(name, (n,), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def as_matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
+    """Return ``value`` as a finite float array of ``shape``; a scalar or a vector of
+    length ``shape[0]`` for a square shape means a (diagonal) matrix."""
+    arr = np.asarray(value, dtype=float)
+    if shape[0] == shape[1]:
+        if arr.ndim == 0:
+            arr = arr * np.eye(shape[0])
+        elif arr.ndim == 1 and arr.shape[0] == shape[0]:
+            arr = np.diag(arr)
+    if arr.shape != tuple(shape):
+        raise ShapeError(name, shape, arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} must be finite, got {arr}")
+    return arr

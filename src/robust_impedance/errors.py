@@ -1,0 +1,101 @@
+"""The project's exception types.
+
+Every error a user can provoke with bad input is one of these, with a message that names the
+bad value and, where there is a finite set of valid choices, lists them. All derive from
+:class:`RobustImpedanceError`, so ``except RobustImpedanceError`` catches everything the
+library raises on purpose.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+
+class RobustImpedanceError(Exception):
+    """Base class of every error raised by robust_impedance."""
+
+
+class RobotLoadError(RobustImpedanceError):
+    """A robot description could not be found or parsed (missing file, malformed URDF)."""
+
+
+class UnknownNameError(RobustImpedanceError, KeyError):
+    """A frame, joint, body or robot name that does not exist.
+
+    Attributes:
+        kind: What was looked up ("frame", "joint", ...).
+        name: The name asked for.
+        valid: The names that do exist.
+    """
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]):
+        self.kind = kind
+        self.name = name
+        self.valid = sorted(set(valid))
+        shown = ", ".join(repr(v) for v in self.valid[:60])
+        more = "" if len(self.valid) <= 60 else f", ... ({len(self.valid)} in all)"
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {shown}{more}")
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return self.args[0]
+
+
+class ShapeError(RobustImpedanceError, ValueError):
+    """An array argument has the wrong shape.
+
+    Attributes:
+        name: The argument's name.
+        expected: The expected shape.
+        got: The shape received.
+    """
+
+    def __init__(self, name: str, expected: tuple, got: tuple):
+        self.name = name
+        self.expected = tuple(expected)
+        self.got = tuple(got)
+        super().__init__(f"{name} must have shape {self.expected}, got {self.got}")
+
+
+class NonFiniteError(RobustImpedanceError, ValueError):
+    """An input holds NaN or infinity."""
+
+
+class TaskSpaceError(RobustImpedanceError, ValueError):
+    """A task-space selection the robot cannot provide (unknown axis, too many coordinates)."""
+
+
+class InertialParameterError(RobustImpedanceError, ValueError):
+    """A non-physical inertial parameter (negative mass, inertia violating the triangle
+    inequality) or an ill-formed uncertainty interval."""
+
+
+class SingularJacobianError(RobustImpedanceError, ArithmeticError):
+    """The task Jacobian is singular (or too close to it) at the current configuration."""
+
+
+class ConfigurationError(RobustImpedanceError, ValueError):
+    """A controller, impedance, environment or scenario parameter is invalid."""
+
+
+class SimulationDiverged(RobustImpedanceError, ArithmeticError):
+    """A simulation produced non-finite or runaway state; the run record up to then is kept.
+
+    Attributes:
+        run: The partial :class:`~robust_impedance.simulation.Run` recorded before divergence.
+    """
+
+    def __init__(self, message: str, run=None):
+        super().__init__(message)
+        self.run = run
+
+
+class MissingExtraError(RobustImpedanceError, ImportError):
+    """An optional dependency is missing; the message names the extra to install."""
+
+    def __init__(self, package: str, extra: str):
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{package} is needed for this; install it with "
+            f"pip install 'robust_impedance[{extra}]'"
+        )

@@ -1,0 +1,537 @@
+"""Robot models: any URDF arm as the quantities the paper's controller needs.
+
+A :class:`Robot` holds a Pinocchio model and data, the end-effector frame and the task-space
+selection. :meth:`Robot.terms` returns, in one pass, everything of eq 1 and eq 2 at a state:
+M(q), the Christoffel-consistent C(q, q̇) (Pinocchio's ``computeCoriolisMatrix``, so that
+Ṁ - 2C is skew-symmetric, Property 2), G(q), the task Jacobian J(q), its time variation J̇ and
+the task coordinates x, ẋ.
+
+Task coordinates (world axes, SI units): the translational axes ``x, y, z`` are the frame
+origin's position in [m]; the rotational axes ``rx, ry, rz`` are the components of the
+rotation vector r = log3(R) in [rad] (R = exp3(r), world axes), and their rates are the
+components of the frame's angular velocity in world axes [rad/s]. The Jacobian rows are those
+of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
+
+Loaders: :func:`load_robot` takes a URDF path, an example-robot-data name (``"panda"``,
+``"ur5"``, ...) or ``"planar_two_link"``; :func:`paper_arm` is the bundled arm of section 4.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from importlib import resources
+from importlib.metadata import PackageNotFoundError, distribution
+from pathlib import Path
+from typing import Mapping, NamedTuple, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ._checks import as_vector
+from .errors import RobotLoadError, TaskSpaceError, UnknownNameError
+
+#: Gravity of the paper's section 4 (along -y) [m/s^2].
+PAPER_GRAVITY = (0.0, -9.81, 0.0)
+#: Pinocchio's default gravity (along -z) [m/s^2].
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+
+_AXES = ("x", "y", "z", "rx", "ry", "rz")
+TASK_PRESETS: dict[str, tuple[str, ...]] = {
+    "planar": ("x", "y"),
+    "position": ("x", "y", "z"),
+    "pose": _AXES,
+}
+
+
+class TaskSpace:
+    """A selection of task coordinates among ``x, y, z, rx, ry, rz`` (world axes).
+
+    Args:
+        axes: A preset name (``"planar"``, ``"position"``, ``"pose"``) or a sequence of axis
+            names, in the order the task vector uses them.
+
+    Attributes:
+        axes: The axis names, shape (m,).
+        rows: Their row indices in a 6-D ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
+        dim: m, the task dimension.
+    """
+
+    def __init__(self, axes: str | Sequence[str] = "planar"):
+        if isinstance(axes, TaskSpace):
+            axes = axes.axes
+        if isinstance(axes, str):
+            if axes not in TASK_PRESETS:
+                raise TaskSpaceError(
+                    f"unknown task preset {axes!r}; presets: {sorted(TASK_PRESETS)}, "
+                    f"or a list of axes among {list(_AXES)}"
+                )
+            axes = TASK_PRESETS[axes]
+        axes = tuple(axes)
+        bad = [a for a in axes if a not in _AXES]
+        if bad or not axes:
+            raise TaskSpaceError(f"task axes must be a non-empty subset of {list(_AXES)}, got {list(axes)}")
+        if len(set(axes)) != len(axes):
+            raise TaskSpaceError(f"task axes repeat: {list(axes)}")
+        self.axes: tuple[str, ...] = axes
+        self.rows = np.array([_AXES.index(a) for a in axes], dtype=int)
+        self.dim = len(axes)
+        lo, hi = int(self.rows.min()), int(self.rows.max())
+        contiguous = hi - lo + 1 == self.dim and np.all(np.diff(self.rows) == 1)
+        #: Index into 6-D quantities: a slice when contiguous (no copy), else the rows.
+        self.index = slice(lo, hi + 1) if contiguous else self.rows
+        self.translational = self.rows < 3
+        self.has_rotation = bool(np.any(~self.translational))
+
+    def __repr__(self) -> str:
+        return f"TaskSpace({list(self.axes)!r})"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, TaskSpace) and other.axes == self.axes
+
+    def coordinates(self, placement: pin.SE3) -> np.ndarray:
+        """Task coordinates x of a frame placement, shape (m,): [m] and [rad]."""
+        six = np.empty(6)
+        six[:3] = placement.translation
+        six[3:] = pin.log3(placement.rotation) if self.has_rotation else 0.0
+        return six[self.index]
+
+    def error(self, x: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """Task error e = x - x_d, shape (m,).
+
+        Translational components are differences of positions [m]. Rotational components are
+        those of log3(R R_d^T) in world axes [rad], with R_d = exp3(r_d) built from the
+        rotational components of ``x_d`` (missing components taken as zero).
+
+        Args:
+            x: Measured task coordinates, shape (m,).
+            rotation: Measured frame rotation R, shape (3, 3).
+            x_d: Desired task coordinates, shape (m,).
+        """
+        e = x - x_d
+        if self.has_rotation:
+            r_d = np.zeros(3)
+            rot = ~self.translational
+            r_d[self.rows[rot] - 3] = x_d[rot]
+            e[rot] = pin.log3(rotation @ pin.exp3(r_d).T)[self.rows[rot] - 3]
+        return e
+
+
+class Terms(NamedTuple):
+    """Everything the controller needs at one state (eqs 1-2), all in SI units.
+
+    Attributes:
+        M: Joint-space inertia M(q), shape (n, n) [kg m^2 / kg].
+        C: Coriolis matrix C(q, q̇) (Christoffel form), shape (n, n).
+        G: Generalized gravity G(q), shape (n,) [N m / N].
+        J: Task Jacobian, shape (m, n).
+        Jdot: Its time derivative J̇(q, q̇), shape (m, n).
+        x: Task coordinates, shape (m,) [m, rad].
+        xdot: Task velocity ẋ = J q̇, shape (m,) [m/s, rad/s].
+        position: Frame origin in world axes, shape (3,) [m].
+        rotation: Frame rotation in world axes, shape (3, 3).
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    J: np.ndarray
+    Jdot: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+
+@dataclass(frozen=True)
+class RobotSource:
+    """How a robot was built, so it can be rebuilt (for runs on disk, meshcat, URDF export).
+
+    Attributes:
+        urdf: Path of the URDF file.
+        package_dirs: Directories searched for ``package://`` resources.
+        locked_joints: Joints locked out of the model, name -> locked value [rad or m].
+        gravity: Gravity vector in world axes [m/s^2].
+        name: A short name (the example-robot-data name or the file stem).
+    """
+
+    urdf: str
+    package_dirs: tuple[str, ...] = ()
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    name: str = ""
+
+    def to_dict(self) -> dict:
+        return {
+            "urdf": self.urdf,
+            "package_dirs": list(self.package_dirs),
+            "locked_joints": dict(self.locked_joints),
+            "gravity": list(self.gravity),
+            "name": self.name,
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "RobotSource":
+        return cls(
+            urdf=d["urdf"],
+            package_dirs=tuple(d.get("package_dirs", ())),
+            locked_joints=dict(d.get("locked_joints", {})),
+            gravity=tuple(d.get("gravity", DEFAULT_GRAVITY)),
+            name=d.get("name", ""),
+        )
+
+
+class Robot:
+    """A fixed-base arm: Pinocchio model and data, end-effector frame, task space.
+
+    Build one with :func:`load_robot` or :func:`paper_arm` rather than directly.
+
+    Args:
+        model: A Pinocchio model with nq == nv (revolute and prismatic joints).
+        frame: Name of the end-effector frame.
+        task: Task-space selection (see :class:`TaskSpace`).
+        source: How the model was built (kept for export and replay).
+
+    Attributes:
+        model, data: Pinocchio model and its (owned) data.
+        frame_id: Index of the end-effector frame.
+        task: The :class:`TaskSpace`.
+        n: Number of joints.
+        m: Task dimension.
+        body_names: One name per moving body (the child link of each joint), shape (n,).
+        perturbations: The inertial perturbations applied to this copy (see
+            :mod:`robust_impedance.inertia`), oldest first.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        frame: str,
+        task: str | Sequence[str] | TaskSpace = "position",
+        source: RobotSource | None = None,
+        perturbations: tuple = (),
+    ):
+        if model.nq != model.nv:
+            raise RobotLoadError(
+                f"only arms with nq == nv are supported (revolute/prismatic joints, fixed base); "
+                f"this model has nq={model.nq}, nv={model.nv}"
+            )
+        if model.nv == 0:
+            raise RobotLoadError("the model has no moving joint")
+        self.model = model
+        self.data = model.createData()
+        frames = [f.name for f in model.frames]
+        if not model.existFrame(frame):
+            raise UnknownNameError("frame", frame, frames)
+        self.frame = frame
+        self.frame_id = model.getFrameId(frame)
+        self.task = TaskSpace(task)
+        self.n = model.nv
+        self.m = self.task.dim
+        if self.m > self.n:
+            raise TaskSpaceError(
+                f"task {list(self.task.axes)} has {self.m} coordinates but the arm has only "
+                f"{self.n} joints ({list(model.names)[1:]}): choose at most {self.n} axes"
+            )
+        self.source = source
+        self.perturbations = tuple(perturbations)
+        self.joint_names: list[str] = list(model.names)[1:]
+        self.body_names: list[str] = _body_names(model)
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    # ------------------------------------------------------------------ construction
+    def copy(self, model: pin.Model | None = None, **changes) -> "Robot":
+        """A new Robot (own data) on ``model`` (default: a copy of this one's)."""
+        kwargs = dict(frame=self.frame, task=self.task, source=self.source, perturbations=self.perturbations)
+        kwargs.update(changes)
+        return Robot(model if model is not None else self.model.copy(), **kwargs)
+
+    def with_task(self, frame: str | None = None, task=None) -> "Robot":
+        """The same model with another end-effector frame and/or task space."""
+        return self.copy(frame=frame or self.frame, task=task if task is not None else self.task)
+
+    @property
+    def name(self) -> str:
+        return self.source.name if self.source else self.model.name
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity in world axes [m/s^2], shape (3,)."""
+        return np.array(self.model.gravity.linear)
+
+    def __repr__(self) -> str:
+        return (f"Robot({self.name!r}, n={self.n}, frame={self.frame!r}, task={list(self.task.axes)}"
+                + (f", perturbed x{len(self.perturbations)}" if self.perturbations else "") + ")")
+
+    # ------------------------------------------------------------------ checks
+    def check_state(self, q, v=None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Validate a state: q (and v) of shape (n,), finite. Returns float arrays."""
+        q = as_vector(q, self.n, "q")
+        if v is not None:
+            v = as_vector(v, self.n, "v")
+        return q, v
+
+    def neutral(self) -> np.ndarray:
+        """Pinocchio's neutral configuration, shape (n,) [rad or m]."""
+        return pin.neutral(self.model)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits (±π where unbounded)."""
+        lo = np.where(np.isfinite(self.model.lowerPositionLimit), self.model.lowerPositionLimit, -np.pi)
+        hi = np.where(np.isfinite(self.model.upperPositionLimit), self.model.upperPositionLimit, np.pi)
+        lo = np.maximum(lo, -np.pi)
+        hi = np.minimum(hi, np.pi)
+        return rng.uniform(lo, hi)
+
+    # ------------------------------------------------------------------ dynamics
+    def terms(self, q, v, check: bool = True) -> Terms:
+        """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
+
+        Args:
+            q: Joint positions, shape (n,) [rad or m].
+            v: Joint velocities, shape (n,) [rad/s or m/s].
+            check: Validate shapes and finiteness (turn off only in a loop that already has).
+
+        Returns:
+            :class:`Terms`. The arrays are fresh (safe to keep), except that they are not
+            copied again on later calls.
+        """
+        if check:
+            q, v = self.check_state(q, v)
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, fid)
+        idx = self.task.index
+        J = pin.getFrameJacobian(model, data, fid, self._lwa)[idx]
+        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx]
+        M = pin.crba(model, data, q)
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        G = pin.computeGeneralizedGravity(model, data, q)
+        placement = data.oMf[fid]
+        x = self.task.coordinates(placement)
+        return Terms(M.copy(), C.copy(), G.copy(), J, Jdot, x, J @ v,
+                     placement.translation.copy(), placement.rotation.copy())
+
+    def forward(self, q) -> pin.SE3:
+        """Placement of the end-effector frame at q (world axes)."""
+        q, _ = self.check_state(q)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id).copy()
+
+    def frame_placement(self, frame: str, q=None) -> pin.SE3:
+        """World placement of any frame of the model (at q, default neutral)."""
+        if not self.model.existFrame(frame):
+            raise UnknownNameError("frame", frame, [f.name for f in self.model.frames])
+        q = self.neutral() if q is None else self.check_state(q)[0]
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(frame)).copy()
+
+
+def _body_names(model: pin.Model) -> list[str]:
+    """Name of each moving body: the first BODY frame attached to each joint."""
+    names = []
+    for j in range(1, model.njoints):
+        name = model.names[j]
+        for f in model.frames:
+            if f.parentJoint == j and f.type == pin.FrameType.BODY:
+                name = f.name
+                break
+        names.append(name)
+    return names
+
+
+# ---------------------------------------------------------------------- locating URDFs
+#: Arms from example-robot-data: name -> (URDF path under robots/, default frame, locked joints)
+EXAMPLE_ROBOTS: dict[str, tuple[str, str, dict[str, float]]] = {
+    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp",
+              {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0", {}),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", {}),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0", {}),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef", {}),
+    "z1": ("z1_description/urdf/z1.urdf", "gripperStator", {"jointGripper": 0.0}),
+    "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", "link2", {}),
+}
+
+
+def example_robot_data_dir() -> Path:
+    """The ``robots/`` folder of the installed example-robot-data distribution."""
+    try:
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError as exc:  # pragma: no cover - a dependency
+        raise RobotLoadError("example-robot-data is not installed: pip install example-robot-data") from exc
+    for sub in ("cmeel.prefix/share/example-robot-data/robots", "share/example-robot-data/robots"):
+        path = Path(str(dist.locate_file(sub)))
+        if path.is_dir():
+            return path
+    raise RobotLoadError("could not find the robots/ folder of example-robot-data")
+
+
+def bundled_urdf(name: str = "planar_two_link") -> Path:
+    """Path of a URDF bundled with robust_impedance (``urdf/NAME.urdf``)."""
+    fname = f"{name}.urdf"
+    try:
+        res = resources.files("robust_impedance") / "_urdf" / fname
+        if res.is_file():
+            return Path(str(res))
+    except (ModuleNotFoundError, FileNotFoundError):  # pragma: no cover
+        pass
+    repo = Path(__file__).resolve().parents[2] / "urdf" / fname
+    if repo.is_file():
+        return repo
+    raise RobotLoadError(f"bundled URDF {fname!r} not found (looked in the package and in {repo.parent})")
+
+
+def _read_model(urdf: str, package_dirs: Sequence[str]) -> pin.Model:
+    path = Path(urdf)
+    if not path.is_file():
+        raise RobotLoadError(f"URDF file not found: {urdf}")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotLoadError(f"cannot read URDF {urdf}: {exc}") from exc
+    # Check well-formedness first: urdfdom reports malformed XML only on stderr.
+    from lxml import etree
+
+    try:
+        root = etree.fromstring(text.encode())
+    except etree.XMLSyntaxError as exc:
+        raise RobotLoadError(f"malformed URDF {urdf}: {exc}") from exc
+    if root.tag != "robot":
+        raise RobotLoadError(f"malformed URDF {urdf}: root element is <{root.tag}>, expected <robot>")
+    try:
+        model = pin.buildModelFromXML(text)
+    except (RuntimeError, ValueError) as exc:
+        raise RobotLoadError(f"Pinocchio could not build a model from {urdf}: {exc}") from exc
+    return model
+
+
+def load_robot(
+    source: str | os.PathLike,
+    frame: str | None = None,
+    task: str | Sequence[str] | TaskSpace | None = None,
+    locked_joints: Mapping[str, float] | Sequence[str] | None = None,
+    package_dirs: Sequence[str] | None = None,
+    gravity: Sequence[float] | None = None,
+) -> Robot:
+    """Load an arm from a URDF path, an example-robot-data name, or ``"planar_two_link"``.
+
+    Args:
+        source: A path to a ``.urdf`` file, one of :data:`EXAMPLE_ROBOTS` (``"panda"``,
+            ``"ur5"``, ...), or ``"planar_two_link"`` (the paper's arm, see :func:`paper_arm`).
+        frame: End-effector frame (default: the robot's usual tool frame; for a bare URDF, the
+            last frame of the model).
+        task: Task space (default ``"planar"`` for the two-link arm, ``"pose"`` if the arm has
+            6 or more joints, else ``"position"``).
+        locked_joints: Joints to lock, as names (locked at 0) or name -> value; for
+            example-robot-data arms the default locks the gripper fingers. Pass ``{}`` to lock
+            nothing.
+        package_dirs: Where ``package://`` resources live (default: the URDF's folder and its
+            parents, and example-robot-data's robots/ folder).
+        gravity: Gravity in world axes [m/s^2] (default -z; -y for the paper's arm).
+
+    Raises:
+        RobotLoadError: missing or malformed URDF, unsupported joints.
+        UnknownNameError: unknown robot name, frame or joint (the message lists valid names).
+        TaskSpaceError: a task the arm cannot provide.
+    """
+    src = str(source)
+    default_frame = None
+    default_locked: dict[str, float] = {}
+    name = Path(src).stem
+    if src == "planar_two_link":
+        urdf = str(bundled_urdf())
+        default_frame = "tip"
+        gravity = PAPER_GRAVITY if gravity is None else gravity
+        task = "planar" if task is None else task
+        name = "planar_two_link"
+    elif src in EXAMPLE_ROBOTS:
+        rel, default_frame, default_locked = EXAMPLE_ROBOTS[src]
+        urdf = str(example_robot_data_dir() / rel)
+        name = src
+    elif src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).exists():
+        urdf = src
+    else:
+        raise UnknownNameError("robot", src, [*EXAMPLE_ROBOTS, "planar_two_link", "<path to a .urdf file>"])
+
+    if package_dirs is None:
+        here = Path(urdf).resolve().parent
+        package_dirs = [str(p) for p in (here, *here.parents[:3])]
+        try:
+            package_dirs.append(str(example_robot_data_dir()))
+        except RobotLoadError:  # pragma: no cover
+            pass
+    full = _read_model(urdf, package_dirs)
+    gravity = tuple(float(g) for g in (DEFAULT_GRAVITY if gravity is None else gravity))
+    if len(gravity) != 3 or not np.all(np.isfinite(gravity)):
+        raise TaskSpaceError(f"gravity must be 3 finite numbers [m/s^2], got {gravity}")
+    full.gravity.linear = np.array(gravity)
+
+    if locked_joints is None:
+        locked = dict(default_locked)
+    elif isinstance(locked_joints, Mapping):
+        locked = {str(k): float(v) for k, v in locked_joints.items()}
+    else:
+        locked = {str(k): 0.0 for k in locked_joints}
+    model = lock_joints(full, locked)
+
+    if frame is None:
+        frame = default_frame or model.frames[len(model.frames) - 1].name
+    if task is None:
+        task = "pose" if model.nv >= 6 else ("position" if model.nv >= 3 else "planar")
+    rs = RobotSource(urdf=str(Path(urdf).resolve()), package_dirs=tuple(package_dirs),
+                     locked_joints=locked, gravity=gravity, name=name)
+    return Robot(model, frame=frame, task=task, source=rs)
+
+
+def lock_joints(model: pin.Model, locked: Mapping[str, float]) -> pin.Model:
+    """A reduced model with the named joints locked at the given values [rad or m]."""
+    if not locked:
+        return model
+    valid = list(model.names)[1:]
+    ids = []
+    q_ref = pin.neutral(model)
+    for jname, value in locked.items():
+        if not model.existJointName(jname):
+            raise UnknownNameError("joint", jname, valid)
+        jid = model.getJointId(jname)
+        j = model.joints[jid]
+        if j.nq != 1:
+            raise RobotLoadError(f"joint {jname!r} has nq={j.nq}; only 1-DOF joints can be locked at a value")
+        q_ref[j.idx_q] = value
+        ids.append(jid)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reduced = pin.buildReducedModel(model, ids, q_ref)
+    reduced.gravity = model.gravity
+    return reduced
+
+
+def paper_arm(task: str | Sequence[str] = "planar") -> Robot:
+    """The planar two-link arm of section 4 with its actual parameters, gravity along -y.
+
+    Frame ``tip`` is the end of link 2; frame ``surface`` is the paper's surface S at
+    x = d = 1 m (see :func:`surface_position`).
+    """
+    return load_robot("planar_two_link", task=task)
+
+
+def surface_position(robot: Robot, frame: str = "surface") -> float:
+    """The paper's d: x coordinate [m] of the bundled arm's ``surface`` frame."""
+    return float(robot.frame_placement(frame).translation[0])
+
+
+__all__ = [
+    "EXAMPLE_ROBOTS",
+    "PAPER_GRAVITY",
+    "Robot",
+    "RobotSource",
+    "TaskSpace",
+    "Terms",
+    "bundled_urdf",
+    "load_robot",
+    "lock_joints",
+    "paper_arm",
+    "surface_position",
+]
