@@ -90,9 +90,30 @@ def check_physical(mass: float, com, inertia, name: str = "body", tol: float = 1
             f"{name}: principal moments {p.tolist()} kg m^2 violate the triangle inequality")
 
 
-def dynamic_parameters(body: BodyInertia) -> np.ndarray:
-    """Pinocchio's 10 dynamic parameters of a body, shape (10,)."""
-    return body.to_pin().toDynamicParameters()
+def dynamic_parameters(mass: float, com, inertia, rotation=None, translation=None) -> np.ndarray:
+    """Pinocchio's 10 dynamic parameters of a rigid body, shape (10,).
+
+    ``(m, m c, I_o)`` with I_o = R I R^T + m (|c|^2 1 - c c^T) the inertia about the frame
+    origin (parallel-axis theorem), in the order (xx, xy, yy, xz, yz, zz). Linear in
+    (mass, inertia) for a fixed COM, and defined for any symmetric ``inertia`` (so basis
+    matrices can be mapped), unlike ``pin.Inertia``.
+
+    Args:
+        mass: [kg].
+        com: Centre of mass in the body frame, shape (3,) [m].
+        inertia: Inertia about the COM in the body frame, shape (3, 3) [kg m^2].
+        rotation, translation: Optional placement of the body frame in the frame the
+            parameters are expressed in (default identity).
+    """
+    c = np.asarray(com, dtype=float)
+    I = np.asarray(inertia, dtype=float)
+    if rotation is not None:
+        c = rotation @ c
+        I = rotation @ I @ rotation.T
+    if translation is not None:
+        c = c + translation
+    Io = I + mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    return np.array([mass, *(mass * c), Io[0, 0], Io[0, 1], Io[1, 1], Io[0, 2], Io[1, 2], Io[2, 2]])
 
 
 def inertials(robot: Robot) -> dict[str, BodyInertia]:
