@@ -1,0 +1,259 @@
+"""Environments the simulated arm touches: free space, an elastic wall, a rigid wall.
+
+Each computes, for the plant at (q, q̇) with applied joint torque τ (minus any external
+disturbance), the joint acceleration q̈ and the force F (3,) [N] that the robot's contact
+point exerts on the environment, in world axes (the paper's sign: eq 1 has + Jᵀ F on the
+left, the environment pushes back with -F).
+
+Walls are planes placed anywhere: a ``point`` on the undeformed surface and a unit ``normal``
+pointing *into* the wall (the direction the robot pushes). Penetration is
+``normal · (p - point)``.
+
+Friction (DESIGN.md notes 10-11) is Coulomb, f_t = μ |f_n| sgn(v_t), along the contact
+point's tangential velocity v_t, with sgn regularised as v_t / sqrt(|v_t|² + v_s²) with the
+stated velocity scale ``v_s`` [m/s] (default 0.01 m/s): a smooth model with no stiction, so
+at rest on the wall the friction vanishes.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConfigurationError
+
+
+class PlantState(NamedTuple):
+    """The plant quantities an environment needs (filled by the simulator)."""
+
+    model: pin.Model
+    data: pin.Data
+    frame_id: int
+
+
+def _frame_kinematics(ps: PlantState, q, v):
+    """Contact point position (3,), velocity (3,) and linear Jacobian (3, n), world axes."""
+    model, data, fid = ps.model, ps.data, ps.frame_id
+    pin.forwardKinematics(model, data, q, v)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacement(model, data, fid)
+    J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+    return data.oMf[fid].translation.copy(), J @ v, J
+
+
+class Environment:
+    """Base class. Subclasses implement :meth:`dynamics`."""
+
+    kind = "environment"
+
+    def reset(self, ps: PlantState, q, v) -> None:
+        """Called once at the start of a run."""
+
+    def dynamics(self, ps: PlantState, q, v, tau) -> tuple[np.ndarray, np.ndarray]:
+        """q̈ (n,) and F (3,) [N] on the environment, at (q, q̇) under joint torque τ."""
+        raise NotImplementedError
+
+    def after_step(self, ps: PlantState, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """Discrete events after a plant step (impacts); returns (q, v)."""
+        return q, v
+
+    def measure(self, ps: PlantState, q, v) -> np.ndarray:
+        """The force (3,) [N] a sensor reads at a control tick, before the tick's torque is
+        known: the state's contact force, or for a constraint the last one computed."""
+        return np.zeros(3)
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind}
+
+
+class FreeSpace(Environment):
+    """No contact: F = 0."""
+
+    kind = "free"
+
+    def dynamics(self, ps, q, v, tau):
+        return pin.aba(ps.model, ps.data, q, v, tau).copy(), np.zeros(3)
+
+
+class _Wall(Environment):
+    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01):
+        self.point = np.asarray(point, dtype=float).reshape(3)
+        normal = np.asarray(normal, dtype=float).reshape(3)
+        norm = np.linalg.norm(normal)
+        if not norm > 0 or not np.all(np.isfinite(normal)):
+            raise ConfigurationError(f"wall normal must be a non-zero 3-vector, got {normal}")
+        self.normal = normal / norm
+        if not (np.isfinite(friction) and friction >= 0):
+            raise ConfigurationError(f"friction coefficient must be >= 0, got {friction}")
+        if not (np.isfinite(velocity_scale) and velocity_scale > 0):
+            raise ConfigurationError(f"friction velocity scale must be > 0 m/s, got {velocity_scale}")
+        self.mu = float(friction)
+        self.v_s = float(velocity_scale)
+
+    def penetration(self, p) -> float:
+        """Depth [m] of point p past the undeformed surface (> 0 inside the wall)."""
+        return float(self.normal @ (p - self.point))
+
+    def _slip_direction(self, vel):
+        """Regularised sgn of the tangential velocity, (3,)."""
+        vt = vel - (self.normal @ vel) * self.normal
+        return vt / np.sqrt(vt @ vt + self.v_s * self.v_s)
+
+    def to_dict(self) -> dict:
+        return {"type": self.kind, "point": self.point.tolist(), "normal": self.normal.tolist(),
+                "friction": self.mu, "velocity_scale": self.v_s}
+
+
+class ElasticWall(_Wall):
+    """Unilateral elastic wall (eq 30, section 4's first simulation).
+
+    f_n = k_e · penetration (+ b_e · penetration rate) while penetrating, zero otherwise;
+    f_t = μ |f_n| sgn(v_t) (regularised, see the module docstring).
+
+    Args:
+        point: A point of the undeformed surface (3,) [m].
+        normal: Unit normal into the wall (3,).
+        stiffness: k_e [N/m].
+        friction: μ.
+        damping: b_e [N s/m] (default 0, as in the paper).
+        velocity_scale: v_s [m/s] of the regularised sgn.
+    """
+
+    kind = "elastic"
+
+    def __init__(self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0,
+                 velocity_scale: float = 0.01):
+        super().__init__(point, normal, friction, velocity_scale)
+        if not (np.isfinite(stiffness) and stiffness > 0):
+            raise ConfigurationError(f"wall stiffness must be > 0 N/m, got {stiffness}")
+        if not (np.isfinite(damping) and damping >= 0):
+            raise ConfigurationError(f"wall damping must be >= 0 N s/m, got {damping}")
+        self.k_e = float(stiffness)
+        self.b_e = float(damping)
+
+    def force(self, p, vel) -> np.ndarray:
+        """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel."""
+        depth = self.penetration(p)
+        if depth <= 0.0:
+            return np.zeros(3)
+        f_n = max(self.k_e * depth + self.b_e * float(self.normal @ vel), 0.0)
+        return f_n * (self.normal + self.mu * self._slip_direction(vel))
+
+    def dynamics(self, ps, q, v, tau):
+        p, vel, J = _frame_kinematics(ps, q, v)
+        F = self.force(p, vel)
+        return pin.aba(ps.model, ps.data, q, v, tau - J.T @ F).copy(), F
+
+    def measure(self, ps, q, v):
+        p, vel, _ = _frame_kinematics(ps, q, v)
+        return self.force(p, vel)
+
+    def to_dict(self) -> dict:
+        return {**super().to_dict(), "stiffness": self.k_e, "damping": self.b_e}
+
+
+class RigidWall(_Wall):
+    """Rigid wall: the contact point is held on the plane by a constraint (eqs 34-36, section
+    4's second simulation), with Coulomb friction that depends on the normal force.
+
+    While in contact, q̈ and the normal force λ solve, together,
+    ``M q̈ + h + (n + μ t̂)ᵀ J λ = τ`` and ``nᵀ J q̈ + nᵀ J̇ q̇ = -2ω nᵀ J q̇ - ω² depth``
+    (Baumgarte stabilisation with rate ω [1/s]); the friction direction t̂ is folded into the
+    constraint force so that f_t = μ λ t̂ exactly. The contact releases when λ would pull
+    (λ < 0) and is re-made, with an inelastic impact, when the point reaches the plane again.
+
+    Args:
+        point, normal, friction, velocity_scale: As for :class:`ElasticWall`.
+        baumgarte: ω [1/s] of the drift stabilisation (default 50).
+    """
+
+    kind = "rigid"
+
+    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01, baumgarte: float = 50.0):
+        super().__init__(point, normal, friction, velocity_scale)
+        if not (np.isfinite(baumgarte) and baumgarte >= 0):
+            raise ConfigurationError(f"Baumgarte rate must be >= 0 1/s, got {baumgarte}")
+        self.omega = float(baumgarte)
+        self.in_contact = True
+        self._pulling = False
+        self._last_F = np.zeros(3)
+
+    def reset(self, ps, q, v):
+        p, vel, _ = _frame_kinematics(ps, q, v)
+        self.in_contact = self.penetration(p) >= -1e-9
+        self._pulling = False
+        self._last_F = np.zeros(3)
+
+    def dynamics(self, ps, q, v, tau):
+        model, data, fid = ps.model, ps.data, ps.frame_id
+        if not self.in_contact:
+            return pin.aba(model, data, q, v, tau).copy(), np.zeros(3)
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+        drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        p = data.oMf[fid].translation
+        vel = J @ v
+        n = self.normal
+        M = pin.crba(model, data, q)
+        h = pin.nonLinearEffects(model, data, q, v)
+        direction = n + self.mu * self._slip_direction(vel)
+        Jn = n @ J
+        nv = model.nv
+        K = np.zeros((nv + 1, nv + 1))
+        K[:nv, :nv] = M
+        K[:nv, nv] = direction @ J
+        K[nv, :nv] = Jn
+        rhs = np.empty(nv + 1)
+        rhs[:nv] = tau - h
+        rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega ** 2 * self.penetration(p)
+        sol = np.linalg.solve(K, rhs)
+        lam = sol[nv]
+        self._pulling = lam < 0.0
+        if self._pulling:  # the wall would have to pull: no force, free motion
+            self._last_F = np.zeros(3)
+            return pin.aba(model, data, q, v, tau).copy(), self._last_F
+        self._last_F = lam * direction
+        return sol[:nv], self._last_F
+
+    def measure(self, ps, q, v):
+        return self._last_F.copy()
+
+    def after_step(self, ps, q, v):
+        model, data = ps.model, ps.data
+        p, vel, J = _frame_kinematics(ps, q, v)
+        depth = self.penetration(p)
+        if self.in_contact:
+            if self._pulling:  # the last step's multiplier would pull: release the contact
+                self.in_contact = False
+            return q, v
+        if depth >= 0.0 and self.normal @ vel > 0.0:
+            # inelastic impact: remove the approaching normal velocity, M-weighted
+            Jn = self.normal @ J
+            Minv_Jn = np.linalg.solve(pin.crba(model, data, q), Jn)
+            v = v - Minv_Jn * (Jn @ v) / (Jn @ Minv_Jn)
+            self.in_contact = True
+        return q, v
+
+    def to_dict(self) -> dict:
+        return {**super().to_dict(), "baumgarte": self.omega}
+
+
+def environment_from_dict(d: dict) -> Environment:
+    """Rebuild an environment from :meth:`Environment.to_dict` output."""
+    kind = d.get("type")
+    if kind == "free":
+        return FreeSpace()
+    if kind == "elastic":
+        return ElasticWall(d["point"], d["normal"], d["stiffness"], d.get("friction", 0.0), d.get("damping", 0.0),
+                           d.get("velocity_scale", 0.01))
+    if kind == "rigid":
+        return RigidWall(d["point"], d["normal"], d.get("friction", 0.0), d.get("velocity_scale", 0.01),
+                         d.get("baumgarte", 50.0))
+    raise ConfigurationError(f"unknown environment type {kind!r}; valid: free, elastic, rigid")
+
+
+__all__ = ["ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidWall", "environment_from_dict"]

@@ -1,0 +1,277 @@
+"""The desired impedance (eq 11), its hybrid (eqs 30-32) and constrained (eqs 36-37) forms,
+the compensator gains that make it the sliding mode (eqs 15-16), and the reaching-time bound
+(eqs 19-20).
+
+Conventions: task coordinates as in :mod:`robust_impedance.robot`; F is the force (wrench)
+the robot exerts on the environment, in the same task axes [N, N m]. Matrices are (m, m);
+a scalar or a vector of length m stands for a (diagonal) matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from ._checks import as_matrix
+from .errors import ConfigurationError
+from .references import Constant, Offset, Scaled, Stack, Trajectory
+
+
+def _spd(M: np.ndarray, name: str) -> None:
+    if np.abs(M - M.T).max() > 1e-12 * max(1.0, np.abs(M).max()) or np.linalg.eigvalsh(M).min() <= 0:
+        raise ConfigurationError(f"{name} must be symmetric positive definite, got {M.tolist()}")
+
+
+@dataclass
+class DesiredImpedance:
+    """M_m ë + B_m ė + K_m e = -K_f e_f, e = x - x_d(t), e_f = F - F_d(t) (eq 11).
+
+    Attributes:
+        Mm: Desired inertia, (m, m), symmetric positive definite [kg].
+        Bm: Desired damping, (m, m) [N s/m].
+        Km: Desired stiffness, (m, m) [N/m].
+        Kf: Force-error gain, (m, m) (I: impedance to force errors; 0: pure motion control).
+        motion: x_d(t), a :class:`~robust_impedance.references.Trajectory` of dimension m.
+        force: F_d(t), a trajectory of dimension m [N] (default zero).
+    """
+
+    Mm: np.ndarray
+    Bm: np.ndarray
+    Km: np.ndarray
+    Kf: np.ndarray
+    motion: Trajectory
+    force: Trajectory | None = None
+
+    def __post_init__(self):
+        m = self.motion.dim
+        self.Mm = as_matrix(self.Mm, (m, m), "Mm")
+        self.Bm = as_matrix(self.Bm, (m, m), "Bm")
+        self.Km = as_matrix(self.Km, (m, m), "Km")
+        self.Kf = as_matrix(self.Kf, (m, m), "Kf")
+        _spd(self.Mm, "Mm (desired inertia)")
+        if self.force is None:
+            self.force = Constant(np.zeros(m))
+        if self.force.dim != m:
+            raise ConfigurationError(f"force reference has dimension {self.force.dim}, motion has {m}")
+
+    @property
+    def dim(self) -> int:
+        return self.motion.dim
+
+    def reference(self, t: float):
+        """x_d, ẋ_d, ẍ_d (each (m,)) and F_d (m,) at time t [s]."""
+        x, xd, xdd = self.motion.evaluate(t)
+        return x, xd, xdd, self.force.evaluate(t)[0]
+
+    def accel(self, e, edot, ef) -> np.ndarray:
+        """ë that the impedance prescribes: M_m⁻¹ (-B_m ė - K_m e - K_f e_f), shape (m,)."""
+        return np.linalg.solve(self.Mm, -self.Bm @ edot - self.Km @ e - self.Kf @ ef)
+
+
+def _axes_split(force_axes: Sequence[int], dim: int) -> tuple[np.ndarray, np.ndarray]:
+    f = np.asarray(sorted(set(int(a) for a in force_axes)), dtype=int)
+    if f.size == 0 or f.min() < 0 or f.max() >= dim:
+        raise ConfigurationError(f"force axes must be indices in 0..{dim - 1}, got {list(force_axes)}")
+    p = np.setdiff1d(np.arange(dim), f)
+    return f, p
+
+
+def _blocks(dim, f, p, force_block, motion_block, name):
+    out = np.zeros((dim, dim))
+    out[np.ix_(f, f)] = as_matrix(force_block, (f.size, f.size), f"{name} (force axes)")
+    if p.size:
+        out[np.ix_(p, p)] = as_matrix(motion_block, (p.size, p.size), f"{name} (motion axes)")
+    return out
+
+
+def hybrid_impedance(
+    dim: int,
+    force_axes: Sequence[int],
+    stiffness: float | Sequence[float],
+    surface: float | Sequence[float],
+    force_reference: Trajectory,
+    motion_reference: Trajectory | None,
+    Mm1, Bm1, Km1, Mm2, Bm2, Km2,
+) -> DesiredImpedance:
+    """Robust hybrid position/force control on an elastic surface (eqs 30-32).
+
+    Along the force axes (the surface normals) the environment is elastic, F_f = K_e (x_f -
+    x_e); the desired impedance there has K_f = I and x_fd = x_e + K_e⁻¹ F_fd (eq 32, with
+    the surface position x_e added since the paper measures x from it). Along the motion
+    axes K_f = 0 and x_pd(t) is tracked against friction. Closed loop (eq 33):
+    M_m1 ë_f + B_m1 ė_f + (K_m1 + K_e) e_f = 0 and M_m2 ë_p + B_m2 ė_p + K_m2 e_p = 0.
+
+    Args:
+        dim: Task dimension m.
+        force_axes: Indices of the force-controlled task coordinates.
+        stiffness: K_e per force axis [N/m] (> 0).
+        surface: x_e, the undeformed surface position per force axis [m].
+        force_reference: F_fd(t) on the force axes [N].
+        motion_reference: x_pd(t) on the motion axes [m] (None when every axis is a force axis).
+        Mm1, Bm1, Km1: Desired inertia, damping, stiffness on the force axes.
+        Mm2, Bm2, Km2: The same on the motion axes.
+    """
+    f, p = _axes_split(force_axes, dim)
+    Ke = np.broadcast_to(np.asarray(stiffness, dtype=float), (f.size,)).copy()
+    if np.any(Ke <= 0) or not np.all(np.isfinite(Ke)):
+        raise ConfigurationError(f"surface stiffness K_e must be > 0 N/m, got {Ke}")
+    if force_reference.dim != f.size:
+        raise ConfigurationError(f"force reference has dimension {force_reference.dim}, expected {f.size}")
+    x_fd = Offset(Scaled(force_reference, 1.0 / Ke), surface)
+    parts = [(x_fd, f)]
+    if p.size:
+        if motion_reference is None or motion_reference.dim != p.size:
+            raise ConfigurationError(f"motion reference must have dimension {p.size} (the motion axes)")
+        parts.append((motion_reference, p))
+    motion = Stack(parts, dim)
+    force = Stack([(force_reference, f)] + ([(Constant(np.zeros(p.size)), p)] if p.size else []), dim)
+    Kf = np.zeros((dim, dim))
+    Kf[f, f] = 1.0
+    return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, Bm1, Bm2, "Bm"),
+                            _blocks(dim, f, p, Km1, Km2, "Km"), Kf, motion, force)
+
+
+def constrained_impedance(
+    dim: int,
+    force_axes: Sequence[int],
+    surface: float | Sequence[float],
+    force_reference: Trajectory,
+    motion_reference: Trajectory | None,
+    Mm1, Mm2, Bm2, Km2,
+) -> DesiredImpedance:
+    """Robust constrained motion on a rigid surface x_f = x_e (eqs 36-37).
+
+    Along the constrained axes the impedance is M_m1 ë_f = -(F_f - F_fd), with B = K = 0 and
+    K_f = I, so that on the surface (ë_f = 0) F_f = F_fd (eq 38); along the motion axes
+    M_m2 ë_p + B_m2 ė_p + K_m2 e_p = 0.
+    """
+    f, p = _axes_split(force_axes, dim)
+    if force_reference.dim != f.size:
+        raise ConfigurationError(f"force reference has dimension {force_reference.dim}, expected {f.size}")
+    parts = [(Constant(np.broadcast_to(np.asarray(surface, float), (f.size,))), f)]
+    if p.size:
+        if motion_reference is None or motion_reference.dim != p.size:
+            raise ConfigurationError(f"motion reference must have dimension {p.size} (the motion axes)")
+        parts.append((motion_reference, p))
+    force = Stack([(force_reference, f)] + ([(Constant(np.zeros(p.size)), p)] if p.size else []), dim)
+    Kf = np.zeros((dim, dim))
+    Kf[f, f] = 1.0
+    zeros = np.zeros((f.size, f.size))
+    return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, zeros, Bm2, "Bm"),
+                            _blocks(dim, f, p, zeros, Km2, "Km"), Kf, Stack(parts, dim), force)
+
+
+class CompensatorGains(NamedTuple):
+    """Gains of the dynamic compensator ż = A z + K_pz e + K_vz ė + K_fz e_f (eq 12), and the
+    switching function's s = ė + F1 e + F2 z (eq 13). All (m, m)."""
+
+    A: np.ndarray
+    F1: np.ndarray
+    F2: np.ndarray
+    Kpz: np.ndarray
+    Kvz: np.ndarray
+    Kfz: np.ndarray
+
+
+def compensator_gains(impedance: DesiredImpedance, A, F1=0.0, F2=1.0) -> CompensatorGains:
+    """Eq 16: the compensator gains that make the sliding mode s = 0 the desired impedance.
+
+    K_vz = F2⁻¹ (M_m⁻¹ B_m - F1 + F2 A F2⁻¹), K_pz = F2⁻¹ (M_m⁻¹ K_m + F2 A F2⁻¹ F1),
+    K_fz = F2⁻¹ M_m⁻¹ K_f.
+
+    Args:
+        impedance: The desired impedance.
+        A: Compensator matrix, semi-negative definite (symmetric part <= 0).
+        F1: Any matrix (default 0, the paper's section 4).
+        F2: Any non-singular matrix (default I).
+
+    Raises:
+        ConfigurationError: A not semi-negative definite, F2 singular, shapes.
+    """
+    m = impedance.dim
+    A = as_matrix(A, (m, m), "A")
+    F1 = as_matrix(F1, (m, m), "F1")
+    F2 = as_matrix(F2, (m, m), "F2")
+    if np.linalg.eigvalsh(0.5 * (A + A.T)).max() > 1e-12 * max(1.0, np.abs(A).max()):
+        raise ConfigurationError(f"A must be semi-negative definite (eigenvalues of its symmetric part <= 0), got {A.tolist()}")
+    if np.linalg.cond(F2) > 1e12:
+        raise ConfigurationError(f"F2 must be non-singular, got {F2.tolist()}")
+    F2inv = np.linalg.inv(F2)
+    Mminv = np.linalg.inv(impedance.Mm)
+    F2AF2inv = F2 @ A @ F2inv
+    Kvz = F2inv @ (Mminv @ impedance.Bm - F1 + F2AF2inv)
+    Kpz = F2inv @ (Mminv @ impedance.Km + F2AF2inv @ F1)
+    Kfz = F2inv @ Mminv @ impedance.Kf
+    return CompensatorGains(A, F1, F2, Kpz, Kvz, Kfz)
+
+
+def sliding_mode_coefficients(g: CompensatorGains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq 15: the sliding mode is ë + B ė + K e = -Kf e_f with
+    B = F1 - F2 A F2⁻¹ + F2 K_vz, K = F2 K_pz - F2 A F2⁻¹ F1, Kf = F2 K_fz."""
+    F2inv = np.linalg.inv(g.F2)
+    F2AF2inv = g.F2 @ g.A @ F2inv
+    return (g.F1 - F2AF2inv + g.F2 @ g.Kvz, g.F2 @ g.Kpz - F2AF2inv @ g.F1, g.F2 @ g.Kfz)
+
+
+@dataclass(frozen=True)
+class ReachingBound:
+    """Theorem 1's reaching-phase guarantees (eqs 19-20).
+
+    With V = ½ sᵀ M(x) s, k'_x I <= M(x) <= k''_x I (eq 9), c3 = 2 λ_min(D) / k''_x and
+    c4 = ε √(2 / k''_x): the reaching time is at most
+    t_max = (2 / c3) ln(1 + (c3 / c4) √V0) (eq 19), and
+    ‖s(t)‖ <= √(2 / k'_x) [(√V0 + c4/c3) exp(-c3 t / 2) - c4/c3] (eq 20 corrected).
+
+    Note: the paper prints eq 20 with √(2 / k''_x). That does not follow from eq 22: the lower
+    bound V >= ½ k'_x ‖s‖² is what turns a bound on V into one on ‖s‖, so the factor is
+    √(2 / k'_x). With ε = 0 the reaching is only exponential (t_max = inf).
+
+    Attributes:
+        V0: ½ s0ᵀ M(x0) s0.
+        k_lo, k_hi: k'_x and k''_x.
+        lambda_D: λ_min(D).
+        eps: ε.
+    """
+
+    V0: float
+    k_lo: float
+    k_hi: float
+    lambda_D: float
+    eps: float
+
+    @property
+    def c3(self) -> float:
+        return 2.0 * self.lambda_D / self.k_hi
+
+    @property
+    def c4(self) -> float:
+        return self.eps * np.sqrt(2.0 / self.k_hi)
+
+    @property
+    def t_max(self) -> float:
+        """Upper bound on the reaching time [s] (eq 19)."""
+        if self.V0 <= 0:
+            return 0.0
+        if self.eps <= 0:
+            return float("inf")
+        return 2.0 / self.c3 * np.log1p(self.c3 / self.c4 * np.sqrt(self.V0))
+
+    def envelope(self, t) -> np.ndarray:
+        """Upper bound on ‖s(t)‖ (eq 20, with k'_x), zero after t_max."""
+        t = np.asarray(t, dtype=float)
+        r = self.c4 / self.c3
+        root_v = (np.sqrt(self.V0) + r) * np.exp(-0.5 * self.c3 * t) - r
+        return np.sqrt(2.0 / self.k_lo) * np.maximum(root_v, 0.0)
+
+
+__all__ = [
+    "CompensatorGains",
+    "DesiredImpedance",
+    "ReachingBound",
+    "compensator_gains",
+    "constrained_impedance",
+    "hybrid_impedance",
+    "sliding_mode_coefficients",
+]
