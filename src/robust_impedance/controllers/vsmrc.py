@@ -52,6 +52,7 @@ class Diagnostics(NamedTuple):
         delta_T: Task-space bound δT (m,) of eq 18 (or the lumped one).
         robust: The robust torque -Jᵀ (T_d + ε sat) + null-space part, (n,) [N m].
         sigma: Joint-space sliding variable q̇ - q̇_r (n,).
+        qd_r, qdd_r: Reference joint velocity and acceleration (n,) (eq 27 / note 7).
         sigma_min: Smallest singular value of J.
         t_max: Reaching-time bound of eq 19 from the start of the run [s].
         envelope: Bound on ‖s‖ from eq 20 at this time.
@@ -68,6 +69,8 @@ class Diagnostics(NamedTuple):
     delta_T: np.ndarray
     robust: np.ndarray
     sigma: np.ndarray
+    qd_r: np.ndarray
+    qdd_r: np.ndarray
     sigma_min: float
     t_max: float
     envelope: float
@@ -265,7 +268,7 @@ class VSMRCController(Controller):
             return tau
         rb = self.reaching
         return tau, Diagnostics(float(t), s, z.copy(), e, edot, ef, x_d.copy(), np.array(F_d, copy=True), delta_T,
-                                robust, sigma, inv.sigma_min, rb.t_max, float(rb.envelope(t - self._t0)))
+                                robust, sigma, qd_r, qdd_r, inv.sigma_min, rb.t_max, float(rb.envelope(t - self._t0)))
 
     def _sat(self, s):
         """sat(s_i / Δ_i), with sgn where Δ_i = 0."""
