@@ -458,8 +458,9 @@ def load_robot(
     if package_dirs is None:
         here = Path(urdf).resolve().parent
         package_dirs = [str(p) for p in (here, *here.parents[:3])]
-        try:
-            package_dirs.append(str(example_robot_data_dir()))
+        try:  # package://example-robot-data/robots/... resolves from the share/ folder
+            erd = example_robot_data_dir()
+            package_dirs += [str(erd.parent.parent), str(erd)]
         except RobotLoadError:  # pragma: no cover
             pass
     full = _read_model(urdf, package_dirs)

@@ -1,0 +1,238 @@
+"""The ``robust-impedance`` command.
+
+    robust-impedance demo                      the paper's elastic simulation: figures, metrics, run, replay
+    robust-impedance paper elastic|rigid       one of the paper's two simulations (figures 2-10)
+    robust-impedance run SCENARIO.toml         any scenario file (or a shipped name)
+    robust-impedance compare SCENARIO.toml     VSMRC against the nominal baseline, perturbed and exact plant
+    robust-impedance view RUN.npz              replay a saved run in meshcat (browser)
+    robust-impedance bench                     the benchmarks, as JSON with the machine description
+    robust-impedance list                      the shipped scenarios
+
+Heavy imports happen inside the subcommands; ``main(argv)`` can be called from tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _print_metrics(label: str, metrics: dict, axes: list[str]) -> None:
+    def fmt(values, scale=1.0):
+        return ", ".join(f"{a}={v * scale:.4g}" for a, v in zip(axes, values))
+
+    print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s simulated")
+    print(f"  peak |e| [m, rad]:            {fmt(metrics['e_peak'])}")
+    print(f"  rms e [m, rad]:               {fmt(metrics['e_rms'])}")
+    if metrics.get("force_error_settled"):
+        print(f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'])}")
+    print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
+    print(f"  peak |tau| [N m]:             {', '.join(f'{v:.4g}' for v in metrics['tau_peak'])}")
+    print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
+
+
+def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> int:
+    """Save a run, its metrics, figures and replay; report; return the exit code."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = run.save(out / f"{stem}.npz")
+    metrics = run.metrics()
+    (out / f"{stem}_metrics.json").write_text(json.dumps(metrics, indent=2))
+    _print_metrics(stem, metrics, run.metadata.get("task_axes", []))
+    print(f"  run file: {path}")
+    if figures is not None and len(run) > 1:
+        from .viz.figures import paper_figures, plot_run
+
+        try:
+            paths = paper_figures(run, figures, out) if figures in ("elastic", "rigid") else plot_run(run, out, f"{stem}_")
+            print(f"  figures: {', '.join(p.name for p in paths)} in {out}")
+        except ImportError as exc:
+            print(f"  figures skipped: {exc}")
+    if html and len(run) > 1:
+        try:
+            from .viz.meshcat import export_html
+
+            print(f"  replay: {export_html(run, out / f'{stem}_replay.html')}")
+        except ImportError as exc:
+            print(f"  replay skipped: {exc}")
+    return {"completed": 0, "interrupted": 130}.get(run.status, 1)
+
+
+def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:
+    from .errors import SimulationDiverged
+    from .scenarios import run_scenario
+
+    out = Path(args.out)
+    stem = stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}"
+    callback = None
+    if getattr(args, "live", False):
+        from .scenarios import build
+        from .viz.meshcat import LiveViewer
+
+        b = build(scenario, controller, plant)
+        callback = LiveViewer(b.plant, b.environment, open_browser=True)
+    try:
+        run = run_scenario(scenario, controller, plant, duration=args.duration, progress=not args.quiet,
+                           callback=callback)
+    except SimulationDiverged as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        if exc.run is not None:
+            _finish_run(exc.run, out, stem + "_diverged", None, False)
+        return 1
+    if run.status == "interrupted":
+        print("interrupted: the run so far is saved", file=sys.stderr)
+    return _finish_run(run, out, stem, figures, html=not args.no_html)
+
+
+def cmd_demo(args) -> int:
+    print(f"robust_impedance demo: the paper's elastic-wall simulation (section 4), results in {args.out}/")
+    return _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
+
+
+def cmd_paper(args) -> int:
+    return _simulate(args, f"paper_{args.kind}", stem=f"paper_{args.kind}", figures=args.kind)
+
+
+def cmd_run(args) -> int:
+    from .scenarios import load_scenario
+
+    scn = load_scenario(args.scenario)
+    return _simulate(args, scn, args.controller, args.plant, stem=scn.name, figures="generic")
+
+
+def cmd_compare(args) -> int:
+    from .errors import SimulationDiverged
+    from .scenarios import load_scenario, run_scenario
+
+    scn = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs, rows = {}, []
+    for ctl in ("vsmrc", "nominal"):
+        for plant in ("true", "exact"):
+            label = f"{ctl}/{plant}"
+            try:
+                run = run_scenario(scn, ctl, plant, duration=args.duration, progress=not args.quiet)
+            except SimulationDiverged as exc:
+                print(f"{label}: {exc}", file=sys.stderr)
+                run = exc.run
+            runs[label] = run
+            run.save(out / f"{scn.name}_{ctl}_{plant}.npz")
+            rows.append((label, run.metrics()))
+    axes = runs["vsmrc/true"].metadata.get("task_axes", [])
+    force_axes = runs["vsmrc/true"].metadata.get("force_axes", [])
+    header = f"{'controller/plant':<18}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}{'peak |tau|':>12}{'TV(tau) [N m/s]':>17}"
+    print(header)
+    print("-" * len(header))
+    pos = [i for i, a in enumerate(axes) if not a.startswith("r")]
+    table = {}
+    for label, m in rows:
+        e_peak = max(m["e_peak"][i] for i in pos) * 1e3
+        e_rms = max(m["e_rms"][i] for i in pos) * 1e3
+        ferr = max((m["force_error_settled"][i] for i in force_axes), default=float("nan")) if m.get("force_error_settled") else float("nan")
+        print(f"{label:<18}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}")
+        table[label] = m
+    (out / f"{scn.name}_compare.json").write_text(json.dumps(table, indent=2))
+    try:
+        from .viz.figures import comparison_figure
+
+        print(f"figure: {comparison_figure(runs, out, f'{scn.name}_compare')}")
+    except ImportError as exc:
+        print(f"figure skipped: {exc}")
+    return 0
+
+
+def cmd_view(args) -> int:
+    from .simulation import Run
+    from .viz.meshcat import export_html, open_in_browser
+
+    run = Run.load(args.run)
+    others = [Run.load(p) for p in args.compare]
+    html = Path(args.html) if args.html else Path(args.run).with_suffix(".html")
+    export_html(run, html, others=others)
+    print(f"replay written to {html}")
+    if not args.no_browser:
+        open_in_browser(html)
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_benchmarks
+
+    results = run_benchmarks(repeat=args.repeat, quick=args.quick)
+    Path(args.out).write_text(json.dumps(results, indent=2))
+    print(f"benchmark results written to {args.out}")
+    return 0
+
+
+def cmd_list(args) -> int:
+    from .scenarios import list_scenarios, load_scenario
+
+    for name in list_scenarios():
+        print(f"{name:<16} {load_scenario(name).data.get('description', '')}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="robust-impedance", description="Robust impedance control (VSMRC) of robot arms.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp, out_default):
+        sp.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
+        sp.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.add_argument("--no-html", action="store_true", help="do not write the meshcat replay HTML")
+        sp.add_argument("--live", action="store_true", help="show the run live in meshcat while it simulates")
+
+    sp = sub.add_parser("demo", help="the paper's elastic simulation with figures, metrics and run file")
+    common(sp, "robust_impedance_demo")
+    sp.set_defaults(func=cmd_demo)
+    sp = sub.add_parser("paper", help="one of the paper's two simulations")
+    sp.add_argument("kind", choices=["elastic", "rigid"])
+    common(sp, "robust_impedance_paper")
+    sp.set_defaults(func=cmd_paper)
+    sp = sub.add_parser("run", help="run a scenario file")
+    sp.add_argument("scenario", help="a .toml file or a shipped scenario name (see 'list')")
+    sp.add_argument("--controller", choices=["vsmrc", "nominal"], default=None)
+    sp.add_argument("--plant", choices=["true", "exact"], default="true")
+    common(sp, "robust_impedance_runs")
+    sp.set_defaults(func=cmd_run)
+    sp = sub.add_parser("compare", help="VSMRC against the nominal baseline on the perturbed and exact plant")
+    sp.add_argument("scenario")
+    sp.add_argument("--out", default="robust_impedance_compare")
+    sp.add_argument("--duration", type=float, default=None)
+    sp.add_argument("--quiet", action="store_true")
+    sp.set_defaults(func=cmd_compare)
+    sp = sub.add_parser("view", help="replay a saved run in meshcat")
+    sp.add_argument("run", help="a .npz run file")
+    sp.add_argument("--compare", nargs="*", default=[], help="other runs to show beside it (translucent)")
+    sp.add_argument("--html", default=None, help="where to write the replay HTML (default: beside the run)")
+    sp.add_argument("--no-browser", action="store_true")
+    sp.set_defaults(func=cmd_view)
+    sp = sub.add_parser("bench", help="run the benchmarks and write a JSON of results")
+    sp.add_argument("--out", default="bench_results.json")
+    sp.add_argument("--repeat", type=int, default=None, help="repetitions per measurement")
+    sp.add_argument("--quick", action="store_true", help="a few repetitions only (a smoke test)")
+    sp.set_defaults(func=cmd_bench)
+    sp = sub.add_parser("list", help="the shipped scenarios")
+    sp.set_defaults(func=cmd_list)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .errors import RobustImpedanceError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except RobustImpedanceError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

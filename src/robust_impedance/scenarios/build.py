@@ -1,0 +1,352 @@
+"""From a :class:`Scenario` to the objects of a run, and running it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..bounds import PayloadUncertainty, Uncertainty
+from ..controllers import Controller, NominalImpedanceController, VSMRCController
+from ..environments import ElasticWall, Environment, FreeSpace, RigidWall
+from ..errors import RobustImpedanceError
+from ..impedance import (CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance,
+                         hybrid_impedance)
+from ..inertia import Payload, perturbed
+from ..references import Constant, MinimumJerk, Trajectory
+from ..robot import Robot, load_robot
+from ..simulation import Run, simulate
+from .schema import Scenario, ScenarioError, load_scenario
+
+
+@dataclass
+class Built:
+    """Everything a scenario run needs.
+
+    Attributes:
+        scenario: The source scenario.
+        reference: The robot as loaded (relative intervals refer to it).
+        nominal: The controller's model.
+        plant: The simulated "true" arm.
+        uncertainty: The bounds (None if the scenario states none).
+        impedance, gains: Desired impedance and compensator gains.
+        controller: The controller.
+        environment: The environment.
+        q0, v0: Initial state.
+        sim: Keyword arguments for :func:`simulate`.
+    """
+
+    scenario: Scenario
+    reference: Robot
+    nominal: Robot
+    plant: Robot
+    uncertainty: Uncertainty | None
+    impedance: DesiredImpedance
+    gains: CompensatorGains | None
+    controller: Controller
+    environment: Environment
+    q0: np.ndarray
+    v0: np.ndarray
+    sim: dict
+
+
+def _floats(scn: Scenario, section: str, key: str, size: int | None, default: Any = ...) -> np.ndarray:
+    value = scn.get(section, key, default)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise scn.error(f"[{section}] {key}", f"must be numbers, got {value!r}") from None
+    if size is not None:
+        if arr.ndim == 0:
+            arr = np.full(size, float(arr))
+        if arr.shape != (size,):
+            raise scn.error(f"[{section}] {key}", f"must have {size} entries, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise scn.error(f"[{section}] {key}", f"must be finite, got {value!r}")
+    return arr
+
+
+def _robot(scn: Scenario) -> Robot:
+    r = scn.section("robot")
+    if "source" not in r:
+        raise scn.error("[robot] source", "is required (a URDF path, 'panda', 'ur5', ... or 'planar_two_link')")
+    try:
+        return load_robot(r["source"], frame=r.get("frame"), task=r.get("task"), locked_joints=r.get("locked_joints"),
+                          package_dirs=r.get("package_dirs"), gravity=r.get("gravity"))
+    except RobustImpedanceError as exc:
+        raise scn.error("[robot]", str(exc)) from exc
+
+
+def _initial_state(scn: Scenario, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    ini = scn.section("initial")
+    if "q" in ini:
+        q0 = _floats(scn, "initial", "q", robot.n)
+    elif "position" in ini:
+        if robot.n != 2 or robot.name != "planar_two_link":
+            raise scn.error("[initial] position", "is for the planar two-link arm; give [initial] q for other arms")
+        q0 = two_link_ik(robot, _floats(scn, "initial", "position", 2), ini.get("elbow", "down"))
+    else:
+        q0 = robot.neutral()
+    v0 = _floats(scn, "initial", "v", robot.n, np.zeros(robot.n))
+    return q0, v0
+
+
+def two_link_ik(robot: Robot, tip: np.ndarray, elbow: str = "down") -> np.ndarray:
+    """Closed-form inverse kinematics of the planar two-link arm (link lengths read from the
+    model): q with the tip at (x, y); ``elbow="down"`` takes q2 > 0."""
+    if elbow not in ("down", "up"):
+        raise RobustImpedanceError(f"elbow must be 'down' or 'up', got {elbow!r}")
+    L1 = float(robot.model.jointPlacements[2].translation[0])
+    L2 = float(robot.frame_placement(robot.frame, np.zeros(2)).translation[0]) - L1
+    x, y = tip
+    c2 = (x * x + y * y - L1 * L1 - L2 * L2) / (2 * L1 * L2)
+    if abs(c2) > 1:
+        raise RobustImpedanceError(f"tip position {tip.tolist()} is out of reach (L1={L1}, L2={L2})")
+    q2 = np.arccos(c2) * (1 if elbow == "down" else -1)
+    q1 = np.arctan2(y, x) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+    return np.array([q1, q2])
+
+
+def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
+    u = scn.section("uncertainty")
+    if not u:
+        return None
+    payloads = []
+    for i, p in enumerate(u.get("payloads", [])):
+        try:
+            payloads.append(PayloadUncertainty(p["frame"], p.get("mass", (0.0, 0.0)), p.get("com"), p.get("inertia")))
+        except (KeyError, TypeError) as exc:
+            raise scn.error(f"[uncertainty] payloads[{i}]", f"needs frame and mass intervals ({exc})") from None
+    try:
+        return Uncertainty(robot, bodies=u.get("bodies"), payloads=payloads, disturbance=u.get("disturbance"),
+                           nominal=u.get("nominal"), parameterization=u.get("parameterization", "physical"))
+    except RobustImpedanceError as exc:
+        raise scn.error("[uncertainty]", str(exc)) from exc
+
+
+def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None) -> Robot:
+    p = scn.section("plant")
+    at = p.get("at", "reference")
+    if at == "vertex":
+        if unc is None:
+            raise scn.error("[plant] at", "'vertex' needs an [uncertainty] section")
+        base = unc.robot_at(unc.hi)
+    elif at == "reference":
+        base = reference
+    else:
+        raise scn.error("[plant] at", f"must be 'reference' or 'vertex', got {at!r}")
+    payloads = []
+    for i, pl in enumerate(p.get("payload", [])):
+        try:
+            payloads.append(Payload(pl["frame"], pl["mass"], pl.get("com", (0.0, 0.0, 0.0)), pl.get("inertia")))
+        except (KeyError, TypeError) as exc:
+            raise scn.error(f"[plant] payload[{i}]", f"needs frame and mass ({exc})") from None
+    try:
+        return perturbed(base, set=p.get("set"), scale=p.get("scale"), payload=payloads)
+    except RobustImpedanceError as exc:
+        raise scn.error("[plant]", str(exc)) from exc
+
+
+def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:
+    env = scn.section("environment")
+    kind = env.get("type", "free")
+    if kind == "free":
+        return FreeSpace()
+    point = env.get("point", "initial")
+    if point == "initial":
+        point = robot.forward(q0).translation
+    else:
+        point = _floats(scn, "environment", "point", 3)
+    normal = _floats(scn, "environment", "normal", 3)
+    try:
+        if kind == "elastic":
+            return ElasticWall(point, normal, float(scn.get("environment", "stiffness")), env.get("friction", 0.0),
+                               env.get("damping", 0.0), env.get("velocity_scale", 0.01))
+        if kind == "rigid":
+            return RigidWall(point, normal, env.get("friction", 0.0), env.get("velocity_scale", 0.01),
+                             env.get("baumgarte", 50.0))
+    except RobustImpedanceError as exc:
+        raise scn.error("[environment]", str(exc)) from exc
+    raise scn.error("[environment] type", f"must be free, elastic or rigid, got {kind!r}")
+
+
+def _profile(scn: Scenario, key: str, dim: int, initial: np.ndarray) -> Trajectory:
+    where = f"[impedance.{key}]"
+    prof = scn.data.get("impedance", {}).get(key)
+    if prof is None:
+        return Constant(initial)
+    if not isinstance(prof, dict):
+        raise scn.error(where, f"must be a table, got {prof!r}")
+    kind = prof.get("profile", "minimum_jerk")
+
+    def vec(name, default=...):
+        value = prof.get(name, default)
+        if value is ...:
+            raise scn.error(f"{where} {name}", "is required")
+        if isinstance(value, str):
+            if value != "initial":
+                raise scn.error(f"{where} {name}", f"must be numbers or 'initial', got {value!r}")
+            return initial.copy()
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+        if arr.shape != (dim,):
+            raise scn.error(f"{where} {name}", f"must have {dim} entries, got {arr.size}")
+        return arr
+
+    if kind == "constant":
+        return Constant(vec("value", "initial"))
+    if kind != "minimum_jerk":
+        raise scn.error(f"{where} profile", f"must be minimum_jerk or constant, got {kind!r}")
+    start = vec("start", "initial")
+    if "goal_offset" in prof:
+        goal = start + vec("goal_offset")
+    else:
+        goal = vec("goal")
+    try:
+        return MinimumJerk(start, goal, float(prof.get("duration", 1.0)), float(prof.get("t0", 0.0)))
+    except RobustImpedanceError as exc:
+        raise scn.error(where, str(exc)) from exc
+
+
+def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) -> DesiredImpedance:
+    m = robot.m
+    axes = list(robot.task.axes)
+    imp = scn.section("impedance")
+    form = imp.get("form", "general")
+    Mm, Bm, Km = (_floats(scn, "impedance", k, m) for k in ("Mm", "Bm", "Km"))
+    x0 = robot.terms(q0, np.zeros(robot.n)).x
+    if form == "general":
+        Kf = _floats(scn, "impedance", "Kf", m, 0.0)
+        motion = _profile(scn, "motion", m, x0)
+        force = _profile(scn, "force", m, np.zeros(m))
+        try:
+            return DesiredImpedance(np.diag(Mm), np.diag(Bm), np.diag(Km), np.diag(Kf), motion, force)
+        except RobustImpedanceError as exc:
+            raise scn.error("[impedance]", str(exc)) from exc
+    names = imp.get("force_axes")
+    if not isinstance(names, list) or not names or any(a not in axes for a in names):
+        raise scn.error("[impedance] force_axes", f"must list task axes among {axes}, got {names!r}")
+    f = np.array(sorted(axes.index(a) for a in names))
+    p = np.setdiff1d(np.arange(m), f)
+    if "surface" in imp:
+        surface = _floats(scn, "impedance", "surface", f.size)
+    elif isinstance(env, (ElasticWall, RigidWall)) and np.all(robot.task.rows[f] < 3):
+        surface = env.point[robot.task.rows[f]]
+    else:
+        raise scn.error("[impedance] surface", "is required (no wall to take it from)")
+    force = _profile(scn, "force", f.size, np.zeros(f.size))
+    motion = _profile(scn, "motion", p.size, x0[p]) if p.size else None
+    try:
+        if form == "hybrid":
+            if "stiffness" in imp:
+                Ke = _floats(scn, "impedance", "stiffness", f.size)
+            elif isinstance(env, ElasticWall):
+                Ke = np.full(f.size, env.k_e)
+            else:
+                raise scn.error("[impedance] stiffness", "is required (the environment is not an elastic wall)")
+            return hybrid_impedance(m, f, Ke, surface, force, motion, np.diag(Mm[f]), np.diag(Bm[f]), np.diag(Km[f]),
+                                    np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p]))
+        if form == "constrained":
+            return constrained_impedance(m, f, surface, force, motion, np.diag(Mm[f]), np.diag(Mm[p]),
+                                         np.diag(Bm[p]), np.diag(Km[p]))
+    except RobustImpedanceError as exc:
+        raise scn.error("[impedance]", str(exc)) from exc
+    raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
+
+
+def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None):
+    c = scn.section("controller")
+    m = nominal.m
+    period = float(c.get("period", 1e-3))
+    try:
+        if kind == "nominal":
+            ctl = NominalImpedanceController(nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3))
+            ctl.period = period
+            return ctl, None
+        if kind != "vsmrc":
+            raise scn.error("[controller] type", f"must be vsmrc or nominal, got {kind!r}")
+        gains = compensator_gains(imp, np.diag(_floats(scn, "controller", "A", m)),
+                                  np.diag(_floats(scn, "controller", "F1", m, 0.0)),
+                                  np.diag(_floats(scn, "controller", "F2", m, 1.0)))
+        ctl = VSMRCController(
+            nominal, imp, gains, D=np.diag(_floats(scn, "controller", "D", m)), eps=float(scn.get("controller", "eps")),
+            boundary_layer=_floats(scn, "controller", "boundary_layer", m, 0.0), uncertainty=unc,
+            bound=c.get("bound", "composed"), period=period, z0=c.get("z0", "surface"),
+            posture_gain=c.get("posture_gain", 1.0), null_damping=c.get("null_damping", 10.0),
+            null_boundary_layer=c.get("null_boundary_layer", 0.05),
+            min_singular_value=c.get("min_singular_value", 1e-3))
+        return ctl, gains
+    except ScenarioError:
+        raise
+    except RobustImpedanceError as exc:
+        raise scn.error("[controller]", str(exc)) from exc
+
+
+def _disturbance(scn: Scenario, n: int):
+    d = scn.section("simulation").get("disturbance")
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise scn.error("[simulation] disturbance", "must be a table {amplitude, frequency, offset}")
+    amp = np.broadcast_to(np.asarray(d.get("amplitude", 0.0), float), (n,)).copy()
+    off = np.broadcast_to(np.asarray(d.get("offset", 0.0), float), (n,)).copy()
+    w = 2 * np.pi * float(d.get("frequency", 1.0))
+    return lambda t: off + amp * np.sin(w * t)
+
+
+def build(scenario, controller: str | None = None, plant: str = "true") -> Built:
+    """Build the run's objects.
+
+    Args:
+        scenario: A :class:`Scenario`, a shipped name or a path.
+        controller: ``"vsmrc"`` or ``"nominal"`` (default: the scenario's ``[controller] type``).
+        plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's own model).
+    """
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    reference = _robot(scn)
+    q0, v0 = _initial_state(scn, reference)
+    unc = _uncertainty(scn, reference)
+    nominal = unc.nominal_robot() if unc is not None else reference
+    if plant == "true":
+        true_plant = _plant(scn, reference, unc)
+    elif plant == "exact":
+        true_plant = nominal
+    else:
+        raise scn.error("plant", f"must be 'true' or 'exact', got {plant!r}")
+    env = _environment(scn, reference, q0)
+    imp = _impedance(scn, reference, q0, env)
+    kind = controller or scn.section("controller").get("type", "vsmrc")
+    ctl, gains = _controller(scn, kind, nominal, imp, unc)
+    s = scn.section("simulation")
+    sim = dict(substeps=int(s.get("substeps", 2)), sensor_noise=float(s.get("sensor_noise", 0.0)),
+               sensor_bias=s.get("sensor_bias"), seed=int(s.get("seed", 0)),
+               disturbance=_disturbance(scn, reference.n), duration=float(scn.get("", "duration")))
+    return Built(scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim)
+
+
+def run_scenario(scenario, controller: str | None = None, plant: str = "true", duration: float | None = None,
+                 progress: bool | None = None, callback=None) -> Run:
+    """Build and simulate a scenario; the Run's metadata holds the scenario and the choices.
+
+    Raises:
+        SimulationDiverged: with the partial run in ``exc.run``.
+    """
+    b = build(scenario, controller, plant)
+    kwargs = dict(b.sim)
+    if duration is not None:
+        kwargs["duration"] = float(duration)
+    meta = {"scenario": b.scenario.data, "scenario_name": b.scenario.name, "scenario_origin": b.scenario.origin,
+            "controller_type": controller or b.scenario.section("controller").get("type", "vsmrc"), "plant_kind": plant,
+            "settle_time": float(b.scenario.get("", "settle_time", 0.5 * kwargs["duration"])),
+            "force_axes": [list(b.reference.task.axes).index(a) for a in b.scenario.section("impedance").get("force_axes", [])]}
+    return simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=progress, callback=callback,
+                    metadata=meta, **kwargs)
+
+
+def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:
+    """The scenario with VSMRC and the nominal baseline, each on the true and the exact plant."""
+    out = {}
+    for ctl in ("vsmrc", "nominal"):
+        for plant in ("true", "exact"):
+            out[f"{ctl}/{plant}"] = run_scenario(scenario, ctl, plant, duration=duration, progress=progress)
+    return out

@@ -1,0 +1,146 @@
+"""Matplotlib figures of a :class:`~robust_impedance.simulation.Run`: the paper's figures
+2-10 for its two scenarios, and the same set for any run. PNG files, labelled, with units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MissingExtraError
+from ..simulation import Run
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise MissingExtraError("matplotlib", "viz") from exc
+    return plt
+
+
+def _axis_names(run: Run) -> list[str]:
+    return list(run.metadata.get("task_axes", [f"x{i}" for i in range(run.e.shape[1])]))
+
+
+def _unit(axis: str) -> str:
+    return "rad" if axis.startswith("r") else "m"
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, str] | None = None) -> list[Path]:
+    """Write the standard figures of a run into ``outdir``; returns the paths.
+
+    Figures: motion along each motion axis with its reference, tracking errors, interaction
+    forces with their references, the switching function with its boundary layer, and the
+    joint torques. ``numbers`` renames them (e.g. to the paper's figure numbers).
+    """
+    plt = _plt()
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = _axis_names(run)
+    force_axes = run.metadata.get("force_axes", [])
+    motion_axes = [i for i in range(len(names)) if i not in force_axes]
+    t = run.t
+    title = run.metadata.get("scenario_name", "run")
+    numbers = numbers or {}
+    paths = []
+
+    def fname(key, default):
+        return out / f"{prefix}{numbers.get(key, default)}.png"
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for i in motion_axes:
+        ax.plot(t, run.x[:, i], label=f"{names[i]}")
+        ax.plot(t, run.x_d[:, i], "--", label=f"{names[i]} desired")
+    ax.set(xlabel="time [s]", ylabel="position [m] / [rad]", title=f"{title}: motion")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, fname("motion", "motion")))
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for i in motion_axes:
+        ax.plot(t, 1e3 * run.e[:, i] if _unit(names[i]) == "m" else run.e[:, i],
+                label=f"e_{names[i]} [{'mm' if _unit(names[i]) == 'm' else 'rad'}]")
+    ax.set(xlabel="time [s]", ylabel="tracking error [mm] / [rad]", title=f"{title}: tracking error")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, fname("error", "tracking_error")))
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for i in range(len(names)):
+        if i in force_axes or np.abs(run.F[:, i]).max() > 1e-9:
+            ax.plot(t, run.F[:, i], label=f"F_{names[i]}")
+    for i in force_axes:
+        ax.plot(t, run.F_d[:, i], "--", label=f"F_{names[i]} desired")
+    ax.set(xlabel="time [s]", ylabel="force on the environment [N]", title=f"{title}: interaction force")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, fname("force", "interaction_force")))
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    layer = np.asarray(run.metadata.get("boundary_layer", []), dtype=float)
+    for i in range(len(names)):
+        line, = ax.plot(t, run.s[:, i], label=f"s_{i + 1} ({names[i]})")
+        if layer.size and layer[i] > 0:
+            ax.axhline(layer[i], color=line.get_color(), ls=":", lw=0.8)
+            ax.axhline(-layer[i], color=line.get_color(), ls=":", lw=0.8)
+    ax.set(xlabel="time [s]", ylabel="switching function s [m/s]", title=f"{title}: sliding surface (dotted: ±Δ)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, fname("sliding", "sliding_surface")))
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for j in range(run.tau.shape[1]):
+        ax.plot(t, run.tau[:, j], label=f"τ_{j + 1}")
+    ax.set(xlabel="time [s]", ylabel="joint torque [N m]", title=f"{title}: joint torques")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, fname("torque", "joint_torque")))
+    return paths
+
+
+#: The paper's figure numbers for its two simulations.
+PAPER_FIGURES = {
+    "elastic": {"motion": "fig02_position_y", "error": "fig03_error_y", "force": "fig04_interaction_force",
+                "sliding": "fig05_sliding_surface", "torque": "fig06_joint_torque"},
+    "rigid": {"motion": "rigid_position_y", "error": "fig07_error_y", "force": "fig08_interaction_force",
+              "sliding": "fig09_sliding_surface", "torque": "fig10_joint_torque"},
+}
+
+
+def paper_figures(run: Run, kind: str, outdir: str | Path) -> list[Path]:
+    """The paper's figures 2-6 (``kind="elastic"``) or 7-10 (``"rigid"``) from a run."""
+    if kind not in PAPER_FIGURES:
+        raise ValueError(f"kind must be 'elastic' or 'rigid', got {kind!r}")
+    return plot_run(run, outdir, numbers=PAPER_FIGURES[kind])
+
+
+def comparison_figure(runs: dict[str, Run], outdir: str | Path, name: str = "comparison") -> Path:
+    """Tracking error and force error of several runs on one figure."""
+    plt = _plt()
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True)
+    for label, run in runs.items():
+        err = np.linalg.norm(run.e[:, [i for i in range(run.e.shape[1]) if _axis_names(run)[i][0] != "r"]], axis=1)
+        axes[0].plot(run.t, 1e3 * err, label=label)
+        fa = run.metadata.get("force_axes", [])
+        if fa:
+            axes[1].plot(run.t, np.linalg.norm(run.F[:, fa] - run.F_d[:, fa], axis=1), label=label)
+    axes[0].set(ylabel="|position error| [mm]", title="nominal against perturbed")
+    axes[1].set(xlabel="time [s]", ylabel="|force error| [N]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_yscale("log")
+    return _save(fig, out / f"{name}.png")

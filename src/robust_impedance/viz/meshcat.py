@@ -1,0 +1,276 @@
+"""Meshcat replays of runs: robot motion, the wall, the desired tip position and the contact
+force, as a meshcat animation (play, pause, scrub in the viewer's Animations panel).
+
+- :func:`export_html` writes a self-contained HTML file (meshcat's viewer script and the
+  scene's msgpack commands inlined): it opens in a browser with no server and no network.
+- :func:`replay_scene` draws the same into any meshcat ``Visualizer`` (e.g. a live server).
+- :class:`LiveViewer` shows a simulation while it runs (the simulator's ``callback``).
+
+The robot is drawn by Pinocchio's ``MeshcatVisualizer`` from the run's URDF (box/cylinder
+visuals of the bundled arm, meshes of example-robot-data arms). meshcat is the optional extra
+``viz``; without it these functions raise :class:`~robust_impedance.errors.MissingExtraError`.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as html_lib
+import os
+import webbrowser
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import MissingExtraError, RobustImpedanceError
+from ..robot import RobotSource
+from ..simulation import Run
+
+
+def _meshcat():
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        import umsgpack
+        from pinocchio.visualize import MeshcatVisualizer
+    except ImportError as exc:
+        raise MissingExtraError("meshcat", "viz") from exc
+    return meshcat, umsgpack, MeshcatVisualizer
+
+
+class _RecordingWindow:
+    """Stands in for meshcat's server window: keeps every command, msgpack-encoded, in order."""
+
+    def __init__(self):
+        _, self._umsgpack, _ = _meshcat()
+        self.commands: list[bytes] = []
+
+    def send(self, command):
+        self.commands.append(self._umsgpack.packb(command.lower()))
+
+
+def visual_models(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
+    """Kinematic model and visual geometry of a run's robot, joints locked as in the run."""
+    try:
+        model, visual = pin.buildModelsFromUrdf(source.urdf, list(source.package_dirs),
+                                                geometry_types=pin.GeometryType.VISUAL)
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise RobustImpedanceError(f"cannot load the visuals of {source.urdf}: {exc}") from exc
+    if isinstance(visual, (list, tuple)):
+        visual = visual[0]
+    if source.locked_joints:
+        ids = [model.getJointId(j) for j in source.locked_joints]
+        q_ref = pin.neutral(model)
+        for j, value in source.locked_joints.items():
+            q_ref[model.joints[model.getJointId(j)].idx_q] = value
+        model, geoms = pin.buildReducedModel(model, [visual], ids, q_ref)
+        visual = geoms[0]
+    return model, visual
+
+
+def _wall_transform(point, normal) -> np.ndarray:
+    """Placement of a box whose local x axis is the wall normal, centred on the surface."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(helper, n)
+    y /= np.linalg.norm(y)
+    z = np.cross(n, y)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([n, y, z])
+    T[:3, 3] = np.asarray(point, float) + 0.005 * n
+    return T
+
+
+def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
+    """Placement of a unit cylinder (meshcat's cylinders run along y) from origin along F,
+    and its length |F| * scale [m]."""
+    length = float(np.linalg.norm(force)) * scale
+    T = np.eye(4)
+    if length < 1e-9:
+        T[:3, 3] = origin
+        return T, 1e-6
+    d = np.asarray(force, float) / np.linalg.norm(force)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(d[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(d, helper)
+    x /= np.linalg.norm(x)
+    z = np.cross(x, d)
+    T[:3, :3] = np.column_stack([x, d, z])
+    T[:3, 3] = np.asarray(origin, float) + 0.5 * length * d
+    return T, length
+
+
+def _world_force(run: Run) -> np.ndarray:
+    """F (ticks, 3) in world axes from the run's task-axis forces."""
+    axes = run.metadata.get("task_axes", [])
+    F = np.zeros((len(run), 3))
+    for i, a in enumerate(axes):
+        if a in ("x", "y", "z"):
+            F[:, "xyz".index(a)] = run.F[:, i]
+    return F
+
+
+def _desired_position(run: Run) -> np.ndarray:
+    """The desired contact-point position (ticks, 3): the actual one with the task's
+    translational coordinates replaced by x_d."""
+    axes = run.metadata.get("task_axes", [])
+    p = np.array(run.position, copy=True)
+    for i, a in enumerate(axes):
+        if a in ("x", "y", "z"):
+            p[:, "xyz".index(a)] = run.x_d[:, i]
+    return p
+
+
+def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005,
+                 play: bool = True) -> None:
+    """Draw a run (and others, translucent, beside it) into a meshcat Visualizer, as an
+    animation at true speed.
+
+    Args:
+        vis: A ``meshcat.Visualizer`` (a live one, or one recording for HTML export).
+        run: The run to show.
+        others: Runs to overlay (e.g. the nominal controller on the same scenario).
+        fps: Animation frame rate [1/s]; frames are sampled from the run at that rate.
+        force_scale: Arrow length per newton [m/N].
+        play: Start playing when loaded.
+    """
+    meshcat, _, MeshcatVisualizer = _meshcat()
+    g = meshcat.geometry
+    if "plant" not in run.metadata or "urdf" not in run.metadata["plant"]:
+        raise RobustImpedanceError("this run has no robot source in its metadata; cannot draw it")
+    source = RobotSource.from_dict(run.metadata["plant"])
+    model, visual = visual_models(source)
+    anim = meshcat.animation.Animation(default_framerate=fps)
+    runs = [run, *others]
+    palette = [None, [0.9, 0.3, 0.3, 0.35], [0.3, 0.8, 0.3, 0.35], [0.3, 0.3, 0.9, 0.35]]
+    t0, t_end = float(run.t[0]), max(float(r.t[-1]) for r in runs)
+    frames = int(np.floor((t_end - t0) * fps)) + 1
+    env = run.metadata.get("environment", {})
+    if env.get("type") in ("elastic", "rigid"):
+        color = 0x8888AA if env["type"] == "elastic" else 0x555566
+        vis["environment/wall"].set_object(g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=color, opacity=0.45,
+                                                                                          transparent=True))
+        vis["environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
+    for k, r in enumerate(runs):
+        root = f"run{k}"
+        viz = MeshcatVisualizer(model, visual, visual)
+        viz.initViewer(viewer=vis)
+        color = palette[k % len(palette)]
+        viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=color)
+        vis[f"{root}/desired"].set_object(g.Sphere(0.015), g.MeshLambertMaterial(color=0x22CC22, opacity=0.8,
+                                                                                 transparent=True))
+        vis[f"{root}/force"].set_object(g.Cylinder(1.0, 0.008), g.MeshLambertMaterial(color=0xDD2222))
+        F = _world_force(r)
+        p_des = _desired_position(r)
+        root_vis = vis
+        for i in range(frames):
+            t = t0 + i / fps
+            idx = min(int(np.searchsorted(r.t, t)), len(r) - 1)
+            with anim.at_frame(root_vis, i) as frame:
+                viz.viewer = frame
+                viz.display(r.q[idx])
+                frame[f"{root}/desired"].set_transform(pin.SE3(np.eye(3), p_des[idx]).homogeneous)
+                T, length = _arrow_transform(r.position[idx], F[idx], force_scale)
+                frame[f"{root}/force"].set_transform(T)
+                frame[f"{root}/force"].set_property("scale", "vector3", [1.0, length, 1.0])
+        viz.viewer = vis
+        viz.display(r.q[0])
+    vis.set_animation(anim, play=play, repetitions=1)
+
+
+def export_html(run: Run, path: str | os.PathLike, others: Sequence[Run] = (), fps: float = 30.0,
+                force_scale: float = 0.005) -> Path:
+    """Write a self-contained HTML replay of ``run`` (no server, no network needed).
+
+    Returns:
+        The path written (atomically).
+    """
+    meshcat, _, _ = _meshcat()
+    window = _RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    replay_scene(vis, run, others, fps=fps, force_scale=force_scale)
+    viewer_js = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    if not viewer_js.is_file():  # pragma: no cover - depends on the meshcat install
+        raise MissingExtraError("meshcat (with its viewer/dist/main.min.js)", "viz")
+    blobs = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in window.commands)
+    title = html_lib.escape(str(run.metadata.get("scenario_name", "run")))
+    info = html_lib.escape(f"{title}: {run.metadata.get('controller', '')}, {len(run)} ticks, "
+                           f"{float(run.t[-1] - run.t[0]):.2f} s. Animations panel: play, pause, scrub.")
+    page = f"""<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>robust_impedance replay: {title}</title>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#info {{ position: absolute; left: 8px; bottom: 8px; font: 12px sans-serif; color: #eee;
+background: rgba(0,0,0,0.45); padding: 4px 8px; border-radius: 4px; }}</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<div id="info">{info}</div>
+<script>
+{viewer_js.read_text()}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+var robustImpedanceCommands = [
+{blobs}
+];
+for (var i = 0; i < robustImpedanceCommands.length; i++) {{
+  var raw = atob(robustImpedanceCommands[i]);
+  var bytes = new Uint8Array(raw.length);
+  for (var j = 0; j < raw.length; j++) bytes[j] = raw.charCodeAt(j);
+  viewer.handle_command_bytearray(bytes);
+}}
+</script>
+</body>
+</html>
+"""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(page)
+    os.replace(tmp, path)
+    return path
+
+
+def open_in_browser(path: str | os.PathLike) -> None:
+    """Open a file in the default web browser."""
+    webbrowser.open(Path(path).resolve().as_uri(), new=2)
+
+
+class LiveViewer:
+    """A simulator callback that shows the plant in a live meshcat server while it runs.
+
+    Updates at most ``rate`` times per wall-clock second, so the simulation is not slowed
+    much; without it (no ``--live``) nothing is drawn at all.
+    """
+
+    def __init__(self, plant, environment=None, open_browser: bool = True, rate: float = 30.0):
+        import time
+
+        meshcat, _, MeshcatVisualizer = _meshcat()
+        if plant.source is None:
+            raise RobustImpedanceError("the plant has no URDF source to draw")
+        model, visual = visual_models(plant.source)
+        self.vis = meshcat.Visualizer()
+        if open_browser:
+            self.vis.open()
+        self.viz = MeshcatVisualizer(model, visual, visual)
+        self.viz.initViewer(viewer=self.vis)
+        self.viz.loadViewerModel(rootNodeName="live/robot")
+        if environment is not None and hasattr(environment, "normal"):
+            g = meshcat.geometry
+            self.vis["environment/wall"].set_object(g.Box([0.01, 1.2, 1.2]),
+                                                    g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True))
+            self.vis["environment/wall"].set_transform(_wall_transform(environment.point, environment.normal))
+        self._clock = time.perf_counter
+        self._last = -1.0
+        self._period = 1.0 / rate
+
+    def __call__(self, t: float, q: np.ndarray) -> None:
+        now = self._clock()
+        if now - self._last >= self._period:
+            self._last = now
+            self.viz.display(q)
+
+
+__all__ = ["LiveViewer", "export_html", "open_in_browser", "replay_scene", "visual_models"]
