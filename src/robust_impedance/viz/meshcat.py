@@ -154,7 +154,7 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
         vis["environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
     for k, r in enumerate(runs):
         root = f"run{k}"
-        viz = MeshcatVisualizer(model, visual, visual)
+        viz = MeshcatVisualizer(model, None, visual)
         viz.initViewer(viewer=vis)
         color = palette[k % len(palette)]
         viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=color)
@@ -254,7 +254,7 @@ class LiveViewer:
         self.vis = meshcat.Visualizer()
         if open_browser:
             self.vis.open()
-        self.viz = MeshcatVisualizer(model, visual, visual)
+        self.viz = MeshcatVisualizer(model, None, visual)
         self.viz.initViewer(viewer=self.vis)
         self.viz.loadViewerModel(rootNodeName="live/robot")
         if environment is not None and hasattr(environment, "normal"):

@@ -1,0 +1,73 @@
+"""The robust-impedance command, end to end on the shipped scenarios (short durations)."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robust_impedance.cli import main
+from robust_impedance.scenarios import list_scenarios
+from robust_impedance.simulation import Run
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_demo_writes_figures_metrics_run_and_replay(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--duration", "0.3", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "paper_elastic" in out
+    names = {p.name for p in tmp_path.iterdir()}
+    for fig in ("fig02_position_y.png", "fig03_error_y.png", "fig04_interaction_force.png",
+                "fig05_sliding_surface.png", "fig06_joint_torque.png"):
+        assert fig in names
+    assert {"paper_elastic.npz", "paper_elastic_metrics.json", "paper_elastic_replay.html"} <= names
+    metrics = json.loads((tmp_path / "paper_elastic_metrics.json").read_text())
+    assert metrics["status"] == "completed" and metrics["duration"] == pytest.approx(0.3)
+
+
+def test_paper_rigid_and_run_and_compare(tmp_path, capsys):
+    assert main(["paper", "rigid", "--out", str(tmp_path), "--duration", "0.2", "--quiet", "--no-html"]) == 0
+    assert (tmp_path / "fig08_interaction_force.png").is_file()
+    assert main(["run", "panda_wall", "--out", str(tmp_path), "--duration", "0.1", "--quiet", "--no-html"]) == 0
+    assert Run.load(tmp_path / "panda_wall.npz").metadata["scenario_name"] == "panda_wall"
+    assert main(["compare", "paper_elastic", "--out", str(tmp_path), "--duration", "0.2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"vsmrc/true\s+\d", out) and "nominal/exact" in out
+    table = json.loads((tmp_path / "paper_elastic_compare.json").read_text())
+    assert set(table) == {"vsmrc/true", "vsmrc/exact", "nominal/true", "nominal/exact"}
+
+
+def test_view_writes_replay_without_resimulating(tmp_path, capsys):
+    main(["paper", "elastic", "--out", str(tmp_path), "--duration", "0.1", "--quiet", "--no-html"])
+    run_file = tmp_path / "paper_elastic.npz"
+    html = tmp_path / "view.html"
+    assert main(["view", str(run_file), "--html", str(html), "--no-browser"]) == 0
+    assert html.stat().st_size > 100_000
+
+
+def test_bad_input_is_reported_not_raised(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path)]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert main(["view", str(tmp_path / "nope.npz"), "--no-browser"]) == 2
+
+
+def test_list(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper_elastic", "paper_rigid", "panda_wall"):
+        assert name in out
+    assert set(list_scenarios()) >= {"paper_elastic", "paper_rigid", "panda_wall"}
+
+
+def test_readme_commands_match_the_cli():
+    """The README's quick start stays true: its commands exist and name real subcommands."""
+    text = README.read_text()
+    assert 'pip install -e ".[viz]" && robust-impedance demo' in text
+    assert 'pip install -e ".[test]" && python -m pytest' in text
+    from robust_impedance.cli import build_parser
+
+    sub = build_parser()._subparsers._group_actions[0].choices
+    for cmd in re.findall(r"robust-impedance (\w+)", text):
+        assert cmd in sub, f"README mentions 'robust-impedance {cmd}', which does not exist"

@@ -1,0 +1,102 @@
+"""Meshcat replays: the HTML export holds the scene and the animation, renders in a real
+headless browser with no network, and replays a Run from disk."""
+
+import base64
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+umsgpack = pytest.importorskip("umsgpack")
+
+from robust_impedance.scenarios import run_scenario  # noqa: E402
+from robust_impedance.simulation import Run  # noqa: E402
+from robust_impedance.viz.meshcat import export_html  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    run = run_scenario("paper_elastic", duration=0.5, progress=False)
+    path = run.save(tmp_path_factory.mktemp("runs") / "elastic.npz")
+    return path
+
+
+def _commands(html: str):
+    blobs = re.findall(r'^"([A-Za-z0-9+/=]+)"', html, flags=re.M)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_html_holds_scene_and_animation(short_run, tmp_path):
+    run = Run.load(short_run)  # replay from disk, no re-simulation
+    html = export_html(run, tmp_path / "replay.html").read_text()
+    assert "MeshCat.Viewer" in html and "http://" not in html.split("<script>", 1)[0]
+    cmds = _commands(html)
+    kinds = [c["type"] for c in cmds]
+    assert kinds.count("set_object") >= 5  # robot links, wall, marker, arrow
+    paths = [c["path"] for c in cmds if c["type"] == "set_object"]
+    assert any("environment/wall" in p for p in paths) and any("run0/force" in p for p in paths)
+    anim = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anim) == 1
+    clips = anim[0]["animations"]
+    tracks = {(a["path"], t["name"]) for a in clips for t in a["clip"]["tracks"]}
+    assert any(p.endswith("run0/force") and name == ".scale" for p, name in tracks)
+    # true speed: 30 frames per second over the run's 0.5 s
+    keys = clips[0]["clip"]["tracks"][0]["keys"]
+    assert clips[0]["clip"]["fps"] == 30 and len(keys) == 16
+    # the arrow grows with the contact force
+    force = next(a for a in clips if a["path"].endswith("run0/force"))
+    scale = next(t for t in force["clip"]["tracks"] if t["name"] == ".scale")
+    lengths = [k["value"][1] for k in scale["keys"]]
+    assert lengths[-1] > 10 * max(lengths[0], 1e-6)
+
+
+def test_side_by_side_comparison(short_run, tmp_path):
+    run = Run.load(short_run)
+    other = run_scenario("paper_elastic", "nominal", duration=0.5, progress=False)
+    cmds = _commands(export_html(run, tmp_path / "cmp.html", others=[other]).read_text())
+    roots = {c["path"].split("/")[2] for c in cmds if c["type"] == "set_object" and c["path"].count("/") > 2}
+    assert {"run0", "run1"} <= roots
+    translucent = [c for c in cmds if c["type"] == "set_object" and "/run1/robot" in c["path"]]
+    assert translucent and all(c["object"]["materials"][0].get("transparent") for c in translucent)
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def test_renders_in_headless_chromium(short_run, tmp_path):
+    """A real browser loads the HTML from a file, with no network, and draws the scene."""
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+    from PIL import Image
+
+    html = export_html(Run.load(short_run), tmp_path / "replay.html")
+    shot = tmp_path / "shot.png"
+    blank = tmp_path / "blank.html"
+    blank.write_text("<html><body style='background:#fff'></body></html>")
+    args = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
+            "--disable-component-update", "--disable-sync", "--proxy-server=127.0.0.1:9",
+            f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=640,480", "--virtual-time-budget=4000"]
+    subprocess.run(args + [f"--screenshot={shot}", html.resolve().as_uri()], timeout=180, check=True,
+                   capture_output=True)
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert img.shape[:2] == (480, 640)
+    assert img.std() > 10.0  # not blank
+    # the robot (dark links, orange link 2) is drawn: many distinct colours, not only a gradient
+    colours = {tuple(c) for c in (img[::4, ::4] // 16).reshape(-1, 3).astype(int)}
+    assert len(colours) > 20
+    # and a blank page renders as blank with the same browser call (the check can fail)
+    blank_shot = tmp_path / "blank.png"
+    subprocess.run(args + [f"--screenshot={blank_shot}", blank.resolve().as_uri()], timeout=180, check=True,
+                   capture_output=True)
+    assert np.asarray(Image.open(blank_shot).convert("RGB"), dtype=float).std() < 1.0
