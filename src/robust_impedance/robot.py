@@ -144,6 +144,18 @@ class Terms(NamedTuple):
     rotation: np.ndarray
 
 
+class Kinematics(NamedTuple):
+    """The task's kinematics at one state: J (m, n), J̇ (m, n), x (m,), ẋ (m,), the frame
+    origin (3,) [m] and rotation (3, 3), world axes."""
+
+    J: np.ndarray
+    Jdot: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    position: np.ndarray
+    rotation: np.ndarray
+
+
 @dataclass(frozen=True)
 class RobotSource:
     """How a robot was built, so it can be rebuilt (for runs on disk, meshcat, URDF export).
@@ -284,7 +296,30 @@ class Robot:
         hi = np.minimum(hi, np.pi)
         return rng.uniform(lo, hi)
 
-    # ------------------------------------------------------------------ dynamics
+    # ------------------------------------------------------------------ kinematics, dynamics
+    def kinematics(self, q, v, check: bool = True) -> "Kinematics":
+        """J, J̇, x, ẋ of the task at (q, q̇): the kinematic half of :meth:`terms`.
+
+        One ``computeJointJacobiansTimeVariation`` pass (forward kinematics, joint Jacobians
+        and their time variation), then the frame's placement, Jacobian and J̇ in
+        ``LOCAL_WORLD_ALIGNED``.
+        """
+        if check:
+            q, v = self.check_state(q, v)
+        model, data, fid = self.model, self.data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        placement = pin.updateFramePlacement(model, data, fid)
+        idx = self.task.index
+        J = pin.getFrameJacobian(model, data, fid, self._lwa)[idx]
+        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx]
+        position = placement.translation
+        rotation = placement.rotation
+        if self.task.has_rotation:
+            x = self.task.coordinates(placement)
+        else:
+            x = position[idx]
+        return Kinematics(J, Jdot, x, J @ v, position, rotation)
+
     def terms(self, q, v, check: bool = True) -> Terms:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
 
@@ -294,24 +329,33 @@ class Robot:
             check: Validate shapes and finiteness (turn off only in a loop that already has).
 
         Returns:
-            :class:`Terms`. The arrays are fresh (safe to keep), except that they are not
-            copied again on later calls.
+            :class:`Terms`, fresh arrays (safe to keep).
         """
         if check:
             q, v = self.check_state(q, v)
-        model, data, fid = self.model, self.data, self.frame_id
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacement(model, data, fid)
-        idx = self.task.index
-        J = pin.getFrameJacobian(model, data, fid, self._lwa)[idx]
-        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx]
-        M = pin.crba(model, data, q)
-        C = pin.computeCoriolisMatrix(model, data, q, v)
-        G = pin.computeGeneralizedGravity(model, data, q)
-        placement = data.oMf[fid]
-        x = self.task.coordinates(placement)
-        return Terms(M.copy(), C.copy(), G.copy(), J, Jdot, x, J @ v,
-                     placement.translation.copy(), placement.rotation.copy())
+        k = self.kinematics(q, v, check=False)
+        model, data = self.model, self.data
+        M = pin.crba(model, data, q).copy()
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        G = pin.computeGeneralizedGravity(model, data, q).copy()
+        return Terms(M, C, G, k.J, k.Jdot, k.x, k.xdot, k.position, k.rotation)
+
+    def model_torque(self, q, v, a, b) -> np.ndarray:
+        """M(q) a + C(q, q̇) b + G(q), shape (n,) [N m], without forming M or C.
+
+        Three ``rnea`` calls: C is Christoffel-form, so C(q, v) b is symmetric in (v, b) and
+        polarisation gives rnea(q, (v+b)/2, a) - rnea(q, (v-b)/2, 0) + G(q)
+        (DESIGN.md note 5). With b = v it is one ``rnea(q, v, a)``.
+        """
+        model, data = self.model, self.data
+        first = pin.rnea(model, data, q, 0.5 * (v + b), a).copy()
+        first -= pin.rnea(model, data, q, 0.5 * (v - b), np.zeros(self.n))
+        first += pin.computeGeneralizedGravity(model, data, q)
+        return first
+
+    def dynamic_parameters(self) -> np.ndarray:
+        """Pinocchio's dynamic parameters of every body, stacked, shape (10 n,)."""
+        return np.concatenate([self.model.inertias[j].toDynamicParameters() for j in range(1, self.n + 1)])
 
     def forward(self, q) -> pin.SE3:
         """Placement of the end-effector frame at q (world axes)."""
