@@ -1,0 +1,23 @@
+"""All benchmarks, printed as tables (``robust-impedance bench`` writes the same as JSON).
+
+    python benchmarks/run_all.py [--repeat N] [--quick]
+"""
+
+import json
+import sys
+
+from _common import parse, progress
+
+from robust_impedance.bench import (BOUNDS_COLUMNS, SIM_COLUMNS, TICK_COLUMNS, format_table, machine_description,
+                                    bench_bounds, bench_simulation, bench_ticks)
+
+if __name__ == "__main__":
+    args = parse(__doc__)
+    print(json.dumps(machine_description()))
+    print("\nController tick (median; ratio to the bare Pinocchio calls):")
+    print(format_table(bench_ticks(args.repeat, progress=progress), TICK_COLUMNS))
+    print("\nBounds evaluation (median):")
+    print(format_table(bench_bounds(args.repeat, progress=progress), BOUNDS_COLUMNS))
+    print("\nSimulation (1 ms control period):")
+    print(format_table(bench_simulation(duration=0.02 if args.quick else 1.0, progress=progress), SIM_COLUMNS))
+    sys.exit(0)

@@ -1,0 +1,397 @@
+"""Benchmarks: what a controller tick, a bounds evaluation and a simulated second cost, each
+beside the bare Pinocchio calls the same work needs, measured in the same run.
+
+Python overhead on top of Pinocchio's C++ is what this library adds, so every figure is given
+as a ratio to the bare calls, which makes runs on different machines comparable. Times are
+medians over many repetitions (:func:`median_time`). Two references are used for a tick:
+
+- ``terms``: the calls a straightforward tick needs: the task kinematics
+  (``computeJointJacobiansTimeVariation``, the frame placement, J and J̇), ``crba``,
+  ``computeCoriolisMatrix``, ``computeGeneralizedGravity``, plus the regressor calls of the
+  bound (3 for the lumped bound, 3n + 1 for the composed one, DESIGN.md note 5);
+- ``own``: the calls this library's tick actually makes (it forms M̂, Ĉ, Ĝ from the same
+  regressors instead of calling ``crba`` and friends, and needs 2 regressor calls for the
+  lumped bound; see :mod:`robust_impedance.bounds`).
+
+The scripts in ``benchmarks/`` print these tables; ``robust-impedance bench`` writes them
+as JSON with :func:`machine_description`.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import platform
+import statistics
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def median_time(fn: Callable[[], object], repeat: int = 31, min_sample: float = 2e-3) -> float:
+    """Median time of one call of ``fn`` [s]: ``repeat`` samples, each a loop of enough calls to
+    last ``min_sample`` seconds (calibrated once). ``repeat=1`` runs ``fn`` once (a smoke test)."""
+    if repeat <= 1:
+        t = time.perf_counter()
+        fn()
+        return time.perf_counter() - t
+    fn()
+    number, elapsed = 1, 0.0
+    while True:
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        elapsed = time.perf_counter() - t
+        if elapsed >= min_sample or number >= 1 << 20:
+            break
+        number *= 2 if elapsed <= 0 else max(2, min(10, int(min_sample / elapsed) + 1))
+    samples = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        samples.append((time.perf_counter() - t) / number)
+    return statistics.median(samples)
+
+
+def machine_description() -> dict:
+    """Where the benchmark ran: CPU, cores, OS, Python and library versions."""
+    from .simulation import software_versions
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "machine": platform.machine(), "system": platform.platform(),
+            "versions": software_versions(), "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+
+
+# ---------------------------------------------------------------------- bare Pinocchio calls
+def bare_kinematics(model, data, frame_id: int, q, v, rotation: bool) -> Callable[[], None]:
+    """The task kinematics: joint Jacobians and their time variation, frame placement, J, J̇
+    (and log3 of the frame rotation for an orientation task)."""
+    if rotation:
+        def call():
+            pin.computeJointJacobiansTimeVariation(model, data, q, v)
+            M = pin.updateFramePlacement(model, data, frame_id)
+            pin.getFrameJacobian(model, data, frame_id, LWA)
+            pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
+            pin.log3(M.rotation)
+    else:
+        def call():
+            pin.computeJointJacobiansTimeVariation(model, data, q, v)
+            pin.updateFramePlacement(model, data, frame_id)
+            pin.getFrameJacobian(model, data, frame_id, LWA)
+            pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
+    return call
+
+
+def bare_terms(model, data, q, v) -> Callable[[], None]:
+    """M, C, G: ``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``."""
+    def call():
+        pin.crba(model, data, q)
+        pin.computeCoriolisMatrix(model, data, q, v)
+        pin.computeGeneralizedGravity(model, data, q)
+    return call
+
+
+def bare_regressors(model, data, q, v, count: int) -> Callable[[], None]:
+    """``count`` joint torque regressor calls."""
+    a = np.full(model.nv, 0.1)
+    def call():
+        for _ in range(count):
+            pin.computeJointTorqueRegressor(model, data, q, v, a)
+    return call
+
+
+def _sequence(*calls: Callable[[], None]) -> Callable[[], None]:
+    def call():
+        for c in calls:
+            c()
+    return call
+
+
+# ---------------------------------------------------------------------- cases
+@dataclass
+class TickCase:
+    """One controller at one state: ``label`` (arm), ``bound``, controller and tick inputs."""
+
+    label: str
+    bound: str
+    controller: object
+    q: np.ndarray
+    v: np.ndarray
+    F: np.ndarray
+
+    @property
+    def robot(self):
+        return self.controller.robot
+
+
+def _scenario_controller(name: str, bound: str):
+    from .scenarios import build, load_scenario
+
+    scn = load_scenario(name)
+    scn = copy.copy(scn)
+    scn.data = copy.deepcopy(scn.data)
+    scn.data.setdefault("controller", {})["bound"] = bound
+    return build(scn)
+
+
+def _ur5_controller(bound: str):
+    """A UR5 holding a 6-D pose impedance, with uncertain wrist masses and payload."""
+    from .bounds import PayloadUncertainty, Rel, Uncertainty
+    from .controllers import VSMRCController
+    from .impedance import DesiredImpedance, compensator_gains
+    from .references import Constant
+    from .robot import load_robot
+
+    robot = load_robot("ur5", task="pose")
+    q0 = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.4])
+    unc = Uncertainty(robot, bodies={b: {"mass": Rel(0.2)} for b in ("wrist_1_link", "wrist_2_link", "wrist_3_link")},
+                      payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))])
+    x0 = robot.terms(q0, np.zeros(6)).x
+    imp = DesiredImpedance(np.diag([2.0] * 3 + [1.0] * 3), np.diag([60.0] * 3 + [30.0] * 3),
+                           np.diag([450.0] * 3 + [225.0] * 3), np.eye(6), Constant(x0))
+    gains = compensator_gains(imp, -10.0 * np.eye(6))
+    ctl = VSMRCController(unc.nominal_robot(), imp, gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2,
+                          boundary_layer=[0.02] * 3 + [0.2] * 3, uncertainty=unc, bound=bound)
+    return ctl, q0
+
+
+def tick_cases(arms=("two_link", "ur5", "panda"), bounds=("lumped", "composed"), seed: int = 0) -> list[TickCase]:
+    """Controllers of the benchmark: the paper elastic scenario (two-link), a UR5 pose task, and
+    the Panda wall scenario (fingers locked), each with the lumped and the composed bound, at a
+    moving state near the scenario's start."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for arm in arms:
+        for bound in bounds:
+            if arm == "two_link":
+                b = _scenario_controller("paper_elastic", bound)
+                ctl, q0 = b.controller, b.q0
+            elif arm == "panda":
+                b = _scenario_controller("panda_wall", bound)
+                ctl, q0 = b.controller, b.q0
+            elif arm == "ur5":
+                ctl, q0 = _ur5_controller(bound)
+            else:
+                raise ValueError(f"unknown arm {arm!r}; valid: two_link, ur5, panda")
+            n, m = ctl.n, ctl.m
+            q = q0 + rng.uniform(-0.05, 0.05, n)
+            v = rng.uniform(-0.3, 0.3, n)
+            F = rng.uniform(-5.0, 5.0, m)
+            ctl.reset(0.0, q, v, F)
+            out.append(TickCase(arm, bound, ctl, q, v, F))
+    return out
+
+
+def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
+    """The bare Pinocchio calls of one tick: ``terms`` (the straightforward tick's) and
+    ``own`` (this library's), see the module docstring."""
+    robot = case.robot
+    model, data = robot.model, robot.model.createData()
+    n = robot.n
+    rot = robot.task.has_rotation
+    kin = bare_kinematics(model, data, robot.frame_id, case.q, case.v, rot)
+    regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
+    regs_own = 2 if case.bound == "lumped" else 3 * n + 1
+    return {
+        "terms": _sequence(kin, bare_terms(model, data, case.q, case.v),
+                           bare_regressors(model, data, case.q, case.v, regs_terms)),
+        "own": _sequence(kin, bare_regressors(model, data, case.q, case.v, regs_own)),
+    }
+
+
+def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
+                ) -> list[dict]:
+    """Median tick time [µs] of each case with its bare references and ratios."""
+    rows = []
+    for case in tick_cases(arms):
+        if progress:
+            progress(f"tick {case.label} {case.bound}")
+        ctl = case.controller
+        t = [0.0]
+
+        def tick():
+            t[0] += 1e-3
+            ctl.compute(t[0], case.q, case.v, case.F)
+
+        def tick_diag():
+            t[0] += 1e-3
+            ctl.compute(t[0], case.q, case.v, case.F, diagnostics=True, check=False)
+
+        refs = tick_reference_calls(case)
+        tick_s = median_time(tick, repeat)
+        diag_s = median_time(tick_diag, repeat)
+        terms_s = median_time(refs["terms"], repeat)
+        own_s = median_time(refs["own"], repeat)
+        rows.append({
+            "arm": case.label, "bound": case.bound, "n": ctl.n, "m": ctl.m,
+            "tick_us": 1e6 * tick_s, "tick_diagnostics_us": 1e6 * diag_s,
+            "bare_terms_us": 1e6 * terms_s, "bare_own_us": 1e6 * own_s,
+            "ratio_terms": tick_s / terms_s, "ratio_own": tick_s / own_s,
+        })
+    return rows
+
+
+def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=None) -> list[dict]:
+    """One evaluation of the joint-space bounds (composed: δM, δC, δG of eq 4) and of the lumped
+    bound, against their bare regressor calls and against one ``computeAllTerms``."""
+    rows = []
+    for case in tick_cases(arms, bounds=("lumped",)):
+        if progress:
+            progress(f"bounds {case.label}")
+        unc = case.controller.uncertainty
+        robot = case.robot
+        model, data = robot.model, robot.model.createData()
+        q, v, n = case.q, case.v, robot.n
+        a = np.full(n, 0.1)
+        composed_s = median_time(lambda: unc.joint_bounds(q, v), repeat)
+        lumped_s = median_time(lambda: unc.lumped(q, v, a, v), repeat)
+        regs_composed = median_time(bare_regressors(model, data, q, v, 3 * n + 1), repeat)
+        regs_lumped = median_time(bare_regressors(model, data, q, v, 2), repeat)
+        all_terms = median_time(lambda: pin.computeAllTerms(model, data, q, v), repeat)
+        rows.append({
+            "arm": case.label, "n": n, "k": len(unc.names),
+            "composed_us": 1e6 * composed_s, "composed_regressors_us": 1e6 * regs_composed,
+            "ratio_composed": composed_s / regs_composed,
+            "lumped_us": 1e6 * lumped_s, "lumped_regressors_us": 1e6 * regs_lumped,
+            "ratio_lumped": lumped_s / regs_lumped,
+            "computeAllTerms_us": 1e6 * all_terms,
+        })
+    return rows
+
+
+# ---------------------------------------------------------------------- simulation
+_SIM_METRICS = ("e_peak", "e_rms", "force_error_settled", "tau_peak", "s_peak")
+
+
+def _relative_change(a: dict, b: dict) -> float:
+    """Largest relative change between two runs' metrics, each relative to the metric's scale
+    (its largest component), over :data:`_SIM_METRICS`."""
+    worst = 0.0
+    for key in _SIM_METRICS:
+        x, y = np.asarray(a[key], float), np.asarray(b[key], float)
+        if x.size == 0:
+            continue
+        scale = max(np.abs(x).max(), np.abs(y).max(), 1e-12)
+        worst = max(worst, float(np.abs(x - y).max() / scale))
+    return worst
+
+
+def bench_simulation(scenarios=("paper_elastic", "panda_wall"), duration: float = 1.0, convergence: bool = True,
+                     progress=None) -> list[dict]:
+    """Wall time of ``duration`` simulated seconds of each scenario; the real-time factor; the
+    bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls)); and the
+    integration-step convergence: the metrics with the step halved (twice the substeps)."""
+    from .scenarios import build
+    from .simulation import simulate
+
+    rows = []
+    for name in scenarios:
+        if progress:
+            progress(f"simulation {name}")
+        b = build(name)
+        kwargs = dict(b.sim)
+        kwargs["duration"] = duration
+        t = time.perf_counter()
+        run = simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kwargs)
+        wall = time.perf_counter() - t
+        ticks = len(run)
+        row = {"scenario": name, "simulated_s": duration, "wall_s": wall, "real_time_factor": duration / wall,
+               "ticks": ticks, "substeps": kwargs["substeps"], "status": run.status}
+        # the bare Pinocchio work of the same run, at one state of it
+        plant = b.plant
+        model, data = plant.model, plant.model.createData()
+        q, v = run.q[ticks // 2], run.v[ticks // 2]
+        case = TickCase(name, b.controller.bound if hasattr(b.controller, "bound") else "lumped", b.controller,
+                        q, v, np.zeros(plant.m))
+        tick_bare = median_time(tick_reference_calls(case)["own"], 15)
+        stage = _plant_stage_calls(model, data, plant.frame_id, q, v)
+        stage_bare = median_time(stage, 15)
+        stages = 4 * kwargs["substeps"] + 2  # RK4 stages, plus the sensor reading and the record
+        bare = ticks * (tick_bare + stages * stage_bare)
+        row.update({"bare_pinocchio_s": bare, "ratio": wall / bare, "pinocchio_share": bare / wall})
+        if convergence:
+            b2 = build(name)
+            k2 = dict(b2.sim)
+            k2["duration"] = duration
+            k2["substeps"] = 2 * kwargs["substeps"]
+            fine = simulate(b2.plant, b2.controller, b2.environment, q0=b2.q0, v0=b2.v0, progress=False, **k2)
+            row["halved_step_change"] = _relative_change(run.metrics(), fine.metrics())
+        rows.append(row)
+    return rows
+
+
+def _plant_stage_calls(model, data, frame_id, q, v):
+    """One plant dynamics evaluation against a wall: contact-point kinematics and ``aba``."""
+    tau = np.zeros(model.nv)
+    def call():
+        pin.forwardKinematics(model, data, q, v)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, frame_id)
+        pin.getFrameJacobian(model, data, frame_id, LWA)
+        pin.aba(model, data, q, v, tau)
+    return call
+
+
+# ---------------------------------------------------------------------- all of it
+def run_benchmarks(repeat: int | None = None, quick: bool = False, progress: Callable[[str], None] | None = None
+                   ) -> dict:
+    """All benchmarks; returns a JSON-ready dict with the machine description.
+
+    Args:
+        repeat: Samples per median (default 31; ``quick`` means 1, a smoke test, not a measurement).
+        quick: Run each benchmark once with the smallest counts (CI).
+        progress: Called with a label before each measurement.
+    """
+    repeat = 1 if quick else (31 if repeat is None else int(repeat))
+    duration = 0.02 if quick else 1.0
+    return {
+        "machine": machine_description(),
+        "repeat": repeat,
+        "quick": quick,
+        "tick": bench_ticks(repeat, progress=progress),
+        "bounds": bench_bounds(repeat, progress=progress),
+        "simulation": bench_simulation(duration=duration, progress=progress),
+    }
+
+
+def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
+    """Rows as an aligned text table; columns are (key, header, format)."""
+    head = [h for _, h, _ in columns]
+    body = [[(fmt.format(r[k]) if not isinstance(r[k], str) else r[k]) for k, _, fmt in columns] for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
+    return "\n".join(lines)
+
+
+TICK_COLUMNS = [("arm", "arm", "{}"), ("bound", "bound", "{}"), ("n", "n", "{}"), ("tick_us", "tick [us]", "{:.1f}"),
+                ("tick_diagnostics_us", "+diag [us]", "{:.1f}"), ("bare_terms_us", "bare terms [us]", "{:.1f}"),
+                ("ratio_terms", "ratio terms", "{:.2f}"), ("bare_own_us", "bare own [us]", "{:.1f}"),
+                ("ratio_own", "ratio own", "{:.2f}")]
+BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("composed_us", "composed [us]", "{:.1f}"),
+                  ("composed_regressors_us", "its regressors [us]", "{:.1f}"), ("ratio_composed", "ratio", "{:.2f}"),
+                  ("lumped_us", "lumped [us]", "{:.1f}"), ("lumped_regressors_us", "its regressors [us]", "{:.1f}"),
+                  ("ratio_lumped", "ratio", "{:.2f}"), ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}")]
+SIM_COLUMNS = [("scenario", "scenario", "{}"), ("simulated_s", "simulated [s]", "{:.2f}"), ("wall_s", "wall [s]", "{:.3f}"),
+               ("real_time_factor", "x real time", "{:.1f}"), ("substeps", "substeps", "{}"),
+               ("bare_pinocchio_s", "bare pin [s]", "{:.3f}"), ("ratio", "ratio", "{:.2f}"),
+               ("halved_step_change", "halved step change", "{:.2e}")]
+
+
+__all__ = ["bench_bounds", "bench_simulation", "bench_ticks", "format_table", "machine_description", "median_time",
+           "run_benchmarks", "tick_cases"]
