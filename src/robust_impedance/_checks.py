@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import NonFiniteError, ShapeError
@@ -14,15 +16,19 @@ def as_vector(value, n: int, name: str) -> np.ndarray:
         ShapeError: wrong shape.
         NonFiniteError: NaN or infinity in it.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, (n,), ()) from exc
-    if arr.ndim == 0 and n == 1:
-        arr = arr.reshape(1)
-    if arr.shape != (n,):
-        raise ShapeError(name, (n,), arr.shape)
-    if not np.all(np.isfinite(arr)):
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        arr = value  # the hot path of a control loop: no conversion
+    else:
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ShapeError(name, (n,), ()) from exc
+        if arr.ndim == 0 and n == 1:
+            arr = arr.reshape(1)
+        if arr.shape != (n,):
+            raise ShapeError(name, (n,), arr.shape)
+    # one dot product is finite iff every entry is (barring overflow, which the exact test catches)
+    if not math.isfinite(np.vdot(arr, arr)) and not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} must be finite, got {arr}")
     return arr
 

@@ -33,30 +33,46 @@ import pinocchio as pin
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def median_time(fn: Callable[[], object], repeat: int = 31, min_sample: float = 2e-3) -> float:
-    """Median time of one call of ``fn`` [s]: ``repeat`` samples, each a loop of enough calls to
-    last ``min_sample`` seconds (calibrated once). ``repeat=1`` runs ``fn`` once (a smoke test)."""
-    if repeat <= 1:
-        t = time.perf_counter()
-        fn()
-        return time.perf_counter() - t
-    fn()
-    number, elapsed = 1, 0.0
+def _loop_count(fn: Callable[[], object], min_sample: float) -> int:
+    """Calls of ``fn`` per sample so that a sample lasts at least ``min_sample`` seconds."""
+    number = 1
     while True:
         t = time.perf_counter()
         for _ in range(number):
             fn()
         elapsed = time.perf_counter() - t
         if elapsed >= min_sample or number >= 1 << 20:
-            break
+            return number
         number *= 2 if elapsed <= 0 else max(2, min(10, int(min_sample / elapsed) + 1))
-    samples = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        for _ in range(number):
+
+
+def median_times(fns: dict[str, Callable[[], object]], repeat: int = 31, min_sample: float = 2e-3) -> dict[str, float]:
+    """Median time of one call of each function [s], sampled in turn (round robin) so that all
+    see the same machine conditions: ``repeat`` samples each, a sample being a loop lasting
+    ``min_sample`` seconds. ``repeat=1`` runs each function once (a smoke test, not a
+    measurement)."""
+    if repeat <= 1:
+        out = {}
+        for name, fn in fns.items():
+            t = time.perf_counter()
             fn()
-        samples.append((time.perf_counter() - t) / number)
-    return statistics.median(samples)
+            out[name] = time.perf_counter() - t
+        return out
+    counts = {name: _loop_count(fn, min_sample) for name, fn in fns.items()}
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            number = counts[name]
+            t = time.perf_counter()
+            for _ in range(number):
+                fn()
+            samples[name].append((time.perf_counter() - t) / number)
+    return {name: statistics.median(v) for name, v in samples.items()}
+
+
+def median_time(fn: Callable[[], object], repeat: int = 31, min_sample: float = 2e-3) -> float:
+    """Median time of one call of ``fn`` [s] (see :func:`median_times`)."""
+    return median_times({"fn": fn}, repeat, min_sample)["fn"]
 
 
 def machine_description() -> dict:
@@ -205,12 +221,15 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     rot = robot.task.has_rotation
     kin = bare_kinematics(model, data, robot.frame_id, case.q, case.v, rot)
     regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
-    regs_own = 2 if case.bound == "lumped" else 3 * n + 1
-    return {
-        "terms": _sequence(kin, bare_terms(model, data, case.q, case.v),
-                           bare_regressors(model, data, case.q, case.v, regs_terms)),
-        "own": _sequence(kin, bare_regressors(model, data, case.q, case.v, regs_own)),
-    }
+    terms = _sequence(kin, bare_terms(model, data, case.q, case.v),
+                      bare_regressors(model, data, case.q, case.v, regs_terms))
+    rm = getattr(case.controller, "_model", None)
+    if case.bound == "composed" and rm is not None and rm.method == "models":
+        # M, C, G of the nominal model and of one stepped model per uncertain coordinate
+        own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * (len(rm._free) + 1))
+    else:
+        own = _sequence(kin, bare_regressors(model, data, case.q, case.v, 2 if case.bound == "lumped" else 3 * n + 1))
+    return {"terms": terms, "own": own}
 
 
 def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
@@ -232,10 +251,8 @@ def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: C
             ctl.compute(t[0], case.q, case.v, case.F, diagnostics=True, check=False)
 
         refs = tick_reference_calls(case)
-        tick_s = median_time(tick, repeat)
-        diag_s = median_time(tick_diag, repeat)
-        terms_s = median_time(refs["terms"], repeat)
-        own_s = median_time(refs["own"], repeat)
+        times = median_times({"tick": tick, "diag": tick_diag, "terms": refs["terms"], "own": refs["own"]}, repeat)
+        tick_s, diag_s, terms_s, own_s = times["tick"], times["diag"], times["terms"], times["own"]
         rows.append({
             "arm": case.label, "bound": case.bound, "n": ctl.n, "m": ctl.m,
             "tick_us": 1e6 * tick_s, "tick_diagnostics_us": 1e6 * diag_s,
@@ -246,8 +263,10 @@ def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: C
 
 
 def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=None) -> list[dict]:
-    """One evaluation of the joint-space bounds (composed: δM, δC, δG of eq 4) and of the lumped
-    bound, against their bare regressor calls and against one ``computeAllTerms``."""
+    """One evaluation of the model terms with the joint-space bounds (composed: M̂, Ĉ, Ĝ with
+    δM, δC, δG of eq 4) and of the lumped bound (τ̂ and its bound), against the bare Pinocchio
+    calls each makes, against the 3n + 1 regressor calls of the plain composed evaluation, and
+    one ``computeAllTerms`` for scale."""
     rows = []
     for case in tick_cases(arms, bounds=("lumped",)):
         if progress:
@@ -257,15 +276,21 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
         model, data = robot.model, robot.model.createData()
         q, v, n = case.q, case.v, robot.n
         a = np.full(n, 0.1)
-        composed_s = median_time(lambda: unc.joint_bounds(q, v), repeat)
-        lumped_s = median_time(lambda: unc.lumped(q, v, a, v), repeat)
-        regs_composed = median_time(bare_regressors(model, data, q, v, 3 * n + 1), repeat)
-        regs_lumped = median_time(bare_regressors(model, data, q, v, 2), repeat)
-        all_terms = median_time(lambda: pin.computeAllTerms(model, data, q, v), repeat)
+        rm = unc.regressor_model()
+        own = (_sequence(*[bare_terms(model, data, q, v)] * (len(rm._free) + 1)) if rm.method == "models"
+               else bare_regressors(model, data, q, v, 3 * n + 1))
+        times = median_times({
+            "composed": lambda: rm.composed(q, v), "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),
+            "composed_own": own, "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
+            "lumped_own": bare_regressors(model, data, q, v, 2),
+            "all_terms": lambda: pin.computeAllTerms(model, data, q, v)}, repeat)
+        composed_s, lumped_s = times["composed"], times["lumped"]
+        regs_composed, regs_lumped, all_terms = times["composed_own"], times["lumped_own"], times["all_terms"]
         rows.append({
-            "arm": case.label, "n": n, "k": len(unc.names),
-            "composed_us": 1e6 * composed_s, "composed_regressors_us": 1e6 * regs_composed,
+            "arm": case.label, "n": n, "k": len(unc.names), "method": rm.method,
+            "composed_us": 1e6 * composed_s, "composed_calls_us": 1e6 * regs_composed,
             "ratio_composed": composed_s / regs_composed,
+            "regressors_3n1_us": 1e6 * times["regressors"], "ratio_composed_3n1": composed_s / times["regressors"],
             "lumped_us": 1e6 * lumped_s, "lumped_regressors_us": 1e6 * regs_lumped,
             "ratio_lumped": lumped_s / regs_lumped,
             "computeAllTerms_us": 1e6 * all_terms,
@@ -383,8 +408,10 @@ TICK_COLUMNS = [("arm", "arm", "{}"), ("bound", "bound", "{}"), ("n", "n", "{}")
                 ("tick_diagnostics_us", "+diag [us]", "{:.1f}"), ("bare_terms_us", "bare terms [us]", "{:.1f}"),
                 ("ratio_terms", "ratio terms", "{:.2f}"), ("bare_own_us", "bare own [us]", "{:.1f}"),
                 ("ratio_own", "ratio own", "{:.2f}")]
-BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("composed_us", "composed [us]", "{:.1f}"),
-                  ("composed_regressors_us", "its regressors [us]", "{:.1f}"), ("ratio_composed", "ratio", "{:.2f}"),
+BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("method", "method", "{}"),
+                  ("composed_us", "composed [us]", "{:.1f}"),
+                  ("composed_calls_us", "its calls [us]", "{:.1f}"), ("ratio_composed", "ratio", "{:.2f}"),
+                  ("regressors_3n1_us", "3n+1 regressors [us]", "{:.1f}"), ("ratio_composed_3n1", "ratio", "{:.2f}"),
                   ("lumped_us", "lumped [us]", "{:.1f}"), ("lumped_regressors_us", "its regressors [us]", "{:.1f}"),
                   ("ratio_lumped", "ratio", "{:.2f}"), ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}")]
 SIM_COLUMNS = [("scenario", "scenario", "{}"), ("simulated_s", "simulated [s]", "{:.2f}"), ("wall_s", "wall [s]", "{:.3f}"),
@@ -394,4 +421,5 @@ SIM_COLUMNS = [("scenario", "scenario", "{}"), ("simulated_s", "simulated [s]", 
 
 
 __all__ = ["bench_bounds", "bench_simulation", "bench_ticks", "format_table", "machine_description", "median_time",
+           "median_times",
            "run_benchmarks", "tick_cases"]

@@ -141,12 +141,170 @@ def _interval_product(a: tuple[float, float], b: tuple[float, float]) -> tuple[f
 def worst_case(W: np.ndarray, dl: np.ndarray, dh: np.ndarray) -> np.ndarray:
     """max over Δθ ∈ [dl, dh] of |W Δθ|, element-wise over the leading axes of W.
 
+    With the box's half-width r = (dh - dl)/2 and centre c = (dh + dl)/2 (relative to the
+    nominal point), the maximum is attained at a vertex and equals ``|W| r + |W c|``
+    (the interval-matrix formula: each coordinate at the end that agrees in sign).
+
     Args:
         W: Shape (..., k): linear forms in the k uncertain coordinates.
         dl, dh: Box of Δθ, shape (k,), dl <= 0 <= dh.
     """
-    a, b = W * dl, W * dh
-    return np.maximum(np.maximum(a, b).sum(-1), -np.minimum(a, b).sum(-1))
+    return np.abs(W) @ (0.5 * (dh - dl)) + np.abs(W @ (0.5 * (dh + dl)))
+
+
+class ModelTerms(NamedTuple):
+    """The controller's model and the element-wise bounds of eq 4 at one state, from one stack
+    of regressor calls (:meth:`RegressorModel.composed`).
+
+    Attributes:
+        M, C, G: M̂(q) (n, n), Ĉ(q, q̇) (n, n), Ĝ(q) (n,) of the nominal parameters.
+        dM, dC, dG: δM (n, n), δC (n, n), δG (n,) of eq 4.
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    dM: np.ndarray
+    dC: np.ndarray
+    dG: np.ndarray
+
+
+class RegressorModel:
+    """Nominal dynamics and their parameter sensitivities from Pinocchio's joint torque
+    regressor Y (``M a + C(q, v) v + G = Y(q, v, a) π``), with preallocated buffers: the
+    controller's hot path (DESIGN.md note 5).
+
+    A second copy of the model with zero gravity gives, with the polarisation identity,
+    ``M a + C(q, v) b + G = (Y(q, (v+b)/2, a) - Y₀(q, (v-b)/2, 0)) π`` in two calls (Y₀ the
+    gravity-free regressor), and the columns M e_j = Y₀(q, 0, e_j) π,
+    C e_j = (Y₀(q, (v+e_j)/2, 0) - Y₀(q, (v-e_j)/2, 0)) π, G = Y(q, 0, 0) π in 3n + 1.
+    Every product with π goes through one matrix Π = [π̂ | P] (10n, 1 + k), so the model
+    terms and their derivatives along the k uncertain coordinates come out together.
+
+    When the box has few coordinates (1.3 (k + 1) < 3n + 1, e.g. the paper's two or a few
+    masses on a 7-joint arm), :meth:`composed` uses instead k + 1 copies of the model, the
+    nominal one and one per coordinate stepped by its half-width r_i (π̂ + r_i P e_i):
+    ``crba``, ``computeCoriolisMatrix`` and ``computeGeneralizedGravity`` on each give M̂, Ĉ,
+    Ĝ and, by linearity in π, r_i ∂(M, C, G)/∂θ_i as differences: 3 (k + 1) cheap calls in
+    place of 3n + 1 regressor calls. ``method`` says which is used.
+
+    Args:
+        model: The arm's Pinocchio model (its kinematics; its inertias are not used).
+        pi_hat: Nominal dynamic parameters (10 n,).
+        P: Map of the uncertain coordinates onto π, (10 n, k).
+        dl, dh: The box of Δθ about the nominal point, (k,).
+        armature: Rotor inertias added to M's diagonal (n,), default the model's.
+    """
+
+    def __init__(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray, dl: np.ndarray, dh: np.ndarray,
+                 armature: np.ndarray | None = None):
+        n = model.nv
+        self.n = n
+        self._model, self._data = model, model.createData()
+        self._model0 = model.copy()
+        self._model0.gravity = pin.Motion.Zero()
+        self._data0 = self._model0.createData()
+        self._Pi = np.ascontiguousarray(np.column_stack([pi_hat, P]))
+        self.k = P.shape[1]
+        self._r = 0.5 * (dh - dl)
+        self._c = 0.5 * (dh + dl)
+        self.centred = not np.any(self._c)
+        arm = np.asarray(model.armature if armature is None else armature, dtype=float).reshape(n)
+        self._armature = arm if np.any(arm) else None
+        self._zero = np.zeros(n)
+        self._eye = np.eye(n)
+        self._half_eye = 0.5 * np.eye(n)
+        self._stack = np.empty((3 * n + 1, n, 10 * n))
+        self._models = self._stepped_models(model, pi_hat, P) if 1.3 * (self.k + 1) < 3 * n + 1 else None
+        #: How :meth:`composed` evaluates: ``"models"`` or ``"regressors"`` (see above).
+        self.method = "regressors" if self._models is None else "models"
+
+    def _stepped_models(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray):
+        """The nominal model and one per non-degenerate coordinate at π̂ + r_i P e_i, with
+        buffers; None if one of them cannot be represented (a body of zero mass)."""
+        free = np.flatnonzero(self._r > 0)
+        out = []
+        for pi in [pi_hat] + [pi_hat + self._r[i] * P[:, i] for i in free]:
+            mk = model.copy()
+            for j in range(1, self.n + 1):
+                mk.inertias[j] = pin.Inertia.FromDynamicParameters(pi[10 * (j - 1):10 * j])
+                if not np.all(np.isfinite(mk.inertias[j].toDynamicParameters())):
+                    return None
+            if self._armature is not None:
+                mk.armature = self._armature
+            out.append((mk, mk.createData()))
+        n, kk = self.n, len(free)
+        self._free = free
+        self._scaled_c = self._c[free] / self._r[free]
+        self._Ms, self._Cs, self._Gs = np.empty((kk + 1, n, n)), np.empty((kk + 1, n, n)), np.empty((kk + 1, n))
+        return out
+
+    def bound(self, W: np.ndarray) -> np.ndarray:
+        """max |W Δθ| over the box, element-wise over W's leading axes (:func:`worst_case`)."""
+        if self.centred:
+            return abs(W).dot(self._r)
+        return abs(W).dot(self._r) + abs(W.dot(self._c))
+
+    def lumped(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
+        """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:
+        two regressor calls."""
+        up = (v + b) * 0.5
+        Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a)
+        Y -= pin.computeJointTorqueRegressor(self._model0, self._data0, q, up - b, self._zero)
+        R = Y.dot(self._Pi)
+        tau = R[:, 0]
+        if self._armature is not None:
+            tau += self._armature * a
+        return tau, R[:, 1:]
+
+    def sensitivity_stack(self, q, v) -> np.ndarray:
+        """S (3n + 1, n, 1 + k): S[0] = [G | ∂G/∂θ]; S[1 + j] = [M e_j | ∂(M e_j)/∂θ];
+        S[1 + n + j] - S[1 + 2n + j] = [C e_j | ∂(C e_j)/∂θ]. 3n + 1 regressor calls."""
+        n, B = self.n, self._stack
+        reg = pin.computeJointTorqueRegressor
+        m0, d0, zero, eye = self._model0, self._data0, self._zero, self._eye
+        B[0] = reg(self._model, self._data, q, zero, zero)
+        for j in range(n):
+            B[1 + j] = reg(m0, d0, q, zero, eye[j])
+        hv = 0.5 * v
+        vp, vm = hv + self._half_eye, hv - self._half_eye
+        for j in range(n):
+            B[1 + n + j] = reg(m0, d0, q, vp[j], zero)
+            B[1 + 2 * n + j] = reg(m0, d0, q, vm[j], zero)
+        return B.reshape(-1, 10 * n).dot(self._Pi).reshape(3 * n + 1, n, 1 + self.k)
+
+    def composed(self, q, v) -> ModelTerms:
+        """M̂, Ĉ, Ĝ and δM, δC, δG of eq 4 at (q, q̇)."""
+        if self._models is not None:
+            return self._composed_models(q, v)
+        n = self.n
+        S = self.sensitivity_stack(q, v)
+        Mc = S[1:n + 1]  # Mc[j, i] = (M e_j)_i: the transpose of M's layout
+        Cc = S[n + 1:2 * n + 1] - S[2 * n + 1:]
+        M = Mc[:, :, 0].T
+        if self._armature is not None:
+            M = M + np.diag(self._armature)
+        return ModelTerms(M, Cc[:, :, 0].T, S[0, :, 0], self.bound(Mc[:, :, 1:]).T, self.bound(Cc[:, :, 1:]).T,
+                          self.bound(S[0, :, 1:]))
+
+    def _composed_models(self, q, v) -> ModelTerms:
+        Ms, Cs, Gs = self._Ms, self._Cs, self._Gs
+        crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        i = 0
+        for mk, dk in self._models:
+            Ms[i] = crba(mk, dk, q)
+            Cs[i] = coriolis(mk, dk, q, v)
+            Gs[i] = gravity(mk, dk, q)
+            i += 1
+        # rows 1.. minus row 0: r_i ∂/∂θ_i, so the bound is Σ_i |·| (+ |Σ_i (c_i / r_i) ·|)
+        dM, dC, dG = Ms[1:] - Ms[0], Cs[1:] - Cs[0], Gs[1:] - Gs[0]
+        bM, bC, bG = abs(dM).sum(0), abs(dC).sum(0), abs(dG).sum(0)
+        if not self.centred:
+            c = self._scaled_c
+            bM += abs(np.tensordot(c, dM, 1))
+            bC += abs(np.tensordot(c, dC, 1))
+            bG += abs(c.dot(dG))
+        return ModelTerms(Ms[0].copy(), Cs[0].copy(), Gs[0].copy(), bM, bC, bG)
 
 
 class Uncertainty:
@@ -210,14 +368,8 @@ class Uncertainty:
             kk = it.P.shape[1]
             self.P[10 * (it.joint - 1): 10 * it.joint, col: col + kk] += it.P
             col += kk
-        # Only the regressor columns of uncertain bodies matter.
-        self._cols = np.flatnonzero(np.any(self.P != 0, axis=1))
-        self._Pc = np.ascontiguousarray(self.P[self._cols])
         self._disturbance = self._check_disturbance(disturbance)
-        self._model = robot.model
-        self._data = robot.model.createData()
-        self._zero = np.zeros(self.n)
-        self._eye = np.eye(self.n)
+        self._evaluator = self.regressor_model()  # for the methods below (not thread-safe)
 
     # ------------------------------------------------------------------ building
     def _body_item(self, robot: Robot, name: str, spec: Mapping) -> _Item:
@@ -422,35 +574,32 @@ class Uncertainty:
         return rng.uniform(self.lo, self.hi, size=(count, len(self.lo)))
 
     # ------------------------------------------------------------------ bounds
-    def _regressor(self, q, v, a) -> np.ndarray:
-        return pin.computeJointTorqueRegressor(self._model, self._data, q, v, a)[:, self._cols]
+    def regressor_model(self, pi_hat: np.ndarray | None = None, armature=None) -> RegressorModel:
+        """A :class:`RegressorModel` of this box: nominal terms (at ``pi_hat`` (10 n,), default
+        the box's nominal point θ̂; ``armature`` (n,) default the reference robot's) and bounds
+        from regressor calls, with its own buffers."""
+        pi = self.parameters(self.center) if pi_hat is None else np.asarray(pi_hat, dtype=float)
+        if pi.shape != (10 * self.n,):
+            raise ShapeError("pi_hat", (10 * self.n,), pi.shape)
+        return RegressorModel(self.robot.model, pi, self.P, self.dl, self.dh, armature)
 
     def sensitivities(self, q, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """∂M/∂θ (n, n, k), ∂C/∂θ (n, n, k), ∂G/∂θ (n, k) at (q, q̇): 3n + 1 regressor calls."""
-        n, Pc, zero, eye = self.n, self._Pc, self._zero, self._eye
-        Y0 = self._regressor(q, zero, zero)
-        dG = Y0 @ Pc
-        dM = np.empty((n, n, Pc.shape[1]))
-        dC = np.empty((n, n, Pc.shape[1]))
-        for j in range(n):
-            e = eye[j]
-            dM[:, j] = (self._regressor(q, zero, e) - Y0) @ Pc
-            dC[:, j] = (self._regressor(q, 0.5 * (v + e), zero) - self._regressor(q, 0.5 * (v - e), zero)) @ Pc
-        return dM, dC, dG
+        n = self.n
+        S = self._evaluator.sensitivity_stack(q, v)
+        dM = S[1:n + 1, :, 1:].transpose(1, 0, 2)
+        dC = (S[n + 1:2 * n + 1, :, 1:] - S[2 * n + 1:, :, 1:]).transpose(1, 0, 2)
+        return dM.copy(), dC.copy(), S[0, :, 1:].copy()
 
     def joint_bounds(self, q, v) -> JointBounds:
         """δM(q), δC(q, q̇), δG(q) of eq 4 (element-wise, sound; exact for fixed-COM
         physical boxes)."""
-        dM, dC, dG = self.sensitivities(q, v)
-        return JointBounds(worst_case(dM, self.dl, self.dh), worst_case(dC, self.dl, self.dh),
-                           worst_case(dG, self.dl, self.dh))
+        t = self._evaluator.composed(q, v)
+        return JointBounds(t.dM, t.dC, t.dG)
 
     def lumped_regressor(self, q, v, a, b) -> np.ndarray:
-        """W with ΔM a + ΔC(q, v) b + ΔG = W Δθ, shape (n, k): three regressor calls."""
-        zero = self._zero
-        Y = (self._regressor(q, 0.5 * (v + b), a) - self._regressor(q, 0.5 * (v - b), zero)
-             + self._regressor(q, zero, zero))
-        return Y @ self._Pc
+        """W with ΔM a + ΔC(q, v) b + ΔG = W Δθ, shape (n, k): two regressor calls."""
+        return self._evaluator.lumped(q, v, a, b)[1].copy()
 
     def lumped(self, q, v, a, b) -> np.ndarray:
         """Bound on |ΔM a + ΔC(q, v) b + ΔG| element-wise, shape (n,) (DESIGN.md note 5).
@@ -458,7 +607,8 @@ class Uncertainty:
         Never exceeds δM|a| + δC|b| + δG and is exact (attained at a vertex) for a
         fixed-COM physical box.
         """
-        return worst_case(self.lumped_regressor(q, v, a, b), self.dl, self.dh)
+        ev = self._evaluator
+        return ev.bound(ev.lumped(q, v, a, b)[1])
 
     def disturbance(self, t: float) -> np.ndarray:
         """δf̃(t), shape (n,) [N m] (zeros when no disturbance bound was given)."""
@@ -507,7 +657,9 @@ def paper_uncertainty(robot: Robot, parameterization: str = "dynamic") -> Uncert
 
 __all__ = [
     "JointBounds",
+    "ModelTerms",
     "PayloadUncertainty",
+    "RegressorModel",
     "Rel",
     "TaskBounds",
     "Uncertainty",

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._checks import as_matrix
 from .errors import ConfigurationError
-from .references import Constant, Offset, Scaled, Stack, Trajectory
+from .references import Constant, Offset, ReferenceTable, Scaled, Stack, Trajectory
 
 
 def _spd(M: np.ndarray, name: str) -> None:
@@ -55,15 +55,23 @@ class DesiredImpedance:
             self.force = Constant(np.zeros(m))
         if self.force.dim != m:
             raise ConfigurationError(f"force reference has dimension {self.force.dim}, motion has {m}")
+        self._table: ReferenceTable | None = None
 
     @property
     def dim(self) -> int:
         return self.motion.dim
 
+    @property
+    def references(self) -> ReferenceTable:
+        """The motion and force references as one :class:`ReferenceTable`."""
+        table = self._table
+        if table is None or table.motion is not self.motion or table.force is not self.force:
+            table = self._table = ReferenceTable(self.motion, self.force)
+        return table
+
     def reference(self, t: float):
         """x_d, ẋ_d, ẍ_d (each (m,)) and F_d (m,) at time t [s]."""
-        x, xd, xdd = self.motion.evaluate(t)
-        return x, xd, xdd, self.force.evaluate(t)[0]
+        return self.references(t)
 
     def accel(self, e, edot, ef) -> np.ndarray:
         """ë that the impedance prescribes: M_m⁻¹ (-B_m ė - K_m e - K_f e_f), shape (m,)."""

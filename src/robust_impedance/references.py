@@ -2,6 +2,13 @@
 
 A trajectory is any object with ``evaluate(t) -> (p, pd, pdd)``, each of shape (m,), in the
 units of what it describes ([m] or [rad] for motion, [N] for force) and their rates per [s].
+
+The shipped trajectories are affine in scalar time laws: p(t) = c₀ + Σ_i φ_i(t) c_i (a
+minimum-jerk move is start + φ(t) (goal - start); stacking, scaling and offsetting keep the
+form). They say so through ``affine() -> (c₀, [(law, c_i), ...])``, and
+:class:`ReferenceTable` evaluates a whole desired impedance's x_d, ẋ_d, ẍ_d and F_d with one
+matrix-vector product per tick (the controller's hot path). Other trajectories are evaluated
+through ``evaluate``.
 """
 
 from __future__ import annotations
@@ -20,6 +27,90 @@ class Trajectory(Protocol):
         """Value, rate and second rate at time t [s], each of shape (dim,)."""
 
 
+class MinimumJerkLaw:
+    """The scalar minimum-jerk law φ(t) = 10 u³ - 15 u⁴ + 6 u⁵, u = (t - t0)/T clamped to
+    [0, 1], with φ' and φ'' [1/s, 1/s²]."""
+
+    __slots__ = ("t0", "duration")
+
+    def __init__(self, t0: float, duration: float):
+        self.t0, self.duration = float(t0), float(duration)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        T = self.duration
+        u = (t - self.t0) / T
+        if u <= 0.0:
+            return 0.0, 0.0, 0.0
+        if u >= 1.0:
+            return 1.0, 0.0, 0.0
+        return (u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2 / T,
+                60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T))
+
+
+def affine_form(traj) -> tuple[np.ndarray, list] | None:
+    """``traj.affine()`` if the trajectory has one, else None."""
+    fn = getattr(traj, "affine", None)
+    return None if fn is None else fn()
+
+
+class ReferenceTable:
+    """x_d, ẋ_d, ẍ_d (motion) and F_d (force) at time t from one matrix-vector product, when
+    both trajectories are affine in scalar laws (see the module docstring); otherwise through
+    their ``evaluate``.
+
+    Args:
+        motion, force: Trajectories of the same dimension m.
+    """
+
+    def __init__(self, motion: Trajectory, force: Trajectory):
+        self.motion, self.force = motion, force
+        m = motion.dim
+        self._m = m
+        am, af = affine_form(motion), affine_form(force)
+        self.affine = am is not None and af is not None
+        if not self.affine:
+            return
+        laws: list = []
+        for _, terms in (am, af):
+            for law, _ in terms:
+                if not any(law is other for other in laws):
+                    laws.append(law)
+        self._laws = laws
+        k = len(laws)
+        # rows: x_d, ẋ_d, ẍ_d, F_d; columns: 1, φ (k), φ' (k), φ'' (k)
+        table = np.zeros((4 * m, 1 + 3 * k))
+        table[:m, 0], table[3 * m:, 0] = am[0], af[0]
+        for rows, terms, derivatives in ((0, am[1], 3), (3, af[1], 1)):
+            for law, coeff in terms:
+                i = next(j for j, other in enumerate(laws) if other is law)
+                for d in range(derivatives):
+                    table[(rows + d) * m:(rows + d + 1) * m, 1 + d * k + i] += coeff
+        self._table = table
+        self._phi = np.zeros(1 + 3 * k)
+        self._phi[0] = 1.0
+        self._m, self._k = m, k
+
+    def _split(self, out: np.ndarray):
+        m = self._m
+        return out[:m], out[m:2 * m], out[2 * m:3 * m], out[3 * m:]
+
+    def block(self, t: float) -> np.ndarray:
+        """[x_d, ẋ_d, ẍ_d, F_d] at time t [s] as one fresh array (4m,)."""
+        if not self.affine:
+            x, xd, xdd = self.motion.evaluate(t)
+            return np.concatenate((x, xd, xdd, self.force.evaluate(t)[0]))
+        if self._k == 0:
+            return self._table[:, 0].copy()
+        phi, k = self._phi, self._k
+        for i, law in enumerate(self._laws):
+            phi[1 + i], phi[1 + k + i], phi[1 + 2 * k + i] = law(t)
+        return self._table.dot(phi)
+
+    def __call__(self, t: float):
+        """(x_d, ẋ_d, ẍ_d, F_d) at time t [s], each (m,) (views of :meth:`block`)."""
+        return self._split(self.block(t))
+
+
 class Constant:
     """A constant reference, shape (m,)."""
 
@@ -32,6 +123,9 @@ class Constant:
 
     def evaluate(self, t: float):
         return self.value, self._zero, self._zero
+
+    def affine(self):
+        return self.value.copy(), []
 
     def to_dict(self) -> dict:
         return {"type": "constant", "value": self.value.tolist()}
@@ -47,25 +141,25 @@ class MinimumJerk:
         self.goal = np.atleast_1d(np.asarray(goal, dtype=float)).copy()
         if self.start.shape != self.goal.shape:
             raise ShapeError("goal", self.start.shape, self.goal.shape)
+        if not (np.all(np.isfinite(self.start)) and np.all(np.isfinite(self.goal))):
+            raise ConfigurationError(f"minimum-jerk start and goal must be finite, got {self.start}, {self.goal}")
         if not (np.isfinite(duration) and duration > 0):
             raise ConfigurationError(f"minimum-jerk duration must be > 0 s, got {duration}")
+        if not np.isfinite(t0):
+            raise ConfigurationError(f"minimum-jerk start time must be finite, got {t0}")
         self.duration = float(duration)
         self.t0 = float(t0)
         self.dim = self.start.size
         self._delta = self.goal - self.start
+        self.law = MinimumJerkLaw(self.t0, self.duration)
 
     def evaluate(self, t: float):
-        u = (t - self.t0) / self.duration
-        if u <= 0.0:
-            return self.start, np.zeros(self.dim), np.zeros(self.dim)
-        if u >= 1.0:
-            return self.goal, np.zeros(self.dim), np.zeros(self.dim)
-        T = self.duration
-        s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-        sd = 30.0 * u * u * (1.0 - u) ** 2 / T
-        sdd = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T)
+        s, sd, sdd = self.law(t)
         d = self._delta
         return self.start + s * d, sd * d, sdd * d
+
+    def affine(self):
+        return self.start.copy(), [(self.law, self._delta.copy())]
 
     def to_dict(self) -> dict:
         return {"type": "minimum_jerk", "start": self.start.tolist(), "goal": self.goal.tolist(),
@@ -93,6 +187,19 @@ class Stack:
             p[rows], pd[rows], pdd[rows] = a, b, c
         return p, pd, pdd
 
+    def affine(self):
+        offset, terms = np.zeros(self.dim), []
+        for traj, rows in self.parts:
+            form = affine_form(traj)
+            if form is None:
+                return None
+            offset[rows] = form[0]
+            for law, coeff in form[1]:
+                full = np.zeros(self.dim)
+                full[rows] = coeff
+                terms.append((law, full))
+        return offset, terms
+
     def to_dict(self) -> dict:
         return {"type": "stack", "dim": self.dim,
                 "parts": [{"rows": rows.tolist(), **getattr(traj, "to_dict", lambda: {})()} for traj, rows in self.parts]}
@@ -110,6 +217,12 @@ class Scaled:
         p, pd, pdd = self.traj.evaluate(t)
         return self.gain * p, self.gain * pd, self.gain * pdd
 
+    def affine(self):
+        form = affine_form(self.traj)
+        if form is None:
+            return None
+        return self.gain * form[0], [(law, self.gain * c) for law, c in form[1]]
+
     def to_dict(self) -> dict:
         return {"type": "scaled", "gain": self.gain.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
 
@@ -126,8 +239,15 @@ class Offset:
         p, pd, pdd = self.traj.evaluate(t)
         return p + self.offset, pd, pdd
 
+    def affine(self):
+        form = affine_form(self.traj)
+        if form is None:
+            return None
+        return form[0] + self.offset, form[1]
+
     def to_dict(self) -> dict:
         return {"type": "offset", "offset": self.offset.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
 
 
-__all__ = ["Constant", "MinimumJerk", "Offset", "Scaled", "Stack", "Trajectory"]
+__all__ = ["Constant", "MinimumJerk", "MinimumJerkLaw", "Offset", "ReferenceTable", "Scaled", "Stack", "Trajectory",
+           "affine_form"]

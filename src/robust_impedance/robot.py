@@ -45,6 +45,13 @@ TASK_PRESETS: dict[str, tuple[str, ...]] = {
 }
 
 
+def _as_index(idx: np.ndarray):
+    """A slice when the indices are consecutive (views, no copies), else the index array."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 class TaskSpace:
     """A selection of task coordinates among ``x, y, z, rx, ry, rz`` (world axes).
 
@@ -83,6 +90,12 @@ class TaskSpace:
         self.index = slice(lo, hi + 1) if contiguous else self.rows
         self.translational = self.rows < 3
         self.has_rotation = bool(np.any(~self.translational))
+        # where the translational / rotational axes sit in the task vector and in 3-vectors
+        self._tr_pos = _as_index(np.flatnonzero(self.translational))
+        self._tr_rows = _as_index(self.rows[self.translational])
+        self._rot_pos = _as_index(np.flatnonzero(~self.translational))
+        self._rot_rows = _as_index(self.rows[~self.translational] - 3)
+        self._desired_rotation = (b"", np.eye(3))  # cache: (r_d bytes, R_dᵀ)
 
     def __repr__(self) -> str:
         return f"TaskSpace({list(self.axes)!r})"
@@ -109,12 +122,25 @@ class TaskSpace:
             rotation: Measured frame rotation R, shape (3, 3).
             x_d: Desired task coordinates, shape (m,).
         """
-        e = x - x_d
-        if self.has_rotation:
-            r_d = np.zeros(3)
-            rot = ~self.translational
-            r_d[self.rows[rot] - 3] = x_d[rot]
-            e[rot] = pin.log3(rotation @ pin.exp3(r_d).T)[self.rows[rot] - 3]
+        position = np.zeros(3)
+        position[self._tr_rows] = x[self._tr_pos]
+        return self.error_at(position, rotation, x_d)
+
+    def error_at(self, position: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """Task error e (m,) from the frame's position (3,) [m] and rotation (3, 3) directly,
+        as :meth:`error` (one log3 for an orientation task, none otherwise)."""
+        if not self.has_rotation:
+            return position[self._tr_rows] - x_d
+        e = np.empty(self.dim)
+        e[self._tr_pos] = position[self._tr_rows] - x_d[self._tr_pos]
+        r_d = x_d[self._rot_pos]
+        key, RdT = self._desired_rotation
+        if key != r_d.tobytes():  # R_dᵀ is recomputed only when r_d changes
+            r3 = np.zeros(3)
+            r3[self._rot_rows] = r_d
+            RdT = pin.exp3(r3).T.copy()
+            self._desired_rotation = (r_d.tobytes(), RdT)
+        e[self._rot_pos] = pin.log3(rotation.dot(RdT))[self._rot_rows]
         return e
 
 
@@ -297,28 +323,26 @@ class Robot:
         return rng.uniform(lo, hi)
 
     # ------------------------------------------------------------------ kinematics, dynamics
-    def kinematics(self, q, v, check: bool = True) -> "Kinematics":
-        """J, J̇, x, ẋ of the task at (q, q̇): the kinematic half of :meth:`terms`.
-
-        One ``computeJointJacobiansTimeVariation`` pass (forward kinematics, joint Jacobians
-        and their time variation), then the frame's placement, Jacobian and J̇ in
-        ``LOCAL_WORLD_ALIGNED``.
-        """
-        if check:
-            q, v = self.check_state(q, v)
+    def frame_jacobians(self, q, v) -> tuple[np.ndarray, np.ndarray, pin.SE3]:
+        """J (m, n), J̇ (m, n) of the task and the frame placement at (q, q̇), unchecked: one
+        ``computeJointJacobiansTimeVariation`` pass (forward kinematics, joint Jacobians and
+        their time variation), then the frame's placement, J and J̇ in ``LOCAL_WORLD_ALIGNED``.
+        The controllers' hot path; the arrays are fresh."""
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         placement = pin.updateFramePlacement(model, data, fid)
         idx = self.task.index
-        J = pin.getFrameJacobian(model, data, fid, self._lwa)[idx]
-        Jdot = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx]
-        position = placement.translation
-        rotation = placement.rotation
-        if self.task.has_rotation:
-            x = self.task.coordinates(placement)
-        else:
-            x = position[idx]
-        return Kinematics(J, Jdot, x, J @ v, position, rotation)
+        return (pin.getFrameJacobian(model, data, fid, self._lwa)[idx],
+                pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx], placement)
+
+    def kinematics(self, q, v, check: bool = True) -> "Kinematics":
+        """J, J̇, x, ẋ of the task at (q, q̇): the kinematic half of :meth:`terms`
+        (see :meth:`frame_jacobians`)."""
+        if check:
+            q, v = self.check_state(q, v)
+        J, Jdot, placement = self.frame_jacobians(q, v)
+        x = self.task.coordinates(placement)
+        return Kinematics(J, Jdot, x, J @ v, placement.translation, placement.rotation)
 
     def terms(self, q, v, check: bool = True) -> Terms:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.

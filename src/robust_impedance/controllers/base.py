@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg.lapack import dgesv as _dgesv, dposv as _dposv
 
 from .._checks import as_vector
 from ..errors import SingularJacobianError
@@ -20,36 +21,58 @@ from ..robot import Robot
 
 
 class TaskInverse(NamedTuple):
-    """J⁺ = Jᵀ (J Jᵀ)⁻¹ (n, m), (J Jᵀ)⁻¹ (m, m), N = I - J⁺ J (n, n; None when J is square),
-    and σ_min(J)."""
+    """J⁺ = Jᵀ (J Jᵀ)⁻¹ (n, m) (J⁻¹ when square), (J Jᵀ)⁻¹ (m, m; None when square),
+    N = I - J⁺ J (n, n; None when square), and ``sigma_bound``: a lower bound on σ_min(J),
+    1/‖J⁺‖_F (σ_min / √m <= sigma_bound <= σ_min)."""
 
     Jp: np.ndarray
-    AAinv: np.ndarray
+    AAinv: np.ndarray | None
     N: np.ndarray | None
-    sigma_min: float
+    sigma_bound: float
+
+
+_EYE: dict[int, np.ndarray] = {}
+
+
+def _eye(k: int) -> np.ndarray:
+    eye = _EYE.get(k)
+    if eye is None:
+        eye = _EYE[k] = np.eye(k)
+        eye.flags.writeable = False
+    return eye
 
 
 def task_inverse(J: np.ndarray, min_singular_value: float, q=None) -> TaskInverse:
     """Right inverse of a full-row-rank task Jacobian (the inverse when square).
 
+    One LAPACK solve (LU for a square J, Cholesky of J Jᵀ otherwise). The singularity test is
+    exact but cheap: σ_min(J)² >= 1 / trace((J Jᵀ)⁻¹) = 1/‖J⁺‖_F², so only when that bound
+    falls below ``min_singular_value`` are the singular values computed.
+
     Raises:
         SingularJacobianError: σ_min(J) < ``min_singular_value`` (near a singularity the
             paper's law, which needs J⁻¹, would blow up; this says so instead).
     """
-    A = J @ J.T
-    lam, U = np.linalg.eigh(A)
-    if not lam[0] >= min_singular_value * min_singular_value:
-        smin = float(np.sqrt(max(lam[0], 0.0))) if np.isfinite(lam[0]) else float("nan")
-        where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
-        raise SingularJacobianError(
-            f"task Jacobian is (near) singular{where}: smallest singular value {smin:.3g} < "
-            f"min_singular_value = {min_singular_value:g}; keep the arm away from singular "
-            f"configurations or lower min_singular_value")
-    AAinv = (U / lam) @ U.T
-    Jp = J.T @ AAinv
     m, n = J.shape
-    N = None if m == n else np.eye(n) - Jp @ J
-    return TaskInverse(Jp, AAinv, N, float(np.sqrt(lam[0])))
+    if m == n:
+        _, _, Jp, info = _dgesv(J, _eye(m))
+        AAinv = N = None
+    else:
+        _, AAinv, info = _dposv(J.dot(J.T), _eye(m))
+        Jp = J.T.dot(AAinv)
+        N = None
+    frob = float(np.vdot(Jp, Jp)) if info == 0 else float("inf")  # ‖J⁺‖_F² = trace((J Jᵀ)⁻¹)
+    if not frob * min_singular_value * min_singular_value <= 1.0:
+        smin = float(np.linalg.svd(J, compute_uv=False)[-1]) if np.all(np.isfinite(J)) else float("nan")
+        if not smin >= min_singular_value:
+            where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
+            raise SingularJacobianError(
+                f"task Jacobian is (near) singular{where}: smallest singular value {smin:.3g} < "
+                f"min_singular_value = {min_singular_value:g}; keep the arm away from singular "
+                f"configurations or lower min_singular_value")
+    if m != n:
+        N = _eye(n) - Jp.dot(J)
+    return TaskInverse(Jp, AAinv, N, 1.0 / np.sqrt(frob))
 
 
 class Controller(ABC):

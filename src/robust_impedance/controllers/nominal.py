@@ -9,6 +9,7 @@ impedance; with a wrong model it is not, which is what the robust controller is 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from ..impedance import DesiredImpedance
 from ..robot import Robot
@@ -47,21 +48,24 @@ class NominalImpedanceController(Controller):
         if self._q_posture is None:
             self.reset(t, q, v, F)
         imp = self.impedance
-        T = self.robot.terms(q, v, check=False)
+        robot = self.robot
+        J, Jdot, placement = robot.frame_jacobians(q, v)
         x_d, xd_d, xdd_d, F_d = imp.reference(t)
-        e, edot = self.task_error(T, x_d, xd_d)
+        e = robot.task.error_at(placement.translation, placement.rotation, x_d)
+        edot = J @ v - xd_d
         ef = F - F_d
         xdd_c = xdd_d + self._Mm_inv @ (-imp.Bm @ edot - imp.Km @ e - imp.Kf @ ef)
-        inv = task_inverse(T.J, self.min_singular_value, q)
-        qdd_c = inv.Jp @ (xdd_c - T.Jdot @ v)
+        inv = task_inverse(J, self.min_singular_value, q)
+        qdd_c = inv.Jp @ (xdd_c - Jdot @ v)
         if inv.N is not None:
             qdd_c += inv.N @ (-self.posture_stiffness * (q - self._q_posture) - self.posture_damping * v)
-        tau = T.M @ qdd_c + T.C @ v + T.G + T.J.T @ F
+        # M̂ q̈_c + Ĉ q̇ + Ĝ is one rnea call
+        tau = pin.rnea(robot.model, robot.data, q, v, qdd_c) + J.T @ F
         if not diagnostics:
             return tau
         from .vsmrc import Diagnostics
 
         zero_m = np.zeros(self.m)
         return tau, Diagnostics(float(t), zero_m, zero_m, e, edot, ef, x_d.copy(), np.array(F_d, copy=True),
-                                zero_m, np.zeros(self.n), np.zeros(self.n), v.copy(), qdd_c, inv.sigma_min,
+                                zero_m, np.zeros(self.n), np.zeros(self.n), v.copy(), qdd_c, inv.sigma_bound,
                                 float("nan"), float("nan"))

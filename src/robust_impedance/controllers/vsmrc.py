@@ -32,7 +32,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .._checks import as_matrix, as_vector
-from ..bounds import Uncertainty, task_bounds, worst_case
+from ..bounds import Uncertainty
 from ..errors import ConfigurationError
 from ..impedance import CompensatorGains, DesiredImpedance, ReachingBound
 from ..robot import Robot
@@ -53,7 +53,7 @@ class Diagnostics(NamedTuple):
         robust: The robust torque -Jᵀ (T_d + ε sat) + null-space part, (n,) [N m].
         sigma: Joint-space sliding variable q̇ - q̇_r (n,).
         qd_r, qdd_r: Reference joint velocity and acceleration (n,) (eq 27 / note 7).
-        sigma_min: Smallest singular value of J.
+        sigma_bound: A lower bound on σ_min(J) (:class:`~robust_impedance.controllers.TaskInverse`).
         t_max: Reaching-time bound of eq 19 from the start of the run [s].
         envelope: Bound on ‖s‖ from eq 20 at this time.
     """
@@ -71,7 +71,7 @@ class Diagnostics(NamedTuple):
     sigma: np.ndarray
     qd_r: np.ndarray
     qdd_r: np.ndarray
-    sigma_min: float
+    sigma_bound: float
     t_max: float
     envelope: float
 
@@ -158,6 +158,7 @@ class VSMRCController(Controller):
         self.posture_gain = float(posture_gain)
         self.null_damping = float(null_damping)
         self.null_boundary_layer = float(null_boundary_layer)
+        self._inv_null_layer = 1.0 / self.null_boundary_layer if self.null_boundary_layer > 0 else 0.0
         self.inertia_range = inertia_range
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
         aug = np.zeros((2 * m, 2 * m))
@@ -165,6 +166,10 @@ class VSMRCController(Controller):
         aug[:m, m:] = np.eye(m) * self.period
         E = expm(aug)
         self._Phi, self._Gamma = E[:m, :m].copy(), E[:m, m:].copy()
+        self._K = self._tick_map()
+        self._w = np.zeros(8 * m)
+        self._zero_m = np.zeros(m)
+        self._model = None if uncertainty is None else uncertainty.regressor_model(robot.dynamic_parameters(), robot.model.armature)
         self.z = np.zeros(m)
         self.reaching: ReachingBound | None = None
         self._t0 = None
@@ -204,6 +209,22 @@ class VSMRCController(Controller):
         V0 = 0.5 * (s0 @ Mx @ s0 + np.abs(s0) @ dMx @ np.abs(s0))
         return ReachingBound(float(V0), float(k_lo), float(k_hi), float(np.linalg.eigvalsh(self.D)[0]), self.eps)
 
+    def _tick_map(self) -> np.ndarray:
+        """The tick's linear part as one matrix K (6m, 8m): y = K w with
+        w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d] and y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]:
+        eqs 11-13 and 18, the damping term of eq 26, and the zero-order-hold step of z."""
+        m, g = self.m, self.gains
+        I = np.eye(8 * m)
+        e, xdot, F, z, _, xd_d, xdd_d, F_d = (I[i * m:(i + 1) * m] for i in range(8))
+        edot, ef = xdot - xd_d, F - F_d  # eq 11
+        u = g.Kpz @ e + g.Kvz @ edot + g.Kfz @ ef
+        zdot = g.A @ z + u  # eq 12
+        s = edot + g.F1 @ e + g.F2 @ z  # eq 13
+        xd_eq = xd_d - g.F1 @ e - g.F2 @ z  # eq 18
+        xdd_eq = xdd_d - g.F1 @ edot - g.F2 @ zdot
+        return np.vstack([s, self._inv_delta[:, None] * s, xd_eq, xdd_eq, F - self.D @ s,
+                          self._Phi @ z + self._Gamma @ u])
+
     # ------------------------------------------------------------------ the tick
     def compute(self, t: float, q, v, F=None, diagnostics: bool = False, check: bool = True):
         """Joint torque of eq 26 for this tick, and advance z by one period.
@@ -221,54 +242,58 @@ class VSMRCController(Controller):
         if check:
             q, v, F = self.check_inputs(t, q, v, F)
         elif F is None:
-            F = np.zeros(self.m)
+            F = self._zero_m
         if self._t0 is None:
             self.reset(t, q, v, F)
-        g = self.gains
-        T = self.robot.terms(q, v, check=False)
-        x_d, xd_d, xdd_d, F_d = self.impedance.reference(t)
-        e, edot = self.task_error(T, x_d, xd_d)
-        ef = F - F_d
+        m = self.m
+        robot = self.robot
+        J, Jdot, placement = robot.frame_jacobians(q, v)
+        # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
+        w = self._w
+        w[4 * m:] = ref = self.impedance.references.block(t)
         z = self.z
-        u = g.Kpz @ e + g.Kvz @ edot + g.Kfz @ ef
-        zdot = g.A @ z + u
-        s = edot + g.F1 @ e + g.F2 @ z
-        xd_eq = xd_d - g.F1 @ e - g.F2 @ z
-        xdd_eq = xdd_d - g.F1 @ edot - g.F2 @ zdot
+        w[:m] = robot.task.error_at(placement.translation, placement.rotation, ref[:m])
+        w[m:2 * m] = J.dot(v)
+        w[2 * m:3 * m] = F
+        w[3 * m:4 * m] = z
+        y = self._K.dot(w)
+        s, xd_eq, xdd_eq = y[:m], y[2 * m:3 * m], y[3 * m:4 * m]
 
-        inv = task_inverse(T.J, self.min_singular_value, q)
+        inv = task_inverse(J, self.min_singular_value, q)
         Jp, N = inv.Jp, inv.N
         if N is None:  # eq 27
-            qd_r = Jp @ xd_eq
-            qdd_r = Jp @ (xdd_eq - T.Jdot @ qd_r)
+            qd_r = Jp.dot(xd_eq)
+            qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r))
         else:  # DESIGN.md note 7: q̇_r = J⁺ẋ_eq + Nν and its exact derivative
-            nu = -self.posture_gain * (q - self._q_posture)
-            nudot = -self.posture_gain * v
-            qd_r = Jp @ xd_eq + N @ nu
-            w = inv.AAinv @ (xd_eq - T.J @ nu)
-            qdd_r = Jp @ (xdd_eq - T.Jdot @ qd_r) + N @ (T.Jdot.T @ w + nudot)
+            nu = (q - self._q_posture) * -self.posture_gain
+            wv = inv.AAinv.dot(xd_eq - J.dot(nu))
+            qd_r = J.T.dot(wv) + nu  # = J⁺ ẋ_eq + N ν
+            g = Jdot.T.dot(wv) - self.posture_gain * v
+            qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
 
-        sat = np.clip(s * self._inv_delta, -1.0, 1.0) if self._smooth else self._sat(s)
-        delta_T, beta = self._robust_bounds(t, q, v, T, Jp, N, qd_r, qdd_r, xd_eq, xdd_eq)
+        sat = np.minimum(np.maximum(y[m:2 * m], -1.0), 1.0) if self._smooth else self._sat(s)
+        tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
         robust_task = (delta_T + self.eps) * sat
-        tau = T.M @ qdd_r + T.C @ qd_r + T.G + T.J.T @ (F - robust_task - self.D @ s)
-        robust = -T.J.T @ robust_task
-        sigma = v - qd_r
+        tau = tau_model + J.T.dot(y[4 * m:5 * m] - robust_task)  # eq 26
         if N is not None:  # drive the null-space part of σ to zero too
-            sigma_N = N @ sigma
+            sigma_N = N.dot(v - qd_r)
             if self.null_boundary_layer > 0:
-                sw_N = np.clip(sigma_N / self.null_boundary_layer, -1.0, 1.0)
+                sw_N = np.minimum(np.maximum(sigma_N * self._inv_null_layer, -1.0), 1.0)
             else:
                 sw_N = np.sign(sigma_N)
-            null_robust = N @ (beta * sw_N)
-            tau -= N @ (self.null_damping * sigma_N) + null_robust
-            robust = robust - null_robust
-        self.z = self._Phi @ z + self._Gamma @ u
+            null_sw = beta * sw_N
+            tau -= N.dot(self.null_damping * sigma_N + null_sw)
+        self.z = y[5 * m:]
         if not diagnostics:
             return tau
+        robust = -J.T.dot(robust_task)
+        if N is not None:
+            robust -= N.dot(null_sw)
+        x_d, xd_d, F_d = ref[:m].copy(), ref[m:2 * m], ref[3 * m:].copy()
         rb = self.reaching
-        return tau, Diagnostics(float(t), s, z.copy(), e, edot, ef, x_d.copy(), np.array(F_d, copy=True), delta_T,
-                                robust, sigma, qd_r, qdd_r, inv.sigma_min, rb.t_max, float(rb.envelope(t - self._t0)))
+        return tau, Diagnostics(float(t), s, z, w[:m].copy(), w[m:2 * m] - xd_d, F - F_d, x_d, F_d, delta_T,
+                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
+                                float(rb.envelope(t - self._t0)))
 
     def _sat(self, s):
         """sat(s_i / Δ_i), with sgn where Δ_i = 0."""
@@ -277,31 +302,40 @@ class VSMRCController(Controller):
         out[pos] = np.clip(s[pos] / self.boundary_layer[pos], -1.0, 1.0)
         return out
 
-    def _robust_bounds(self, t, q, v, T, Jp, N, qd_r, qdd_r, xd_eq, xdd_eq):
-        """δT (m,) for the task part and β (n,) for the null-space part (None if square)."""
+    def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
+        """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the
+        null-space part (None if J is square), from one set of regressor calls."""
         unc = self.uncertainty
         if unc is None:
-            return np.zeros(self.m), (None if N is None else np.zeros(self.n))
-        aJpT = np.abs(Jp.T)
-        df = unc.disturbance(t) if unc.has_disturbance else None
+            tau = self.robot.model_torque(q, v, qdd_r, qd_r)
+            return tau, self._zero_m, (None if N is None else np.zeros(self.n))
+        rm = self._model
         beta = None
         if self.bound == "lumped":
-            W = unc.lumped_regressor(q, v, qdd_r, qd_r)
-            delta_T = worst_case(Jp.T @ W, unc.dl, unc.dh)
+            tau, W = rm.lumped(q, v, qdd_r, qd_r)
+            delta_T = rm.bound(Jp.T.dot(W))
             if N is not None:
-                beta = worst_case(W, unc.dl, unc.dh)
+                beta = rm.bound(W)
         else:
-            jb = unc.joint_bounds(q, v)
-            tb = task_bounds(jb, Jp, T.Jdot)  # eq 8
-            delta_T = tb.dM @ np.abs(xdd_eq) + tb.dC @ np.abs(xd_eq) + tb.dG  # eq 18
+            mt = rm.composed(q, v)
+            tau = mt.M.dot(qdd_r) + mt.C.dot(qd_r)
+            tau += mt.G
+            # eq 18 with eq 8, evaluated right to left (matrix-vector products only):
+            # δT = |J⁻ᵀ| (δM (|J⁻¹||ẍ_eq| + |J⁻¹J̇J⁻¹||ẋ_eq|) + δC |J⁻¹||ẋ_eq| + δG)
+            aJp = abs(Jp)
+            axd = abs(xd_eq)
+            p_xd = qd_r if N is None else Jp.dot(xd_eq)
+            qa = aJp.dot(abs(xdd_eq)) + abs(Jp.dot(Jdot.dot(Jp))).dot(axd)
+            qv = aJp.dot(axd)
             if N is not None:
                 # the parts of q̇_r, q̈_r that eq 8 does not see (zero for a square J)
-                v_N = qd_r - Jp @ xd_eq
-                a_N = qdd_r - Jp @ xdd_eq + Jp @ (T.Jdot @ (Jp @ xd_eq))
-                delta_T = delta_T + aJpT @ (jb.dM @ np.abs(a_N) + jb.dC @ np.abs(v_N))
-                beta = jb.dM @ np.abs(qdd_r) + jb.dC @ np.abs(qd_r) + jb.dG
-        if df is not None:
-            delta_T = delta_T + aJpT @ df
+                qa += abs(qdd_r - Jp.dot(xdd_eq - Jdot.dot(p_xd)))
+                qv += abs(qd_r - p_xd)
+                beta = mt.dM.dot(abs(qdd_r)) + mt.dC.dot(abs(qd_r)) + mt.dG
+            delta_T = aJp.T.dot(mt.dM.dot(qa) + mt.dC.dot(qv) + mt.dG)
+        if unc.has_disturbance:
+            df = unc.disturbance(t)
+            delta_T = delta_T + abs(Jp.T).dot(df)
             if beta is not None:
                 beta = beta + df
-        return delta_T, beta
+        return tau, delta_T, beta
