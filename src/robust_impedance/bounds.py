@@ -233,10 +233,8 @@ class RegressorModel:
             if self._armature is not None:
                 mk.armature = self._armature
             out.append((mk, mk.createData()))
-        n, kk = self.n, len(free)
         self._free = free
         self._scaled_c = self._c[free] / self._r[free]
-        self._Ms, self._Cs, self._Gs = np.empty((kk + 1, n, n)), np.empty((kk + 1, n, n)), np.empty((kk + 1, n))
         return out
 
     def bound(self, W: np.ndarray) -> np.ndarray:
@@ -288,23 +286,34 @@ class RegressorModel:
                           self.bound(S[0, :, 1:]))
 
     def _composed_models(self, q, v) -> ModelTerms:
-        Ms, Cs, Gs = self._Ms, self._Cs, self._Gs
         crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
-        i = 0
-        for mk, dk in self._models:
-            Ms[i] = crba(mk, dk, q)
-            Cs[i] = coriolis(mk, dk, q, v)
-            Gs[i] = gravity(mk, dk, q)
-            i += 1
-        # rows 1.. minus row 0: r_i ∂/∂θ_i, so the bound is Σ_i |·| (+ |Σ_i (c_i / r_i) ·|)
-        dM, dC, dG = Ms[1:] - Ms[0], Cs[1:] - Cs[0], Gs[1:] - Gs[0]
-        bM, bC, bG = abs(dM).sum(0), abs(dC).sum(0), abs(dG).sum(0)
-        if not self.centred:
-            c = self._scaled_c
-            bM += abs(np.tensordot(c, dM, 1))
-            bC += abs(np.tensordot(c, dC, 1))
-            bG += abs(c.dot(dG))
-        return ModelTerms(Ms[0].copy(), Cs[0].copy(), Gs[0].copy(), bM, bC, bG)
+        (m0, d0), stepped = self._models[0], self._models[1:]
+        M, C, G = crba(m0, d0, q), coriolis(m0, d0, q, v), gravity(m0, d0, q)
+        # each stepped model minus the nominal one is r_i ∂(M, C, G)/∂θ_i: the bound sums |·|
+        bM = bC = bG = sM = sC = sG = None
+        for i, (mk, dk) in enumerate(stepped):
+            dM, dC, dG = crba(mk, dk, q) - M, coriolis(mk, dk, q, v) - C, gravity(mk, dk, q) - G
+            if bM is None:
+                bM, bC, bG = abs(dM), abs(dC), abs(dG)
+            else:
+                bM += abs(dM)
+                bC += abs(dC)
+                bG += abs(dG)
+            if not self.centred:  # + |Σ_i (c_i / r_i) r_i ∂/∂θ_i| for an off-centre nominal point
+                c = self._scaled_c[i]
+                if sM is None:
+                    sM, sC, sG = c * dM, c * dC, c * dG
+                else:
+                    sM += c * dM
+                    sC += c * dC
+                    sG += c * dG
+        if bM is None:  # nothing uncertain
+            bM, bC, bG = np.zeros_like(M), np.zeros_like(C), np.zeros_like(G)
+        if sM is not None:
+            bM += abs(sM)
+            bC += abs(sC)
+            bG += abs(sG)
+        return ModelTerms(M, C, G, bM, bC, bG)
 
 
 class Uncertainty:

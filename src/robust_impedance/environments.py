@@ -17,6 +17,7 @@ at rest on the wall the friction vanishes.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -33,33 +34,67 @@ class PlantState(NamedTuple):
     frame_id: int
 
 
-def _frame_kinematics(ps: PlantState, q, v):
-    """Contact point position (3,), velocity (3,) and linear Jacobian (3, n), world axes."""
+class Contact(NamedTuple):
+    """The contact point's kinematics at one plant state, and the force if the state alone
+    sets it.
+
+    Attributes:
+        placement: The contact frame's placement (world).
+        J: Its linear Jacobian (3, n), world axes (None in free space).
+        velocity: Its linear velocity (3,) [m/s] (None in free space).
+        force: Force on the environment (3,) [N], or None when it depends on the torque
+            (a constraint).
+    """
+
+    placement: pin.SE3
+    J: np.ndarray | None
+    velocity: np.ndarray | None
+    force: np.ndarray | None
+
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_NO_FORCE = np.zeros(3)
+_NO_FORCE.flags.writeable = False
+
+
+def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+    """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes: one
+    ``computeJointJacobians`` pass (it includes the forward kinematics of q)."""
     model, data, fid = ps.model, ps.data, ps.frame_id
-    pin.forwardKinematics(model, data, q, v)
     pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacement(model, data, fid)
-    J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-    return data.oMf[fid].translation.copy(), J @ v, J
+    placement = pin.updateFramePlacement(model, data, fid)
+    J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+    return placement, J, J.dot(v)
 
 
 class Environment:
-    """Base class. Subclasses implement :meth:`dynamics`."""
+    """Base class. Subclasses implement :meth:`contact` and :meth:`dynamics`.
+
+    The simulator calls, per control tick, :meth:`contact` at the tick's state (for the
+    record and the sensor), :meth:`measure`, then :meth:`dynamics` at each integration stage,
+    passing the tick's contact to the first stage so that nothing is computed twice.
+    """
 
     kind = "environment"
 
     def reset(self, ps: PlantState, q, v) -> None:
         """Called once at the start of a run."""
 
-    def dynamics(self, ps: PlantState, q, v, tau) -> tuple[np.ndarray, np.ndarray]:
-        """q̈ (n,) and F (3,) [N] on the environment, at (q, q̇) under joint torque τ."""
+    def contact(self, ps: PlantState, q, v) -> Contact:
+        """The contact point's kinematics (and state-determined force) at (q, q̇)."""
+        pin.forwardKinematics(ps.model, ps.data, q)
+        return Contact(pin.updateFramePlacement(ps.model, ps.data, ps.frame_id), None, None, _NO_FORCE)
+
+    def dynamics(self, ps: PlantState, q, v, tau, contact: Contact | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """q̈ (n,) and F (3,) [N] on the environment, at (q, q̇) under joint torque τ
+        (``contact``: this state's :meth:`contact`, if already computed)."""
         raise NotImplementedError
 
     def after_step(self, ps: PlantState, q, v) -> tuple[np.ndarray, np.ndarray]:
         """Discrete events after a plant step (impacts); returns (q, v)."""
         return q, v
 
-    def measure(self, ps: PlantState, q, v) -> np.ndarray:
+    def measure(self, ps: PlantState, q, v, contact: Contact | None = None) -> np.ndarray:
         """The force (3,) [N] a sensor reads at a control tick, before the tick's torque is
         known: the state's contact force, or for a constraint the last one computed."""
         return np.zeros(3)
@@ -73,8 +108,8 @@ class FreeSpace(Environment):
 
     kind = "free"
 
-    def dynamics(self, ps, q, v, tau):
-        return pin.aba(ps.model, ps.data, q, v, tau).copy(), np.zeros(3)
+    def dynamics(self, ps, q, v, tau, contact=None):
+        return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
 
 
 class _Wall(Environment):
@@ -91,10 +126,11 @@ class _Wall(Environment):
             raise ConfigurationError(f"friction velocity scale must be > 0 m/s, got {velocity_scale}")
         self.mu = float(friction)
         self.v_s = float(velocity_scale)
+        self._offset = float(self.normal.dot(self.point))
 
     def penetration(self, p) -> float:
         """Depth [m] of point p past the undeformed surface (> 0 inside the wall)."""
-        return float(self.normal @ (p - self.point))
+        return float(self.normal.dot(p)) - self._offset
 
     def _slip_direction(self, vel):
         """Regularised sgn of the tangential velocity, (3,)."""
@@ -137,18 +173,30 @@ class ElasticWall(_Wall):
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel."""
         depth = self.penetration(p)
         if depth <= 0.0:
-            return np.zeros(3)
-        f_n = max(self.k_e * depth + self.b_e * float(self.normal @ vel), 0.0)
-        return f_n * (self.normal + self.mu * self._slip_direction(vel))
+            return _NO_FORCE
+        n = self.normal
+        vn = float(n.dot(vel))
+        f_n = self.k_e * depth + self.b_e * vn
+        if f_n <= 0.0:
+            return _NO_FORCE
+        if self.mu == 0.0:
+            return f_n * n
+        vt = vel - vn * n  # f_t = μ f_n vt / sqrt(|vt|² + v_s²)
+        return f_n * n + (self.mu * f_n / math.sqrt(float(vt.dot(vt)) + self.v_s * self.v_s)) * vt
 
-    def dynamics(self, ps, q, v, tau):
-        p, vel, J = _frame_kinematics(ps, q, v)
-        F = self.force(p, vel)
-        return pin.aba(ps.model, ps.data, q, v, tau - J.T @ F).copy(), F
+    def contact(self, ps, q, v):
+        placement, J, vel = _frame_kinematics(ps, q, v)
+        return Contact(placement, J, vel, self.force(placement.translation, vel))
 
-    def measure(self, ps, q, v):
-        p, vel, _ = _frame_kinematics(ps, q, v)
-        return self.force(p, vel)
+    def dynamics(self, ps, q, v, tau, contact=None):
+        c = self.contact(ps, q, v) if contact is None else contact
+        F = c.force
+        if F is _NO_FORCE:
+            return pin.aba(ps.model, ps.data, q, v, tau), F
+        return pin.aba(ps.model, ps.data, q, v, tau - c.J.T.dot(F)), F
+
+    def measure(self, ps, q, v, contact=None):
+        return (self.contact(ps, q, v) if contact is None else contact).force.copy()
 
     def to_dict(self) -> dict:
         return {**super().to_dict(), "stiffness": self.k_e, "damping": self.b_e}
@@ -181,15 +229,19 @@ class RigidWall(_Wall):
         self._last_F = np.zeros(3)
 
     def reset(self, ps, q, v):
-        p, vel, _ = _frame_kinematics(ps, q, v)
-        self.in_contact = self.penetration(p) >= -1e-9
+        placement, _, _ = _frame_kinematics(ps, q, v)
+        self.in_contact = self.penetration(placement.translation) >= -1e-9
         self._pulling = False
         self._last_F = np.zeros(3)
 
-    def dynamics(self, ps, q, v, tau):
+    def contact(self, ps, q, v):
+        placement, J, vel = _frame_kinematics(ps, q, v)
+        return Contact(placement, J, vel, None)
+
+    def dynamics(self, ps, q, v, tau, contact=None):
         model, data, fid = ps.model, ps.data, ps.frame_id
         if not self.in_contact:
-            return pin.aba(model, data, q, v, tau).copy(), np.zeros(3)
+            return pin.aba(model, data, q, v, tau), _NO_FORCE
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, fid)
@@ -215,17 +267,17 @@ class RigidWall(_Wall):
         self._pulling = lam < 0.0
         if self._pulling:  # the wall would have to pull: no force, free motion
             self._last_F = np.zeros(3)
-            return pin.aba(model, data, q, v, tau).copy(), self._last_F
+            return pin.aba(model, data, q, v, tau), self._last_F
         self._last_F = lam * direction
         return sol[:nv], self._last_F
 
-    def measure(self, ps, q, v):
+    def measure(self, ps, q, v, contact=None):
         return self._last_F.copy()
 
     def after_step(self, ps, q, v):
         model, data = ps.model, ps.data
-        p, vel, J = _frame_kinematics(ps, q, v)
-        depth = self.penetration(p)
+        placement, J, vel = _frame_kinematics(ps, q, v)
+        depth = self.penetration(placement.translation)
         if self.in_contact:
             if self._pulling:  # the last step's multiplier would pull: release the contact
                 self.in_contact = False
@@ -256,4 +308,4 @@ def environment_from_dict(d: dict) -> Environment:
     raise ConfigurationError(f"unknown environment type {kind!r}; valid: free, elastic, rigid")
 
 
-__all__ = ["ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidWall", "environment_from_dict"]
+__all__ = ["Contact", "ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidWall", "environment_from_dict"]

@@ -15,6 +15,7 @@ which carries the record up to then; Ctrl-C stops a run early and returns what w
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import sys
@@ -293,11 +294,12 @@ def simulate(
         "versions": software_versions(), "status": "running",
     }
     meta.update(dict(metadata or {}))
-    dist = (lambda t: np.zeros(n)) if disturbance is None else disturbance
+    dist = disturbance
+    tr_pos, tr_rows = task._tr_pos, task._tr_rows
 
     def to_task(F3):
         out = np.zeros(m)
-        out[trans] = F3[task.rows[trans]]
+        out[tr_pos] = F3[tr_rows]
         return out
 
     environment.reset(ps, q, v)
@@ -310,37 +312,41 @@ def simulate(
     bar = Progress(duration, enabled=progress)
     k = 0
     status = "completed"
+    has_bias = bool(np.any(bias))
+    max_speed2 = float(max_speed) ** 2
+    series = [rec[name] for name in ("t", "q", "v", "tau", "x", "position", "x_d", "e", "F_d", "F_meas", "s", "z",
+                                     "delta_T", "robust")]
     try:
         for k in range(ticks):
             t = t0 + k * period
-            F_meas = to_task(environment.measure(ps, q, v)) + bias
+            contact = environment.contact(ps, q, v)
+            F_meas = to_task(environment.measure(ps, q, v, contact))
+            if has_bias:
+                F_meas += bias
             if sensor_noise > 0:
-                F_meas = F_meas + rng.normal(scale=sensor_noise, size=m)
+                F_meas += rng.normal(scale=sensor_noise, size=m)
             tau, diag = controller.compute(t, q, v, F_meas, diagnostics=True, check=False)
-            if not np.all(np.isfinite(tau)):
+            if not math.isfinite(np.vdot(tau, tau)):
                 raise SimulationDiverged(f"the controller returned a non-finite torque at t = {t:.4f} s: {tau}")
             # record this tick (state at t, torque held over [t, t + period))
-            pin.forwardKinematics(ps.model, ps.data, q)
-            placement = pin.updateFramePlacement(ps.model, ps.data, ps.frame_id)
-            rec["t"][k] = t
-            rec["q"][k], rec["v"][k], rec["tau"][k] = q, v, tau
-            rec["x"][k] = task.coordinates(placement)
-            rec["position"][k] = placement.translation
-            rec["x_d"][k], rec["e"][k], rec["F_d"][k] = diag.x_d, diag.e, diag.F_d
-            rec["F_meas"][k], rec["s"][k], rec["z"][k] = F_meas, diag.s, diag.z
-            rec["delta_T"][k], rec["robust"][k] = diag.delta_T, diag.robust
+            placement = contact.placement
+            row = (t, q, v, tau, task.coordinates(placement), placement.translation, diag.x_d, diag.e, diag.F_d,
+                   F_meas, diag.s, diag.z, diag.delta_T, diag.robust)
+            for arr, value in zip(series, row):
+                arr[k] = value
             if k == ticks - 1:
-                rec["F"][k] = to_task(environment.dynamics(ps, q, v, tau - dist(t))[1])
+                d = None if dist is None else dist(t)
+                rec["F"][k] = to_task(environment.dynamics(ps, q, v, tau if d is None else tau - d, contact)[1])
                 break
             for i in range(substeps):
-                ts = t + i * h
-                q, v, F_true = _rk4_step(environment, ps, q, v, tau, dist, ts, h)
+                q, v, F_true = _rk4_step(environment, ps, q, v, tau, dist, t + i * h, h, contact if i == 0 else None)
                 if i == 0:
                     rec["F"][k] = to_task(F_true)
                 q, v = environment.after_step(ps, q, v)
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.abs(v).max() > max_speed:
+            speed2 = np.vdot(v, v)
+            if not (speed2 <= max_speed2 and math.isfinite(np.vdot(q, q))):
                 raise SimulationDiverged(
-                    f"the simulation diverged at t = {t + period:.4f} s (|v| max = {np.abs(v).max():.3g} rad/s); "
+                    f"the simulation diverged at t = {t + period:.4f} s (|v| = {math.sqrt(speed2):.3g} rad/s); "
                     f"the record up to t = {t:.4f} s is kept")
             if callback is not None:
                 callback(t, q)
@@ -363,17 +369,23 @@ def simulate(
     return Run(rec, meta).truncated(k + 1)
 
 
-def _rk4_step(env: Environment, ps: PlantState, q, v, tau, dist, t, h):
-    """One classical Runge-Kutta step of the plant under the held torque."""
-    a1, F1 = env.dynamics(ps, q, v, tau - dist(t))
-    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-    a2, _ = env.dynamics(ps, q2, v2, tau - dist(t + 0.5 * h))
-    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-    a3, _ = env.dynamics(ps, q3, v3, tau - dist(t + 0.5 * h))
-    q4, v4 = q + h * v3, v + h * a3
-    a4, _ = env.dynamics(ps, q4, v4, tau - dist(t + h))
-    return (q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4),
-            v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4), F1)
+def _rk4_step(env: Environment, ps: PlantState, q, v, tau, dist, t, h, contact=None):
+    """One classical Runge-Kutta step of the plant under the held torque τ (minus the
+    disturbance f̃(t) if any); ``contact`` is the environment's contact at (q, q̇) if known.
+    Returns (q, q̇) at t + h and the force at the step's start."""
+    hh, h6 = 0.5 * h, h / 6.0
+    if dist is None:
+        tau1 = tau2 = tau4 = tau
+    else:
+        tau1, tau2, tau4 = tau - dist(t), tau - dist(t + hh), tau - dist(t + h)
+    a1, F1 = env.dynamics(ps, q, v, tau1, contact)
+    v2 = v + hh * a1
+    a2, _ = env.dynamics(ps, q + hh * v, v2, tau2)
+    v3 = v + hh * a2
+    a3, _ = env.dynamics(ps, q + hh * v2, v3, tau2)
+    v4 = v + h * a3
+    a4, _ = env.dynamics(ps, q + h * v3, v4, tau4)
+    return q + h6 * (v + v4 + 2.0 * (v2 + v3)), v + h6 * (a1 + a4 + 2.0 * (a2 + a3)), F1
 
 
 __all__ = ["Progress", "Run", "SERIES", "simulate", "software_versions"]

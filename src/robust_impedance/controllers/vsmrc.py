@@ -40,7 +40,8 @@ from .base import Controller, task_inverse
 
 
 class Diagnostics(NamedTuple):
-    """What one VSMRC tick computed (all arrays fresh).
+    """What one VSMRC tick computed (all arrays fresh). The reaching-time bound and the ‖s‖
+    envelope of eqs 19-20 hold for the whole run: see ``controller.reaching``.
 
     Attributes:
         t: Time [s].
@@ -54,8 +55,6 @@ class Diagnostics(NamedTuple):
         sigma: Joint-space sliding variable q̇ - q̇_r (n,).
         qd_r, qdd_r: Reference joint velocity and acceleration (n,) (eq 27 / note 7).
         sigma_bound: A lower bound on σ_min(J) (:class:`~robust_impedance.controllers.TaskInverse`).
-        t_max: Reaching-time bound of eq 19 from the start of the run [s].
-        envelope: Bound on ‖s‖ from eq 20 at this time.
     """
 
     t: float
@@ -72,8 +71,6 @@ class Diagnostics(NamedTuple):
     qd_r: np.ndarray
     qdd_r: np.ndarray
     sigma_bound: float
-    t_max: float
-    envelope: float
 
 
 class VSMRCController(Controller):
@@ -290,10 +287,8 @@ class VSMRCController(Controller):
         if N is not None:
             robust -= N.dot(null_sw)
         x_d, xd_d, F_d = ref[:m].copy(), ref[m:2 * m], ref[3 * m:].copy()
-        rb = self.reaching
         return tau, Diagnostics(float(t), s, z, w[:m].copy(), w[m:2 * m] - xd_d, F - F_d, x_d, F_d, delta_T,
-                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
-                                float(rb.envelope(t - self._t0)))
+                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound)
 
     def _sat(self, s):
         """sat(s_i / Δ_i), with sgn where Δ_i = 0."""
