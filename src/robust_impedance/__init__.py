@@ -6,7 +6,10 @@ sliding mode s = 0 is the desired impedance M_m ë + B_m ė + K_m e = -K_f (F - 
 switching term sized by element-wise bounds on the modelling errors drives s to zero in
 finite time.
 
-Start with :func:`load_robot` (any URDF arm) or :func:`paper_arm` (the paper's two-link).
+Start with :func:`load_robot` (any URDF arm) or :func:`paper_arm` (the paper's two-link),
+state what is unknown with :class:`Uncertainty`, attach a :class:`VSMRCController`, and
+:func:`simulate` it against an :class:`ElasticWall` or a :class:`RigidWall`; or run a shipped
+scenario with :func:`run_scenario` (``robust-impedance list``).
 """
 
 from .errors import (
@@ -24,13 +27,40 @@ from .errors import (
 )
 from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
 from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
+from .bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
+from .references import Constant, MinimumJerk
+from .impedance import DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
+from .controllers import NominalImpedanceController, VSMRCController
+from .environments import ElasticWall, FreeSpace, RigidWall
+from .simulation import Run, simulate
+from .scenarios import build, load_scenario, run_scenario
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BodyInertia",
     "ConfigurationError",
+    "Constant",
+    "DesiredImpedance",
     "EXAMPLE_ROBOTS",
+    "ElasticWall",
+    "FreeSpace",
+    "MinimumJerk",
+    "NominalImpedanceController",
+    "PayloadUncertainty",
+    "Rel",
+    "RigidWall",
+    "Run",
+    "Uncertainty",
+    "VSMRCController",
+    "build",
+    "compensator_gains",
+    "constrained_impedance",
+    "hybrid_impedance",
+    "load_scenario",
+    "paper_uncertainty",
+    "run_scenario",
+    "simulate",
     "InertialParameterError",
     "MissingExtraError",
     "NonFiniteError",

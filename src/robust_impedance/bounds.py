@@ -44,7 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InertialParameterError, ShapeError, UnknownNameError
-from .inertia import BodyInertia, body_index, check_physical, dynamic_parameters
+from .inertia import BodyInertia, body_index, check_physical, dynamic_parameters, inertia_from_parameters
 from .robot import Robot
 
 _INERTIA_ENTRIES = ("xx", "xy", "yy", "xz", "yz", "zz")  # Pinocchio's dynamic-parameter order
@@ -208,6 +208,8 @@ class RegressorModel:
         self.k = P.shape[1]
         self._r = 0.5 * (dh - dl)
         self._c = 0.5 * (dh + dl)
+        self._c[np.abs(self._c) <= 1e-12 * self._r] = 0.0  # rounding of the box centre
+        #: Whether the nominal point is the box's centre (the bound is then |W| r).
         self.centred = not np.any(self._c)
         arm = np.asarray(model.armature if armature is None else armature, dtype=float).reshape(n)
         self._armature = arm if np.any(arm) else None
@@ -216,19 +218,23 @@ class RegressorModel:
         self._half_eye = 0.5 * np.eye(n)
         self._stack = np.empty((3 * n + 1, n, 10 * n))
         self._models = self._stepped_models(model, pi_hat, P) if 1.3 * (self.k + 1) < 3 * n + 1 else None
-        #: How :meth:`composed` evaluates: ``"models"`` or ``"regressors"`` (see above).
-        self.method = "regressors" if self._models is None else "models"
+
+    @property
+    def method(self) -> str:
+        """How :meth:`composed` evaluates: ``"models"`` or ``"regressors"`` (see above)."""
+        return "regressors" if self._models is None else "models"
 
     def _stepped_models(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray):
         """The nominal model and one per non-degenerate coordinate at π̂ + r_i P e_i, with
-        buffers; None if one of them cannot be represented (a body of zero mass)."""
+        their data; None if one of them cannot be represented as a ``pin.Inertia``."""
         free = np.flatnonzero(self._r > 0)
         out = []
         for pi in [pi_hat] + [pi_hat + self._r[i] * P[:, i] for i in free]:
             mk = model.copy()
             for j in range(1, self.n + 1):
-                mk.inertias[j] = pin.Inertia.FromDynamicParameters(pi[10 * (j - 1):10 * j])
-                if not np.all(np.isfinite(mk.inertias[j].toDynamicParameters())):
+                try:
+                    mk.inertias[j] = inertia_from_parameters(pi[10 * (j - 1):10 * j])
+                except InertialParameterError:
                     return None
             if self._armature is not None:
                 mk.armature = self._armature
@@ -562,7 +568,7 @@ class Uncertainty:
         pi = self.parameters(theta)
         model = self.robot.model.copy()
         for j in range(1, self.n + 1):
-            model.inertias[j] = pin.Inertia.FromDynamicParameters(pi[10 * (j - 1): 10 * j])
+            model.inertias[j] = inertia_from_parameters(pi[10 * (j - 1): 10 * j])
         return self.robot.copy(model=model, perturbations=self.robot.perturbations + (("uncertainty", theta.tolist()),))
 
     def nominal_robot(self) -> Robot:

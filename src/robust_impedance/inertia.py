@@ -116,6 +116,22 @@ def dynamic_parameters(mass: float, com, inertia, rotation=None, translation=Non
     return np.array([mass, *(mass * c), Io[0, 0], Io[0, 1], Io[1, 1], Io[0, 2], Io[1, 2], Io[2, 2]])
 
 
+def inertia_from_parameters(pi) -> pin.Inertia:
+    """A ``pin.Inertia`` from 10 dynamic parameters (m, m c, I_o), also for a massless body
+    (Pinocchio's ``FromDynamicParameters`` divides by the mass: a zero mass would give NaN).
+
+    Raises:
+        InertialParameterError: zero mass with a non-zero first moment m c.
+    """
+    pi = np.asarray(pi, dtype=float)
+    if pi[0] != 0.0:
+        return pin.Inertia.FromDynamicParameters(pi)
+    if np.any(pi[1:4] != 0.0):
+        raise InertialParameterError(f"a body of zero mass cannot have a first moment m c = {pi[1:4].tolist()}")
+    xx, xy, yy, xz, yz, zz = pi[4:]
+    return pin.Inertia(0.0, np.zeros(3), np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]))
+
+
 def inertials(robot: Robot) -> dict[str, BodyInertia]:
     """Each moving body's parameters, body name -> :class:`BodyInertia` (joint frame)."""
     return {name: BodyInertia.from_pin(robot.model.inertias[j + 1]) for j, name in enumerate(robot.body_names)}
