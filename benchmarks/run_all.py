@@ -9,7 +9,7 @@ import sys
 from _common import parse, progress
 
 from robust_impedance.bench import (BOUNDS_COLUMNS, SIM_COLUMNS, TICK_COLUMNS, format_table, machine_description,
-                                    bench_bounds, bench_simulation, bench_ticks)
+                                    bench_bounds, bench_lumped_vs_composed, bench_simulation, bench_ticks)
 
 if __name__ == "__main__":
     args = parse(__doc__)
@@ -20,4 +20,7 @@ if __name__ == "__main__":
     print(format_table(bench_bounds(args.repeat, progress=progress), BOUNDS_COLUMNS))
     print("\nSimulation (1 ms control period):")
     print(format_table(bench_simulation(duration=0.02 if args.quick else 1.0, progress=progress), SIM_COLUMNS))
+    lc = bench_lumped_vs_composed(duration=0.05 if args.quick else None)
+    print(f"\nLumped / composed delta_T along {lc['scenario']}: median per axis {lc['bound_ratio_median']},"
+          f" robust term median ratio {lc['robust_term_ratio_median']}")
     sys.exit(0)

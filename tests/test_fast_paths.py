@@ -173,3 +173,17 @@ def test_simulation_step_is_converged():
     for key in ("e_peak", "e_rms", "force_error_settled", "tau_peak", "s_peak"):
         a, b = np.asarray(runs[0][key]), np.asarray(runs[1][key])
         assert np.abs(a - b).max() <= 1e-5 * max(np.abs(a).max(), np.abs(b).max()), key
+
+
+def test_per_tick_reaching_report(two_link):
+    """The per-tick t_max and envelope are eqs 19-20 of the controller's ReachingBound, and the
+    Run records the envelope."""
+    b = build("paper_elastic")
+    b.controller.z0 = "zero"
+    kw = dict(b.sim)
+    kw["duration"] = 0.05
+    run = simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=[0.2, -0.1], progress=False, **kw)
+    rb = b.controller.reaching
+    assert rb.t_max > 0
+    np.testing.assert_allclose(run.envelope, rb.envelope(run.t - run.t[0]), rtol=1e-12, atol=1e-15)
+    assert run.envelope[0] > run.envelope[-1] >= 0.0

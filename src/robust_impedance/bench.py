@@ -213,23 +213,24 @@ def tick_cases(arms=("two_link", "ur5", "panda"), bounds=("lumped", "composed"),
 
 
 def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
-    """The bare Pinocchio calls of one tick: ``terms`` (the straightforward tick's) and
-    ``own`` (this library's), see the module docstring."""
+    """The bare Pinocchio calls of one tick: ``mcgj`` (M, C, G, J, J̇ only), ``terms`` (those
+    plus the bound's regressor calls: the straightforward tick's) and ``own`` (the calls this
+    library's tick makes), see the module docstring."""
     robot = case.robot
     model, data = robot.model, robot.model.createData()
     n = robot.n
     rot = robot.task.has_rotation
     kin = bare_kinematics(model, data, robot.frame_id, case.q, case.v, rot)
     regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
-    terms = _sequence(kin, bare_terms(model, data, case.q, case.v),
-                      bare_regressors(model, data, case.q, case.v, regs_terms))
+    mcgj = _sequence(kin, bare_terms(model, data, case.q, case.v))
+    terms = _sequence(mcgj, bare_regressors(model, data, case.q, case.v, regs_terms))
     rm = getattr(case.controller, "_model", None)
     if case.bound == "composed" and rm is not None and rm.method == "models":
         # M, C, G of the nominal model and of one stepped model per uncertain coordinate
         own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * (len(rm._free) + 1))
     else:
         own = _sequence(kin, bare_regressors(model, data, case.q, case.v, 2 if case.bound == "lumped" else 3 * n + 1))
-    return {"terms": terms, "own": own}
+    return {"mcgj": mcgj, "terms": terms, "own": own}
 
 
 def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
@@ -251,11 +252,12 @@ def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: C
             ctl.compute(t[0], case.q, case.v, case.F, diagnostics=True, check=False)
 
         refs = tick_reference_calls(case)
-        times = median_times({"tick": tick, "diag": tick_diag, "terms": refs["terms"], "own": refs["own"]}, repeat)
+        times = median_times({"tick": tick, "diag": tick_diag, **refs}, repeat)
         tick_s, diag_s, terms_s, own_s = times["tick"], times["diag"], times["terms"], times["own"]
         rows.append({
             "arm": case.label, "bound": case.bound, "n": ctl.n, "m": ctl.m,
             "tick_us": 1e6 * tick_s, "tick_diagnostics_us": 1e6 * diag_s,
+            "bare_mcgj_us": 1e6 * times["mcgj"], "ratio_mcgj": tick_s / times["mcgj"],
             "bare_terms_us": 1e6 * terms_s, "bare_own_us": 1e6 * own_s,
             "ratio_terms": tick_s / terms_s, "ratio_own": tick_s / own_s,
         })
@@ -293,7 +295,8 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
             "regressors_3n1_us": 1e6 * times["regressors"], "ratio_composed_3n1": composed_s / times["regressors"],
             "lumped_us": 1e6 * lumped_s, "lumped_regressors_us": 1e6 * regs_lumped,
             "ratio_lumped": lumped_s / regs_lumped,
-            "computeAllTerms_us": 1e6 * all_terms,
+            "computeAllTerms_us": 1e6 * all_terms, "ratio_composed_allterms": composed_s / all_terms,
+            "ratio_lumped_allterms": lumped_s / all_terms,
         })
     return rows
 
@@ -371,6 +374,44 @@ def _plant_stage_calls(model, data, frame_id, q, v):
     return call
 
 
+def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | None = None) -> dict:
+    """How much smaller the lumped bound's robust term is than the composed one along a run of
+    the scenario with the composed bound: at every tick, both δT are evaluated at the same
+    state and reference (q̇_r, q̈_r); returns the median (and range) per task axis of
+    δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s)."""
+    from .controllers.base import task_inverse
+    from .scenarios import build
+    from .simulation import simulate
+
+    b = _scenario_controller(scenario, "composed")
+    ctl = b.controller
+    rm = ctl._model
+    inner = ctl.compute
+    ratios, robust_ratios = [], []
+
+    def compute(t, q, v, F=None, diagnostics=False, check=True):
+        tau, d = inner(t, q, v, F, diagnostics=True, check=check)
+        J, _, _ = ctl.robot.frame_jacobians(q, v)
+        Jp = task_inverse(J, ctl.min_singular_value).Jp
+        lumped = rm.bound(Jp.T.dot(rm.lumped(q, v, d.qdd_r, d.qd_r)[1]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios.append(lumped / d.delta_T)
+        robust_ratios.append((lumped + ctl.eps) / (d.delta_T + ctl.eps))
+        return (tau, d) if diagnostics else tau
+
+    ctl.compute = compute
+    kw = dict(b.sim)
+    if duration is not None:
+        kw["duration"] = duration
+    simulate(b.plant, ctl, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
+    r, rr = np.array(ratios), np.array(robust_ratios)
+    axes = list(b.reference.task.axes)
+    return {"scenario": scenario, "ticks": len(r), "axes": axes,
+            "bound_ratio_median": np.nanmedian(r, axis=0).tolist(), "bound_ratio_min": np.nanmin(r, axis=0).tolist(),
+            "bound_ratio_max": np.nanmax(r, axis=0).tolist(),
+            "robust_term_ratio_median": np.median(rr, axis=0).tolist()}
+
+
 # ---------------------------------------------------------------------- all of it
 def run_benchmarks(repeat: int | None = None, quick: bool = False, progress: Callable[[str], None] | None = None
                    ) -> dict:
@@ -390,6 +431,7 @@ def run_benchmarks(repeat: int | None = None, quick: bool = False, progress: Cal
         "tick": bench_ticks(repeat, progress=progress),
         "bounds": bench_bounds(repeat, progress=progress),
         "simulation": bench_simulation(duration=duration, progress=progress),
+        "lumped_vs_composed": bench_lumped_vs_composed(duration=0.05 if quick else None),
     }
 
 
@@ -405,7 +447,8 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
 
 
 TICK_COLUMNS = [("arm", "arm", "{}"), ("bound", "bound", "{}"), ("n", "n", "{}"), ("tick_us", "tick [us]", "{:.1f}"),
-                ("tick_diagnostics_us", "+diag [us]", "{:.1f}"), ("bare_terms_us", "bare terms [us]", "{:.1f}"),
+                ("tick_diagnostics_us", "+diag [us]", "{:.1f}"), ("bare_mcgj_us", "M,C,G,J,Jd [us]", "{:.1f}"),
+                ("ratio_mcgj", "ratio", "{:.2f}"), ("bare_terms_us", "+bound regs [us]", "{:.1f}"),
                 ("ratio_terms", "ratio terms", "{:.2f}"), ("bare_own_us", "bare own [us]", "{:.1f}"),
                 ("ratio_own", "ratio own", "{:.2f}")]
 BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("method", "method", "{}"),
@@ -413,13 +456,15 @@ BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("me
                   ("composed_calls_us", "its calls [us]", "{:.1f}"), ("ratio_composed", "ratio", "{:.2f}"),
                   ("regressors_3n1_us", "3n+1 regressors [us]", "{:.1f}"), ("ratio_composed_3n1", "ratio", "{:.2f}"),
                   ("lumped_us", "lumped [us]", "{:.1f}"), ("lumped_regressors_us", "its regressors [us]", "{:.1f}"),
-                  ("ratio_lumped", "ratio", "{:.2f}"), ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}")]
+                  ("ratio_lumped", "ratio", "{:.2f}"), ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}"),
+                  ("ratio_composed_allterms", "composed/allTerms", "{:.1f}"), ("ratio_lumped_allterms", "lumped/allTerms", "{:.1f}")]
 SIM_COLUMNS = [("scenario", "scenario", "{}"), ("simulated_s", "simulated [s]", "{:.2f}"), ("wall_s", "wall [s]", "{:.3f}"),
                ("real_time_factor", "x real time", "{:.1f}"), ("substeps", "substeps", "{}"),
                ("bare_pinocchio_s", "bare pin [s]", "{:.3f}"), ("ratio", "ratio", "{:.2f}"),
+               ("pinocchio_share", "pin share", "{:.0%}"),
                ("halved_step_change", "halved step change", "{:.2e}")]
 
 
-__all__ = ["bench_bounds", "bench_simulation", "bench_ticks", "format_table", "machine_description", "median_time",
+__all__ = ["bench_bounds", "bench_lumped_vs_composed", "bench_simulation", "bench_ticks", "format_table", "machine_description", "median_time",
            "median_times",
            "run_benchmarks", "tick_cases"]

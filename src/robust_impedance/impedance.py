@@ -9,7 +9,9 @@ a scalar or a vector of length m stands for a (diagonal) matrix.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -257,7 +259,7 @@ class ReachingBound:
     def c4(self) -> float:
         return self.eps * np.sqrt(2.0 / self.k_hi)
 
-    @property
+    @cached_property
     def t_max(self) -> float:
         """Upper bound on the reaching time [s] (eq 19)."""
         if self.V0 <= 0:
@@ -272,6 +274,13 @@ class ReachingBound:
         r = self.c4 / self.c3
         root_v = (np.sqrt(self.V0) + r) * np.exp(-0.5 * self.c3 * t) - r
         return np.sqrt(2.0 / self.k_lo) * np.maximum(root_v, 0.0)
+
+    def envelope_at(self, t: float) -> float:
+        """:meth:`envelope` at one time t [s], as a float (cheap: the controller's per-tick
+        report)."""
+        r = self.c4 / self.c3
+        root_v = (math.sqrt(self.V0) + r) * math.exp(-0.5 * self.c3 * t) - r
+        return math.sqrt(2.0 / self.k_lo) * root_v if root_v > 0.0 else 0.0
 
 
 __all__ = [

@@ -49,6 +49,7 @@ SERIES = {
     "z": ("compensator state", "m/s"),
     "delta_T": ("task-space robust bound", "N"),
     "robust": ("robust torque", "N m"),
+    "envelope": ("bound on |s| of eq 20 (NaN for the nominal baseline)", "m/s"),
     "position": ("contact point, world", "m"),
 }
 
@@ -281,7 +282,7 @@ def simulate(
         "x": np.zeros((ticks, m)), "x_d": np.zeros((ticks, m)), "e": np.zeros((ticks, m)),
         "F": np.zeros((ticks, m)), "F_meas": np.zeros((ticks, m)), "F_d": np.zeros((ticks, m)),
         "s": np.zeros((ticks, m)), "z": np.zeros((ticks, m)), "delta_T": np.zeros((ticks, m)),
-        "robust": np.zeros((ticks, n)), "position": np.zeros((ticks, 3)),
+        "robust": np.zeros((ticks, n)), "position": np.zeros((ticks, 3)), "envelope": np.zeros(ticks),
     }
     meta = {
         "plant": plant.source.to_dict() if plant.source else {"name": plant.name},
@@ -315,7 +316,7 @@ def simulate(
     has_bias = bool(np.any(bias))
     max_speed2 = float(max_speed) ** 2
     series = [rec[name] for name in ("t", "q", "v", "tau", "x", "position", "x_d", "e", "F_d", "F_meas", "s", "z",
-                                     "delta_T", "robust")]
+                                     "delta_T", "robust", "envelope")]
     try:
         for k in range(ticks):
             t = t0 + k * period
@@ -331,7 +332,7 @@ def simulate(
             # record this tick (state at t, torque held over [t, t + period))
             placement = contact.placement
             row = (t, q, v, tau, task.coordinates(placement), placement.translation, diag.x_d, diag.e, diag.F_d,
-                   F_meas, diag.s, diag.z, diag.delta_T, diag.robust)
+                   F_meas, diag.s, diag.z, diag.delta_T, diag.robust, diag.envelope)
             for arr, value in zip(series, row):
                 arr[k] = value
             if k == ticks - 1:

@@ -67,4 +67,5 @@ class NominalImpedanceController(Controller):
 
         zero_m = np.zeros(self.m)
         return tau, Diagnostics(float(t), zero_m, zero_m, e, edot, ef, x_d.copy(), np.array(F_d, copy=True),
-                                zero_m, np.zeros(self.n), np.zeros(self.n), v.copy(), qdd_c, inv.sigma_bound)
+                                zero_m, np.zeros(self.n), np.zeros(self.n), v.copy(), qdd_c, inv.sigma_bound,
+                                float("nan"), float("nan"))

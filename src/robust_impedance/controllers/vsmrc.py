@@ -40,8 +40,7 @@ from .base import Controller, task_inverse
 
 
 class Diagnostics(NamedTuple):
-    """What one VSMRC tick computed (all arrays fresh). The reaching-time bound and the ‖s‖
-    envelope of eqs 19-20 hold for the whole run: see ``controller.reaching``.
+    """What one VSMRC tick computed (all arrays fresh).
 
     Attributes:
         t: Time [s].
@@ -54,6 +53,8 @@ class Diagnostics(NamedTuple):
         robust: The robust torque -Jᵀ (T_d + ε sat) + null-space part, (n,) [N m].
         sigma: Joint-space sliding variable q̇ - q̇_r (n,).
         qd_r, qdd_r: Reference joint velocity and acceleration (n,) (eq 27 / note 7).
+        t_max: Reaching-time bound of eq 19 from the start of the run [s].
+        envelope: Bound on ‖s‖ from eq 20 (corrected, see ``ReachingBound``) at this time.
         sigma_bound: A lower bound on σ_min(J) (:class:`~robust_impedance.controllers.TaskInverse`).
     """
 
@@ -71,6 +72,8 @@ class Diagnostics(NamedTuple):
     qd_r: np.ndarray
     qdd_r: np.ndarray
     sigma_bound: float
+    t_max: float
+    envelope: float
 
 
 class VSMRCController(Controller):
@@ -287,8 +290,10 @@ class VSMRCController(Controller):
         if N is not None:
             robust -= N.dot(null_sw)
         x_d, xd_d, F_d = ref[:m].copy(), ref[m:2 * m], ref[3 * m:].copy()
+        rb = self.reaching
         return tau, Diagnostics(float(t), s, z, w[:m].copy(), w[m:2 * m] - xd_d, F - F_d, x_d, F_d, delta_T,
-                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound)
+                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
+                                rb.envelope_at(t - self._t0))
 
     def _sat(self, s):
         """sat(s_i / Δ_i), with sgn where Δ_i = 0."""
