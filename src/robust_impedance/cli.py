@@ -19,15 +19,16 @@ import sys
 from pathlib import Path
 
 
-def _print_metrics(label: str, metrics: dict, axes: list[str]) -> None:
-    def fmt(values, scale=1.0):
-        return ", ".join(f"{a}={v * scale:.4g}" for a, v in zip(axes, values))
+def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
+    def fmt(values, scale=1.0, only=None):
+        return ", ".join(f"{a}={v * scale:.4g}" for i, (a, v) in enumerate(zip(axes, values)) if only is None or i in only)
 
     print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s simulated")
     print(f"  peak |e| [m, rad]:            {fmt(metrics['e_peak'])}")
     print(f"  rms e [m, rad]:               {fmt(metrics['e_rms'])}")
     if metrics.get("force_error_settled"):
-        print(f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'])}")
+        print(f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'], only=force_axes)}"
+              + ("  (force axes)" if force_axes else ""))
     print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
     print(f"  peak |tau| [N m]:             {', '.join(f'{v:.4g}' for v in metrics['tau_peak'])}")
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
@@ -39,7 +40,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
     path = run.save(out / f"{stem}.npz")
     metrics = run.metrics()
     (out / f"{stem}_metrics.json").write_text(json.dumps(metrics, indent=2))
-    _print_metrics(stem, metrics, run.metadata.get("task_axes", []))
+    _print_metrics(stem, metrics, run.metadata.get("task_axes", []), run.metadata.get("force_axes") or None)
     print(f"  run file: {path}")
     if figures is not None and len(run) > 1:
         from .viz.figures import paper_figures, plot_run
