@@ -100,3 +100,31 @@ def test_renders_in_headless_chromium(short_run, tmp_path):
     subprocess.run(args + [f"--screenshot={blank_shot}", blank.resolve().as_uri()], timeout=180, check=True,
                    capture_output=True)
     assert np.asarray(Image.open(blank_shot).convert("RGB"), dtype=float).std() < 1.0
+
+
+def test_mesh_arm_replay_holds_its_meshes(tmp_path):
+    """A mesh-based arm from example-robot-data (the Panda) replays with its meshes inline."""
+    run = run_scenario("panda_wall", duration=0.03, progress=False)
+    html = export_html(run, tmp_path / "panda.html").read_text()
+    cmds = _commands(html)
+    objects = [c for c in cmds if c["type"] == "set_object"]
+    meshes = [c["object"]["object"] for c in objects if c["object"]["object"].get("type") == "_meshfile_object"]
+    assert len(meshes) >= 8  # the links' visual meshes (.dae), their data embedded
+    assert all(len(m.get("data", "")) > 1000 and m.get("format") for m in meshes)
+    assert "package://" not in html
+    assert any(c["type"] == "set_animation" for c in cmds)
+
+
+def test_without_meshcat_the_view_says_which_extra(monkeypatch, short_run, tmp_path, capsys):
+    import sys
+
+    from robust_impedance import MissingExtraError
+    from robust_impedance.cli import main
+
+    monkeypatch.setitem(sys.modules, "meshcat", None)  # as if not installed
+    with pytest.raises(MissingExtraError, match=r"robust_impedance\[viz\]"):
+        export_html(Run.load(short_run), tmp_path / "x.html")
+    assert main(["view", str(short_run), "--no-browser"]) == 2
+    assert "robust_impedance[viz]" in capsys.readouterr().err
+    # everything else still works
+    assert run_scenario("paper_elastic", duration=0.01, progress=False).status == "completed"
