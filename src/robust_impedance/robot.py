@@ -170,18 +170,6 @@ class Terms(NamedTuple):
     rotation: np.ndarray
 
 
-class Kinematics(NamedTuple):
-    """The task's kinematics at one state: J (m, n), J̇ (m, n), x (m,), ẋ (m,), the frame
-    origin (3,) [m] and rotation (3, 3), world axes."""
-
-    J: np.ndarray
-    Jdot: np.ndarray
-    x: np.ndarray
-    xdot: np.ndarray
-    position: np.ndarray
-    rotation: np.ndarray
-
-
 @dataclass(frozen=True)
 class RobotSource:
     """How a robot was built, so it can be rebuilt (for runs on disk, meshcat, URDF export).
@@ -335,15 +323,6 @@ class Robot:
         return (pin.getFrameJacobian(model, data, fid, self._lwa)[idx],
                 pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx], placement)
 
-    def kinematics(self, q, v, check: bool = True) -> "Kinematics":
-        """J, J̇, x, ẋ of the task at (q, q̇): the kinematic half of :meth:`terms`
-        (see :meth:`frame_jacobians`)."""
-        if check:
-            q, v = self.check_state(q, v)
-        J, Jdot, placement = self.frame_jacobians(q, v)
-        x = self.task.coordinates(placement)
-        return Kinematics(J, Jdot, x, J @ v, placement.translation, placement.rotation)
-
     def terms(self, q, v, check: bool = True) -> Terms:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
 
@@ -357,12 +336,13 @@ class Robot:
         """
         if check:
             q, v = self.check_state(q, v)
-        k = self.kinematics(q, v, check=False)
+        J, Jdot, placement = self.frame_jacobians(q, v)
         model, data = self.model, self.data
-        M = pin.crba(model, data, q).copy()
-        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
-        G = pin.computeGeneralizedGravity(model, data, q).copy()
-        return Terms(M, C, G, k.J, k.Jdot, k.x, k.xdot, k.position, k.rotation)
+        M = pin.crba(model, data, q)
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        G = pin.computeGeneralizedGravity(model, data, q)
+        return Terms(M, C, G, J, Jdot, self.task.coordinates(placement), J.dot(v), placement.translation,
+                     placement.rotation)
 
     def model_torque(self, q, v, a, b) -> np.ndarray:
         """M(q) a + C(q, q̇) b + G(q), shape (n,) [N m], without forming M or C.

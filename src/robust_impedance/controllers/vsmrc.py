@@ -22,6 +22,16 @@ is exactly eqs 26-27.
 
 The compensator state z integrates at the control period with a zero-order hold (the exact
 discretisation of eq 12 with the input held over the period).
+
+How a tick is computed (it is the hot path of a 1 kHz loop): every linear step (eqs 11-13,
+18, the D s term and the z update) is one precomputed matrix applied to one stacked vector
+(:meth:`VSMRCController._tick_map`); the references come from one table product
+(:class:`~robust_impedance.references.ReferenceTable`); J⁺ from one LAPACK solve with an exact
+but cheap singularity test (:func:`~robust_impedance.controllers.task_inverse`); M̂ q̈_r +
+Ĉ q̇_r + Ĝ and the bound from the same Pinocchio calls
+(:class:`~robust_impedance.bounds.RegressorModel`: two regressor calls for the lumped bound,
+the nominal and stepped models' M, C, G for the composed one), never crba and the regressors
+both. ``benchmarks/tick.py`` measures it against the bare Pinocchio calls.
 """
 
 from __future__ import annotations
