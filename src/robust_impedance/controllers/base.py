@@ -11,6 +11,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
+import math
+
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv, dposv as _dposv
 
@@ -72,7 +74,7 @@ def task_inverse(J: np.ndarray, min_singular_value: float, q=None) -> TaskInvers
                 f"configurations or lower min_singular_value")
     if m != n:
         N = _eye(n) - Jp.dot(J)
-    return TaskInverse(Jp, AAinv, N, 1.0 / np.sqrt(frob))
+    return TaskInverse(Jp, AAinv, N, 1.0 / math.sqrt(frob) if frob > 0 else math.inf)
 
 
 class Controller(ABC):
@@ -99,10 +101,14 @@ class Controller(ABC):
 
     def check_inputs(self, t, q, v, F):
         """Validate one tick's inputs; returns float arrays."""
-        if not np.isfinite(t):
+        try:
+            finite = math.isfinite(t)
+        except TypeError:
+            finite = False
+        if not finite:
             from ..errors import NonFiniteError
 
-            raise NonFiniteError(f"time must be finite, got {t}")
+            raise NonFiniteError(f"time must be a finite number of seconds, got {t!r}")
         return (as_vector(q, self.n, "q"), as_vector(v, self.n, "v"),
                 as_vector(np.zeros(self.m) if F is None else F, self.m, "F (measured force)"))
 
