@@ -209,30 +209,41 @@ class RigidWall(_Wall):
     While in contact, q̈ and the normal force λ solve, together,
     ``M q̈ + h + (n + μ t̂)ᵀ J λ = τ`` and ``nᵀ J q̈ + nᵀ J̇ q̇ = -2ω nᵀ J q̇ - ω² depth``
     (Baumgarte stabilisation with rate ω [1/s]); the friction direction t̂ is folded into the
-    constraint force so that f_t = μ λ t̂ exactly. The contact releases when λ would pull
-    (λ < 0) and is re-made, with an inelastic impact, when the point reaches the plane again.
+    constraint force so that f_t = μ |λ| t̂ exactly.
+
+    A unilateral wall (the default) releases the contact when λ would pull (λ < 0) and re-makes
+    it, with an inelastic impact, when the point reaches the plane again. A ``bilateral`` one
+    is the paper's holonomic constraint Φ(x) = 0 (eq 34): the point stays on the plane and λ
+    may take either sign.
 
     Args:
         point, normal, friction, velocity_scale: As for :class:`ElasticWall`.
         baumgarte: ω [1/s] of the drift stabilisation (default 50).
+        bilateral: Hold the point on the plane whatever the sign of λ (default False).
     """
 
     kind = "rigid"
 
-    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01, baumgarte: float = 50.0):
+    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01, baumgarte: float = 50.0,
+                 bilateral: bool = False):
         super().__init__(point, normal, friction, velocity_scale)
         if not (np.isfinite(baumgarte) and baumgarte >= 0):
             raise ConfigurationError(f"Baumgarte rate must be >= 0 1/s, got {baumgarte}")
+        if not isinstance(bilateral, bool):
+            raise ConfigurationError(f"bilateral must be true or false, got {bilateral!r}")
         self.omega = float(baumgarte)
+        self.bilateral = bilateral
         self.in_contact = True
         self._pulling = False
         self._last_F = np.zeros(3)
+        self._sign = 1.0  # sign of the last normal force (friction opposes slip with μ|λ|)
 
     def reset(self, ps, q, v):
         placement, _, _ = _frame_kinematics(ps, q, v)
-        self.in_contact = self.penetration(placement.translation) >= -1e-9
+        self.in_contact = self.bilateral or self.penetration(placement.translation) >= -1e-9
         self._pulling = False
         self._last_F = np.zeros(3)
+        self._sign = 1.0
 
     def contact(self, ps, q, v):
         placement, J, vel = _frame_kinematics(ps, q, v)
@@ -252,18 +263,32 @@ class RigidWall(_Wall):
         n = self.normal
         M = pin.crba(model, data, q)
         h = pin.nonLinearEffects(model, data, q, v)
-        direction = n + self.mu * self._slip_direction(vel)
+        slip = self._slip_direction(vel)
         Jn = n @ J
         nv = model.nv
         K = np.zeros((nv + 1, nv + 1))
         K[:nv, :nv] = M
-        K[:nv, nv] = direction @ J
         K[nv, :nv] = Jn
         rhs = np.empty(nv + 1)
         rhs[:nv] = tau - h
         rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega ** 2 * self.penetration(p)
-        sol = np.linalg.solve(K, rhs)
+
+        def solve(sign):
+            direction = n + (sign * self.mu) * slip  # so that the force is λ n + μ |λ| t̂
+            K[:nv, nv] = direction @ J
+            return np.linalg.solve(K, rhs), direction
+
+        sign = self._sign if self.bilateral else 1.0
+        sol, direction = solve(sign)
         lam = sol[nv]
+        if self.bilateral:
+            if lam * sign < 0.0 and self.mu > 0.0:  # the normal force changed sign: friction too
+                sign = -sign
+                sol, direction = solve(sign)
+                lam = sol[nv]
+            self._sign = sign
+            self._last_F = lam * direction
+            return sol[:nv], self._last_F
         self._pulling = lam < 0.0
         if self._pulling:  # the wall would have to pull: no force, free motion
             self._last_F = np.zeros(3)
@@ -279,7 +304,7 @@ class RigidWall(_Wall):
         placement, J, vel = _frame_kinematics(ps, q, v)
         depth = self.penetration(placement.translation)
         if self.in_contact:
-            if self._pulling:  # the last step's multiplier would pull: release the contact
+            if self._pulling and not self.bilateral:  # the last step's multiplier would pull: release
                 self.in_contact = False
             return q, v
         if depth >= 0.0 and self.normal @ vel > 0.0:
@@ -291,7 +316,7 @@ class RigidWall(_Wall):
         return q, v
 
     def to_dict(self) -> dict:
-        return {**super().to_dict(), "baumgarte": self.omega}
+        return {**super().to_dict(), "baumgarte": self.omega, "bilateral": self.bilateral}
 
 
 def environment_from_dict(d: dict) -> Environment:
@@ -304,7 +329,7 @@ def environment_from_dict(d: dict) -> Environment:
                            d.get("velocity_scale", 0.01))
     if kind == "rigid":
         return RigidWall(d["point"], d["normal"], d.get("friction", 0.0), d.get("velocity_scale", 0.01),
-                         d.get("baumgarte", 50.0))
+                         d.get("baumgarte", 50.0), bool(d.get("bilateral", False)))
     raise ConfigurationError(f"unknown environment type {kind!r}; valid: free, elastic, rigid")
 
 

@@ -165,7 +165,7 @@ def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:
                                env.get("damping", 0.0), env.get("velocity_scale", 0.01))
         if kind == "rigid":
             return RigidWall(point, normal, env.get("friction", 0.0), env.get("velocity_scale", 0.01),
-                             env.get("baumgarte", 50.0))
+                             env.get("baumgarte", 50.0), env.get("bilateral", False))
     except RobustImpedanceError as exc:
         raise scn.error("[environment]", str(exc)) from exc
     raise scn.error("[environment] type", f"must be free, elastic or rigid, got {kind!r}")
