@@ -181,19 +181,27 @@ class ElasticWall(_Wall):
             return _NO_FORCE
         if self.mu == 0.0:
             return f_n * n
-        vt = vel - vn * n  # f_t = μ f_n vt / sqrt(|vt|² + v_s²)
-        return f_n * n + (self.mu * f_n / math.sqrt(float(vt.dot(vt)) + self.v_s * self.v_s)) * vt
+        # f_t = μ f_n v_t / sqrt(|v_t|² + v_s²) with v_t = vel - (n·vel) n, so
+        # F = f_n n + g v_t = (f_n - g n·vel) n + g vel, g = μ f_n / sqrt(|v_t|² + v_s²)
+        vt2 = max(float(vel.dot(vel)) - vn * vn, 0.0)
+        g = self.mu * f_n / math.sqrt(vt2 + self.v_s * self.v_s)
+        return (f_n - g * vn) * n + g * vel
 
     def contact(self, ps, q, v):
         placement, J, vel = _frame_kinematics(ps, q, v)
         return Contact(placement, J, vel, self.force(placement.translation, vel))
 
     def dynamics(self, ps, q, v, tau, contact=None):
-        c = self.contact(ps, q, v) if contact is None else contact
-        F = c.force
+        if contact is None:  # the integrator's inner stages: the same as contact(), inlined
+            model, data, fid = ps
+            pin.computeJointJacobians(model, data, q)
+            J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+            F = self.force(pin.updateFramePlacement(model, data, fid).translation, J.dot(v))
+        else:
+            J, F = contact.J, contact.force
         if F is _NO_FORCE:
             return pin.aba(ps.model, ps.data, q, v, tau), F
-        return pin.aba(ps.model, ps.data, q, v, tau - c.J.T.dot(F)), F
+        return pin.aba(ps.model, ps.data, q, v, tau - J.T.dot(F)), F
 
     def measure(self, ps, q, v, contact=None):
         return (self.contact(ps, q, v) if contact is None else contact).force.copy()

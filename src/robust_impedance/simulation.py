@@ -373,20 +373,25 @@ def simulate(
 def _rk4_step(env: Environment, ps: PlantState, q, v, tau, dist, t, h, contact=None):
     """One classical Runge-Kutta step of the plant under the held torque τ (minus the
     disturbance f̃(t) if any); ``contact`` is the environment's contact at (q, q̇) if known.
-    Returns (q, q̇) at t + h and the force at the step's start."""
+    Returns (q, q̇) at t + h (views of one state vector) and the force at the step's start."""
+    n = q.shape[0]
     hh, h6 = 0.5 * h, h / 6.0
     if dist is None:
         tau1 = tau2 = tau4 = tau
     else:
         tau1, tau2, tau4 = tau - dist(t), tau - dist(t + hh), tau - dist(t + h)
-    a1, F1 = env.dynamics(ps, q, v, tau1, contact)
-    v2 = v + hh * a1
-    a2, _ = env.dynamics(ps, q + hh * v, v2, tau2)
-    v3 = v + hh * a2
-    a3, _ = env.dynamics(ps, q + hh * v2, v3, tau2)
-    v4 = v + h * a3
-    a4, _ = env.dynamics(ps, q + h * v3, v4, tau4)
-    return q + h6 * (v + v4 + 2.0 * (v2 + v3)), v + h6 * (a1 + a4 + 2.0 * (a2 + a3)), F1
+    dynamics, cat = env.dynamics, np.concatenate
+    x = cat((q, v))
+    a, F1 = dynamics(ps, q, v, tau1, contact)
+    k1 = cat((v, a))
+    x2 = x + hh * k1
+    k2 = cat((x2[n:], dynamics(ps, x2[:n], x2[n:], tau2)[0]))
+    x3 = x + hh * k2
+    k3 = cat((x3[n:], dynamics(ps, x3[:n], x3[n:], tau2)[0]))
+    x4 = x + h * k3
+    k4 = cat((x4[n:], dynamics(ps, x4[:n], x4[n:], tau4)[0]))
+    x = x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
+    return x[:n], x[n:], F1
 
 
 __all__ = ["Progress", "Run", "SERIES", "simulate", "software_versions"]
