@@ -43,15 +43,18 @@ def test_paper_rigid(rigid):
     assert np.abs(rigid.e[t >= 1.0, 0]).max() < 1e-6  # on the surface (Baumgarte)
 
 
-def test_rigid_wall_the_tip_can_leave():
-    """On a unilateral rigid wall the same controller loses contact at the start (the model
-    error pulls the tip off while F_d is still near 0 and s is inside its boundary layer),
-    comes back with impacts, and then holds the force as on the paper's bilateral constraint."""
+def test_rigid_wall_release_and_bilateral_variant(rigid):
+    """On the unilateral wall the model error pulls the tip off at the start (F_d is still near
+    0 and s inside its boundary layer); it comes back with impacts, never pulls, then holds the
+    force. On the bilateral constraint of eq 34 the tip never leaves, the force pulls briefly,
+    and it settles the same."""
+    t, Fx = rigid.t, rigid.F[:, 0]
+    assert np.any(Fx[t < 0.6] == 0.0) and np.all(Fx >= 0.0)
     scn = load_scenario("paper_rigid")
-    scn.data["environment"] = dict(scn.data["environment"], bilateral=False)
+    scn.data["environment"] = dict(scn.data["environment"], bilateral=True)
     run = run_scenario(scn, progress=False)
     t, Fx = run.t, run.F[:, 0]
-    assert np.any(Fx[t < 0.6] == 0.0) and np.all(Fx >= 0.0)  # released, never pulls
+    assert np.abs(run.e[:, 0]).max() < 1e-6 and Fx.min() < -1.0
     assert np.abs(Fx[t >= 1.0] - 40.0).max() <= 0.5
     assert np.abs(run.e[:, 1]).max() <= 2e-3
 
