@@ -71,3 +71,15 @@ def test_readme_commands_match_the_cli():
     sub = build_parser()._subparsers._group_actions[0].choices
     for cmd in re.findall(r"robust-impedance (\w+)", text):
         assert cmd in sub, f"README mentions 'robust-impedance {cmd}', which does not exist"
+
+
+def test_bench_writes_json_with_machine(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert {"cpu", "cores", "versions"} <= set(data["machine"])
+    assert {(r["arm"], r["bound"]) for r in data["tick"]} == {(a, b) for a in ("two_link", "ur5", "panda")
+                                                             for b in ("lumped", "composed")}
+    assert all(r["ratio_terms"] > 0 and r["ratio_own"] > 0 for r in data["tick"])
+    assert {r["scenario"] for r in data["simulation"]} == {"paper_elastic", "panda_wall"}
+    assert len(data["lumped_vs_composed"]["bound_ratio_median"]) == 2
