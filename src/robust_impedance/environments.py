@@ -127,6 +127,7 @@ class _Wall(Environment):
         self.mu = float(friction)
         self.v_s = float(velocity_scale)
         self._offset = float(self.normal.dot(self.point))
+        self._n = tuple(self.normal.tolist())
 
     def penetration(self, p) -> float:
         """Depth [m] of point p past the undeformed surface (> 0 inside the wall)."""
@@ -170,22 +171,29 @@ class ElasticWall(_Wall):
         self.b_e = float(damping)
 
     def force(self, p, vel) -> np.ndarray:
-        """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel."""
-        depth = self.penetration(p)
+        """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
+
+        With v_t = vel - (n·vel) n, f_t = μ f_n v_t / sqrt(|v_t|² + v_s²), so
+        F = f_n n + g v_t = (f_n - g n·vel) n + g vel with g = μ f_n / sqrt(|v_t|² + v_s²).
+        Computed on Python floats: these are 3-vectors, and each numpy call would cost more
+        than the arithmetic (it runs at every integration stage).
+        """
+        nx, ny, nz = self._n
+        px, py, pz = p.tolist()
+        depth = nx * px + ny * py + nz * pz - self._offset
         if depth <= 0.0:
             return _NO_FORCE
-        n = self.normal
-        vn = float(n.dot(vel))
+        vx, vy, vz = vel.tolist()
+        vn = nx * vx + ny * vy + nz * vz
         f_n = self.k_e * depth + self.b_e * vn
         if f_n <= 0.0:
             return _NO_FORCE
-        if self.mu == 0.0:
-            return f_n * n
-        # f_t = μ f_n v_t / sqrt(|v_t|² + v_s²) with v_t = vel - (n·vel) n, so
-        # F = f_n n + g v_t = (f_n - g n·vel) n + g vel, g = μ f_n / sqrt(|v_t|² + v_s²)
-        vt2 = max(float(vel.dot(vel)) - vn * vn, 0.0)
-        g = self.mu * f_n / math.sqrt(vt2 + self.v_s * self.v_s)
-        return (f_n - g * vn) * n + g * vel
+        g = 0.0
+        if self.mu != 0.0:
+            vt2 = max(vx * vx + vy * vy + vz * vz - vn * vn, 0.0)
+            g = self.mu * f_n / math.sqrt(vt2 + self.v_s * self.v_s)
+        c = f_n - g * vn
+        return np.array((c * nx + g * vx, c * ny + g * vy, c * nz + g * vz))
 
     def contact(self, ps, q, v):
         placement, J, vel = _frame_kinematics(ps, q, v)

@@ -370,6 +370,9 @@ def simulate(
     return Run(rec, meta).truncated(k + 1)
 
 
+_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
+
+
 def _rk4_step(env: Environment, ps: PlantState, q, v, tau, dist, t, h, contact=None):
     """One classical Runge-Kutta step of the plant under the held torque τ (minus the
     disturbance f̃(t) if any); ``contact`` is the environment's contact at (q, q̇) if known.
@@ -380,17 +383,17 @@ def _rk4_step(env: Environment, ps: PlantState, q, v, tau, dist, t, h, contact=N
         tau1 = tau2 = tau4 = tau
     else:
         tau1, tau2, tau4 = tau - dist(t), tau - dist(t + hh), tau - dist(t + h)
-    dynamics, cat = env.dynamics, np.concatenate
-    x = cat((q, v))
+    dynamics = env.dynamics
+    x = np.concatenate((q, v))
+    K = np.empty((4, 2 * n))  # the stages' state derivatives (q̇, q̈)
+    K[0, :n] = v
     a, F1 = dynamics(ps, q, v, tau1, contact)
-    k1 = cat((v, a))
-    x2 = x + hh * k1
-    k2 = cat((x2[n:], dynamics(ps, x2[:n], x2[n:], tau2)[0]))
-    x3 = x + hh * k2
-    k3 = cat((x3[n:], dynamics(ps, x3[:n], x3[n:], tau2)[0]))
-    x4 = x + h * k3
-    k4 = cat((x4[n:], dynamics(ps, x4[:n], x4[n:], tau4)[0]))
-    x = x + h6 * (k1 + k4 + 2.0 * (k2 + k3))
+    K[0, n:] = a
+    for i, (c, tau_i) in enumerate(((hh, tau2), (hh, tau2), (h, tau4)), start=1):
+        xi = x + c * K[i - 1]
+        K[i, :n] = xi[n:]
+        K[i, n:] = dynamics(ps, xi[:n], xi[n:], tau_i)[0]
+    x += h6 * _RK4_WEIGHTS.dot(K)
     return x[:n], x[n:], F1
 
 
