@@ -19,7 +19,8 @@ if __name__ == "__main__":
     print("\nBounds evaluation (median):")
     print(format_table(bench_bounds(args.repeat, progress=progress), BOUNDS_COLUMNS))
     print("\nSimulation (1 ms control period):")
-    print(format_table(bench_simulation(duration=0.02 if args.quick else 1.0, progress=progress), SIM_COLUMNS))
+    print(format_table(bench_simulation(duration=0.02 if args.quick else 1.0, progress=progress,
+                                            repeat=1 if args.quick else 5), SIM_COLUMNS))
     lc = bench_lumped_vs_composed(duration=0.05 if args.quick else None)
     print(f"\nLumped / composed delta_T along {lc['scenario']}: median per axis {lc['bound_ratio_median']},"
           f" robust term median ratio {lc['robust_term_ratio_median']}")

@@ -318,24 +318,32 @@ def _relative_change(a: dict, b: dict) -> float:
     return worst
 
 
-def bench_simulation(scenarios=("paper_elastic", "panda_wall"), duration: float = 1.0, convergence: bool = True,
-                     progress=None) -> list[dict]:
-    """Wall time of ``duration`` simulated seconds of each scenario; the real-time factor; the
+def bench_simulation(scenarios=("paper_elastic", ("paper_elastic", 2), "panda_wall"), duration: float = 1.0, convergence: bool = True,
+                     progress=None, repeat: int = 5) -> list[dict]:
+    """Median wall time (over ``repeat`` runs) of ``duration`` simulated seconds of each
+    scenario (a name, or (name, substeps) to override the scenario's integration steps per
+    control period); the real-time factor; the
     bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls)); and the
     integration-step convergence: the metrics with the step halved (twice the substeps)."""
     from .scenarios import build
     from .simulation import simulate
 
     rows = []
-    for name in scenarios:
+    for entry in scenarios:
+        name, substeps = (entry, None) if isinstance(entry, str) else entry
         if progress:
             progress(f"simulation {name}")
-        b = build(name)
-        kwargs = dict(b.sim)
-        kwargs["duration"] = duration
-        t = time.perf_counter()
-        run = simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kwargs)
-        wall = time.perf_counter() - t
+        walls = []
+        for _ in range(repeat):  # a fresh build each time: the controller and wall keep state
+            b = build(name)
+            kwargs = dict(b.sim)
+            kwargs["duration"] = duration
+            if substeps is not None:
+                kwargs["substeps"] = substeps
+            t = time.perf_counter()
+            run = simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kwargs)
+            walls.append(time.perf_counter() - t)
+        wall = statistics.median(walls)
         ticks = len(run)
         row = {"scenario": name, "simulated_s": duration, "wall_s": wall, "real_time_factor": duration / wall,
                "ticks": ticks, "substeps": kwargs["substeps"], "status": run.status}
@@ -430,7 +438,7 @@ def run_benchmarks(repeat: int | None = None, quick: bool = False, progress: Cal
         "quick": quick,
         "tick": bench_ticks(repeat, progress=progress),
         "bounds": bench_bounds(repeat, progress=progress),
-        "simulation": bench_simulation(duration=duration, progress=progress),
+        "simulation": bench_simulation(duration=duration, progress=progress, repeat=1 if quick else 5),
         "lumped_vs_composed": bench_lumped_vs_composed(duration=0.05 if quick else None),
     }
 
