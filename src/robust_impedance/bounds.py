@@ -384,7 +384,8 @@ class Uncertainty:
             self.P[10 * (it.joint - 1): 10 * it.joint, col: col + kk] += it.P
             col += kk
         self._disturbance = self._check_disturbance(disturbance)
-        self._evaluator = self.regressor_model()  # for the methods below (not thread-safe)
+        # for the methods below: one set of buffers (not thread-safe: use regressor_model() per thread)
+        self._evaluator = self.regressor_model()
 
     # ------------------------------------------------------------------ building
     def _body_item(self, robot: Robot, name: str, spec: Mapping) -> _Item:

@@ -128,7 +128,9 @@ class TaskSpace:
 
     def error_at(self, position: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """Task error e (m,) from the frame's position (3,) [m] and rotation (3, 3) directly,
-        as :meth:`error` (one log3 for an orientation task, none otherwise)."""
+        as :meth:`error` (one log3 for an orientation task, none otherwise). R_dᵀ of the last
+        r_d is kept, so a constant desired orientation costs no exp3 (not thread-safe: give
+        each thread its own robot)."""
         if not self.has_rotation:
             return position[self._tr_rows] - x_d
         e = np.empty(self.dim)
