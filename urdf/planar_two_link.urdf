@@ -90,13 +90,7 @@
     <origin xyz="0.5 0 0" rpy="0 0 0"/>
   </joint>
 
-  <link name="surface">
-    <visual>
-      <origin xyz="0.01 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.02 2.0 0.3"/></geometry>
-      <material name="grey"/>
-    </visual>
-  </link>
+  <link name="surface"/>  <!-- data only: the replays draw the environment's wall themselves -->
   <joint name="surface_joint" type="fixed">
     <parent link="world"/>
     <child link="surface"/>

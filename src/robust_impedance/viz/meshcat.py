@@ -83,6 +83,46 @@ def _wall_transform(point, normal) -> np.ndarray:
     return T
 
 
+def scene_rotation(gravity) -> np.ndarray:
+    """Homogeneous transform (4, 4) that turns the model's world so that gravity points down
+    in meshcat (-z): the identity for the usual -z gravity, a quarter turn about x for the
+    paper's arm (gravity along -y, so its vertical plane x-y is shown upright)."""
+    T = np.eye(4)
+    g = np.asarray(gravity, dtype=float)
+    norm = np.linalg.norm(g)
+    if not norm > 0:
+        return T
+    a, b = g / norm, np.array([0.0, 0.0, -1.0])
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:
+        T[:3, :3] = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+        return T
+    T[:3, :3] = pin.exp3(axis / s * np.arctan2(s, c))
+    return T
+
+
+def frame_camera(vis, points: np.ndarray, rotation: np.ndarray, planar: bool) -> None:
+    """Aim meshcat's default camera at ``points`` (k, 3) (model world axes): at their centre,
+    from far enough to see them all; along the model's z axis for a planar (x, y) task, from
+    an oblique direction otherwise."""
+    R = rotation[:3, :3]
+    pts = np.vstack([points, np.zeros((1, 3))]) @ R.T  # with the robot base, in meshcat axes
+    lo, hi = pts.min(0), pts.max(0)
+    centre = 0.5 * (lo + hi)
+    size = max(float(np.max(hi - lo)), 0.5)
+    direction = R @ np.array([0.0, 0.0, 1.0]) if planar else np.array([1.0, -1.4, 0.8])
+    direction = direction / np.linalg.norm(direction)
+    if planar:  # a little from above, so the floor grid does not hide the arm
+        direction = direction + np.array([0.0, 0.0, 0.25])
+    offset = 1.8 * size * direction
+    target = np.eye(4)
+    target[:3, 3] = centre
+    vis["/Cameras/default"].set_transform(target)
+    # the camera's position is given in three.js axes (y up) under the rig's "rotated" node
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [offset[0], offset[2], -offset[1]])
+
+
 def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
     """Placement of a unit cylinder (meshcat's cylinders run along y) from origin along F,
     and its length |F| * scale [m]."""
@@ -143,17 +183,23 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
     model, visual = visual_models(source)
     anim = meshcat.animation.Animation(default_framerate=fps)
     runs = [run, *others]
+    up = scene_rotation(source.gravity)
+    vis["scene"].set_transform(up)
+    planar = set(run.metadata.get("task_axes", [])) <= {"x", "y"}
+    frame_camera(vis, np.vstack([r.position for r in runs]), up, planar)
+    # a planar arm's wall is a line in its plane: draw a strip, long in the plane, thin across
+    wall_size = [0.01, 2.0, 0.3] if planar else [0.01, 1.2, 1.2]
     palette = [None, [0.9, 0.3, 0.3, 0.35], [0.3, 0.8, 0.3, 0.35], [0.3, 0.3, 0.9, 0.35]]
     t0, t_end = float(run.t[0]), max(float(r.t[-1]) for r in runs)
     frames = int(np.floor((t_end - t0) * fps)) + 1
     env = run.metadata.get("environment", {})
     if env.get("type") in ("elastic", "rigid"):
         color = 0x8888AA if env["type"] == "elastic" else 0x555566
-        vis["environment/wall"].set_object(g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=color, opacity=0.45,
-                                                                                          transparent=True))
-        vis["environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
+        vis["scene/environment/wall"].set_object(g.Box(wall_size),
+                                                 g.MeshLambertMaterial(color=color, opacity=0.45, transparent=True))
+        vis["scene/environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
     for k, r in enumerate(runs):
-        root = f"run{k}"
+        root = f"scene/run{k}"
         viz = MeshcatVisualizer(model, None, visual)
         viz.initViewer(viewer=vis)
         color = palette[k % len(palette)]
@@ -256,12 +302,16 @@ class LiveViewer:
             self.vis.open()
         self.viz = MeshcatVisualizer(model, None, visual)
         self.viz.initViewer(viewer=self.vis)
-        self.viz.loadViewerModel(rootNodeName="live/robot")
+        self.viz.loadViewerModel(rootNodeName="scene/live/robot")
+        up = scene_rotation(plant.source.gravity)
+        self.vis["scene"].set_transform(up)
+        reach = np.array([plant.forward(plant.neutral()).translation])
+        frame_camera(self.vis, reach, up, set(plant.task.axes) <= {"x", "y"})
         if environment is not None and hasattr(environment, "normal"):
             g = meshcat.geometry
-            self.vis["environment/wall"].set_object(g.Box([0.01, 1.2, 1.2]),
-                                                    g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True))
-            self.vis["environment/wall"].set_transform(_wall_transform(environment.point, environment.normal))
+            self.vis["scene/environment/wall"].set_object(
+                g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True))
+            self.vis["scene/environment/wall"].set_transform(_wall_transform(environment.point, environment.normal))
         self._clock = time.perf_counter
         self._last = -1.0
         self._period = 1.0 / rate
@@ -273,4 +323,5 @@ class LiveViewer:
             self.viz.display(q)
 
 
-__all__ = ["LiveViewer", "export_html", "open_in_browser", "replay_scene", "visual_models"]
+__all__ = ["LiveViewer", "export_html", "frame_camera", "open_in_browser", "replay_scene", "scene_rotation",
+           "visual_models"]
