@@ -58,7 +58,7 @@ def test_side_by_side_comparison(short_run, tmp_path):
     run = Run.load(short_run)
     other = run_scenario("paper_elastic", "nominal", duration=0.5, progress=False)
     cmds = _commands(export_html(run, tmp_path / "cmp.html", others=[other]).read_text())
-    roots = {c["path"].split("/")[2] for c in cmds if c["type"] == "set_object" and c["path"].count("/") > 2}
+    roots = {c["path"].split("/")[3] for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/scene/")}
     assert {"run0", "run1"} <= roots
     translucent = [c for c in cmds if c["type"] == "set_object" and "/run1/robot" in c["path"]]
     assert translucent and all(c["object"]["materials"][0].get("transparent") for c in translucent)
@@ -128,3 +128,23 @@ def test_without_meshcat_the_view_says_which_extra(monkeypatch, short_run, tmp_p
     assert "robust_impedance[viz]" in capsys.readouterr().err
     # everything else still works
     assert run_scenario("paper_elastic", duration=0.01, progress=False).status == "completed"
+
+
+def test_scene_upright_and_camera_framed(short_run, tmp_path):
+    """The paper's arm has gravity along -y: the replay turns its world so gravity points down
+    in meshcat, and aims the camera at the run across the arm's plane."""
+    from robust_impedance.viz.meshcat import scene_rotation
+
+    R = scene_rotation([0.0, -9.81, 0.0])[:3, :3]
+    np.testing.assert_allclose(R @ [0.0, -1.0, 0.0], [0.0, 0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(scene_rotation([0.0, 0.0, -9.81]), np.eye(4))
+    for g in ([0.0, 0.0, 9.81], [3.0, -1.0, 2.0]):
+        Rg = scene_rotation(g)[:3, :3]
+        np.testing.assert_allclose(Rg @ (np.array(g) / np.linalg.norm(g)), [0.0, 0.0, -1.0], atol=1e-12)
+    cmds = _commands(export_html(Run.load(short_run), tmp_path / "r.html").read_text())
+    scene = next(c for c in cmds if c["type"] == "set_transform" and c["path"] == "/meshcat/scene")
+    np.testing.assert_allclose(np.array(scene["matrix"]).reshape(4, 4).T[:3, :3], R, atol=1e-12)
+    cam = next(c for c in cmds if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>")
+    x, y_up, z = cam["value"]
+    assert z > 1.0 and abs(x) < 1e-9 and 0 < y_up < z  # in front of the arm's plane, a little above
