@@ -102,6 +102,16 @@ def scene_rotation(gravity) -> np.ndarray:
     return T
 
 
+def _joint_positions(model: pin.Model, qs: np.ndarray, samples: int = 5) -> np.ndarray:
+    """World positions (k, 3) of every joint at a few configurations of a run."""
+    data = model.createData()
+    out = []
+    for q in qs[np.linspace(0, len(qs) - 1, min(samples, len(qs))).astype(int)]:
+        pin.forwardKinematics(model, data, q)
+        out.extend(M.translation.copy() for M in data.oMi[1:])
+    return np.array(out).reshape(-1, 3)
+
+
 def frame_camera(vis, points: np.ndarray, rotation: np.ndarray, planar: bool) -> None:
     """Aim meshcat's default camera at ``points`` (k, 3) (model world axes): at their centre,
     from far enough to see them all; along the model's z axis for a planar (x, y) task, from
@@ -115,7 +125,7 @@ def frame_camera(vis, points: np.ndarray, rotation: np.ndarray, planar: bool) ->
     direction = direction / np.linalg.norm(direction)
     if planar:  # a little from above, so the floor grid does not hide the arm
         direction = direction + np.array([0.0, 0.0, 0.25])
-    offset = 1.8 * size * direction
+    offset = 2.0 * size * direction
     target = np.eye(4)
     target[:3, 3] = centre
     vis["/Cameras/default"].set_transform(target)
@@ -186,7 +196,7 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
     up = scene_rotation(source.gravity)
     vis["scene"].set_transform(up)
     planar = set(run.metadata.get("task_axes", [])) <= {"x", "y"}
-    frame_camera(vis, np.vstack([r.position for r in runs]), up, planar)
+    frame_camera(vis, np.vstack([r.position for r in runs] + [_joint_positions(model, r.q) for r in runs]), up, planar)
     # a planar arm's wall is a line in its plane: draw a strip, long in the plane, thin across
     wall_size = [0.01, 2.0, 0.3] if planar else [0.01, 1.2, 1.2]
     palette = [None, [0.9, 0.3, 0.3, 0.35], [0.3, 0.8, 0.3, 0.35], [0.3, 0.3, 0.9, 0.35]]
@@ -305,7 +315,7 @@ class LiveViewer:
         self.viz.loadViewerModel(rootNodeName="scene/live/robot")
         up = scene_rotation(plant.source.gravity)
         self.vis["scene"].set_transform(up)
-        reach = np.array([plant.forward(plant.neutral()).translation])
+        reach = _joint_positions(plant.model, plant.neutral()[None, :])
         frame_camera(self.vis, reach, up, set(plant.task.axes) <= {"x", "y"})
         if environment is not None and hasattr(environment, "normal"):
             g = meshcat.geometry
