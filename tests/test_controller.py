@@ -2,7 +2,6 @@
 the redundant extension (DESIGN.md note 7), and input checks."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import robust_impedance as ri

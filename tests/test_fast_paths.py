@@ -4,14 +4,13 @@ reference tables against trajectory evaluation, the LAPACK task inverse against 
 pseudo-inverse, the cached orientation error, the fast input check, and the convergence of
 the simulation step."""
 
-import itertools
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.bounds import PayloadUncertainty, RegressorModel, Rel, Uncertainty, paper_uncertainty
+from robust_impedance.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.controllers import task_inverse
 from robust_impedance.references import Constant, MinimumJerk, ReferenceTable, Stack
 from robust_impedance.scenarios import build

@@ -388,7 +388,6 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     state and reference (q̇_r, q̈_r); returns the median (and range) per task axis of
     δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s)."""
     from .controllers.base import task_inverse
-    from .scenarios import build
     from .simulation import simulate
 
     b = _scenario_controller(scenario, "composed")

@@ -274,7 +274,6 @@ def simulate(
     ticks = int(round(duration / period)) + 1
     h = period / substeps
     task = plant.task
-    trans = task.rows < 3
 
     ps = PlantState(plant.model, plant.model.createData(), plant.frame_id)
     rec = {
