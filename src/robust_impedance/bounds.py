@@ -236,8 +236,7 @@ class RegressorModel:
                     mk.inertias[j] = inertia_from_parameters(pi[10 * (j - 1):10 * j])
                 except InertialParameterError:
                     return None
-            if self._armature is not None:
-                mk.armature = self._armature
+            mk.armature = np.zeros(self.n) if self._armature is None else self._armature
             out.append((mk, mk.createData()))
         self._free = free
         self._scaled_c = self._c[free] / self._r[free]
