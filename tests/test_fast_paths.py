@@ -186,3 +186,23 @@ def test_per_tick_reaching_report(two_link):
     assert rb.t_max > 0
     np.testing.assert_allclose(run.envelope, rb.envelope(run.t - run.t[0]), rtol=1e-12, atol=1e-15)
     assert run.envelope[0] > run.envelope[-1] >= 0.0
+
+
+def test_armature_is_part_of_the_model_terms(two_link, rng):
+    """Rotor inertia (model.armature) enters M̂ the way Pinocchio's crba has it, in both bound
+    methods and in the lumped model torque."""
+    unc = paper_uncertainty(two_link, "physical")
+    nominal = unc.nominal_robot()
+    nominal.model.armature = np.array([0.3, 0.2])
+    nominal.data = nominal.model.createData()
+    fast = unc.regressor_model(nominal.dynamic_parameters(), nominal.model.armature)
+    plain = unc.regressor_model(nominal.dynamic_parameters(), nominal.model.armature)
+    plain._models = None
+    without = unc.regressor_model(nominal.dynamic_parameters(), np.zeros(2))
+    for _ in range(3):
+        q, v, a, b = (rng.normal(size=2) for _ in range(4))
+        t = nominal.terms(q, v)
+        for rm in (fast, plain):
+            np.testing.assert_allclose(rm.composed(q, v).M, t.M, atol=1e-12)
+            np.testing.assert_allclose(rm.lumped(q, v, a, b)[0], t.M @ a + t.C @ b + t.G, atol=1e-10)
+        np.testing.assert_allclose(t.M - without.composed(q, v).M, np.diag([0.3, 0.2]), atol=1e-12)
