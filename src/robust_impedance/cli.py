@@ -162,7 +162,10 @@ def cmd_view(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import run_benchmarks
 
-    results = run_benchmarks(repeat=args.repeat, quick=args.quick)
+    def progress(label: str) -> None:
+        print(f"  measuring {label} ...", file=sys.stderr, flush=True)
+
+    results = run_benchmarks(repeat=args.repeat, quick=args.quick, progress=progress)
     Path(args.out).write_text(json.dumps(results, indent=2))
     print(f"benchmark results written to {args.out}")
     return 0
