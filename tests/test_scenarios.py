@@ -196,3 +196,21 @@ def test_sensor_noise_and_disturbance():
     noise = run.F_meas[:, 0] - run.F[:, 0]
     assert 0.3 < noise.std() < 0.7 and abs(noise.mean() - 0.2) < 0.1
     assert np.abs(run.e[:, 1]).max() < 2e-3  # still tracks, with the disturbance bound in δT
+
+
+@pytest.mark.parametrize("m2, I2", [(10.0, 2.0), (10.0, 0.0), (0.0, 2.0), (2.5, 0.5), (8.0, 1.5)])
+def test_paper_elastic_robust_across_the_box(m2, I2):
+    """The same controller (model m̂2 = 5, Î2 = 1) on plants at the box's corners and inside it
+    keeps the paper scenario's tracking and force (the corner m2 = I2 = 0 is a massless link,
+    whose M is singular: no plant to simulate)."""
+    b = build("paper_elastic")
+    theta = np.array([m2, I2])
+    assert b.uncertainty.names == ["link2.mass", "link2.Izz"]
+    plant = b.uncertainty.robot_at(theta)
+    kw = dict(b.sim)
+    kw["duration"] = 2.0
+    run = simulate(plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
+    t = run.t
+    assert np.abs(run.e[:, 1]).max() <= 2e-3
+    assert np.abs(run.F[t >= 1.5, 0] - 40.0).max() <= 0.02 * 40.0
+    assert np.all(np.abs(run.s) <= np.array([0.03, 0.05]))
