@@ -227,7 +227,7 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     rm = getattr(case.controller, "_model", None)
     if case.bound == "composed" and rm is not None and rm.method == "models":
         # M, C, G of the nominal model and of one stepped model per uncertain coordinate
-        own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * (len(rm._free) + 1))
+        own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * rm.model_count)
     else:
         own = _sequence(kin, bare_regressors(model, data, case.q, case.v, 2 if case.bound == "lumped" else 3 * n + 1))
     return {"mcgj": mcgj, "terms": terms, "own": own}
@@ -279,7 +279,7 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
         q, v, n = case.q, case.v, robot.n
         a = np.full(n, 0.1)
         rm = unc.regressor_model()
-        own = (_sequence(*[bare_terms(model, data, q, v)] * (len(rm._free) + 1)) if rm.method == "models"
+        own = (_sequence(*[bare_terms(model, data, q, v)] * rm.model_count) if rm.method == "models"
                else bare_regressors(model, data, q, v, 3 * n + 1))
         times = median_times({
             "composed": lambda: rm.composed(q, v), "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),

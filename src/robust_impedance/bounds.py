@@ -183,10 +183,11 @@ class RegressorModel:
 
     When the box has few coordinates (1.3 (k + 1) < 3n + 1, e.g. the paper's two or a few
     masses on a 7-joint arm), :meth:`composed` uses instead k + 1 copies of the model, the
-    nominal one and one per coordinate stepped by its half-width r_i (π̂ + r_i P e_i):
-    ``crba``, ``computeCoriolisMatrix`` and ``computeGeneralizedGravity`` on each give M̂, Ĉ,
-    Ĝ and, by linearity in π, r_i ∂(M, C, G)/∂θ_i as differences: 3 (k + 1) cheap calls in
-    place of 3n + 1 regressor calls. ``method`` says which is used.
+    nominal one and one per coordinate at the box centre stepped by its half-width r_i (plus
+    the centre itself when the nominal point is off it): ``crba``, ``computeCoriolisMatrix``
+    and ``computeGeneralizedGravity`` on each give M̂, Ĉ, Ĝ and, by linearity in π,
+    r_i ∂(M, C, G)/∂θ_i as differences: 3 (k + 1) cheap calls in place of 3n + 1 regressor
+    calls. ``method`` says which is used.
 
     Args:
         model: The arm's Pinocchio model (its kinematics; its inertias are not used).
@@ -224,12 +225,20 @@ class RegressorModel:
         """How :meth:`composed` evaluates: ``"models"`` or ``"regressors"`` (see above)."""
         return "regressors" if self._models is None else "models"
 
+    @property
+    def model_count(self) -> int:
+        """Models whose M, C, G :meth:`composed` evaluates (0 with the regressor method)."""
+        return 0 if self._models is None else len(self._models)
+
     def _stepped_models(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray):
-        """The nominal model and one per non-degenerate coordinate at π̂ + r_i P e_i, with
-        their data; None if one of them cannot be represented as a ``pin.Inertia``."""
-        free = np.flatnonzero(self._r > 0)
+        """Models (with their data) at the nominal point, at the box centre π̂ + P c if that
+        differs, and at the centre stepped by each non-degenerate coordinate's half-width;
+        None if one of them cannot be represented as a ``pin.Inertia``."""
+        centre = pi_hat + P @ self._c
+        points = [pi_hat] + ([] if self.centred else [centre])
+        points += [centre + self._r[i] * P[:, i] for i in np.flatnonzero(self._r > 0)]
         out = []
-        for pi in [pi_hat] + [pi_hat + self._r[i] * P[:, i] for i in free]:
+        for pi in points:
             mk = model.copy()
             for j in range(1, self.n + 1):
                 try:
@@ -238,8 +247,6 @@ class RegressorModel:
                     return None
             mk.armature = np.zeros(self.n) if self._armature is None else self._armature
             out.append((mk, mk.createData()))
-        self._free = free
-        self._scaled_c = self._c[free] / self._r[free]
         return out
 
     def bound(self, W: np.ndarray) -> np.ndarray:
@@ -291,33 +298,27 @@ class RegressorModel:
                           self.bound(S[0, :, 1:]))
 
     def _composed_models(self, q, v) -> ModelTerms:
+        # M, C, G are linear in π: with T_c at the box centre and T_i at the centre stepped by
+        # r_i along θ_i, max |T(θ) - T̂| over the box = |T_c - T̂| + Σ_i |T_i - T_c|
         crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
-        (m0, d0), stepped = self._models[0], self._models[1:]
+        (m0, d0), steps = self._models[0], self._models[1:]
         M, C, G = crba(m0, d0, q), coriolis(m0, d0, q, v), gravity(m0, d0, q)
-        # each stepped model minus the nominal one is r_i ∂(M, C, G)/∂θ_i: the bound sums |·|
-        bM = bC = bG = sM = sC = sG = None
-        for i, (mk, dk) in enumerate(stepped):
-            dM, dC, dG = crba(mk, dk, q) - M, coriolis(mk, dk, q, v) - C, gravity(mk, dk, q) - G
+        Mc, Cc, Gc = M, C, G
+        bM = bC = bG = None
+        if not self.centred:
+            (mc, dc), steps = steps[0], steps[1:]
+            Mc, Cc, Gc = crba(mc, dc, q), coriolis(mc, dc, q, v), gravity(mc, dc, q)
+            bM, bC, bG = abs(Mc - M), abs(Cc - C), abs(Gc - G)
+        for mk, dk in steps:
+            dM, dC, dG = abs(crba(mk, dk, q) - Mc), abs(coriolis(mk, dk, q, v) - Cc), abs(gravity(mk, dk, q) - Gc)
             if bM is None:
-                bM, bC, bG = abs(dM), abs(dC), abs(dG)
+                bM, bC, bG = dM, dC, dG
             else:
-                bM += abs(dM)
-                bC += abs(dC)
-                bG += abs(dG)
-            if not self.centred:  # + |Σ_i (c_i / r_i) r_i ∂/∂θ_i| for an off-centre nominal point
-                c = self._scaled_c[i]
-                if sM is None:
-                    sM, sC, sG = c * dM, c * dC, c * dG
-                else:
-                    sM += c * dM
-                    sC += c * dC
-                    sG += c * dG
+                bM += dM
+                bC += dC
+                bG += dG
         if bM is None:  # nothing uncertain
             bM, bC, bG = np.zeros_like(M), np.zeros_like(C), np.zeros_like(G)
-        if sM is not None:
-            bM += abs(sM)
-            bC += abs(sC)
-            bG += abs(sG)
         return ModelTerms(M, C, G, bM, bC, bG)
 
 
@@ -553,7 +554,7 @@ class Uncertainty:
     # ------------------------------------------------------------------ models
     def parameters(self, theta: np.ndarray) -> np.ndarray:
         """The robot's 10 n dynamic parameters at a point θ of the box, shape (10 n,)."""
-        pi = np.concatenate([self.robot.model.inertias[j].toDynamicParameters() for j in range(1, self.n + 1)])
+        pi = self.robot.dynamic_parameters()
         for j in self._replaced:  # bodies with intervals: rebuilt from θ
             pi[10 * (j - 1): 10 * j] = 0.0
         for it in self.items:

@@ -200,11 +200,9 @@ class ElasticWall(_Wall):
         return Contact(placement, J, vel, self.force(placement.translation, vel))
 
     def dynamics(self, ps, q, v, tau, contact=None):
-        if contact is None:  # the integrator's inner stages: the same as contact(), inlined
-            model, data, fid = ps
-            pin.computeJointJacobians(model, data, q)
-            J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
-            F = self.force(pin.updateFramePlacement(model, data, fid).translation, J.dot(v))
+        if contact is None:  # the integrator's inner stages
+            placement, J, vel = _frame_kinematics(ps, q, v)
+            F = self.force(placement.translation, vel)
         else:
             J, F = contact.J, contact.force
         if F is _NO_FORCE:
@@ -270,7 +268,7 @@ class RigidWall(_Wall):
         if not self.in_contact:
             return pin.aba(model, data, q, v, tau), _NO_FORCE
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-        pin.computeJointJacobians(model, data, q)
+        pin.computeJointJacobians(model, data)  # from the placements just computed
         pin.updateFramePlacement(model, data, fid)
         J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
         drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
@@ -316,14 +314,13 @@ class RigidWall(_Wall):
         return self._last_F.copy()
 
     def after_step(self, ps, q, v):
-        model, data = ps.model, ps.data
-        placement, J, vel = _frame_kinematics(ps, q, v)
-        depth = self.penetration(placement.translation)
         if self.in_contact:
             if self._pulling and not self.bilateral:  # the last step's multiplier would pull: release
                 self.in_contact = False
             return q, v
-        if depth >= 0.0 and self.normal @ vel > 0.0:
+        model, data = ps.model, ps.data
+        placement, J, vel = _frame_kinematics(ps, q, v)
+        if self.penetration(placement.translation) >= 0.0 and self.normal @ vel > 0.0:
             # inelastic impact: remove the approaching normal velocity, M-weighted
             Jn = self.normal @ J
             Minv_Jn = np.linalg.solve(pin.crba(model, data, q), Jn)

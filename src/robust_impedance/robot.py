@@ -110,6 +110,13 @@ class TaskSpace:
         six[3:] = pin.log3(placement.rotation) if self.has_rotation else 0.0
         return six[self.index]
 
+    def force_components(self, force: np.ndarray) -> np.ndarray:
+        """The task components (m,) of a world-axis force (3,) [N]: its translational axes,
+        zero on the orientation axes (a contact point exerts no moment)."""
+        out = np.zeros(self.dim)
+        out[self._tr_pos] = force[self._tr_rows]
+        return out
+
     def error(self, x: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """Task error e = x - x_d, shape (m,).
 
@@ -349,15 +356,15 @@ class Robot:
     def model_torque(self, q, v, a, b) -> np.ndarray:
         """M(q) a + C(q, q̇) b + G(q), shape (n,) [N m], without forming M or C.
 
-        Three ``rnea`` calls: C is Christoffel-form, so C(q, v) b is symmetric in (v, b) and
+        Three Pinocchio calls: C is Christoffel-form, so C(q, v) b is symmetric in (v, b) and
         polarisation gives rnea(q, (v+b)/2, a) - rnea(q, (v-b)/2, 0) + G(q)
-        (DESIGN.md note 5). With b = v it is one ``rnea(q, v, a)``.
+        (DESIGN.md note 5).
         """
         model, data = self.model, self.data
-        first = pin.rnea(model, data, q, 0.5 * (v + b), a).copy()
-        first -= pin.rnea(model, data, q, 0.5 * (v - b), np.zeros(self.n))
-        first += pin.computeGeneralizedGravity(model, data, q)
-        return first
+        tau = pin.rnea(model, data, q, 0.5 * (v + b), a)
+        tau -= pin.rnea(model, data, q, 0.5 * (v - b), np.zeros(self.n))
+        tau += pin.computeGeneralizedGravity(model, data, q)
+        return tau
 
     def dynamic_parameters(self) -> np.ndarray:
         """Pinocchio's dynamic parameters of every body, stacked, shape (10 n,)."""

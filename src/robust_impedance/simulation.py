@@ -295,13 +295,7 @@ def simulate(
     }
     meta.update(dict(metadata or {}))
     dist = disturbance
-    tr_pos, tr_rows = task._tr_pos, task._tr_rows
-
-    def to_task(F3):
-        out = np.zeros(m)
-        out[tr_pos] = F3[tr_rows]
-        return out
-
+    to_task = task.force_components
     environment.reset(ps, q, v)
     controller.reset(t0, q, v, to_task(environment.measure(ps, q, v)) + bias)
     reaching = getattr(controller, "reaching", None)

@@ -8,16 +8,15 @@ the task Jacobian with its null-space projector, lives here.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
-
-import math
 
 import numpy as np
 from scipy.linalg.lapack import dgesv as _dgesv, dposv as _dposv
 
 from .._checks import as_vector
-from ..errors import SingularJacobianError
+from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError
 from ..impedance import DesiredImpedance
 from ..robot import Robot
 
@@ -87,8 +86,6 @@ class Controller(ABC):
     """
 
     def __init__(self, robot: Robot, impedance: DesiredImpedance, min_singular_value: float = 1e-3):
-        from ..errors import ConfigurationError
-
         if impedance.dim != robot.m:
             raise ConfigurationError(
                 f"impedance has dimension {impedance.dim} but the robot's task {list(robot.task.axes)} has {robot.m}")
@@ -106,19 +103,9 @@ class Controller(ABC):
         except TypeError:
             finite = False
         if not finite:
-            from ..errors import NonFiniteError
-
             raise NonFiniteError(f"time must be a finite number of seconds, got {t!r}")
         return (as_vector(q, self.n, "q"), as_vector(v, self.n, "v"),
                 as_vector(np.zeros(self.m) if F is None else F, self.m, "F (measured force)"))
-
-    def task_error(self, terms, x_d, xd_d):
-        """e (m,) and ė (m,) from the robot terms and the references."""
-        if self.robot.task.has_rotation:
-            e = self.robot.task.error(terms.x, terms.rotation, x_d)
-        else:
-            e = terms.x - x_d
-        return e, terms.xdot - xd_d
 
     @abstractmethod
     def reset(self, t: float, q, v, F=None) -> None:

@@ -190,8 +190,9 @@ class VSMRCController(Controller):
         t = float(t)
         q, v, F = self.check_inputs(t, q, v, F)
         terms = self.robot.terms(q, v, check=False)
-        x_d, xd_d, _, F_d = self.impedance.reference(t)
-        e, edot = self.task_error(terms, x_d, xd_d)
+        x_d, xd_d, _, _ = self.impedance.reference(t)
+        e = self.robot.task.error_at(terms.position, terms.rotation, x_d)
+        edot = terms.xdot - xd_d
         g = self.gains
         if isinstance(self.z0, str):
             self.z = (-np.linalg.solve(g.F2, edot + g.F1 @ e) if self.z0 == "surface" else np.zeros(self.m))
@@ -205,9 +206,8 @@ class VSMRCController(Controller):
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)
         Mx = inv.Jp.T @ terms.M @ inv.Jp
-        if self.uncertainty is not None:
-            jb = self.uncertainty.joint_bounds(q, v)
-            dMx = np.abs(inv.Jp.T) @ jb.dM @ np.abs(inv.Jp)
+        if self._model is not None:
+            dMx = np.abs(inv.Jp.T) @ self._model.composed(q, v).dM @ np.abs(inv.Jp)
         else:
             dMx = np.zeros_like(Mx)
         spread = float(np.linalg.norm(dMx, 2))
@@ -299,7 +299,7 @@ class VSMRCController(Controller):
         robust = -J.T.dot(robust_task)
         if N is not None:
             robust -= N.dot(null_sw)
-        x_d, xd_d, F_d = ref[:m].copy(), ref[m:2 * m], ref[3 * m:].copy()
+        x_d, xd_d, F_d = ref[:m], ref[m:2 * m], ref[3 * m:]  # ref is fresh each tick
         rb = self.reaching
         return tau, Diagnostics(float(t), s, z, w[:m].copy(), w[m:2 * m] - xd_d, F - F_d, x_d, F_d, delta_T,
                                 robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
