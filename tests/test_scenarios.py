@@ -115,7 +115,8 @@ def test_run_save_load_round_trip(elastic, tmp_path):
     path = elastic.save(tmp_path / "run")
     assert path.suffix == ".npz" and not list(tmp_path.glob("*.tmp"))
     back = Run.load(path)
-    assert back.metadata == json.loads(json.dumps(elastic.metadata, default=lambda o: o.tolist()))
+    assert back.info == elastic.info
+    assert dict(back.metadata) == json.loads(json.dumps(dict(elastic.metadata), default=lambda o: o.tolist()))
     for k, v in elastic.series.items():
         np.testing.assert_array_equal(back.series[k], v)
     assert back.metrics() == elastic.metrics()

@@ -9,9 +9,9 @@ unknown payload at a frame, plus a bound on the external disturbance f̃(t). Fro
   element-wise, for every parameter vector in the box (:meth:`Uncertainty.joint_bounds`);
 - their task-space images of eq 8 (:func:`task_bounds`);
 - a lumped bound on |ΔM a + ΔC b + ΔG| for given vectors a, b (:meth:`Uncertainty.lumped`),
-  which is never looser than δM|a| + δC|b| + δG (DESIGN.md note 5).
+  which is never looser than δM|a| + δC|b| + δG (docs/derivations.md D3).
 
-How the bounds are computed (DESIGN.md notes 4-5). M, C (Christoffel form) and G are linear
+How the bounds are computed (docs/derivations.md D1-D4). M, C (Christoffel form) and G are linear
 in Pinocchio's 10 dynamic parameters π per body, through the joint torque regressor Y:
 ``M a + C(q, v) v + G = Y(q, v, a) π``. Polarisation gives every term from regressor calls:
 ``M e_j = (Y(q, 0, e_j) - Y(q, 0, 0)) π``, ``C(q, v) e_j = (Y(q, (v+e_j)/2, 0) -
@@ -138,18 +138,31 @@ def _interval_product(a: tuple[float, float], b: tuple[float, float]) -> tuple[f
     return min(p), max(p)
 
 
-def worst_case(W: np.ndarray, dl: np.ndarray, dh: np.ndarray) -> np.ndarray:
-    """max over Δθ ∈ [dl, dh] of |W Δθ|, element-wise over the leading axes of W.
+def box_bound(W: np.ndarray, r: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
+    """max over Δθ in the box c ± r of |W Δθ|, element-wise over the leading axes of W:
+    ``|W| r + |W c|`` (docs/derivations.md D2; attained at a vertex).
 
-    With the box's half-width r = (dh - dl)/2 and centre c = (dh + dl)/2 (relative to the
-    nominal point), the maximum is attained at a vertex and equals ``|W| r + |W c|``
-    (the interval-matrix formula: each coordinate at the end that agrees in sign).
+    Args:
+        W: Shape (..., k): linear forms in the k uncertain coordinates.
+        r: The box's half-widths, shape (k,), >= 0.
+        c: Its centre relative to the nominal point, shape (k,) (None: the nominal point is
+            the centre, and the bound is |W| r).
+    """
+    out = abs(W).dot(r)
+    if c is not None:
+        out += abs(W.dot(c))
+    return out
+
+
+def worst_case(W: np.ndarray, dl: np.ndarray, dh: np.ndarray) -> np.ndarray:
+    """max over Δθ ∈ [dl, dh] of |W Δθ|, element-wise over the leading axes of W
+    (:func:`box_bound` with r = (dh - dl)/2, c = (dh + dl)/2).
 
     Args:
         W: Shape (..., k): linear forms in the k uncertain coordinates.
         dl, dh: Box of Δθ, shape (k,), dl <= 0 <= dh.
     """
-    return np.abs(W) @ (0.5 * (dh - dl)) + np.abs(W @ (0.5 * (dh + dl)))
+    return box_bound(W, 0.5 * (dh - dl), 0.5 * (dh + dl))
 
 
 class ModelTerms(NamedTuple):
@@ -172,7 +185,7 @@ class ModelTerms(NamedTuple):
 class RegressorModel:
     """Nominal dynamics and their parameter sensitivities from Pinocchio's joint torque
     regressor Y (``M a + C(q, v) v + G = Y(q, v, a) π``), with preallocated buffers: the
-    controller's hot path (DESIGN.md note 5).
+    controller's hot path (docs/derivations.md D3-D4).
 
     A second copy of the model with zero gravity gives, with the polarisation identity,
     ``M a + C(q, v) b + G = (Y(q, (v+b)/2, a) - Y₀(q, (v-b)/2, 0)) π`` in two calls (Y₀ the
@@ -250,10 +263,8 @@ class RegressorModel:
         return out
 
     def bound(self, W: np.ndarray) -> np.ndarray:
-        """max |W Δθ| over the box, element-wise over W's leading axes (:func:`worst_case`)."""
-        if self.centred:
-            return abs(W).dot(self._r)
-        return abs(W).dot(self._r) + abs(W.dot(self._c))
+        """max |W Δθ| over the box, element-wise over W's leading axes (:func:`box_bound`)."""
+        return box_bound(W, self._r, None if self.centred else self._c)
 
     def lumped(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
         """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:
@@ -618,7 +629,7 @@ class Uncertainty:
         return self._evaluator.lumped(q, v, a, b)[1].copy()
 
     def lumped(self, q, v, a, b) -> np.ndarray:
-        """Bound on |ΔM a + ΔC(q, v) b + ΔG| element-wise, shape (n,) (DESIGN.md note 5).
+        """Bound on |ΔM a + ΔC(q, v) b + ΔG| element-wise, shape (n,) (docs/derivations.md D3).
 
         Never exceeds δM|a| + δC|b| + δG and is exact (attained at a vertex) for a
         fixed-COM physical box.
@@ -642,8 +653,18 @@ class Uncertainty:
         return self._disturbance is not None
 
 
+def task_inertia_bound(dM: np.ndarray, Jinv: np.ndarray) -> np.ndarray:
+    """Eq 8's δM(x) = |J⁻ᵀ| δM(q) |J⁻¹|, shape (m, m) (docs/derivations.md D5).
+
+    Args:
+        dM: δM(q), shape (n, n).
+        Jinv: J⁻¹ (or a right inverse for a redundant arm), shape (n, m).
+    """
+    return abs(Jinv.T).dot(dM).dot(abs(Jinv))
+
+
 def task_bounds(jb: JointBounds, Jinv: np.ndarray, Jdot: np.ndarray) -> TaskBounds:
-    """Task-space images of the joint-space bounds, eq 8.
+    """Task-space images of the joint-space bounds, eq 8 (docs/derivations.md D5).
 
     δM(x) = |J⁻ᵀ| δM(q) |J⁻¹|, δC(x) = |J⁻ᵀ| δC(q) |J⁻¹| + |J⁻ᵀ| δM(q) |J⁻¹ J̇ J⁻¹|,
     δG(x) = |J⁻ᵀ| δG(q).
@@ -654,10 +675,35 @@ def task_bounds(jb: JointBounds, Jinv: np.ndarray, Jdot: np.ndarray) -> TaskBoun
         Jdot: J̇, shape (m, n).
     """
     aJinvT = np.abs(Jinv.T)
-    aJinv = np.abs(Jinv)
-    dMx = aJinvT @ jb.dM @ aJinv
-    dCx = aJinvT @ jb.dC @ aJinv + aJinvT @ jb.dM @ np.abs(Jinv @ Jdot @ Jinv)
-    return TaskBounds(dMx, dCx, aJinvT @ jb.dG)
+    dCx = aJinvT @ jb.dC @ np.abs(Jinv) + aJinvT @ jb.dM @ np.abs(Jinv @ Jdot @ Jinv)
+    return TaskBounds(task_inertia_bound(jb.dM, Jinv), dCx, aJinvT @ jb.dG)
+
+
+def composed_task_bound(jb: JointBounds | ModelTerms, Jinv: np.ndarray, Jdot: np.ndarray, xd_eq: np.ndarray,
+                        xdd_eq: np.ndarray, extra_a: np.ndarray | None = None,
+                        extra_v: np.ndarray | None = None) -> np.ndarray:
+    """Eq 18's δT = δM(x) |ẍ_eq| + δC(x) |ẋ_eq| + δG(x) with the matrices of eq 8
+    (:func:`task_bounds`), evaluated right to left with matrix-vector products only:
+    ``|J⁻ᵀ| (δM (|J⁻¹| |ẍ_eq| + |J⁻¹ J̇ J⁻¹| |ẋ_eq| + a') + δC (|J⁻¹| |ẋ_eq| + v') + δG)``,
+    shape (m,) [N].
+
+    Args:
+        jb: δM, δC, δG at the tick's state (:class:`JointBounds` or :class:`ModelTerms`).
+        Jinv: J⁻¹ or a right inverse, shape (n, m); Jdot: J̇, shape (m, n).
+        xd_eq, xdd_eq: ẋ_eq, ẍ_eq of eq 18, shape (m,).
+        extra_a, extra_v: a', v' (n,): the parts of |q̈_r|, |q̇_r| that J⁻¹ ẍ_eq and J⁻¹ ẋ_eq
+            do not see (a redundant arm's null-space motion, docs/derivations.md D5); None
+            for a square J.
+    """
+    aJp = abs(Jinv)
+    axd = abs(xd_eq)
+    qa = aJp.dot(abs(xdd_eq)) + abs(Jinv.dot(Jdot.dot(Jinv))).dot(axd)
+    qv = aJp.dot(axd)
+    if extra_a is not None:
+        qa += extra_a
+    if extra_v is not None:
+        qv += extra_v
+    return aJp.T.dot(jb.dM.dot(qa) + jb.dC.dot(qv) + jb.dG)
 
 
 def paper_uncertainty(robot: Robot, parameterization: str = "dynamic") -> Uncertainty:
@@ -679,7 +725,10 @@ __all__ = [
     "Rel",
     "TaskBounds",
     "Uncertainty",
+    "box_bound",
+    "composed_task_bound",
     "paper_uncertainty",
     "task_bounds",
+    "task_inertia_bound",
     "worst_case",
 ]

@@ -9,18 +9,26 @@ Walls are planes placed anywhere: a ``point`` on the undeformed surface and a un
 pointing *into* the wall (the direction the robot pushes). Penetration is
 ``normal · (p - point)``.
 
-Friction (DESIGN.md notes 10-11) is Coulomb, f_t = μ |f_n| sgn(v_t), along the contact
+Friction (docs/derivations.md D9-D10) is Coulomb, f_t = μ |f_n| sgn(v_t), along the contact
 point's tangential velocity v_t, with sgn regularised as v_t / sqrt(|v_t|² + v_s²) with the
 stated velocity scale ``v_s`` [m/s] (default 0.01 m/s): a smooth model with no stiction, so
 at rest on the wall the friction vanishes.
+
+Environments are pure: :meth:`Environment.dynamics` is a function of the plant state, the
+torque and the environment's discrete *mode* (a rigid wall's contact state; None for the
+others), which the plant holds. Contact events (a rigid wall's release and impacts) happen
+only in :meth:`Environment.commit`, after a plant step, which also gives the force a sensor
+reads at the new state (docs/derivations.md D10-D11).
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+import numbers
+from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from .errors import ConfigurationError
@@ -70,36 +78,47 @@ def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.nda
 class Environment:
     """Base class. Subclasses implement :meth:`contact` and :meth:`dynamics`.
 
-    The simulator calls, per control tick, :meth:`contact` at the tick's state (for the
-    record and the sensor), :meth:`measure`, then :meth:`dynamics` at each integration stage,
-    passing the tick's contact to the first stage so that nothing is computed twice.
+    The plant calls :meth:`initial_mode` once at reset, :meth:`contact` once per state it
+    reaches (for the sensor, the record and the integrator's first stage), :meth:`dynamics`
+    at each integration stage (passing the state's contact to the first stage so that nothing
+    is computed twice), and :meth:`commit` after each integration step.
     """
 
     kind = "environment"
 
-    def reset(self, ps: PlantState, q, v) -> None:
-        """Called once at the start of a run."""
+    def initial_mode(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Any:
+        """The discrete mode at the start of a run (None for an environment without one)."""
+        return None
 
-    def contact(self, ps: PlantState, q, v) -> Contact:
+    def contact(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Contact:
         """The contact point's kinematics (and state-determined force) at (q, q̇)."""
         pin.forwardKinematics(ps.model, ps.data, q)
         return Contact(pin.updateFramePlacement(ps.model, ps.data, ps.frame_id), None, None, _NO_FORCE)
 
-    def dynamics(self, ps: PlantState, q, v, tau, contact: Contact | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """q̈ (n,) and F (3,) [N] on the environment, at (q, q̇) under joint torque τ
-        (``contact``: this state's :meth:`contact`, if already computed)."""
+    def dynamics(self, ps: PlantState, q: np.ndarray, v: np.ndarray, tau: np.ndarray, mode: Any = None,
+                 contact: Contact | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """q̈ (n,) [rad/s²] and F (3,) [N] on the environment at (q, q̇) under joint torque τ
+        in ``mode``; a pure function of its arguments (``contact``: this state's
+        :meth:`contact`, if already computed)."""
         raise NotImplementedError
 
-    def after_step(self, ps: PlantState, q, v) -> tuple[np.ndarray, np.ndarray]:
-        """Discrete events after a plant step (impacts); returns (q, v)."""
-        return q, v
+    def commit(self, ps: PlantState, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+               mode: Any) -> tuple[np.ndarray, np.ndarray, Any, np.ndarray | None]:
+        """Discrete events after a plant step that ended at (q, q̇) under the held torque τ.
 
-    def measure(self, ps: PlantState, q, v, contact: Contact | None = None) -> np.ndarray:
-        """The force (3,) [N] a sensor reads at a control tick, before the tick's torque is
-        known: the state's contact force, or for a constraint the last one computed."""
-        return np.zeros(3)
+        Returns:
+            (q, q̇, mode) after the events, and the force (3,) [N] a sensor reads at the new
+            state under the held torque, or None when it is the state's :meth:`contact` force.
+        """
+        return q, v, mode, None
+
+    def initial_reading(self, contact: Contact) -> np.ndarray:
+        """The force (3,) [N] a sensor reads at the start of a run, before any torque: the
+        state's contact force (zero for a constraint, whose force depends on the torque)."""
+        return _NO_FORCE if contact.force is None else contact.force
 
     def to_dict(self) -> dict:
+        """A JSON-ready description (``type`` and the parameters)."""
         return {"type": self.kind}
 
 
@@ -108,24 +127,39 @@ class FreeSpace(Environment):
 
     kind = "free"
 
-    def dynamics(self, ps, q, v, tau, contact=None):
+    def dynamics(self, ps, q, v, tau, mode=None, contact=None):
+        """Free motion: ``aba``."""
         return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
 
 
+def _three(value: npt.ArrayLike, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{what} must be 3 numbers [m], got {value!r}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ConfigurationError(f"{what} must be 3 finite numbers, got {value!r}")
+    return arr
+
+
+def _number(value: Any, what: str, lo: float, strict: bool) -> float:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or (value <= lo if strict else value < lo):
+        raise ConfigurationError(f"{what} must be a finite number {'>' if strict else '>='} {lo:g}, got {value!r}")
+    return float(value)
+
+
 class _Wall(Environment):
-    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01):
-        self.point = np.asarray(point, dtype=float).reshape(3)
-        normal = np.asarray(normal, dtype=float).reshape(3)
+    def __init__(self, point: npt.ArrayLike, normal: npt.ArrayLike, friction: float = 0.0,
+                 velocity_scale: float = 0.01):
+        self.point = _three(point, "wall point")
+        normal = _three(normal, "wall normal")
         norm = np.linalg.norm(normal)
         if not norm > 0 or not np.all(np.isfinite(normal)):
             raise ConfigurationError(f"wall normal must be a non-zero 3-vector, got {normal}")
         self.normal = normal / norm
-        if not (np.isfinite(friction) and friction >= 0):
-            raise ConfigurationError(f"friction coefficient must be >= 0, got {friction}")
-        if not (np.isfinite(velocity_scale) and velocity_scale > 0):
-            raise ConfigurationError(f"friction velocity scale must be > 0 m/s, got {velocity_scale}")
-        self.mu = float(friction)
-        self.v_s = float(velocity_scale)
+        self.mu = _number(friction, "friction coefficient", 0.0, strict=False)
+        self.v_s = _number(velocity_scale, "friction velocity scale [m/s]", 0.0, strict=True)
         self._offset = float(self.normal.dot(self.point))
         self._n = tuple(self.normal.tolist())
 
@@ -163,12 +197,8 @@ class ElasticWall(_Wall):
     def __init__(self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0,
                  velocity_scale: float = 0.01):
         super().__init__(point, normal, friction, velocity_scale)
-        if not (np.isfinite(stiffness) and stiffness > 0):
-            raise ConfigurationError(f"wall stiffness must be > 0 N/m, got {stiffness}")
-        if not (np.isfinite(damping) and damping >= 0):
-            raise ConfigurationError(f"wall damping must be >= 0 N s/m, got {damping}")
-        self.k_e = float(stiffness)
-        self.b_e = float(damping)
+        self.k_e = _number(stiffness, "wall stiffness [N/m]", 0.0, strict=True)
+        self.b_e = _number(damping, "wall damping [N s/m]", 0.0, strict=False)
 
     def force(self, p, vel) -> np.ndarray:
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
@@ -196,10 +226,12 @@ class ElasticWall(_Wall):
         return np.array((c * nx + g * vx, c * ny + g * vy, c * nz + g * vz))
 
     def contact(self, ps, q, v):
+        """Kinematics and the (state-determined) force at (q, q̇)."""
         placement, J, vel = _frame_kinematics(ps, q, v)
         return Contact(placement, J, vel, self.force(placement.translation, vel))
 
-    def dynamics(self, ps, q, v, tau, contact=None):
+    def dynamics(self, ps, q, v, tau, mode=None, contact=None):
+        """``aba`` under τ - Jᵀ F."""
         if contact is None:  # the integrator's inner stages
             placement, J, vel = _frame_kinematics(ps, q, v)
             F = self.force(placement.translation, vel)
@@ -209,10 +241,8 @@ class ElasticWall(_Wall):
             return pin.aba(ps.model, ps.data, q, v, tau), F
         return pin.aba(ps.model, ps.data, q, v, tau - J.T.dot(F)), F
 
-    def measure(self, ps, q, v, contact=None):
-        return (self.contact(ps, q, v) if contact is None else contact).force.copy()
-
     def to_dict(self) -> dict:
+        """Type, geometry, friction, stiffness and damping."""
         return {**super().to_dict(), "stiffness": self.k_e, "damping": self.b_e}
 
 
@@ -238,40 +268,33 @@ class RigidWall(_Wall):
 
     kind = "rigid"
 
-    def __init__(self, point, normal, friction: float = 0.0, velocity_scale: float = 0.01, baumgarte: float = 50.0,
-                 bilateral: bool = False):
+    def __init__(self, point: npt.ArrayLike, normal: npt.ArrayLike, friction: float = 0.0,
+                 velocity_scale: float = 0.01, baumgarte: float = 50.0, bilateral: bool = False):
         super().__init__(point, normal, friction, velocity_scale)
-        if not (np.isfinite(baumgarte) and baumgarte >= 0):
-            raise ConfigurationError(f"Baumgarte rate must be >= 0 1/s, got {baumgarte}")
+        self.omega = _number(baumgarte, "Baumgarte rate [1/s]", 0.0, strict=False)
         if not isinstance(bilateral, bool):
             raise ConfigurationError(f"bilateral must be true or false, got {bilateral!r}")
-        self.omega = float(baumgarte)
         self.bilateral = bilateral
-        self.in_contact = True
-        self._pulling = False
-        self._last_F = np.zeros(3)
-        self._sign = 1.0  # sign of the last normal force (friction opposes slip with μ|λ|)
 
-    def reset(self, ps, q, v):
+    def initial_mode(self, ps, q, v) -> RigidMode:
+        """In contact when the point is on (or in) the plane, or always for a bilateral wall."""
         placement, _, _ = _frame_kinematics(ps, q, v)
-        self.in_contact = self.bilateral or self.penetration(placement.translation) >= -1e-9
-        self._pulling = False
-        self._last_F = np.zeros(3)
-        self._sign = 1.0
+        return RigidMode(self.bilateral or self.penetration(placement.translation) >= -1e-9, 1.0)
 
     def contact(self, ps, q, v):
+        """Kinematics; the force depends on the torque (None)."""
         placement, J, vel = _frame_kinematics(ps, q, v)
         return Contact(placement, J, vel, None)
 
-    def dynamics(self, ps, q, v, tau, contact=None):
+    def _constrained(self, ps: PlantState, q, v, tau, sign: float):
+        """q̈, λ, the force direction and the sign used, for the contact held (the KKT system
+        of docs/derivations.md D10, friction folded in; the bilateral sign resolved)."""
         model, data, fid = ps.model, ps.data, ps.frame_id
-        if not self.in_contact:
-            return pin.aba(model, data, q, v, tau), _NO_FORCE
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data)  # from the placements just computed
         pin.updateFramePlacement(model, data, fid)
-        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-        drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+        drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
         p = data.oMf[fid].translation
         vel = J @ v
         n = self.normal
@@ -287,37 +310,36 @@ class RigidWall(_Wall):
         rhs[:nv] = tau - h
         rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega ** 2 * self.penetration(p)
 
-        def solve(sign):
-            direction = n + (sign * self.mu) * slip  # so that the force is λ n + μ |λ| t̂
+        def solve(sgn):
+            direction = n + (sgn * self.mu) * slip  # so that the force is λ n + μ |λ| t̂
             K[:nv, nv] = direction @ J
             return np.linalg.solve(K, rhs), direction
 
-        sign = self._sign if self.bilateral else 1.0
         sol, direction = solve(sign)
-        lam = sol[nv]
-        if self.bilateral:
-            if lam * sign < 0.0 and self.mu > 0.0:  # the normal force changed sign: friction too
-                sign = -sign
-                sol, direction = solve(sign)
-                lam = sol[nv]
-            self._sign = sign
-            self._last_F = lam * direction
-            return sol[:nv], self._last_F
-        self._pulling = lam < 0.0
-        if self._pulling:  # the wall would have to pull: no force, free motion
-            self._last_F = np.zeros(3)
-            return pin.aba(model, data, q, v, tau), self._last_F
-        self._last_F = lam * direction
-        return sol[:nv], self._last_F
+        if self.bilateral and sol[nv] * sign < 0.0 and self.mu > 0.0:  # λ changed sign: friction too
+            sign = -sign
+            sol, direction = solve(sign)
+        return sol[:nv], float(sol[nv]), direction, sign
 
-    def measure(self, ps, q, v, contact=None):
-        return self._last_F.copy()
+    def dynamics(self, ps, q, v, tau, mode=None, contact=None):
+        """Constrained dynamics while in contact (free motion if a one-sided wall would pull)."""
+        mode = mode or RigidMode(True, 1.0)
+        if not mode.in_contact:
+            return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
+        a, lam, direction, _ = self._constrained(ps, q, v, tau, mode.sign if self.bilateral else 1.0)
+        if not self.bilateral and lam < 0.0:  # the wall would have to pull: no force, free motion
+            return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
+        return a, lam * direction
 
-    def after_step(self, ps, q, v):
-        if self.in_contact:
-            if self._pulling and not self.bilateral:  # the last step's multiplier would pull: release
-                self.in_contact = False
-            return q, v
+    def commit(self, ps, q, v, tau, mode):
+        """Release (a one-sided wall whose multiplier would pull at the new state), impact
+        (the point back on the plane, approaching: inelastic, M-weighted), the bilateral
+        friction sign; the sensor reads the constraint force at the new state under τ."""
+        if mode.in_contact:
+            _, lam, direction, sign = self._constrained(ps, q, v, tau, mode.sign if self.bilateral else 1.0)
+            if not self.bilateral and lam < 0.0:
+                return q, v, RigidMode(False, mode.sign), _NO_FORCE
+            return q, v, RigidMode(True, sign), lam * direction
         model, data = ps.model, ps.data
         placement, J, vel = _frame_kinematics(ps, q, v)
         if self.penetration(placement.translation) >= 0.0 and self.normal @ vel > 0.0:
@@ -325,25 +347,42 @@ class RigidWall(_Wall):
             Jn = self.normal @ J
             Minv_Jn = np.linalg.solve(pin.crba(model, data, q), Jn)
             v = v - Minv_Jn * (Jn @ v) / (Jn @ Minv_Jn)
-            self.in_contact = True
-        return q, v
+            return q, v, RigidMode(True, mode.sign), _NO_FORCE
+        return q, v, mode, _NO_FORCE
 
     def to_dict(self) -> dict:
+        """Type, geometry, friction, Baumgarte rate and sidedness."""
         return {**super().to_dict(), "baumgarte": self.omega, "bilateral": self.bilateral}
 
 
+class RigidMode(NamedTuple):
+    """A rigid wall's discrete state, held by the plant.
+
+    Attributes:
+        in_contact: Whether the constraint is active.
+        sign: Sign of the last normal force (a bilateral wall's friction opposes slip with
+            μ |λ|).
+    """
+
+    in_contact: bool
+    sign: float
+
+
+ENVIRONMENTS: dict[str, type[Environment]] = {"free": FreeSpace, "elastic": ElasticWall, "rigid": RigidWall}
+
+
 def environment_from_dict(d: dict) -> Environment:
-    """Rebuild an environment from :meth:`Environment.to_dict` output."""
-    kind = d.get("type")
-    if kind == "free":
-        return FreeSpace()
-    if kind == "elastic":
-        return ElasticWall(d["point"], d["normal"], d["stiffness"], d.get("friction", 0.0), d.get("damping", 0.0),
-                           d.get("velocity_scale", 0.01))
-    if kind == "rigid":
-        return RigidWall(d["point"], d["normal"], d.get("friction", 0.0), d.get("velocity_scale", 0.01),
-                         d.get("baumgarte", 50.0), bool(d.get("bilateral", False)))
-    raise ConfigurationError(f"unknown environment type {kind!r}; valid: free, elastic, rigid")
+    """Rebuild an environment from :meth:`Environment.to_dict` output (the constructors'
+    own defaults fill what the dict lacks)."""
+    d = dict(d)
+    kind = d.pop("type", None)
+    if kind not in ENVIRONMENTS:
+        raise ConfigurationError(f"unknown environment type {kind!r}; valid: {', '.join(ENVIRONMENTS)}")
+    try:
+        return ENVIRONMENTS[kind](**d)
+    except TypeError as exc:
+        raise ConfigurationError(f"environment {kind!r}: {exc}") from None
 
 
-__all__ = ["Contact", "ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidWall", "environment_from_dict"]
+__all__ = ["ENVIRONMENTS", "Contact", "ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidMode", "RigidWall",
+           "environment_from_dict"]

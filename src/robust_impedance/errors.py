@@ -89,6 +89,19 @@ class SimulationDiverged(RobustImpedanceError, ArithmeticError):
         self.run = run
 
 
+class RunFileError(RobustImpedanceError, OSError):
+    """A run file that cannot be written or read: missing, damaged, truncated, or of another
+    format version (the message says which)."""
+
+
+class RobustImpedanceWarning(UserWarning):
+    """Base class of the library's warnings."""
+
+
+class RobustImpedanceDeprecationWarning(RobustImpedanceWarning, DeprecationWarning):
+    """A deprecated form that still works for one release (see the CHANGELOG)."""
+
+
 class MissingExtraError(RobustImpedanceError, ImportError):
     """An optional dependency is missing; the message names the extra to install."""
 

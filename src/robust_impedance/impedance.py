@@ -15,6 +15,7 @@ from functools import cached_property
 from typing import NamedTuple, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from ._checks import as_matrix
 from .errors import ConfigurationError
@@ -37,6 +38,8 @@ class DesiredImpedance:
         Kf: Force-error gain, (m, m) (I: impedance to force errors; 0: pure motion control).
         motion: x_d(t), a :class:`~robust_impedance.references.Trajectory` of dimension m.
         force: F_d(t), a trajectory of dimension m [N] (default zero).
+        force_axes: Indices of the force-controlled task axes (default: those with a non-zero
+            K_f diagonal entry; the hybrid and constrained forms name theirs).
     """
 
     Mm: np.ndarray
@@ -45,6 +48,7 @@ class DesiredImpedance:
     Kf: np.ndarray
     motion: Trajectory
     force: Trajectory | None = None
+    force_axes: Sequence[int] | None = None
 
     def __post_init__(self):
         m = self.motion.dim
@@ -57,6 +61,12 @@ class DesiredImpedance:
             self.force = Constant(np.zeros(m))
         if self.force.dim != m:
             raise ConfigurationError(f"force reference has dimension {self.force.dim}, motion has {m}")
+        if self.force_axes is None:
+            self.force_axes = tuple(int(i) for i in np.flatnonzero(np.diag(self.Kf)))
+        else:
+            self.force_axes = tuple(sorted({int(i) for i in self.force_axes}))
+            if any(not 0 <= i < m for i in self.force_axes):
+                raise ConfigurationError(f"force_axes must be indices in 0..{m - 1}, got {list(self.force_axes)}")
         self._table: ReferenceTable | None = None
 
     @property
@@ -140,7 +150,7 @@ def hybrid_impedance(
     Kf = np.zeros((dim, dim))
     Kf[f, f] = 1.0
     return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, Bm1, Bm2, "Bm"),
-                            _blocks(dim, f, p, Km1, Km2, "Km"), Kf, motion, force)
+                            _blocks(dim, f, p, Km1, Km2, "Km"), Kf, motion, force, tuple(f.tolist()))
 
 
 def constrained_impedance(
@@ -170,7 +180,7 @@ def constrained_impedance(
     Kf[f, f] = 1.0
     zeros = np.zeros((f.size, f.size))
     return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, zeros, Bm2, "Bm"),
-                            _blocks(dim, f, p, zeros, Km2, "Km"), Kf, Stack(parts, dim), force)
+                            _blocks(dim, f, p, zeros, Km2, "Km"), Kf, Stack(parts, dim), force, tuple(f.tolist()))
 
 
 class CompensatorGains(NamedTuple):
@@ -268,19 +278,35 @@ class ReachingBound:
             return float("inf")
         return 2.0 / self.c3 * np.log1p(self.c3 / self.c4 * np.sqrt(self.V0))
 
-    def envelope(self, t) -> np.ndarray:
-        """Upper bound on ‖s(t)‖ (eq 20, with k'_x), zero after t_max."""
+    def envelope(self, t: npt.ArrayLike) -> np.ndarray:
+        """Upper bound on ‖s(t)‖ (eq 20, with k'_x) at the times t [s] (any shape), zero after
+        t_max: :meth:`envelope_at` element-wise."""
         t = np.asarray(t, dtype=float)
-        r = self.c4 / self.c3
-        root_v = (np.sqrt(self.V0) + r) * np.exp(-0.5 * self.c3 * t) - r
-        return np.sqrt(2.0 / self.k_lo) * np.maximum(root_v, 0.0)
+        return np.array([self.envelope_at(float(ti)) for ti in t.ravel()]).reshape(t.shape)
 
     def envelope_at(self, t: float) -> float:
-        """:meth:`envelope` at one time t [s], as a float (cheap: the controller's per-tick
-        report)."""
+        """Upper bound on ‖s(t)‖ [m/s] at one time t [s]: eq 20 with k'_x (docs/derivations.md
+        D7), √(2/k'_x) max((√V0 + c4/c3) exp(-c3 t/2) - c4/c3, 0). Cheap: the controller's
+        per-tick report."""
         r = self.c4 / self.c3
         root_v = (math.sqrt(self.V0) + r) * math.exp(-0.5 * self.c3 * t) - r
         return math.sqrt(2.0 / self.k_lo) * root_v if root_v > 0.0 else 0.0
+
+
+def saturate(x: np.ndarray) -> np.ndarray:
+    """sat(x) = min(max(x, -1), 1), element-wise: Remark 5's boundary-layer function applied
+    to an already scaled argument (s_i / Δ_i)."""
+    return np.minimum(np.maximum(x, -1.0), 1.0)
+
+
+def switching(s: np.ndarray, layer: np.ndarray) -> np.ndarray:
+    """The switching function of eqs 17 and 26: sat(s_i / Δ_i) where Δ_i > 0, sgn(s_i) where
+    Δ_i = 0 (Remark 5), shape of s."""
+    layer = np.asarray(layer, dtype=float)
+    out = np.sign(s)
+    pos = layer > 0
+    out[pos] = saturate(s[pos] / layer[pos])
+    return out
 
 
 __all__ = [
@@ -290,5 +316,7 @@ __all__ = [
     "compensator_gains",
     "constrained_impedance",
     "hybrid_impedance",
+    "saturate",
     "sliding_mode_coefficients",
+    "switching",
 ]

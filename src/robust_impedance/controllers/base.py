@@ -1,23 +1,39 @@
-"""What every controller shares: one ``compute`` call per control tick, state passed in.
+"""The controller contract: one ``compute`` call per control tick, state passed in.
 
 A controller holds its configuration and its own internal state (the VSMRC compensator z)
 and nothing of the robot's state: each tick gets the time, q, q̇ and the measured force F and
-returns the joint torque. The kinematic inversion both controllers need, a right inverse of
-the task Jacobian with its null-space projector, lives here.
+returns the joint torque. :class:`Controller` is the one contract the simulator, the scenario
+builder and a user's own control loop rely on:
+
+- ``period`` [s], ``n`` (joints) and ``m`` (task coordinates), set at construction;
+- :meth:`Controller.reset` starts a run at (t, q, q̇, F); a first :meth:`Controller.compute`
+  without it resets itself;
+- :meth:`Controller.compute` returns τ (n,) [N m], or (τ, :class:`Diagnostics`) with
+  ``diagnostics=True``: one record type for every controller, NaN where a controller has no
+  such quantity;
+- :meth:`Controller.describe` returns a :class:`ControllerInfo` for the run record.
+
+A subclass implements :meth:`Controller.start` (the reset, inputs already checked) and
+:meth:`Controller.tick` (the torque, inputs already checked); the base class does the input
+checks and the automatic first reset. The kinematic inversion both shipped controllers need,
+a right inverse of the task Jacobian with its null-space projector, lives here too.
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgesv as _dgesv, dposv as _dposv
+import numpy.typing as npt
+from scipy.linalg.lapack import dgesv as _dgesv
+from scipy.linalg.lapack import dposv as _dposv
 
 from .._checks import as_vector
 from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError
-from ..impedance import DesiredImpedance
+from ..impedance import DesiredImpedance, ReachingBound
 from ..robot import Robot
 
 
@@ -76,28 +92,115 @@ def task_inverse(J: np.ndarray, min_singular_value: float, q=None) -> TaskInvers
     return TaskInverse(Jp, AAinv, N, 1.0 / math.sqrt(frob) if frob > 0 else math.inf)
 
 
+class Diagnostics(NamedTuple):
+    """What one controller tick computed: the per-tick record of every controller.
+
+    A quantity a controller does not have is NaN (the nominal baseline has no s, z, δT,
+    robust term, σ or q̇_r, and no reaching bound). All arrays are fresh.
+
+    Attributes:
+        t: Time [s].
+        s: Switching function (m,) [m/s] (eq 13).
+        z: Compensator state used this tick (m,) [m/s].
+        e, edot: Task error (m,) [m, rad] and its rate (m,) [m/s, rad/s].
+        ef: Force error F - F_d (m,) [N].
+        x_d, F_d: References at t (m,) [m, rad], [N].
+        delta_T: Task-space bound δT (m,) [N] of eq 18 (or the lumped one).
+        robust: The robust torque -Jᵀ (T_d + ε sat) + null-space part, (n,) [N m].
+        sigma: Joint-space sliding variable q̇ - q̇_r (n,) [rad/s].
+        qd_r, qdd_r: Reference joint velocity (n,) [rad/s] and acceleration (n,) [rad/s²]
+            (eq 27 / docs/derivations.md D6; the nominal baseline's commanded q̈_c).
+        sigma_bound: A lower bound on σ_min(J) (:class:`TaskInverse`).
+        t_max: Reaching-time bound of eq 19 from the start of the run [s].
+        envelope: Bound on ‖s‖ from eq 20 (corrected, :class:`ReachingBound`) at t [m/s].
+    """
+
+    t: float
+    s: np.ndarray
+    z: np.ndarray
+    e: np.ndarray
+    edot: np.ndarray
+    ef: np.ndarray
+    x_d: np.ndarray
+    F_d: np.ndarray
+    delta_T: np.ndarray
+    robust: np.ndarray
+    sigma: np.ndarray
+    qd_r: np.ndarray
+    qdd_r: np.ndarray
+    sigma_bound: float
+    t_max: float
+    envelope: float
+
+    @classmethod
+    def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
+        """A record at time t [s] with every quantity NaN but those given in ``known``."""
+        nan_m, nan_n = np.full(m, np.nan), np.full(n, np.nan)
+        values: dict[str, Any] = {name: (nan_n if name in _JOINT_FIELDS else nan_m) for name in cls._fields}
+        values.update(t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan)
+        values.update(known)
+        return cls(**values)
+
+
+_JOINT_FIELDS = frozenset({"robust", "sigma", "qd_r", "qdd_r"})
+
+
+@dataclass(frozen=True)
+class ControllerInfo:
+    """What a run record keeps of its controller.
+
+    Attributes:
+        type: The controller's class name.
+        period: Control period [s].
+        boundary_layer: Δ per task axis (m,) [m/s] (inside it, s counts as reached); None when
+            the controller has no switching function.
+        reaching: The reaching-phase bound of eqs 19-20 of the current run, or None.
+        parameters: Any further description (JSON-serialisable values).
+        force_axes: Indices of the task axes under force control (the impedance's).
+    """
+
+    type: str
+    period: float
+    boundary_layer: tuple[float, ...] | None = None
+    reaching: ReachingBound | None = None
+    parameters: dict[str, Any] = field(default_factory=dict)
+    force_axes: tuple[int, ...] = ()
+
+
 class Controller(ABC):
     """Base class: a torque controller for a :class:`Robot` holding a desired impedance.
 
     Args:
         robot: The controller's model of the arm (the nominal parameters).
         impedance: The desired impedance (its dimension must be the robot's task dimension).
+        period: Control period [s]: one :meth:`compute` call per period.
         min_singular_value: Smallest σ(J) accepted before :class:`SingularJacobianError`.
+
+    Attributes:
+        robot, impedance, period, min_singular_value: As given.
+        n, m: Joints and task coordinates.
     """
 
-    def __init__(self, robot: Robot, impedance: DesiredImpedance, min_singular_value: float = 1e-3):
+    def __init__(self, robot: Robot, impedance: DesiredImpedance, period: float = 1e-3,
+                 min_singular_value: float = 1e-3):
         if impedance.dim != robot.m:
             raise ConfigurationError(
                 f"impedance has dimension {impedance.dim} but the robot's task {list(robot.task.axes)} has {robot.m}")
-        if not min_singular_value > 0:
-            raise ConfigurationError(f"min_singular_value must be > 0, got {min_singular_value}")
+        if not (isinstance(min_singular_value, (int, float)) and min_singular_value > 0):
+            raise ConfigurationError(f"min_singular_value must be > 0, got {min_singular_value!r}")
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ConfigurationError(f"period must be a finite number > 0 [s], got {period!r}")
         self.robot = robot
         self.impedance = impedance
+        self.period = float(period)
         self.min_singular_value = float(min_singular_value)
         self.n, self.m = robot.n, robot.m
+        self._zero_m = np.zeros(self.m)
+        self._started = False
 
-    def check_inputs(self, t, q, v, F):
-        """Validate one tick's inputs; returns float arrays."""
+    def check_inputs(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike,
+                     F: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Validate one tick's inputs; returns float arrays q (n,), v (n,), F (m,)."""
         try:
             finite = math.isfinite(t)
         except TypeError:
@@ -105,12 +208,59 @@ class Controller(ABC):
         if not finite:
             raise NonFiniteError(f"time must be a finite number of seconds, got {t!r}")
         return (as_vector(q, self.n, "q"), as_vector(v, self.n, "v"),
-                as_vector(np.zeros(self.m) if F is None else F, self.m, "F (measured force)"))
+                as_vector(self._zero_m if F is None else F, self.m, "F (measured force)"))
+
+    def reset(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None) -> None:
+        """Start a new run at time t [s] from state q (n,) [rad], q̇ (n,) [rad/s] with
+        measured force F (m,) [N] (None: zero)."""
+        qc, vc, Fc = self.check_inputs(t, q, v, F)
+        self.start(float(t), qc, vc, Fc)
+        self._started = True
+
+    def compute(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None,
+                diagnostics: bool = False, check: bool = True):
+        """Joint torque τ (n,) [N m] for this tick; with ``diagnostics``, (τ, :class:`Diagnostics`).
+
+        Args:
+            t: Time [s].
+            q, v: Joint positions (n,) [rad] and velocities (n,) [rad/s].
+            F: Measured force on the environment, task axes (m,) [N] (None: zero).
+            diagnostics: Also return the tick's :class:`Diagnostics`.
+            check: Validate the inputs (shapes, finiteness); a loop that already has may skip it.
+        """
+        if check:
+            q, v, F = self.check_inputs(t, q, v, F)
+        elif F is None:
+            F = self._zero_m
+        if not self._started:
+            self.reset(t, q, v, F)
+        tau, record = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
+        if not diagnostics:
+            return tau
+        return tau, (Diagnostics.blank(t, self.n, self.m) if record is None else record)
 
     @abstractmethod
-    def reset(self, t: float, q, v, F=None) -> None:
-        """Start a new run at time t [s] from state (q, q̇) with measured force F."""
+    def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
+        """Reset the controller's own state for a run starting at (t, q, q̇, F) (checked inputs)."""
 
     @abstractmethod
-    def compute(self, t: float, q, v, F=None, diagnostics: bool = False):
-        """Joint torque τ (n,) [N m] for this tick; with ``diagnostics``, (τ, Diagnostics)."""
+    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
+             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+        """τ (n,) [N m] and, when ``diagnostics`` (else None is fine), the tick's record
+        (checked inputs; :meth:`start` has run)."""
+
+    @property
+    def boundary_layer(self) -> np.ndarray | None:
+        """Δ per task axis (m,) [m/s] of a switching function, or None (the default)."""
+        return None
+
+    def describe(self) -> ControllerInfo:
+        """What the run record keeps of this controller: its class, period, boundary layer and
+        force axes (a subclass adds its reaching bound and parameters)."""
+        return self._info()
+
+    def _info(self, reaching: ReachingBound | None = None, **parameters: Any) -> ControllerInfo:
+        layer = self.boundary_layer
+        return ControllerInfo(type(self).__name__, self.period,
+                              None if layer is None else tuple(float(x) for x in layer), reaching,
+                              parameters, tuple(self.impedance.force_axes))

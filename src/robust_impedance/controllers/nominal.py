@@ -8,12 +8,17 @@ impedance; with a wrong model it is not, which is what the robust controller is 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
+from .._checks import as_vector
+from ..errors import ConfigurationError
 from ..impedance import DesiredImpedance
 from ..robot import Robot
-from .base import Controller, task_inverse
+from .base import Controller, ControllerInfo, Diagnostics, task_inverse
 
 
 class NominalImpedanceController(Controller):
@@ -22,31 +27,33 @@ class NominalImpedanceController(Controller):
     Args:
         robot: The controller's (nominal) model.
         impedance: Desired impedance.
-        posture: Null-space posture (n,) for redundant arms (default: q at reset).
-        posture_stiffness, posture_damping: Null-space PD gains [1/s^2], [1/s].
+        posture: Null-space posture (n,) [rad] for redundant arms (default: q at reset).
+        posture_stiffness: Null-space stiffness gain [1/s²].
+        posture_damping: Null-space damping gain [1/s].
         min_singular_value: Smallest σ(J) accepted.
+        period: Control period [s].
     """
 
-    def __init__(self, robot: Robot, impedance: DesiredImpedance, posture=None,
-                 posture_stiffness: float = 1.0, posture_damping: float = 10.0, min_singular_value: float = 1e-3):
-        super().__init__(robot, impedance, min_singular_value)
-        self.posture = posture
+    def __init__(self, robot: Robot, impedance: DesiredImpedance, posture: npt.ArrayLike | None = None,
+                 posture_stiffness: float = 1.0, posture_damping: float = 10.0, min_singular_value: float = 1e-3,
+                 period: float = 1e-3):
+        super().__init__(robot, impedance, period, min_singular_value)
+        for name, val in (("posture_stiffness", posture_stiffness), ("posture_damping", posture_damping)):
+            if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
+                raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")
+        self.posture = None if posture is None else as_vector(posture, self.n, "posture")
         self.posture_stiffness = float(posture_stiffness)
         self.posture_damping = float(posture_damping)
         self._Mm_inv = np.linalg.inv(impedance.Mm)
-        self._q_posture = None
+        self._q_posture = np.zeros(self.n)
 
-    def reset(self, t: float, q, v, F=None) -> None:
-        q, v, F = self.check_inputs(t, q, v, F)
-        self._q_posture = q.copy() if self.posture is None else np.asarray(self.posture, float)
+    def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
+        """Take the posture (q at reset unless one was given)."""
+        self._q_posture = q.copy() if self.posture is None else self.posture
 
-    def compute(self, t: float, q, v, F=None, diagnostics: bool = False, check: bool = True):
-        if check:
-            q, v, F = self.check_inputs(t, q, v, F)
-        elif F is None:
-            F = np.zeros(self.m)
-        if self._q_posture is None:
-            self.reset(t, q, v, F)
+    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
+             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+        """τ = M̂ q̈_c + Ĉ q̇ + Ĝ + Jᵀ F (see the module docstring)."""
         imp = self.impedance
         robot = self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
@@ -62,10 +69,10 @@ class NominalImpedanceController(Controller):
         # M̂ q̈_c + Ĉ q̇ + Ĝ is one rnea call
         tau = pin.rnea(robot.model, robot.data, q, v, qdd_c) + J.T @ F
         if not diagnostics:
-            return tau
-        from .vsmrc import Diagnostics
+            return tau, None
+        return tau, Diagnostics.blank(t, self.n, self.m, e=e, edot=edot, ef=ef, x_d=np.array(x_d, copy=True),
+                                      F_d=np.array(F_d, copy=True), qdd_r=qdd_c, sigma_bound=inv.sigma_bound)
 
-        zero_m = np.zeros(self.m)
-        return tau, Diagnostics(float(t), zero_m, zero_m, e, edot, ef, x_d.copy(), np.array(F_d, copy=True),
-                                zero_m, np.zeros(self.n), np.zeros(self.n), v.copy(), qdd_c, inv.sigma_bound,
-                                float("nan"), float("nan"))
+    def describe(self) -> ControllerInfo:
+        """The baseline's description (no switching function, no reaching bound)."""
+        return self._info(posture_stiffness=self.posture_stiffness, posture_damping=self.posture_damping)

@@ -10,18 +10,18 @@ exerts on the environment):
    q̈_eq = J⁻¹ (ẍ_eq - J̇ q̇_eq));
 5. δT bounds the task-space modelling error, either composed from the element-wise bounds
    as in eq 18 with eq 8 (``bound="composed"``, the paper's), or lumped (``bound="lumped"``,
-   DESIGN.md note 5: never larger);
+   docs/derivations.md D3: never larger);
 6. τ = M̂ q̈_r + Ĉ q̇_r + Ĝ - Jᵀ (T_d + D s + ε sat(s/Δ)) + Jᵀ F (eq 26), with
    (T_d)_i = δT_i sat(s_i/Δ_i) (Remark 5's boundary layer; Δ = 0 gives sgn).
 
-Redundant arms (n > m, DESIGN.md note 7): σ = q̇ - q̇_r satisfies J σ = s, and V = ½ σᵀ M σ
+Redundant arms (n > m, docs/derivations.md D6): σ = q̇ - q̇_r satisfies J σ = s, and V = ½ σᵀ M σ
 gives the same finite-time argument if the null-space part of σ is also driven to zero; the
 law adds -N (D_N N σ + β sat(N σ / Δ_N)) with β the joint-space bound, and ν = -K_ν (q - q_p)
 a posture velocity that keeps the null space from drifting. For square J, N = 0 and the law
 is exactly eqs 26-27.
 
 The compensator state z integrates at the control period with a zero-order hold (the exact
-discretisation of eq 12 with the input held over the period).
+discretisation of eq 12 with the input held over the period, docs/derivations.md D8).
 
 How a tick is computed (it is the hot path of a 1 kHz loop): every linear step (eqs 11-13,
 18, the D s term and the z update) is one precomputed matrix applied to one stacked vector
@@ -39,51 +39,41 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 from scipy.linalg import expm
 
 from .._checks import as_matrix, as_vector
-from ..bounds import Uncertainty
+from ..bounds import Uncertainty, composed_task_bound, task_inertia_bound
 from ..errors import ConfigurationError
-from ..impedance import CompensatorGains, DesiredImpedance, ReachingBound
+from ..impedance import CompensatorGains, DesiredImpedance, ReachingBound, saturate, switching
 from ..robot import Robot
-from .base import Controller, task_inverse
+from .base import Controller, ControllerInfo, Diagnostics, task_inverse
 
 
-class Diagnostics(NamedTuple):
-    """What one VSMRC tick computed (all arrays fresh).
+class _Slices(NamedTuple):
+    """Where each quantity sits in the tick's stacked vectors (:meth:`VSMRCController._tick_map`)."""
 
-    Attributes:
-        t: Time [s].
-        s: Switching function (m,) (eq 13).
-        z: Compensator state used this tick (m,).
-        e, edot: Task error and its rate (m,).
-        ef: Force error F - F_d (m,) [N].
-        x_d, F_d: References at t (m,).
-        delta_T: Task-space bound δT (m,) of eq 18 (or the lumped one).
-        robust: The robust torque -Jᵀ (T_d + ε sat) + null-space part, (n,) [N m].
-        sigma: Joint-space sliding variable q̇ - q̇_r (n,).
-        qd_r, qdd_r: Reference joint velocity and acceleration (n,) (eq 27 / note 7).
-        t_max: Reaching-time bound of eq 19 from the start of the run [s].
-        envelope: Bound on ‖s‖ from eq 20 (corrected, see ``ReachingBound``) at this time.
-        sigma_bound: A lower bound on σ_min(J) (:class:`~robust_impedance.controllers.TaskInverse`).
-    """
+    # input w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d]
+    e: slice
+    xdot: slice
+    F: slice
+    z: slice
+    ref: slice
+    # output y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]
+    s: slice
+    s_scaled: slice
+    xd_eq: slice
+    xdd_eq: slice
+    force_term: slice
+    z_next: slice
 
-    t: float
-    s: np.ndarray
-    z: np.ndarray
-    e: np.ndarray
-    edot: np.ndarray
-    ef: np.ndarray
-    x_d: np.ndarray
-    F_d: np.ndarray
-    delta_T: np.ndarray
-    robust: np.ndarray
-    sigma: np.ndarray
-    qd_r: np.ndarray
-    qdd_r: np.ndarray
-    sigma_bound: float
-    t_max: float
-    envelope: float
+
+def _slices(m: int) -> _Slices:
+    def blk(i: int, count: int = 1) -> slice:
+        return slice(i * m, (i + count) * m)
+
+    return _Slices(e=blk(0), xdot=blk(1), F=blk(2), z=blk(3), ref=blk(4, 4),
+                   s=blk(0), s_scaled=blk(1), xd_eq=blk(2), xdd_eq=blk(3), force_term=blk(4), z_next=blk(5))
 
 
 class VSMRCController(Controller):
@@ -116,21 +106,21 @@ class VSMRCController(Controller):
         robot: Robot,
         impedance: DesiredImpedance,
         gains: CompensatorGains,
-        D,
+        D: npt.ArrayLike,
         eps: float,
-        boundary_layer=0.0,
+        boundary_layer: npt.ArrayLike = 0.0,
         uncertainty: Uncertainty | None = None,
         bound: str = "composed",
         period: float = 1e-3,
-        z0="surface",
-        posture=None,
+        z0: str | npt.ArrayLike = "surface",
+        posture: npt.ArrayLike | None = None,
         posture_gain: float = 1.0,
         null_damping: float = 10.0,
         null_boundary_layer: float = 0.05,
         inertia_range: tuple[float, float] | None = None,
         min_singular_value: float = 1e-3,
     ):
-        super().__init__(robot, impedance, min_singular_value)
+        super().__init__(robot, impedance, period, min_singular_value)
         m, n = self.m, self.n
         for name in ("A", "F1", "F2", "Kpz", "Kvz", "Kfz"):
             if np.shape(getattr(gains, name)) != (m, m):
@@ -139,13 +129,13 @@ class VSMRCController(Controller):
         self.D = as_matrix(D, (m, m), "D")
         if np.abs(self.D - self.D.T).max() > 1e-12 * np.abs(self.D).max() or np.linalg.eigvalsh(self.D).min() <= 0:
             raise ConfigurationError(f"D must be symmetric positive definite, got {self.D.tolist()}")
-        if not (np.isfinite(eps) and eps >= 0):
-            raise ConfigurationError(f"eps must be >= 0, got {eps}")
+        if not (isinstance(eps, (int, float)) and np.isfinite(eps) and eps >= 0):
+            raise ConfigurationError(f"eps must be a finite number >= 0 [N], got {eps!r}")
         self.eps = float(eps)
         delta = np.broadcast_to(np.asarray(boundary_layer, dtype=float), (m,)).copy()
         if np.any(delta < 0) or not np.all(np.isfinite(delta)):
             raise ConfigurationError(f"boundary_layer must be >= 0 (per task axis), got {delta}")
-        self.boundary_layer = delta
+        self._layer = delta
         self._smooth = bool(np.all(delta > 0))
         self._inv_delta = 1.0 / np.where(delta > 0, delta, 1.0)
         if bound not in ("composed", "lumped"):
@@ -154,16 +144,13 @@ class VSMRCController(Controller):
             raise ConfigurationError(f"uncertainty is for {uncertainty.n} joints, the robot has {n}")
         self.uncertainty = uncertainty
         self.bound = bound
-        if not (np.isfinite(period) and period > 0):
-            raise ConfigurationError(f"period must be > 0 s, got {period}")
-        self.period = float(period)
         if isinstance(z0, str) and z0 not in ("surface", "zero"):
             raise ConfigurationError(f"z0 must be 'surface', 'zero' or an array, got {z0!r}")
         self.z0 = z0 if isinstance(z0, str) else as_vector(z0, m, "z0")
         for name, val in (("posture_gain", posture_gain), ("null_damping", null_damping),
                           ("null_boundary_layer", null_boundary_layer)):
-            if not (np.isfinite(val) and val >= 0):
-                raise ConfigurationError(f"{name} must be >= 0, got {val}")
+            if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
+                raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")
         self.posture = None if posture is None else as_vector(posture, n, "posture")
         self.posture_gain = float(posture_gain)
         self.null_damping = float(null_damping)
@@ -176,19 +163,29 @@ class VSMRCController(Controller):
         aug[:m, m:] = np.eye(m) * self.period
         E = expm(aug)
         self._Phi, self._Gamma = E[:m, :m].copy(), E[:m, m:].copy()
+        self._sl = _slices(m)
         self._K = self._tick_map()
         self._w = np.zeros(8 * m)
-        self._zero_m = np.zeros(m)
         self._model = None if uncertainty is None else uncertainty.regressor_model(robot.dynamic_parameters(), robot.model.armature)
         self.z = np.zeros(m)
         self.reaching: ReachingBound | None = None
-        self._t0 = None
-        self._q_posture = None
+        self._t0 = 0.0
+        self._q_posture = np.zeros(n)
+
+    @property
+    def boundary_layer(self) -> np.ndarray:
+        """Δ per task axis (m,) [m/s] of Remark 5 (0: the pure sign function)."""
+        return self._layer
+
+    def describe(self) -> ControllerInfo:
+        """The run record's description: period, Δ, the reaching bound, the gains' sizes."""
+        return self._info(self.reaching, eps=self.eps, bound=self.bound, D=np.diag(self.D).tolist(),
+                          uncertainty=self.uncertainty is not None)
 
     # ------------------------------------------------------------------ run control
-    def reset(self, t: float, q, v, F=None) -> None:
+    def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
+        """Set z0 (on the sliding surface, zero or given), the posture and the reaching bound."""
         t = float(t)
-        q, v, F = self.check_inputs(t, q, v, F)
         terms = self.robot.terms(q, v, check=False)
         x_d, xd_d, _, _ = self.impedance.reference(t)
         e = self.robot.task.error_at(terms.position, terms.rotation, x_d)
@@ -207,7 +204,7 @@ class VSMRCController(Controller):
         inv = task_inverse(terms.J, self.min_singular_value, q)
         Mx = inv.Jp.T @ terms.M @ inv.Jp
         if self._model is not None:
-            dMx = np.abs(inv.Jp.T) @ self._model.composed(q, v).dM @ np.abs(inv.Jp)
+            dMx = task_inertia_bound(self._model.composed(q, v).dM, inv.Jp)  # eq 8's δM(x)
         else:
             dMx = np.zeros_like(Mx)
         spread = float(np.linalg.norm(dMx, 2))
@@ -224,8 +221,9 @@ class VSMRCController(Controller):
         w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d] and y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]:
         eqs 11-13 and 18, the damping term of eq 26, and the zero-order-hold step of z."""
         m, g = self.m, self.gains
-        I = np.eye(8 * m)
-        e, xdot, F, z, _, xd_d, xdd_d, F_d = (I[i * m:(i + 1) * m] for i in range(8))
+        I, sl = np.eye(8 * m), self._sl
+        e, xdot, F, z = I[sl.e], I[sl.xdot], I[sl.F], I[sl.z]
+        _, xd_d, xdd_d, F_d = np.split(I[sl.ref], 4)  # the reference table's block: x_d, ẋ_d, ẍ_d, F_d
         edot, ef = xdot - xd_d, F - F_d  # eq 11
         u = g.Kpz @ e + g.Kvz @ edot + g.Kfz @ ef
         zdot = g.A @ z + u  # eq 12
@@ -236,81 +234,64 @@ class VSMRCController(Controller):
                           self._Phi @ z + self._Gamma @ u])
 
     # ------------------------------------------------------------------ the tick
-    def compute(self, t: float, q, v, F=None, diagnostics: bool = False, check: bool = True):
-        """Joint torque of eq 26 for this tick, and advance z by one period.
-
-        Args:
-            t: Time [s].
-            q, v: Joint positions (n,) [rad] and velocities (n,) [rad/s].
-            F: Measured force on the environment, task axes (m,) [N] (None: zero).
-            diagnostics: Also return a :class:`Diagnostics`.
-            check: Validate the inputs (shapes, finiteness).
+    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
+             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+        """Joint torque of eq 26 for this tick (checked inputs), and advance z by one period.
 
         Returns:
-            τ (n,) [N m], or (τ, Diagnostics).
+            τ (n,) [N m] and, with ``diagnostics``, the tick's :class:`Diagnostics`.
         """
-        if check:
-            q, v, F = self.check_inputs(t, q, v, F)
-        elif F is None:
-            F = self._zero_m
-        if self._t0 is None:
-            self.reset(t, q, v, F)
-        m = self.m
+        sl = self._sl
         robot = self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
         # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
         w = self._w
-        w[4 * m:] = ref = self.impedance.references.block(t)
+        w[sl.ref] = ref = self.impedance.references.block(t)
         z = self.z
-        w[:m] = robot.task.error_at(placement.translation, placement.rotation, ref[:m])
-        w[m:2 * m] = J.dot(v)
-        w[2 * m:3 * m] = F
-        w[3 * m:4 * m] = z
+        w[sl.e] = robot.task.error_at(placement.translation, placement.rotation, ref[sl.e])
+        w[sl.xdot] = J.dot(v)
+        w[sl.F] = F
+        w[sl.z] = z
         y = self._K.dot(w)
-        s, xd_eq, xdd_eq = y[:m], y[2 * m:3 * m], y[3 * m:4 * m]
+        s, xd_eq, xdd_eq = y[sl.s], y[sl.xd_eq], y[sl.xdd_eq]
 
         inv = task_inverse(J, self.min_singular_value, q)
         Jp, N = inv.Jp, inv.N
         if N is None:  # eq 27
             qd_r = Jp.dot(xd_eq)
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r))
-        else:  # DESIGN.md note 7: q̇_r = J⁺ẋ_eq + Nν and its exact derivative
+        else:  # docs/derivations.md D6: q̇_r = J⁺ẋ_eq + Nν and its exact derivative
             nu = (q - self._q_posture) * -self.posture_gain
-            wv = inv.AAinv.dot(xd_eq - J.dot(nu))
+            wv = inv.AAinv.dot(xd_eq - J.dot(nu))  # type: ignore[union-attr]
             qd_r = J.T.dot(wv) + nu  # = J⁺ ẋ_eq + N ν
             g = Jdot.T.dot(wv) - self.posture_gain * v
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
 
-        sat = np.minimum(np.maximum(y[m:2 * m], -1.0), 1.0) if self._smooth else self._sat(s)
+        sat = saturate(y[sl.s_scaled]) if self._smooth else switching(s, self._layer)
         tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
         robust_task = (delta_T + self.eps) * sat
-        tau = tau_model + J.T.dot(y[4 * m:5 * m] - robust_task)  # eq 26
+        tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26
         if N is not None:  # drive the null-space part of σ to zero too
             sigma_N = N.dot(v - qd_r)
             if self.null_boundary_layer > 0:
-                sw_N = np.minimum(np.maximum(sigma_N * self._inv_null_layer, -1.0), 1.0)
+                sw_N = saturate(sigma_N * self._inv_null_layer)
             else:
                 sw_N = np.sign(sigma_N)
             null_sw = beta * sw_N
             tau -= N.dot(self.null_damping * sigma_N + null_sw)
-        self.z = y[5 * m:]
+        self.z = y[sl.z_next]
         if not diagnostics:
-            return tau
+            return tau, None
         robust = -J.T.dot(robust_task)
         if N is not None:
             robust -= N.dot(null_sw)
+        m = self.m
         x_d, xd_d, F_d = ref[:m], ref[m:2 * m], ref[3 * m:]  # ref is fresh each tick
         rb = self.reaching
-        return tau, Diagnostics(float(t), s, z, w[:m].copy(), w[m:2 * m] - xd_d, F - F_d, x_d, F_d, delta_T,
+        assert rb is not None  # set by start()
+        return tau, Diagnostics(float(t), s, z, w[sl.e].copy(), w[sl.xdot] - xd_d, F - F_d, x_d, F_d, delta_T,
                                 robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
                                 rb.envelope_at(t - self._t0))
-
-    def _sat(self, s):
-        """sat(s_i / Δ_i), with sgn where Δ_i = 0."""
-        out = np.sign(s)
-        pos = self.boundary_layer > 0
-        out[pos] = np.clip(s[pos] / self.boundary_layer[pos], -1.0, 1.0)
-        return out
 
     def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
         """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the
@@ -330,19 +311,13 @@ class VSMRCController(Controller):
             mt = rm.composed(q, v)
             tau = mt.M.dot(qdd_r) + mt.C.dot(qd_r)
             tau += mt.G
-            # eq 18 with eq 8, evaluated right to left (matrix-vector products only):
-            # δT = |J⁻ᵀ| (δM (|J⁻¹||ẍ_eq| + |J⁻¹J̇J⁻¹||ẋ_eq|) + δC |J⁻¹||ẋ_eq| + δG)
-            aJp = abs(Jp)
-            axd = abs(xd_eq)
-            p_xd = qd_r if N is None else Jp.dot(xd_eq)
-            qa = aJp.dot(abs(xdd_eq)) + abs(Jp.dot(Jdot.dot(Jp))).dot(axd)
-            qv = aJp.dot(axd)
-            if N is not None:
-                # the parts of q̇_r, q̈_r that eq 8 does not see (zero for a square J)
-                qa += abs(qdd_r - Jp.dot(xdd_eq - Jdot.dot(p_xd)))
-                qv += abs(qd_r - p_xd)
+            if N is None:
+                delta_T = composed_task_bound(mt, Jp, Jdot, xd_eq, xdd_eq)
+            else:  # the parts of q̇_r, q̈_r that eq 8 does not see (docs/derivations.md D5)
+                p_xd = Jp.dot(xd_eq)
+                delta_T = composed_task_bound(mt, Jp, Jdot, xd_eq, xdd_eq,
+                                              abs(qdd_r - Jp.dot(xdd_eq - Jdot.dot(p_xd))), abs(qd_r - p_xd))
                 beta = mt.dM.dot(abs(qdd_r)) + mt.dC.dot(abs(qd_r)) + mt.dG
-            delta_T = aJp.T.dot(mt.dM.dot(qa) + mt.dC.dot(qv) + mt.dG)
         if unc.has_disturbance:
             df = unc.disturbance(t)
             delta_T = delta_T + abs(Jp.T).dot(df)

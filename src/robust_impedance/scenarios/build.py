@@ -16,6 +16,7 @@ from ..impedance import (CompensatorGains, DesiredImpedance, compensator_gains, 
 from ..inertia import Payload, perturbed
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
+from ..record import ScenarioInfo
 from ..simulation import Run, simulate
 from .schema import Scenario, ScenarioError, load_scenario
 
@@ -260,8 +261,8 @@ def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance,
     period = float(c.get("period", 1e-3))
     try:
         if kind == "nominal":
-            ctl = NominalImpedanceController(nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3))
-            ctl.period = period
+            ctl = NominalImpedanceController(nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3),
+                                             period=period)
             return ctl, None
         if kind != "vsmrc":
             raise scn.error("[controller] type", f"must be vsmrc or nominal, got {kind!r}")
@@ -335,12 +336,11 @@ def run_scenario(scenario, controller: str | None = None, plant: str = "true", d
     kwargs = dict(b.sim)
     if duration is not None:
         kwargs["duration"] = float(duration)
-    meta = {"scenario": b.scenario.data, "scenario_name": b.scenario.name, "scenario_origin": b.scenario.origin,
-            "controller_type": controller or b.scenario.section("controller").get("type", "vsmrc"), "plant_kind": plant,
-            "settle_time": float(b.scenario.get("", "settle_time", 0.5 * kwargs["duration"])),
-            "force_axes": [list(b.reference.task.axes).index(a) for a in b.scenario.section("impedance").get("force_axes", [])]}
+    info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data,
+                        controller or b.scenario.section("controller").get("type", "vsmrc"), plant)
+    settle = float(b.scenario.get("", "settle_time", 0.5 * kwargs["duration"]))
     return simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=progress, callback=callback,
-                    metadata=meta, **kwargs)
+                    scenario=info, settle_time=settle, **kwargs)
 
 
 def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:

@@ -1,0 +1,281 @@
+"""The plant contract, and the library's own plant: a Pinocchio arm integrated by RK4 against
+an environment.
+
+A :class:`Plant` owns its state and advances it. The closed loop only ever asks it to
+
+- :meth:`Plant.reset` to (q0, q̇0) at t0;
+- report its true state (:meth:`Plant.state`) and, separately, what its sensors read
+  (:meth:`Plant.sense`: q, q̇ and the force on the environment in task axes);
+- give the true force on the environment at the current state under a torque
+  (:meth:`Plant.force`, for the run record);
+- :meth:`Plant.step` with a torque held for any duration (a control period, a sub-period
+  latency, a late tick).
+
+:class:`PinocchioPlant` is the implementation on Pinocchio's forward dynamics; another
+physics engine, or a real arm's driver, implements the same five methods and runs in
+:func:`~robust_impedance.simulation.simulate` unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ._checks import as_vector
+from .environments import Contact, Environment, FreeSpace, PlantState
+from .errors import ConfigurationError, SimulationDiverged
+from .record import PlantInfo
+from .robot import Robot, TaskSpace
+
+
+class Measurement(NamedTuple):
+    """What a plant's sensors read at one instant.
+
+    Attributes:
+        q: Joint positions (n,) [rad].
+        v: Joint velocities (n,) [rad/s].
+        F: Force on the environment, task axes (m,) [N].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    F: np.ndarray
+
+
+class TrueState(NamedTuple):
+    """A plant's true state at one instant (arrays that later steps do not modify).
+
+    Attributes:
+        t: Time [s].
+        q: Joint positions (n,) [rad].
+        v: Joint velocities (n,) [rad/s].
+        x: Task coordinates of the contact frame (m,) [m, rad].
+        position: The contact frame's origin, world axes (3,) [m].
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    x: np.ndarray
+    position: np.ndarray
+
+
+class Plant(ABC):
+    """What the closed loop needs of an arm, simulated or real.
+
+    Attributes:
+        n: Joints.
+        m: Task coordinates.
+        task: The task axes in which forces are reported.
+        robot: The arm's model (its kinematics: the record's x and the replay).
+    """
+
+    n: int
+    m: int
+    task: TaskSpace
+    robot: Robot
+
+    @abstractmethod
+    def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
+        """Put the plant at (q0, q̇0) [rad, rad/s] at time t0 [s]."""
+
+    @property
+    @abstractmethod
+    def t(self) -> float:
+        """The plant's time [s]."""
+
+    @abstractmethod
+    def state(self) -> TrueState:
+        """The true state now."""
+
+    @abstractmethod
+    def sense(self) -> Measurement:
+        """What the sensors read now (the same reading until the next step)."""
+
+    @abstractmethod
+    def force(self, tau: np.ndarray) -> np.ndarray:
+        """The true force (m,) [N] on the environment now, with the torque τ (n,) [N m] applied."""
+
+    @abstractmethod
+    def step(self, tau: np.ndarray, duration: float) -> None:
+        """Advance by ``duration`` [s] (>= 0) with the torque τ (n,) [N m] held."""
+
+    def describe(self) -> PlantInfo:
+        """What the run record keeps of this plant."""
+        return PlantInfo(engine=type(self).__name__)
+
+
+class PinocchioPlant(Plant):
+    """A Pinocchio arm integrated by classical Runge-Kutta (RK4) against an environment.
+
+    Args:
+        robot: The "true" arm (its inertials may differ from the controller's model); its
+            end-effector frame is the contact point and its task axes give F's components.
+        environment: Free space by default.
+        max_step: Largest RK4 step [s]; a step of ``duration`` takes
+            ceil(duration / max_step) equal RK4 steps.
+        disturbance: f̃(t) (n,) [N m], the external joint disturbance of eq 1 (subtracted from
+            the applied torque).
+        sensor_bias: Constant force-sensor bias on the task axes (m,) [N].
+        sensor_noise: Standard deviation of Gaussian force-sensor noise [N].
+        seed: Seed of the noise generator.
+        max_speed: Joint speed [rad/s] beyond which a step raises :class:`SimulationDiverged`.
+
+    The force sensor reads the environment's force at the current state: for an elastic wall
+    the state sets it; for a constraint (a rigid wall) it is the constraint force at the
+    current state under the torque held over the last step (zero before the first step);
+    see docs/derivations.md D11.
+    """
+
+    def __init__(self, robot: Robot, environment: Environment | None = None, max_step: float = 5e-4,
+                 disturbance: Callable[[float], np.ndarray] | None = None, sensor_bias: npt.ArrayLike | None = None,
+                 sensor_noise: float = 0.0, seed: int = 0, max_speed: float = 1e3):
+        self.robot = robot
+        self.n, self.m = robot.n, robot.m
+        self.task = robot.task
+        self.environment = environment or FreeSpace()
+        if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
+            raise ConfigurationError(f"max_step must be a finite number > 0 [s], got {max_step!r}")
+        self.max_step = float(max_step)
+        self.disturbance = disturbance
+        self.bias = np.zeros(self.m) if sensor_bias is None else as_vector(sensor_bias, self.m, "sensor_bias")
+        if not (isinstance(sensor_noise, (int, float)) and math.isfinite(sensor_noise) and sensor_noise >= 0):
+            raise ConfigurationError(f"sensor_noise must be a finite number >= 0 [N], got {sensor_noise!r}")
+        self.noise = float(sensor_noise)
+        self.seed = int(seed)
+        if not max_speed > 0:
+            raise ConfigurationError(f"max_speed must be > 0 [rad/s], got {max_speed!r}")
+        self.max_speed = float(max_speed)
+        self._ps = PlantState(robot.model, robot.model.createData(), robot.frame_id)
+        self._has_bias = bool(np.any(self.bias))
+        self._to_task = robot.task.force_components
+        self._rng = np.random.default_rng(self.seed)
+        self._t = 0.0
+        self._q = robot.neutral()
+        self._v = np.zeros(self.n)
+        self._mode: Any = None
+        self._contact: Contact | None = None
+        self._reading = Measurement(self._q, self._v, np.zeros(self.m))
+        self._first: tuple[Any, np.ndarray, np.ndarray] | None = None  # (τ, q̈, F) of force(τ)
+
+    # ------------------------------------------------------------------ the contract
+    def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
+        """Start at (q0, q̇0) at t0 [s]; the noise generator restarts from its seed."""
+        self._q = as_vector(q0, self.n, "q0").copy()
+        self._v = np.zeros(self.n) if v0 is None else as_vector(v0, self.n, "v0").copy()
+        self._t = float(t0)
+        self._rng = np.random.default_rng(self.seed)
+        self._mode = self.environment.initial_mode(self._ps, self._q, self._v)
+        self._arrive(None, True)
+
+    @property
+    def t(self) -> float:
+        """The plant's time [s]."""
+        return self._t
+
+    def state(self) -> TrueState:
+        """The true state now (x from the contact frame's placement)."""
+        placement = self._contact.placement  # type: ignore[union-attr]
+        return TrueState(self._t, self._q, self._v, self.task.coordinates(placement), placement.translation)
+
+    def sense(self) -> Measurement:
+        """q, q̇ and the force reading (with the sensor's bias and noise), fixed until the next step."""
+        return self._reading
+
+    def force(self, tau: np.ndarray) -> np.ndarray:
+        """The true force (m,) [N] now under τ (kept for the next step's first RK4 stage)."""
+        a, F = self.environment.dynamics(self._ps, self._q, self._v, self._applied(tau, self._t), self._mode,
+                                         self._contact)
+        self._first = (tau, a, F)
+        return self._to_task(F)
+
+    def step(self, tau: np.ndarray, duration: float) -> None:
+        """RK4 over ``duration`` [s] with τ held, in ceil(duration / max_step) equal steps,
+        committing the environment's events after each.
+
+        Raises:
+            SimulationDiverged: a non-finite state or a joint speed past ``max_speed``.
+        """
+        if not duration > 0.0:
+            if duration == 0.0:
+                return
+            raise ConfigurationError(f"step duration must be >= 0 s, got {duration!r}")
+        count = max(1, math.ceil(duration / self.max_step - 1e-9))
+        h = duration / count
+        env, ps = self.environment, self._ps
+        q, v, mode, t = self._q, self._v, self._mode, self._t
+        first = self._first
+        self._first = None
+        if first is None or first[0] is not tau:
+            first = None
+        sensed = None
+        for i in range(count):
+            q, v = self._rk4(q, v, tau, mode, t + i * h, h, first if i == 0 else None)
+            q, v, mode, sensed = env.commit(ps, q, v, tau, mode)
+        self._q, self._v, self._mode, self._t = q, v, mode, t + duration
+        speed2 = float(np.vdot(v, v))
+        if not (speed2 <= self.max_speed * self.max_speed and math.isfinite(float(np.vdot(q, q)))):
+            raise SimulationDiverged(f"the plant diverged at t = {self._t:.4f} s (|v| = {math.sqrt(speed2):.3g} rad/s)")
+        self._arrive(sensed, False)
+
+    def describe(self) -> PlantInfo:
+        """Engine, the arm's source and perturbations, environment, integrator, sensors."""
+        robot = self.robot
+        return PlantInfo(
+            engine="pinocchio", robot=robot.source.to_dict() if robot.source else {"name": robot.name},
+            frame=robot.frame, perturbations=tuple(repr(p) for p in robot.perturbations),
+            environment=self.environment.to_dict(), integrator={"method": "rk4", "max_step": self.max_step},
+            sensors={"noise": self.noise, "bias": self.bias.tolist(), "seed": self.seed})
+
+    # ------------------------------------------------------------------ internals
+    def _applied(self, tau: np.ndarray, t: float) -> np.ndarray:
+        return tau if self.disturbance is None else tau - self.disturbance(t)
+
+    def _arrive(self, sensed: np.ndarray | None, initial: bool) -> None:
+        """At a new state: its contact (kept for the record and the next step's first stage)
+        and the sensor reading (the environment's ``sensed`` force, or the contact's)."""
+        env = self.environment
+        contact = self._contact = env.contact(self._ps, self._q, self._v)
+        if initial:
+            sensed = env.initial_reading(contact)
+        F3 = contact.force if sensed is None else sensed
+        F = self._to_task(F3)
+        if self._has_bias:
+            F += self.bias
+        if self.noise > 0:
+            F += self._rng.normal(scale=self.noise, size=self.m)
+        self._reading = Measurement(self._q, self._v, F)
+
+    def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, mode: Any, t: float, h: float,
+             first: tuple[Any, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """One classical Runge-Kutta step under the held τ (minus f̃(t)); ``first`` is the
+        stage-1 derivative if :meth:`force` computed it. Returns (q, q̇) at t + h (views of
+        one new state vector)."""
+        n = self.n
+        ps, dynamics = self._ps, self.environment.dynamics
+        hh, h6 = 0.5 * h, h / 6.0
+        if self.disturbance is None:
+            tau1 = tau2 = tau4 = tau
+        else:
+            tau1, tau2, tau4 = self._applied(tau, t), self._applied(tau, t + hh), self._applied(tau, t + h)
+        x = np.concatenate((q, v))
+        K = np.empty((4, 2 * n))  # the stages' state derivatives (q̇, q̈)
+        K[0, :n] = v
+        K[0, n:] = first[1] if first is not None else dynamics(ps, q, v, tau1, mode, self._contact
+                                                                if q is self._q else None)[0]
+        for i, (c, tau_i) in enumerate(((hh, tau2), (hh, tau2), (h, tau4)), start=1):
+            xi = x + c * K[i - 1]
+            K[i, :n] = xi[n:]
+            K[i, n:] = dynamics(ps, xi[:n], xi[n:], tau_i, mode)[0]
+        x += h6 * _RK4_WEIGHTS.dot(K)
+        return x[:n], x[n:]
+
+
+_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
+
+
+__all__ = ["Measurement", "PinocchioPlant", "Plant", "TrueState"]

@@ -1,0 +1,549 @@
+"""The run record: a typed :class:`RunInfo`, the :class:`Run` (series + info) and the public
+:class:`Recorder` that makes one, tick by tick.
+
+Whatever made the ticks (the library's simulator, another physics engine, a real arm's
+driver loop), feeding the recorder q, q̇, τ, the force reading and the controller's
+:class:`~robust_impedance.controllers.Diagnostics` per tick gives the same :class:`Run`, with
+the same metrics, figures and replay. A run file is one ``.npz`` holding the series and the
+info as JSON, with a format version (:data:`FORMAT_VERSION`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import tempfile
+import zipfile
+import zlib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
+from datetime import datetime, timezone
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .controllers.base import ControllerInfo, Diagnostics
+from .errors import RunFileError
+from .robot import Robot
+
+#: Version of the run-file layout this library writes and reads.
+FORMAT_VERSION = 2
+_FORMAT_KEY = "__format__"
+_INFO_KEY = "__info__"
+
+#: Series a Run holds, name -> (what, unit).
+SERIES: dict[str, tuple[str, str]] = {
+    "t": ("time", "s"),
+    "q": ("joint positions", "rad"),
+    "v": ("joint velocities", "rad/s"),
+    "tau": ("joint torques", "N m"),
+    "x": ("task coordinates", "m, rad"),
+    "x_d": ("desired task coordinates", "m, rad"),
+    "e": ("task error x - x_d", "m, rad"),
+    "F": ("force on the environment, task axes", "N"),
+    "F_meas": ("force sensor reading, task axes", "N"),
+    "F_d": ("desired force, task axes", "N"),
+    "s": ("switching function (NaN for controllers without one)", "m/s"),
+    "z": ("compensator state (NaN for controllers without one)", "m/s"),
+    "delta_T": ("task-space robust bound (NaN for controllers without one)", "N"),
+    "robust": ("robust torque (NaN for controllers without one)", "N m"),
+    "envelope": ("bound on |s| of eq 20 (NaN for controllers without one)", "m/s"),
+    "position": ("contact point, world", "m"),
+}
+# per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
+_WIDTH: dict[str, Any] = {"t": None, "q": "n", "v": "n", "tau": "n", "x": "m", "x_d": "m", "e": "m", "F": "m",
+                          "F_meas": "m", "F_d": "m", "s": "m", "z": "m", "delta_T": "m", "robust": "n",
+                          "envelope": None, "position": 3}
+
+
+def software_versions() -> dict[str, str]:
+    """Versions of robust_impedance and of the libraries a run's figures depend on."""
+    import pinocchio as pin
+    import scipy
+
+    from . import __version__
+
+    return {"robust_impedance": __version__, "pinocchio": pin.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version()}
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, tuple):
+        return list(obj)
+    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
+
+
+@dataclass(frozen=True)
+class PlantInfo:
+    """What a run record keeps of its plant.
+
+    Attributes:
+        engine: The physics (``"pinocchio"`` for the library's own RK4 plant, or a real arm's
+            driver name).
+        robot: How the arm was built (:meth:`~robust_impedance.robot.RobotSource.to_dict`, or
+            ``{"name": ...}``): the replay rebuilds the arm from it.
+        frame: The contact (end-effector) frame.
+        perturbations: The inertial changes from the loaded arm, oldest first.
+        environment: The environment's description (``type``, wall point and normal, ...).
+        integrator: How the plant integrates (method, largest step [s]).
+        sensors: The sensor model (noise σ [N], bias [N], seed).
+    """
+
+    engine: str = "pinocchio"
+    robot: dict[str, Any] = field(default_factory=dict)
+    frame: str = ""
+    perturbations: tuple[str, ...] = ()
+    environment: dict[str, Any] = field(default_factory=lambda: {"type": "free"})
+    integrator: dict[str, Any] = field(default_factory=dict)
+    sensors: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ScenarioInfo:
+    """The scenario a run came from (None for runs made in Python).
+
+    Attributes:
+        name: The scenario's name.
+        origin: Its file (or ``<dict>``).
+        data: Its content, as parsed.
+        controller: The controller type run (``vsmrc``, ``nominal``, or a factory path).
+        plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's model).
+    """
+
+    name: str
+    origin: str = "<dict>"
+    data: dict[str, Any] = field(default_factory=dict)
+    controller: str = ""
+    plant: str = "true"
+
+
+_CONTROLLER_FIELDS = {f.name for f in fields(ControllerInfo)}
+
+
+def _controller_to_dict(c: ControllerInfo) -> dict[str, Any]:
+    out = {f: getattr(c, f) for f in _CONTROLLER_FIELDS if f != "reaching"}
+    out["reaching"] = None if c.reaching is None else {**asdict(c.reaching), "t_max": float(c.reaching.t_max)}
+    return out
+
+
+def _controller_from_dict(d: Mapping[str, Any]) -> ControllerInfo:
+    from .impedance import ReachingBound
+
+    r = d.get("reaching")
+    reaching = None if r is None else ReachingBound(**{k: v for k, v in r.items() if k != "t_max"})
+    layer = d.get("boundary_layer")
+    return ControllerInfo(str(d.get("type", "")), float(d.get("period", math.nan)),
+                          None if layer is None else tuple(float(x) for x in layer), reaching,
+                          dict(d.get("parameters", {})), tuple(int(i) for i in d.get("force_axes", ())))
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Everything a run's metrics, figures and replay need besides its series.
+
+    Attributes:
+        task_axes: The task coordinates' names (m,).
+        controller: The controller's description (its period, boundary layer, force axes and
+            reaching bound).
+        plant: The plant's description.
+        duration: Simulated (or recorded) time asked for [s]; t0: start time [s].
+        settle_time: Start of the "after settling" window of the metrics [s] (None: half the
+            run).
+        scenario: Where the run came from, if from a scenario.
+        status: ``"running"``, ``"completed"``, ``"interrupted"``, ``"diverged"`` or
+            ``"failed"``.
+        error: What stopped a run that did not complete.
+        versions: Software versions (:func:`software_versions`).
+        created: When the run was recorded (ISO 8601, UTC); host: on which machine.
+        extra: Any further user metadata (JSON-serialisable).
+    """
+
+    task_axes: tuple[str, ...]
+    controller: ControllerInfo
+    plant: PlantInfo = field(default_factory=PlantInfo)
+    duration: float = math.nan
+    t0: float = 0.0
+    settle_time: float | None = None
+    scenario: ScenarioInfo | None = None
+    status: str = "running"
+    error: str | None = None
+    versions: dict[str, str] = field(default_factory=software_versions)
+    created: str = field(default_factory=lambda: datetime.now(timezone.utc).isoformat(timespec="seconds"))
+    host: str = field(default_factory=platform.node)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def period(self) -> float:
+        """Control period [s]."""
+        return self.controller.period
+
+    @property
+    def force_axes(self) -> tuple[int, ...]:
+        """Indices of the force-controlled task axes."""
+        return self.controller.force_axes
+
+    @property
+    def boundary_layer(self) -> tuple[float, ...] | None:
+        """The controller's boundary layer per task axis [m/s], or None."""
+        return self.controller.boundary_layer
+
+    def with_status(self, status: str, error: str | None = None) -> RunInfo:
+        """A copy with another status (and error)."""
+        return replace(self, status=status, error=error)
+
+    # ------------------------------------------------------------------ as a dict
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (the run file's ``__info__``)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["controller"] = _controller_to_dict(self.controller)
+        out["plant"] = asdict(self.plant)
+        out["scenario"] = None if self.scenario is None else asdict(self.scenario)
+        return json.loads(json.dumps(out, default=_jsonable))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
+        """Inverse of :meth:`to_dict`."""
+        kw = dict(d)
+        kw["task_axes"] = tuple(kw.get("task_axes", ()))
+        kw["controller"] = _controller_from_dict(kw.get("controller") or {})
+        p = dict(kw.get("plant") or {})
+        p["perturbations"] = tuple(p.get("perturbations", ()))
+        kw["plant"] = PlantInfo(**p)
+        kw["scenario"] = None if kw.get("scenario") is None else ScenarioInfo(**kw["scenario"])
+        return cls(**kw)
+
+    def legacy_mapping(self) -> dict[str, Any]:
+        """The flat metadata dict of robust_impedance 0.1 (``Run.metadata``), for old code."""
+        c, p, s = self.controller, self.plant, self.scenario
+        out: dict[str, Any] = {
+            "plant": p.robot, "plant_perturbations": list(p.perturbations), "frame": p.frame,
+            "task_axes": list(self.task_axes), "environment": p.environment, "controller": c.type,
+            "period": c.period, "substeps": p.integrator.get("substeps"), "duration": self.duration, "t0": self.t0,
+            "sensor_noise": p.sensors.get("noise", 0.0), "sensor_bias": p.sensors.get("bias"),
+            "seed": p.sensors.get("seed"), "boundary_layer": None if c.boundary_layer is None else list(c.boundary_layer),
+            "force_axes": list(c.force_axes), "versions": self.versions, "status": self.status,
+            "t_max": math.nan if c.reaching is None else float(c.reaching.t_max),
+            "reaching": None if c.reaching is None else _controller_to_dict(c)["reaching"],
+        }
+        if self.settle_time is not None:
+            out["settle_time"] = self.settle_time
+        if self.error is not None:
+            out["error"] = self.error
+        if s is not None:
+            out.update(scenario=s.data, scenario_name=s.name, scenario_origin=s.origin, controller_type=s.controller,
+                       plant_kind=s.plant)
+        out.update(self.extra)
+        return out
+
+    @classmethod
+    def from_legacy(cls, meta: Mapping[str, Any], task_axes: tuple[str, ...] = (),
+                    base: RunInfo | None = None) -> RunInfo:
+        """A RunInfo from a 0.1-style metadata dict; unknown keys go to ``extra``. With
+        ``base``, the dict's keys update that info."""
+        meta = dict(meta)
+        info = base or cls(tuple(meta.get("task_axes", task_axes)), ControllerInfo("", math.nan))
+        c, p = info.controller, info.plant
+        take = meta.pop
+        layer = take("boundary_layer", c.boundary_layer)
+        c = replace(c, type=str(take("controller", c.type)), period=float(take("period", c.period)),
+                    boundary_layer=None if layer is None else tuple(float(x) for x in layer),
+                    force_axes=tuple(int(i) for i in take("force_axes", c.force_axes)))
+        sensors = dict(p.sensors)
+        for old, new in (("sensor_noise", "noise"), ("sensor_bias", "bias"), ("seed", "seed")):
+            if old in meta:
+                sensors[new] = take(old)
+        integrator = dict(p.integrator)
+        if "substeps" in meta:
+            integrator["substeps"] = take("substeps")
+        p = replace(p, robot=dict(take("plant", p.robot)), frame=str(take("frame", p.frame)),
+                    perturbations=tuple(take("plant_perturbations", p.perturbations)),
+                    environment=dict(take("environment", p.environment)), sensors=sensors, integrator=integrator)
+        scenario = info.scenario
+        if "scenario_name" in meta or "scenario" in meta:
+            scenario = ScenarioInfo(str(take("scenario_name", "")), str(take("scenario_origin", "<dict>")),
+                                    dict(take("scenario", {}) or {}), str(take("controller_type", "")),
+                                    str(take("plant_kind", "true")))
+        for derived in ("t_max", "reaching"):
+            take(derived, None)
+        settle = take("settle_time", info.settle_time)
+        return replace(info, task_axes=tuple(take("task_axes", info.task_axes)), controller=c, plant=p,
+                       duration=float(take("duration", info.duration)), t0=float(take("t0", info.t0)),
+                       settle_time=None if settle is None else float(settle), scenario=scenario,
+                       status=str(take("status", info.status)), error=take("error", info.error),
+                       versions=dict(take("versions", info.versions)), extra={**info.extra, **meta})
+
+
+class Run:
+    """The record of one run: time series (one row per control tick) and a :class:`RunInfo`.
+
+    Args:
+        series: name -> array with first axis over ticks (see :data:`SERIES`).
+        metadata: A 0.1-style metadata dict (kept for compatibility; mapped onto ``info``).
+        info: The run's :class:`RunInfo`.
+
+    Attributes:
+        series: As given; each is also an attribute (``run.q``).
+        info: The typed run info.
+    """
+
+    def __init__(self, series: Mapping[str, np.ndarray], metadata: Mapping[str, Any] | None = None, *,
+                 info: RunInfo | None = None):
+        self.series = dict(series)
+        if info is None:
+            info = RunInfo.from_legacy(metadata or {})
+        elif metadata:
+            info = RunInfo.from_legacy(metadata, base=info)
+        self.info = info
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.__dict__["series"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __repr__(self) -> str:
+        return f"Run({len(self)} ticks, {self.info.controller.type or 'controller?'}, status={self.status!r})"
+
+    @property
+    def metadata(self) -> Mapping[str, Any]:
+        """The run's info as the flat, read-only mapping of robust_impedance 0.1 (use :attr:`info`)."""
+        return MappingProxyType(self.info.legacy_mapping())
+
+    @property
+    def status(self) -> str:
+        """``"completed"``, ``"interrupted"``, ``"diverged"``, ``"failed"`` (or ``"running"``)."""
+        return self.info.status
+
+    def __len__(self) -> int:
+        return len(self.series["t"])
+
+    def truncated(self, count: int) -> Run:
+        """The first ``count`` ticks (copies)."""
+        return Run({k: v[:count].copy() for k, v in self.series.items()}, info=self.info)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the run to one ``.npz`` file (series + info as JSON + format version),
+        atomically: a temporary file of its own in the same folder, flushed to disk, then
+        renamed over ``path``. Returns the path written (``.npz`` added if missing)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunFileError(f"cannot create the folder of {path}: {exc}") from exc
+        payload = {_FORMAT_KEY: np.array(FORMAT_VERSION), _INFO_KEY: np.array(json.dumps(self.info.to_dict())),
+                   **self.series}
+        write_atomically(path, lambda fh: np.savez_compressed(fh, **payload))
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Run:
+        """Read a run written by :meth:`save`.
+
+        Raises:
+            RunFileError: missing, damaged or truncated file, or a file of another format
+                version (the message says which).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise RunFileError(f"run file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                names = set(npz.files)
+                if _FORMAT_KEY not in names:
+                    old = "an older robust_impedance (0.1, format 1)" if "__metadata__" in names else "another program"
+                    raise RunFileError(f"{path} was not written by this version: it comes from {old}; this version "
+                                       f"reads run-file format {FORMAT_VERSION} only: re-run it to get a new file")
+                version = int(npz[_FORMAT_KEY])
+                if version != FORMAT_VERSION:
+                    raise RunFileError(f"{path} has run-file format {version}; this version of robust_impedance "
+                                       f"reads format {FORMAT_VERSION} only")
+                info = RunInfo.from_dict(json.loads(str(npz[_INFO_KEY])))
+                series = {k: npz[k] for k in npz.files if k not in (_FORMAT_KEY, _INFO_KEY)}
+        except RunFileError:
+            raise
+        except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+            raise RunFileError(f"{path} is damaged or not a robust_impedance run file: {exc}") from exc
+        missing = [k for k in ("t", "q", "v", "tau") if k not in series]
+        lengths = {k: len(v) for k, v in series.items() if np.ndim(v) > 0}
+        if missing or len(set(lengths.values())) > 1:
+            raise RunFileError(f"{path} is damaged: " + (f"missing series {missing}" if missing else
+                                                         f"series of unequal lengths {lengths}"))
+        return cls(series, info=info)
+
+    # ------------------------------------------------------------------ metrics
+    def metrics(self, settle_time: float | None = None) -> dict[str, Any]:
+        """Summary figures of the run.
+
+        Args:
+            settle_time: Start [s] of the window for "after settling" figures (default: the
+                info's ``settle_time``, else half the run).
+
+        Returns:
+            A dict: ``e_peak``, ``e_rms`` (per task axis, over the run), ``e_peak_settled``,
+            ``force_error_settled`` (max |F - F_d| per axis after settling) [N],
+            ``tau_peak`` (per joint) [N m], ``tau_total_variation`` (Σ |Δτ| per joint per
+            second, a chattering measure) [N m/s], ``s_peak`` (per axis), ``reaching_time``
+            [s] (first time from which every |s_i| stays within its boundary layer; NaN if
+            never, or when the controller has no switching function), ``t_max`` (eq 19's
+            bound at the start).
+        """
+        t = self.series["t"]
+        if len(t) < 2:
+            return {"ticks": int(len(t)), "status": self.status}
+        if settle_time is None:
+            settle_time = self.info.settle_time if self.info.settle_time is not None else 0.5 * (t[0] + t[-1])
+        after = t >= settle_time
+        e, F, F_d, tau, s = (self.series[k] for k in ("e", "F", "F_d", "tau", "s"))
+        duration = t[-1] - t[0]
+        layer = self.info.boundary_layer
+        if layer is None or not np.all(np.isfinite(s)):
+            reaching = math.nan
+        else:
+            lay = np.asarray(layer, dtype=float)
+            tol = np.where(lay > 0, lay, 1e-6)
+            outside_idx = np.flatnonzero(~np.all(np.abs(s) <= tol + 1e-12, axis=1))
+            if outside_idx.size == 0:
+                reaching = float(t[0])
+            elif outside_idx[-1] + 1 < len(t):
+                reaching = float(t[outside_idx[-1] + 1])
+            else:
+                reaching = math.nan
+        rb = self.info.controller.reaching
+        return {
+            "ticks": int(len(t)),
+            "duration": float(duration),
+            "e_peak": np.abs(e).max(0).tolist(),
+            "e_rms": np.sqrt((e ** 2).mean(0)).tolist(),
+            "e_peak_settled": np.abs(e[after]).max(0).tolist() if after.any() else [],
+            "force_error_settled": np.abs(F[after] - F_d[after]).max(0).tolist() if after.any() else [],
+            "tau_peak": np.abs(tau).max(0).tolist(),
+            "tau_total_variation": (np.abs(np.diff(tau, axis=0)).sum(0) / max(duration, 1e-12)).tolist(),
+            "s_peak": np.abs(s).max(0).tolist(),
+            "reaching_time": reaching,
+            "t_max": math.nan if rb is None else float(rb.t_max),
+            "settle_time": float(settle_time),
+            "status": self.status,
+        }
+
+
+def write_atomically(path: Path, write: Any) -> None:
+    """Call ``write(fh)`` on a temporary file of its own beside ``path``, flush it to disk,
+    and rename it over ``path`` (so a reader never sees a partial file and two writers never
+    share a temporary file).
+
+    Raises:
+        RunFileError: the folder is not writable (the message names the path).
+    """
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise RunFileError(f"cannot write {path}: {exc}") from exc
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+class Recorder:
+    """Builds a :class:`Run` tick by tick, from the library's simulator or from a user's own
+    loop (a real robot's driver, another physics engine).
+
+    Args:
+        robot: The arm (n joints, m task axes); used for x and the contact position when a
+            tick does not give them.
+        info: The run's info (default: one made from the robot alone; ``status`` is set by
+            :meth:`run`).
+        capacity: Ticks to preallocate (the arrays grow when it is passed).
+
+    Example:
+        >>> rec = Recorder(robot, info)                               # doctest: +SKIP
+        >>> tau, diag = controller.compute(t, q, v, F, diagnostics=True)  # doctest: +SKIP
+        >>> rec.record(t, q, v, tau, F, diag)                         # doctest: +SKIP
+        >>> run = rec.run("completed")                                # doctest: +SKIP
+    """
+
+    def __init__(self, robot: Robot, info: RunInfo | None = None, capacity: int = 1024):
+        self.robot = robot
+        n, m = robot.n, robot.m
+        self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
+        widths = {None: (), "n": (n,), "m": (m,), 3: (3,)}
+        self._shapes = {name: widths[w] for name, w in _WIDTH.items()}
+        cap = max(int(capacity), 1)
+        self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
+        self._count = 0
+        # the columns record() fills, in its argument order after the Diagnostics' ones
+        self._order = [self._data[k] for k in ("t", "q", "v", "tau", "F_meas", "x_d", "e", "F_d", "s", "z", "delta_T",
+                                                "robust", "envelope", "F", "x", "position")]
+
+    def __len__(self) -> int:
+        return self._count
+
+    def _grow(self) -> None:
+        for name, arr in self._data.items():
+            new = np.zeros((2 * len(arr), *arr.shape[1:]))
+            new[:len(arr)] = arr
+            self._data[name] = new
+        self._order = [self._data[k] for k in ("t", "q", "v", "tau", "F_meas", "x_d", "e", "F_d", "s", "z", "delta_T",
+                                                "robust", "envelope", "F", "x", "position")]
+
+    def record(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, F_meas: npt.ArrayLike,
+               diagnostics: Diagnostics | None = None, *, F: npt.ArrayLike | None = None,
+               x: npt.ArrayLike | None = None, position: npt.ArrayLike | None = None) -> None:
+        """Append one tick.
+
+        Args:
+            t: Time [s].
+            q, v: The arm's joint positions (n,) [rad] and velocities (n,) [rad/s] at t.
+            tau: The torque applied from t on (n,) [N m].
+            F_meas: The force reading the controller got (m,) [N].
+            diagnostics: The controller's record of the tick (None: NaN quantities).
+            F: The true force on the environment (m,) [N] (default: the reading).
+            x: Task coordinates (m,) and ``position``: the contact point (3,) [m], world axes
+                (default: from the robot's kinematics at q).
+        """
+        k = self._count
+        if k == len(self._data["t"]):
+            self._grow()
+        d = diagnostics if diagnostics is not None else Diagnostics.blank(t, self.robot.n, self.robot.m)
+        if x is None or position is None:
+            placement = self.robot.forward(np.asarray(q, dtype=float))
+            x = self.robot.task.coordinates(placement) if x is None else x
+            position = placement.translation if position is None else position
+        row = (t, q, v, tau, F_meas, d.x_d, d.e, d.F_d, d.s, d.z, d.delta_T, d.robust, d.envelope,
+               F_meas if F is None else F, x, position)
+        for arr, value in zip(self._order, row):
+            arr[k] = value
+        self._count = k + 1
+
+    def run(self, status: str | None = None, error: str | None = None) -> Run:
+        """The run recorded so far (copies), with ``status`` (and ``error``) set in its info."""
+        info = self.info if status is None else self.info.with_status(status, error)
+        k = self._count
+        return Run({name: arr[:k].copy() for name, arr in self._data.items()}, info=info)
+
+
+__all__ = ["FORMAT_VERSION", "PlantInfo", "Recorder", "Run", "RunInfo", "SERIES", "ScenarioInfo",
+           "software_versions", "write_atomically"]
