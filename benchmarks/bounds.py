@@ -7,7 +7,6 @@ scenario.
 """
 
 from _common import parse, progress
-
 from robust_impedance.bench import BOUNDS_COLUMNS, bench_bounds, bench_lumped_vs_composed, format_table
 
 if __name__ == "__main__":
@@ -17,6 +16,8 @@ if __name__ == "__main__":
     print(format_table(rows, BOUNDS_COLUMNS))
     lc = bench_lumped_vs_composed(duration=0.05 if args.quick else None)
     print(f"\nLumped / composed delta_T along {lc['scenario']} ({lc['ticks']} ticks), per axis {lc['axes']}:")
-    print(f"  median {[round(x, 3) for x in lc['bound_ratio_median']]}, min {[round(x, 3) for x in lc['bound_ratio_min']]},"
-          f" max {[round(x, 3) for x in lc['bound_ratio_max']]}")
+    print(
+        f"  median {[round(x, 3) for x in lc['bound_ratio_median']]}, min {[round(x, 3) for x in lc['bound_ratio_min']]},"
+        f" max {[round(x, 3) for x in lc['bound_ratio_max']]}"
+    )
     print(f"  robust term (delta_T + eps) median ratio {[round(x, 3) for x in lc['robust_term_ratio_median']]}")

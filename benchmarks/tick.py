@@ -5,7 +5,6 @@ bounds) against the bare Pinocchio calls it needs, measured in the same run.
 """
 
 from _common import parse, progress
-
 from robust_impedance.bench import TICK_COLUMNS, bench_ticks, format_table
 
 if __name__ == "__main__":

@@ -13,23 +13,38 @@ import robust_impedance as ri
 
 panda = ri.load_robot("panda")  # fingers locked, frame panda_hand_tcp, 6-D pose task
 q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-unc = ri.Uncertainty(panda, bodies={"panda_link7": {"mass": "±20%"}},
-                     payloads=[ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0))])
+unc = ri.Uncertainty(
+    panda, bodies={"panda_link7": {"mass": "±20%"}}, payloads=[ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0))]
+)
 nominal = unc.nominal_robot()
 plant = ri.perturbed(panda, payload=[ri.Payload("panda_hand_tcp", mass=1.5)])
 
 x0 = panda.terms(q0, np.zeros(7)).x
-imp = ri.DesiredImpedance(Mm=np.diag([2.0] * 3 + [1.0] * 3), Bm=np.diag([60.0] * 3 + [30.0] * 3),
-                          Km=np.diag([450.0] * 3 + [225.0] * 3), Kf=np.eye(6), motion=ri.Constant(x0))
+imp = ri.DesiredImpedance(
+    Mm=np.diag([2.0] * 3 + [1.0] * 3),
+    Bm=np.diag([60.0] * 3 + [30.0] * 3),
+    Km=np.diag([450.0] * 3 + [225.0] * 3),
+    Kf=np.eye(6),
+    motion=ri.Constant(x0),
+)
 gains = ri.compensator_gains(imp, A=-10.0 * np.eye(6))
 controllers = {
-    "VSMRC (lumped bound)": ri.VSMRCController(nominal, imp, gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2,
-                                               boundary_layer=[0.02] * 3 + [0.2] * 3, uncertainty=unc,
-                                               bound="lumped"),
+    "VSMRC (lumped bound)": ri.VSMRCController(
+        nominal,
+        imp,
+        gains,
+        D=np.diag([200.0] * 3 + [2.0] * 3),
+        eps=0.2,
+        boundary_layer=[0.02] * 3 + [0.2] * 3,
+        uncertainty=unc,
+        bound="lumped",
+    ),
     "nominal impedance": ri.NominalImpedanceController(nominal, imp),
 }
 for label, ctl in controllers.items():
     run = ri.simulate(plant, ctl, ri.FreeSpace(), duration=1.0, q0=q0)
     m = run.metrics()
-    print(f"{label:>22}: peak position error {1e3 * max(m['e_peak'][:3]):.3f} mm, "
-          f"peak orientation error {1e3 * max(m['e_peak'][3:]):.3f} mrad")
+    print(
+        f"{label:>22}: peak position error {1e3 * max(m['e_peak'][:3]):.3f} mm, "
+        f"peak orientation error {1e3 * max(m['e_peak'][3:]):.3f} mrad"
+    )

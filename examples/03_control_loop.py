@@ -31,6 +31,8 @@ for k in range(2000):
     v = v + period * a
     q = q + period * v
 cost = np.array(cost[100:]) * 1e6
-print(f"controller call: median {np.median(cost):.1f} us, 99th percentile {np.percentile(cost, 99):.1f} us "
-      f"of a {1e6 * period:.0f} us period")
+print(
+    f"controller call: median {np.median(cost):.1f} us, 99th percentile {np.percentile(cost, 99):.1f} us "
+    f"of a {1e6 * period:.0f} us period"
+)
 print(f"tip after {2000 * period:.1f} s: {plant.forward(q).translation[:2].round(4)} m")

@@ -53,5 +53,6 @@ def dC(q, v, dm2):
 
 def dG(q, dm2):
     """Section 4's δG."""
-    return np.array([dm2 * g * abs(L1 * np.cos(q[0]) + lc2 * np.cos(q[0] + q[1])),
-                     dm2 * lc2 * g * abs(np.cos(q[0] + q[1]))])
+    return np.array(
+        [dm2 * g * abs(L1 * np.cos(q[0]) + lc2 * np.cos(q[0] + q[1])), dm2 * lc2 * g * abs(np.cos(q[0] + q[1]))]
+    )

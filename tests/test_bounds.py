@@ -7,10 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import robust_impedance as ri
-from robust_impedance.bounds import (PayloadUncertainty, Rel, Uncertainty, paper_uncertainty, task_bounds,
-                                     worst_case)
 import paper_closed_forms as pc
+import robust_impedance as ri
+from robust_impedance.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty, task_bounds, worst_case
 
 
 def _states(robot, rng, count, vscale=1.5):
@@ -71,20 +70,26 @@ class Box:
         self.p2, self.R2 = np.linalg.eigh(ins[b2].inertia)
         self.bodies = {
             b0: {"mass": Rel(0.3), "inertia": {"principal": [(self.p0[0], 1.05 * self.p0[0]), "0%", "0%"]}},
-            b1: {"mass": (0.5 * ins[b1].mass, 1.5 * ins[b1].mass),
-                 "com": {"x": (ins[b1].com[0] - 0.02, ins[b1].com[0] + 0.03)}},
-            b2: {"mass": "±50%", "inertia": {"principal": [(self.p2[0], 1.1 * self.p2[0]), "0%",
-                                                           (0.9 * self.p2[2], self.p2[2])]}},
+            b1: {
+                "mass": (0.5 * ins[b1].mass, 1.5 * ins[b1].mass),
+                "com": {"x": (ins[b1].com[0] - 0.02, ins[b1].com[0] + 0.03)},
+            },
+            b2: {
+                "mass": "±50%",
+                "inertia": {"principal": [(self.p2[0], 1.1 * self.p2[0]), "0%", (0.9 * self.p2[2], self.p2[2])]},
+            },
         }
-        self.payload = PayloadUncertainty(robot.frame, mass=(0.0, 2.0),
-                                          com={"x": (-0.02, 0.02), "z": (0.0, 0.1)},
-                                          inertia={"xx": (0.004, 0.006), "yy": (0.004, 0.006), "zz": (0.004, 0.006)})
+        self.payload = PayloadUncertainty(
+            robot.frame,
+            mass=(0.0, 2.0),
+            com={"x": (-0.02, 0.02), "z": (0.0, 0.1)},
+            inertia={"xx": (0.004, 0.006), "yy": (0.004, 0.006), "zz": (0.004, 0.006)},
+        )
         self.ins = ins
         self.b = (b0, b1, b2)
 
     def uncertainty(self, parameterization="physical"):
-        return Uncertainty(self.robot, bodies=self.bodies, payloads=[self.payload],
-                           parameterization=parameterization)
+        return Uncertainty(self.robot, bodies=self.bodies, payloads=[self.payload], parameterization=parameterization)
 
     def sample_model(self, rng, extreme=False):
         """A true model drawn from the physical box (extreme: each coordinate at an end)."""
@@ -107,8 +112,11 @@ class Box:
         model.inertias[j2] = pin.Inertia(pick(0.5 * ins[b2].mass, 1.5 * ins[b2].mass), ins[b2].com, I2)
         # payload at the tool frame
         frame = model.frames[model.getFrameId(self.robot.frame)]
-        pay = pin.Inertia(pick(0.0, 2.0), np.array([pick(-0.02, 0.02), 0.0, pick(0.0, 0.1)]),
-                          np.diag([pick(0.004, 0.006), pick(0.004, 0.006), pick(0.004, 0.006)]))
+        pay = pin.Inertia(
+            pick(0.0, 2.0),
+            np.array([pick(-0.02, 0.02), 0.0, pick(0.0, 0.1)]),
+            np.diag([pick(0.004, 0.006), pick(0.004, 0.006), pick(0.004, 0.006)]),
+        )
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(pay)
         return model
 
@@ -133,9 +141,12 @@ def test_soundness_on_sampled_parameters(name, parameterization, request, rng):
             M = pin.crba(truth, tdata, q)
             C = pin.computeCoriolisMatrix(truth, tdata, q, v)
             G = pin.computeGeneralizedGravity(truth, tdata, q)
-            excess = max((np.abs(M - nt.M) - jb.dM).max(), (np.abs(C - nt.C) - jb.dC).max(),
-                         (np.abs(G - nt.G) - jb.dG).max(),
-                         (np.abs((M - nt.M) @ a + (C - nt.C) @ b + G - nt.G) - lumped).max())
+            excess = max(
+                (np.abs(M - nt.M) - jb.dM).max(),
+                (np.abs(C - nt.C) - jb.dC).max(),
+                (np.abs(G - nt.G) - jb.dG).max(),
+                (np.abs((M - nt.M) @ a + (C - nt.C) @ b + G - nt.G) - lumped).max(),
+            )
             worst = max(worst, excess)
     assert worst <= 1e-9, f"a sampled parameter vector exceeds the bounds by {worst}"
 
@@ -151,8 +162,10 @@ def test_tightness_at_vertices(name, request, rng):
     p2, R2 = np.linalg.eigh(ins[b2].inertia)
     # factor ranges: (mass b1, I b1 smallest principal, mass b2, I b2 smallest, I b2 largest)
     ranges = [(0.6, 1.4), (1.0, 1.05), (0.5, 1.5), (1.0, 1.1), (0.9, 1.0)]
-    spec = {b1: {"mass": Rel(0.4), "inertia": {"principal": [(p1[0], 1.05 * p1[0]), "0%", "0%"]}},
-            b2: {"mass": Rel(0.5), "inertia": {"principal": [(p2[0], 1.1 * p2[0]), "0%", (0.9 * p2[2], p2[2])]}}}
+    spec = {
+        b1: {"mass": Rel(0.4), "inertia": {"principal": [(p1[0], 1.05 * p1[0]), "0%", "0%"]}},
+        b2: {"mass": Rel(0.5), "inertia": {"principal": [(p2[0], 1.1 * p2[0]), "0%", (0.9 * p2[2], p2[2])]}},
+    }
     unc = Uncertainty(robot, bodies=spec)
     assert np.sum(unc.hi > unc.lo) == 5
     nominal = unc.nominal_robot()
@@ -166,10 +179,12 @@ def test_tightness_at_vertices(name, request, rng):
         lumped = unc.lumped(q, v, a, b)
         best = [np.zeros_like(jb.dM), np.zeros_like(jb.dC), np.zeros_like(jb.dG), np.zeros(robot.n)]
         for f in itertools.product(*ranges):
-            truth.inertias[j1] = pin.Inertia(ins[b1].mass * f[0], ins[b1].com,
-                                             R1 @ np.diag([p1[0] * f[1], p1[1], p1[2]]) @ R1.T)
-            truth.inertias[j2] = pin.Inertia(ins[b2].mass * f[2], ins[b2].com,
-                                             R2 @ np.diag([p2[0] * f[3], p2[1], p2[2] * f[4]]) @ R2.T)
+            truth.inertias[j1] = pin.Inertia(
+                ins[b1].mass * f[0], ins[b1].com, R1 @ np.diag([p1[0] * f[1], p1[1], p1[2]]) @ R1.T
+            )
+            truth.inertias[j2] = pin.Inertia(
+                ins[b2].mass * f[2], ins[b2].com, R2 @ np.diag([p2[0] * f[3], p2[1], p2[2] * f[4]]) @ R2.T
+            )
             dM = pin.crba(truth, tdata, q) - nt.M
             dC = pin.computeCoriolisMatrix(truth, tdata, q, v) - nt.C
             dG = pin.computeGeneralizedGravity(truth, tdata, q) - nt.G
@@ -184,8 +199,13 @@ def test_tightness_at_vertices(name, request, rng):
 
 def test_tightness_inertia_entries(two_link, rng):
     """Entry-wise inertia intervals (the two-link's Izz and Ixx): exact at vertices too."""
-    unc = Uncertainty(two_link, bodies={"link1": {"inertia": {"zz": (1.5, 2.5)}},
-                                        "link2": {"mass": (8, 12), "inertia": {"zz": (1.0, 3.0), "xx": (1.5, 2.5)}}})
+    unc = Uncertainty(
+        two_link,
+        bodies={
+            "link1": {"inertia": {"zz": (1.5, 2.5)}},
+            "link2": {"mass": (8, 12), "inertia": {"zz": (1.0, 3.0), "xx": (1.5, 2.5)}},
+        },
+    )
     nominal = unc.nominal_robot()
     truth = two_link.model.copy()
     tdata = truth.createData()
@@ -232,8 +252,11 @@ def test_task_space_bounds_sound(two_link, rng):
         Mx0, Cx0, Gx0 = task_terms(nt.M, nt.C, nt.G)
         for m2, I2 in itertools.product(np.linspace(0, 10, 5), np.linspace(0, 2, 5)):
             truth.inertias[2] = pin.Inertia(m2, np.array([0.25, 0, 0]), np.diag([2.0, 2.0, I2]))
-            Mx, Cx, Gx = task_terms(pin.crba(truth, tdata, q), pin.computeCoriolisMatrix(truth, tdata, q, v),
-                                    pin.computeGeneralizedGravity(truth, tdata, q))
+            Mx, Cx, Gx = task_terms(
+                pin.crba(truth, tdata, q),
+                pin.computeCoriolisMatrix(truth, tdata, q, v),
+                pin.computeGeneralizedGravity(truth, tdata, q),
+            )
             assert np.all(np.abs(Mx - Mx0) <= tb.dM + 1e-9)
             assert np.all(np.abs(Cx - Cx0) <= tb.dC + 1e-9)
             assert np.all(np.abs(Gx - Gx0) <= tb.dG + 1e-9)
@@ -247,8 +270,12 @@ def test_worst_case_closed_form():
 
 
 def test_nominal_and_disturbance(two_link):
-    unc = Uncertainty(two_link, bodies={"link2": {"mass": (0, 10)}}, nominal={"link2.mass": 7.0},
-                      disturbance=lambda t: np.array([1.0, 0.5]) * (1 + t))
+    unc = Uncertainty(
+        two_link,
+        bodies={"link2": {"mass": (0, 10)}},
+        nominal={"link2.mass": 7.0},
+        disturbance=lambda t: np.array([1.0, 0.5]) * (1 + t),
+    )
     assert ri.inertials(unc.nominal_robot())["link2"].mass == pytest.approx(7.0)
     np.testing.assert_allclose(unc.disturbance(1.0), [2.0, 1.0])
     const = Uncertainty(two_link, disturbance=[1.0, 2.0])

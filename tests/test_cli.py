@@ -18,8 +18,13 @@ def test_demo_writes_figures_metrics_run_and_replay(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "paper_elastic" in out
     names = {p.name for p in tmp_path.iterdir()}
-    for fig in ("fig02_position_y.png", "fig03_error_y.png", "fig04_interaction_force.png",
-                "fig05_sliding_surface.png", "fig06_joint_torque.png"):
+    for fig in (
+        "fig02_position_y.png",
+        "fig03_error_y.png",
+        "fig04_interaction_force.png",
+        "fig05_sliding_surface.png",
+        "fig06_joint_torque.png",
+    ):
         assert fig in names
     assert {"paper_elastic.npz", "paper_elastic_metrics.json", "paper_elastic_replay.html"} <= names
     metrics = json.loads((tmp_path / "paper_elastic_metrics.json").read_text())
@@ -77,8 +82,9 @@ def test_bench_writes_json_with_machine(tmp_path, capsys):
     assert main(["bench", "--quick", "--out", str(out)]) == 0
     data = json.loads(out.read_text())
     assert {"cpu", "cores", "versions"} <= set(data["machine"])
-    assert {(r["arm"], r["bound"]) for r in data["tick"]} == {(a, b) for a in ("two_link", "ur5", "panda")
-                                                             for b in ("lumped", "composed")}
+    assert {(r["arm"], r["bound"]) for r in data["tick"]} == {
+        (a, b) for a in ("two_link", "ur5", "panda") for b in ("lumped", "composed")
+    }
     assert all(r["ratio_terms"] > 0 and r["ratio_own"] > 0 for r in data["tick"])
     assert {r["scenario"] for r in data["simulation"]} == {"paper_elastic", "panda_wall"}
     assert len(data["lumped_vs_composed"]["bound_ratio_median"]) == 2

@@ -8,8 +8,14 @@ import robust_impedance as ri
 from robust_impedance.bounds import Uncertainty, paper_uncertainty, task_bounds
 from robust_impedance.controllers import NominalImpedanceController, VSMRCController
 from robust_impedance.environments import FreeSpace
-from robust_impedance.impedance import (DesiredImpedance, ReachingBound, compensator_gains, constrained_impedance,
-                                        hybrid_impedance, sliding_mode_coefficients)
+from robust_impedance.impedance import (
+    DesiredImpedance,
+    ReachingBound,
+    compensator_gains,
+    constrained_impedance,
+    hybrid_impedance,
+    sliding_mode_coefficients,
+)
 from robust_impedance.references import Constant, MinimumJerk
 from robust_impedance.simulation import simulate
 
@@ -21,13 +27,26 @@ def paper_q0():
 
 
 def sim1_impedance():
-    return hybrid_impedance(2, [0], 4000.0, 1.0, MinimumJerk([0.0], [40.0], 0.5), MinimumJerk([0.0], [0.4], 1.5),
-                            10.0, 400.0, 0.0, 1.0, 30.0, 225.0)
+    return hybrid_impedance(
+        2,
+        [0],
+        4000.0,
+        1.0,
+        MinimumJerk([0.0], [40.0], 0.5),
+        MinimumJerk([0.0], [0.4], 1.5),
+        10.0,
+        400.0,
+        0.0,
+        1.0,
+        30.0,
+        225.0,
+    )
 
 
 def sim2_impedance():
-    return constrained_impedance(2, [0], 1.0, MinimumJerk([0.0], [40.0], 0.5), MinimumJerk([0.0], [0.4], 1.5),
-                                 100.0, 1.0, 30.0, 225.0)
+    return constrained_impedance(
+        2, [0], 1.0, MinimumJerk([0.0], [40.0], 0.5), MinimumJerk([0.0], [0.4], 1.5), 100.0, 1.0, 30.0, 225.0
+    )
 
 
 def test_paper_compensator_gains():
@@ -47,8 +66,9 @@ def test_sliding_mode_is_desired_impedance(rng):
         m = 3
         R = rng.normal(size=(m, m))
         Mm = R @ R.T + m * np.eye(m)
-        imp = DesiredImpedance(Mm, rng.normal(size=(m, m)), rng.normal(size=(m, m)), rng.normal(size=(m, m)),
-                               Constant(np.zeros(m)))
+        imp = DesiredImpedance(
+            Mm, rng.normal(size=(m, m)), rng.normal(size=(m, m)), rng.normal(size=(m, m)), Constant(np.zeros(m))
+        )
         L = rng.normal(size=(m, m))
         A = -(L @ L.T) + (L - L.T)  # symmetric part <= 0
         F2 = rng.normal(size=(m, m)) + 3 * np.eye(m)
@@ -76,8 +96,15 @@ def test_exact_model_obeys_desired_impedance(two_link):
     errors = []
     for period in (2e-3, 1e-3, 5e-4):
         imp = _free_impedance(x0, offset)
-        ctl = VSMRCController(two_link, imp, compensator_gains(imp, -10.0 * np.eye(2)), D=1000.0, eps=1.0,
-                              boundary_layer=0.05, period=period)
+        ctl = VSMRCController(
+            two_link,
+            imp,
+            compensator_gains(imp, -10.0 * np.eye(2)),
+            D=1000.0,
+            eps=1.0,
+            boundary_layer=0.05,
+            period=period,
+        )
         run = simulate(two_link, ctl, FreeSpace(), duration=0.6, q0=q0, progress=False)
         e0 = -offset
         expected = (e0[None, :] + 15 * e0[None, :] * run.t[:, None]) * np.exp(-15 * run.t)[:, None]
@@ -103,8 +130,9 @@ def test_reaching_time_and_envelope(two_link):
     g = compensator_gains(imp, -10.0 * np.eye(2))
     v0 = np.array([0.4, -0.6])
     period = 1e-4
-    ctl = VSMRCController(nominal, imp, g, D=50.0, eps=20.0, boundary_layer=0.0, uncertainty=unc,
-                          period=period, z0="zero")
+    ctl = VSMRCController(
+        nominal, imp, g, D=50.0, eps=20.0, boundary_layer=0.0, uncertainty=unc, period=period, z0="zero"
+    )
     run = simulate(two_link, ctl, FreeSpace(), duration=0.4, q0=q0, v0=v0, substeps=1, progress=False)
     # k'_x, k''_x of the true plant over the run; V0 with the true M(x0)
     lam = np.array([np.linalg.eigvalsh(_true_task_inertia(two_link, q)) for q in run.q[::20]])
@@ -154,8 +182,14 @@ def test_law_equals_theorem_1_on_square_arms(name, request, rng):
     m = robot.m
     q = robot.random_configuration(rng)
     x0 = robot.terms(q, np.zeros(robot.n)).x
-    imp = DesiredImpedance(np.diag(rng.uniform(1, 3, m)), 20 * np.eye(m), 100 * np.eye(m), np.eye(m),
-                           MinimumJerk(x0, x0 + 0.05, 1.0), MinimumJerk(np.zeros(m), np.ones(m), 1.0))
+    imp = DesiredImpedance(
+        np.diag(rng.uniform(1, 3, m)),
+        20 * np.eye(m),
+        100 * np.eye(m),
+        np.eye(m),
+        MinimumJerk(x0, x0 + 0.05, 1.0),
+        MinimumJerk(np.zeros(m), np.ones(m), 1.0),
+    )
     g = compensator_gains(imp, -5 * np.eye(m), F1=2 * np.eye(m), F2=np.eye(m) + 0.1)
     D = 300 * np.eye(m)
     delta = np.full(m, 0.02)
@@ -180,11 +214,11 @@ def test_redundant_reference_acceleration_is_derivative(panda, rng):
     robot = panda.with_task(task="position")
     q_c = np.array([0.0, -0.4, 0.0, -2.0, 0.0, 1.8, 0.8])
     x0 = robot.terms(q_c, np.zeros(7)).x
-    imp = DesiredImpedance(2 * np.eye(3), 20 * np.eye(3), 100 * np.eye(3), np.eye(3),
-                           MinimumJerk(x0, x0 + [0.05, -0.03, 0.02], 1.0))
+    imp = DesiredImpedance(
+        2 * np.eye(3), 20 * np.eye(3), 100 * np.eye(3), np.eye(3), MinimumJerk(x0, x0 + [0.05, -0.03, 0.02], 1.0)
+    )
     g = compensator_gains(imp, -5 * np.eye(3), F1=np.eye(3))
-    ctl = VSMRCController(robot, imp, g, D=100.0, eps=1.0, boundary_layer=0.05, posture_gain=2.0,
-                          posture=q_c + 0.1)
+    ctl = VSMRCController(robot, imp, g, D=100.0, eps=1.0, boundary_layer=0.05, posture_gain=2.0, posture=q_c + 0.1)
     ctl.reset(0.0, q_c, np.zeros(7))
     w = rng.normal(size=7)
 
@@ -227,16 +261,24 @@ def test_redundant_arm_tracks(panda):
     nominal = unc.nominal_robot()
     plant = ri.perturbed(robot, payload=ri.Payload("panda_hand_tcp", 2.0))
     x0 = robot.terms(q0, np.zeros(7)).x
-    imp = DesiredImpedance(np.eye(3), 30 * np.eye(3), 225 * np.eye(3), np.eye(3),
-                           MinimumJerk(x0, x0 + [0.0, 0.1, -0.05], 1.0))
+    imp = DesiredImpedance(
+        np.eye(3), 30 * np.eye(3), 225 * np.eye(3), np.eye(3), MinimumJerk(x0, x0 + [0.0, 0.1, -0.05], 1.0)
+    )
     results = {}
     for bound in ("lumped", "composed"):
-        ctl = VSMRCController(nominal, imp, compensator_gains(imp, -10 * np.eye(3)), D=200.0, eps=1.0,
-                              boundary_layer=0.02, uncertainty=unc, bound=bound)
+        ctl = VSMRCController(
+            nominal,
+            imp,
+            compensator_gains(imp, -10 * np.eye(3)),
+            D=200.0,
+            eps=1.0,
+            boundary_layer=0.02,
+            uncertainty=unc,
+            bound=bound,
+        )
         run = simulate(plant, ctl, FreeSpace(), duration=1.5, q0=q0, progress=False)
         results[bound] = np.abs(run.e).max()
-    base = simulate(plant, NominalImpedanceController(nominal, imp), FreeSpace(), duration=1.5, q0=q0,
-                    progress=False)
+    base = simulate(plant, NominalImpedanceController(nominal, imp), FreeSpace(), duration=1.5, q0=q0, progress=False)
     assert results["lumped"] < 2e-3 and results["composed"] < 2e-3
     assert np.abs(base.e).max() > 3 * results["lumped"]
 

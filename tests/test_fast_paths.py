@@ -4,7 +4,6 @@ reference tables against trajectory evaluation, the LAPACK task inverse against 
 pseudo-inverse, the cached orientation error, the fast input check, and the convergence of
 the simulation step."""
 
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -20,8 +19,9 @@ from robust_impedance.simulation import simulate
 def _masses_box(robot, nominal=None):
     """A few uncertain masses and a payload: few coordinates, so both evaluation methods apply."""
     bodies = {b: {"mass": Rel(0.25)} for b in robot.body_names[-3:]}
-    return Uncertainty(robot, bodies=bodies, payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))],
-                       nominal=nominal)
+    return Uncertainty(
+        robot, bodies=bodies, payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))], nominal=nominal
+    )
 
 
 def _both_methods(unc, robot):
@@ -36,9 +36,15 @@ def _both_methods(unc, robot):
 def test_model_terms_and_bounds_both_methods(name, centred, request, rng):
     robot = request.getfixturevalue(name)
     if name == "two_link":
-        unc = (paper_uncertainty(robot, "physical") if centred else
-               Uncertainty(robot, bodies={"link2": {"mass": (0.0, 10.0), "inertia": {"zz": (0.0, 2.0)}}},
-                           nominal={"link2.mass": 7.5, "link2.Izz": 0.4}))
+        unc = (
+            paper_uncertainty(robot, "physical")
+            if centred
+            else Uncertainty(
+                robot,
+                bodies={"link2": {"mass": (0.0, 10.0), "inertia": {"zz": (0.0, 2.0)}}},
+                nominal={"link2.mass": 7.5, "link2.Izz": 0.4},
+            )
+        )
     else:
         body = robot.body_names[-1]
         nominal = None if centred else {f"{body}.mass": 1.1 * ri.inertials(robot)[body].mass}
@@ -51,8 +57,11 @@ def test_model_terms_and_bounds_both_methods(name, centred, request, rng):
     vertices = unc.vertices()
     for _ in range(5):
         q, v = robot.random_configuration(rng), rng.normal(size=robot.n)
-        M, C, G = (pin.crba(model, data, q).copy(), pin.computeCoriolisMatrix(model, data, q, v).copy(),
-                   pin.computeGeneralizedGravity(model, data, q).copy())
+        M, C, G = (
+            pin.crba(model, data, q).copy(),
+            pin.computeCoriolisMatrix(model, data, q, v).copy(),
+            pin.computeGeneralizedGravity(model, data, q).copy(),
+        )
         a, b = fast.composed(q, v), plain.composed(q, v)
         for got in (a, b):
             np.testing.assert_allclose(got.M, M, atol=1e-10)
@@ -80,15 +89,17 @@ def test_lumped_gives_model_torque_and_error_map(name, request, rng):
         np.testing.assert_allclose(tau, nominal.model_torque(q, v, a, b), atol=1e-9)
         theta = unc.sample(rng, 1)[0]
         tt = unc.robot_at(theta).terms(q, v)
-        np.testing.assert_allclose(W @ (theta - unc.center), (tt.M - t.M) @ a + (tt.C - t.C) @ b + tt.G - t.G,
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            W @ (theta - unc.center), (tt.M - t.M) @ a + (tt.C - t.C) @ b + tt.G - t.G, atol=1e-9
+        )
 
 
 def test_reference_table_matches_evaluate():
     force = MinimumJerk([0.0], [40.0], 0.5)
     motion = Stack([(MinimumJerk([0.0], [0.4], 1.5, t0=0.2), [1]), (Constant([1.0]), [0])], 2)
-    imp = ri.DesiredImpedance(np.eye(2), np.eye(2), np.eye(2), np.eye(2), motion,
-                              Stack([(force, [0]), (Constant([0.0]), [1])], 2))
+    imp = ri.DesiredImpedance(
+        np.eye(2), np.eye(2), np.eye(2), np.eye(2), motion, Stack([(force, [0]), (Constant([0.0]), [1])], 2)
+    )
     table = imp.references
     assert table.affine
     for t in np.linspace(-0.5, 2.5, 61):
@@ -96,6 +107,7 @@ def test_reference_table_matches_evaluate():
         got = imp.reference(t)
         for g, want in zip(got, (x, xd, xdd, imp.force.evaluate(t)[0])):
             np.testing.assert_allclose(g, want, atol=1e-14)
+
     # a trajectory without an affine form is evaluated directly
     class Sine:
         dim = 2

@@ -4,7 +4,11 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from paper_closed_forms import C as C_paper, G as G_paper, J as J_paper, M as M_paper, x as x_paper
+from paper_closed_forms import C as C_paper
+from paper_closed_forms import G as G_paper
+from paper_closed_forms import J as J_paper
+from paper_closed_forms import M as M_paper
+from paper_closed_forms import x as x_paper
 
 
 def random_states(robot, rng, count):
@@ -40,8 +44,9 @@ def test_skew_symmetry_and_jdot(name, request, rng):
         # the Coriolis matrix accounts for the whole velocity term: C v = nle - G
         import pinocchio as pin
 
-        np.testing.assert_allclose(t.C @ v, pin.nonLinearEffects(robot.model, robot.data, q, v) - t.G,
-                                   atol=1e-9 * scale)
+        np.testing.assert_allclose(
+            t.C @ v, pin.nonLinearEffects(robot.model, robot.data, q, v) - t.G, atol=1e-9 * scale
+        )
         Jdot_fd = _fd(lambda qq: robot.terms(qq, v).J, q, v)
         np.testing.assert_allclose(t.Jdot, Jdot_fd, rtol=0, atol=1e-6 * (1 + np.abs(Jdot_fd).max()))
         M_sym = t.M
@@ -91,13 +96,23 @@ def test_locked_fingers(panda):
 def test_perturbation_round_trip(two_link, panda, tmp_path, rng):
     for robot in (two_link, panda):
         body = robot.body_names[-1]
-        plant = ri.perturbed(robot, set={robot.body_names[0]: {"mass": 3.0}},
-                             scale={body: 1.3}, payload=ri.Payload(robot.frame, 2.0, com=[0.0, 0.01, 0.02]))
+        plant = ri.perturbed(
+            robot,
+            set={robot.body_names[0]: {"mass": 3.0}},
+            scale={body: 1.3},
+            payload=ri.Payload(robot.frame, 2.0, com=[0.0, 0.01, 0.02]),
+        )
         assert plant.perturbations and not robot.perturbations
         path = ri.write_urdf(plant, tmp_path / f"{robot.name}_perturbed.urdf")
         src = robot.source
-        back = ri.load_robot(str(path), frame=robot.frame, task=robot.task, locked_joints=src.locked_joints,
-                             package_dirs=src.package_dirs, gravity=src.gravity)
+        back = ri.load_robot(
+            str(path),
+            frame=robot.frame,
+            task=robot.task,
+            locked_joints=src.locked_joints,
+            package_dirs=src.package_dirs,
+            gravity=src.gravity,
+        )
         for q, v in random_states(robot, rng, 10):
             M_plant = plant.terms(q, v).M
             np.testing.assert_allclose(back.terms(q, v).M, M_plant, rtol=0, atol=1e-10 * np.abs(M_plant).max())

@@ -136,16 +136,22 @@ def test_metrics_reaching_time(elastic):
 
 def test_scenario_errors(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text("duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1]\nBm=[1,1]\nKm=[1,1]\n"
-                   "[controller]\nA=[-1,-1]\nD=[1,1]\nepss=1.0\n")
+    bad.write_text(
+        "duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1]\nBm=[1,1]\nKm=[1,1]\n"
+        "[controller]\nA=[-1,-1]\nD=[1,1]\nepss=1.0\n"
+    )
     with pytest.raises(ScenarioError, match=r"\[controller\] epss.*valid keys.*eps"):
         load_scenario(bad)
-    bad.write_text("duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1]\nBm=[1,1]\nKm=[1,1]\n"
-                   "[controller]\nA=[-1,-1]\nD=[1,1]\n")
+    bad.write_text(
+        "duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1]\nBm=[1,1]\nKm=[1,1]\n"
+        "[controller]\nA=[-1,-1]\nD=[1,1]\n"
+    )
     with pytest.raises(ScenarioError, match=r"\[controller\] eps: is required"):
         build(bad)
-    bad.write_text("duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1,1]\nBm=[1,1]\nKm=[1,1]\n"
-                   "[controller]\nA=[-1,-1]\nD=[1,1]\neps=1\n")
+    bad.write_text(
+        "duration = 1.0\n[robot]\nsource = 'planar_two_link'\n[impedance]\nMm=[1,1,1]\nBm=[1,1]\nKm=[1,1]\n"
+        "[controller]\nA=[-1,-1]\nD=[1,1]\neps=1\n"
+    )
     with pytest.raises(ScenarioError, match=r"\[impedance\] Mm: must have 2 entries"):
         build(bad)
     bad.write_text("duration = [\n")
@@ -190,8 +196,12 @@ def test_interrupt_keeps_what_was_computed():
 
 def test_sensor_noise_and_disturbance():
     data = load_scenario("paper_elastic").data
-    data["simulation"] = {"sensor_noise": 0.5, "sensor_bias": [0.2, 0.0], "seed": 3,
-                          "disturbance": {"amplitude": [2.0, 1.0], "frequency": 2.0}}
+    data["simulation"] = {
+        "sensor_noise": 0.5,
+        "sensor_bias": [0.2, 0.0],
+        "seed": 3,
+        "disturbance": {"amplitude": [2.0, 1.0], "frequency": 2.0},
+    }
     data["uncertainty"] = dict(data["uncertainty"], disturbance=[2.0, 1.0])
     run = run_scenario(data, duration=1.0, progress=False)
     noise = run.F_meas[:, 0] - run.F[:, 0]

@@ -57,7 +57,9 @@ def test_side_by_side_comparison(short_run, tmp_path):
     run = Run.load(short_run)
     other = run_scenario("paper_elastic", "nominal", duration=0.5, progress=False)
     cmds = _commands(export_html(run, tmp_path / "cmp.html", others=[other]).read_text())
-    roots = {c["path"].split("/")[3] for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/scene/")}
+    roots = {
+        c["path"].split("/")[3] for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/scene/")
+    }
     assert {"run0", "run1"} <= roots
     translucent = [c for c in cmds if c["type"] == "set_object" and "/run1/robot" in c["path"]]
     assert translucent and all(c["object"]["materials"][0].get("transparent") for c in translucent)
@@ -82,12 +84,26 @@ def test_renders_in_headless_chromium(short_run, tmp_path):
     shot = tmp_path / "shot.png"
     blank = tmp_path / "blank.html"
     blank.write_text("<html><body style='background:#fff'></body></html>")
-    args = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=swiftshader",
-            "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--proxy-server=127.0.0.1:9",
-            f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=640,480", "--virtual-time-budget=4000"]
-    subprocess.run(args + [f"--screenshot={shot}", html.resolve().as_uri()], timeout=180, check=True,
-                   capture_output=True)
+    args = [
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--use-gl=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--proxy-server=127.0.0.1:9",
+        f"--user-data-dir={tempfile.mkdtemp()}",
+        "--window-size=640,480",
+        "--virtual-time-budget=4000",
+    ]
+    subprocess.run(
+        args + [f"--screenshot={shot}", html.resolve().as_uri()], timeout=180, check=True, capture_output=True
+    )
     img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
     assert img.shape[:2] == (480, 640)
     assert img.std() > 10.0  # not blank
@@ -96,8 +112,9 @@ def test_renders_in_headless_chromium(short_run, tmp_path):
     assert len(colours) > 20
     # and a blank page renders as blank with the same browser call (the check can fail)
     blank_shot = tmp_path / "blank.png"
-    subprocess.run(args + [f"--screenshot={blank_shot}", blank.resolve().as_uri()], timeout=180, check=True,
-                   capture_output=True)
+    subprocess.run(
+        args + [f"--screenshot={blank_shot}", blank.resolve().as_uri()], timeout=180, check=True, capture_output=True
+    )
     assert np.asarray(Image.open(blank_shot).convert("RGB"), dtype=float).std() < 1.0
 
 

@@ -12,6 +12,9 @@ state what is unknown with :class:`Uncertainty`, attach a :class:`VSMRCControlle
 scenario with :func:`run_scenario` (``robust-impedance list``).
 """
 
+from .bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
+from .controllers import NominalImpedanceController, VSMRCController
+from .environments import ElasticWall, FreeSpace, RigidWall
 from .errors import (
     ConfigurationError,
     InertialParameterError,
@@ -25,15 +28,12 @@ from .errors import (
     TaskSpaceError,
     UnknownNameError,
 )
-from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
-from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
-from .bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
-from .references import Constant, MinimumJerk
 from .impedance import DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
-from .controllers import NominalImpedanceController, VSMRCController
-from .environments import ElasticWall, FreeSpace, RigidWall
-from .simulation import Run, simulate
+from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
+from .references import Constant, MinimumJerk
+from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
 from .scenarios import build, load_scenario, run_scenario
+from .simulation import Run, simulate
 
 __version__ = "0.1.0"
 

@@ -35,7 +35,8 @@ def as_vector(value, n: int, name: str) -> np.ndarray:
 
 def as_matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
     """Return ``value`` as a finite float array of ``shape``; a scalar or a vector of
-    length ``shape[0]`` for a square shape means a (diagonal) matrix."""
+    length ``shape[0]`` for a square shape means a (diagonal) matrix.
+    """
     arr = np.asarray(value, dtype=float)
     if shape[0] == shape[1]:
         if arr.ndim == 0:

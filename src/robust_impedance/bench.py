@@ -24,8 +24,8 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -50,7 +50,8 @@ def median_times(fns: dict[str, Callable[[], object]], repeat: int = 31, min_sam
     """Median time of one call of each function [s], sampled in turn (round robin) so that all
     see the same machine conditions: ``repeat`` samples each, a sample being a loop lasting
     ``min_sample`` seconds. ``repeat=1`` runs each function once (a smoke test, not a
-    measurement)."""
+    measurement).
+    """
     if repeat <= 1:
         out = {}
         for name, fn in fns.items():
@@ -88,15 +89,23 @@ def machine_description() -> dict:
                     break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "machine": platform.machine(), "system": platform.platform(),
-            "versions": software_versions(), "date": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "machine": platform.machine(),
+        "system": platform.platform(),
+        "versions": software_versions(),
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
 
 
 # ---------------------------------------------------------------------- bare Pinocchio calls
 def bare_kinematics(model, data, frame_id: int, q, v, rotation: bool) -> Callable[[], None]:
     """The task kinematics: joint Jacobians and their time variation, frame placement, J, J̇
-    (and log3 of the frame rotation for an orientation task)."""
+    (and log3 of the frame rotation for an orientation task).
+    """
     if rotation:
+
         def call():
             pin.computeJointJacobiansTimeVariation(model, data, q, v)
             M = pin.updateFramePlacement(model, data, frame_id)
@@ -104,29 +113,35 @@ def bare_kinematics(model, data, frame_id: int, q, v, rotation: bool) -> Callabl
             pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
             pin.log3(M.rotation)
     else:
+
         def call():
             pin.computeJointJacobiansTimeVariation(model, data, q, v)
             pin.updateFramePlacement(model, data, frame_id)
             pin.getFrameJacobian(model, data, frame_id, LWA)
             pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
+
     return call
 
 
 def bare_terms(model, data, q, v) -> Callable[[], None]:
     """M, C, G: ``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``."""
+
     def call():
         pin.crba(model, data, q)
         pin.computeCoriolisMatrix(model, data, q, v)
         pin.computeGeneralizedGravity(model, data, q)
+
     return call
 
 
 def bare_regressors(model, data, q, v, count: int) -> Callable[[], None]:
     """``count`` joint torque regressor calls."""
     a = np.full(model.nv, 0.1)
+
     def call():
         for _ in range(count):
             pin.computeJointTorqueRegressor(model, data, q, v, a)
+
     return call
 
 
@@ -134,6 +149,7 @@ def _sequence(*calls: Callable[[], None]) -> Callable[[], None]:
     def call():
         for c in calls:
             c()
+
     return call
 
 
@@ -174,21 +190,38 @@ def _ur5_controller(bound: str):
 
     robot = load_robot("ur5", task="pose")
     q0 = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.4])
-    unc = Uncertainty(robot, bodies={b: {"mass": Rel(0.2)} for b in ("wrist_1_link", "wrist_2_link", "wrist_3_link")},
-                      payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))])
+    unc = Uncertainty(
+        robot,
+        bodies={b: {"mass": Rel(0.2)} for b in ("wrist_1_link", "wrist_2_link", "wrist_3_link")},
+        payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))],
+    )
     x0 = robot.terms(q0, np.zeros(6)).x
-    imp = DesiredImpedance(np.diag([2.0] * 3 + [1.0] * 3), np.diag([60.0] * 3 + [30.0] * 3),
-                           np.diag([450.0] * 3 + [225.0] * 3), np.eye(6), Constant(x0))
+    imp = DesiredImpedance(
+        np.diag([2.0] * 3 + [1.0] * 3),
+        np.diag([60.0] * 3 + [30.0] * 3),
+        np.diag([450.0] * 3 + [225.0] * 3),
+        np.eye(6),
+        Constant(x0),
+    )
     gains = compensator_gains(imp, -10.0 * np.eye(6))
-    ctl = VSMRCController(unc.nominal_robot(), imp, gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2,
-                          boundary_layer=[0.02] * 3 + [0.2] * 3, uncertainty=unc, bound=bound)
+    ctl = VSMRCController(
+        unc.nominal_robot(),
+        imp,
+        gains,
+        D=np.diag([200.0] * 3 + [2.0] * 3),
+        eps=0.2,
+        boundary_layer=[0.02] * 3 + [0.2] * 3,
+        uncertainty=unc,
+        bound=bound,
+    )
     return ctl, q0
 
 
 def tick_cases(arms=("two_link", "ur5", "panda"), bounds=("lumped", "composed"), seed: int = 0) -> list[TickCase]:
     """Controllers of the benchmark: the paper elastic scenario (two-link), a UR5 pose task, and
     the Panda wall scenario (fingers locked), each with the lumped and the composed bound, at a
-    moving state near the scenario's start."""
+    moving state near the scenario's start.
+    """
     rng = np.random.default_rng(seed)
     out = []
     for arm in arms:
@@ -215,7 +248,8 @@ def tick_cases(arms=("two_link", "ur5", "panda"), bounds=("lumped", "composed"),
 def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     """The bare Pinocchio calls of one tick: ``mcgj`` (M, C, G, J, J̇ only), ``terms`` (those
     plus the bound's regressor calls: the straightforward tick's) and ``own`` (the calls this
-    library's tick makes), see the module docstring."""
+    library's tick makes), see the module docstring.
+    """
     robot = case.robot
     model, data = robot.model, robot.model.createData()
     n = robot.n
@@ -233,8 +267,9 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     return {"mcgj": mcgj, "terms": terms, "own": own}
 
 
-def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
-                ) -> list[dict]:
+def bench_ticks(
+    repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
+) -> list[dict]:
     """Median tick time [µs] of each case with its bare references and ratios."""
     rows = []
     for case in tick_cases(arms):
@@ -254,13 +289,22 @@ def bench_ticks(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: C
         refs = tick_reference_calls(case)
         times = median_times({"tick": tick, "diag": tick_diag, **refs}, repeat)
         tick_s, diag_s, terms_s, own_s = times["tick"], times["diag"], times["terms"], times["own"]
-        rows.append({
-            "arm": case.label, "bound": case.bound, "n": ctl.n, "m": ctl.m,
-            "tick_us": 1e6 * tick_s, "tick_diagnostics_us": 1e6 * diag_s,
-            "bare_mcgj_us": 1e6 * times["mcgj"], "ratio_mcgj": tick_s / times["mcgj"],
-            "bare_terms_us": 1e6 * terms_s, "bare_own_us": 1e6 * own_s,
-            "ratio_terms": tick_s / terms_s, "ratio_own": tick_s / own_s,
-        })
+        rows.append(
+            {
+                "arm": case.label,
+                "bound": case.bound,
+                "n": ctl.n,
+                "m": ctl.m,
+                "tick_us": 1e6 * tick_s,
+                "tick_diagnostics_us": 1e6 * diag_s,
+                "bare_mcgj_us": 1e6 * times["mcgj"],
+                "ratio_mcgj": tick_s / times["mcgj"],
+                "bare_terms_us": 1e6 * terms_s,
+                "bare_own_us": 1e6 * own_s,
+                "ratio_terms": tick_s / terms_s,
+                "ratio_own": tick_s / own_s,
+            }
+        )
     return rows
 
 
@@ -268,7 +312,8 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
     """One evaluation of the model terms with the joint-space bounds (composed: M̂, Ĉ, Ĝ with
     δM, δC, δG of eq 4) and of the lumped bound (τ̂ and its bound), against the bare Pinocchio
     calls each makes, against the 3n + 1 regressor calls of the plain composed evaluation, and
-    one ``computeAllTerms`` for scale."""
+    one ``computeAllTerms`` for scale.
+    """
     rows = []
     for case in tick_cases(arms, bounds=("lumped",)):
         if progress:
@@ -279,25 +324,43 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
         q, v, n = case.q, case.v, robot.n
         a = np.full(n, 0.1)
         rm = unc.regressor_model()
-        own = (_sequence(*[bare_terms(model, data, q, v)] * rm.model_count) if rm.method == "models"
-               else bare_regressors(model, data, q, v, 3 * n + 1))
-        times = median_times({
-            "composed": lambda: rm.composed(q, v), "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),
-            "composed_own": own, "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
-            "lumped_own": bare_regressors(model, data, q, v, 2),
-            "all_terms": lambda: pin.computeAllTerms(model, data, q, v)}, repeat)
+        own = (
+            _sequence(*[bare_terms(model, data, q, v)] * rm.model_count)
+            if rm.method == "models"
+            else bare_regressors(model, data, q, v, 3 * n + 1)
+        )
+        times = median_times(
+            {
+                "composed": lambda: rm.composed(q, v),
+                "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),
+                "composed_own": own,
+                "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
+                "lumped_own": bare_regressors(model, data, q, v, 2),
+                "all_terms": lambda: pin.computeAllTerms(model, data, q, v),
+            },
+            repeat,
+        )
         composed_s, lumped_s = times["composed"], times["lumped"]
         regs_composed, regs_lumped, all_terms = times["composed_own"], times["lumped_own"], times["all_terms"]
-        rows.append({
-            "arm": case.label, "n": n, "k": len(unc.names), "method": rm.method,
-            "composed_us": 1e6 * composed_s, "composed_calls_us": 1e6 * regs_composed,
-            "ratio_composed": composed_s / regs_composed,
-            "regressors_3n1_us": 1e6 * times["regressors"], "ratio_composed_3n1": composed_s / times["regressors"],
-            "lumped_us": 1e6 * lumped_s, "lumped_regressors_us": 1e6 * regs_lumped,
-            "ratio_lumped": lumped_s / regs_lumped,
-            "computeAllTerms_us": 1e6 * all_terms, "ratio_composed_allterms": composed_s / all_terms,
-            "ratio_lumped_allterms": lumped_s / all_terms,
-        })
+        rows.append(
+            {
+                "arm": case.label,
+                "n": n,
+                "k": len(unc.names),
+                "method": rm.method,
+                "composed_us": 1e6 * composed_s,
+                "composed_calls_us": 1e6 * regs_composed,
+                "ratio_composed": composed_s / regs_composed,
+                "regressors_3n1_us": 1e6 * times["regressors"],
+                "ratio_composed_3n1": composed_s / times["regressors"],
+                "lumped_us": 1e6 * lumped_s,
+                "lumped_regressors_us": 1e6 * regs_lumped,
+                "ratio_lumped": lumped_s / regs_lumped,
+                "computeAllTerms_us": 1e6 * all_terms,
+                "ratio_composed_allterms": composed_s / all_terms,
+                "ratio_lumped_allterms": lumped_s / all_terms,
+            }
+        )
     return rows
 
 
@@ -307,7 +370,8 @@ _SIM_METRICS = ("e_peak", "e_rms", "force_error_settled", "tau_peak", "s_peak")
 
 def _relative_change(a: dict, b: dict) -> float:
     """Largest relative change between two runs' metrics, each relative to the metric's scale
-    (its largest component), over :data:`_SIM_METRICS`."""
+    (its largest component), over :data:`_SIM_METRICS`.
+    """
     worst = 0.0
     for key in _SIM_METRICS:
         x, y = np.asarray(a[key], float), np.asarray(b[key], float)
@@ -318,13 +382,19 @@ def _relative_change(a: dict, b: dict) -> float:
     return worst
 
 
-def bench_simulation(scenarios=("paper_elastic", ("paper_elastic", 2), "panda_wall"), duration: float = 1.0, convergence: bool = True,
-                     progress=None, repeat: int = 5) -> list[dict]:
+def bench_simulation(
+    scenarios=("paper_elastic", ("paper_elastic", 2), "panda_wall"),
+    duration: float = 1.0,
+    convergence: bool = True,
+    progress=None,
+    repeat: int = 5,
+) -> list[dict]:
     """Median wall time (over ``repeat`` runs) of ``duration`` simulated seconds of each
     scenario (a name, or (name, substeps) to override the scenario's integration steps per
     control period); the real-time factor; the
     bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls)); and the
-    integration-step convergence: the metrics with the step halved (twice the substeps)."""
+    integration-step convergence: the metrics with the step halved (twice the substeps).
+    """
     from .scenarios import build
     from .simulation import simulate
 
@@ -345,14 +415,27 @@ def bench_simulation(scenarios=("paper_elastic", ("paper_elastic", 2), "panda_wa
             walls.append(time.perf_counter() - t)
         wall = statistics.median(walls)
         ticks = len(run)
-        row = {"scenario": name, "simulated_s": duration, "wall_s": wall, "real_time_factor": duration / wall,
-               "ticks": ticks, "substeps": kwargs["substeps"], "status": run.status}
+        row = {
+            "scenario": name,
+            "simulated_s": duration,
+            "wall_s": wall,
+            "real_time_factor": duration / wall,
+            "ticks": ticks,
+            "substeps": kwargs["substeps"],
+            "status": run.status,
+        }
         # the bare Pinocchio work of the same run, at one state of it
         plant = b.plant
         model, data = plant.model, plant.model.createData()
         q, v = run.q[ticks // 2], run.v[ticks // 2]
-        case = TickCase(name, b.controller.bound if hasattr(b.controller, "bound") else "lumped", b.controller,
-                        q, v, np.zeros(plant.m))
+        case = TickCase(
+            name,
+            b.controller.bound if hasattr(b.controller, "bound") else "lumped",
+            b.controller,
+            q,
+            v,
+            np.zeros(plant.m),
+        )
         tick_bare = median_time(tick_reference_calls(case)["own"], 15)
         stage = _plant_stage_calls(model, data, plant.frame_id, q, v)
         stage_bare = median_time(stage, 15)
@@ -373,12 +456,14 @@ def bench_simulation(scenarios=("paper_elastic", ("paper_elastic", 2), "panda_wa
 def _plant_stage_calls(model, data, frame_id, q, v):
     """One plant dynamics evaluation against a wall: contact-point kinematics and ``aba``."""
     tau = np.zeros(model.nv)
+
     def call():
         pin.forwardKinematics(model, data, q, v)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, frame_id)
         pin.getFrameJacobian(model, data, frame_id, LWA)
         pin.aba(model, data, q, v, tau)
+
     return call
 
 
@@ -386,7 +471,8 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     """How much smaller the lumped bound's robust term is than the composed one along a run of
     the scenario with the composed bound: at every tick, both δT are evaluated at the same
     state and reference (q̇_r, q̈_r); returns the median (and range) per task axis of
-    δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s)."""
+    δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s).
+    """
     from .controllers.base import task_inverse
     from .simulation import simulate
 
@@ -413,15 +499,21 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     simulate(b.plant, ctl, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
     r, rr = np.array(ratios), np.array(robust_ratios)
     axes = list(b.reference.task.axes)
-    return {"scenario": scenario, "ticks": len(r), "axes": axes,
-            "bound_ratio_median": np.nanmedian(r, axis=0).tolist(), "bound_ratio_min": np.nanmin(r, axis=0).tolist(),
-            "bound_ratio_max": np.nanmax(r, axis=0).tolist(),
-            "robust_term_ratio_median": np.median(rr, axis=0).tolist()}
+    return {
+        "scenario": scenario,
+        "ticks": len(r),
+        "axes": axes,
+        "bound_ratio_median": np.nanmedian(r, axis=0).tolist(),
+        "bound_ratio_min": np.nanmin(r, axis=0).tolist(),
+        "bound_ratio_max": np.nanmax(r, axis=0).tolist(),
+        "robust_term_ratio_median": np.median(rr, axis=0).tolist(),
+    }
 
 
 # ---------------------------------------------------------------------- all of it
-def run_benchmarks(repeat: int | None = None, quick: bool = False, progress: Callable[[str], None] | None = None
-                   ) -> dict:
+def run_benchmarks(
+    repeat: int | None = None, quick: bool = False, progress: Callable[[str], None] | None = None
+) -> dict:
     """All benchmarks; returns a JSON-ready dict with the machine description.
 
     Args:
@@ -447,31 +539,63 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
     head = [h for _, h, _ in columns]
     body = [[(fmt.format(r[k]) if not isinstance(r[k], str) else r[k]) for k, _, fmt in columns] for r in rows]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths)),
-             "  ".join("-" * w for w in widths)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths)), "  ".join("-" * w for w in widths)]
     lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
     return "\n".join(lines)
 
 
-TICK_COLUMNS = [("arm", "arm", "{}"), ("bound", "bound", "{}"), ("n", "n", "{}"), ("tick_us", "tick [us]", "{:.1f}"),
-                ("tick_diagnostics_us", "+diag [us]", "{:.1f}"), ("bare_mcgj_us", "M,C,G,J,Jd [us]", "{:.1f}"),
-                ("ratio_mcgj", "ratio", "{:.2f}"), ("bare_terms_us", "+bound regs [us]", "{:.1f}"),
-                ("ratio_terms", "ratio terms", "{:.2f}"), ("bare_own_us", "bare own [us]", "{:.1f}"),
-                ("ratio_own", "ratio own", "{:.2f}")]
-BOUNDS_COLUMNS = [("arm", "arm", "{}"), ("n", "n", "{}"), ("k", "k", "{}"), ("method", "method", "{}"),
-                  ("composed_us", "composed [us]", "{:.1f}"),
-                  ("composed_calls_us", "its calls [us]", "{:.1f}"), ("ratio_composed", "ratio", "{:.2f}"),
-                  ("regressors_3n1_us", "3n+1 regressors [us]", "{:.1f}"), ("ratio_composed_3n1", "ratio", "{:.2f}"),
-                  ("lumped_us", "lumped [us]", "{:.1f}"), ("lumped_regressors_us", "its regressors [us]", "{:.1f}"),
-                  ("ratio_lumped", "ratio", "{:.2f}"), ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}"),
-                  ("ratio_composed_allterms", "composed/allTerms", "{:.1f}"), ("ratio_lumped_allterms", "lumped/allTerms", "{:.1f}")]
-SIM_COLUMNS = [("scenario", "scenario", "{}"), ("simulated_s", "simulated [s]", "{:.2f}"), ("wall_s", "wall [s]", "{:.3f}"),
-               ("real_time_factor", "x real time", "{:.1f}"), ("substeps", "substeps", "{}"),
-               ("bare_pinocchio_s", "bare pin [s]", "{:.3f}"), ("ratio", "ratio", "{:.2f}"),
-               ("pinocchio_share", "pin share", "{:.0%}"),
-               ("halved_step_change", "halved step change", "{:.2e}")]
+TICK_COLUMNS = [
+    ("arm", "arm", "{}"),
+    ("bound", "bound", "{}"),
+    ("n", "n", "{}"),
+    ("tick_us", "tick [us]", "{:.1f}"),
+    ("tick_diagnostics_us", "+diag [us]", "{:.1f}"),
+    ("bare_mcgj_us", "M,C,G,J,Jd [us]", "{:.1f}"),
+    ("ratio_mcgj", "ratio", "{:.2f}"),
+    ("bare_terms_us", "+bound regs [us]", "{:.1f}"),
+    ("ratio_terms", "ratio terms", "{:.2f}"),
+    ("bare_own_us", "bare own [us]", "{:.1f}"),
+    ("ratio_own", "ratio own", "{:.2f}"),
+]
+BOUNDS_COLUMNS = [
+    ("arm", "arm", "{}"),
+    ("n", "n", "{}"),
+    ("k", "k", "{}"),
+    ("method", "method", "{}"),
+    ("composed_us", "composed [us]", "{:.1f}"),
+    ("composed_calls_us", "its calls [us]", "{:.1f}"),
+    ("ratio_composed", "ratio", "{:.2f}"),
+    ("regressors_3n1_us", "3n+1 regressors [us]", "{:.1f}"),
+    ("ratio_composed_3n1", "ratio", "{:.2f}"),
+    ("lumped_us", "lumped [us]", "{:.1f}"),
+    ("lumped_regressors_us", "its regressors [us]", "{:.1f}"),
+    ("ratio_lumped", "ratio", "{:.2f}"),
+    ("computeAllTerms_us", "computeAllTerms [us]", "{:.1f}"),
+    ("ratio_composed_allterms", "composed/allTerms", "{:.1f}"),
+    ("ratio_lumped_allterms", "lumped/allTerms", "{:.1f}"),
+]
+SIM_COLUMNS = [
+    ("scenario", "scenario", "{}"),
+    ("simulated_s", "simulated [s]", "{:.2f}"),
+    ("wall_s", "wall [s]", "{:.3f}"),
+    ("real_time_factor", "x real time", "{:.1f}"),
+    ("substeps", "substeps", "{}"),
+    ("bare_pinocchio_s", "bare pin [s]", "{:.3f}"),
+    ("ratio", "ratio", "{:.2f}"),
+    ("pinocchio_share", "pin share", "{:.0%}"),
+    ("halved_step_change", "halved step change", "{:.2e}"),
+]
 
 
-__all__ = ["bench_bounds", "bench_lumped_vs_composed", "bench_simulation", "bench_ticks", "format_table", "machine_description", "median_time",
-           "median_times",
-           "run_benchmarks", "tick_cases"]
+__all__ = [
+    "bench_bounds",
+    "bench_lumped_vs_composed",
+    "bench_simulation",
+    "bench_ticks",
+    "format_table",
+    "machine_description",
+    "median_time",
+    "median_times",
+    "run_benchmarks",
+    "tick_cases",
+]

@@ -37,8 +37,9 @@ from __future__ import annotations
 
 import itertools
 import re
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Mapping, NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -139,7 +140,7 @@ def _interval_product(a: tuple[float, float], b: tuple[float, float]) -> tuple[f
 
 
 def box_bound(W: np.ndarray, r: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
-    """max over Δθ in the box c ± r of |W Δθ|, element-wise over the leading axes of W:
+    """Max over Δθ in the box c ± r of |W Δθ|, element-wise over the leading axes of W:
     ``|W| r + |W c|`` (docs/derivations.md D2; attained at a vertex).
 
     Args:
@@ -155,7 +156,7 @@ def box_bound(W: np.ndarray, r: np.ndarray, c: np.ndarray | None = None) -> np.n
 
 
 def worst_case(W: np.ndarray, dl: np.ndarray, dh: np.ndarray) -> np.ndarray:
-    """max over Δθ ∈ [dl, dh] of |W Δθ|, element-wise over the leading axes of W
+    """Max over Δθ ∈ [dl, dh] of |W Δθ|, element-wise over the leading axes of W
     (:func:`box_bound` with r = (dh - dl)/2, c = (dh + dl)/2).
 
     Args:
@@ -210,8 +211,15 @@ class RegressorModel:
         armature: Rotor inertias added to M's diagonal (n,), default the model's.
     """
 
-    def __init__(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray, dl: np.ndarray, dh: np.ndarray,
-                 armature: np.ndarray | None = None):
+    def __init__(
+        self,
+        model: pin.Model,
+        pi_hat: np.ndarray,
+        P: np.ndarray,
+        dl: np.ndarray,
+        dh: np.ndarray,
+        armature: np.ndarray | None = None,
+    ):
         n = model.nv
         self.n = n
         self._model, self._data = model, model.createData()
@@ -246,7 +254,8 @@ class RegressorModel:
     def _stepped_models(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray):
         """Models (with their data) at the nominal point, at the box centre π̂ + P c if that
         differs, and at the centre stepped by each non-degenerate coordinate's half-width;
-        None if one of them cannot be represented as a ``pin.Inertia``."""
+        None if one of them cannot be represented as a ``pin.Inertia``.
+        """
         centre = pi_hat + P @ self._c
         points = [pi_hat] + ([] if self.centred else [centre])
         points += [centre + self._r[i] * P[:, i] for i in np.flatnonzero(self._r > 0)]
@@ -255,7 +264,7 @@ class RegressorModel:
             mk = model.copy()
             for j in range(1, self.n + 1):
                 try:
-                    mk.inertias[j] = inertia_from_parameters(pi[10 * (j - 1):10 * j])
+                    mk.inertias[j] = inertia_from_parameters(pi[10 * (j - 1) : 10 * j])
                 except InertialParameterError:
                     return None
             mk.armature = np.zeros(self.n) if self._armature is None else self._armature
@@ -263,12 +272,13 @@ class RegressorModel:
         return out
 
     def bound(self, W: np.ndarray) -> np.ndarray:
-        """max |W Δθ| over the box, element-wise over W's leading axes (:func:`box_bound`)."""
+        """Max |W Δθ| over the box, element-wise over W's leading axes (:func:`box_bound`)."""
         return box_bound(W, self._r, None if self.centred else self._c)
 
     def lumped(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
         """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:
-        two regressor calls."""
+        two regressor calls.
+        """
         up = (v + b) * 0.5
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a)
         Y -= pin.computeJointTorqueRegressor(self._model0, self._data0, q, up - b, self._zero)
@@ -280,7 +290,8 @@ class RegressorModel:
 
     def sensitivity_stack(self, q, v) -> np.ndarray:
         """S (3n + 1, n, 1 + k): S[0] = [G | ∂G/∂θ]; S[1 + j] = [M e_j | ∂(M e_j)/∂θ];
-        S[1 + n + j] - S[1 + 2n + j] = [C e_j | ∂(C e_j)/∂θ]. 3n + 1 regressor calls."""
+        S[1 + n + j] - S[1 + 2n + j] = [C e_j | ∂(C e_j)/∂θ]. 3n + 1 regressor calls.
+        """
         n, B = self.n, self._stack
         reg = pin.computeJointTorqueRegressor
         m0, d0, zero, eye = self._model0, self._data0, self._zero, self._eye
@@ -300,13 +311,19 @@ class RegressorModel:
             return self._composed_models(q, v)
         n = self.n
         S = self.sensitivity_stack(q, v)
-        Mc = S[1:n + 1]  # Mc[j, i] = (M e_j)_i: the transpose of M's layout
-        Cc = S[n + 1:2 * n + 1] - S[2 * n + 1:]
+        Mc = S[1 : n + 1]  # Mc[j, i] = (M e_j)_i: the transpose of M's layout
+        Cc = S[n + 1 : 2 * n + 1] - S[2 * n + 1 :]
         M = Mc[:, :, 0].T
         if self._armature is not None:
             M = M + np.diag(self._armature)
-        return ModelTerms(M, Cc[:, :, 0].T, S[0, :, 0], self.bound(Mc[:, :, 1:]).T, self.bound(Cc[:, :, 1:]).T,
-                          self.bound(S[0, :, 1:]))
+        return ModelTerms(
+            M,
+            Cc[:, :, 0].T,
+            S[0, :, 0],
+            self.bound(Mc[:, :, 1:]).T,
+            self.bound(Cc[:, :, 1:]).T,
+            self.bound(S[0, :, 1:]),
+        )
 
     def _composed_models(self, q, v) -> ModelTerms:
         # M, C, G are linear in π: with T_c at the box centre and T_i at the centre stepped by
@@ -366,8 +383,7 @@ class Uncertainty:
         parameterization: str = "physical",
     ):
         if parameterization not in ("physical", "dynamic"):
-            raise InertialParameterError(
-                f"parameterization must be 'physical' or 'dynamic', got {parameterization!r}")
+            raise InertialParameterError(f"parameterization must be 'physical' or 'dynamic', got {parameterization!r}")
         self.robot = robot
         self.n = robot.n
         self.parameterization = parameterization
@@ -392,7 +408,7 @@ class Uncertainty:
         col = 0
         for it in items:
             kk = it.P.shape[1]
-            self.P[10 * (it.joint - 1): 10 * it.joint, col: col + kk] += it.P
+            self.P[10 * (it.joint - 1) : 10 * it.joint, col : col + kk] += it.P
             col += kk
         self._disturbance = self._check_disturbance(disturbance)
         # for the methods below: one set of buffers (not thread-safe: use regressor_model() per thread)
@@ -404,7 +420,8 @@ class Uncertainty:
         label = robot.body_names[j - 1]
         if not isinstance(spec, Mapping) or set(spec) - {"mass", "com", "inertia"}:
             raise InertialParameterError(
-                f"bodies[{name!r}] must be a dict with keys among mass, com, inertia; got {spec!r}")
+                f"bodies[{name!r}] must be a dict with keys among mass, com, inertia; got {spec!r}"
+            )
         if j in self._replaced:
             raise InertialParameterError(f"body {name!r} is listed twice (as {robot.body_names[j - 1]!r})")
         self._replaced.add(j)
@@ -419,24 +436,30 @@ class Uncertainty:
         if frame.parentJoint == 0:
             raise InertialParameterError(f"payload frame {p.frame!r} is fixed to the base")
         spec = {"mass": p.mass, "com": p.com, "inertia": p.inertia}
-        return self._inertial_item(frame.parentJoint, f"payload@{p.frame}", BodyInertia(0.0), spec,
-                                   placement=frame.placement)
+        return self._inertial_item(
+            frame.parentJoint, f"payload@{p.frame}", BodyInertia(0.0), spec, placement=frame.placement
+        )
 
     def _inertial_item(self, joint, label, ref: BodyInertia, spec, placement=None) -> _Item:
         """Intervals of one rigid body (in a frame placed at ``placement`` in the joint frame)
-        -> an _Item in the joint frame's dynamic parameters."""
+        -> an _Item in the joint frame's dynamic parameters.
+        """
         X = pin.SE3.Identity() if placement is None else placement
-        m_lo, m_hi = (_interval(spec["mass"], ref.mass, f"{label}.mass") if spec.get("mass") is not None
-                      else (ref.mass, ref.mass))
+        m_lo, m_hi = (
+            _interval(spec["mass"], ref.mass, f"{label}.mass") if spec.get("mass") is not None else (ref.mass, ref.mass)
+        )
         if m_lo < 0:
             raise InertialParameterError(f"{label}.mass: interval [{m_lo}, {m_hi}] allows a negative mass")
         com_box = self._com_box(spec.get("com"), ref.com, label)
         I_names, I_maps, I_lo, I_hi = self._inertia_box(spec.get("inertia"), ref.inertia, label)
         # The listed inertia coordinates replace the reference's; the rest of it stays fixed.
-        I_fixed = ref.inertia - sum((r * E for r, E in zip(self._ref_coords(ref.inertia, I_maps), I_maps)),
-                                    np.zeros((3, 3)))
-        I_vertices = [I_fixed + sum((v * E for v, E in zip(vertex, I_maps)), np.zeros((3, 3)))
-                      for vertex in itertools.product(*zip(I_lo, I_hi))]
+        I_fixed = ref.inertia - sum(
+            (r * E for r, E in zip(self._ref_coords(ref.inertia, I_maps), I_maps)), np.zeros((3, 3))
+        )
+        I_vertices = [
+            I_fixed + sum((v * E for v, E in zip(vertex, I_maps)), np.zeros((3, 3)))
+            for vertex in itertools.product(*zip(I_lo, I_hi))
+        ]
         # Physical at every vertex of the inertia box means physical in all of it (convex set).
         for I in I_vertices:
             check_physical(m_lo, ref.com, I, f"{label} (a vertex of its inertia box)")
@@ -449,8 +472,15 @@ class Uncertainty:
             # θ = (m, listed inertia coordinates): π = offset + P θ, linear since the COM is fixed.
             c = np.array([lo for lo, _ in com_box])
             P = np.column_stack([pi_of(1.0, c, np.zeros((3, 3)))] + [pi_of(0.0, c, E) for E in I_maps])
-            return _Item(joint, label, ["mass"] + I_names, P, np.array([m_lo, *I_lo]), np.array([m_hi, *I_hi]),
-                         pi_of(0.0, c, I_fixed))
+            return _Item(
+                joint,
+                label,
+                ["mass"] + I_names,
+                P,
+                np.array([m_lo, *I_lo]),
+                np.array([m_hi, *I_hi]),
+                pi_of(0.0, c, I_fixed),
+            )
         # Dynamic hull: θ = the 10 dynamic parameters, over a sound enclosure of the box's image.
         R, p = X.rotation, X.translation
         m_iv = (m_lo, m_hi)
@@ -527,7 +557,8 @@ class Uncertainty:
         for entry, iv in spec.items():
             if entry not in _ENTRY_INDEX:
                 raise InertialParameterError(
-                    f"{label}.inertia: unknown entry {entry!r}; valid: {', '.join(_INERTIA_ENTRIES)}, principal")
+                    f"{label}.inertia: unknown entry {entry!r}; valid: {', '.join(_INERTIA_ENTRIES)}, principal"
+                )
             i, k = _ENTRY_INDEX[entry]
             E = np.zeros((3, 3))
             E[i, k] = E[k, i] = 1.0
@@ -546,7 +577,8 @@ class Uncertainty:
             i = self.names.index(key)
             if not self.lo[i] <= value <= self.hi[i]:
                 raise InertialParameterError(
-                    f"nominal {key} = {value} lies outside its interval [{self.lo[i]}, {self.hi[i]}]")
+                    f"nominal {key} = {value} lies outside its interval [{self.lo[i]}, {self.hi[i]}]"
+                )
             center[i] = value
         return center
 
@@ -567,9 +599,9 @@ class Uncertainty:
         """The robot's 10 n dynamic parameters at a point θ of the box, shape (10 n,)."""
         pi = self.robot.dynamic_parameters()
         for j in self._replaced:  # bodies with intervals: rebuilt from θ
-            pi[10 * (j - 1): 10 * j] = 0.0
+            pi[10 * (j - 1) : 10 * j] = 0.0
         for it in self.items:
-            pi[10 * (it.joint - 1): 10 * it.joint] += it.offset
+            pi[10 * (it.joint - 1) : 10 * it.joint] += it.offset
         return pi + self.P @ theta
 
     def robot_at(self, theta: np.ndarray) -> Robot:
@@ -580,7 +612,7 @@ class Uncertainty:
         pi = self.parameters(theta)
         model = self.robot.model.copy()
         for j in range(1, self.n + 1):
-            model.inertias[j] = inertia_from_parameters(pi[10 * (j - 1): 10 * j])
+            model.inertias[j] = inertia_from_parameters(pi[10 * (j - 1) : 10 * j])
         return self.robot.copy(model=model, perturbations=self.robot.perturbations + (("uncertainty", theta.tolist()),))
 
     def nominal_robot(self) -> Robot:
@@ -604,7 +636,8 @@ class Uncertainty:
     def regressor_model(self, pi_hat: np.ndarray | None = None, armature=None) -> RegressorModel:
         """A :class:`RegressorModel` of this box: nominal terms (at ``pi_hat`` (10 n,), default
         the box's nominal point θ̂; ``armature`` (n,) default the reference robot's) and bounds
-        from regressor calls, with its own buffers."""
+        from regressor calls, with its own buffers.
+        """
         pi = self.parameters(self.center) if pi_hat is None else np.asarray(pi_hat, dtype=float)
         if pi.shape != (10 * self.n,):
             raise ShapeError("pi_hat", (10 * self.n,), pi.shape)
@@ -614,13 +647,14 @@ class Uncertainty:
         """∂M/∂θ (n, n, k), ∂C/∂θ (n, n, k), ∂G/∂θ (n, k) at (q, q̇): 3n + 1 regressor calls."""
         n = self.n
         S = self._evaluator.sensitivity_stack(q, v)
-        dM = S[1:n + 1, :, 1:].transpose(1, 0, 2)
-        dC = (S[n + 1:2 * n + 1, :, 1:] - S[2 * n + 1:, :, 1:]).transpose(1, 0, 2)
+        dM = S[1 : n + 1, :, 1:].transpose(1, 0, 2)
+        dC = (S[n + 1 : 2 * n + 1, :, 1:] - S[2 * n + 1 :, :, 1:]).transpose(1, 0, 2)
         return dM.copy(), dC.copy(), S[0, :, 1:].copy()
 
     def joint_bounds(self, q, v) -> JointBounds:
         """δM(q), δC(q, q̇), δG(q) of eq 4 (element-wise, sound; exact for fixed-COM
-        physical boxes)."""
+        physical boxes).
+        """
         t = self._evaluator.composed(q, v)
         return JointBounds(t.dM, t.dC, t.dG)
 
@@ -679,9 +713,15 @@ def task_bounds(jb: JointBounds, Jinv: np.ndarray, Jdot: np.ndarray) -> TaskBoun
     return TaskBounds(task_inertia_bound(jb.dM, Jinv), dCx, aJinvT @ jb.dG)
 
 
-def composed_task_bound(jb: JointBounds | ModelTerms, Jinv: np.ndarray, Jdot: np.ndarray, xd_eq: np.ndarray,
-                        xdd_eq: np.ndarray, extra_a: np.ndarray | None = None,
-                        extra_v: np.ndarray | None = None) -> np.ndarray:
+def composed_task_bound(
+    jb: JointBounds | ModelTerms,
+    Jinv: np.ndarray,
+    Jdot: np.ndarray,
+    xd_eq: np.ndarray,
+    xdd_eq: np.ndarray,
+    extra_a: np.ndarray | None = None,
+    extra_v: np.ndarray | None = None,
+) -> np.ndarray:
     """Eq 18's δT = δM(x) |ẍ_eq| + δC(x) |ẋ_eq| + δG(x) with the matrices of eq 8
     (:func:`task_bounds`), evaluated right to left with matrix-vector products only:
     ``|J⁻ᵀ| (δM (|J⁻¹| |ẍ_eq| + |J⁻¹ J̇ J⁻¹| |ẋ_eq| + a') + δC (|J⁻¹| |ẋ_eq| + v') + δG)``,
@@ -713,8 +753,9 @@ def paper_uncertainty(robot: Robot, parameterization: str = "dynamic") -> Uncert
     ``parameterization="dynamic"`` (default) gives exactly the paper's printed δM, δC, δG;
     ``"physical"`` gives the exact (tighter) bounds of the same box.
     """
-    return Uncertainty(robot, bodies={"link2": {"mass": (0.0, 10.0), "inertia": {"zz": (0.0, 2.0)}}},
-                       parameterization=parameterization)
+    return Uncertainty(
+        robot, bodies={"link2": {"mass": (0.0, 10.0), "inertia": {"zz": (0.0, 2.0)}}}, parameterization=parameterization
+    )
 
 
 __all__ = [

@@ -22,14 +22,18 @@ from pathlib import Path
 
 def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
     def fmt(values, scale=1.0, only=None):
-        return ", ".join(f"{a}={v * scale:.4g}" for i, (a, v) in enumerate(zip(axes, values)) if only is None or i in only)
+        return ", ".join(
+            f"{a}={v * scale:.4g}" for i, (a, v) in enumerate(zip(axes, values)) if only is None or i in only
+        )
 
     print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s simulated")
     print(f"  peak |e| [m, rad]:            {fmt(metrics['e_peak'])}")
     print(f"  rms e [m, rad]:               {fmt(metrics['e_rms'])}")
     if metrics.get("force_error_settled"):
-        print(f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'], only=force_axes)}"
-              + ("  (force axes)" if force_axes else ""))
+        print(
+            f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'], only=force_axes)}"
+            + ("  (force axes)" if force_axes else "")
+        )
     print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
     print(f"  peak |tau| [N m]:             {', '.join(f'{v:.4g}' for v in metrics['tau_peak'])}")
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
@@ -47,7 +51,9 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         from .viz.figures import paper_figures, plot_run
 
         try:
-            paths = paper_figures(run, figures, out) if figures in ("elastic", "rigid") else plot_run(run, out, f"{stem}_")
+            paths = (
+                paper_figures(run, figures, out) if figures in ("elastic", "rigid") else plot_run(run, out, f"{stem}_")
+            )
             print(f"  figures: {', '.join(p.name for p in paths)} in {out}")
         except ImportError as exc:
             print(f"  figures skipped: {exc}")
@@ -75,8 +81,9 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
         b = build(scenario, controller, plant)
         callback = LiveViewer(b.plant, b.environment, open_browser=True)
     try:
-        run = run_scenario(scenario, controller, plant, duration=args.duration, progress=not args.quiet,
-                           callback=callback)
+        run = run_scenario(
+            scenario, controller, plant, duration=args.duration, progress=not args.quiet, callback=callback
+        )
     except SimulationDiverged as exc:
         print(f"error: {exc}", file=sys.stderr)
         if exc.run is not None:
@@ -132,8 +139,14 @@ def cmd_compare(args) -> int:
     for label, m in rows:
         e_peak = max(m["e_peak"][i] for i in pos) * 1e3
         e_rms = max(m["e_rms"][i] for i in pos) * 1e3
-        ferr = max((m["force_error_settled"][i] for i in force_axes), default=float("nan")) if m.get("force_error_settled") else float("nan")
-        print(f"{label:<18}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}")
+        ferr = (
+            max((m["force_error_settled"][i] for i in force_axes), default=float("nan"))
+            if m.get("force_error_settled")
+            else float("nan")
+        )
+        print(
+            f"{label:<18}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}"
+        )
         table[label] = m
     (out / f"{scn.name}_compare.json").write_text(json.dumps(table, indent=2))
     try:

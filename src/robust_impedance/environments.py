@@ -67,7 +67,8 @@ _NO_FORCE.flags.writeable = False
 
 def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
     """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes: one
-    ``computeJointJacobians`` pass (it includes the forward kinematics of q)."""
+    ``computeJointJacobians`` pass (it includes the forward kinematics of q).
+    """
     model, data, fid = ps.model, ps.data, ps.frame_id
     pin.computeJointJacobians(model, data, q)
     placement = pin.updateFramePlacement(model, data, fid)
@@ -95,15 +96,24 @@ class Environment:
         pin.forwardKinematics(ps.model, ps.data, q)
         return Contact(pin.updateFramePlacement(ps.model, ps.data, ps.frame_id), None, None, _NO_FORCE)
 
-    def dynamics(self, ps: PlantState, q: np.ndarray, v: np.ndarray, tau: np.ndarray, mode: Any = None,
-                 contact: Contact | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def dynamics(
+        self,
+        ps: PlantState,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        mode: Any = None,
+        contact: Contact | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """q̈ (n,) [rad/s²] and F (3,) [N] on the environment at (q, q̇) under joint torque τ
         in ``mode``; a pure function of its arguments (``contact``: this state's
-        :meth:`contact`, if already computed)."""
+        :meth:`contact`, if already computed).
+        """
         raise NotImplementedError
 
-    def commit(self, ps: PlantState, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-               mode: Any) -> tuple[np.ndarray, np.ndarray, Any, np.ndarray | None]:
+    def commit(
+        self, ps: PlantState, q: np.ndarray, v: np.ndarray, tau: np.ndarray, mode: Any
+    ) -> tuple[np.ndarray, np.ndarray, Any, np.ndarray | None]:
         """Discrete events after a plant step that ended at (q, q̇) under the held torque τ.
 
         Returns:
@@ -114,7 +124,8 @@ class Environment:
 
     def initial_reading(self, contact: Contact) -> np.ndarray:
         """The force (3,) [N] a sensor reads at the start of a run, before any torque: the
-        state's contact force (zero for a constraint, whose force depends on the torque)."""
+        state's contact force (zero for a constraint, whose force depends on the torque).
+        """
         return _NO_FORCE if contact.force is None else contact.force
 
     def to_dict(self) -> dict:
@@ -150,8 +161,9 @@ def _number(value: Any, what: str, lo: float, strict: bool) -> float:
 
 
 class _Wall(Environment):
-    def __init__(self, point: npt.ArrayLike, normal: npt.ArrayLike, friction: float = 0.0,
-                 velocity_scale: float = 0.01):
+    def __init__(
+        self, point: npt.ArrayLike, normal: npt.ArrayLike, friction: float = 0.0, velocity_scale: float = 0.01
+    ):
         self.point = _three(point, "wall point")
         normal = _three(normal, "wall normal")
         norm = np.linalg.norm(normal)
@@ -173,8 +185,13 @@ class _Wall(Environment):
         return vt / np.sqrt(vt @ vt + self.v_s * self.v_s)
 
     def to_dict(self) -> dict:
-        return {"type": self.kind, "point": self.point.tolist(), "normal": self.normal.tolist(),
-                "friction": self.mu, "velocity_scale": self.v_s}
+        return {
+            "type": self.kind,
+            "point": self.point.tolist(),
+            "normal": self.normal.tolist(),
+            "friction": self.mu,
+            "velocity_scale": self.v_s,
+        }
 
 
 class ElasticWall(_Wall):
@@ -194,8 +211,9 @@ class ElasticWall(_Wall):
 
     kind = "elastic"
 
-    def __init__(self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0,
-                 velocity_scale: float = 0.01):
+    def __init__(
+        self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0, velocity_scale: float = 0.01
+    ):
         super().__init__(point, normal, friction, velocity_scale)
         self.k_e = _number(stiffness, "wall stiffness [N/m]", 0.0, strict=True)
         self.b_e = _number(damping, "wall damping [N s/m]", 0.0, strict=False)
@@ -268,8 +286,15 @@ class RigidWall(_Wall):
 
     kind = "rigid"
 
-    def __init__(self, point: npt.ArrayLike, normal: npt.ArrayLike, friction: float = 0.0,
-                 velocity_scale: float = 0.01, baumgarte: float = 50.0, bilateral: bool = False):
+    def __init__(
+        self,
+        point: npt.ArrayLike,
+        normal: npt.ArrayLike,
+        friction: float = 0.0,
+        velocity_scale: float = 0.01,
+        baumgarte: float = 50.0,
+        bilateral: bool = False,
+    ):
         super().__init__(point, normal, friction, velocity_scale)
         self.omega = _number(baumgarte, "Baumgarte rate [1/s]", 0.0, strict=False)
         if not isinstance(bilateral, bool):
@@ -288,7 +313,8 @@ class RigidWall(_Wall):
 
     def _constrained(self, ps: PlantState, q, v, tau, sign: float):
         """q̈, λ, the force direction and the sign used, for the contact held (the KKT system
-        of docs/derivations.md D10, friction folded in; the bilateral sign resolved)."""
+        of docs/derivations.md D10, friction folded in; the bilateral sign resolved).
+        """
         model, data, fid = ps.model, ps.data, ps.frame_id
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data)  # from the placements just computed
@@ -308,7 +334,7 @@ class RigidWall(_Wall):
         K[nv, :nv] = Jn
         rhs = np.empty(nv + 1)
         rhs[:nv] = tau - h
-        rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega ** 2 * self.penetration(p)
+        rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega**2 * self.penetration(p)
 
         def solve(sgn):
             direction = n + (sgn * self.mu) * slip  # so that the force is λ n + μ |λ| t̂
@@ -334,7 +360,8 @@ class RigidWall(_Wall):
     def commit(self, ps, q, v, tau, mode):
         """Release (a one-sided wall whose multiplier would pull at the new state), impact
         (the point back on the plane, approaching: inelastic, M-weighted), the bilateral
-        friction sign; the sensor reads the constraint force at the new state under τ."""
+        friction sign; the sensor reads the constraint force at the new state under τ.
+        """
         if mode.in_contact:
             _, lam, direction, sign = self._constrained(ps, q, v, tau, mode.sign if self.bilateral else 1.0)
             if not self.bilateral and lam < 0.0:
@@ -373,7 +400,8 @@ ENVIRONMENTS: dict[str, type[Environment]] = {"free": FreeSpace, "elastic": Elas
 
 def environment_from_dict(d: dict) -> Environment:
     """Rebuild an environment from :meth:`Environment.to_dict` output (the constructors'
-    own defaults fill what the dict lacks)."""
+    own defaults fill what the dict lacks).
+    """
     d = dict(d)
     kind = d.pop("type", None)
     if kind not in ENVIRONMENTS:
@@ -384,5 +412,14 @@ def environment_from_dict(d: dict) -> Environment:
         raise ConfigurationError(f"environment {kind!r}: {exc}") from None
 
 
-__all__ = ["ENVIRONMENTS", "Contact", "ElasticWall", "Environment", "FreeSpace", "PlantState", "RigidMode", "RigidWall",
-           "environment_from_dict"]
+__all__ = [
+    "ENVIRONMENTS",
+    "Contact",
+    "ElasticWall",
+    "Environment",
+    "FreeSpace",
+    "PlantState",
+    "RigidMode",
+    "RigidWall",
+    "environment_from_dict",
+]

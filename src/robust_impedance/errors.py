@@ -8,7 +8,7 @@ library raises on purpose.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 
 class RobustImpedanceError(Exception):
@@ -66,7 +66,8 @@ class TaskSpaceError(RobustImpedanceError, ValueError):
 
 class InertialParameterError(RobustImpedanceError, ValueError):
     """A non-physical inertial parameter (negative mass, inertia violating the triangle
-    inequality) or an ill-formed uncertainty interval."""
+    inequality) or an ill-formed uncertainty interval.
+    """
 
 
 class SingularJacobianError(RobustImpedanceError, ArithmeticError):
@@ -91,7 +92,8 @@ class SimulationDiverged(RobustImpedanceError, ArithmeticError):
 
 class RunFileError(RobustImpedanceError, OSError):
     """A run file that cannot be written or read: missing, damaged, truncated, or of another
-    format version (the message says which)."""
+    format version (the message says which).
+    """
 
 
 class RobustImpedanceWarning(UserWarning):
@@ -108,7 +110,4 @@ class MissingExtraError(RobustImpedanceError, ImportError):
     def __init__(self, package: str, extra: str):
         self.package = package
         self.extra = extra
-        super().__init__(
-            f"{package} is needed for this; install it with "
-            f"pip install 'robust_impedance[{extra}]'"
-        )
+        super().__init__(f"{package} is needed for this; install it with pip install 'robust_impedance[{extra}]'")

@@ -10,9 +10,10 @@ a scalar or a vector of length m stands for a (diagonal) matrix.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -113,7 +114,12 @@ def hybrid_impedance(
     surface: float | Sequence[float],
     force_reference: Trajectory,
     motion_reference: Trajectory | None,
-    Mm1, Bm1, Km1, Mm2, Bm2, Km2,
+    Mm1,
+    Bm1,
+    Km1,
+    Mm2,
+    Bm2,
+    Km2,
 ) -> DesiredImpedance:
     """Robust hybrid position/force control on an elastic surface (eqs 30-32).
 
@@ -149,8 +155,15 @@ def hybrid_impedance(
     force = Stack([(force_reference, f)] + ([(Constant(np.zeros(p.size)), p)] if p.size else []), dim)
     Kf = np.zeros((dim, dim))
     Kf[f, f] = 1.0
-    return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, Bm1, Bm2, "Bm"),
-                            _blocks(dim, f, p, Km1, Km2, "Km"), Kf, motion, force, tuple(f.tolist()))
+    return DesiredImpedance(
+        _blocks(dim, f, p, Mm1, Mm2, "Mm"),
+        _blocks(dim, f, p, Bm1, Bm2, "Bm"),
+        _blocks(dim, f, p, Km1, Km2, "Km"),
+        Kf,
+        motion,
+        force,
+        tuple(f.tolist()),
+    )
 
 
 def constrained_impedance(
@@ -159,7 +172,10 @@ def constrained_impedance(
     surface: float | Sequence[float],
     force_reference: Trajectory,
     motion_reference: Trajectory | None,
-    Mm1, Mm2, Bm2, Km2,
+    Mm1,
+    Mm2,
+    Bm2,
+    Km2,
 ) -> DesiredImpedance:
     """Robust constrained motion on a rigid surface x_f = x_e (eqs 36-37).
 
@@ -179,13 +195,21 @@ def constrained_impedance(
     Kf = np.zeros((dim, dim))
     Kf[f, f] = 1.0
     zeros = np.zeros((f.size, f.size))
-    return DesiredImpedance(_blocks(dim, f, p, Mm1, Mm2, "Mm"), _blocks(dim, f, p, zeros, Bm2, "Bm"),
-                            _blocks(dim, f, p, zeros, Km2, "Km"), Kf, Stack(parts, dim), force, tuple(f.tolist()))
+    return DesiredImpedance(
+        _blocks(dim, f, p, Mm1, Mm2, "Mm"),
+        _blocks(dim, f, p, zeros, Bm2, "Bm"),
+        _blocks(dim, f, p, zeros, Km2, "Km"),
+        Kf,
+        Stack(parts, dim),
+        force,
+        tuple(f.tolist()),
+    )
 
 
 class CompensatorGains(NamedTuple):
     """Gains of the dynamic compensator ż = A z + K_pz e + K_vz ė + K_fz e_f (eq 12), and the
-    switching function's s = ė + F1 e + F2 z (eq 13). All (m, m)."""
+    switching function's s = ė + F1 e + F2 z (eq 13). All (m, m).
+    """
 
     A: np.ndarray
     F1: np.ndarray
@@ -215,7 +239,9 @@ def compensator_gains(impedance: DesiredImpedance, A, F1=0.0, F2=1.0) -> Compens
     F1 = as_matrix(F1, (m, m), "F1")
     F2 = as_matrix(F2, (m, m), "F2")
     if np.linalg.eigvalsh(0.5 * (A + A.T)).max() > 1e-12 * max(1.0, np.abs(A).max()):
-        raise ConfigurationError(f"A must be semi-negative definite (eigenvalues of its symmetric part <= 0), got {A.tolist()}")
+        raise ConfigurationError(
+            f"A must be semi-negative definite (eigenvalues of its symmetric part <= 0), got {A.tolist()}"
+        )
     if np.linalg.cond(F2) > 1e12:
         raise ConfigurationError(f"F2 must be non-singular, got {F2.tolist()}")
     F2inv = np.linalg.inv(F2)
@@ -229,7 +255,8 @@ def compensator_gains(impedance: DesiredImpedance, A, F1=0.0, F2=1.0) -> Compens
 
 def sliding_mode_coefficients(g: CompensatorGains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eq 15: the sliding mode is ë + B ė + K e = -Kf e_f with
-    B = F1 - F2 A F2⁻¹ + F2 K_vz, K = F2 K_pz - F2 A F2⁻¹ F1, Kf = F2 K_fz."""
+    B = F1 - F2 A F2⁻¹ + F2 K_vz, K = F2 K_pz - F2 A F2⁻¹ F1, Kf = F2 K_fz.
+    """
     F2inv = np.linalg.inv(g.F2)
     F2AF2inv = g.F2 @ g.A @ F2inv
     return (g.F1 - F2AF2inv + g.F2 @ g.Kvz, g.F2 @ g.Kpz - F2AF2inv @ g.F1, g.F2 @ g.Kfz)
@@ -280,14 +307,16 @@ class ReachingBound:
 
     def envelope(self, t: npt.ArrayLike) -> np.ndarray:
         """Upper bound on ‖s(t)‖ (eq 20, with k'_x) at the times t [s] (any shape), zero after
-        t_max: :meth:`envelope_at` element-wise."""
+        t_max: :meth:`envelope_at` element-wise.
+        """
         t = np.asarray(t, dtype=float)
         return np.array([self.envelope_at(float(ti)) for ti in t.ravel()]).reshape(t.shape)
 
     def envelope_at(self, t: float) -> float:
         """Upper bound on ‖s(t)‖ [m/s] at one time t [s]: eq 20 with k'_x (docs/derivations.md
         D7), √(2/k'_x) max((√V0 + c4/c3) exp(-c3 t/2) - c4/c3, 0). Cheap: the controller's
-        per-tick report."""
+        per-tick report.
+        """
         r = self.c4 / self.c3
         root_v = (math.sqrt(self.V0) + r) * math.exp(-0.5 * self.c3 * t) - r
         return math.sqrt(2.0 / self.k_lo) * root_v if root_v > 0.0 else 0.0
@@ -295,13 +324,15 @@ class ReachingBound:
 
 def saturate(x: np.ndarray) -> np.ndarray:
     """sat(x) = min(max(x, -1), 1), element-wise: Remark 5's boundary-layer function applied
-    to an already scaled argument (s_i / Δ_i)."""
+    to an already scaled argument (s_i / Δ_i).
+    """
     return np.minimum(np.maximum(x, -1.0), 1.0)
 
 
 def switching(s: np.ndarray, layer: np.ndarray) -> np.ndarray:
     """The switching function of eqs 17 and 26: sat(s_i / Δ_i) where Δ_i > 0, sgn(s_i) where
-    Δ_i = 0 (Remark 5), shape of s."""
+    Δ_i = 0 (Remark 5), shape of s.
+    """
     layer = np.asarray(layer, dtype=float)
     out = np.sign(s)
     pos = layer > 0

@@ -19,9 +19,9 @@ nominal and perturbed files can be diffed.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +33,8 @@ from .robot import Robot, load_robot
 @dataclass(frozen=True)
 class BodyInertia:
     """Mass [kg], centre of mass (3,) [m] and inertia at the COM (3, 3) [kg m^2] of a body,
-    in the body's joint frame."""
+    in the body's joint frame.
+    """
 
     mass: float
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -45,20 +46,24 @@ class BodyInertia:
         object.__setattr__(self, "inertia", np.asarray(self.inertia, dtype=float).reshape(3, 3))
 
     @classmethod
-    def from_pin(cls, inertia: pin.Inertia) -> "BodyInertia":
+    def from_pin(cls, inertia: pin.Inertia) -> BodyInertia:
         return cls(inertia.mass, np.array(inertia.lever), np.array(inertia.inertia))
 
     def to_pin(self) -> pin.Inertia:
         return pin.Inertia(self.mass, self.com, self.inertia)
 
-    def check(self, name: str = "body") -> "BodyInertia":
+    def check(self, name: str = "body") -> BodyInertia:
         """Raise :class:`InertialParameterError` unless physically consistent."""
         check_physical(self.mass, self.com, self.inertia, name)
         return self
 
     def __eq__(self, other) -> bool:
-        return (isinstance(other, BodyInertia) and self.mass == other.mass
-                and np.array_equal(self.com, other.com) and np.array_equal(self.inertia, other.inertia))
+        return (
+            isinstance(other, BodyInertia)
+            and self.mass == other.mass
+            and np.array_equal(self.com, other.com)
+            and np.array_equal(self.inertia, other.inertia)
+        )
 
 
 def check_physical(mass: float, com, inertia, name: str = "body", tol: float = 1e-9) -> None:
@@ -86,8 +91,7 @@ def check_physical(mass: float, com, inertia, name: str = "body", tol: float = 1
         raise InertialParameterError(f"{name}: inertia has a negative principal moment {p.min():.6g} kg m^2")
     s = p.sum()
     if np.any(s - 2 * p < -tol * scale):
-        raise InertialParameterError(
-            f"{name}: principal moments {p.tolist()} kg m^2 violate the triangle inequality")
+        raise InertialParameterError(f"{name}: principal moments {p.tolist()} kg m^2 violate the triangle inequality")
 
 
 def dynamic_parameters(mass: float, com, inertia, rotation=None, translation=None) -> np.ndarray:
@@ -183,7 +187,8 @@ def _apply_scale(base: BodyInertia, spec, name: str) -> BodyInertia:
         spec = {"mass": spec, "inertia": spec}
     if not isinstance(spec, Mapping) or set(spec) - {"mass", "inertia"}:
         raise InertialParameterError(
-            f"scale[{name!r}] must be a number or a dict with keys mass and/or inertia, got {spec!r}")
+            f"scale[{name!r}] must be a number or a dict with keys mass and/or inertia, got {spec!r}"
+        )
     for k, f in spec.items():
         if not np.isfinite(f) or f < 0:
             raise InertialParameterError(f"scale[{name!r}][{k!r}] must be >= 0, got {f}")
@@ -270,12 +275,23 @@ def write_urdf(robot: Robot, path: str | Path) -> Path:
         raise RobotLoadError("this robot was not loaded from a URDF file; nothing to write from")
     src = robot.source
     try:
-        urdf = yourdfpy.URDF.load(src.urdf, build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False, load_collision_meshes=False)
+        urdf = yourdfpy.URDF.load(
+            src.urdf,
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
     except Exception as exc:  # yourdfpy raises many kinds
         raise RobotLoadError(f"yourdfpy could not read {src.urdf}: {exc}") from exc
-    original = load_robot(src.urdf, frame=robot.frame, task=robot.task, locked_joints=src.locked_joints,
-                          package_dirs=src.package_dirs, gravity=src.gravity)
+    original = load_robot(
+        src.urdf,
+        frame=robot.frame,
+        task=robot.task,
+        locked_joints=src.locked_joints,
+        package_dirs=src.package_dirs,
+        gravity=src.gravity,
+    )
     links = {link.name: link for link in urdf.robot.links}
     for j, name in enumerate(robot.body_names, start=1):
         now = robot.model.inertias[j].toDynamicParameters()

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Any, Callable, NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -131,9 +132,17 @@ class PinocchioPlant(Plant):
     see docs/derivations.md D11.
     """
 
-    def __init__(self, robot: Robot, environment: Environment | None = None, max_step: float = 5e-4,
-                 disturbance: Callable[[float], np.ndarray] | None = None, sensor_bias: npt.ArrayLike | None = None,
-                 sensor_noise: float = 0.0, seed: int = 0, max_speed: float = 1e3):
+    def __init__(
+        self,
+        robot: Robot,
+        environment: Environment | None = None,
+        max_step: float = 5e-4,
+        disturbance: Callable[[float], np.ndarray] | None = None,
+        sensor_bias: npt.ArrayLike | None = None,
+        sensor_noise: float = 0.0,
+        seed: int = 0,
+        max_speed: float = 1e3,
+    ):
         self.robot = robot
         self.n, self.m = robot.n, robot.m
         self.task = robot.task
@@ -161,6 +170,8 @@ class PinocchioPlant(Plant):
         self._contact: Contact | None = None
         self._reading = Measurement(self._q, self._v, np.zeros(self.m))
         self._first: tuple[Any, np.ndarray, np.ndarray] | None = None  # (τ, q̈, F) of force(τ)
+        self._split: tuple[float, int, float] = (math.nan, 1, 0.0)  # the last step's (duration, count, h)
+        self._K = np.empty((4, 2 * self.n))  # the RK4 stages' state derivatives (q̇, q̈)
 
     # ------------------------------------------------------------------ the contract
     def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
@@ -188,8 +199,8 @@ class PinocchioPlant(Plant):
 
     def force(self, tau: np.ndarray) -> np.ndarray:
         """The true force (m,) [N] now under τ (kept for the next step's first RK4 stage)."""
-        a, F = self.environment.dynamics(self._ps, self._q, self._v, self._applied(tau, self._t), self._mode,
-                                         self._contact)
+        applied = tau if self.disturbance is None else tau - self.disturbance(self._t)
+        a, F = self.environment.dynamics(self._ps, self._q, self._v, applied, self._mode, self._contact)
         self._first = (tau, a, F)
         return self._to_task(F)
 
@@ -204,8 +215,12 @@ class PinocchioPlant(Plant):
             if duration == 0.0:
                 return
             raise ConfigurationError(f"step duration must be >= 0 s, got {duration!r}")
-        count = max(1, math.ceil(duration / self.max_step - 1e-9))
-        h = duration / count
+        if duration == self._split[0]:  # the common case: one control period
+            count, h = self._split[1], self._split[2]
+        else:
+            count = max(1, math.ceil(duration / self.max_step - 1e-9))
+            h = duration / count
+            self._split = (duration, count, h)
         env, ps = self.environment, self._ps
         q, v, mode, t = self._q, self._v, self._mode, self._t
         first = self._first
@@ -226,10 +241,14 @@ class PinocchioPlant(Plant):
         """Engine, the arm's source and perturbations, environment, integrator, sensors."""
         robot = self.robot
         return PlantInfo(
-            engine="pinocchio", robot=robot.source.to_dict() if robot.source else {"name": robot.name},
-            frame=robot.frame, perturbations=tuple(repr(p) for p in robot.perturbations),
-            environment=self.environment.to_dict(), integrator={"method": "rk4", "max_step": self.max_step},
-            sensors={"noise": self.noise, "bias": self.bias.tolist(), "seed": self.seed})
+            engine="pinocchio",
+            robot=robot.source.to_dict() if robot.source else {"name": robot.name},
+            frame=robot.frame,
+            perturbations=tuple(repr(p) for p in robot.perturbations),
+            environment=self.environment.to_dict(),
+            integrator={"method": "rk4", "max_step": self.max_step},
+            sensors={"noise": self.noise, "bias": self.bias.tolist(), "seed": self.seed},
+        )
 
     # ------------------------------------------------------------------ internals
     def _applied(self, tau: np.ndarray, t: float) -> np.ndarray:
@@ -237,7 +256,8 @@ class PinocchioPlant(Plant):
 
     def _arrive(self, sensed: np.ndarray | None, initial: bool) -> None:
         """At a new state: its contact (kept for the record and the next step's first stage)
-        and the sensor reading (the environment's ``sensed`` force, or the contact's)."""
+        and the sensor reading (the environment's ``sensed`` force, or the contact's).
+        """
         env = self.environment
         contact = self._contact = env.contact(self._ps, self._q, self._v)
         if initial:
@@ -250,11 +270,20 @@ class PinocchioPlant(Plant):
             F += self._rng.normal(scale=self.noise, size=self.m)
         self._reading = Measurement(self._q, self._v, F)
 
-    def _rk4(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, mode: Any, t: float, h: float,
-             first: tuple[Any, np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    def _rk4(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        mode: Any,
+        t: float,
+        h: float,
+        first: tuple[Any, np.ndarray, np.ndarray] | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One classical Runge-Kutta step under the held τ (minus f̃(t)); ``first`` is the
         stage-1 derivative if :meth:`force` computed it. Returns (q, q̇) at t + h (views of
-        one new state vector)."""
+        one new state vector).
+        """
         n = self.n
         ps, dynamics = self._ps, self.environment.dynamics
         hh, h6 = 0.5 * h, h / 6.0
@@ -263,10 +292,13 @@ class PinocchioPlant(Plant):
         else:
             tau1, tau2, tau4 = self._applied(tau, t), self._applied(tau, t + hh), self._applied(tau, t + h)
         x = np.concatenate((q, v))
-        K = np.empty((4, 2 * n))  # the stages' state derivatives (q̇, q̈)
+        K = self._K
         K[0, :n] = v
-        K[0, n:] = first[1] if first is not None else dynamics(ps, q, v, tau1, mode, self._contact
-                                                                if q is self._q else None)[0]
+        K[0, n:] = (
+            first[1]
+            if first is not None
+            else dynamics(ps, q, v, tau1, mode, self._contact if q is self._q else None)[0]
+        )
         for i, (c, tau_i) in enumerate(((hh, tau2), (hh, tau2), (h, tau4)), start=1):
             xi = x + c * K[i - 1]
             K[i, :n] = xi[n:]

@@ -19,7 +19,7 @@ import zipfile
 import zlib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -56,9 +56,24 @@ SERIES: dict[str, tuple[str, str]] = {
     "position": ("contact point, world", "m"),
 }
 # per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
-_WIDTH: dict[str, Any] = {"t": None, "q": "n", "v": "n", "tau": "n", "x": "m", "x_d": "m", "e": "m", "F": "m",
-                          "F_meas": "m", "F_d": "m", "s": "m", "z": "m", "delta_T": "m", "robust": "n",
-                          "envelope": None, "position": 3}
+_WIDTH: dict[str, Any] = {
+    "t": None,
+    "q": "n",
+    "v": "n",
+    "tau": "n",
+    "x": "m",
+    "x_d": "m",
+    "e": "m",
+    "F": "m",
+    "F_meas": "m",
+    "F_d": "m",
+    "s": "m",
+    "z": "m",
+    "delta_T": "m",
+    "robust": "n",
+    "envelope": None,
+    "position": 3,
+}
 
 
 def software_versions() -> dict[str, str]:
@@ -68,8 +83,13 @@ def software_versions() -> dict[str, str]:
 
     from . import __version__
 
-    return {"robust_impedance": __version__, "pinocchio": pin.__version__, "numpy": np.__version__,
-            "scipy": scipy.__version__, "python": platform.python_version()}
+    return {
+        "robust_impedance": __version__,
+        "pinocchio": pin.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "python": platform.python_version(),
+    }
 
 
 def _jsonable(obj: Any) -> Any:
@@ -143,9 +163,14 @@ def _controller_from_dict(d: Mapping[str, Any]) -> ControllerInfo:
     r = d.get("reaching")
     reaching = None if r is None else ReachingBound(**{k: v for k, v in r.items() if k != "t_max"})
     layer = d.get("boundary_layer")
-    return ControllerInfo(str(d.get("type", "")), float(d.get("period", math.nan)),
-                          None if layer is None else tuple(float(x) for x in layer), reaching,
-                          dict(d.get("parameters", {})), tuple(int(i) for i in d.get("force_axes", ())))
+    return ControllerInfo(
+        str(d.get("type", "")),
+        float(d.get("period", math.nan)),
+        None if layer is None else tuple(float(x) for x in layer),
+        reaching,
+        dict(d.get("parameters", {})),
+        tuple(int(i) for i in d.get("force_axes", ())),
+    )
 
 
 @dataclass(frozen=True)
@@ -179,7 +204,7 @@ class RunInfo:
     status: str = "running"
     error: str | None = None
     versions: dict[str, str] = field(default_factory=software_versions)
-    created: str = field(default_factory=lambda: datetime.now(timezone.utc).isoformat(timespec="seconds"))
+    created: str = field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
     host: str = field(default_factory=platform.node)
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -228,12 +253,23 @@ class RunInfo:
         """The flat metadata dict of robust_impedance 0.1 (``Run.metadata``), for old code."""
         c, p, s = self.controller, self.plant, self.scenario
         out: dict[str, Any] = {
-            "plant": p.robot, "plant_perturbations": list(p.perturbations), "frame": p.frame,
-            "task_axes": list(self.task_axes), "environment": p.environment, "controller": c.type,
-            "period": c.period, "substeps": p.integrator.get("substeps"), "duration": self.duration, "t0": self.t0,
-            "sensor_noise": p.sensors.get("noise", 0.0), "sensor_bias": p.sensors.get("bias"),
-            "seed": p.sensors.get("seed"), "boundary_layer": None if c.boundary_layer is None else list(c.boundary_layer),
-            "force_axes": list(c.force_axes), "versions": self.versions, "status": self.status,
+            "plant": p.robot,
+            "plant_perturbations": list(p.perturbations),
+            "frame": p.frame,
+            "task_axes": list(self.task_axes),
+            "environment": p.environment,
+            "controller": c.type,
+            "period": c.period,
+            "substeps": p.integrator.get("substeps"),
+            "duration": self.duration,
+            "t0": self.t0,
+            "sensor_noise": p.sensors.get("noise", 0.0),
+            "sensor_bias": p.sensors.get("bias"),
+            "seed": p.sensors.get("seed"),
+            "boundary_layer": None if c.boundary_layer is None else list(c.boundary_layer),
+            "force_axes": list(c.force_axes),
+            "versions": self.versions,
+            "status": self.status,
             "t_max": math.nan if c.reaching is None else float(c.reaching.t_max),
             "reaching": None if c.reaching is None else _controller_to_dict(c)["reaching"],
         }
@@ -242,24 +278,35 @@ class RunInfo:
         if self.error is not None:
             out["error"] = self.error
         if s is not None:
-            out.update(scenario=s.data, scenario_name=s.name, scenario_origin=s.origin, controller_type=s.controller,
-                       plant_kind=s.plant)
+            out.update(
+                scenario=s.data,
+                scenario_name=s.name,
+                scenario_origin=s.origin,
+                controller_type=s.controller,
+                plant_kind=s.plant,
+            )
         out.update(self.extra)
         return out
 
     @classmethod
-    def from_legacy(cls, meta: Mapping[str, Any], task_axes: tuple[str, ...] = (),
-                    base: RunInfo | None = None) -> RunInfo:
+    def from_legacy(
+        cls, meta: Mapping[str, Any], task_axes: tuple[str, ...] = (), base: RunInfo | None = None
+    ) -> RunInfo:
         """A RunInfo from a 0.1-style metadata dict; unknown keys go to ``extra``. With
-        ``base``, the dict's keys update that info."""
+        ``base``, the dict's keys update that info.
+        """
         meta = dict(meta)
         info = base or cls(tuple(meta.get("task_axes", task_axes)), ControllerInfo("", math.nan))
         c, p = info.controller, info.plant
         take = meta.pop
         layer = take("boundary_layer", c.boundary_layer)
-        c = replace(c, type=str(take("controller", c.type)), period=float(take("period", c.period)),
-                    boundary_layer=None if layer is None else tuple(float(x) for x in layer),
-                    force_axes=tuple(int(i) for i in take("force_axes", c.force_axes)))
+        c = replace(
+            c,
+            type=str(take("controller", c.type)),
+            period=float(take("period", c.period)),
+            boundary_layer=None if layer is None else tuple(float(x) for x in layer),
+            force_axes=tuple(int(i) for i in take("force_axes", c.force_axes)),
+        )
         sensors = dict(p.sensors)
         for old, new in (("sensor_noise", "noise"), ("sensor_bias", "bias"), ("seed", "seed")):
             if old in meta:
@@ -267,22 +314,41 @@ class RunInfo:
         integrator = dict(p.integrator)
         if "substeps" in meta:
             integrator["substeps"] = take("substeps")
-        p = replace(p, robot=dict(take("plant", p.robot)), frame=str(take("frame", p.frame)),
-                    perturbations=tuple(take("plant_perturbations", p.perturbations)),
-                    environment=dict(take("environment", p.environment)), sensors=sensors, integrator=integrator)
+        p = replace(
+            p,
+            robot=dict(take("plant", p.robot)),
+            frame=str(take("frame", p.frame)),
+            perturbations=tuple(take("plant_perturbations", p.perturbations)),
+            environment=dict(take("environment", p.environment)),
+            sensors=sensors,
+            integrator=integrator,
+        )
         scenario = info.scenario
         if "scenario_name" in meta or "scenario" in meta:
-            scenario = ScenarioInfo(str(take("scenario_name", "")), str(take("scenario_origin", "<dict>")),
-                                    dict(take("scenario", {}) or {}), str(take("controller_type", "")),
-                                    str(take("plant_kind", "true")))
+            scenario = ScenarioInfo(
+                str(take("scenario_name", "")),
+                str(take("scenario_origin", "<dict>")),
+                dict(take("scenario", {}) or {}),
+                str(take("controller_type", "")),
+                str(take("plant_kind", "true")),
+            )
         for derived in ("t_max", "reaching"):
             take(derived, None)
         settle = take("settle_time", info.settle_time)
-        return replace(info, task_axes=tuple(take("task_axes", info.task_axes)), controller=c, plant=p,
-                       duration=float(take("duration", info.duration)), t0=float(take("t0", info.t0)),
-                       settle_time=None if settle is None else float(settle), scenario=scenario,
-                       status=str(take("status", info.status)), error=take("error", info.error),
-                       versions=dict(take("versions", info.versions)), extra={**info.extra, **meta})
+        return replace(
+            info,
+            task_axes=tuple(take("task_axes", info.task_axes)),
+            controller=c,
+            plant=p,
+            duration=float(take("duration", info.duration)),
+            t0=float(take("t0", info.t0)),
+            settle_time=None if settle is None else float(settle),
+            scenario=scenario,
+            status=str(take("status", info.status)),
+            error=take("error", info.error),
+            versions=dict(take("versions", info.versions)),
+            extra={**info.extra, **meta},
+        )
 
 
 class Run:
@@ -298,8 +364,13 @@ class Run:
         info: The typed run info.
     """
 
-    def __init__(self, series: Mapping[str, np.ndarray], metadata: Mapping[str, Any] | None = None, *,
-                 info: RunInfo | None = None):
+    def __init__(
+        self,
+        series: Mapping[str, np.ndarray],
+        metadata: Mapping[str, Any] | None = None,
+        *,
+        info: RunInfo | None = None,
+    ):
         self.series = dict(series)
         if info is None:
             info = RunInfo.from_legacy(metadata or {})
@@ -337,7 +408,8 @@ class Run:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the run to one ``.npz`` file (series + info as JSON + format version),
         atomically: a temporary file of its own in the same folder, flushed to disk, then
-        renamed over ``path``. Returns the path written (``.npz`` added if missing)."""
+        renamed over ``path``. Returns the path written (``.npz`` added if missing).
+        """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
@@ -345,8 +417,11 @@ class Run:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RunFileError(f"cannot create the folder of {path}: {exc}") from exc
-        payload = {_FORMAT_KEY: np.array(FORMAT_VERSION), _INFO_KEY: np.array(json.dumps(self.info.to_dict())),
-                   **self.series}
+        payload = {
+            _FORMAT_KEY: np.array(FORMAT_VERSION),
+            _INFO_KEY: np.array(json.dumps(self.info.to_dict())),
+            **self.series,
+        }
         write_atomically(path, lambda fh: np.savez_compressed(fh, **payload))
         return path
 
@@ -366,12 +441,16 @@ class Run:
                 names = set(npz.files)
                 if _FORMAT_KEY not in names:
                     old = "an older robust_impedance (0.1, format 1)" if "__metadata__" in names else "another program"
-                    raise RunFileError(f"{path} was not written by this version: it comes from {old}; this version "
-                                       f"reads run-file format {FORMAT_VERSION} only: re-run it to get a new file")
+                    raise RunFileError(
+                        f"{path} was not written by this version: it comes from {old}; this version "
+                        f"reads run-file format {FORMAT_VERSION} only: re-run it to get a new file"
+                    )
                 version = int(npz[_FORMAT_KEY])
                 if version != FORMAT_VERSION:
-                    raise RunFileError(f"{path} has run-file format {version}; this version of robust_impedance "
-                                       f"reads format {FORMAT_VERSION} only")
+                    raise RunFileError(
+                        f"{path} has run-file format {version}; this version of robust_impedance "
+                        f"reads format {FORMAT_VERSION} only"
+                    )
                 info = RunInfo.from_dict(json.loads(str(npz[_INFO_KEY])))
                 series = {k: npz[k] for k in npz.files if k not in (_FORMAT_KEY, _INFO_KEY)}
         except RunFileError:
@@ -381,8 +460,10 @@ class Run:
         missing = [k for k in ("t", "q", "v", "tau") if k not in series]
         lengths = {k: len(v) for k, v in series.items() if np.ndim(v) > 0}
         if missing or len(set(lengths.values())) > 1:
-            raise RunFileError(f"{path} is damaged: " + (f"missing series {missing}" if missing else
-                                                         f"series of unequal lengths {lengths}"))
+            raise RunFileError(
+                f"{path} is damaged: "
+                + (f"missing series {missing}" if missing else f"series of unequal lengths {lengths}")
+            )
         return cls(series, info=info)
 
     # ------------------------------------------------------------------ metrics
@@ -428,7 +509,7 @@ class Run:
             "ticks": int(len(t)),
             "duration": float(duration),
             "e_peak": np.abs(e).max(0).tolist(),
-            "e_rms": np.sqrt((e ** 2).mean(0)).tolist(),
+            "e_rms": np.sqrt((e**2).mean(0)).tolist(),
             "e_peak_settled": np.abs(e[after]).max(0).tolist() if after.any() else [],
             "force_error_settled": np.abs(F[after] - F_d[after]).max(0).tolist() if after.any() else [],
             "tau_peak": np.abs(tau).max(0).tolist(),
@@ -495,8 +576,27 @@ class Recorder:
         self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
         self._count = 0
         # the columns record() fills, in its argument order after the Diagnostics' ones
-        self._order = [self._data[k] for k in ("t", "q", "v", "tau", "F_meas", "x_d", "e", "F_d", "s", "z", "delta_T",
-                                                "robust", "envelope", "F", "x", "position")]
+        self._order = [
+            self._data[k]
+            for k in (
+                "t",
+                "q",
+                "v",
+                "tau",
+                "F_meas",
+                "x_d",
+                "e",
+                "F_d",
+                "s",
+                "z",
+                "delta_T",
+                "robust",
+                "envelope",
+                "F",
+                "x",
+                "position",
+            )
+        ]
 
     def __len__(self) -> int:
         return self._count
@@ -504,14 +604,43 @@ class Recorder:
     def _grow(self) -> None:
         for name, arr in self._data.items():
             new = np.zeros((2 * len(arr), *arr.shape[1:]))
-            new[:len(arr)] = arr
+            new[: len(arr)] = arr
             self._data[name] = new
-        self._order = [self._data[k] for k in ("t", "q", "v", "tau", "F_meas", "x_d", "e", "F_d", "s", "z", "delta_T",
-                                                "robust", "envelope", "F", "x", "position")]
+        self._order = [
+            self._data[k]
+            for k in (
+                "t",
+                "q",
+                "v",
+                "tau",
+                "F_meas",
+                "x_d",
+                "e",
+                "F_d",
+                "s",
+                "z",
+                "delta_T",
+                "robust",
+                "envelope",
+                "F",
+                "x",
+                "position",
+            )
+        ]
 
-    def record(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, F_meas: npt.ArrayLike,
-               diagnostics: Diagnostics | None = None, *, F: npt.ArrayLike | None = None,
-               x: npt.ArrayLike | None = None, position: npt.ArrayLike | None = None) -> None:
+    def record(
+        self,
+        t: float,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        F_meas: npt.ArrayLike,
+        diagnostics: Diagnostics | None = None,
+        *,
+        F: npt.ArrayLike | None = None,
+        x: npt.ArrayLike | None = None,
+        position: npt.ArrayLike | None = None,
+    ) -> None:
         """Append one tick.
 
         Args:
@@ -532,8 +661,24 @@ class Recorder:
             placement = self.robot.forward(np.asarray(q, dtype=float))
             x = self.robot.task.coordinates(placement) if x is None else x
             position = placement.translation if position is None else position
-        row = (t, q, v, tau, F_meas, d.x_d, d.e, d.F_d, d.s, d.z, d.delta_T, d.robust, d.envelope,
-               F_meas if F is None else F, x, position)
+        row = (
+            t,
+            q,
+            v,
+            tau,
+            F_meas,
+            d.x_d,
+            d.e,
+            d.F_d,
+            d.s,
+            d.z,
+            d.delta_T,
+            d.robust,
+            d.envelope,
+            F_meas if F is None else F,
+            x,
+            position,
+        )
         for arr, value in zip(self._order, row):
             arr[k] = value
         self._count = k + 1
@@ -545,5 +690,14 @@ class Recorder:
         return Run({name: arr[:k].copy() for name, arr in self._data.items()}, info=info)
 
 
-__all__ = ["FORMAT_VERSION", "PlantInfo", "Recorder", "Run", "RunInfo", "SERIES", "ScenarioInfo",
-           "software_versions", "write_atomically"]
+__all__ = [
+    "FORMAT_VERSION",
+    "PlantInfo",
+    "Recorder",
+    "Run",
+    "RunInfo",
+    "SERIES",
+    "ScenarioInfo",
+    "software_versions",
+    "write_atomically",
+]

@@ -13,7 +13,8 @@ through ``evaluate``.
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -29,7 +30,8 @@ class Trajectory(Protocol):
 
 class MinimumJerkLaw:
     """The scalar minimum-jerk law φ(t) = 10 u³ - 15 u⁴ + 6 u⁵, u = (t - t0)/T clamped to
-    [0, 1], with φ' and φ'' [1/s, 1/s²]."""
+    [0, 1], with φ' and φ'' [1/s, 1/s²].
+    """
 
     __slots__ = ("t0", "duration")
 
@@ -43,8 +45,11 @@ class MinimumJerkLaw:
             return 0.0, 0.0, 0.0
         if u >= 1.0:
             return 1.0, 0.0, 0.0
-        return (u * u * u * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2 / T,
-                60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T))
+        return (
+            u * u * u * (10.0 - 15.0 * u + 6.0 * u * u),
+            30.0 * u * u * (1.0 - u) ** 2 / T,
+            60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T),
+        )
 
 
 def affine_form(traj) -> tuple[np.ndarray, list] | None:
@@ -79,12 +84,12 @@ class ReferenceTable:
         k = len(laws)
         # rows: x_d, ẋ_d, ẍ_d, F_d; columns: 1, φ (k), φ' (k), φ'' (k)
         table = np.zeros((4 * m, 1 + 3 * k))
-        table[:m, 0], table[3 * m:, 0] = am[0], af[0]
+        table[:m, 0], table[3 * m :, 0] = am[0], af[0]
         for rows, terms, derivatives in ((0, am[1], 3), (3, af[1], 1)):
             for law, coeff in terms:
                 i = next(j for j, other in enumerate(laws) if other is law)
                 for d in range(derivatives):
-                    table[(rows + d) * m:(rows + d + 1) * m, 1 + d * k + i] += coeff
+                    table[(rows + d) * m : (rows + d + 1) * m, 1 + d * k + i] += coeff
         self._table = table
         self._phi = np.zeros(1 + 3 * k)
         self._phi[0] = 1.0
@@ -92,7 +97,7 @@ class ReferenceTable:
 
     def _split(self, out: np.ndarray):
         m = self._m
-        return out[:m], out[m:2 * m], out[2 * m:3 * m], out[3 * m:]
+        return out[:m], out[m : 2 * m], out[2 * m : 3 * m], out[3 * m :]
 
     def block(self, t: float) -> np.ndarray:
         """[x_d, ẋ_d, ẍ_d, F_d] at time t [s] as one fresh array (4m,)."""
@@ -134,7 +139,8 @@ class Constant:
 class MinimumJerk:
     """Minimum-jerk motion from ``start`` to ``goal`` over ``duration`` [s] starting at
     ``t0`` [s], then holding the goal: p = start + (goal - start)(10 u^3 - 15 u^4 + 6 u^5),
-    u = (t - t0) / duration (zero velocity and acceleration at both ends)."""
+    u = (t - t0) / duration (zero velocity and acceleration at both ends).
+    """
 
     def __init__(self, start: Sequence[float], goal: Sequence[float], duration: float, t0: float = 0.0):
         self.start = np.atleast_1d(np.asarray(start, dtype=float)).copy()
@@ -162,13 +168,19 @@ class MinimumJerk:
         return self.start.copy(), [(self.law, self._delta.copy())]
 
     def to_dict(self) -> dict:
-        return {"type": "minimum_jerk", "start": self.start.tolist(), "goal": self.goal.tolist(),
-                "duration": self.duration, "t0": self.t0}
+        return {
+            "type": "minimum_jerk",
+            "start": self.start.tolist(),
+            "goal": self.goal.tolist(),
+            "duration": self.duration,
+            "t0": self.t0,
+        }
 
 
 class Stack:
     """Components taken from several trajectories: ``Stack([(traj, [rows...]), ...], dim)``
-    puts each trajectory's components into the given rows of an m-vector."""
+    puts each trajectory's components into the given rows of an m-vector.
+    """
 
     def __init__(self, parts: Sequence[tuple[Trajectory, Sequence[int]]], dim: int):
         self.parts = [(traj, np.asarray(rows, dtype=int)) for traj, rows in parts]
@@ -201,8 +213,11 @@ class Stack:
         return offset, terms
 
     def to_dict(self) -> dict:
-        return {"type": "stack", "dim": self.dim,
-                "parts": [{"rows": rows.tolist(), **getattr(traj, "to_dict", lambda: {})()} for traj, rows in self.parts]}
+        return {
+            "type": "stack",
+            "dim": self.dim,
+            "parts": [{"rows": rows.tolist(), **getattr(traj, "to_dict", lambda: {})()} for traj, rows in self.parts],
+        }
 
 
 class Scaled:
@@ -249,5 +264,14 @@ class Offset:
         return {"type": "offset", "offset": self.offset.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
 
 
-__all__ = ["Constant", "MinimumJerk", "MinimumJerkLaw", "Offset", "ReferenceTable", "Scaled", "Stack", "Trajectory",
-           "affine_form"]
+__all__ = [
+    "Constant",
+    "MinimumJerk",
+    "MinimumJerkLaw",
+    "Offset",
+    "ReferenceTable",
+    "Scaled",
+    "Stack",
+    "Trajectory",
+    "affine_form",
+]

@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
-from typing import Mapping, NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -112,7 +113,8 @@ class TaskSpace:
 
     def force_components(self, force: np.ndarray) -> np.ndarray:
         """The task components (m,) of a world-axis force (3,) [N]: its translational axes,
-        zero on the orientation axes (a contact point exerts no moment)."""
+        zero on the orientation axes (a contact point exerts no moment).
+        """
         out = np.zeros(self.dim)
         out[self._tr_pos] = force[self._tr_rows]
         return out
@@ -137,7 +139,8 @@ class TaskSpace:
         """Task error e (m,) from the frame's position (3,) [m] and rotation (3, 3) directly,
         as :meth:`error` (one log3 for an orientation task, none otherwise). R_dᵀ of the last
         r_d is kept, so a constant desired orientation costs no exp3 (not thread-safe: give
-        each thread its own robot)."""
+        each thread its own robot).
+        """
         if not self.has_rotation:
             return position[self._tr_rows] - x_d
         e = np.empty(self.dim)
@@ -207,7 +210,7 @@ class RobotSource:
         }
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> "RobotSource":
+    def from_dict(cls, d: Mapping) -> RobotSource:
         return cls(
             urdf=d["urdf"],
             package_dirs=tuple(d.get("package_dirs", ())),
@@ -276,13 +279,13 @@ class Robot:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # ------------------------------------------------------------------ construction
-    def copy(self, model: pin.Model | None = None, **changes) -> "Robot":
+    def copy(self, model: pin.Model | None = None, **changes) -> Robot:
         """A new Robot (own data) on ``model`` (default: a copy of this one's)."""
         kwargs = dict(frame=self.frame, task=self.task, source=self.source, perturbations=self.perturbations)
         kwargs.update(changes)
         return Robot(model if model is not None else self.model.copy(), **kwargs)
 
-    def with_task(self, frame: str | None = None, task=None) -> "Robot":
+    def with_task(self, frame: str | None = None, task=None) -> Robot:
         """The same model with another end-effector frame and/or task space."""
         return self.copy(frame=frame or self.frame, task=task if task is not None else self.task)
 
@@ -296,8 +299,11 @@ class Robot:
         return np.array(self.model.gravity.linear)
 
     def __repr__(self) -> str:
-        return (f"Robot({self.name!r}, n={self.n}, frame={self.frame!r}, task={list(self.task.axes)}"
-                + (f", perturbed x{len(self.perturbations)}" if self.perturbations else "") + ")")
+        return (
+            f"Robot({self.name!r}, n={self.n}, frame={self.frame!r}, task={list(self.task.axes)}"
+            + (f", perturbed x{len(self.perturbations)}" if self.perturbations else "")
+            + ")"
+        )
 
     # ------------------------------------------------------------------ checks
     def check_state(self, q, v=None) -> tuple[np.ndarray, np.ndarray | None]:
@@ -324,13 +330,17 @@ class Robot:
         """J (m, n), J̇ (m, n) of the task and the frame placement at (q, q̇), unchecked: one
         ``computeJointJacobiansTimeVariation`` pass (forward kinematics, joint Jacobians and
         their time variation), then the frame's placement, J and J̇ in ``LOCAL_WORLD_ALIGNED``.
-        The controllers' hot path; the arrays are fresh."""
+        The controllers' hot path; the arrays are fresh.
+        """
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         placement = pin.updateFramePlacement(model, data, fid)
         idx = self.task.index
-        return (pin.getFrameJacobian(model, data, fid, self._lwa)[idx],
-                pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx], placement)
+        return (
+            pin.getFrameJacobian(model, data, fid, self._lwa)[idx],
+            pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx],
+            placement,
+        )
 
     def terms(self, q, v, check: bool = True) -> Terms:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
@@ -350,8 +360,9 @@ class Robot:
         M = pin.crba(model, data, q)
         C = pin.computeCoriolisMatrix(model, data, q, v)
         G = pin.computeGeneralizedGravity(model, data, q)
-        return Terms(M, C, G, J, Jdot, self.task.coordinates(placement), J.dot(v), placement.translation,
-                     placement.rotation)
+        return Terms(
+            M, C, G, J, Jdot, self.task.coordinates(placement), J.dot(v), placement.translation, placement.rotation
+        )
 
     def model_torque(self, q, v, a, b) -> np.ndarray:
         """M(q) a + C(q, q̇) b + G(q), shape (n,) [N m], without forming M or C.
@@ -401,8 +412,11 @@ def _body_names(model: pin.Model) -> list[str]:
 # ---------------------------------------------------------------------- locating URDFs
 #: Arms from example-robot-data: name -> (URDF path under robots/, default frame, locked joints)
 EXAMPLE_ROBOTS: dict[str, tuple[str, str, dict[str, float]]] = {
-    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp",
-              {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+    "panda": (
+        "panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+    ),
     "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0", {}),
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", {}),
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0", {}),
@@ -538,8 +552,13 @@ def load_robot(
         frame = default_frame or model.frames[len(model.frames) - 1].name
     if task is None:
         task = "pose" if model.nv >= 6 else ("position" if model.nv >= 3 else "planar")
-    rs = RobotSource(urdf=str(Path(urdf).resolve()), package_dirs=tuple(package_dirs),
-                     locked_joints=locked, gravity=gravity, name=name)
+    rs = RobotSource(
+        urdf=str(Path(urdf).resolve()),
+        package_dirs=tuple(package_dirs),
+        locked_joints=locked,
+        gravity=gravity,
+        name=name,
+    )
     return Robot(model, frame=frame, task=task, source=rs)
 
 

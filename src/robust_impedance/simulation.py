@@ -57,8 +57,9 @@ class Progress:
         frac = min(max(done / self.total, 0.0), 1.0) if self.total > 0 else 1.0
         bar = "#" * int(30 * frac)
         rate = done / max(now - self._start, 1e-9)
-        self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t={done:.3f}/{self.total:.3f} s"
-                          f"  ({rate:.2f}x real time)")
+        self.stream.write(
+            f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t={done:.3f}/{self.total:.3f} s  ({rate:.2f}x real time)"
+        )
         self.stream.flush()
 
     def close(self) -> None:
@@ -128,25 +129,46 @@ def simulate(
         raise ConfigurationError(f"duration must be a finite number > 0 [s], got {duration!r}")
     period = controller.period
     if isinstance(plant, Plant):
-        given = [name for name, value in (("environment", environment), ("disturbance", disturbance),
-                                          ("sensor_bias", sensor_bias)) if value is not None]
-        given += [name for name, value, default in (("substeps", substeps, 2), ("sensor_noise", sensor_noise, 0.0),
-                                                    ("seed", seed, 0), ("max_speed", max_speed, 1e3))
-                  if value != default]
+        given = [
+            name
+            for name, value in (
+                ("environment", environment),
+                ("disturbance", disturbance),
+                ("sensor_bias", sensor_bias),
+            )
+            if value is not None
+        ]
+        given += [
+            name
+            for name, value, default in (
+                ("substeps", substeps, 2),
+                ("sensor_noise", sensor_noise, 0.0),
+                ("seed", seed, 0),
+                ("max_speed", max_speed, 1e3),
+            )
+            if value != default
+        ]
         if given:
             raise ConfigurationError(f"{', '.join(given)}: a Plant carries its own; give them to the plant")
         the_plant = plant
     elif isinstance(plant, Robot):
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ConfigurationError(f"substeps must be an integer >= 1, got {substeps!r}")
-        the_plant = PinocchioPlant(plant, environment, max_step=period / int(substeps), disturbance=disturbance,
-                                   sensor_bias=sensor_bias, sensor_noise=sensor_noise, seed=seed, max_speed=max_speed)
+        the_plant = PinocchioPlant(
+            plant,
+            environment,
+            max_step=period / int(substeps),
+            disturbance=disturbance,
+            sensor_bias=sensor_bias,
+            sensor_noise=sensor_noise,
+            seed=seed,
+            max_speed=max_speed,
+        )
     else:
         raise ConfigurationError(f"plant must be a Robot or a Plant, got {type(plant).__name__}")
     n, m = the_plant.n, the_plant.m
     if controller.n != n or controller.m != m:
-        raise ConfigurationError(
-            f"controller is for n={controller.n}, m={controller.m}; the plant has n={n}, m={m}")
+        raise ConfigurationError(f"controller is for n={controller.n}, m={controller.m}; the plant has n={n}, m={m}")
     robot = the_plant.robot
     q0 = robot.neutral() if q0 is None else as_vector(q0, n, "q0")
     ticks = int(round(duration / period)) + 1
@@ -157,14 +179,21 @@ def simulate(
     plant_info = the_plant.describe()
     if isinstance(plant, Robot):
         plant_info = replace(plant_info, integrator={**plant_info.integrator, "substeps": int(substeps)})
-    info = RunInfo(tuple(robot.task.axes), controller.describe(), plant_info, float(duration), float(t0),
-                   settle_time, scenario)
+    info = RunInfo(
+        tuple(robot.task.axes), controller.describe(), plant_info, float(duration), float(t0), settle_time, scenario
+    )
     if metadata:
         info = RunInfo.from_legacy(metadata, base=info)
     rec = Recorder(robot, info, capacity=ticks)
     bar = Progress(duration, enabled=progress)
-    compute, sense, state, force, step, record = (controller.compute, the_plant.sense, the_plant.state,
-                                                  the_plant.force, the_plant.step, rec.record)
+    compute, sense, state, force, step, record = (
+        controller.compute,
+        the_plant.sense,
+        the_plant.state,
+        the_plant.force,
+        the_plant.step,
+        rec.record,
+    )
     t = t0
     try:
         for k in range(ticks):

@@ -40,7 +40,8 @@ from ..robot import Robot
 class TaskInverse(NamedTuple):
     """J⁺ = Jᵀ (J Jᵀ)⁻¹ (n, m) (J⁻¹ when square), (J Jᵀ)⁻¹ (m, m; None when square),
     N = I - J⁺ J (n, n; None when square), and ``sigma_bound``: a lower bound on σ_min(J),
-    1/‖J⁺‖_F (σ_min / √m <= sigma_bound <= σ_min)."""
+    1/‖J⁺‖_F (σ_min / √m <= sigma_bound <= σ_min).
+    """
 
     Jp: np.ndarray
     AAinv: np.ndarray | None
@@ -86,7 +87,8 @@ def task_inverse(J: np.ndarray, min_singular_value: float, q=None) -> TaskInvers
             raise SingularJacobianError(
                 f"task Jacobian is (near) singular{where}: smallest singular value {smin:.3g} < "
                 f"min_singular_value = {min_singular_value:g}; keep the arm away from singular "
-                f"configurations or lower min_singular_value")
+                f"configurations or lower min_singular_value"
+            )
     if m != n:
         N = _eye(n) - Jp.dot(J)
     return TaskInverse(Jp, AAinv, N, 1.0 / math.sqrt(frob) if frob > 0 else math.inf)
@@ -181,11 +183,13 @@ class Controller(ABC):
         n, m: Joints and task coordinates.
     """
 
-    def __init__(self, robot: Robot, impedance: DesiredImpedance, period: float = 1e-3,
-                 min_singular_value: float = 1e-3):
+    def __init__(
+        self, robot: Robot, impedance: DesiredImpedance, period: float = 1e-3, min_singular_value: float = 1e-3
+    ):
         if impedance.dim != robot.m:
             raise ConfigurationError(
-                f"impedance has dimension {impedance.dim} but the robot's task {list(robot.task.axes)} has {robot.m}")
+                f"impedance has dimension {impedance.dim} but the robot's task {list(robot.task.axes)} has {robot.m}"
+            )
         if not (isinstance(min_singular_value, (int, float)) and min_singular_value > 0):
             raise ConfigurationError(f"min_singular_value must be > 0, got {min_singular_value!r}")
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
@@ -198,8 +202,9 @@ class Controller(ABC):
         self._zero_m = np.zeros(self.m)
         self._started = False
 
-    def check_inputs(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike,
-                     F: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def check_inputs(
+        self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validate one tick's inputs; returns float arrays q (n,), v (n,), F (m,)."""
         try:
             finite = math.isfinite(t)
@@ -207,18 +212,29 @@ class Controller(ABC):
             finite = False
         if not finite:
             raise NonFiniteError(f"time must be a finite number of seconds, got {t!r}")
-        return (as_vector(q, self.n, "q"), as_vector(v, self.n, "v"),
-                as_vector(self._zero_m if F is None else F, self.m, "F (measured force)"))
+        return (
+            as_vector(q, self.n, "q"),
+            as_vector(v, self.n, "v"),
+            as_vector(self._zero_m if F is None else F, self.m, "F (measured force)"),
+        )
 
     def reset(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None) -> None:
         """Start a new run at time t [s] from state q (n,) [rad], q̇ (n,) [rad/s] with
-        measured force F (m,) [N] (None: zero)."""
+        measured force F (m,) [N] (None: zero).
+        """
         qc, vc, Fc = self.check_inputs(t, q, v, F)
         self.start(float(t), qc, vc, Fc)
         self._started = True
 
-    def compute(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None,
-                diagnostics: bool = False, check: bool = True):
+    def compute(
+        self,
+        t: float,
+        q: npt.ArrayLike,
+        v: npt.ArrayLike,
+        F: npt.ArrayLike | None = None,
+        diagnostics: bool = False,
+        check: bool = True,
+    ):
         """Joint torque τ (n,) [N m] for this tick; with ``diagnostics``, (τ, :class:`Diagnostics`).
 
         Args:
@@ -244,10 +260,12 @@ class Controller(ABC):
         """Reset the controller's own state for a run starting at (t, q, q̇, F) (checked inputs)."""
 
     @abstractmethod
-    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
-             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+    def tick(
+        self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
+    ) -> tuple[np.ndarray, Diagnostics | None]:
         """τ (n,) [N m] and, when ``diagnostics`` (else None is fine), the tick's record
-        (checked inputs; :meth:`start` has run)."""
+        (checked inputs; :meth:`start` has run).
+        """
 
     @property
     def boundary_layer(self) -> np.ndarray | None:
@@ -256,11 +274,17 @@ class Controller(ABC):
 
     def describe(self) -> ControllerInfo:
         """What the run record keeps of this controller: its class, period, boundary layer and
-        force axes (a subclass adds its reaching bound and parameters)."""
+        force axes (a subclass adds its reaching bound and parameters).
+        """
         return self._info()
 
     def _info(self, reaching: ReachingBound | None = None, **parameters: Any) -> ControllerInfo:
         layer = self.boundary_layer
-        return ControllerInfo(type(self).__name__, self.period,
-                              None if layer is None else tuple(float(x) for x in layer), reaching,
-                              parameters, tuple(self.impedance.force_axes))
+        return ControllerInfo(
+            type(self).__name__,
+            self.period,
+            None if layer is None else tuple(float(x) for x in layer),
+            reaching,
+            parameters,
+            tuple(self.impedance.force_axes),
+        )

@@ -34,9 +34,16 @@ class NominalImpedanceController(Controller):
         period: Control period [s].
     """
 
-    def __init__(self, robot: Robot, impedance: DesiredImpedance, posture: npt.ArrayLike | None = None,
-                 posture_stiffness: float = 1.0, posture_damping: float = 10.0, min_singular_value: float = 1e-3,
-                 period: float = 1e-3):
+    def __init__(
+        self,
+        robot: Robot,
+        impedance: DesiredImpedance,
+        posture: npt.ArrayLike | None = None,
+        posture_stiffness: float = 1.0,
+        posture_damping: float = 10.0,
+        min_singular_value: float = 1e-3,
+        period: float = 1e-3,
+    ):
         super().__init__(robot, impedance, period, min_singular_value)
         for name, val in (("posture_stiffness", posture_stiffness), ("posture_damping", posture_damping)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
@@ -51,8 +58,9 @@ class NominalImpedanceController(Controller):
         """Take the posture (q at reset unless one was given)."""
         self._q_posture = q.copy() if self.posture is None else self.posture
 
-    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
-             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+    def tick(
+        self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
+    ) -> tuple[np.ndarray, Diagnostics | None]:
         """τ = M̂ q̈_c + Ĉ q̇ + Ĝ + Jᵀ F (see the module docstring)."""
         imp = self.impedance
         robot = self.robot
@@ -70,8 +78,18 @@ class NominalImpedanceController(Controller):
         tau = pin.rnea(robot.model, robot.data, q, v, qdd_c) + J.T @ F
         if not diagnostics:
             return tau, None
-        return tau, Diagnostics.blank(t, self.n, self.m, e=e, edot=edot, ef=ef, x_d=np.array(x_d, copy=True),
-                                      F_d=np.array(F_d, copy=True), qdd_r=qdd_c, sigma_bound=inv.sigma_bound)
+        return tau, Diagnostics.blank(
+            t,
+            self.n,
+            self.m,
+            e=e,
+            edot=edot,
+            ef=ef,
+            x_d=np.array(x_d, copy=True),
+            F_d=np.array(F_d, copy=True),
+            qdd_r=qdd_c,
+            sigma_bound=inv.sigma_bound,
+        )
 
     def describe(self) -> ControllerInfo:
         """The baseline's description (no switching function, no reaching bound)."""

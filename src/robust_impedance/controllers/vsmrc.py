@@ -72,8 +72,19 @@ def _slices(m: int) -> _Slices:
     def blk(i: int, count: int = 1) -> slice:
         return slice(i * m, (i + count) * m)
 
-    return _Slices(e=blk(0), xdot=blk(1), F=blk(2), z=blk(3), ref=blk(4, 4),
-                   s=blk(0), s_scaled=blk(1), xd_eq=blk(2), xdd_eq=blk(3), force_term=blk(4), z_next=blk(5))
+    return _Slices(
+        e=blk(0),
+        xdot=blk(1),
+        F=blk(2),
+        z=blk(3),
+        ref=blk(4, 4),
+        s=blk(0),
+        s_scaled=blk(1),
+        xd_eq=blk(2),
+        xdd_eq=blk(3),
+        force_term=blk(4),
+        z_next=blk(5),
+    )
 
 
 class VSMRCController(Controller):
@@ -124,7 +135,9 @@ class VSMRCController(Controller):
         m, n = self.m, self.n
         for name in ("A", "F1", "F2", "Kpz", "Kvz", "Kfz"):
             if np.shape(getattr(gains, name)) != (m, m):
-                raise ConfigurationError(f"gains.{name} must have shape ({m}, {m}), got {np.shape(getattr(gains, name))}")
+                raise ConfigurationError(
+                    f"gains.{name} must have shape ({m}, {m}), got {np.shape(getattr(gains, name))}"
+                )
         self.gains = gains
         self.D = as_matrix(D, (m, m), "D")
         if np.abs(self.D - self.D.T).max() > 1e-12 * np.abs(self.D).max() or np.linalg.eigvalsh(self.D).min() <= 0:
@@ -147,8 +160,11 @@ class VSMRCController(Controller):
         if isinstance(z0, str) and z0 not in ("surface", "zero"):
             raise ConfigurationError(f"z0 must be 'surface', 'zero' or an array, got {z0!r}")
         self.z0 = z0 if isinstance(z0, str) else as_vector(z0, m, "z0")
-        for name, val in (("posture_gain", posture_gain), ("null_damping", null_damping),
-                          ("null_boundary_layer", null_boundary_layer)):
+        for name, val in (
+            ("posture_gain", posture_gain),
+            ("null_damping", null_damping),
+            ("null_boundary_layer", null_boundary_layer),
+        ):
             if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
                 raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")
         self.posture = None if posture is None else as_vector(posture, n, "posture")
@@ -166,7 +182,11 @@ class VSMRCController(Controller):
         self._sl = _slices(m)
         self._K = self._tick_map()
         self._w = np.zeros(8 * m)
-        self._model = None if uncertainty is None else uncertainty.regressor_model(robot.dynamic_parameters(), robot.model.armature)
+        self._model = (
+            None
+            if uncertainty is None
+            else uncertainty.regressor_model(robot.dynamic_parameters(), robot.model.armature)
+        )
         self.z = np.zeros(m)
         self.reaching: ReachingBound | None = None
         self._t0 = 0.0
@@ -179,8 +199,13 @@ class VSMRCController(Controller):
 
     def describe(self) -> ControllerInfo:
         """The run record's description: period, Δ, the reaching bound, the gains' sizes."""
-        return self._info(self.reaching, eps=self.eps, bound=self.bound, D=np.diag(self.D).tolist(),
-                          uncertainty=self.uncertainty is not None)
+        return self._info(
+            self.reaching,
+            eps=self.eps,
+            bound=self.bound,
+            D=np.diag(self.D).tolist(),
+            uncertainty=self.uncertainty is not None,
+        )
 
     # ------------------------------------------------------------------ run control
     def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
@@ -192,7 +217,7 @@ class VSMRCController(Controller):
         edot = terms.xdot - xd_d
         g = self.gains
         if isinstance(self.z0, str):
-            self.z = (-np.linalg.solve(g.F2, edot + g.F1 @ e) if self.z0 == "surface" else np.zeros(self.m))
+            self.z = -np.linalg.solve(g.F2, edot + g.F1 @ e) if self.z0 == "surface" else np.zeros(self.m)
         else:
             self.z = self.z0.copy()
         self._q_posture = q.copy() if self.posture is None else self.posture
@@ -219,7 +244,8 @@ class VSMRCController(Controller):
     def _tick_map(self) -> np.ndarray:
         """The tick's linear part as one matrix K (6m, 8m): y = K w with
         w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d] and y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]:
-        eqs 11-13 and 18, the damping term of eq 26, and the zero-order-hold step of z."""
+        eqs 11-13 and 18, the damping term of eq 26, and the zero-order-hold step of z.
+        """
         m, g = self.m, self.gains
         I, sl = np.eye(8 * m), self._sl
         e, xdot, F, z = I[sl.e], I[sl.xdot], I[sl.F], I[sl.z]
@@ -230,12 +256,14 @@ class VSMRCController(Controller):
         s = edot + g.F1 @ e + g.F2 @ z  # eq 13
         xd_eq = xd_d - g.F1 @ e - g.F2 @ z  # eq 18
         xdd_eq = xdd_d - g.F1 @ edot - g.F2 @ zdot
-        return np.vstack([s, self._inv_delta[:, None] * s, xd_eq, xdd_eq, F - self.D @ s,
-                          self._Phi @ z + self._Gamma @ u])
+        return np.vstack(
+            [s, self._inv_delta[:, None] * s, xd_eq, xdd_eq, F - self.D @ s, self._Phi @ z + self._Gamma @ u]
+        )
 
     # ------------------------------------------------------------------ the tick
-    def tick(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray,
-             diagnostics: bool) -> tuple[np.ndarray, Diagnostics | None]:
+    def tick(
+        self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
+    ) -> tuple[np.ndarray, Diagnostics | None]:
         """Joint torque of eq 26 for this tick (checked inputs), and advance z by one period.
 
         Returns:
@@ -286,16 +314,32 @@ class VSMRCController(Controller):
         if N is not None:
             robust -= N.dot(null_sw)
         m = self.m
-        x_d, xd_d, F_d = ref[:m], ref[m:2 * m], ref[3 * m:]  # ref is fresh each tick
+        x_d, xd_d, F_d = ref[:m], ref[m : 2 * m], ref[3 * m :]  # ref is fresh each tick
         rb = self.reaching
         assert rb is not None  # set by start()
-        return tau, Diagnostics(float(t), s, z, w[sl.e].copy(), w[sl.xdot] - xd_d, F - F_d, x_d, F_d, delta_T,
-                                robust, v - qd_r, qd_r, qdd_r, inv.sigma_bound, rb.t_max,
-                                rb.envelope_at(t - self._t0))
+        return tau, Diagnostics(
+            float(t),
+            s,
+            z,
+            w[sl.e].copy(),
+            w[sl.xdot] - xd_d,
+            F - F_d,
+            x_d,
+            F_d,
+            delta_T,
+            robust,
+            v - qd_r,
+            qd_r,
+            qdd_r,
+            inv.sigma_bound,
+            rb.t_max,
+            rb.envelope_at(t - self._t0),
+        )
 
     def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
         """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the
-        null-space part (None if J is square), from one set of regressor calls."""
+        null-space part (None if J is square), from one set of regressor calls.
+        """
         unc = self.uncertainty
         if unc is None:
             tau = self.robot.model_torque(q, v, qdd_r, qd_r)
@@ -315,8 +359,9 @@ class VSMRCController(Controller):
                 delta_T = composed_task_bound(mt, Jp, Jdot, xd_eq, xdd_eq)
             else:  # the parts of q̇_r, q̈_r that eq 8 does not see (docs/derivations.md D5)
                 p_xd = Jp.dot(xd_eq)
-                delta_T = composed_task_bound(mt, Jp, Jdot, xd_eq, xdd_eq,
-                                              abs(qdd_r - Jp.dot(xdd_eq - Jdot.dot(p_xd))), abs(qd_r - p_xd))
+                delta_T = composed_task_bound(
+                    mt, Jp, Jdot, xd_eq, xdd_eq, abs(qdd_r - Jp.dot(xdd_eq - Jdot.dot(p_xd))), abs(qd_r - p_xd)
+                )
                 beta = mt.dM.dot(abs(qdd_r)) + mt.dC.dot(abs(qd_r)) + mt.dG
         if unc.has_disturbance:
             df = unc.disturbance(t)

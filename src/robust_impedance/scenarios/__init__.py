@@ -17,5 +17,4 @@ eq 32); 3 s in all; control period 1 ms.
 from .build import Built, build, compare, run_scenario
 from .schema import Scenario, ScenarioError, list_scenarios, load_scenario
 
-__all__ = ["Built", "Scenario", "ScenarioError", "build", "compare", "list_scenarios", "load_scenario",
-           "run_scenario"]
+__all__ = ["Built", "Scenario", "ScenarioError", "build", "compare", "list_scenarios", "load_scenario", "run_scenario"]

@@ -11,12 +11,11 @@ from ..bounds import PayloadUncertainty, Uncertainty
 from ..controllers import Controller, NominalImpedanceController, VSMRCController
 from ..environments import ElasticWall, Environment, FreeSpace, RigidWall
 from ..errors import RobustImpedanceError
-from ..impedance import (CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance,
-                         hybrid_impedance)
+from ..impedance import CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
 from ..inertia import Payload, perturbed
+from ..record import ScenarioInfo
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
-from ..record import ScenarioInfo
 from ..simulation import Run, simulate
 from .schema import Scenario, ScenarioError, load_scenario
 
@@ -73,8 +72,14 @@ def _robot(scn: Scenario) -> Robot:
     if "source" not in r:
         raise scn.error("[robot] source", "is required (a URDF path, 'panda', 'ur5', ... or 'planar_two_link')")
     try:
-        return load_robot(r["source"], frame=r.get("frame"), task=r.get("task"), locked_joints=r.get("locked_joints"),
-                          package_dirs=r.get("package_dirs"), gravity=r.get("gravity"))
+        return load_robot(
+            r["source"],
+            frame=r.get("frame"),
+            task=r.get("task"),
+            locked_joints=r.get("locked_joints"),
+            package_dirs=r.get("package_dirs"),
+            gravity=r.get("gravity"),
+        )
     except RobustImpedanceError as exc:
         raise scn.error("[robot]", str(exc)) from exc
 
@@ -95,7 +100,8 @@ def _initial_state(scn: Scenario, robot: Robot) -> tuple[np.ndarray, np.ndarray]
 
 def two_link_ik(robot: Robot, tip: np.ndarray, elbow: str = "down") -> np.ndarray:
     """Closed-form inverse kinematics of the planar two-link arm (link lengths read from the
-    model): q with the tip at (x, y); ``elbow="down"`` takes q2 > 0."""
+    model): q with the tip at (x, y); ``elbow="down"`` takes q2 > 0.
+    """
     if elbow not in ("down", "up"):
         raise RobustImpedanceError(f"elbow must be 'down' or 'up', got {elbow!r}")
     L1 = float(robot.model.jointPlacements[2].translation[0])
@@ -120,8 +126,14 @@ def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
         except (KeyError, TypeError) as exc:
             raise scn.error(f"[uncertainty] payloads[{i}]", f"needs frame and mass intervals ({exc})") from None
     try:
-        return Uncertainty(robot, bodies=u.get("bodies"), payloads=payloads, disturbance=u.get("disturbance"),
-                           nominal=u.get("nominal"), parameterization=u.get("parameterization", "physical"))
+        return Uncertainty(
+            robot,
+            bodies=u.get("bodies"),
+            payloads=payloads,
+            disturbance=u.get("disturbance"),
+            nominal=u.get("nominal"),
+            parameterization=u.get("parameterization", "physical"),
+        )
     except RobustImpedanceError as exc:
         raise scn.error("[uncertainty]", str(exc)) from exc
 
@@ -162,11 +174,23 @@ def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:
     normal = _floats(scn, "environment", "normal", 3)
     try:
         if kind == "elastic":
-            return ElasticWall(point, normal, float(scn.get("environment", "stiffness")), env.get("friction", 0.0),
-                               env.get("damping", 0.0), env.get("velocity_scale", 0.01))
+            return ElasticWall(
+                point,
+                normal,
+                float(scn.get("environment", "stiffness")),
+                env.get("friction", 0.0),
+                env.get("damping", 0.0),
+                env.get("velocity_scale", 0.01),
+            )
         if kind == "rigid":
-            return RigidWall(point, normal, env.get("friction", 0.0), env.get("velocity_scale", 0.01),
-                             env.get("baumgarte", 50.0), env.get("bilateral", False))
+            return RigidWall(
+                point,
+                normal,
+                env.get("friction", 0.0),
+                env.get("velocity_scale", 0.01),
+                env.get("baumgarte", 50.0),
+                env.get("bilateral", False),
+            )
     except RobustImpedanceError as exc:
         raise scn.error("[environment]", str(exc)) from exc
     raise scn.error("[environment] type", f"must be free, elastic or rigid, got {kind!r}")
@@ -245,11 +269,24 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
                 Ke = np.full(f.size, env.k_e)
             else:
                 raise scn.error("[impedance] stiffness", "is required (the environment is not an elastic wall)")
-            return hybrid_impedance(m, f, Ke, surface, force, motion, np.diag(Mm[f]), np.diag(Bm[f]), np.diag(Km[f]),
-                                    np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p]))
+            return hybrid_impedance(
+                m,
+                f,
+                Ke,
+                surface,
+                force,
+                motion,
+                np.diag(Mm[f]),
+                np.diag(Bm[f]),
+                np.diag(Km[f]),
+                np.diag(Mm[p]),
+                np.diag(Bm[p]),
+                np.diag(Km[p]),
+            )
         if form == "constrained":
-            return constrained_impedance(m, f, surface, force, motion, np.diag(Mm[f]), np.diag(Mm[p]),
-                                         np.diag(Bm[p]), np.diag(Km[p]))
+            return constrained_impedance(
+                m, f, surface, force, motion, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p])
+            )
     except RobustImpedanceError as exc:
         raise scn.error("[impedance]", str(exc)) from exc
     raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
@@ -261,21 +298,34 @@ def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance,
     period = float(c.get("period", 1e-3))
     try:
         if kind == "nominal":
-            ctl = NominalImpedanceController(nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3),
-                                             period=period)
+            ctl = NominalImpedanceController(
+                nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3), period=period
+            )
             return ctl, None
         if kind != "vsmrc":
             raise scn.error("[controller] type", f"must be vsmrc or nominal, got {kind!r}")
-        gains = compensator_gains(imp, np.diag(_floats(scn, "controller", "A", m)),
-                                  np.diag(_floats(scn, "controller", "F1", m, 0.0)),
-                                  np.diag(_floats(scn, "controller", "F2", m, 1.0)))
+        gains = compensator_gains(
+            imp,
+            np.diag(_floats(scn, "controller", "A", m)),
+            np.diag(_floats(scn, "controller", "F1", m, 0.0)),
+            np.diag(_floats(scn, "controller", "F2", m, 1.0)),
+        )
         ctl = VSMRCController(
-            nominal, imp, gains, D=np.diag(_floats(scn, "controller", "D", m)), eps=float(scn.get("controller", "eps")),
-            boundary_layer=_floats(scn, "controller", "boundary_layer", m, 0.0), uncertainty=unc,
-            bound=c.get("bound", "composed"), period=period, z0=c.get("z0", "surface"),
-            posture_gain=c.get("posture_gain", 1.0), null_damping=c.get("null_damping", 10.0),
+            nominal,
+            imp,
+            gains,
+            D=np.diag(_floats(scn, "controller", "D", m)),
+            eps=float(scn.get("controller", "eps")),
+            boundary_layer=_floats(scn, "controller", "boundary_layer", m, 0.0),
+            uncertainty=unc,
+            bound=c.get("bound", "composed"),
+            period=period,
+            z0=c.get("z0", "surface"),
+            posture_gain=c.get("posture_gain", 1.0),
+            null_damping=c.get("null_damping", 10.0),
             null_boundary_layer=c.get("null_boundary_layer", 0.05),
-            min_singular_value=c.get("min_singular_value", 1e-3))
+            min_singular_value=c.get("min_singular_value", 1e-3),
+        )
         return ctl, gains
     except ScenarioError:
         raise
@@ -319,14 +369,25 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     kind = controller or scn.section("controller").get("type", "vsmrc")
     ctl, gains = _controller(scn, kind, nominal, imp, unc)
     s = scn.section("simulation")
-    sim = dict(substeps=int(s.get("substeps", 2)), sensor_noise=float(s.get("sensor_noise", 0.0)),
-               sensor_bias=s.get("sensor_bias"), seed=int(s.get("seed", 0)),
-               disturbance=_disturbance(scn, reference.n), duration=float(scn.get("", "duration")))
+    sim = dict(
+        substeps=int(s.get("substeps", 2)),
+        sensor_noise=float(s.get("sensor_noise", 0.0)),
+        sensor_bias=s.get("sensor_bias"),
+        seed=int(s.get("seed", 0)),
+        disturbance=_disturbance(scn, reference.n),
+        duration=float(scn.get("", "duration")),
+    )
     return Built(scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim)
 
 
-def run_scenario(scenario, controller: str | None = None, plant: str = "true", duration: float | None = None,
-                 progress: bool | None = None, callback=None) -> Run:
+def run_scenario(
+    scenario,
+    controller: str | None = None,
+    plant: str = "true",
+    duration: float | None = None,
+    progress: bool | None = None,
+    callback=None,
+) -> Run:
     """Build and simulate a scenario; the Run's metadata holds the scenario and the choices.
 
     Raises:
@@ -336,11 +397,26 @@ def run_scenario(scenario, controller: str | None = None, plant: str = "true", d
     kwargs = dict(b.sim)
     if duration is not None:
         kwargs["duration"] = float(duration)
-    info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data,
-                        controller or b.scenario.section("controller").get("type", "vsmrc"), plant)
+    info = ScenarioInfo(
+        b.scenario.name,
+        b.scenario.origin,
+        b.scenario.data,
+        controller or b.scenario.section("controller").get("type", "vsmrc"),
+        plant,
+    )
     settle = float(b.scenario.get("", "settle_time", 0.5 * kwargs["duration"]))
-    return simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=progress, callback=callback,
-                    scenario=info, settle_time=settle, **kwargs)
+    return simulate(
+        b.plant,
+        b.controller,
+        b.environment,
+        q0=b.q0,
+        v0=b.v0,
+        progress=progress,
+        callback=callback,
+        scenario=info,
+        settle_time=settle,
+        **kwargs,
+    )
 
 
 def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:

@@ -1,5 +1,6 @@
 """Matplotlib figures of a :class:`~robust_impedance.simulation.Run`: the paper's figures
-2-10 for its two scenarios, and the same set for any run. PNG files, labelled, with units."""
+2-10 for its two scenarios, and the same set for any run. PNG files, labelled, with units.
+"""
 
 from __future__ import annotations
 
@@ -69,8 +70,11 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for i in motion_axes:
-        ax.plot(t, 1e3 * run.e[:, i] if _unit(names[i]) == "m" else run.e[:, i],
-                label=f"e_{names[i]} [{'mm' if _unit(names[i]) == 'm' else 'rad'}]")
+        ax.plot(
+            t,
+            1e3 * run.e[:, i] if _unit(names[i]) == "m" else run.e[:, i],
+            label=f"e_{names[i]} [{'mm' if _unit(names[i]) == 'm' else 'rad'}]",
+        )
     ax.set(xlabel="time [s]", ylabel="tracking error [mm] / [rad]", title=f"{title}: tracking error")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -90,7 +94,7 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     fig, ax = plt.subplots(figsize=(6, 3.6))
     layer = np.asarray(run.metadata.get("boundary_layer", []), dtype=float)
     for i in range(len(names)):
-        line, = ax.plot(t, run.s[:, i], label=f"s_{i + 1} ({names[i]})")
+        (line,) = ax.plot(t, run.s[:, i], label=f"s_{i + 1} ({names[i]})")
         if layer.size and layer[i] > 0:
             ax.axhline(layer[i], color=line.get_color(), ls=":", lw=0.8)
             ax.axhline(-layer[i], color=line.get_color(), ls=":", lw=0.8)
@@ -111,10 +115,20 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
 
 #: The paper's figure numbers for its two simulations.
 PAPER_FIGURES = {
-    "elastic": {"motion": "fig02_position_y", "error": "fig03_error_y", "force": "fig04_interaction_force",
-                "sliding": "fig05_sliding_surface", "torque": "fig06_joint_torque"},
-    "rigid": {"motion": "rigid_position_y", "error": "fig07_error_y", "force": "fig08_interaction_force",
-              "sliding": "fig09_sliding_surface", "torque": "fig10_joint_torque"},
+    "elastic": {
+        "motion": "fig02_position_y",
+        "error": "fig03_error_y",
+        "force": "fig04_interaction_force",
+        "sliding": "fig05_sliding_surface",
+        "torque": "fig06_joint_torque",
+    },
+    "rigid": {
+        "motion": "rigid_position_y",
+        "error": "fig07_error_y",
+        "force": "fig08_interaction_force",
+        "sliding": "fig09_sliding_surface",
+        "torque": "fig10_joint_torque",
+    },
 }
 
 

@@ -17,8 +17,8 @@ import base64
 import html as html_lib
 import os
 import webbrowser
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -54,8 +54,9 @@ class _RecordingWindow:
 def visual_models(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
     """Kinematic model and visual geometry of a run's robot, joints locked as in the run."""
     try:
-        model, visual = pin.buildModelsFromUrdf(source.urdf, list(source.package_dirs),
-                                                geometry_types=pin.GeometryType.VISUAL)
+        model, visual = pin.buildModelsFromUrdf(
+            source.urdf, list(source.package_dirs), geometry_types=pin.GeometryType.VISUAL
+        )
     except (RuntimeError, ValueError, OSError) as exc:
         raise RobustImpedanceError(f"cannot load the visuals of {source.urdf}: {exc}") from exc
     if isinstance(visual, (list, tuple)):
@@ -86,7 +87,8 @@ def _wall_transform(point, normal) -> np.ndarray:
 def scene_rotation(gravity) -> np.ndarray:
     """Homogeneous transform (4, 4) that turns the model's world so that gravity points down
     in meshcat (-z): the identity for the usual -z gravity, a quarter turn about x for the
-    paper's arm (gravity along -y, so its vertical plane x-y is shown upright)."""
+    paper's arm (gravity along -y, so its vertical plane x-y is shown upright).
+    """
     T = np.eye(4)
     g = np.asarray(gravity, dtype=float)
     norm = np.linalg.norm(g)
@@ -115,7 +117,8 @@ def _joint_positions(model: pin.Model, qs: np.ndarray, samples: int = 5) -> np.n
 def frame_camera(vis, points: np.ndarray, rotation: np.ndarray, planar: bool) -> None:
     """Aim meshcat's default camera at ``points`` (k, 3) (model world axes): at their centre,
     from far enough to see them all; along the model's z axis for a planar (x, y) task, from
-    an oblique direction otherwise."""
+    an oblique direction otherwise.
+    """
     R = rotation[:3, :3]
     pts = np.vstack([points, np.zeros((1, 3))]) @ R.T  # with the robot base, in meshcat axes
     lo, hi = pts.min(0), pts.max(0)
@@ -135,7 +138,8 @@ def frame_camera(vis, points: np.ndarray, rotation: np.ndarray, planar: bool) ->
 
 def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
     """Placement of a unit cylinder (meshcat's cylinders run along y) from origin along F,
-    and its length |F| * scale [m]."""
+    and its length |F| * scale [m].
+    """
     length = float(np.linalg.norm(force)) * scale
     T = np.eye(4)
     if length < 1e-9:
@@ -163,7 +167,8 @@ def _world_force(run: Run) -> np.ndarray:
 
 def _desired_position(run: Run) -> np.ndarray:
     """The desired contact-point position (ticks, 3): the actual one with the task's
-    translational coordinates replaced by x_d."""
+    translational coordinates replaced by x_d.
+    """
     axes = run.metadata.get("task_axes", [])
     p = np.array(run.position, copy=True)
     for i, a in enumerate(axes):
@@ -172,8 +177,9 @@ def _desired_position(run: Run) -> np.ndarray:
     return p
 
 
-def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005,
-                 play: bool = True) -> None:
+def replay_scene(
+    vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005, play: bool = True
+) -> None:
     """Draw a run (and others, translucent, beside it) into a meshcat Visualizer, as an
     animation at true speed.
 
@@ -205,8 +211,9 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
     env = run.metadata.get("environment", {})
     if env.get("type") in ("elastic", "rigid"):
         color = 0x8888AA if env["type"] == "elastic" else 0x555566
-        vis["scene/environment/wall"].set_object(g.Box(wall_size),
-                                                 g.MeshLambertMaterial(color=color, opacity=0.45, transparent=True))
+        vis["scene/environment/wall"].set_object(
+            g.Box(wall_size), g.MeshLambertMaterial(color=color, opacity=0.45, transparent=True)
+        )
         vis["scene/environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
     for k, r in enumerate(runs):
         root = f"scene/run{k}"
@@ -214,8 +221,9 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
         viz.initViewer(viewer=vis)
         color = palette[k % len(palette)]
         viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=color)
-        vis[f"{root}/desired"].set_object(g.Sphere(0.015), g.MeshLambertMaterial(color=0x22CC22, opacity=0.8,
-                                                                                 transparent=True))
+        vis[f"{root}/desired"].set_object(
+            g.Sphere(0.015), g.MeshLambertMaterial(color=0x22CC22, opacity=0.8, transparent=True)
+        )
         vis[f"{root}/force"].set_object(g.Cylinder(1.0, 0.008), g.MeshLambertMaterial(color=0xDD2222))
         F = _world_force(r)
         p_des = _desired_position(r)
@@ -235,8 +243,9 @@ def replay_scene(vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, f
     vis.set_animation(anim, play=play, repetitions=1)
 
 
-def export_html(run: Run, path: str | os.PathLike, others: Sequence[Run] = (), fps: float = 30.0,
-                force_scale: float = 0.005) -> Path:
+def export_html(
+    run: Run, path: str | os.PathLike, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005
+) -> Path:
     """Write a self-contained HTML replay of ``run`` (no server, no network needed).
 
     Returns:
@@ -251,8 +260,10 @@ def export_html(run: Run, path: str | os.PathLike, others: Sequence[Run] = (), f
         raise MissingExtraError("meshcat (with its viewer/dist/main.min.js)", "viz")
     blobs = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in window.commands)
     title = html_lib.escape(str(run.metadata.get("scenario_name", "run")))
-    info = html_lib.escape(f"{title}: {run.metadata.get('controller', '')}, {len(run)} ticks, "
-                           f"{float(run.t[-1] - run.t[0]):.2f} s. Animations panel: play, pause, scrub.")
+    info = html_lib.escape(
+        f"{title}: {run.metadata.get('controller', '')}, {len(run)} ticks, "
+        f"{float(run.t[-1] - run.t[0]):.2f} s. Animations panel: play, pause, scrub."
+    )
     page = f"""<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>robust_impedance replay: {title}</title>
@@ -320,7 +331,8 @@ class LiveViewer:
         if environment is not None and hasattr(environment, "normal"):
             g = meshcat.geometry
             self.vis["scene/environment/wall"].set_object(
-                g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True))
+                g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True)
+            )
             self.vis["scene/environment/wall"].set_transform(_wall_transform(environment.point, environment.normal))
         self._clock = time.perf_counter
         self._last = -1.0
@@ -333,5 +345,12 @@ class LiveViewer:
             self.viz.display(q)
 
 
-__all__ = ["LiveViewer", "export_html", "frame_camera", "open_in_browser", "replay_scene", "scene_rotation",
-           "visual_models"]
+__all__ = [
+    "LiveViewer",
+    "export_html",
+    "frame_camera",
+    "open_in_browser",
+    "replay_scene",
+    "scene_rotation",
+    "visual_models",
+]
