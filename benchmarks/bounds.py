@@ -17,7 +17,8 @@ if __name__ == "__main__":
     lc = bench_lumped_vs_composed(duration=0.05 if args.quick else None)
     print(f"\nLumped / composed delta_T along {lc['scenario']} ({lc['ticks']} ticks), per axis {lc['axes']}:")
     print(
-        f"  median {[round(x, 3) for x in lc['bound_ratio_median']]}, min {[round(x, 3) for x in lc['bound_ratio_min']]},"
+        f"  median {[round(x, 3) for x in lc['bound_ratio_median']]},"
+        f" min {[round(x, 3) for x in lc['bound_ratio_min']]},"
         f" max {[round(x, 3) for x in lc['bound_ratio_max']]}"
     )
     print(f"  robust term (delta_T + eps) median ratio {[round(x, 3) for x in lc['robust_term_ratio_median']]}")

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .controllers import VSMRCController
+
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -258,7 +260,7 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
     mcgj = _sequence(kin, bare_terms(model, data, case.q, case.v))
     terms = _sequence(mcgj, bare_regressors(model, data, case.q, case.v, regs_terms))
-    rm = getattr(case.controller, "_model", None)
+    rm = case.controller._model if isinstance(case.controller, VSMRCController) else None
     if case.bound == "composed" and rm is not None and rm.method == "models":
         # M, C, G of the nominal model and of one stepped model per uncertain coordinate
         own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * rm.model_count)
@@ -278,11 +280,11 @@ def bench_ticks(
         ctl = case.controller
         t = [0.0]
 
-        def tick():
+        def tick(ctl=ctl, case=case, t=t):
             t[0] += 1e-3
             ctl.compute(t[0], case.q, case.v, case.F)
 
-        def tick_diag():
+        def tick_diag(ctl=ctl, case=case, t=t):
             t[0] += 1e-3
             ctl.compute(t[0], case.q, case.v, case.F, diagnostics=True, check=False)
 
@@ -331,12 +333,12 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
         )
         times = median_times(
             {
-                "composed": lambda: rm.composed(q, v),
-                "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),
+                "composed": lambda rm=rm, q=q, v=v: rm.composed(q, v),
+                "lumped": lambda rm=rm, q=q, v=v, a=a: rm.bound(rm.lumped(q, v, a, v)[1]),
                 "composed_own": own,
                 "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
                 "lumped_own": bare_regressors(model, data, q, v, 2),
-                "all_terms": lambda: pin.computeAllTerms(model, data, q, v),
+                "all_terms": lambda model=model, data=data, q=q, v=v: pin.computeAllTerms(model, data, q, v),
             },
             repeat,
         )
@@ -430,7 +432,7 @@ def bench_simulation(
         q, v = run.q[ticks // 2], run.v[ticks // 2]
         case = TickCase(
             name,
-            b.controller.bound if hasattr(b.controller, "bound") else "lumped",
+            b.controller.bound if isinstance(b.controller, VSMRCController) else "lumped",
             b.controller,
             q,
             v,
@@ -473,30 +475,38 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     state and reference (q̇_r, q̈_r); returns the median (and range) per task axis of
     δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s).
     """
-    from .controllers.base import task_inverse
+    from .controllers.base import Controller, Diagnostics, task_inverse
     from .simulation import simulate
 
     b = _scenario_controller(scenario, "composed")
     ctl = b.controller
     rm = ctl._model
-    inner = ctl.compute
     ratios, robust_ratios = [], []
 
-    def compute(t, q, v, F=None, diagnostics=False, check=True):
-        tau, d = inner(t, q, v, F, diagnostics=True, check=check)
-        J, _, _ = ctl.robot.frame_jacobians(q, v)
-        Jp = task_inverse(J, ctl.min_singular_value).Jp
-        lumped = rm.bound(Jp.T.dot(rm.lumped(q, v, d.qdd_r, d.qd_r)[1]))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratios.append(lumped / d.delta_T)
-        robust_ratios.append((lumped + ctl.eps) / (d.delta_T + ctl.eps))
-        return (tau, d) if diagnostics else tau
+    class Probe(Controller):
+        """The scenario's controller, with both bounds evaluated at each of its ticks."""
 
-    ctl.compute = compute
+        def start(self, t, q, v, F):
+            ctl.reset(t, q, v, F)
+
+        def tick(self, t, q, v, F, diagnostics) -> tuple[np.ndarray, Diagnostics | None]:
+            tau, d = ctl.compute(t, q, v, F, diagnostics=True, check=False)
+            J, _, _ = ctl.robot.frame_jacobians(q, v)
+            Jp = task_inverse(J, ctl.min_singular_value).Jp
+            lumped = rm.bound(Jp.T.dot(rm.lumped(q, v, d.qdd_r, d.qd_r)[1]))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratios.append(lumped / d.delta_T)
+            robust_ratios.append((lumped + ctl.eps) / (d.delta_T + ctl.eps))
+            return tau, d
+
+        def describe(self):
+            return ctl.describe()
+
+    probe = Probe(ctl.robot, ctl.impedance, ctl.period, ctl.min_singular_value)
     kw = dict(b.sim)
     if duration is not None:
         kw["duration"] = duration
-    simulate(b.plant, ctl, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
+    simulate(b.plant, probe, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
     r, rr = np.array(ratios), np.array(robust_ratios)
     axes = list(b.reference.task.axes)
     return {
@@ -539,8 +549,8 @@ def format_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
     head = [h for _, h, _ in columns]
     body = [[(fmt.format(r[k]) if not isinstance(r[k], str) else r[k]) for k, _, fmt in columns] for r in rows]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths)), "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths)) for b in body]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths, strict=True)), "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(b, widths, strict=True)) for b in body]
     return "\n".join(lines)
 
 

@@ -454,11 +454,11 @@ class Uncertainty:
         I_names, I_maps, I_lo, I_hi = self._inertia_box(spec.get("inertia"), ref.inertia, label)
         # The listed inertia coordinates replace the reference's; the rest of it stays fixed.
         I_fixed = ref.inertia - sum(
-            (r * E for r, E in zip(self._ref_coords(ref.inertia, I_maps), I_maps)), np.zeros((3, 3))
+            (r * E for r, E in zip(self._ref_coords(ref.inertia, I_maps), I_maps, strict=True)), np.zeros((3, 3))
         )
         I_vertices = [
-            I_fixed + sum((v * E for v, E in zip(vertex, I_maps)), np.zeros((3, 3)))
-            for vertex in itertools.product(*zip(I_lo, I_hi))
+            I_fixed + sum((v * E for v, E in zip(vertex, I_maps, strict=True)), np.zeros((3, 3)))
+            for vertex in itertools.product(*zip(I_lo, I_hi, strict=True))
         ]
         # Physical at every vertex of the inertia box means physical in all of it (convex set).
         for I in I_vertices:
@@ -485,14 +485,14 @@ class Uncertainty:
         R, p = X.rotation, X.translation
         m_iv = (m_lo, m_hi)
         c_w = np.array([R @ np.array(c) + p for c in itertools.product(*com_box)])  # affine: exact
-        w = list(zip(c_w.min(0), c_w.max(0)))
+        w = list(zip(c_w.min(0), c_w.max(0), strict=True))
         I_rot = np.array([R @ I @ R.T for I in I_vertices])  # linear in the box: exact per entry
         lo = np.empty(10)
         hi = np.empty(10)
         lo[0], hi[0] = m_iv
         mc = np.array([[m * cw for cw in c_w] for m in m_iv]).reshape(-1, 3)  # bilinear: vertices exact
         lo[1:4], hi[1:4] = mc.min(0), mc.max(0)
-        for idx, (i, k) in zip(range(4, 10), ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))):
+        for idx, (i, k) in zip(range(4, 10), ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2)), strict=True):
             base = (I_rot[:, i, k].min(), I_rot[:, i, k].max())
             if i == k:  # + m (c_a^2 + c_b^2) over the two other axes
                 a, b = [ax for ax in range(3) if ax != i]
@@ -624,7 +624,7 @@ class Uncertainty:
         free = np.flatnonzero(self.hi > self.lo)
         out = np.tile(self.center, (2 ** len(free), 1))
         for r, bits in enumerate(itertools.product((0, 1), repeat=len(free))):
-            for i, b in zip(free, bits):
+            for i, b in zip(free, bits, strict=True):
                 out[r, i] = self.hi[i] if b else self.lo[i]
         return out
 
@@ -684,6 +684,7 @@ class Uncertainty:
 
     @property
     def has_disturbance(self) -> bool:
+        """Whether a disturbance bound δf̃ was given."""
         return self._disturbance is not None
 
 

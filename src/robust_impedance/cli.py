@@ -23,7 +23,9 @@ from pathlib import Path
 def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
     def fmt(values, scale=1.0, only=None):
         return ", ".join(
-            f"{a}={v * scale:.4g}" for i, (a, v) in enumerate(zip(axes, values)) if only is None or i in only
+            f"{a}={v * scale:.4g}"
+            for i, (a, v) in enumerate(zip(axes, values, strict=False))
+            if only is None or i in only
         )
 
     print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s simulated")
@@ -31,7 +33,8 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
     print(f"  rms e [m, rad]:               {fmt(metrics['e_rms'])}")
     if metrics.get("force_error_settled"):
         print(
-            f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: {fmt(metrics['force_error_settled'], only=force_axes)}"
+            f"  |F - F_d| after {metrics['settle_time']:.2f} s [N]: "
+            + fmt(metrics["force_error_settled"], only=force_axes)
             + ("  (force axes)" if force_axes else "")
         )
     print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
@@ -45,7 +48,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
     path = run.save(out / f"{stem}.npz")
     metrics = run.metrics()
     (out / f"{stem}_metrics.json").write_text(json.dumps(metrics, indent=2))
-    _print_metrics(stem, metrics, run.metadata.get("task_axes", []), run.metadata.get("force_axes") or None)
+    _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
     print(f"  run file: {path}")
     if figures is not None and len(run) > 1:
         from .viz.figures import paper_figures, plot_run
@@ -95,15 +98,18 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
 
 
 def cmd_demo(args) -> int:
+    """``robust-impedance demo``: the paper's elastic simulation with figures, metrics, run and replay."""
     print(f"robust_impedance demo: the paper's elastic-wall simulation (section 4), results in {args.out}/")
     return _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
 
 
 def cmd_paper(args) -> int:
+    """``robust-impedance paper elastic|rigid``: one of the paper's two simulations."""
     return _simulate(args, f"paper_{args.kind}", stem=f"paper_{args.kind}", figures=args.kind)
 
 
 def cmd_run(args) -> int:
+    """``robust-impedance run SCENARIO``: any scenario file or shipped name."""
     from .scenarios import load_scenario
 
     scn = load_scenario(args.scenario)
@@ -111,6 +117,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact plant."""
     from .errors import SimulationDiverged
     from .scenarios import load_scenario, run_scenario
 
@@ -129,9 +136,12 @@ def cmd_compare(args) -> int:
             runs[label] = run
             run.save(out / f"{scn.name}_{ctl}_{plant}.npz")
             rows.append((label, run.metrics()))
-    axes = runs["vsmrc/true"].metadata.get("task_axes", [])
-    force_axes = runs["vsmrc/true"].metadata.get("force_axes", [])
-    header = f"{'controller/plant':<18}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}{'peak |tau|':>12}{'TV(tau) [N m/s]':>17}"
+    axes = list(runs["vsmrc/true"].info.task_axes)
+    force_axes = list(runs["vsmrc/true"].info.force_axes)
+    header = (
+        f"{'controller/plant':<18}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}"
+        f"{'peak |tau|':>12}{'TV(tau) [N m/s]':>17}"
+    )
     print(header)
     print("-" * len(header))
     pos = [i for i, a in enumerate(axes) if not a.startswith("r")]
@@ -159,6 +169,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_view(args) -> int:
+    """``robust-impedance view RUN.npz``: a meshcat replay in the browser."""
     from .simulation import Run
     from .viz.meshcat import export_html, open_in_browser
 
@@ -173,6 +184,7 @@ def cmd_view(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    """``robust-impedance bench``: the benchmarks as JSON with the machine description."""
     from .bench import run_benchmarks
 
     def progress(label: str) -> None:
@@ -185,6 +197,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_list(args) -> int:
+    """``robust-impedance list``: the shipped scenarios."""
     from .scenarios import list_scenarios, load_scenario
 
     for name in list_scenarios():
@@ -193,6 +206,7 @@ def cmd_list(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``robust-impedance`` command."""
     p = argparse.ArgumentParser(prog="robust-impedance", description="Robust impedance control (VSMRC) of robot arms.")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -239,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line with ``argv`` (default: the process's); returns the exit code."""
     from .errors import RobustImpedanceError
 
     args = build_parser().parse_args(argv)

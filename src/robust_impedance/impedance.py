@@ -72,6 +72,7 @@ class DesiredImpedance:
 
     @property
     def dim(self) -> int:
+        """The task dimension m."""
         return self.motion.dim
 
     @property
@@ -290,10 +291,12 @@ class ReachingBound:
 
     @property
     def c3(self) -> float:
+        """c3 = 2 λ_min(D) / k''_x [1/s] of eq 19."""
         return 2.0 * self.lambda_D / self.k_hi
 
     @property
     def c4(self) -> float:
+        """c4 = ε √(2 / k''_x) of eq 19."""
         return self.eps * np.sqrt(2.0 / self.k_hi)
 
     @cached_property

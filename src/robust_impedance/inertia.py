@@ -47,9 +47,11 @@ class BodyInertia:
 
     @classmethod
     def from_pin(cls, inertia: pin.Inertia) -> BodyInertia:
+        """The same body from a ``pin.Inertia``."""
         return cls(inertia.mass, np.array(inertia.lever), np.array(inertia.inertia))
 
     def to_pin(self) -> pin.Inertia:
+        """As a ``pin.Inertia`` (massless bodies included)."""
         return pin.Inertia(self.mass, self.com, self.inertia)
 
     def check(self, name: str = "body") -> BodyInertia:
@@ -167,6 +169,7 @@ class Payload:
     inertia: Sequence[Sequence[float]] | None = None
 
     def body(self) -> BodyInertia:
+        """The payload as a :class:`BodyInertia` in its frame."""
         inertia = np.zeros((3, 3)) if self.inertia is None else np.asarray(self.inertia, float)
         return BodyInertia(self.mass, np.asarray(self.com, float), inertia)
 

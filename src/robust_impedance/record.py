@@ -679,7 +679,7 @@ class Recorder:
             x,
             position,
         )
-        for arr, value in zip(self._order, row):
+        for arr, value in zip(self._order, row, strict=True):
             arr[k] = value
         self._count = k + 1
 

@@ -22,6 +22,8 @@ from .errors import ConfigurationError, ShapeError
 
 
 class Trajectory(Protocol):
+    """A reference trajectory: its dimension and (value, rate, acceleration) at t [s]."""
+
     dim: int
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -39,6 +41,7 @@ class MinimumJerkLaw:
         self.t0, self.duration = float(t0), float(duration)
 
     def __call__(self, t: float) -> tuple[float, float, float]:
+        """(value, rate, acceleration) at time t [s]."""
         T = self.duration
         u = (t - self.t0) / T
         if u <= 0.0:
@@ -127,12 +130,15 @@ class Constant:
         self._zero = np.zeros(self.dim)
 
     def evaluate(self, t: float):
+        """(value, rate, acceleration) at time t [s], each (dim,)."""
         return self.value, self._zero, self._zero
 
     def affine(self):
+        """The affine form (see :class:`ReferenceTable`), or None."""
         return self.value.copy(), []
 
     def to_dict(self) -> dict:
+        """A JSON-ready description."""
         return {"type": "constant", "value": self.value.tolist()}
 
 
@@ -160,14 +166,17 @@ class MinimumJerk:
         self.law = MinimumJerkLaw(self.t0, self.duration)
 
     def evaluate(self, t: float):
+        """(value, rate, acceleration) at time t [s], each (dim,)."""
         s, sd, sdd = self.law(t)
         d = self._delta
         return self.start + s * d, sd * d, sdd * d
 
     def affine(self):
+        """The affine form (see :class:`ReferenceTable`), or None."""
         return self.start.copy(), [(self.law, self._delta.copy())]
 
     def to_dict(self) -> dict:
+        """A JSON-ready description."""
         return {
             "type": "minimum_jerk",
             "start": self.start.tolist(),
@@ -193,6 +202,7 @@ class Stack:
                 raise ShapeError("stacked reference part", (rows.size,), (traj.dim,))
 
     def evaluate(self, t: float):
+        """(value, rate, acceleration) at time t [s], each (dim,)."""
         p, pd, pdd = np.empty(self.dim), np.empty(self.dim), np.empty(self.dim)
         for traj, rows in self.parts:
             a, b, c = traj.evaluate(t)
@@ -200,6 +210,7 @@ class Stack:
         return p, pd, pdd
 
     def affine(self):
+        """The affine form (see :class:`ReferenceTable`), or None."""
         offset, terms = np.zeros(self.dim), []
         for traj, rows in self.parts:
             form = affine_form(traj)
@@ -213,6 +224,7 @@ class Stack:
         return offset, terms
 
     def to_dict(self) -> dict:
+        """A JSON-ready description."""
         return {
             "type": "stack",
             "dim": self.dim,
@@ -229,16 +241,19 @@ class Scaled:
         self.dim = traj.dim
 
     def evaluate(self, t: float):
+        """(value, rate, acceleration) at time t [s], each (dim,)."""
         p, pd, pdd = self.traj.evaluate(t)
         return self.gain * p, self.gain * pd, self.gain * pdd
 
     def affine(self):
+        """The affine form (see :class:`ReferenceTable`), or None."""
         form = affine_form(self.traj)
         if form is None:
             return None
         return self.gain * form[0], [(law, self.gain * c) for law, c in form[1]]
 
     def to_dict(self) -> dict:
+        """A JSON-ready description."""
         return {"type": "scaled", "gain": self.gain.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
 
 
@@ -251,16 +266,19 @@ class Offset:
         self.dim = traj.dim
 
     def evaluate(self, t: float):
+        """(value, rate, acceleration) at time t [s], each (dim,)."""
         p, pd, pdd = self.traj.evaluate(t)
         return p + self.offset, pd, pdd
 
     def affine(self):
+        """The affine form (see :class:`ReferenceTable`), or None."""
         form = affine_form(self.traj)
         if form is None:
             return None
         return form[0] + self.offset, form[1]
 
     def to_dict(self) -> dict:
+        """A JSON-ready description."""
         return {"type": "offset", "offset": self.offset.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
 
 

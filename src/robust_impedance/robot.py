@@ -201,6 +201,7 @@ class RobotSource:
     name: str = ""
 
     def to_dict(self) -> dict:
+        """A JSON-ready dict."""
         return {
             "urdf": self.urdf,
             "package_dirs": list(self.package_dirs),
@@ -211,6 +212,7 @@ class RobotSource:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> RobotSource:
+        """Inverse of :meth:`to_dict`."""
         return cls(
             urdf=d["urdf"],
             package_dirs=tuple(d.get("package_dirs", ())),
@@ -291,6 +293,7 @@ class Robot:
 
     @property
     def name(self) -> str:
+        """A short name: the source's, else the model's."""
         return self.source.name if self.source else self.model.name
 
     @property

@@ -48,6 +48,7 @@ class Progress:
         self._start = time.perf_counter()
 
     def update(self, done: float, force: bool = False) -> None:
+        """Redraw the bar at ``done`` seconds (at most every 0.2 s unless ``force``)."""
         if not self.enabled:
             return
         now = time.perf_counter()
@@ -63,6 +64,7 @@ class Progress:
         self.stream.flush()
 
     def close(self) -> None:
+        """Draw the bar at 100 % and end its line."""
         if self.enabled:
             self.update(self.total, force=True)
             self.stream.write("\n")

@@ -24,7 +24,7 @@ def _plt():
 
 
 def _axis_names(run: Run) -> list[str]:
-    return list(run.metadata.get("task_axes", [f"x{i}" for i in range(run.e.shape[1])]))
+    return list(run.info.task_axes) or [f"x{i}" for i in range(run.e.shape[1])]
 
 
 def _unit(axis: str) -> str:
@@ -49,10 +49,10 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     names = _axis_names(run)
-    force_axes = run.metadata.get("force_axes", [])
+    force_axes = list(run.info.force_axes)
     motion_axes = [i for i in range(len(names)) if i not in force_axes]
     t = run.t
-    title = run.metadata.get("scenario_name", "run")
+    title = run.info.scenario.name if run.info.scenario else "run"
     numbers = numbers or {}
     paths = []
 
@@ -92,7 +92,7 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     paths.append(_save(fig, fname("force", "interaction_force")))
 
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    layer = np.asarray(run.metadata.get("boundary_layer", []), dtype=float)
+    layer = np.asarray(run.info.boundary_layer or [], dtype=float)
     for i in range(len(names)):
         (line,) = ax.plot(t, run.s[:, i], label=f"s_{i + 1} ({names[i]})")
         if layer.size and layer[i] > 0:
@@ -148,7 +148,7 @@ def comparison_figure(runs: dict[str, Run], outdir: str | Path, name: str = "com
     for label, run in runs.items():
         err = np.linalg.norm(run.e[:, [i for i in range(run.e.shape[1]) if _axis_names(run)[i][0] != "r"]], axis=1)
         axes[0].plot(run.t, 1e3 * err, label=label)
-        fa = run.metadata.get("force_axes", [])
+        fa = list(run.info.force_axes)
         if fa:
             axes[1].plot(run.t, np.linalg.norm(run.F[:, fa] - run.F_d[:, fa], axis=1), label=label)
     axes[0].set(ylabel="|position error| [mm]", title="nominal against perturbed")

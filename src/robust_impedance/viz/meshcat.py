@@ -157,7 +157,7 @@ def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
 
 def _world_force(run: Run) -> np.ndarray:
     """F (ticks, 3) in world axes from the run's task-axis forces."""
-    axes = run.metadata.get("task_axes", [])
+    axes = list(run.info.task_axes)
     F = np.zeros((len(run), 3))
     for i, a in enumerate(axes):
         if a in ("x", "y", "z"):
@@ -169,7 +169,7 @@ def _desired_position(run: Run) -> np.ndarray:
     """The desired contact-point position (ticks, 3): the actual one with the task's
     translational coordinates replaced by x_d.
     """
-    axes = run.metadata.get("task_axes", [])
+    axes = list(run.info.task_axes)
     p = np.array(run.position, copy=True)
     for i, a in enumerate(axes):
         if a in ("x", "y", "z"):
@@ -193,22 +193,22 @@ def replay_scene(
     """
     meshcat, _, MeshcatVisualizer = _meshcat()
     g = meshcat.geometry
-    if "plant" not in run.metadata or "urdf" not in run.metadata["plant"]:
-        raise RobustImpedanceError("this run has no robot source in its metadata; cannot draw it")
-    source = RobotSource.from_dict(run.metadata["plant"])
+    if "urdf" not in run.info.plant.robot:
+        raise RobustImpedanceError("this run has no robot source in its info (plant.robot); cannot draw it")
+    source = RobotSource.from_dict(run.info.plant.robot)
     model, visual = visual_models(source)
     anim = meshcat.animation.Animation(default_framerate=fps)
     runs = [run, *others]
     up = scene_rotation(source.gravity)
     vis["scene"].set_transform(up)
-    planar = set(run.metadata.get("task_axes", [])) <= {"x", "y"}
+    planar = set(list(run.info.task_axes)) <= {"x", "y"}
     frame_camera(vis, np.vstack([r.position for r in runs] + [_joint_positions(model, r.q) for r in runs]), up, planar)
     # a planar arm's wall is a line in its plane: draw a strip, long in the plane, thin across
     wall_size = [0.01, 2.0, 0.3] if planar else [0.01, 1.2, 1.2]
     palette = [None, [0.9, 0.3, 0.3, 0.35], [0.3, 0.8, 0.3, 0.35], [0.3, 0.3, 0.9, 0.35]]
     t0, t_end = float(run.t[0]), max(float(r.t[-1]) for r in runs)
     frames = int(np.floor((t_end - t0) * fps)) + 1
-    env = run.metadata.get("environment", {})
+    env = run.info.plant.environment
     if env.get("type") in ("elastic", "rigid"):
         color = 0x8888AA if env["type"] == "elastic" else 0x555566
         vis["scene/environment/wall"].set_object(
@@ -259,9 +259,9 @@ def export_html(
     if not viewer_js.is_file():  # pragma: no cover - depends on the meshcat install
         raise MissingExtraError("meshcat (with its viewer/dist/main.min.js)", "viz")
     blobs = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in window.commands)
-    title = html_lib.escape(str(run.metadata.get("scenario_name", "run")))
+    title = html_lib.escape(run.info.scenario.name if run.info.scenario else "run")
     info = html_lib.escape(
-        f"{title}: {run.metadata.get('controller', '')}, {len(run)} ticks, "
+        f"{title}: {run.info.controller.type}, {len(run)} ticks, "
         f"{float(run.t[-1] - run.t[0]):.2f} s. Animations panel: play, pause, scrub."
     )
     page = f"""<!DOCTYPE html>
@@ -339,6 +339,7 @@ class LiveViewer:
         self._period = 1.0 / rate
 
     def __call__(self, t: float, q: np.ndarray) -> None:
+        """Show the arm at q (n,) [rad] at time t [s]."""
         now = self._clock()
         if now - self._last >= self._period:
             self._last = now
