@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
+import os
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,14 +14,14 @@ import numpy as np
 from ..bounds import PayloadUncertainty, Uncertainty
 from ..controllers import Controller, NominalImpedanceController, VSMRCController
 from ..environments import ElasticWall, Environment, FreeSpace, RigidWall
-from ..errors import RobustImpedanceError
+from ..errors import ConfigurationError, RobustImpedanceError
 from ..impedance import CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
 from ..inertia import Payload, perturbed
 from ..record import ScenarioInfo
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
 from ..simulation import Run, simulate
-from .schema import Scenario, ScenarioError, load_scenario
+from .schema import PROFILE, Scenario, ScenarioError, load_scenario
 
 
 @dataclass
@@ -51,8 +55,17 @@ class Built:
     sim: dict
 
 
+def _required(scn: Scenario, section: str, key: str, why: str) -> Any:
+    value = scn.get(section, key)
+    if value is None:
+        raise scn.error(f"[{section}] {key}", f"is required {why}")
+    return value
+
+
 def _floats(scn: Scenario, section: str, key: str, size: int | None, default: Any = ...) -> np.ndarray:
     value = scn.get(section, key, default)
+    if value is None:
+        raise scn.error(f"[{section}] {key}", "is required")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -67,18 +80,29 @@ def _floats(scn: Scenario, section: str, key: str, size: int | None, default: An
     return arr
 
 
+def _path(scn: Scenario, value: str) -> str:
+    """A path given in a scenario, resolved against the scenario's folder."""
+    p = Path(value).expanduser()
+    return str(p if p.is_absolute() else scn.folder / p)
+
+
 def _robot(scn: Scenario) -> Robot:
-    r = scn.section("robot")
-    if "source" not in r:
-        raise scn.error("[robot] source", "is required (a URDF path, 'panda', 'ur5', ... or 'planar_two_link')")
+    source = scn.get("robot", "source")
+    if source.endswith((".urdf", ".xml")) or "/" in source or os.sep in source:
+        source = _path(scn, source)  # a file, not a robot's name
+    dirs = scn.get("robot", "package_dirs")
+    if dirs is not None:
+        if isinstance(dirs, str) or not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+            raise scn.error("[robot] package_dirs", f"must be a list of folders, got {dirs!r}")
+        dirs = [_path(scn, d) for d in dirs]
     try:
         return load_robot(
-            r["source"],
-            frame=r.get("frame"),
-            task=r.get("task"),
-            locked_joints=r.get("locked_joints"),
-            package_dirs=r.get("package_dirs"),
-            gravity=r.get("gravity"),
+            source,
+            frame=scn.get("robot", "frame"),
+            task=scn.get("robot", "task"),
+            locked_joints=scn.get("robot", "locked_joints"),
+            package_dirs=dirs,
+            gravity=scn.get("robot", "gravity"),
         )
     except RobustImpedanceError as exc:
         raise scn.error("[robot]", str(exc)) from exc
@@ -91,10 +115,10 @@ def _initial_state(scn: Scenario, robot: Robot) -> tuple[np.ndarray, np.ndarray]
     elif "position" in ini:
         if robot.n != 2 or robot.name != "planar_two_link":
             raise scn.error("[initial] position", "is for the planar two-link arm; give [initial] q for other arms")
-        q0 = two_link_ik(robot, _floats(scn, "initial", "position", 2), ini.get("elbow", "down"))
+        q0 = two_link_ik(robot, _floats(scn, "initial", "position", 2), scn.get("initial", "elbow"))
     else:
         q0 = robot.neutral()
-    v0 = _floats(scn, "initial", "v", robot.n, np.zeros(robot.n))
+    v0 = _floats(scn, "initial", "v", robot.n)
     return q0, v0
 
 
@@ -120,7 +144,7 @@ def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
     if not u:
         return None
     payloads = []
-    for i, p in enumerate(u.get("payloads", [])):
+    for i, p in enumerate(scn.get("uncertainty", "payloads") or []):
         try:
             payloads.append(PayloadUncertainty(p["frame"], p.get("mass", (0.0, 0.0)), p.get("com"), p.get("inertia")))
         except (KeyError, TypeError) as exc:
@@ -128,19 +152,18 @@ def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
     try:
         return Uncertainty(
             robot,
-            bodies=u.get("bodies"),
+            bodies=scn.get("uncertainty", "bodies"),
             payloads=payloads,
-            disturbance=u.get("disturbance"),
-            nominal=u.get("nominal"),
-            parameterization=u.get("parameterization", "physical"),
+            disturbance=scn.get("uncertainty", "disturbance"),
+            nominal=scn.get("uncertainty", "nominal"),
+            parameterization=scn.get("uncertainty", "parameterization"),
         )
     except RobustImpedanceError as exc:
         raise scn.error("[uncertainty]", str(exc)) from exc
 
 
 def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None) -> Robot:
-    p = scn.section("plant")
-    at = p.get("at", "reference")
+    at = scn.get("plant", "at")
     if at == "vertex":
         if unc is None:
             raise scn.error("[plant] at", "'vertex' needs an [uncertainty] section")
@@ -150,23 +173,22 @@ def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None) -> Robot:
     else:
         raise scn.error("[plant] at", f"must be 'reference' or 'vertex', got {at!r}")
     payloads = []
-    for i, pl in enumerate(p.get("payload", [])):
+    for i, pl in enumerate(scn.get("plant", "payload") or []):
         try:
             payloads.append(Payload(pl["frame"], pl["mass"], pl.get("com", (0.0, 0.0, 0.0)), pl.get("inertia")))
         except (KeyError, TypeError) as exc:
             raise scn.error(f"[plant] payload[{i}]", f"needs frame and mass ({exc})") from None
     try:
-        return perturbed(base, set=p.get("set"), scale=p.get("scale"), payload=payloads)
+        return perturbed(base, set=scn.get("plant", "set"), scale=scn.get("plant", "scale"), payload=payloads)
     except RobustImpedanceError as exc:
         raise scn.error("[plant]", str(exc)) from exc
 
 
 def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:
-    env = scn.section("environment")
-    kind = env.get("type", "free")
+    kind = scn.get("environment", "type")
     if kind == "free":
         return FreeSpace()
-    point = env.get("point", "initial")
+    point = scn.get("environment", "point")
     if point == "initial":
         point = robot.forward(q0).translation
     else:
@@ -178,18 +200,18 @@ def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:
                 point,
                 normal,
                 float(scn.get("environment", "stiffness")),
-                env.get("friction", 0.0),
-                env.get("damping", 0.0),
-                env.get("velocity_scale", 0.01),
+                scn.get("environment", "friction"),
+                scn.get("environment", "damping"),
+                scn.get("environment", "velocity_scale"),
             )
         if kind == "rigid":
             return RigidWall(
                 point,
                 normal,
-                env.get("friction", 0.0),
-                env.get("velocity_scale", 0.01),
-                env.get("baumgarte", 50.0),
-                env.get("bilateral", False),
+                scn.get("environment", "friction"),
+                scn.get("environment", "velocity_scale"),
+                scn.get("environment", "baumgarte"),
+                scn.get("environment", "bilateral"),
             )
     except RobustImpedanceError as exc:
         raise scn.error("[environment]", str(exc)) from exc
@@ -203,7 +225,7 @@ def _profile(scn: Scenario, key: str, dim: int, initial: np.ndarray) -> Trajecto
         return Constant(initial)
     if not isinstance(prof, dict):
         raise scn.error(where, f"must be a table, got {prof!r}")
-    kind = prof.get("profile", "minimum_jerk")
+    kind = prof.get("profile", PROFILE["profile"].default)
 
     def vec(name, default=...):
         value = prof.get(name, default)
@@ -228,7 +250,12 @@ def _profile(scn: Scenario, key: str, dim: int, initial: np.ndarray) -> Trajecto
     else:
         goal = vec("goal")
     try:
-        return MinimumJerk(start, goal, float(prof.get("duration", 1.0)), float(prof.get("t0", 0.0)))
+        return MinimumJerk(
+            start,
+            goal,
+            float(prof.get("duration", PROFILE["duration"].default)),
+            float(prof.get("t0", PROFILE["t0"].default)),
+        )
     except RobustImpedanceError as exc:
         raise scn.error(where, str(exc)) from exc
 
@@ -237,7 +264,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     m = robot.m
     axes = list(robot.task.axes)
     imp = scn.section("impedance")
-    form = imp.get("form", "general")
+    form = scn.get("impedance", "form")
     Mm, Bm, Km = (_floats(scn, "impedance", k, m) for k in ("Mm", "Bm", "Km"))
     x0 = robot.terms(q0, np.zeros(robot.n)).x
     if form == "general":
@@ -293,38 +320,37 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
 
 
 def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None):
-    c = scn.section("controller")
     m = nominal.m
-    period = float(c.get("period", 1e-3))
+    period = float(scn.get("controller", "period"))
     try:
+        if kind not in ("vsmrc", "nominal"):
+            return _custom_controller(scn, kind, nominal, imp, unc, period), None
         if kind == "nominal":
             ctl = NominalImpedanceController(
-                nominal, imp, min_singular_value=c.get("min_singular_value", 1e-3), period=period
+                nominal, imp, min_singular_value=scn.get("controller", "min_singular_value"), period=period
             )
             return ctl, None
-        if kind != "vsmrc":
-            raise scn.error("[controller] type", f"must be vsmrc or nominal, got {kind!r}")
         gains = compensator_gains(
             imp,
             np.diag(_floats(scn, "controller", "A", m)),
-            np.diag(_floats(scn, "controller", "F1", m, 0.0)),
-            np.diag(_floats(scn, "controller", "F2", m, 1.0)),
+            np.diag(_floats(scn, "controller", "F1", m)),
+            np.diag(_floats(scn, "controller", "F2", m)),
         )
         ctl = VSMRCController(
             nominal,
             imp,
             gains,
             D=np.diag(_floats(scn, "controller", "D", m)),
-            eps=float(scn.get("controller", "eps")),
-            boundary_layer=_floats(scn, "controller", "boundary_layer", m, 0.0),
+            eps=float(_required(scn, "controller", "eps", "for the vsmrc controller")),
+            boundary_layer=_floats(scn, "controller", "boundary_layer", m),
             uncertainty=unc,
-            bound=c.get("bound", "composed"),
+            bound=scn.get("controller", "bound"),
             period=period,
-            z0=c.get("z0", "surface"),
-            posture_gain=c.get("posture_gain", 1.0),
-            null_damping=c.get("null_damping", 10.0),
-            null_boundary_layer=c.get("null_boundary_layer", 0.05),
-            min_singular_value=c.get("min_singular_value", 1e-3),
+            z0=scn.get("controller", "z0"),
+            posture_gain=scn.get("controller", "posture_gain"),
+            null_damping=scn.get("controller", "null_damping"),
+            null_boundary_layer=scn.get("controller", "null_boundary_layer"),
+            min_singular_value=scn.get("controller", "min_singular_value"),
         )
         return ctl, gains
     except ScenarioError:
@@ -333,8 +359,43 @@ def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance,
         raise scn.error("[controller]", str(exc)) from exc
 
 
+def controller_factory(spec: str) -> Callable[..., Controller]:
+    """The factory named ``"package.module:name"`` (a scenario's custom ``[controller] type``).
+
+    Raises:
+        ConfigurationError: not of that form, or the module or the name cannot be imported.
+    """
+    module, sep, name = spec.partition(":")
+    if not sep or not module or not name:
+        raise ConfigurationError(f"controller type must be vsmrc, nominal or 'package.module:factory', got {spec!r}")
+    try:
+        factory = getattr(importlib.import_module(module), name)
+    except ImportError as exc:
+        raise ConfigurationError(f"controller factory {spec!r}: cannot import {module!r}: {exc}") from None
+    except AttributeError:
+        raise ConfigurationError(f"controller factory {spec!r}: {module!r} has no {name!r}") from None
+    if not callable(factory):
+        raise ConfigurationError(f"controller factory {spec!r} is not callable")
+    return factory
+
+
+def _custom_controller(
+    scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None, period: float
+) -> Controller:
+    """``factory(robot, impedance, period=..., uncertainty=..., **[controller.options])``."""
+    try:
+        factory = controller_factory(kind)
+    except ConfigurationError as exc:
+        raise scn.error("[controller] type", str(exc)) from None
+    options = scn.get("controller", "options") or {}
+    ctl = factory(nominal, imp, period=period, uncertainty=unc, **options)
+    if not isinstance(ctl, Controller):
+        raise scn.error("[controller] type", f"{kind!r} returned a {type(ctl).__name__}, not a Controller")
+    return ctl
+
+
 def _disturbance(scn: Scenario, n: int):
-    d = scn.section("simulation").get("disturbance")
+    d = scn.get("simulation", "disturbance")
     if d is None:
         return None
     if not isinstance(d, dict):
@@ -366,14 +427,13 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         raise scn.error("plant", f"must be 'true' or 'exact', got {plant!r}")
     env = _environment(scn, reference, q0)
     imp = _impedance(scn, reference, q0, env)
-    kind = controller or scn.section("controller").get("type", "vsmrc")
+    kind = controller or scn.get("controller", "type")
     ctl, gains = _controller(scn, kind, nominal, imp, unc)
-    s = scn.section("simulation")
     sim = dict(
-        substeps=int(s.get("substeps", 2)),
-        sensor_noise=float(s.get("sensor_noise", 0.0)),
-        sensor_bias=s.get("sensor_bias"),
-        seed=int(s.get("seed", 0)),
+        substeps=scn.get("simulation", "substeps"),
+        sensor_noise=float(scn.get("simulation", "sensor_noise")),
+        sensor_bias=scn.get("simulation", "sensor_bias"),
+        seed=scn.get("simulation", "seed"),
         disturbance=_disturbance(scn, reference.n),
         duration=float(scn.get("", "duration")),
     )
@@ -401,10 +461,10 @@ def run_scenario(
         b.scenario.name,
         b.scenario.origin,
         b.scenario.data,
-        controller or b.scenario.section("controller").get("type", "vsmrc"),
+        controller or b.scenario.get("controller", "type"),
         plant,
     )
-    settle = float(b.scenario.get("", "settle_time", 0.5 * kwargs["duration"]))
+    settle = b.scenario.get("", "settle_time")
     return simulate(
         b.plant,
         b.controller,

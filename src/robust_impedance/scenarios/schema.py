@@ -1,12 +1,17 @@
-"""Reading and checking scenario files (TOML).
+"""Reading and checking scenario files (TOML), against one typed schema.
 
-Every error names the file, the key (``[controller] eps``) and what is wrong with it. The
-keys, their types and defaults are those of :data:`SCHEMA`; ``robust-impedance run --help``
-and the shipped files under ``scenarios/data/`` show them in use.
+:data:`SCHEMA` describes every section and key: its kind (the check), unit, default and
+meaning. The loader checks a file against it (every error names the file, the section and
+the key, says what is allowed and what was given), and the builder takes its defaults from
+it (:meth:`Scenario.get`), so a default is written once; where a key feeds a constructor
+argument, the schema names it (:attr:`Key.param`) and a test checks that the two defaults
+agree.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -16,94 +21,186 @@ from typing import Any
 
 from ..errors import ConfigurationError
 
-#: section -> {key: description}; a key not listed here is an error.
-SCHEMA: dict[str, dict[str, str]] = {
-    "": {
-        "name": "short name",
-        "description": "one line",
-        "duration": "run length [s]",
-        "settle_time": "start of the 'settled' window for metrics [s]",
-    },
-    "robot": {
-        "source": "URDF path, example-robot-data name or 'planar_two_link'",
-        "frame": "end-effector frame",
-        "task": "task axes (list of x, y, z, rx, ry, rz) or a preset",
-        "locked_joints": "name -> value",
-        "gravity": "[m/s^2], 3 numbers",
-        "package_dirs": "list of folders",
-    },
-    "initial": {
-        "q": "initial joint positions [rad]",
-        "v": "initial joint velocities [rad/s]",
-        "elbow": "two-link only: 'down' or 'up' branch for 'position'",
-        "position": "two-link only: initial tip (x, y) [m], solved in closed form",
-    },
-    "uncertainty": {
-        "parameterization": "'physical' or 'dynamic'",
-        "bodies": "body -> intervals",
-        "payloads": "list of payload intervals",
-        "disturbance": "δf̃ per joint [N m]",
-        "nominal": "parameter -> nominal value",
-    },
-    "plant": {
-        "set": "body -> {mass, com, inertia}",
-        "scale": "body -> factor",
-        "payload": "list of payloads",
-        "at": "'reference' (the robot as loaded) or 'vertex' (the uncertainty box's corner at hi)",
-    },
-    "environment": {
-        "type": "free, elastic or rigid",
-        "point": "a point of the surface [m] or 'initial'",
-        "normal": "unit normal into the wall",
-        "stiffness": "k_e [N/m]",
-        "friction": "μ",
-        "damping": "b_e [N s/m]",
-        "velocity_scale": "v_s of the regularised sgn [m/s]",
-        "baumgarte": "rigid-wall drift stabilisation rate [1/s]",
-        "bilateral": "rigid wall: hold the point on the plane (the paper's constraint) or let it leave",
-    },
-    "impedance": {
-        "form": "hybrid, constrained or general",
-        "force_axes": "task axes under force control",
-        "Mm": "desired inertia (diagonal per task axis)",
-        "Bm": "desired damping",
-        "Km": "desired stiffness",
-        "Kf": "general form only: force gain (diagonal)",
-        "stiffness": "hybrid: K_e [N/m] (default: the wall's)",
-        "surface": "surface coordinate per force axis [m] (default: the wall's)",
-        "force": "F_fd profile on the force axes",
-        "motion": "x_pd profile on the motion axes",
-    },
-    "controller": {
-        "type": "vsmrc or nominal",
-        "A": "compensator matrix (diagonal)",
-        "F1": "switching gain",
-        "F2": "switching gain",
-        "D": "gain on s (diagonal)",
-        "eps": "ε [N]",
-        "boundary_layer": "Δ per task axis",
-        "bound": "composed or lumped",
-        "period": "control period [s]",
-        "z0": "surface or zero",
-        "posture_gain": "K_ν [1/s]",
-        "null_damping": "D_N",
-        "null_boundary_layer": "Δ_N",
-        "min_singular_value": "smallest σ(J) accepted",
-    },
-    "simulation": {
-        "substeps": "RK4 plant steps per control period",
-        "sensor_noise": "σ of force noise [N]",
-        "sensor_bias": "force bias per task axis [N]",
-        "seed": "noise seed",
-        "disturbance": "{amplitude, frequency, offset}: f̃(t) per joint [N m]",
-    },
-}
-
-PROFILE_KEYS = {"profile", "start", "goal", "goal_offset", "duration", "t0", "value"}
+#: A key without a default: the scenario must give it.
+REQUIRED: Any = type("Required", (), {"__repr__": lambda self: "REQUIRED"})()
 
 
 class ScenarioError(ConfigurationError):
     """A malformed or incomplete scenario: names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scenario key.
+
+    Attributes:
+        kind: Its check: ``number``, ``positive`` (> 0), ``nonneg`` (>= 0), ``count``
+            (integer >= 1), ``integer``, ``string``, ``bool``, ``numbers`` (a number or a list
+            of numbers), ``numbers_or_string``, ``table``, ``tables`` (a list of tables),
+            ``any``.
+        default: The value when the key is absent (:data:`REQUIRED`: none).
+        unit: SI unit of the value.
+        doc: What it is.
+        choices: The allowed values of a string key (empty: any).
+        param: ``(object, argument)`` whose default must equal ``default`` (checked by the
+            tests), e.g. ``("robust_impedance.environments:ElasticWall", "friction")``.
+    """
+
+    kind: str
+    default: Any = None
+    unit: str = ""
+    doc: str = ""
+    choices: tuple[str, ...] = ()
+    param: tuple[str, str] | tuple[()] = ()
+
+
+_ENV = "robust_impedance.environments"
+_VSMRC = "robust_impedance.controllers.vsmrc:VSMRCController"
+_SIM = "robust_impedance.simulation:simulate"
+_GAINS = "robust_impedance.impedance:compensator_gains"
+
+#: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
+SCHEMA: dict[str, dict[str, Key]] = {
+    "": {
+        "name": Key("string", None, doc="short name (default: the file's stem)"),
+        "description": Key("string", "", doc="one line"),
+        "duration": Key("positive", REQUIRED, "s", "run length"),
+        "settle_time": Key("nonneg", None, "s", "start of the metrics' 'settled' window (default: half the run)"),
+    },
+    "robot": {
+        "source": Key("string", REQUIRED, doc="URDF path, example-robot-data name or 'planar_two_link'"),
+        "frame": Key("string", None, doc="end-effector frame (default: the arm's tool frame)"),
+        "task": Key("any", None, doc="task axes: a list of x, y, z, rx, ry, rz, or a preset"),
+        "locked_joints": Key("any", None, "rad", "joint names, or name -> value"),
+        "gravity": Key("numbers", None, "m/s^2", "gravity, 3 numbers"),
+        "package_dirs": Key("any", None, doc="folders for package:// paths"),
+    },
+    "initial": {
+        "q": Key("numbers", None, "rad", "initial joint positions (default: neutral)"),
+        "v": Key("numbers", 0.0, "rad/s", "initial joint velocities"),
+        "position": Key("numbers", None, "m", "two-link only: initial tip (x, y), solved in closed form"),
+        "elbow": Key("string", "down", doc="two-link only: branch for 'position'", choices=("down", "up")),
+    },
+    "uncertainty": {
+        "parameterization": Key(
+            "string",
+            "physical",
+            doc="box parameterisation",
+            choices=("physical", "dynamic"),
+            param=("robust_impedance.bounds:Uncertainty", "parameterization"),
+        ),
+        "bodies": Key("table", None, doc="body -> {mass, com, inertia} intervals"),
+        "payloads": Key("tables", None, doc="payload intervals: frame, mass, com, inertia"),
+        "disturbance": Key("numbers", None, "N m", "bound δf̃ per joint"),
+        "nominal": Key("table", None, doc="parameter -> the controller's nominal value"),
+    },
+    "plant": {
+        "set": Key("table", None, doc="body -> {mass, com, inertia}"),
+        "scale": Key("table", None, doc="body -> factor"),
+        "payload": Key("tables", None, doc="payloads: frame, mass [kg], com [m], inertia [kg m^2]"),
+        "at": Key(
+            "string", "reference", doc="the robot as loaded, or the box's corner at hi", choices=("reference", "vertex")
+        ),
+    },
+    "environment": {
+        "type": Key("string", "free", doc="what the arm touches", choices=("free", "elastic", "rigid")),
+        "point": Key("numbers_or_string", "initial", "m", "a point of the surface, or 'initial' (the start tip)"),
+        "normal": Key("numbers", None, doc="unit normal into the wall (required for a wall)"),
+        "stiffness": Key("positive", None, "N/m", "k_e of an elastic wall (required for one)"),
+        "friction": Key("nonneg", 0.0, doc="Coulomb coefficient μ", param=(f"{_ENV}:ElasticWall", "friction")),
+        "damping": Key("nonneg", 0.0, "N s/m", "b_e of an elastic wall", param=(f"{_ENV}:ElasticWall", "damping")),
+        "velocity_scale": Key(
+            "positive", 0.01, "m/s", "v_s of the regularised sgn", param=(f"{_ENV}:ElasticWall", "velocity_scale")
+        ),
+        "baumgarte": Key(
+            "nonneg", 50.0, "1/s", "rigid-wall drift stabilisation rate", param=(f"{_ENV}:RigidWall", "baumgarte")
+        ),
+        "bilateral": Key(
+            "bool",
+            False,
+            doc="rigid wall: hold the point on the plane (eq 34) or let it leave",
+            param=(f"{_ENV}:RigidWall", "bilateral"),
+        ),
+    },
+    "impedance": {
+        "form": Key("string", "general", doc="the impedance's form", choices=("hybrid", "constrained", "general")),
+        "force_axes": Key("any", None, doc="task axes under force control (hybrid, constrained)"),
+        "Mm": Key("numbers", REQUIRED, "kg", "desired inertia (diagonal per task axis)"),
+        "Bm": Key("numbers", REQUIRED, "N s/m", "desired damping"),
+        "Km": Key("numbers", REQUIRED, "N/m", "desired stiffness"),
+        "Kf": Key("numbers", 0.0, doc="general form only: force gain (diagonal)"),
+        "stiffness": Key("numbers", None, "N/m", "hybrid: K_e (default: the elastic wall's)"),
+        "surface": Key("numbers", None, "m", "surface coordinate per force axis (default: the wall's)"),
+        "force": Key("table", None, "N", "F_fd profile on the force axes"),
+        "motion": Key("table", None, "m", "x_pd profile on the motion axes"),
+    },
+    "controller": {
+        "type": Key("string", "vsmrc", doc="vsmrc, nominal, or 'package.module:factory' for your own"),
+        "A": Key("numbers", None, "1/s", "compensator matrix (diagonal; required for vsmrc)"),
+        "F1": Key("numbers", 0.0, "1/s", "switching gain", param=(_GAINS, "F1")),
+        "F2": Key("numbers", 1.0, doc="switching gain", param=(_GAINS, "F2")),
+        "D": Key("numbers", None, "N s/m", "gain on s (diagonal; required for vsmrc)"),
+        "eps": Key("nonneg", None, "N", "ε (required for vsmrc)"),
+        "boundary_layer": Key("numbers", 0.0, "m/s", "Δ per task axis", param=(_VSMRC, "boundary_layer")),
+        "bound": Key(
+            "string", "composed", doc="the robust bound", choices=("composed", "lumped"), param=(_VSMRC, "bound")
+        ),
+        "period": Key("positive", 1e-3, "s", "control period", param=(_VSMRC, "period")),
+        "z0": Key("string", "surface", doc="compensator start", choices=("surface", "zero"), param=(_VSMRC, "z0")),
+        "posture_gain": Key(
+            "nonneg", 1.0, "1/s", "K_ν of the null-space posture velocity", param=(_VSMRC, "posture_gain")
+        ),
+        "null_damping": Key("nonneg", 10.0, "N m s/rad", "D_N", param=(_VSMRC, "null_damping")),
+        "null_boundary_layer": Key("nonneg", 0.05, "rad/s", "Δ_N", param=(_VSMRC, "null_boundary_layer")),
+        "min_singular_value": Key("positive", 1e-3, doc="smallest σ(J) accepted", param=(_VSMRC, "min_singular_value")),
+        "options": Key("table", None, doc="keyword arguments of a 'package.module:factory' controller"),
+    },
+    "simulation": {
+        "substeps": Key("count", 2, doc="RK4 plant steps per control period", param=(_SIM, "substeps")),
+        "sensor_noise": Key("nonneg", 0.0, "N", "σ of Gaussian force noise", param=(_SIM, "sensor_noise")),
+        "sensor_bias": Key("numbers", None, "N", "force bias per task axis", param=(_SIM, "sensor_bias")),
+        "seed": Key("integer", 0, doc="noise seed", param=(_SIM, "seed")),
+        "disturbance": Key("table", None, "N m", "{amplitude, frequency, offset}: f̃(t) per joint"),
+    },
+}
+
+#: The keys of an ``[impedance.force]`` or ``[impedance.motion]`` profile.
+PROFILE: dict[str, Key] = {
+    "profile": Key("string", "minimum_jerk", doc="the profile", choices=("minimum_jerk", "constant")),
+    "start": Key("numbers_or_string", "initial", doc="start value, or 'initial'"),
+    "goal": Key("numbers_or_string", None, doc="goal value"),
+    "goal_offset": Key("numbers", None, doc="goal as an offset from the start"),
+    "value": Key("numbers_or_string", "initial", doc="constant profile's value"),
+    "duration": Key("positive", 1.0, "s", "minimum-jerk duration"),
+    "t0": Key("number", 0.0, "s", "start time", param=("robust_impedance.references:MinimumJerk", "t0")),
+}
+PROFILE_KEYS = set(PROFILE)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def _numbers(x: Any) -> bool:
+    return (_is_number(x) and math.isfinite(x)) or (
+        isinstance(x, list) and bool(x) and all(_is_number(v) and math.isfinite(v) for v in x)
+    )
+
+
+_CHECKS: dict[str, tuple[Any, str]] = {
+    "number": (lambda x: _is_number(x) and math.isfinite(x), "a finite number"),
+    "positive": (lambda x: _is_number(x) and math.isfinite(x) and x > 0, "a finite number > 0"),
+    "nonneg": (lambda x: _is_number(x) and math.isfinite(x) and x >= 0, "a finite number >= 0"),
+    "count": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 1, "an integer >= 1"),
+    "integer": (lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+    "string": (lambda x: isinstance(x, str), "a string"),
+    "bool": (lambda x: isinstance(x, bool), "true or false"),
+    "numbers": (_numbers, "a number or a list of finite numbers"),
+    "numbers_or_string": (lambda x: isinstance(x, str) or _numbers(x), "a string or numbers"),
+    "table": (lambda x: isinstance(x, dict), "a table"),
+    "tables": (lambda x: isinstance(x, list) and all(isinstance(v, dict) for v in x), "a list of tables ([[...]])"),
+    "any": (lambda x: True, "anything"),
+}
 
 
 @dataclass
@@ -115,52 +212,86 @@ class Scenario:
 
     @property
     def name(self) -> str:
-        return str(self.data.get("name", Path(self.origin).stem))
+        """The scenario's name (its ``name`` key, else the file's stem)."""
+        return str(self.data.get("name") or Path(self.origin).stem)
+
+    @property
+    def folder(self) -> Path:
+        """The folder relative paths in the scenario refer to (its file's; the current one for a dict)."""
+        return Path(self.origin).parent if self.origin != "<dict>" else Path.cwd()
 
     def section(self, name: str) -> dict:
+        """A copy of one section's table (empty if absent)."""
         return dict(self.data.get(name, {}))
 
     def error(self, where: str, message: str) -> ScenarioError:
+        """The error for a key: names the file and the key."""
         return ScenarioError(f"scenario {self.origin}: {where}: {message}")
 
-    def get(self, section: str, key: str, default: Any = ..., kind: type | tuple | None = None):
+    def get(self, section: str, key: str, default: Any = ...) -> Any:
+        """The value of ``[section] key``: as given, else ``default`` if passed, else the
+        schema's default (an error naming the key if it has none).
+        """
         sec = self.data if section == "" else self.data.get(section, {})
         where = f"[{section}] {key}" if section else key
-        if key not in sec:
-            if default is ...:
-                raise self.error(where, "is required")
+        if key in sec:
+            return sec[key]
+        if default is not ...:
             return default
-        value = sec[key]
-        if kind is not None and not isinstance(value, kind):
-            names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
-            raise self.error(where, f"must be {names}, got {value!r}")
-        return value
+        spec = SCHEMA.get(section, {}).get(key)
+        if spec is None or spec.default is REQUIRED:
+            raise self.error(where, "is required")
+        return spec.default
 
-    def with_overrides(self, **top) -> Scenario:
+    def with_overrides(self, **top: Any) -> Scenario:
+        """A copy with top-level keys replaced."""
         data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in self.data.items()}
         data.update(top)
         return Scenario(data, self.origin)
 
 
-def _check_keys(scn: Scenario) -> None:
+def _check_value(scn: Scenario, where: str, spec: Key, value: Any) -> None:
+    test, what = _CHECKS[spec.kind]
+    if not test(value):
+        unit = f" [{spec.unit}]" if spec.unit else ""
+        raise scn.error(where, f"must be {what}{unit} ({spec.doc}), got {value!r}")
+    if spec.choices and value not in spec.choices:
+        raise scn.error(where, f"must be one of {', '.join(spec.choices)}, got {value!r}")
+
+
+def _check(scn: Scenario) -> None:
+    top = SCHEMA[""]
+    sections = sorted(set(SCHEMA) - {""})
     for key, value in scn.data.items():
-        if isinstance(value, dict) and key in SCHEMA:
+        if key in top:
+            _check_value(scn, key, top[key], value)
+        elif key in SCHEMA:
+            if not isinstance(value, dict):
+                raise scn.error(f"[{key}]", f"must be a table (a [{key}] section), got {value!r}")
             valid = SCHEMA[key]
-            for sub in value:
+            for sub, v in value.items():
                 if sub not in valid:
                     raise scn.error(f"[{key}] {sub}", f"unknown key; valid keys: {', '.join(sorted(valid))}")
-        elif key not in SCHEMA[""]:
+                _check_value(scn, f"[{key}] {sub}", valid[sub], v)
+        else:
             raise scn.error(
-                key, f"unknown key or section; valid: {', '.join(sorted(set(SCHEMA) - {''}) | set(SCHEMA['']))}"
+                key,
+                f"unknown key or section; valid sections: {', '.join(sections)}; "
+                f"valid top-level keys: {', '.join(sorted(top))}",
             )
+    for key in top:
+        if top[key].default is REQUIRED and key not in scn.data:
+            raise scn.error(key, "is required")
+    for sec in ("robot", "impedance"):
+        if sec not in scn.data:
+            raise scn.error(f"[{sec}]", "section is required")
     for sub in ("force", "motion"):
         prof = scn.data.get("impedance", {}).get(sub)
         if isinstance(prof, dict):
-            for k in prof:
-                if k not in PROFILE_KEYS:
-                    raise scn.error(
-                        f"[impedance.{sub}] {k}", f"unknown key; valid keys: {', '.join(sorted(PROFILE_KEYS))}"
-                    )
+            for k, v in prof.items():
+                if k not in PROFILE:
+                    raise scn.error(f"[impedance.{sub}] {k}", f"unknown key; valid keys: {', '.join(sorted(PROFILE))}")
+                _check_value(scn, f"[impedance.{sub}] {k}", PROFILE[k], v)
 
 
 def _data_dir():
@@ -176,7 +307,8 @@ def load_scenario(source: str | Path | Mapping) -> Scenario:
     """A scenario from a shipped name (``"paper_elastic"``), a ``.toml`` path, or a dict.
 
     Raises:
-        ScenarioError: missing file, TOML syntax, unknown keys (listing the valid ones).
+        ScenarioError: missing or unreadable file, TOML syntax, unknown sections or keys
+            (listing the valid ones), values of the wrong kind, missing required keys.
     """
     if isinstance(source, Mapping):
         scn = Scenario(dict(source))
@@ -193,13 +325,13 @@ def load_scenario(source: str | Path | Mapping) -> Scenario:
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {src}")
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"scenario {path}: not UTF-8 text (TOML files are UTF-8): {exc}") from None
+        except OSError as exc:
+            raise ScenarioError(f"scenario {path}: cannot be read: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"scenario {path}: not valid TOML: {exc}") from exc
         scn = Scenario(data, str(path))
-    _check_keys(scn)
-    scn.get("", "duration", kind=(int, float))
-    for sec in ("robot", "impedance", "controller"):
-        if sec not in scn.data:
-            raise scn.error(f"[{sec}]", "section is required")
+    _check(scn)
     return scn
