@@ -20,6 +20,7 @@ as JSON with :func:`machine_description`.
 from __future__ import annotations
 
 import copy
+import functools
 import os
 import platform
 import statistics
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .controllers import VSMRCController
+from .controllers import Controller, VSMRCController
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -162,7 +163,7 @@ class TickCase:
 
     label: str
     bound: str
-    controller: object
+    controller: Controller
     q: np.ndarray
     v: np.ndarray
     F: np.ndarray
@@ -320,6 +321,7 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
     for case in tick_cases(arms, bounds=("lumped",)):
         if progress:
             progress(f"bounds {case.label}")
+        assert isinstance(case.controller, VSMRCController) and case.controller.uncertainty is not None
         unc = case.controller.uncertainty
         robot = case.robot
         model, data = robot.model, robot.model.createData()
@@ -331,17 +333,15 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
             if rm.method == "models"
             else bare_regressors(model, data, q, v, 3 * n + 1)
         )
-        times = median_times(
-            {
-                "composed": lambda rm=rm, q=q, v=v: rm.composed(q, v),
-                "lumped": lambda rm=rm, q=q, v=v, a=a: rm.bound(rm.lumped(q, v, a, v)[1]),
-                "composed_own": own,
-                "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
-                "lumped_own": bare_regressors(model, data, q, v, 2),
-                "all_terms": lambda model=model, data=data, q=q, v=v: pin.computeAllTerms(model, data, q, v),
-            },
-            repeat,
-        )
+        calls: dict[str, Callable[[], object]] = {
+            "composed": functools.partial(rm.composed, q, v),
+            "lumped": lambda: rm.bound(rm.lumped(q, v, a, v)[1]),  # noqa: B023 (timed at once)
+            "composed_own": own,
+            "regressors": bare_regressors(model, data, q, v, 3 * n + 1),
+            "lumped_own": bare_regressors(model, data, q, v, 2),
+            "all_terms": functools.partial(pin.computeAllTerms, model, data, q, v),
+        }
+        times = median_times(calls, repeat)
         composed_s, lumped_s = times["composed"], times["lumped"]
         regs_composed, regs_lumped, all_terms = times["composed_own"], times["lumped_own"], times["all_terms"]
         rows.append(

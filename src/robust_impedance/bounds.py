@@ -329,6 +329,7 @@ class RegressorModel:
         # M, C, G are linear in π: with T_c at the box centre and T_i at the centre stepped by
         # r_i along θ_i, max |T(θ) - T̂| over the box = |T_c - T̂| + Σ_i |T_i - T_c|
         crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        assert self._models is not None  # the caller checked
         (m0, d0), steps = self._models[0], self._models[1:]
         M, C, G = crba(m0, d0, q), coriolis(m0, d0, q, v), gravity(m0, d0, q)
         Mc, Cc, Gc = M, C, G
@@ -345,7 +346,7 @@ class RegressorModel:
                 bM += dM
                 bC += dC
                 bG += dG
-        if bM is None:  # nothing uncertain
+        if bM is None or bC is None or bG is None:  # nothing uncertain
             bM, bC, bG = np.zeros_like(M), np.zeros_like(C), np.zeros_like(G)
         return ModelTerms(M, C, G, bM, bC, bG)
 

@@ -10,10 +10,10 @@ a scalar or a vector of length m stands for a (diagonal) matrix.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -49,7 +49,7 @@ class DesiredImpedance:
     Kf: np.ndarray
     motion: Trajectory
     force: Trajectory | None = None
-    force_axes: Sequence[int] | None = None
+    force_axes: Iterable[int] | None = None
 
     def __post_init__(self):
         m = self.motion.dim
@@ -65,9 +65,10 @@ class DesiredImpedance:
         if self.force_axes is None:
             self.force_axes = tuple(int(i) for i in np.flatnonzero(np.diag(self.Kf)))
         else:
-            self.force_axes = tuple(sorted({int(i) for i in self.force_axes}))
-            if any(not 0 <= i < m for i in self.force_axes):
-                raise ConfigurationError(f"force_axes must be indices in 0..{m - 1}, got {list(self.force_axes)}")
+            axes = tuple(sorted({int(i) for i in self.force_axes}))
+            if any(not 0 <= i < m for i in axes):
+                raise ConfigurationError(f"force_axes must be indices in 0..{m - 1}, got {list(axes)}")
+            self.force_axes = axes
         self._table: ReferenceTable | None = None
 
     @property
@@ -80,6 +81,7 @@ class DesiredImpedance:
         """The motion and force references as one :class:`ReferenceTable`."""
         table = self._table
         if table is None or table.motion is not self.motion or table.force is not self.force:
+            assert self.force is not None  # set in __post_init__
             table = self._table = ReferenceTable(self.motion, self.force)
         return table
 
@@ -92,10 +94,11 @@ class DesiredImpedance:
         return np.linalg.solve(self.Mm, -self.Bm @ edot - self.Km @ e - self.Kf @ ef)
 
 
-def _axes_split(force_axes: Sequence[int], dim: int) -> tuple[np.ndarray, np.ndarray]:
-    f = np.asarray(sorted(set(int(a) for a in force_axes)), dtype=int)
+def _axes_split(force_axes: Iterable[int], dim: int) -> tuple[np.ndarray, np.ndarray]:
+    given = sorted({int(a) for a in force_axes})
+    f = np.asarray(given, dtype=int)
     if f.size == 0 or f.min() < 0 or f.max() >= dim:
-        raise ConfigurationError(f"force axes must be indices in 0..{dim - 1}, got {list(force_axes)}")
+        raise ConfigurationError(f"force axes must be indices in 0..{dim - 1}, got {given}")
     p = np.setdiff1d(np.arange(dim), f)
     return f, p
 
@@ -110,9 +113,9 @@ def _blocks(dim, f, p, force_block, motion_block, name):
 
 def hybrid_impedance(
     dim: int,
-    force_axes: Sequence[int],
-    stiffness: float | Sequence[float],
-    surface: float | Sequence[float],
+    force_axes: Iterable[int],
+    stiffness: npt.ArrayLike,
+    surface: npt.ArrayLike,
     force_reference: Trajectory,
     motion_reference: Trajectory | None,
     Mm1,
@@ -147,7 +150,7 @@ def hybrid_impedance(
     if force_reference.dim != f.size:
         raise ConfigurationError(f"force reference has dimension {force_reference.dim}, expected {f.size}")
     x_fd = Offset(Scaled(force_reference, 1.0 / Ke), surface)
-    parts = [(x_fd, f)]
+    parts: list[tuple[Trajectory, Any]] = [(x_fd, f)]
     if p.size:
         if motion_reference is None or motion_reference.dim != p.size:
             raise ConfigurationError(f"motion reference must have dimension {p.size} (the motion axes)")
@@ -169,8 +172,8 @@ def hybrid_impedance(
 
 def constrained_impedance(
     dim: int,
-    force_axes: Sequence[int],
-    surface: float | Sequence[float],
+    force_axes: Iterable[int],
+    surface: npt.ArrayLike,
     force_reference: Trajectory,
     motion_reference: Trajectory | None,
     Mm1,
@@ -187,7 +190,7 @@ def constrained_impedance(
     f, p = _axes_split(force_axes, dim)
     if force_reference.dim != f.size:
         raise ConfigurationError(f"force reference has dimension {force_reference.dim}, expected {f.size}")
-    parts = [(Constant(np.broadcast_to(np.asarray(surface, float), (f.size,))), f)]
+    parts: list[tuple[Trajectory, Any]] = [(Constant(np.broadcast_to(np.asarray(surface, float), (f.size,))), f)]
     if p.size:
         if motion_reference is None or motion_reference.dim != p.size:
             raise ConfigurationError(f"motion reference must have dimension {p.size} (the motion axes)")

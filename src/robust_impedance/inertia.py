@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -222,17 +223,17 @@ def perturbed(
         InertialParameterError: a result that is not physically consistent.
     """
     model = robot.model.copy()
-    ops = []
+    ops: list[tuple[str, str, Any]] = []
     for name, spec in (set or {}).items():
         j = body_index(robot, name)
         new = _apply_set(BodyInertia.from_pin(model.inertias[j]), spec, name).check(name)
         model.inertias[j] = new.to_pin()
         ops.append(("set", name, new))
-    for name, spec in (scale or {}).items():
+    for name, factor in (scale or {}).items():
         j = body_index(robot, name)
-        new = _apply_scale(BodyInertia.from_pin(model.inertias[j]), spec, name).check(name)
-        model.inertias[j] = new.to_pin()
-        ops.append(("scale", name, spec))
+        scaled = _apply_scale(BodyInertia.from_pin(model.inertias[j]), factor, name).check(name)
+        model.inertias[j] = scaled.to_pin()
+        ops.append(("scale", name, factor))
     payloads = [payload] if isinstance(payload, Payload) else list(payload or [])
     for p in payloads:
         if not model.existFrame(p.frame):

@@ -263,7 +263,7 @@ class PinocchioPlant(Plant):
         if initial:
             sensed = env.initial_reading(contact)
         F3 = contact.force if sensed is None else sensed
-        F = self._to_task(F3)
+        F = self._to_task(_NO_FORCE if F3 is None else F3)
         if self._has_bias:
             F += self.bias
         if self.noise > 0:
@@ -308,6 +308,8 @@ class PinocchioPlant(Plant):
 
 
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
+_NO_FORCE = np.zeros(3)
+_NO_FORCE.flags.writeable = False
 
 
 __all__ = ["Measurement", "PinocchioPlant", "Plant", "TrueState"]

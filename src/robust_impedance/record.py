@@ -417,7 +417,7 @@ class Run:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RunFileError(f"cannot create the folder of {path}: {exc}") from exc
-        payload = {
+        payload: dict[str, Any] = {
             _FORMAT_KEY: np.array(FORMAT_VERSION),
             _INFO_KEY: np.array(json.dumps(self.info.to_dict())),
             **self.series,

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from .errors import ConfigurationError, ShapeError
 
@@ -76,7 +77,7 @@ class ReferenceTable:
         self._m = m
         am, af = affine_form(motion), affine_form(force)
         self.affine = am is not None and af is not None
-        if not self.affine:
+        if am is None or af is None:
             return
         laws: list = []
         for _, terms in (am, af):
@@ -122,7 +123,7 @@ class ReferenceTable:
 class Constant:
     """A constant reference, shape (m,)."""
 
-    def __init__(self, value: Sequence[float]):
+    def __init__(self, value: npt.ArrayLike):
         self.value = np.atleast_1d(np.asarray(value, dtype=float)).copy()
         if not np.all(np.isfinite(self.value)):
             raise ConfigurationError(f"constant reference must be finite, got {self.value}")
@@ -148,7 +149,7 @@ class MinimumJerk:
     u = (t - t0) / duration (zero velocity and acceleration at both ends).
     """
 
-    def __init__(self, start: Sequence[float], goal: Sequence[float], duration: float, t0: float = 0.0):
+    def __init__(self, start: npt.ArrayLike, goal: npt.ArrayLike, duration: float, t0: float = 0.0):
         self.start = np.atleast_1d(np.asarray(start, dtype=float)).copy()
         self.goal = np.atleast_1d(np.asarray(goal, dtype=float)).copy()
         if self.start.shape != self.goal.shape:
@@ -191,7 +192,7 @@ class Stack:
     puts each trajectory's components into the given rows of an m-vector.
     """
 
-    def __init__(self, parts: Sequence[tuple[Trajectory, Sequence[int]]], dim: int):
+    def __init__(self, parts: Sequence[tuple[Trajectory, npt.ArrayLike]], dim: int):
         self.parts = [(traj, np.asarray(rows, dtype=int)) for traj, rows in parts]
         self.dim = int(dim)
         covered = np.concatenate([rows for _, rows in self.parts]) if self.parts else np.zeros(0, int)
@@ -235,7 +236,7 @@ class Stack:
 class Scaled:
     """A trajectory's components scaled element-wise: ``gain * traj`` (e.g. x_fd = F_fd / k_e)."""
 
-    def __init__(self, traj: Trajectory, gain: Sequence[float]):
+    def __init__(self, traj: Trajectory, gain: npt.ArrayLike):
         self.traj = traj
         self.gain = np.broadcast_to(np.asarray(gain, dtype=float), (traj.dim,)).copy()
         self.dim = traj.dim
@@ -260,7 +261,7 @@ class Scaled:
 class Offset:
     """A trajectory plus a constant offset (e.g. a wall position added to x_fd)."""
 
-    def __init__(self, traj: Trajectory, offset: Sequence[float]):
+    def __init__(self, traj: Trajectory, offset: npt.ArrayLike):
         self.traj = traj
         self.offset = np.broadcast_to(np.asarray(offset, dtype=float), (traj.dim,)).copy()
         self.dim = traj.dim

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -66,7 +66,7 @@ class TaskSpace:
         dim: m, the task dimension.
     """
 
-    def __init__(self, axes: str | Sequence[str] = "planar"):
+    def __init__(self, axes: str | Sequence[str] | TaskSpace = "planar"):
         if isinstance(axes, TaskSpace):
             axes = axes.axes
         if isinstance(axes, str):
@@ -283,7 +283,9 @@ class Robot:
     # ------------------------------------------------------------------ construction
     def copy(self, model: pin.Model | None = None, **changes) -> Robot:
         """A new Robot (own data) on ``model`` (default: a copy of this one's)."""
-        kwargs = dict(frame=self.frame, task=self.task, source=self.source, perturbations=self.perturbations)
+        kwargs: dict[str, Any] = dict(
+            frame=self.frame, task=self.task, source=self.source, perturbations=self.perturbations
+        )
         kwargs.update(changes)
         return Robot(model if model is not None else self.model.copy(), **kwargs)
 

@@ -286,5 +286,5 @@ class Controller(ABC):
             None if layer is None else tuple(float(x) for x in layer),
             reaching,
             parameters,
-            tuple(self.impedance.force_axes),
+            tuple(self.impedance.force_axes or ()),
         )

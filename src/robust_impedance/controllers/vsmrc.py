@@ -345,6 +345,7 @@ class VSMRCController(Controller):
             tau = self.robot.model_torque(q, v, qdd_r, qd_r)
             return tau, self._zero_m, (None if N is None else np.zeros(self.n))
         rm = self._model
+        assert rm is not None  # built with the uncertainty
         beta = None
         if self.bound == "lumped":
             tau, W = rm.lumped(q, v, qdd_r, qd_r)

@@ -287,7 +287,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     else:
         raise scn.error("[impedance] surface", "is required (no wall to take it from)")
     force = _profile(scn, "force", f.size, np.zeros(f.size))
-    motion = _profile(scn, "motion", p.size, x0[p]) if p.size else None
+    motion_p = _profile(scn, "motion", p.size, x0[p]) if p.size else None
     try:
         if form == "hybrid":
             if "stiffness" in imp:
@@ -302,7 +302,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
                 Ke,
                 surface,
                 force,
-                motion,
+                motion_p,
                 np.diag(Mm[f]),
                 np.diag(Bm[f]),
                 np.diag(Km[f]),
@@ -312,21 +312,23 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
             )
         if form == "constrained":
             return constrained_impedance(
-                m, f, surface, force, motion, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p])
+                m, f, surface, force, motion_p, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p])
             )
     except RobustImpedanceError as exc:
         raise scn.error("[impedance]", str(exc)) from exc
     raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
 
 
-def _controller(scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None):
+def _controller(
+    scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None
+) -> tuple[Controller, CompensatorGains | None]:
     m = nominal.m
     period = float(scn.get("controller", "period"))
     try:
         if kind not in ("vsmrc", "nominal"):
             return _custom_controller(scn, kind, nominal, imp, unc, period), None
         if kind == "nominal":
-            ctl = NominalImpedanceController(
+            ctl: Controller = NominalImpedanceController(
                 nominal, imp, min_singular_value=scn.get("controller", "min_singular_value"), period=period
             )
             return ctl, None

@@ -107,7 +107,7 @@ def scene_rotation(gravity) -> np.ndarray:
 def _joint_positions(model: pin.Model, qs: np.ndarray, samples: int = 5) -> np.ndarray:
     """World positions (k, 3) of every joint at a few configurations of a run."""
     data = model.createData()
-    out = []
+    out: list[np.ndarray] = []
     for q in qs[np.linspace(0, len(qs) - 1, min(samples, len(qs))).astype(int)]:
         pin.forwardKinematics(model, data, q)
         out.extend(M.translation.copy() for M in data.oMi[1:])
@@ -219,8 +219,8 @@ def replay_scene(
         root = f"scene/run{k}"
         viz = MeshcatVisualizer(model, None, visual)
         viz.initViewer(viewer=vis)
-        color = palette[k % len(palette)]
-        viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=color)
+        robot_color = palette[k % len(palette)]
+        viz.loadViewerModel(rootNodeName=f"{root}/robot", visual_color=robot_color)
         vis[f"{root}/desired"].set_object(
             g.Sphere(0.015), g.MeshLambertMaterial(color=0x22CC22, opacity=0.8, transparent=True)
         )
