@@ -332,8 +332,12 @@ class RunInfo:
                 str(take("controller_type", "")),
                 str(take("plant_kind", "true")),
             )
-        for derived in ("t_max", "reaching"):
-            take(derived, None)
+        take("t_max", None)  # derived from the reaching bound
+        reaching = take("reaching", None)
+        if isinstance(reaching, Mapping):
+            from .impedance import ReachingBound
+
+            c = replace(c, reaching=ReachingBound(**{k: v for k, v in reaching.items() if k != "t_max"}))
         settle = take("settle_time", info.settle_time)
         return replace(
             info,

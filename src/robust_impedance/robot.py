@@ -445,18 +445,14 @@ def example_robot_data_dir() -> Path:
 
 
 def bundled_urdf(name: str = "planar_two_link") -> Path:
-    """Path of a URDF bundled with robust_impedance (``urdf/NAME.urdf``)."""
+    """Path of a URDF bundled with robust_impedance (the repository's ``urdf/NAME.urdf``,
+    shipped in the package as ``robust_impedance/_urdf``), found through ``importlib.resources``.
+    """
     fname = f"{name}.urdf"
-    try:
-        res = resources.files("robust_impedance") / "_urdf" / fname
-        if res.is_file():
-            return Path(str(res))
-    except (ModuleNotFoundError, FileNotFoundError):  # pragma: no cover
-        pass
-    repo = Path(__file__).resolve().parents[2] / "urdf" / fname
-    if repo.is_file():
-        return repo
-    raise RobotLoadError(f"bundled URDF {fname!r} not found (looked in the package and in {repo.parent})")
+    res = resources.files("robust_impedance") / "_urdf" / fname
+    if not res.is_file():
+        raise RobotLoadError(f"bundled URDF {fname!r} not found in the installed package (robust_impedance/_urdf)")
+    return Path(str(res))
 
 
 def _read_model(urdf: str, package_dirs: Sequence[str]) -> pin.Model:
