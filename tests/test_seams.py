@@ -88,7 +88,8 @@ def test_third_party_controller_from_a_scenario_in_the_cli(tmp_path, monkeypatch
     importlib.invalidate_caches()
     scn = (ROOT / "src/robust_impedance/scenarios/data/paper_elastic.toml").read_text()
     scn = re.sub(r"\[controller\].*?\n\n", "", scn, flags=re.S)
-    scn += '\n[controller]\ntype = "my_controllers:make_task_pd"\nperiod = 0.002\n[controller.options]\nstiffness = 300.0\n'
+    scn += '\n[controller]\ntype = "my_controllers:make_task_pd"\nperiod = 0.002\n'
+    scn += "[controller.options]\nstiffness = 300.0\n"
     path = tmp_path / "pd.toml"
     path.write_text(scn)
     b = build(path)
