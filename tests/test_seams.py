@@ -373,3 +373,16 @@ def test_wheel_install_finds_the_bundled_urdf(tmp_path):
     assert (ROOT / "urdf/planar_two_link.urdf").read_bytes() == (
         target / "robust_impedance/_urdf/planar_two_link.urdf"
     ).read_bytes()
+
+
+def test_cited_derivations_ship_with_the_code():
+    docs = (ROOT / "docs/derivations.md").read_text()
+    sections = set(re.findall(r"^## (D\d+)\.", docs, re.M))
+    cited = set()
+    for path in (ROOT / "src").rglob("*"):
+        if path.suffix in (".py", ".toml"):
+            text = path.read_text()
+            assert "DESIGN.md" not in text, path
+            for match in re.finditer(r"docs/derivations\.md\s+(D\d+)(?:-(D\d+))?", text):
+                cited.update(g for g in match.groups() if g)
+    assert cited and cited <= sections, cited - sections

@@ -8,7 +8,7 @@ medians over many repetitions (:func:`median_time`). Two references are used for
 - ``terms``: the calls a straightforward tick needs: the task kinematics
   (``computeJointJacobiansTimeVariation``, the frame placement, J and J̇), ``crba``,
   ``computeCoriolisMatrix``, ``computeGeneralizedGravity``, plus the regressor calls of the
-  bound (3 for the lumped bound, 3n + 1 for the composed one, DESIGN.md note 5);
+  bound (3 for the lumped bound, 3n + 1 for the composed one, docs/derivations.md D3);
 - ``own``: the calls this library's tick actually makes (it forms M̂, Ĉ, Ĝ from the same
   regressors instead of calling ``crba`` and friends, and needs 2 regressor calls for the
   lumped bound; see :mod:`robust_impedance.bounds`).

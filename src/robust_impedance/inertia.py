@@ -10,7 +10,7 @@ which is the child link's URDF frame:
 
 Pinocchio's dynamic parameters of a body (10 numbers, see :func:`dynamic_parameters`) are
 ``(m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz)`` with I about the body
-origin; M, C and G are linear in them (DESIGN.md note 4).
+origin; M, C and G are linear in them (docs/derivations.md D1).
 
 A perturbed copy (:func:`perturbed`) is how a user builds the "true" plant that differs from
 the controller's nominal model; :func:`write_urdf` writes its inertials through yourdfpy so

@@ -374,7 +374,7 @@ class Robot:
 
         Three Pinocchio calls: C is Christoffel-form, so C(q, v) b is symmetric in (v, b) and
         polarisation gives rnea(q, (v+b)/2, a) - rnea(q, (v-b)/2, 0) + G(q)
-        (DESIGN.md note 5).
+        (docs/derivations.md D3).
         """
         model, data = self.model, self.data
         tau = pin.rnea(model, data, q, 0.5 * (v + b), a)

@@ -7,7 +7,7 @@ Panda pressing on and sliding along a table as ``panda_wall``; :func:`load_scena
 of these names or a path. A run goes scenario -> :func:`build` (robot, bounds, controller,
 environment) -> :func:`~robust_impedance.simulation.simulate` -> :class:`Run`.
 
-The project's choice of references for the paper (it prints none, DESIGN.md): the tip starts
+The project's choice of references for the paper (it prints none; docs/derivations.md D12): the tip starts
 at rest on the undeformed surface at y = 0 on the elbow-down branch (q2 > 0); y_d goes
 0 -> 0.4 m by a minimum-jerk profile over 1.5 s, then holds; F_fd goes 0 -> 40 N by a
 minimum-jerk profile over 0.5 s, then holds (on the elastic wall x_fd = d + F_fd / k_e,
