@@ -324,15 +324,21 @@ def test_a_plant_carries_its_own_options(two_link):
         simulate(plant, TaskPD(two_link, imp), duration=0.01, substeps=4, sensor_noise=1.0)
 
 
-def test_readme_python_block_runs(tmp_path, monkeypatch):
+def test_readme_python_blocks_run(tmp_path, monkeypatch):
     text = (ROOT / "README.md").read_text()
     block = re.search(r"## From Python\n\n```python\n(.*?)```", text, re.S)
     assert block, "README has no 'From Python' block"
+    loop = re.search(r"### Your own controller.*?```python\n(.*?)```", text, re.S)
+    assert loop, "README has no hand-written loop block"
     monkeypatch.chdir(tmp_path)
     code = textwrap.dedent(block.group(1)).replace("duration=1.0", "duration=0.05")
+    code += textwrap.dedent(loop.group(1)).replace("range(1001)", "range(51)")
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["run"].status == "completed" and (tmp_path / "panda_run.npz").is_file()
+    mine, ref = namespace["my_run"], namespace["run"]
+    assert len(mine) == len(ref) == 51
+    np.testing.assert_array_equal(mine.tau, ref.tau)  # the README's loop is simulate's
 
 
 def test_wheel_install_finds_the_bundled_urdf(tmp_path):

@@ -13,7 +13,7 @@ scenario with :func:`run_scenario` (``robust-impedance list``).
 """
 
 from .bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
-from .controllers import NominalImpedanceController, VSMRCController
+from .controllers import Controller, ControllerInfo, Diagnostics, NominalImpedanceController, VSMRCController
 from .environments import ElasticWall, FreeSpace, RigidWall
 from .errors import (
     ConfigurationError,
@@ -22,6 +22,7 @@ from .errors import (
     NonFiniteError,
     RobotLoadError,
     RobustImpedanceError,
+    RunFileError,
     ShapeError,
     SimulationDiverged,
     SingularJacobianError,
@@ -30,15 +31,29 @@ from .errors import (
 )
 from .impedance import DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
 from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
+from .plants import Measurement, PinocchioPlant, Plant, TrueState
+from .record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
 from .references import Constant, MinimumJerk
 from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
 from .scenarios import build, load_scenario, run_scenario
-from .simulation import Run, simulate
+from .simulation import simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BodyInertia",
+    "Controller",
+    "ControllerInfo",
+    "Diagnostics",
+    "Measurement",
+    "PinocchioPlant",
+    "Plant",
+    "PlantInfo",
+    "Recorder",
+    "RunFileError",
+    "RunInfo",
+    "ScenarioInfo",
+    "TrueState",
     "ConfigurationError",
     "Constant",
     "DesiredImpedance",

@@ -1,7 +1,16 @@
-"""Controllers: the paper's VSMRC robust impedance controller and a nominal baseline."""
+"""Controllers: the contract every controller implements, the paper's VSMRC robust impedance
+controller and a nominal baseline."""
 
-from .base import Controller, TaskInverse, task_inverse
+from .base import Controller, ControllerInfo, Diagnostics, TaskInverse, task_inverse
 from .nominal import NominalImpedanceController
-from .vsmrc import Diagnostics, VSMRCController
+from .vsmrc import VSMRCController
 
-__all__ = ["Controller", "Diagnostics", "NominalImpedanceController", "TaskInverse", "VSMRCController", "task_inverse"]
+__all__ = [
+    "Controller",
+    "ControllerInfo",
+    "Diagnostics",
+    "NominalImpedanceController",
+    "TaskInverse",
+    "VSMRCController",
+    "task_inverse",
+]
