@@ -284,7 +284,8 @@ def test_other_version_run_files_are_refused_saying_why(short_run, tmp_path):
 
 
 def test_legacy_run_construction_and_metadata_mapping(short_run):
-    legacy = Run(short_run.series, dict(short_run.metadata))
+    with pytest.warns(ri.errors.RobustImpedanceDeprecationWarning, match="deprecated"):
+        legacy = Run(short_run.series, dict(short_run.metadata))
     assert legacy.info.force_axes == (0,) and legacy.info.settle_time == short_run.info.settle_time
     assert legacy.metadata["scenario_name"] == "paper_elastic" and legacy.metadata["boundary_layer"] == [0.03, 0.05]
     assert legacy.metrics() == short_run.metrics()
@@ -392,3 +393,10 @@ def test_cited_derivations_ship_with_the_code():
             for match in re.finditer(r"docs/derivations\.md\s+(D\d+)(?:-(D\d+))?", text):
                 cited.update(g for g in match.groups() if g)
     assert cited and cited <= sections, cited - sections
+
+
+def test_environment_from_dict_is_deprecated_and_round_trips():
+    wall = ri.ElasticWall([1, 0, 0], [1, 0, 0], 4000.0, friction=0.2)
+    with pytest.warns(ri.errors.RobustImpedanceDeprecationWarning):
+        back = ri.environments.environment_from_dict(wall.to_dict())
+    assert back.to_dict() == wall.to_dict()

@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .errors import ConfigurationError
+from .errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
 
 class PlantState(NamedTuple):
@@ -400,8 +401,13 @@ ENVIRONMENTS: dict[str, type[Environment]] = {"free": FreeSpace, "elastic": Elas
 
 def environment_from_dict(d: dict) -> Environment:
     """Rebuild an environment from :meth:`Environment.to_dict` output (the constructors'
-    own defaults fill what the dict lacks).
+    own defaults fill what the dict lacks). Deprecated: build the environment with its class.
     """
+    warnings.warn(
+        "environment_from_dict is deprecated: build the environment with its class",
+        RobustImpedanceDeprecationWarning,
+        stacklevel=2,
+    )
     d = dict(d)
     kind = d.pop("type", None)
     if kind not in ENVIRONMENTS:

@@ -15,6 +15,7 @@ import math
 import os
 import platform
 import tempfile
+import warnings
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -28,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .controllers.base import ControllerInfo, Diagnostics
-from .errors import RunFileError
+from .errors import RobustImpedanceDeprecationWarning, RunFileError
 from .robot import Robot
 
 #: Version of the run-file layout this library writes and reads.
@@ -376,6 +377,12 @@ class Run:
         info: RunInfo | None = None,
     ):
         self.series = dict(series)
+        if metadata is not None:
+            warnings.warn(
+                "Run(series, metadata) is deprecated: pass info=RunInfo(...) (the metadata dict is mapped onto it)",
+                RobustImpedanceDeprecationWarning,
+                stacklevel=2,
+            )
         if info is None:
             info = RunInfo.from_legacy(metadata or {})
         elif metadata:

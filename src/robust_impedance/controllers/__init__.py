@@ -1,5 +1,6 @@
 """Controllers: the contract every controller implements, the paper's VSMRC robust impedance
-controller and a nominal baseline."""
+controller and a nominal baseline.
+"""
 
 from .base import Controller, ControllerInfo, Diagnostics, TaskInverse, task_inverse
 from .nominal import NominalImpedanceController
