@@ -87,6 +87,8 @@ class Environment:
     """
 
     kind = "environment"
+    #: Whether :meth:`commit` may change anything (False: the plant need not call it).
+    has_events = True
 
     def initial_mode(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Any:
         """The discrete mode at the start of a run (None for an environment without one)."""
@@ -138,6 +140,7 @@ class FreeSpace(Environment):
     """No contact: F = 0."""
 
     kind = "free"
+    has_events = False
 
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """Free motion: ``aba``."""
@@ -211,6 +214,7 @@ class ElasticWall(_Wall):
     """
 
     kind = "elastic"
+    has_events = False
 
     def __init__(
         self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0, velocity_scale: float = 0.01

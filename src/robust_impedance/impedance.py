@@ -292,15 +292,21 @@ class ReachingBound:
     lambda_D: float
     eps: float
 
-    @property
+    @cached_property
     def c3(self) -> float:
         """c3 = 2 λ_min(D) / k''_x [1/s] of eq 19."""
         return 2.0 * self.lambda_D / self.k_hi
 
-    @property
+    @cached_property
     def c4(self) -> float:
         """c4 = ε √(2 / k''_x) of eq 19."""
-        return self.eps * np.sqrt(2.0 / self.k_hi)
+        return self.eps * math.sqrt(2.0 / self.k_hi)
+
+    @cached_property
+    def _envelope_constants(self) -> tuple[float, float, float, float]:
+        """(c4/c3, √V0 + c4/c3, -c3/2, √(2/k'_x)) of eq 20, kept for the per-tick report."""
+        r = self.c4 / self.c3
+        return r, math.sqrt(self.V0) + r, -0.5 * self.c3, math.sqrt(2.0 / self.k_lo)
 
     @cached_property
     def t_max(self) -> float:
@@ -323,9 +329,9 @@ class ReachingBound:
         D7), √(2/k'_x) max((√V0 + c4/c3) exp(-c3 t/2) - c4/c3, 0). Cheap: the controller's
         per-tick report.
         """
-        r = self.c4 / self.c3
-        root_v = (math.sqrt(self.V0) + r) * math.exp(-0.5 * self.c3 * t) - r
-        return math.sqrt(2.0 / self.k_lo) * root_v if root_v > 0.0 else 0.0
+        r, a, rate, scale = self._envelope_constants
+        root_v = a * math.exp(rate * t) - r
+        return scale * root_v if root_v > 0.0 else 0.0
 
 
 def saturate(x: np.ndarray) -> np.ndarray:

@@ -159,6 +159,7 @@ class PinocchioPlant(Plant):
         if not max_speed > 0:
             raise ConfigurationError(f"max_speed must be > 0 [rad/s], got {max_speed!r}")
         self.max_speed = float(max_speed)
+        self._max_speed2 = self.max_speed * self.max_speed
         self._ps = PlantState(robot.model, robot.model.createData(), robot.frame_id)
         self._has_bias = bool(np.any(self.bias))
         self._to_task = robot.task.force_components
@@ -228,12 +229,14 @@ class PinocchioPlant(Plant):
         if first is None or first[0] is not tau:
             first = None
         sensed = None
+        events = env.has_events
         for i in range(count):
             q, v = self._rk4(q, v, tau, mode, t + i * h, h, first if i == 0 else None)
-            q, v, mode, sensed = env.commit(ps, q, v, tau, mode)
+            if events:
+                q, v, mode, sensed = env.commit(ps, q, v, tau, mode)
         self._q, self._v, self._mode, self._t = q, v, mode, t + duration
-        speed2 = float(np.vdot(v, v))
-        if not (speed2 <= self.max_speed * self.max_speed and math.isfinite(float(np.vdot(q, q)))):
+        speed2 = np.vdot(v, v)
+        if not (speed2 <= self._max_speed2 and math.isfinite(np.vdot(q, q))):
             raise SimulationDiverged(f"the plant diverged at t = {self._t:.4f} s (|v| = {math.sqrt(speed2):.3g} rad/s)")
         self._arrive(sensed, False)
 

@@ -559,6 +559,27 @@ def write_atomically(path: Path, write: Any) -> None:
         raise
 
 
+# the series record() fills, in the order of its row
+_ROW = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "F_meas",
+    "x_d",
+    "e",
+    "F_d",
+    "s",
+    "z",
+    "delta_T",
+    "robust",
+    "envelope",
+    "F",
+    "x",
+    "position",
+)
+
+
 class Recorder:
     """Builds a :class:`Run` tick by tick, from the library's simulator or from a user's own
     loop (a real robot's driver, another physics engine).
@@ -586,28 +607,8 @@ class Recorder:
         cap = max(int(capacity), 1)
         self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
         self._count = 0
-        # the columns record() fills, in its argument order after the Diagnostics' ones
-        self._order = [
-            self._data[k]
-            for k in (
-                "t",
-                "q",
-                "v",
-                "tau",
-                "F_meas",
-                "x_d",
-                "e",
-                "F_d",
-                "s",
-                "z",
-                "delta_T",
-                "robust",
-                "envelope",
-                "F",
-                "x",
-                "position",
-            )
-        ]
+        self._capacity = cap
+        self._order = [self._data[k] for k in _ROW]
 
     def __len__(self) -> int:
         return self._count
@@ -617,27 +618,8 @@ class Recorder:
             new = np.zeros((2 * len(arr), *arr.shape[1:]))
             new[: len(arr)] = arr
             self._data[name] = new
-        self._order = [
-            self._data[k]
-            for k in (
-                "t",
-                "q",
-                "v",
-                "tau",
-                "F_meas",
-                "x_d",
-                "e",
-                "F_d",
-                "s",
-                "z",
-                "delta_T",
-                "robust",
-                "envelope",
-                "F",
-                "x",
-                "position",
-            )
-        ]
+        self._capacity *= 2
+        self._order = [self._data[k] for k in _ROW]
 
     def record(
         self,
@@ -665,33 +647,19 @@ class Recorder:
                 (default: from the robot's kinematics at q).
         """
         k = self._count
-        if k == len(self._data["t"]):
+        if k == self._capacity:
             self._grow()
         d = diagnostics if diagnostics is not None else Diagnostics.blank(t, self.robot.n, self.robot.m)
         if x is None or position is None:
             placement = self.robot.forward(np.asarray(q, dtype=float))
             x = self.robot.task.coordinates(placement) if x is None else x
             position = placement.translation if position is None else position
-        row = (
-            t,
-            q,
-            v,
-            tau,
-            F_meas,
-            d.x_d,
-            d.e,
-            d.F_d,
-            d.s,
-            d.z,
-            d.delta_T,
-            d.robust,
-            d.envelope,
-            F_meas if F is None else F,
-            x,
-            position,
-        )
-        for arr, value in zip(self._order, row, strict=True):
-            arr[k] = value
+        # one assignment per series, unrolled (the simulator's per-tick path), in _ROW's order
+        o = self._order
+        o[0][k], o[1][k], o[2][k], o[3][k], o[4][k] = t, q, v, tau, F_meas
+        o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e, d.F_d, d.s, d.z
+        o[10][k], o[11][k], o[12][k] = d.delta_T, d.robust, d.envelope
+        o[13][k], o[14][k], o[15][k] = F_meas if F is None else F, x, position
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:

@@ -188,6 +188,7 @@ def simulate(
         info = RunInfo.from_legacy(metadata, base=info)
     rec = Recorder(robot, info, capacity=ticks)
     bar = Progress(duration, enabled=progress)
+    show = bar.enabled
     compute, sense, state, force, step, record = (
         controller.compute,
         the_plant.sense,
@@ -211,7 +212,8 @@ def simulate(
             step(tau, period)
             if callback is not None:
                 callback(t, the_plant.state().q)
-            bar.update(t - t0 + period)
+            if show:
+                bar.update(t - t0 + period)
     except SimulationDiverged as exc:
         bar.close()
         message = f"{exc}; the record up to t = {t:.4f} s is kept"

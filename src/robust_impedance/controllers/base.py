@@ -250,10 +250,10 @@ class Controller(ABC):
             F = self._zero_m
         if not self._started:
             self.reset(t, q, v, F)
-        tau, record = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
+        out = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
         if not diagnostics:
-            return tau
-        return tau, (Diagnostics.blank(t, self.n, self.m) if record is None else record)
+            return out[0]
+        return out if out[1] is not None else (out[0], Diagnostics.blank(t, self.n, self.m))
 
     @abstractmethod
     def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
