@@ -42,6 +42,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from .errors import InertialParameterError, ShapeError, UnknownNameError
@@ -634,15 +635,75 @@ class Uncertainty:
         return rng.uniform(self.lo, self.hi, size=(count, len(self.lo)))
 
     # ------------------------------------------------------------------ bounds
-    def regressor_model(self, pi_hat: np.ndarray | None = None, armature=None) -> RegressorModel:
+    def regressor_model(
+        self,
+        pi_hat: np.ndarray | None = None,
+        armature: npt.ArrayLike | None = None,
+        theta_hat: np.ndarray | None = None,
+    ) -> RegressorModel:
         """A :class:`RegressorModel` of this box: nominal terms (at ``pi_hat`` (10 n,), default
         the box's nominal point θ̂; ``armature`` (n,) default the reference robot's) and bounds
-        from regressor calls, with its own buffers.
+        from regressor calls, with its own buffers. ``theta_hat`` (k,) is the box coordinate
+        of ``pi_hat`` (default the nominal point): the bound covers the box about it.
         """
         pi = self.parameters(self.center) if pi_hat is None else np.asarray(pi_hat, dtype=float)
         if pi.shape != (10 * self.n,):
             raise ShapeError("pi_hat", (10 * self.n,), pi.shape)
-        return RegressorModel(self.robot.model, pi, self.P, self.dl, self.dh, armature)
+        th = self.center if theta_hat is None else np.asarray(theta_hat, dtype=float)
+        return RegressorModel(self.robot.model, pi, self.P, self.lo - th, self.hi - th, armature)
+
+    def coordinates_of(self, robot: Robot) -> np.ndarray:
+        """The box coordinates θ (k,) of ``robot``'s inertial parameters (inside the box or not).
+
+        Raises:
+            InertialParameterError: ``robot`` differs from the box's reference arm other than
+                along the box's coordinates (another body's parameters, the kinematics, the
+                armature); the message names what differs.
+        """
+        if robot.n != self.n:
+            raise InertialParameterError(f"the robot has {robot.n} joints, the uncertainty's reference arm {self.n}")
+        ref = self.robot.model
+        for j in range(1, self.n + 1):
+            if not robot.model.jointPlacements[j].isApprox(ref.jointPlacements[j], 1e-9):
+                raise InertialParameterError(
+                    f"the robot and the uncertainty's reference arm differ in their kinematics (joint "
+                    f"{ref.names[j]!r}): they are not the same arm"
+                )
+        if not np.allclose(robot.model.armature, ref.armature, rtol=1e-9, atol=1e-12):
+            raise InertialParameterError(
+                f"the robot's armature {np.asarray(robot.model.armature).tolist()} differs from the uncertainty's "
+                f"reference {np.asarray(ref.armature).tolist()}; no bound covers that difference"
+            )
+        pi = robot.dynamic_parameters()
+        d = pi - self.parameters(self.center)
+        x = np.linalg.lstsq(self.P, d, rcond=None)[0] if self.P.shape[1] else np.zeros(0)
+        resid = d - self.P @ x
+        tol = 1e-9 * max(1.0, float(np.abs(pi).max()))
+        if np.abs(resid).max(initial=0.0) > tol:
+            bad = sorted({robot.body_names[i // 10] for i in np.flatnonzero(np.abs(resid) > tol)})
+            raise InertialParameterError(
+                f"the robot differs from the uncertainty's reference arm outside the stated box, on "
+                f"{', '.join(repr(b) for b in bad)} (largest difference {np.abs(resid).max():.3g} in the dynamic "
+                f"parameters): use uncertainty.nominal_robot() or robot_at(θ), or state intervals that cover it"
+            )
+        return self.center + x
+
+    def contains(self, robot: Robot, tol: float = 1e-9) -> bool:
+        """Whether ``robot``'s inertial parameters lie in the box (see :meth:`coordinates_of`)."""
+        th = self.coordinates_of(robot)
+        slack = tol * np.maximum(1.0, np.abs(self.hi - self.lo))
+        return bool(np.all(th >= self.lo - slack) and np.all(th <= self.hi + slack))
+
+    def model_for(self, robot: Robot) -> RegressorModel:
+        """The :class:`RegressorModel` of a controller whose model is ``robot``: its nominal
+        terms are ``robot``'s and its bounds cover every plant of the box about ``robot``'s
+        own parameters (sound whether or not ``robot`` is the box's nominal point, inside
+        the box or not; docs/derivations.md D2).
+
+        Raises:
+            InertialParameterError: as :meth:`coordinates_of`: differences no bound covers.
+        """
+        return self.regressor_model(robot.dynamic_parameters(), robot.model.armature, self.coordinates_of(robot))
 
     def sensitivities(self, q, v) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """∂M/∂θ (n, n, k), ∂C/∂θ (n, n, k), ∂G/∂θ (n, k) at (q, q̇): 3n + 1 regressor calls."""

@@ -182,11 +182,8 @@ class VSMRCController(Controller):
         self._sl = _slices(m)
         self._K = self._tick_map()
         self._w = np.zeros(8 * m)
-        self._model = (
-            None
-            if uncertainty is None
-            else uncertainty.regressor_model(robot.dynamic_parameters(), robot.model.armature)
-        )
+        # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
+        self._model = None if uncertainty is None else uncertainty.model_for(robot)
         self.z = np.zeros(m)
         self.reaching: ReachingBound | None = None
         self._t0 = 0.0
