@@ -650,7 +650,14 @@ class Uncertainty:
         if pi.shape != (10 * self.n,):
             raise ShapeError("pi_hat", (10 * self.n,), pi.shape)
         th = self.center if theta_hat is None else np.asarray(theta_hat, dtype=float)
-        return RegressorModel(self.robot.model, pi, self.P, self.lo - th, self.hi - th, armature)
+        return RegressorModel(
+            self.robot.model,
+            pi,
+            self.P,
+            self.lo - th,
+            self.hi - th,
+            None if armature is None else np.asarray(armature, dtype=float),
+        )
 
     def coordinates_of(self, robot: Robot) -> np.ndarray:
         """The box coordinates θ (k,) of ``robot``'s inertial parameters (inside the box or not).
