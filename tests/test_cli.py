@@ -40,7 +40,7 @@ def test_paper_rigid_and_run_and_compare(tmp_path, capsys):
     out = capsys.readouterr().out
     assert re.search(r"vsmrc/true\s+\d", out) and "nominal/exact" in out
     table = json.loads((tmp_path / "paper_elastic_compare.json").read_text())
-    assert set(table) == {"vsmrc/true", "vsmrc/exact", "nominal/true", "nominal/exact"}
+    assert set(table) == {f"{c}/{p}" for c in ("vsmrc", "vsmrc_no_robust", "nominal") for p in ("true", "exact")}
 
 
 def test_view_writes_replay_without_resimulating(tmp_path, capsys):
@@ -60,7 +60,7 @@ def test_bad_input_is_reported_not_raised(tmp_path, capsys):
 def test_list(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    for name in ("paper_elastic", "paper_rigid", "panda_wall"):
+    for name in ("paper_elastic", "paper_rigid", "paper_rigid_onesided", "panda_wall"):
         assert name in out
     assert set(list_scenarios()) >= {"paper_elastic", "paper_rigid", "panda_wall"}
 

@@ -39,22 +39,22 @@ def test_paper_rigid(rigid):
     t = rigid.t
     assert np.abs(rigid.e[:, 1]).max() <= 2e-3
     assert np.abs(rigid.F[t >= 1.0, 0] - 40.0).max() <= 0.5
-    assert np.abs(rigid.F[t >= 2.0, 0] - 40.0).max() <= 0.05
+    assert np.abs(rigid.F[t >= 2.0, 0] - 40.0).max() <= 1e-4
     assert np.abs(rigid.e[t >= 1.0, 0]).max() < 1e-6  # on the surface (Baumgarte)
 
 
-def test_rigid_wall_release_and_bilateral_variant(rigid):
-    """On the unilateral wall the model error pulls the tip off at the start (F_d is still near
-    0 and s inside its boundary layer); it comes back with impacts, never pulls, then holds the
-    force. On the bilateral constraint of eq 34 the tip never leaves, the force pulls briefly,
-    and it settles the same."""
+def test_rigid_wall_bilateral_paper_and_one_sided_variant(rigid):
+    """paper_rigid is the paper's bilateral constraint (eq 34): the tip never leaves and the
+    force pulls briefly at the start. On the one-sided variant the model error pulls the tip
+    off at the start (F_d is still near 0 and s inside its boundary layer); it comes back with
+    impacts, never pulls, then holds the force the same."""
     t, Fx = rigid.t, rigid.F[:, 0]
-    assert np.any(Fx[t < 0.6] == 0.0) and np.all(Fx >= 0.0)
-    scn = load_scenario("paper_rigid")
-    scn.data["environment"] = dict(scn.data["environment"], bilateral=True)
-    run = run_scenario(scn, progress=False)
+    assert rigid.info.plant.environment["bilateral"] is True
+    assert np.abs(rigid.e[:, 0]).max() < 1e-6 and Fx.min() < -1.0
+    run = run_scenario("paper_rigid_onesided", progress=False)
+    assert run.info.plant.environment["bilateral"] is False
     t, Fx = run.t, run.F[:, 0]
-    assert np.abs(run.e[:, 0]).max() < 1e-6 and Fx.min() < -1.0
+    assert np.any(Fx[t < 0.6] == 0.0) and np.all(Fx >= 0.0)
     assert np.abs(Fx[t >= 1.0] - 40.0).max() <= 0.5
     assert np.abs(run.e[:, 1]).max() <= 2e-3
 
@@ -74,7 +74,7 @@ def test_no_chattering_with_boundary_layer(elastic):
 @pytest.fixture(scope="module")
 def comparison():
     runs = {}
-    for ctl in ("vsmrc", "nominal"):
+    for ctl in ("vsmrc", "vsmrc_no_robust", "nominal"):
         for plant in ("true", "exact"):
             runs[ctl, plant] = run_scenario("paper_elastic", ctl, plant, progress=False)
     return runs
@@ -89,6 +89,16 @@ def test_vsmrc_beats_nominal_on_perturbed_plant(comparison):
     y_v, f_v = _errors(comparison["vsmrc", "true"])
     y_n, f_n = _errors(comparison["nominal", "true"])
     assert y_v < 0.2 * y_n and f_v < 0.2 * f_n
+
+
+def test_the_robust_term_and_D_s_each_account_for_part(comparison):
+    """Without its robust term (T_d = ε = 0) VSMRC keeps D s: that alone is about ten times
+    better than the nominal controller on the perturbed plant, and the robust term halves it."""
+    y_v, _ = _errors(comparison["vsmrc", "true"])
+    y_d, _ = _errors(comparison["vsmrc_no_robust", "true"])
+    y_n, _ = _errors(comparison["nominal", "true"])
+    assert y_v < 0.6 * y_d and y_d < 0.2 * y_n
+    assert np.all(comparison["vsmrc_no_robust", "true"].delta_T == 0.0)
 
 
 def test_both_near_equal_on_exact_plant(comparison):

@@ -19,6 +19,8 @@ import os
 import sys
 from pathlib import Path
 
+from .scenarios.build import CONTROLLERS
+
 
 def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
     def fmt(values, scale=1.0, only=None):
@@ -125,7 +127,7 @@ def cmd_compare(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs, rows = {}, []
-    for ctl in ("vsmrc", "nominal"):
+    for ctl in CONTROLLERS:
         for plant in ("true", "exact"):
             label = f"{ctl}/{plant}"
             try:
@@ -139,7 +141,7 @@ def cmd_compare(args) -> int:
     axes = list(runs["vsmrc/true"].info.task_axes)
     force_axes = list(runs["vsmrc/true"].info.force_axes)
     header = (
-        f"{'controller/plant':<18}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}"
+        f"{'controller/plant':<24}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}"
         f"{'peak |tau|':>12}{'TV(tau) [N m/s]':>17}"
     )
     print(header)
@@ -155,7 +157,7 @@ def cmd_compare(args) -> int:
             else float("nan")
         )
         print(
-            f"{label:<18}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}"
+            f"{label:<24}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}"
         )
         table[label] = m
     (out / f"{scn.name}_compare.json").write_text(json.dumps(table, indent=2))
@@ -226,7 +228,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_paper)
     sp = sub.add_parser("run", help="run a scenario file")
     sp.add_argument("scenario", help="a .toml file or a shipped scenario name (see 'list')")
-    sp.add_argument("--controller", choices=["vsmrc", "nominal"], default=None)
+    sp.add_argument(
+        "--controller",
+        choices=list(CONTROLLERS),
+        default=None,
+        help="override the scenario's controller (vsmrc_no_robust: VSMRC with T_d = eps = 0)",
+    )
     sp.add_argument("--plant", choices=["true", "exact"], default="true")
     common(sp, "robust_impedance_runs")
     sp.set_defaults(func=cmd_run)

@@ -325,7 +325,7 @@ def _controller(
     m = nominal.m
     period = float(scn.get("controller", "period"))
     try:
-        if kind not in ("vsmrc", "nominal"):
+        if kind not in CONTROLLERS:
             return _custom_controller(scn, kind, nominal, imp, unc, period), None
         if kind == "nominal":
             ctl: Controller = NominalImpedanceController(
@@ -343,9 +343,9 @@ def _controller(
             imp,
             gains,
             D=np.diag(_floats(scn, "controller", "D", m)),
-            eps=float(_required(scn, "controller", "eps", "for the vsmrc controller")),
+            eps=0.0 if kind == "vsmrc_no_robust" else float(_required(scn, "controller", "eps", "for vsmrc")),
             boundary_layer=_floats(scn, "controller", "boundary_layer", m),
-            uncertainty=unc,
+            uncertainty=None if kind == "vsmrc_no_robust" else unc,
             bound=scn.get("controller", "bound"),
             period=period,
             z0=scn.get("controller", "z0"),
@@ -369,7 +369,9 @@ def controller_factory(spec: str) -> Callable[..., Controller]:
     """
     module, sep, name = spec.partition(":")
     if not sep or not module or not name:
-        raise ConfigurationError(f"controller type must be vsmrc, nominal or 'package.module:factory', got {spec!r}")
+        raise ConfigurationError(
+            f"controller type must be one of {', '.join(CONTROLLERS)} or 'package.module:factory', got {spec!r}"
+        )
     try:
         factory = getattr(importlib.import_module(module), name)
     except ImportError as exc:
@@ -413,7 +415,8 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
 
     Args:
         scenario: A :class:`Scenario`, a shipped name or a path.
-        controller: ``"vsmrc"`` or ``"nominal"`` (default: the scenario's ``[controller] type``).
+        controller: ``"vsmrc"``, ``"vsmrc_no_robust"`` (the same with T_d = ε = 0), ``"nominal"``
+            or ``"package.module:factory"`` (default: the scenario's ``[controller] type``).
         plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's own model).
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -481,10 +484,15 @@ def run_scenario(
     )
 
 
+#: The shipped controller types: the paper's VSMRC, the same without its robust term
+#: (T_d = ε = 0: D s alone), and the nominal model-based impedance controller.
+CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
+
+
 def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:
-    """The scenario with VSMRC and the nominal baseline, each on the true and the exact plant."""
+    """The scenario with each of :data:`CONTROLLERS`, each on the true and the exact plant."""
     out = {}
-    for ctl in ("vsmrc", "nominal"):
+    for ctl in CONTROLLERS:
         for plant in ("true", "exact"):
             out[f"{ctl}/{plant}"] = run_scenario(scenario, ctl, plant, duration=duration, progress=progress)
     return out
