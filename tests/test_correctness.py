@@ -91,3 +91,89 @@ def test_shipped_plants_lie_in_their_boxes(scenario):
     b = build(scenario)
     if b.uncertainty is not None:
         assert b.uncertainty.contains(b.plant), b.uncertainty.coordinates_of(b.plant)
+
+
+AXES = ["x", "y", "z", "rx", "ry", "rz"]
+SUBSETS = [list(c) for k in range(1, 7) for c in __import__("itertools").combinations(AXES, k)]
+
+
+@pytest.fixture(scope="module")
+def ur5_arm():
+    return ri.load_robot("ur5")
+
+
+@pytest.mark.parametrize("axes", SUBSETS, ids=lambda a: "-".join(a))
+def test_every_task_subset_has_zero_error_at_its_reference_and_its_reported_rate(ur5_arm, axes):
+    """All 63 subsets of a 6-DOF arm's pose: e = 0 at x = x_d; ė (finite differences along a
+    motion, with a moving reference) = the reported J q̇ - ẋ_d there; J̇ = dJ/dt."""
+    robot = ur5_arm.with_task(task=axes)
+    task = robot.task
+    rng = np.random.default_rng(len(axes) * 100 + sum(AXES.index(a) for a in axes))
+    q0 = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.4])
+    h = 1e-6
+    for _ in range(3):
+        q = q0 + rng.uniform(-0.3, 0.3, 6)
+        v = rng.normal(size=6)
+        T = robot.terms(q, v)
+        assert np.abs(task.error(T.x, T.rotation, T.x)).max() < 1e-11
+        xd_rate = rng.normal(size=len(axes))
+        if not task.partial_rotation:  # a full orientation's reference rate is an angular velocity (D13)
+            xd_rate[~task.translational] = 0.0
+
+        def error_at(t):
+            Tt = robot.terms(pin.integrate(robot.model, q, v * t), v)
+            return task.error(Tt.x, Tt.rotation, T.x + xd_rate * t)
+
+        rate = (error_at(h) - error_at(-h)) / (2 * h)
+        np.testing.assert_allclose(rate, T.J @ v - xd_rate, atol=2e-8)
+        Jp = robot.terms(pin.integrate(robot.model, q, v * h), v).J
+        Jm = robot.terms(pin.integrate(robot.model, q, -v * h), v).J
+        np.testing.assert_allclose((Jp - Jm) / (2 * h), T.Jdot, atol=2e-8)
+
+
+def test_issue_example_partial_orientation_error_is_zero(ur5_arm):
+    robot = ur5_arm.with_task(task=["x", "y", "z", "rz"])
+    T = robot.terms(np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.4]), np.zeros(6))
+    assert np.abs(robot.task.error(T.x, T.rotation, T.x)).max() < 1e-12  # was 0.4965 on rz
+
+
+def _partial_task_run(robot, q0, goal_offset, duration):
+    x0 = robot.terms(q0, np.zeros(6)).x
+    imp = ri.DesiredImpedance(
+        np.diag([2, 2, 2, 1.0]),
+        np.diag([60, 60, 60, 30.0]),
+        np.diag([450, 450, 450, 225.0]),
+        np.zeros((4, 4)),
+        ri.MinimumJerk(x0, x0 + goal_offset, 1.0),
+    )
+    ctl = ri.VSMRCController(
+        robot,
+        imp,
+        ri.compensator_gains(imp, -10 * np.eye(4)),
+        D=np.diag([200, 200, 200, 2.0]),
+        eps=0.0,
+        boundary_layer=0.02,
+    )
+    return ri.simulate(robot, ctl, duration=duration, q0=q0, progress=False), x0
+
+
+def test_partial_orientation_tracks_its_listed_axes_and_leaves_the_free_ones(ur5_arm):
+    robot = ur5_arm.with_task(task=["x", "y", "z", "rz"])
+    q0 = np.array([0.3, -1.0, 1.2, -0.5, 0.8, 0.4])
+    run, x0 = _partial_task_run(robot, q0, np.array([0.05, 0.0, 0.0, 0.3]), 1.5)
+    assert run.status == "completed" and np.abs(run.e).max() < 1e-4
+    np.testing.assert_allclose(run.x[-1], x0 + [0.05, 0.0, 0.0, 0.3], atol=1e-5)
+    # holding the start: nothing pulls the free rotation axes (the old error drove them to zero)
+    hold, _ = _partial_task_run(robot, q0, np.zeros(4), 0.3)
+    assert np.abs(hold.q - q0).max() < 1e-6 and np.abs(hold.tau - hold.tau[0]).max() < 1e-6
+
+
+def test_partial_orientation_near_the_chart_cut_is_refused(ur5_arm):
+    robot = ur5_arm.with_task(task=["x", "y", "z", "rz"], frame=ur5_arm.frame)
+    task = ri.TaskSpace(["x", "rz"], origin=np.eye(3))
+    R = pin.exp3(np.array([0.0, 0.0, np.pi - 0.001]))
+    with pytest.raises(ri.TaskSpaceError, match="half-turn"):
+        task.error(np.zeros(2), R, np.zeros(2))
+    with pytest.raises(ri.TaskSpaceError, match="rotation matrix"):
+        ri.TaskSpace(["rz"], origin=np.ones((3, 3)))
+    assert robot.task.origin_given

@@ -1,6 +1,7 @@
 """Robot layer: Pinocchio terms against the paper's closed forms and finite differences."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import robust_impedance as ri
@@ -77,12 +78,16 @@ def test_rotational_coordinates(name, request, rng):
 
 
 def test_task_subsets_and_presets(panda, rng):
-    sub = panda.with_task(task=["z", "x", "rz"])
+    sub = panda.with_task(task=["z", "x", "ry", "rz"])
     q, v = next(random_states(panda, rng, 1))
     full, part = panda.terms(q, v), sub.terms(q, v)
-    np.testing.assert_array_equal(part.J, full.J[[2, 0, 5]])
-    np.testing.assert_array_equal(part.Jdot, full.Jdot[[2, 0, 5]])
-    np.testing.assert_allclose(part.x, full.x[[2, 0, 5]])
+    np.testing.assert_array_equal(part.J[:2], full.J[[2, 0]])  # positions: the same rows
+    np.testing.assert_array_equal(part.Jdot[:2], full.Jdot[[2, 0]])
+    np.testing.assert_allclose(part.x[:2], full.x[[2, 0]])
+    # a partial orientation: rotation-vector coordinates from the neutral orientation R_c (D13)
+    R = panda.forward(q).rotation
+    np.testing.assert_allclose(part.x[2:], pin.log3(R @ sub.task.origin.T)[[1, 2]], atol=1e-12)
+    np.testing.assert_allclose(sub.task.origin, panda.forward(panda.neutral()).rotation, atol=1e-12)
     assert ri.TaskSpace("position").axes == ("x", "y", "z")
 
 

@@ -18,6 +18,7 @@ Loaders: :func:`load_robot` takes a URDF path, an example-robot-data name (``"pa
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from collections.abc import Mapping, Sequence
@@ -59,6 +60,9 @@ class TaskSpace:
     Args:
         axes: A preset name (``"planar"``, ``"position"``, ``"pose"``) or a sequence of axis
             names, in the order the task vector uses them.
+        origin: For a partial orientation task (one or two rotation axes), the rotation R_c
+            (3, 3) its rotation-vector coordinates are measured from (default identity; a
+            :class:`Robot` uses the frame's orientation at its neutral configuration).
 
     Attributes:
         axes: The axis names, shape (m,).
@@ -66,8 +70,10 @@ class TaskSpace:
         dim: m, the task dimension.
     """
 
-    def __init__(self, axes: str | Sequence[str] | TaskSpace = "planar"):
+    def __init__(self, axes: str | Sequence[str] | TaskSpace = "planar", origin: np.ndarray | None = None):
         if isinstance(axes, TaskSpace):
+            if origin is None and axes.origin_given:
+                origin = axes.origin
             axes = axes.axes
         if isinstance(axes, str):
             if axes not in TASK_PRESETS:
@@ -91,6 +97,14 @@ class TaskSpace:
         self.index = slice(lo, hi + 1) if contiguous else self.rows
         self.translational = self.rows < 3
         self.has_rotation = bool(np.any(~self.translational))
+        #: One or two rotation axes: rotation-vector coordinates with analytic Jacobian rows
+        #: (all three: log3(R R_dᵀ) errors and angular-velocity rows; docs/derivations.md D13).
+        self.partial_rotation = 0 < int(np.count_nonzero(~self.translational)) < 3
+        #: R_c (3, 3): a partial orientation task's coordinates are those of log3(R R_cᵀ)
+        #: (the robot sets it to the frame's orientation at its neutral configuration).
+        self.origin_given: bool = origin is not None
+        self.origin: np.ndarray = np.eye(3) if origin is None else _rotation_matrix(origin)
+        self._originT = self.origin.T.copy()
         # where the translational / rotational axes sit in the task vector and in 3-vectors
         self._tr_pos = _as_index(np.flatnonzero(self.translational))
         self._tr_rows = _as_index(self.rows[self.translational])
@@ -102,13 +116,20 @@ class TaskSpace:
         return f"TaskSpace({list(self.axes)!r})"
 
     def __eq__(self, other) -> bool:
-        return isinstance(other, TaskSpace) and other.axes == self.axes
+        return (
+            isinstance(other, TaskSpace)
+            and other.axes == self.axes
+            and (not self.partial_rotation or np.array_equal(other.origin, self.origin))
+        )
 
     def coordinates(self, placement: pin.SE3) -> np.ndarray:
         """Task coordinates x of a frame placement, shape (m,): [m] and [rad]."""
         six = np.empty(6)
         six[:3] = placement.translation
-        six[3:] = pin.log3(placement.rotation) if self.has_rotation else 0.0
+        if self.partial_rotation:
+            six[3:] = _rotation_vector(placement.rotation.dot(self._originT))
+        else:
+            six[3:] = pin.log3(placement.rotation) if self.has_rotation else 0.0
         return six[self.index]
 
     def force_components(self, force: np.ndarray) -> np.ndarray:
@@ -120,11 +141,16 @@ class TaskSpace:
         return out
 
     def error(self, x: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
-        """Task error e = x - x_d, shape (m,).
+        """Task error e = x - x_d, shape (m,) (docs/derivations.md D13).
 
-        Translational components are differences of positions [m]. Rotational components are
-        those of log3(R R_d^T) in world axes [rad], with R_d = exp3(r_d) built from the
-        rotational components of ``x_d`` (missing components taken as zero).
+        Translational components are differences of positions [m]. Orientation, when the task
+        lists all three rotation axes: the components of log3(R R_dᵀ) in world axes [rad]
+        with R_d = exp3(r_d), and the task rates are the world angular velocity. When it
+        lists one or two (a *partial* orientation task): the differences of the listed
+        rotation-vector coordinates r = log3(R R_cᵀ) [rad] (R_c: :attr:`origin`), whose rates
+        are exactly J q̇ with the analytic Jacobian rows of :meth:`jacobians`; the desired
+        rotation is then R_d = exp3(r̃) R_c with r̃ = r_d on the listed axes and r̃ = r (the
+        arm's own) on the free ones, so e = 0 exactly when x = x_d.
 
         Args:
             x: Measured task coordinates, shape (m,).
@@ -137,15 +163,18 @@ class TaskSpace:
 
     def error_at(self, position: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """Task error e (m,) from the frame's position (3,) [m] and rotation (3, 3) directly,
-        as :meth:`error` (one log3 for an orientation task, none otherwise). R_dᵀ of the last
-        r_d is kept, so a constant desired orientation costs no exp3 (not thread-safe: give
-        each thread its own robot).
+        as :meth:`error` (one log3 for an orientation task, none otherwise). For a full
+        orientation R_dᵀ of the last r_d is kept, so a constant desired orientation costs no
+        exp3 (not thread-safe: give each thread its own robot).
         """
         if not self.has_rotation:
             return position[self._tr_rows] - x_d
         e = np.empty(self.dim)
         e[self._tr_pos] = position[self._tr_rows] - x_d[self._tr_pos]
         r_d = x_d[self._rot_pos]
+        if self.partial_rotation:
+            e[self._rot_pos] = _rotation_vector(rotation.dot(self._originT))[self._rot_rows] - r_d
+            return e
         key, RdT = self._desired_rotation
         if key != r_d.tobytes():  # R_dᵀ is recomputed only when r_d changes
             r3 = np.zeros(3)
@@ -154,6 +183,61 @@ class TaskSpace:
             self._desired_rotation = (r_d.tobytes(), RdT)
         e[self._rot_pos] = pin.log3(rotation.dot(RdT))[self._rot_rows]
         return e
+
+    def jacobians(
+        self, J6: np.ndarray, Jdot6: np.ndarray, rotation: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The task's J (m, n) and J̇ (m, n) from the frame's 6-D ``LOCAL_WORLD_ALIGNED`` ones.
+
+        Translational rows and a full orientation's rows are taken as they are (world linear
+        and angular velocity). A partial orientation task's rotation rows are those of the
+        rotation vector r = log3(R): ṙ = Jlog3(R) Rᵀ ω, so J_r = A J_ω with A = Jlog3(R) Rᵀ,
+        and J̇_r = Ȧ J_ω + A J̇_ω with Ȧ = Hlog3(R, Rᵀ ω) Rᵀ - Jlog3(R) [Rᵀ ω]× Rᵀ
+        (docs/derivations.md D13).
+        """
+        if not self.partial_rotation:
+            return J6[self.index], Jdot6[self.index]
+        Jw, Jwd = J6[3:], Jdot6[3:]
+        E = rotation.dot(self._originT)  # R R_cᵀ: its world angular velocity is the frame's
+        ET = E.T
+        w_loc = ET.dot(Jw.dot(v))
+        Jl = pin.Jlog3(E)
+        A = Jl.dot(ET)
+        Adot = (pin.Hlog3(E, w_loc) - Jl.dot(pin.skew(w_loc))).dot(ET)
+        J = np.empty((self.dim, J6.shape[1]))
+        Jd = np.empty_like(J)
+        J[self._tr_pos] = J6[self._tr_rows]
+        Jd[self._tr_pos] = Jdot6[self._tr_rows]
+        J[self._rot_pos] = A.dot(Jw)[self._rot_rows]
+        Jd[self._rot_pos] = (Adot.dot(Jw) + A.dot(Jwd))[self._rot_rows]
+        return J, Jd
+
+
+#: Closest a partial orientation task may come to a half-turn [rad] (the rotation-vector chart's cut).
+HALF_TURN_MARGIN = 0.02
+
+
+def _rotation_matrix(value: Any) -> np.ndarray:
+    try:
+        R = np.array(value, dtype=float).reshape(3, 3)
+    except (TypeError, ValueError):
+        raise TaskSpaceError(f"a task's origin must be a 3x3 rotation matrix, got {value!r}") from None
+    if not (np.all(np.isfinite(R)) and np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+        raise TaskSpaceError(f"a task's origin must be a rotation matrix (orthonormal, det +1), got {R.tolist()}")
+    return R
+
+
+def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """log3(R) (3,) [rad], refusing the neighbourhood of a half-turn where the chart is cut."""
+    r = pin.log3(rotation)
+    if r.dot(r) > (math.pi - HALF_TURN_MARGIN) ** 2:
+        raise TaskSpaceError(
+            f"the frame's orientation is {math.sqrt(r.dot(r)):.4f} rad from the task's origin (its orientation at "
+            f"the neutral configuration), within {HALF_TURN_MARGIN} rad of a half-turn, where the rotation-vector "
+            f"coordinates of a partial orientation task jump; list all three rotation axes (rx, ry, rz), or give "
+            f"TaskSpace(axes, origin=R) nearer the orientations the arm takes"
+        )
+    return r
 
 
 class Terms(NamedTuple):
@@ -267,6 +351,10 @@ class Robot:
         self.frame = frame
         self.frame_id = model.getFrameId(frame)
         self.task = TaskSpace(task)
+        if self.task.partial_rotation and not self.task.origin_given:  # measured from the neutral orientation
+            neutral_data = model.createData()
+            pin.framesForwardKinematics(model, neutral_data, pin.neutral(model))
+            self.task = TaskSpace(self.task.axes, neutral_data.oMf[self.frame_id].rotation)
         self.n = model.nv
         self.m = self.task.dim
         if self.m > self.n:
@@ -291,7 +379,9 @@ class Robot:
 
     def with_task(self, frame: str | None = None, task=None) -> Robot:
         """The same model with another end-effector frame and/or task space."""
-        return self.copy(frame=frame or self.frame, task=task if task is not None else self.task)
+        if task is None:  # the same axes; a partial orientation's origin is the new frame's unless given
+            task = self.task if frame in (None, self.frame) or self.task.origin_given else self.task.axes
+        return self.copy(frame=frame or self.frame, task=task)
 
     @property
     def name(self) -> str:
@@ -340,12 +430,14 @@ class Robot:
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         placement = pin.updateFramePlacement(model, data, fid)
-        idx = self.task.index
-        return (
-            pin.getFrameJacobian(model, data, fid, self._lwa)[idx],
-            pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)[idx],
-            placement,
-        )
+        task = self.task
+        J6 = pin.getFrameJacobian(model, data, fid, self._lwa)
+        Jd6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)
+        if task.partial_rotation:
+            J, Jd = task.jacobians(J6, Jd6, placement.rotation, v)
+            return J, Jd, placement
+        idx = task.index
+        return J6[idx], Jd6[idx], placement
 
     def terms(self, q, v, check: bool = True) -> Terms:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
