@@ -177,3 +177,51 @@ def test_partial_orientation_near_the_chart_cut_is_refused(ur5_arm):
     with pytest.raises(ri.TaskSpaceError, match="rotation matrix"):
         ri.TaskSpace(["rz"], origin=np.ones((3, 3)))
     assert robot.task.origin_given
+
+
+def _with(data, **sections):
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    for k, v in sections.items():
+        out[k] = {**out.get(k, {}), **v}
+    return out
+
+
+def test_vertex_plants_are_physical_corners_inside_the_box():
+    data = ri.load_scenario("panda_wall").data
+    data = _with(
+        data,
+        uncertainty={
+            "bodies": {"panda_link7": {"mass": "±20%", "com": {"x": [-0.01, 0.01]}}},
+            "payloads": [{"frame": "panda_hand_tcp", "mass": [0.0, 2.0]}],
+        },
+        plant={"at": "vertex"},
+    )
+    data["plant"].pop("scale", None), data["plant"].pop("payload", None)
+    b = build(data)
+    unc = b.uncertainty
+    assert unc.physical_names == ["panda_link7.mass", "panda_link7.com.x", "payload@panda_hand_tcp.mass"]
+    assert unc.contains(b.plant)
+    j7 = b.plant.model.getJointId("panda_joint7")
+    ref7 = b.reference.model.inertias[j7]
+    tcp = b.plant.model.frames[b.plant.model.getFrameId("panda_hand_tcp")]
+    c = ref7.lever.copy()
+    c[0] = 0.01  # every parameter at its upper end: 1.2 m, COM x = +1 cm, a 2 kg payload at the tool
+    expected = pin.Inertia(1.2 * ref7.mass, c, ref7.inertia) + tcp.placement.act(
+        pin.Inertia(2.0, np.zeros(3), np.zeros((3, 3)))
+    )
+    assert b.plant.model.inertias[j7].isApprox(expected, 1e-10)  # the inertia at the COM is not touched
+    data["plant"]["corner"] = {"panda_link7.com.x": "lower", "payload@panda_hand_tcp.mass": "lower"}
+    b = build(data)
+    link7 = b.plant.model.inertias[b.plant.model.getJointId("panda_joint7")]
+    assert link7.lever[0] == pytest.approx(-0.01) and unc.contains(b.plant)
+    data["plant"]["corner"] = {"panda_link7.colour": "lower"}
+    with pytest.raises(ri.ConfigurationError, match="unknown uncertain physical parameter"):
+        build(data)
+
+
+def test_a_corner_that_is_not_a_physical_plant_is_refused_saying_why():
+    data = _with(ri.load_scenario("paper_elastic").data, plant={"at": "vertex", "corner": {"link2.mass": "lower"}})
+    with pytest.raises(ri.ConfigurationError, match="not a physical plant.*massless body with rotational inertia"):
+        build(data)
+    upper = build(_with(ri.load_scenario("paper_elastic").data, plant={"at": "vertex"}))
+    assert upper.uncertainty.contains(upper.plant) and upper.plant.model.inertias[2].mass == 10.0

@@ -100,6 +100,40 @@ class PayloadUncertainty:
     inertia: Mapping[str, tuple[float, float]] | None = None
 
 
+class _Physical(NamedTuple):
+    """One uncertain body's physical box: its varying parameters (mass, COM axes, inertia
+    coordinates) with their intervals, and how a point of it becomes dynamic parameters."""
+
+    label: str
+    names: list[str]  # the varying ones, e.g. ["mass", "com.x", "Izz"]
+    lo: np.ndarray
+    hi: np.ndarray
+    fixed: dict[str, float]  # the parameters whose interval is a point
+    I_names: list[str]  # every listed inertia coordinate
+    I_fixed: np.ndarray  # the inertia at the COM less its listed coordinates
+    I_maps: list[np.ndarray]
+    pi_of: Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+    def body(self, values: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """(mass [kg], COM (3,) [m], inertia at the COM (3, 3) [kg m^2]) at a point of the box."""
+        get = {**self.fixed, **dict(zip(self.names, (float(x) for x in values), strict=True))}
+        c = np.array([get[f"com.{a}"] for a in "xyz"])
+        I = self.I_fixed + sum((get[n] * E for n, E in zip(self.I_names, self.I_maps, strict=True)), np.zeros((3, 3)))
+        return get["mass"], c, I
+
+    def block(self, values: np.ndarray) -> np.ndarray:
+        """The body's dynamic parameters (10,) at a point of the box, refusing a point that
+        is not a physical body (saying why)."""
+        m, c, I = self.body(values)
+        check_physical(m, c, I, self.label)
+        if m == 0.0 and np.abs(I).max() > 0.0:
+            raise InertialParameterError(
+                f"{self.label}: a massless body with rotational inertia (principal moments "
+                f"{np.round(np.linalg.eigvalsh(I), 6).tolist()} kg m^2) is not a physical body"
+            )
+        return self.pi_of(m, c, I)
+
+
 class _Item(NamedTuple):
     """One uncertain block: π of joint ``joint`` gets ``P @ θ`` added (θ in [lo, hi])."""
 
@@ -110,6 +144,7 @@ class _Item(NamedTuple):
     lo: np.ndarray  # (k,)
     hi: np.ndarray  # (k,)
     offset: np.ndarray  # (10,): the part of π that does not move with θ
+    physical: _Physical | None = None  # its physical box
 
 
 class JointBounds(NamedTuple):
@@ -469,6 +504,20 @@ class Uncertainty:
         def pi_of(m, c, I):
             return dynamic_parameters(m, c, I, X.rotation, X.translation)
 
+        bounds = [("mass", m_lo, m_hi)] + [(f"com.{a}", *com_box[i]) for i, a in enumerate("xyz")]
+        bounds += list(zip(I_names, I_lo, I_hi, strict=True))
+        physical = _Physical(
+            label,
+            [nm for nm, lo, hi in bounds if hi > lo],
+            np.array([lo for _, lo, hi in bounds if hi > lo]),
+            np.array([hi for _, lo, hi in bounds if hi > lo]),
+            {nm: lo for nm, lo, hi in bounds if hi == lo},
+            list(I_names),
+            I_fixed,
+            list(I_maps),
+            pi_of,
+        )
+
         com_uncertain = any(lo != hi for lo, hi in com_box)
         if not com_uncertain and self.parameterization == "physical":
             # θ = (m, listed inertia coordinates): π = offset + P θ, linear since the COM is fixed.
@@ -482,6 +531,7 @@ class Uncertainty:
                 np.array([m_lo, *I_lo]),
                 np.array([m_hi, *I_hi]),
                 pi_of(0.0, c, I_fixed),
+                physical,
             )
         # Dynamic hull: θ = the 10 dynamic parameters, over a sound enclosure of the box's image.
         R, p = X.rotation, X.translation
@@ -506,7 +556,7 @@ class Uncertainty:
                 extra = (-neg[1], -neg[0])
             lo[idx], hi[idx] = base[0] + extra[0], base[1] + extra[1]
         dyn_names = ["m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz"]
-        return _Item(joint, label, dyn_names, np.eye(10), lo, hi, np.zeros(10))
+        return _Item(joint, label, dyn_names, np.eye(10), lo, hi, np.zeros(10), physical)
 
     @staticmethod
     def _square_range(lo: float, hi: float) -> tuple[float, float]:
@@ -621,6 +671,85 @@ class Uncertainty:
         """The controller's model: the reference robot at the nominal point θ̂."""
         return self.robot_at(self.center)
 
+    # ------------------------------------------------------------------ the physical box
+    @property
+    def physical_names(self) -> list[str]:
+        """The varying physical parameters ("link2.mass", "link7.com.x", "payload@tcp.mass", ...)."""
+        return [f"{it.label}.{nm}" for it in self.items if it.physical for nm in it.physical.names]
+
+    @property
+    def physical_lo(self) -> np.ndarray:
+        """Lower ends of the physical box, one per :attr:`physical_names`."""
+        return np.concatenate([it.physical.lo for it in self.items if it.physical] or [np.zeros(0)])
+
+    @property
+    def physical_hi(self) -> np.ndarray:
+        """Upper ends of the physical box, one per :attr:`physical_names`."""
+        return np.concatenate([it.physical.hi for it in self.items if it.physical] or [np.zeros(0)])
+
+    def physical_parameters(self, values: npt.ArrayLike) -> np.ndarray:
+        """The robot's 10 n dynamic parameters at a point of the physical box (one value per
+        :attr:`physical_names`).
+
+        Raises:
+            InertialParameterError: the point is not a physical body (negative moments, the
+                triangle inequality, a massless body with inertia), naming the body.
+        """
+        vals = np.asarray(values, dtype=float).reshape(-1)
+        if vals.shape != (len(self.physical_names),):
+            raise ShapeError("physical values", (len(self.physical_names),), vals.shape)
+        pi = self.robot.dynamic_parameters()
+        for j in self._replaced:
+            pi[10 * (j - 1) : 10 * j] = 0.0
+        at = 0
+        for it in self.items:
+            ph = it.physical
+            assert ph is not None  # every item has its physical box
+            k = len(ph.names)
+            pi[10 * (it.joint - 1) : 10 * it.joint] += ph.block(vals[at : at + k])
+            at += k
+        return pi
+
+    def robot_at_physical(self, values: npt.ArrayLike) -> Robot:
+        """A copy of the reference robot at a point of the physical box (see :meth:`physical_parameters`)."""
+        pi = self.physical_parameters(values)
+        model = self.robot.model.copy()
+        for j in range(1, self.n + 1):
+            model.inertias[j] = inertia_from_parameters(pi[10 * (j - 1) : 10 * j])
+        vals = np.asarray(values, dtype=float).reshape(-1).tolist()
+        return self.robot.copy(model=model, perturbations=self.robot.perturbations + (("physical", vals),))
+
+    def corner(self, which: str | Mapping[str, str] = "upper") -> np.ndarray:
+        """A corner of the physical box: ``"upper"``, ``"lower"``, or parameter name ->
+        ``"lower"`` / ``"upper"`` (the others upper). Names are those of :attr:`physical_names`."""
+        lo, hi, names = self.physical_lo, self.physical_hi, self.physical_names
+        if isinstance(which, str):
+            if which not in ("upper", "lower"):
+                raise InertialParameterError(f"a corner is 'upper', 'lower' or a table of those, got {which!r}")
+            return (hi if which == "upper" else lo).copy()
+        if not isinstance(which, Mapping):
+            raise InertialParameterError(f"a corner is 'upper', 'lower' or a table of those, got {which!r}")
+        out = hi.copy()
+        for name, end in which.items():
+            if name not in names:
+                raise UnknownNameError("uncertain physical parameter", name, names)
+            if end not in ("upper", "lower"):
+                raise InertialParameterError(f"corner[{name!r}] must be 'lower' or 'upper', got {end!r}")
+            if end == "lower":
+                out[names.index(name)] = lo[names.index(name)]
+        return out
+
+    def physical_vertices(self) -> np.ndarray:
+        """All corners of the physical box, shape (2^k, k) (k varying physical parameters;
+        some may not be physical plants: :meth:`physical_parameters` says which)."""
+        lo, hi = self.physical_lo, self.physical_hi
+        return np.array(
+            [
+                [h if b else lo_ for lo_, h, b in zip(lo, hi, bits, strict=True)]
+                for bits in itertools.product((0, 1), repeat=len(lo))
+            ]
+        ).reshape(-1, len(lo))
+
     def vertices(self) -> np.ndarray:
         """All vertices of the box, shape (2^k', k) (k' the non-degenerate coordinates)."""
         free = np.flatnonzero(self.hi > self.lo)
@@ -696,10 +825,26 @@ class Uncertainty:
         return self.center + x
 
     def contains(self, robot: Robot, tol: float = 1e-9) -> bool:
-        """Whether ``robot``'s inertial parameters lie in the box (see :meth:`coordinates_of`)."""
+        """Whether ``robot``'s inertial parameters are those of a point of the box (a linear
+        feasibility problem when several coordinates move the same body's parameters, such
+        as a payload on a body with intervals); see :meth:`coordinates_of` for the errors."""
+        from scipy.optimize import linprog
+
         th = self.coordinates_of(robot)
         slack = tol * np.maximum(1.0, np.abs(self.hi - self.lo))
-        return bool(np.all(th >= self.lo - slack) and np.all(th <= self.hi + slack))
+        if np.all(th >= self.lo - slack) and np.all(th <= self.hi + slack):
+            return True
+        rows = np.flatnonzero(np.abs(self.P).max(axis=1) > 0)
+        A, b = self.P[rows], (self.P @ th)[rows]
+        scale = np.maximum(np.abs(A).max(axis=1), 1e-300)
+        res = linprog(
+            np.zeros(len(th)),
+            A_eq=A / scale[:, None],
+            b_eq=b / scale,
+            bounds=list(zip(self.lo - slack, self.hi + slack, strict=True)),
+            method="highs",
+        )
+        return bool(res.status == 0)
 
     def model_for(self, robot: Robot) -> RegressorModel:
         """The :class:`RegressorModel` of a controller whose model is ``robot``: its nominal

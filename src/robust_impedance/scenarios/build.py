@@ -162,12 +162,28 @@ def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
         raise scn.error("[uncertainty]", str(exc)) from exc
 
 
-def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None) -> Robot:
+def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None, q0: np.ndarray) -> Robot:
     at = scn.get("plant", "at")
+    corner = scn.get("plant", "corner")
+    if corner is not None and at != "vertex":
+        raise scn.error("[plant] corner", "goes with at = 'vertex'")
     if at == "vertex":
         if unc is None:
             raise scn.error("[plant] at", "'vertex' needs an [uncertainty] section")
-        base = unc.robot_at(unc.hi)
+        try:  # a corner of the physical box (every parameter at its upper end unless named)
+            base = unc.robot_at_physical(unc.corner(corner or "upper"))
+        except RobustImpedanceError as exc:
+            raise scn.error(
+                "[plant] corner" if corner else "[plant] at", f"that corner is not a physical plant: {exc}"
+            ) from None
+        M = base.terms(q0, np.zeros(base.n)).M
+        eig = np.linalg.eigvalsh(M)
+        if not eig[0] > 1e-9 * max(1.0, eig[-1]):
+            raise scn.error(
+                "[plant] at",
+                f"that corner's mass matrix is singular at the start (eigenvalues "
+                f"{np.round(eig, 9).tolist()}): it is not a plant that can be simulated",
+            )
     elif at == "reference":
         base = reference
     else:
@@ -425,7 +441,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     unc = _uncertainty(scn, reference)
     nominal = unc.nominal_robot() if unc is not None else reference
     if plant == "true":
-        true_plant = _plant(scn, reference, unc)
+        true_plant = _plant(scn, reference, unc, q0)
     elif plant == "exact":
         true_plant = nominal
     else:

@@ -99,7 +99,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "scale": Key("table", None, doc="body -> factor"),
         "payload": Key("tables", None, doc="payloads: frame, mass [kg], com [m], inertia [kg m^2]"),
         "at": Key(
-            "string", "reference", doc="the robot as loaded, or the box's corner at hi", choices=("reference", "vertex")
+            "string",
+            "reference",
+            doc="the robot as loaded, or a corner of the physical box",
+            choices=("reference", "vertex"),
+        ),
+        "corner": Key(
+            "table",
+            None,
+            doc="with at = 'vertex': physical parameter -> 'lower' or 'upper' "
+            "(default: every one 'upper'); names as Uncertainty.physical_names",
         ),
     },
     "environment": {
