@@ -102,7 +102,8 @@ class PayloadUncertainty:
 
 class _Physical(NamedTuple):
     """One uncertain body's physical box: its varying parameters (mass, COM axes, inertia
-    coordinates) with their intervals, and how a point of it becomes dynamic parameters."""
+    coordinates) with their intervals, and how a point of it becomes dynamic parameters.
+    """
 
     label: str
     names: list[str]  # the varying ones, e.g. ["mass", "com.x", "Izz"]
@@ -123,7 +124,8 @@ class _Physical(NamedTuple):
 
     def block(self, values: np.ndarray) -> np.ndarray:
         """The body's dynamic parameters (10,) at a point of the box, refusing a point that
-        is not a physical body (saying why)."""
+        is not a physical body (saying why).
+        """
         m, c, I = self.body(values)
         check_physical(m, c, I, self.label)
         if m == 0.0 and np.abs(I).max() > 0.0:
@@ -721,7 +723,8 @@ class Uncertainty:
 
     def corner(self, which: str | Mapping[str, str] = "upper") -> np.ndarray:
         """A corner of the physical box: ``"upper"``, ``"lower"``, or parameter name ->
-        ``"lower"`` / ``"upper"`` (the others upper). Names are those of :attr:`physical_names`."""
+        ``"lower"`` / ``"upper"`` (the others upper). Names are those of :attr:`physical_names`.
+        """
         lo, hi, names = self.physical_lo, self.physical_hi, self.physical_names
         if isinstance(which, str):
             if which not in ("upper", "lower"):
@@ -741,7 +744,8 @@ class Uncertainty:
 
     def physical_vertices(self) -> np.ndarray:
         """All corners of the physical box, shape (2^k, k) (k varying physical parameters;
-        some may not be physical plants: :meth:`physical_parameters` says which)."""
+        some may not be physical plants: :meth:`physical_parameters` says which).
+        """
         lo, hi = self.physical_lo, self.physical_hi
         return np.array(
             [
@@ -827,7 +831,8 @@ class Uncertainty:
     def contains(self, robot: Robot, tol: float = 1e-9) -> bool:
         """Whether ``robot``'s inertial parameters are those of a point of the box (a linear
         feasibility problem when several coordinates move the same body's parameters, such
-        as a payload on a body with intervals); see :meth:`coordinates_of` for the errors."""
+        as a payload on a body with intervals); see :meth:`coordinates_of` for the errors.
+        """
         from scipy.optimize import linprog
 
         th = self.coordinates_of(robot)
