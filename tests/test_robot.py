@@ -94,8 +94,10 @@ def test_task_subsets_and_presets(panda, rng):
 def test_locked_fingers(panda):
     assert panda.n == 7
     assert "panda_finger_joint1" not in panda.joint_names
-    open_panda = ri.load_robot("panda", locked_joints={})
-    assert open_panda.n == 9
+    with pytest.raises(ri.RobotLoadError, match="'panda_finger_joint2' mimics 'panda_finger_joint1'"):
+        ri.load_robot("panda", locked_joints={})  # the mimic finger would load as an independent joint
+    one_finger = ri.load_robot("panda", locked_joints=["panda_finger_joint2"])
+    assert one_finger.n == 8
 
 
 def test_perturbation_round_trip(two_link, panda, tmp_path, rng):

@@ -47,7 +47,7 @@ import pinocchio as pin
 
 from .errors import InertialParameterError, ShapeError, UnknownNameError
 from .inertia import BodyInertia, body_index, check_physical, dynamic_parameters, inertia_from_parameters
-from .robot import Robot
+from .robot import Robot, frame_id
 
 _INERTIA_ENTRIES = ("xx", "xy", "yy", "xz", "yz", "zz")  # Pinocchio's dynamic-parameter order
 _ENTRY_INDEX = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1), "xz": (0, 2), "yz": (1, 2), "zz": (2, 2)}
@@ -469,9 +469,7 @@ class Uncertainty:
 
     def _payload_item(self, robot: Robot, p: PayloadUncertainty) -> _Item:
         model = robot.model
-        if not model.existFrame(p.frame):
-            raise UnknownNameError("frame", p.frame, [f.name for f in model.frames])
-        frame = model.frames[model.getFrameId(p.frame)]
+        frame = model.frames[frame_id(model, p.frame)]
         if frame.parentJoint == 0:
             raise InertialParameterError(f"payload frame {p.frame!r} is fixed to the base")
         spec = {"mass": p.mass, "com": p.com, "inertia": p.inertia}

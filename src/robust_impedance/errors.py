@@ -34,7 +34,8 @@ class UnknownNameError(RobustImpedanceError, KeyError):
         self.valid = sorted(set(valid))
         shown = ", ".join(repr(v) for v in self.valid[:60])
         more = "" if len(self.valid) <= 60 else f", ... ({len(self.valid)} in all)"
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {shown}{more}")
+        plural = kind[:-1] + "ies" if kind.endswith("y") and kind[-2:-1] not in "aeiou" else kind + "s"
+        super().__init__(f"unknown {kind} {name!r}; valid {plural}: {shown}{more}")
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return self.args[0]

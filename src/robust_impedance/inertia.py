@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InertialParameterError, RobotLoadError, UnknownNameError
-from .robot import Robot, load_robot
+from .robot import Robot, frame_id, load_robot
 
 
 @dataclass(frozen=True)
@@ -145,12 +145,22 @@ def inertials(robot: Robot) -> dict[str, BodyInertia]:
 
 
 def body_index(robot: Robot, body: str) -> int:
-    """Joint index (1-based, Pinocchio's) of a body given by body (link) or joint name."""
+    """Joint index (1-based, Pinocchio's) of a moving body given by a link or joint name.
+
+    Links joined by fixed joints are merged into one body (Pinocchio sums their inertias
+    into their joint's): any of the merged links' names states that body.
+    """
+    if not isinstance(body, str):
+        raise UnknownNameError("body", repr(body), robot.body_names + robot.joint_names)
     if body in robot.body_names:
         return robot.body_names.index(body) + 1
     if body in robot.joint_names:
         return robot.joint_names.index(body) + 1
-    raise UnknownNameError("body", body, robot.body_names + robot.joint_names)
+    for f in robot.model.frames:
+        if f.name == body and f.type == pin.FrameType.BODY and f.parentJoint > 0:
+            return int(f.parentJoint)
+    links = [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY and f.parentJoint > 0]
+    raise UnknownNameError("body", body, links + robot.joint_names)
 
 
 @dataclass(frozen=True)
@@ -236,10 +246,8 @@ def perturbed(
         ops.append(("scale", name, factor))
     payloads = [payload] if isinstance(payload, Payload) else list(payload or [])
     for p in payloads:
-        if not model.existFrame(p.frame):
-            raise UnknownNameError("frame", p.frame, [f.name for f in model.frames])
         body = p.body().check(f"payload at {p.frame!r}")
-        frame = model.frames[model.getFrameId(p.frame)]
+        frame = model.frames[frame_id(model, p.frame)]
         if frame.parentJoint == 0:
             raise InertialParameterError(f"payload frame {p.frame!r} is fixed to the base: it would not move")
         model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(body.to_pin())

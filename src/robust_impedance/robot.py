@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from importlib.metadata import PackageNotFoundError, distribution
@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from ._checks import as_vector
-from .errors import RobotLoadError, TaskSpaceError, UnknownNameError
+from .errors import RobotLoadError, RobustImpedanceError, TaskSpaceError, UnknownNameError
 
 #: Gravity of the paper's section 4 (along -y) [m/s^2].
 PAPER_GRAVITY = (0.0, -9.81, 0.0)
@@ -345,11 +345,8 @@ class Robot:
             raise RobotLoadError("the model has no moving joint")
         self.model = model
         self.data = model.createData()
-        frames = [f.name for f in model.frames]
-        if not model.existFrame(frame):
-            raise UnknownNameError("frame", frame, frames)
+        self.frame_id = frame_id(model, frame)
         self.frame = frame
-        self.frame_id = model.getFrameId(frame)
         self.task = TaskSpace(task)
         if self.task.partial_rotation and not self.task.origin_given:  # measured from the neutral orientation
             neutral_data = model.createData()
@@ -486,11 +483,91 @@ class Robot:
 
     def frame_placement(self, frame: str, q=None) -> pin.SE3:
         """World placement of any frame of the model (at q, default neutral)."""
-        if not self.model.existFrame(frame):
-            raise UnknownNameError("frame", frame, [f.name for f in self.model.frames])
+        fid = frame_id(self.model, frame)
         q = self.neutral() if q is None else self.check_state(q)[0]
         pin.forwardKinematics(self.model, self.data, q)
-        return pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(frame)).copy()
+        return pin.updateFramePlacement(self.model, self.data, fid).copy()
+
+
+#: Which frame a name means when frames of several types share it (a joint and its link).
+_FRAME_PREFERENCE = ("OP_FRAME", "BODY", "FIXED_JOINT", "JOINT", "SENSOR")
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """Index of the frame called ``name``. When frames of several types share the name (a
+    fixed joint and its child link, say), the operational frame is taken, else the link's
+    (they are then at one placement), in the order of :data:`_FRAME_PREFERENCE`.
+
+    Raises:
+        UnknownNameError: no such frame (listing the frames).
+    """
+    if not isinstance(name, str):
+        raise UnknownNameError("frame", repr(name), [f.name for f in model.frames])
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        raise UnknownNameError("frame", name, [f.name for f in model.frames])
+    if len(ids) == 1:
+        return ids[0]
+    rank = {t: k for k, t in enumerate(_FRAME_PREFERENCE)}
+    return min(ids, key=lambda i: (rank.get(str(model.frames[i].type).split(".")[-1], len(rank)), i))
+
+
+_TOOL_HINTS = ("tcp", "tool", "end_effector", "ee", "eef", "hand", "flange", "tip")
+
+
+def _default_frame(model: pin.Model, urdf: str) -> str:
+    """The tool frame of the longest chain: a frame on the deepest moving joint (one whose
+    name says tool, tcp, end effector, ... if any, else the last); a branching tree whose
+    deepest joints lie on different branches must have its frame named.
+    """
+    depth = [0] * model.njoints
+    for j in range(1, model.njoints):
+        depth[j] = depth[model.parents[j]] + 1
+    deepest = max(depth)
+    ends = [j for j in range(1, model.njoints) if depth[j] == deepest]
+    if len(ends) > 1:
+        candidates = [
+            f.name for f in model.frames if f.parentJoint in ends and str(f.type).endswith(("BODY", "OP_FRAME"))
+        ]
+        raise RobotLoadError(
+            f"{urdf} is a branching tree whose longest chains end at joints {[model.names[j] for j in ends]}: "
+            f"name the end-effector frame (frame=...), for example one of {candidates}"
+        )
+    on_end = [f.name for f in model.frames if f.parentJoint == ends[0] and str(f.type).endswith(("BODY", "OP_FRAME"))]
+    for hint in _TOOL_HINTS:
+        hinted = [name for name in on_end if hint in name.lower()]
+        if hinted:
+            return hinted[-1]
+    return on_end[-1] if on_end else model.names[ends[0]]
+
+
+def _default_task(model: pin.Model, fid: int) -> str | tuple[str, ...]:
+    """The task axes the frame can move: the full pose with 6 or more joints; else the
+    translational axes its Jacobian reaches at a few configurations (a planar arm's plane),
+    at most as many as the joints.
+    """
+    if model.nv >= 6:
+        return "pose"
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    bounded = np.isfinite(model.lowerPositionLimit) & np.isfinite(model.upperPositionLimit)
+    bounded &= model.upperPositionLimit > model.lowerPositionLimit  # [0, 0] means "no limits given"
+    lo = np.where(bounded, np.maximum(model.lowerPositionLimit, -np.pi), -np.pi)
+    hi = np.where(bounded, np.minimum(model.upperPositionLimit, np.pi), np.pi)
+    reach = np.zeros(3)
+    for _ in range(5):
+        q = rng.uniform(lo, hi)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+        reach = np.maximum(reach, np.abs(J).max(axis=1))
+    moving = [a for a, r in zip("xyz", reach, strict=True) if r > 1e-9 * max(1.0, reach.max())]
+    if len(moving) > model.nv:  # e.g. two joints moving a point in 3-D: the two it moves most along
+        moving = [a for _, a in sorted(zip(-reach, "xyz", strict=True))[: model.nv]]
+        moving.sort(key="xyz".index)
+    if not moving:
+        raise RobotLoadError("the end-effector frame does not move with any joint: name another frame")
+    return "position" if len(moving) == 3 else tuple(moving)
 
 
 def _body_names(model: pin.Model) -> list[str]:
@@ -519,7 +596,6 @@ EXAMPLE_ROBOTS: dict[str, tuple[str, str, dict[str, float]]] = {
     "ur10": ("ur_description/urdf/ur10_robot.urdf", "tool0", {}),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef", {}),
     "z1": ("z1_description/urdf/z1.urdf", "gripperStator", {"jointGripper": 0.0}),
-    "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", "link2", {}),
 }
 
 
@@ -547,12 +623,34 @@ def bundled_urdf(name: str = "planar_two_link") -> Path:
     return Path(str(res))
 
 
-def _read_model(urdf: str, package_dirs: Sequence[str]) -> pin.Model:
+#: URDF joint types an arm may have (a fixed base): continuous joints become revolute ones.
+_SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
+#: Bound given to a continuous joint turned revolute [rad] (no limit in practice).
+UNBOUNDED = 1e9
+
+
+def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
+    """The URDF text of ``urdf`` as the library builds its models from, after checks.
+
+    Checks (each refusal names the joint or link): well-formed XML with a ``<robot>`` root;
+    only revolute, continuous, prismatic and fixed joints (a floating, planar or other joint
+    is refused: the library's arms have a fixed base and one-DOF joints); no ``<mimic>``
+    joint unless it is among the ``locked`` ones (they would load as independent joints);
+    no joint with a zero axis; every link's
+    inertial physical (mass >= 0, principal moments >= 0, triangle inequality).
+
+    Continuous joints (Pinocchio's nq = 2, nv = 1 unbounded revolute joints) become revolute
+    joints with limits ±:data:`UNBOUNDED`: the same dynamics, and the joint angle [rad] is
+    the configuration users give and see (docs/derivations.md D14).
+
+    Raises:
+        RobotLoadError: missing, unreadable or malformed file, or a refusal above.
+    """
     path = Path(urdf)
     if not path.is_file():
         raise RobotLoadError(f"URDF file not found: {urdf}")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotLoadError(f"cannot read URDF {urdf}: {exc}") from exc
     # Check well-formedness first: urdfdom reports malformed XML only on stderr.
@@ -564,6 +662,72 @@ def _read_model(urdf: str, package_dirs: Sequence[str]) -> pin.Model:
         raise RobotLoadError(f"malformed URDF {urdf}: {exc}") from exc
     if root.tag != "robot":
         raise RobotLoadError(f"malformed URDF {urdf}: root element is <{root.tag}>, expected <robot>")
+    changed = False
+    names = [j.get("name", "?") for j in root.findall("joint")]
+    for name in locked:
+        if name not in names:
+            raise UnknownNameError("joint", name, names)
+    for joint in root.findall("joint"):  # the robot's joints (not a <transmission>'s)
+        name, kind = joint.get("name", "?"), joint.get("type", "?")
+        if kind not in _SUPPORTED_JOINTS:
+            raise RobotLoadError(
+                f"{urdf}: joint {name!r} is {kind!r}; robust_impedance supports fixed-base arms with "
+                f"{', '.join(_SUPPORTED_JOINTS)} joints"
+            )
+        if joint.find("mimic") is not None and name not in locked:
+            raise RobotLoadError(
+                f"{urdf}: joint {name!r} mimics {joint.find('mimic').get('joint')!r}; mimic joints are not supported "
+                f"(lock it with locked_joints, or remove the <mimic> tag to make it an independent joint)"
+            )
+        axis = joint.find("axis")
+        if kind != "fixed" and axis is not None:
+            try:
+                xyz = np.array([float(x) for x in axis.get("xyz", "1 0 0").split()])
+            except ValueError:
+                raise RobotLoadError(f"{urdf}: joint {name!r} has an unreadable axis {axis.get('xyz')!r}") from None
+            if xyz.shape != (3,) or not np.linalg.norm(xyz) > 1e-12:
+                raise RobotLoadError(f"{urdf}: joint {name!r} has a zero (or malformed) axis {axis.get('xyz')!r}")
+        if kind == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
+            limit.set("lower", repr(-UNBOUNDED))
+            limit.set("upper", repr(UNBOUNDED))
+            changed = True
+    for link in root.findall("link"):
+        _check_link_inertial(urdf, link)
+    return etree.tostring(root, encoding="unicode") if changed else text
+
+
+def _check_link_inertial(urdf: str, link) -> None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    name = link.get("name", "?")
+    try:
+        mass = float(inertial.find("mass").get("value"))
+        i = inertial.find("inertia")
+        get = {k: float(i.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    except (AttributeError, TypeError, ValueError):
+        raise RobotLoadError(f"{urdf}: link {name!r} has an unreadable <inertial>") from None
+    I = np.array(
+        [
+            [get["ixx"], get["ixy"], get["ixz"]],
+            [get["ixy"], get["iyy"], get["iyz"]],
+            [get["ixz"], get["iyz"], get["izz"]],
+        ]
+    )
+    from .inertia import check_physical  # noqa: PLC0415 (inertia imports this module)
+
+    try:
+        check_physical(mass, np.zeros(3), I, f"link {name!r}", tol=1e-7)
+    except RobustImpedanceError as exc:
+        raise RobotLoadError(f"{urdf}: {exc}") from None
+
+
+def _read_model(urdf: str, locked: Collection[str]) -> pin.Model:
+    text = prepared_urdf(urdf, locked)
     try:
         model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as exc:
@@ -627,24 +791,35 @@ def load_robot(
             package_dirs += [str(erd.parent.parent), str(erd)]
         except RobotLoadError:  # pragma: no cover
             pass
-    full = _read_model(urdf, package_dirs)
-    gravity = tuple(float(g) for g in (DEFAULT_GRAVITY if gravity is None else gravity))
+    if locked_joints is None:
+        locked = dict(default_locked)
+    elif isinstance(locked_joints, Mapping):
+        locked = {}
+        for k, v in locked_joints.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise RobotLoadError(f"locked joint {k!r}: its value must be a finite number [rad or m], got {v!r}")
+            locked[str(k)] = float(v)
+    elif isinstance(locked_joints, str) or not all(isinstance(k, str) for k in locked_joints):
+        raise RobotLoadError(f"locked_joints must be joint names or name -> value, got {locked_joints!r}")
+    else:
+        locked = {str(k): 0.0 for k in locked_joints}
+    full = _read_model(urdf, locked)
+    try:
+        gravity = tuple(float(g) for g in (DEFAULT_GRAVITY if gravity is None else gravity))
+    except (TypeError, ValueError):
+        raise TaskSpaceError(f"gravity must be 3 finite numbers [m/s^2], got {gravity!r}") from None
     if len(gravity) != 3 or not np.all(np.isfinite(gravity)):
         raise TaskSpaceError(f"gravity must be 3 finite numbers [m/s^2], got {gravity}")
     full.gravity.linear = np.array(gravity)
 
-    if locked_joints is None:
-        locked = dict(default_locked)
-    elif isinstance(locked_joints, Mapping):
-        locked = {str(k): float(v) for k, v in locked_joints.items()}
-    else:
-        locked = {str(k): 0.0 for k in locked_joints}
     model = lock_joints(full, locked)
 
+    if model.nv == 0:
+        raise RobotLoadError(f"{urdf}: the model has no moving joint")
     if frame is None:
-        frame = default_frame or model.frames[len(model.frames) - 1].name
+        frame = default_frame or _default_frame(model, urdf)
     if task is None:
-        task = "pose" if model.nv >= 6 else ("position" if model.nv >= 3 else "planar")
+        task = _default_task(model, frame_id(model, frame))
     rs = RobotSource(
         urdf=str(Path(urdf).resolve()),
         package_dirs=tuple(package_dirs),
@@ -700,6 +875,7 @@ __all__ = [
     "TaskSpace",
     "Terms",
     "bundled_urdf",
+    "frame_id",
     "load_robot",
     "lock_joints",
     "paper_arm",

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import MissingExtraError, RobustImpedanceError
-from ..robot import RobotSource
+from ..robot import RobotSource, prepared_urdf
 from ..simulation import Run
 
 
@@ -53,14 +53,16 @@ class _RecordingWindow:
 
 def visual_models(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
     """Kinematic model and visual geometry of a run's robot, joints locked as in the run."""
+    text = prepared_urdf(
+        source.urdf, list(source.locked_joints)
+    )  # the same model as the run's (continuous joints revolute)
     try:
-        model, visual = pin.buildModelsFromUrdf(
-            source.urdf, list(source.package_dirs), geometry_types=pin.GeometryType.VISUAL
+        model = pin.buildModelFromXML(text)
+        visual = pin.buildGeomFromUrdfString(
+            model, text, pin.GeometryType.VISUAL, package_dirs=list(source.package_dirs)
         )
     except (RuntimeError, ValueError, OSError) as exc:
         raise RobustImpedanceError(f"cannot load the visuals of {source.urdf}: {exc}") from exc
-    if isinstance(visual, (list, tuple)):
-        visual = visual[0]
     if source.locked_joints:
         ids = [model.getJointId(j) for j in source.locked_joints]
         q_ref = pin.neutral(model)
