@@ -82,7 +82,13 @@ class TaskSpace:
                     f"or a list of axes among {list(_AXES)}"
                 )
             axes = TASK_PRESETS[axes]
-        axes = tuple(axes)
+        try:
+            axes = tuple(axes)
+        except TypeError:
+            raise TaskSpaceError(
+                f"task must be a preset ({', '.join(sorted(TASK_PRESETS))}) or a list of axes among {list(_AXES)}, "
+                f"got {axes!r}"
+            ) from None
         bad = [a for a in axes if a not in _AXES]
         if bad or not axes:
             raise TaskSpaceError(f"task axes must be a non-empty subset of {list(_AXES)}, got {list(axes)}")
