@@ -225,3 +225,71 @@ def test_a_corner_that_is_not_a_physical_plant_is_refused_saying_why():
         build(data)
     upper = build(_with(ri.load_scenario("paper_elastic").data, plant={"at": "vertex"}))
     assert upper.uncertainty.contains(upper.plant) and upper.plant.model.inertias[2].mass == 10.0
+
+
+@pytest.mark.parametrize(
+    ("spec", "ref", "kind", "expected"),
+    [
+        ("±20%", 10.0, "mass", (8.0, 12.0)),
+        ("20%", 10.0, "mass", (8.0, 12.0)),
+        ("±1cm", 0.05, "length", (0.04, 0.06)),
+        ("± 5 mm", 0.0, "length", (-0.005, 0.005)),
+        ("±0.5kg", 2.0, "mass", (1.5, 2.5)),
+        ((1.0, 2.0), 0.0, "mass", (1.0, 2.0)),
+    ],
+)
+def test_intervals_as_people_write_them(spec, ref, kind, expected):
+    from robust_impedance.bounds import _interval
+
+    assert _interval(spec, ref, "x", kind) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(
+    ("spec", "ref", "kind", "match"),
+    [
+        ("1-2%", 1.0, "mass", r"cannot read the interval '1-2%'; write \[lo, hi\]"),
+        ("±20%", 0.0, "mass", "zero reference value would be the point"),
+        ("±1 furlong", 0.0, "length", "unknown unit 'furlong'.*m, cm, mm"),
+        ("±1cm", 1.0, "mass", "unknown unit 'cm'.*kg, g"),
+        ("big", 1.0, "mass", "cannot read the interval 'big'"),
+        ((2.0, 1.0), 0.0, "mass", "lo > hi"),
+    ],
+)
+def test_ambiguous_or_bad_intervals_say_how_to_write_them(spec, ref, kind, match):
+    from robust_impedance.bounds import _interval
+
+    with pytest.raises(ri.InertialParameterError, match=match):
+        _interval(spec, ref, "x", kind)
+
+
+def test_whole_tensor_inertia_scale_and_com_lengths():
+    ur10 = ri.load_robot("ur10")
+    unc = ri.Uncertainty(ur10, bodies={"wrist_3_link": {"inertia": "±30%", "com": "±1cm", "mass": "±20%"}})
+    assert unc.physical_names == [f"wrist_3_link.{p}" for p in ("mass", "com.x", "com.y", "com.z", "Iscale")]
+    i = unc.physical_names.index("wrist_3_link.Iscale")
+    assert (unc.physical_lo[i], unc.physical_hi[i]) == pytest.approx((0.7, 1.3))
+    j = ur10.model.getJointId("wrist_3_joint")
+    ref = ur10.model.inertias[j]
+    corner = unc.robot_at_physical(unc.corner({"wrist_3_link.Iscale": "lower"})).model.inertias[j]
+    np.testing.assert_allclose(corner.inertia, 0.7 * ref.inertia, atol=1e-12)  # the tensor at the COM, scaled
+    np.testing.assert_allclose(corner.lever, ref.lever + 0.01, atol=1e-12)
+    # sound over the box: vertices of the physical box stay within the (dynamic-hull) bounds
+    rng = np.random.default_rng(1)
+    q, v = ur10.random_configuration(rng), rng.normal(size=6)
+    jb = unc.joint_bounds(q, v)
+    nominal = unc.nominal_robot()
+    M0 = nominal.terms(q, v).M
+    for vertex in unc.physical_vertices():
+        M = unc.robot_at_physical(vertex).terms(q, v).M
+        assert np.all(np.abs(M - M0) <= jb.dM + 1e-9)
+
+
+def test_uncertainty_bad_arguments_are_the_library_error(two_link):
+    with pytest.raises(ri.InertialParameterError, match="bodies must map"):
+        ri.Uncertainty(two_link, bodies=["link2"])
+    with pytest.raises(ri.InertialParameterError, match="payloads must be a list"):
+        ri.Uncertainty(two_link, payloads=ri.PayloadUncertainty("tip", mass=(0, 1)))
+    with pytest.raises(ri.UnknownNameError, match="valid bodies"):
+        ri.Uncertainty(two_link, bodies={"link9": {"mass": "±1%"}})
+    with pytest.raises(ri.InertialParameterError, match="zero reference"):
+        ri.Uncertainty(two_link, payloads=[ri.PayloadUncertainty("tip", mass="±20%")])

@@ -63,22 +63,53 @@ class Rel:
     fraction: float
 
 
-def _interval(spec, reference: float, what: str) -> tuple[float, float]:
-    """Parse one interval spec into absolute (lo, hi)."""
+#: Units accepted in interval strings, per kind of quantity: name -> factor to SI.
+UNITS: dict[str, dict[str, float]] = {
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
+    "mass": {"kg": 1.0, "g": 1e-3},
+    "inertia": {"kg m^2": 1.0, "kg m2": 1.0, "kgm^2": 1.0, "kgm2": 1.0},
+    "factor": {},
+}
+_HOW = "write [lo, hi] in SI units, '±X%' (relative to the reference value) or '±X <unit>' (about it)"
+
+
+def _interval(spec, reference: float, what: str, kind: str = "mass") -> tuple[float, float]:
+    """Parse one interval spec into absolute (lo, hi).
+
+    Accepted: ``(lo, hi)`` [SI]; ``Rel(f)``, ``"±X%"`` or ``"X%"`` (the reference ± X % of its
+    magnitude); ``"±X unit"`` with a unit of the quantity's kind (:data:`UNITS`: ``"±1cm"``
+    for a COM). Anything else, and a relative interval of a zero reference (which would be a
+    point), is refused with how to write it.
+    """
     if isinstance(spec, str):
-        m = re.fullmatch(r"\s*(?:±|\+-|\+/-)?\s*([0-9.eE+-]+)\s*%\s*", spec)
-        if not m:
-            raise InertialParameterError(f"{what}: cannot read interval {spec!r}; use (lo, hi), 'X%' or '±X%'")
-        spec = Rel(float(m.group(1)) / 100.0)
+        text = spec.strip()
+        pct = re.fullmatch(r"(?:±|\+-|\+/-)?\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*%", text)
+        if pct:
+            spec = Rel(float(pct.group(1)) / 100.0)
+        else:
+            units = UNITS[kind]
+            m = re.fullmatch(r"(?:±|\+-|\+/-)\s*([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)\s*([A-Za-z][A-Za-z0-9 ^]*)", text)
+            if m and m.group(2).strip() in units:
+                half = float(m.group(1)) * units[m.group(2).strip()]
+                return reference - half, reference + half
+            if m:
+                valid = ", ".join(units) or "none: this value has no unit"
+                raise InertialParameterError(f"{what}: unknown unit {m.group(2).strip()!r} in {spec!r}; units: {valid}")
+            raise InertialParameterError(f"{what}: cannot read the interval {spec!r}; {_HOW}")
     if isinstance(spec, Rel):
         if not np.isfinite(spec.fraction) or spec.fraction < 0:
             raise InertialParameterError(f"{what}: relative interval must be >= 0, got {spec.fraction}")
+        if reference == 0.0 and spec.fraction > 0:
+            raise InertialParameterError(
+                f"{what}: a relative interval of a zero reference value would be the point [0, 0]; "
+                f"give an absolute one, [lo, hi] in SI units" + (" or '±X cm'" if kind == "length" else "")
+            )
         half = abs(reference) * spec.fraction
         return reference - half, reference + half
     try:
         lo, hi = (float(v) for v in spec)
     except (TypeError, ValueError) as exc:
-        raise InertialParameterError(f"{what}: interval must be (lo, hi), Rel(f) or 'X%', got {spec!r}") from exc
+        raise InertialParameterError(f"{what}: cannot read the interval {spec!r}; {_HOW}") from exc
     if not (np.isfinite(lo) and np.isfinite(hi)):
         raise InertialParameterError(f"{what}: interval must be finite, got [{lo}, {hi}]")
     if lo > hi:
@@ -426,6 +457,15 @@ class Uncertainty:
         self.robot = robot
         self.n = robot.n
         self.parameterization = parameterization
+        if bodies is not None and not isinstance(bodies, Mapping):
+            raise InertialParameterError(
+                f"bodies must map a body (link or joint) name to its intervals, e.g. "
+                f"{{'link2': {{'mass': '±20%'}}}}; got {bodies!r}"
+            )
+        if isinstance(payloads, (PayloadUncertainty, str, Mapping)) or not all(
+            isinstance(p, PayloadUncertainty) for p in payloads
+        ):
+            raise InertialParameterError(f"payloads must be a list of PayloadUncertainty, got {payloads!r}")
         self._bodies_spec = dict(bodies or {})
         self._payload_spec = list(payloads)
         items: list[_Item] = []
@@ -569,16 +609,25 @@ class Uncertainty:
         box = [(float(c), float(c)) for c in ref_com]
         if spec is None:
             return box
+        if isinstance(spec, (str, Rel)):  # the same interval on each axis
+            return [_interval(spec, ref_com[i], f"{label}.com.{'xyz'[i]}", "length") for i in range(3)]
         if isinstance(spec, Mapping):
             for axis, iv in spec.items():
                 if axis not in ("x", "y", "z"):
                     raise InertialParameterError(f"{label}.com: unknown axis {axis!r}; valid: x, y, z")
                 i = "xyz".index(axis)
-                box[i] = _interval(iv, ref_com[i], f"{label}.com.{axis}")
+                box[i] = _interval(iv, ref_com[i], f"{label}.com.{axis}", "length")
             return box
-        if len(spec) != 3:
-            raise ShapeError(f"{label}.com", (3,), (len(spec),))
-        return [_interval(iv, ref_com[i], f"{label}.com.{'xyz'[i]}") for i, iv in enumerate(spec)]
+        try:
+            n = len(spec)
+        except TypeError:
+            raise InertialParameterError(
+                f"{label}.com: give {{x = [lo, hi], ...}}, three intervals, or one for every axis ('±1cm'); "
+                f"got {spec!r}"
+            ) from None
+        if n != 3:
+            raise ShapeError(f"{label}.com", (3,), (n,))
+        return [_interval(iv, ref_com[i], f"{label}.com.{'xyz'[i]}", "length") for i, iv in enumerate(spec)]
 
     @staticmethod
     def _ref_coords(I: np.ndarray, maps: list[np.ndarray]) -> list[float]:
@@ -588,8 +637,16 @@ class Uncertainty:
     def _inertia_box(self, spec, ref_I, label):
         if spec is None:
             return [], [], [], []
+        if isinstance(spec, (str, Rel)) or (isinstance(spec, Mapping) and set(spec) == {"scale"}):
+            # the whole tensor at the COM scaled: I = s I_ref, s in the interval (physical for s >= 0)
+            factor = spec if not isinstance(spec, Mapping) else spec["scale"]
+            a, b = _interval(factor, 1.0, f"{label}.inertia (scale)", "factor")
+            return ["Iscale"], [np.array(ref_I, dtype=float)], [a], [b]
         if not isinstance(spec, Mapping):
-            raise InertialParameterError(f"{label}.inertia must be a dict of entries or {{'principal': [...]}}")
+            raise InertialParameterError(
+                f"{label}.inertia must be '±X%' (the tensor scaled), {{scale = [lo, hi]}}, a table of entries "
+                f"(xx, xy, ...) or {{principal = [3 intervals]}}; got {spec!r}"
+            )
         names, maps, lo, hi = [], [], [], []
         if "principal" in spec:
             if set(spec) != {"principal"}:
@@ -600,7 +657,7 @@ class Uncertainty:
             p, R = np.linalg.eigh(ref_I)
             for i in range(3):
                 E = np.outer(R[:, i], R[:, i])
-                a, b = _interval(ivs[i], p[i], f"{label}.inertia.principal[{i}]")
+                a, b = _interval(ivs[i], p[i], f"{label}.inertia.principal[{i}]", "inertia")
                 names.append(f"I{i + 1}")
                 maps.append(E)
                 lo.append(a)
@@ -614,7 +671,7 @@ class Uncertainty:
             i, k = _ENTRY_INDEX[entry]
             E = np.zeros((3, 3))
             E[i, k] = E[k, i] = 1.0
-            a, b = _interval(iv, ref_I[i, k], f"{label}.inertia.{entry}")
+            a, b = _interval(iv, ref_I[i, k], f"{label}.inertia.{entry}", "inertia")
             names.append(f"I{entry}")
             maps.append(E)
             lo.append(a)
