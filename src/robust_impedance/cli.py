@@ -16,9 +16,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
+from typing import Any
 
+from .errors import RunFileError
+from .record import write_atomically
 from .scenarios.build import CONTROLLERS
 
 
@@ -44,40 +49,123 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
 
 
+class _Stops:
+    """Ctrl-C (SIGINT) and SIGTERM while the command runs: the first stops the simulation
+    (which keeps its record); while results are being written, and after the first, a
+    signal is noted and the writing finishes (a second Ctrl-C never loses a run).
+    """
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.saving = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Stops:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def _handler(self, signum: int, frame: object) -> None:
+        self.count += 1
+        if self.count == 1 and not self.saving:
+            raise KeyboardInterrupt
+        print("\n(stopping: the results are being written; they will be kept)", file=sys.stderr, flush=True)
+
+    @property
+    def stopped(self) -> bool:
+        return self.count > 0
+
+
+STOPS = _Stops()
+
+
+def _out_folder(path: str) -> Path:
+    """The output folder, created now (before any simulation) or refused with the reason."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise RunFileError(f"--out {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunFileError(f"cannot create the output folder {out}: {exc}") from None
+    return out
+
+
+def _free_stem(out: Path, stem: str, overwrite: bool) -> str:
+    """``stem``, or ``stem_2``, ``stem_3``... when a run of that name is in ``out`` (said)."""
+    if overwrite or not (out / f"{stem}.npz").exists():
+        return stem
+    k = 2
+    while (out / f"{stem}_{k}.npz").exists():
+        k += 1
+    print(f"note: {out / (stem + '.npz')} exists: writing {stem}_{k} (--overwrite replaces it)", file=sys.stderr)
+    return f"{stem}_{k}"
+
+
+def write_json(path: Path, data: Any) -> Path:
+    """Write JSON atomically (a temporary file of its own, flushed, renamed)."""
+    text = json.dumps(data, indent=2, default=_json_default).encode()
+    write_atomically(path, lambda fh: fh.write(text))
+    return path
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
+
+
 def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> int:
     """Save a run, its metrics, figures and replay; report; return the exit code."""
-    out.mkdir(parents=True, exist_ok=True)
-    path = run.save(out / f"{stem}.npz")
-    metrics = run.metrics()
-    (out / f"{stem}_metrics.json").write_text(json.dumps(metrics, indent=2))
-    _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
-    print(f"  run file: {path}")
-    if figures is not None and len(run) > 1:
-        from .viz.figures import paper_figures, plot_run
+    STOPS.saving = True
+    try:
+        path = run.save(out / f"{stem}.npz")
+        metrics = run.metrics()
+        write_json(out / f"{stem}_metrics.json", metrics)
+        print(f"  run file: {path} ({run.status}, {len(run)} ticks)")
+        if len(run) > 1:
+            _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
+        if figures is not None and len(run) > 1:
+            from .viz.figures import paper_figures, plot_run
 
-        try:
-            paths = (
-                paper_figures(run, figures, out) if figures in ("elastic", "rigid") else plot_run(run, out, f"{stem}_")
-            )
-            print(f"  figures: {', '.join(p.name for p in paths)} in {out}")
-        except ImportError as exc:
-            print(f"  figures skipped: {exc}")
-    if html and len(run) > 1:
-        try:
-            from .viz.meshcat import export_html
+            try:
+                paths = (
+                    paper_figures(run, figures, out)
+                    if figures in ("elastic", "rigid")
+                    else plot_run(run, out, f"{stem}_")
+                )
+                print(f"  figures: {', '.join(p.name for p in paths)} in {out}")
+            except ImportError as exc:
+                print(f"  figures skipped: {exc}")
+        if html and len(run) > 1:
+            try:
+                from .viz.meshcat import export_html
 
-            print(f"  replay: {export_html(run, out / f'{stem}_replay.html')}")
-        except ImportError as exc:
-            print(f"  replay skipped: {exc}")
+                print(f"  replay: {export_html(run, out / f'{stem}_replay.html')}")
+            except ImportError as exc:
+                print(f"  replay skipped: {exc}")
+    finally:
+        STOPS.saving = False
+    if STOPS.stopped:
+        return 130
     return {"completed": 0, "interrupted": 130}.get(run.status, 1)
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:
-    from .errors import SimulationDiverged
+    from .errors import RobustImpedanceError
     from .scenarios import run_scenario
 
-    out = Path(args.out)
-    stem = stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}"
+    out = _out_folder(args.out)
+    stem = _free_stem(out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite)
     callback = None
     if getattr(args, "live", False):
         from .scenarios import build
@@ -89,13 +177,15 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
         run = run_scenario(
             scenario, controller, plant, duration=args.duration, progress=not args.quiet, callback=callback
         )
-    except SimulationDiverged as exc:
+    except RobustImpedanceError as exc:
+        partial = getattr(exc, "run", None)  # a run stopped by a library error keeps its record
         print(f"error: {exc}", file=sys.stderr)
-        if exc.run is not None:
-            _finish_run(exc.run, out, stem + "_diverged", None, False)
+        if partial is None:
+            raise
+        _finish_run(partial, out, f"{stem}_{partial.status}", None, False)
         return 1
     if run.status == "interrupted":
-        print("interrupted: the run so far is saved", file=sys.stderr)
+        print("interrupted: saving the run so far", file=sys.stderr)
     return _finish_run(run, out, stem, figures, html=not args.no_html)
 
 
@@ -120,26 +210,46 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact plant."""
-    from .errors import SimulationDiverged
+    from .errors import RobustImpedanceError
     from .scenarios import load_scenario, run_scenario
 
     scn = load_scenario(args.scenario)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_folder(args.out)
     runs, rows = {}, []
     for ctl in CONTROLLERS:
         for plant in ("true", "exact"):
             label = f"{ctl}/{plant}"
             try:
                 run = run_scenario(scn, ctl, plant, duration=args.duration, progress=not args.quiet)
-            except SimulationDiverged as exc:
+            except RobustImpedanceError as exc:
+                if getattr(exc, "run", None) is None:
+                    raise
                 print(f"{label}: {exc}", file=sys.stderr)
-                run = exc.run
+                run = exc.run  # type: ignore[attr-defined]
             runs[label] = run
-            run.save(out / f"{scn.name}_{ctl}_{plant}.npz")
+            STOPS.saving = True
+            try:
+                run.save(out / f"{scn.name}_{ctl}_{plant}.npz")
+            finally:
+                STOPS.saving = False
             rows.append((label, run.metrics()))
-    axes = list(runs["vsmrc/true"].info.task_axes)
-    force_axes = list(runs["vsmrc/true"].info.force_axes)
+            if run.status == "interrupted" or STOPS.stopped:
+                break
+        if STOPS.stopped or (runs and next(reversed(runs.values())).status == "interrupted"):
+            print(f"interrupted: {len(runs)} of {2 * len(CONTROLLERS)} runs done; the last is partial", file=sys.stderr)
+            break
+    STOPS.saving = True
+    try:
+        _compare_table(scn.name, runs, rows, out)
+    finally:
+        STOPS.saving = False
+    return 130 if STOPS.stopped or any(r.status == "interrupted" for r in runs.values()) else 0
+
+
+def _compare_table(name: str, runs: dict, rows: list, out: Path) -> None:
+    first = next(iter(runs.values()))
+    axes = list(first.info.task_axes)
+    force_axes = list(first.info.force_axes)
     header = (
         f"{'controller/plant':<24}{'peak |e| pos [mm]':>19}{'rms |e| [mm]':>14}{'|F-F_d| settled [N]':>21}"
         f"{'peak |tau|':>12}{'TV(tau) [N m/s]':>17}"
@@ -149,6 +259,10 @@ def cmd_compare(args) -> int:
     pos = [i for i, a in enumerate(axes) if not a.startswith("r")]
     table = {}
     for label, m in rows:
+        if m.get("ticks", 0) < 2:
+            print(f"{label:<24}  (too short: {m.get('ticks', 0)} tick)")
+            table[label] = m
+            continue
         e_peak = max(m["e_peak"][i] for i in pos) * 1e3
         e_rms = max(m["e_rms"][i] for i in pos) * 1e3
         ferr = (
@@ -156,18 +270,19 @@ def cmd_compare(args) -> int:
             if m.get("force_error_settled")
             else float("nan")
         )
+        status = "" if m["status"] == "completed" else f"  ({m['status']})"
         print(
-            f"{label:<24}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}{sum(m['tau_total_variation']):>17.4g}"
+            f"{label:<24}{e_peak:>19.4g}{e_rms:>14.4g}{ferr:>21.4g}{max(m['tau_peak']):>12.4g}"
+            f"{sum(m['tau_total_variation']):>17.4g}{status}"
         )
         table[label] = m
-    (out / f"{scn.name}_compare.json").write_text(json.dumps(table, indent=2))
+    write_json(out / f"{name}_compare.json", table)
     try:
         from .viz.figures import comparison_figure
 
-        print(f"figure: {comparison_figure(runs, out, f'{scn.name}_compare')}")
+        print(f"figure: {comparison_figure(runs, out, f'{name}_compare')}")
     except ImportError as exc:
         print(f"figure skipped: {exc}")
-    return 0
 
 
 def cmd_view(args) -> int:
@@ -193,7 +308,7 @@ def cmd_bench(args) -> int:
         print(f"  measuring {label} ...", file=sys.stderr, flush=True)
 
     results = run_benchmarks(repeat=args.repeat, quick=args.quick, progress=progress)
-    Path(args.out).write_text(json.dumps(results, indent=2))
+    write_json(Path(args.out), results)
     print(f"benchmark results written to {args.out}")
     return 0
 
@@ -218,6 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
         sp.add_argument("--no-html", action="store_true", help="do not write the meshcat replay HTML")
         sp.add_argument("--live", action="store_true", help="show the run live in meshcat while it simulates")
+        sp.add_argument("--overwrite", action="store_true", help="replace a run of the same name in --out")
 
     sp = sub.add_parser("demo", help="the paper's elastic simulation with figures, metrics and run file")
     common(sp, "robust_impedance_demo")
@@ -265,7 +381,9 @@ def main(argv: list[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with STOPS:
+            STOPS.count, STOPS.saving = 0, False
+            return int(args.func(args) or 0)
     except RobustImpedanceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
