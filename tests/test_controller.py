@@ -66,9 +66,12 @@ def test_sliding_mode_is_desired_impedance(rng):
         m = 3
         R = rng.normal(size=(m, m))
         Mm = R @ R.T + m * np.eye(m)
-        imp = DesiredImpedance(
-            Mm, rng.normal(size=(m, m)), rng.normal(size=(m, m)), rng.normal(size=(m, m)), Constant(np.zeros(m))
-        )
+
+        def psd_plus_skew():  # a positive semi-definite symmetric part and any skew part
+            S, W = rng.normal(size=(m, m)), rng.normal(size=(m, m))
+            return S @ S.T + (W - W.T)
+
+        imp = DesiredImpedance(Mm, psd_plus_skew(), psd_plus_skew(), rng.normal(size=(m, m)), Constant(np.zeros(m)))
         L = rng.normal(size=(m, m))
         A = -(L @ L.T) + (L - L.T)  # symmetric part <= 0
         F2 = rng.normal(size=(m, m)) + 3 * np.eye(m)

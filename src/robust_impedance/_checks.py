@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from .errors import NonFiniteError, ShapeError
+from .errors import ConfigurationError, NonFiniteError, ShapeError
 
 
 def as_vector(value, n: int, name: str) -> np.ndarray:
@@ -33,11 +34,14 @@ def as_vector(value, n: int, name: str) -> np.ndarray:
     return arr
 
 
-def as_matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
+def as_matrix(value: Any, shape: tuple[int, int], name: str) -> np.ndarray:
     """Return ``value`` as a finite float array of ``shape``; a scalar or a vector of
     length ``shape[0]`` for a square shape means a (diagonal) matrix.
     """
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ShapeError(name, shape, ()) from None
     if shape[0] == shape[1]:
         if arr.ndim == 0:
             arr = arr * np.eye(shape[0])
@@ -48,3 +52,9 @@ def as_matrix(value, shape: tuple[int, int], name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(f"{name} must be finite, got {arr}")
     return arr
+
+
+def require(value: Any, kind: type | tuple[type, ...], name: str, what: str) -> None:
+    """Raise :class:`ConfigurationError` unless ``value`` is a ``kind`` (``what`` says which)."""
+    if not isinstance(value, kind):
+        raise ConfigurationError(f"{name} must be {what}, got {type(value).__name__} {value!r:.80}")

@@ -452,6 +452,8 @@ class Uncertainty:
         nominal: Mapping[str, float] | None = None,
         parameterization: str = "physical",
     ):
+        if not isinstance(robot, Robot):
+            raise InertialParameterError(f"robot must be a robust_impedance Robot (load_robot(...)), got {robot!r:.80}")
         if parameterization not in ("physical", "dynamic"):
             raise InertialParameterError(f"parameterization must be 'physical' or 'dynamic', got {parameterization!r}")
         self.robot = robot
@@ -696,7 +698,12 @@ class Uncertainty:
             return None
         if callable(disturbance):
             return disturbance
-        d = np.asarray(disturbance, dtype=float)
+        try:
+            d = np.asarray(disturbance, dtype=float)
+        except (TypeError, ValueError):
+            raise InertialParameterError(
+                f"disturbance bound must be {self.n} numbers [N m] or a function of t, got {disturbance!r}"
+            ) from None
         if d.shape != (self.n,):
             raise ShapeError("disturbance bound", (self.n,), d.shape)
         if np.any(d < 0) or not np.all(np.isfinite(d)):

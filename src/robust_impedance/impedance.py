@@ -23,6 +23,18 @@ from .errors import ConfigurationError
 from .references import Constant, Offset, ReferenceTable, Scaled, Stack, Trajectory
 
 
+def _psd(M: np.ndarray, name: str) -> None:
+    """Refuse a matrix whose symmetric part has a negative eigenvalue (the impedance would be
+    unstable); a skew part (gyroscopic coupling) is allowed.
+    """
+    sym = 0.5 * (M + M.T)
+    if np.linalg.eigvalsh(sym).min() < -1e-12 * max(1.0, np.abs(M).max()):
+        raise ConfigurationError(
+            f"{name} must be positive semi-definite (its symmetric part; else the impedance is unstable), "
+            f"got {M.tolist()}"
+        )
+
+
 def _spd(M: np.ndarray, name: str) -> None:
     if np.abs(M - M.T).max() > 1e-12 * max(1.0, np.abs(M).max()) or np.linalg.eigvalsh(M).min() <= 0:
         raise ConfigurationError(f"{name} must be symmetric positive definite, got {M.tolist()}")
@@ -52,12 +64,18 @@ class DesiredImpedance:
     force_axes: Iterable[int] | None = None
 
     def __post_init__(self):
+        if not hasattr(self.motion, "dim") or not callable(getattr(self.motion, "evaluate", None)):
+            raise ConfigurationError(
+                f"motion must be a reference trajectory (Constant, MinimumJerk, ...), got {self.motion!r:.80}"
+            )
         m = self.motion.dim
         self.Mm = as_matrix(self.Mm, (m, m), "Mm")
         self.Bm = as_matrix(self.Bm, (m, m), "Bm")
         self.Km = as_matrix(self.Km, (m, m), "Km")
         self.Kf = as_matrix(self.Kf, (m, m), "Kf")
         _spd(self.Mm, "Mm (desired inertia)")
+        _psd(self.Bm, "Bm (desired damping)")
+        _psd(self.Km, "Km (desired stiffness)")
         if self.force is None:
             self.force = Constant(np.zeros(m))
         if self.force.dim != m:

@@ -141,6 +141,8 @@ def inertia_from_parameters(pi) -> pin.Inertia:
 
 def inertials(robot: Robot) -> dict[str, BodyInertia]:
     """Each moving body's parameters, body name -> :class:`BodyInertia` (joint frame)."""
+    if not isinstance(robot, Robot):
+        raise InertialParameterError(f"inertials() takes a robust_impedance Robot, got {robot!r:.80}")
     return {name: BodyInertia.from_pin(robot.model.inertias[j + 1]) for j, name in enumerate(robot.body_names)}
 
 
@@ -181,8 +183,14 @@ class Payload:
 
     def body(self) -> BodyInertia:
         """The payload as a :class:`BodyInertia` in its frame."""
-        inertia = np.zeros((3, 3)) if self.inertia is None else np.asarray(self.inertia, float)
-        return BodyInertia(self.mass, np.asarray(self.com, float), inertia)
+        try:
+            inertia = np.zeros((3, 3)) if self.inertia is None else np.asarray(self.inertia, float)
+            return BodyInertia(float(self.mass), np.asarray(self.com, float), inertia)
+        except (TypeError, ValueError):
+            raise InertialParameterError(
+                f"payload at {self.frame!r}: mass [kg], com (3,) [m] and inertia (3, 3) [kg m^2] must be numbers, "
+                f"got mass={self.mass!r}, com={self.com!r}, inertia={self.inertia!r}"
+            ) from None
 
 
 def _apply_set(base: BodyInertia, spec, name: str) -> BodyInertia:

@@ -124,7 +124,10 @@ class Constant:
     """A constant reference, shape (m,)."""
 
     def __init__(self, value: npt.ArrayLike):
-        self.value = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+        try:
+            self.value = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"constant reference must be numbers, got {value!r}") from None
         if not np.all(np.isfinite(self.value)):
             raise ConfigurationError(f"constant reference must be finite, got {self.value}")
         self.dim = self.value.size

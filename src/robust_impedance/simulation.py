@@ -130,6 +130,12 @@ def simulate(
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ConfigurationError(f"duration must be a finite number > 0 [s], got {duration!r}")
     period = controller.period
+    if environment is not None and not isinstance(environment, Environment):
+        raise ConfigurationError(f"environment must be an Environment (ElasticWall, ...), got {environment!r:.80}")
+    if metadata is not None and not isinstance(metadata, Mapping):
+        raise ConfigurationError(f"metadata must be a mapping, got {type(metadata).__name__}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ConfigurationError(f"seed must be an integer, got {seed!r}")
     if isinstance(plant, Plant):
         given = [
             name

@@ -31,7 +31,7 @@ import numpy.typing as npt
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from .._checks import as_vector
+from .._checks import as_vector, require
 from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError
 from ..impedance import DesiredImpedance, ReachingBound
 from ..robot import Robot
@@ -186,6 +186,8 @@ class Controller(ABC):
     def __init__(
         self, robot: Robot, impedance: DesiredImpedance, period: float = 1e-3, min_singular_value: float = 1e-3
     ):
+        require(robot, Robot, "robot", "a robust_impedance Robot (load_robot(...))")
+        require(impedance, DesiredImpedance, "impedance", "a DesiredImpedance")
         if impedance.dim != robot.m:
             raise ConfigurationError(
                 f"impedance has dimension {impedance.dim} but the robot's task {list(robot.task.axes)} has {robot.m}"

@@ -42,7 +42,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.linalg import expm
 
-from .._checks import as_matrix, as_vector
+from .._checks import as_matrix, as_vector, require
 from ..bounds import Uncertainty, composed_task_bound, task_inertia_bound
 from ..errors import ConfigurationError
 from ..impedance import CompensatorGains, DesiredImpedance, ReachingBound, saturate, switching
@@ -133,6 +133,9 @@ class VSMRCController(Controller):
     ):
         super().__init__(robot, impedance, period, min_singular_value)
         m, n = self.m, self.n
+        require(gains, CompensatorGains, "gains", "CompensatorGains from compensator_gains(impedance, A)")
+        if uncertainty is not None:
+            require(uncertainty, Uncertainty, "uncertainty", "an Uncertainty or None")
         for name in ("A", "F1", "F2", "Kpz", "Kvz", "Kfz"):
             if np.shape(getattr(gains, name)) != (m, m):
                 raise ConfigurationError(
@@ -145,7 +148,13 @@ class VSMRCController(Controller):
         if not (isinstance(eps, (int, float)) and np.isfinite(eps) and eps >= 0):
             raise ConfigurationError(f"eps must be a finite number >= 0 [N], got {eps!r}")
         self.eps = float(eps)
-        delta = np.broadcast_to(np.asarray(boundary_layer, dtype=float), (m,)).copy()
+        try:
+            delta = np.broadcast_to(np.asarray(boundary_layer, dtype=float), (m,)).copy()
+        except (TypeError, ValueError):
+            raise ConfigurationError(
+                f"boundary_layer must be one number or {m} (one per task axis {list(robot.task.axes)}) [m/s], "
+                f"got {boundary_layer!r}"
+            ) from None
         if np.any(delta < 0) or not np.all(np.isfinite(delta)):
             raise ConfigurationError(f"boundary_layer must be >= 0 (per task axis), got {delta}")
         self._layer = delta

@@ -1,0 +1,186 @@
+"""Bad input across the public API: each case gets the library's own error (a
+RobustImpedanceError naming the value, the key or the file), never a raw traceback from a
+dependency, and never silent acceptance."""
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.cli import main
+from robust_impedance.scenarios import build
+
+two = ri.paper_arm()
+q0 = np.array([-0.5054, 2.0214])
+x0 = two.terms(q0, np.zeros(2)).x
+
+
+def imp(**kw):
+    d = dict(Mm=np.eye(2), Bm=40 * np.eye(2), Km=400 * np.eye(2), Kf=np.zeros((2, 2)), motion=ri.Constant(x0))
+    d.update(kw)
+    return ri.DesiredImpedance(**d)
+
+
+good = imp()
+g = ri.compensator_gains(good, -10 * np.eye(2))
+unc = ri.paper_uncertainty(two)
+
+
+def vs(**kw):
+    d = dict(robot=two, impedance=good, gains=g, D=np.diag([100.0, 100.0]), eps=1.0, boundary_layer=[0.03, 0.05])
+    d.update(kw)
+    return ri.VSMRCController(**d)
+
+
+ctl = vs()
+CASES = {
+    "load_robot(3)": lambda: ri.load_robot(3),
+    "load_robot('')": lambda: ri.load_robot(""),
+    "load_robot(dir)": lambda: ri.load_robot("/tmp"),
+    "TaskSpace(['x','x'])": lambda: ri.TaskSpace(["x", "x"]),
+    "TaskSpace('sphere')": lambda: ri.TaskSpace("sphere"),
+    "TaskSpace([1,2])": lambda: ri.TaskSpace([1, 2]),
+    "terms q shape": lambda: two.terms([1, 2, 3], [0, 0]),
+    "terms q nan": lambda: two.terms([np.nan, 0], [0, 0]),
+    "terms q str": lambda: two.terms("ab", [0, 0]),
+    "forward q shape": lambda: two.forward([1]),
+    "with_task bad frame": lambda: two.with_task(frame="nope"),
+    "Uncertainty robot None": lambda: ri.Uncertainty(None),
+    "Uncertainty param": lambda: ri.Uncertainty(two, parameterization="exact"),
+    "Uncertainty mass str": lambda: ri.Uncertainty(two, bodies={"link2": {"mass": "heavy"}}),
+    "Uncertainty mass neg": lambda: ri.Uncertainty(two, bodies={"link2": {"mass": (-1, 2)}}),
+    "Uncertainty spec list": lambda: ri.Uncertainty(two, bodies={"link2": ["mass"]}),
+    "Uncertainty key": lambda: ri.Uncertainty(two, bodies={"link2": {"masss": (0, 1)}}),
+    "Uncertainty nominal out": lambda: ri.Uncertainty(
+        two, bodies={"link2": {"mass": (0, 10)}}, nominal={"link2.mass": 20}
+    ),
+    "Uncertainty nominal name": lambda: ri.Uncertainty(two, bodies={"link2": {"mass": (0, 10)}}, nominal={"x": 2}),
+    "Uncertainty disturbance shape": lambda: ri.Uncertainty(two, disturbance=[1, 2, 3]),
+    "Uncertainty disturbance neg": lambda: ri.Uncertainty(two, disturbance=[-1, 2]),
+    "Uncertainty disturbance str": lambda: ri.Uncertainty(two, disturbance="big"),
+    "Uncertainty inertia entry": lambda: ri.Uncertainty(two, bodies={"link2": {"inertia": {"qq": (0, 1)}}}),
+    "Uncertainty inertia nonphys": lambda: ri.Uncertainty(two, bodies={"link2": {"inertia": {"zz": (0, 100)}}}),
+    "Payload frame": lambda: ri.Uncertainty(two, payloads=[ri.PayloadUncertainty("nope", mass=(0, 1))]),
+    "Payload base frame": lambda: ri.Uncertainty(two, payloads=[ri.PayloadUncertainty("universe", mass=(0, 1))]),
+    "perturbed set bad": lambda: ri.perturbed(two, set={"link2": 3}),
+    "perturbed scale neg": lambda: ri.perturbed(two, scale={"link2": -1}),
+    "perturbed scale str": lambda: ri.perturbed(two, scale={"link2": "x"}),
+    "perturbed payload mass neg": lambda: ri.perturbed(two, payload=[ri.Payload("tip", mass=-1)]),
+    "perturbed payload mass str": lambda: ri.perturbed(two, payload=[ri.Payload("tip", mass="x")]),
+    "perturbed body name": lambda: ri.perturbed(two, scale={"nope": 2}),
+    "imp Mm shape": lambda: imp(Mm=np.eye(3)),
+    "imp Mm not spd": lambda: imp(Mm=-np.eye(2)),
+    "imp Bm neg": lambda: imp(Bm=-np.eye(2)),
+    "imp Km neg": lambda: imp(Km=-np.eye(2)),
+    "imp Bm nan": lambda: imp(Bm=np.full((2, 2), np.nan)),
+    "imp motion not traj": lambda: imp(motion=[1, 2]),
+    "imp force dim": lambda: imp(force=ri.Constant([1, 2, 3])),
+    "imp Mm str": lambda: imp(Mm="big"),
+    "gains A pos": lambda: ri.compensator_gains(good, np.eye(2)),
+    "gains F2 sing": lambda: ri.compensator_gains(good, -np.eye(2), F2=np.zeros((2, 2))),
+    "gains A shape": lambda: ri.compensator_gains(good, -np.eye(3)),
+    "vs D neg": lambda: vs(D=-np.eye(2)),
+    "vs D str": lambda: vs(D="x"),
+    "vs eps neg": lambda: vs(eps=-1),
+    "vs eps str": lambda: vs(eps="big"),
+    "vs eps nan": lambda: vs(eps=float("nan")),
+    "vs layer 3": lambda: vs(boundary_layer=[0.1, 0.1, 0.1]),
+    "vs layer neg": lambda: vs(boundary_layer=-1),
+    "vs layer str": lambda: vs(boundary_layer="wide"),
+    "vs bound": lambda: vs(bound="tight", uncertainty=unc),
+    "vs period 0": lambda: vs(period=0),
+    "vs period nan": lambda: vs(period=float("nan")),
+    "vs period str": lambda: vs(period="1ms"),
+    "vs z0": lambda: vs(z0="middle"),
+    "vs z0 shape": lambda: vs(z0=[1, 2, 3]),
+    "vs posture shape": lambda: vs(posture=[1]),
+    "vs null_damping nan": lambda: vs(null_damping=float("nan")),
+    "vs gains wrong": lambda: vs(gains=(1, 2)),
+    "vs uncertainty wrong": lambda: vs(uncertainty="box"),
+    "vs robot wrong": lambda: vs(robot="two"),
+    "vs impedance wrong": lambda: vs(impedance=None),
+    "vs min_sv neg": lambda: vs(min_singular_value=-1),
+    "nominal period 0": lambda: ri.NominalImpedanceController(two, good, period=0),
+    "nominal damping nan": lambda: ri.NominalImpedanceController(two, good, posture_damping=float("nan")),
+    "nominal posture shape": lambda: ri.NominalImpedanceController(two, good, posture=[1, 2, 3]),
+    "compute t nan": lambda: ctl.compute(float("nan"), q0, [0, 0]),
+    "compute t str": lambda: ctl.compute("now", q0, [0, 0]),
+    "compute q shape": lambda: ctl.compute(0.0, [1, 2, 3], [0, 0]),
+    "compute v nan": lambda: ctl.compute(0.0, q0, [np.nan, 0]),
+    "compute F shape": lambda: ctl.compute(0.0, q0, [0, 0], F=[1, 2, 3]),
+    "compute F str": lambda: ctl.compute(0.0, q0, [0, 0], F="x"),
+    "reset q shape": lambda: ctl.reset(0.0, [1], [0, 0]),
+    "elastic point 2": lambda: ri.ElasticWall(point=[1, 0], normal=[1, 0, 0], stiffness=1000),
+    "elastic normal 0": lambda: ri.ElasticWall(point=[1, 0, 0], normal=[0, 0, 0], stiffness=1000),
+    "elastic stiffness 0": lambda: ri.ElasticWall(point=[1, 0, 0], normal=[1, 0, 0], stiffness=0),
+    "elastic stiffness str": lambda: ri.ElasticWall(point=[1, 0, 0], normal=[1, 0, 0], stiffness="hard"),
+    "elastic friction neg": lambda: ri.ElasticWall(point=[1, 0, 0], normal=[1, 0, 0], stiffness=1, friction=-1),
+    "elastic point str": lambda: ri.ElasticWall(point="here", normal=[1, 0, 0], stiffness=1),
+    "rigid bilateral str": lambda: ri.RigidWall(point=[1, 0, 0], normal=[1, 0, 0], bilateral="yes"),
+    "rigid baumgarte neg": lambda: ri.RigidWall(point=[1, 0, 0], normal=[1, 0, 0], baumgarte=-1),
+    "sim duration 0": lambda: ri.simulate(two, ctl, duration=0),
+    "sim duration nan": lambda: ri.simulate(two, ctl, duration=float("nan")),
+    "sim duration str": lambda: ri.simulate(two, ctl, duration="1s"),
+    "sim substeps 0": lambda: ri.simulate(two, ctl, duration=0.01, substeps=0),
+    "sim substeps 1.7": lambda: ri.simulate(two, ctl, duration=0.01, substeps=1.7),
+    "sim controller wrong": lambda: ri.simulate(two, "vsmrc", duration=0.01),
+    "sim plant wrong": lambda: ri.simulate("two", ctl, duration=0.01),
+    "sim q0 shape": lambda: ri.simulate(two, ctl, duration=0.01, q0=[1, 2, 3]),
+    "sim v0 nan": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, v0=[np.nan, 0]),
+    "sim noise neg": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, sensor_noise=-1),
+    "sim bias shape": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, sensor_bias=[1, 2, 3]),
+    "sim env wrong": lambda: ri.simulate(two, ctl, environment="wall", duration=0.01, q0=q0),
+    "sim dims": lambda: ri.simulate(ri.load_robot("ur5"), ctl, duration=0.01),
+    "sim max_speed 0": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, max_speed=0),
+    "sim metadata wrong": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, metadata=[1, 2]),
+    "sim seed str": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, seed="x"),
+    "minjerk duration 0": lambda: ri.MinimumJerk([0], [1], 0),
+    "minjerk shapes": lambda: ri.MinimumJerk([0, 1], [1], 1.0),
+    "minjerk nan": lambda: ri.MinimumJerk([np.nan], [1], 1.0),
+    "constant nan": lambda: ri.Constant([np.nan]),
+    "constant str": lambda: ri.Constant("x"),
+    "run load dir": lambda: ri.Run.load("/tmp"),
+    "run load missing": lambda: ri.Run.load("/tmp/none.npz"),
+    "scenario unknown": lambda: ri.load_scenario("nosuch"),
+    "scenario file missing": lambda: ri.load_scenario("/tmp/nosuch.toml"),
+    "scenario dict bad": lambda: ri.load_scenario({"duration": 1}),
+    "build controller kind": lambda: build("paper_elastic", controller="best"),
+    "build plant kind": lambda: build("paper_elastic", plant="ideal"),
+    "run_scenario duration": lambda: ri.run_scenario("paper_elastic", duration=-1),
+    "hybrid axes": lambda: ri.hybrid_impedance(2, [5], 1000, 1.0, ri.Constant([0]), ri.Constant([0]), 1, 1, 1, 1, 1, 1),
+    "hybrid stiffness": lambda: ri.hybrid_impedance(
+        2, [0], -1, 1.0, ri.Constant([0]), ri.Constant([0]), 1, 1, 1, 1, 1, 1
+    ),
+    "inertials bad": lambda: ri.inertials("two"),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_bad_input_is_the_library_error(name):
+    with pytest.raises(ri.RobustImpedanceError) as info:
+        CASES[name]()
+    assert str(info.value)  # says what is wrong
+
+
+def test_a_one_tick_run_has_metrics(tmp_path):
+    run = ri.simulate(two, vs(), duration=1e-3, q0=q0, progress=False)
+    assert len(run) == 2 and run.metrics()["status"] == "completed"
+    assert ri.Run(run.series, info=run.info).truncated(1).metrics() == {"ticks": 1, "status": "completed"}
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "nosuch_scenario"], "unknown scenario"),
+        (["run", "{tmp}/missing.toml"], "not found"),
+        (["run", "{tmp}/bad.toml"], "not valid TOML"),
+        (["view", "{tmp}/empty.npz", "--no-browser"], "damaged or not a robust_impedance run file"),
+        (["view", "{tmp}/missing.npz", "--no-browser"], "run file not found"),
+        (["run", "paper_elastic", "--duration", "-1", "--out", "{tmp}/o", "--quiet"], "duration"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, message):
+    (tmp_path / "bad.toml").write_text("duration = = 3")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err
