@@ -22,6 +22,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import RunFileError
 from .record import write_atomically
 from .scenarios.build import CONTROLLERS
@@ -285,6 +287,46 @@ def _compare_table(name: str, runs: dict, rows: list, out: Path) -> None:
         print(f"figure skipped: {exc}")
 
 
+def cmd_check(args) -> int:
+    """``robust-impedance check SCENARIO``: the loop-rate conditions of its controller (exit 0
+    when all hold, 1 when one fails, 2 for bad input).
+    """
+    from .sampled import check_scenario
+    from .scenarios import build, load_scenario
+    from .scenarios.schema import dump_toml
+
+    scn = load_scenario(args.scenario)
+    b = build(scn, plant="exact")
+    report = check_scenario(b, delay=args.delay)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2, default=_json_default))
+    else:
+        print(report.text())
+    if args.write:
+        from .controllers import VSMRCController
+
+        ctl = b.controller
+        assert isinstance(ctl, VSMRCController)  # check_scenario refuses the others
+        data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scn.data.items()}
+        c = {k: v for k, v in data.get("controller", {}).items() if k not in ("design", "design_delay")}
+        c.update(
+            D=np.diag(ctl.D).tolist(),
+            eps=ctl.eps,
+            boundary_layer=ctl.boundary_layer.tolist(),
+            null_damping=ctl.null_damping,
+            null_boundary_layer=ctl.null_boundary_layer,
+        )
+        data["controller"] = c
+        imp = dict(data.get("impedance", {}))
+        for key, mat in (("Mm", ctl.impedance.Mm), ("Bm", ctl.impedance.Bm), ("Km", ctl.impedance.Km)):
+            if key in imp:  # the design may have raised M_m (with B_m, K_m) on the force axes
+                imp[key] = np.diag(mat).tolist()
+        data["impedance"] = imp
+        write_atomically(Path(args.write), lambda fh: fh.write(dump_toml(data).encode()))
+        print(f"scenario with these gains frozen: {args.write}")
+    return 0 if report.ok else 1
+
+
 def cmd_view(args) -> int:
     """``robust-impedance view RUN.npz``: a meshcat replay in the browser."""
     from .simulation import Run
@@ -359,6 +401,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, default=None)
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(func=cmd_compare)
+    sp = sub.add_parser("check", help="the loop-rate conditions of a scenario's controller (exit 1 if one fails)")
+    sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
+    sp.add_argument("--json", action="store_true", help="the report as JSON")
+    sp.add_argument("--delay", type=int, default=1, help="force-sensing delay [ticks] (default 1)")
+    sp.add_argument("--write", default=None, help="write the scenario with its (designed) gains frozen to this file")
+    sp.set_defaults(func=cmd_check)
     sp = sub.add_parser("view", help="replay a saved run in meshcat")
     sp.add_argument("run", help="a .npz run file")
     sp.add_argument("--compare", nargs="*", default=[], help="other runs to show beside it (translucent)")

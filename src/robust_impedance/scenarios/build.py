@@ -335,8 +335,59 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
 
 
+#: The keys ``design = "auto"`` picks (giving one beside it is an error).
+_DESIGNED = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+
+
+def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
+    """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.design), sized on
+    the scenario's own run on the controller's model, then designed again on that path.
+    """
+    from ..sampled import contact_stiffness, design, scaled_impedance
+    from ..simulation import simulate
+
+    period = common["period"]
+    stiffness = contact_stiffness(env)
+    delay = scn.get("controller", "design_delay")
+
+    def make(d, qs_imp):
+        imp_d = scaled_impedance(qs_imp, d.mass_scale)
+        gains = compensator_gains(imp_d, A, F1, F2)
+        g = d.gains
+        ctl = VSMRCController(
+            nominal,
+            imp_d,
+            gains,
+            D=g.D,
+            eps=0.0 if kind == "vsmrc_no_robust" else g.eps,
+            boundary_layer=g.boundary_layer,
+            null_damping=g.null_damping,
+            null_boundary_layer=g.null_boundary_layer,
+            **common,
+        )
+        return ctl, gains
+
+    m = nominal.m
+    first = design(nominal, imp, A, F1, F2, unc, period, [q0], np.zeros(m), 0.0, delay, stiffness)
+    probe, _ = make(first, imp)
+    sim = dict(substeps=scn.get("simulation", "substeps"), duration=float(scn.get("", "duration")))
+    run = simulate(nominal, probe, env, q0=q0, v0=v0, progress=False, **sim)
+    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
+    beta = 1.2 * float(np.nan_to_num(np.abs(run.robust)).max())
+    qs = [q0, *run.q[:: max(1, len(run) // 12)]]
+    final = design(nominal, imp, A, F1, F2, unc, period, qs, dT, beta, delay, stiffness)
+    return make(final, imp)
+
+
 def _controller(
-    scn: Scenario, kind: str, nominal: Robot, imp: DesiredImpedance, unc: Uncertainty | None
+    scn: Scenario,
+    kind: str,
+    nominal: Robot,
+    imp: DesiredImpedance,
+    unc: Uncertainty | None,
+    env: Environment | None = None,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
 ) -> tuple[Controller, CompensatorGains | None]:
     m = nominal.m
     period = float(scn.get("controller", "period"))
@@ -348,12 +399,22 @@ def _controller(
                 nominal, imp, min_singular_value=scn.get("controller", "min_singular_value"), period=period
             )
             return ctl, None
-        gains = compensator_gains(
-            imp,
-            np.diag(_floats(scn, "controller", "A", m)),
-            np.diag(_floats(scn, "controller", "F1", m)),
-            np.diag(_floats(scn, "controller", "F2", m)),
+        A, F1, F2 = (np.diag(_floats(scn, "controller", k, m)) for k in ("A", "F1", "F2"))
+        common = dict(
+            uncertainty=None if kind == "vsmrc_no_robust" else unc,
+            bound=scn.get("controller", "bound"),
+            period=period,
+            z0=scn.get("controller", "z0"),
+            posture_gain=scn.get("controller", "posture_gain"),
+            min_singular_value=scn.get("controller", "min_singular_value"),
         )
+        if scn.get("controller", "design") == "auto":
+            given = [k for k in _DESIGNED if k in scn.section("controller")]
+            if given:
+                raise scn.error("[controller] design", f"'auto' picks {', '.join(_DESIGNED)}; do not give {given} too")
+            ctl, gains = _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0)
+            return ctl, gains
+        gains = compensator_gains(imp, A, F1, F2)
         ctl = VSMRCController(
             nominal,
             imp,
@@ -361,14 +422,9 @@ def _controller(
             D=np.diag(_floats(scn, "controller", "D", m)),
             eps=0.0 if kind == "vsmrc_no_robust" else float(_required(scn, "controller", "eps", "for vsmrc")),
             boundary_layer=_floats(scn, "controller", "boundary_layer", m),
-            uncertainty=None if kind == "vsmrc_no_robust" else unc,
-            bound=scn.get("controller", "bound"),
-            period=period,
-            z0=scn.get("controller", "z0"),
-            posture_gain=scn.get("controller", "posture_gain"),
             null_damping=scn.get("controller", "null_damping"),
             null_boundary_layer=scn.get("controller", "null_boundary_layer"),
-            min_singular_value=scn.get("controller", "min_singular_value"),
+            **common,
         )
         return ctl, gains
     except ScenarioError:
@@ -449,7 +505,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     env = _environment(scn, reference, q0)
     imp = _impedance(scn, reference, q0, env)
     kind = controller or scn.get("controller", "type")
-    ctl, gains = _controller(scn, kind, nominal, imp, unc)
+    ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
         sensor_noise=float(scn.get("simulation", "sensor_noise")),

@@ -163,6 +163,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "null_boundary_layer": Key("nonneg", 0.05, "rad/s", "Δ_N", param=(_VSMRC, "null_boundary_layer")),
         "min_singular_value": Key("positive", 1e-3, doc="smallest σ(J) accepted", param=(_VSMRC, "min_singular_value")),
         "options": Key("table", None, doc="keyword arguments of a 'package.module:factory' controller"),
+        "design": Key(
+            "string",
+            None,
+            doc="'auto': D, eps, boundary_layer and the null-space gains designed for "
+            "the period, the box, the delay and the contact (robust_impedance.sampled)",
+            choices=("auto",),
+        ),
+        "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
     },
     "simulation": {
         "substeps": Key("count", 2, doc="RK4 plant steps per control period", param=(_SIM, "substeps")),
@@ -344,3 +352,44 @@ def load_scenario(source: str | Path | Mapping) -> Scenario:
         scn = Scenario(data, str(path))
     _check(scn)
     return scn
+
+
+def dump_toml(data: Mapping[str, Any]) -> str:
+    """TOML text of a scenario dict (tables, arrays of tables, numbers, strings, booleans and
+    lists of them): how a scenario with frozen gains is written (``robust-impedance check --write``).
+    """
+    import json
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float, str)):
+            return json.dumps(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, Mapping):
+            return "{ " + ", ".join(f"{json.dumps(str(k))} = {value(x)}" for k, x in v.items()) + " }"
+        raise ScenarioError(f"cannot write {type(v).__name__} {v!r} as TOML")
+
+    lines: list[str] = []
+
+    def table(prefix: str, d: Mapping[str, Any]) -> None:
+        scalars = {k: v for k, v in d.items() if not isinstance(v, Mapping) and not _tables(v)}
+        if prefix:
+            lines.append(f"\n[{prefix}]")
+        lines.extend(f"{json.dumps(str(k))} = {value(v)}" for k, v in scalars.items())
+        for k, v in d.items():
+            name = f"{prefix}.{json.dumps(str(k))}" if prefix else json.dumps(str(k))
+            if isinstance(v, Mapping):
+                table(name, v)
+            elif _tables(v):
+                for item in v:
+                    lines.append(f"\n[[{name}]]")
+                    lines.extend(f"{json.dumps(str(kk))} = {value(vv)}" for kk, vv in item.items())
+
+    table("", data)
+    return "\n".join(lines) + "\n"
+
+
+def _tables(v: Any) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, Mapping) for x in v)

@@ -1,0 +1,760 @@
+"""The controller at its loop rate: the apparent-inertia range over the box, the discrete-time
+conditions of the sampled loop, the pre-flight check and the gain design (docs/derivations.md
+D15).
+
+The paper's guarantee is for continuous time with an instant force reading. A real loop holds
+the torque over a period T (zero-order hold) and reads the force one tick (or d ticks) late.
+Three loops then have limits the continuous theorem hides:
+
+- the **s loop** per task axis: inside the boundary layer the switching term is a linear gain,
+  so Λ ṡ ≈ -K_eff s with K_eff = D + diag((δT + ε)/Δ) + (Λ̂ - Λ)(F1 + F2 K_vz), sampled:
+  s⁺ = (I - T Λ⁻¹ K_eff) s, stable while its spectral radius stays below 1 for every plant of
+  the box and every configuration visited;
+- the **null-space loop** of a redundant arm: the same with the null-space inertia and
+  K_N = D_N + β/Δ_N;
+- the **force path** on stiff contact: the reading enters the torque directly and through
+  ẍ_eq, so on a rigid surface the force error obeys e⁺ = (1 - g) e(k - d) - K z with
+  g = Λ̂_ff / M_m,ff, and the compensator integrates it; stable while that loop's spectral
+  radius stays below 1.
+
+:func:`check` evaluates them (margins, what part of the box they certify, a fix for each that
+fails); :func:`design` picks D, ε, Δ, D_N, Δ_N (and M_m on the force axes, if the force path
+needs it) for the period, the box, the delay and the contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from .bounds import Uncertainty
+from .controllers.base import task_inverse
+from .errors import ConfigurationError, RobustImpedanceWarning
+from .impedance import CompensatorGains, DesiredImpedance
+from .robot import Robot
+
+#: Largest number of box vertices enumerated exactly (beyond: a sound Weyl bound).
+VERTEX_LIMIT = 256
+
+
+class SampledDataWarning(RobustImpedanceWarning):
+    """The gains do not meet the loop-rate conditions (:func:`check`)."""
+
+
+# ---------------------------------------------------------------------- the inertia range
+@dataclass(frozen=True)
+class InertiaSample:
+    """The arm at one configuration and one plant of the box.
+
+    Attributes:
+        q: Configuration (n,) [rad].
+        theta: Box coordinates of the plant (k,), or None for the Weyl enclosure.
+        Lambda_inv: The plant's J M⁻¹ Jᵀ (m, m) (an upper bound for the enclosure).
+        Lambda_hat: The controller model's task inertia Λ̂ (m, m).
+        null_min: Smallest eigenvalue of the plant's null-space inertia [kg m²] (NaN when J is square).
+        Lambda_hi: λ_max(J⁺ᵀ M J⁺) [kg], an upper bound on the plant's λ_max(Λ).
+        light: Whether the sample bounds the lightest plants (a vertex, or Weyl's lower side).
+    """
+
+    q: np.ndarray
+    theta: np.ndarray | None
+    Lambda_inv: np.ndarray
+    Lambda_hat: np.ndarray
+    null_min: float
+    Lambda_hi: float
+    light: bool = True
+
+
+@dataclass(frozen=True)
+class InertiaRange:
+    """Smallest and largest apparent inertia (k'_x, k''_x of eqs 9-10) over a box and a set of
+    configurations, soundly.
+
+    Attributes:
+        k_lo: Lower bound on λ_min(Λ) [kg] (0 when the box holds a plant whose mass matrix is
+            singular: the envelope of eq 20 is then vacuous, see ``vacuous``).
+        k_hi: Upper bound on λ_max(Λ) [kg].
+        axis_lo: Lower bound on the apparent inertia along each task axis, 1/max (Λ⁻¹)_ii (m,).
+        null_lo: Lower bound on the null-space inertia's smallest eigenvalue (NaN if square).
+        method: ``"vertices"`` (exact extremes: see docs/derivations.md D15) or ``"weyl"``.
+        vacuous: Why the range is vacuous, or None.
+        samples: The samples behind it.
+    """
+
+    k_lo: float
+    k_hi: float
+    axis_lo: np.ndarray
+    null_lo: float
+    method: str
+    vacuous: str | None
+    samples: list[InertiaSample] = field(repr=False)
+
+
+def _model_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    J = robot.frame_jacobians(q, np.zeros(robot.n))[0]
+    M = pin.crba(robot.model, robot.data, q)
+    return J, 0.5 * (M + M.T)
+
+
+def inertia_range(
+    model: Robot,
+    uncertainty: Uncertainty | None,
+    configurations: Sequence[npt.ArrayLike],
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+    vertex_limit: int = VERTEX_LIMIT,
+) -> InertiaRange:
+    """The apparent-inertia range of the box's plants at the given configurations.
+
+    M(θ) is affine in the box coordinates θ, so J M⁻¹ Jᵀ is matrix-convex in θ: its largest
+    eigenvalue and its diagonal are largest at a vertex, which makes λ_min(Λ) and the per-axis
+    apparent inertia smallest at a vertex (exact over the vertices). λ_max(Λ) <= λ_max(J⁺ᵀ M J⁺)
+    for any right inverse, affine in θ: largest at a vertex (sound). With more than
+    ``vertex_limit`` vertices, Weyl's inequality on M̂ ± ‖δM‖₂ gives sound bounds instead.
+
+    Args:
+        model: The controller's model (its kinematics; Λ̂ from its inertials).
+        uncertainty: The box (None: the model only).
+        configurations: Configurations (n,) [rad] to cover (the start state, and any others).
+        box: A sub-box (lo, hi) of θ to cover instead of the whole (for a certified part).
+        vertex_limit: See above.
+    """
+    qs = [np.asarray(q, dtype=float) for q in configurations]
+    if not qs:
+        raise ConfigurationError("inertia_range needs at least one configuration")
+    samples: list[InertiaSample] = []
+    vacuous = None
+    method = "vertices"
+    if uncertainty is not None:
+        lo, hi = (uncertainty.lo, uncertainty.hi) if box is None else box
+        free = np.flatnonzero(hi > lo)
+        if 2 ** len(free) > vertex_limit:
+            method = "weyl"
+    for q in qs:
+        J, M_hat = _model_terms(model, q)
+        inv = task_inverse(J, 1e-9)
+        Lambda_hat = np.linalg.inv(J @ np.linalg.solve(M_hat, J.T))
+        if uncertainty is None:
+            mats: list[tuple[np.ndarray | None, np.ndarray]] = [(None, M_hat)]
+        else:
+            center = uncertainty.center
+            ref = uncertainty.nominal_robot()
+            M_c = pin.crba(ref.model, ref.data, q)
+            M_c = 0.5 * (M_c + M_c.T)
+            dM = uncertainty.sensitivities(q, np.zeros(model.n))[0]
+            if method == "vertices":
+                verts = np.tile(center, (2 ** len(free), 1))
+                for r in range(len(verts)):
+                    for b, i in enumerate(free):
+                        verts[r, i] = hi[i] if (r >> b) & 1 else lo[i]
+                if not len(free):
+                    verts = np.array([np.clip(center, lo, hi)])
+                mats = [(th, M_c + dM @ (th - center)) for th in verts]
+            else:  # Weyl: M(θ) within M_c ± ‖δM‖₂ I for θ in the box
+                r_ = np.maximum(np.abs(hi - center), np.abs(lo - center))
+                spread = float(np.linalg.norm(np.abs(dM) @ r_, 2))
+                mats = [(None, M_c - spread * np.eye(model.n)), (None, M_c + spread * np.eye(model.n))]
+        for k_, (th, M) in enumerate(mats):
+            light = method == "vertices" or uncertainty is None or k_ == 0
+            eig = np.linalg.eigvalsh(M)
+            if not eig[0] > 1e-12 * max(1.0, eig[-1]):
+                vacuous = (
+                    f"the box holds a plant whose mass matrix is singular (smallest eigenvalue {eig[0]:.3g} at "
+                    f"theta = {None if th is None else np.round(th, 6).tolist()}): a massless body, say; no gain set "
+                    f"holds it, so certify a sub-box without it"
+                )
+                continue
+            Linv = J @ np.linalg.solve(M, J.T)
+            null_min = math.nan
+            if inv.N is not None:
+                _, _, Vt = np.linalg.svd(J)
+                Z = Vt[J.shape[0] :].T
+                null_min = float(np.linalg.eigvalsh(Z.T @ M @ Z)[0])
+            hi_ = float(np.linalg.eigvalsh(inv.Jp.T @ M @ inv.Jp)[-1])
+            samples.append(InertiaSample(q, th, Linv, Lambda_hat, null_min, hi_, light))
+    if not samples:
+        return InertiaRange(0.0, math.inf, np.zeros(model.m), 0.0, method, vacuous, [])
+    lightest = [s for s in samples if s.light]
+    k_lo = min(1.0 / np.linalg.eigvalsh(s.Lambda_inv)[-1] for s in lightest)
+    k_hi = max(s.Lambda_hi for s in samples)
+    axis_lo = np.min([1.0 / np.diag(s.Lambda_inv) for s in lightest], axis=0)
+    null = [s.null_min for s in lightest if not math.isnan(s.null_min)]
+    null_lo = min(null) if null else math.nan
+    return InertiaRange(float(k_lo if vacuous is None else 0.0), k_hi, axis_lo, null_lo, method, vacuous, samples)
+
+
+# ---------------------------------------------------------------------- the conditions
+@dataclass(frozen=True)
+class Condition:
+    """One loop-rate condition.
+
+    Attributes:
+        name: Which loop (``"s loop"``, ``"null-space loop"``, ``"force path x"``).
+        value: 1/c*, c* the factor the loop's gains could be scaled by before the sampled
+            loop goes unstable: below 1 it holds (with margin 1/value).
+        limit: 1.
+        holds: ``value < limit``.
+        what: What was evaluated.
+        fix: When it fails, a parameter to change and a value that would pass.
+    """
+
+    name: str
+    value: float
+    limit: float
+    holds: bool
+    what: str
+    fix: str | None = None
+
+    @property
+    def ratio(self) -> float:
+        """Value / limit."""
+        return self.value / self.limit
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """The loop-rate conditions of one controller, and the part of the box they certify.
+
+    Attributes:
+        conditions: Each condition.
+        period: Control period [s]; delay: force-sensing delay [ticks].
+        stiffness: Contact stiffness assumed on the force axes [N/m] (inf: rigid; None: none).
+        certified: The sub-box the conditions were evaluated on, physical-ish names ->
+            (lo, hi) in box coordinates (the whole box when nothing was excluded).
+        inertia: The apparent-inertia range behind them.
+    """
+
+    conditions: list[Condition]
+    period: float
+    delay: int
+    stiffness: float | None
+    certified: dict[str, tuple[float, float]]
+    inertia: InertiaRange
+
+    @property
+    def ok(self) -> bool:
+        """Whether every condition holds (and the range is not vacuous)."""
+        return self.inertia.vacuous is None and all(c.holds for c in self.conditions)
+
+    def text(self) -> str:
+        """A human-readable report (the CLI's and the warning's)."""
+        lines = [
+            f"loop-rate check at T = {self.period * 1e3:g} ms, force reading {self.delay} tick(s) old"
+            + ("" if self.stiffness is None else f", contact stiffness {self.stiffness:g} N/m")
+            + ":"
+        ]
+        if self.inertia.vacuous:
+            lines.append(f"  VACUOUS: {self.inertia.vacuous}")
+        for c in self.conditions:
+            mark = "ok  " if c.holds else "FAIL"
+            lines.append(f"  {mark} {c.name}: gains at {c.value:.3g} of the loop-rate limit - {c.what}")
+            if c.fix:
+                lines.append(f"       fix: {c.fix}")
+        box = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in self.certified.items())
+        lines.append(f"  certified for: {box or 'the model only (no uncertainty)'}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "ok": self.ok,
+            "period": self.period,
+            "delay": self.delay,
+            "stiffness": self.stiffness,
+            "vacuous": self.inertia.vacuous,
+            "certified": {k: list(v) for k, v in self.certified.items()},
+            "k_lo": self.inertia.k_lo,
+            "k_hi": self.inertia.k_hi,
+            "axis_lo": self.inertia.axis_lo.tolist(),
+            "conditions": [
+                {
+                    "name": c.name,
+                    "value": c.value,
+                    "limit": c.limit,
+                    "ratio": c.ratio,
+                    "holds": c.holds,
+                    "what": c.what,
+                    "fix": c.fix,
+                }
+                for c in self.conditions
+            ],
+        }
+
+
+def _s_radius(samples: Sequence[InertiaSample], T: float, K: np.ndarray, Kv: np.ndarray) -> float:
+    """The s loop's over-gain radius: max over the samples of |1 - μ| over the eigenvalues μ of
+    T Λ⁻¹ (K + (Λ̂ - Λ) K_v) with Re μ > 1 (too much gain for the period: below 1 stable).
+    Eigenvalues with Re μ < 1 are the loop being too slow for a heavier plant than the model
+    (K below (Λ - Λ̂) K_v): inside the boundary layer that costs accuracy, not stability, since
+    the switching term is bounded outside it (docs/derivations.md D15).
+    """
+    worst = 0.0
+    m = K.shape[0]
+    for s in samples:
+        if not s.light:
+            continue
+        Lam = np.linalg.inv(s.Lambda_inv)
+        mu = np.linalg.eigvals(T * s.Lambda_inv @ (K + (s.Lambda_hat - Lam) @ Kv))
+        over = mu[mu.real > 1.0]
+        if over.size:
+            worst = max(worst, float(np.max(np.abs(1.0 - over))))
+    del m
+    return worst
+
+
+def _force_radius(g: float, k: float, phi: float, gamma_kfz: float, delay: int) -> float:
+    """Spectral radius of the force-error loop on a stiff surface: e⁺ = (1 - g) e(k - d) - k z,
+    z⁺ = φ z + γ K_fz e(k - d) (docs/derivations.md D15).
+    """
+    d = max(int(delay), 0)
+    size = d + 2  # e(k), ..., e(k - d), z(k)
+    A = np.zeros((size, size))
+    A[0, d] = 1.0 - g
+    A[0, d + 1] = -k
+    for i in range(1, d + 1):
+        A[i, i - 1] = 1.0
+    A[d + 1, d] = gamma_kfz
+    A[d + 1, d + 1] = phi
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def _stiff_factor(stiffness: float, T: float, lam: float) -> float:
+    """κ/(1 + κ), κ = K_e T² / λ: how much of the rigid-surface loop a compliant one keeps."""
+    if math.isinf(stiffness):
+        return 1.0
+    kappa = stiffness * T * T / max(lam, 1e-12)
+    return kappa / (1.0 + kappa)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """The gains the loop-rate conditions are about (a :class:`VSMRCController`'s)."""
+
+    D: np.ndarray  # (m,) diagonal
+    eps: float
+    boundary_layer: np.ndarray  # (m,)
+    null_damping: float
+    null_boundary_layer: float
+
+
+def gain_margin(radius, c_min: float = 1e-4, c_max: float = 1e4) -> tuple[float, float]:
+    """(c_lo, c_hi): the factors the loop's designable gains can be scaled by, down and up,
+    before its per-tick spectral radius ``radius(c)`` reaches 1 (the loop is stable for c in
+    (c_lo, c_hi); a plant heavier than the model makes c_lo > 0). When c = 1 is unstable, the
+    stable interval nearest it, or (inf, inf) when there is none.
+    """
+
+    def stable(c: float) -> bool:
+        return radius(c) < 1.0
+
+    def edge(inside: float, outside: float) -> float:
+        for _ in range(40):
+            mid = math.sqrt(inside * outside)
+            inside, outside = (mid, outside) if stable(mid) else (inside, mid)
+        return inside
+
+    start = 1.0
+    if not stable(start):
+        grid = np.geomspace(c_min, c_max, 81)
+        ok = [c for c in grid if stable(c)]
+        if not ok:
+            return math.inf, math.inf
+        start = min(ok, key=lambda c: abs(math.log(c)))
+    c = start
+    while c < c_max and stable(2.0 * c):
+        c *= 2.0
+    hi = math.inf if c >= c_max else edge(c, 2.0 * c)
+    c = start
+    while c > c_min and stable(0.5 * c):
+        c *= 0.5
+    lo = 0.0 if c <= c_min else edge(c, 0.5 * c)
+    return lo, hi
+
+
+def _margin_value(lo: float, hi: float) -> float:
+    """max(c_lo, 1/c_hi): below 1 exactly when the gains as given (c = 1) are stable."""
+    return max(lo, 1.0 / hi if hi > 0 else math.inf)
+
+
+def conditions(
+    irange: InertiaRange,
+    impedance: DesiredImpedance,
+    comp: CompensatorGains,
+    gains: Gains,
+    period: float,
+    delta_T_max: np.ndarray,
+    beta_max: float,
+    delay: int = 1,
+    stiffness: float | None = None,
+) -> list[Condition]:
+    """The loop-rate conditions (docs/derivations.md D15) for given gains. Each condition's
+    value is 1/c*, c* the factor its loop's gains could be scaled by before the sampled loop
+    goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value.
+    """
+    T = period
+    out: list[Condition] = []
+    layer = np.asarray(gains.boundary_layer, dtype=float)
+    push = np.asarray(delta_T_max, dtype=float) + gains.eps
+    Kv = comp.F1 + comp.F2 @ comp.Kvz
+    if np.any((layer == 0) & (push > 0)):
+        axes = np.flatnonzero((layer == 0) & (push > 0)).tolist()
+        out.append(
+            Condition(
+                "s loop",
+                math.inf,
+                1.0,
+                False,
+                f"pure sign switching (boundary layer 0) on axes {axes} chatters at the loop rate",
+                "give every axis a boundary layer > 0 (design = 'auto' picks one)",
+            )
+        )
+        K = np.diag(gains.D)
+    else:
+        K = np.diag(gains.D + np.where(layer > 0, push / np.where(layer > 0, layer, 1.0), 0.0))
+        lo, hi = gain_margin(lambda c: _s_radius(irange.samples, T, c * K, Kv))
+        value = _margin_value(lo, hi)
+        fix = None
+        if not value < 1.0:
+            f = 0.8 * hi if hi <= 1.0 else 1.25 * lo
+            if math.isfinite(f):
+                fix = (
+                    f"scale D and the switching gain (δT+ε)/Δ by {f:.3g}: D = {np.round(gains.D * f, 4).tolist()}, "
+                    f"boundary_layer = {np.round(layer / f, 5).tolist()} (or design = 'auto')"
+                )
+            else:
+                fix = "no scaling of D and (δT+ε)/Δ holds every plant: certify a smaller box, or shorten the period"
+        n_s = sum(smp.light for smp in irange.samples)
+        out.append(
+            Condition(
+                "s loop",
+                value,
+                1.0,
+                value < 1.0,
+                f"ρ(I - T Λ⁻¹ K_eff) < 1 over {n_s} plant/configuration samples, "
+                f"K_eff = D + (δT+ε)/Δ + (Λ̂ - Λ) K_v (stable for gains scaled by {lo:.3g} to {hi:.3g})",
+                fix,
+            )
+        )
+    if not math.isnan(irange.null_lo):
+        KN = gains.null_damping + (beta_max / gains.null_boundary_layer if gains.null_boundary_layer > 0 else 0.0)
+        cn = 2.0 * irange.null_lo / (T * KN) if KN > 0 else math.inf
+        fix = None
+        if not cn > 1.0:
+            KN_ok = 0.8 * 2.0 * irange.null_lo / T
+            fix = (
+                f"keep D_N + β/Δ_N below {KN_ok:.3g} (now {KN:.3g}): e.g. null_damping = {0.5 * KN_ok:.3g}, "
+                f"null_boundary_layer = {beta_max / (0.5 * KN_ok) if beta_max > 0 else 0.05:.3g}"
+            )
+        out.append(
+            Condition(
+                "null-space loop",
+                1.0 / cn,
+                1.0,
+                cn > 1.0,
+                f"T (D_N + β/Δ_N) < 2 λ_min(null-space inertia), λ_min >= {irange.null_lo:.3g}",
+                fix,
+            )
+        )
+    if stiffness is not None:
+        A_d = np.diag(comp.A)
+        for f in impedance.force_axes or ():
+            g = k = 0.0
+            for smp in irange.samples:
+                if not smp.light:
+                    continue
+                c_ = _stiff_factor(stiffness, T, 1.0 / smp.Lambda_inv[f, f])
+                g = max(g, c_ * float((smp.Lambda_hat @ comp.F2 @ comp.Kfz)[f, f]))
+                k = max(k, c_ * float(K[f, f] * comp.F2[f, f]))
+            phi = math.exp(A_d[f] * T)
+            gk = (T if A_d[f] == 0 else (phi - 1.0) / A_d[f]) * float(comp.Kfz[f, f])
+            _, cf = gain_margin(lambda c, g=g, k=k, p=phi, gk=gk: _force_radius(c * g, k, p, c * gk, delay))
+            fix = None
+            if not cf > 1.0:
+                scale = 1.0 / (0.8 * cf)
+                fix = (
+                    f"raise M_m on this axis by {scale:.3g}x (to {impedance.Mm[f, f] * scale:.4g}, "
+                    f"B_m and K_m with it) or design = 'auto'"
+                )
+            out.append(
+                Condition(
+                    f"force path axis {f}",
+                    1.0 / cf,
+                    1.0,
+                    cf > 1.0,
+                    f"e⁺ = (1 - g) e(k-{delay}) - K z stable, g = Λ̂/M_m <= {g:.3g}",
+                    fix,
+                )
+            )
+    return out
+
+
+# ---------------------------------------------------------------------- check
+def controller_gains(ctl: Any) -> Gains:
+    """The :class:`Gains` of a :class:`~robust_impedance.controllers.VSMRCController`."""
+    return Gains(
+        np.diag(ctl.D).copy(),
+        float(ctl.eps),
+        np.asarray(ctl.boundary_layer, dtype=float).copy(),
+        float(ctl.null_damping),
+        float(ctl.null_boundary_layer),
+    )
+
+
+def certified_box(
+    uncertainty: Uncertainty | None, box: tuple[np.ndarray, np.ndarray] | None = None, raise_massless: bool = False
+) -> tuple[tuple[np.ndarray, np.ndarray] | None, dict[str, tuple[float, float]]]:
+    """The sub-box to certify: ``box`` if given; else the whole box, or with
+    ``raise_massless`` each mass interval that starts at 0 raised to 5 % of its upper end (a
+    massless body has no loop-rate gain set); and its description.
+    """
+    if uncertainty is None:
+        return None, {}
+    if box is None:
+        lo, hi = uncertainty.lo.copy(), uncertainty.hi.copy()
+        if raise_massless:
+            for i, name in enumerate(uncertainty.names):
+                if name.endswith((".mass", ".m")) and lo[i] <= 0.0 < hi[i]:
+                    lo[i] = 0.05 * hi[i]
+        box = (lo, hi)
+    return box, {name: (float(a), float(b)) for name, a, b in zip(uncertainty.names, box[0], box[1], strict=True)}
+
+
+def _certified_range(
+    model: Robot,
+    uncertainty: Uncertainty | None,
+    configurations: Sequence[npt.ArrayLike],
+    box: tuple[np.ndarray, np.ndarray] | None,
+):
+    """The inertia range of the box (or ``box``), or of the box without its massless corners
+    when the whole is vacuous; with the sub-box's description.
+    """
+    sub, names = certified_box(uncertainty, box)
+    irange = inertia_range(model, uncertainty, configurations, box=sub)
+    if irange.vacuous and box is None and uncertainty is not None:
+        sub, names = certified_box(uncertainty, None, raise_massless=True)
+        irange = inertia_range(model, uncertainty, configurations, box=sub)
+    return irange, names
+
+
+def check(
+    ctl: Any,
+    configurations: Sequence[npt.ArrayLike],
+    delta_T_max: npt.ArrayLike,
+    beta_max: float = 0.0,
+    delay: int = 1,
+    stiffness: float | None = None,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+) -> CheckReport:
+    """The loop-rate conditions of a VSMRC controller at its period (docs/derivations.md D15).
+
+    Args:
+        ctl: The controller.
+        configurations: Configurations (n,) [rad] to certify (the start, and any the run visits).
+        delta_T_max: The largest δT per task axis [N] the run will see (a nominal run's, say).
+        beta_max: The largest null-space bound β [N m] (redundant arms).
+        delay: Force-sensing delay [ticks].
+        stiffness: Contact stiffness on the force axes [N/m] (``math.inf``: rigid; None: no contact).
+        box: The sub-box of θ to certify (default :func:`certified_box`).
+    """
+    irange, names = _certified_range(ctl.robot, ctl.uncertainty, configurations, box)
+    conds = conditions(
+        irange,
+        ctl.impedance,
+        ctl.gains,
+        controller_gains(ctl),
+        ctl.period,
+        np.broadcast_to(np.asarray(delta_T_max, dtype=float), (ctl.m,)),
+        float(beta_max),
+        delay,
+        stiffness,
+    )
+    return CheckReport(conds, ctl.period, delay, stiffness, names, irange)
+
+
+# ---------------------------------------------------------------------- design
+@dataclass(frozen=True)
+class Design:
+    """Gains designed for the loop rate (:func:`design`).
+
+    Attributes:
+        gains: D, ε, Δ, D_N, Δ_N.
+        mass_scale: Factor applied to M_m (and B_m, K_m) per task axis (1 where unchanged).
+        report: The check of the designed gains.
+        axis_gain: The total gain K_i = D_i + (δT_i + ε)/Δ_i chosen per axis [N s/m].
+    """
+
+    gains: Gains
+    mass_scale: np.ndarray
+    report: CheckReport
+    axis_gain: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        """The designed values, as scenario ``[controller]`` keys (plus the M_m scale)."""
+        g = self.gains
+        return {
+            "D": g.D.tolist(),
+            "eps": g.eps,
+            "boundary_layer": g.boundary_layer.tolist(),
+            "null_damping": g.null_damping,
+            "null_boundary_layer": g.null_boundary_layer,
+            "Mm_scale": self.mass_scale.tolist(),
+        }
+
+
+def scaled_impedance(impedance: DesiredImpedance, scale: np.ndarray) -> DesiredImpedance:
+    """The impedance with M_m, B_m and K_m scaled per axis (same time constants, slower force
+    response): how the design makes the force path stable on stiff contact.
+    """
+    S = np.diag(np.sqrt(scale))
+    return replace(impedance, Mm=S @ impedance.Mm @ S, Bm=S @ impedance.Bm @ S, Km=S @ impedance.Km @ S)
+
+
+def design(
+    model: Robot,
+    impedance: DesiredImpedance,
+    comp_A: np.ndarray,
+    comp_F1: np.ndarray,
+    comp_F2: np.ndarray,
+    uncertainty: Uncertainty | None,
+    period: float,
+    configurations: Sequence[npt.ArrayLike],
+    delta_T_max: npt.ArrayLike,
+    beta_max: float = 0.0,
+    delay: int = 1,
+    stiffness: float | None = None,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+    margin: float = 0.8,
+    damping_share: float = 0.5,
+) -> Design:
+    """Gains for the loop rate (docs/derivations.md D15).
+
+    Per task axis i, with λ_i the lightest apparent inertia along it over the (certified) box
+    and the configurations, λ̂_i the model's and k_v = (F1 + F2 K_vz)_ii, the total gain is
+    K_i = margin · 2 λ_i / T - (λ̂_i - λ_i) k_v (``margin`` of the s loop's sampling limit),
+    shared as D_i = ``damping_share`` K_i and (δT_i + ε)/Δ_i = the rest, which sets Δ_i. The
+    null-space gains follow the same rule with the null-space inertia. On a stiff contact the
+    force axes' M_m (with B_m, K_m) is raised until the force path has the same margin. The
+    whole is then checked, and scaled into the middle of its stable range if needed.
+
+    Raises:
+        ConfigurationError: the (certified) box holds a plant no gain set holds at this period
+            (the message says so and what to change).
+    """
+    from .impedance import compensator_gains
+
+    irange, names = _certified_range(model, uncertainty, configurations, box)
+    if irange.vacuous:
+        raise ConfigurationError(f"no gain set holds this box at T = {period} s: {irange.vacuous}")
+    T = period
+    m = impedance.dim
+    dT = np.broadcast_to(np.asarray(delta_T_max, dtype=float), (m,)).copy()
+    eps = float(max(0.02 * dT.max(), 1e-3))
+    scale = np.ones(m)
+    imp = impedance
+    comp = compensator_gains(imp, comp_A, comp_F1, comp_F2)
+    if stiffness is not None:  # the force path first: it sets M_m on the force axes
+        for f in imp.force_axes or ():
+            g = max(
+                float((smp.Lambda_hat @ comp.F2 @ comp.Kfz)[f, f])
+                * _stiff_factor(stiffness, T, 1.0 / smp.Lambda_inv[f, f])
+                for smp in irange.samples
+                if smp.light
+            )
+            if g > margin:  # (1 - g) e: deadbeat at g = 1, unstable at 2; keep g <= margin
+                scale[f] = g / margin
+        if np.any(scale != 1.0):
+            imp = scaled_impedance(impedance, scale)
+            comp = compensator_gains(imp, comp_A, comp_F1, comp_F2)
+    Kv = np.diag(comp.F1 + comp.F2 @ comp.Kvz)
+    lam_hat = np.min([1.0 / np.diag(np.linalg.inv(smp.Lambda_hat)) for smp in irange.samples], axis=0)
+    lam = irange.axis_lo
+    K = margin * 2.0 * lam / T - np.maximum(lam_hat - lam, 0.0) * np.maximum(Kv, 0.0)
+    if np.any(K <= 0):
+        bad = np.flatnonzero(K <= 0).tolist()
+        raise ConfigurationError(
+            f"no gain set holds the lightest plants along task axes {bad} at T = {T} s (apparent inertia "
+            f"{lam[bad].round(4).tolist()} kg against the model's {lam_hat[bad].round(4).tolist()}): certify a smaller "
+            f"box (a heavier lower end) or shorten the period"
+        )
+    D = damping_share * K
+    layer = (dT + eps) / ((1.0 - damping_share) * K)
+    null_damping, null_layer = 10.0, 0.05
+    if not math.isnan(irange.null_lo):
+        KN = margin * 2.0 * irange.null_lo / T
+        null_damping = damping_share * KN
+        null_layer = max(beta_max, 1e-6) / ((1.0 - damping_share) * KN)
+    gains = Gains(D, eps, layer, null_damping, null_layer)
+    conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
+    s_loop = next(c for c in conds if c.name == "s loop")
+    if not s_loop.holds:  # the full matrix loop: scale into its stable range
+        lo, hi = gain_margin(
+            lambda c: _s_radius(
+                irange.samples,
+                T,
+                c * np.diag(D + (dT + eps) / layer),
+                np.diag(Kv) if False else comp.F1 + comp.F2 @ comp.Kvz,
+            )
+        )
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+            raise ConfigurationError(
+                f"no scaling of the designed gains holds every plant of the box at T = {T} s: "
+                f"certify a smaller box or shorten the period"
+            )
+        c = math.sqrt(max(lo, 1e-9) * hi) if lo > 0 else 0.8 * hi
+        gains = Gains(D * c, eps, layer / c, null_damping, null_layer)
+        K = K * c
+        conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
+    report = CheckReport(conds, T, delay, stiffness, names, irange)
+    return Design(gains, scale, report, K)
+
+
+# ---------------------------------------------------------------------- scenarios
+def _nominal_path(built: Any) -> tuple[np.ndarray, float, list[np.ndarray]]:
+    """δT_max (m,), β_max and configurations of the scenario's run on the controller's own
+    model (the exact plant), with a 20 % allowance: what the check and the design size for.
+    """
+    from .errors import RobustImpedanceError
+    from .simulation import simulate
+
+    ctl = built.controller
+    try:
+        run = simulate(built.nominal, ctl, built.environment, q0=built.q0, v0=built.v0, progress=False, **built.sim)
+    except RobustImpedanceError as exc:  # the gains may not hold even the model: size on what was run
+        if getattr(exc, "run", None) is None or len(exc.run) < 2:  # type: ignore[attr-defined]
+            raise
+        run = exc.run  # type: ignore[attr-defined]
+    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
+    beta = 1.2 * float(np.nan_to_num(np.abs(run.robust)).max())
+    step = max(1, len(run) // 12)
+    return dT, beta, [built.q0, *run.q[::step]]
+
+
+def contact_stiffness(environment: Any) -> float | None:
+    """The stiffness the force path sees [N/m]: an elastic wall's, inf for a rigid one, None in free space."""
+    from .environments import ElasticWall, RigidWall
+
+    if isinstance(environment, ElasticWall):
+        return environment.k_e
+    if isinstance(environment, RigidWall):
+        return math.inf
+    return None
+
+
+def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
+    """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
+    :class:`~robust_impedance.scenarios.Scenario` or a built one).
+    """
+    from .controllers import VSMRCController
+    from .scenarios import build
+    from .scenarios.build import Built
+
+    b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
+    if not isinstance(b.controller, VSMRCController):
+        raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
+    dT, beta, qs = _nominal_path(b)
+    return check(b.controller, qs, dT, beta, delay, contact_stiffness(b.environment))
