@@ -180,6 +180,9 @@ def inertia_range(
     if not samples:
         return InertiaRange(0.0, math.inf, np.zeros(model.m), 0.0, method, vacuous, [])
     lightest = [s for s in samples if s.light]
+    if not lightest:
+        reason = vacuous or "no plant of the box could be evaluated"
+        return InertiaRange(0.0, math.inf, np.zeros(model.m), 0.0, method, reason, samples)
     k_lo = min(1.0 / np.linalg.eigvalsh(s.Lambda_inv)[-1] for s in lightest)
     k_hi = max(s.Lambda_hi for s in samples)
     axis_lo = np.min([1.0 / np.diag(s.Lambda_inv) for s in lightest], axis=0)

@@ -1,0 +1,162 @@
+"""The loop-rate conditions: the inertia range is sound over the box, the s-loop condition is
+necessary (1.25x its limit diverges, 0.8x does not), the check says honestly that the paper's
+gains do not hold its light plants at 1 ms, and designed gains pass it."""
+
+import copy
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.cli import main
+from robust_impedance.sampled import check, check_scenario, inertia_range
+from robust_impedance.scenarios import build
+
+
+def test_inertia_range_is_sound_over_the_box(rng):
+    b = build("panda_wall")
+    unc = b.uncertainty
+    qs = [b.q0, b.q0 + 0.1]
+    r = inertia_range(b.nominal, unc, qs)
+    assert r.method == "vertices" and r.vacuous is None and 0 < r.k_lo < r.k_hi
+    for theta in unc.sample(rng, 30):
+        plant = unc.robot_at(theta)
+        for q in qs:
+            J = plant.frame_jacobians(q, np.zeros(plant.n))[0]
+            Lam = np.linalg.inv(J @ np.linalg.solve(plant.terms(q, np.zeros(plant.n)).M, J.T))
+            eig = np.linalg.eigvalsh(Lam)
+            assert eig[0] >= r.k_lo * (1 - 1e-9) and eig[-1] <= r.k_hi * (1 + 1e-9)
+            assert np.all(1.0 / np.diag(np.linalg.inv(Lam)) >= r.axis_lo * (1 - 1e-9))
+    weyl = inertia_range(b.nominal, unc, qs, vertex_limit=1)  # the fallback: sound, looser (or vacuous)
+    assert weyl.method == "weyl" and weyl.k_lo <= r.k_lo + 1e-12 and weyl.k_hi >= r.k_hi - 1e-12
+
+
+def test_a_massless_corner_makes_the_range_vacuous_and_is_said():
+    b = build("paper_elastic")
+    r = inertia_range(b.nominal, b.uncertainty, [b.q0])
+    assert r.k_lo == 0.0 and "singular" in r.vacuous
+    report = check_scenario("paper_elastic")
+    assert report.certified["link2.mass"] == (0.5, 10.0)  # the massless corner left out, and said
+    assert "certified for: link2.mass in [0.5, 10]" in report.text()
+
+
+def _light_paper_arm():
+    b = build("paper_elastic")
+    light = ri.perturbed(b.reference, set={"link2": {"mass": 1.0, "inertia": np.diag([2, 2, 0.1])}})
+    return b, light
+
+
+def test_s_loop_condition_is_necessary_on_the_paper_arm():
+    b, light = _light_paper_arm()
+
+    def controller(D):
+        return ri.VSMRCController(light, b.impedance, b.gains, D=np.diag(D), eps=0.0, boundary_layer=[0.03, 0.05])
+
+    base = controller([100.0, 100.0])
+    run = ri.simulate(light, base, b.environment, q0=b.q0, progress=False, duration=1.0, substeps=1)
+    report = check(base, [b.q0, *run.q[::50]], np.zeros(2), stiffness=4000.0)
+    s_loop = next(c for c in report.conditions if c.name == "s loop")
+    c_hi = float(re.search(r"to ([0-9.e+]+)\)", s_loop.what).group(1))
+    assert 5 < c_hi < 50
+    calm = ri.simulate(
+        light, controller([100.0 * 0.8 * c_hi] * 2), b.environment, q0=b.q0, progress=False, duration=1.0, substeps=1
+    )
+    assert calm.status == "completed" and max(calm.metrics()["tau_total_variation"]) < 100
+    with pytest.raises(ri.SimulationDiverged):
+        ri.simulate(
+            light,
+            controller([100.0 * 1.25 * c_hi] * 2),
+            b.environment,
+            q0=b.q0,
+            progress=False,
+            duration=1.0,
+            substeps=1,
+        )
+
+
+def test_check_is_honest_about_the_paper_gains_and_designed_ones_pass(tmp_path, capsys):
+    assert main(["check", "paper_elastic"]) == 1  # the paper's gains do not hold its light plants at 1 ms
+    out = capsys.readouterr().out
+    assert "FAIL s loop" in out and "fix:" in out
+    assert main(["check", "panda_wall", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ok"] is True
+
+
+def _ur10_wall(**controller):
+    d = copy.deepcopy(ri.load_scenario("panda_wall").data)
+    d.update(
+        name="ur10_wall",
+        robot={"source": "ur10", "frame": "tool0", "task": "pose"},
+        initial={"q": [0.0, -1.2, 1.5, -1.87, -1.57, 0.0]},
+        uncertainty={"payloads": [{"frame": "tool0", "mass": [0.0, 1.5]}]},
+        plant={"payload": [{"frame": "tool0", "mass": 1.5}]},
+    )
+    d["controller"] = {"type": "vsmrc", "A": [-10.0] * 6, "bound": "lumped", "period": 0.001, **controller}
+    return d
+
+
+def test_readme_panda_gains_fail_on_a_ur10_and_designed_gains_pass(tmp_path, capsys):
+    readme = _ur10_wall(D=[200.0] * 3 + [2.0] * 3, eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3)
+    path = tmp_path / "ur10.toml"
+    path.write_text(ri.scenarios.schema.dump_toml(readme))
+    assert main(["check", str(path)]) == 1
+    with pytest.raises(ri.SimulationDiverged):
+        ri.run_scenario(readme, duration=0.2)
+    auto = _ur10_wall(design="auto")
+    path.write_text(ri.scenarios.schema.dump_toml(auto))
+    frozen = tmp_path / "frozen.toml"
+    assert main(["check", str(path), "--write", str(frozen)]) == 0
+    assert "design" not in ri.load_scenario(frozen).data["controller"]
+    assert main(["check", str(frozen)]) == 0  # the frozen gains are the designed ones
+    run = ri.run_scenario(auto)
+    m = run.metrics()
+    assert run.status == "completed" and max(m["e_peak"][:3]) < 1e-3 and max(m["force_error_settled"]) < 1.0
+    assert max(m["tau_total_variation"]) < 500
+
+
+def test_design_auto_refuses_hand_gains_beside_it():
+    bad = _ur10_wall(design="auto", D=[100.0] * 6)
+    with pytest.raises(ri.ConfigurationError, match="'auto' picks D"):
+        build(bad)
+
+
+def test_force_path_condition_on_a_rigid_table():
+    """panda_wall's M_m = 2 kg on the force axis is below the arm's Λ̂ there (about 6 kg): on a
+    rigid table the force path fails (the force alternates 0 / 30-50 N in such a run); raising
+    M_m as the fix says passes."""
+    b = build("panda_wall")
+    force = next(
+        c
+        for c in check(b.controller, [b.q0], np.zeros(6), stiffness=math.inf).conditions
+        if c.name.startswith("force path")
+    )
+    assert not force.holds and "raise M_m" in force.fix
+    factor = float(re.search(r"by ([0-9.]+)x", force.fix).group(1))
+    S = np.eye(6)
+    S[2, 2] = factor
+    heavy = ri.DesiredImpedance(
+        S @ b.impedance.Mm,
+        S @ b.impedance.Bm,
+        S @ b.impedance.Km,
+        b.impedance.Kf,
+        b.impedance.motion,
+        b.impedance.force,
+        b.impedance.force_axes,
+    )
+    ctl = ri.VSMRCController(
+        b.nominal,
+        heavy,
+        ri.compensator_gains(heavy, b.gains.A),
+        D=b.controller.D,
+        eps=0.2,
+        boundary_layer=b.controller.boundary_layer,
+        uncertainty=b.uncertainty,
+        bound="lumped",
+    )
+    fixed = next(
+        c for c in check(ctl, [b.q0], np.zeros(6), stiffness=math.inf).conditions if c.name.startswith("force path")
+    )
+    assert fixed.holds
