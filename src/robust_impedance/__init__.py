@@ -35,6 +35,7 @@ from .plants import Measurement, PinocchioPlant, Plant, TrueState
 from .record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
 from .references import Constant, MinimumJerk
 from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
+from .sampled import CheckReport, check_scenario, designed_controller
 from .scenarios import build, load_scenario, run_scenario
 from .simulation import simulate
 
@@ -42,6 +43,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BodyInertia",
+    "CheckReport",
+    "check_scenario",
+    "designed_controller",
     "Controller",
     "ControllerInfo",
     "Diagnostics",

@@ -57,7 +57,8 @@ class InertiaSample:
         theta: Box coordinates of the plant (k,), or None for the Weyl enclosure.
         Lambda_inv: The plant's J M⁻¹ Jᵀ (m, m) (an upper bound for the enclosure).
         Lambda_hat: The controller model's task inertia Λ̂ (m, m).
-        null_min: Smallest eigenvalue of the plant's null-space inertia [kg m²] (NaN when J is square).
+        null_min: The plant's null-space inertia as a null-space torque meets it,
+            1/λ_max(Zᵀ M⁻¹ Z) [kg m²] (Z a basis of J's null space; NaN when J is square).
         Lambda_hi: λ_max(J⁺ᵀ M J⁺) [kg], an upper bound on the plant's λ_max(Λ).
         light: Whether the sample bounds the lightest plants (a vertex, or Weyl's lower side).
     """
@@ -174,7 +175,8 @@ def inertia_range(
             if inv.N is not None:
                 _, _, Vt = np.linalg.svd(J)
                 Z = Vt[J.shape[0] :].T
-                null_min = float(np.linalg.eigvalsh(Z.T @ M @ Z)[0])
+                # what a null-space torque meets: q̈ = M⁻¹ N τ_N, so 1/λ_max(Zᵀ M⁻¹ Z) (<= λ_min(Zᵀ M Z))
+                null_min = float(1.0 / np.linalg.eigvalsh(Z.T @ np.linalg.solve(M, Z))[-1])
             hi_ = float(np.linalg.eigvalsh(inv.Jp.T @ M @ inv.Jp)[-1])
             samples.append(InertiaSample(q, th, Linv, Lambda_hat, null_min, hi_, light))
     if not samples:
@@ -761,3 +763,93 @@ def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
     dT, beta, qs = _nominal_path(b)
     return check(b.controller, qs, dT, beta, delay, contact_stiffness(b.environment))
+
+
+def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> float:
+    """The largest joint-space bound β = |ΔM q̈ + ΔC q̇ + ΔG| along a run (q̈ by differences):
+    the null-space switching term's size.
+    """
+    t, q, v = run.t, run.q, run.v
+    if len(t) < 3:
+        return 0.0
+    a = np.gradient(v, t, axis=0)
+    idx = np.unique(np.linspace(0, len(t) - 1, min(samples, len(t))).astype(int))
+    return max(float(uncertainty.lumped(q[i], v[i], a[i], v[i]).max()) for i in idx)
+
+
+def designed_controller(
+    model: Robot,
+    impedance: DesiredImpedance,
+    A: npt.ArrayLike,
+    q0: npt.ArrayLike,
+    *,
+    F1: npt.ArrayLike = 0.0,
+    F2: npt.ArrayLike = 1.0,
+    uncertainty: Uncertainty | None = None,
+    period: float = 1e-3,
+    environment: Any = None,
+    duration: float = 1.0,
+    v0: npt.ArrayLike | None = None,
+    delay: int = 1,
+    margin: float = 0.8,
+    no_robust: bool = False,
+    **controller: Any,
+) -> Any:
+    """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
+    loop rate (:func:`design`): a first design from the start state, a run of ``duration``
+    seconds on the model itself (against ``environment``) to size δT and β along the path,
+    and the final design on that path (docs/derivations.md D15).
+
+    Args:
+        model: The controller's model.
+        impedance: The desired impedance (its M_m, B_m, K_m may be raised on the force axes).
+        A, F1, F2: The compensator's matrices (eq 16), the user's.
+        q0: The start configuration (n,) [rad].
+        uncertainty, period: As for the controller.
+        environment: What the arm will touch (its stiffness sizes the force path).
+        duration: Length of the sizing run [s]; v0: its start velocity.
+        delay: Force-sensing delay [ticks].
+        margin: Fraction of the loop-rate limits to use.
+        no_robust: Without the robust term (T_d = ε = 0), for comparison.
+        **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
+    """
+    from .controllers import VSMRCController
+    from .impedance import compensator_gains
+    from .simulation import simulate
+
+    m = model.m
+    from ._checks import as_matrix
+
+    A_, F1_, F2_ = (as_matrix(x, (m, m), name) for x, name in ((A, "A"), (F1, "F1"), (F2, "F2")))
+    stiffness = contact_stiffness(environment)
+
+    def make(d: Design) -> VSMRCController:
+        imp = scaled_impedance(impedance, d.mass_scale)
+        g = d.gains
+        return VSMRCController(
+            model,
+            imp,
+            compensator_gains(imp, A_, F1_, F2_),
+            D=g.D,
+            eps=0.0 if no_robust else g.eps,
+            boundary_layer=g.boundary_layer,
+            null_damping=g.null_damping,
+            null_boundary_layer=g.null_boundary_layer,
+            uncertainty=None if no_robust else uncertainty,
+            period=period,
+            **controller,
+        )
+
+    q0 = np.asarray(q0, dtype=float)
+    first = design(
+        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, margin=margin
+    )
+    # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
+    probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
+    run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False)
+    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
+    beta = 1.2 * _joint_bound_along(uncertainty, run) if model.n > m and uncertainty is not None else 0.0
+    qs = [q0, *run.q[:: max(1, len(run) // 12)]]
+    return make(
+        design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, margin=margin)
+    )

@@ -340,43 +340,30 @@ _DESIGNED = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer"
 
 
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
-    """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.design), sized on
-    the scenario's own run on the controller's model, then designed again on that path.
+    """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.designed_controller),
+    sized on the scenario's own run on the controller's model.
     """
-    from ..sampled import contact_stiffness, design, scaled_impedance
-    from ..simulation import simulate
+    from ..sampled import designed_controller
 
-    period = common["period"]
-    stiffness = contact_stiffness(env)
-    delay = scn.get("controller", "design_delay")
-
-    def make(d, qs_imp):
-        imp_d = scaled_impedance(qs_imp, d.mass_scale)
-        gains = compensator_gains(imp_d, A, F1, F2)
-        g = d.gains
-        ctl = VSMRCController(
-            nominal,
-            imp_d,
-            gains,
-            D=g.D,
-            eps=0.0 if kind == "vsmrc_no_robust" else g.eps,
-            boundary_layer=g.boundary_layer,
-            null_damping=g.null_damping,
-            null_boundary_layer=g.null_boundary_layer,
-            **common,
-        )
-        return ctl, gains
-
-    m = nominal.m
-    first = design(nominal, imp, A, F1, F2, unc, period, [q0], np.zeros(m), 0.0, delay, stiffness)
-    probe, _ = make(first, imp)
-    sim = dict(substeps=scn.get("simulation", "substeps"), duration=float(scn.get("", "duration")))
-    run = simulate(nominal, probe, env, q0=q0, v0=v0, progress=False, **sim)
-    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    beta = 1.2 * float(np.nan_to_num(np.abs(run.robust)).max())
-    qs = [q0, *run.q[:: max(1, len(run) // 12)]]
-    final = design(nominal, imp, A, F1, F2, unc, period, qs, dT, beta, delay, stiffness)
-    return make(final, imp)
+    common = dict(common)
+    period, uncertainty = common.pop("period"), common.pop("uncertainty")
+    ctl = designed_controller(
+        nominal,
+        imp,
+        A,
+        q0,
+        F1=F1,
+        F2=F2,
+        uncertainty=unc,
+        period=period,
+        environment=env,
+        duration=float(scn.get("", "duration")),
+        v0=v0,
+        delay=scn.get("controller", "design_delay"),
+        no_robust=uncertainty is None and kind == "vsmrc_no_robust",
+        **common,
+    )
+    return ctl, ctl.gains
 
 
 def _controller(
