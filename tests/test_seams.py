@@ -124,7 +124,9 @@ def _hand_loop(plant: PinocchioPlant, ctl: Controller, q0, duration: float) -> R
         rec.record(t, truth.q, truth.v, tau, meas.F, diag, F=plant.force(tau), x=truth.x, position=truth.position)
         if k < ticks - 1:
             plant.step(tau, period)
-    return rec.run("completed")
+    from robust_impedance.sampled import with_loop_rate
+
+    return with_loop_rate(rec.run("completed"), ctl, plant.environment)
 
 
 @pytest.mark.parametrize("name", ["paper_elastic", "paper_rigid"])

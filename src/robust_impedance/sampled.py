@@ -70,6 +70,8 @@ class InertiaSample:
     null_min: float
     Lambda_hi: float
     light: bool = True
+    null_basis: np.ndarray | None = None  # Z (n, n - m), and Zᵀ M⁻¹ Z (n - m, n - m)
+    null_inv: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -172,13 +174,15 @@ def inertia_range(
                 continue
             Linv = J @ np.linalg.solve(M, J.T)
             null_min = math.nan
+            Z = ZMZ = None
             if inv.N is not None:
                 _, _, Vt = np.linalg.svd(J)
                 Z = Vt[J.shape[0] :].T
                 # what a null-space torque meets: q̈ = M⁻¹ N τ_N, so 1/λ_max(Zᵀ M⁻¹ Z) (<= λ_min(Zᵀ M Z))
-                null_min = float(1.0 / np.linalg.eigvalsh(Z.T @ np.linalg.solve(M, Z))[-1])
+                ZMZ = Z.T @ np.linalg.solve(M, Z)
+                null_min = float(1.0 / np.linalg.eigvalsh(ZMZ)[-1])
             hi_ = float(np.linalg.eigvalsh(inv.Jp.T @ M @ inv.Jp)[-1])
-            samples.append(InertiaSample(q, th, Linv, Lambda_hat, null_min, hi_, light))
+            samples.append(InertiaSample(q, th, Linv, Lambda_hat, null_min, hi_, light, Z, ZMZ))
     if not samples:
         return InertiaRange(0.0, math.inf, np.zeros(model.m), 0.0, method, vacuous, [])
     lightest = [s for s in samples if s.light]
@@ -291,25 +295,26 @@ class CheckReport:
         }
 
 
-def _s_radius(samples: Sequence[InertiaSample], T: float, K: np.ndarray, Kv: np.ndarray) -> float:
+def _stack(samples: Sequence[InertiaSample]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Λ⁻¹, Λ̂, Λ) of the light samples, stacked (S, m, m)."""
+    light = [s for s in samples if s.light]
+    Linv = np.array([s.Lambda_inv for s in light])
+    return Linv, np.array([s.Lambda_hat for s in light]), np.linalg.inv(Linv)
+
+
+def _s_radius(samples: Sequence[InertiaSample] | tuple, T: float, K: np.ndarray, Kv: np.ndarray) -> float:
     """The s loop's over-gain radius: max over the samples of |1 - μ| over the eigenvalues μ of
     T Λ⁻¹ (K + (Λ̂ - Λ) K_v) with Re μ > 1 (too much gain for the period: below 1 stable).
     Eigenvalues with Re μ < 1 are the loop being too slow for a heavier plant than the model
     (K below (Λ - Λ̂) K_v): inside the boundary layer that costs accuracy, not stability, since
     the switching term is bounded outside it (docs/derivations.md D15).
     """
-    worst = 0.0
-    m = K.shape[0]
-    for s in samples:
-        if not s.light:
-            continue
-        Lam = np.linalg.inv(s.Lambda_inv)
-        mu = np.linalg.eigvals(T * s.Lambda_inv @ (K + (s.Lambda_hat - Lam) @ Kv))
-        over = mu[mu.real > 1.0]
-        if over.size:
-            worst = max(worst, float(np.max(np.abs(1.0 - over))))
-    del m
-    return worst
+    Linv, Lhat, Lam = samples if isinstance(samples, tuple) else _stack(samples)
+    if not len(Linv):
+        return 0.0
+    mu = np.linalg.eigvals(T * Linv @ (K + (Lhat - Lam) @ Kv))
+    over = mu[mu.real > 1.0]
+    return float(np.max(np.abs(1.0 - over))) if over.size else 0.0
 
 
 def _force_radius(g: float, k: float, phi: float, gamma_kfz: float, delay: int) -> float:
@@ -358,7 +363,7 @@ def gain_margin(radius, c_min: float = 1e-4, c_max: float = 1e4) -> tuple[float,
         return radius(c) < 1.0
 
     def edge(inside: float, outside: float) -> float:
-        for _ in range(40):
+        for _ in range(16):  # a factor 2 bracket to 1e-5 relative
             mid = math.sqrt(inside * outside)
             inside, outside = (mid, outside) if stable(mid) else (inside, mid)
         return inside
@@ -393,7 +398,7 @@ def conditions(
     gains: Gains,
     period: float,
     delta_T_max: np.ndarray,
-    beta_max: float,
+    beta_max: npt.ArrayLike,
     delay: int = 1,
     stiffness: float | None = None,
 ) -> list[Condition]:
@@ -421,7 +426,8 @@ def conditions(
         K = np.diag(gains.D)
     else:
         K = np.diag(gains.D + np.where(layer > 0, push / np.where(layer > 0, layer, 1.0), 0.0))
-        lo, hi = gain_margin(lambda c: _s_radius(irange.samples, T, c * K, Kv))
+        stack = _stack(irange.samples)
+        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * K, Kv))
         value = _margin_value(lo, hi)
         fix = None
         if not value < 1.0:
@@ -446,14 +452,25 @@ def conditions(
             )
         )
     if not math.isnan(irange.null_lo):
-        KN = gains.null_damping + (beta_max / gains.null_boundary_layer if gains.null_boundary_layer > 0 else 0.0)
-        cn = 2.0 * irange.null_lo / (T * KN) if KN > 0 else math.inf
+        beta = np.asarray(beta_max, dtype=float)
+        layer_n = gains.null_boundary_layer
+
+        def null_gain(smp: InertiaSample) -> float:  # T λ_max(Zᵀ M⁻¹ Z Zᵀ K_N Z), K_N = D_N + diag(β)/Δ_N
+            assert smp.null_basis is not None and smp.null_inv is not None
+            Z = smp.null_basis
+            KN = gains.null_damping * np.eye(Z.shape[1])
+            if layer_n > 0:
+                KN = KN + Z.T @ (np.broadcast_to(beta, (Z.shape[0],))[:, None] * Z) / layer_n
+            return float(np.max(np.abs(np.linalg.eigvals(T * smp.null_inv @ KN))))
+
+        worst = max(null_gain(smp) for smp in irange.samples if smp.light and smp.null_basis is not None)
+        cn = 2.0 / worst if worst > 0 else math.inf
         fix = None
         if not cn > 1.0:
-            KN_ok = 0.8 * 2.0 * irange.null_lo / T
+            f = 0.8 * cn
             fix = (
-                f"keep D_N + β/Δ_N below {KN_ok:.3g} (now {KN:.3g}): e.g. null_damping = {0.5 * KN_ok:.3g}, "
-                f"null_boundary_layer = {beta_max / (0.5 * KN_ok) if beta_max > 0 else 0.05:.3g}"
+                f"scale D_N and β/Δ_N by {f:.3g}: null_damping = {gains.null_damping * f:.4g}, "
+                f"null_boundary_layer = {layer_n / f:.4g} (or design = 'auto')"
             )
         out.append(
             Condition(
@@ -461,7 +478,7 @@ def conditions(
                 1.0 / cn,
                 1.0,
                 cn > 1.0,
-                f"T (D_N + β/Δ_N) < 2 λ_min(null-space inertia), λ_min >= {irange.null_lo:.3g}",
+                "T λ_max(Zᵀ M⁻¹ Z · Zᵀ (D_N + β/Δ_N) Z) < 2 over the null space Z of J",
                 fix,
             )
         )
@@ -550,7 +567,7 @@ def check(
     ctl: Any,
     configurations: Sequence[npt.ArrayLike],
     delta_T_max: npt.ArrayLike,
-    beta_max: float = 0.0,
+    beta_max: npt.ArrayLike = 0.0,
     delay: int = 1,
     stiffness: float | None = None,
     box: tuple[np.ndarray, np.ndarray] | None = None,
@@ -561,7 +578,8 @@ def check(
         ctl: The controller.
         configurations: Configurations (n,) [rad] to certify (the start, and any the run visits).
         delta_T_max: The largest δT per task axis [N] the run will see (a nominal run's, say).
-        beta_max: The largest null-space bound β [N m] (redundant arms).
+        beta_max: The largest joint-space bound β [N m] along the run, per joint (n,) or one
+            number (redundant arms: the null-space switching gain).
         delay: Force-sensing delay [ticks].
         stiffness: Contact stiffness on the force axes [N/m] (``math.inf``: rigid; None: no contact).
         box: The sub-box of θ to certify (default :func:`certified_box`).
@@ -574,7 +592,7 @@ def check(
         controller_gains(ctl),
         ctl.period,
         np.broadcast_to(np.asarray(delta_T_max, dtype=float), (ctl.m,)),
-        float(beta_max),
+        np.asarray(beta_max, dtype=float),
         delay,
         stiffness,
     )
@@ -629,7 +647,7 @@ def design(
     period: float,
     configurations: Sequence[npt.ArrayLike],
     delta_T_max: npt.ArrayLike,
-    beta_max: float = 0.0,
+    beta_max: npt.ArrayLike = 0.0,
     delay: int = 1,
     stiffness: float | None = None,
     box: tuple[np.ndarray, np.ndarray] | None = None,
@@ -692,7 +710,7 @@ def design(
     if not math.isnan(irange.null_lo):
         KN = margin * 2.0 * irange.null_lo / T
         null_damping = damping_share * KN
-        null_layer = max(beta_max, 1e-6) / ((1.0 - damping_share) * KN)
+        null_layer = max(float(np.max(beta_max)), 1e-6) / ((1.0 - damping_share) * KN)
     gains = Gains(D, eps, layer, null_damping, null_layer)
     conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
     s_loop = next(c for c in conds if c.name == "s loop")
@@ -765,16 +783,16 @@ def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
     return check(b.controller, qs, dT, beta, delay, contact_stiffness(b.environment))
 
 
-def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> float:
+def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> np.ndarray:
     """The largest joint-space bound β = |ΔM q̈ + ΔC q̇ + ΔG| along a run (q̈ by differences):
     the null-space switching term's size.
     """
     t, q, v = run.t, run.q, run.v
     if len(t) < 3:
-        return 0.0
+        return np.zeros(q.shape[1])
     a = np.gradient(v, t, axis=0)
     idx = np.unique(np.linspace(0, len(t) - 1, min(samples, len(t))).astype(int))
-    return max(float(uncertainty.lumped(q[i], v[i], a[i], v[i]).max()) for i in idx)
+    return np.max([uncertainty.lumped(q[i], v[i], a[i], v[i]) for i in idx], axis=0)
 
 
 def designed_controller(
@@ -848,8 +866,64 @@ def designed_controller(
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
     run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False)
     dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    beta = 1.2 * _joint_bound_along(uncertainty, run) if model.n > m and uncertainty is not None else 0.0
+    beta = 1.2 * _joint_bound_along(uncertainty, run) if model.n > m and uncertainty is not None else np.zeros(1)
     qs = [q0, *run.q[:: max(1, len(run) // 12)]]
     return make(
         design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, margin=margin)
     )
+
+
+def path_check(ctl: Any, run: Any, stiffness: float | None, configurations: int = 4) -> dict[str, Any]:
+    """Whether the loop-rate conditions held along a run's own path (its configurations and
+    its largest δT): a summary for the run record (``info.extra["loop_rate"]``).
+    """
+    n = len(run)
+    if n < 2:
+        return {"checked": False, "why": "too short"}
+    idx = np.unique(np.linspace(0, n - 1, configurations).astype(int))  # the path, coarsely
+    dT = np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
+    beta = _joint_bound_along(ctl.uncertainty, run) if ctl.uncertainty is not None and ctl.n > ctl.m else np.zeros(1)
+    report = check(ctl, [run.q[i] for i in idx], dT, beta, 1, stiffness)
+    return {
+        "checked": True,
+        "ok": report.ok,
+        "vacuous": report.inertia.vacuous,
+        "conditions": {c.name: round(c.value, 4) for c in report.conditions},
+        "certified": {k: list(v) for k, v in report.certified.items()},
+    }
+
+
+def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> CheckReport | None:
+    """The check a VSMRC controller runs once, when a run starts: at the start configuration
+    with the bound there. Warns (:class:`SampledDataWarning`) or, with ``strict``, raises
+    :class:`ConfigurationError` when a condition fails. ``robust-impedance check`` sizes the
+    bound along the whole run and is the one to trust.
+    """
+    import warnings
+
+    report = check(ctl, [q], delta_T, 0.0, 1, None)
+    if report.ok:
+        return report
+    text = report.text()
+    if strict:
+        raise ConfigurationError(f"the controller's gains fail the loop-rate conditions:\n{text}")
+    warnings.warn(f"the controller's gains fail the loop-rate conditions:\n{text}", SampledDataWarning, stacklevel=4)
+    return report
+
+
+def with_loop_rate(run: Any, controller: Any, environment: Any = None) -> Any:
+    """The run with ``info.extra["loop_rate"]``: whether the loop-rate conditions held along
+    its own path (:func:`path_check`; a VSMRC controller with a box only, else the run as it
+    is). It does not change the run's status. ``simulate`` calls it; a hand-written loop may.
+    """
+    from .controllers.vsmrc import VSMRCController
+    from .errors import RobustImpedanceError
+    from .record import Run
+
+    if not isinstance(controller, VSMRCController) or controller.uncertainty is None or len(run) < 2:
+        return run
+    try:
+        summary = path_check(controller, run, contact_stiffness(environment))
+    except RobustImpedanceError as exc:
+        summary = {"checked": False, "why": str(exc)}
+    return Run(run.series, info=replace(run.info, extra={**run.info.extra, "loop_rate": summary}))

@@ -90,6 +90,7 @@ def simulate(
     max_speed: float = 1e3,
     scenario: ScenarioInfo | None = None,
     settle_time: float | None = None,
+    loop_check: bool = True,
 ) -> Run:
     """Run ``controller`` on ``plant`` for ``duration`` seconds.
 
@@ -116,6 +117,8 @@ def simulate(
         max_speed: Joint speed [rad/s] beyond which the run is declared diverged.
         scenario: The scenario the run comes from, for the record.
         settle_time: Start of the metrics' "after settling" window [s] (default half the run).
+        loop_check: Record in ``info.extra["loop_rate"]`` whether the loop-rate conditions
+            held along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
 
     Returns:
         The :class:`Run` (``status`` "completed" or "interrupted").
@@ -233,7 +236,10 @@ def simulate(
         bar.close()
         return rec.run("interrupted")
     bar.close()
-    return rec.run("completed")
+    from .sampled import with_loop_rate
+
+    env = the_plant.environment if isinstance(the_plant, PinocchioPlant) else None
+    return with_loop_rate(rec.run("completed"), controller, env) if loop_check else rec.run("completed")
 
 
 __all__ = ["Progress", "Run", "SERIES", "simulate", "software_versions"]

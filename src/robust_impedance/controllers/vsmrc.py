@@ -110,6 +110,10 @@ class VSMRCController(Controller):
         inertia_range: (k'_x, k''_x) for eqs 19-20; default: a sound estimate at the start
             state from M̂(x) and the bound on ΔM(x).
         min_singular_value: Smallest σ(J) accepted (else :class:`SingularJacobianError`).
+        strict: Raise :class:`ConfigurationError`, instead of warning, when the gains fail the
+            loop-rate conditions at the first start (docs/derivations.md D15).
+        check_loop_rate: Run that check at the first start (``robust-impedance check`` is the
+            full one, sized along the run).
     """
 
     def __init__(
@@ -130,6 +134,8 @@ class VSMRCController(Controller):
         null_boundary_layer: float = 0.05,
         inertia_range: tuple[float, float] | None = None,
         min_singular_value: float = 1e-3,
+        strict: bool = False,
+        check_loop_rate: bool = True,
     ):
         super().__init__(robot, impedance, period, min_singular_value)
         m, n = self.m, self.n
@@ -182,6 +188,8 @@ class VSMRCController(Controller):
         self.null_boundary_layer = float(null_boundary_layer)
         self._inv_null_layer = 1.0 / self.null_boundary_layer if self.null_boundary_layer > 0 else 0.0
         self.inertia_range = inertia_range
+        self.strict = bool(strict)
+        self._loop_checked = not check_loop_rate
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
         aug = np.zeros((2 * m, 2 * m))
         aug[:m, :m] = gains.A * self.period
@@ -230,6 +238,25 @@ class VSMRCController(Controller):
         self._t0 = t
         s0 = edot + g.F1 @ e + g.F2 @ self.z
         self.reaching = self._reaching_bound(q, v, terms, s0)
+        if not self._loop_checked:  # once: the loop-rate conditions at the start (docs/derivations.md D15)
+            self._loop_checked = True
+            from ..sampled import start_check
+
+            inv = task_inverse(terms.J, self.min_singular_value, q)
+            _, dT, _ = self._model_and_bounds(
+                t,
+                q,
+                v,
+                terms.J,
+                inv.Jp,
+                terms.Jdot,
+                inv.N,
+                np.zeros(self.n),
+                np.zeros(self.n),
+                np.zeros(self.m),
+                np.zeros(self.m),
+            )
+            start_check(self, q, dT, self.strict)
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)
