@@ -160,3 +160,74 @@ def test_force_path_condition_on_a_rigid_table():
         c for c in check(ctl, [b.q0], np.zeros(6), stiffness=math.inf).conditions if c.name.startswith("force path")
     )
     assert fixed.holds
+
+
+ARM_Q0 = {
+    "ur3": [0.0, -1.2, 1.5, -1.87, -1.57, 0.0],
+    "ur5": [0.0, -1.2, 1.5, -1.87, -1.57, 0.0],
+    "ur10": [0.0, -1.2, 1.5, -1.87, -1.57, 0.0],
+    "panda": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785],
+    "xarm7": [0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0],
+}
+ARM_FRAME = {"ur3": "tool0", "ur5": "tool0", "ur10": "tool0", "panda": "panda_hand_tcp", "xarm7": "link_eef"}
+
+
+def _arm_wall(arm, controller="vsmrc", hold=False):
+    d = copy.deepcopy(ri.load_scenario("panda_wall").data)
+    d.update(
+        name=f"{arm}_wall",
+        robot={"source": arm, "frame": ARM_FRAME[arm], "task": "pose"},
+        initial={"q": ARM_Q0[arm]},
+        uncertainty={"payloads": [{"frame": ARM_FRAME[arm], "mass": [0.0, 1.5]}]},
+        plant={"payload": [{"frame": ARM_FRAME[arm], "mass": 1.5}]},
+    )
+    if hold:
+        d.update(
+            environment={"type": "free"},
+            duration=2.0,
+            settle_time=1.0,
+            impedance={
+                "form": "general",
+                "Mm": [2.0] * 3 + [1.0] * 3,
+                "Bm": [60.0] * 3 + [30.0] * 3,
+                "Km": [450.0] * 3 + [225.0] * 3,
+            },
+        )
+    d["controller"] = {"type": controller, "A": [-10.0] * 6, "bound": "lumped", "period": 0.001, "design": "auto"}
+    return d
+
+
+@pytest.mark.parametrize("arm", list(ARM_Q0))
+def test_designed_gains_hold_every_arm_on_a_wall_with_an_unknown_tool(arm):
+    run = ri.run_scenario(_arm_wall(arm))
+    m = run.metrics()
+    assert run.status == "completed" and run.info.extra["loop_rate"]["ok"]
+    assert max(m["e_peak"][:3]) < 1e-3  # [m]
+    assert max(m["force_error_settled"][i] for i in run.info.force_axes) < 1.0  # [N]
+    assert max(m["tau_total_variation"]) < 500.0  # [N m/s]
+    hold = ri.run_scenario(_arm_wall(arm, hold=True))
+    assert hold.status == "completed" and max(hold.metrics()["e_peak"][:3]) < 1e-3
+
+
+def test_xarm7_null_space_does_not_drift():
+    """Light distal links and designed null-space gains: the posture holds (within 0.05 rad)."""
+    run = ri.run_scenario(_arm_wall("xarm7", hold=True))
+    assert run.status == "completed" and np.abs(run.q - run.q[0]).max() < 0.05
+
+
+def test_designed_gains_on_a_rigid_table():
+    """panda_wall's own gains chatter on a rigid table (34 N off, torque variation ~4e4 N m/s);
+    designed ones raise M_m on the force axis and hold it to < 1 N within 3x the torque variation
+    of the designed run on the scenario's own 5000 N/m table."""
+    own = ri.load_scenario("panda_wall").data
+    own = {**own, "controller": {"type": "vsmrc", "A": own["controller"]["A"], "bound": "lumped", "design": "auto"}}
+    soft = ri.run_scenario(own).metrics()
+    rigid = {
+        **own,
+        "environment": {**own["environment"], "type": "rigid"},
+        "impedance": {**own["impedance"], "stiffness": [5000.0]},
+    }
+    run = ri.run_scenario(rigid)
+    m = run.metrics()
+    assert run.status == "completed" and max(m["force_error_settled"][2:3]) < 1.0
+    assert sum(m["tau_total_variation"]) < 3 * sum(soft["tau_total_variation"])
