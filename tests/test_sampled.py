@@ -231,3 +231,18 @@ def test_designed_gains_on_a_rigid_table():
     m = run.metrics()
     assert run.status == "completed" and max(m["force_error_settled"][2:3]) < 1.0
     assert sum(m["tau_total_variation"]) < 3 * sum(soft["tau_total_variation"])
+
+
+def test_designed_gains_on_a_stiff_elastic_table():
+    """At 1e6 N/m the contact's own impedance is too fast for 1 ms with M_m = 2 kg (the check
+    says so); the design raises M_m on the force axis and holds the force to < 1 N."""
+    own = ri.load_scenario("panda_wall").data
+    stiff = {**own, "environment": {**own["environment"], "stiffness": 1e6}, "simulation": {"substeps": 4}}
+    hand = build(stiff)
+    report = check(hand.controller, [hand.q0], np.zeros(6), stiffness=1e6)
+    contact = next(c for c in report.conditions if c.name.startswith("contact sampling"))
+    assert not contact.holds and "raise M_m" in contact.fix
+    auto = {**stiff, "controller": {"type": "vsmrc", "A": own["controller"]["A"], "bound": "lumped", "design": "auto"}}
+    run = ri.run_scenario(auto)
+    m = run.metrics()
+    assert run.status == "completed" and m["force_error_settled"][2] < 1.0 and sum(m["tau_total_variation"]) < 100

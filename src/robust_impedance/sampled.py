@@ -41,6 +41,9 @@ from .robot import Robot
 
 #: Largest number of box vertices enumerated exactly (beyond: a sound Weyl bound).
 VERTEX_LIMIT = 256
+#: Largest T ω_n of the contact impedance M_m ë + B_m ė + (K_m + K_e) e = 0 on a force axis
+#: (sampled, with a one-tick-old force reading); the design keeps half of it.
+CONTACT_LIMIT = 0.5
 
 
 class SampledDataWarning(RobustImpedanceWarning):
@@ -502,6 +505,27 @@ def conditions(
                     f"raise M_m on this axis by {scale:.3g}x (to {impedance.Mm[f, f] * scale:.4g}, "
                     f"B_m and K_m with it) or design = 'auto'"
                 )
+            if math.isfinite(stiffness):
+                wT = T * math.sqrt((stiffness + impedance.Km[f, f]) / impedance.Mm[f, f])
+                fix_c = None
+                if not wT < CONTACT_LIMIT:
+                    s_need = (
+                        stiffness / (impedance.Mm[f, f] * ((0.8 * CONTACT_LIMIT / T) ** 2) - impedance.Km[f, f])
+                        if (0.8 * CONTACT_LIMIT / T) ** 2 * impedance.Mm[f, f] > impedance.Km[f, f]
+                        else math.inf
+                    )
+                    fix_c = f"raise M_m on axis {f} by {s_need:.3g}x (B_m and K_m with it), or design = 'auto'"
+                out.append(
+                    Condition(
+                        f"contact sampling axis {f}",
+                        wT / CONTACT_LIMIT,
+                        1.0,
+                        wT < CONTACT_LIMIT,
+                        f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
+                        f"sampled with a one-tick-old force)",
+                        fix_c,
+                    )
+                )
             out.append(
                 Condition(
                     f"force path axis {f}",
@@ -690,6 +714,11 @@ def design(
             )
             if g > margin:  # (1 - g) e: deadbeat at g = 1, unstable at 2; keep g <= margin
                 scale[f] = g / margin
+            if math.isfinite(stiffness):  # the contact's own sampling: T ω_n <= CONTACT_LIMIT / 2
+                Mf, Kf_ = impedance.Mm[f, f], impedance.Km[f, f]
+                room = (0.5 * CONTACT_LIMIT / T) ** 2 - Kf_ / Mf  # ω_n² = (K_e/s + K_m)/M_m after scaling by s
+                need = stiffness / (Mf * room) if room > 0 else math.inf
+                scale[f] = max(scale[f], need)
         if np.any(scale != 1.0):
             imp = scaled_impedance(impedance, scale)
             comp = compensator_gains(imp, comp_A, comp_F1, comp_F2)
