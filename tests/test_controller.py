@@ -237,8 +237,9 @@ def test_redundant_reference_acceleration_is_derivative(panda, rng):
 
     sol = solve_ivp(zdot, (0, 0.8), np.zeros(3), rtol=1e-12, atol=1e-14, dense_output=True)
 
-    def reference(t):
+    def reference(t):  # the controller as a function of (t, q, v, z): a fresh start at t each time
         q, v = path(t)
+        ctl.reset(t, q, v)
         ctl.z = sol.sol(t)
         _, d = ctl.compute(t, q, v, np.zeros(3), diagnostics=True)
         return d.qd_r, d.qdd_r
@@ -251,6 +252,7 @@ def test_redundant_reference_acceleration_is_derivative(panda, rng):
         assert np.abs(qdd).max() > 1e-2
     # J σ = s
     q, v = path(0.3)
+    ctl.reset(0.3, q, v)
     ctl.z = sol.sol(0.3)
     _, d = ctl.compute(0.3, q, v, np.zeros(3), diagnostics=True)
     np.testing.assert_allclose(robot.terms(q, v).J @ d.sigma, d.s, atol=1e-10)

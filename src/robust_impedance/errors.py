@@ -91,6 +91,12 @@ class SimulationDiverged(RobustImpedanceError, ArithmeticError):
         self.run = run
 
 
+class TimingError(RobustImpedanceError, ValueError):
+    """A controller tick at a time that cannot be: before the previous one, or at the same time
+    with other inputs (the message names the times).
+    """
+
+
 class RunFileError(RobustImpedanceError, OSError):
     """A run file that cannot be written or read: missing, damaged, truncated, or of another
     format version (the message says which).

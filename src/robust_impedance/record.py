@@ -55,6 +55,7 @@ SERIES: dict[str, tuple[str, str]] = {
     "robust": ("robust torque (NaN for controllers without one)", "N m"),
     "envelope": ("bound on |s| of eq 20 (NaN for controllers without one)", "m/s"),
     "position": ("contact point, world", "m"),
+    "interval": ("time since the previous tick (NaN at the first)", "s"),
 }
 # per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
 _WIDTH: dict[str, Any] = {
@@ -74,6 +75,7 @@ _WIDTH: dict[str, Any] = {
     "robust": "n",
     "envelope": None,
     "position": 3,
+    "interval": None,
 }
 
 
@@ -577,6 +579,7 @@ _ROW = (
     "F",
     "x",
     "position",
+    "interval",
 )
 
 
@@ -659,7 +662,7 @@ class Recorder:
         o[0][k], o[1][k], o[2][k], o[3][k], o[4][k] = t, q, v, tau, F_meas
         o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e, d.F_d, d.s, d.z
         o[10][k], o[11][k], o[12][k] = d.delta_T, d.robust, d.envelope
-        o[13][k], o[14][k], o[15][k] = F_meas if F is None else F, x, position
+        o[13][k], o[14][k], o[15][k], o[16][k] = F_meas if F is None else F, x, position, d.interval
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:

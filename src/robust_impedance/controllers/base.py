@@ -32,7 +32,7 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
 from .._checks import as_vector, require
-from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError
+from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
 from ..impedance import DesiredImpedance, ReachingBound
 from ..robot import Robot
 
@@ -115,6 +115,8 @@ class Diagnostics(NamedTuple):
         sigma_bound: A lower bound on σ_min(J) (:class:`TaskInverse`).
         t_max: Reaching-time bound of eq 19 from the start of the run [s].
         envelope: Bound on ‖s‖ from eq 20 (corrected, :class:`ReachingBound`) at t [m/s].
+        interval: Time since the previous tick [s] (NaN at the first): what the compensator
+            integrated over (:attr:`Controller.gap_factor` periods or more: a late tick).
     """
 
     t: float
@@ -133,13 +135,14 @@ class Diagnostics(NamedTuple):
     sigma_bound: float
     t_max: float
     envelope: float
+    interval: float = math.nan
 
     @classmethod
     def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
         """A record at time t [s] with every quantity NaN but those given in ``known``."""
         nan_m, nan_n = np.full(m, np.nan), np.full(n, np.nan)
         values: dict[str, Any] = {name: (nan_n if name in _JOINT_FIELDS else nan_m) for name in cls._fields}
-        values.update(t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan)
+        values.update(t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan, interval=math.nan)
         values.update(known)
         return cls(**values)
 
@@ -203,6 +206,13 @@ class Controller(ABC):
         self.n, self.m = robot.n, robot.m
         self._zero_m = np.zeros(self.m)
         self._started = False
+        #: A tick more than this many periods after the previous one is flagged as late.
+        self.gap_factor = 1.5
+        #: Time since the previous tick [s] (NaN at the first of a run).
+        self.interval = math.nan
+        self._t_last: float | None = None
+        self._in = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.m))
+        self._last_out: tuple[np.ndarray, Diagnostics | None] = (np.zeros(self.n), None)
 
     def check_inputs(
         self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None
@@ -227,6 +237,8 @@ class Controller(ABC):
         qc, vc, Fc = self.check_inputs(t, q, v, F)
         self.start(float(t), qc, vc, Fc)
         self._started = True
+        self._t_last = None
+        self.interval = math.nan
 
     def compute(
         self,
@@ -252,10 +264,34 @@ class Controller(ABC):
             F = self._zero_m
         if not self._started:
             self.reset(t, q, v, F)
-        out = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
+        t_last = self._t_last
+        if t_last is None:
+            self.interval = math.nan
+        elif t > t_last:
+            self.interval = t - t_last
+        else:  # a repeated tick returns what it gave; anything else at or before it is refused
+            iq, iv, iF = self._in
+            if t == t_last and np.array_equal(q, iq) and np.array_equal(v, iv) and np.array_equal(F, iF):
+                out = self._last_out
+            else:
+                what = "the same time with other inputs" if t == t_last else "a time before the previous tick"
+                raise TimingError(
+                    f"compute(t = {t!r} s) is {what} (t = {t_last!r} s): each tick needs a later time, "
+                    f"or the same time and the same inputs (then the same torque, z unchanged)"
+                )
+        if t_last is None or t > t_last:
+            out = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
+            self._t_last = float(t)
+            iq, iv, iF = self._in
+            np.copyto(iq, q)
+            np.copyto(iv, v)
+            np.copyto(iF, F)
+            self._last_out = out
         if not diagnostics:
             return out[0]
-        return out if out[1] is not None else (out[0], Diagnostics.blank(t, self.n, self.m))
+        if out[1] is not None:
+            return out
+        return out[0], Diagnostics.blank(t, self.n, self.m, interval=self.interval)
 
     @abstractmethod
     def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:

@@ -59,13 +59,14 @@ class _Slices(NamedTuple):
     F: slice
     z: slice
     ref: slice
-    # output y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]
+    # output y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺, u]
     s: slice
     s_scaled: slice
     xd_eq: slice
     xdd_eq: slice
     force_term: slice
     z_next: slice
+    u: slice
 
 
 def _slices(m: int) -> _Slices:
@@ -84,6 +85,7 @@ def _slices(m: int) -> _Slices:
         xdd_eq=blk(3),
         force_term=blk(4),
         z_next=blk(5),
+        u=blk(6),
     )
 
 
@@ -196,6 +198,9 @@ class VSMRCController(Controller):
         aug[:m, m:] = np.eye(m) * self.period
         E = expm(aug)
         self._Phi, self._Gamma = E[:m, :m].copy(), E[:m, m:].copy()
+        self._zoh_cache: tuple[float, np.ndarray, np.ndarray] = (self.period, self._Phi, self._Gamma)
+        self._z_prev = np.zeros(m)
+        self._u_prev = np.zeros(m)
         self._sl = _slices(m)
         self._K = self._tick_map()
         self._w = np.zeros(8 * m)
@@ -275,9 +280,10 @@ class VSMRCController(Controller):
         return ReachingBound(float(V0), float(k_lo), float(k_hi), float(np.linalg.eigvalsh(self.D)[0]), self.eps)
 
     def _tick_map(self) -> np.ndarray:
-        """The tick's linear part as one matrix K (6m, 8m): y = K w with
-        w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d] and y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺]:
-        eqs 11-13 and 18, the damping term of eq 26, and the zero-order-hold step of z.
+        """The tick's linear part as one matrix K (7m, 8m): y = K w with
+        w = [e, ẋ, F, z, x_d, ẋ_d, ẍ_d, F_d] and y = [s, s/Δ, ẋ_eq, ẍ_eq, F - D s, z⁺, u]:
+        eqs 11-13 and 18, the damping term of eq 26, the zero-order-hold step of z over one
+        period, and the compensator's input u (for a tick that comes after another interval).
         """
         m, g = self.m, self.gains
         I, sl = np.eye(8 * m), self._sl
@@ -290,7 +296,7 @@ class VSMRCController(Controller):
         xd_eq = xd_d - g.F1 @ e - g.F2 @ z  # eq 18
         xdd_eq = xdd_d - g.F1 @ edot - g.F2 @ zdot
         return np.vstack(
-            [s, self._inv_delta[:, None] * s, xd_eq, xdd_eq, F - self.D @ s, self._Phi @ z + self._Gamma @ u]
+            [s, self._inv_delta[:, None] * s, xd_eq, xdd_eq, F - self.D @ s, self._Phi @ z + self._Gamma @ u, u]
         )
 
     # ------------------------------------------------------------------ the tick
@@ -308,7 +314,12 @@ class VSMRCController(Controller):
         # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
         w = self._w
         w[sl.ref] = ref = self.impedance.references.block(t)
-        z = self.z
+        dt = self.interval
+        if dt == dt and abs(dt - self.period) > 1e-9 * self.period:  # not one period since the last tick
+            Phi, Gamma = self._zoh(dt)  # the exact zero-order hold over the real interval
+            self.z = z = Phi.dot(self._z_prev) + Gamma.dot(self._u_prev)
+        else:
+            z = self.z
         w[sl.e] = robot.task.error_at(placement.translation, placement.rotation, ref[sl.e])
         w[sl.xdot] = J.dot(v)
         w[sl.F] = F
@@ -340,6 +351,7 @@ class VSMRCController(Controller):
                 sw_N = np.sign(sigma_N)
             null_sw = beta * sw_N
             tau -= N.dot(self.null_damping * sigma_N + null_sw)
+        self._z_prev, self._u_prev = z, y[sl.u]
         self.z = y[sl.z_next]
         if not diagnostics:
             return tau, None
@@ -367,7 +379,23 @@ class VSMRCController(Controller):
             inv.sigma_bound,
             rb.t_max,
             rb.envelope_at(t - self._t0),
+            dt,
         )
+
+    def _zoh(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Φ = exp(A dt) and Γ = ∫₀^dt exp(A τ) dτ: the exact zero-order hold of eq 12 over an
+        interval other than the period (the last one kept).
+        """
+        cached = self._zoh_cache
+        if cached[0] == dt:
+            return cached[1], cached[2]
+        m = self.m
+        aug = np.zeros((2 * m, 2 * m))
+        aug[:m, :m] = self.gains.A * dt
+        aug[:m, m:] = np.eye(m) * dt
+        E = expm(aug)
+        self._zoh_cache = (dt, E[:m, :m].copy(), E[:m, m:].copy())
+        return self._zoh_cache[1], self._zoh_cache[2]
 
     def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
         """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the
