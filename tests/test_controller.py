@@ -196,7 +196,7 @@ def test_law_equals_theorem_1_on_square_arms(name, request, rng):
     g = compensator_gains(imp, -5 * np.eye(m), F1=2 * np.eye(m), F2=np.eye(m) + 0.1)
     D = 300 * np.eye(m)
     delta = np.full(m, 0.02)
-    ctl = VSMRCController(nominal, imp, g, D=D, eps=2.0, boundary_layer=delta, uncertainty=unc)
+    ctl = VSMRCController(nominal, imp, g, D=D, eps=2.0, boundary_layer=delta, uncertainty=unc, torque_limit=None)
     for _ in range(10):
         q = robot.random_configuration(rng)
         v = rng.normal(size=robot.n)

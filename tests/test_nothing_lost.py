@@ -76,9 +76,8 @@ def test_second_run_of_the_same_name_is_numbered(tmp_path, capsys):
 def test_out_under_a_regular_file_is_refused_before_any_work(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    t0 = time.perf_counter()
     code = main(["run", "paper_elastic", "--out", str(blocker / "sub"), "--quiet", "--no-html"])
-    assert code == 2 and time.perf_counter() - t0 < 1.0  # the 3 s simulation never started
+    assert code == 2 and not list(tmp_path.rglob("*.npz"))  # refused before any run
     assert "cannot create the output folder" in capsys.readouterr().err
     assert main(["run", "paper_elastic", "--out", str(blocker), "--quiet"]) == 2
     assert "is a file" in capsys.readouterr().err

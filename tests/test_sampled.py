@@ -53,7 +53,9 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
     b, light = _light_paper_arm()
 
     def controller(D):
-        return ri.VSMRCController(light, b.impedance, b.gains, D=np.diag(D), eps=0.0, boundary_layer=[0.03, 0.05])
+        return ri.VSMRCController(
+            light, b.impedance, b.gains, D=np.diag(D), eps=0.0, boundary_layer=[0.03, 0.05], torque_limit=None
+        )  # the law itself (effort limits would bound the chatter)
 
     base = controller([100.0, 100.0])
     run = ri.simulate(light, base, b.environment, q0=b.q0, progress=False, duration=1.0, substeps=1)
@@ -99,7 +101,7 @@ def _ur10_wall(**controller):
 
 
 def test_readme_panda_gains_fail_on_a_ur10_and_designed_gains_pass(tmp_path, capsys):
-    readme = _ur10_wall(D=[200.0] * 3 + [2.0] * 3, eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3)
+    readme = _ur10_wall(D=[200.0] * 3 + [2.0] * 3, eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, torque_limit="none")
     path = tmp_path / "ur10.toml"
     path.write_text(ri.scenarios.schema.dump_toml(readme))
     assert main(["check", str(path)]) == 1

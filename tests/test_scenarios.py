@@ -184,7 +184,11 @@ def test_scenario_errors(tmp_path):
 
 def test_divergence_keeps_the_record():
     data = load_scenario("panda_wall").data
-    data["controller"] = dict(data["controller"], D=[200.0, 200.0, 200.0, 20.0, 20.0, 20.0])  # unstable at 1 ms
+    data["controller"] = dict(
+        data["controller"],
+        D=[200.0, 200.0, 200.0, 20.0, 20.0, 20.0],  # unstable at 1 ms
+        torque_limit="none",
+    )  # (the effort limits would hold it to a bounded chatter)
     with pytest.raises(ri.SimulationDiverged, match="diverged at t =") as err:
         run_scenario(data, duration=0.5, progress=False)
     run = err.value.run

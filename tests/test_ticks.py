@@ -15,6 +15,7 @@ def held():
     after its references have settled (t >= 1.5 s), so that the compensator's input is constant."""
     b = build("paper_rigid")
     ctl = b.controller
+    ctl.torque_limit = None  # the compensator alone (a limited tick would hold it: anti-windup)
     q, v, F = b.q0, np.array([0.05, -0.02]), np.array([12.0, 1.0])
     ctl.reset(2.0, q, v, F)
     return ctl, q, v, F
@@ -45,6 +46,7 @@ def test_a_late_tick_integrates_the_real_interval_exactly(held):
     ctl, q, v, F = held
     b = build("paper_rigid")
     twin = b.controller
+    twin.torque_limit = None
     twin.reset(2.0, q, v, F)
     T = ctl.period
     ctl.compute(2.0, q, v, F)

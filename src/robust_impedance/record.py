@@ -56,6 +56,8 @@ SERIES: dict[str, tuple[str, str]] = {
     "envelope": ("bound on |s| of eq 20 (NaN for controllers without one)", "m/s"),
     "position": ("contact point, world", "m"),
     "interval": ("time since the previous tick (NaN at the first)", "s"),
+    "tau_cmd": ("joint torques the law asked for, before the actuator limits", "N m"),
+    "limited": ("joints whose torque the limits changed (1) or not (0)", "-"),
 }
 # per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
 _WIDTH: dict[str, Any] = {
@@ -76,6 +78,8 @@ _WIDTH: dict[str, Any] = {
     "envelope": None,
     "position": 3,
     "interval": None,
+    "tau_cmd": "n",
+    "limited": "n",
 }
 
 
@@ -580,6 +584,8 @@ _ROW = (
     "x",
     "position",
     "interval",
+    "tau_cmd",
+    "limited",
 )
 
 
@@ -663,6 +669,8 @@ class Recorder:
         o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e, d.F_d, d.s, d.z
         o[10][k], o[11][k], o[12][k] = d.delta_T, d.robust, d.envelope
         o[13][k], o[14][k], o[15][k], o[16][k] = F_meas if F is None else F, x, position, d.interval
+        o[17][k] = tau if d.tau_cmd is None else d.tau_cmd
+        o[18][k] = 0.0 if d.limited is None else d.limited
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:

@@ -117,6 +117,8 @@ class Diagnostics(NamedTuple):
         envelope: Bound on ‖s‖ from eq 20 (corrected, :class:`ReachingBound`) at t [m/s].
         interval: Time since the previous tick [s] (NaN at the first): what the compensator
             integrated over (:attr:`Controller.gap_factor` periods or more: a late tick).
+        tau_cmd: The torque the law asked for (n,) [N m], before the actuator limits.
+        limited: Which joints the limits changed (n,) (1.0 limited, 0.0 not).
     """
 
     t: float
@@ -136,6 +138,8 @@ class Diagnostics(NamedTuple):
     t_max: float
     envelope: float
     interval: float = math.nan
+    tau_cmd: np.ndarray | None = None
+    limited: np.ndarray | None = None
 
     @classmethod
     def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
@@ -187,7 +191,14 @@ class Controller(ABC):
     """
 
     def __init__(
-        self, robot: Robot, impedance: DesiredImpedance, period: float = 1e-3, min_singular_value: float = 1e-3
+        self,
+        robot: Robot,
+        impedance: DesiredImpedance,
+        period: float = 1e-3,
+        min_singular_value: float = 1e-3,
+        torque_limit: str | npt.ArrayLike | None = "urdf",
+        torque_rate_limit: float | npt.ArrayLike | None = None,
+        anti_windup: bool = True,
     ):
         require(robot, Robot, "robot", "a robust_impedance Robot (load_robot(...))")
         require(impedance, DesiredImpedance, "impedance", "a DesiredImpedance")
@@ -206,6 +217,10 @@ class Controller(ABC):
         self.n, self.m = robot.n, robot.m
         self._zero_m = np.zeros(self.m)
         self._started = False
+        self.torque_limit = _torque_limit(robot, torque_limit)
+        self.torque_rate_limit = _rate_limit(robot, torque_rate_limit)
+        self.anti_windup = bool(anti_windup)
+        self._tau_applied: np.ndarray | None = None
         #: A tick more than this many periods after the previous one is flagged as late.
         self.gap_factor = 1.5
         #: Time since the previous tick [s] (NaN at the first of a run).
@@ -239,6 +254,7 @@ class Controller(ABC):
         self._started = True
         self._t_last = None
         self.interval = math.nan
+        self._tau_applied = None
 
     def compute(
         self,
@@ -280,7 +296,7 @@ class Controller(ABC):
                     f"or the same time and the same inputs (then the same torque, z unchanged)"
                 )
         if t_last is None or t > t_last:
-            out = self.tick(t, q, v, F, diagnostics)  # type: ignore[arg-type]
+            out = self._limited(self.tick(t, q, v, F, diagnostics))  # type: ignore[arg-type]
             self._t_last = float(t)
             iq, iv, iF = self._in
             np.copyto(iq, q)
@@ -292,6 +308,34 @@ class Controller(ABC):
         if out[1] is not None:
             return out
         return out[0], Diagnostics.blank(t, self.n, self.m, interval=self.interval)
+
+    def _limited(self, out: tuple[np.ndarray, Diagnostics | None]) -> tuple[np.ndarray, Diagnostics | None]:
+        """The actuator limits, applied last: |τ| <= torque_limit, |Δτ| <= torque_rate_limit ×
+        the interval since the previous tick; with ``anti_windup``, a limited tick leaves the
+        controller's integrators where they were (:meth:`hold_integrators`; docs/derivations.md D16).
+        """
+        tau_cmd, rec = out
+        lim, rate = self.torque_limit, self.torque_rate_limit
+        if lim is None and rate is None:
+            return out if rec is None else (tau_cmd, rec._replace(tau_cmd=tau_cmd, limited=np.zeros(self.n)))
+        tau = tau_cmd if lim is None else np.minimum(np.maximum(tau_cmd, -lim), lim)
+        prev = self._tau_applied
+        if rate is not None and prev is not None and self.interval == self.interval:
+            step = rate * self.interval
+            tau = np.minimum(np.maximum(tau, prev - step), prev + step)
+        limited = tau != tau_cmd
+        if limited.any() and self.anti_windup:
+            self.hold_integrators()
+        self._tau_applied = tau
+        if rec is None:
+            return tau, None
+        return tau, rec._replace(tau_cmd=tau_cmd, limited=limited.astype(float))
+
+    def hold_integrators(self) -> None:
+        """Anti-windup: undo this tick's integration of the controller's own state (a subclass
+        with integrators overrides it; the base has none).
+        """
+        return None
 
     @abstractmethod
     def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
@@ -326,3 +370,49 @@ class Controller(ABC):
             parameters,
             tuple(self.impedance.force_axes or ()),
         )
+
+
+def _torque_limit(robot: Robot, spec: Any) -> np.ndarray | None:
+    """The per-joint torque limit [N m]: the URDF's effort ("urdf"; a joint whose effort is 0,
+    missing or infinite is not limited, with a warning), None (none), or a vector.
+    """
+    import warnings
+
+    from ..errors import RobustImpedanceWarning
+
+    if spec is None or (isinstance(spec, str) and spec == "none"):
+        return None
+    if isinstance(spec, str):
+        if spec != "urdf":
+            raise ConfigurationError(
+                f"torque_limit must be 'urdf', 'none', None or {robot.n} numbers [N m], got {spec!r}"
+            )
+        effort = np.asarray(robot.model.effortLimit, dtype=float).copy()
+        bad = ~(np.isfinite(effort) & (effort > 0))
+        if bad.any():
+            names = [robot.joint_names[i] for i in np.flatnonzero(bad)]
+            warnings.warn(
+                f"joints {names} have no effort limit in the URDF (0, missing or infinite): "
+                f"their torque is not limited",
+                RobustImpedanceWarning,
+                stacklevel=4,
+            )
+            effort[bad] = np.inf
+        return None if np.all(np.isinf(effort)) else effort
+    lim = as_vector(spec, robot.n, "torque_limit")
+    if np.any(lim <= 0):
+        raise ConfigurationError(f"torque_limit must be > 0 [N m] per joint, got {lim.tolist()}")
+    return lim.copy()
+
+
+def _rate_limit(robot: Robot, spec: Any) -> np.ndarray | None:
+    """The per-joint torque-rate limit [N m/s] (None: off; Franka's is 1000 N m/s)."""
+    if spec is None:
+        return None
+    try:
+        arr = np.broadcast_to(np.asarray(spec, dtype=float), (robot.n,)).copy()
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ConfigurationError(f"torque_rate_limit must be > 0 [N m/s] (one number or {robot.n}), got {spec!r}")
+    return arr

@@ -32,6 +32,7 @@ class NominalImpedanceController(Controller):
         posture_damping: Null-space damping gain [1/s].
         min_singular_value: Smallest σ(J) accepted.
         period: Control period [s].
+        torque_limit, torque_rate_limit: The actuator limits (see :class:`Controller`).
     """
 
     def __init__(
@@ -43,8 +44,10 @@ class NominalImpedanceController(Controller):
         posture_damping: float = 10.0,
         min_singular_value: float = 1e-3,
         period: float = 1e-3,
+        torque_limit: str | npt.ArrayLike | None = "urdf",
+        torque_rate_limit: float | npt.ArrayLike | None = None,
     ):
-        super().__init__(robot, impedance, period, min_singular_value)
+        super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit)
         for name, val in (("posture_stiffness", posture_stiffness), ("posture_damping", posture_damping)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
                 raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")

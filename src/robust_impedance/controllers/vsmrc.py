@@ -116,6 +116,10 @@ class VSMRCController(Controller):
             loop-rate conditions at the first start (docs/derivations.md D15).
         check_loop_rate: Run that check at the first start (``robust-impedance check`` is the
             full one, sized along the run).
+        torque_limit: Per-joint |τ| limit [N m]: ``"urdf"`` (the effort limits; joints without
+            one are not limited, with a warning), None, or a vector; applied last.
+        torque_rate_limit: Per-joint |dτ/dt| limit [N m/s] (None: off; Franka's is 1000).
+        anti_windup: While a limit changes the torque, hold the compensator z (docs/derivations.md D16).
     """
 
     def __init__(
@@ -138,8 +142,11 @@ class VSMRCController(Controller):
         min_singular_value: float = 1e-3,
         strict: bool = False,
         check_loop_rate: bool = True,
+        torque_limit: str | npt.ArrayLike | None = "urdf",
+        torque_rate_limit: float | npt.ArrayLike | None = None,
+        anti_windup: bool = True,
     ):
-        super().__init__(robot, impedance, period, min_singular_value)
+        super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
         m, n = self.m, self.n
         require(gains, CompensatorGains, "gains", "CompensatorGains from compensator_gains(impedance, A)")
         if uncertainty is not None:
@@ -201,6 +208,9 @@ class VSMRCController(Controller):
         self._zoh_cache: tuple[float, np.ndarray, np.ndarray] = (self.period, self._Phi, self._Gamma)
         self._z_prev = np.zeros(m)
         self._u_prev = np.zeros(m)
+        A_abs = np.abs(gains.A)
+        #: Compensator axes that are pure integrators (no leak, no coupling): what windup affects.
+        self._integrating = (A_abs.sum(axis=0) == 0) & (A_abs.sum(axis=1) == 0)
         self._sl = _slices(m)
         self._K = self._tick_map()
         self._w = np.zeros(8 * m)
@@ -381,6 +391,21 @@ class VSMRCController(Controller):
             rb.envelope_at(t - self._t0),
             dt,
         )
+
+    def hold_integrators(self) -> None:
+        """Anti-windup (docs/derivations.md D16): the compensator's pure integrators (the axes
+        where A has a zero row and column) keep the z of this tick, their input set so that
+        ż = 0 over whatever interval comes next; leaky axes (A_ii < 0) are bounded by their leak.
+        """
+        hold = self._integrating
+        if not hold.any():
+            return
+        z = self.z.copy()
+        z[hold] = self._z_prev[hold]
+        self.z = z
+        u = self._u_prev.copy()
+        u[hold] = -self.gains.A.dot(self._z_prev)[hold]
+        self._u_prev = u
 
     def _zoh(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Φ = exp(A dt) and Γ = ∫₀^dt exp(A τ) dτ: the exact zero-order hold of eq 12 over an

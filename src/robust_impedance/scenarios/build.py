@@ -383,7 +383,12 @@ def _controller(
             return _custom_controller(scn, kind, nominal, imp, unc, period), None
         if kind == "nominal":
             ctl: Controller = NominalImpedanceController(
-                nominal, imp, min_singular_value=scn.get("controller", "min_singular_value"), period=period
+                nominal,
+                imp,
+                min_singular_value=scn.get("controller", "min_singular_value"),
+                period=period,
+                torque_limit=scn.get("controller", "torque_limit"),
+                torque_rate_limit=scn.get("controller", "torque_rate_limit"),
             )
             return ctl, None
         A, F1, F2 = (np.diag(_floats(scn, "controller", k, m)) for k in ("A", "F1", "F2"))
@@ -394,6 +399,9 @@ def _controller(
             z0=scn.get("controller", "z0"),
             posture_gain=scn.get("controller", "posture_gain"),
             min_singular_value=scn.get("controller", "min_singular_value"),
+            torque_limit=scn.get("controller", "torque_limit"),
+            torque_rate_limit=scn.get("controller", "torque_rate_limit"),
+            anti_windup=scn.get("controller", "anti_windup"),
         )
         if scn.get("controller", "design") == "auto":
             given = [k for k in _DESIGNED if k in scn.section("controller")]

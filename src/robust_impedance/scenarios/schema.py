@@ -171,6 +171,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("auto",),
         ),
         "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
+        "torque_limit": Key(
+            "numbers_or_string",
+            "urdf",
+            "N m",
+            "per-joint |τ| limit: 'urdf' (the effort limits), 'none', or numbers",
+            param=(_VSMRC, "torque_limit"),
+        ),
+        "torque_rate_limit": Key(
+            "numbers", None, "N m/s", "per-joint |dτ/dt| limit (Franka: 1000)", param=(_VSMRC, "torque_rate_limit")
+        ),
+        "anti_windup": Key(
+            "bool", True, doc="hold the compensator while a limit changes the torque", param=(_VSMRC, "anti_windup")
+        ),
     },
     "simulation": {
         "substeps": Key("count", 2, doc="RK4 plant steps per control period", param=(_SIM, "substeps")),

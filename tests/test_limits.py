@@ -1,0 +1,81 @@
+"""Actuator limits applied last: never exceeded, recorded beside the demand, the URDF's effort
+by default; anti-windup holds the compensator while the torque is limited."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.scenarios import build, load_scenario
+
+
+def test_torque_and_rate_limits_are_never_exceeded():
+    data = load_scenario("panda_wall").data
+    data = {
+        **data,
+        "controller": {**data["controller"], "torque_limit": [30.0] * 4 + [3.0] * 3, "torque_rate_limit": 200.0},
+        "simulation": {"substeps": 1, "sensor_noise": 2.0},
+    }
+    run = ri.run_scenario(data, duration=0.6)
+    assert run.status == "completed"
+    lim = np.array([30.0] * 4 + [3.0] * 3)
+    assert np.all(np.abs(run.tau) <= lim + 1e-12)
+    rate = np.abs(np.diff(run.tau, axis=0)) / np.diff(run.t)[:, None]
+    assert rate.max() <= 200.0 * (1 + 1e-9)
+    assert run.limited.any() and np.all((run.limited == 1) == (run.tau != run.tau_cmd))
+    assert np.abs(run.tau_cmd).max() > 3.0  # the demand went past the wrist's limit
+
+
+def test_the_urdf_effort_is_the_default_and_missing_ones_warn(two_link):
+    b = build("panda_wall")
+    np.testing.assert_array_equal(b.controller.torque_limit, [87.0] * 4 + [12.0] * 3)
+    arm = two_link.copy()
+    arm.model.effortLimit = np.array([0.0, 50.0])
+    x0 = arm.terms(np.array([0.3, 1.2]), np.zeros(2)).x
+    imp = ri.DesiredImpedance(np.eye(2), 40 * np.eye(2), 400 * np.eye(2), np.zeros((2, 2)), ri.Constant(x0))
+    with pytest.warns(ri.errors.RobustImpedanceWarning, match=r"\['joint1'\] have no effort limit"):
+        ctl = ri.NominalImpedanceController(arm, imp)
+    assert ctl.torque_limit[0] == np.inf and ctl.torque_limit[1] == 50.0
+    assert ri.NominalImpedanceController(two_link, imp, torque_limit=None).torque_limit is None
+    with pytest.raises(ri.ConfigurationError, match="torque_rate_limit must be > 0"):
+        ri.NominalImpedanceController(two_link, imp, torque_rate_limit=-1)
+
+
+def _saturated_rigid(anti_windup: bool, limit=(127.0, 16.0)):
+    """paper_rigid (A = diag(0, -10): z_x integrates the force error without leak) with its
+    torque limited to 80 % of the clean run's peak for the first 0.8 s, then lifted."""
+    b = build("paper_rigid")
+    ctl = b.controller
+    ctl.anti_windup = anti_windup
+    plant = ri.PinocchioPlant(b.plant, b.environment, max_step=ctl.period / 2)
+    plant.reset(b.q0)
+    meas = plant.sense()
+    ctl.reset(0.0, meas.q, meas.v, meas.F)
+    rec = ri.Recorder(b.plant, ri.RunInfo(b.plant.task.axes, ctl.describe(), plant.describe()), capacity=2000)
+    for k in range(2001):
+        t = k * ctl.period
+        ctl.torque_limit = np.array(limit) if t < 0.8 else None
+        meas = plant.sense()
+        tau, d = ctl.compute(t, meas.q, meas.v, meas.F, diagnostics=True)
+        s = plant.state()
+        rec.record(t, s.q, s.v, tau, meas.F, d, F=plant.force(tau), x=s.x, position=s.position)
+        plant.step(tau, ctl.period)
+    return rec.run("completed")
+
+
+def test_anti_windup_holds_the_pure_integrators_while_limited():
+    """With anti-windup the integrating compensator axis (A_xx = 0) does not move on a tick
+    whose torque was limited; the leaky one (A_yy = -10) and the no-anti-windup variant do."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        aw, no_aw = _saturated_rigid(True), _saturated_rigid(False)
+    limited = aw.limited.any(axis=1)
+    assert limited[aw.t < 0.8].sum() > 700 and not limited[aw.t > 0.81].any()
+    held = np.flatnonzero(limited[:-1])
+    np.testing.assert_array_equal(aw.z[held + 1, 0], aw.z[held, 0])  # the integrator held
+    assert np.abs(np.diff(no_aw.z[: held[-1], 0])).max() > 0  # without it, it winds
+    after = (aw.t > 1.3) & (aw.t < 2.0)  # 0.5-1.2 s after the limit is lifted
+    err_aw = np.abs(aw.F[after, 0] - aw.F_d[after, 0]).max()
+    err_no = np.abs(no_aw.F[after, 0] - no_aw.F_d[after, 0]).max()
+    assert err_aw < err_no  # 1.16 N against 1.62 N: it recovers sooner
