@@ -273,7 +273,10 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
 def bench_ticks(
     repeat: int = 31, arms=("two_link", "ur5", "panda"), progress: Callable[[str], None] | None = None
 ) -> list[dict]:
-    """Median tick time [µs] of each case with its bare references and ratios."""
+    """Median tick time [µs] of each case (the law alone, without actuator limits), its 99th
+    percentile over single calls, the tick with the URDF's effort limits and with those and a
+    1000 N m/s rate limit (the limits engage at these states), its bare references and ratios.
+    """
     rows = []
     for case in tick_cases(arms):
         if progress:
@@ -289,9 +292,32 @@ def bench_ticks(
             t[0] += 1e-3
             ctl.compute(t[0], case.q, case.v, case.F, diagnostics=True, check=False)
 
+        limits = ctl.torque_limit  # the URDF's effort limits: the ticks above run without them
+        ctl.torque_limit = ctl.torque_rate_limit = None
+
+        def tick_limited(ctl=ctl, case=case, t=t, limits=limits):
+            ctl.torque_limit = limits
+            t[0] += 1e-3
+            ctl.compute(t[0], case.q, case.v, case.F)
+            ctl.torque_limit = None
+
+        def tick_franka(ctl=ctl, case=case, t=t, limits=limits):
+            ctl.torque_limit, ctl.torque_rate_limit = limits, np.full(ctl.n, 1000.0)  # effort + 1000 N m/s
+            t[0] += 1e-3
+            ctl.compute(t[0], case.q, case.v, case.F)
+            ctl.torque_limit = ctl.torque_rate_limit = None
+
         refs = tick_reference_calls(case)
-        times = median_times({"tick": tick, "diag": tick_diag, **refs}, repeat)
+        times = median_times(
+            {"tick": tick, "diag": tick_diag, "limited": tick_limited, "franka": tick_franka, **refs}, repeat
+        )
         tick_s, diag_s, terms_s, own_s = times["tick"], times["diag"], times["terms"], times["own"]
+        singles = []
+        for _ in range(max(50, 20 * repeat)):  # one call each: what a 1 kHz deadline sees
+            t0 = time.perf_counter()
+            tick()
+            singles.append(time.perf_counter() - t0)
+        p50, p99 = np.percentile(singles, [50, 99])
         rows.append(
             {
                 "arm": case.label,
@@ -299,6 +325,11 @@ def bench_ticks(
                 "n": ctl.n,
                 "m": ctl.m,
                 "tick_us": 1e6 * tick_s,
+                "tick_p50_us": 1e6 * p50,
+                "tick_p99_us": 1e6 * p99,
+                "tick_effort_limits_us": 1e6 * times["limited"],
+                "tick_franka_limits_us": 1e6 * times["franka"],
+                "ratio_limits": times["franka"] / tick_s,
                 "tick_diagnostics_us": 1e6 * diag_s,
                 "bare_mcgj_us": 1e6 * times["mcgj"],
                 "ratio_mcgj": tick_s / times["mcgj"],
@@ -564,6 +595,10 @@ TICK_COLUMNS = [
     ("bound", "bound", "{}"),
     ("n", "n", "{}"),
     ("tick_us", "tick [us]", "{:.1f}"),
+    ("tick_p99_us", "p99 [us]", "{:.1f}"),
+    ("tick_effort_limits_us", "+effort lim [us]", "{:.1f}"),
+    ("tick_franka_limits_us", "+rate lim [us]", "{:.1f}"),
+    ("ratio_limits", "limits ratio", "{:.3f}"),
     ("tick_diagnostics_us", "+diag [us]", "{:.1f}"),
     ("bare_mcgj_us", "M,C,G,J,Jd [us]", "{:.1f}"),
     ("ratio_mcgj", "ratio", "{:.2f}"),

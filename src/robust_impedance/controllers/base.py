@@ -313,23 +313,26 @@ class Controller(ABC):
         """The actuator limits, applied last: |τ| <= torque_limit, |Δτ| <= torque_rate_limit ×
         the interval since the previous tick; with ``anti_windup``, a limited tick leaves the
         controller's integrators where they were (:meth:`hold_integrators`; docs/derivations.md D16).
+        The common case, nothing limited, costs one comparison.
         """
         tau_cmd, rec = out
         lim, rate = self.torque_limit, self.torque_rate_limit
-        if lim is None and rate is None:
-            return out if rec is None else (tau_cmd, rec._replace(tau_cmd=tau_cmd, limited=np.zeros(self.n)))
-        tau = tau_cmd if lim is None else np.minimum(np.maximum(tau_cmd, -lim), lim)
-        prev = self._tau_applied
-        if rate is not None and prev is not None and self.interval == self.interval:
-            step = rate * self.interval
-            tau = np.minimum(np.maximum(tau, prev - step), prev + step)
-        limited = tau != tau_cmd
-        if limited.any() and self.anti_windup:
+        tau = tau_cmd
+        if lim is not None and (abs(tau_cmd) > lim).any():
+            tau = np.minimum(np.maximum(tau_cmd, -lim), lim)
+        if rate is not None:
+            prev = self._tau_applied
+            if prev is not None and self.interval == self.interval:
+                step = rate * self.interval
+                if (abs(tau - prev) > step).any():
+                    tau = np.minimum(np.maximum(tau, prev - step), prev + step)
+            self._tau_applied = tau
+        if tau is not tau_cmd and self.anti_windup:
             self.hold_integrators()
-        self._tau_applied = tau
         if rec is None:
             return tau, None
-        return tau, rec._replace(tau_cmd=tau_cmd, limited=limited.astype(float))
+        limited = (tau != tau_cmd).astype(float) if tau is not tau_cmd else np.zeros(self.n)
+        return tau, rec._replace(tau_cmd=tau_cmd, limited=limited)
 
     def hold_integrators(self) -> None:
         """Anti-windup: undo this tick's integration of the controller's own state (a subclass
