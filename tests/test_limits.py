@@ -14,17 +14,17 @@ def test_torque_and_rate_limits_are_never_exceeded():
     data = load_scenario("panda_wall").data
     data = {
         **data,
-        "controller": {**data["controller"], "torque_limit": [30.0] * 4 + [3.0] * 3, "torque_rate_limit": 200.0},
+        "controller": {**data["controller"], "torque_limit": [40.0] * 4 + [6.0] * 3, "torque_rate_limit": 200.0},
         "simulation": {"substeps": 1, "sensor_noise": 2.0},
     }
     run = ri.run_scenario(data, duration=0.6)
     assert run.status == "completed"
-    lim = np.array([30.0] * 4 + [3.0] * 3)
+    lim = np.array([40.0] * 4 + [6.0] * 3)
     assert np.all(np.abs(run.tau) <= lim + 1e-12)
     rate = np.abs(np.diff(run.tau, axis=0)) / np.diff(run.t)[:, None]
     assert rate.max() <= 200.0 * (1 + 1e-9)
     assert run.limited.any() and np.all((run.limited == 1) == (run.tau != run.tau_cmd))
-    assert np.abs(run.tau_cmd).max() > 3.0  # the demand went past the wrist's limit
+    assert np.abs(run.tau_cmd).max() > 6.0  # the demand went past the wrist's limit
 
 
 def test_the_urdf_effort_is_the_default_and_missing_ones_warn(two_link):
@@ -79,3 +79,26 @@ def test_anti_windup_holds_the_pure_integrators_while_limited():
     err_aw = np.abs(aw.F[after, 0] - aw.F_d[after, 0]).max()
     err_no = np.abs(no_aw.F[after, 0] - no_aw.F_d[after, 0]).max()
     assert err_aw < err_no  # 1.16 N against 1.62 N: it recovers sooner
+
+
+def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, capsys):
+    from robust_impedance.cli import main
+    from robust_impedance.scenarios.schema import dump_toml
+
+    d = load_scenario("panda_wall").data
+    d = {
+        **d,
+        "impedance": {
+            **d["impedance"],
+            "motion": {**d["impedance"]["motion"], "goal_offset": [0.0, 2.0, 0.0, 0.0, 0.0]},
+        },
+    }
+    run = ri.run_scenario(d)
+    assert run.status == "left_envelope" and "past 10x its effort limit" in run.info.error
+    assert run.t[-1] < 3.0 and len(run) > 100  # stopped at the first breach, the record kept
+    path = tmp_path / "far.toml"
+    path.write_text(dump_toml(d))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-html"]) == 3
+    assert "stopped: left the envelope" in capsys.readouterr().err
+    for name in ri.scenarios.list_scenarios():  # the defaults flag none of the shipped scenarios
+        assert ri.run_scenario(name, duration=0.5).status == "completed"

@@ -76,6 +76,7 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
             progress=False,
             duration=1.0,
             substeps=1,
+            envelope=ri.simulation.Envelope(np.inf, np.inf, np.inf),  # let it diverge
         )
 
 
@@ -105,8 +106,7 @@ def test_readme_panda_gains_fail_on_a_ur10_and_designed_gains_pass(tmp_path, cap
     path = tmp_path / "ur10.toml"
     path.write_text(ri.scenarios.schema.dump_toml(readme))
     assert main(["check", str(path)]) == 1
-    with pytest.raises(ri.SimulationDiverged):
-        ri.run_scenario(readme, duration=0.2)
+    assert ri.run_scenario(readme, duration=0.2).status == "left_envelope"  # stopped at its first breach
     auto = _ur10_wall(design="auto")
     path.write_text(ri.scenarios.schema.dump_toml(auto))
     frozen = tmp_path / "frozen.toml"

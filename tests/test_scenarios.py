@@ -189,11 +189,17 @@ def test_divergence_keeps_the_record():
         D=[200.0, 200.0, 200.0, 20.0, 20.0, 20.0],  # unstable at 1 ms
         torque_limit="none",
     )  # (the effort limits would hold it to a bounded chatter)
+    b = build(data)
+    loose = ri.simulation.Envelope(np.inf, np.inf, np.inf)  # let it diverge
     with pytest.raises(ri.SimulationDiverged, match="diverged at t =") as err:
-        run_scenario(data, duration=0.5, progress=False)
+        simulate(
+            b.plant, b.controller, b.environment, q0=b.q0, progress=False, envelope=loose, **{**b.sim, "duration": 0.5}
+        )
     run = err.value.run
     assert run is not None and run.status == "diverged" and 0 < len(run) < 500
     assert np.all(np.isfinite(run.q))
+    stopped = run_scenario(data, duration=0.5, progress=False)  # the default envelope stops it first
+    assert stopped.status == "left_envelope" and len(stopped) <= len(run)
 
 
 def test_interrupt_keeps_what_was_computed():

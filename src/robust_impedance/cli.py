@@ -159,7 +159,9 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         STOPS.saving = False
     if STOPS.stopped:
         return 130
-    return {"completed": 0, "interrupted": 130}.get(run.status, 1)
+    if run.status == "left_envelope":
+        print(f"stopped: {run.info.error}", file=sys.stderr)
+    return {"completed": 0, "interrupted": 130, "left_envelope": 3}.get(run.status, 1)
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:

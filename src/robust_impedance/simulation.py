@@ -21,7 +21,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -71,6 +71,47 @@ class Progress:
             self.stream.flush()
 
 
+@dataclass(frozen=True)
+class Envelope:
+    """Where a run must stay: the first tick outside stops it (status ``"left_envelope"``, the
+    time and the reason in its info; the CLI exits 3). The defaults catch a goal the arm cannot
+    reach and flag none of the shipped scenarios.
+
+    Attributes:
+        task_error: Largest |e| on a translational task axis [m] (default 0.25).
+        rotation_error: Largest |e| on a rotational task axis [rad] (default 1.0).
+        torque_factor: Largest |τ_cmd| as a multiple of each joint's effort limit (default 10;
+            joints without one are not checked).
+    """
+
+    task_error: float = 0.25
+    rotation_error: float = 1.0
+    torque_factor: float = 10.0
+
+    def checker(self, robot: Robot, controller: Controller) -> Callable[[np.ndarray, np.ndarray], str | None]:
+        """A per-tick test ``(e, τ_cmd) -> reason or None`` for this arm."""
+        trans = robot.task.translational
+        e_max = np.where(trans, self.task_error, self.rotation_error)
+        effort = np.asarray(robot.model.effortLimit, dtype=float)
+        ok = np.isfinite(effort) & (effort > 0)
+        tau_max = np.where(ok, self.torque_factor * effort, np.inf)
+        axes = list(robot.task.axes)
+
+        def check(e: np.ndarray, tau_cmd: np.ndarray) -> str | None:
+            if (abs(e) > e_max).any():
+                i = int(np.argmax(abs(e) / e_max))
+                return f"task error {e[i]:.4g} on {axes[i]} is past {e_max[i]:g}"
+            if (abs(tau_cmd) > tau_max).any():
+                j = int(np.argmax(abs(tau_cmd) / tau_max))
+                return (
+                    f"commanded torque {tau_cmd[j]:.4g} N m on {robot.joint_names[j]} is past "
+                    f"{self.torque_factor:g}x its effort limit {effort[j]:g} N m"
+                )
+            return None
+
+        return check
+
+
 def simulate(
     plant: Robot | Plant,
     controller: Controller,
@@ -91,6 +132,7 @@ def simulate(
     scenario: ScenarioInfo | None = None,
     settle_time: float | None = None,
     loop_check: bool = True,
+    envelope: Envelope | None = None,
 ) -> Run:
     """Run ``controller`` on ``plant`` for ``duration`` seconds.
 
@@ -119,6 +161,8 @@ def simulate(
         settle_time: Start of the metrics' "after settling" window [s] (default half the run).
         loop_check: Record in ``info.extra["loop_rate"]`` whether the loop-rate conditions
             held along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
+        envelope: Where a run must stay (:class:`Envelope`; default its defaults); the first
+            breach stops the run, status ``"left_envelope"``, the record kept.
 
     Returns:
         The :class:`Run` (``status`` "completed" or "interrupted").
@@ -206,6 +250,8 @@ def simulate(
         the_plant.step,
         rec.record,
     )
+    env_ = Envelope() if envelope is None else envelope
+    bounds_of = env_.checker(robot, controller)
     t = t0
     try:
         for k in range(ticks):
@@ -216,6 +262,10 @@ def simulate(
                 raise SimulationDiverged(f"the controller returned a non-finite torque at t = {t:.4f} s: {tau}")
             truth = state()
             record(t, truth.q, truth.v, tau, meas.F, diag, F=force(tau), x=truth.x, position=truth.position)
+            breach = bounds_of(diag.e, diag.tau_cmd if diag.tau_cmd is not None else tau)
+            if breach:
+                bar.close()
+                return rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}")
             if k == ticks - 1:
                 break
             step(tau, period)
@@ -242,4 +292,4 @@ def simulate(
     return with_loop_rate(rec.run("completed"), controller, env) if loop_check else rec.run("completed")
 
 
-__all__ = ["Progress", "Run", "SERIES", "simulate", "software_versions"]
+__all__ = ["Envelope", "Progress", "Run", "SERIES", "simulate", "software_versions"]
