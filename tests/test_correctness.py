@@ -66,13 +66,20 @@ def test_delta_T_bounds_the_true_task_error_per_tick(scenario, bound, model, rng
     assert worst > 0.05  # the check sees real modelling errors (it can fail)
 
 
-def test_bound_about_the_loaded_arm_is_not_the_box_centre_bound():
-    """Built about the robot it is given: the loaded Panda (no payload) gets a bound that covers
-    the 2 kg corner, where the centre's bound built about the wrong point did not."""
+def test_bound_about_the_loaded_arm_covers_the_corner_the_centre_pairing_missed(rng):
+    """The loaded Panda (no payload) as the model: the bound built about it covers the 2 kg
+    corner; the box-centre bound paired with the loaded arm's terms (the old construction)
+    does not, at the same state."""
     b = build("panda_wall")
-    about_ref = b.uncertainty.model_for(b.reference)
-    about_centre = b.uncertainty.regressor_model(b.reference.dynamic_parameters())  # the old, unsound pairing
-    assert not about_ref.centred and about_centre.centred
+    unc, robot = b.uncertainty, b.reference
+    corner = unc.robot_at(unc.hi)
+    q, v = b.q0 + 0.1, rng.uniform(-0.5, 0.5, 7)
+    a = rng.uniform(-1, 1, 7)
+    err = np.abs(_model_torque(corner, q, v, a, v) - _model_torque(robot, q, v, a, v))
+    about_ref = unc.model_for(robot)
+    about_centre = unc.regressor_model(robot.dynamic_parameters(), robot.model.armature)
+    assert np.all(err <= about_ref.bound(about_ref.lumped(q, v, a, v)[1]) * (1 + 1e-9) + 1e-9)
+    assert np.any(err > about_centre.bound(about_centre.lumped(q, v, a, v)[1]) * 1.2)
 
 
 def test_a_model_no_bound_covers_is_refused(panda):

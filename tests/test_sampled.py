@@ -212,9 +212,10 @@ def test_designed_gains_hold_every_arm_on_a_wall_with_an_unknown_tool(arm):
 
 
 def test_xarm7_null_space_does_not_drift():
-    """Light distal links and designed null-space gains: the posture holds (within 0.05 rad)."""
+    """Light distal links and designed null-space gains: the posture holds (measured 0.001 rad;
+    the stated tolerance is 0.01 rad)."""
     run = ri.run_scenario(_arm_wall("xarm7", hold=True))
-    assert run.status == "completed" and np.abs(run.q - run.q[0]).max() < 0.05
+    assert run.status == "completed" and np.abs(run.q - run.q[0]).max() < 0.01
 
 
 def test_designed_gains_on_a_rigid_table():

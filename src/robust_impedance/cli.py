@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RunFileError
-from .record import write_atomically
+from .record import jsonable, write_atomically
 from .scenarios.build import CONTROLLERS
 
 
@@ -111,19 +111,9 @@ def _free_stem(out: Path, stem: str, overwrite: bool) -> str:
 
 def write_json(path: Path, data: Any) -> Path:
     """Write JSON atomically (a temporary file of its own, flushed, renamed)."""
-    text = json.dumps(data, indent=2, default=_json_default).encode()
+    text = json.dumps(data, indent=2, default=jsonable).encode()
     write_atomically(path, lambda fh: fh.write(text))
     return path
-
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
 
 
 def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> int:
@@ -301,7 +291,7 @@ def cmd_check(args) -> int:
     b = build(scn, plant="exact")
     report = check_scenario(b, delay=args.delay)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2, default=_json_default))
+        print(json.dumps(report.to_dict(), indent=2, default=jsonable))
     else:
         print(report.text())
     if args.write:

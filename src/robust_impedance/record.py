@@ -99,7 +99,8 @@ def software_versions() -> dict[str, str]:
     }
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
+    """``json.dumps``'s ``default``: numpy arrays and scalars, paths and tuples as JSON values."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer, np.bool_)):
@@ -242,7 +243,7 @@ class RunInfo:
         out["controller"] = _controller_to_dict(self.controller)
         out["plant"] = asdict(self.plant)
         out["scenario"] = None if self.scenario is None else asdict(self.scenario)
-        return json.loads(json.dumps(out, default=_jsonable))
+        return json.loads(json.dumps(out, default=jsonable))
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:

@@ -744,14 +744,9 @@ def design(
     conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
     s_loop = next(c for c in conds if c.name == "s loop")
     if not s_loop.holds:  # the full matrix loop: scale into its stable range
-        lo, hi = gain_margin(
-            lambda c: _s_radius(
-                irange.samples,
-                T,
-                c * np.diag(D + (dT + eps) / layer),
-                np.diag(Kv) if False else comp.F1 + comp.F2 @ comp.Kvz,
-            )
-        )
+        stack, Ktot = _stack(irange.samples), np.diag(D + (dT + eps) / layer)
+        Kv_full = comp.F1 + comp.F2 @ comp.Kvz
+        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * Ktot, Kv_full))
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
             raise ConfigurationError(
                 f"no scaling of the designed gains holds every plant of the box at T = {T} s: "
@@ -766,24 +761,45 @@ def design(
 
 
 # ---------------------------------------------------------------------- scenarios
-def _nominal_path(built: Any) -> tuple[np.ndarray, float, list[np.ndarray]]:
-    """δT_max (m,), β_max and configurations of the scenario's run on the controller's own
-    model (the exact plant), with a 20 % allowance: what the check and the design size for.
+def path_sizes(
+    run: Any, uncertainty: Uncertainty | None, redundant: bool, configurations: int = 12, allowance: float = 1.0
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """What a run's path asks of the loop-rate conditions: the largest δT per task axis, the
+    largest joint-space bound β per joint (redundant arms, else zeros) and about
+    ``configurations`` configurations along it, the bounds times ``allowance``.
+    """
+    dT = allowance * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
+    n = run.q.shape[1]
+    beta = allowance * _joint_bound_along(uncertainty, run) if redundant and uncertainty is not None else np.zeros(n)
+    idx = np.unique(np.linspace(0, len(run) - 1, min(configurations, len(run))).astype(int))
+    return dT, beta, [run.q[i] for i in idx]
+
+
+def _nominal_path(built: Any) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """:func:`path_sizes` (with a 20 % allowance) of the scenario's run on the controller's own
+    model (the exact plant): what the check and the design size for.
     """
     from .errors import RobustImpedanceError
     from .simulation import simulate
 
     ctl = built.controller
     try:
-        run = simulate(built.nominal, ctl, built.environment, q0=built.q0, v0=built.v0, progress=False, **built.sim)
+        run = simulate(
+            built.nominal,
+            ctl,
+            built.environment,
+            q0=built.q0,
+            v0=built.v0,
+            progress=False,
+            loop_check=False,
+            **built.sim,
+        )
     except RobustImpedanceError as exc:  # the gains may not hold even the model: size on what was run
         if getattr(exc, "run", None) is None or len(exc.run) < 2:  # type: ignore[attr-defined]
             raise
         run = exc.run  # type: ignore[attr-defined]
-    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    beta = 1.2 * float(np.nan_to_num(np.abs(run.robust)).max())
-    step = max(1, len(run) // 12)
-    return dT, beta, [built.q0, *run.q[::step]]
+    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, allowance=1.2)
+    return dT, beta, [built.q0, *qs]
 
 
 def contact_stiffness(environment: Any) -> float | None:
@@ -893,10 +909,9 @@ def designed_controller(
     )
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
-    run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False)
-    dT = 1.2 * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    beta = 1.2 * _joint_bound_along(uncertainty, run) if model.n > m and uncertainty is not None else np.zeros(1)
-    qs = [q0, *run.q[:: max(1, len(run) // 12)]]
+    run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False, loop_check=False)
+    dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
+    qs = [q0, *qs]
     return make(
         design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, margin=margin)
     )
@@ -909,10 +924,8 @@ def path_check(ctl: Any, run: Any, stiffness: float | None, configurations: int 
     n = len(run)
     if n < 2:
         return {"checked": False, "why": "too short"}
-    idx = np.unique(np.linspace(0, n - 1, configurations).astype(int))  # the path, coarsely
-    dT = np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    beta = _joint_bound_along(ctl.uncertainty, run) if ctl.uncertainty is not None and ctl.n > ctl.m else np.zeros(1)
-    report = check(ctl, [run.q[i] for i in idx], dT, beta, 1, stiffness)
+    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, configurations)
+    report = check(ctl, qs, dT, beta, 1, stiffness)
     return {
         "checked": True,
         "ok": report.ok,
