@@ -16,6 +16,9 @@ def test_torque_and_rate_limits_are_never_exceeded():
         **data,
         "controller": {**data["controller"], "torque_limit": [40.0] * 4 + [6.0] * 3, "torque_rate_limit": 200.0},
         "simulation": {"substeps": 1, "sensor_noise": 2.0},
+        # the 2 N noise through a 6 N m wrist whips joint 6 past 1.5x its velocity limit
+        # (3.9 rad/s at 0.5 s): a real run's stop, off here to test the torque limits alone
+        "envelope": {"joint_limits": False},
     }
     run = ri.run_scenario(data, duration=0.6)
     assert run.status == "completed"
@@ -94,7 +97,11 @@ def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, c
         },
     }
     run = ri.run_scenario(d)
-    assert run.status == "left_envelope" and "past 10x its effort limit" in run.info.error
+    # the first breach: the shoulder racing past its velocity limit, before the torque demand
+    assert run.status == "left_envelope" and "panda_joint2 speed" in run.info.error
+    d_no_joints = {**d, "envelope": {"joint_limits": False}}
+    run2 = ri.run_scenario(d_no_joints)
+    assert run2.status == "left_envelope" and "past 10x its effort limit" in run2.info.error
     assert run.t[-1] < 3.0 and len(run) > 100  # stopped at the first breach, the record kept
     path = tmp_path / "far.toml"
     path.write_text(dump_toml(d))

@@ -76,7 +76,7 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
             progress=False,
             duration=1.0,
             substeps=1,
-            envelope=ri.simulation.Envelope(np.inf, np.inf, np.inf),  # let it diverge
+            envelope=ri.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False),  # let it diverge
         )
 
 

@@ -190,7 +190,7 @@ def test_divergence_keeps_the_record():
         torque_limit="none",
     )  # (the effort limits would hold it to a bounded chatter)
     b = build(data)
-    loose = ri.simulation.Envelope(np.inf, np.inf, np.inf)  # let it diverge
+    loose = ri.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False)  # let it diverge
     with pytest.raises(ri.SimulationDiverged, match="diverged at t =") as err:
         simulate(
             b.plant, b.controller, b.environment, q0=b.q0, progress=False, envelope=loose, **{**b.sim, "duration": 0.5}

@@ -323,8 +323,11 @@ def test_a_plant_carries_its_own_options(two_link):
     x0 = two_link.terms(np.array([0.3, 1.2]), np.zeros(2)).x
     imp = ri.DesiredImpedance(np.eye(2), 40 * np.eye(2), 400 * np.eye(2), np.zeros((2, 2)), ri.Constant(x0))
     plant = PinocchioPlant(two_link)
-    with pytest.raises(ri.ConfigurationError, match="substeps, sensor_noise: a Plant carries its own"):
+    with pytest.raises(ri.ConfigurationError, match="substeps: a Plant carries its own"):
         simulate(plant, TaskPD(two_link, imp), duration=0.01, substeps=4, sensor_noise=1.0)
+    # the sensor options are the loop's faults, for any plant
+    run = simulate(plant, TaskPD(two_link, imp), duration=0.01, sensor_noise=1.0, progress=False)
+    assert run.info.faults["force_noise"] == [1.0, 1.0] and np.any(run.F_meas != run.F)
 
 
 def test_readme_python_blocks_run(tmp_path, monkeypatch):

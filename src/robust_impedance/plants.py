@@ -56,6 +56,8 @@ class TrueState(NamedTuple):
         v: Joint velocities (n,) [rad/s].
         x: Task coordinates of the contact frame (m,) [m, rad].
         position: The contact frame's origin, world axes (3,) [m].
+        rotation: The contact frame's orientation, world axes (3, 3) (None: not known; then
+            the run computes it from q).
     """
 
     t: float
@@ -63,6 +65,7 @@ class TrueState(NamedTuple):
     v: np.ndarray
     x: np.ndarray
     position: np.ndarray
+    rotation: np.ndarray | None = None
 
 
 class Plant(ABC):
@@ -192,7 +195,9 @@ class PinocchioPlant(Plant):
     def state(self) -> TrueState:
         """The true state now (x from the contact frame's placement)."""
         placement = self._contact.placement  # type: ignore[union-attr]
-        return TrueState(self._t, self._q, self._v, self.task.coordinates(placement), placement.translation)
+        return TrueState(
+            self._t, self._q, self._v, self.task.coordinates(placement), placement.translation, placement.rotation
+        )
 
     def sense(self) -> Measurement:
         """q, q̇ and the force reading (with the sensor's bias and noise), fixed until the next step."""

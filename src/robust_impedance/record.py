@@ -45,7 +45,7 @@ SERIES: dict[str, tuple[str, str]] = {
     "tau": ("joint torques", "N m"),
     "x": ("task coordinates", "m, rad"),
     "x_d": ("desired task coordinates", "m, rad"),
-    "e": ("task error x - x_d", "m, rad"),
+    "e": ("true task error x - x_d", "m, rad"),
     "F": ("force on the environment, task axes", "N"),
     "F_meas": ("force sensor reading, task axes", "N"),
     "F_d": ("desired force, task axes", "N"),
@@ -58,6 +58,9 @@ SERIES: dict[str, tuple[str, str]] = {
     "interval": ("time since the previous tick (NaN at the first)", "s"),
     "tau_cmd": ("joint torques the law asked for, before the actuator limits", "N m"),
     "limited": ("joints whose torque the limits changed (1) or not (0)", "-"),
+    "q_meas": ("joint positions the controller got", "rad"),
+    "v_meas": ("joint velocities the controller got", "rad/s"),
+    "e_meas": ("task error the controller saw", "m, rad"),
 }
 # per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
 _WIDTH: dict[str, Any] = {
@@ -80,6 +83,9 @@ _WIDTH: dict[str, Any] = {
     "interval": None,
     "tau_cmd": "n",
     "limited": "n",
+    "q_meas": "n",
+    "v_meas": "n",
+    "e_meas": "m",
 }
 
 
@@ -200,6 +206,8 @@ class RunInfo:
         versions: Software versions (:func:`software_versions`).
         created: When the run was recorded (ISO 8601, UTC); host: on which machine.
         extra: Any further user metadata (JSON-serialisable).
+        faults: The loop's simulated faults (:meth:`~robust_impedance.faults.Faults.to_dict`;
+            empty: none).
     """
 
     task_axes: tuple[str, ...]
@@ -215,6 +223,7 @@ class RunInfo:
     created: str = field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
     host: str = field(default_factory=platform.node)
     extra: dict[str, Any] = field(default_factory=dict)
+    faults: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -259,7 +268,8 @@ class RunInfo:
 
     def legacy_mapping(self) -> dict[str, Any]:
         """The flat metadata dict of robust_impedance 0.1 (``Run.metadata``), for old code."""
-        c, p, s = self.controller, self.plant, self.scenario
+        c, p, s, f = self.controller, self.plant, self.scenario, self.faults
+        noise = f.get("force_noise", p.sensors.get("noise", 0.0))
         out: dict[str, Any] = {
             "plant": p.robot,
             "plant_perturbations": list(p.perturbations),
@@ -271,9 +281,9 @@ class RunInfo:
             "substeps": p.integrator.get("substeps"),
             "duration": self.duration,
             "t0": self.t0,
-            "sensor_noise": p.sensors.get("noise", 0.0),
-            "sensor_bias": p.sensors.get("bias"),
-            "seed": p.sensors.get("seed"),
+            "sensor_noise": float(np.max(noise)) if np.size(noise) else 0.0,
+            "sensor_bias": f.get("force_bias", p.sensors.get("bias")),
+            "seed": f.get("seed", p.sensors.get("seed")),
             "boundary_layer": None if c.boundary_layer is None else list(c.boundary_layer),
             "force_axes": list(c.force_axes),
             "versions": self.versions,
@@ -475,6 +485,9 @@ class Run:
             raise
         except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise RunFileError(f"{path} is damaged or not a robust_impedance run file: {exc}") from exc
+        for view, truth in (("q_meas", "q"), ("v_meas", "v"), ("e_meas", "e")):
+            if view not in series and truth in series:  # written before faults were simulated
+                series[view] = series[truth]
         missing = [k for k in ("t", "q", "v", "tau") if k not in series]
         lengths = {k: len(v) for k, v in series.items() if np.ndim(v) > 0}
         if missing or len(set(lengths.values())) > 1:
@@ -587,6 +600,9 @@ _ROW = (
     "interval",
     "tau_cmd",
     "limited",
+    "q_meas",
+    "v_meas",
+    "e_meas",
 )
 
 
@@ -643,18 +659,24 @@ class Recorder:
         F: npt.ArrayLike | None = None,
         x: npt.ArrayLike | None = None,
         position: npt.ArrayLike | None = None,
+        e: npt.ArrayLike | None = None,
+        q_meas: npt.ArrayLike | None = None,
+        v_meas: npt.ArrayLike | None = None,
     ) -> None:
         """Append one tick.
 
         Args:
             t: Time [s].
-            q, v: The arm's joint positions (n,) [rad] and velocities (n,) [rad/s] at t.
-            tau: The torque applied from t on (n,) [N m].
+            q, v: The arm's true joint positions (n,) [rad] and velocities (n,) [rad/s] at t.
+            tau: The torque sent to the arm at t (n,) [N m].
             F_meas: The force reading the controller got (m,) [N].
             diagnostics: The controller's record of the tick (None: NaN quantities).
             F: The true force on the environment (m,) [N] (default: the reading).
             x: Task coordinates (m,) and ``position``: the contact point (3,) [m], world axes
                 (default: from the robot's kinematics at q).
+            e: The true task error (m,) [m, rad] (default: the controller's, ``diagnostics.e``,
+                which is the true one when it read the true q).
+            q_meas, v_meas: The joint readings the controller got (default: q and v).
         """
         k = self._count
         if k == self._capacity:
@@ -667,11 +689,14 @@ class Recorder:
         # one assignment per series, unrolled (the simulator's per-tick path), in _ROW's order
         o = self._order
         o[0][k], o[1][k], o[2][k], o[3][k], o[4][k] = t, q, v, tau, F_meas
-        o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e, d.F_d, d.s, d.z
+        o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e if e is None else e, d.F_d, d.s, d.z
         o[10][k], o[11][k], o[12][k] = d.delta_T, d.robust, d.envelope
         o[13][k], o[14][k], o[15][k], o[16][k] = F_meas if F is None else F, x, position, d.interval
         o[17][k] = tau if d.tau_cmd is None else d.tau_cmd
         o[18][k] = 0.0 if d.limited is None else d.limited
+        o[19][k] = q if q_meas is None else q_meas
+        o[20][k] = v if v_meas is None else v_meas
+        o[21][k] = d.e
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:

@@ -31,6 +31,7 @@ from ._checks import as_vector
 from .controllers.base import Controller
 from .environments import Environment
 from .errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from .faults import Actuation, Faults, Sensing
 from .plants import PinocchioPlant, Plant
 from .record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
 from .robot import Robot
@@ -82,31 +83,66 @@ class Envelope:
         rotation_error: Largest |e| on a rotational task axis [rad] (default 1.0).
         torque_factor: Largest |τ_cmd| as a multiple of each joint's effort limit (default 10;
             joints without one are not checked).
+        joint_limits: Stop when a joint leaves its URDF position range (finite limits only)
+            or passes ``velocity_factor`` times its URDF velocity limit (default True).
+        velocity_factor: The multiple of the velocity limit that stops a run (default 1.5).
     """
 
     task_error: float = 0.25
     rotation_error: float = 1.0
     torque_factor: float = 10.0
+    joint_limits: bool = True
+    velocity_factor: float = 1.5
 
-    def checker(self, robot: Robot, controller: Controller) -> Callable[[np.ndarray, np.ndarray], str | None]:
-        """A per-tick test ``(e, τ_cmd) -> reason or None`` for this arm."""
+    def __post_init__(self) -> None:
+        for name in ("task_error", "rotation_error", "torque_factor", "velocity_factor"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
+                raise ConfigurationError(f"envelope: {name} must be a number > 0, got {value!r}")
+        if not isinstance(self.joint_limits, bool):
+            raise ConfigurationError(f"envelope: joint_limits must be true or false, got {self.joint_limits!r}")
+
+    def checker(
+        self, robot: Robot, controller: Controller
+    ) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], str | None]:
+        """A per-tick test ``(e, τ_cmd, q, q̇) -> reason or None`` for this arm (e the true
+        task error, q and q̇ the true joint state).
+        """
         trans = robot.task.translational
         e_max = np.where(trans, self.task_error, self.rotation_error)
-        effort = np.asarray(robot.model.effortLimit, dtype=float)
+        model = robot.model
+        effort = np.asarray(model.effortLimit, dtype=float)
         ok = np.isfinite(effort) & (effort > 0)
         tau_max = np.where(ok, self.torque_factor * effort, np.inf)
-        axes = list(robot.task.axes)
+        lower = np.asarray(model.lowerPositionLimit, dtype=float)
+        upper = np.asarray(model.upperPositionLimit, dtype=float)
+        bounded = (lower < upper) & (np.abs(lower) < 1e8) & (np.abs(upper) < 1e8)
+        lower, upper = np.where(bounded, lower, -np.inf), np.where(bounded, upper, np.inf)
+        vel = np.asarray(model.velocityLimit, dtype=float)
+        v_max = np.where(np.isfinite(vel) & (vel > 0), self.velocity_factor * vel, np.inf)
+        joints = self.joint_limits and (bounded.any() or np.isfinite(v_max).any())
+        axes, names = list(robot.task.axes), robot.joint_names
 
-        def check(e: np.ndarray, tau_cmd: np.ndarray) -> str | None:
+        def check(e: np.ndarray, tau_cmd: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
             if (abs(e) > e_max).any():
                 i = int(np.argmax(abs(e) / e_max))
                 return f"task error {e[i]:.4g} on {axes[i]} is past {e_max[i]:g}"
             if (abs(tau_cmd) > tau_max).any():
                 j = int(np.argmax(abs(tau_cmd) / tau_max))
                 return (
-                    f"commanded torque {tau_cmd[j]:.4g} N m on {robot.joint_names[j]} is past "
+                    f"commanded torque {tau_cmd[j]:.4g} N m on {names[j]} is past "
                     f"{self.torque_factor:g}x its effort limit {effort[j]:g} N m"
                 )
+            if joints:
+                if (q < lower).any() or (q > upper).any():
+                    j = int(np.argmax(np.maximum(lower - q, q - upper)))
+                    return f"joint {names[j]} at {q[j]:.4g} left its limits [{lower[j]:g}, {upper[j]:g}]"
+                if (abs(v) > v_max).any():
+                    j = int(np.argmax(abs(v) / v_max))
+                    return (
+                        f"joint {names[j]} speed {v[j]:.4g} is past {self.velocity_factor:g}x its velocity "
+                        f"limit {vel[j]:g}"
+                    )
             return None
 
         return check
@@ -133,6 +169,7 @@ def simulate(
     settle_time: float | None = None,
     loop_check: bool = True,
     envelope: Envelope | None = None,
+    faults: Faults | Mapping[str, Any] | None = None,
 ) -> Run:
     """Run ``controller`` on ``plant`` for ``duration`` seconds.
 
@@ -149,9 +186,11 @@ def simulate(
         t0: Start time [s].
         substeps: RK4 plant steps per control period.
         disturbance: f̃(t) (n,) [N m], the external joint disturbance of eq 1.
-        sensor_bias: Constant force-sensor bias on the task axes (m,) [N].
-        sensor_noise: Standard deviation of Gaussian sensor noise [N].
-        seed: Seed of the noise generator.
+        sensor_bias: Constant force-sensor bias on the task axes (m,) [N] (the same as
+            ``faults.force_bias``).
+        sensor_noise: σ of Gaussian force-sensor noise on every task axis [N] (the same as a
+            per-axis ``faults.force_noise``).
+        seed: Seed of the fault generators (the same as ``faults.seed``).
         progress: Show a progress bar (default: when stderr is a terminal).
         callback: Called as ``callback(t, q)`` after every tick (e.g. a live viewer).
         metadata: Extra metadata for the Run's info (0.1-style keys such as ``settle_time``
@@ -163,6 +202,9 @@ def simulate(
             held along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
         envelope: Where a run must stay (:class:`Envelope`; default its defaults); the first
             breach stops the run, status ``"left_envelope"``, the record kept.
+        faults: What the real loop does to the readings, the torque and the ticks
+            (:class:`~robust_impedance.faults.Faults`, or a mapping of its fields; default
+            none). The record keeps the true state and, beside it, what the controller saw.
 
     Returns:
         The :class:`Run` (``status`` "completed" or "interrupted").
@@ -185,22 +227,11 @@ def simulate(
         raise ConfigurationError(f"seed must be an integer, got {seed!r}")
     if isinstance(plant, Plant):
         given = [
-            name
-            for name, value in (
-                ("environment", environment),
-                ("disturbance", disturbance),
-                ("sensor_bias", sensor_bias),
-            )
-            if value is not None
+            name for name, value in (("environment", environment), ("disturbance", disturbance)) if value is not None
         ]
         given += [
             name
-            for name, value, default in (
-                ("substeps", substeps, 2),
-                ("sensor_noise", sensor_noise, 0.0),
-                ("seed", seed, 0),
-                ("max_speed", max_speed, 1e3),
-            )
+            for name, value, default in (("substeps", substeps, 2), ("max_speed", max_speed, 1e3))
             if value != default
         ]
         if given:
@@ -210,17 +241,12 @@ def simulate(
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ConfigurationError(f"substeps must be an integer >= 1, got {substeps!r}")
         the_plant = PinocchioPlant(
-            plant,
-            environment,
-            max_step=period / int(substeps),
-            disturbance=disturbance,
-            sensor_bias=sensor_bias,
-            sensor_noise=sensor_noise,
-            seed=seed,
-            max_speed=max_speed,
+            plant, environment, max_step=period / int(substeps), disturbance=disturbance, max_speed=max_speed
         )
     else:
         raise ConfigurationError(f"plant must be a Robot or a Plant, got {type(plant).__name__}")
+    the_faults = _faults(faults, sensor_noise, sensor_bias, seed, the_plant.m)
+    the_faults.check_for(the_plant, period)
     n, m = the_plant.n, the_plant.m
     if controller.n != n or controller.m != m:
         raise ConfigurationError(f"controller is for n={controller.n}, m={controller.m}; the plant has n={n}, m={m}")
@@ -235,7 +261,14 @@ def simulate(
     if isinstance(plant, Robot):
         plant_info = replace(plant_info, integrator={**plant_info.integrator, "substeps": int(substeps)})
     info = RunInfo(
-        tuple(robot.task.axes), controller.describe(), plant_info, float(duration), float(t0), settle_time, scenario
+        tuple(robot.task.axes),
+        controller.describe(),
+        plant_info,
+        float(duration),
+        float(t0),
+        settle_time,
+        scenario,
+        faults=the_faults.to_dict() if the_faults.active else {},
     )
     if metadata:
         info = RunInfo.from_legacy(metadata, base=info)
@@ -252,25 +285,53 @@ def simulate(
     )
     env_ = Envelope() if envelope is None else envelope
     bounds_of = env_.checker(robot, controller)
+    # the faulted loop's stages (docs/derivations.md D17); None: the ideal loop, unchanged
+    faulty = the_faults.active
+    sensing = Sensing(the_faults, the_plant) if faulty else None
+    actuation = Actuation(the_faults, the_plant) if faulty else None
+    timing = the_faults if the_faults.times else None
+    true_error = the_plant.task.error_at
+    last = ticks - 1
+    tau = np.zeros(n)
     t = t0
     try:
         for k in range(ticks):
             t = t0 + k * period
-            meas = sense()
+            if k:
+                if actuation is None:
+                    step(tau, period)
+                else:
+                    if timing is not None:
+                        missed = the_faults.miss_rate and sensing.events.random() < the_faults.miss_rate  # type: ignore[union-attr]
+                        late = the_faults.late_rate and sensing.events.random() < the_faults.late_rate  # type: ignore[union-attr]
+                        if missed and k < last:
+                            continue
+                        if late:
+                            t += the_faults.late_by
+                    actuation.advance(t)
+            truth_meas = sense()
+            meas = truth_meas if sensing is None else sensing.read(truth_meas, t)
             tau, diag = compute(t, meas.q, meas.v, meas.F, diagnostics=True, check=False)
             if not math.isfinite(np.vdot(tau, tau)):
                 raise SimulationDiverged(f"the controller returned a non-finite torque at t = {t:.4f} s: {tau}")
             truth = state()
-            record(t, truth.q, truth.v, tau, meas.F, diag, F=force(tau), x=truth.x, position=truth.position)
-            breach = bounds_of(diag.e, diag.tau_cmd if diag.tau_cmd is not None else tau)
+            if sensing is None:
+                e = diag.e
+                record(t, truth.q, truth.v, tau, meas.F, diag, F=force(tau), x=truth.x, position=truth.position)
+            else:
+                rotation = truth.rotation if truth.rotation is not None else robot.forward(truth.q).rotation
+                e = true_error(truth.position, rotation, diag.x_d)
+                tau = actuation.send(t, tau)  # type: ignore[union-attr]
+                record(
+                    t, truth.q, truth.v, tau, meas.F, diag, F=force(actuation.applied),  # type: ignore[union-attr]
+                    x=truth.x, position=truth.position, e=e, q_meas=meas.q, v_meas=meas.v,
+                )  # fmt: skip
+            breach = bounds_of(e, diag.tau_cmd if diag.tau_cmd is not None else tau, truth.q, truth.v)
             if breach:
                 bar.close()
                 return rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}")
-            if k == ticks - 1:
-                break
-            step(tau, period)
             if callback is not None:
-                callback(t, the_plant.state().q)
+                callback(t, truth.q)
             if show:
                 bar.update(t - t0 + period)
     except SimulationDiverged as exc:
@@ -290,6 +351,37 @@ def simulate(
 
     env = the_plant.environment if isinstance(the_plant, PinocchioPlant) else None
     return with_loop_rate(rec.run("completed"), controller, env) if loop_check else rec.run("completed")
+
+
+def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:
+    """The run's faults: ``faults`` (a Faults or a mapping of its fields) with the legacy
+    sensor arguments folded in (giving one both ways is an error).
+    """
+    if faults is None:
+        values: dict[str, Any] = {}
+    elif isinstance(faults, Faults):
+        values = faults.to_dict()
+    elif isinstance(faults, Mapping):
+        values = Faults.from_mapping(faults).to_dict()
+    else:
+        raise ConfigurationError(f"faults must be a Faults or a mapping, got {type(faults).__name__}")
+    if not (isinstance(sensor_noise, (int, float)) and math.isfinite(sensor_noise) and sensor_noise >= 0):
+        raise ConfigurationError(f"sensor_noise must be a finite number >= 0 [N], got {sensor_noise!r}")
+    legacy = {
+        "force_noise": (float(sensor_noise),) * m if sensor_noise else None,
+        "force_bias": None if sensor_bias is None else as_vector(sensor_bias, m, "sensor_bias").tolist(),
+        "seed": int(seed) if seed else None,
+    }
+    given = faults if isinstance(faults, Mapping) else values
+    for key, value in legacy.items():
+        if value is None:
+            continue
+        if faults is not None and key in given and given[key] != getattr(Faults(), key):
+            raise ConfigurationError(f"{key} is given twice: as a sensor_* / seed argument and in faults")
+        values[key] = value
+    if values.get("force_bias") is not None:
+        values["force_bias"] = tuple(values["force_bias"])
+    return Faults(**values) if values else Faults()
 
 
 __all__ = ["Envelope", "Progress", "Run", "SERIES", "simulate", "software_versions"]

@@ -15,12 +15,13 @@ from ..bounds import PayloadUncertainty, Uncertainty
 from ..controllers import Controller, NominalImpedanceController, VSMRCController
 from ..environments import ElasticWall, Environment, FreeSpace, RigidWall
 from ..errors import ConfigurationError, RobustImpedanceError
+from ..faults import Faults
 from ..impedance import CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
 from ..inertia import Payload, perturbed
 from ..record import ScenarioInfo
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
-from ..simulation import Run, simulate
+from ..simulation import Envelope, Run, simulate
 from .schema import PROFILE, Scenario, ScenarioError, load_scenario
 
 
@@ -477,6 +478,30 @@ def _disturbance(scn: Scenario, n: int):
     return lambda t: off + amp * np.sin(w * t)
 
 
+def _faults(scn: Scenario) -> Faults | None:
+    """The ``[faults]`` section (None when absent); ``[simulation] sensor_noise``,
+    ``sensor_bias`` and ``seed`` are its legacy aliases (folded in by :func:`simulate`).
+    """
+    section = scn.section("faults")
+    if not section:
+        return None
+    try:
+        return Faults.from_mapping(section)
+    except ConfigurationError as exc:
+        raise scn.error("[faults]", str(exc)) from None
+
+
+def _envelope(scn: Scenario) -> Envelope | None:
+    """The ``[envelope]`` section (None when absent: the defaults)."""
+    section = scn.section("envelope")
+    if not section:
+        return None
+    try:
+        return Envelope(**section)
+    except ConfigurationError as exc:
+        raise scn.error("[envelope]", str(exc)) from None
+
+
 def build(scenario, controller: str | None = None, plant: str = "true") -> Built:
     """Build the run's objects.
 
@@ -509,6 +534,9 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         disturbance=_disturbance(scn, reference.n),
         duration=float(scn.get("", "duration")),
     )
+    for key, value in (("faults", _faults(scn)), ("envelope", _envelope(scn))):
+        if value is not None:  # only what the scenario states
+            sim[key] = value
     return Built(scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim)
 
 

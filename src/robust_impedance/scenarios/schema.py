@@ -35,7 +35,7 @@ class Key:
 
     Attributes:
         kind: Its check: ``number``, ``positive`` (> 0), ``nonneg`` (>= 0), ``count``
-            (integer >= 1), ``integer``, ``string``, ``bool``, ``numbers`` (a number or a list
+            (integer >= 1), ``index`` (integer >= 0), ``integer``, ``string``, ``bool``, ``numbers`` (a number or a list
             of numbers), ``numbers_or_string``, ``table``, ``tables`` (a list of tables),
             ``any``.
         default: The value when the key is absent (:data:`REQUIRED`: none).
@@ -58,6 +58,8 @@ _ENV = "robust_impedance.environments"
 _VSMRC = "robust_impedance.controllers.vsmrc:VSMRCController"
 _SIM = "robust_impedance.simulation:simulate"
 _GAINS = "robust_impedance.impedance:compensator_gains"
+_FAULTS = "robust_impedance.faults:Faults"
+_ENVELOPE = "robust_impedance.simulation:Envelope"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -192,6 +194,59 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "seed": Key("integer", 0, doc="noise seed", param=(_SIM, "seed")),
         "disturbance": Key("table", None, "N m", "{amplitude, frequency, offset}: f̃(t) per joint"),
     },
+    "faults": {
+        "force_noise": Key(
+            "numbers", 0.0, "N", "σ on the force axes, or one σ per task axis", param=(_FAULTS, "force_noise")
+        ),
+        "moment_noise": Key("nonneg", 0.0, "N m", "σ on the moment axes", param=(_FAULTS, "moment_noise")),
+        "force_bias": Key("numbers", None, "N", "bias per task axis", param=(_FAULTS, "force_bias")),
+        "force_filter": Key(
+            "positive", None, "Hz", "F/T first-order low-pass cut-off", param=(_FAULTS, "force_filter")
+        ),
+        "position_noise": Key("nonneg", 0.0, "rad", "σ on q", param=(_FAULTS, "position_noise")),
+        "position_resolution": Key(
+            "positive",
+            None,
+            "rad",
+            "one encoder count (2π / counts per revolution)",
+            param=(_FAULTS, "position_resolution"),
+        ),
+        "velocity_noise": Key("nonneg", 0.0, "rad/s", "σ on q̇", param=(_FAULTS, "velocity_noise")),
+        "velocity": Key(
+            "string",
+            "sensor",
+            doc="q̇ from the sensor, or differenced from q",
+            choices=("sensor", "difference"),
+            param=(_FAULTS, "velocity"),
+        ),
+        "velocity_filter": Key(
+            "positive", None, "Hz", "differenced q̇ low-pass cut-off", param=(_FAULTS, "velocity_filter")
+        ),
+        "sensing_delay": Key("index", 0, "ticks", "delay of every reading", param=(_FAULTS, "sensing_delay")),
+        "force_delay": Key(
+            "index", None, "ticks", "the force reading's delay (default: sensing_delay)", param=(_FAULTS, "force_delay")
+        ),
+        "actuation_latency": Key("nonneg", 0.0, "s", "tick to torque on the arm", param=(_FAULTS, "actuation_latency")),
+        "drop_rate": Key("nonneg", 0.0, doc="probability a tick's readings are lost", param=(_FAULTS, "drop_rate")),
+        "late_rate": Key("nonneg", 0.0, doc="probability a tick is late", param=(_FAULTS, "late_rate")),
+        "late_by": Key("nonneg", 0.0, "s", "how late a late tick is", param=(_FAULTS, "late_by")),
+        "miss_rate": Key("nonneg", 0.0, doc="probability a tick is missed", param=(_FAULTS, "miss_rate")),
+        "saturate": Key("bool", False, doc="the arm clips τ at its URDF effort", param=(_FAULTS, "saturate")),
+        "seed": Key("integer", 0, doc="seed of the fault generators", param=(_FAULTS, "seed")),
+    },
+    "envelope": {
+        "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),
+        "rotation_error": Key(
+            "positive", 1.0, "rad", "largest rotational task error", param=(_ENVELOPE, "rotation_error")
+        ),
+        "torque_factor": Key(
+            "positive", 10.0, doc="largest commanded |τ| as a multiple of effort", param=(_ENVELOPE, "torque_factor")
+        ),
+        "joint_limits": Key("bool", True, doc="stop at the URDF joint limits", param=(_ENVELOPE, "joint_limits")),
+        "velocity_factor": Key(
+            "positive", 1.5, doc="multiple of the velocity limit that stops a run", param=(_ENVELOPE, "velocity_factor")
+        ),
+    },
 }
 
 #: The keys of an ``[impedance.force]`` or ``[impedance.motion]`` profile.
@@ -223,6 +278,7 @@ _CHECKS: dict[str, tuple[Any, str]] = {
     "nonneg": (lambda x: _is_number(x) and math.isfinite(x) and x >= 0, "a finite number >= 0"),
     "count": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 1, "an integer >= 1"),
     "integer": (lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+    "index": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 0, "an integer >= 0"),
     "string": (lambda x: isinstance(x, str), "a string"),
     "bool": (lambda x: isinstance(x, bool), "true or false"),
     "numbers": (_numbers, "a number or a list of finite numbers"),
