@@ -45,9 +45,9 @@ def test_the_urdf_effort_is_the_default_and_missing_ones_warn(two_link):
         ri.NominalImpedanceController(two_link, imp, torque_rate_limit=-1)
 
 
-def _saturated_rigid(anti_windup: bool, limit=(127.0, 16.0)):
+def _saturated_rigid(anti_windup: bool, limit=(127.0, 16.0), window=(0.0, 0.8)):
     """paper_rigid (A = diag(0, -10): z_x integrates the force error without leak) with its
-    torque limited to 80 % of the clean run's peak for the first 0.8 s, then lifted."""
+    torque limited (by default to 80 % of the clean run's peak for the first 0.8 s), then lifted."""
     b = build("paper_rigid")
     ctl = b.controller
     ctl.anti_windup = anti_windup
@@ -58,7 +58,7 @@ def _saturated_rigid(anti_windup: bool, limit=(127.0, 16.0)):
     rec = ri.Recorder(b.plant, ri.RunInfo(b.plant.task.axes, ctl.describe(), plant.describe()), capacity=2000)
     for k in range(2001):
         t = k * ctl.period
-        ctl.torque_limit = np.array(limit) if t < 0.8 else None
+        ctl.torque_limit = np.array(limit) if window[0] <= t < window[1] else None
         meas = plant.sense()
         tau, d = ctl.compute(t, meas.q, meas.v, meas.F, diagnostics=True)
         s = plant.state()
@@ -82,6 +82,26 @@ def test_anti_windup_holds_the_pure_integrators_while_limited():
     err_aw = np.abs(aw.F[after, 0] - aw.F_d[after, 0]).max()
     err_no = np.abs(no_aw.F[after, 0] - no_aw.F_d[after, 0]).max()
     assert err_aw < err_no  # 1.16 N against 1.62 N: it recovers sooner
+
+
+def test_anti_windup_recovers_within_its_stated_time_and_the_variant_without_does_not():
+    """The elbow limited to 90 % of its steady torque (20.1 N m) for 0.8 s while the arm holds
+    40 N on the wall: the force falls short, z_x (A_xx = 0) would integrate the shortfall.
+    Measured: peak |F - F_d| after the lift 8.6 N with anti-windup, 289 N without; back within
+    1 N 0.11 s after the lift with it, 0.26 s without."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        runs = {aw: _saturated_rigid(aw, (np.inf, 0.9 * 20.1), window=(1.0, 1.8)) for aw in (True, False)}
+    stated = 0.15  # s: anti-windup's recovery time to 1 N
+    for aw, run in runs.items():
+        err = np.abs(run.F[:, 0] - run.F_d[:, 0])
+        assert run.limited[(run.t >= 1.0) & (run.t < 1.8)].any()
+        lifted = run.t >= 1.8
+        recovered = run.t[np.flatnonzero(err > 1.0)[-1]] - 1.8
+        if aw:
+            assert recovered < stated and err[lifted].max() < 20.0
+        else:
+            assert recovered > stated and err[lifted].max() > 100.0
 
 
 def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, capsys):

@@ -65,6 +65,12 @@ _ENVELOPE = "robust_impedance.simulation:Envelope"
 SCHEMA: dict[str, dict[str, Key]] = {
     "": {
         "name": Key("string", None, doc="short name (default: the file's stem)"),
+        "extends": Key(
+            "string",
+            None,
+            doc="a scenario this one varies (a shipped name or a path relative to this file): "
+            "its tables are merged under this file's, key by key",
+        ),
         "description": Key("string", "", doc="one line"),
         "duration": Key("positive", REQUIRED, "s", "run length"),
         "settle_time": Key("nonneg", None, "s", "start of the metrics' 'settled' window (default: half the run)"),
@@ -408,19 +414,57 @@ def load_scenario(source: str | Path | Mapping) -> Scenario:
                     f"unknown scenario {src!r}; shipped: {', '.join(list_scenarios())}, or a path to a .toml file"
                 )
             path = Path(str(shipped))
-        if not path.is_file():
-            raise ScenarioError(f"scenario file not found: {src}")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except UnicodeDecodeError as exc:
-            raise ScenarioError(f"scenario {path}: not UTF-8 text (TOML files are UTF-8): {exc}") from None
-        except OSError as exc:
-            raise ScenarioError(f"scenario {path}: cannot be read: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"scenario {path}: not valid TOML: {exc}") from exc
-        scn = Scenario(data, str(path))
+        scn = Scenario(_read(path), str(path))
+    scn = _extended(scn, () if scn.origin == "<dict>" else (str(Path(scn.origin).resolve()),))
     _check(scn)
     return scn
+
+
+def _read(path: Path) -> dict:
+    """A scenario file's TOML content."""
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"scenario {path}: not UTF-8 text (TOML files are UTF-8): {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(f"scenario {path}: cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {path}: not valid TOML: {exc}") from exc
+
+
+def _extended(scn: Scenario, seen: tuple[str, ...]) -> Scenario:
+    """The scenario with its ``extends`` base merged under it (tables key by key, recursively;
+    other values replaced; the base's ``name`` not inherited). Bases may extend bases.
+    """
+    ref = scn.data.get("extends")
+    if ref is None:
+        return scn
+    if not isinstance(ref, str):
+        raise scn.error("extends", f"must be a string (a shipped name or a path), got {ref!r}")
+    if ref.endswith(".toml"):
+        path = Path(ref) if Path(ref).is_absolute() else scn.folder / ref
+    else:
+        path = Path(str(_data_dir() / f"{ref}.toml"))
+        if not path.is_file():
+            raise scn.error("extends", f"unknown scenario {ref!r}; shipped: {', '.join(list_scenarios())}")
+    key = str(path.resolve())
+    if key in seen:
+        raise scn.error("extends", f"scenarios extend each other in a cycle: {' -> '.join((*seen, key))}")
+    base = _extended(Scenario(_read(path), str(path)), (*seen, key))
+    data = {k: v for k, v in base.data.items() if k not in ("name", "extends")}
+    return Scenario(_merge(data, {k: v for k, v in scn.data.items() if k != "extends"}), scn.origin)
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def dump_toml(data: Mapping[str, Any]) -> str:

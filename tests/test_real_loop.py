@@ -1,0 +1,76 @@
+"""The shipped scenarios in a real loop's conditions: the Franka-like panda_wall variant, the
+paper's scenarios under the faults that apply to their arm, paper_rigid with a 2 ms force
+delay and designed gains; and scenario variants (``extends``)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.cli import main
+from robust_impedance.scenarios import load_scenario
+from robust_impedance.scenarios.schema import ScenarioError
+
+#: The parts of the Franka-like set that apply to the paper's planar arm (its URDF effort is
+#: 1000 N m, its task has no moment axis; no rate limit).
+PAPER_FAULTS = {"force_noise": 0.5, "velocity_noise": 0.002, "sensing_delay": 1, "saturate": True}
+
+
+def test_the_franka_variant_completes_through_the_cli(tmp_path):
+    scn = load_scenario("panda_wall_franka")
+    assert scn.data["faults"]["sensing_delay"] == 1 and scn.data["controller"]["torque_rate_limit"] == 1000.0
+    assert scn.data["robot"]["source"] == "panda"  # the rest is panda_wall's
+    assert main(["run", "panda_wall_franka", "--out", str(tmp_path), "--quiet", "--no-html"]) == 0
+    run = ri.Run.load(next(tmp_path.rglob("*.npz")))
+    assert run.status == "completed" and run.info.faults["moment_noise"] == 0.01
+    m = run.metrics()
+    assert max(m["e_peak"][:3]) < 1e-3 and m["force_error_settled"][2] < 1.0  # 0.17 mm, 0.34 N measured
+    assert np.all(np.abs(run.tau) <= [87.0] * 4 + [12.0] * 3)
+    rate = np.abs(np.diff(run.tau, axis=0)) / np.diff(run.t)[:, None]
+    assert rate.max() <= 1000.0 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("name", ["paper_elastic", "paper_rigid"])
+def test_the_paper_scenarios_complete_under_the_faults_of_their_arm(name):
+    data = {**load_scenario(name).data, "faults": PAPER_FAULTS}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = ri.run_scenario(data)
+    assert run.status == "completed"
+    assert np.abs(run.e[:, 1]).max() < 5e-3  # 1.1 mm measured on both
+    assert np.any(run.v_meas != run.v)  # the controller saw noisy readings, the record the truth
+
+
+def test_paper_rigid_with_a_2_ms_force_delay_and_designed_gains():
+    data = load_scenario("paper_rigid").data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    controller = {k: v for k, v in data["controller"].items() if k not in gains}
+    data = {**data, "controller": {**controller, "design": "auto", "design_delay": 2}, "faults": {"force_delay": 2}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = ri.run_scenario(data)
+    assert run.status == "completed"
+    assert run.info.faults["force_delay"] == 2  # (the exact shift is tested on the elastic wall)
+    after = run.t >= 2.0
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() <= 2.0  # 0.014 N measured
+
+
+def test_a_scenario_extends_another(tmp_path):
+    (tmp_path / "base.toml").write_text('extends = "paper_elastic"\nduration = 0.5\n[environment]\nfriction = 0.3\n')
+    (tmp_path / "variant.toml").write_text('extends = "base.toml"\n[faults]\nsensing_delay = 1\n')
+    scn = load_scenario(tmp_path / "variant.toml")
+    paper = load_scenario("paper_elastic").data
+    assert scn.name == "variant" and scn.data["duration"] == 0.5
+    assert scn.data["environment"] == {**paper["environment"], "friction": 0.3}  # merged key by key
+    assert scn.data["impedance"] == paper["impedance"] and scn.data["faults"] == {"sensing_delay": 1}
+    (tmp_path / "a.toml").write_text('extends = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('extends = "a.toml"\n')
+    with pytest.raises(ScenarioError, match="in a cycle"):
+        load_scenario(tmp_path / "a.toml")
+    (tmp_path / "c.toml").write_text('extends = "paper_elastc"\n')
+    with pytest.raises(ScenarioError, match="extends: unknown scenario 'paper_elastc'; shipped: .*paper_elastic"):
+        load_scenario(tmp_path / "c.toml")
+    (tmp_path / "d.toml").write_text('extends = "paper_elastic"\n[faults]\ndelay = 1\n')
+    with pytest.raises(ScenarioError, match=r"\[faults\] delay: unknown key"):
+        load_scenario(tmp_path / "d.toml")
