@@ -184,3 +184,14 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, message):
     code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
     err = capsys.readouterr().err
     assert code == 2 and message in err and "Traceback" not in err
+
+
+def test_plant_set_takes_inertia_components_and_names_a_bad_one():
+    data = ri.scenarios.load_scenario("paper_elastic").data
+    b = ri.scenarios.build({**data, "plant": {"set": {"link2": {"mass": 2.0, "inertia": {"zz": 0.3}}}}})
+    body = b.plant.model.inertias[b.plant.model.getJointId("joint2")]
+    assert body.mass == 2.0 and abs(body.inertia[2, 2] - 0.3) < 1e-12
+    with pytest.raises(ri.ConfigurationError, match="unknown component 'zzz'; valid: xx, yy, zz"):
+        ri.scenarios.build({**data, "plant": {"set": {"link2": {"inertia": {"zzz": 0.3}}}}})
+    with pytest.raises(ri.ConfigurationError, match=r"inertia \[kg m\^2\] a 3x3 matrix or components"):
+        ri.scenarios.build({**data, "plant": {"set": {"link2": {"inertia": "heavy"}}}})

@@ -201,7 +201,27 @@ def _apply_set(base: BodyInertia, spec, name: str) -> BodyInertia:
     unknown = set(spec) - {"mass", "com", "inertia"}
     if unknown:
         raise InertialParameterError(f"set[{name!r}]: unknown keys {sorted(unknown)}; valid: mass, com, inertia")
-    return BodyInertia(spec.get("mass", base.mass), spec.get("com", base.com), spec.get("inertia", base.inertia))
+    inertia = spec.get("inertia", base.inertia)
+    if isinstance(inertia, Mapping):  # components, as the uncertainty's: {zz = 0.1}; the others kept
+        tensor = np.array(base.inertia, dtype=float)
+        for key, value in inertia.items():
+            if key not in _COMPONENTS:
+                raise InertialParameterError(
+                    f"set[{name!r}]['inertia']: unknown component {key!r}; valid: {', '.join(_COMPONENTS)}"
+                )
+            i, j = _COMPONENTS[key]
+            tensor[i, j] = tensor[j, i] = value
+        inertia = tensor
+    try:
+        return BodyInertia(spec.get("mass", base.mass), spec.get("com", base.com), inertia)
+    except (TypeError, ValueError) as exc:
+        raise InertialParameterError(
+            f"set[{name!r}]: mass [kg] a number, com [m] 3 numbers, inertia [kg m^2] a 3x3 matrix or "
+            f"components such as {{zz = 0.1}} ({exc})"
+        ) from None
+
+
+_COMPONENTS = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
 
 
 def _apply_scale(base: BodyInertia, spec, name: str) -> BodyInertia:
