@@ -319,6 +319,56 @@ def cmd_check(args) -> int:
     return 0 if report.ok else 1
 
 
+def cmd_sweep(args) -> int:
+    """``robust-impedance sweep SCENARIO --out DIR``: the controllers over the uncertainty box."""
+    from .scenarios import load_scenario
+    from .sweep import Axis, SweepError, options_from, sweep
+    from .sweep_report import write_report
+
+    scn = load_scenario(args.scenario)
+    vertices: int | str | None = args.vertices
+    if vertices is not None and vertices != "all":
+        try:
+            vertices = int(vertices)
+        except ValueError:
+            raise SweepError(f"--vertices must be 'all' or a count, got {args.vertices!r}") from None
+    opts = options_from(
+        scn,
+        samples=args.samples,
+        vertices=vertices,
+        controllers=tuple(args.controllers.split(",")) if args.controllers else None,
+        vary=[Axis.parse(v) for v in args.vary],
+        duration=args.duration,
+        seed=args.seed,
+        time_limit=args.time_limit,
+    )
+    result = sweep(
+        scn,
+        args.out,
+        opts,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        keep_runs=args.keep_runs,
+        progress=False if args.quiet else None,
+    )
+    STOPS.saving = True
+    s = write_report(result.folder, scn, opts.duration)
+    print(f"sweep of {scn.name}: {len(result.rows)} samples ({result.ran} run now) in {result.folder}")
+    for ctl, entry in s["controllers"].items():
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(entry["counts"].items()))
+        worst = "; ".join(
+            f"worst {m} {v['worst']:.4g} {v['unit']} (sample {v['worst_sample']['id']})"
+            for m, v in entry["metrics"].items()
+        )
+        print(f"  {ctl:<16} {counts}; {worst}")
+    print(f"  {s['statement']}")
+    print(f"  report: {result.folder / 'report.html'}")
+    if result.interrupted:
+        print("interrupted: the samples done are kept; run the same command again to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
 def cmd_view(args) -> int:
     """``robust-impedance view RUN.npz``: a meshcat replay in the browser."""
     from .simulation import Run
@@ -399,6 +449,23 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--delay", type=int, default=1, help="force-sensing delay [ticks] (default 1)")
     sp.add_argument("--write", default=None, help="write the scenario with its (designed) gains frozen to this file")
     sp.set_defaults(func=cmd_check)
+    sp = sub.add_parser("sweep", help="the controllers over the scenario's uncertainty box (Dask)")
+    sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
+    sp.add_argument("--out", default="robust_impedance_sweep", help="the sweep's folder (resumed if it is there)")
+    sp.add_argument("--samples", type=int, default=None, help="interior Sobol samples (default 16, or [sweep])")
+    sp.add_argument("--vertices", default=None, help="'all' physical vertices (default) or at most this many")
+    sp.add_argument("--vary", action="append", default=[], help="section.key=lo:hi[:n] (repeatable)")
+    sp.add_argument("--controllers", default=None, help="comma-separated (default vsmrc,vsmrc_no_robust,nominal)")
+    sp.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core; 0: serial)"
+    )
+    sp.add_argument("--scheduler", default=None, help="a running Dask scheduler, tcp://HOST:PORT")
+    sp.add_argument("--duration", type=float, default=None, help="run length [s] (default: the scenario's)")
+    sp.add_argument("--time-limit", type=float, default=None, help="wall-clock limit per sample [s]")
+    sp.add_argument("--seed", type=int, default=None, help="the sweep's seed (default 0)")
+    sp.add_argument("--keep-runs", action="store_true", help="also keep each sample's run file")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.set_defaults(func=cmd_sweep)
     sp = sub.add_parser("view", help="replay a saved run in meshcat")
     sp.add_argument("run", help="a .npz run file")
     sp.add_argument("--compare", nargs="*", default=[], help="other runs to show beside it (translucent)")

@@ -166,6 +166,9 @@ def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
 def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None, q0: np.ndarray) -> Robot:
     at = scn.get("plant", "at")
     corner = scn.get("plant", "corner")
+    point = scn.get("plant", "physical")
+    if point is not None:
+        return _plant_at_point(scn, unc, point, q0)
     if corner is not None and at != "vertex":
         raise scn.error("[plant] corner", "goes with at = 'vertex'")
     if at == "vertex":
@@ -199,6 +202,31 @@ def _plant(scn: Scenario, reference: Robot, unc: Uncertainty | None, q0: np.ndar
         return perturbed(base, set=scn.get("plant", "set"), scale=scn.get("plant", "scale"), payload=payloads)
     except RobustImpedanceError as exc:
         raise scn.error("[plant]", str(exc)) from exc
+
+
+def _plant_at_point(scn: Scenario, unc: Uncertainty | None, point: dict, q0: np.ndarray) -> Robot:
+    """``[plant] physical``: the plant at a point of the physical box (every parameter named)."""
+    where = "[plant] physical"
+    others = [k for k in ("set", "scale", "payload", "corner") if scn.get("plant", k) is not None]
+    if others or scn.get("plant", "at") != "reference":
+        raise scn.error(where, f"gives the whole plant: not with {', '.join(others) or 'at'}")
+    if unc is None:
+        raise scn.error(where, "needs an [uncertainty] section (its box)")
+    names = unc.physical_names
+    missing, unknown = sorted(set(names) - set(point)), sorted(set(point) - set(names))
+    if missing or unknown:
+        raise scn.error(where, f"must name each of {', '.join(names)} (missing {missing}, unknown {unknown})")
+    values = [point[k] for k in names]
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in values):
+        raise scn.error(where, f"values must be finite numbers, got {values}")
+    try:
+        robot = unc.robot_at_physical(values)
+    except RobustImpedanceError as exc:
+        raise scn.error(where, f"not a physical plant: {exc}") from None
+    eig = np.linalg.eigvalsh(robot.terms(q0, np.zeros(robot.n)).M)
+    if not eig[0] > 1e-9 * max(1.0, eig[-1]):
+        raise scn.error(where, f"the mass matrix is singular at the start (eigenvalues {np.round(eig, 9).tolist()})")
+    return robot
 
 
 def _environment(scn: Scenario, robot: Robot, q0: np.ndarray) -> Environment:

@@ -60,6 +60,7 @@ _SIM = "robust_impedance.simulation:simulate"
 _GAINS = "robust_impedance.impedance:compensator_gains"
 _FAULTS = "robust_impedance.faults:Faults"
 _ENVELOPE = "robust_impedance.simulation:Envelope"
+_SWEEP = "robust_impedance.sweep:SweepOptions"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -117,6 +118,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             None,
             doc="with at = 'vertex': physical parameter -> 'lower' or 'upper' "
             "(default: every one 'upper'); names as Uncertainty.physical_names",
+        ),
+        "physical": Key(
+            "table",
+            None,
+            doc="the plant at a point of the physical box: every parameter of "
+            "Uncertainty.physical_names -> its value (how a sweep's sample is written)",
         ),
     },
     "environment": {
@@ -239,6 +246,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "miss_rate": Key("nonneg", 0.0, doc="probability a tick is missed", param=(_FAULTS, "miss_rate")),
         "saturate": Key("bool", False, doc="the arm clips τ at its URDF effort", param=(_FAULTS, "saturate")),
         "seed": Key("integer", 0, doc="seed of the fault generators", param=(_FAULTS, "seed")),
+    },
+    "sweep": {
+        "samples": Key("index", 16, doc="interior (Sobol) samples of the box", param=(_SWEEP, "samples")),
+        "vertices": Key("numbers_or_string", "all", doc="'all' physical vertices, or at most this many"),
+        "controllers": Key("any", None, doc="controller types (default vsmrc, vsmrc_no_robust, nominal)"),
+        "vary": Key("table", None, doc="'section.key' -> [lo, hi] (Sobol) or [lo, hi, n] (a grid)"),
+        "seed": Key("integer", 0, doc="the sweep's seed", param=(_SWEEP, "seed")),
+        "time_limit": Key("positive", None, "s", "wall-clock limit per sample", param=(_SWEEP, "time_limit")),
+        "duration": Key("positive", None, "s", "run length (default: the scenario's)", param=(_SWEEP, "duration")),
     },
     "envelope": {
         "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),

@@ -1,0 +1,701 @@
+"""Robustness sweeps: a scenario's controllers over its whole uncertainty box (and any other
+axes), run on a Dask cluster (a local one by default), with results that survive.
+
+A sweep samples plants from the scenario's physical box: every physical vertex (or a seeded
+random subset of them when there are too many) and a scrambled Sobol design of the interior
+(:mod:`scipy.stats.qmc`); other axes (``--vary section.key=lo:hi[:n]``: the wall's stiffness,
+the period, a fault's level, a gain) are either part of the Sobol design (no ``n``) or a grid
+crossed with every plant (``n`` values). Each (plant, values) point runs once per controller;
+a sample is the whole description of one run, and re-running it gives the same row.
+
+Results: each finished sample's row is appended to ``DIR/results.csv`` as it finishes (and
+flushed to disk); ``DIR/sweep.json`` keeps the sweep's fingerprint, so re-running the same
+sweep resumes it (finished samples are skipped) and a different sweep into the same folder is
+refused. A sample that diverges, leaves its envelope, raises or passes its time limit is a
+row with its reason; a sample whose worker is lost is retried once, then recorded as failed.
+:func:`summarize` writes ``summary.json``, the figures, ``report.html`` and the worst samples
+as scenario files that ``robust-impedance run`` reproduces.
+
+The worst case found is the worst *sample*, not a bound over the box.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from .scenarios.schema import SCHEMA, Scenario, ScenarioError, load_scenario
+
+#: The controllers a sweep runs by default (as :data:`~robust_impedance.scenarios.CONTROLLERS`).
+DEFAULT_CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
+#: The metrics of a row: name -> (what, unit).
+METRICS: dict[str, tuple[str, str]] = {
+    "e_peak": ("peak |e| on the motion axes (translational)", "m"),
+    "force_error": ("largest |F - F_d| on the force axes after settling", "N"),
+    "tau_tv": ("largest per-joint torque total variation", "N m/s"),
+}
+_NUMERIC_KINDS = {"number", "positive", "nonneg", "numbers", "index", "count", "numbers_or_string"}
+_STATUSES = ("completed", "diverged", "left_envelope", "failed", "timeout", "skipped", "interrupted")
+
+
+class SweepError(ConfigurationError):
+    """A sweep that cannot start (bad axes, a folder holding another sweep, no scheduler)."""
+
+
+class SampleTimeout(RobustImpedanceError):
+    """A sample ran past its time limit."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One varied scenario key.
+
+    Attributes:
+        key: ``section.key`` of the scenario schema (a numeric key), e.g.
+            ``environment.stiffness``.
+        lo, hi: The range (lo <= hi).
+        n: Grid points (crossed with every plant); None: part of the Sobol design.
+        log: Spaced (or sampled) logarithmically (default: when 0 < lo and hi / lo >= 100).
+    """
+
+    key: str
+    lo: float
+    hi: float
+    n: int | None = None
+    log: bool | None = None
+
+    @classmethod
+    def parse(cls, text: str) -> Axis:
+        """``section.key=lo:hi[:n]`` (the CLI's ``--vary``)."""
+        name, sep, rng = text.partition("=")
+        parts = rng.split(":")
+        if not sep or len(parts) not in (2, 3):
+            raise SweepError(f"--vary {text!r}: write section.key=lo:hi or section.key=lo:hi:n")
+        try:
+            lo, hi = float(parts[0]), float(parts[1])
+            n = int(parts[2]) if len(parts) == 3 else None
+        except ValueError:
+            raise SweepError(f"--vary {text!r}: lo and hi must be numbers and n an integer") from None
+        return cls(name.strip(), lo, hi, n)
+
+    def check(self) -> Axis:
+        """The axis, checked against the scenario schema (its own error, before any run)."""
+        section, _, key = self.key.partition(".")
+        spec = SCHEMA.get(section, {}).get(key) if section else None
+        if spec is None:
+            numeric = sorted(
+                f"{s}.{k}" for s, keys in SCHEMA.items() if s for k, v in keys.items() if v.kind in _NUMERIC_KINDS
+            )
+            raise SweepError(f"cannot vary {self.key!r}: not a scenario key; numeric keys: {', '.join(numeric)}")
+        if spec.kind not in _NUMERIC_KINDS:
+            raise SweepError(f"cannot vary {self.key!r}: it is not a number ({spec.doc})")
+        if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or self.lo > self.hi:
+            raise SweepError(f"--vary {self.key}: the range [{self.lo:g}, {self.hi:g}] is empty or not finite")
+        if self.n is not None and self.n < 1:
+            raise SweepError(f"--vary {self.key}: n must be >= 1, got {self.n}")
+        if self.log and not self.lo > 0:
+            raise SweepError(f"--vary {self.key}: a logarithmic axis needs lo > 0")
+        return self
+
+    @property
+    def logarithmic(self) -> bool:
+        """Whether values are spaced logarithmically."""
+        return bool(self.log) if self.log is not None else (self.lo > 0 and self.hi >= 100 * self.lo)
+
+    @property
+    def integer(self) -> bool:
+        """Whether the key takes integers (a count of ticks, say)."""
+        section, _, key = self.key.partition(".")
+        return SCHEMA[section][key].kind in ("index", "count")
+
+    def value(self, u: float) -> float:
+        """The value at u in [0, 1]."""
+        if self.logarithmic:
+            v = math.exp(math.log(self.lo) + u * (math.log(self.hi) - math.log(self.lo)))
+        else:
+            v = self.lo + u * (self.hi - self.lo)
+        return float(round(v)) if self.integer else float(v)
+
+    def grid(self) -> list[float]:
+        """The grid's values (n of them)."""
+        n = self.n or 1
+        return [self.value(i / (n - 1) if n > 1 else 0.5) for i in range(n)]
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One run of a sweep.
+
+    Attributes:
+        id: Its number in the sweep (rows are keyed by it).
+        kind: ``"vertex"`` (a corner of the physical box) or ``"interior"`` (Sobol).
+        controller: The controller type run.
+        plant: Physical parameter -> value (the plant).
+        values: Varied key -> value.
+        seed: The fault generators' seed of this sample.
+        skip: Why it is not run (a corner that is not a physical plant), or None.
+    """
+
+    id: int
+    kind: str
+    controller: str
+    plant: dict[str, float]
+    values: dict[str, float]
+    seed: int
+    skip: str | None = None
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """What a sweep runs (its fingerprint is made of these and the scenario).
+
+    Attributes:
+        samples: Interior (Sobol) points; rounded up to a power of two by the design.
+        vertices: ``"all"`` physical vertices, or at most this many (a seeded random subset).
+        controllers: Controller types.
+        vary: The varied axes.
+        duration: Run length [s] (None: the scenario's).
+        seed: The sweep's seed (the Sobol scrambling, the vertex subset, each sample's seed).
+        time_limit: Wall-clock limit per sample [s] (None: none).
+        max_vertices: With ``vertices="all"``, the largest count enumerated before a random
+            subset of that size is taken.
+    """
+
+    samples: int = 16
+    vertices: int | str = "all"
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    vary: tuple[Axis, ...] = ()
+    duration: float | None = None
+    seed: int = 0
+    time_limit: float | None = None
+    max_vertices: int = 256
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        d = asdict(self)
+        d["vary"] = [asdict(a) for a in self.vary]
+        d["controllers"] = list(self.controllers)
+        return d
+
+
+# ---------------------------------------------------------------------- the design
+def plan(scenario: Scenario, options: SweepOptions) -> list[Sample]:
+    """The sweep's samples, in id order (vertices first, then the interior, each crossed with
+    the grid axes and the controllers).
+    """
+    from scipy.stats import qmc
+
+    from .scenarios.build import _robot, _uncertainty
+
+    reference = _robot(scenario)
+    unc = _uncertainty(scenario, reference)
+    names: list[str] = [] if unc is None else unc.physical_names
+    lo = np.zeros(0) if unc is None else unc.physical_lo
+    hi = np.zeros(0) if unc is None else unc.physical_hi
+    k = len(names)
+    free = [a for a in options.vary if a.n is None]
+    grid = [a for a in options.vary if a.n is not None]
+    rng = np.random.default_rng(options.seed)
+    points: list[tuple[str, np.ndarray, list[float]]] = []  # (kind, plant point, free-axis u's)
+    if k and options.vertices != 0:
+        count = 2**k
+        limit = options.max_vertices if options.vertices == "all" else int(options.vertices)
+        idx = np.arange(count) if count <= limit else np.sort(rng.choice(count, size=limit, replace=False))
+        for i in idx:
+            bits = np.array([(int(i) >> j) & 1 for j in range(k)], dtype=bool)
+            points.append(("vertex", np.where(bits, hi, lo), [0.5] * len(free)))
+    d = k + len(free)
+    if options.samples > 0 and d > 0:
+        sobol = qmc.Sobol(d, scramble=True, seed=np.random.default_rng(options.seed + 1))
+        m = max(int(math.ceil(math.log2(options.samples))), 0)
+        u = sobol.random_base2(m)[: options.samples]
+        for row in u:
+            points.append(("interior", lo + row[:k] * (hi - lo), row[k:].tolist()))
+    if not points:
+        points.append(("interior", lo, [0.5] * len(free)))
+    combos: list[dict[str, float]] = [{}]
+    for a in grid:
+        combos = [{**c, a.key: v} for c in combos for v in a.grid()]
+    samples = []
+    sid = 0
+    for kind, x, us in points:
+        plant = {n: float(v) for n, v in zip(names, x, strict=True)}
+        skip = None if unc is None or kind != "vertex" else _not_physical(unc, x)
+        base = {a.key: a.value(u) for a, u in zip(free, us, strict=True)}
+        for combo in combos:
+            for ctl in options.controllers:
+                seed = int(np.random.SeedSequence([options.seed, sid]).generate_state(1)[0])
+                samples.append(Sample(sid, kind, ctl, plant, {**base, **combo}, seed, skip))
+                sid += 1
+    return samples
+
+
+def _not_physical(unc: Any, x: np.ndarray) -> str | None:
+    """Why a corner is not a plant that can be run (None: it is)."""
+    try:
+        unc.physical_parameters(x)
+    except RobustImpedanceError as exc:
+        return f"not a physical plant: {exc}"
+    return None
+
+
+def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None = None) -> Scenario:
+    """The scenario one sample runs: the plant at its point of the box, its values set, its
+    seed on the faults (what the worst sample's TOML holds).
+    """
+    data = copy.deepcopy(scenario.data)
+    data.pop("sweep", None)
+    if sample.plant:
+        data["plant"] = {"physical": dict(sample.plant)}
+    for key, value in sample.values.items():
+        section, _, name = key.partition(".")
+        data.setdefault(section, {})[name] = int(value) if SCHEMA[section][name].kind in ("index", "count") else value
+    if "faults" in data:
+        data["faults"]["seed"] = sample.seed
+    if duration is not None:
+        data["duration"] = float(duration)
+        if data.get("settle_time") is not None and data["settle_time"] >= duration:
+            data["settle_time"] = 0.5 * float(duration)  # a shortened run: settle over its second half
+    data.setdefault("controller", {})["type"] = sample.controller
+    data["name"] = f"{scenario.name}_sample_{sample.id}"
+    return Scenario(data, scenario.origin)
+
+
+# ---------------------------------------------------------------------- one sample
+#: The columns of results.csv before the parameters.
+_HEAD = ("id", "kind", "controller", "status", "reason", "seed")
+_TAIL = ("e_peak", "force_error", "tau_tv", "ticks", "t_end", "wall_time", "attempts")
+
+
+def run_sample(
+    scenario: Scenario,
+    sample: Sample,
+    duration: float | None = None,
+    time_limit: float | None = None,
+    keep: str | None = None,
+) -> dict[str, Any]:
+    """Run one sample and return its row (every outcome is a row; nothing is raised)."""
+    from .scenarios.build import run_scenario
+
+    row: dict[str, Any] = {"id": sample.id, "kind": sample.kind, "controller": sample.controller}
+    row.update({"status": "skipped", "reason": sample.skip or "", "seed": sample.seed})
+    row.update({f"p:{k}": v for k, v in sample.plant.items()})
+    row.update({f"v:{k}": v for k, v in sample.values.items()})
+    row.update({k: math.nan for k in _TAIL})
+    row["attempts"] = 1
+    if sample.skip:
+        return row
+    start = time.perf_counter()
+    deadline = math.inf if time_limit is None else start + float(time_limit)
+
+    def watch(t: float, q: np.ndarray) -> None:
+        if time.perf_counter() > deadline:
+            raise SampleTimeout(f"past the time limit of {time_limit:g} s at t = {t:.4f} s")
+
+    run = None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            scn = sample_scenario(scenario, sample, duration)
+            run = run_scenario(scn, progress=False, callback=watch if time_limit else None)
+        row["status"], row["reason"] = run.status, run.info.error or ""
+    except SimulationDiverged as exc:
+        run = exc.run
+        row["status"], row["reason"] = "diverged", str(exc)
+    except SampleTimeout as exc:
+        run = getattr(exc, "run", None)
+        row["status"], row["reason"] = "timeout", str(exc)
+    except ScenarioError as exc:  # a corner the scenario cannot build (a singular mass matrix)
+        row["status"], row["reason"] = "skipped", str(exc)
+    except Exception as exc:  # noqa: BLE001 - a sample that raises is recorded, never fatal
+        run = getattr(exc, "run", None)
+        row["status"], row["reason"] = "failed", f"{type(exc).__name__}: {exc}"
+    row["wall_time"] = time.perf_counter() - start
+    if run is not None and len(run) > 1:
+        row.update(_metrics(run))
+        if keep:
+            run.save(Path(keep) / f"sample_{sample.id}.npz")
+    row["reason"] = " ".join(str(row["reason"]).split())[:500]
+    return row
+
+
+def _metrics(run: Any) -> dict[str, float]:
+    m = run.metrics()
+    axes, force = run.info.task_axes, set(run.info.force_axes)
+    motion = [i for i, a in enumerate(axes) if a in ("x", "y", "z") and i not in force]
+    e_peak = np.asarray(m["e_peak"], dtype=float)
+    fe = np.asarray(m["force_error_settled"], dtype=float)
+    return {
+        "e_peak": float(np.max(e_peak[motion])) if motion else math.nan,
+        "force_error": float(np.max(fe[list(force)])) if force and fe.size else math.nan,
+        "tau_tv": float(np.max(m["tau_total_variation"])),
+        "ticks": int(len(run)),
+        "t_end": float(run.t[-1]),
+    }
+
+
+# ---------------------------------------------------------------------- the results file
+class Results:
+    """``DIR/results.csv`` and ``DIR/sweep.json``: appended row by row, resumable.
+
+    Args:
+        folder: The sweep's folder (created).
+        fingerprint: The sweep's fingerprint (a folder holding another sweep is refused).
+        columns: The CSV's columns.
+        meta: What ``sweep.json`` records beside the fingerprint.
+    """
+
+    def __init__(self, folder: Path, fingerprint: str, columns: Sequence[str], meta: Mapping[str, Any]):
+        self.folder = Path(folder)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SweepError(f"cannot create the sweep folder {self.folder}: {exc}") from None
+        self.path = self.folder / "results.csv"
+        info = self.folder / "sweep.json"
+        if info.is_file():
+            try:
+                old = json.loads(info.read_text())
+            except (OSError, ValueError) as exc:
+                raise SweepError(f"{info} is damaged ({exc}): remove it or use another --out") from None
+            if old.get("fingerprint") != fingerprint:
+                raise SweepError(
+                    f"{self.folder} holds another sweep (fingerprint {old.get('fingerprint', '?')[:12]}, this one "
+                    f"{fingerprint[:12]}): resume it with its own scenario and options, or use another --out"
+                )
+        else:
+            from .record import write_atomically
+
+            text = json.dumps({"fingerprint": fingerprint, **meta}, indent=1, default=str)
+            write_atomically(info, lambda fh: fh.write(text.encode()))
+        self.columns = list(columns)
+        self.done: dict[int, dict[str, Any]] = {}
+        if self.path.is_file():
+            with self.path.open(newline="") as fh:
+                for r in csv.DictReader(fh):
+                    try:
+                        self.done[int(r["id"])] = r
+                    except (KeyError, ValueError):
+                        continue  # a row cut short by a kill: it is run again
+            self._repair()
+        else:
+            with self.path.open("w", newline="") as fh:
+                csv.writer(fh).writerow(self.columns)
+
+    def _repair(self) -> None:
+        """Rewrite the file from its complete rows (a kill can leave half a line)."""
+        text = self.path.read_text()
+        if text.endswith("\n"):
+            return
+        tmp = self.path.with_suffix(".tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, self.columns, extrasaction="ignore")
+            w.writeheader()
+            for r in self.done.values():
+                w.writerow(r)
+        os.replace(tmp, self.path)
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        """Append one row and flush it to disk."""
+        with self.path.open("a", newline="") as fh:
+            csv.DictWriter(fh, self.columns, extrasaction="ignore").writerow(row)
+            fh.flush()
+            os.fsync(fh.fileno())
+        self.done[int(row["id"])] = dict(row)
+
+
+def read_results(folder: str | os.PathLike) -> list[dict[str, Any]]:
+    """The rows of a sweep's ``results.csv``, sorted by sample id, numbers as floats."""
+    path = Path(folder) / "results.csv"
+    if not path.is_file():
+        raise SweepError(f"no sweep results in {folder} (results.csv not found)")
+    rows = []
+    with path.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            out: dict[str, Any] = {}
+            for k, v in r.items():
+                if k in ("kind", "controller", "status", "reason"):
+                    out[k] = v
+                else:
+                    try:
+                        out[k] = float(v) if v != "" else math.nan
+                    except ValueError:
+                        out[k] = v
+            out["id"] = int(out["id"])
+            rows.append(out)
+    return sorted(rows, key=lambda r: r["id"])
+
+
+# ---------------------------------------------------------------------- the engine
+@dataclass
+class SweepResult:
+    """What :func:`sweep` did.
+
+    Attributes:
+        folder: The sweep's folder.
+        rows: Every row, sorted by id.
+        ran: Samples run by this call (the others were resumed from the file).
+        interrupted: Whether Ctrl-C stopped it (the rows done are kept).
+        startup: Cluster start-up time [s]; elapsed: from the first sample submitted to the
+            last result [s].
+    """
+
+    folder: Path
+    rows: list[dict[str, Any]]
+    ran: int
+    interrupted: bool = False
+    startup: float = 0.0
+    elapsed: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def fingerprint(scenario: Scenario, options: SweepOptions) -> str:
+    """SHA-256 of the scenario's content and the options (what resuming must match)."""
+    text = json.dumps({"scenario": scenario.data, "options": options.to_dict()}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def options_from(scenario: Scenario, **given: Any) -> SweepOptions:
+    """The options: the scenario's ``[sweep]`` section, overridden by what is given (None: not given)."""
+    section = dict(scenario.data.get("sweep", {}))
+    vary = [
+        Axis(k, float(v[0]), float(v[1]), int(v[2]) if len(v) > 2 else None) for k, v in section.pop("vary", {}).items()
+    ]
+    if given.get("vary"):
+        vary = list(given.pop("vary"))
+    given.pop("vary", None)
+    kw: dict[str, Any] = {k: v for k, v in section.items()}
+    kw.update({k: v for k, v in given.items() if v is not None})
+    if "controllers" in kw:
+        kw["controllers"] = tuple(kw["controllers"])
+    try:
+        return SweepOptions(vary=tuple(a.check() for a in vary), **kw)
+    except TypeError as exc:
+        raise SweepError(f"[sweep]: {exc}") from None
+
+
+def sweep(
+    scenario: str | os.PathLike | Mapping | Scenario,
+    out: str | os.PathLike,
+    options: SweepOptions | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep_runs: bool = False,
+    progress: bool | None = None,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> SweepResult:
+    """Run a sweep into ``out`` (resuming it if it is there).
+
+    Args:
+        scenario: A shipped name, a path, a dict or a :class:`Scenario`.
+        out: The sweep's folder.
+        options: What to run (default: the scenario's ``[sweep]`` section, else the defaults).
+        workers: Worker processes of the local Dask cluster (default: one per core; 0: run
+            in this process, serially, without Dask).
+        scheduler: A running Dask scheduler's address (``tcp://HOST:PORT``) instead of a
+            local cluster.
+        keep_runs: Also keep each sample's run file (``DIR/runs/sample_ID.npz``).
+        progress: A progress bar on stderr (default: when it is a terminal).
+        on_row: Called with each finished row (after it is on disk).
+
+    Raises:
+        SweepError: bad axes or options, a folder holding another sweep, a scheduler that does
+            not answer; all before any sample runs.
+    """
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)  # type: ignore[arg-type]
+    opts = options if options is not None else options_from(scn)
+    for a in opts.vary:
+        a.check()
+    bad = [c for c in opts.controllers if c not in DEFAULT_CONTROLLERS and ":" not in c]
+    if bad or not opts.controllers:
+        raise SweepError(f"unknown controllers {bad}; use {', '.join(DEFAULT_CONTROLLERS)} or 'package.module:factory'")
+    if workers is not None and workers < 0:
+        raise SweepError(f"workers must be >= 0, got {workers}")
+    samples = plan(scn, opts)
+    names = list(samples[0].plant) if samples else []
+    columns = [*_HEAD, *(f"p:{n}" for n in names), *(f"v:{a.key}" for a in opts.vary), *_TAIL]
+    fp = fingerprint(scn, opts)
+    serial = workers == 0 and scheduler is None
+    t0 = time.perf_counter()
+    client, close = (None, None) if serial else _client(workers, scheduler)  # a dead scheduler: refused now
+    startup = time.perf_counter() - t0
+    try:
+        results = Results(
+            Path(out), fp, columns, {"scenario": scn.name, "origin": scn.origin, "options": opts.to_dict()}
+        )
+    except BaseException:
+        if close is not None:
+            close()
+        raise
+    keep = None
+    if keep_runs:
+        keep = str(results.folder / "runs")
+        Path(keep).mkdir(exist_ok=True)
+    todo = [s for s in samples if s.id not in results.done]
+    bar = _Bar(len(samples), len(samples) - len(todo), progress)
+    ran, interrupted = 0, False
+
+    def finish(row: dict[str, Any]) -> None:
+        nonlocal ran
+        results.append(row)
+        ran += 1
+        bar.update(row["status"] not in ("completed", "skipped"))
+        if on_row is not None:
+            on_row(row)
+
+    t0 = time.perf_counter()
+    try:
+        if client is None:
+            for s in todo:
+                finish(run_sample(scn, s, opts.duration, opts.time_limit, keep))
+        elif todo:
+            _run_on(client, scn, todo, opts, keep, fp, finish)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if close is not None:
+            close()
+    bar.close()
+    return SweepResult(
+        results.folder, read_results(results.folder), ran, interrupted, startup, time.perf_counter() - t0
+    )
+
+
+def _client(workers: int | None, scheduler: str | None):
+    """A Dask client: on the given scheduler, or on a local cluster of worker processes."""
+    try:
+        import dask
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise SweepError("sweeps run on Dask: pip install 'robust_impedance[sweep]'") from None
+    import logging
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"the Dask scheduler at {scheduler} does not answer: {exc}") from None
+        return client, client.close
+    n = workers or os.cpu_count() or 1
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # a lost worker: one retry
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        )
+        client = Client(cluster)
+
+    def close() -> None:
+        client.close()
+        cluster.close()
+
+    return client, close
+
+
+def _run_on(
+    client: Any, scn: Scenario, todo: list[Sample], opts: SweepOptions, keep: str | None, fp: str, finish
+) -> None:
+    from dask.distributed import as_completed
+
+    futures = {
+        client.submit(
+            run_sample, scn, s, opts.duration, opts.time_limit, keep, key=f"sample-{fp[:12]}-{s.id}", pure=False
+        ): s
+        for s in todo
+    }
+    try:
+        for fut in as_completed(futures):
+            s = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - the worker was lost twice (KilledWorker), or worse
+                row = run_sample_failed(s, f"the worker was lost: {type(exc).__name__}: {exc}")
+            finish(row)
+    except KeyboardInterrupt:
+        client.cancel(list(futures))
+        raise
+
+
+def run_sample_failed(sample: Sample, reason: str) -> dict[str, Any]:
+    """The row of a sample that could not run (its worker lost twice)."""
+    out: dict[str, Any] = {"id": sample.id, "kind": sample.kind, "controller": sample.controller}
+    out.update({"status": "failed", "reason": reason[:500], "seed": sample.seed})
+    out.update({f"p:{k}": v for k, v in sample.plant.items()})
+    out.update({f"v:{k}": v for k, v in sample.values.items()})
+    out.update({k: math.nan for k in _TAIL})
+    out["attempts"] = 2
+    return out
+
+
+class _Bar:
+    """done / total, failed, and the time left, on stderr."""
+
+    def __init__(self, total: int, done: int, enabled: bool | None):
+        self.total, self.done, self.failed = total, done, 0
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.start = time.perf_counter()
+        self.first = done
+
+    def update(self, failed: bool) -> None:
+        self.done += 1
+        self.failed += int(failed)
+        if not self.enabled:
+            return
+        ran = self.done - self.first
+        rate = ran / max(time.perf_counter() - self.start, 1e-9)
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        bar = "#" * int(30 * self.done / max(self.total, 1))
+        sys.stderr.write(
+            f"\rsweep [{bar:<30}] {self.done}/{self.total}  not completed: {self.failed}  left: {_hms(left)}"
+        )
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def _hms(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    s = int(seconds)
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
+
+
+def iter_columns(rows: Iterable[Mapping[str, Any]], prefix: str) -> list[str]:
+    """The columns of the rows that start with ``prefix`` (``p:`` plant, ``v:`` varied)."""
+    first = next(iter(rows), {})
+    return [k for k in first if k.startswith(prefix)]
+
+
+__all__ = [
+    "Axis",
+    "DEFAULT_CONTROLLERS",
+    "METRICS",
+    "Results",
+    "Sample",
+    "SampleTimeout",
+    "SweepError",
+    "SweepOptions",
+    "SweepResult",
+    "fingerprint",
+    "options_from",
+    "plan",
+    "read_results",
+    "run_sample",
+    "sample_scenario",
+    "sweep",
+]

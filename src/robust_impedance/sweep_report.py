@@ -1,0 +1,289 @@
+"""A sweep's report: ``summary.json`` (per controller and metric: the worst sample with its
+parameters, quantiles, outcome counts, the loop-rate check's prediction against the outcome),
+figures, a self-contained ``report.html`` and the worst samples as scenario files.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+import os
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .record import write_atomically
+from .scenarios.schema import Scenario, dump_toml, load_scenario
+from .sweep import METRICS, Sample, read_results, sample_scenario
+
+STATEMENT = (
+    "The worst case here is the worst sample found: the runs are samples of the box (its "
+    "physical vertices and a Sobol design of its interior), not a bound over it."
+)
+
+
+def sample_of(row: dict[str, Any]) -> Sample:
+    """The sample a results row describes."""
+    plant = {k[2:]: float(v) for k, v in row.items() if k.startswith("p:")}
+    values = {k[2:]: float(v) for k, v in row.items() if k.startswith("v:")}
+    return Sample(int(row["id"]), str(row["kind"]), str(row["controller"]), plant, values, int(row["seed"]))
+
+
+def _prediction(scenario: Scenario, controller: str, rows: list[dict[str, Any]], varied: bool) -> dict[str, Any]:
+    """The loop-rate check's prediction for one controller's samples (VSMRC only; the
+    scenario's own period and contact, so not when other keys are varied).
+    """
+    if controller not in ("vsmrc", "vsmrc_no_robust") or varied:
+        return {"available": False, "why": "a VSMRC controller and no varied keys besides the plant"}
+    import warnings
+
+    from .sampled import check_scenario
+
+    try:
+        data = {**scenario.data, "controller": {**scenario.data.get("controller", {}), "type": "vsmrc"}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the check's own report is the point here
+            report = check_scenario(Scenario(data, scenario.origin))
+    except Exception as exc:  # noqa: BLE001 - the check is advice: its failure is reported, not fatal
+        return {"available": False, "why": f"the check did not run: {exc}"}
+    box = report.certified
+
+    def inside(row: dict[str, Any]) -> bool:
+        return all(lo - 1e-12 <= row.get(f"p:{k}", math.nan) <= hi + 1e-12 for k, (lo, hi) in box.items())
+
+    predicted = {int(r["id"]): bool(report.ok and inside(r)) for r in rows}
+    held_but_failed = [int(r["id"]) for r in rows if predicted[int(r["id"])] and r["status"] != "completed"]
+    uncertified_completed = [int(r["id"]) for r in rows if not predicted[int(r["id"])] and r["status"] == "completed"]
+    return {
+        "available": True,
+        "ok": report.ok,
+        "certified": {k: list(v) for k, v in box.items()},
+        "predicted_to_hold": sum(predicted.values()),
+        "disagree_held_but_did_not_complete": held_but_failed,
+        "not_certified_but_completed": len(uncertified_completed),
+        "note": "the conditions are sufficient, not necessary: an uncertified sample may well complete",
+    }
+
+
+def summary(folder: str | os.PathLike, scenario: Scenario | None = None) -> dict[str, Any]:
+    """The summary of a sweep's results (``scenario``: for the check's prediction)."""
+    rows = [r for r in read_results(folder) if r["status"] != "skipped"]
+    skipped = [r for r in read_results(folder) if r["status"] == "skipped"]
+    varied = any(k.startswith("v:") for r in rows[:1] for k in r)
+    out: dict[str, Any] = {"statement": STATEMENT, "samples": len(rows) + len(skipped), "controllers": {}}
+    out["skipped"] = [{"id": r["id"], "reason": r["reason"]} for r in skipped]
+    for ctl in sorted({r["controller"] for r in rows}):
+        mine = [r for r in rows if r["controller"] == ctl]
+        counts = Counter(r["status"] for r in mine)
+        entry: dict[str, Any] = {"counts": dict(counts), "metrics": {}}
+        for metric, (what, unit) in METRICS.items():
+            done = [r for r in mine if r["status"] == "completed" and math.isfinite(r.get(metric, math.nan))]
+            if not done:
+                continue
+            vals = np.array([r[metric] for r in done])
+            worst = done[int(np.argmax(vals))]
+            entry["metrics"][metric] = {
+                "what": what,
+                "unit": unit,
+                "worst": float(vals.max()),
+                "worst_sample": {
+                    "id": worst["id"],
+                    "plant": {k[2:]: v for k, v in worst.items() if k.startswith("p:")},
+                    "values": {k[2:]: v for k, v in worst.items() if k.startswith("v:")},
+                },
+                "quantiles": {q: float(np.quantile(vals, float(q))) for q in ("0.5", "0.9", "0.99")},
+                "over": len(done),
+            }
+        entry["not_completed"] = [
+            {
+                "id": r["id"],
+                "status": r["status"],
+                "reason": r["reason"][:200],
+                **{k[2:]: v for k, v in r.items() if k.startswith("p:")},
+            }
+            for r in mine
+            if r["status"] != "completed"
+        ]
+        if scenario is not None:
+            entry["check"] = _prediction(scenario, ctl, mine, varied)
+        out["controllers"][ctl] = entry
+    return out
+
+
+def write_worst(folder: Path, scenario: Scenario, summary_: dict[str, Any], duration: float | None) -> list[Path]:
+    """Each controller's worst completed sample (peak error) and first failing one, as scenario
+    files that ``robust-impedance run`` reproduces.
+    """
+    rows = {r["id"]: r for r in read_results(folder)}
+    written = []
+    for ctl, entry in summary_["controllers"].items():
+        picks = []
+        e = entry["metrics"].get("e_peak") or next(iter(entry["metrics"].values()), None)
+        if e:
+            picks.append((f"worst_{ctl}.toml", e["worst_sample"]["id"]))
+        if entry["not_completed"]:
+            picks.append((f"failing_{ctl}.toml", entry["not_completed"][0]["id"]))
+        for name, sid in picks:
+            scn = sample_scenario(scenario, sample_of(rows[sid]), duration)
+            data = _absolute_paths(scn)
+            path = folder / name
+            write_atomically(path, lambda fh, d=data: fh.write(dump_toml(d).encode()))
+            written.append(path)
+    return written
+
+
+def _absolute_paths(scn: Scenario) -> dict[str, Any]:
+    """The scenario's data with a relative URDF path made absolute (the file moves to DIR)."""
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scn.data.items()}
+    robot = data.get("robot", {})
+    src = robot.get("source", "")
+    if isinstance(src, str) and src.endswith(".urdf") and not Path(src).is_absolute():
+        robot["source"] = str((scn.folder / src).resolve())
+    dirs = robot.get("package_dirs")
+    if isinstance(dirs, list):
+        robot["package_dirs"] = [str((scn.folder / d).resolve()) if not Path(d).is_absolute() else d for d in dirs]
+    return data
+
+
+def figures(folder: Path) -> list[Path]:
+    """Each metric against each parameter, a pass/fail map over the first two, distributions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in read_results(folder) if r["status"] != "skipped"]
+    if not rows:
+        return []
+    params = [k for k in rows[0] if k.startswith(("p:", "v:"))]
+    ctls = sorted({r["controller"] for r in rows})
+    fig_dir = folder / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    paths = []
+    for metric, (what, unit) in METRICS.items():
+        if not any(math.isfinite(r.get(metric, math.nan)) for r in rows):
+            continue
+        if params:
+            fig, axes = plt.subplots(1, len(params), figsize=(4.2 * len(params), 3.4), squeeze=False)
+            for ax, p in zip(axes[0], params, strict=True):
+                for ctl in ctls:
+                    xs = [r[p] for r in rows if r["controller"] == ctl and r["status"] == "completed"]
+                    ys = [r[metric] for r in rows if r["controller"] == ctl and r["status"] == "completed"]
+                    ax.scatter(xs, ys, s=14, label=ctl)
+                ax.set_xlabel(p[2:])
+                ax.set_ylabel(f"{metric} [{unit}]")
+                ax.set_yscale("log")
+            axes[0][0].legend(fontsize=7)
+            fig.suptitle(what)
+            fig.tight_layout()
+            paths.append(_save(fig, fig_dir / f"{metric}_vs_parameters.png"))
+        fig, ax = plt.subplots(figsize=(5, 3.4))
+        for ctl in ctls:
+            vals = [r[metric] for r in rows if r["controller"] == ctl and math.isfinite(r.get(metric, math.nan))]
+            if vals:
+                ax.hist(np.log10(np.maximum(vals, 1e-12)), bins=20, alpha=0.5, label=ctl)
+        ax.set_xlabel(f"log10 {metric} [{unit}]")
+        ax.set_ylabel("samples")
+        ax.legend(fontsize=7)
+        ax.set_title(f"distribution: {what}", fontsize=9)
+        fig.tight_layout()
+        paths.append(_save(fig, fig_dir / f"{metric}_distribution.png"))
+    if len(params) >= 2:
+        fig, axes = plt.subplots(1, len(ctls), figsize=(4.2 * len(ctls), 3.6), squeeze=False)
+        for ax, ctl in zip(axes[0], ctls, strict=True):
+            mine = [r for r in rows if r["controller"] == ctl]
+            ok = [r for r in mine if r["status"] == "completed"]
+            bad = [r for r in mine if r["status"] != "completed"]
+            ax.scatter([r[params[0]] for r in ok], [r[params[1]] for r in ok], c="tab:green", s=16, label="completed")
+            ax.scatter(
+                [r[params[0]] for r in bad], [r[params[1]] for r in bad], c="tab:red", marker="x", s=24, label="not"
+            )
+            ax.set_xlabel(params[0][2:])
+            ax.set_ylabel(params[1][2:])
+            ax.set_title(ctl)
+        axes[0][0].legend(fontsize=7)
+        fig.tight_layout()
+        paths.append(_save(fig, fig_dir / "pass_fail_map.png"))
+    return paths
+
+
+def _save(fig: Any, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def report_html(folder: Path, summary_: dict[str, Any], figs: list[Path], title: str) -> Path:
+    """A self-contained HTML page: the table, the statement and the figures (embedded)."""
+    rows_html = []
+    for ctl, entry in summary_["controllers"].items():
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(entry["counts"].items()))
+        for metric, m in entry["metrics"].items():
+            q = m["quantiles"]
+            plant = ", ".join(
+                f"{k} = {v:.4g}" for k, v in {**m["worst_sample"]["plant"], **m["worst_sample"]["values"]}.items()
+            )
+            rows_html.append(
+                f"<tr><td>{html.escape(ctl)}</td><td>{html.escape(metric)} [{m['unit']}]</td>"
+                f"<td>{m['worst']:.4g}</td><td>{q['0.5']:.4g}</td><td>{q['0.9']:.4g}</td><td>{q['0.99']:.4g}</td>"
+                f"<td>{m['worst_sample']['id']}: {html.escape(plant)}</td><td>{html.escape(counts)}</td></tr>"
+            )
+    imgs = []
+    for p in figs:
+        data = base64.b64encode(p.read_bytes()).decode()
+        name = html.escape(p.stem)
+        imgs.append(
+            f'<figure><img alt="{name}" src="data:image/png;base64,{data}"><figcaption>{name}</figcaption></figure>'
+        )
+    checks = []
+    for ctl, entry in summary_["controllers"].items():
+        c = entry.get("check")
+        if c and c.get("available"):
+            checks.append(
+                f"<li>{html.escape(ctl)}: check {'holds' if c['ok'] else 'fails'}; certified "
+                f"{html.escape(str(c['certified']))}; {c['predicted_to_hold']} samples predicted to hold; "
+                f"held but did not complete: {c['disagree_held_but_did_not_complete'] or 'none'}</li>"
+            )
+    page = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>body{{font-family:sans-serif;margin:2em}}table{{border-collapse:collapse}}
+td,th{{border:1px solid #bbb;padding:3px 6px;font-size:13px}}
+figure{{display:inline-block;margin:8px}}img{{max-width:100%}}</style></head>
+<body><h1>{html.escape(title)}</h1>
+<p>{summary_["samples"]} samples, {len(summary_["skipped"])} skipped (corners that are not physical plants).</p>
+<p><b>{html.escape(STATEMENT)}</b></p>
+<table><tr><th>controller</th><th>metric</th><th>worst</th><th>median</th><th>90 %</th><th>99 %</th>
+<th>worst sample</th><th>outcomes</th></tr>
+{"".join(rows_html)}</table>
+<ul>{"".join(checks)}</ul>
+{"".join(imgs)}
+</body></html>
+"""
+    path = folder / "report.html"
+    write_atomically(path, lambda fh: fh.write(page.encode()))
+    return path
+
+
+def write_report(folder: str | os.PathLike, scenario: Any, duration: float | None = None) -> dict[str, Any]:
+    """``summary.json``, the figures, ``report.html`` and the worst samples' scenario files."""
+    import json
+
+    from .record import jsonable
+
+    folder = Path(folder)
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    s = summary(folder, scn)
+    text = json.dumps(s, indent=1, default=jsonable)
+    write_atomically(folder / "summary.json", lambda fh: fh.write(text.encode()))
+    figs = figures(folder)
+    report_html(folder, s, figs, f"sweep of {scn.name}")
+    s["files"] = [str(p) for p in write_worst(folder, scn, s, duration)]
+    return s
+
+
+__all__ = ["STATEMENT", "figures", "report_html", "sample_of", "summary", "write_report", "write_worst"]
