@@ -1,0 +1,208 @@
+"""Robustness sweeps: the same table serially, on a 2-worker local Dask cluster and through a
+real ``dask scheduler`` and worker; resume after a kill; a raising sample recorded; the worst
+sample's scenario file reproduces its metrics; the report renders; bad input refused early."""
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.sweep import Axis, SweepError, SweepOptions, plan, read_results, sweep
+from robust_impedance.sweep_report import write_report
+
+pytest.importorskip("distributed")
+
+OPTS = SweepOptions(samples=4, controllers=("vsmrc", "nominal"), duration=0.2)
+
+
+def _table(rows):
+    """Rows without their timing column, NaN made comparable."""
+    out = []
+    for r in sorted(rows, key=lambda r: r["id"]):
+        out.append(
+            {k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items() if k != "wall_time"}
+        )
+    return out
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    return sweep("paper_elastic", out, OPTS, workers=0, progress=False)
+
+
+def test_the_design_has_the_vertices_and_a_sobol_interior(serial):
+    samples = plan(ri.scenarios.load_scenario("paper_elastic"), OPTS)
+    assert len(samples) == (4 + 4) * 2
+    vertices = [s for s in samples if s.kind == "vertex"]
+    assert {(s.plant["link2.mass"], s.plant["link2.Izz"]) for s in vertices} == {(0, 0), (10, 0), (0, 2), (10, 2)}
+    # the massless corners with inertia are not physical plants: skipped with the reason
+    skipped = [r for r in serial.rows if r["status"] == "skipped"]
+    assert {r["p:link2.mass"] for r in skipped} == {0.0} and all("not a physical plant" in r["reason"] for r in skipped)
+    inside = [s.plant for s in samples if s.kind == "interior"]
+    assert all(0 < p["link2.mass"] < 10 and 0 < p["link2.Izz"] < 2 for p in inside)
+    assert plan(ri.scenarios.load_scenario("paper_elastic"), OPTS) == samples  # seeded
+    assert len(serial.rows) == 16 and serial.ran == 16
+
+
+def test_a_local_cluster_gives_the_serial_table(serial, tmp_path):
+    local = sweep("paper_elastic", tmp_path / "local", OPTS, workers=2, progress=False)
+    assert _table(local.rows) == _table(serial.rows)
+    assert local.startup > 0
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_running_scheduler_gives_the_serial_table(serial, tmp_path):
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
+             "--no-dashboard"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+        ),
+    ]  # fmt: skip
+    try:
+        time.sleep(2.0)
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
+                 "--no-dashboard"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+            )
+        )  # fmt: skip
+        from dask.distributed import Client
+
+        with Client(address, timeout="30s") as c:
+            c.wait_for_workers(1, timeout=60)
+        remote = sweep("paper_elastic", tmp_path / "remote", OPTS, scheduler=address, progress=False)
+        assert _table(remote.rows) == _table(serial.rows)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+
+
+def test_resume_after_a_killed_sweep(serial, tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
+           "4", "--controllers", "vsmrc,nominal", "--duration", "0.2", "--workers", "0", "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    results = out / "results.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if results.is_file() and len(results.read_text().splitlines()) >= 9:  # the header and 8 rows
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = len(read_results(out))
+    assert 8 <= done < 16
+    rerun: list[int] = []
+    resumed = sweep("paper_elastic", out, OPTS, workers=0, progress=False, on_row=lambda r: rerun.append(r["id"]))
+    assert len(rerun) == 16 - done  # the finished samples were not run again
+    assert _table(resumed.rows) == _table(serial.rows)
+    with pytest.raises(SweepError, match="holds another sweep"):
+        sweep("paper_elastic", out, SweepOptions(samples=2, duration=0.2), workers=0, progress=False)
+
+
+def test_a_sample_that_raises_is_recorded_not_fatal(tmp_path, monkeypatch):
+    (tmp_path / "broken_ctl.py").write_text(
+        "def factory(model, impedance, **kw):\n    raise RuntimeError('this controller cannot be built')\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    opts = SweepOptions(samples=2, vertices=0, controllers=("vsmrc", "broken_ctl:factory"), duration=0.1)
+    result = sweep("paper_elastic", tmp_path / "out", opts, workers=0, progress=False)
+    broken = [r for r in result.rows if r["controller"] == "broken_ctl:factory"]
+    assert len(broken) == 2 and all(r["status"] == "failed" for r in broken)
+    assert all("this controller cannot be built" in r["reason"] for r in broken)
+    assert all(r["status"] == "completed" for r in result.rows if r["controller"] == "vsmrc")
+
+
+def test_the_worst_sample_reproduces_and_the_report_renders(serial, tmp_path):
+    s = write_report(serial.folder, "paper_elastic", OPTS.duration)
+    entry = s["controllers"]["vsmrc"]
+    worst = entry["metrics"]["e_peak"]
+    assert "not a bound" in s["statement"] and entry["counts"]["completed"] == 6
+    row = next(r for r in serial.rows if r["id"] == worst["worst_sample"]["id"])
+    assert (
+        worst["worst"]
+        == row["e_peak"]
+        == max(r["e_peak"] for r in serial.rows if r["controller"] == "vsmrc" and r["status"] == "completed")
+    )
+    run = ri.run_scenario(serial.folder / "worst_vsmrc.toml")
+    m = run.metrics()
+    assert max(m["e_peak"][1:]) == pytest.approx(row["e_peak"], rel=1e-12)
+    assert m["force_error_settled"][0] == pytest.approx(row["force_error"], rel=1e-12)
+    assert entry["check"]["available"] and "link2.mass" in entry["check"]["certified"]
+    html = (serial.folder / "report.html").read_text()
+    assert html.count("<img") >= 5 and "not a bound" in html
+    _renders(serial.folder / "report.html", tmp_path)
+
+
+def _renders(page, tmp_path):
+    import shutil
+    import tempfile
+
+    browser = next(
+        (shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None
+    )
+    if browser is None:
+        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+    from PIL import Image
+
+    shot = tmp_path / "report.png"
+    subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--proxy-server=127.0.0.1:9",
+         f"--user-data-dir={tempfile.mkdtemp()}", "--window-size=1000,1400", f"--screenshot={shot}",
+         page.resolve().as_uri()],
+        timeout=180, check=True, capture_output=True,
+    )  # fmt: skip
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert img.std() > 10.0  # the table and figures are drawn
+    colours = {tuple(c) for c in (img[::4, ::4] // 16).reshape(-1, 3).astype(int)}
+    assert len(colours) > 10  # the scatter's colours, not only text
+
+
+def test_bad_input_is_refused_before_any_run(tmp_path):
+    with pytest.raises(SweepError, match="cannot vary 'environment.stifness': not a scenario key"):
+        sweep("paper_elastic", tmp_path / "a", SweepOptions(vary=(Axis("environment.stifness", 1e3, 1e6),)))
+    with pytest.raises(SweepError, match="the range \\[5, 1\\] is empty"):
+        sweep("paper_elastic", tmp_path / "b", SweepOptions(vary=(Axis("environment.stiffness", 5, 1),)))
+    with pytest.raises(SweepError, match="cannot vary 'environment.type': it is not a number"):
+        sweep("paper_elastic", tmp_path / "c", SweepOptions(vary=(Axis("environment.type", 0, 1),)))
+    port = _free_port()
+    with pytest.raises(SweepError, match=f"the Dask scheduler at tcp://127.0.0.1:{port} does not answer"):
+        sweep("paper_elastic", tmp_path / "d", OPTS, scheduler=f"tcp://127.0.0.1:{port}")
+    assert not any((tmp_path / x).exists() for x in "abcd")  # nothing was started
+    from robust_impedance.cli import main
+
+    assert main(["sweep", "paper_elastic", "--vary", "environment.stiffness=1e3", "--out", str(tmp_path / "e")]) == 2
+
+
+def test_a_varied_axis_is_a_grid_or_a_sobol_dimension():
+    scn = ri.scenarios.load_scenario("paper_elastic")
+    grid = plan(
+        scn,
+        SweepOptions(samples=2, vertices=0, controllers=("vsmrc",), vary=(Axis("environment.stiffness", 1e3, 1e6, 4),)),
+    )
+    assert [s.values["environment.stiffness"] for s in grid[:4]] == pytest.approx([1e3, 1e4, 1e5, 1e6])  # log-spaced
+    sob = plan(
+        scn, SweepOptions(samples=4, vertices=0, controllers=("vsmrc",), vary=(Axis("faults.sensing_delay", 0, 3),))
+    )
+    delays = [s.values["faults.sensing_delay"] for s in sob]
+    assert all(d == int(d) and 0 <= d <= 3 for d in delays) and len(set(delays)) > 1
