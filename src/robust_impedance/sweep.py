@@ -590,19 +590,30 @@ def _client(workers: int | None, scheduler: str | None):
             client = Client(scheduler, timeout="5s")
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"the Dask scheduler at {scheduler} does not answer: {exc}") from None
+        client.run(_warm_up)
         return client, client.close
     n = workers or os.cpu_count() or 1
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):  # a lost worker: one retry
+    quiet = {
+        "distributed.scheduler.allowed-failures": 1,  # a lost worker: its sample retried once
+        "distributed.worker.profile.enabled": False,  # the stack sampler costs a CPU-bound sample ~30 %
+    }
+    with dask.config.set(quiet):
         cluster = LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
         )
         client = Client(cluster)
+    client.run(_warm_up)  # each worker imports the library now: part of the start-up, not of the first sample
 
     def close() -> None:
         client.close()
         cluster.close()
 
     return client, close
+
+
+def _warm_up() -> None:
+    """Import what a sample needs (Pinocchio, the scenario builder) on a worker."""
+    from .scenarios import build  # noqa: F401
 
 
 def _run_on(
