@@ -11,7 +11,7 @@ import tempfile
 import time
 
 from robust_impedance.scenarios import load_scenario
-from robust_impedance.sweep import SweepOptions, plan, run_sample, sweep
+from robust_impedance.sweeps import SweepOptions, plan, run_sample, sweep
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)

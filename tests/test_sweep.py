@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.sweep import Axis, SweepError, SweepOptions, plan, read_results, sweep
 from robust_impedance.sweep_report import write_report
+from robust_impedance.sweeps import Axis, SweepError, SweepOptions, plan, read_results, sweep
 
 pytest.importorskip("distributed")
 

@@ -29,6 +29,7 @@ from .errors import (
     TaskSpaceError,
     UnknownNameError,
 )
+from .faults import Faults
 from .impedance import DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
 from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
 from .plants import Measurement, PinocchioPlant, Plant, TrueState
@@ -37,11 +38,15 @@ from .references import Constant, MinimumJerk
 from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
 from .sampled import CheckReport, check_scenario, designed_controller
 from .scenarios import build, load_scenario, run_scenario
-from .simulation import simulate
+from .simulation import Envelope, simulate
+from .sweeps import sweep
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Envelope",
+    "Faults",
+    "sweep",
     "BodyInertia",
     "CheckReport",
     "check_scenario",

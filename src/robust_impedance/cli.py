@@ -322,8 +322,8 @@ def cmd_check(args) -> int:
 def cmd_sweep(args) -> int:
     """``robust-impedance sweep SCENARIO --out DIR``: the controllers over the uncertainty box."""
     from .scenarios import load_scenario
-    from .sweep import Axis, SweepError, options_from, sweep
     from .sweep_report import write_report
+    from .sweeps import Axis, SweepError, options_from, sweep
 
     scn = load_scenario(args.scenario)
     vertices: int | str | None = args.vertices

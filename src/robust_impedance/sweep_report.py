@@ -17,7 +17,7 @@ import numpy as np
 
 from .record import write_atomically
 from .scenarios.schema import Scenario, dump_toml, load_scenario
-from .sweep import METRICS, Sample, read_results, sample_scenario
+from .sweeps import METRICS, Sample, read_results, sample_scenario
 
 STATEMENT = (
     "The worst case here is the worst sample found: the runs are samples of the box (its "

@@ -60,7 +60,7 @@ _SIM = "robust_impedance.simulation:simulate"
 _GAINS = "robust_impedance.impedance:compensator_gains"
 _FAULTS = "robust_impedance.faults:Faults"
 _ENVELOPE = "robust_impedance.simulation:Envelope"
-_SWEEP = "robust_impedance.sweep:SweepOptions"
+_SWEEP = "robust_impedance.sweeps:SweepOptions"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
 SCHEMA: dict[str, dict[str, Key]] = {
