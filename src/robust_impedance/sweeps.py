@@ -260,7 +260,8 @@ def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None =
     data = copy.deepcopy(scenario.data)
     data.pop("sweep", None)
     if sample.plant:
-        data["plant"] = {"physical": dict(sample.plant)}
+        engine = data.get("plant", {}).get("engine")
+        data["plant"] = {"physical": dict(sample.plant), **({"engine": engine} if engine else {})}
     for key, value in sample.values.items():
         section, _, name = key.partition(".")
         data.setdefault(section, {})[name] = int(value) if SCHEMA[section][name].kind in ("index", "count") else value

@@ -593,10 +593,25 @@ def run_scenario(
         plant,
     )
     settle = b.scenario.get("", "settle_time")
+    plant_or_arm: Any = b.plant
+    env: Environment | None = b.environment
+    if b.scenario.get("plant", "engine") == "mujoco":
+        from ..mujoco_plant import MujocoPlant
+
+        try:
+            plant_or_arm = MujocoPlant(
+                b.plant,
+                b.environment,
+                max_step=b.controller.period / int(kwargs.pop("substeps")),
+                disturbance=kwargs.pop("disturbance"),
+            )
+        except RobustImpedanceError as exc:
+            raise b.scenario.error("[plant] engine", str(exc)) from None
+        env = None
     return simulate(
-        b.plant,
+        plant_or_arm,
         b.controller,
-        b.environment,
+        env,
         q0=b.q0,
         v0=b.v0,
         progress=progress,

@@ -107,6 +107,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "set": Key("table", None, doc="body -> {mass, com, inertia}"),
         "scale": Key("table", None, doc="body -> factor"),
         "payload": Key("tables", None, doc="payloads: frame, mass [kg], com [m], inertia [kg m^2]"),
+        "engine": Key(
+            "string",
+            "pinocchio",
+            doc="the physics: the library's RK4 on Pinocchio, or MuJoCo (the [mujoco] extra)",
+            choices=("pinocchio", "mujoco"),
+        ),
         "at": Key(
             "string",
             "reference",

@@ -1,0 +1,337 @@
+"""MuJoCo as a second plant: the same :class:`~robust_impedance.robot.Robot` (its kinematics,
+its perturbed inertials and payloads, locked joints already removed) compiled into MuJoCo
+through its model-editing API (``mujoco.MjSpec``), and the :class:`~robust_impedance.plants.Plant`
+contract on it. Optional: ``pip install 'robust_impedance[mujoco]'`` (MuJoCo 4).
+
+The model is built from the Pinocchio model, not from the URDF file, which avoids the URDF
+importer's traps (fused fixed-joint bodies, inertia from geoms, rebalanced inertias, imported
+joint damping, meshes): one MuJoCo body per Pinocchio joint, at the joint's placement, with
+that joint's inertia (mass, COM, full tensor at the COM: every fixed child already merged in),
+a hinge or slide along the joint's axis, the armature of the Robot and no damping, friction
+loss, stiffness or limits; the end-effector frame is a site. :func:`terms_check` compares the
+two engines' M, C q̇ + G, J and J̇ at random states.
+
+Contact, by default, is the library's analytic wall (an :class:`~robust_impedance.environments.ElasticWall`,
+or free space) applied at every stage of the plant's own RK4 at ``max_step``, with MuJoCo's
+forward dynamics (``mj_forward``: qacc from qpos, qvel and qfrc_applied): both engines then run
+the same physics, and differ only in how they compute the arm's dynamics
+(docs/derivations.md D18).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ._checks import as_vector
+from .environments import ElasticWall, Environment, FreeSpace
+from .errors import ConfigurationError, SimulationDiverged
+from .plants import Measurement, Plant, TrueState
+from .record import PlantInfo
+from .robot import Robot
+
+#: Inertia added to the diagonal of a body whose tensor at the COM is singular (a point mass)
+#: [kg m^2]: MuJoCo refuses a singular one; its effect on the dynamics is below 1e-12.
+POINT_MASS_INERTIA = 1e-12
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ImportError:
+        raise ConfigurationError("the MuJoCo plant needs MuJoCo: pip install 'robust_impedance[mujoco]'") from None
+    return mujoco
+
+
+def _quat(R: np.ndarray) -> list[float]:
+    q = pin.Quaternion(R)
+    return [q.w, q.x, q.y, q.z]
+
+
+def _axis(model: pin.Model, data: pin.Data, j: int) -> tuple[str, np.ndarray]:
+    """The joint's type (hinge or slide) and unit axis in its own frame."""
+    S = np.asarray(data.joints[j].S, dtype=float).reshape(6, -1)
+    if S.shape[1] != 1:
+        raise ConfigurationError(
+            f"joint {model.names[j]!r} ({model.joints[j].shortname()}) has {S.shape[1]} degrees of freedom: "
+            "the MuJoCo plant takes revolute and prismatic joints"
+        )
+    lin, ang = S[:3, 0], S[3:, 0]
+    if np.linalg.norm(ang) > 1e-12 and np.linalg.norm(lin) < 1e-12:
+        return "hinge", ang / np.linalg.norm(ang)
+    if np.linalg.norm(lin) > 1e-12 and np.linalg.norm(ang) < 1e-12:
+        return "slide", lin / np.linalg.norm(lin)
+    raise ConfigurationError(f"joint {model.names[j]!r} is neither a pure rotation nor a pure translation")
+
+
+def model_spec(robot: Robot) -> Any:
+    """A ``mujoco.MjSpec`` of the robot (its current inertials), with a site ``ee`` at its
+    end-effector frame; ``spec.to_xml()`` gives the MJCF.
+    """
+    mj = _mujoco()
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    spec = mj.MjSpec()
+    spec.modelname = robot.name
+    spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
+    spec.option.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)  # contact is the wall's (analytic)
+    spec.compiler.inertiafromgeom = mj.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    bodies: dict[int, Any] = {0: spec.worldbody}
+    for j in range(1, model.njoints):
+        if model.joints[j].nv == 0:
+            continue
+        placement = model.jointPlacements[j]
+        body = bodies[model.parents[j]].add_body(
+            name=f"body_{model.names[j]}", pos=placement.translation, quat=_quat(placement.rotation)
+        )
+        inertia = model.inertias[j]
+        I = np.asarray(inertia.inertia, dtype=float)
+        mass = float(inertia.mass)
+        if mass <= 0.0:
+            mass, I = 1e-9, np.eye(3) * POINT_MASS_INERTIA  # a massless link: MuJoCo needs some mass
+        elif np.linalg.eigvalsh(I)[0] <= POINT_MASS_INERTIA:
+            I = I + np.eye(3) * POINT_MASS_INERTIA
+        body.explicitinertial = True
+        body.mass = mass
+        body.ipos = np.asarray(inertia.lever, dtype=float)
+        body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+        kind, axis = _axis(model, data, j)
+        iv = model.joints[j].idx_v
+        body.add_joint(
+            name=model.names[j],
+            type=mj.mjtJoint.mjJNT_HINGE if kind == "hinge" else mj.mjtJoint.mjJNT_SLIDE,
+            axis=axis,
+            armature=float(model.armature[iv]),
+            damping=0.0,
+            frictionloss=0.0,
+            stiffness=0.0,
+            limited=mj.mjtLimited.mjLIMITED_FALSE,
+        )
+        bodies[j] = body
+    frame = model.frames[robot.frame_id]
+    fp = frame.placement
+    bodies[frame.parentJoint].add_site(name="ee", pos=fp.translation, quat=_quat(fp.rotation))
+    return spec
+
+
+def compile_model(robot: Robot) -> tuple[Any, Any]:
+    """The compiled ``(MjModel, MjData)``, checked: one DOF per joint in the Robot's order, its
+    armature, and no damping, friction loss or stiffness.
+    """
+    mj = _mujoco()
+    spec = model_spec(robot)
+    m = spec.compile()
+    if m.nv != robot.n:
+        raise ConfigurationError(f"the MuJoCo model has {m.nv} DOF, the robot {robot.n}")
+    names = [mj.mj_id2name(m, mj.mjtObj.mjOBJ_JOINT, i) for i in range(m.njnt)]
+    if names != list(robot.joint_names):
+        raise ConfigurationError(f"the MuJoCo joints {names} are not the robot's {list(robot.joint_names)}")
+    arm = np.asarray(robot.model.armature, dtype=float)
+    if not np.allclose(m.dof_armature, arm, rtol=0, atol=1e-15):
+        raise ConfigurationError(f"MuJoCo's armature {m.dof_armature} is not the robot's {arm}")
+    if np.any(m.dof_damping) or np.any(m.dof_frictionloss) or np.any(m.jnt_stiffness):
+        raise ConfigurationError("MuJoCo's joints have damping, friction loss or stiffness: none was asked for")
+    return m, mj.MjData(m)
+
+
+class MujocoPlant(Plant):
+    """The arm in MuJoCo, integrated by RK4 against the library's analytic wall.
+
+    Args:
+        robot: The "true" arm (the perturbed plant): compiled as :func:`model_spec` says.
+        environment: Free space or an :class:`~robust_impedance.environments.ElasticWall`
+            (a rigid wall is a constraint only the library's own plant solves).
+        max_step: Largest RK4 step [s].
+        disturbance: f̃(t) (n,) [N m], subtracted from the applied torque.
+        max_speed: Joint speed [rad/s] beyond which a step raises :class:`SimulationDiverged`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        environment: Environment | None = None,
+        max_step: float = 5e-4,
+        disturbance: Callable[[float], np.ndarray] | None = None,
+        max_speed: float = 1e3,
+    ):
+        env = environment or FreeSpace()
+        if not isinstance(env, (FreeSpace, ElasticWall)):
+            raise ConfigurationError(
+                f"the MuJoCo plant takes free space or an elastic wall, not {type(env).__name__} "
+                "(a rigid wall is a constraint only the library's own plant solves)"
+            )
+        if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
+            raise ConfigurationError(f"max_step must be a finite number > 0 [s], got {max_step!r}")
+        self._mj = _mujoco()
+        self.robot = robot
+        self.n, self.m = robot.n, robot.m
+        self.task = robot.task
+        self.environment = env
+        self.max_step = float(max_step)
+        self.disturbance = disturbance
+        self.max_speed = float(max_speed)
+        self.mj_model, self.mj_data = compile_model(robot)
+        self._site = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_SITE, "ee")
+        self._jacp = np.zeros((3, self.n))
+        self._wall = isinstance(env, ElasticWall)
+        self._t = 0.0
+        self._q = robot.neutral()
+        self._v = np.zeros(self.n)
+        self._reading = Measurement(self._q, self._v, np.zeros(self.m))
+        self._F3 = np.zeros(3)
+
+    # ------------------------------------------------------------------ MuJoCo's dynamics
+    def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q̈ and the wall's force (3,) [N] at (q, q̇) under τ: the analytic wall from the site's
+        position and velocity, then MuJoCo's forward dynamics with τ - Jᵀ F applied.
+        """
+        mj, m, d = self._mj, self.mj_model, self.mj_data
+        d.qpos[:] = q
+        d.qvel[:] = v
+        if self._wall:
+            mj.mj_kinematics(m, d)
+            mj.mj_comPos(m, d)
+            mj.mj_jacSite(m, d, self._jacp, None, self._site)
+            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[attr-defined]
+            d.qfrc_applied[:] = tau - self._jacp.T @ F
+        else:
+            F = _NO_FORCE
+            d.qfrc_applied[:] = tau
+        mj.mj_forward(m, d)
+        return d.qacc.copy(), np.asarray(F, dtype=float)
+
+    def _applied(self, tau: np.ndarray, t: float) -> np.ndarray:
+        return tau if self.disturbance is None else tau - self.disturbance(t)
+
+    # ------------------------------------------------------------------ the contract
+    def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
+        """Start at (q0, q̇0) at t0 [s]."""
+        self._q = as_vector(q0, self.n, "q0").copy()
+        self._v = np.zeros(self.n) if v0 is None else as_vector(v0, self.n, "v0").copy()
+        self._t = float(t0)
+        self._arrive()
+
+    @property
+    def t(self) -> float:
+        """The plant's time [s]."""
+        return self._t
+
+    def state(self) -> TrueState:
+        """The true state now (the site's placement from MuJoCo's kinematics)."""
+        mj, m, d = self._mj, self.mj_model, self.mj_data
+        d.qpos[:] = self._q
+        mj.mj_kinematics(m, d)
+        R = d.site_xmat[self._site].reshape(3, 3).copy()
+        p = d.site_xpos[self._site].copy()
+        return TrueState(self._t, self._q, self._v, self.task.coordinates(pin.SE3(R, p)), p, R)
+
+    def sense(self) -> Measurement:
+        """q, q̇ and the wall's force at the current state."""
+        return self._reading
+
+    def force(self, tau: np.ndarray) -> np.ndarray:
+        """The true force (m,) [N] now (the elastic wall's depends on the state only)."""
+        return self.task.force_components(self._F3)
+
+    def step(self, tau: np.ndarray, duration: float) -> None:
+        """RK4 over ``duration`` [s] with τ held, in ceil(duration / max_step) equal steps."""
+        if not duration > 0.0:
+            if duration == 0.0:
+                return
+            raise ConfigurationError(f"step duration must be >= 0 s, got {duration!r}")
+        count = max(1, math.ceil(duration / self.max_step - 1e-9))
+        h = duration / count
+        n = self.n
+        q, v, t = self._q, self._v, self._t
+        for i in range(count):
+            ti = t + i * h
+            x = np.concatenate((q, v))
+            k1a = self._stage(q, v, self._applied(tau, ti))[0]
+            k1 = np.concatenate((v, k1a))
+            x2 = x + 0.5 * h * k1
+            k2 = np.concatenate((x2[n:], self._stage(x2[:n], x2[n:], self._applied(tau, ti + 0.5 * h))[0]))
+            x3 = x + 0.5 * h * k2
+            k3 = np.concatenate((x3[n:], self._stage(x3[:n], x3[n:], self._applied(tau, ti + 0.5 * h))[0]))
+            x4 = x + h * k3
+            k4 = np.concatenate((x4[n:], self._stage(x4[:n], x4[n:], self._applied(tau, ti + h))[0]))
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            q, v = x[:n], x[n:]
+        self._q, self._v, self._t = q, v, t + duration
+        speed = float(np.linalg.norm(v))
+        if not (speed <= self.max_speed and np.all(np.isfinite(q))):
+            raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
+        self._arrive()
+
+    def _arrive(self) -> None:
+        self._F3 = self._stage(self._q, self._v, np.zeros(self.n))[1]
+        self._reading = Measurement(self._q, self._v, self.task.force_components(self._F3))
+
+    def describe(self) -> PlantInfo:
+        """Engine (with MuJoCo's version), the arm, the environment, the integrator."""
+        robot = self.robot
+        return PlantInfo(
+            engine=f"mujoco {self._mj.__version__}",
+            robot=robot.source.to_dict() if robot.source else {"name": robot.name},
+            frame=robot.frame,
+            perturbations=tuple(repr(p) for p in robot.perturbations),
+            environment=self.environment.to_dict(),
+            integrator={"method": "rk4 (MuJoCo's forward dynamics per stage)", "max_step": self.max_step},
+            sensors={},
+        )
+
+    def mjcf(self) -> str:
+        """The MJCF text of the compiled model."""
+        return model_spec(self.robot).to_xml()
+
+
+_NO_FORCE = np.zeros(3)
+_NO_FORCE.flags.writeable = False
+
+
+def terms_check(robot: Robot, samples: int = 5, seed: int = 0) -> dict[str, float]:
+    """The largest relative difference (max |Δ| / max(1, max |Pinocchio's|)) between Pinocchio
+    and MuJoCo, over random states, of M (``mj_fullM``), C q̇ + G (``qfrc_bias``), the
+    end-effector's J (``mj_jacSite``, linear and angular, world axes) and J̇ (``mj_jacDot``).
+    """
+    mj = _mujoco()
+    m, d = compile_model(robot)
+    site = mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, "ee")
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(seed)
+    worst = {"M": 0.0, "bias": 0.0, "J": 0.0, "Jdot": 0.0}
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def rel(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+
+    for _ in range(samples):
+        q = pin.randomConfiguration(model, -np.pi * np.ones(model.nq), np.pi * np.ones(model.nq))
+        v = rng.uniform(-2.0, 2.0, model.nv)
+        d.qpos[:], d.qvel[:] = q, v
+        mj.mj_forward(m, d)
+        M_mj = np.zeros((m.nv, m.nv))
+        mj.mj_fullM(m, d, M_mj)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        worst["M"] = max(worst["M"], rel(M_mj, M))
+        worst["bias"] = max(worst["bias"], rel(d.qfrc_bias.copy(), pin.rnea(model, data, q, v, np.zeros(model.nv))))
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        J = pin.getFrameJacobian(model, data, robot.frame_id, lwa)
+        Jdot = pin.getFrameJacobianTimeVariation(model, data, robot.frame_id, lwa)
+        jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mj.mj_jacSite(m, d, jacp, jacr, site)
+        worst["J"] = max(worst["J"], rel(np.vstack((jacp, jacr)), J))
+        jdp, jdr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+        mj.mj_jacDot(m, d, jdp, jdr, d.site_xpos[site], m.site_bodyid[site])
+        worst["Jdot"] = max(worst["Jdot"], rel(np.vstack((jdp, jdr)), Jdot))
+    return worst
+
+
+__all__ = ["MujocoPlant", "compile_model", "model_spec", "terms_check"]

@@ -1,0 +1,52 @@
+"""MuJoCo as a second plant: its terms equal Pinocchio's; with the library's analytic wall it
+reproduces the library's own simulator, for VSMRC and the nominal baseline."""
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.scenarios import build, load_scenario
+
+mujoco = pytest.importorskip("mujoco", reason="the MuJoCo plant needs the [mujoco] extra (pip install mujoco)")
+
+from robust_impedance.mujoco_plant import MujocoPlant, compile_model, terms_check  # noqa: E402
+
+
+@pytest.mark.parametrize("name", ["planar_two_link", "ur5", "panda"])
+def test_terms_agree_with_pinocchio(name):
+    robot = ri.paper_arm() if name == "planar_two_link" else ri.load_robot(name)
+    worst = terms_check(robot, samples=5)
+    assert max(worst.values()) < 1e-9, worst  # 1e-15 measured
+
+
+def test_the_perturbed_plant_compiles_with_its_payload_and_inertials():
+    b = build("panda_wall")  # a 1.5 kg tool and heavier wrist links than the loaded Panda
+    m, _ = compile_model(b.plant)
+    masses = [b.plant.model.inertias[j].mass for j in range(1, b.plant.model.njoints)]
+    np.testing.assert_allclose(m.body_mass[1:], masses, rtol=0, atol=1e-12)
+    ref_mass = sum(b.reference.model.inertias[j].mass for j in range(1, b.reference.model.njoints))
+    assert m.body_mass.sum() - ref_mass > 1.5  # the tool and the heavier wrist are in MuJoCo's model
+    assert max(terms_check(b.plant, samples=3).values()) < 1e-9
+    xml = MujocoPlant(b.plant).mjcf()
+    again = mujoco.MjModel.from_xml_string(xml)
+    assert again.nv == 7 and np.allclose(again.body_mass, m.body_mass)
+
+
+@pytest.mark.parametrize("name", ["paper_elastic", "panda_wall"])
+@pytest.mark.parametrize("controller", ["vsmrc", "nominal"])
+def test_mujoco_with_the_analytic_wall_reproduces_the_library(name, controller):
+    ref = ri.run_scenario(name, controller=controller)
+    data = load_scenario(name).data
+    on_mj = {**data, "plant": {**data.get("plant", {}), "engine": "mujoco"}}
+    run = ri.run_scenario(on_mj, controller=controller)
+    assert run.status == ref.status == "completed"
+    assert run.info.plant.engine.startswith("mujoco 4")
+    assert np.abs(run.x - ref.x).max() < 1e-9  # 1e-15 m measured (6e-11 on the Panda's nominal run)
+    assert np.abs(run.F - ref.F).max() < 1e-6  # 3e-12 N measured
+    assert np.abs(run.tau - ref.tau).max() < 1e-6
+
+
+def test_a_rigid_wall_is_refused_on_mujoco():
+    data = load_scenario("paper_rigid").data
+    with pytest.raises(ri.ConfigurationError, match=r"\[plant\] engine.*rigid wall is a constraint"):
+        ri.run_scenario({**data, "plant": {"engine": "mujoco"}}, duration=0.01)
