@@ -198,7 +198,7 @@ class MujocoPlant(Plant):
             mj.mj_kinematics(m, d)
             mj.mj_comPos(m, d)
             mj.mj_jacSite(m, d, self._jacp, None, self._site)
-            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[attr-defined]
+            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[union-attr]
             d.qfrc_applied[:] = tau - self._jacp.T @ F
         else:
             F = _NO_FORCE
