@@ -9,6 +9,7 @@ from robust_impedance.scenarios import build, load_scenario
 
 mujoco = pytest.importorskip("mujoco", reason="the MuJoCo plant needs the [mujoco] extra (pip install mujoco)")
 
+import robust_impedance.mujoco_plant  # noqa: E402, F401
 from robust_impedance.mujoco_plant import MujocoPlant, compile_model, terms_check  # noqa: E402
 
 
@@ -50,3 +51,17 @@ def test_a_rigid_wall_is_refused_on_mujoco():
     data = load_scenario("paper_rigid").data
     with pytest.raises(ri.ConfigurationError, match=r"\[plant\] engine.*rigid wall is a constraint"):
         ri.run_scenario({**data, "plant": {"engine": "mujoco"}}, duration=0.01)
+
+
+def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
+    data = load_scenario("paper_elastic").data
+    plant = {"engine": "mujoco", "contact": "mujoco", "mujoco_contact": {"condim": 1}}
+    run = ri.run_scenario({**data, "plant": {**data.get("plant", {}), **plant}})
+    assert run.status == "completed" and run.info.plant.integrator["contact"]["mujoco"]["condim"] == 1
+    after = run.t >= run.info.settle_time
+    assert np.all(run.F[after, 0] > 1.0)  # in contact on every tick, pushing into the wall (+x)
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 5.0  # 3.99 N measured (frictionless)
+    xml = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact()).mjcf()
+    assert 'name="wall"' in xml and 'name="ee_sphere"' in xml
+    with pytest.raises(ri.ConfigurationError, match=r"\[plant\] contact: MuJoCo's contact goes with engine"):
+        ri.run_scenario({**data, "plant": {"contact": "mujoco"}}, duration=0.01)

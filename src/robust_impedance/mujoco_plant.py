@@ -20,8 +20,10 @@ the same physics, and differ only in how they compute the arm's dynamics
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,7 +31,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from ._checks import as_vector
-from .environments import ElasticWall, Environment, FreeSpace
+from .environments import ElasticWall, Environment, FreeSpace, RigidWall
 from .errors import ConfigurationError, SimulationDiverged
 from .plants import Measurement, Plant, TrueState
 from .record import PlantInfo
@@ -38,6 +40,73 @@ from .robot import Robot
 #: Inertia added to the diagonal of a body whose tensor at the COM is singular (a point mass)
 #: [kg m^2]: MuJoCo refuses a singular one; its effect on the dynamics is below 1e-12.
 POINT_MASS_INERTIA = 1e-12
+
+
+@dataclass(frozen=True)
+class MujocoContact:
+    """MuJoCo's own contact for a wall (instead of the library's analytic one).
+
+    The wall is a plane geom, the end-effector a sphere of ``radius`` at its site; the plane is
+    moved ``radius`` into the wall, so that contact begins where the analytic wall's does.
+    MuJoCo integrates with its RK4 at the plant's step. The force reading is the sum of the
+    contact forces on the sphere (``mj_contactForce``), as the force the robot exerts on the
+    wall, in world axes.
+
+    Attributes:
+        radius: Of the end-effector sphere [m].
+        stiffness: The contact's target static stiffness K [N/m] (default: the elastic wall's
+            k_e, or 1e5 for a rigid wall). MuJoCo's soft constraint holds f = k_ref δ / R at
+            rest, with R = (1 - d)/d · A the regulariser, A = nᵀ J M⁻¹ Jᵀ n the inverse apparent
+            mass along the normal and d the impedance; the plant sets the direct
+            ``solref = (-k_ref, -b_ref)`` with k_ref = K (1 - d) / (d m) and m = 1/A at the
+            start configuration (docs/derivations.md D18).
+        damping: Target damping [N s/m], scaled the same way (default: the wall's b_e, else
+            2 √(K m): critical for the apparent mass).
+        solimp: MuJoCo's constraint impedance (d_min, d_max, width [m], midpoint, power); the
+            default holds d = 0.99 at any depth (a constant impedance keeps the static force
+            linear in the depth).
+        friction: Sliding friction coefficient (default: the wall's μ); MuJoCo's soft friction
+            cone does not reproduce the analytic wall's regularised Coulomb law.
+        cone: ``"pyramidal"`` (MuJoCo's default) or ``"elliptic"``.
+        condim: 3 (normal and sliding friction) or 1 (frictionless: the normal force alone).
+    """
+
+    radius: float = 0.005
+    stiffness: float | None = None
+    damping: float | None = None
+    solimp: tuple[float, float, float, float, float] = (0.99, 0.99, 0.001, 0.5, 2.0)
+    friction: float | None = None
+    cone: str = "pyramidal"
+    condim: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "stiffness", "damping", "friction"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigurationError(f"MuJoCo contact: {name} must be a finite number >= 0, got {v!r}")
+        if not self.radius > 0:
+            raise ConfigurationError(f"MuJoCo contact: radius must be > 0 [m], got {self.radius!r}")
+        if self.cone not in ("pyramidal", "elliptic"):
+            raise ConfigurationError(f"MuJoCo contact: cone must be 'pyramidal' or 'elliptic', got {self.cone!r}")
+        if self.condim not in (1, 3):
+            raise ConfigurationError(f"MuJoCo contact: condim must be 1 or 3, got {self.condim!r}")
+        if len(self.solimp) != 5:
+            raise ConfigurationError(f"MuJoCo contact: solimp takes 5 numbers, got {self.solimp!r}")
+
+    def resolved(self, wall: Any, mass: float = 1.0) -> tuple[float, float, float]:
+        """(k_ref, b_ref, friction) of MuJoCo's direct solref for this wall, for an apparent
+        mass ``mass`` [kg] along its normal.
+        """
+        K = self.stiffness if self.stiffness is not None else float(getattr(wall, "k_e", 1e5))
+        B = (
+            self.damping
+            if self.damping is not None
+            else (float(getattr(wall, "b_e", 0.0)) or 2.0 * math.sqrt(K * mass))
+        )
+        d = float(self.solimp[1])
+        scale = (1.0 - d) / (d * mass)
+        mu = self.friction if self.friction is not None else float(wall.mu)
+        return K * scale, B * scale, mu
 
 
 def _mujoco():
@@ -69,9 +138,10 @@ def _axis(model: pin.Model, data: pin.Data, j: int) -> tuple[str, np.ndarray]:
     raise ConfigurationError(f"joint {model.names[j]!r} is neither a pure rotation nor a pure translation")
 
 
-def model_spec(robot: Robot) -> Any:
+def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = None) -> Any:
     """A ``mujoco.MjSpec`` of the robot (its current inertials), with a site ``ee`` at its
-    end-effector frame; ``spec.to_xml()`` gives the MJCF.
+    end-effector frame; with ``contact``, the ``wall`` as a plane geom and the end-effector as a
+    sphere (MuJoCo's contact on); ``spec.to_xml()`` gives the MJCF.
     """
     mj = _mujoco()
     model = robot.model
@@ -80,7 +150,8 @@ def model_spec(robot: Robot) -> Any:
     spec = mj.MjSpec()
     spec.modelname = robot.name
     spec.option.gravity = np.asarray(model.gravity.linear, dtype=float)
-    spec.option.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)  # contact is the wall's (analytic)
+    if contact is None:
+        spec.option.disableflags |= int(mj.mjtDisableBit.mjDSBL_CONTACT)  # contact is the wall's (analytic)
     spec.compiler.inertiafromgeom = mj.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     bodies: dict[int, Any] = {0: spec.worldbody}
     for j in range(1, model.njoints):
@@ -117,15 +188,40 @@ def model_spec(robot: Robot) -> Any:
     frame = model.frames[robot.frame_id]
     fp = frame.placement
     bodies[frame.parentJoint].add_site(name="ee", pos=fp.translation, quat=_quat(fp.rotation))
+    if contact is not None:
+        k, b, mu = contact.resolved(wall)
+        spec.option.integrator = mj.mjtIntegrator.mjINT_RK4
+        spec.option.cone = mj.mjtCone.mjCONE_PYRAMIDAL if contact.cone == "pyramidal" else mj.mjtCone.mjCONE_ELLIPTIC
+        common = dict(
+            contype=1,
+            conaffinity=1,
+            condim=contact.condim,
+            friction=[mu, 0.0, 0.0],
+            solref=[-k, -b],
+            solimp=list(contact.solimp),
+        )
+        bodies[frame.parentJoint].add_geom(
+            name="ee_sphere", type=mj.mjtGeom.mjGEOM_SPHERE, size=[contact.radius, 0, 0], pos=fp.translation,
+            mass=0.0, **common,
+        )  # fmt: skip
+        n = np.asarray(wall.normal, dtype=float)
+        z = -n  # the plane's outward normal (its z axis) points out of the wall
+        x = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        R = np.column_stack((x, np.cross(z, x), z))
+        spec.worldbody.add_geom(
+            name="wall", type=mj.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], pos=np.asarray(wall.point) + contact.radius * n,
+            quat=_quat(R), **common,
+        )  # fmt: skip
     return spec
 
 
-def compile_model(robot: Robot) -> tuple[Any, Any]:
+def compile_model(robot: Robot, wall: Any = None, contact: MujocoContact | None = None) -> tuple[Any, Any]:
     """The compiled ``(MjModel, MjData)``, checked: one DOF per joint in the Robot's order, its
     armature, and no damping, friction loss or stiffness.
     """
     mj = _mujoco()
-    spec = model_spec(robot)
+    spec = model_spec(robot, wall, contact)
     m = spec.compile()
     if m.nv != robot.n:
         raise ConfigurationError(f"the MuJoCo model has {m.nv} DOF, the robot {robot.n}")
@@ -141,15 +237,18 @@ def compile_model(robot: Robot) -> tuple[Any, Any]:
 
 
 class MujocoPlant(Plant):
-    """The arm in MuJoCo, integrated by RK4 against the library's analytic wall.
+    """The arm in MuJoCo, integrated by RK4 against the library's analytic wall, or on
+    MuJoCo's own contact.
 
     Args:
         robot: The "true" arm (the perturbed plant): compiled as :func:`model_spec` says.
         environment: Free space or an :class:`~robust_impedance.environments.ElasticWall`
-            (a rigid wall is a constraint only the library's own plant solves).
+            (the analytic wall; a rigid wall is a constraint only the library's own plant
+            solves); with ``contact``, an elastic or a rigid wall made a MuJoCo plane.
         max_step: Largest RK4 step [s].
         disturbance: f̃(t) (n,) [N m], subtracted from the applied torque.
         max_speed: Joint speed [rad/s] beyond which a step raises :class:`SimulationDiverged`.
+        contact: MuJoCo's own contact (:class:`MujocoContact`) instead of the analytic wall.
     """
 
     def __init__(
@@ -159,9 +258,12 @@ class MujocoPlant(Plant):
         max_step: float = 5e-4,
         disturbance: Callable[[float], np.ndarray] | None = None,
         max_speed: float = 1e3,
+        contact: MujocoContact | None = None,
     ):
         env = environment or FreeSpace()
-        if not isinstance(env, (FreeSpace, ElasticWall)):
+        if contact is not None and not isinstance(env, (ElasticWall, RigidWall)):
+            raise ConfigurationError(f"MuJoCo's contact needs a wall to touch, not {type(env).__name__}")
+        if contact is None and not isinstance(env, (FreeSpace, ElasticWall)):
             raise ConfigurationError(
                 f"the MuJoCo plant takes free space or an elastic wall, not {type(env).__name__} "
                 "(a rigid wall is a constraint only the library's own plant solves)"
@@ -176,8 +278,10 @@ class MujocoPlant(Plant):
         self.max_step = float(max_step)
         self.disturbance = disturbance
         self.max_speed = float(max_speed)
-        self.mj_model, self.mj_data = compile_model(robot)
+        self.contact = contact
+        self.mj_model, self.mj_data = compile_model(robot, env, contact)
         self._site = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_SITE, "ee")
+        self._sphere = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_GEOM, "ee_sphere")
         self._jacp = np.zeros((3, self.n))
         self._wall = isinstance(env, ElasticWall)
         self._t = 0.0
@@ -198,7 +302,7 @@ class MujocoPlant(Plant):
             mj.mj_kinematics(m, d)
             mj.mj_comPos(m, d)
             mj.mj_jacSite(m, d, self._jacp, None, self._site)
-            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[union-attr]
+            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[attr-defined]
             d.qfrc_applied[:] = tau - self._jacp.T @ F
         else:
             F = _NO_FORCE
@@ -215,7 +319,23 @@ class MujocoPlant(Plant):
         self._q = as_vector(q0, self.n, "q0").copy()
         self._v = np.zeros(self.n) if v0 is None else as_vector(v0, self.n, "v0").copy()
         self._t = float(t0)
+        if self.contact is not None:
+            self._tune_contact()
         self._arrive()
+
+    def _tune_contact(self) -> None:
+        """MuJoCo's solref for the target static stiffness. MuJoCo's regulariser R uses its
+        diagonal approximation of A, the end-effector body's ``body_invweight0`` (computed at
+        compile time, configuration-independent), so k_ref follows from that mass
+        (docs/derivations.md D18).
+        """
+        mj, m = self._mj, self.mj_model
+        body = int(m.site_bodyid[self._site])
+        mass = 1.0 / float(m.body_invweight0[body, 0])
+        k, b, _ = self.contact.resolved(self.environment, mass)  # type: ignore[union-attr]
+        for g in (self._sphere, mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "wall")):
+            m.geom_solref[g] = (-k, -b)
+        self.contact_mass = mass
 
     @property
     def t(self) -> float:
@@ -236,7 +356,11 @@ class MujocoPlant(Plant):
         return self._reading
 
     def force(self, tau: np.ndarray) -> np.ndarray:
-        """The true force (m,) [N] now (the elastic wall's depends on the state only)."""
+        """The true force (m,) [N] now (the analytic elastic wall's depends on the state only;
+        MuJoCo's contact force on the torque too).
+        """
+        if self.contact is not None:
+            return self.task.force_components(self._contact_force(tau))
         return self.task.force_components(self._F3)
 
     def step(self, tau: np.ndarray, duration: float) -> None:
@@ -249,6 +373,9 @@ class MujocoPlant(Plant):
         h = duration / count
         n = self.n
         q, v, t = self._q, self._v, self._t
+        if self.contact is not None:
+            self._step_contact(tau, count, h)
+            return
         for i in range(count):
             ti = t + i * h
             x = np.concatenate((q, v))
@@ -268,8 +395,45 @@ class MujocoPlant(Plant):
             raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
         self._arrive()
 
+    def _step_contact(self, tau: np.ndarray, count: int, h: float) -> None:
+        """MuJoCo's own RK4 and contact, with τ (minus f̃) applied."""
+        mj, m, d = self._mj, self.mj_model, self.mj_data
+        d.qpos[:], d.qvel[:] = self._q, self._v
+        m.opt.timestep = h
+        for i in range(count):
+            d.qfrc_applied[:] = self._applied(tau, self._t + i * h)
+            mj.mj_step(m, d)
+        self._q, self._v, self._t = d.qpos.copy(), d.qvel.copy(), self._t + count * h
+        self._tau = np.asarray(tau, dtype=float)
+        speed = float(np.linalg.norm(self._v))
+        if not (speed <= self.max_speed and np.all(np.isfinite(self._q))):
+            raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
+        self._arrive()
+
+    def _contact_force(self, tau: np.ndarray) -> np.ndarray:
+        """The force (3,) [N] the end-effector sphere exerts on the wall at the current state
+        under τ: the sum of its contacts' forces (world axes).
+        """
+        mj, m, d = self._mj, self.mj_model, self.mj_data
+        d.qpos[:], d.qvel[:] = self._q, self._v
+        d.qfrc_applied[:] = tau
+        mj.mj_forward(m, d)
+        total = np.zeros(3)
+        local = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if self._sphere not in (c.geom1, c.geom2):
+                continue
+            mj.mj_contactForce(m, d, i, local)
+            world = c.frame.reshape(3, 3).T @ local[:3]  # the force on geom2 from geom1, world axes
+            total += world if c.geom1 == self._sphere else -world  # what the sphere exerts on the wall
+        return total
+
     def _arrive(self) -> None:
-        self._F3 = self._stage(self._q, self._v, np.zeros(self.n))[1]
+        if self.contact is not None:
+            self._F3 = self._contact_force(getattr(self, "_tau", np.zeros(self.n)))
+        else:
+            self._F3 = self._stage(self._q, self._v, np.zeros(self.n))[1]
         self._reading = Measurement(self._q, self._v, self.task.force_components(self._F3))
 
     def describe(self) -> PlantInfo:
@@ -281,13 +445,17 @@ class MujocoPlant(Plant):
             frame=robot.frame,
             perturbations=tuple(repr(p) for p in robot.perturbations),
             environment=self.environment.to_dict(),
-            integrator={"method": "rk4 (MuJoCo's forward dynamics per stage)", "max_step": self.max_step},
+            integrator={
+                "method": "rk4 (MuJoCo's forward dynamics per stage)" if self.contact is None else "MuJoCo's rk4",
+                "max_step": self.max_step,
+                "contact": "analytic" if self.contact is None else {"mujoco": dataclasses.asdict(self.contact)},
+            },
             sensors={},
         )
 
     def mjcf(self) -> str:
         """The MJCF text of the compiled model."""
-        return model_spec(self.robot).to_xml()
+        return model_spec(self.robot, self.environment, self.contact).to_xml()
 
 
 _NO_FORCE = np.zeros(3)
@@ -334,4 +502,4 @@ def terms_check(robot: Robot, samples: int = 5, seed: int = 0) -> dict[str, floa
     return worst
 
 
-__all__ = ["MujocoPlant", "compile_model", "model_spec", "terms_check"]
+__all__ = ["MujocoContact", "MujocoPlant", "compile_model", "model_spec", "terms_check"]

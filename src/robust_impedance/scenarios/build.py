@@ -595,16 +595,23 @@ def run_scenario(
     settle = b.scenario.get("", "settle_time")
     plant_or_arm: Any = b.plant
     env: Environment | None = b.environment
-    if b.scenario.get("plant", "engine") == "mujoco":
-        from ..mujoco_plant import MujocoPlant
+    engine, contact = b.scenario.get("plant", "engine"), b.scenario.get("plant", "contact")
+    if contact != "analytic" and engine != "mujoco":
+        raise b.scenario.error("[plant] contact", "MuJoCo's contact goes with engine = 'mujoco'")
+    if engine == "mujoco":
+        from ..mujoco_plant import MujocoContact, MujocoPlant
 
         try:
+            options = b.scenario.get("plant", "mujoco_contact") or {}
             plant_or_arm = MujocoPlant(
                 b.plant,
                 b.environment,
                 max_step=b.controller.period / int(kwargs.pop("substeps")),
                 disturbance=kwargs.pop("disturbance"),
+                contact=MujocoContact(**options) if contact == "mujoco" else None,
             )
+        except TypeError as exc:
+            raise b.scenario.error("[plant] mujoco_contact", str(exc)) from None
         except RobustImpedanceError as exc:
             raise b.scenario.error("[plant] engine", str(exc)) from None
         env = None

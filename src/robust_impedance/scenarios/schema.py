@@ -113,6 +113,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
             doc="the physics: the library's RK4 on Pinocchio, or MuJoCo (the [mujoco] extra)",
             choices=("pinocchio", "mujoco"),
         ),
+        "contact": Key(
+            "string",
+            "analytic",
+            doc="with engine = 'mujoco': the library's analytic wall, or MuJoCo's own contact",
+            choices=("analytic", "mujoco"),
+        ),
+        "mujoco_contact": Key(
+            "table", None, doc="MuJoCo's contact options (robust_impedance.mujoco_plant.MujocoContact)"
+        ),
         "at": Key(
             "string",
             "reference",
