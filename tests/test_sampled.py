@@ -6,13 +6,14 @@ import copy
 import json
 import math
 import re
+import warnings
 
 import numpy as np
 import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.sampled import check, check_scenario, inertia_range
+from robust_impedance.sampled import SampledDataWarning, check, check_scenario, inertia_range
 from robust_impedance.scenarios import build
 
 
@@ -249,3 +250,34 @@ def test_designed_gains_on_a_stiff_elastic_table():
     run = ri.run_scenario(auto)
     m = run.metrics()
     assert run.status == "completed" and m["force_error_settled"][2] < 1.0 and sum(m["tau_total_variation"]) < 100
+
+
+def _designed_paper(name, certify):
+    data = ri.scenarios.load_scenario(name).data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    controller = {k: v for k, v in data["controller"].items() if k not in gains}
+    return {**data, "controller": {**controller, "design": "auto", "certify": certify}}
+
+
+@pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
+def test_designed_gains_hold_the_paper_plants_on_the_certified_sub_box(plant):
+    """The design for m2 in [0.5, 10] kg, I2 in [0.05, 2] kg m² (the box without its lightest
+    corner): paper_elastic within 1.1 mm and 0.6 N on every plant (measured)."""
+    base = _designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]})
+    m2, I2 = plant
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SampledDataWarning)  # the designed gains pass their own check
+        run = ri.run_scenario({**base, "plant": {"set": {"link2": {"mass": m2, "inertia": {"zz": I2}}}}})
+    m = run.metrics()
+    assert run.status == "completed"
+    assert np.abs(run.e[:, 1]).max() <= 5e-3 and m["force_error_settled"][0] <= 1.0
+
+
+def test_certify_names_its_sub_box_and_refuses_a_bad_one():
+    report = check_scenario(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]}))
+    assert report.ok and report.certified == {"link2.mass": (0.5, 10.0), "link2.Izz": (0.05, 2.0)}
+    assert "link2.Izz in [0.05, 2]" in report.text()
+    with pytest.raises(ri.ConfigurationError, match="'link2.Ixx' is not a parameter of the box"):
+        ri.scenarios.build(_designed_paper("paper_elastic", {"link2.Ixx": [0.0, 1.0]}))
+    with pytest.raises(ri.ConfigurationError, match=r"must lie inside the box's \[0, 2\]"):
+        ri.scenarios.build(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 3.0]}))

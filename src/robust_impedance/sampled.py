@@ -25,7 +25,7 @@ needs it) for the period, the box, the delay and the contact.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -570,6 +570,41 @@ def certified_box(
     return box, {name: (float(a), float(b)) for name, a, b in zip(uncertainty.names, box[0], box[1], strict=True)}
 
 
+def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
+    (:attr:`~robust_impedance.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
+    range; the others keep theirs (a mass interval from 0 raised to 5 % of its upper end, as
+    :func:`certified_box` does: a massless body has no loop-rate gain set). ``(lo, hi)``
+    arrays are taken as they are.
+
+    Raises:
+        ConfigurationError: an unknown name, or a range outside the box.
+    """
+    if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
+        return np.asarray(spec[0], dtype=float), np.asarray(spec[1], dtype=float)
+    if not isinstance(spec, Mapping):
+        raise ConfigurationError(f"certify must map box parameters to [lo, hi], got {spec!r:.80}")
+    (lo, hi), _ = certified_box(uncertainty, None, raise_massless=True)  # type: ignore[misc]
+    names = list(uncertainty.names)
+    for name, rng in spec.items():
+        if name not in names:
+            raise ConfigurationError(
+                f"certify: {name!r} is not a parameter of the box; its parameters: {', '.join(names)}"
+            )
+        try:
+            a, b = (float(x) for x in rng)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"certify: {name} must be [lo, hi], got {rng!r}") from None
+        i = names.index(name)
+        if not (uncertainty.lo[i] - 1e-12 <= a <= b <= uncertainty.hi[i] + 1e-12):
+            raise ConfigurationError(
+                f"certify: {name} [{a:g}, {b:g}] must lie inside the box's "
+                f"[{uncertainty.lo[i]:g}, {uncertainty.hi[i]:g}]"
+            )
+        lo[i], hi[i] = a, b
+    return lo, hi
+
+
 def _certified_range(
     model: Robot,
     uncertainty: Uncertainty | None,
@@ -608,6 +643,8 @@ def check(
         stiffness: Contact stiffness on the force axes [N/m] (``math.inf``: rigid; None: no contact).
         box: The sub-box of θ to certify (default :func:`certified_box`).
     """
+    if box is None:
+        box = ctl.certify_box
     irange, names = _certified_range(ctl.robot, ctl.uncertainty, configurations, box)
     conds = conditions(
         irange,
@@ -856,6 +893,7 @@ def designed_controller(
     delay: int = 1,
     margin: float = 0.8,
     no_robust: bool = False,
+    certify: Any = None,
     **controller: Any,
 ) -> Any:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
@@ -874,6 +912,8 @@ def designed_controller(
         delay: Force-sensing delay [ticks].
         margin: Fraction of the loop-rate limits to use.
         no_robust: Without the robust term (T_d = ε = 0), for comparison.
+        certify: The sub-box to design for and certify (:func:`sub_box`; default: the box
+            without its massless corners).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     from .controllers import VSMRCController
@@ -885,6 +925,7 @@ def designed_controller(
 
     A_, F1_, F2_ = (as_matrix(x, (m, m), name) for x, name in ((A, "A"), (F1, "F1"), (F2, "F2")))
     stiffness = contact_stiffness(environment)
+    box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
 
     def make(d: Design) -> VSMRCController:
         imp = scaled_impedance(impedance, d.mass_scale)
@@ -900,12 +941,13 @@ def designed_controller(
             null_boundary_layer=g.null_boundary_layer,
             uncertainty=None if no_robust else uncertainty,
             period=period,
+            certify=box,
             **controller,
         )
 
     q0 = np.asarray(q0, dtype=float)
     first = design(
-        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, margin=margin
+        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin
     )
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
@@ -913,7 +955,7 @@ def designed_controller(
     dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
     qs = [q0, *qs]
     return make(
-        design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, margin=margin)
+        design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, box, margin)
     )
 
 

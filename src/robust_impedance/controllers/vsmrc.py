@@ -36,7 +36,7 @@ both. ``benchmarks/tick.py`` measures it against the bare Pinocchio calls.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -120,6 +120,9 @@ class VSMRCController(Controller):
             one are not limited, with a warning), None, or a vector; applied last.
         torque_rate_limit: Per-joint |dτ/dt| limit [N m/s] (None: off; Franka's is 1000).
         anti_windup: While a limit changes the torque, hold the compensator z (docs/derivations.md D16).
+        certify: The sub-box of the uncertainty the loop-rate check certifies
+            (:func:`robust_impedance.sampled.sub_box`: parameter name -> (lo, hi); default:
+            the box without its massless corners).
     """
 
     def __init__(
@@ -145,8 +148,12 @@ class VSMRCController(Controller):
         torque_limit: str | npt.ArrayLike | None = "urdf",
         torque_rate_limit: float | npt.ArrayLike | None = None,
         anti_windup: bool = True,
+        certify: Any = None,
     ):
         super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
+        from ..sampled import sub_box
+
+        self.certify_box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
         m, n = self.m, self.n
         require(gains, CompensatorGains, "gains", "CompensatorGains from compensator_gains(impedance, A)")
         if uncertainty is not None:

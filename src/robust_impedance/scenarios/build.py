@@ -376,6 +376,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
 
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
+    common.setdefault("certify", scn.get("controller", "certify"))
     ctl = designed_controller(
         nominal,
         imp,
@@ -432,6 +433,8 @@ def _controller(
             torque_rate_limit=scn.get("controller", "torque_rate_limit"),
             anti_windup=scn.get("controller", "anti_windup"),
         )
+        if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
+            common["certify"] = scn.get("controller", "certify")
         if scn.get("controller", "design") == "auto":
             given = [k for k in _DESIGNED if k in scn.section("controller")]
             if given:

@@ -201,6 +201,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("auto",),
         ),
         "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
+        "certify": Key(
+            "table",
+            None,
+            doc="the sub-box the loop-rate check (and the design) certify: box parameter -> [lo, hi] "
+            "(default: the box without its massless corners)",
+        ),
         "torque_limit": Key(
             "numbers_or_string",
             "urdf",
