@@ -22,23 +22,31 @@ if __name__ == "__main__":
     scn = load_scenario("paper_elastic")
     opts = SweepOptions(samples=n, vertices=0, controllers=("vsmrc",), duration=duration)
     samples = plan(scn, opts)
-    # the single-run speed: the same samples' work in this process, one after the other
-    singles = []
-    for s in samples[: min(8, len(samples))]:
-        t = time.perf_counter()
-        run_sample(scn, s, duration)
-        singles.append(time.perf_counter() - t)
-    single = statistics.median(singles)
-    print(f"single run ({duration} s of paper_elastic, built from the scenario): {single * 1e3:.1f} ms (median)")
+    singles: list[float] = []
+
+    def single_runs() -> None:
+        """The single-run speed: the same samples' work in this process, one after the other
+        (measured before and after the sweeps: the machine's speed drifts).
+        """
+        for s in samples[: min(8, len(samples))]:
+            t = time.perf_counter()
+            run_sample(scn, s, duration)
+            singles.append(time.perf_counter() - t)
+
+    single_runs()
     elapsed = {}
-    for workers in (1, 2):
+    for workers in (1, 2, 1, 2):
         with tempfile.TemporaryDirectory() as out:
             r = sweep(scn, out, opts, workers=workers, progress=False)
-        elapsed[workers] = r.elapsed
-        per_core = len(samples) / r.elapsed / workers
+        elapsed.setdefault(workers, []).append(r.elapsed)
         print(
             f"{workers} worker(s): {len(samples)} samples in {r.elapsed:.2f} s "
-            f"(cluster start-up {r.startup:.2f} s apart): "
-            f"{per_core:.2f} samples/s per worker = {per_core * single:.2f}x the single-run speed"
+            f"(cluster start-up {r.startup:.2f} s apart)"
         )
-    print(f"2 workers against 1: {elapsed[1] / elapsed[2]:.2f}x")
+        single_runs()
+    single = statistics.median(singles)
+    print(f"single run ({duration} s of paper_elastic, built from the scenario): {single * 1e3:.1f} ms (median)")
+    for workers, times in elapsed.items():
+        per = len(samples) / min(times) / workers
+        print(f"{workers} worker(s), best: {per:.2f} samples/s per worker = {per * single:.2f}x the single-run speed")
+    print(f"2 workers against 1 (best of each): {min(elapsed[1]) / min(elapsed[2]):.2f}x")

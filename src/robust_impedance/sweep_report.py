@@ -55,6 +55,16 @@ def _prediction(scenario: Scenario, controller: str, rows: list[dict[str, Any]],
         return all(lo - 1e-12 <= row.get(f"p:{k}", math.nan) <= hi + 1e-12 for k, (lo, hi) in box.items())
 
     predicted = {int(r["id"]): bool(report.ok and inside(r)) for r in rows}
+    worst: dict[str, Any] = {}
+    for metric in METRICS:
+        vals = [
+            (r[metric], int(r["id"]))
+            for r in rows
+            if predicted[int(r["id"])] and r["status"] == "completed" and math.isfinite(r.get(metric, math.nan))
+        ]
+        if vals:
+            v, sid = max(vals)
+            worst[metric] = {"worst": float(v), "id": sid}
     held_but_failed = [int(r["id"]) for r in rows if predicted[int(r["id"])] and r["status"] != "completed"]
     uncertified_completed = [int(r["id"]) for r in rows if not predicted[int(r["id"])] and r["status"] == "completed"]
     return {
@@ -62,6 +72,7 @@ def _prediction(scenario: Scenario, controller: str, rows: list[dict[str, Any]],
         "ok": report.ok,
         "certified": {k: list(v) for k, v in box.items()},
         "predicted_to_hold": sum(predicted.values()),
+        "worst_over_certified": worst,
         "disagree_held_but_did_not_complete": held_but_failed,
         "not_certified_but_completed": len(uncertified_completed),
         "note": "the conditions are sufficient, not necessary: an uncertified sample may well complete",

@@ -596,7 +596,10 @@ def _client(workers: int | None, scheduler: str | None):
     n = workers or os.cpu_count() or 1
     quiet = {
         "distributed.scheduler.allowed-failures": 1,  # a lost worker: its sample retried once
-        "distributed.worker.profile.enabled": False,  # the stack sampler costs a CPU-bound sample ~30 %
+        "distributed.worker.profile.enabled": False,  # the stack sampler costs a CPU-bound sample
+        # Dask's default makes malloc return freed memory at 64 kB: a control loop's many small
+        # arrays then cost the worker ~40 % against the same run in one process
+        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 * 1024 * 1024,
     }
     with dask.config.set(quiet):
         cluster = LocalCluster(
