@@ -200,9 +200,19 @@ def test_a_varied_axis_is_a_grid_or_a_sobol_dimension():
         scn,
         SweepOptions(samples=2, vertices=0, controllers=("vsmrc",), vary=(Axis("environment.stiffness", 1e3, 1e6, 4),)),
     )
-    assert [s.values["environment.stiffness"] for s in grid[:4]] == pytest.approx([1e3, 1e4, 1e5, 1e6])  # log-spaced
+    assert [s.values["environment.stiffness"] for s in grid[:4]] == [1e3, 1e4, 1e5, 1e6]  # log-spaced
     sob = plan(
         scn, SweepOptions(samples=4, vertices=0, controllers=("vsmrc",), vary=(Axis("faults.sensing_delay", 0, 3),))
     )
     delays = [s.values["faults.sensing_delay"] for s in sob]
     assert all(d == int(d) and 0 <= d <= 3 for d in delays) and len(set(delays)) > 1
+
+
+def test_a_sample_keeps_the_scenarios_engine():
+    from robust_impedance.sweeps import sample_scenario
+
+    data = ri.scenarios.load_scenario("paper_elastic").data
+    scn = ri.scenarios.load_scenario({**data, "plant": {"engine": "mujoco"}})
+    s = plan(scn, SweepOptions(samples=1, vertices=0, controllers=("vsmrc",)))[0]
+    out = sample_scenario(scn, s, 0.1)
+    assert out.data["plant"]["engine"] == "mujoco" and set(out.data["plant"]["physical"]) == {"link2.mass", "link2.Izz"}

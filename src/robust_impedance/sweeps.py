@@ -128,7 +128,7 @@ class Axis:
             v = math.exp(math.log(self.lo) + u * (math.log(self.hi) - math.log(self.lo)))
         else:
             v = self.lo + u * (self.hi - self.lo)
-        return float(round(v)) if self.integer else float(v)
+        return float(round(v)) if self.integer else float(f"{v:.12g}")  # 1e4, not 9999.99999999999
 
     def grid(self) -> list[float]:
         """The grid's values (n of them)."""
