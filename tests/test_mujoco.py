@@ -65,3 +65,18 @@ def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     assert 'name="wall"' in xml and 'name="ee_sphere"' in xml
     with pytest.raises(ri.ConfigurationError, match=r"\[plant\] contact: MuJoCo's contact goes with engine"):
         ri.run_scenario({**data, "plant": {"contact": "mujoco"}}, duration=0.01)
+
+
+def test_designed_gains_hold_contact_on_mujocos_contact():
+    """MuJoCo's soft contact acts like a constraint within a tick: with it, the design takes the
+    stiff limit for the force path. panda_wall then never loses the table after settling
+    (measured 2.5 N, torque variation 26 N m/s; designed for its 5000 N/m wall it chatters, 58 N)."""
+    data = load_scenario("panda_wall").data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    controller = {**{k: v for k, v in data["controller"].items() if k not in gains}, "design": "auto"}
+    plant = {**data["plant"], "engine": "mujoco", "contact": "mujoco"}
+    run = ri.run_scenario({**data, "controller": controller, "plant": plant})
+    after = run.t >= run.info.settle_time
+    assert run.status == "completed" and np.all(np.abs(run.F[after, 2]) > 1.0)
+    assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 5.0
+    assert max(run.metrics()["tau_total_variation"]) < 100.0

@@ -894,6 +894,7 @@ def designed_controller(
     margin: float = 0.8,
     no_robust: bool = False,
     certify: Any = None,
+    stiffness: float | None | str = "environment",
     **controller: Any,
 ) -> Any:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
@@ -914,6 +915,9 @@ def designed_controller(
         no_robust: Without the robust term (T_d = ε = 0), for comparison.
         certify: The sub-box to design for and certify (:func:`sub_box`; default: the box
             without its massless corners).
+        stiffness: The contact stiffness the force path is designed for [N/m] (default: the
+            environment's, :func:`contact_stiffness`; ``math.inf`` for a contact that acts
+            like a constraint within a tick, as MuJoCo's soft contact does).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     from .controllers import VSMRCController
@@ -924,7 +928,8 @@ def designed_controller(
     from ._checks import as_matrix
 
     A_, F1_, F2_ = (as_matrix(x, (m, m), name) for x, name in ((A, "A"), (F1, "F1"), (F2, "F2")))
-    stiffness = contact_stiffness(environment)
+    stiffness = contact_stiffness(environment) if stiffness == "environment" else stiffness
+    assert not isinstance(stiffness, str)
     box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
 
     def make(d: Design) -> VSMRCController:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -377,6 +378,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
+    if scn.get("plant", "contact") == "mujoco":  # MuJoCo's soft contact acts like a constraint within a tick
+        common["stiffness"] = math.inf
     ctl = designed_controller(
         nominal,
         imp,
