@@ -281,3 +281,17 @@ def test_certify_names_its_sub_box_and_refuses_a_bad_one():
         ri.scenarios.build(_designed_paper("paper_elastic", {"link2.Ixx": [0.0, 1.0]}))
     with pytest.raises(ri.ConfigurationError, match=r"must lie inside the box's \[0, 2\]"):
         ri.scenarios.build(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 3.0]}))
+
+
+def test_the_check_runs_at_construction_given_a_start_configuration():
+    b = build("paper_elastic")
+    args = (b.nominal, b.impedance, b.gains)
+    kw = dict(D=np.diag([1000.0, 1000.0]), eps=1.0, boundary_layer=[0.03, 0.05], uncertainty=b.uncertainty)
+    with pytest.warns(SampledDataWarning, match="s loop"):
+        ri.VSMRCController(*args, **kw, q0=b.q0)  # the paper's gains, built: the warning now
+    with pytest.raises(ri.ConfigurationError, match="fail the loop-rate conditions"):
+        ri.VSMRCController(*args, **kw, q0=b.q0, strict=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SampledDataWarning)
+        ri.VSMRCController(*args, **kw)  # without q0: at the first start, as before
+        ri.VSMRCController(*args, **kw, q0=b.q0, check_loop_rate=False)

@@ -123,6 +123,8 @@ class VSMRCController(Controller):
         certify: The sub-box of the uncertainty the loop-rate check certifies
             (:func:`robust_impedance.sampled.sub_box`: parameter name -> (lo, hi); default:
             the box without its massless corners).
+        q0: A start configuration (n,) [rad]: the loop-rate check then runs here, when the
+            controller is built (at rest, the reference at t = 0), instead of at the first start.
     """
 
     def __init__(
@@ -149,6 +151,7 @@ class VSMRCController(Controller):
         torque_rate_limit: float | npt.ArrayLike | None = None,
         anti_windup: bool = True,
         certify: Any = None,
+        q0: npt.ArrayLike | None = None,
     ):
         super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
         from ..sampled import sub_box
@@ -227,6 +230,10 @@ class VSMRCController(Controller):
         self.reaching: ReachingBound | None = None
         self._t0 = 0.0
         self._q_posture = np.zeros(n)
+        if q0 is not None and not self._loop_checked:  # the check at construction
+            q = as_vector(q0, n, "q0").copy()
+            self._q_posture = q if self.posture is None else self.posture
+            self._loop_check(0.0, q, np.zeros(n), robot.terms(q, np.zeros(n)))
 
     @property
     def boundary_layer(self) -> np.ndarray:
@@ -261,24 +268,30 @@ class VSMRCController(Controller):
         s0 = edot + g.F1 @ e + g.F2 @ self.z
         self.reaching = self._reaching_bound(q, v, terms, s0)
         if not self._loop_checked:  # once: the loop-rate conditions at the start (docs/derivations.md D15)
-            self._loop_checked = True
-            from ..sampled import start_check
+            self._loop_check(t, q, v, terms)
 
-            inv = task_inverse(terms.J, self.min_singular_value, q)
-            _, dT, _ = self._model_and_bounds(
-                t,
-                q,
-                v,
-                terms.J,
-                inv.Jp,
-                terms.Jdot,
-                inv.N,
-                np.zeros(self.n),
-                np.zeros(self.n),
-                np.zeros(self.m),
-                np.zeros(self.m),
-            )
-            start_check(self, q, dT, self.strict)
+    def _loop_check(self, t: float, q: np.ndarray, v: np.ndarray, terms: Any) -> None:
+        """The loop-rate check at a configuration, with the bound there (warns, or raises with
+        ``strict``); it runs once.
+        """
+        self._loop_checked = True
+        from ..sampled import start_check
+
+        inv = task_inverse(terms.J, self.min_singular_value, q)
+        _, dT, _ = self._model_and_bounds(
+            t,
+            q,
+            v,
+            terms.J,
+            inv.Jp,
+            terms.Jdot,
+            inv.N,
+            np.zeros(self.n),
+            np.zeros(self.n),
+            np.zeros(self.m),
+            np.zeros(self.m),
+        )
+        start_check(self, q, dT, self.strict)
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)
