@@ -295,3 +295,42 @@ def test_the_check_runs_at_construction_given_a_start_configuration():
         warnings.simplefilter("error", SampledDataWarning)
         ri.VSMRCController(*args, **kw)  # without q0: at the first start, as before
         ri.VSMRCController(*args, **kw, q0=b.q0, check_loop_rate=False)
+
+
+def _rigid_with_Dx(Dx):
+    data = ri.scenarios.load_scenario("paper_rigid").data
+    c = {**data["controller"], "D": [Dx, 1000.0], "boundary_layer": [26.6 / Dx, 0.05], "eps": 1.0}
+    return {**data, "controller": c, "plant": {"set": {"link2": {"mass": 10.0, "inertia": {"zz": 2.0}}}}}
+
+
+def test_the_force_integrator_condition_is_necessary_on_the_bilateral_wall():
+    """On paper_rigid's wall the normal's gain is limited by the compensator's integral of the
+    force error fed back through K (K γ K_fz against g), not by the arm's inertia: the condition
+    puts the limit between D_x = 2500 and 3000, and so do the runs on (m2, I2) = (10, 2)
+    (0.27 N against 15 N; 674 N at 3500)."""
+    values = {}
+    for Dx in (2500.0, 3000.0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            report = check_scenario(_rigid_with_Dx(Dx))
+        values[Dx] = next(c.value for c in report.conditions if c.name == "force integrator axis 0")
+    assert values[2500.0] < 1.0 < values[3000.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        held, lost = (ri.run_scenario(_rigid_with_Dx(Dx)).metrics() for Dx in (2500.0, 3000.0))
+    assert held["force_error_settled"][0] < 0.5 and lost["force_error_settled"][0] > 5.0
+
+
+@pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
+def test_designed_gains_hold_the_paper_plants_on_the_rigid_wall(plant):
+    """paper_rigid designed for the whole sub-box (I2 from 0): the bilateral wall's normal sized by
+    the force loops (D15). Measured 0.76-1.26 mm and 0.13-0.17 N after settling."""
+    base = _designed_paper("paper_rigid", None)
+    base["controller"].pop("certify")
+    m2, I2 = plant
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SampledDataWarning)
+        run = ri.run_scenario({**base, "plant": {"set": {"link2": {"mass": m2, "inertia": {"zz": I2}}}}})
+    m = run.metrics()
+    assert run.status == "completed"
+    assert np.abs(run.e[:, 1]).max() <= 5e-3 and m["force_error_settled"][0] <= 1.0

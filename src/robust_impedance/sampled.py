@@ -298,11 +298,22 @@ class CheckReport:
         }
 
 
-def _stack(samples: Sequence[InertiaSample]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Λ⁻¹, Λ̂, Λ) of the light samples, stacked (S, m, m)."""
+def _stack(
+    samples: Sequence[InertiaSample], constrained: Sequence[int] = ()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Λ⁻¹, Λ̂, Λ) of the light samples, stacked (S, m, m). With ``constrained`` task axes (a
+    bilateral wall holds them), Λ⁻¹ is the constrained one, Λ⁻¹ - Λ⁻¹ Nᵀ (N Λ⁻¹ Nᵀ)⁻¹ N Λ⁻¹
+    (N: those axes' rows): the arm cannot accelerate along them, and the force loops
+    (the force path and the force integrator) hold the gain there (docs/derivations.md D15).
+    """
     light = [s for s in samples if s.light]
     Linv = np.array([s.Lambda_inv for s in light])
-    return Linv, np.array([s.Lambda_hat for s in light]), np.linalg.inv(Linv)
+    Lam = np.linalg.inv(Linv)
+    if constrained and len(Linv):
+        c = list(constrained)
+        cols = Linv[:, :, c]
+        Linv = Linv - cols @ np.linalg.inv(Linv[:, c][:, :, c]) @ np.transpose(cols, (0, 2, 1))
+    return Linv, np.array([s.Lambda_hat for s in light]), Lam
 
 
 def _s_radius(samples: Sequence[InertiaSample] | tuple, T: float, K: np.ndarray, Kv: np.ndarray) -> float:
@@ -321,18 +332,19 @@ def _s_radius(samples: Sequence[InertiaSample] | tuple, T: float, K: np.ndarray,
 
 
 def _force_radius(g: float, k: float, phi: float, gamma_kfz: float, delay: int) -> float:
-    """Spectral radius of the force-error loop on a stiff surface: e⁺ = (1 - g) e(k - d) - k z,
-    z⁺ = φ z + γ K_fz e(k - d) (docs/derivations.md D15).
+    """Spectral radius of the force-error loop on a stiff surface with the reading ``delay``
+    ticks old (d >= 1: on a constraint the sensor reads the force under the previous torque):
+    e_k = (1 - g) e_(k-d) - k z_k, z_(k+1) = φ z_k + γ K_fz e_(k-d) (docs/derivations.md D15).
+    For d = 1 it is the 2 x 2 matrix [[1 - g, -k], [γ K_fz, φ]].
     """
-    d = max(int(delay), 0)
-    size = d + 2  # e(k), ..., e(k - d), z(k)
-    A = np.zeros((size, size))
-    A[0, d] = 1.0 - g
-    A[0, d + 1] = -k
-    for i in range(1, d + 1):
+    d = max(int(delay), 1)
+    A = np.zeros((d + 1, d + 1))  # state: e_(k-1), ..., e_(k-d), z_k
+    A[0, d - 1] = 1.0 - g
+    A[0, d] = -k
+    for i in range(1, d):
         A[i, i - 1] = 1.0
-    A[d + 1, d] = gamma_kfz
-    A[d + 1, d + 1] = phi
+    A[d, d - 1] = gamma_kfz
+    A[d, d] = phi
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
@@ -404,10 +416,12 @@ def conditions(
     beta_max: npt.ArrayLike,
     delay: int = 1,
     stiffness: float | None = None,
+    constrained: Sequence[int] = (),
 ) -> list[Condition]:
     """The loop-rate conditions (docs/derivations.md D15) for given gains. Each condition's
     value is 1/c*, c* the factor its loop's gains could be scaled by before the sampled loop
-    goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value.
+    goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value. ``constrained``:
+    task axes a bilateral wall holds (the s loop is the constrained one there).
     """
     T = period
     out: list[Condition] = []
@@ -429,7 +443,7 @@ def conditions(
         K = np.diag(gains.D)
     else:
         K = np.diag(gains.D + np.where(layer > 0, push / np.where(layer > 0, layer, 1.0), 0.0))
-        stack = _stack(irange.samples)
+        stack = _stack(irange.samples, constrained)
         lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * K, Kv))
         value = _margin_value(lo, hi)
         fix = None
@@ -497,7 +511,9 @@ def conditions(
                 k = max(k, c_ * float(K[f, f] * comp.F2[f, f]))
             phi = math.exp(A_d[f] * T)
             gk = (T if A_d[f] == 0 else (phi - 1.0) / A_d[f]) * float(comp.Kfz[f, f])
-            _, cf = gain_margin(lambda c, g=g, k=k, p=phi, gk=gk: _force_radius(c * g, k, p, c * gk, delay))
+            # the feed-through alone (K apart: the next condition): e_k = (1 - g) e_(k-d), stable
+            # while |1 - g| < 1 whatever the delay: M_m could be divided by c* = 2/g
+            cf = 2.0 / g if g > 0 else math.inf
             fix = None
             if not cf > 1.0:
                 scale = 1.0 / (0.8 * cf)
@@ -532,8 +548,28 @@ def conditions(
                     1.0 / cf,
                     1.0,
                     cf > 1.0,
-                    f"e⁺ = (1 - g) e(k-{delay}) - K z stable, g = Λ̂/M_m <= {g:.3g}",
+                    f"e_k = (1 - g) e_(k-{max(delay, 1)}) - K z_k stable, g = Λ̂/M_m <= {g:.3g}",
                     fix,
+                )
+            )
+            # the compensator's integral of the force error fed back through K: a gain limit
+            _, ck = gain_margin(lambda c, g=g, k=k, p=phi, gk=gk: _force_radius(g, c * k, p, gk, delay))
+            fix_k = None
+            if not ck > 1.0:
+                fk = 0.8 * ck
+                fix_k = (
+                    f"scale D and the switching gain (δT+ε)/Δ on axis {f} by {fk:.3g}: D = {gains.D[f] * fk:.4g}, "
+                    f"boundary_layer = {layer[f] / fk if layer[f] > 0 else 0.0:.4g} (or design = 'auto')"
+                )
+            out.append(
+                Condition(
+                    f"force integrator axis {f}",
+                    1.0 / ck,
+                    1.0,
+                    ck > 1.0,
+                    f"the same loop with K = D + (δT+ε)/Δ <= {k:.4g} on the axis "
+                    f"(K γ K_fz against g: the compensator's integral of the force error)",
+                    fix_k,
                 )
             )
     return out
@@ -656,6 +692,7 @@ def check(
         np.asarray(beta_max, dtype=float),
         delay,
         stiffness,
+        ctl.constrained_axes,
     )
     return CheckReport(conds, ctl.period, delay, stiffness, names, irange)
 
@@ -714,6 +751,7 @@ def design(
     box: tuple[np.ndarray, np.ndarray] | None = None,
     margin: float = 0.8,
     damping_share: float = 0.5,
+    constrained: Sequence[int] = (),
 ) -> Design:
     """Gains for the loop rate (docs/derivations.md D15).
 
@@ -761,7 +799,9 @@ def design(
             comp = compensator_gains(imp, comp_A, comp_F1, comp_F2)
     Kv = np.diag(comp.F1 + comp.F2 @ comp.Kvz)
     lam_hat = np.min([1.0 / np.diag(np.linalg.inv(smp.Lambda_hat)) for smp in irange.samples], axis=0)
-    lam = irange.axis_lo
+    lam = irange.axis_lo.copy()
+    held = list(constrained)
+    lam[held] = lam_hat[held]  # a bilateral wall holds these axes: the force loops size them (below)
     K = margin * 2.0 * lam / T - np.maximum(lam_hat - lam, 0.0) * np.maximum(Kv, 0.0)
     if np.any(K <= 0):
         bad = np.flatnonzero(K <= 0).tolist()
@@ -778,10 +818,21 @@ def design(
         null_damping = damping_share * KN
         null_layer = max(float(np.max(beta_max)), 1e-6) / ((1.0 - damping_share) * KN)
     gains = Gains(D, eps, layer, null_damping, null_layer)
-    conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
+    conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
+    if stiffness is not None:  # the force integrator's gain limit on each force axis, with the margin
+        cut = np.ones(m)
+        for c_ in conds:
+            if c_.name.startswith("force integrator axis ") and c_.value > margin:
+                cut[int(c_.name.rsplit(" ", 1)[1])] = margin / c_.value
+        if np.any(cut < 1.0):
+            K = K * cut
+            D = damping_share * K
+            layer = (dT + eps) / ((1.0 - damping_share) * K)
+            gains = Gains(D, eps, layer, null_damping, null_layer)
+            conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
     s_loop = next(c for c in conds if c.name == "s loop")
     if not s_loop.holds:  # the full matrix loop: scale into its stable range
-        stack, Ktot = _stack(irange.samples), np.diag(D + (dT + eps) / layer)
+        stack, Ktot = _stack(irange.samples, held), np.diag(D + (dT + eps) / layer)
         Kv_full = comp.F1 + comp.F2 @ comp.Kvz
         lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * Ktot, Kv_full))
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
@@ -792,7 +843,7 @@ def design(
         c = math.sqrt(max(lo, 1e-9) * hi) if lo > 0 else 0.8 * hi
         gains = Gains(D * c, eps, layer / c, null_damping, null_layer)
         K = K * c
-        conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness)
+        conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
     report = CheckReport(conds, T, delay, stiffness, names, irange)
     return Design(gains, scale, report, K)
 
@@ -837,6 +888,15 @@ def _nominal_path(built: Any) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]
         run = exc.run  # type: ignore[attr-defined]
     dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, allowance=1.2)
     return dT, beta, [built.q0, *qs]
+
+
+def constrained_axes(environment: Any, impedance: DesiredImpedance) -> tuple[int, ...]:
+    """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise."""
+    from .environments import RigidWall
+
+    if isinstance(environment, RigidWall) and environment.bilateral:
+        return tuple(impedance.force_axes or ())
+    return ()
 
 
 def contact_stiffness(environment: Any) -> float | None:
@@ -931,6 +991,7 @@ def designed_controller(
     stiffness = contact_stiffness(environment) if stiffness == "environment" else stiffness
     assert not isinstance(stiffness, str)
     box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
+    held = constrained_axes(environment, impedance)
 
     def make(d: Design) -> VSMRCController:
         imp = scaled_impedance(impedance, d.mass_scale)
@@ -947,20 +1008,38 @@ def designed_controller(
             uncertainty=None if no_robust else uncertainty,
             period=period,
             certify=box,
+            constrained_axes=held,
             **controller,
         )
 
     q0 = np.asarray(q0, dtype=float)
     first = design(
-        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin
-    )
+        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
+        constrained=held,
+    )  # fmt: skip
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
     run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False, loop_check=False)
     dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
     qs = [q0, *qs]
     return make(
-        design(model, impedance, A_, F1_, F2_, uncertainty, period, qs, dT, beta, delay, stiffness, box, margin)
+        design(
+            model,
+            impedance,
+            A_,
+            F1_,
+            F2_,
+            uncertainty,
+            period,
+            qs,
+            dT,
+            beta,
+            delay,
+            stiffness,
+            box,
+            margin,
+            constrained=held,
+        )  # fmt: skip
     )
 
 

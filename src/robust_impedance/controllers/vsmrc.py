@@ -125,6 +125,8 @@ class VSMRCController(Controller):
             the box without its massless corners).
         q0: A start configuration (n,) [rad]: the loop-rate check then runs here, when the
             controller is built (at rest, the reference at t = 0), instead of at the first start.
+        constrained_axes: Task axes a bilateral wall holds (its force axes): the loop-rate check
+            takes the constrained s loop, and the force loops size the gain there.
     """
 
     def __init__(
@@ -152,11 +154,13 @@ class VSMRCController(Controller):
         anti_windup: bool = True,
         certify: Any = None,
         q0: npt.ArrayLike | None = None,
+        constrained_axes: tuple[int, ...] = (),
     ):
         super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
         from ..sampled import sub_box
 
         self.certify_box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
+        self.constrained_axes = tuple(int(i) for i in constrained_axes)
         m, n = self.m, self.n
         require(gains, CompensatorGains, "gains", "CompensatorGains from compensator_gains(impedance, A)")
         if uncertainty is not None:

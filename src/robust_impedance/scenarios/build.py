@@ -378,6 +378,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
+    common.pop("constrained_axes", None)  # the design finds them from the environment
     if scn.get("plant", "contact") == "mujoco":  # MuJoCo's soft contact acts like a constraint within a tick
         common["stiffness"] = math.inf
     ctl = designed_controller(
@@ -438,6 +439,9 @@ def _controller(
         )
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
             common["certify"] = scn.get("controller", "certify")
+        from ..sampled import constrained_axes
+
+        common["constrained_axes"] = constrained_axes(env, imp)
         if scn.get("controller", "design") == "auto":
             given = [k for k in _DESIGNED if k in scn.section("controller")]
             if given:
