@@ -334,3 +334,16 @@ def test_designed_gains_hold_the_paper_plants_on_the_rigid_wall(plant):
     m = run.metrics()
     assert run.status == "completed"
     assert np.abs(run.e[:, 1]).max() <= 5e-3 and m["force_error_settled"][0] <= 1.0
+
+
+def test_designed_paper_elastic_on_a_stiff_wall():
+    """paper_elastic on a 1e5 N/m wall with designed gains (certified I2 in [0.05, 2]): 0.24 N,
+    torque variation 50 N m/s against 38 on its own 4000 N/m wall (within 3x)."""
+    base = _designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]})
+    runs = {}
+    for k in (4000.0, 1e5):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            runs[k] = ri.run_scenario({**base, "environment": {**base["environment"], "stiffness": k}}).metrics()
+    assert runs[1e5]["force_error_settled"][0] <= 1.0
+    assert max(runs[1e5]["tau_total_variation"]) <= 3 * max(runs[4000.0]["tau_total_variation"])
