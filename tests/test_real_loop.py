@@ -53,7 +53,7 @@ def test_paper_rigid_with_a_2_ms_force_delay_and_designed_gains():
     assert run.status == "completed"
     assert run.info.faults["force_delay"] == 2  # (the exact shift is tested on the elastic wall)
     after = run.t >= 2.0
-    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() <= 2.0  # 0.014 N measured
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() <= 2.0  # 0.24 N measured
 
 
 def test_a_scenario_extends_another(tmp_path):
