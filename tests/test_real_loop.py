@@ -74,3 +74,22 @@ def test_a_scenario_extends_another(tmp_path):
     (tmp_path / "d.toml").write_text('extends = "paper_elastic"\n[faults]\ndelay = 1\n')
     with pytest.raises(ScenarioError, match=r"\[faults\] delay: unknown key"):
         load_scenario(tmp_path / "d.toml")
+
+
+def test_the_design_can_allow_for_velocity_noise_on_a_bilateral_wall():
+    """On paper_rigid's bilateral wall the normal's gain K turns velocity noise into contact
+    force (K σ_v ‖J_f‖). Designed for clean readings, the Franka-like faults give 25.6 N; told
+    σ_v = 0.002 rad/s, the design lowers D_x from 1395 to 98 and gives 6.2 N (measured)."""
+    data = load_scenario("paper_rigid").data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    controller = {k: v for k, v in data["controller"].items() if k not in gains}
+    faults = {**PAPER_FAULTS, "seed": 3}
+    errors, Dx = {}, {}
+    for sv in (0.0, 0.002):
+        c = {**controller, "design": "auto", "design_delay": 2, "design_velocity_noise": sv}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run = ri.run_scenario({**data, "controller": c, "faults": faults})
+        errors[sv] = run.metrics()["force_error_settled"][0]
+        Dx[sv] = run.info.controller.parameters["D"][0]
+    assert Dx[0.002] < 0.2 * Dx[0.0] and errors[0.002] < 0.5 * errors[0.0]

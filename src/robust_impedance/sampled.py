@@ -752,6 +752,8 @@ def design(
     margin: float = 0.8,
     damping_share: float = 0.5,
     constrained: Sequence[int] = (),
+    velocity_noise: float = 0.0,
+    force_noise: float = 0.25,
 ) -> Design:
     """Gains for the loop rate (docs/derivations.md D15).
 
@@ -803,6 +805,12 @@ def design(
     held = list(constrained)
     lam[held] = lam_hat[held]  # a bilateral wall holds these axes: the force loops size them (below)
     K = margin * 2.0 * lam / T - np.maximum(lam_hat - lam, 0.0) * np.maximum(Kv, 0.0)
+    if velocity_noise > 0 and held:  # on a constraint, K s is the contact force: K σ_v ‖J_f‖ <= σ_F
+        zeros = np.zeros(model.n)
+        rows = max(
+            float(np.max(np.linalg.norm(model.terms(np.asarray(q), zeros).J[held], axis=1))) for q in configurations
+        )
+        K[held] = np.minimum(K[held], force_noise / (velocity_noise * max(rows, 1e-12)))
     if np.any(K <= 0):
         bad = np.flatnonzero(K <= 0).tolist()
         raise ConfigurationError(
@@ -955,6 +963,8 @@ def designed_controller(
     no_robust: bool = False,
     certify: Any = None,
     stiffness: float | None | str = "environment",
+    velocity_noise: float = 0.0,
+    force_noise: float = 0.25,
     **controller: Any,
 ) -> Any:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
@@ -978,6 +988,9 @@ def designed_controller(
         stiffness: The contact stiffness the force path is designed for [N/m] (default: the
             environment's, :func:`contact_stiffness`; ``math.inf`` for a contact that acts
             like a constraint within a tick, as MuJoCo's soft contact does).
+        velocity_noise: σ of the joint velocity readings [rad/s] the design allows for: on a
+            bilateral wall's normal the gain K turns it into contact-force noise K σ_v ‖J_f‖,
+            which the design keeps below ``force_noise`` [N] (default 0: clean readings).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     from .controllers import VSMRCController
@@ -1015,7 +1028,7 @@ def designed_controller(
     q0 = np.asarray(q0, dtype=float)
     first = design(
         model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
-        constrained=held,
+        constrained=held, velocity_noise=velocity_noise, force_noise=force_noise,
     )  # fmt: skip
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
@@ -1039,6 +1052,8 @@ def designed_controller(
             box,
             margin,
             constrained=held,
+            velocity_noise=velocity_noise,
+            force_noise=force_noise,
         )  # fmt: skip
     )
 

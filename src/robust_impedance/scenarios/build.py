@@ -394,6 +394,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         duration=float(scn.get("", "duration")),
         v0=v0,
         delay=scn.get("controller", "design_delay"),
+        velocity_noise=float(scn.get("controller", "design_velocity_noise")),
+        force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
         **common,
     )

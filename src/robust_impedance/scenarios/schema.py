@@ -201,6 +201,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("auto",),
         ),
         "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
+        "design_velocity_noise": Key(
+            "nonneg", 0.0, "rad/s", "σ of the velocity readings the design allows for (a bilateral wall's normal gain)"
+        ),
+        "design_force_noise": Key("positive", 0.25, "N", "the contact-force noise σ that velocity noise may cause"),
         "certify": Key(
             "table",
             None,
