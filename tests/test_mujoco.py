@@ -80,3 +80,18 @@ def test_designed_gains_hold_contact_on_mujocos_contact():
     assert run.status == "completed" and np.all(np.abs(run.F[after, 2]) > 1.0)
     assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 5.0
     assert max(run.metrics()["tau_total_variation"]) < 100.0
+
+
+def test_a_mujoco_run_replays_and_plots_as_any_other(tmp_path):
+    pytest.importorskip("meshcat")
+    from robust_impedance.viz.figures import plot_run
+    from robust_impedance.viz.meshcat import export_html
+
+    data = load_scenario("paper_elastic").data
+    run = ri.run_scenario({**data, "plant": {"engine": "mujoco"}}, duration=0.1)
+    path = run.save(tmp_path / "mj.npz")
+    again = ri.Run.load(path)
+    assert again.info.plant.engine.startswith("mujoco")
+    html = export_html(again, tmp_path / "mj.html").read_text()
+    assert "meshcat" in html.lower() and len(html) > 10_000
+    assert all(p.is_file() for p in plot_run(again, tmp_path / "figs"))
