@@ -289,6 +289,9 @@ class MujocoPlant(Plant):
         self._v = np.zeros(self.n)
         self._reading = Measurement(self._q, self._v, np.zeros(self.m))
         self._F3 = np.zeros(3)
+        self._tau = np.zeros(self.n)  # the torque held over the last step (MuJoCo's contact force depends on it)
+        if contact is not None:
+            self._tune_contact()  # MuJoCo's regulariser weights are fixed at compile time: once
 
     # ------------------------------------------------------------------ MuJoCo's dynamics
     def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -319,9 +322,8 @@ class MujocoPlant(Plant):
         self._q = as_vector(q0, self.n, "q0").copy()
         self._v = np.zeros(self.n) if v0 is None else as_vector(v0, self.n, "v0").copy()
         self._t = float(t0)
-        if self.contact is not None:
-            self._tune_contact()
-        self._arrive()
+        self._tau = np.zeros(self.n)
+        self._arrive(initial=True)
 
     def _tune_contact(self) -> None:
         """MuJoCo's solref for the target static stiffness. MuJoCo's regulariser R uses its
@@ -390,9 +392,6 @@ class MujocoPlant(Plant):
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             q, v = x[:n], x[n:]
         self._q, self._v, self._t = q, v, t + duration
-        speed = float(np.linalg.norm(v))
-        if not (speed <= self.max_speed and np.all(np.isfinite(q))):
-            raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
         self._arrive()
 
     def _step_contact(self, tau: np.ndarray, count: int, h: float) -> None:
@@ -405,9 +404,6 @@ class MujocoPlant(Plant):
             mj.mj_step(m, d)
         self._q, self._v, self._t = d.qpos.copy(), d.qvel.copy(), self._t + count * h
         self._tau = np.asarray(tau, dtype=float)
-        speed = float(np.linalg.norm(self._v))
-        if not (speed <= self.max_speed and np.all(np.isfinite(self._q))):
-            raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
         self._arrive()
 
     def _contact_force(self, tau: np.ndarray) -> np.ndarray:
@@ -429,9 +425,14 @@ class MujocoPlant(Plant):
             total += world if c.geom1 == self._sphere else -world  # what the sphere exerts on the wall
         return total
 
-    def _arrive(self) -> None:
+    def _arrive(self, initial: bool = False) -> None:
+        """At a new state: the divergence check (after a step) and the force reading."""
+        if not initial:
+            speed = float(np.linalg.norm(self._v))
+            if not (speed <= self.max_speed and np.all(np.isfinite(self._q))):
+                raise SimulationDiverged(f"the MuJoCo plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
         if self.contact is not None:
-            self._F3 = self._contact_force(getattr(self, "_tau", np.zeros(self.n)))
+            self._F3 = self._contact_force(self._tau)
         else:
             self._F3 = self._stage(self._q, self._v, np.zeros(self.n))[1]
         self._reading = Measurement(self._q, self._v, self.task.force_components(self._F3))

@@ -32,12 +32,10 @@ def sample_of(row: dict[str, Any]) -> Sample:
     return Sample(int(row["id"]), str(row["kind"]), str(row["controller"]), plant, values, int(row["seed"]))
 
 
-def _prediction(scenario: Scenario, controller: str, rows: list[dict[str, Any]], varied: bool) -> dict[str, Any]:
-    """The loop-rate check's prediction for one controller's samples (VSMRC only; the
-    scenario's own period and contact, so not when other keys are varied).
+def _scenario_check(scenario: Scenario) -> Any:
+    """The loop-rate check of the scenario's VSMRC controller (one for both VSMRC variants: the
+    robust term does not enter the conditions' gains), or the reason it did not run.
     """
-    if controller not in ("vsmrc", "vsmrc_no_robust") or varied:
-        return {"available": False, "why": "a VSMRC controller and no varied keys besides the plant"}
     import warnings
 
     from .sampled import check_scenario
@@ -46,9 +44,15 @@ def _prediction(scenario: Scenario, controller: str, rows: list[dict[str, Any]],
         data = {**scenario.data, "controller": {**scenario.data.get("controller", {}), "type": "vsmrc"}}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the check's own report is the point here
-            report = check_scenario(Scenario(data, scenario.origin))
+            return check_scenario(Scenario(data, scenario.origin))
     except Exception as exc:  # noqa: BLE001 - the check is advice: its failure is reported, not fatal
-        return {"available": False, "why": f"the check did not run: {exc}"}
+        return f"the check did not run: {exc}"
+
+
+def _prediction(report: Any, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The loop-rate check's prediction for one controller's samples."""
+    if isinstance(report, str):
+        return {"available": False, "why": report}
     box = report.certified
 
     def inside(row: dict[str, Any]) -> bool:
@@ -86,6 +90,7 @@ def summary(folder: str | os.PathLike, scenario: Scenario | None = None) -> dict
     varied = any(k.startswith("v:") for r in rows[:1] for k in r)
     out: dict[str, Any] = {"statement": STATEMENT, "samples": len(rows) + len(skipped), "controllers": {}}
     out["skipped"] = [{"id": r["id"], "reason": r["reason"]} for r in skipped]
+    check_report: Any = None
     for ctl in sorted({r["controller"] for r in rows}):
         mine = [r for r in rows if r["controller"] == ctl]
         counts = Counter(r["status"] for r in mine)
@@ -119,7 +124,12 @@ def summary(folder: str | os.PathLike, scenario: Scenario | None = None) -> dict
             if r["status"] != "completed"
         ]
         if scenario is not None:
-            entry["check"] = _prediction(scenario, ctl, mine, varied)
+            if ctl not in ("vsmrc", "vsmrc_no_robust") or varied:
+                entry["check"] = {"available": False, "why": "a VSMRC controller and no varied keys besides the plant"}
+            else:
+                if check_report is None:
+                    check_report = _scenario_check(scenario)
+                entry["check"] = _prediction(check_report, mine)
         out["controllers"][ctl] = entry
     return out
 

@@ -30,7 +30,7 @@ import os
 import sys
 import time
 import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +49,6 @@ METRICS: dict[str, tuple[str, str]] = {
     "tau_tv": ("largest per-joint torque total variation", "N m/s"),
 }
 _NUMERIC_KINDS = {"number", "positive", "nonneg", "numbers", "index", "count", "numbers_or_string"}
-_STATUSES = ("completed", "diverged", "left_envelope", "failed", "timeout", "skipped", "interrupted")
 
 
 class SweepError(ConfigurationError):
@@ -292,12 +291,7 @@ def run_sample(
     """Run one sample and return its row (every outcome is a row; nothing is raised)."""
     from .scenarios.build import run_scenario
 
-    row: dict[str, Any] = {"id": sample.id, "kind": sample.kind, "controller": sample.controller}
-    row.update({"status": "skipped", "reason": sample.skip or "", "seed": sample.seed})
-    row.update({f"p:{k}": v for k, v in sample.plant.items()})
-    row.update({f"v:{k}": v for k, v in sample.values.items()})
-    row.update({k: math.nan for k in _TAIL})
-    row["attempts"] = 1
+    row = _row(sample, "skipped", sample.skip or "")
     if sample.skip:
         return row
     start = time.perf_counter()
@@ -637,22 +631,22 @@ def _run_on(
             try:
                 row = fut.result()
             except Exception as exc:  # noqa: BLE001 - the worker was lost twice (KilledWorker), or worse
-                row = run_sample_failed(s, f"the worker was lost: {type(exc).__name__}: {exc}")
+                row = _row(s, "failed", f"the worker was lost: {type(exc).__name__}: {exc}", attempts=2)
             finish(row)
     except KeyboardInterrupt:
         client.cancel(list(futures))
         raise
 
 
-def run_sample_failed(sample: Sample, reason: str) -> dict[str, Any]:
-    """The row of a sample that could not run (its worker lost twice)."""
-    out: dict[str, Any] = {"id": sample.id, "kind": sample.kind, "controller": sample.controller}
-    out.update({"status": "failed", "reason": reason[:500], "seed": sample.seed})
-    out.update({f"p:{k}": v for k, v in sample.plant.items()})
-    out.update({f"v:{k}": v for k, v in sample.values.items()})
-    out.update({k: math.nan for k in _TAIL})
-    out["attempts"] = 2
-    return out
+def _row(sample: Sample, status: str, reason: str, attempts: int = 1) -> dict[str, Any]:
+    """A results row for ``sample`` with its outcome and no metrics yet."""
+    row: dict[str, Any] = {"id": sample.id, "kind": sample.kind, "controller": sample.controller}
+    row.update({"status": status, "reason": reason[:500], "seed": sample.seed})
+    row.update({f"p:{k}": v for k, v in sample.plant.items()})
+    row.update({f"v:{k}": v for k, v in sample.values.items()})
+    row.update({k: math.nan for k in _TAIL})
+    row["attempts"] = attempts
+    return row
 
 
 class _Bar:
@@ -688,12 +682,6 @@ def _hms(seconds: float) -> str:
         return "?"
     s = int(seconds)
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}"
-
-
-def iter_columns(rows: Iterable[Mapping[str, Any]], prefix: str) -> list[str]:
-    """The columns of the rows that start with ``prefix`` (``p:`` plant, ``v:`` varied)."""
-    first = next(iter(rows), {})
-    return [k for k in first if k.startswith(prefix)]
 
 
 __all__ = [

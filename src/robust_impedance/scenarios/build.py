@@ -22,6 +22,7 @@ from ..inertia import Payload, perturbed
 from ..record import ScenarioInfo
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
+from ..sampled import constrained_axes
 from ..simulation import Envelope, Run, simulate
 from .schema import PROFILE, Scenario, ScenarioError, load_scenario
 
@@ -378,7 +379,6 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
-    common.pop("constrained_axes", None)  # the design finds them from the environment
     if scn.get("plant", "contact") == "mujoco":  # MuJoCo's soft contact acts like a constraint within a tick
         common["stiffness"] = math.inf
     ctl = designed_controller(
@@ -441,9 +441,6 @@ def _controller(
         )
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
             common["certify"] = scn.get("controller", "certify")
-        from ..sampled import constrained_axes
-
-        common["constrained_axes"] = constrained_axes(env, imp)
         if scn.get("controller", "design") == "auto":
             given = [k for k in _DESIGNED if k in scn.section("controller")]
             if given:
@@ -460,6 +457,7 @@ def _controller(
             boundary_layer=_floats(scn, "controller", "boundary_layer", m),
             null_damping=scn.get("controller", "null_damping"),
             null_boundary_layer=scn.get("controller", "null_boundary_layer"),
+            constrained_axes=constrained_axes(env, imp),  # (the design finds them itself)
             **common,
         )
         return ctl, gains
