@@ -53,6 +53,72 @@ def test_a_rigid_wall_is_refused_on_mujoco():
         ri.run_scenario({**data, "plant": {"engine": "mujoco"}}, duration=0.01)
 
 
+def _push(plant, robot, q0, force, duration=0.4, hold_y=True):
+    """Open loop: gravity compensation plus Jᵀ (force along the wall's normal, and a stiff PD on
+    the tangent when ``hold_y``) for ``duration`` [s]; the tip's depth (m,) per 1 ms tick."""
+    import pinocchio as pin
+
+    model, data = robot.model, robot.model.createData()
+    plant.reset(q0)
+    depth = []
+    for _ in range(int(round(duration / 1e-3))):
+        s = plant.state()
+        pin.computeJointJacobians(model, data, s.q)
+        pin.updateFramePlacements(model, data)
+        J = pin.getFrameJacobian(model, data, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+        vel = J @ s.v
+        tangent = -2000.0 * s.position[1] - 200.0 * vel[1] if hold_y else 0.0
+        tau = pin.computeGeneralizedGravity(model, data, s.q) + J.T @ np.array([force, tangent, 0.0])
+        plant.step(tau, 1e-3)
+        depth.append(plant.state().position[0] - 1.0)
+    return np.array(depth)
+
+
+@pytest.mark.parametrize("options", [{"condim": 1}, {"cone": "elliptic"}, {"cone": "pyramidal"}])
+def test_mujocos_contact_has_the_target_static_stiffness(options):
+    """At rest under a steady push, MuJoCo's contact holds f = K δ (D18), for each cone."""
+    from robust_impedance.mujoco_plant import MujocoContact
+
+    b = build("paper_elastic")
+    plant = MujocoPlant(b.plant, b.environment, max_step=1e-3, contact=MujocoContact(damping=300.0, **options))
+    for force in (10.0, 40.0):
+        depth = _push(plant, b.plant, b.q0, force, duration=1.5)[-1]
+        F = plant.sense().F[0]
+        assert abs(F - force) < 1e-3 * force  # at rest: the push
+        assert abs(F / depth - 4000.0) < 1e-3 * 4000.0  # 4000.0 N/m measured (3999.9 pyramidal)
+
+
+def test_mujocos_soft_contact_moves_the_arm_as_the_analytic_wall():
+    """Open loop, the same push: MuJoCo's contact and the library's wall give the same depth
+    over time (an undamped spring on the arm), because the default small impedance adds only
+    d/(1 - d) of the body's mass. A near-rigid impedance (d = 0.99) makes the arm look 99 times
+    heavier along the normal: the same push then creeps in (the previous default's failure)."""
+    from robust_impedance.mujoco_plant import MujocoContact
+
+    b = build("paper_elastic")
+    wall = ri.ElasticWall(point=[1.0, 0.0, 0.0], normal=[1.0, 0.0, 0.0], stiffness=4000.0)
+    reference = _push(ri.PinocchioPlant(b.plant, wall, max_step=1e-3), b.plant, b.q0, 40.0)
+    soft = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1))
+    assert soft.contact.added_mass(wall, soft.contact_mass) < 0.0011 * soft.contact_mass
+    depth = _push(soft, b.plant, b.q0, 40.0)
+    assert np.abs(depth - reference).max() < 0.05 * np.abs(reference).max()  # 0.8 % measured (7.9 % at d = 0.01: m̂ = 42 kg, the normal's 10 kg)
+    stiff = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1, impedance=0.99))
+    assert np.abs(_push(stiff, b.plant, b.q0, 40.0) - reference).max() > 0.3 * np.abs(reference).max()
+
+
+def test_mujocos_elliptic_friction_is_coulombs_while_sliding():
+    """paper_elastic's tip slides along the wall: MuJoCo's friction is μ f_n (0.200), the
+    analytic wall's regularised law too; the runs stay within 1 mm and the normal force
+    within 1 N of each other."""
+    data = load_scenario("paper_elastic").data
+    ref = ri.run_scenario(data)
+    run = ri.run_scenario({**data, "plant": {"engine": "mujoco", "contact": "mujoco"}})
+    sliding = (run.t > 0.5) & (run.t < 1.2)
+    np.testing.assert_allclose(np.abs(run.F[sliding, 1]) / run.F[sliding, 0], 0.2, rtol=0, atol=2e-3)
+    assert np.abs(run.x - ref.x).max() < 1e-3  # 0.04 mm measured
+    assert np.abs(run.F[:, 0] - ref.F[:, 0]).max() < 1.0
+
+
 def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     data = load_scenario("paper_elastic").data
     plant = {"engine": "mujoco", "contact": "mujoco", "mujoco_contact": {"condim": 1}}
@@ -60,26 +126,40 @@ def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     assert run.status == "completed" and run.info.plant.integrator["contact"]["mujoco"]["condim"] == 1
     after = run.t >= run.info.settle_time
     assert np.all(run.F[after, 0] > 1.0)  # in contact on every tick, pushing into the wall (+x)
-    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 5.0  # 3.99 N measured (frictionless)
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 0.2  # 0.068 N measured (library: 0.067)
     xml = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact()).mjcf()
-    assert 'name="wall"' in xml and 'name="ee_sphere"' in xml
+    assert 'name="wall"' in xml and 'name="ee_sphere"' in xml and "ee_wall" in xml
     with pytest.raises(ri.ConfigurationError, match=r"\[plant\] contact: MuJoCo's contact goes with engine"):
         ri.run_scenario({**data, "plant": {"contact": "mujoco"}}, duration=0.01)
 
 
-def test_designed_gains_hold_contact_on_mujocos_contact():
-    """MuJoCo's soft contact acts like a constraint within a tick: with it, the design takes the
-    stiff limit for the force path. panda_wall then never loses the table after settling
-    (measured 2.5 N, torque variation 26 N m/s; designed for its 5000 N/m wall it chatters, 58 N)."""
-    data = load_scenario("panda_wall").data
+@pytest.mark.parametrize("name", ["paper_elastic", "panda_wall"])
+def test_designed_gains_hold_the_force_on_mujocos_contact(name):
+    """The issue's acceptance: designed gains on MuJoCo's contact (elliptic friction) hold
+    |F - F_d| <= 1 N after settling, with contact force on every tick."""
+    data = load_scenario(name).data
     gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
     controller = {**{k: v for k, v in data["controller"].items() if k not in gains}, "design": "auto"}
-    plant = {**data["plant"], "engine": "mujoco", "contact": "mujoco"}
-    run = ri.run_scenario({**data, "controller": controller, "plant": plant})
+    if name == "paper_elastic":
+        controller["certify"] = {"link2.Izz": [0.05, 2.0]}
+    run = ri.run_scenario({**data, "controller": controller, "plant": {"engine": "mujoco", "contact": "mujoco"}})
+    f = 0 if name == "paper_elastic" else 2
     after = run.t >= run.info.settle_time
-    assert run.status == "completed" and np.all(np.abs(run.F[after, 2]) > 1.0)
-    assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 5.0
+    assert run.status == "completed" and np.all(np.abs(run.F[after, f]) > 1.0)
+    assert np.abs(run.F[after, f] - run.F_d[after, f]).max() <= 1.0  # 0.61 N and 0.099 N measured (library: 0.60, 0.099)
     assert max(run.metrics()["tau_total_variation"]) < 100.0
+
+
+def test_the_old_solimp_option_is_deprecated_not_broken():
+    from robust_impedance.mujoco_plant import MujocoContact
+
+    with pytest.warns(DeprecationWarning, match="impedance"):
+        c = MujocoContact(solimp=(0.02, 0.02, 0.001, 0.5, 2.0))
+    assert c.impedance == 0.02
+    with pytest.raises(ri.ConfigurationError, match="constant impedance"), pytest.warns(DeprecationWarning):
+        MujocoContact(solimp=(0.9, 0.95, 0.001, 0.5, 2.0))
+    with pytest.raises(ri.ConfigurationError, match="impedance must be in"):
+        MujocoContact(impedance=1.0)
 
 
 def test_a_mujoco_run_replays_and_plots_as_any_other(tmp_path):

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -52,61 +53,150 @@ class MujocoContact:
     contact forces on the sphere (``mj_contactForce``), as the force the robot exerts on the
     wall, in world axes.
 
+    MuJoCo's soft constraint with a constant impedance d acts on the arm as a spring k_ref/R
+    and a damper b_ref/R along the normal (R = (1 - d)/d · Â, Â MuJoCo's compile-time inverse
+    inertia of the sphere's body), and adds an apparent mass 1/R to the arm's own there.
+    A small d makes that added mass small (d/(1 - d) of MuJoCo's body mass m̂ = 1/Â, 0.1 % at
+    the default d = 0.001; m̂ is an average over directions and may be several times the arm's
+    apparent mass along the normal), so the contact is the analytic wall's spring on the true
+    arm; the plant then sets
+    ``solref`` for the target stiffness and damping (docs/derivations.md D18). A large d (near
+    1) would make the arm look 1/(1 - d) times heavier along the normal: the force then creeps.
+
     Attributes:
         radius: Of the end-effector sphere [m].
-        stiffness: The contact's target static stiffness K [N/m] (default: the elastic wall's
-            k_e, or 1e5 for a rigid wall). MuJoCo's soft constraint holds f = k_ref δ / R at
-            rest, with R = (1 - d)/d · A the regulariser, A = nᵀ J M⁻¹ Jᵀ n the inverse apparent
-            mass along the normal and d the impedance; the plant sets the direct
-            ``solref = (-k_ref, -b_ref)`` with k_ref = K (1 - d) / (d m) and m = 1/A at the
-            start configuration (docs/derivations.md D18).
-        damping: Target damping [N s/m], scaled the same way (default: the wall's b_e, else
-            2 √(K m): critical for the apparent mass).
-        solimp: MuJoCo's constraint impedance (d_min, d_max, width [m], midpoint, power); the
-            default holds d = 0.99 at any depth (a constant impedance keeps the static force
-            linear in the depth).
-        friction: Sliding friction coefficient (default: the wall's μ); MuJoCo's soft friction
-            cone does not reproduce the analytic wall's regularised Coulomb law.
-        cone: ``"pyramidal"`` (MuJoCo's default) or ``"elliptic"``.
+        stiffness: The contact's static stiffness K [N/m] (default: the elastic wall's k_e, or
+            1e5 for a rigid wall).
+        damping: Its normal damping [N s/m] (default: the elastic wall's b_e; for a rigid wall
+            2 √(K m̂), critical for MuJoCo's body mass m̂ = 1/Â).
+        impedance: MuJoCo's constraint impedance d, held constant at any depth (``solimp =
+            (d, d, ...)``); in (0, 1).
+        friction: Sliding friction coefficient μ (default: the wall's μ).
+        friction_damping: The friction's slope c [N s/m] below the cone (elliptic cone): the
+            friction is -c v_t up to μ f_n, a saturated-linear regularisation of Coulomb's law
+            where the analytic wall's is μ f_n v_t / √(|v_t|² + v_s²) (slope μ f_n / v_s at rest:
+            set c to that for the force you expect). Default 2 √(K m̂).
+        cone: ``"elliptic"`` (the default: the friction rows have their own damping,
+            ``solreffriction``, so the friction's slope is set apart from the normal's) or
+            ``"pyramidal"`` (MuJoCo's default: the pyramid's edges share the normal's reference,
+            so its friction is tied to the normal damping; only the normal spring is tuned).
+        impratio: MuJoCo's R_normal / R_friction. Default: (1 - d)/d for the elliptic cone,
+            which makes the friction rows' R_t equal to Â; 1 (MuJoCo's) for the pyramidal one.
+            A larger one makes the friction rows near-rigid: they then hold the applied
+            tangential force too (stiction) and chatter where the tip stops; a smaller one lets
+            the elliptic cone's coupling move the normal force while the tip slides.
         condim: 3 (normal and sliding friction) or 1 (frictionless: the normal force alone).
     """
 
     radius: float = 0.005
     stiffness: float | None = None
     damping: float | None = None
-    solimp: tuple[float, float, float, float, float] = (0.99, 0.99, 0.001, 0.5, 2.0)
+    impedance: float = 0.001
     friction: float | None = None
-    cone: str = "pyramidal"
+    friction_damping: float | None = None
+    cone: str = "elliptic"
+    impratio: float | None = None
     condim: int = 3
+    solimp: tuple[float, ...] | None = None  # deprecated: use impedance
 
     def __post_init__(self) -> None:
-        for name in ("radius", "stiffness", "damping", "friction"):
+        if self.solimp is not None:
+            warnings.warn(
+                "MujocoContact(solimp=...) is deprecated: the impedance is constant, set impedance = d",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+            if len(self.solimp) != 5 or self.solimp[0] != self.solimp[1]:
+                raise ConfigurationError(
+                    f"MuJoCo contact: solimp {self.solimp!r} is not a constant impedance (d, d, width, mid, power); "
+                    "the plant's tuning holds for a constant one only: set impedance = d"
+                )
+            object.__setattr__(self, "impedance", float(self.solimp[0]))  # a frozen dataclass
+            object.__setattr__(self, "solimp", None)
+        for name in ("radius", "stiffness", "damping", "friction", "friction_damping", "impratio"):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigurationError(f"MuJoCo contact: {name} must be a finite number >= 0, got {v!r}")
         if not self.radius > 0:
             raise ConfigurationError(f"MuJoCo contact: radius must be > 0 [m], got {self.radius!r}")
+        if not (isinstance(self.impedance, (int, float)) and 1e-4 <= self.impedance <= 0.9999):
+            raise ConfigurationError(
+                f"MuJoCo contact: impedance must be in [0.0001, 0.9999] (MuJoCo's range), got {self.impedance!r}"
+            )
+        if self.impratio is not None and not self.impratio > 0:
+            raise ConfigurationError(f"MuJoCo contact: impratio must be > 0, got {self.impratio!r}")
         if self.cone not in ("pyramidal", "elliptic"):
             raise ConfigurationError(f"MuJoCo contact: cone must be 'pyramidal' or 'elliptic', got {self.cone!r}")
         if self.condim not in (1, 3):
             raise ConfigurationError(f"MuJoCo contact: condim must be 1 or 3, got {self.condim!r}")
-        if len(self.solimp) != 5:
-            raise ConfigurationError(f"MuJoCo contact: solimp takes 5 numbers, got {self.solimp!r}")
 
-    def resolved(self, wall: Any, mass: float = 1.0) -> tuple[float, float, float]:
-        """(k_ref, b_ref, friction) of MuJoCo's direct solref for this wall, for an apparent
-        mass ``mass`` [kg] along its normal.
+    def targets(self, wall: Any, mass: float) -> tuple[float, float, float, float]:
+        """(K [N/m], B [N s/m], μ, friction damping [N s/m]) for this wall and MuJoCo's body
+        mass ``mass`` [kg] (1/Â).
         """
         K = self.stiffness if self.stiffness is not None else float(getattr(wall, "k_e", 1e5))
-        B = (
-            self.damping
-            if self.damping is not None
-            else (float(getattr(wall, "b_e", 0.0)) or 2.0 * math.sqrt(K * mass))
-        )
-        d = float(self.solimp[1])
-        scale = (1.0 - d) / (d * mass)
+        if self.damping is not None:
+            B = self.damping
+        elif hasattr(wall, "k_e"):
+            B = float(getattr(wall, "b_e", 0.0))
+        else:
+            B = 2.0 * math.sqrt(K * mass)
         mu = self.friction if self.friction is not None else float(wall.mu)
-        return K * scale, B * scale, mu
+        Bf = self.friction_damping if self.friction_damping is not None else 2.0 * math.sqrt(K * mass)
+        return K, B, mu, Bf
+
+    def resolved(self, wall: Any, mass: float = 1.0) -> tuple[float, float, float]:
+        """Deprecated: (-solref[0], -solref[1], μ) of :meth:`solver`."""
+        warnings.warn("MujocoContact.resolved is deprecated: use solver()", DeprecationWarning, stacklevel=2)
+        sol = self.solver(wall, mass)
+        return -sol["solref"][0], -sol["solref"][1], sol["friction"]
+
+    def _impratio(self) -> float:
+        if self.impratio is not None:
+            return float(self.impratio)
+        d = float(self.impedance)  # elliptic: the friction rows' R_t equal to Â; pyramidal: MuJoCo's default
+        return (1.0 - d) / d if self.cone == "elliptic" else 1.0
+
+    def _normal_regulariser(self, mu: float) -> float:
+        """The normal's regulariser R in units of Â: (1 - d)/d for a frictionless or elliptic
+        contact; for a pyramidal one, its 2 (condim - 1) edges share R = 2 μ²/impratio ·
+        (1 - d)/d · Â (1 + μ²) and their normal forces add up.
+        """
+        d = float(self.impedance)
+        if self.condim == 3 and mu > 0.0 and self.cone == "pyramidal":
+            return mu * mu * (1.0 - d) * (1.0 + mu * mu) / (d * self._impratio() * (self.condim - 1))
+        return (1.0 - d) / d
+
+    def added_mass(self, wall: Any, mass: float) -> float:
+        """The apparent mass [kg] MuJoCo's soft normal adds to the arm's along the wall's normal:
+        1/R, for MuJoCo's body mass ``mass`` [kg] (1/Â) (docs/derivations.md D18).
+        """
+        return mass / self._normal_regulariser(self.targets(wall, mass)[2])
+
+    def solver(self, wall: Any, mass: float) -> dict[str, Any]:
+        """MuJoCo's parameters for the targets: ``solref`` and ``solreffriction`` (direct,
+        negative), ``solimp``, ``impratio``, ``friction`` and ``condim``, for MuJoCo's body mass
+        ``mass`` [kg] (docs/derivations.md D18).
+        """
+        K, B, mu, Bf = self.targets(wall, mass)
+        d = float(self.impedance)
+        inv = 1.0 / mass  # Â: MuJoCo's diagonal approximation (the world's side adds nothing)
+        impratio = self._impratio()
+        frictional = self.condim == 3 and mu > 0.0
+        # at rest f_n = (-solref[0]) r / (d R) and its damping (-solref[1]) ṙ / (d R)
+        scale = d * self._normal_regulariser(mu) * inv
+        return {
+            "solref": [-K * scale, -B * scale],
+            # elliptic friction rows: K = 0, B = -solreffriction[1]/d, R_t = (1 - d)/d · Â / impratio;
+            # they give f_t ≈ -B v_t / (A_t + R_t) up to the cone μ f_n, A_t ≈ Â
+            "solreffriction": [0.0, -d * Bf * inv * (1.0 + (1.0 - d) / (d * impratio))]
+            if frictional and self.cone == "elliptic"
+            else [0.0, 0.0],
+            "solimp": [d, d, 0.001, 0.5, 2.0],
+            "impratio": impratio,
+            "friction": mu if frictional else 0.0,
+            "condim": self.condim if frictional else 1,
+        }
 
 
 def _mujoco():
@@ -189,20 +279,15 @@ def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = N
     fp = frame.placement
     bodies[frame.parentJoint].add_site(name="ee", pos=fp.translation, quat=_quat(fp.rotation))
     if contact is not None:
-        k, b, mu = contact.resolved(wall)
+        # One explicit pair (the geoms collide with nothing else): its solref, solreffriction
+        # and solimp are set after compiling, when MuJoCo's body weights are known.
+        sol = contact.solver(wall, 1.0)
         spec.option.integrator = mj.mjtIntegrator.mjINT_RK4
         spec.option.cone = mj.mjtCone.mjCONE_PYRAMIDAL if contact.cone == "pyramidal" else mj.mjtCone.mjCONE_ELLIPTIC
-        common = dict(
-            contype=1,
-            conaffinity=1,
-            condim=contact.condim,
-            friction=[mu, 0.0, 0.0],
-            solref=[-k, -b],
-            solimp=list(contact.solimp),
-        )
+        spec.option.impratio = sol["impratio"]
         bodies[frame.parentJoint].add_geom(
             name="ee_sphere", type=mj.mjtGeom.mjGEOM_SPHERE, size=[contact.radius, 0, 0], pos=fp.translation,
-            mass=0.0, **common,
+            mass=0.0, contype=0, conaffinity=0,
         )  # fmt: skip
         n = np.asarray(wall.normal, dtype=float)
         z = -n  # the plane's outward normal (its z axis) points out of the wall
@@ -211,7 +296,12 @@ def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = N
         R = np.column_stack((x, np.cross(z, x), z))
         spec.worldbody.add_geom(
             name="wall", type=mj.mjtGeom.mjGEOM_PLANE, size=[0, 0, 1], pos=np.asarray(wall.point) + contact.radius * n,
-            quat=_quat(R), **common,
+            quat=_quat(R), contype=0, conaffinity=0,
+        )  # fmt: skip
+        spec.add_pair(
+            name="ee_wall", geomname1="ee_sphere", geomname2="wall", condim=sol["condim"],
+            friction=[max(sol["friction"], 1e-5), max(sol["friction"], 1e-5), 0.0, 0.0, 0.0],
+            solref=sol["solref"], solreffriction=sol["solreffriction"], solimp=sol["solimp"],
         )  # fmt: skip
     return spec
 
@@ -326,18 +416,20 @@ class MujocoPlant(Plant):
         self._arrive(initial=True)
 
     def _tune_contact(self) -> None:
-        """MuJoCo's solref for the target static stiffness. MuJoCo's regulariser R uses its
-        diagonal approximation of A, the end-effector body's ``body_invweight0`` (computed at
-        compile time, configuration-independent), so k_ref follows from that mass
-        (docs/derivations.md D18).
+        """MuJoCo's solver parameters for the target stiffness and damping. MuJoCo's regulariser
+        R uses its diagonal approximation of A, the end-effector body's ``body_invweight0``
+        (computed at compile time, configuration-independent), so solref follows from that
+        mass (docs/derivations.md D18).
         """
         mj, m = self._mj, self.mj_model
         body = int(m.site_bodyid[self._site])
         mass = 1.0 / float(m.body_invweight0[body, 0])
-        k, b, _ = self.contact.resolved(self.environment, mass)  # type: ignore[union-attr]
-        for g in (self._sphere, mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "wall")):
-            m.geom_solref[g] = (-k, -b)
+        sol = self.contact.solver(self.environment, mass)  # type: ignore[union-attr]
+        pair = mj.mj_name2id(m, mj.mjtObj.mjOBJ_PAIR, "ee_wall")
+        m.pair_solref[pair] = sol["solref"]
+        m.pair_solreffriction[pair] = sol["solreffriction"]
         self.contact_mass = mass
+        self.contact_solver = sol
 
     @property
     def t(self) -> float:

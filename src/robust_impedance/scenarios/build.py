@@ -379,8 +379,11 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
-    if scn.get("plant", "contact") == "mujoco":  # MuJoCo's soft contact acts like a constraint within a tick
-        common["stiffness"] = math.inf
+    if scn.get("plant", "contact") == "mujoco":  # MuJoCo's contact is a spring of its own stiffness (D18)
+        from ..mujoco_plant import MujocoContact
+
+        contact = MujocoContact(**(scn.get("plant", "mujoco_contact") or {}))
+        common["stiffness"] = contact.targets(env, 1.0)[0]
     ctl = designed_controller(
         nominal,
         imp,
