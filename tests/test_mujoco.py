@@ -101,7 +101,7 @@ def test_mujocos_soft_contact_moves_the_arm_as_the_analytic_wall():
     soft = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1))
     assert soft.contact.added_mass(wall, soft.contact_mass) < 0.0011 * soft.contact_mass
     depth = _push(soft, b.plant, b.q0, 40.0)
-    assert np.abs(depth - reference).max() < 0.05 * np.abs(reference).max()  # 0.8 % measured (7.9 % at d = 0.01: m̂ = 42 kg, the normal's 10 kg)
+    assert np.abs(depth - reference).max() < 0.05 * np.abs(reference).max()  # 0.8 % (7.9 % at d = 0.01)
     stiff = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1, impedance=0.99))
     assert np.abs(_push(stiff, b.plant, b.q0, 40.0) - reference).max() > 0.3 * np.abs(reference).max()
 
@@ -146,7 +146,7 @@ def test_designed_gains_hold_the_force_on_mujocos_contact(name):
     f = 0 if name == "paper_elastic" else 2
     after = run.t >= run.info.settle_time
     assert run.status == "completed" and np.all(np.abs(run.F[after, f]) > 1.0)
-    assert np.abs(run.F[after, f] - run.F_d[after, f]).max() <= 1.0  # 0.61 N and 0.099 N measured (library: 0.60, 0.099)
+    assert np.abs(run.F[after, f] - run.F_d[after, f]).max() <= 1.0  # 0.61 N, 0.099 N (library 0.60, 0.099)
     assert max(run.metrics()["tau_total_variation"]) < 100.0
 
 
