@@ -101,7 +101,7 @@ def test_mujocos_soft_contact_moves_the_arm_as_the_analytic_wall():
     soft = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1))
     assert soft.contact.added_mass(wall, soft.contact_mass) < 0.0011 * soft.contact_mass
     depth = _push(soft, b.plant, b.q0, 40.0)
-    assert np.abs(depth - reference).max() < 0.05 * np.abs(reference).max()  # 0.8 % (7.9 % at d = 0.01)
+    assert np.abs(depth - reference).max() < 0.02 * np.abs(reference).max()  # 0.8 % (7.9 % at d = 0.01)
     stiff = MujocoPlant(b.plant, wall, max_step=1e-3, contact=MujocoContact(condim=1, impedance=0.99))
     assert np.abs(_push(stiff, b.plant, b.q0, 40.0) - reference).max() > 0.3 * np.abs(reference).max()
 

@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ._checks import as_vector
 from .environments import ElasticWall, Environment, FreeSpace, RigidWall
-from .errors import ConfigurationError, SimulationDiverged
+from .errors import ConfigurationError, RobustImpedanceDeprecationWarning, SimulationDiverged
 from .plants import Measurement, Plant, TrueState
 from .record import PlantInfo
 from .robot import Robot
@@ -103,7 +103,7 @@ class MujocoContact:
         if self.solimp is not None:
             warnings.warn(
                 "MujocoContact(solimp=...) is deprecated: the impedance is constant, set impedance = d",
-                DeprecationWarning,
+                RobustImpedanceDeprecationWarning,
                 stacklevel=3,
             )
             if len(self.solimp) != 5 or self.solimp[0] != self.solimp[1]:
@@ -147,7 +147,9 @@ class MujocoContact:
 
     def resolved(self, wall: Any, mass: float = 1.0) -> tuple[float, float, float]:
         """Deprecated: (-solref[0], -solref[1], μ) of :meth:`solver`."""
-        warnings.warn("MujocoContact.resolved is deprecated: use solver()", DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            "MujocoContact.resolved is deprecated: use solver()", RobustImpedanceDeprecationWarning, stacklevel=2
+        )
         sol = self.solver(wall, mass)
         return -sol["solref"][0], -sol["solref"][1], sol["friction"]
 
