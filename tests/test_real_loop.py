@@ -64,6 +64,13 @@ def test_a_scenario_extends_another(tmp_path):
     assert scn.name == "variant" and scn.data["duration"] == 0.5
     assert scn.data["environment"] == {**paper["environment"], "friction": 0.3}  # merged key by key
     assert scn.data["impedance"] == paper["impedance"] and scn.data["faults"] == {"sensing_delay": 1}
+    (tmp_path / "designed.toml").write_text('extends = "paper_elastic"\n[controller]\ndesign = "auto"\n')
+    ctl = load_scenario(tmp_path / "designed.toml").data["controller"]  # the design replaces the hand gains
+    assert ctl["design"] == "auto" and not {"D", "eps", "boundary_layer"} & set(ctl)
+    assert ctl["A"] == paper["controller"]["A"] and ctl["period"] == paper["controller"]["period"]
+    (tmp_path / "hand.toml").write_text('extends = "designed.toml"\n[controller]\nD = [50.0, 50.0]\n')
+    ctl = load_scenario(tmp_path / "hand.toml").data["controller"]  # and hand gains the design
+    assert "design" not in ctl and ctl["D"] == [50.0, 50.0]
     (tmp_path / "a.toml").write_text('extends = "b.toml"\n')
     (tmp_path / "b.toml").write_text('extends = "a.toml"\n')
     with pytest.raises(ScenarioError, match="in a cycle"):

@@ -188,6 +188,10 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
     port = _free_port()
     with pytest.raises(SweepError, match=f"the Dask scheduler at tcp://127.0.0.1:{port} does not answer"):
         sweep("paper_elastic", tmp_path / "d", OPTS, scheduler=f"tcp://127.0.0.1:{port}")
+    bad = {**ri.scenarios.load_scenario("paper_elastic").data}
+    bad["controller"] = {**bad["controller"], "design": "auto"}  # and the hand gains: no sample could run
+    with pytest.raises(SweepError, match="cannot run with controller 'vsmrc'.*design.*do not give"):
+        sweep(bad, tmp_path / "d", OPTS, workers=0)
     assert not any((tmp_path / x).exists() for x in "abcd")  # nothing was started
     from robust_impedance.cli import main
 

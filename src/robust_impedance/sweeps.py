@@ -522,6 +522,7 @@ def sweep(
     if workers is not None and workers < 0:
         raise SweepError(f"workers must be >= 0, got {workers}")
     samples = plan(scn, opts)
+    _preflight(scn, opts.controllers)
     names = list(samples[0].plant) if samples else []
     columns = [*_HEAD, *(f"p:{n}" for n in names), *(f"v:{a.key}" for a in opts.vary), *_TAIL]
     fp = fingerprint(scn, opts)
@@ -569,6 +570,25 @@ def sweep(
     return SweepResult(
         results.folder, read_results(results.folder), ran, interrupted, startup, time.perf_counter() - t0
     )
+
+
+def _preflight(scn: Scenario, controllers: Sequence[str]) -> None:
+    """Build the scenario's own plant with each controller once, so that a scenario no
+    sample could run (the library's own error: an inconsistent controller table, a bad plant
+    option) is refused before any sample starts, not recorded once per sample. A user's
+    controller factory that raises is left to the samples, which record it.
+    """
+    from .scenarios.build import build
+
+    for c in controllers:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                build(scn, controller=c)
+        except RobustImpedanceError as exc:
+            raise SweepError(f"the scenario cannot run with controller {c!r}: {exc}") from None
+        except Exception:  # noqa: BLE001 - a user's controller that raises: each sample records it
+            pass
 
 
 def _client(workers: int | None, scheduler: str | None):

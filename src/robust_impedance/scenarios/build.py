@@ -23,7 +23,7 @@ from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
 from ..sampled import constrained_axes
 from ..simulation import Envelope, Run, simulate
-from .schema import PROFILE, Scenario, ScenarioError, load_scenario
+from .schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
 
 
 @dataclass
@@ -366,7 +366,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
 
 
 #: The keys ``design = "auto"`` picks (giving one beside it is an error).
-_DESIGNED = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+_DESIGNED = DESIGNED_GAINS
 
 
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):

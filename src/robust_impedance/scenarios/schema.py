@@ -70,7 +70,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "string",
             None,
             doc="a scenario this one varies (a shipped name or a path relative to this file): "
-            "its tables are merged under this file's, key by key",
+            "its tables are merged under this file's, key by key ([controller] design = 'auto' "
+            "replaces the base's hand gains, and hand gains the base's design)",
         ),
         "description": Key("string", "", doc="one line"),
         "duration": Key("positive", REQUIRED, "s", "run length"),
@@ -495,7 +496,26 @@ def _extended(scn: Scenario, seen: tuple[str, ...]) -> Scenario:
         raise scn.error("extends", f"scenarios extend each other in a cycle: {' -> '.join((*seen, key))}")
     base = _extended(Scenario(_read(path), str(path)), (*seen, key))
     data = {k: v for k, v in base.data.items() if k not in ("name", "extends")}
-    return Scenario(_merge(data, {k: v for k, v in scn.data.items() if k != "extends"}), scn.origin)
+    own = {k: v for k, v in scn.data.items() if k != "extends"}
+    return Scenario(_merge(_without_replaced_gains(data, own), own), scn.origin)
+
+
+#: The gains ``[controller] design = "auto"`` picks.
+DESIGNED_GAINS = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+
+
+def _without_replaced_gains(base: dict, own: dict) -> dict:
+    """The base without the gains the extending scenario replaces: its ``design = "auto"``
+    drops the base's hand gains; its own hand gains drop the base's ``design``.
+    """
+    mine, theirs = own.get("controller"), base.get("controller")
+    if not (isinstance(mine, dict) and isinstance(theirs, dict)):
+        return base
+    if mine.get("design") is not None:
+        theirs = {k: v for k, v in theirs.items() if k not in DESIGNED_GAINS}
+    elif any(k in mine for k in DESIGNED_GAINS):
+        theirs = {k: v for k, v in theirs.items() if k != "design"}
+    return {**base, "controller": theirs}
 
 
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
