@@ -2,7 +2,7 @@
 same run, and 2 workers against 1, timed from the first sample submitted to the last result
 (the local cluster's start-up reported apart).
 
-python benchmarks/sweep.py [--quick] [--samples N]
+python benchmarks/sweep.py [--quick] [--samples N] [--duration S]
 """
 
 import argparse
@@ -17,9 +17,10 @@ if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--quick", action="store_true", help="4 short samples: proves the script runs, measures nothing")
     p.add_argument("--samples", type=int, default=32)
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds per sample (default: the scenario's)")
     args = p.parse_args()
-    n, duration = (4, 0.05) if args.quick else (args.samples, 0.5)
     scn = load_scenario("paper_elastic")
+    n, duration = (4, 0.05) if args.quick else (args.samples, args.duration or float(scn.data["duration"]))
     opts = SweepOptions(samples=n, vertices=0, controllers=("vsmrc",), duration=duration)
     samples = plan(scn, opts)
     singles: list[float] = []
