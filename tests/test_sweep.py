@@ -216,7 +216,10 @@ def test_a_sample_keeps_the_scenarios_engine():
     from robust_impedance.sweeps import sample_scenario
 
     data = ri.scenarios.load_scenario("paper_elastic").data
-    scn = ri.scenarios.load_scenario({**data, "plant": {"engine": "mujoco"}})
+    how = {"engine": "mujoco", "contact": "mujoco", "mujoco_contact": {"condim": 1}}
+    scn = ri.scenarios.load_scenario({**data, "plant": {**how, "scale": {"link2": 1.2}}})
     s = plan(scn, SweepOptions(samples=1, vertices=0, controllers=("vsmrc",)))[0]
     out = sample_scenario(scn, s, 0.1)
-    assert out.data["plant"]["engine"] == "mujoco" and set(out.data["plant"]["physical"]) == {"link2.mass", "link2.Izz"}
+    # how the plant is simulated stays; which plant it is, is the sample's
+    assert out.data["plant"] == {**how, "physical": dict(s.plant)}
+    assert set(s.plant) == {"link2.mass", "link2.Izz"}

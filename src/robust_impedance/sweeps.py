@@ -252,15 +252,19 @@ def _not_physical(unc: Any, x: np.ndarray) -> str | None:
     return None
 
 
+#: The ``[plant]`` keys that say which plant of the box it is (a sample replaces them).
+_PLANT_POINT = ("set", "scale", "payload", "at", "corner", "physical")
+
+
 def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None = None) -> Scenario:
     """The scenario one sample runs: the plant at its point of the box, its values set, its
     seed on the faults (what the worst sample's TOML holds).
     """
     data = copy.deepcopy(scenario.data)
     data.pop("sweep", None)
-    if sample.plant:
-        engine = data.get("plant", {}).get("engine")
-        data["plant"] = {"physical": dict(sample.plant), **({"engine": engine} if engine else {})}
+    if sample.plant:  # the plant's parameters are the sample's; how it is simulated stays the scenario's
+        kept = {k: v for k, v in data.get("plant", {}).items() if k not in _PLANT_POINT}
+        data["plant"] = {**kept, "physical": dict(sample.plant)}
     for key, value in sample.values.items():
         section, _, name = key.partition(".")
         data.setdefault(section, {})[name] = int(value) if SCHEMA[section][name].kind in ("index", "count") else value
