@@ -126,7 +126,7 @@ def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     assert run.status == "completed" and run.info.plant.integrator["contact"]["mujoco"]["condim"] == 1
     after = run.t >= run.info.settle_time
     assert np.all(run.F[after, 0] > 1.0)  # in contact on every tick, pushing into the wall (+x)
-    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 0.2  # 0.068 N measured (library: 0.067)
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 0.2  # 0.067 N measured (library: 0.067)
     xml = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact()).mjcf()
     assert 'name="wall"' in xml and 'name="ee_sphere"' in xml and "ee_wall" in xml
     with pytest.raises(ri.ConfigurationError, match=r"\[plant\] contact: MuJoCo's contact goes with engine"):
