@@ -543,7 +543,13 @@ class MujocoPlant(Plant):
             integrator={
                 "method": "rk4 (MuJoCo's forward dynamics per stage)" if self.contact is None else "MuJoCo's rk4",
                 "max_step": self.max_step,
-                "contact": "analytic" if self.contact is None else {"mujoco": dataclasses.asdict(self.contact)},
+                "contact": "analytic"
+                if self.contact is None
+                else {
+                    "mujoco": {k: v for k, v in dataclasses.asdict(self.contact).items() if k != "solimp"},
+                    "solver": dict(self.contact_solver),  # what MuJoCo was given (D18)
+                    "body_mass": self.contact_mass,
+                },
             },
             sensors={},
         )
