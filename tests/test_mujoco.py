@@ -150,6 +150,16 @@ def test_designed_gains_hold_the_force_on_mujocos_contact(name):
     assert max(run.metrics()["tau_total_variation"]) < 100.0
 
 
+def test_a_bilateral_wall_on_mujocos_contact_is_said_to_be_one_sided():
+    from robust_impedance.mujoco_plant import MujocoContact
+
+    b = build("paper_rigid")  # bilateral (eq 34)
+    from robust_impedance.errors import RobustImpedanceWarning
+
+    with pytest.warns(RobustImpedanceWarning, match="one-sided spring of 100000 N/m"):
+        MujocoPlant(b.plant, b.environment, contact=MujocoContact())
+
+
 def test_the_old_solimp_option_is_deprecated_not_broken():
     from robust_impedance.mujoco_plant import MujocoContact
 

@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ._checks import as_vector
 from .environments import ElasticWall, Environment, FreeSpace, RigidWall
-from .errors import ConfigurationError, RobustImpedanceDeprecationWarning, SimulationDiverged
+from .errors import ConfigurationError, RobustImpedanceDeprecationWarning, RobustImpedanceWarning, SimulationDiverged
 from .plants import Measurement, Plant, TrueState
 from .record import PlantInfo
 from .robot import Robot
@@ -355,6 +355,13 @@ class MujocoPlant(Plant):
         env = environment or FreeSpace()
         if contact is not None and not isinstance(env, (ElasticWall, RigidWall)):
             raise ConfigurationError(f"MuJoCo's contact needs a wall to touch, not {type(env).__name__}")
+        if contact is not None and getattr(env, "bilateral", False):
+            warnings.warn(
+                "MuJoCo's contact is one-sided: the bilateral rigid wall becomes a one-sided spring of "
+                f"{contact.targets(env, 1.0)[0]:g} N/m the tip can leave",
+                RobustImpedanceWarning,
+                stacklevel=2,
+            )
         if contact is None and not isinstance(env, (FreeSpace, ElasticWall)):
             raise ConfigurationError(
                 f"the MuJoCo plant takes free space or an elastic wall, not {type(env).__name__} "
