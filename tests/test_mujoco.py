@@ -45,6 +45,7 @@ def test_mujoco_with_the_analytic_wall_reproduces_the_library(name, controller):
     assert np.abs(run.x - ref.x).max() < 1e-9  # 1e-15 m measured (6e-11 on the Panda's nominal run)
     assert np.abs(run.F - ref.F).max() < 1e-6  # 3e-12 N measured
     assert np.abs(run.tau - ref.tau).max() < 1e-6
+    assert run.info.extra.get("loop_rate") == ref.info.extra.get("loop_rate")  # checked for the same wall
 
 
 def test_a_rigid_wall_is_refused_on_mujoco():
@@ -148,6 +149,7 @@ def test_designed_gains_hold_the_force_on_mujocos_contact(name):
     assert run.status == "completed" and np.all(np.abs(run.F[after, f]) > 1.0)
     assert np.abs(run.F[after, f] - run.F_d[after, f]).max() <= 1.0  # 0.61 N, 0.099 N (library 0.60, 0.099)
     assert max(run.metrics()["tau_total_variation"]) < 100.0
+    assert run.info.extra["loop_rate"]["ok"]  # checked along its path for the contact's stiffness
 
 
 def test_a_bilateral_wall_on_mujocos_contact_is_said_to_be_one_sided():

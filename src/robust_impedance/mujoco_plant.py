@@ -441,6 +441,15 @@ class MujocoPlant(Plant):
         self.contact_solver = sol
 
     @property
+    def contact_stiffness(self) -> float | None:
+        """The stiffness the force path sees [N/m]: MuJoCo's contact's, or the analytic wall's
+        (None in free space).
+        """
+        if self.contact is not None:
+            return self.contact.targets(self.environment, self.contact_mass)[0]
+        return getattr(self.environment, "k_e", None)
+
+    @property
     def t(self) -> float:
         """The plant's time [s]."""
         return self._t

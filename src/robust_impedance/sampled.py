@@ -1094,10 +1094,12 @@ def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> C
     return report
 
 
-def with_loop_rate(run: Any, controller: Any, environment: Any = None) -> Any:
+def with_loop_rate(run: Any, controller: Any, environment: Any = None, stiffness: float | None = None) -> Any:
     """The run with ``info.extra["loop_rate"]``: whether the loop-rate conditions held along
     its own path (:func:`path_check`; a VSMRC controller with a box only, else the run as it
     is). It does not change the run's status. ``simulate`` calls it; a hand-written loop may.
+    ``stiffness`` [N/m] overrides the environment's (a plant whose contact is its own, as
+    MuJoCo's, says it).
     """
     from .controllers.vsmrc import VSMRCController
     from .errors import RobustImpedanceError
@@ -1106,7 +1108,7 @@ def with_loop_rate(run: Any, controller: Any, environment: Any = None) -> Any:
     if not isinstance(controller, VSMRCController) or controller.uncertainty is None or len(run) < 2:
         return run
     try:
-        summary = path_check(controller, run, contact_stiffness(environment))
+        summary = path_check(controller, run, stiffness if stiffness is not None else contact_stiffness(environment))
     except RobustImpedanceError as exc:
         summary = {"checked": False, "why": str(exc)}
     return Run(run.series, info=replace(run.info, extra={**run.info.extra, "loop_rate": summary}))

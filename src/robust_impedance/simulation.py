@@ -349,8 +349,10 @@ def simulate(
     bar.close()
     from .sampled import with_loop_rate
 
-    env = the_plant.environment if isinstance(the_plant, PinocchioPlant) else None
-    return with_loop_rate(rec.run("completed"), controller, env) if loop_check else rec.run("completed")
+    env = getattr(the_plant, "environment", None)  # any plant that says what it touches
+    if not loop_check:
+        return rec.run("completed")
+    return with_loop_rate(rec.run("completed"), controller, env, getattr(the_plant, "contact_stiffness", None))
 
 
 def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:
