@@ -53,15 +53,14 @@ class MujocoContact:
     contact forces on the sphere (``mj_contactForce``), as the force the robot exerts on the
     wall, in world axes.
 
-    MuJoCo's soft constraint with a constant impedance d acts on the arm as a spring k_ref/R
-    and a damper b_ref/R along the normal (R = (1 - d)/d · Â, Â MuJoCo's compile-time inverse
-    inertia of the sphere's body), and adds an apparent mass 1/R to the arm's own there.
-    A small d makes that added mass small (d/(1 - d) of MuJoCo's body mass m̂ = 1/Â, 0.1 % at
-    the default d = 0.001; m̂ is an average over directions and may be several times the arm's
-    apparent mass along the normal), so the contact is the analytic wall's spring on the true
-    arm; the plant then sets
-    ``solref`` for the target stiffness and damping (docs/derivations.md D18). A large d (near
-    1) would make the arm look 1/(1 - d) times heavier along the normal: the force then creeps.
+    MuJoCo's soft constraint with a constant impedance d acts on the arm as a spring and a
+    damper along the normal, and adds an apparent mass 1/R to the arm's own there (R = (1 - d)/d
+    · Â, Â MuJoCo's compile-time inverse inertia of the sphere's body). A small d keeps that
+    mass small: d/(1 - d) of MuJoCo's body mass m̂ = 1/Â, 0.1 % at the default d = 0.001 (m̂ is
+    an average over directions, and may be several times the arm's apparent mass along the
+    normal). The contact is then the analytic wall's spring on the true arm, and the plant sets
+    ``solref`` for the target stiffness and damping (docs/derivations.md D18). A d near 1 would
+    make the arm look 1/(1 - d) times heavier along the normal: the force then creeps.
 
     Attributes:
         radius: Of the end-effector sphere [m].
