@@ -924,13 +924,13 @@ def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
     """
     from .controllers import VSMRCController
     from .scenarios import build
-    from .scenarios.build import Built
+    from .scenarios.build import Built, force_path_stiffness
 
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
     if not isinstance(b.controller, VSMRCController):
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
     dT, beta, qs = _nominal_path(b)
-    return check(b.controller, qs, dT, beta, delay, contact_stiffness(b.environment))
+    return check(b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment))
 
 
 def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> np.ndarray:

@@ -21,7 +21,7 @@ from ..inertia import Payload, perturbed
 from ..record import ScenarioInfo
 from ..references import Constant, MinimumJerk, Trajectory
 from ..robot import Robot, load_robot
-from ..sampled import constrained_axes
+from ..sampled import constrained_axes, contact_stiffness
 from ..simulation import Envelope, Run, simulate
 from .schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
 
@@ -369,6 +369,21 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
 _DESIGNED = DESIGNED_GAINS
 
 
+def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None:
+    """The contact stiffness the force path sees [N/m]: MuJoCo's contact's when the scenario
+    uses it (a spring of its own stiffness, docs/derivations.md D18), else the environment's
+    (an elastic wall's k_e, inf for a rigid one, None in free space).
+    """
+    if scn.get("plant", "contact") == "mujoco" and env is not None:
+        from ..mujoco_plant import MujocoContact
+
+        try:
+            return MujocoContact(**(scn.get("plant", "mujoco_contact") or {})).targets(env, 1.0)[0]
+        except TypeError as exc:
+            raise scn.error("[plant] mujoco_contact", str(exc)) from None
+    return contact_stiffness(env)
+
+
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
     """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.designed_controller),
     sized on the scenario's own run on the controller's model.
@@ -378,11 +393,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
-    if scn.get("plant", "contact") == "mujoco":  # MuJoCo's contact is a spring of its own stiffness (D18)
-        from ..mujoco_plant import MujocoContact
-
-        contact = MujocoContact(**(scn.get("plant", "mujoco_contact") or {}))
-        common["stiffness"] = contact.targets(env, 1.0)[0]
+    if scn.get("plant", "contact") == "mujoco":
+        common["stiffness"] = force_path_stiffness(scn, env)
     ctl = designed_controller(
         nominal,
         imp,
