@@ -85,7 +85,7 @@ def test_a_scenario_extends_another(tmp_path):
 
 def test_the_design_can_allow_for_velocity_noise_on_a_bilateral_wall():
     """On paper_rigid's bilateral wall the normal's gain K turns velocity noise into contact
-    force (K σ_v ‖J_f‖). Designed for clean readings, the Franka-like faults give 25.6 N; told
+    force (K σ_v ‖J_f‖). Designed for clean readings, the Franka-like faults give 23.0 N; told
     σ_v = 0.002 rad/s, the design lowers D_x from 1395 to 98 and gives 6.2 N (measured)."""
     data = load_scenario("paper_rigid").data
     gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")

@@ -347,3 +347,39 @@ def test_designed_paper_elastic_on_a_stiff_wall():
             runs[k] = ri.run_scenario({**base, "environment": {**base["environment"], "stiffness": k}}).metrics()
     assert runs[1e5]["force_error_settled"][0] <= 1.0
     assert max(runs[1e5]["tau_total_variation"]) <= 3 * max(runs[4000.0]["tau_total_variation"])
+
+
+@pytest.mark.parametrize("d", [0, 1, 2, 3])
+def test_the_state_limit_is_where_the_delayed_s_loop_turns_unstable(d):
+    """s_(k+1) = s_k - a s_(k-d): its roots reach the unit circle at a = 2 sin(π / (2 (2d + 1)))
+    (2, 1, 0.618, 0.445), and the recurrence itself decays just below and grows just above."""
+    from robust_impedance.sampled import _delayed_radius, state_limit
+
+    a = state_limit(d)
+    assert a == pytest.approx([2.0, 1.0, 0.6180339887, 0.4450418679][d], rel=1e-9)
+    assert _delayed_radius(np.array([a]), d) == pytest.approx(1.0, abs=1e-7)
+    for gain, grows in ((0.97 * a, False), (1.03 * a, True)):
+        s = [1.0] * (d + 1)
+        for _ in range(3000):
+            s.append(s[-1] - gain * s[-1 - d])
+        assert (abs(s[-1]) > 1.0) is grows
+        assert (_delayed_radius(np.array([gain]), d) > 1.0) is grows
+
+
+def test_designed_gains_allow_for_joint_readings_a_tick_late():
+    """panda_wall with every reading 1 ms old ([faults] sensing_delay = 1): designed for fresh
+    joint readings (T Λ⁻¹ K up to 1.6) the s loop is past its delayed limit of 1 and the torque
+    chatters (9064 N m/s measured); designed for the delay (the default follows the faults) it
+    holds the force within 0.21 N at 4.6 N m/s."""
+    data = ri.load_scenario("panda_wall").data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    ctl = {**{k: v for k, v in data["controller"].items() if k not in gains}, "design": "auto", "design_delay": 2}
+    late = {**data, "faults": {"sensing_delay": 1}}
+    run = ri.run_scenario({**late, "controller": ctl})
+    after = run.t >= run.info.settle_time
+    assert run.status == "completed" and max(run.metrics()["tau_total_variation"]) < 50.0
+    assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 1.0
+    fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
+    assert max(fresh.metrics()["tau_total_variation"]) > 1000.0
+    report = ri.check_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
+    assert "joint readings 1 tick(s) old" in report.text() and not report.ok

@@ -239,6 +239,7 @@ class CheckReport:
         certified: The sub-box the conditions were evaluated on, physical-ish names ->
             (lo, hi) in box coordinates (the whole box when nothing was excluded).
         inertia: The apparent-inertia range behind them.
+        state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks].
     """
 
     conditions: list[Condition]
@@ -247,6 +248,7 @@ class CheckReport:
     stiffness: float | None
     certified: dict[str, tuple[float, float]]
     inertia: InertiaRange
+    state_delay: int = 0
 
     @property
     def ok(self) -> bool:
@@ -257,6 +259,7 @@ class CheckReport:
         """A human-readable report (the CLI's and the warning's)."""
         lines = [
             f"loop-rate check at T = {self.period * 1e3:g} ms, force reading {self.delay} tick(s) old"
+            + (f", joint readings {self.state_delay} tick(s) old" if self.state_delay else "")
             + ("" if self.stiffness is None else f", contact stiffness {self.stiffness:g} N/m")
             + ":"
         ]
@@ -277,6 +280,7 @@ class CheckReport:
             "ok": self.ok,
             "period": self.period,
             "delay": self.delay,
+            "state_delay": self.state_delay,
             "stiffness": self.stiffness,
             "vacuous": self.inertia.vacuous,
             "certified": {k: list(v) for k, v in self.certified.items()},
@@ -316,19 +320,47 @@ def _stack(
     return Linv, np.array([s.Lambda_hat for s in light]), Lam
 
 
-def _s_radius(samples: Sequence[InertiaSample] | tuple, T: float, K: np.ndarray, Kv: np.ndarray) -> float:
-    """The s loop's over-gain radius: max over the samples of |1 - μ| over the eigenvalues μ of
-    T Λ⁻¹ (K + (Λ̂ - Λ) K_v) with Re μ > 1 (too much gain for the period: below 1 stable).
-    Eigenvalues with Re μ < 1 are the loop being too slow for a heavier plant than the model
+def state_limit(state_delay: int = 0) -> float:
+    """The largest real loop gain a of s_(k+1) = s_k - a s_(k-d) that is stable, for joint
+    readings d ticks old: 2 sin(π / (2 (2d + 1))), i.e. 2, 1, 0.618, ... (docs/derivations.md
+    D15). The s loop's and the null-space loop's sampling limits (T Λ⁻¹ K < 2 without delay).
+    """
+    d = int(state_delay)
+    if d < 0:
+        raise ConfigurationError(f"state_delay must be >= 0 ticks, got {state_delay!r}")
+    return 2.0 * math.sin(math.pi / (2.0 * (2 * d + 1)))
+
+
+def _delayed_radius(mu: np.ndarray, d: int) -> float:
+    """The largest root modulus of z^(d+1) - z^d + μ over the eigenvalues μ (|1 - μ| for d = 0)."""
+    if d == 0:
+        return float(np.max(np.abs(1.0 - mu)))
+    poly = np.zeros(d + 2, dtype=complex)
+    poly[0], poly[1] = 1.0, -1.0
+    worst = 0.0
+    for m_ in mu:
+        poly[-1] = m_
+        worst = max(worst, float(np.max(np.abs(np.roots(poly)))))
+    return worst
+
+
+def _s_radius(
+    samples: Sequence[InertiaSample] | tuple, T: float, K: np.ndarray, Kv: np.ndarray, state_delay: int = 0
+) -> float:
+    """The s loop's over-gain radius: max over the samples of the loop's root modulus, for the
+    eigenvalues μ of T Λ⁻¹ (K + (Λ̂ - Λ) K_v) with Re μ past the middle of the stable range
+    (too much gain for the period: below 1 stable). The loop is s_(k+1) = s_k - μ s_(k-d) with
+    joint readings d ticks old: |1 - μ| without delay, stable for real μ < :func:`state_limit`.
+    Eigenvalues on the slow side are the loop being too slow for a heavier plant than the model
     (K below (Λ - Λ̂) K_v): inside the boundary layer that costs accuracy, not stability, since
     the switching term is bounded outside it (docs/derivations.md D15).
     """
     Linv, Lhat, Lam = samples if isinstance(samples, tuple) else _stack(samples)
     if not len(Linv):
         return 0.0
-    mu = np.linalg.eigvals(T * Linv @ (K + (Lhat - Lam) @ Kv))
-    over = mu[mu.real > 1.0]
-    return float(np.max(np.abs(1.0 - over))) if over.size else 0.0
+    mu = np.linalg.eigvals(T * Linv @ (K + (Lhat - Lam) @ Kv)).ravel()
+    over = mu[mu.real > 0.5 * state_limit(state_delay)]
+    return _delayed_radius(over, int(state_delay)) if over.size else 0.0
 
 
 def _force_radius(g: float, k: float, phi: float, gamma_kfz: float, delay: int) -> float:
@@ -417,11 +449,13 @@ def conditions(
     delay: int = 1,
     stiffness: float | None = None,
     constrained: Sequence[int] = (),
+    state_delay: int = 0,
 ) -> list[Condition]:
     """The loop-rate conditions (docs/derivations.md D15) for given gains. Each condition's
     value is 1/c*, c* the factor its loop's gains could be scaled by before the sampled loop
     goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value. ``constrained``:
     task axes a bilateral wall holds (the s loop is the constrained one there).
+    ``state_delay``: age of the joint readings [ticks] (the s and null-space loops).
     """
     T = period
     out: list[Condition] = []
@@ -444,7 +478,7 @@ def conditions(
     else:
         K = np.diag(gains.D + np.where(layer > 0, push / np.where(layer > 0, layer, 1.0), 0.0))
         stack = _stack(irange.samples, constrained)
-        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * K, Kv))
+        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * K, Kv, state_delay))
         value = _margin_value(lo, hi)
         fix = None
         if not value < 1.0:
@@ -463,7 +497,8 @@ def conditions(
                 value,
                 1.0,
                 value < 1.0,
-                f"ρ(I - T Λ⁻¹ K_eff) < 1 over {n_s} plant/configuration samples, "
+                ("ρ(I - T Λ⁻¹ K_eff) < 1" if not state_delay else f"s_k+1 = s_k - T Λ⁻¹ K_eff s_k-{state_delay} stable")
+                + f" over {n_s} plant/configuration samples, "
                 f"K_eff = D + (δT+ε)/Δ + (Λ̂ - Λ) K_v (stable for gains scaled by {lo:.3g} to {hi:.3g})",
                 fix,
             )
@@ -481,7 +516,7 @@ def conditions(
             return float(np.max(np.abs(np.linalg.eigvals(T * smp.null_inv @ KN))))
 
         worst = max(null_gain(smp) for smp in irange.samples if smp.light and smp.null_basis is not None)
-        cn = 2.0 / worst if worst > 0 else math.inf
+        cn = state_limit(state_delay) / worst if worst > 0 else math.inf
         fix = None
         if not cn > 1.0:
             f = 0.8 * cn
@@ -495,7 +530,7 @@ def conditions(
                 1.0 / cn,
                 1.0,
                 cn > 1.0,
-                "T λ_max(Zᵀ M⁻¹ Z · Zᵀ (D_N + β/Δ_N) Z) < 2 over the null space Z of J",
+                f"T λ_max(Zᵀ M⁻¹ Z · Zᵀ (D_N + β/Δ_N) Z) < {state_limit(state_delay):.3g} over the null space Z of J",
                 fix,
             )
         )
@@ -666,6 +701,7 @@ def check(
     delay: int = 1,
     stiffness: float | None = None,
     box: tuple[np.ndarray, np.ndarray] | None = None,
+    state_delay: int = 0,
 ) -> CheckReport:
     """The loop-rate conditions of a VSMRC controller at its period (docs/derivations.md D15).
 
@@ -678,6 +714,7 @@ def check(
         delay: Force-sensing delay [ticks].
         stiffness: Contact stiffness on the force axes [N/m] (``math.inf``: rigid; None: no contact).
         box: The sub-box of θ to certify (default :func:`certified_box`).
+        state_delay: Age of the joint readings q, q̇ [ticks] (the s and null-space loops).
     """
     if box is None:
         box = ctl.certify_box
@@ -693,8 +730,9 @@ def check(
         delay,
         stiffness,
         ctl.constrained_axes,
+        state_delay,
     )
-    return CheckReport(conds, ctl.period, delay, stiffness, names, irange)
+    return CheckReport(conds, ctl.period, delay, stiffness, names, irange, state_delay)
 
 
 # ---------------------------------------------------------------------- design
@@ -754,12 +792,14 @@ def design(
     constrained: Sequence[int] = (),
     velocity_noise: float = 0.0,
     force_noise: float = 0.25,
+    state_delay: int = 0,
 ) -> Design:
     """Gains for the loop rate (docs/derivations.md D15).
 
     Per task axis i, with λ_i the lightest apparent inertia along it over the (certified) box
     and the configurations, λ̂_i the model's and k_v = (F1 + F2 K_vz)_ii, the total gain is
-    K_i = margin · 2 λ_i / T - (λ̂_i - λ_i) k_v (``margin`` of the s loop's sampling limit),
+    K_i = margin · a λ_i / T - (λ̂_i - λ_i) k_v (``margin`` of the s loop's sampling limit
+    a = :func:`state_limit`: 2 for fresh joint readings, 1 for readings a tick old),
     shared as D_i = ``damping_share`` K_i and (δT_i + ε)/Δ_i = the rest, which sets Δ_i. The
     null-space gains follow the same rule with the null-space inertia. On a stiff contact the
     force axes' M_m (with B_m, K_m) is raised until the force path has the same margin. The
@@ -804,7 +844,8 @@ def design(
     lam = irange.axis_lo.copy()
     held = list(constrained)
     lam[held] = lam_hat[held]  # a bilateral wall holds these axes: the force loops size them (below)
-    K = margin * 2.0 * lam / T - np.maximum(lam_hat - lam, 0.0) * np.maximum(Kv, 0.0)
+    a = state_limit(state_delay)
+    K = margin * a * lam / T - np.maximum(lam_hat - lam, 0.0) * np.maximum(Kv, 0.0)
     if velocity_noise > 0 and held:  # on a constraint, K s is the contact force: K σ_v ‖J_f‖ <= σ_F
         zeros = np.zeros(model.n)
         rows = max(
@@ -822,11 +863,11 @@ def design(
     layer = (dT + eps) / ((1.0 - damping_share) * K)
     null_damping, null_layer = 10.0, 0.05
     if not math.isnan(irange.null_lo):
-        KN = margin * 2.0 * irange.null_lo / T
+        KN = margin * a * irange.null_lo / T
         null_damping = damping_share * KN
         null_layer = max(float(np.max(beta_max)), 1e-6) / ((1.0 - damping_share) * KN)
     gains = Gains(D, eps, layer, null_damping, null_layer)
-    conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
+    conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held, state_delay)
     if stiffness is not None:  # the force integrator's gain limit on each force axis, with the margin
         cut = np.ones(m)
         for c_ in conds:
@@ -837,12 +878,12 @@ def design(
             D = damping_share * K
             layer = (dT + eps) / ((1.0 - damping_share) * K)
             gains = Gains(D, eps, layer, null_damping, null_layer)
-            conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
+            conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held, state_delay)
     s_loop = next(c for c in conds if c.name == "s loop")
     if not s_loop.holds:  # the full matrix loop: scale into its stable range
         stack, Ktot = _stack(irange.samples, held), np.diag(D + (dT + eps) / layer)
         Kv_full = comp.F1 + comp.F2 @ comp.Kvz
-        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * Ktot, Kv_full))
+        lo, hi = gain_margin(lambda c: _s_radius(stack, T, c * Ktot, Kv_full, state_delay))
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
             raise ConfigurationError(
                 f"no scaling of the designed gains holds every plant of the box at T = {T} s: "
@@ -851,8 +892,8 @@ def design(
         c = math.sqrt(max(lo, 1e-9) * hi) if lo > 0 else 0.8 * hi
         gains = Gains(D * c, eps, layer / c, null_damping, null_layer)
         K = K * c
-        conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held)
-    report = CheckReport(conds, T, delay, stiffness, names, irange)
+        conds = conditions(irange, imp, comp, gains, T, dT, beta_max, delay, stiffness, held, state_delay)
+    report = CheckReport(conds, T, delay, stiffness, names, irange, state_delay)
     return Design(gains, scale, report, K)
 
 
@@ -918,9 +959,10 @@ def contact_stiffness(environment: Any) -> float | None:
     return None
 
 
-def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
+def check_scenario(scenario: Any, delay: int = 1, state_delay: int | None = None) -> CheckReport:
     """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
-    :class:`~robust_impedance.scenarios.Scenario` or a built one).
+    :class:`~robust_impedance.scenarios.Scenario` or a built one). ``state_delay`` [ticks]
+    defaults to the scenario's ``[faults] sensing_delay``.
     """
     from .controllers import VSMRCController
     from .scenarios import build
@@ -930,7 +972,11 @@ def check_scenario(scenario: Any, delay: int = 1) -> CheckReport:
     if not isinstance(b.controller, VSMRCController):
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
     dT, beta, qs = _nominal_path(b)
-    return check(b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment))
+    if state_delay is None:
+        state_delay = int(b.scenario.get("faults", "sensing_delay") or 0)
+    return check(
+        b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay
+    )
 
 
 def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> np.ndarray:
@@ -965,6 +1011,7 @@ def designed_controller(
     stiffness: float | None | str = "environment",
     velocity_noise: float = 0.0,
     force_noise: float = 0.25,
+    state_delay: int = 0,
     **controller: Any,
 ) -> Any:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
@@ -991,6 +1038,8 @@ def designed_controller(
         velocity_noise: σ of the joint velocity readings [rad/s] the design allows for: on a
             bilateral wall's normal the gain K turns it into contact-force noise K σ_v ‖J_f‖,
             which the design keeps below ``force_noise`` [N] (default 0: clean readings).
+        state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks]: the
+            s loop's limit falls from T Λ⁻¹ K < 2 to < 1 for a tick (:func:`state_limit`).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     from .controllers import VSMRCController
@@ -1028,7 +1077,7 @@ def designed_controller(
     q0 = np.asarray(q0, dtype=float)
     first = design(
         model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
-        constrained=held, velocity_noise=velocity_noise, force_noise=force_noise,
+        constrained=held, velocity_noise=velocity_noise, force_noise=force_noise, state_delay=state_delay,
     )  # fmt: skip
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
@@ -1054,6 +1103,7 @@ def designed_controller(
             constrained=held,
             velocity_noise=velocity_noise,
             force_noise=force_noise,
+            state_delay=state_delay,
         )  # fmt: skip
     )
 

@@ -384,6 +384,16 @@ def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None
     return contact_stiffness(env)
 
 
+def _design_state_delay(scn: Scenario) -> int:
+    """The joint readings' age the design allows for [ticks]: ``[controller] design_state_delay``,
+    else the scenario's ``[faults] sensing_delay``, else 0.
+    """
+    given = scn.get("controller", "design_state_delay")
+    if given is None:
+        given = scn.get("faults", "sensing_delay") if "faults" in scn.data else 0
+    return int(given or 0)
+
+
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
     """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.designed_controller),
     sized on the scenario's own run on the controller's model.
@@ -409,6 +419,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         v0=v0,
         delay=scn.get("controller", "design_delay"),
         velocity_noise=float(scn.get("controller", "design_velocity_noise")),
+        state_delay=_design_state_delay(scn),
         force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
         **common,

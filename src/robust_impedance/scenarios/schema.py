@@ -202,6 +202,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("auto",),
         ),
         "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
+        "design_state_delay": Key(
+            "index",
+            None,
+            "ticks",
+            "age of the joint readings the design allows for (default: [faults] sensing_delay, else 0)",
+        ),
         "design_velocity_noise": Key(
             "nonneg", 0.0, "rad/s", "σ of the velocity readings the design allows for (a bilateral wall's normal gain)"
         ),
