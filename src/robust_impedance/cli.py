@@ -289,7 +289,10 @@ def cmd_check(args) -> int:
 
     scn = load_scenario(args.scenario)
     b = build(scn, plant="exact")
-    report = check_scenario(b, delay=args.delay)
+    if args.state_delay is not None and args.state_delay < 0:
+        print(f"error: --state-delay must be >= 0 ticks, got {args.state_delay}", file=sys.stderr)
+        return 2
+    report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=jsonable))
     else:
@@ -447,6 +450,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
     sp.add_argument("--json", action="store_true", help="the report as JSON")
     sp.add_argument("--delay", type=int, default=1, help="force-sensing delay [ticks] (default 1)")
+    sp.add_argument(
+        "--state-delay",
+        type=int,
+        default=None,
+        help="age of the joint readings [ticks] (default: the scenario's [faults] sensing_delay, else 0)",
+    )
     sp.add_argument("--write", default=None, help="write the scenario with its (designed) gains frozen to this file")
     sp.set_defaults(func=cmd_check)
     sp = sub.add_parser("sweep", help="the controllers over the scenario's uncertainty box (Dask)")
