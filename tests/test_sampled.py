@@ -383,3 +383,21 @@ def test_designed_gains_allow_for_joint_readings_a_tick_late():
     assert max(fresh.metrics()["tau_total_variation"]) > 1000.0
     report = ri.check_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
     assert "joint readings 1 tick(s) old" in report.text() and not report.ok
+
+
+def test_on_the_light_corner_a_late_reading_needs_the_delayed_design():
+    """paper_elastic (certify I2 in [0.05, 2]) with every reading a tick late, on the light
+    certified plant (0.5 kg, 0.05 kg m²): designed for fresh joint readings it leaves its
+    envelope; designed for the delay it completes (2.3 N of force error: the price of half the
+    gain)."""
+    data = ri.load_scenario("paper_elastic").data
+    gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+    ctl = {k: v for k, v in data["controller"].items() if k not in gains}
+    ctl.update(design="auto", design_delay=2, certify={"link2.Izz": [0.05, 2.0]})
+    late = {**data, "plant": {"physical": {"link2.mass": 0.5, "link2.Izz": 0.05}}, "faults": {"sensing_delay": 1}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
+        delayed = ri.run_scenario({**late, "controller": ctl})
+    assert fresh.status == "left_envelope"
+    assert delayed.status == "completed" and delayed.metrics()["force_error_settled"][0] < 5.0
