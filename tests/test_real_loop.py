@@ -43,17 +43,21 @@ def test_the_paper_scenarios_complete_under_the_faults_of_their_arm(name):
 
 
 def test_paper_rigid_with_a_2_ms_force_delay_and_designed_gains():
+    """The design allows by default for the force reading's whole age, 1 + the 2 ticks of
+    delay: 1.4 N after settling (0.02 N from 2 s); told 2 ticks, 7.6 N (0.24 N from 2 s)."""
     data = load_scenario("paper_rigid").data
     gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
     controller = {k: v for k, v in data["controller"].items() if k not in gains}
-    data = {**data, "controller": {**controller, "design": "auto", "design_delay": 2}, "faults": {"force_delay": 2}}
+    data = {**data, "controller": {**controller, "design": "auto"}, "faults": {"force_delay": 2}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         run = ri.run_scenario(data)
-    assert run.status == "completed"
+        short = ri.run_scenario({**data, "controller": {**data["controller"], "design_delay": 2}})
+    assert run.status == short.status == "completed"
     assert run.info.faults["force_delay"] == 2  # (the exact shift is tested on the elastic wall)
     after = run.t >= 2.0
-    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() <= 2.0  # 0.24 N measured
+    assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() <= 0.2  # 0.02 N measured
+    assert run.metrics()["force_error_settled"][0] < 0.5 * short.metrics()["force_error_settled"][0]  # 1.4, 7.6 N
 
 
 def test_a_scenario_extends_another(tmp_path):

@@ -303,7 +303,7 @@ def cmd_check(args) -> int:
         ctl = b.controller
         assert isinstance(ctl, VSMRCController)  # check_scenario refuses the others
         data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scn.data.items()}
-        c = {k: v for k, v in data.get("controller", {}).items() if k not in ("design", "design_delay")}
+        c = {k: v for k, v in data.get("controller", {}).items() if not k.startswith("design")}  # the design's keys
         c.update(
             D=np.diag(ctl.D).tolist(),
             eps=ctl.eps,

@@ -384,6 +384,22 @@ def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None
     return contact_stiffness(env)
 
 
+def _design_delay(scn: Scenario) -> int:
+    """The force reading's age the design allows for [ticks]: ``[controller] design_delay``,
+    else 1 (on a constraint the sensor reads the force under the previous torque, D11) plus
+    the scenario's ``[faults]`` force delay (``force_delay``, else ``sensing_delay``).
+    """
+    given = scn.get("controller", "design_delay")
+    if given is not None:
+        return int(given)
+    late = 0
+    if "faults" in scn.data:
+        late = scn.get("faults", "force_delay")
+        if late is None:
+            late = scn.get("faults", "sensing_delay")
+    return 1 + int(late or 0)
+
+
 def _design_state_delay(scn: Scenario) -> int:
     """The joint readings' age the design allows for [ticks]: ``[controller] design_state_delay``,
     else the scenario's ``[faults] sensing_delay``, else 0.
@@ -417,7 +433,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         environment=env,
         duration=float(scn.get("", "duration")),
         v0=v0,
-        delay=scn.get("controller", "design_delay"),
+        delay=_design_delay(scn),
         velocity_noise=float(scn.get("controller", "design_velocity_noise")),
         state_delay=_design_state_delay(scn),
         force_noise=float(scn.get("controller", "design_force_noise")),

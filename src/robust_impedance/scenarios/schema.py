@@ -201,7 +201,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "the period, the box, the delay and the contact (robust_impedance.sampled)",
             choices=("auto",),
         ),
-        "design_delay": Key("count", 1, "ticks", "force-sensing delay the design allows for"),
+        "design_delay": Key(
+            "count",
+            None,
+            "ticks",
+            "age of the force reading the design allows for (default: 1 + the [faults] force reading's delay)",
+        ),
         "design_state_delay": Key(
             "index",
             None,
