@@ -26,8 +26,14 @@ def _start(args, cwd):
     )
 
 
-def _stop(proc, signals, wait=3.5, gap=0.05):
-    time.sleep(wait)  # imports, build, and well into the simulation
+def _stop(proc, signals, wait=2.5, gap=0.05, folder=None):
+    """Signal ``proc`` ``wait`` seconds after its output ``folder`` appears (the imports and the
+    build done: their time varies with the machine's load), then collect it."""
+    if folder is not None:
+        deadline = time.monotonic() + 60.0
+        while not folder.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    time.sleep(wait)  # well into the simulation
     for sig in signals:
         proc.send_signal(sig)
         time.sleep(gap)
@@ -42,7 +48,7 @@ def _stop(proc, signals, wait=3.5, gap=0.05):
 )
 def test_a_stopped_run_is_saved_with_its_status(tmp_path, signals):
     proc = _start(["run", "paper_elastic", "--duration", "600", "--out", "out", "--quiet", "--no-html"], tmp_path)
-    code, out, err = _stop(proc, signals)
+    code, out, err = _stop(proc, signals, folder=tmp_path / "out")
     assert code == 130, err
     run = Run.load(tmp_path / "out" / "paper_elastic.npz")
     assert run.status == "interrupted" and len(run) > 100
@@ -53,7 +59,7 @@ def test_a_stopped_run_is_saved_with_its_status(tmp_path, signals):
 
 def test_compare_stops_keeps_what_it_has_and_marks_the_partial_run(tmp_path):
     proc = _start(["compare", "paper_elastic", "--duration", "25", "--out", "cmp", "--quiet"], tmp_path)
-    code, out, err = _stop(proc, [signal.SIGINT], wait=4.5)
+    code, out, err = _stop(proc, [signal.SIGINT], wait=3.0, folder=tmp_path / "cmp")
     assert code == 130, err
     saved = sorted(p.name for p in (tmp_path / "cmp").glob("*.npz"))
     assert saved and len(saved) < 6
