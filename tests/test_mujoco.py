@@ -128,8 +128,12 @@ def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     after = run.t >= run.info.settle_time
     assert np.all(run.F[after, 0] > 1.0)  # in contact on every tick, pushing into the wall (+x)
     assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 0.2  # 0.067 N measured (library: 0.067)
-    xml = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact()).mjcf()
+    plant = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact())
+    xml = plant.mjcf()
     assert 'name="wall"' in xml and 'name="ee_sphere"' in xml and "ee_wall" in xml
+    again = mujoco.MjModel.from_xml_string(xml)  # the MJCF carries the tuned contact, not a placeholder
+    np.testing.assert_allclose(again.pair_solref[0], plant.contact_solver["solref"], rtol=1e-5)
+    np.testing.assert_allclose(again.pair_solreffriction[0], plant.contact_solver["solreffriction"], rtol=1e-5)
     with pytest.raises(ri.ConfigurationError, match=r"\[plant\] contact: MuJoCo's contact goes with engine"):
         ri.run_scenario({**data, "plant": {"contact": "mujoco"}}, duration=0.01)
 

@@ -377,7 +377,7 @@ def test_designed_gains_allow_for_joint_readings_a_tick_late():
     late = {**data, "faults": {"sensing_delay": 1}}
     run = ri.run_scenario({**late, "controller": ctl})
     after = run.t >= run.info.settle_time
-    assert run.status == "completed" and max(run.metrics()["tau_total_variation"]) < 50.0
+    assert run.status == "completed" and max(run.metrics()["tau_total_variation"]) < 20.0
     assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 1.0
     fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
     assert max(fresh.metrics()["tau_total_variation"]) > 1000.0
@@ -400,4 +400,4 @@ def test_on_the_light_corner_a_late_reading_needs_the_delayed_design():
         fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
         delayed = ri.run_scenario({**late, "controller": ctl})
     assert fresh.status == "left_envelope"
-    assert delayed.status == "completed" and delayed.metrics()["force_error_settled"][0] < 5.0
+    assert delayed.status == "completed" and delayed.metrics()["force_error_settled"][0] < 3.0  # 2.3 N

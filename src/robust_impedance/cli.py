@@ -289,9 +289,10 @@ def cmd_check(args) -> int:
 
     scn = load_scenario(args.scenario)
     b = build(scn, plant="exact")
-    if args.state_delay is not None and args.state_delay < 0:
-        print(f"error: --state-delay must be >= 0 ticks, got {args.state_delay}", file=sys.stderr)
-        return 2
+    for flag, value, least in (("--delay", args.delay, 1), ("--state-delay", args.state_delay, 0)):
+        if value is not None and value < least:
+            print(f"error: {flag} must be >= {least} ticks, got {value}", file=sys.stderr)
+            return 2
     report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=jsonable))
@@ -449,7 +450,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("check", help="the loop-rate conditions of a scenario's controller (exit 1 if one fails)")
     sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
     sp.add_argument("--json", action="store_true", help="the report as JSON")
-    sp.add_argument("--delay", type=int, default=1, help="force-sensing delay [ticks] (default 1)")
+    sp.add_argument(
+        "--delay",
+        type=int,
+        default=None,
+        help="age of the force reading [ticks] (default: 1 plus the scenario's [faults] force delay)",
+    )
     sp.add_argument(
         "--state-delay",
         type=int,

@@ -280,8 +280,8 @@ def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = N
     fp = frame.placement
     bodies[frame.parentJoint].add_site(name="ee", pos=fp.translation, quat=_quat(fp.rotation))
     if contact is not None:
-        # One explicit pair (the geoms collide with nothing else): its solref, solreffriction
-        # and solimp are set after compiling, when MuJoCo's body weights are known.
+        # One explicit pair (the geoms collide with nothing else), its solref for the body
+        # weight MuJoCo computes at compile time (contact_body_mass): set below, after a compile.
         sol = contact.solver(wall, 1.0)
         spec.option.integrator = mj.mjtIntegrator.mjINT_RK4
         spec.option.cone = mj.mjtCone.mjCONE_PYRAMIDAL if contact.cone == "pyramidal" else mj.mjtCone.mjCONE_ELLIPTIC
@@ -304,7 +304,19 @@ def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = N
             friction=[max(sol["friction"], 1e-5), max(sol["friction"], 1e-5), 0.0, 0.0, 0.0],
             solref=sol["solref"], solreffriction=sol["solreffriction"], solimp=sol["solimp"],
         )  # fmt: skip
+        pair = spec.pair("ee_wall")
+        tuned = contact.solver(wall, contact_body_mass(spec.compile()))
+        pair.solref, pair.solreffriction = tuned["solref"], tuned["solreffriction"]
     return spec
+
+
+def contact_body_mass(m: Any) -> float:
+    """MuJoCo's body mass m̂ = 1/Â [kg] of the end-effector site's body (its ``body_invweight0``,
+    compile-time and configuration-independent), which MuJoCo's contact regulariser uses (D18).
+    """
+    mj = _mujoco()
+    body = int(m.site_bodyid[mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, "ee")])
+    return 1.0 / float(m.body_invweight0[body, 0])
 
 
 def compile_model(robot: Robot, wall: Any = None, contact: MujocoContact | None = None) -> tuple[Any, Any]:
@@ -388,8 +400,9 @@ class MujocoPlant(Plant):
         self._reading = Measurement(self._q, self._v, np.zeros(self.m))
         self._F3 = np.zeros(3)
         self._tau = np.zeros(self.n)  # the torque held over the last step (MuJoCo's contact force depends on it)
-        if contact is not None:
-            self._tune_contact()  # MuJoCo's regulariser weights are fixed at compile time: once
+        if contact is not None:  # what model_spec tuned the contact for (D18)
+            self.contact_mass = contact_body_mass(self.mj_model)
+            self.contact_solver = contact.solver(env, self.contact_mass)
 
     # ------------------------------------------------------------------ MuJoCo's dynamics
     def _stage(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -422,22 +435,6 @@ class MujocoPlant(Plant):
         self._t = float(t0)
         self._tau = np.zeros(self.n)
         self._arrive(initial=True)
-
-    def _tune_contact(self) -> None:
-        """MuJoCo's solver parameters for the target stiffness and damping. MuJoCo's regulariser
-        R uses its diagonal approximation of A, the end-effector body's ``body_invweight0``
-        (computed at compile time, configuration-independent), so solref follows from that
-        mass (docs/derivations.md D18).
-        """
-        mj, m = self._mj, self.mj_model
-        body = int(m.site_bodyid[self._site])
-        mass = 1.0 / float(m.body_invweight0[body, 0])
-        sol = self.contact.solver(self.environment, mass)  # type: ignore[union-attr]
-        pair = mj.mj_name2id(m, mj.mjtObj.mjOBJ_PAIR, "ee_wall")
-        m.pair_solref[pair] = sol["solref"]
-        m.pair_solreffriction[pair] = sol["solreffriction"]
-        self.contact_mass = mass
-        self.contact_solver = sol
 
     @property
     def contact_stiffness(self) -> float | None:
@@ -618,4 +615,4 @@ def terms_check(robot: Robot, samples: int = 5, seed: int = 0) -> dict[str, floa
     return worst
 
 
-__all__ = ["MujocoContact", "MujocoPlant", "compile_model", "model_spec", "terms_check"]
+__all__ = ["MujocoContact", "MujocoPlant", "compile_model", "contact_body_mass", "model_spec", "terms_check"]

@@ -959,21 +959,23 @@ def contact_stiffness(environment: Any) -> float | None:
     return None
 
 
-def check_scenario(scenario: Any, delay: int = 1, state_delay: int | None = None) -> CheckReport:
+def check_scenario(scenario: Any, delay: int | None = None, state_delay: int | None = None) -> CheckReport:
     """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
-    :class:`~robust_impedance.scenarios.Scenario` or a built one). ``state_delay`` [ticks]
-    defaults to the scenario's ``[faults] sensing_delay``.
+    :class:`~robust_impedance.scenarios.Scenario` or a built one). ``delay`` and
+    ``state_delay`` [ticks] default to the ages of the scenario's readings under its faults
+    (:func:`~robust_impedance.scenarios.build.reading_ages`), whatever its design assumed.
     """
     from .controllers import VSMRCController
     from .scenarios import build
-    from .scenarios.build import Built, force_path_stiffness
+    from .scenarios.build import Built, force_path_stiffness, reading_ages
 
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
     if not isinstance(b.controller, VSMRCController):
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
     dT, beta, qs = _nominal_path(b)
-    if state_delay is None:
-        state_delay = int(b.scenario.get("faults", "sensing_delay") or 0)
+    ages = reading_ages(b.scenario)
+    delay = ages[0] if delay is None else delay
+    state_delay = ages[1] if state_delay is None else state_delay
     return check(
         b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay
     )

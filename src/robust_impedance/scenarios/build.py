@@ -384,30 +384,18 @@ def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None
     return contact_stiffness(env)
 
 
-def _design_delay(scn: Scenario) -> int:
-    """The force reading's age the design allows for [ticks]: ``[controller] design_delay``,
-    else 1 (on a constraint the sensor reads the force under the previous torque, D11) plus
-    the scenario's ``[faults]`` force delay (``force_delay``, else ``sensing_delay``).
-    """
-    given = scn.get("controller", "design_delay")
-    if given is not None:
-        return int(given)
-    late = 0
-    if "faults" in scn.data:
-        late = scn.get("faults", "force_delay")
-        if late is None:
-            late = scn.get("faults", "sensing_delay")
-    return 1 + int(late or 0)
+def _given_or(value: Any, default: int) -> int:
+    return default if value is None else int(value)
 
 
-def _design_state_delay(scn: Scenario) -> int:
-    """The joint readings' age the design allows for [ticks]: ``[controller] design_state_delay``,
-    else the scenario's ``[faults] sensing_delay``, else 0.
+def reading_ages(scn: Scenario) -> tuple[int, int]:
+    """How old the scenario's readings are [ticks], from its ``[faults]``: the force reading's,
+    1 (on a constraint the sensor reads the force under the previous torque, D11) plus its
+    delay (``force_delay``, else ``sensing_delay``); the joint readings', ``sensing_delay``.
+    What the design allows for by default, and what the check checks.
     """
-    given = scn.get("controller", "design_state_delay")
-    if given is None:
-        given = scn.get("faults", "sensing_delay") if "faults" in scn.data else 0
-    return int(given or 0)
+    sensing, late = int(scn.get("faults", "sensing_delay")), scn.get("faults", "force_delay")
+    return 1 + (sensing if late is None else int(late)), sensing
 
 
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
@@ -419,8 +407,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
-    if scn.get("plant", "contact") == "mujoco":
-        common["stiffness"] = force_path_stiffness(scn, env)
+    common["stiffness"] = force_path_stiffness(scn, env)
     ctl = designed_controller(
         nominal,
         imp,
@@ -433,9 +420,9 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         environment=env,
         duration=float(scn.get("", "duration")),
         v0=v0,
-        delay=_design_delay(scn),
+        delay=_given_or(scn.get("controller", "design_delay"), reading_ages(scn)[0]),
         velocity_noise=float(scn.get("controller", "design_velocity_noise")),
-        state_delay=_design_state_delay(scn),
+        state_delay=_given_or(scn.get("controller", "design_state_delay"), reading_ages(scn)[1]),
         force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
         **common,
