@@ -2,57 +2,140 @@
 same run, and 2 workers against 1, timed from the first sample submitted to the last result
 (the local cluster's start-up reported apart).
 
-The single-run speed is the same samples run one after the other in this process, without
-Dask (``workers = 0``: each run alone, with the same bookkeeping). The three settings are
-interleaved, best of ``--rounds`` each, because this machine's speed drifts by up to 1.7x
-between minutes. The per-sample time inside a worker (the row's ``wall_time``) is printed
-too: it separates the engine's overhead from the machine's.
+Four settings run the same samples, interleaved round by round (the order rotated), because
+this machine's speed drifts by up to 1.7x between minutes:
+
+- ``serial``: the samples one after the other in this process, without Dask (``workers = 0``:
+  each run alone, with the same bookkeeping). This is the single-run speed.
+- ``1 worker`` and ``2 workers``: a local Dask cluster, started apart.
+- ``2 plain processes``: two processes, no Dask, each running all the samples serially, started
+  together. Their speed against ``serial`` is what this machine gives two CPU-bound processes at
+  once (its parallel ceiling): a 2-vCPU virtual machine need not give two of them 2x.
+  Dask's 2-against-1 is then read against that ceiling (its parallel efficiency).
+
+Each round's ratios are taken within the round (the slow drift cancels); the medians over the
+rounds are the figures. The per-sample time inside a worker (the row's ``wall_time``) is printed
+too: it separates Dask's overhead from the machine's.
 
 python benchmarks/sweep.py [--quick] [--samples N] [--duration S] [--rounds R]
 """
 
 import argparse
+import multiprocessing as mp
 import statistics
 import tempfile
+from dataclasses import replace
 
 from robust_impedance.scenarios import load_scenario
 from robust_impedance.sweeps import SweepOptions, sweep
 
+SCENARIO = "paper_elastic"
+
+
+def _serial(opts: SweepOptions) -> float:
+    """The samples one after the other in this process: elapsed [s]."""
+    return _timed(opts, workers=0)["elapsed"]
+
+
+def _timed(opts: SweepOptions, workers: int) -> dict[str, float]:
+    """A sweep of the samples: elapsed, the median time per sample inside, the cluster's
+    start-up and shutdown [s]."""
+    with tempfile.TemporaryDirectory() as out:
+        r = sweep(load_scenario(SCENARIO), out, opts, workers=workers, progress=False)
+    assert all(row["status"] == "completed" for row in r.rows), "a benchmark sample did not complete"
+    inner = statistics.median(row["wall_time"] for row in r.rows)
+    return {"elapsed": r.elapsed, "inner": inner, "startup": r.startup, "shutdown": r.extra.get("shutdown", 0.0)}
+
+
+def _warm_up(opts: SweepOptions) -> None:
+    """One short sample, untimed: the imports and first-call costs a worker pays at start-up."""
+    _serial(replace(opts, samples=1, duration=min(opts.duration or 0.05, 0.05)))
+
+
+def _plain(opts: SweepOptions, ready, results) -> None:  # a plain process of the ceiling (no Dask)
+    _warm_up(opts)
+    ready.wait()
+    results.put(_serial(opts))
+
+
+def _plain_processes(opts: SweepOptions, count: int) -> float:
+    """``count`` plain processes started together, each running every sample: the slowest
+    one's elapsed time [s]."""
+    ctx = mp.get_context("spawn")
+    ready, results = ctx.Barrier(count + 1), ctx.Queue()
+    procs = [ctx.Process(target=_plain, args=(opts, ready, results)) for _ in range(count)]
+    for p in procs:
+        p.start()
+    ready.wait()
+    elapsed = [results.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    return max(elapsed)
+
+
+def _cpu_ticks() -> list[int] | None:
+    """The machine's CPU time so far (/proc/stat's first line), None where there is none."""
+    try:
+        with open("/proc/stat") as fh:
+            return [int(x) for x in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+
+
+def _steal(before: list[int] | None, after: list[int] | None) -> float:
+    """The share of the wanted CPU time the hypervisor took (steal / (busy + steal))."""
+    if before is None or after is None:
+        return float("nan")
+    user, nice, system, _idle, _iowait, irq, softirq, steal = (b - a for a, b in zip(before, after, strict=True))
+    wanted = user + nice + system + irq + softirq + steal
+    return steal / wanted if wanted else 0.0
+
+
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--quick", action="store_true", help="4 short samples: proves the script runs, measures nothing")
-    p.add_argument("--samples", type=int, default=64)
-    p.add_argument(
-        "--duration", type=float, default=None, help="simulated seconds per sample (default: the scenario's)"
-    )
-    p.add_argument("--rounds", type=int, default=2)
+    p.add_argument("--quick", action="store_true", help="4 short samples, 1 round: proves it runs")
+    p.add_argument("--samples", type=int, default=32)
+    p.add_argument("--duration", type=float, default=1.0, help="simulated seconds per sample")
+    p.add_argument("--rounds", type=int, default=5)
     args = p.parse_args()
-    scn = load_scenario("paper_elastic")
-    n, duration = (4, 0.05) if args.quick else (args.samples, args.duration or float(scn.data["duration"]))
-    rounds = 1 if args.quick else args.rounds
+    n, duration, rounds = (4, 0.05, 1) if args.quick else (args.samples, args.duration, args.rounds)
     opts = SweepOptions(samples=n, vertices=0, controllers=("vsmrc",), duration=duration)
-    elapsed: dict[int, list[float]] = {}
-    for _ in range(rounds):
-        for workers in (0, 1, 2):
-            with tempfile.TemporaryDirectory() as out:
-                r = sweep(scn, out, opts, workers=workers, progress=False)
-            assert all(row["status"] == "completed" for row in r.rows), "a benchmark sample did not complete"
-            elapsed.setdefault(workers, []).append(r.elapsed)
-            inner = statistics.median(row["wall_time"] for row in r.rows)
-            where = "in this process, serially" if workers == 0 else f"{workers} worker(s)"
-            startup = "" if workers == 0 else f" (cluster start-up {r.startup:.2f} s apart)"
-            print(f"{where}: {n} samples in {r.elapsed:.2f} s, {inner * 1e3:.0f} ms per sample (median){startup}")
-    best = {w: min(t) for w, t in elapsed.items()}
-    single = n / best[0]
-    print(f"single-run speed ({duration:g} s of paper_elastic, built from the scenario): {single:.2f} samples/s")
-    for workers in (1, 2):
-        per = n / best[workers] / workers
-        print(f"{workers} worker(s), best: {per:.2f} samples/s per worker = {per / single:.2f}x the single-run speed")
-    print(f"2 workers against 1 (best of each): {best[1] / best[2]:.2f}x")
-    if rounds > 1:  # each round's settings ran within a minute of each other: the slow drift cancels
-        one = [elapsed[0][i] / elapsed[1][i] for i in range(rounds)]
-        two = [elapsed[1][i] / elapsed[2][i] for i in range(rounds)]
+    settings = ("serial", "1 worker", "2 workers", "1 plain process", "2 plain processes")
+    ratios: dict[str, list[float]] = {k: [] for k in ("1w", "2v1", "ceiling", "efficiency")}
+    _warm_up(opts)
+    print(f"{n} samples of {duration:g} s of {SCENARIO} (VSMRC), {rounds} round(s), times from the first submitted")
+    for k in range(rounds):
+        elapsed: dict[str, float] = {}
+        inner: dict[str, dict[str, float]] = {}
+        steal: dict[str, float] = {}
+        for name in settings[k % 5 :] + settings[: k % 5]:  # rotated: no setting always runs first
+            before = _cpu_ticks()
+            if "plain" in name:
+                elapsed[name] = _plain_processes(opts, int(name[0]))
+            else:
+                inner[name] = _timed(opts, workers=settings.index(name))
+                elapsed[name] = inner[name]["elapsed"]
+            steal[name] = _steal(before, _cpu_ticks())
+        one = elapsed["serial"] / elapsed["1 worker"]
+        two = elapsed["1 worker"] / elapsed["2 workers"]
+        ceiling = 2 * elapsed["1 plain process"] / elapsed["2 plain processes"]
+        for key, value in (("1w", one), ("2v1", two), ("ceiling", ceiling), ("efficiency", two / ceiling)):
+            ratios[key].append(value)
+        print(f"round {k + 1}:")
+        for name in settings:
+            per = f", {inner[name]['inner'] * 1e3:.0f} ms per sample inside" if name in inner else ""
+            if name in inner and name != "serial":
+                up, down = inner[name]["startup"], inner[name]["shutdown"]
+                per += f"; cluster start-up {up:.2f} s, shutdown {down:.2f} s apart"
+            print(f"  {name}: {elapsed[name]:.2f} s ({100 * steal[name]:.0f} % of the CPU time taken by the host{per})")
         print(
-            f"per round: 1 worker {', '.join(f'{x:.2f}' for x in one)}x the single-run speed; "
-            f"2 against 1 {', '.join(f'{x:.2f}' for x in two)}x"
+            f"  1 worker {one:.2f}x the single-run speed; 2 workers {two:.2f}x 1 worker; "
+            f"2 plain processes {ceiling:.2f}x one (the machine's ceiling), Dask {two / ceiling:.2f} of it"
         )
+    med = {k: statistics.median(v) for k, v in ratios.items()}
+    print(f"median over {rounds} round(s):")
+    print(f"  1 worker: {med['1w']:.2f}x the single-run speed (target 0.9x)")
+    print(f"  2 workers against 1: {med['2v1']:.2f}x (target 1.8x)")
+    print(f"  2 plain processes against one, no Dask (this machine's ceiling): {med['ceiling']:.2f}x")
+    print(f"  Dask's 2-against-1 as a fraction of that ceiling: {med['efficiency']:.2f}")
+    print(f"  per worker with 2 workers: {med['1w'] * med['2v1'] / 2:.2f}x the single-run speed")

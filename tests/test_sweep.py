@@ -56,6 +56,28 @@ def test_a_local_cluster_gives_the_serial_table(serial, tmp_path):
     local = sweep("paper_elastic", tmp_path / "local", OPTS, workers=2, progress=False)
     assert _table(local.rows) == _table(serial.rows)
     assert local.startup > 0
+    # timed from the first sample submitted to the last result: start-up and shutdown apart
+    assert local.extra["shutdown"] > 0
+    assert local.elapsed < sum(r["wall_time"] for r in local.rows if r["status"] != "skipped")
+
+
+def test_the_local_cluster_s_workers_wake_rarely():
+    """The workers' event loops (ticks, monitors) wake at most once a second, so that they do not
+    take the GIL from the sample's thread every 20 ms (Dask's defaults)."""
+    from robust_impedance.sweeps import _client
+
+    client, close = _client(1, None)
+    try:
+
+        def periods(dask_worker):
+            return {k: pc.callback_time for k, pc in dask_worker.periodic_callbacks.items()}
+
+        (worker,) = client.run(periods).values()
+        stealing = client.run_on_scheduler(lambda dask_scheduler: "stealing" in dask_scheduler.extensions)
+    finally:
+        close()
+    assert worker and min(worker.values()) >= 1000, worker  # [ms]
+    assert not stealing
 
 
 def _free_port():

@@ -450,7 +450,8 @@ class SweepResult:
         ran: Samples run by this call (the others were resumed from the file).
         interrupted: Whether Ctrl-C stopped it (the rows done are kept).
         startup: Cluster start-up time [s]; elapsed: from the first sample submitted to the
-            last result [s].
+            last result [s] (the cluster's shutdown not in it).
+        extra: ``shutdown``: the cluster's shutdown time [s], when there was a cluster.
     """
 
     folder: Path
@@ -559,21 +560,28 @@ def sweep(
             on_row(row)
 
     t0 = time.perf_counter()
+    elapsed, shutdown = math.nan, 0.0
     try:
         if client is None:
             for s in todo:
                 finish(run_sample(scn, s, opts.duration, opts.time_limit, keep))
         elif todo:
             _run_on(client, scn, todo, opts, keep, fp, finish)
+        elapsed = time.perf_counter() - t0  # the last result in: the cluster's shutdown is not the samples'
     except KeyboardInterrupt:
         interrupted = True
     finally:
         if close is not None:
+            t1 = time.perf_counter()
             close()
+            shutdown = time.perf_counter() - t1
     bar.close()
-    return SweepResult(
-        results.folder, read_results(results.folder), ran, interrupted, startup, time.perf_counter() - t0
-    )
+    if math.isnan(elapsed):
+        elapsed = time.perf_counter() - t0
+    result = SweepResult(results.folder, read_results(results.folder), ran, interrupted, startup, elapsed)
+    if close is not None:
+        result.extra["shutdown"] = shutdown
+    return result
 
 
 def _preflight(scn: Scenario, controllers: Sequence[str]) -> None:
@@ -618,6 +626,15 @@ def _client(workers: int | None, scheduler: str | None):
         # Dask's default makes malloc return freed memory at 64 kB: a control loop's many small
         # arrays then cost the worker ~40 % against the same run in one process
         "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 128 * 1024 * 1024,
+        # A worker's event loop wakes (and takes the GIL from the sample's thread) on every
+        # tick, monitor and stealing round. With as many workers as cores, the woken thread
+        # waits for a core while the sample waits for the GIL: 10-20 % of each sample on 2
+        # cores at Dask's defaults (20 ms ticks, 100 ms monitors). Samples are uniform and
+        # queued by the scheduler, so stealing buys nothing; a second between checks is plenty.
+        "distributed.admin.tick.interval": "1s",
+        "distributed.admin.system-monitor.interval": "5s",
+        "distributed.worker.memory.monitor-interval": "1s",
+        "distributed.scheduler.work-stealing": False,
     }
     with dask.config.set(quiet):
         cluster = LocalCluster(
