@@ -155,6 +155,59 @@ def test_a_sample_that_raises_is_recorded_not_fatal(tmp_path, monkeypatch):
     assert all(r["status"] == "completed" for r in result.rows if r["controller"] == "vsmrc")
 
 
+_KILLER = """
+import os, signal
+from pathlib import Path
+
+from robust_impedance.scenarios.build import controller_factory
+
+
+def _in_a_worker():
+    try:
+        from distributed import get_worker
+
+        get_worker()
+        return True
+    except ValueError:
+        return False
+
+
+def doomed(model, impedance, **kw):  # kills its worker every time (the sweep's own check runs it here)
+    if _in_a_worker():
+        os.kill(os.getpid(), signal.SIGKILL)
+    raise RuntimeError("not in a worker")
+
+
+def flaky(model, impedance, **kw):  # kills its worker the first time only
+    marker = Path(os.environ["KILLER_MARKER"])
+    if _in_a_worker() and not marker.exists():
+        marker.write_text("killed once")
+        os.kill(os.getpid(), signal.SIGKILL)
+    from robust_impedance import NominalImpedanceController
+
+    return NominalImpedanceController(model, impedance, period=kw["period"])
+"""
+
+
+def test_a_lost_worker_s_sample_is_retried_once_then_failed(tmp_path, monkeypatch):
+    (tmp_path / "killer_ctl.py").write_text(_KILLER)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("KILLER_MARKER", str(tmp_path / "marker"))
+    opts = SweepOptions(
+        samples=2, vertices=0, controllers=("killer_ctl:flaky", "vsmrc", "killer_ctl:doomed"), duration=0.1
+    )
+    result = sweep("paper_elastic", tmp_path / "out", opts, workers=1, progress=False)
+    flaky = [r for r in result.rows if r["controller"] == "killer_ctl:flaky"]
+    assert sorted((r["status"], r["attempts"]) for r in flaky) == [("completed", 1), ("completed", 2)]
+    doomed = [r for r in result.rows if r["controller"] == "killer_ctl:doomed"]
+    assert all(r["status"] == "failed" and r["attempts"] == 2 for r in doomed), doomed
+    assert all("worker was lost 2 times" in r["reason"] for r in doomed)
+    assert all(r["status"] == "completed" for r in result.rows if r["controller"] == "vsmrc")
+    assert (tmp_path / "marker").exists()
+    # a worker holds only the sample it runs: the other samples were not lost with it
+    assert all(r["attempts"] == 1 for r in result.rows if "killer" not in r["controller"])
+
+
 def test_the_worst_sample_reproduces_and_the_report_renders(serial, tmp_path):
     s = write_report(serial.folder, "paper_elastic", OPTS.duration)
     entry = s["controllers"]["vsmrc"]

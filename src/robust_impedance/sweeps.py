@@ -12,7 +12,8 @@ Results: each finished sample's row is appended to ``DIR/results.csv`` as it fin
 flushed to disk); ``DIR/sweep.json`` keeps the sweep's fingerprint, so re-running the same
 sweep resumes it (finished samples are skipped) and a different sweep into the same folder is
 refused. A sample that diverges, leaves its envelope, raises or passes its time limit is a
-row with its reason; a sample whose worker is lost is retried once, then recorded as failed.
+row with its reason; a sample whose worker is lost is retried once, then recorded as failed
+(the row's ``attempts`` says how often it ran).
 :func:`summarize` writes ``summary.json``, the figures, ``report.html`` and the worst samples
 as scenario files that ``robust-impedance run`` reproduces.
 
@@ -621,7 +622,10 @@ def _client(workers: int | None, scheduler: str | None):
         return client, client.close
     n = workers or os.cpu_count() or 1
     quiet = {
-        "distributed.scheduler.allowed-failures": 1,  # a lost worker: its sample retried once
+        "distributed.scheduler.allowed-failures": 0,  # a lost worker's sample: the sweep retries it (_run_on)
+        # each worker holds only the sample it runs (Dask's 1.1 queues a second one there, which
+        # a lost worker would take with it); the next one comes in a round trip of ~1 ms
+        "distributed.scheduler.worker-saturation": 1.0,
         "distributed.worker.profile.enabled": False,  # the stack sampler costs a CPU-bound sample
         # Dask's default makes malloc return freed memory at 64 kB: a control loop's many small
         # arrays then cost the worker ~40 % against the same run in one process
@@ -637,8 +641,10 @@ def _client(workers: int | None, scheduler: str | None):
         "distributed.scheduler.work-stealing": False,
     }
     with dask.config.set(quiet):
+        # Every sample's outcome is a row (a lost worker's too), so Dask's own log lines are
+        # noise here; at ERROR, a worker's heartbeat racing the shutdown printed a traceback.
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
         )
         client = Client(cluster)
     client.run(_warm_up)  # each worker imports the library now: part of the start-up, not of the first sample
@@ -658,21 +664,45 @@ def _warm_up() -> None:
 def _run_on(
     client: Any, scn: Scenario, todo: list[Sample], opts: SweepOptions, keep: str | None, fp: str, finish
 ) -> None:
+    """Run the samples on the cluster. A sample whose worker is lost (Dask's ``KilledWorker``,
+    or any other failure to return its row) is submitted once more; a second loss is a failed
+    row. The retry is the sweep's own, so that ``attempts`` says how often it ran, on a local
+    cluster or on a running scheduler (whose ``allowed-failures`` retries come first).
+    """
     from dask.distributed import as_completed
 
-    futures = {
-        client.submit(
-            run_sample, scn, s, opts.duration, opts.time_limit, keep, key=f"sample-{fp[:12]}-{s.id}", pure=False
-        ): s
-        for s in todo
-    }
+    def key(s: Sample, attempt: int) -> str:
+        return f"sample-{fp[:12]}-{s.id}-{attempt}"
+
+    def submit(s: Sample, attempt: int) -> Any:
+        return client.submit(run_sample, scn, s, opts.duration, opts.time_limit, keep, key=key(s, attempt), pure=False)
+
+    # one submission for all: the scheduler sees one group and queues it, handing each worker one
+    # sample at a time (submitted one by one, the first few went straight to a worker)
+    n = len(todo)
+    first = client.map(
+        run_sample, [scn] * n, todo, [opts.duration] * n, [opts.time_limit] * n, [keep] * n,
+        key=[key(s, 1) for s in todo], pure=False,
+    )  # fmt: skip
+    futures = {f: (s, 1) for f, s in zip(first, todo, strict=True)}
+    # with_results: each row is fetched as soon as it is done (a result left on a worker that is
+    # lost later is computed again by Dask); raise_errors=False: a lost sample is a value here
+    pending = as_completed(first, with_results=True, raise_errors=False)
+    del first  # a row's future is dropped once the row is in: the worker frees it
     try:
-        for fut in as_completed(futures):
-            s = futures[fut]
-            try:
-                row = fut.result()
-            except Exception as exc:  # noqa: BLE001 - the worker was lost twice (KilledWorker), or worse
-                row = _row(s, "failed", f"the worker was lost: {type(exc).__name__}: {exc}", attempts=2)
+        for fut, value in pending:
+            s, attempt = futures.pop(fut)
+            if isinstance(value, dict):
+                row = value
+            else:  # (type, exception, traceback): the worker was lost (KilledWorker), or worse
+                exc = value[1] if isinstance(value, tuple) and len(value) == 3 else value
+                if attempt < 2:
+                    again = submit(s, attempt + 1)
+                    futures[again] = (s, attempt + 1)
+                    pending.add(again)
+                    continue
+                row = _row(s, "failed", f"the worker was lost {attempt} times: {type(exc).__name__}: {exc}", attempt)
+            row["attempts"] = attempt
             finish(row)
     except KeyboardInterrupt:
         client.cancel(list(futures))
