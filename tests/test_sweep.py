@@ -298,3 +298,29 @@ def test_a_sample_keeps_the_scenarios_engine():
     # how the plant is simulated stays; which plant it is, is the sample's
     assert out.data["plant"] == {**how, "physical": dict(s.plant)}
     assert set(s.plant) == {"link2.mass", "link2.Izz"}
+
+
+def test_ctrl_c_keeps_the_samples_done_and_the_same_command_resumes(tmp_path):
+    """Ctrl-C in a terminal: SIGINT to the whole process group (the Dask workers too)."""
+    out = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
+           "16", "--controllers", "vsmrc", "--duration", "1.0", "--workers", "1", "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    results = out / "results.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if results.is_file() and len(results.read_text().splitlines()) >= 6:  # the header and 5 rows
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted: the samples done are kept" in err and "Traceback" not in err, err
+    kept = read_results(out)
+    assert 5 <= len(kept) < 20 and len({r["id"] for r in kept}) == len(kept)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    rows = read_results(out)
+    assert sorted(r["id"] for r in rows) == list(range(20))  # 4 vertices and 16 Sobol points, each once
+    again = {r["id"]: r for r in rows}
+    assert all(again[r["id"]]["e_peak"] == r["e_peak"] for r in kept if r["status"] == "completed")

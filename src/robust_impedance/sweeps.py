@@ -647,6 +647,9 @@ def _client(workers: int | None, scheduler: str | None):
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
         )
         client = Client(cluster)
+    from ._dask_workers import IgnoreCtrlC
+
+    client.register_plugin(IgnoreCtrlC(), name="robust_impedance-ignore-ctrl-c")
     client.run(_warm_up)  # each worker imports the library now: part of the start-up, not of the first sample
 
     def close() -> None:
