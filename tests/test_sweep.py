@@ -324,3 +324,27 @@ def test_ctrl_c_keeps_the_samples_done_and_the_same_command_resumes(tmp_path):
     assert sorted(r["id"] for r in rows) == list(range(20))  # 4 vertices and 16 Sobol points, each once
     again = {r["id"]: r for r in rows}
     assert all(again[r["id"]]["e_peak"] == r["e_peak"] for r in kept if r["status"] == "completed")
+
+
+def test_time_limits_kept_runs_vertex_subsets_and_the_progress_bar(tmp_path, capsys):
+    scn = ri.scenarios.load_scenario("paper_elastic")
+    # a stated random subset of the vertices: seeded, distinct corners of the box
+    sub = [s for s in plan(scn, SweepOptions(samples=0, vertices=2, controllers=("vsmrc",))) if s.kind == "vertex"]
+    corners = {(s.plant["link2.mass"], s.plant["link2.Izz"]) for s in sub}
+    assert len(sub) == 2 and len(corners) == 2 and corners <= {(0, 0), (10, 0), (0, 2), (10, 2)}
+    assert plan(scn, SweepOptions(samples=0, vertices=2, controllers=("vsmrc",))) == sub
+    # a sample past its time limit is a row with the reason, and the sweep goes on
+    limited = SweepOptions(samples=1, vertices=0, controllers=("vsmrc",), duration=2.0, time_limit=0.05)
+    slow = sweep(scn, tmp_path / "slow", limited, workers=0, progress=False)
+    (row,) = slow.rows
+    assert row["status"] == "timeout" and "past the time limit of 0.05 s" in row["reason"]
+    # --keep-runs: each sample's run file, whose metrics are the row's; the progress bar
+    kept = sweep(
+        scn, tmp_path / "kept", SweepOptions(samples=2, vertices=0, controllers=("vsmrc",), duration=0.2),
+        workers=0, progress=True, keep_runs=True,
+    )  # fmt: skip
+    bar = capsys.readouterr().err
+    assert "2/2" in bar and "not completed: 0" in bar and "left:" in bar
+    for r in kept.rows:
+        run = ri.Run.load(kept.folder / "runs" / f"sample_{r['id']}.npz")
+        assert len(run) == r["ticks"] and max(run.metrics()["e_peak"][1:]) == pytest.approx(r["e_peak"], rel=1e-12)
