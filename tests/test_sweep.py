@@ -348,3 +348,23 @@ def test_time_limits_kept_runs_vertex_subsets_and_the_progress_bar(tmp_path, cap
     for r in kept.rows:
         run = ri.Run.load(kept.folder / "runs" / f"sample_{r['id']}.npz")
         assert len(run) == r["ticks"] and max(run.metrics()["e_peak"][1:]) == pytest.approx(r["e_peak"], rel=1e-12)
+
+
+def test_the_summary_sets_the_check_s_prediction_against_each_sample(tmp_path):
+    data = ri.scenarios.load_scenario("paper_elastic").data
+    ctl = {k: v for k, v in data["controller"].items() if k not in ("D", "eps", "boundary_layer", "null_damping")}
+    scn = {**data, "controller": {**ctl, "design": "auto", "certify": {"link2.Izz": [0.05, 2.0]}}}
+    opts = SweepOptions(samples=4, controllers=("vsmrc",), duration=0.2)
+    result = sweep(scn, tmp_path / "designed", opts, workers=0, progress=False)
+    s = write_report(result.folder, ri.scenarios.load_scenario(scn), opts.duration)
+    check = s["controllers"]["vsmrc"]["check"]
+    assert check["available"] and check["ok"]
+    box = check["certified"]
+    assert box["link2.Izz"] == pytest.approx([0.05, 2.0])
+    ran = [r for r in result.rows if r["status"] != "skipped"]
+    inside = [r for r in ran if all(lo - 1e-12 <= r[f"p:{k}"] <= hi + 1e-12 for k, (lo, hi) in box.items())]
+    assert 0 < len(inside) < len(ran)  # the box's Izz = 0 corners are outside the certified sub-box
+    assert check["predicted_to_hold"] == len(inside)
+    assert check["disagree_held_but_did_not_complete"] == [r["id"] for r in inside if r["status"] != "completed"] == []
+    outside = [r for r in ran if r not in inside and r["status"] == "completed"]
+    assert check["not_certified_but_completed"] == len(outside)
