@@ -15,8 +15,11 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 def test_demo_writes_figures_metrics_run_and_replay(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--duration", "0.3", "--quiet"]) == 0
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
     assert "paper_elastic" in out
+    # the paper's gains fail the loop-rate check: said to the user as a line, not as Python code
+    assert "warning: the controller's gains fail the loop-rate conditions" in err
+    assert "SampledDataWarning" not in err and ".py:" not in err and "self.start(" not in err
     names = {p.name for p in tmp_path.iterdir()}
     for fig in (
         "fig02_position_y.png",

@@ -19,6 +19,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -186,6 +187,10 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
 def cmd_demo(args) -> int:
     """``robust-impedance demo``: the paper's elastic simulation with figures, metrics, run and replay."""
     print(f"robust_impedance demo: the paper's elastic-wall simulation (section 4), results in {args.out}/")
+    print(
+        "  with the paper's own gains: at a 1 ms loop they hold this plant but not the box's light corner,\n"
+        "  which the loop-rate check below reports ([controller] design = 'auto' sizes them for it)"
+    )
     return _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
 
 
@@ -497,13 +502,29 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """The library's own warnings as ``warning: ...`` lines (no file path, no source line: they
+    are addressed to the user, not to the code); any other warning as Python shows it.
+    """
+    from .errors import RobustImpedanceWarning
+
+    if issubclass(category, RobustImpedanceWarning):
+        print(f"warning: {message}", file=sys.stderr if file is None else file)
+    else:
+        _PYTHON_SHOWWARNING(message, category, filename, lineno, file, line)
+
+
+_PYTHON_SHOWWARNING = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: the process's); returns the exit code."""
     from .errors import RobustImpedanceError
 
     args = build_parser().parse_args(argv)
     try:
-        with STOPS:
+        with STOPS, warnings.catch_warnings():
+            warnings.showwarning = _show_warning
             STOPS.count, STOPS.saving = 0, False
             return int(args.func(args) or 0)
     except RobustImpedanceError as exc:
