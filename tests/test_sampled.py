@@ -83,8 +83,9 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
 
 def test_check_is_honest_about_the_paper_gains_and_designed_ones_pass(tmp_path, capsys):
     assert main(["check", "paper_elastic"]) == 1  # the paper's gains do not hold its light plants at 1 ms
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
     assert "FAIL s loop" in out and "fix:" in out
+    assert "warning" not in err  # the controller's own first-tick check is not said twice
     assert main(["check", "panda_wall", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["ok"] is True
 

@@ -288,17 +288,19 @@ def cmd_check(args) -> int:
     """``robust-impedance check SCENARIO``: the loop-rate conditions of its controller (exit 0
     when all hold, 1 when one fails, 2 for bad input).
     """
-    from .sampled import check_scenario
+    from .sampled import SampledDataWarning, check_scenario
     from .scenarios import build, load_scenario
     from .scenarios.schema import dump_toml
 
     scn = load_scenario(args.scenario)
-    b = build(scn, plant="exact")
     for flag, value, least in (("--delay", args.delay, 1), ("--state-delay", args.state_delay, 0)):
         if value is not None and value < least:
             print(f"error: {flag} must be >= {least} ticks, got {value}", file=sys.stderr)
             return 2
-    report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
+    with warnings.catch_warnings():  # the controller's own check on its first tick: the report says it all
+        warnings.simplefilter("ignore", SampledDataWarning)
+        b = build(scn, plant="exact")
+        report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=jsonable))
     else:
