@@ -245,3 +245,16 @@ def test_paper_elastic_robust_across_the_box(m2, I2):
     assert np.abs(run.e[:, 1]).max() <= 2e-3
     assert np.abs(run.F[t >= 1.5, 0] - 40.0).max() <= 0.02 * 40.0
     assert np.all(np.abs(run.s) <= np.array([0.03, 0.05]))
+
+
+def test_a_shortened_run_settles_over_its_second_half():
+    """--duration shorter than the scenario's settle_time: the metrics' settled window is the
+    run's second half (as a sweep's shortened samples), not empty (NaN)."""
+    run = ri.run_scenario("paper_elastic", duration=0.3, progress=False)
+    m = run.metrics()
+    assert m["settle_time"] == pytest.approx(0.15)
+    assert np.all(np.isfinite(m["force_error_settled"]))
+    from robust_impedance.scenarios.build import settle_for
+
+    full = load_scenario("paper_elastic")
+    assert settle_for(full.get("", "settle_time"), 3.0) == full.get("", "settle_time") == 1.5

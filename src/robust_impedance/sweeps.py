@@ -272,9 +272,11 @@ def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None =
     if "faults" in data:
         data["faults"]["seed"] = sample.seed
     if duration is not None:
+        from .scenarios.build import settle_for
+
         data["duration"] = float(duration)
-        if data.get("settle_time") is not None and data["settle_time"] >= duration:
-            data["settle_time"] = 0.5 * float(duration)  # a shortened run: settle over its second half
+        if data.get("settle_time") is not None:  # a shortened run: settle over its second half
+            data["settle_time"] = settle_for(data["settle_time"], float(duration))
     data.setdefault("controller", {})["type"] = sample.controller
     data["name"] = f"{scenario.name}_sample_{sample.id}"
     return Scenario(data, scenario.origin)

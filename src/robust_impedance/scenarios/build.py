@@ -606,6 +606,15 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     return Built(scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim)
 
 
+def settle_for(settle_time: float | None, duration: float) -> float | None:
+    """The metrics' settling time [s] for a run of ``duration`` [s]: the scenario's, or half the
+    run when a shortened run would end before it (its "settled" window would be empty).
+    """
+    if settle_time is not None and settle_time >= duration:
+        return 0.5 * float(duration)
+    return settle_time
+
+
 def run_scenario(
     scenario,
     controller: str | None = None,
@@ -630,7 +639,7 @@ def run_scenario(
         controller or b.scenario.get("controller", "type"),
         plant,
     )
-    settle = b.scenario.get("", "settle_time")
+    settle = settle_for(b.scenario.get("", "settle_time"), kwargs["duration"])
     plant_or_arm: Any = b.plant
     env: Environment | None = b.environment
     engine, contact = b.scenario.get("plant", "engine"), b.scenario.get("plant", "contact")
