@@ -267,6 +267,22 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
     bad["controller"] = {**bad["controller"], "design": "auto"}  # and the hand gains: no sample could run
     with pytest.raises(SweepError, match="cannot run with controller 'vsmrc'.*design.*do not give"):
         sweep(bad, tmp_path / "d", OPTS, workers=0)
+    for bad_options, message in (
+        (SweepOptions(samples=-3), "samples must be an integer >= 0"),
+        (SweepOptions(vertices=-2), "vertices .* must be an integer >= 0"),
+        (SweepOptions(seed=-5), "seed must be an integer >= 0"),
+        (SweepOptions(duration=0.0), "duration must be a positive number of seconds"),
+        (SweepOptions(time_limit=-1.0), "time_limit must be a positive number of seconds"),
+        (SweepOptions(time_limit=math.nan), "time_limit must be a positive number of seconds"),
+    ):
+        with pytest.raises(SweepError, match=message):
+            sweep("paper_elastic", tmp_path / "d", bad_options, workers=0)
+    with pytest.raises(SweepError, match="'notaurl' is not a scheduler address"):
+        sweep("paper_elastic", tmp_path / "d", OPTS, scheduler="notaurl")
+    from robust_impedance.scenarios.schema import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"\[sweep\] samples: must be an integer"):  # the scenario's section
+        sweep({**ri.scenarios.load_scenario("paper_elastic").data, "sweep": {"samples": "many"}}, tmp_path / "d")
     assert not any((tmp_path / x).exists() for x in "abcd")  # nothing was started
     from robust_impedance.cli import main
 

@@ -184,6 +184,34 @@ class SweepOptions:
     time_limit: float | None = None
     max_vertices: int = 256
 
+    def check(self) -> SweepOptions:
+        """The options, checked (the library's own error, before any run)."""
+
+        def count(name: str, value: Any, least: int) -> None:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise SweepError(f"{name} must be an integer >= {least}, got {value!r}")
+
+        def seconds(name: str, value: Any) -> None:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+            if value is not None and not ok:
+                raise SweepError(f"{name} must be a positive number of seconds, got {value!r}")
+
+        count("samples", self.samples, 0)
+        if self.vertices != "all":
+            count("vertices ('all' or a count)", self.vertices, 0)
+        count("seed", self.seed, 0)
+        count("max_vertices", self.max_vertices, 1)
+        seconds("duration", self.duration)
+        seconds("time_limit", self.time_limit)
+        bad = [c for c in self.controllers if c not in DEFAULT_CONTROLLERS and ":" not in str(c)]
+        if bad or not self.controllers:
+            raise SweepError(
+                f"unknown controllers {bad}; use {', '.join(DEFAULT_CONTROLLERS)} or 'package.module:factory'"
+            )
+        for a in self.vary:
+            a.check()
+        return self
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         d = asdict(self)
@@ -521,12 +549,7 @@ def sweep(
             not answer; all before any sample runs.
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)  # type: ignore[arg-type]
-    opts = options if options is not None else options_from(scn)
-    for a in opts.vary:
-        a.check()
-    bad = [c for c in opts.controllers if c not in DEFAULT_CONTROLLERS and ":" not in c]
-    if bad or not opts.controllers:
-        raise SweepError(f"unknown controllers {bad}; use {', '.join(DEFAULT_CONTROLLERS)} or 'package.module:factory'")
+    opts = (options if options is not None else options_from(scn)).check()
     if workers is not None and workers < 0:
         raise SweepError(f"workers must be >= 0, got {workers}")
     samples = plan(scn, opts)
@@ -620,6 +643,8 @@ def _client(workers: int | None, scheduler: str | None):
             client = Client(scheduler, timeout="5s")
         except (OSError, TimeoutError) as exc:
             raise SweepError(f"the Dask scheduler at {scheduler} does not answer: {exc}") from None
+        except ValueError as exc:  # not an address: "missing port number", an unknown protocol
+            raise SweepError(f"--scheduler {scheduler!r} is not a scheduler address (tcp://HOST:PORT): {exc}") from None
         client.run(_warm_up)
         return client, client.close
     n = workers or os.cpu_count() or 1
