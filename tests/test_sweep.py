@@ -384,3 +384,24 @@ def test_the_summary_sets_the_check_s_prediction_against_each_sample(tmp_path):
     assert check["disagree_held_but_did_not_complete"] == [r["id"] for r in inside if r["status"] != "completed"] == []
     outside = [r for r in ran if r not in inside and r["status"] == "completed"]
     assert check["not_certified_but_completed"] == len(outside)
+
+
+def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):
+    """The README's Python sweep block, run as written but small (1 Sobol point, 0.05 s, serial)."""
+    import dataclasses
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "ri.sweep(" in b]
+    real = ri.sweep
+
+    def small(scenario, out, options, **kw):
+        kw["workers"], kw["scheduler"] = 0, None
+        return real(scenario, tmp_path / out, dataclasses.replace(options, samples=1, duration=0.05), **kw)
+
+    monkeypatch.setattr(ri, "sweep", small)
+    exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
+    sid, force_error, elapsed = capsys.readouterr().out.split()
+    assert float(force_error) >= 0 and float(elapsed) > 0
+    assert (tmp_path / "sweep_out" / "results.csv").is_file()

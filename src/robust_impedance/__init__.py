@@ -39,7 +39,7 @@ from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_ar
 from .sampled import CheckReport, check_scenario, designed_controller
 from .scenarios import build, load_scenario, run_scenario
 from .simulation import Envelope, simulate
-from .sweeps import sweep
+from .sweeps import SweepOptions, sweep
 
 __version__ = "0.1.0"
 
@@ -47,6 +47,7 @@ __all__ = [
     "Envelope",
     "Faults",
     "sweep",
+    "SweepOptions",
     "BodyInertia",
     "CheckReport",
     "check_scenario",
