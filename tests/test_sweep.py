@@ -405,3 +405,30 @@ def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):
     sid, force_error, elapsed = capsys.readouterr().out.split()
     assert float(force_error) >= 0 and float(elapsed) > 0
     assert (tmp_path / "sweep_out" / "results.csv").is_file()
+
+
+def test_the_pass_fail_map_takes_two_chosen_parameters(tmp_path):
+    from robust_impedance.sweeps import map_columns
+
+    scn = ri.scenarios.load_scenario("paper_elastic")
+    opts = SweepOptions(
+        samples=2, controllers=("vsmrc",), duration=0.05, vary=(Axis("environment.stiffness", 1e3, 1e4),)
+    )
+    assert map_columns(scn, opts, None) is None  # the first two by default
+    pair = map_columns(scn, opts, ["environment.stiffness", "link2.Izz"])
+    assert pair == ("v:environment.stiffness", "p:link2.Izz")
+    stated = ri.scenarios.load_scenario({**scn.data, "sweep": {"map": ["environment.stiffness", "link2.Izz"]}})
+    assert map_columns(stated, opts, None) == pair  # a scenario's [sweep] map
+    with pytest.raises(SweepError, match=r"cannot map \['link2.izz'\].*link2.mass, link2.Izz, environment.stiffness"):
+        map_columns(scn, opts, ["link2.izz", "link2.mass"])
+    with pytest.raises(SweepError, match="takes two parameters"):
+        map_columns(scn, opts, ["link2.mass"])
+    result = sweep(scn, tmp_path / "mapped", opts, workers=0, progress=False)
+    s = write_report(result.folder, scn, opts.duration, pair)
+    assert s["pass_fail_map"] == ["environment.stiffness", "link2.Izz"]
+    assert (result.folder / "figures" / "pass_fail_map.png").is_file()
+    from robust_impedance.cli import main
+
+    # the CLI refuses an unknown name before any run
+    assert main(["sweep", "paper_elastic", "--map", "link2.mass,nope", "--out", str(tmp_path / "m"), "--quiet"]) == 2
+    assert not (tmp_path / "m").exists()

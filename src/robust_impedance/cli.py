@@ -334,7 +334,7 @@ def cmd_sweep(args) -> int:
     """``robust-impedance sweep SCENARIO --out DIR``: the controllers over the uncertainty box."""
     from .scenarios import load_scenario
     from .sweep_report import write_report
-    from .sweeps import Axis, SweepError, options_from, sweep
+    from .sweeps import Axis, SweepError, map_columns, options_from, sweep
 
     scn = load_scenario(args.scenario)
     vertices: int | str | None = args.vertices
@@ -353,6 +353,7 @@ def cmd_sweep(args) -> int:
         seed=args.seed,
         time_limit=args.time_limit,
     )
+    pair = map_columns(scn, opts.check(), args.map.split(",") if args.map else None)  # refused before any run
     result = sweep(
         scn,
         args.out,
@@ -363,7 +364,7 @@ def cmd_sweep(args) -> int:
         progress=False if args.quiet else None,
     )
     STOPS.saving = True
-    s = write_report(result.folder, scn, opts.duration)
+    s = write_report(result.folder, scn, opts.duration, pair)
     print(f"sweep of {scn.name}: {len(result.rows)} samples ({result.ran} run now) in {result.folder}")
     for ctl, entry in s["controllers"].items():
         counts = ", ".join(f"{k} {v}" for k, v in sorted(entry["counts"].items()))
@@ -477,6 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--samples", type=int, default=None, help="interior Sobol samples (default 16, or [sweep])")
     sp.add_argument("--vertices", default=None, help="'all' physical vertices (default) or at most this many")
     sp.add_argument("--vary", action="append", default=[], help="section.key=lo:hi[:n] (repeatable)")
+    sp.add_argument("--map", default=None, help="the pass/fail map's two parameters: A,B (default: the first two)")
     sp.add_argument("--controllers", default=None, help="comma-separated (default vsmrc,vsmrc_no_robust,nominal)")
     sp.add_argument(
         "--workers", type=int, default=None, help="local worker processes (default: one per core; 0: serial)"

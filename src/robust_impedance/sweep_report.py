@@ -169,8 +169,10 @@ def _absolute_paths(scn: Scenario) -> dict[str, Any]:
     return data
 
 
-def figures(folder: Path) -> list[Path]:
-    """Each metric against each parameter, a pass/fail map over the first two, distributions."""
+def figures(folder: Path, map_columns: tuple[str, str] | None = None) -> list[Path]:
+    """Each metric against each parameter, a pass/fail map over two of them (``map_columns``,
+    results' columns such as ``p:link2.mass``; default the first two), distributions.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -212,6 +214,8 @@ def figures(folder: Path) -> list[Path]:
         ax.set_title(f"distribution: {what}", fontsize=9)
         fig.tight_layout()
         paths.append(_save(fig, fig_dir / f"{metric}_distribution.png"))
+    if map_columns is not None:
+        params = [*map_columns, *(p for p in params if p not in map_columns)]
     if len(params) >= 2:
         fig, axes = plt.subplots(1, len(ctls), figsize=(4.2 * len(ctls), 3.6), squeeze=False)
         for ax, ctl in zip(axes[0], ctls, strict=True):
@@ -290,8 +294,15 @@ figure{{display:inline-block;margin:8px}}img{{max-width:100%}}</style></head>
     return path
 
 
-def write_report(folder: str | os.PathLike, scenario: Any, duration: float | None = None) -> dict[str, Any]:
-    """``summary.json``, the figures, ``report.html`` and the worst samples' scenario files."""
+def write_report(
+    folder: str | os.PathLike,
+    scenario: Any,
+    duration: float | None = None,
+    map_columns: tuple[str, str] | None = None,
+) -> dict[str, Any]:
+    """``summary.json``, the figures, ``report.html`` and the worst samples' scenario files
+    (``map_columns``: the pass/fail map's two columns, from :func:`~robust_impedance.sweeps.map_columns`).
+    """
     import json
 
     from .record import jsonable
@@ -299,9 +310,11 @@ def write_report(folder: str | os.PathLike, scenario: Any, duration: float | Non
     folder = Path(folder)
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     s = summary(folder, scn)
+    if map_columns is not None:
+        s["pass_fail_map"] = [c[2:] for c in map_columns]
     text = json.dumps(s, indent=1, default=jsonable)
     write_atomically(folder / "summary.json", lambda fh: fh.write(text.encode()))
-    figs = figures(folder)
+    figs = figures(folder, map_columns)
     report_html(folder, s, figs, f"sweep of {scn.name}")
     s["files"] = [str(p) for p in write_worst(folder, scn, s, duration)]
     return s

@@ -32,7 +32,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -503,6 +503,7 @@ def fingerprint(scenario: Scenario, options: SweepOptions) -> str:
 def options_from(scenario: Scenario, **given: Any) -> SweepOptions:
     """The options: the scenario's ``[sweep]`` section, overridden by what is given (None: not given)."""
     section = dict(scenario.data.get("sweep", {}))
+    section.pop("map", None)  # the report's, not the runs': not in the fingerprint
     vary = [
         Axis(k, float(v[0]), float(v[1]), int(v[2]) if len(v) > 2 else None) for k, v in section.pop("vary", {}).items()
     ]
@@ -517,6 +518,27 @@ def options_from(scenario: Scenario, **given: Any) -> SweepOptions:
         return SweepOptions(vary=tuple(a.check() for a in vary), **kw)
     except TypeError as exc:
         raise SweepError(f"[sweep]: {exc}") from None
+
+
+def map_columns(scenario: Scenario, options: SweepOptions, names: Sequence[str] | None) -> tuple[str, str] | None:
+    """The results' columns of the pass/fail map's two parameters (``names``: a plant
+    parameter such as ``link2.mass`` or a varied key; None: the scenario's ``[sweep] map``,
+    else the first two).
+
+    Raises:
+        SweepError: not two names, or a name that is neither a parameter nor a varied key.
+    """
+    names = names if names is not None else scenario.data.get("sweep", {}).get("map")
+    if names is None:
+        return None
+    if isinstance(names, str) or len(names) != 2:
+        raise SweepError(f"the pass/fail map takes two parameters, got {names!r}")
+    samples = plan(scenario, replace(options, samples=1, vertices=0))
+    columns = {**{n: f"p:{n}" for n in samples[0].plant}, **{a.key: f"v:{a.key}" for a in options.vary}}
+    bad = [n for n in names if n not in columns]
+    if bad:
+        raise SweepError(f"cannot map {bad}: the sweep's parameters are {', '.join(columns) or 'none'}")
+    return columns[names[0]], columns[names[1]]
 
 
 def sweep(

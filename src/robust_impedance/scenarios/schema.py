@@ -289,6 +289,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "vertices": Key("numbers_or_string", "all", doc="'all' physical vertices, or at most this many"),
         "controllers": Key("any", None, doc="controller types (default vsmrc, vsmrc_no_robust, nominal)"),
         "vary": Key("table", None, doc="'section.key' -> [lo, hi] (Sobol) or [lo, hi, n] (a grid)"),
+        "map": Key("any", None, doc="the pass/fail map's two parameters, e.g. ['link2.mass', 'environment.stiffness']"),
         "seed": Key("integer", 0, doc="the sweep's seed", param=(_SWEEP, "seed")),
         "time_limit": Key("positive", None, "s", "wall-clock limit per sample", param=(_SWEEP, "time_limit")),
         "duration": Key("positive", None, "s", "run length (default: the scenario's)", param=(_SWEEP, "duration")),
