@@ -402,3 +402,30 @@ def test_on_the_light_corner_a_late_reading_needs_the_delayed_design():
         delayed = ri.run_scenario({**late, "controller": ctl})
     assert fresh.status == "left_envelope"
     assert delayed.status == "completed" and delayed.metrics()["force_error_settled"][0] < 3.0  # 2.3 N
+
+
+def test_the_start_check_assumes_the_readings_ages_it_is_given():
+    """Hand gains that hold with fresh joint readings fail with readings a tick late: the check a
+    controller runs at its first start now says so when the scenario's [faults] make them late
+    (it assumed fresh ones whatever the faults)."""
+    import warnings
+
+    from robust_impedance.sampled import SampledDataWarning
+
+    base = ri.scenarios.load_scenario("paper_elastic").data
+    ctl = {**base["controller"], "D": [48.0, 48.0], "boundary_layer": [0.62, 1.03]}  # inside the fresh limit
+    said = {}
+    for delay in (0, 1):
+        b = ri.build({**base, "faults": {"sensing_delay": delay}, "controller": ctl})
+        assert b.controller.reading_ages == (1 + delay, delay)
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            b.controller.reset(0.0, b.q0, np.zeros(b.reference.n), np.zeros(b.reference.m))
+        said[delay] = [str(x.message) for x in w if issubclass(x.category, SampledDataWarning)]
+    assert said[0] == []
+    assert len(said[1]) == 1 and "joint readings 1 tick(s) old" in said[1][0] and "FAIL s loop" in said[1][0]
+    with pytest.raises(ri.errors.ConfigurationError, match="reading_ages must be"):
+        ri.VSMRCController(b.nominal, b.impedance, b.gains, D=np.eye(2), eps=1.0, reading_ages=(0, 0))
+    # a designed controller checks the ages it was designed for
+    designed = ri.build({"extends": "panda_wall", "controller": {"design": "auto"}, "faults": {"sensing_delay": 1}})
+    assert designed.controller.reading_ages == (2, 1)

@@ -489,7 +489,10 @@ def conditions(
                     f"boundary_layer = {np.round(layer / f, 5).tolist()} (or design = 'auto')"
                 )
             else:
-                fix = "no scaling of D and (δT+ε)/Δ holds every plant: certify a smaller box, or shorten the period"
+                fix = (
+                    "no scaling of D and (δT+ε)/Δ holds every plant: certify a smaller box, shorten the period, "
+                    "or lower F1 + F2 K_vz (the (Λ̂ - Λ) K_v part of K_eff does not scale)"
+                )
         n_s = sum(smp.light for smp in irange.samples)
         out.append(
             Condition(
@@ -499,7 +502,9 @@ def conditions(
                 value < 1.0,
                 ("ρ(I - T Λ⁻¹ K_eff) < 1" if not state_delay else f"s_k+1 = s_k - T Λ⁻¹ K_eff s_k-{state_delay} stable")
                 + f" over {n_s} plant/configuration samples, "
-                f"K_eff = D + (δT+ε)/Δ + (Λ̂ - Λ) K_v (stable for gains scaled by {lo:.3g} to {hi:.3g})",
+                f"K_eff = D + (δT+ε)/Δ + (Λ̂ - Λ) K_v ("
+                + (f"stable for gains scaled by {lo:.3g} to {hi:.3g}" if math.isfinite(lo) else "no scaling is stable")
+                + ")",
                 fix,
             )
         )
@@ -1056,6 +1061,7 @@ def designed_controller(
     assert not isinstance(stiffness, str)
     box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
     held = constrained_axes(environment, impedance)
+    controller = {"reading_ages": (delay, state_delay), **controller}  # the start check's, by default the design's
 
     def make(d: Design) -> VSMRCController:
         imp = scaled_impedance(impedance, d.mass_scale)
@@ -1136,7 +1142,8 @@ def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> C
     """
     import warnings
 
-    report = check(ctl, [q], delta_T, 0.0, 1, None)
+    delay, state_delay = getattr(ctl, "reading_ages", (1, 0))
+    report = check(ctl, [q], delta_T, 0.0, delay, None, state_delay=state_delay)
     if report.ok:
         return report
     text = report.text()

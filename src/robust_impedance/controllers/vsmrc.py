@@ -127,6 +127,10 @@ class VSMRCController(Controller):
             controller is built (at rest, the reference at t = 0), instead of at the first start.
         constrained_axes: Task axes a bilateral wall holds (its force axes): the loop-rate check
             takes the constrained s loop, and the force loops size the gain there.
+        reading_ages: How old [ticks] the force reading (>= 1: on a constraint it reads the force
+            under the previous torque) and the joint readings (>= 0) are when a tick uses them:
+            what the loop-rate check at the start assumes (a scenario passes its ``[faults]``'
+            ages, :func:`robust_impedance.scenarios.build.reading_ages`).
     """
 
     def __init__(
@@ -155,8 +159,19 @@ class VSMRCController(Controller):
         certify: Any = None,
         q0: npt.ArrayLike | None = None,
         constrained_axes: tuple[int, ...] = (),
+        reading_ages: tuple[int, int] = (1, 0),
     ):
         super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
+        try:
+            force_age, joint_age = (int(a) for a in reading_ages)
+            ok = force_age >= 1 and joint_age >= 0 and tuple(reading_ages) == (force_age, joint_age)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ConfigurationError(
+                f"reading_ages must be (force age >= 1, joint age >= 0) in whole ticks, got {reading_ages!r}"
+            )
+        self.reading_ages = (force_age, joint_age)
         from ..sampled import sub_box
 
         self.certify_box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)

@@ -466,6 +466,7 @@ def _controller(
             torque_limit=scn.get("controller", "torque_limit"),
             torque_rate_limit=scn.get("controller", "torque_rate_limit"),
             anti_windup=scn.get("controller", "anti_windup"),
+            reading_ages=reading_ages(scn),  # what the check at the start assumes
         )
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
             common["certify"] = scn.get("controller", "certify")
