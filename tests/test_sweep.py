@@ -432,3 +432,32 @@ def test_the_pass_fail_map_takes_two_chosen_parameters(tmp_path):
     # the CLI refuses an unknown name before any run
     assert main(["sweep", "paper_elastic", "--map", "link2.mass,nope", "--out", str(tmp_path / "m"), "--quiet"]) == 2
     assert not (tmp_path / "m").exists()
+
+
+def test_a_row_that_cannot_be_written_stops_the_sweep_with_what_is_kept(tmp_path, monkeypatch):
+    """A row that cannot be written (here its folder is gone; a full disk is the same OSError)
+    stops the sweep with the library's error; the rows written are kept and the same command
+    resumes."""
+    from robust_impedance import sweeps
+
+    real = sweeps.Results.append
+    calls = []
+
+    def failing(self, row):
+        calls.append(row["id"])
+        path = self.path
+        if len(calls) == 3:
+            self.path = tmp_path / "gone" / "results.csv"
+        try:
+            real(self, row)
+        finally:
+            self.path = path
+
+    opts = SweepOptions(samples=4, vertices=0, controllers=("vsmrc",), duration=0.05)
+    monkeypatch.setattr(sweeps.Results, "append", failing)
+    with pytest.raises(SweepError, match=r"cannot write sample \d+'s row .* the 2 rows written are kept"):
+        sweep("paper_elastic", tmp_path / "out", opts, workers=0, progress=False)
+    monkeypatch.undo()
+    assert len(read_results(tmp_path / "out")) == 2
+    resumed = sweep("paper_elastic", tmp_path / "out", opts, workers=0, progress=False)
+    assert resumed.ran == 2 and len(resumed.rows) == 4

@@ -440,11 +440,22 @@ class Results:
         os.replace(tmp, self.path)
 
     def append(self, row: Mapping[str, Any]) -> None:
-        """Append one row and flush it to disk."""
-        with self.path.open("a", newline="") as fh:
-            csv.DictWriter(fh, self.columns, extrasaction="ignore").writerow(row)
-            fh.flush()
-            os.fsync(fh.fileno())
+        """Append one row and flush it to disk.
+
+        Raises:
+            SweepError: the row cannot be written (a full disk, a folder gone): the sweep stops,
+                with the rows written so far kept for the same command to resume.
+        """
+        try:
+            with self.path.open("a", newline="") as fh:
+                csv.DictWriter(fh, self.columns, extrasaction="ignore").writerow(row)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise SweepError(
+                f"cannot write sample {row['id']}'s row to {self.path} ({exc}): the sweep stops; the "
+                f"{len(self.done)} rows written are kept, and the same command resumes once it can write"
+            ) from None
         self.done[int(row["id"])] = dict(row)
 
 
