@@ -419,6 +419,9 @@ def test_the_pass_fail_map_takes_two_chosen_parameters(tmp_path):
     assert pair == ("v:environment.stiffness", "p:link2.Izz")
     stated = ri.scenarios.load_scenario({**scn.data, "sweep": {"map": ["environment.stiffness", "link2.Izz"]}})
     assert map_columns(stated, opts, None) == pair  # a scenario's [sweep] map
+    from robust_impedance.sweeps import fingerprint
+
+    assert fingerprint(stated, opts) == fingerprint(scn, opts)  # the map is the report's: the same sweep
     with pytest.raises(SweepError, match=r"cannot map \['link2.izz'\].*link2.mass, link2.Izz, environment.stiffness"):
         map_columns(scn, opts, ["link2.izz", "link2.mass"])
     with pytest.raises(SweepError, match="takes two parameters"):

@@ -506,8 +506,15 @@ class SweepResult:
 
 
 def fingerprint(scenario: Scenario, options: SweepOptions) -> str:
-    """SHA-256 of the scenario's content and the options (what resuming must match)."""
-    text = json.dumps({"scenario": scenario.data, "options": options.to_dict()}, sort_keys=True, default=str)
+    """SHA-256 of the scenario's content and the options (what resuming must match). The
+    report's own ``[sweep] map`` is not in it: choosing another map resumes the same sweep.
+    """
+    data = dict(scenario.data)
+    if "map" in data.get("sweep", {}):
+        data["sweep"] = {k: v for k, v in data["sweep"].items() if k != "map"}
+        if not data["sweep"]:
+            del data["sweep"]
+    text = json.dumps({"scenario": data, "options": options.to_dict()}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
