@@ -14,7 +14,9 @@ this machine's speed drifts by up to 1.7x between minutes:
   Dask's 2-against-1 is then read against that ceiling (its parallel efficiency).
 
 Each round's ratios are taken within the round (the slow drift cancels); the medians over the
-rounds are the figures. The per-sample time inside a worker (the row's ``wall_time``) is printed
+rounds are the figures. Within each setting, its overhead (the elapsed time against the samples'
+own time per worker: scheduling, transfers, an idle worker at the end) does not depend on the
+machine's drift between settings. The per-sample time inside a worker (the row's ``wall_time``) is printed
 too: it separates Dask's overhead from the machine's.
 
 python benchmarks/sweep.py [--quick] [--samples N] [--duration S] [--rounds R]
@@ -44,7 +46,17 @@ def _timed(opts: SweepOptions, workers: int) -> dict[str, float]:
         r = sweep(load_scenario(SCENARIO), out, opts, workers=workers, progress=False)
     assert all(row["status"] == "completed" for row in r.rows), "a benchmark sample did not complete"
     inner = statistics.median(row["wall_time"] for row in r.rows)
-    return {"elapsed": r.elapsed, "inner": inner, "startup": r.startup, "shutdown": r.extra.get("shutdown", 0.0)}
+    # the engine's overhead within this one setting: elapsed against the samples' own time per
+    # worker (the scheduling, the transfers, an idle worker at the end), free of the machine's drift
+    # between settings
+    busy = sum(row["wall_time"] for row in r.rows) / max(workers, 1)
+    return {
+        "elapsed": r.elapsed,
+        "inner": inner,
+        "overhead": r.elapsed / busy - 1.0,
+        "startup": r.startup,
+        "shutdown": r.extra.get("shutdown", 0.0),
+    }
 
 
 def _warm_up(opts: SweepOptions) -> None:
@@ -101,7 +113,7 @@ if __name__ == "__main__":
     n, duration, rounds = (4, 0.05, 1) if args.quick else (args.samples, args.duration, args.rounds)
     opts = SweepOptions(samples=n, vertices=0, controllers=("vsmrc",), duration=duration)
     settings = ("serial", "1 worker", "2 workers", "1 plain process", "2 plain processes")
-    ratios: dict[str, list[float]] = {k: [] for k in ("1w", "2v1", "ceiling", "efficiency")}
+    ratios: dict[str, list[float]] = {k: [] for k in ("1w", "2v1", "ceiling", "efficiency", "o0", "o1", "o2")}
     _warm_up(opts)
     print(f"{n} samples of {duration:g} s of {SCENARIO} (VSMRC), {rounds} round(s), times from the first submitted")
     for k in range(rounds):
@@ -121,9 +133,14 @@ if __name__ == "__main__":
         ceiling = 2 * elapsed["1 plain process"] / elapsed["2 plain processes"]
         for key, value in (("1w", one), ("2v1", two), ("ceiling", ceiling), ("efficiency", two / ceiling)):
             ratios[key].append(value)
+        for w in (0, 1, 2):
+            ratios[f"o{w}"].append(inner[settings[w]]["overhead"])
         print(f"round {k + 1}:")
         for name in settings:
-            per = f", {inner[name]['inner'] * 1e3:.0f} ms per sample inside" if name in inner else ""
+            per = ""
+            if name in inner:
+                mine = inner[name]
+                per = f", {mine['inner'] * 1e3:.0f} ms per sample inside, overhead {100 * mine['overhead']:.1f} %"
             if name in inner and name != "serial":
                 up, down = inner[name]["startup"], inner[name]["shutdown"]
                 per += f"; cluster start-up {up:.2f} s, shutdown {down:.2f} s apart"
@@ -139,3 +156,7 @@ if __name__ == "__main__":
     print(f"  2 plain processes against one, no Dask (this machine's ceiling): {med['ceiling']:.2f}x")
     print(f"  Dask's 2-against-1 as a fraction of that ceiling: {med['efficiency']:.2f}")
     print(f"  per worker with 2 workers: {med['1w'] * med['2v1'] / 2:.2f}x the single-run speed")
+    print(
+        "  overhead within each setting (elapsed against the samples' own time per worker): "
+        f"serial {100 * med['o0']:.1f} %, 1 worker {100 * med['o1']:.1f} %, 2 workers {100 * med['o2']:.1f} %"
+    )
