@@ -424,6 +424,12 @@ def test_the_start_check_assumes_the_readings_ages_it_is_given():
         said[delay] = [str(x.message) for x in w if issubclass(x.category, SampledDataWarning)]
     assert said[0] == []
     assert len(said[1]) == 1 and "joint readings 1 tick(s) old" in said[1][0] and "FAIL s loop" in said[1][0]
+    # the run's own record checks the same ages along its path
+    for delay, ok in ((0, True), (1, False)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run = ri.run_scenario({**base, "faults": {"sensing_delay": delay}, "controller": ctl}, duration=0.05)
+        assert run.info.extra["loop_rate"]["ok"] is ok
     with pytest.raises(ri.errors.ConfigurationError, match="reading_ages must be"):
         ri.VSMRCController(b.nominal, b.impedance, b.gains, D=np.eye(2), eps=1.0, reading_ages=(0, 0))
     # a designed controller checks the ages it was designed for

@@ -443,7 +443,9 @@ class MujocoPlant(Plant):
         """
         if self.contact is not None:
             return self.contact.targets(self.environment, self.contact_mass)[0]
-        return getattr(self.environment, "k_e", None)
+        from .sampled import contact_stiffness
+
+        return contact_stiffness(self.environment)
 
     @property
     def t(self) -> float:

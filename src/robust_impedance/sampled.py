@@ -703,10 +703,10 @@ def check(
     configurations: Sequence[npt.ArrayLike],
     delta_T_max: npt.ArrayLike,
     beta_max: npt.ArrayLike = 0.0,
-    delay: int = 1,
+    delay: int | None = None,
     stiffness: float | None = None,
     box: tuple[np.ndarray, np.ndarray] | None = None,
-    state_delay: int = 0,
+    state_delay: int | None = None,
 ) -> CheckReport:
     """The loop-rate conditions of a VSMRC controller at its period (docs/derivations.md D15).
 
@@ -716,11 +716,15 @@ def check(
         delta_T_max: The largest δT per task axis [N] the run will see (a nominal run's, say).
         beta_max: The largest joint-space bound β [N m] along the run, per joint (n,) or one
             number (redundant arms: the null-space switching gain).
-        delay: Force-sensing delay [ticks].
+        delay: Age of the force reading [ticks] (default: the controller's ``reading_ages``).
         stiffness: Contact stiffness on the force axes [N/m] (``math.inf``: rigid; None: no contact).
         box: The sub-box of θ to certify (default :func:`certified_box`).
-        state_delay: Age of the joint readings q, q̇ [ticks] (the s and null-space loops).
+        state_delay: Age of the joint readings q, q̇ [ticks] (the s and null-space loops;
+            default: the controller's ``reading_ages``).
     """
+    ages = getattr(ctl, "reading_ages", (1, 0))
+    delay = ages[0] if delay is None else delay
+    state_delay = ages[1] if state_delay is None else state_delay
     if box is None:
         box = ctl.certify_box
     irange, names = _certified_range(ctl.robot, ctl.uncertainty, configurations, box)
@@ -1124,7 +1128,7 @@ def path_check(ctl: Any, run: Any, stiffness: float | None, configurations: int 
     if n < 2:
         return {"checked": False, "why": "too short"}
     dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, configurations)
-    report = check(ctl, qs, dT, beta, 1, stiffness)
+    report = check(ctl, qs, dT, beta, stiffness=stiffness)  # at the controller's reading ages
     return {
         "checked": True,
         "ok": report.ok,
@@ -1142,8 +1146,7 @@ def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> C
     """
     import warnings
 
-    delay, state_delay = getattr(ctl, "reading_ages", (1, 0))
-    report = check(ctl, [q], delta_T, 0.0, delay, None, state_delay=state_delay)
+    report = check(ctl, [q], delta_T)  # at the controller's reading ages
     if report.ok:
         return report
     text = report.text()

@@ -741,19 +741,16 @@ def _run_on(
     """
     from dask.distributed import as_completed
 
-    def key(s: Sample, attempt: int) -> str:
-        return f"sample-{fp[:12]}-{s.id}-{attempt}"
-
-    def submit(s: Sample, attempt: int) -> Any:
-        return client.submit(run_sample, scn, s, opts.duration, opts.time_limit, keep, key=key(s, attempt), pure=False)
+    def submit(samples: list[Sample], attempt: int) -> list[Any]:
+        n = len(samples)
+        return client.map(
+            run_sample, [scn] * n, samples, [opts.duration] * n, [opts.time_limit] * n, [keep] * n,
+            key=[f"sample-{fp[:12]}-{s.id}-{attempt}" for s in samples], pure=False,
+        )  # fmt: skip
 
     # one submission for all: the scheduler sees one group and queues it, handing each worker one
     # sample at a time (submitted one by one, the first few went straight to a worker)
-    n = len(todo)
-    first = client.map(
-        run_sample, [scn] * n, todo, [opts.duration] * n, [opts.time_limit] * n, [keep] * n,
-        key=[key(s, 1) for s in todo], pure=False,
-    )  # fmt: skip
+    first = submit(todo, 1)
     futures = {f: (s, 1) for f, s in zip(first, todo, strict=True)}
     # with_results: each row is fetched as soon as it is done (a result left on a worker that is
     # lost later is computed again by Dask); raise_errors=False: a lost sample is a value here
@@ -767,7 +764,7 @@ def _run_on(
             else:  # (type, exception, traceback): the worker was lost (KilledWorker), or worse
                 exc = value[1] if isinstance(value, tuple) and len(value) == 3 else value
                 if attempt < 2:
-                    again = submit(s, attempt + 1)
+                    (again,) = submit([s], attempt + 1)
                     futures[again] = (s, attempt + 1)
                     pending.add(again)
                     continue

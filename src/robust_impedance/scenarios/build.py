@@ -365,10 +365,6 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
 
 
-#: The keys ``design = "auto"`` picks (giving one beside it is an error).
-_DESIGNED = DESIGNED_GAINS
-
-
 def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None:
     """The contact stiffness the force path sees [N/m]: MuJoCo's contact's when the scenario
     uses it (a spring of its own stiffness, docs/derivations.md D18), else the environment's
@@ -408,6 +404,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
     common["stiffness"] = force_path_stiffness(scn, env)
+    ages = common["reading_ages"]  # the scenario's (reading_ages); the design allows for them unless told otherwise
     ctl = designed_controller(
         nominal,
         imp,
@@ -420,9 +417,9 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         environment=env,
         duration=float(scn.get("", "duration")),
         v0=v0,
-        delay=_given_or(scn.get("controller", "design_delay"), reading_ages(scn)[0]),
+        delay=_given_or(scn.get("controller", "design_delay"), ages[0]),
         velocity_noise=float(scn.get("controller", "design_velocity_noise")),
-        state_delay=_given_or(scn.get("controller", "design_state_delay"), reading_ages(scn)[1]),
+        state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
         force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
         **common,
@@ -471,9 +468,10 @@ def _controller(
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
             common["certify"] = scn.get("controller", "certify")
         if scn.get("controller", "design") == "auto":
-            given = [k for k in _DESIGNED if k in scn.section("controller")]
+            given = [k for k in DESIGNED_GAINS if k in scn.section("controller")]
             if given:
-                raise scn.error("[controller] design", f"'auto' picks {', '.join(_DESIGNED)}; do not give {given} too")
+                picks = ", ".join(DESIGNED_GAINS)
+                raise scn.error("[controller] design", f"'auto' picks {picks}; do not give {given} too")
             ctl, gains = _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0)
             return ctl, gains
         gains = compensator_gains(imp, A, F1, F2)
