@@ -12,10 +12,24 @@ state what is unknown with :class:`Uncertainty`, attach a :class:`VSMRCControlle
 scenario with :func:`run_scenario` (``robust-impedance list``).
 """
 
-from .bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
-from .controllers import Controller, ControllerInfo, Diagnostics, NominalImpedanceController, VSMRCController
-from .environments import ElasticWall, FreeSpace, RigidWall
-from .errors import (
+# The layers are in docs/architecture.md; __all__ groups the names as the README presents them.
+from robust_impedance import compat as _compat
+from robust_impedance._version import __version__ as __version__
+from robust_impedance.analysis.loop_rate import CheckReport
+from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
+from robust_impedance.arm.inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
+from robust_impedance.arm.robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
+from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics
+from robust_impedance.controllers.impedance import (
+    DesiredImpedance,
+    compensator_gains,
+    constrained_impedance,
+    hybrid_impedance,
+)
+from robust_impedance.controllers.nominal import NominalImpedanceController
+from robust_impedance.controllers.references import Constant, MinimumJerk
+from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, VSMRCState
+from robust_impedance.errors import (
     ConfigurationError,
     InertialParameterError,
     MissingExtraError,
@@ -29,81 +43,89 @@ from .errors import (
     TaskSpaceError,
     UnknownNameError,
 )
-from .faults import Faults
-from .impedance import DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
-from .inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
-from .plants import Measurement, PinocchioPlant, Plant, TrueState
-from .record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
-from .references import Constant, MinimumJerk
-from .robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
-from .sampled import CheckReport, check_scenario, designed_controller
-from .scenarios import build, load_scenario, run_scenario
-from .simulation import Envelope, simulate
-from .sweeps import SweepOptions, sweep
+from robust_impedance.loop.environments import ElasticWall, FreeSpace, RigidWall
+from robust_impedance.loop.faults import Faults
+from robust_impedance.loop.plants import Measurement, PinocchioPlant, Plant, TrueState
+from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
+from robust_impedance.loop.simulation import Envelope, simulate
+from robust_impedance.studies import scenarios
+from robust_impedance.studies.designed import designed_controller
+from robust_impedance.studies.scenario_check import check_scenario
+from robust_impedance.studies.scenarios import build, load_scenario, run_scenario
+from robust_impedance.studies.sweeps import SweepOptions, sweep
 
-__version__ = "0.1.0"
+_compat.install()
 
 __all__ = [
-    "Envelope",
-    "Faults",
-    "sweep",
-    "SweepOptions",
+    # the arm and what is unknown about it
+    "EXAMPLE_ROBOTS",
     "BodyInertia",
-    "CheckReport",
-    "check_scenario",
-    "designed_controller",
+    "Payload",
+    "PayloadUncertainty",
+    "Rel",
+    "Robot",
+    "TaskSpace",
+    "Terms",
+    "Uncertainty",
+    "inertials",
+    "load_robot",
+    "paper_arm",
+    "paper_uncertainty",
+    "perturbed",
+    "surface_position",
+    "write_urdf",
+    # the desired impedance and the controllers
+    "Constant",
     "Controller",
     "ControllerInfo",
+    "ControllerState",
+    "DesiredImpedance",
     "Diagnostics",
+    "LoopSpec",
+    "MinimumJerk",
+    "NominalImpedanceController",
+    "VSMRCController",
+    "VSMRCState",
+    "compensator_gains",
+    "constrained_impedance",
+    "hybrid_impedance",
+    # the loop: environments, plants, faults, the record, simulate
+    "ElasticWall",
+    "Envelope",
+    "Faults",
+    "FreeSpace",
     "Measurement",
     "PinocchioPlant",
     "Plant",
     "PlantInfo",
     "Recorder",
-    "RunFileError",
+    "RigidWall",
+    "Run",
     "RunInfo",
     "ScenarioInfo",
     "TrueState",
-    "ConfigurationError",
-    "Constant",
-    "DesiredImpedance",
-    "EXAMPLE_ROBOTS",
-    "ElasticWall",
-    "FreeSpace",
-    "MinimumJerk",
-    "NominalImpedanceController",
-    "PayloadUncertainty",
-    "Rel",
-    "RigidWall",
-    "Run",
-    "Uncertainty",
-    "VSMRCController",
-    "build",
-    "compensator_gains",
-    "constrained_impedance",
-    "hybrid_impedance",
-    "load_scenario",
-    "paper_uncertainty",
-    "run_scenario",
     "simulate",
+    # the studies: the loop-rate check and design, scenarios, sweeps
+    "CheckReport",
+    "SweepOptions",
+    "build",
+    "check_scenario",
+    "designed_controller",
+    "load_scenario",
+    "run_scenario",
+    "scenarios",
+    "sweep",
+    # errors
+    "ConfigurationError",
     "InertialParameterError",
     "MissingExtraError",
     "NonFiniteError",
-    "Payload",
-    "Robot",
     "RobotLoadError",
     "RobustImpedanceError",
+    "RunFileError",
     "ShapeError",
     "SimulationDiverged",
     "SingularJacobianError",
-    "TaskSpace",
     "TaskSpaceError",
-    "Terms",
     "UnknownNameError",
-    "inertials",
-    "load_robot",
-    "paper_arm",
-    "perturbed",
-    "surface_position",
-    "write_urdf",
 ]

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigurationError, NonFiniteError, ShapeError
+from robust_impedance.errors import ConfigurationError, NonFiniteError, ShapeError
 
 
 def as_vector(value, n: int, name: str) -> np.ndarray:

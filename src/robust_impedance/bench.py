@@ -31,7 +31,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .controllers import Controller, VSMRCController
+from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty
+from robust_impedance.arm.robot import load_robot
+from robust_impedance.controllers import Controller, VSMRCController
+from robust_impedance.controllers.base import Diagnostics, task_inverse
+from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
+from robust_impedance.controllers.references import Constant
+from robust_impedance.loop.simulation import simulate, software_versions
+from robust_impedance.studies.scenarios import build, load_scenario
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -81,8 +88,6 @@ def median_time(fn: Callable[[], object], repeat: int = 31, min_sample: float = 
 
 def machine_description() -> dict:
     """Where the benchmark ran: CPU, cores, OS, Python and library versions."""
-    from .simulation import software_versions
-
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as fh:
@@ -174,8 +179,6 @@ class TickCase:
 
 
 def _scenario_controller(name: str, bound: str):
-    from .scenarios import build, load_scenario
-
     scn = load_scenario(name)
     scn = copy.copy(scn)
     scn.data = copy.deepcopy(scn.data)
@@ -185,12 +188,6 @@ def _scenario_controller(name: str, bound: str):
 
 def _ur5_controller(bound: str):
     """A UR5 holding a 6-D pose impedance, with uncertain wrist masses and payload."""
-    from .bounds import PayloadUncertainty, Rel, Uncertainty
-    from .controllers import VSMRCController
-    from .impedance import DesiredImpedance, compensator_gains
-    from .references import Constant
-    from .robot import load_robot
-
     robot = load_robot("ur5", task="pose")
     q0 = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.4])
     unc = Uncertainty(
@@ -428,9 +425,6 @@ def bench_simulation(
     bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls)); and the
     integration-step convergence: the metrics with the step halved (twice the substeps).
     """
-    from .scenarios import build
-    from .simulation import simulate
-
     rows = []
     for entry in scenarios:
         name, substeps = (entry, None) if isinstance(entry, str) else entry
@@ -511,9 +505,6 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     state and reference (q̇_r, q̈_r); returns the median (and range) per task axis of
     δT_lumped / δT_composed and of (δT + ε) ratios (the robust term's size at equal s).
     """
-    from .controllers.base import Controller, Diagnostics, task_inverse
-    from .simulation import simulate
-
     b = _scenario_controller(scenario, "composed")
     ctl = b.controller
     rm = ctl._model

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import RunFileError
-from .record import jsonable, write_atomically
-from .scenarios.build import CONTROLLERS
+from robust_impedance.errors import RunFileError
+from robust_impedance.loop.record import jsonable, write_atomically
+from robust_impedance.studies.scenarios.build import CONTROLLERS
 
 
 def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
@@ -128,7 +128,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         if len(run) > 1:
             _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
         if figures is not None and len(run) > 1:
-            from .viz.figures import paper_figures, plot_run
+            from robust_impedance.viz.figures import paper_figures, plot_run
 
             try:
                 paths = (
@@ -141,7 +141,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
                 print(f"  figures skipped: {exc}")
         if html and len(run) > 1:
             try:
-                from .viz.meshcat import export_html
+                from robust_impedance.viz.meshcat import export_html
 
                 print(f"  replay: {export_html(run, out / f'{stem}_replay.html')}")
             except ImportError as exc:
@@ -156,15 +156,15 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:
-    from .errors import RobustImpedanceError
-    from .scenarios import run_scenario
+    from robust_impedance.errors import RobustImpedanceError
+    from robust_impedance.studies.scenarios import run_scenario
 
     out = _out_folder(args.out)
     stem = _free_stem(out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite)
     callback = None
     if getattr(args, "live", False):
-        from .scenarios import build
-        from .viz.meshcat import LiveViewer
+        from robust_impedance.studies.scenarios import build
+        from robust_impedance.viz.meshcat import LiveViewer
 
         b = build(scenario, controller, plant)
         callback = LiveViewer(b.plant, b.environment, open_browser=True)
@@ -201,7 +201,7 @@ def cmd_paper(args) -> int:
 
 def cmd_run(args) -> int:
     """``robust-impedance run SCENARIO``: any scenario file or shipped name."""
-    from .scenarios import load_scenario
+    from robust_impedance.studies.scenarios import load_scenario
 
     scn = load_scenario(args.scenario)
     return _simulate(args, scn, args.controller, args.plant, stem=scn.name, figures="generic")
@@ -209,8 +209,8 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact plant."""
-    from .errors import RobustImpedanceError
-    from .scenarios import load_scenario, run_scenario
+    from robust_impedance.errors import RobustImpedanceError
+    from robust_impedance.studies.scenarios import load_scenario, run_scenario
 
     scn = load_scenario(args.scenario)
     out = _out_folder(args.out)
@@ -277,7 +277,7 @@ def _compare_table(name: str, runs: dict, rows: list, out: Path) -> None:
         table[label] = m
     write_json(out / f"{name}_compare.json", table)
     try:
-        from .viz.figures import comparison_figure
+        from robust_impedance.viz.figures import comparison_figure
 
         print(f"figure: {comparison_figure(runs, out, f'{name}_compare')}")
     except ImportError as exc:
@@ -288,9 +288,10 @@ def cmd_check(args) -> int:
     """``robust-impedance check SCENARIO``: the loop-rate conditions of its controller (exit 0
     when all hold, 1 when one fails, 2 for bad input).
     """
-    from .sampled import SampledDataWarning, check_scenario
-    from .scenarios import build, load_scenario
-    from .scenarios.schema import dump_toml
+    from robust_impedance.analysis.loop_rate import SampledDataWarning
+    from robust_impedance.studies.scenario_check import check_scenario
+    from robust_impedance.studies.scenarios import build, load_scenario
+    from robust_impedance.studies.scenarios.schema import dump_toml
 
     scn = load_scenario(args.scenario)
     for flag, value, least in (("--delay", args.delay, 1), ("--state-delay", args.state_delay, 0)):
@@ -306,7 +307,7 @@ def cmd_check(args) -> int:
     else:
         print(report.text())
     if args.write:
-        from .controllers import VSMRCController
+        from robust_impedance.controllers import VSMRCController
 
         ctl = b.controller
         assert isinstance(ctl, VSMRCController)  # check_scenario refuses the others
@@ -332,9 +333,9 @@ def cmd_check(args) -> int:
 
 def cmd_sweep(args) -> int:
     """``robust-impedance sweep SCENARIO --out DIR``: the controllers over the uncertainty box."""
-    from .scenarios import load_scenario
-    from .sweep_report import write_report
-    from .sweeps import Axis, SweepError, map_columns, options_from, sweep
+    from robust_impedance.studies.scenarios import load_scenario
+    from robust_impedance.studies.sweep_report import write_report
+    from robust_impedance.studies.sweeps import Axis, SweepError, map_columns, options_from, sweep
 
     scn = load_scenario(args.scenario)
     vertices: int | str | None = args.vertices
@@ -383,8 +384,8 @@ def cmd_sweep(args) -> int:
 
 def cmd_view(args) -> int:
     """``robust-impedance view RUN.npz``: a meshcat replay in the browser."""
-    from .simulation import Run
-    from .viz.meshcat import export_html, open_in_browser
+    from robust_impedance.loop.simulation import Run
+    from robust_impedance.viz.meshcat import export_html, open_in_browser
 
     run = Run.load(args.run)
     others = [Run.load(p) for p in args.compare]
@@ -398,7 +399,7 @@ def cmd_view(args) -> int:
 
 def cmd_bench(args) -> int:
     """``robust-impedance bench``: the benchmarks as JSON with the machine description."""
-    from .bench import run_benchmarks
+    from robust_impedance.bench import run_benchmarks
 
     def progress(label: str) -> None:
         print(f"  measuring {label} ...", file=sys.stderr, flush=True)
@@ -411,7 +412,7 @@ def cmd_bench(args) -> int:
 
 def cmd_list(args) -> int:
     """``robust-impedance list``: the shipped scenarios."""
-    from .scenarios import list_scenarios, load_scenario
+    from robust_impedance.studies.scenarios import list_scenarios, load_scenario
 
     for name in list_scenarios():
         print(f"{name:<16} {load_scenario(name).data.get('description', '')}")
@@ -510,7 +511,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     """The library's own warnings as ``warning: ...`` lines (no file path, no source line: they
     are addressed to the user, not to the code); any other warning as Python shows it.
     """
-    from .errors import RobustImpedanceWarning
+    from robust_impedance.errors import RobustImpedanceWarning
 
     if issubclass(category, RobustImpedanceWarning):
         print(f"warning: {message}", file=sys.stderr if file is None else file)
@@ -523,7 +524,7 @@ _PYTHON_SHOWWARNING = warnings.showwarning
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: the process's); returns the exit code."""
-    from .errors import RobustImpedanceError
+    from robust_impedance.errors import RobustImpedanceError
 
     args = build_parser().parse_args(argv)
     try:

@@ -9,10 +9,22 @@ library raises on purpose.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the record type only; errors sit below every layer
+    from robust_impedance.loop.record import Run
 
 
 class RobustImpedanceError(Exception):
-    """Base class of every error raised by robust_impedance."""
+    """Base class of every error raised by robust_impedance.
+
+    Attributes:
+        run: The record of the run this error stopped, up to then (a
+            :class:`~robust_impedance.loop.record.Run`), or None when no run was going or
+            no tick ran.
+    """
+
+    run: Run | None = None
 
 
 class RobotLoadError(RobustImpedanceError):

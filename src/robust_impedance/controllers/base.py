@@ -21,20 +21,22 @@ a right inverse of the task Jacobian with its null-space projector, lives here t
 
 from __future__ import annotations
 
+import copy
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from dataclasses import dataclass, field, fields
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
-from .._checks import as_vector, require
-from ..errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
-from ..impedance import DesiredImpedance, ReachingBound
-from ..robot import Robot
+from robust_impedance._checks import as_vector, require
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.impedance import DesiredImpedance, ReachingBound
+from robust_impedance.controllers.limits import effort_limit, limited_torque, rate_limit
+from robust_impedance.errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
 
 
 class TaskInverse(NamedTuple):
@@ -176,6 +178,42 @@ class ControllerInfo:
     force_axes: tuple[int, ...] = ()
 
 
+_S = TypeVar("_S", bound="ControllerState")
+_C = TypeVar("_C", bound="Controller")
+
+
+@dataclass
+class ControllerState:
+    """Everything a controller's :meth:`Controller.compute` changes: its run state, apart from
+    its configuration (as Pinocchio's model and data, Drake's system and context). A
+    controller holds one (:attr:`Controller.state`); :meth:`Controller.snapshot` copies it,
+    :meth:`Controller.restore` puts a copy back, :meth:`Controller.fork` gives a second
+    controller of the same configuration with a state of its own. A subclass with state of its
+    own extends it (:class:`~robust_impedance.controllers.vsmrc.VSMRCState`).
+
+    Attributes:
+        started: Whether a run has started (:meth:`Controller.reset` ran).
+        t_last: Time of the previous tick [s] (None before the first of a run).
+        interval: Time since the previous tick [s] (NaN at the first of a run).
+        tau_applied: The torque the actuator limits let through last tick (n,) [N m] (kept
+            only under a rate limit).
+        last_in: The previous tick's checked q (n,), q̇ (n,) and F (m,) (a repeated tick
+            returns the same torque).
+        last_out: The previous tick's (τ, Diagnostics or None).
+    """
+
+    started: bool = False
+    t_last: float | None = None
+    interval: float = math.nan
+    tau_applied: np.ndarray | None = None
+    last_in: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0), np.zeros(0))
+    last_out: tuple[np.ndarray, Diagnostics | None] = (np.zeros(0), None)
+
+    def copy(self: _S) -> _S:
+        """A deep copy: no array shared with this state."""
+        return type(self)(**{f.name: copy.deepcopy(getattr(self, f.name)) for f in fields(self)})
+
+
 class Controller(ABC):
     """Base class: a torque controller for a :class:`Robot` holding a desired impedance.
 
@@ -216,18 +254,56 @@ class Controller(ABC):
         self.min_singular_value = float(min_singular_value)
         self.n, self.m = robot.n, robot.m
         self._zero_m = np.zeros(self.m)
-        self._started = False
-        self.torque_limit = _torque_limit(robot, torque_limit)
-        self.torque_rate_limit = _rate_limit(robot, torque_rate_limit)
+        self.torque_limit = effort_limit(robot, torque_limit)
+        self.torque_rate_limit = rate_limit(robot, torque_rate_limit)
         self.anti_windup = bool(anti_windup)
-        self._tau_applied: np.ndarray | None = None
         #: A tick more than this many periods after the previous one is flagged as late.
         self.gap_factor = 1.5
-        #: Time since the previous tick [s] (NaN at the first of a run).
-        self.interval = math.nan
-        self._t_last: float | None = None
-        self._in = (np.zeros(self.n), np.zeros(self.n), np.zeros(self.m))
-        self._last_out: tuple[np.ndarray, Diagnostics | None] = (np.zeros(self.n), None)
+        self.state = self.new_state()
+
+    # ------------------------------------------------------------------ the run state
+    def new_state(self) -> ControllerState:
+        """A fresh run state (a subclass with state of its own returns its own type)."""
+        return ControllerState(
+            last_in=(np.zeros(self.n), np.zeros(self.n), np.zeros(self.m)), last_out=(np.zeros(self.n), None)
+        )
+
+    def snapshot(self) -> ControllerState:
+        """A copy of the run state, to :meth:`restore` later (bit-equal torques from there on)."""
+        return self.state.copy()
+
+    def restore(self, state: ControllerState) -> None:
+        """Continue from ``state`` (a :meth:`snapshot` of this controller or of a :meth:`fork`);
+        a copy is taken, so the same snapshot can be restored again.
+
+        Raises:
+            ConfigurationError: a state of another controller type.
+        """
+        if type(state) is not type(self.state):
+            raise ConfigurationError(
+                f"restore takes a {type(self.state).__name__} (this controller's snapshot()), "
+                f"got {type(state).__name__}"
+            )
+        self.state = state.copy()
+
+    def fork(self: _C) -> _C:
+        """A controller of the same configuration with a run state of its own (a fresh one):
+        two loops may run them side by side. The configuration (gains, model, bounds) is shared
+        and must not be changed; scratch buffers are the fork's own.
+        """
+        other = copy.copy(self)
+        other._own_buffers()
+        other.state = other.new_state()
+        return other
+
+    def _own_buffers(self) -> None:
+        """Give a fork scratch arrays of its own (a subclass with buffers extends it)."""
+        self._zero_m = np.zeros(self.m)
+
+    @property
+    def interval(self) -> float:
+        """Time since the previous tick [s] (NaN at the first of a run)."""
+        return self.state.interval
 
     def check_inputs(
         self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None
@@ -251,10 +327,11 @@ class Controller(ABC):
         """
         qc, vc, Fc = self.check_inputs(t, q, v, F)
         self.start(float(t), qc, vc, Fc)
-        self._started = True
-        self._t_last = None
-        self.interval = math.nan
-        self._tau_applied = None
+        st = self.state
+        st.started = True
+        st.t_last = None
+        st.interval = math.nan
+        st.tau_applied = None
 
     def compute(
         self,
@@ -278,17 +355,19 @@ class Controller(ABC):
             q, v, F = self.check_inputs(t, q, v, F)
         elif F is None:
             F = self._zero_m
-        if not self._started:
+        st = self.state
+        if not st.started:
             self.reset(t, q, v, F)
-        t_last = self._t_last
+            st = self.state
+        t_last = st.t_last
         if t_last is None:
-            self.interval = math.nan
+            st.interval = math.nan
         elif t > t_last:
-            self.interval = t - t_last
+            st.interval = t - t_last
         else:  # a repeated tick returns what it gave; anything else at or before it is refused
-            iq, iv, iF = self._in
+            iq, iv, iF = st.last_in
             if t == t_last and np.array_equal(q, iq) and np.array_equal(v, iv) and np.array_equal(F, iF):
-                out = self._last_out
+                out = st.last_out
             else:
                 what = "the same time with other inputs" if t == t_last else "a time before the previous tick"
                 raise TimingError(
@@ -297,17 +376,17 @@ class Controller(ABC):
                 )
         if t_last is None or t > t_last:
             out = self._limited(self.tick(t, q, v, F, diagnostics))  # type: ignore[arg-type]
-            self._t_last = float(t)
-            iq, iv, iF = self._in
+            st.t_last = float(t)
+            iq, iv, iF = st.last_in
             np.copyto(iq, q)
             np.copyto(iv, v)
             np.copyto(iF, F)
-            self._last_out = out
+            st.last_out = out
         if not diagnostics:
             return out[0]
         if out[1] is not None:
             return out
-        return out[0], Diagnostics.blank(t, self.n, self.m, interval=self.interval)
+        return out[0], Diagnostics.blank(t, self.n, self.m, interval=st.interval)
 
     def _limited(self, out: tuple[np.ndarray, Diagnostics | None]) -> tuple[np.ndarray, Diagnostics | None]:
         """The actuator limits, applied last: |τ| <= torque_limit, |Δτ| <= torque_rate_limit ×
@@ -316,17 +395,10 @@ class Controller(ABC):
         The common case, nothing limited, costs one comparison.
         """
         tau_cmd, rec = out
-        lim, rate = self.torque_limit, self.torque_rate_limit
-        tau = tau_cmd
-        if lim is not None and (abs(tau_cmd) > lim).any():
-            tau = np.minimum(np.maximum(tau_cmd, -lim), lim)
-        if rate is not None:
-            prev = self._tau_applied
-            if prev is not None and self.interval == self.interval:
-                step = rate * self.interval
-                if (abs(tau - prev) > step).any():
-                    tau = np.minimum(np.maximum(tau, prev - step), prev + step)
-            self._tau_applied = tau
+        st = self.state
+        tau = limited_torque(tau_cmd, self.torque_limit, self.torque_rate_limit, st.tau_applied, st.interval)
+        if self.torque_rate_limit is not None:
+            st.tau_applied = tau
         if tau is not tau_cmd and self.anti_windup:
             self.hold_integrators()
         if rec is None:
@@ -373,49 +445,3 @@ class Controller(ABC):
             parameters,
             tuple(self.impedance.force_axes or ()),
         )
-
-
-def _torque_limit(robot: Robot, spec: Any) -> np.ndarray | None:
-    """The per-joint torque limit [N m]: the URDF's effort ("urdf"; a joint whose effort is 0,
-    missing or infinite is not limited, with a warning), None (none), or a vector.
-    """
-    import warnings
-
-    from ..errors import RobustImpedanceWarning
-
-    if spec is None or (isinstance(spec, str) and spec == "none"):
-        return None
-    if isinstance(spec, str):
-        if spec != "urdf":
-            raise ConfigurationError(
-                f"torque_limit must be 'urdf', 'none', None or {robot.n} numbers [N m], got {spec!r}"
-            )
-        effort = np.asarray(robot.model.effortLimit, dtype=float).copy()
-        bad = ~(np.isfinite(effort) & (effort > 0))
-        if bad.any():
-            names = [robot.joint_names[i] for i in np.flatnonzero(bad)]
-            warnings.warn(
-                f"joints {names} have no effort limit in the URDF (0, missing or infinite): "
-                f"their torque is not limited",
-                RobustImpedanceWarning,
-                stacklevel=4,
-            )
-            effort[bad] = np.inf
-        return None if np.all(np.isinf(effort)) else effort
-    lim = as_vector(spec, robot.n, "torque_limit")
-    if np.any(lim <= 0):
-        raise ConfigurationError(f"torque_limit must be > 0 [N m] per joint, got {lim.tolist()}")
-    return lim.copy()
-
-
-def _rate_limit(robot: Robot, spec: Any) -> np.ndarray | None:
-    """The per-joint torque-rate limit [N m/s] (None: off; Franka's is 1000 N m/s)."""
-    if spec is None:
-        return None
-    try:
-        arr = np.broadcast_to(np.asarray(spec, dtype=float), (robot.n,)).copy()
-    except (TypeError, ValueError):
-        arr = np.array([np.nan])
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ConfigurationError(f"torque_rate_limit must be > 0 [N m/s] (one number or {robot.n}), got {spec!r}")
-    return arr

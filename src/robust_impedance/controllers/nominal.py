@@ -9,16 +9,24 @@ impedance; with a wrong model it is not, which is what the robust controller is 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .._checks import as_vector
-from ..errors import ConfigurationError
-from ..impedance import DesiredImpedance
-from ..robot import Robot
-from .base import Controller, ControllerInfo, Diagnostics, task_inverse
+from robust_impedance._checks import as_vector
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
+from robust_impedance.controllers.impedance import DesiredImpedance
+from robust_impedance.errors import ConfigurationError
+
+
+@dataclass
+class NominalState(ControllerState):
+    """The baseline's run state: the base's and the null-space posture q_p (n,) [rad]."""
+
+    q_posture: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 class NominalImpedanceController(Controller):
@@ -55,11 +63,18 @@ class NominalImpedanceController(Controller):
         self.posture_stiffness = float(posture_stiffness)
         self.posture_damping = float(posture_damping)
         self._Mm_inv = np.linalg.inv(impedance.Mm)
-        self._q_posture = np.zeros(self.n)
+
+    def new_state(self) -> NominalState:
+        """A fresh run state (the posture is set by :meth:`start`)."""
+        n, m = self.n, self.m
+        return NominalState(
+            last_in=(np.zeros(n), np.zeros(n), np.zeros(m)), last_out=(np.zeros(n), None), q_posture=np.zeros(n)
+        )
 
     def start(self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray) -> None:
         """Take the posture (q at reset unless one was given)."""
-        self._q_posture = q.copy() if self.posture is None else self.posture
+        self.state = self.new_state()
+        self.state.q_posture = q.copy() if self.posture is None else self.posture
 
     def tick(
         self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
@@ -76,7 +91,7 @@ class NominalImpedanceController(Controller):
         inv = task_inverse(J, self.min_singular_value, q)
         qdd_c = inv.Jp @ (xdd_c - Jdot @ v)
         if inv.N is not None:
-            qdd_c += inv.N @ (-self.posture_stiffness * (q - self._q_posture) - self.posture_damping * v)
+            qdd_c += inv.N @ (-self.posture_stiffness * (q - self.state.q_posture) - self.posture_damping * v)
         # M̂ q̈_c + Ĉ q̇ + Ĝ is one rnea call
         tau = pin.rnea(robot.model, robot.data, q, v, qdd_c) + J.T @ F
         if not diagnostics:

@@ -36,18 +36,26 @@ both. ``benchmarks/tick.py`` measures it against the bare Pinocchio calls.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import expm
 
-from .._checks import as_matrix, as_vector, require
-from ..bounds import Uncertainty, composed_task_bound, task_inertia_bound
-from ..errors import ConfigurationError
-from ..impedance import CompensatorGains, DesiredImpedance, ReachingBound, saturate, switching
-from ..robot import Robot
-from .base import Controller, ControllerInfo, Diagnostics, task_inverse
+from robust_impedance._checks import as_matrix, as_vector, require
+from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
+from robust_impedance.controllers.impedance import (
+    CompensatorGains,
+    DesiredImpedance,
+    ReachingBound,
+    saturate,
+    switching,
+    zero_order_hold,
+)
+from robust_impedance.errors import ConfigurationError
 
 
 class _Slices(NamedTuple):
@@ -87,6 +95,81 @@ def _slices(m: int) -> _Slices:
         z_next=blk(5),
         u=blk(6),
     )
+
+
+@dataclass
+class VSMRCState(ControllerState):
+    """A VSMRC controller's run state (:class:`~robust_impedance.controllers.base.ControllerState`
+    plus its own).
+
+    Attributes:
+        z: The compensator state for the next tick (m,) [m/s].
+        z_prev, u_prev: The z this tick used and the compensator input u it computed (m,):
+            what a tick after another interval than the period integrates from (D8).
+        t0: Start time of the run [s].
+        q_posture: The null-space posture q_p of the run (n,) [rad].
+        reaching: The reaching-phase bound of eqs 19-20 of the run (None before a start).
+    """
+
+    z: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    z_prev: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    u_prev: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    t0: float = 0.0
+    q_posture: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reaching: ReachingBound | None = None
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """What the loop-rate analysis needs of a VSMRC controller (docs/derivations.md D15), as
+    one typed value: :meth:`VSMRCController.loop_spec` gives it, the analysis
+    (:func:`robust_impedance.analysis.loop_rate.check`) takes it.
+
+    Attributes:
+        robot: The controller's model.
+        impedance: The desired impedance.
+        gains: The compensator gains (eq 16).
+        period: Control period T [s].
+        D: The diagonal of D (m,) [N s/m].
+        eps: ε [N].
+        boundary_layer: Δ (m,) [m/s].
+        null_damping: D_N [N m s/rad]; null_boundary_layer: Δ_N [rad/s].
+        uncertainty: The box (None: no robust term).
+        certify_box: The sub-box (lo, hi) to certify, or None (the box without its massless
+            corners).
+        constrained_axes: Task axes a bilateral wall holds.
+        reading_ages: Ages [ticks] of the force reading (>= 1) and of the joint readings (>= 0).
+    """
+
+    robot: Robot
+    impedance: DesiredImpedance
+    gains: CompensatorGains
+    period: float
+    D: np.ndarray
+    eps: float
+    boundary_layer: np.ndarray
+    null_damping: float
+    null_boundary_layer: float
+    uncertainty: Uncertainty | None
+    certify_box: tuple[np.ndarray, np.ndarray] | None = None
+    constrained_axes: tuple[int, ...] = ()
+    reading_ages: tuple[int, int] = (1, 0)
+
+    @property
+    def n(self) -> int:
+        """Joints."""
+        return self.robot.n
+
+    @property
+    def m(self) -> int:
+        """Task coordinates."""
+        return self.robot.m
+
+
+#: The loop-rate check run once at a controller's first start (or at construction, given q0):
+#: ``check(spec, q, delta_T, strict)``. The analysis layer, above the controllers, installs it
+#: (:func:`robust_impedance.analysis.loop_rate.start_check`).
+StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool], object]
 
 
 class VSMRCController(Controller):
@@ -133,6 +216,9 @@ class VSMRCController(Controller):
             ages, :func:`robust_impedance.scenarios.build.reading_ages`).
     """
 
+    #: The start check (installed by the analysis layer; None: none).
+    start_check: ClassVar[StartCheck | None] = None
+
     def __init__(
         self,
         robot: Robot,
@@ -172,8 +258,6 @@ class VSMRCController(Controller):
                 f"reading_ages must be (force age >= 1, joint age >= 0) in whole ticks, got {reading_ages!r}"
             )
         self.reading_ages = (force_age, joint_age)
-        from ..sampled import sub_box
-
         self.certify_box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
         self.constrained_axes = tuple(int(i) for i in constrained_axes)
         m, n = self.m, self.n
@@ -229,14 +313,8 @@ class VSMRCController(Controller):
         self.strict = bool(strict)
         self._loop_checked = not check_loop_rate
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
-        aug = np.zeros((2 * m, 2 * m))
-        aug[:m, :m] = gains.A * self.period
-        aug[:m, m:] = np.eye(m) * self.period
-        E = expm(aug)
-        self._Phi, self._Gamma = E[:m, :m].copy(), E[:m, m:].copy()
+        self._Phi, self._Gamma = zero_order_hold(gains.A, self.period)
         self._zoh_cache: tuple[float, np.ndarray, np.ndarray] = (self.period, self._Phi, self._Gamma)
-        self._z_prev = np.zeros(m)
-        self._u_prev = np.zeros(m)
         A_abs = np.abs(gains.A)
         #: Compensator axes that are pure integrators (no leak, no coupling): what windup affects.
         self._integrating = (A_abs.sum(axis=0) == 0) & (A_abs.sum(axis=1) == 0)
@@ -245,14 +323,56 @@ class VSMRCController(Controller):
         self._w = np.zeros(8 * m)
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
-        self.z = np.zeros(m)
-        self.reaching: ReachingBound | None = None
-        self._t0 = 0.0
-        self._q_posture = np.zeros(n)
+        self.state = self.new_state()
         if q0 is not None and not self._loop_checked:  # the check at construction
             q = as_vector(q0, n, "q0").copy()
-            self._q_posture = q if self.posture is None else self.posture
+            self.state.q_posture = q if self.posture is None else self.posture
             self._loop_check(0.0, q, np.zeros(n), robot.terms(q, np.zeros(n)))
+
+    # ------------------------------------------------------------------ state and spec
+    def new_state(self) -> VSMRCState:
+        """A fresh run state: z = 0, no posture, no reaching bound (:meth:`start` sets them)."""
+        n, m = self.n, self.m
+        return VSMRCState(
+            last_in=(np.zeros(n), np.zeros(n), np.zeros(m)),
+            last_out=(np.zeros(n), None),
+            z=np.zeros(m),
+            z_prev=np.zeros(m),
+            u_prev=np.zeros(m),
+            q_posture=np.zeros(n),
+        )
+
+    def _own_buffers(self) -> None:
+        super()._own_buffers()
+        self._w = np.zeros(8 * self.m)
+
+    @property
+    def z(self) -> np.ndarray:
+        """The compensator state for the next tick (m,) [m/s] (the run state's)."""
+        return self.state.z
+
+    @property
+    def reaching(self) -> ReachingBound | None:
+        """The reaching-phase bound of eqs 19-20 of the current run (None before a start)."""
+        return self.state.reaching
+
+    def loop_spec(self) -> LoopSpec:
+        """What the loop-rate analysis needs of this controller (:class:`LoopSpec`)."""
+        return LoopSpec(
+            self.robot,
+            self.impedance,
+            self.gains,
+            self.period,
+            np.diag(self.D).copy(),
+            self.eps,
+            self._layer.copy(),
+            self.null_damping,
+            self.null_boundary_layer,
+            self.uncertainty,
+            self.certify_box,
+            self.constrained_axes,
+            self.reading_ages,
+        )
 
     @property
     def boundary_layer(self) -> np.ndarray:
@@ -278,14 +398,15 @@ class VSMRCController(Controller):
         e = self.robot.task.error_at(terms.position, terms.rotation, x_d)
         edot = terms.xdot - xd_d
         g = self.gains
+        st = self.state = self.new_state()
         if isinstance(self.z0, str):
-            self.z = -np.linalg.solve(g.F2, edot + g.F1 @ e) if self.z0 == "surface" else np.zeros(self.m)
+            st.z = -np.linalg.solve(g.F2, edot + g.F1 @ e) if self.z0 == "surface" else np.zeros(self.m)
         else:
-            self.z = self.z0.copy()
-        self._q_posture = q.copy() if self.posture is None else self.posture
-        self._t0 = t
-        s0 = edot + g.F1 @ e + g.F2 @ self.z
-        self.reaching = self._reaching_bound(q, v, terms, s0)
+            st.z = self.z0.copy()
+        st.q_posture = q.copy() if self.posture is None else self.posture
+        st.t0 = t
+        s0 = edot + g.F1 @ e + g.F2 @ st.z
+        st.reaching = self._reaching_bound(q, v, terms, s0)
         if not self._loop_checked:  # once: the loop-rate conditions at the start (docs/derivations.md D15)
             self._loop_check(t, q, v, terms)
 
@@ -294,8 +415,9 @@ class VSMRCController(Controller):
         ``strict``); it runs once.
         """
         self._loop_checked = True
-        from ..sampled import start_check
-
+        run_check = type(self).start_check
+        if run_check is None:
+            return
         inv = task_inverse(terms.J, self.min_singular_value, q)
         _, dT, _ = self._model_and_bounds(
             t,
@@ -310,7 +432,7 @@ class VSMRCController(Controller):
             np.zeros(self.m),
             np.zeros(self.m),
         )
-        start_check(self, q, dT, self.strict)
+        run_check(self.loop_spec(), q, dT, self.strict)
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)
@@ -363,12 +485,13 @@ class VSMRCController(Controller):
         # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
         w = self._w
         w[sl.ref] = ref = self.impedance.references.block(t)
-        dt = self.interval
+        st = self.state
+        dt = st.interval
         if dt == dt and abs(dt - self.period) > 1e-9 * self.period:  # not one period since the last tick
             Phi, Gamma = self._zoh(dt)  # the exact zero-order hold over the real interval
-            self.z = z = Phi.dot(self._z_prev) + Gamma.dot(self._u_prev)
+            st.z = z = Phi.dot(st.z_prev) + Gamma.dot(st.u_prev)
         else:
-            z = self.z
+            z = st.z
         w[sl.e] = robot.task.error_at(placement.translation, placement.rotation, ref[sl.e])
         w[sl.xdot] = J.dot(v)
         w[sl.F] = F
@@ -382,7 +505,7 @@ class VSMRCController(Controller):
             qd_r = Jp.dot(xd_eq)
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r))
         else:  # docs/derivations.md D6: q̇_r = J⁺ẋ_eq + Nν and its exact derivative
-            nu = (q - self._q_posture) * -self.posture_gain
+            nu = (q - st.q_posture) * -self.posture_gain
             wv = inv.AAinv.dot(xd_eq - J.dot(nu))  # type: ignore[union-attr]
             qd_r = J.T.dot(wv) + nu  # = J⁺ ẋ_eq + N ν
             g = Jdot.T.dot(wv) - self.posture_gain * v
@@ -400,8 +523,8 @@ class VSMRCController(Controller):
                 sw_N = np.sign(sigma_N)
             null_sw = beta * sw_N
             tau -= N.dot(self.null_damping * sigma_N + null_sw)
-        self._z_prev, self._u_prev = z, y[sl.u]
-        self.z = y[sl.z_next]
+        st.z_prev, st.u_prev = z, y[sl.u]
+        st.z = y[sl.z_next]
         if not diagnostics:
             return tau, None
         robust = -J.T.dot(robust_task)
@@ -409,7 +532,7 @@ class VSMRCController(Controller):
             robust -= N.dot(null_sw)
         m = self.m
         x_d, xd_d, F_d = ref[:m], ref[m : 2 * m], ref[3 * m :]  # ref is fresh each tick
-        rb = self.reaching
+        rb = st.reaching
         assert rb is not None  # set by start()
         return tau, Diagnostics(
             float(t),
@@ -427,7 +550,7 @@ class VSMRCController(Controller):
             qdd_r,
             inv.sigma_bound,
             rb.t_max,
-            rb.envelope_at(t - self._t0),
+            rb.envelope_at(t - st.t0),
             dt,
         )
 
@@ -439,12 +562,13 @@ class VSMRCController(Controller):
         hold = self._integrating
         if not hold.any():
             return
-        z = self.z.copy()
-        z[hold] = self._z_prev[hold]
-        self.z = z
-        u = self._u_prev.copy()
-        u[hold] = -self.gains.A.dot(self._z_prev)[hold]
-        self._u_prev = u
+        st = self.state
+        z = st.z.copy()
+        z[hold] = st.z_prev[hold]
+        st.z = z
+        u = st.u_prev.copy()
+        u[hold] = -self.gains.A.dot(st.z_prev)[hold]
+        st.u_prev = u
 
     def _zoh(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Φ = exp(A dt) and Γ = ∫₀^dt exp(A τ) dτ: the exact zero-order hold of eq 12 over an
@@ -453,13 +577,9 @@ class VSMRCController(Controller):
         cached = self._zoh_cache
         if cached[0] == dt:
             return cached[1], cached[2]
-        m = self.m
-        aug = np.zeros((2 * m, 2 * m))
-        aug[:m, :m] = self.gains.A * dt
-        aug[:m, m:] = np.eye(m) * dt
-        E = expm(aug)
-        self._zoh_cache = (dt, E[:m, :m].copy(), E[:m, m:].copy())
-        return self._zoh_cache[1], self._zoh_cache[2]
+        Phi, Gamma = zero_order_hold(self.gains.A, dt)
+        self._zoh_cache = (dt, Phi, Gamma)
+        return Phi, Gamma
 
     def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
         """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the

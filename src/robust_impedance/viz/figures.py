@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MissingExtraError
-from ..simulation import Run
+from robust_impedance.errors import MissingExtraError
+from robust_impedance.loop.simulation import Run
 
 
 def _plt():

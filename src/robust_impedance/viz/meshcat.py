@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import MissingExtraError, RobustImpedanceError
-from ..robot import RobotSource, prepared_urdf
-from ..simulation import Run
+from robust_impedance.arm.robot import RobotSource, prepared_urdf
+from robust_impedance.errors import MissingExtraError, RobustImpedanceError
+from robust_impedance.loop.simulation import Run
 
 
 def _meshcat():

@@ -31,8 +31,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ._checks import as_vector
-from .errors import RobotLoadError, RobustImpedanceError, TaskSpaceError, UnknownNameError
+from robust_impedance._checks import as_vector
+from robust_impedance.arm.physical import check_physical
+from robust_impedance.errors import RobotLoadError, RobustImpedanceError, TaskSpaceError, UnknownNameError
 
 #: Gravity of the paper's section 4 (along -y) [m/s^2].
 PAPER_GRAVITY = (0.0, -9.81, 0.0)
@@ -724,8 +725,6 @@ def _check_link_inertial(urdf: str, link) -> None:
             [get["ixz"], get["iyz"], get["izz"]],
         ]
     )
-    from .inertia import check_physical  # noqa: PLC0415 (inertia imports this module)
-
     try:
         check_physical(mass, np.zeros(3), I, f"link {name!r}", tol=1e-7)
     except RobustImpedanceError as exc:

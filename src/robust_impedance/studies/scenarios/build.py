@@ -11,19 +11,33 @@ from typing import Any
 
 import numpy as np
 
-from ..bounds import PayloadUncertainty, Uncertainty
-from ..controllers import Controller, NominalImpedanceController, VSMRCController
-from ..environments import ElasticWall, Environment, FreeSpace, RigidWall
-from ..errors import ConfigurationError, RobustImpedanceError
-from ..faults import Faults
-from ..impedance import CompensatorGains, DesiredImpedance, compensator_gains, constrained_impedance, hybrid_impedance
-from ..inertia import Payload, perturbed
-from ..record import ScenarioInfo
-from ..references import Constant, MinimumJerk, Trajectory
-from ..robot import Robot, load_robot
-from ..sampled import constrained_axes, contact_stiffness
-from ..simulation import Envelope, Run, simulate
-from .schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
+from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty
+from robust_impedance.arm.inertia import Payload, perturbed
+from robust_impedance.arm.robot import Robot, load_robot
+from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCController
+from robust_impedance.controllers.impedance import (
+    CompensatorGains,
+    DesiredImpedance,
+    compensator_gains,
+    constrained_impedance,
+    hybrid_impedance,
+)
+from robust_impedance.controllers.references import Constant, MinimumJerk, Trajectory
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError
+from robust_impedance.loop.environments import (
+    ElasticWall,
+    Environment,
+    FreeSpace,
+    RigidWall,
+    constrained_axes,
+    contact_stiffness,
+)
+from robust_impedance.loop.faults import Faults
+from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
+from robust_impedance.loop.record import ScenarioInfo
+from robust_impedance.loop.simulation import Envelope, Run, simulate
+from robust_impedance.studies.designed import designed_controller
+from robust_impedance.studies.scenarios.schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
 
 
 @dataclass
@@ -88,7 +102,8 @@ def _path(scn: Scenario, value: str) -> str:
     return str(p if p.is_absolute() else scn.folder / p)
 
 
-def _robot(scn: Scenario) -> Robot:
+def scenario_robot(scn: Scenario) -> Robot:
+    """The scenario's arm as loaded (``[robot]``): the reference relative intervals refer to."""
     source = scn.get("robot", "source")
     if source.endswith((".urdf", ".xml")) or "/" in source or os.sep in source:
         source = _path(scn, source)  # a file, not a robot's name
@@ -141,7 +156,8 @@ def two_link_ik(robot: Robot, tip: np.ndarray, elbow: str = "down") -> np.ndarra
     return np.array([q1, q2])
 
 
-def _uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
+def scenario_uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
+    """The scenario's ``[uncertainty]`` box about ``robot`` (None when it states none)."""
     u = scn.section("uncertainty")
     if not u:
         return None
@@ -371,8 +387,6 @@ def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None
     (an elastic wall's k_e, inf for a rigid one, None in free space).
     """
     if scn.get("plant", "contact") == "mujoco" and env is not None:
-        from ..mujoco_plant import MujocoContact
-
         try:
             return MujocoContact(**(scn.get("plant", "mujoco_contact") or {})).targets(env, 1.0)[0]
         except TypeError as exc:
@@ -395,11 +409,9 @@ def reading_ages(scn: Scenario) -> tuple[int, int]:
 
 
 def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
-    """``design = "auto"``: gains for the loop rate (robust_impedance.sampled.designed_controller),
+    """``design = "auto"``: gains for the loop rate (:func:`~robust_impedance.studies.designed.designed_controller`),
     sized on the scenario's own run on the controller's model.
     """
-    from ..sampled import designed_controller
-
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
@@ -484,7 +496,7 @@ def _controller(
             boundary_layer=_floats(scn, "controller", "boundary_layer", m),
             null_damping=scn.get("controller", "null_damping"),
             null_boundary_layer=scn.get("controller", "null_boundary_layer"),
-            constrained_axes=constrained_axes(env, imp),  # (the design finds them itself)
+            constrained_axes=constrained_axes(env, imp.force_axes),  # (the design finds them itself)
             **common,
         )
         return ctl, gains
@@ -577,9 +589,9 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's own model).
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    reference = _robot(scn)
+    reference = scenario_robot(scn)
     q0, v0 = _initial_state(scn, reference)
-    unc = _uncertainty(scn, reference)
+    unc = scenario_uncertainty(scn, reference)
     nominal = unc.nominal_robot() if unc is not None else reference
     if plant == "true":
         true_plant = _plant(scn, reference, unc, q0)
@@ -645,8 +657,6 @@ def run_scenario(
     if contact != "analytic" and engine != "mujoco":
         raise b.scenario.error("[plant] contact", "MuJoCo's contact goes with engine = 'mujoco'")
     if engine == "mujoco":
-        from ..mujoco_plant import MujocoContact, MujocoPlant
-
         try:
             options = b.scenario.get("plant", "mujoco_contact") or {}
             plant_or_arm = MujocoPlant(

@@ -25,7 +25,8 @@ needs it) for the period, the box, the delay and the contact.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -33,11 +34,12 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .bounds import Uncertainty
-from .controllers.base import task_inverse
-from .errors import ConfigurationError, RobustImpedanceWarning
-from .impedance import CompensatorGains, DesiredImpedance
-from .robot import Robot
+from robust_impedance.arm.bounds import Uncertainty, certified_box
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import task_inverse
+from robust_impedance.controllers.impedance import CompensatorGains, DesiredImpedance, compensator_gains
+from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController
+from robust_impedance.errors import ConfigurationError, RobustImpedanceWarning
 
 #: Largest number of box vertices enumerated exactly (beyond: a sound Weyl bound).
 VERTEX_LIMIT = 256
@@ -616,69 +618,25 @@ def conditions(
 
 
 # ---------------------------------------------------------------------- check
-def controller_gains(ctl: Any) -> Gains:
-    """The :class:`Gains` of a :class:`~robust_impedance.controllers.VSMRCController`."""
-    return Gains(
-        np.diag(ctl.D).copy(),
-        float(ctl.eps),
-        np.asarray(ctl.boundary_layer, dtype=float).copy(),
-        float(ctl.null_damping),
-        float(ctl.null_boundary_layer),
-    )
+def controller_gains(spec: LoopSpec | VSMRCController) -> Gains:
+    """The :class:`Gains` of a VSMRC controller (its :class:`LoopSpec`, or the controller)."""
+    spec = as_spec(spec)
+    return Gains(spec.D.copy(), spec.eps, spec.boundary_layer.copy(), spec.null_damping, spec.null_boundary_layer)
 
 
-def certified_box(
-    uncertainty: Uncertainty | None, box: tuple[np.ndarray, np.ndarray] | None = None, raise_massless: bool = False
-) -> tuple[tuple[np.ndarray, np.ndarray] | None, dict[str, tuple[float, float]]]:
-    """The sub-box to certify: ``box`` if given; else the whole box, or with
-    ``raise_massless`` each mass interval that starts at 0 raised to 5 % of its upper end (a
-    massless body has no loop-rate gain set); and its description.
-    """
-    if uncertainty is None:
-        return None, {}
-    if box is None:
-        lo, hi = uncertainty.lo.copy(), uncertainty.hi.copy()
-        if raise_massless:
-            for i, name in enumerate(uncertainty.names):
-                if name.endswith((".mass", ".m")) and lo[i] <= 0.0 < hi[i]:
-                    lo[i] = 0.05 * hi[i]
-        box = (lo, hi)
-    return box, {name: (float(a), float(b)) for name, a, b in zip(uncertainty.names, box[0], box[1], strict=True)}
-
-
-def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
-    """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
-    (:attr:`~robust_impedance.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
-    range; the others keep theirs (a mass interval from 0 raised to 5 % of its upper end, as
-    :func:`certified_box` does: a massless body has no loop-rate gain set). ``(lo, hi)``
-    arrays are taken as they are.
+def as_spec(what: LoopSpec | VSMRCController) -> LoopSpec:
+    """The :class:`LoopSpec` of ``what`` (a spec, or a VSMRC controller's own).
 
     Raises:
-        ConfigurationError: an unknown name, or a range outside the box.
+        ConfigurationError: anything else (the loop-rate conditions are VSMRC's).
     """
-    if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
-        return np.asarray(spec[0], dtype=float), np.asarray(spec[1], dtype=float)
-    if not isinstance(spec, Mapping):
-        raise ConfigurationError(f"certify must map box parameters to [lo, hi], got {spec!r:.80}")
-    (lo, hi), _ = certified_box(uncertainty, None, raise_massless=True)  # type: ignore[misc]
-    names = list(uncertainty.names)
-    for name, rng in spec.items():
-        if name not in names:
-            raise ConfigurationError(
-                f"certify: {name!r} is not a parameter of the box; its parameters: {', '.join(names)}"
-            )
-        try:
-            a, b = (float(x) for x in rng)
-        except (TypeError, ValueError):
-            raise ConfigurationError(f"certify: {name} must be [lo, hi], got {rng!r}") from None
-        i = names.index(name)
-        if not (uncertainty.lo[i] - 1e-12 <= a <= b <= uncertainty.hi[i] + 1e-12):
-            raise ConfigurationError(
-                f"certify: {name} [{a:g}, {b:g}] must lie inside the box's "
-                f"[{uncertainty.lo[i]:g}, {uncertainty.hi[i]:g}]"
-            )
-        lo[i], hi[i] = a, b
-    return lo, hi
+    if isinstance(what, LoopSpec):
+        return what
+    if isinstance(what, VSMRCController):
+        return what.loop_spec()
+    raise ConfigurationError(
+        f"the loop-rate check is for a VSMRC controller or its LoopSpec, not {type(what).__name__}"
+    )
 
 
 def _certified_range(
@@ -699,7 +657,7 @@ def _certified_range(
 
 
 def check(
-    ctl: Any,
+    ctl: LoopSpec | VSMRCController,
     configurations: Sequence[npt.ArrayLike],
     delta_T_max: npt.ArrayLike,
     beta_max: npt.ArrayLike = 0.0,
@@ -711,7 +669,7 @@ def check(
     """The loop-rate conditions of a VSMRC controller at its period (docs/derivations.md D15).
 
     Args:
-        ctl: The controller.
+        ctl: The controller, or its :class:`LoopSpec`.
         configurations: Configurations (n,) [rad] to certify (the start, and any the run visits).
         delta_T_max: The largest δT per task axis [N] the run will see (a nominal run's, say).
         beta_max: The largest joint-space bound β [N m] along the run, per joint (n,) or one
@@ -722,26 +680,27 @@ def check(
         state_delay: Age of the joint readings q, q̇ [ticks] (the s and null-space loops;
             default: the controller's ``reading_ages``).
     """
-    ages = getattr(ctl, "reading_ages", (1, 0))
+    spec = as_spec(ctl)
+    ages = spec.reading_ages
     delay = ages[0] if delay is None else delay
     state_delay = ages[1] if state_delay is None else state_delay
     if box is None:
-        box = ctl.certify_box
-    irange, names = _certified_range(ctl.robot, ctl.uncertainty, configurations, box)
+        box = spec.certify_box
+    irange, names = _certified_range(spec.robot, spec.uncertainty, configurations, box)
     conds = conditions(
         irange,
-        ctl.impedance,
-        ctl.gains,
-        controller_gains(ctl),
-        ctl.period,
-        np.broadcast_to(np.asarray(delta_T_max, dtype=float), (ctl.m,)),
+        spec.impedance,
+        spec.gains,
+        controller_gains(spec),
+        spec.period,
+        np.broadcast_to(np.asarray(delta_T_max, dtype=float), (spec.m,)),
         np.asarray(beta_max, dtype=float),
         delay,
         stiffness,
-        ctl.constrained_axes,
+        spec.constrained_axes,
         state_delay,
     )
-    return CheckReport(conds, ctl.period, delay, stiffness, names, irange, state_delay)
+    return CheckReport(conds, spec.period, delay, stiffness, names, irange, state_delay)
 
 
 # ---------------------------------------------------------------------- design
@@ -818,8 +777,6 @@ def design(
         ConfigurationError: the (certified) box holds a plant no gain set holds at this period
             (the message says so and what to change).
     """
-    from .impedance import compensator_gains
-
     irange, names = _certified_range(model, uncertainty, configurations, box)
     if irange.vacuous:
         raise ConfigurationError(f"no gain set holds this box at T = {period} s: {irange.vacuous}")
@@ -906,246 +863,14 @@ def design(
     return Design(gains, scale, report, K)
 
 
-# ---------------------------------------------------------------------- scenarios
-def path_sizes(
-    run: Any, uncertainty: Uncertainty | None, redundant: bool, configurations: int = 12, allowance: float = 1.0
-) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """What a run's path asks of the loop-rate conditions: the largest δT per task axis, the
-    largest joint-space bound β per joint (redundant arms, else zeros) and about
-    ``configurations`` configurations along it, the bounds times ``allowance``.
-    """
-    dT = allowance * np.nan_to_num(np.abs(run.delta_T)).max(axis=0)
-    n = run.q.shape[1]
-    beta = allowance * _joint_bound_along(uncertainty, run) if redundant and uncertainty is not None else np.zeros(n)
-    idx = np.unique(np.linspace(0, len(run) - 1, min(configurations, len(run))).astype(int))
-    return dT, beta, [run.q[i] for i in idx]
-
-
-def _nominal_path(built: Any) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-    """:func:`path_sizes` (with a 20 % allowance) of the scenario's run on the controller's own
-    model (the exact plant): what the check and the design size for.
-    """
-    from .errors import RobustImpedanceError
-    from .simulation import simulate
-
-    ctl = built.controller
-    try:
-        run = simulate(
-            built.nominal,
-            ctl,
-            built.environment,
-            q0=built.q0,
-            v0=built.v0,
-            progress=False,
-            loop_check=False,
-            **built.sim,
-        )
-    except RobustImpedanceError as exc:  # the gains may not hold even the model: size on what was run
-        if getattr(exc, "run", None) is None or len(exc.run) < 2:  # type: ignore[attr-defined]
-            raise
-        run = exc.run  # type: ignore[attr-defined]
-    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, allowance=1.2)
-    return dT, beta, [built.q0, *qs]
-
-
-def constrained_axes(environment: Any, impedance: DesiredImpedance) -> tuple[int, ...]:
-    """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise."""
-    from .environments import RigidWall
-
-    if isinstance(environment, RigidWall) and environment.bilateral:
-        return tuple(impedance.force_axes or ())
-    return ()
-
-
-def contact_stiffness(environment: Any) -> float | None:
-    """The stiffness the force path sees [N/m]: an elastic wall's, inf for a rigid one, None in free space."""
-    from .environments import ElasticWall, RigidWall
-
-    if isinstance(environment, ElasticWall):
-        return environment.k_e
-    if isinstance(environment, RigidWall):
-        return math.inf
-    return None
-
-
-def check_scenario(scenario: Any, delay: int | None = None, state_delay: int | None = None) -> CheckReport:
-    """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
-    :class:`~robust_impedance.scenarios.Scenario` or a built one). ``delay`` and
-    ``state_delay`` [ticks] default to the ages of the scenario's readings under its faults
-    (:func:`~robust_impedance.scenarios.build.reading_ages`), whatever its design assumed.
-    """
-    from .controllers import VSMRCController
-    from .scenarios import build
-    from .scenarios.build import Built, force_path_stiffness, reading_ages
-
-    b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
-    if not isinstance(b.controller, VSMRCController):
-        raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
-    dT, beta, qs = _nominal_path(b)
-    ages = reading_ages(b.scenario)
-    delay = ages[0] if delay is None else delay
-    state_delay = ages[1] if state_delay is None else state_delay
-    return check(
-        b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay
-    )
-
-
-def _joint_bound_along(uncertainty: Uncertainty, run: Any, samples: int = 60) -> np.ndarray:
-    """The largest joint-space bound β = |ΔM q̈ + ΔC q̇ + ΔG| along a run (q̈ by differences):
-    the null-space switching term's size.
-    """
-    t, q, v = run.t, run.q, run.v
-    if len(t) < 3:
-        return np.zeros(q.shape[1])
-    a = np.gradient(v, t, axis=0)
-    idx = np.unique(np.linspace(0, len(t) - 1, min(samples, len(t))).astype(int))
-    return np.max([uncertainty.lumped(q[i], v[i], a[i], v[i]) for i in idx], axis=0)
-
-
-def designed_controller(
-    model: Robot,
-    impedance: DesiredImpedance,
-    A: npt.ArrayLike,
-    q0: npt.ArrayLike,
-    *,
-    F1: npt.ArrayLike = 0.0,
-    F2: npt.ArrayLike = 1.0,
-    uncertainty: Uncertainty | None = None,
-    period: float = 1e-3,
-    environment: Any = None,
-    duration: float = 1.0,
-    v0: npt.ArrayLike | None = None,
-    delay: int = 1,
-    margin: float = 0.8,
-    no_robust: bool = False,
-    certify: Any = None,
-    stiffness: float | None | str = "environment",
-    velocity_noise: float = 0.0,
-    force_noise: float = 0.25,
-    state_delay: int = 0,
-    **controller: Any,
-) -> Any:
-    """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
-    loop rate (:func:`design`): a first design from the start state, a run of ``duration``
-    seconds on the model itself (against ``environment``) to size δT and β along the path,
-    and the final design on that path (docs/derivations.md D15).
-
-    Args:
-        model: The controller's model.
-        impedance: The desired impedance (its M_m, B_m, K_m may be raised on the force axes).
-        A, F1, F2: The compensator's matrices (eq 16), the user's.
-        q0: The start configuration (n,) [rad].
-        uncertainty, period: As for the controller.
-        environment: What the arm will touch (its stiffness sizes the force path).
-        duration: Length of the sizing run [s]; v0: its start velocity.
-        delay: Force-sensing delay [ticks].
-        margin: Fraction of the loop-rate limits to use.
-        no_robust: Without the robust term (T_d = ε = 0), for comparison.
-        certify: The sub-box to design for and certify (:func:`sub_box`; default: the box
-            without its massless corners).
-        stiffness: The contact stiffness the force path is designed for [N/m] (default: the
-            environment's, :func:`contact_stiffness`; ``math.inf`` for a contact that acts
-            like a constraint within a tick, as MuJoCo's soft contact does).
-        velocity_noise: σ of the joint velocity readings [rad/s] the design allows for: on a
-            bilateral wall's normal the gain K turns it into contact-force noise K σ_v ‖J_f‖,
-            which the design keeps below ``force_noise`` [N] (default 0: clean readings).
-        state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks]: the
-            s loop's limit falls from T Λ⁻¹ K < 2 to < 1 for a tick (:func:`state_limit`).
-        **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
-    """
-    from .controllers import VSMRCController
-    from .impedance import compensator_gains
-    from .simulation import simulate
-
-    m = model.m
-    from ._checks import as_matrix
-
-    A_, F1_, F2_ = (as_matrix(x, (m, m), name) for x, name in ((A, "A"), (F1, "F1"), (F2, "F2")))
-    stiffness = contact_stiffness(environment) if stiffness == "environment" else stiffness
-    assert not isinstance(stiffness, str)
-    box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
-    held = constrained_axes(environment, impedance)
-    controller = {"reading_ages": (delay, state_delay), **controller}  # the start check's, by default the design's
-
-    def make(d: Design) -> VSMRCController:
-        imp = scaled_impedance(impedance, d.mass_scale)
-        g = d.gains
-        return VSMRCController(
-            model,
-            imp,
-            compensator_gains(imp, A_, F1_, F2_),
-            D=g.D,
-            eps=0.0 if no_robust else g.eps,
-            boundary_layer=g.boundary_layer,
-            null_damping=g.null_damping,
-            null_boundary_layer=g.null_boundary_layer,
-            uncertainty=None if no_robust else uncertainty,
-            period=period,
-            certify=box,
-            constrained_axes=held,
-            **controller,
-        )
-
-    q0 = np.asarray(q0, dtype=float)
-    first = design(
-        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
-        constrained=held, velocity_noise=velocity_noise, force_noise=force_noise, state_delay=state_delay,
-    )  # fmt: skip
-    # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
-    probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
-    run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False, loop_check=False)
-    dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
-    qs = [q0, *qs]
-    return make(
-        design(
-            model,
-            impedance,
-            A_,
-            F1_,
-            F2_,
-            uncertainty,
-            period,
-            qs,
-            dT,
-            beta,
-            delay,
-            stiffness,
-            box,
-            margin,
-            constrained=held,
-            velocity_noise=velocity_noise,
-            force_noise=force_noise,
-            state_delay=state_delay,
-        )  # fmt: skip
-    )
-
-
-def path_check(ctl: Any, run: Any, stiffness: float | None, configurations: int = 4) -> dict[str, Any]:
-    """Whether the loop-rate conditions held along a run's own path (its configurations and
-    its largest δT): a summary for the run record (``info.extra["loop_rate"]``).
-    """
-    n = len(run)
-    if n < 2:
-        return {"checked": False, "why": "too short"}
-    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, configurations)
-    report = check(ctl, qs, dT, beta, stiffness=stiffness)  # at the controller's reading ages
-    return {
-        "checked": True,
-        "ok": report.ok,
-        "vacuous": report.inertia.vacuous,
-        "conditions": {c.name: round(c.value, 4) for c in report.conditions},
-        "certified": {k: list(v) for k, v in report.certified.items()},
-    }
-
-
-def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> CheckReport | None:
+def start_check(
+    ctl: LoopSpec | VSMRCController, q: np.ndarray, delta_T: np.ndarray, strict: bool
+) -> CheckReport | None:
     """The check a VSMRC controller runs once, when a run starts: at the start configuration
     with the bound there. Warns (:class:`SampledDataWarning`) or, with ``strict``, raises
     :class:`ConfigurationError` when a condition fails. ``robust-impedance check`` sizes the
     bound along the whole run and is the one to trust.
     """
-    import warnings
-
     report = check(ctl, [q], delta_T)  # at the controller's reading ages
     if report.ok:
         return report
@@ -1156,21 +881,5 @@ def start_check(ctl: Any, q: np.ndarray, delta_T: np.ndarray, strict: bool) -> C
     return report
 
 
-def with_loop_rate(run: Any, controller: Any, environment: Any = None, stiffness: float | None = None) -> Any:
-    """The run with ``info.extra["loop_rate"]``: whether the loop-rate conditions held along
-    its own path (:func:`path_check`; a VSMRC controller with a box only, else the run as it
-    is). It does not change the run's status. ``simulate`` calls it; a hand-written loop may.
-    ``stiffness`` [N/m] overrides the environment's (a plant whose contact is its own, as
-    MuJoCo's, says it).
-    """
-    from .controllers.vsmrc import VSMRCController
-    from .errors import RobustImpedanceError
-    from .record import Run
-
-    if not isinstance(controller, VSMRCController) or controller.uncertainty is None or len(run) < 2:
-        return run
-    try:
-        summary = path_check(controller, run, stiffness if stiffness is not None else contact_stiffness(environment))
-    except RobustImpedanceError as exc:
-        summary = {"checked": False, "why": str(exc)}
-    return Run(run.series, info=replace(run.info, extra={**run.info.extra, "loop_rate": summary}))
+# the controllers sit below this layer: the check they run at their first start is installed from here
+VSMRCController.start_check = staticmethod(start_check)

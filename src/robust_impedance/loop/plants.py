@@ -26,11 +26,11 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import as_vector
-from .environments import Contact, Environment, FreeSpace, PlantState
-from .errors import ConfigurationError, SimulationDiverged
-from .record import PlantInfo
-from .robot import Robot, TaskSpace
+from robust_impedance._checks import as_vector
+from robust_impedance.arm.robot import Robot, TaskSpace
+from robust_impedance.errors import ConfigurationError, SimulationDiverged
+from robust_impedance.loop.environments import Contact, Environment, FreeSpace, PlantState
+from robust_impedance.loop.record import PlantInfo
 
 
 class Measurement(NamedTuple):
@@ -76,12 +76,23 @@ class Plant(ABC):
         m: Task coordinates.
         task: The task axes in which forces are reported.
         robot: The arm's model (its kinematics: the record's x and the replay).
+        environment: What the arm touches, when the plant models it (None: the plant does
+            not say, as a real arm's driver; the loop-rate record then assumes no contact).
     """
 
     n: int
     m: int
     task: TaskSpace
     robot: Robot
+    environment: Environment | None = None
+
+    @property
+    def contact_stiffness(self) -> float | None:
+        """The stiffness the force path sees [N/m] (docs/derivations.md D15): the environment's
+        (:attr:`~robust_impedance.loop.environments.Environment.stiffness`), None without one.
+        A plant whose contact is its own (MuJoCo's) says its own.
+        """
+        return None if self.environment is None else self.environment.stiffness
 
     @abstractmethod
     def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:

@@ -19,7 +19,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from .errors import ConfigurationError, ShapeError
+from robust_impedance.errors import ConfigurationError, ShapeError
 
 
 class Trajectory(Protocol):

@@ -34,8 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigurationError
-from .plants import Measurement, Plant
+from robust_impedance.controllers.limits import limited_torque, urdf_effort
+from robust_impedance.errors import ConfigurationError
+from robust_impedance.loop.plants import Measurement, Plant
 
 
 @dataclass(frozen=True)
@@ -307,9 +308,8 @@ class Actuation:
 
     def __init__(self, faults: Faults, plant: Plant):
         self.latency = float(faults.actuation_latency)
-        effort = np.asarray(plant.robot.model.effortLimit, dtype=float)
-        ok = np.isfinite(effort) & (effort > 0)
-        self._limit = np.where(ok, effort, np.inf) if faults.saturate and ok.any() else None
+        effort = urdf_effort(plant.robot)
+        self._limit = effort if faults.saturate and np.isfinite(effort).any() else None
         self.plant = plant
         self.reset()
 
@@ -320,8 +320,7 @@ class Actuation:
 
     def send(self, t: float, tau: np.ndarray) -> np.ndarray:
         """Send the torque of a tick at t [s]; returns what the arm will apply (saturated)."""
-        if self._limit is not None:
-            tau = np.clip(tau, -self._limit, self._limit)
+        tau = limited_torque(tau, self._limit)
         if self.latency == 0.0:
             self.applied = tau
         else:

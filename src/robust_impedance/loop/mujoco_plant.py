@@ -31,12 +31,17 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ._checks import as_vector
-from .environments import ElasticWall, Environment, FreeSpace, RigidWall
-from .errors import ConfigurationError, RobustImpedanceDeprecationWarning, RobustImpedanceWarning, SimulationDiverged
-from .plants import Measurement, Plant, TrueState
-from .record import PlantInfo
-from .robot import Robot
+from robust_impedance._checks import as_vector
+from robust_impedance.arm.robot import Robot
+from robust_impedance.errors import (
+    ConfigurationError,
+    RobustImpedanceDeprecationWarning,
+    RobustImpedanceWarning,
+    SimulationDiverged,
+)
+from robust_impedance.loop.environments import ElasticWall, Environment, FreeSpace, RigidWall
+from robust_impedance.loop.plants import Measurement, Plant, TrueState
+from robust_impedance.loop.record import PlantInfo
 
 #: Inertia added to the diagonal of a body whose tensor at the COM is singular (a point mass)
 #: [kg m^2]: MuJoCo refuses a singular one; its effect on the dynamics is below 1e-12.
@@ -394,6 +399,7 @@ class MujocoPlant(Plant):
         self._sphere = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_GEOM, "ee_sphere")
         self._jacp = np.zeros((3, self.n))
         self._wall = isinstance(env, ElasticWall)
+        self._elastic = env if isinstance(env, ElasticWall) else None
         self._t = 0.0
         self._q = robot.neutral()
         self._v = np.zeros(self.n)
@@ -412,11 +418,12 @@ class MujocoPlant(Plant):
         mj, m, d = self._mj, self.mj_model, self.mj_data
         d.qpos[:] = q
         d.qvel[:] = v
-        if self._wall:
+        elastic = self._elastic
+        if elastic is not None:
             mj.mj_kinematics(m, d)
             mj.mj_comPos(m, d)
             mj.mj_jacSite(m, d, self._jacp, None, self._site)
-            F = self.environment.force(d.site_xpos[self._site].copy(), self._jacp @ v)  # type: ignore[attr-defined]
+            F = elastic.force(d.site_xpos[self._site].copy(), self._jacp @ v)
             d.qfrc_applied[:] = tau - self._jacp.T @ F
         else:
             F = _NO_FORCE
@@ -443,9 +450,7 @@ class MujocoPlant(Plant):
         """
         if self.contact is not None:
             return self.contact.targets(self.environment, self.contact_mass)[0]
-        from .sampled import contact_stiffness
-
-        return contact_stiffness(self.environment)
+        return self.environment.stiffness
 
     @property
     def t(self) -> float:

@@ -38,8 +38,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
-from .scenarios.schema import SCHEMA, Scenario, ScenarioError, load_scenario
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from robust_impedance.loop.record import write_atomically
+from robust_impedance.studies.scenarios.build import (
+    build,
+    run_scenario,
+    scenario_robot,
+    scenario_uncertainty,
+    settle_for,
+)
+from robust_impedance.studies.scenarios.schema import SCHEMA, Scenario, ScenarioError, load_scenario
 
 #: The controllers a sweep runs by default (as :data:`~robust_impedance.scenarios.CONTROLLERS`).
 DEFAULT_CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
@@ -227,10 +235,8 @@ def plan(scenario: Scenario, options: SweepOptions) -> list[Sample]:
     """
     from scipy.stats import qmc
 
-    from .scenarios.build import _robot, _uncertainty
-
-    reference = _robot(scenario)
-    unc = _uncertainty(scenario, reference)
+    reference = scenario_robot(scenario)
+    unc = scenario_uncertainty(scenario, reference)
     names: list[str] = [] if unc is None else unc.physical_names
     lo = np.zeros(0) if unc is None else unc.physical_lo
     hi = np.zeros(0) if unc is None else unc.physical_hi
@@ -300,8 +306,6 @@ def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None =
     if "faults" in data:
         data["faults"]["seed"] = sample.seed
     if duration is not None:
-        from .scenarios.build import settle_for
-
         data["duration"] = float(duration)
         if data.get("settle_time") is not None:  # a shortened run: settle over its second half
             data["settle_time"] = settle_for(data["settle_time"], float(duration))
@@ -324,8 +328,6 @@ def run_sample(
     keep: str | None = None,
 ) -> dict[str, Any]:
     """Run one sample and return its row (every outcome is a row; nothing is raised)."""
-    from .scenarios.build import run_scenario
-
     row = _row(sample, "skipped", sample.skip or "")
     if sample.skip:
         return row
@@ -408,8 +410,6 @@ class Results:
                     f"{fingerprint[:12]}): resume it with its own scenario and options, or use another --out"
                 )
         else:
-            from .record import write_atomically
-
             text = json.dumps({"fingerprint": fingerprint, **meta}, indent=1, default=str)
             write_atomically(info, lambda fh: fh.write(text.encode()))
         self.columns = list(columns)
@@ -656,8 +656,6 @@ def _preflight(scn: Scenario, controllers: Sequence[str]) -> None:
     option) is refused before any sample starts, not recorded once per sample. A user's
     controller factory that raises is left to the samples, which record it.
     """
-    from .scenarios.build import build
-
     for c in controllers:
         try:
             with warnings.catch_warnings():
@@ -714,7 +712,7 @@ def _client(workers: int | None, scheduler: str | None):
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
         )
         client = Client(cluster)
-    from ._dask_workers import IgnoreCtrlC
+    from robust_impedance.studies._dask_workers import IgnoreCtrlC  # the sweep extra (dask), imported with it
 
     client.register_plugin(IgnoreCtrlC(), name="robust_impedance-ignore-ctrl-c")
     client.run(_warm_up)  # each worker imports the library now: part of the start-up, not of the first sample
@@ -727,8 +725,10 @@ def _client(workers: int | None, scheduler: str | None):
 
 
 def _warm_up() -> None:
-    """Import what a sample needs (Pinocchio, the scenario builder) on a worker."""
-    from .scenarios import build  # noqa: F401
+    """Import what a sample needs (Pinocchio, the scenario builder) on a worker: unpickling this
+    function there imports this module, and with it the builder.
+    """
+    return None
 
 
 def _run_on(

@@ -27,14 +27,16 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._checks import as_vector
-from .controllers.base import Controller
-from .environments import Environment
-from .errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
-from .faults import Actuation, Faults, Sensing
-from .plants import PinocchioPlant, Plant
-from .record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
-from .robot import Robot
+from robust_impedance._checks import as_vector
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import Controller
+from robust_impedance.controllers.limits import urdf_effort
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from robust_impedance.loop.environments import Environment
+from robust_impedance.loop.faults import Actuation, Faults, Sensing
+from robust_impedance.loop.plants import PinocchioPlant, Plant
+from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
+from robust_impedance.loop.run_check import with_loop_rate
 
 
 class Progress:
@@ -111,9 +113,8 @@ class Envelope:
         trans = robot.task.translational
         e_max = np.where(trans, self.task_error, self.rotation_error)
         model = robot.model
-        effort = np.asarray(model.effortLimit, dtype=float)
-        ok = np.isfinite(effort) & (effort > 0)
-        tau_max = np.where(ok, self.torque_factor * effort, np.inf)
+        effort = urdf_effort(robot)
+        tau_max = np.where(np.isfinite(effort), self.torque_factor * effort, np.inf)
         lower = np.asarray(model.lowerPositionLimit, dtype=float)
         upper = np.asarray(model.upperPositionLimit, dtype=float)
         bounded = (lower < upper) & (np.abs(lower) < 1e8) & (np.abs(upper) < 1e8)
@@ -341,18 +342,15 @@ def simulate(
     except RobustImpedanceError as exc:
         bar.close()
         exc.add_note(f"(at t = {t:.4f} s of the run; the record up to then is in exc.run)")
-        exc.run = rec.run("failed", f"{exc} (at t = {t:.4f} s)")  # type: ignore[attr-defined]
+        exc.run = rec.run("failed", f"{exc} (at t = {t:.4f} s)")
         raise
     except KeyboardInterrupt:
         bar.close()
         return rec.run("interrupted")
     bar.close()
-    from .sampled import with_loop_rate
-
-    env = getattr(the_plant, "environment", None)  # any plant that says what it touches
     if not loop_check:
         return rec.run("completed")
-    return with_loop_rate(rec.run("completed"), controller, env, getattr(the_plant, "contact_stiffness", None))
+    return with_loop_rate(rec.run("completed"), controller, stiffness=the_plant.contact_stiffness)
 
 
 def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:

@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from .record import write_atomically
-from .scenarios.schema import Scenario, dump_toml, load_scenario
-from .sweeps import METRICS, Sample, read_results, sample_scenario
+from robust_impedance.loop.record import jsonable, write_atomically
+from robust_impedance.studies.scenario_check import check_scenario
+from robust_impedance.studies.scenarios.schema import Scenario, dump_toml, load_scenario
+from robust_impedance.studies.sweeps import METRICS, Sample, read_results, sample_scenario
 
 STATEMENT = (
     "The worst case here is the worst sample found: the runs are samples of the box (its "
@@ -37,8 +38,6 @@ def _scenario_check(scenario: Scenario) -> Any:
     robust term does not enter the conditions' gains), or the reason it did not run.
     """
     import warnings
-
-    from .sampled import check_scenario
 
     try:
         data = {**scenario.data, "controller": {**scenario.data.get("controller", {}), "type": "vsmrc"}}
@@ -304,8 +303,6 @@ def write_report(
     (``map_columns``: the pass/fail map's two columns, from :func:`~robust_impedance.sweeps.map_columns`).
     """
     import json
-
-    from .record import jsonable
 
     folder = Path(folder)
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)

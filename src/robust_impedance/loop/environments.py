@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .errors import ConfigurationError, RobustImpedanceDeprecationWarning
+from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
 
 class PlantState(NamedTuple):
@@ -131,6 +131,20 @@ class Environment:
         """
         return _NO_FORCE if contact.force is None else contact.force
 
+    @property
+    def stiffness(self) -> float | None:
+        """The stiffness the force path sees [N/m]: an elastic wall's k_e, inf for a rigid wall,
+        None in free space (docs/derivations.md D15).
+        """
+        return None
+
+    @property
+    def holds(self) -> bool:
+        """Whether the surface holds the point on it whatever the force's sign (a bilateral
+        rigid wall: its normal is a constraint, not a force the arm can lose).
+        """
+        return False
+
     def to_dict(self) -> dict:
         """A JSON-ready description (``type`` and the parameters)."""
         return {"type": self.kind}
@@ -223,6 +237,11 @@ class ElasticWall(_Wall):
         self.k_e = _number(stiffness, "wall stiffness [N/m]", 0.0, strict=True)
         self.b_e = _number(damping, "wall damping [N s/m]", 0.0, strict=False)
 
+    @property
+    def stiffness(self) -> float:
+        """k_e [N/m]."""
+        return self.k_e
+
     def force(self, p, vel) -> np.ndarray:
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
 
@@ -305,6 +324,16 @@ class RigidWall(_Wall):
         if not isinstance(bilateral, bool):
             raise ConfigurationError(f"bilateral must be true or false, got {bilateral!r}")
         self.bilateral = bilateral
+
+    @property
+    def stiffness(self) -> float:
+        """A rigid wall's: inf."""
+        return math.inf
+
+    @property
+    def holds(self) -> bool:
+        """A bilateral wall holds the point on the plane."""
+        return self.bilateral
 
     def initial_mode(self, ps, q, v) -> RigidMode:
         """In contact when the point is on (or in) the plane, or always for a bilateral wall."""
@@ -422,6 +451,18 @@ def environment_from_dict(d: dict) -> Environment:
         raise ConfigurationError(f"environment {kind!r}: {exc}") from None
 
 
+def contact_stiffness(environment: Environment | None) -> float | None:
+    """The stiffness the force path sees [N/m] (:attr:`Environment.stiffness`; None for none)."""
+    return None if environment is None else environment.stiffness
+
+
+def constrained_axes(environment: Environment | None, force_axes: tuple[int, ...] | None) -> tuple[int, ...]:
+    """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise."""
+    if environment is not None and environment.holds:
+        return tuple(force_axes or ())
+    return ()
+
+
 __all__ = [
     "ENVIRONMENTS",
     "Contact",
@@ -431,5 +472,7 @@ __all__ = [
     "PlantState",
     "RigidMode",
     "RigidWall",
+    "constrained_axes",
+    "contact_stiffness",
     "environment_from_dict",
 ]

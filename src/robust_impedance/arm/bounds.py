@@ -39,15 +39,21 @@ import itertools
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .errors import InertialParameterError, ShapeError, UnknownNameError
-from .inertia import BodyInertia, body_index, check_physical, dynamic_parameters, inertia_from_parameters
-from .robot import Robot, frame_id
+from robust_impedance.arm.inertia import (
+    BodyInertia,
+    body_index,
+    check_physical,
+    dynamic_parameters,
+    inertia_from_parameters,
+)
+from robust_impedance.arm.robot import Robot, frame_id
+from robust_impedance.errors import ConfigurationError, InertialParameterError, ShapeError, UnknownNameError
 
 _INERTIA_ENTRIES = ("xx", "xy", "yy", "xz", "yz", "zz")  # Pinocchio's dynamic-parameter order
 _ENTRY_INDEX = {"xx": (0, 0), "xy": (0, 1), "yy": (1, 1), "xz": (0, 2), "yz": (1, 2), "zz": (2, 2)}
@@ -1040,6 +1046,61 @@ def paper_uncertainty(robot: Robot, parameterization: str = "dynamic") -> Uncert
     )
 
 
+# ---------------------------------------------------------------------- sub-boxes
+def certified_box(
+    uncertainty: Uncertainty | None, box: tuple[np.ndarray, np.ndarray] | None = None, raise_massless: bool = False
+) -> tuple[tuple[np.ndarray, np.ndarray] | None, dict[str, tuple[float, float]]]:
+    """The sub-box to certify: ``box`` if given; else the whole box, or with
+    ``raise_massless`` each mass interval that starts at 0 raised to 5 % of its upper end (a
+    massless body has no loop-rate gain set); and its description.
+    """
+    if uncertainty is None:
+        return None, {}
+    if box is None:
+        lo, hi = uncertainty.lo.copy(), uncertainty.hi.copy()
+        if raise_massless:
+            for i, name in enumerate(uncertainty.names):
+                if name.endswith((".mass", ".m")) and lo[i] <= 0.0 < hi[i]:
+                    lo[i] = 0.05 * hi[i]
+        box = (lo, hi)
+    return box, {name: (float(a), float(b)) for name, a, b in zip(uncertainty.names, box[0], box[1], strict=True)}
+
+
+def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
+    """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
+    (:attr:`~robust_impedance.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
+    range; the others keep theirs (a mass interval from 0 raised to 5 % of its upper end, as
+    :func:`certified_box` does: a massless body has no loop-rate gain set). ``(lo, hi)``
+    arrays are taken as they are.
+
+    Raises:
+        ConfigurationError: an unknown name, or a range outside the box.
+    """
+    if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
+        return np.asarray(spec[0], dtype=float), np.asarray(spec[1], dtype=float)
+    if not isinstance(spec, Mapping):
+        raise ConfigurationError(f"certify must map box parameters to [lo, hi], got {spec!r:.80}")
+    (lo, hi), _ = certified_box(uncertainty, None, raise_massless=True)  # type: ignore[misc]
+    names = list(uncertainty.names)
+    for name, rng in spec.items():
+        if name not in names:
+            raise ConfigurationError(
+                f"certify: {name!r} is not a parameter of the box; its parameters: {', '.join(names)}"
+            )
+        try:
+            a, b = (float(x) for x in rng)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"certify: {name} must be [lo, hi], got {rng!r}") from None
+        i = names.index(name)
+        if not (uncertainty.lo[i] - 1e-12 <= a <= b <= uncertainty.hi[i] + 1e-12):
+            raise ConfigurationError(
+                f"certify: {name} [{a:g}, {b:g}] must lie inside the box's "
+                f"[{uncertainty.lo[i]:g}, {uncertainty.hi[i]:g}]"
+            )
+        lo[i], hi[i] = a, b
+    return lo, hi
+
+
 __all__ = [
     "JointBounds",
     "ModelTerms",
@@ -1049,8 +1110,10 @@ __all__ = [
     "TaskBounds",
     "Uncertainty",
     "box_bound",
+    "certified_box",
     "composed_task_bound",
     "paper_uncertainty",
+    "sub_box",
     "task_bounds",
     "task_inertia_bound",
     "worst_case",

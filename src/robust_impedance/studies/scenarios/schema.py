@@ -19,7 +19,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigurationError
+from robust_impedance.errors import ConfigurationError
 
 #: A key without a default: the scenario must give it.
 REQUIRED: Any = type("Required", (), {"__repr__": lambda self: "REQUIRED"})()
@@ -441,7 +441,7 @@ def _check(scn: Scenario) -> None:
 
 
 def _data_dir():
-    return resources.files("robust_impedance.scenarios") / "data"
+    return resources.files("robust_impedance.studies.scenarios") / "data"
 
 
 def list_scenarios() -> list[str]:

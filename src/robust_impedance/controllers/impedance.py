@@ -17,10 +17,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+from scipy.linalg import expm
 
-from ._checks import as_matrix
-from .errors import ConfigurationError
-from .references import Constant, Offset, ReferenceTable, Scaled, Stack, Trajectory
+from robust_impedance._checks import as_matrix
+from robust_impedance.controllers.references import Constant, Offset, ReferenceTable, Scaled, Stack, Trajectory
+from robust_impedance.errors import ConfigurationError
 
 
 def _psd(M: np.ndarray, name: str) -> None:
@@ -275,6 +276,19 @@ def compensator_gains(impedance: DesiredImpedance, A, F1=0.0, F2=1.0) -> Compens
     return CompensatorGains(A, F1, F2, Kpz, Kvz, Kfz)
 
 
+def zero_order_hold(A: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact zero-order-hold discretisation of eq 12, ż = A z + u with u held over ``dt``
+    [s] (docs/derivations.md D8): z⁺ = Φ z + Γ u with Φ = exp(A dt) and Γ = ∫₀^dt exp(A τ) dτ,
+    both (m, m), from one matrix exponential of the augmented system.
+    """
+    m = A.shape[0]
+    aug = np.zeros((2 * m, 2 * m))
+    aug[:m, :m] = A * dt
+    aug[:m, m:] = np.eye(m) * dt
+    E = expm(aug)
+    return E[:m, :m].copy(), E[:m, m:].copy()
+
+
 def sliding_mode_coefficients(g: CompensatorGains) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eq 15: the sliding mode is ë + B ė + K e = -Kf e_f with
     B = F1 - F2 A F2⁻¹ + F2 K_vz, K = F2 K_pz - F2 A F2⁻¹ F1, Kf = F2 K_fz.
@@ -371,6 +385,7 @@ def switching(s: np.ndarray, layer: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
+    "zero_order_hold",
     "CompensatorGains",
     "DesiredImpedance",
     "ReachingBound",

@@ -28,9 +28,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .controllers.base import ControllerInfo, Diagnostics
-from .errors import RobustImpedanceDeprecationWarning, RunFileError
-from .robot import Robot
+from robust_impedance._version import __version__
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import ControllerInfo, Diagnostics
+from robust_impedance.controllers.impedance import ReachingBound
+from robust_impedance.errors import RobustImpedanceDeprecationWarning, RunFileError
 
 #: Version of the run-file layout this library writes and reads.
 FORMAT_VERSION = 2
@@ -93,8 +95,6 @@ def software_versions() -> dict[str, str]:
     """Versions of robust_impedance and of the libraries a run's figures depend on."""
     import pinocchio as pin
     import scipy
-
-    from . import __version__
 
     return {
         "robust_impedance": __version__,
@@ -172,8 +172,6 @@ def _controller_to_dict(c: ControllerInfo) -> dict[str, Any]:
 
 
 def _controller_from_dict(d: Mapping[str, Any]) -> ControllerInfo:
-    from .impedance import ReachingBound
-
     r = d.get("reaching")
     reaching = None if r is None else ReachingBound(**{k: v for k, v in r.items() if k != "t_max"})
     layer = d.get("boundary_layer")
@@ -353,8 +351,6 @@ class RunInfo:
         take("t_max", None)  # derived from the reaching bound
         reaching = take("reaching", None)
         if isinstance(reaching, Mapping):
-            from .impedance import ReachingBound
-
             c = replace(c, reaching=ReachingBound(**{k: v for k, v in reaching.items() if k != "t_max"}))
         settle = take("settle_time", info.settle_time)
         return replace(

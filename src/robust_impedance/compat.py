@@ -1,0 +1,149 @@
+"""The legacy forms of 0.1, in one place, each with its deprecation warning and the release
+that removes it (CHANGELOG.md, "Deprecated").
+
+**Module paths** (removed in 0.3). 0.2 groups the modules into layers
+(docs/architecture.md): ``robust_impedance.robot`` is now ``robust_impedance.arm.robot``,
+``robust_impedance.simulation`` is ``robust_impedance.loop.simulation``, and so on
+(:data:`MOVED`); ``robust_impedance.sampled`` was split between the loop-rate analysis, the
+box, the run record and the studies (:data:`SPLIT`). Importing an old path still works: it
+gives a module that forwards every name to its new home, with a
+:class:`~robust_impedance.errors.RobustImpedanceDeprecationWarning` naming it. What the
+package exports (``import robust_impedance as ri; ri.simulate``) is unchanged.
+
+The old paths are served by a finder on ``sys.meta_path`` that this module installs when the
+package is imported; nothing else in the package imports through them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.machinery
+import importlib.util
+import sys
+import types
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+from robust_impedance.errors import RobustImpedanceDeprecationWarning
+from robust_impedance.loop.environments import constrained_axes
+
+#: The release that removes the old module paths.
+REMOVED_IN = "0.3"
+
+#: Old module path -> its new one (one to one).
+MOVED: dict[str, str] = {
+    "robust_impedance.robot": "robust_impedance.arm.robot",
+    "robust_impedance.inertia": "robust_impedance.arm.inertia",
+    "robust_impedance.bounds": "robust_impedance.arm.bounds",
+    "robust_impedance.impedance": "robust_impedance.controllers.impedance",
+    "robust_impedance.references": "robust_impedance.controllers.references",
+    "robust_impedance.environments": "robust_impedance.loop.environments",
+    "robust_impedance.plants": "robust_impedance.loop.plants",
+    "robust_impedance.mujoco_plant": "robust_impedance.loop.mujoco_plant",
+    "robust_impedance.faults": "robust_impedance.loop.faults",
+    "robust_impedance.record": "robust_impedance.loop.record",
+    "robust_impedance.simulation": "robust_impedance.loop.simulation",
+    "robust_impedance.scenarios": "robust_impedance.studies.scenarios",
+    "robust_impedance.scenarios.build": "robust_impedance.studies.scenarios.build",
+    "robust_impedance.scenarios.schema": "robust_impedance.studies.scenarios.schema",
+    "robust_impedance.sweeps": "robust_impedance.studies.sweeps",
+    "robust_impedance.sweep_report": "robust_impedance.studies.sweep_report",
+}
+
+#: Old module path -> the new modules its names now live in (searched in order).
+SPLIT: dict[str, tuple[str, ...]] = {
+    "robust_impedance.sampled": (
+        "robust_impedance.compat._sampled",
+        "robust_impedance.analysis.loop_rate",
+        "robust_impedance.arm.bounds",
+        "robust_impedance.loop.environments",
+        "robust_impedance.loop.run_check",
+        "robust_impedance.studies.designed",
+        "robust_impedance.studies.scenario_check",
+    ),
+}
+
+_PACKAGES = frozenset({"robust_impedance.scenarios"})
+
+
+class _Forwarding(types.ModuleType):
+    """An old module path: every name is looked up in the new modules."""
+
+    def __init__(self, name: str, targets: Sequence[str]):
+        super().__init__(name, f"Deprecated alias of {', '.join(targets)} (removed in {REMOVED_IN}).")
+        object.__setattr__(self, "_targets", tuple(targets))
+
+    def __getattr__(self, attr: str) -> Any:
+        if attr.startswith("__"):
+            raise AttributeError(attr)
+        for target in self._targets:
+            module = _module(target)
+            if hasattr(module, attr):
+                return getattr(module, attr)
+        raise AttributeError(f"module {self.__name__!r} (now {', '.join(self._targets)}) has no attribute {attr!r}")
+
+    def __setattr__(self, attr: str, value: Any) -> None:
+        # the import system sets a child alias (scenarios.build) on its parent: the parent's
+        # own name (the function build) must win, as it did in 0.1
+        if isinstance(value, types.ModuleType) and not attr.startswith("__"):
+            return
+        super().__setattr__(attr, value)
+
+    def __dir__(self) -> list[str]:
+        names: set[str] = set()
+        for target in self._targets:
+            names.update(dir(_module(target)))
+        return sorted(names)
+
+
+def _module(name: str) -> types.ModuleType:
+    if name == "robust_impedance.compat._sampled":
+        return _SAMPLED
+    return importlib.import_module(name)
+
+
+class _OldPaths(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """Serves the old module paths (:data:`MOVED`, :data:`SPLIT`) as forwarding modules."""
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> importlib.machinery.ModuleSpec | None:
+        if fullname not in MOVED and fullname not in SPLIT:
+            return None
+        return importlib.util.spec_from_loader(fullname, self, is_package=fullname in _PACKAGES)
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> types.ModuleType:
+        name = spec.name
+        targets = SPLIT.get(name) or (MOVED[name],)
+        shown = ", ".join(t for t in targets if not t.startswith("robust_impedance.compat"))
+        warnings.warn(
+            f"{name} is now {shown}; the old path goes in robust_impedance {REMOVED_IN} "
+            "(or import the names from robust_impedance itself)",
+            RobustImpedanceDeprecationWarning,
+            stacklevel=2,
+        )
+        module = _Forwarding(name, targets)
+        if name in _PACKAGES:
+            module.__path__ = []
+        return module
+
+    def exec_module(self, module: types.ModuleType) -> None:
+        return None
+
+
+def _constrained_axes(environment: Any, impedance: Any) -> tuple[int, ...]:
+    """0.1's ``sampled.constrained_axes(environment, impedance)``."""
+    return constrained_axes(environment, None if impedance is None else impedance.force_axes)
+
+
+_SAMPLED = types.ModuleType("robust_impedance.compat._sampled", "0.1 forms of robust_impedance.sampled's functions.")
+_SAMPLED.constrained_axes = _constrained_axes  # type: ignore[attr-defined]
+
+
+def install() -> None:
+    """Put the old-path finder first on ``sys.meta_path`` (once)."""
+    if not any(isinstance(f, _OldPaths) for f in sys.meta_path):
+        sys.meta_path.insert(0, _OldPaths())
+
+
+__all__ = ["MOVED", "REMOVED_IN", "SPLIT", "install"]
