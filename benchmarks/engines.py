@@ -11,8 +11,8 @@ import time
 import warnings
 
 import robust_impedance as ri
-from robust_impedance.mujoco_plant import MujocoContact, MujocoPlant
-from robust_impedance.scenarios import build
+from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
+from robust_impedance.studies.scenarios import build
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)

@@ -28,8 +28,8 @@ import statistics
 import tempfile
 from dataclasses import replace
 
-from robust_impedance.scenarios import load_scenario
-from robust_impedance.sweeps import SweepOptions, sweep
+from robust_impedance.studies.scenarios import load_scenario
+from robust_impedance.studies.sweeps import SweepOptions, sweep
 
 SCENARIO = "paper_elastic"
 

@@ -12,8 +12,8 @@ import importlib.util
 import numpy as np
 
 import robust_impedance as ri
-from robust_impedance.mujoco_plant import MujocoContact, MujocoPlant
-from robust_impedance.scenarios import build
+from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
+from robust_impedance.studies.scenarios import build
 
 if importlib.util.find_spec("mujoco") is None:
     print("skipped: MuJoCo is not installed (pip install 'robust_impedance[mujoco]')")

@@ -7,7 +7,7 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.scenarios import build
+from robust_impedance.studies.scenarios import build
 
 two = ri.paper_arm()
 q0 = np.array([-0.5054, 2.0214])

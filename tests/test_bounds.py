@@ -9,7 +9,7 @@ import pytest
 
 import paper_closed_forms as pc
 import robust_impedance as ri
-from robust_impedance.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty, task_bounds, worst_case
+from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty, task_bounds, worst_case
 
 
 def _states(robot, rng, count, vscale=1.5):
@@ -97,7 +97,7 @@ class Box:
         pick = (lambda lo, hi: lo if rng.random() < 0.5 else hi) if extreme else rng.uniform
         b0, b1, b2 = self.b
         ins = self.ins
-        j0, j1, j2 = (ri.inertia.body_index(self.robot, b) for b in self.b)
+        j0, j1, j2 = (ri.arm.inertia.body_index(self.robot, b) for b in self.b)
         # b0: mass ±30%, principal moments ±20% about the reference principal axes
         p, R = np.linalg.eigh(ins[b0].inertia)
         I0 = R @ np.diag([pick(p[0], 1.05 * p[0]), p[1], p[2]]) @ R.T
@@ -169,7 +169,7 @@ def test_tightness_at_vertices(name, request, rng):
     unc = Uncertainty(robot, bodies=spec)
     assert np.sum(unc.hi > unc.lo) == 5
     nominal = unc.nominal_robot()
-    j1, j2 = ri.inertia.body_index(robot, b1), ri.inertia.body_index(robot, b2)
+    j1, j2 = ri.arm.inertia.body_index(robot, b1), ri.arm.inertia.body_index(robot, b2)
     truth = robot.model.copy()
     tdata = truth.createData()
     for q, v in _states(robot, rng, 3):

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.bounds import Uncertainty, paper_uncertainty, task_bounds
+from robust_impedance.arm.bounds import Uncertainty, paper_uncertainty, task_bounds
 from robust_impedance.controllers import NominalImpedanceController, VSMRCController
-from robust_impedance.environments import FreeSpace
-from robust_impedance.impedance import (
+from robust_impedance.loop.environments import FreeSpace
+from robust_impedance.controllers.impedance import (
     DesiredImpedance,
     ReachingBound,
     compensator_gains,
@@ -16,8 +16,8 @@ from robust_impedance.impedance import (
     hybrid_impedance,
     sliding_mode_coefficients,
 )
-from robust_impedance.references import Constant, MinimumJerk
-from robust_impedance.simulation import simulate
+from robust_impedance.controllers.references import Constant, MinimumJerk
+from robust_impedance.loop.simulation import simulate
 
 
 def paper_q0():
@@ -180,7 +180,7 @@ def _theorem1_torque(nominal, unc, imp, g, D, eps, delta, t, q, v, F, z):
 def test_law_equals_theorem_1_on_square_arms(name, request, rng):
     robot = request.getfixturevalue(name)
     body = robot.body_names[-1]
-    unc = Uncertainty(robot, bodies={body: {"mass": ri.bounds.Rel(0.5)}})
+    unc = Uncertainty(robot, bodies={body: {"mass": ri.arm.bounds.Rel(0.5)}})
     nominal = unc.nominal_robot()
     m = robot.m
     q = robot.random_configuration(rng)
@@ -262,7 +262,7 @@ def test_redundant_arm_tracks(panda):
     """A redundant arm (Panda, position task) under VSMRC with perturbed payload: tracks."""
     robot = panda.with_task(task="position")
     q0 = np.array([0.0, -0.4, 0.0, -2.0, 0.0, 1.8, 0.8])
-    unc = Uncertainty(robot, payloads=[ri.bounds.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0))])
+    unc = Uncertainty(robot, payloads=[ri.arm.bounds.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0))])
     nominal = unc.nominal_robot()
     plant = ri.perturbed(robot, payload=ri.Payload("panda_hand_tcp", 2.0))
     x0 = robot.terms(q0, np.zeros(7)).x

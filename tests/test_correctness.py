@@ -7,7 +7,7 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.controllers import task_inverse
-from robust_impedance.scenarios import build
+from robust_impedance.studies.scenarios import build
 
 
 def _model_torque(robot, q, v, a, b):
@@ -246,7 +246,7 @@ def test_a_corner_that_is_not_a_physical_plant_is_refused_saying_why():
     ],
 )
 def test_intervals_as_people_write_them(spec, ref, kind, expected):
-    from robust_impedance.bounds import _interval
+    from robust_impedance.arm.bounds import _interval
 
     assert _interval(spec, ref, "x", kind) == pytest.approx(expected)
 
@@ -263,7 +263,7 @@ def test_intervals_as_people_write_them(spec, ref, kind, expected):
     ],
 )
 def test_ambiguous_or_bad_intervals_say_how_to_write_them(spec, ref, kind, match):
-    from robust_impedance.bounds import _interval
+    from robust_impedance.arm.bounds import _interval
 
     with pytest.raises(ri.InertialParameterError, match=match):
         _interval(spec, ref, "x", kind)

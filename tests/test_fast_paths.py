@@ -9,11 +9,11 @@ import pinocchio as pin
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
+from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.controllers import task_inverse
-from robust_impedance.references import Constant, MinimumJerk, ReferenceTable, Stack
-from robust_impedance.scenarios import build
-from robust_impedance.simulation import simulate
+from robust_impedance.controllers.references import Constant, MinimumJerk, ReferenceTable, Stack
+from robust_impedance.studies.scenarios import build
+from robust_impedance.loop.simulation import simulate
 
 
 def _masses_box(robot, nominal=None):
@@ -165,7 +165,7 @@ def test_cached_orientation_error(panda, rng):
 
 def test_input_check_fast_path(two_link):
     q = np.array([0.1, 0.2])
-    assert ri.robot.as_vector(q, 2, "q") is q
+    assert ri.arm.robot.as_vector(q, 2, "q") is q
     np.testing.assert_array_equal(two_link.check_state([1e200, 0.0])[0], [1e200, 0.0])  # finite, its square is not
     for bad in ([np.nan, 0.0], [0.0, np.inf], np.array([1.0, np.nan])):
         with pytest.raises(ri.NonFiniteError):

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.faults import Faults
-from robust_impedance.plants import PinocchioPlant
-from robust_impedance.scenarios import build, load_scenario
+from robust_impedance.loop.faults import Faults
+from robust_impedance.loop.plants import PinocchioPlant
+from robust_impedance.studies.scenarios import build, load_scenario
 
 T = 1e-3
 

@@ -10,7 +10,7 @@ import pytest
 
 import robust_impedance as ri
 
-ERD = ri.robot.example_robot_data_dir()
+ERD = ri.arm.robot.example_robot_data_dir()
 INERTIAL = "<inertial><mass value='1'/><inertia ixx='0.01' iyy='0.01' izz='0.01' ixy='0' ixz='0' iyz='0'/></inertial>"
 KINOVA = str(ERD / "kinova_description/robots/kinova.urdf")
 

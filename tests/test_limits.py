@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.scenarios import build, load_scenario
+from robust_impedance.studies.scenarios import build, load_scenario
 
 
 def test_torque_and_rate_limits_are_never_exceeded():
@@ -106,7 +106,7 @@ def test_anti_windup_recovers_within_its_stated_time_and_the_variant_without_doe
 
 def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, capsys):
     from robust_impedance.cli import main
-    from robust_impedance.scenarios.schema import dump_toml
+    from robust_impedance.studies.scenarios.schema import dump_toml
 
     d = load_scenario("panda_wall").data
     d = {

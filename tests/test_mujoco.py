@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.scenarios import build, load_scenario
+from robust_impedance.studies.scenarios import build, load_scenario
 
 mujoco = pytest.importorskip("mujoco", reason="the MuJoCo plant needs the [mujoco] extra (pip install mujoco)")
 
-import robust_impedance.mujoco_plant  # noqa: E402, F401
-from robust_impedance.mujoco_plant import MujocoPlant, compile_model, terms_check  # noqa: E402
+import robust_impedance.loop.mujoco_plant  # noqa: E402, F401
+from robust_impedance.loop.mujoco_plant import MujocoPlant, compile_model, terms_check  # noqa: E402
 
 
 @pytest.mark.parametrize("name", ["planar_two_link", "ur5", "panda"])
@@ -78,7 +78,7 @@ def _push(plant, robot, q0, force, duration=0.4, hold_y=True):
 @pytest.mark.parametrize("options", [{"condim": 1}, {"cone": "elliptic"}, {"cone": "pyramidal"}])
 def test_mujocos_contact_has_the_target_static_stiffness(options):
     """At rest under a steady push, MuJoCo's contact holds f = K δ (D18), for each cone."""
-    from robust_impedance.mujoco_plant import MujocoContact
+    from robust_impedance.loop.mujoco_plant import MujocoContact
 
     b = build("paper_elastic")
     plant = MujocoPlant(b.plant, b.environment, max_step=1e-3, contact=MujocoContact(damping=300.0, **options))
@@ -94,7 +94,7 @@ def test_mujocos_soft_contact_moves_the_arm_as_the_analytic_wall():
     over time (an undamped spring on the arm), because the default small impedance adds only
     d/(1 - d) of the body's mass. A near-rigid impedance (d = 0.99) makes the arm look 99 times
     heavier along the normal: the same push then creeps in (the previous default's failure)."""
-    from robust_impedance.mujoco_plant import MujocoContact
+    from robust_impedance.loop.mujoco_plant import MujocoContact
 
     b = build("paper_elastic")
     wall = ri.ElasticWall(point=[1.0, 0.0, 0.0], normal=[1.0, 0.0, 0.0], stiffness=4000.0)
@@ -128,7 +128,7 @@ def test_mujocos_own_contact_runs_and_reads_the_force_on_the_wall():
     after = run.t >= run.info.settle_time
     assert np.all(run.F[after, 0] > 1.0)  # in contact on every tick, pushing into the wall (+x)
     assert np.abs(run.F[after, 0] - run.F_d[after, 0]).max() < 0.2  # 0.067 N measured (library: 0.067)
-    plant = MujocoPlant(build(data).plant, build(data).environment, contact=ri.mujoco_plant.MujocoContact())
+    plant = MujocoPlant(build(data).plant, build(data).environment, contact=ri.loop.mujoco_plant.MujocoContact())
     xml = plant.mjcf()
     assert 'name="wall"' in xml and 'name="ee_sphere"' in xml and "ee_wall" in xml
     again = mujoco.MjModel.from_xml_string(xml)  # the MJCF carries the tuned contact, not a placeholder
@@ -164,7 +164,7 @@ def test_the_check_sees_mujocos_contact_stiffness():
 
 
 def test_a_bilateral_wall_on_mujocos_contact_is_said_to_be_one_sided():
-    from robust_impedance.mujoco_plant import MujocoContact
+    from robust_impedance.loop.mujoco_plant import MujocoContact
 
     b = build("paper_rigid")  # bilateral (eq 34)
     from robust_impedance.errors import RobustImpedanceWarning
@@ -174,7 +174,7 @@ def test_a_bilateral_wall_on_mujocos_contact_is_said_to_be_one_sided():
 
 
 def test_the_old_solimp_option_is_deprecated_not_broken():
-    from robust_impedance.mujoco_plant import MujocoContact
+    from robust_impedance.loop.mujoco_plant import MujocoContact
 
     with pytest.warns(DeprecationWarning, match="impedance"):
         c = MujocoContact(solimp=(0.02, 0.02, 0.001, 0.5, 2.0))

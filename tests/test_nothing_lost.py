@@ -13,7 +13,7 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.record import Run
+from robust_impedance.loop.record import Run
 
 
 def _start(args, cwd):

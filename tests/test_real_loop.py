@@ -9,8 +9,8 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.scenarios import load_scenario
-from robust_impedance.scenarios.schema import ScenarioError
+from robust_impedance.studies.scenarios import load_scenario
+from robust_impedance.studies.scenarios.schema import ScenarioError
 
 #: The parts of the Franka-like set that apply to the paper's planar arm (its URDF effort is
 #: 1000 N m, its task has no moment axis; no rate limit).

@@ -13,8 +13,9 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.sampled import SampledDataWarning, check, check_scenario, inertia_range
-from robust_impedance.scenarios import build
+from robust_impedance.analysis.loop_rate import SampledDataWarning, check, inertia_range
+from robust_impedance.studies.scenario_check import check_scenario
+from robust_impedance.studies.scenarios import build
 
 
 def test_inertia_range_is_sound_over_the_box(rng):
@@ -77,7 +78,7 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
             progress=False,
             duration=1.0,
             substeps=1,
-            envelope=ri.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False),  # let it diverge
+            envelope=ri.loop.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False),  # let it diverge
         )
 
 
@@ -354,7 +355,7 @@ def test_designed_paper_elastic_on_a_stiff_wall():
 def test_the_state_limit_is_where_the_delayed_s_loop_turns_unstable(d):
     """s_(k+1) = s_k - a s_(k-d): its roots reach the unit circle at a = 2 sin(π / (2 (2d + 1)))
     (2, 1, 0.618, 0.445), and the recurrence itself decays just below and grows just above."""
-    from robust_impedance.sampled import _delayed_radius, state_limit
+    from robust_impedance.analysis.loop_rate import _delayed_radius, state_limit
 
     a = state_limit(d)
     assert a == pytest.approx([2.0, 1.0, 0.6180339887, 0.4450418679][d], rel=1e-9)
@@ -410,7 +411,7 @@ def test_the_start_check_assumes_the_readings_ages_it_is_given():
     (it assumed fresh ones whatever the faults)."""
     import warnings
 
-    from robust_impedance.sampled import SampledDataWarning
+    from robust_impedance.analysis.loop_rate import SampledDataWarning
 
     base = ri.scenarios.load_scenario("paper_elastic").data
     ctl = {**base["controller"], "D": [48.0, 48.0], "boundary_layer": [0.62, 1.03]}  # inside the fresh limit

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.scenarios import ScenarioError, build, load_scenario, run_scenario
-from robust_impedance.simulation import Run, simulate
+from robust_impedance.studies.scenarios import ScenarioError, build, load_scenario, run_scenario
+from robust_impedance.loop.simulation import Run, simulate
 
 
 @pytest.fixture(scope="module")
@@ -190,7 +190,7 @@ def test_divergence_keeps_the_record():
         torque_limit="none",
     )  # (the effort limits would hold it to a bounded chatter)
     b = build(data)
-    loose = ri.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False)  # let it diverge
+    loose = ri.loop.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False)  # let it diverge
     with pytest.raises(ri.SimulationDiverged, match="diverged at t =") as err:
         simulate(
             b.plant, b.controller, b.environment, q0=b.q0, progress=False, envelope=loose, **{**b.sim, "duration": 0.5}
@@ -254,7 +254,7 @@ def test_a_shortened_run_settles_over_its_second_half():
     m = run.metrics()
     assert m["settle_time"] == pytest.approx(0.15)
     assert np.all(np.isfinite(m["force_error_settled"]))
-    from robust_impedance.scenarios.build import settle_for
+    from robust_impedance.studies.scenarios.build import settle_for
 
     full = load_scenario("paper_elastic")
     assert settle_for(full.get("", "settle_time"), 3.0) == full.get("", "settle_time") == 1.5

@@ -23,11 +23,11 @@ import robust_impedance as ri
 from robust_impedance.cli import main
 from robust_impedance.controllers import Controller, Diagnostics
 from robust_impedance.errors import RunFileError
-from robust_impedance.plants import PinocchioPlant
-from robust_impedance.record import FORMAT_VERSION, Recorder, Run, RunInfo
-from robust_impedance.scenarios import build, load_scenario
-from robust_impedance.scenarios.schema import PROFILE, REQUIRED, SCHEMA
-from robust_impedance.simulation import simulate
+from robust_impedance.loop.plants import PinocchioPlant
+from robust_impedance.loop.record import FORMAT_VERSION, Recorder, Run, RunInfo
+from robust_impedance.studies.scenarios import build, load_scenario
+from robust_impedance.studies.scenarios.schema import PROFILE, REQUIRED, SCHEMA
+from robust_impedance.loop.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -86,7 +86,7 @@ def test_third_party_controller_from_a_scenario_in_the_cli(tmp_path, monkeypatch
     module.write_text(inspect.getsource(sys.modules[__name__]))  # TaskPD and make_task_pd, outside the library
     monkeypatch.syspath_prepend(str(tmp_path))
     importlib.invalidate_caches()
-    scn = (ROOT / "src/robust_impedance/scenarios/data/paper_elastic.toml").read_text()
+    scn = (ROOT / "src/robust_impedance/studies/scenarios/data/paper_elastic.toml").read_text()
     scn = re.sub(r"\[controller\].*?\n\n", "", scn, flags=re.S)
     scn += '\n[controller]\ntype = "my_controllers:make_task_pd"\nperiod = 0.002\n'
     scn += "[controller.options]\nstiffness = 300.0\n"
@@ -124,7 +124,7 @@ def _hand_loop(plant: PinocchioPlant, ctl: Controller, q0, duration: float) -> R
         rec.record(t, truth.q, truth.v, tau, meas.F, diag, F=plant.force(tau), x=truth.x, position=truth.position)
         if k < ticks - 1:
             plant.step(tau, period)
-    from robust_impedance.sampled import with_loop_rate
+    from robust_impedance.loop.run_check import with_loop_rate
 
     return with_loop_rate(rec.run("completed"), ctl, plant.environment)
 
@@ -226,7 +226,7 @@ def test_latin1_scenario_is_the_library_error(tmp_path):
 def test_scenario_paths_are_relative_to_the_file(tmp_path, monkeypatch):
     (tmp_path / "arms").mkdir()
     (tmp_path / "arms" / "two.urdf").write_text((ROOT / "urdf/planar_two_link.urdf").read_text())
-    text = (ROOT / "src/robust_impedance/scenarios/data/paper_elastic.toml").read_text()
+    text = (ROOT / "src/robust_impedance/studies/scenarios/data/paper_elastic.toml").read_text()
     text = text.replace('source = "planar_two_link"', 'source = "arms/two.urdf"').replace(
         'position = [1.0, 0.0]   # [m] at rest on the undeformed surface\nelbow = "down"          # q2 > 0',
         "q = [-0.5054, 2.0214]",
@@ -377,7 +377,7 @@ def test_wheel_install_finds_the_bundled_urdf(tmp_path):
     zipfile.ZipFile(wheel).extractall(target)
     probe = (
         "import sys; sys.path.insert(0, sys.argv[1]); import robust_impedance as ri; "
-        "p = ri.robot.bundled_urdf(); assert str(p).startswith(sys.argv[1]), p; print(ri.paper_arm().n)"
+        "p = ri.arm.robot.bundled_urdf(); assert str(p).startswith(sys.argv[1]), p; print(ri.paper_arm().n)"
     )
     out = subprocess.run([sys.executable, "-c", probe, str(target)], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
@@ -403,5 +403,5 @@ def test_cited_derivations_ship_with_the_code():
 def test_environment_from_dict_is_deprecated_and_round_trips():
     wall = ri.ElasticWall([1, 0, 0], [1, 0, 0], 4000.0, friction=0.2)
     with pytest.warns(ri.errors.RobustImpedanceDeprecationWarning):
-        back = ri.environments.environment_from_dict(wall.to_dict())
+        back = ri.loop.environments.environment_from_dict(wall.to_dict())
     assert back.to_dict() == wall.to_dict()

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.sweep_report import write_report
-from robust_impedance.sweeps import Axis, SweepError, SweepOptions, plan, read_results, sweep
+from robust_impedance.studies.sweep_report import write_report
+from robust_impedance.studies.sweeps import Axis, SweepError, SweepOptions, plan, read_results, sweep
 
 pytest.importorskip("distributed")
 
@@ -64,7 +64,7 @@ def test_a_local_cluster_gives_the_serial_table(serial, tmp_path):
 def test_the_local_cluster_s_workers_wake_rarely():
     """The workers' event loops (ticks, monitors) wake at most once a second, so that they do not
     take the GIL from the sample's thread every 20 ms (Dask's defaults)."""
-    from robust_impedance.sweeps import _client
+    from robust_impedance.studies.sweeps import _client
 
     client, close = _client(1, None)
     try:
@@ -159,7 +159,7 @@ _KILLER = """
 import os, signal
 from pathlib import Path
 
-from robust_impedance.scenarios.build import controller_factory
+from robust_impedance.studies.scenarios.build import controller_factory
 
 
 def _in_a_worker():
@@ -279,7 +279,7 @@ def test_bad_input_is_refused_before_any_run(tmp_path):
             sweep("paper_elastic", tmp_path / "d", bad_options, workers=0)
     with pytest.raises(SweepError, match="'notaurl' is not a scheduler address"):
         sweep("paper_elastic", tmp_path / "d", OPTS, scheduler="notaurl")
-    from robust_impedance.scenarios.schema import ScenarioError
+    from robust_impedance.studies.scenarios.schema import ScenarioError
 
     with pytest.raises(ScenarioError, match=r"\[sweep\] samples: must be an integer"):  # the scenario's section
         sweep({**ri.scenarios.load_scenario("paper_elastic").data, "sweep": {"samples": "many"}}, tmp_path / "d")
@@ -304,7 +304,7 @@ def test_a_varied_axis_is_a_grid_or_a_sobol_dimension():
 
 
 def test_a_sample_keeps_the_scenarios_engine():
-    from robust_impedance.sweeps import sample_scenario
+    from robust_impedance.studies.sweeps import sample_scenario
 
     data = ri.scenarios.load_scenario("paper_elastic").data
     how = {"engine": "mujoco", "contact": "mujoco", "mujoco_contact": {"condim": 1}}
@@ -408,7 +408,7 @@ def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):
 
 
 def test_the_pass_fail_map_takes_two_chosen_parameters(tmp_path):
-    from robust_impedance.sweeps import map_columns
+    from robust_impedance.studies.sweeps import map_columns
 
     scn = ri.scenarios.load_scenario("paper_elastic")
     opts = SweepOptions(
@@ -419,7 +419,7 @@ def test_the_pass_fail_map_takes_two_chosen_parameters(tmp_path):
     assert pair == ("v:environment.stiffness", "p:link2.Izz")
     stated = ri.scenarios.load_scenario({**scn.data, "sweep": {"map": ["environment.stiffness", "link2.Izz"]}})
     assert map_columns(stated, opts, None) == pair  # a scenario's [sweep] map
-    from robust_impedance.sweeps import fingerprint
+    from robust_impedance.studies.sweeps import fingerprint
 
     assert fingerprint(stated, opts) == fingerprint(scn, opts)  # the map is the report's: the same sweep
     with pytest.raises(SweepError, match=r"cannot map \['link2.izz'\].*link2.mass, link2.Izz, environment.stiffness"):

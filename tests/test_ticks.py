@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.scenarios import build
+from robust_impedance.studies.scenarios import build
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_a_late_tick_integrates_the_real_interval_exactly(held):
     for k in (1, 2, 3):
         twin.compute(2.0 + k * T, q, v, F)
     _, rec = ctl.compute(2.0 + 3 * T, q, v, F, diagnostics=True)
-    np.testing.assert_allclose(rec.z, twin._z_prev, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(rec.z, twin.state.z_prev, rtol=1e-12, atol=1e-12)
     assert rec.interval == pytest.approx(3 * T) and rec.interval > ctl.gap_factor * T  # late: flagged
 
 

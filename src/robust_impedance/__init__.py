@@ -56,6 +56,12 @@ from robust_impedance.studies.sweeps import SweepOptions, sweep
 
 _compat.install()
 
+
+def __getattr__(name: str) -> object:
+    """0.1's submodules as attributes (``ri.bounds``, ...): deprecated, see :mod:`robust_impedance.compat`."""
+    return _compat.old_attribute(name)
+
+
 __all__ = [
     # the arm and what is unknown about it
     "EXAMPLE_ROBOTS",

@@ -11,7 +11,7 @@ medians over many repetitions (:func:`median_time`). Two references are used for
   bound (3 for the lumped bound, 3n + 1 for the composed one, docs/derivations.md D3);
 - ``own``: the calls this library's tick actually makes (it forms M̂, Ĉ, Ĝ from the same
   regressors instead of calling ``crba`` and friends, and needs 2 regressor calls for the
-  lumped bound; see :mod:`robust_impedance.bounds`).
+  lumped bound; see :mod:`robust_impedance.arm.bounds`).
 
 The scripts in ``benchmarks/`` print these tables; ``robust-impedance bench`` writes them
 as JSON with :func:`machine_description`.

@@ -140,10 +140,23 @@ _SAMPLED = types.ModuleType("robust_impedance.compat._sampled", "0.1 forms of ro
 _SAMPLED.constrained_axes = _constrained_axes  # type: ignore[attr-defined]
 
 
+def old_attribute(name: str) -> types.ModuleType:
+    """0.1's submodules as attributes of the package (``ri.bounds``, ``ri.sampled``, ...), through
+    their old paths (with the deprecation warning).
+
+    Raises:
+        AttributeError: not one of them.
+    """
+    full = f"robust_impedance.{name}"
+    if full in MOVED or full in SPLIT:
+        return importlib.import_module(full)
+    raise AttributeError(f"module 'robust_impedance' has no attribute {name!r}")
+
+
 def install() -> None:
     """Put the old-path finder first on ``sys.meta_path`` (once)."""
     if not any(isinstance(f, _OldPaths) for f in sys.meta_path):
         sys.meta_path.insert(0, _OldPaths())
 
 
-__all__ = ["MOVED", "REMOVED_IN", "SPLIT", "install"]
+__all__ = ["MOVED", "REMOVED_IN", "SPLIT", "install", "old_attribute"]

@@ -95,7 +95,7 @@ class SimulationDiverged(RobustImpedanceError, ArithmeticError):
     """A simulation produced non-finite or runaway state; the run record up to then is kept.
 
     Attributes:
-        run: The partial :class:`~robust_impedance.simulation.Run` recorded before divergence.
+        run: The partial :class:`~robust_impedance.loop.simulation.Run` recorded before divergence.
     """
 
     def __init__(self, message: str, run=None):

@@ -1068,7 +1068,7 @@ def certified_box(
 
 def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
     """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
-    (:attr:`~robust_impedance.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
+    (:attr:`~robust_impedance.arm.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
     range; the others keep theirs (a mass interval from 0 raised to 5 % of its upper end, as
     :func:`certified_box` does: a massless body has no loop-rate gain set). ``(lo, hi)``
     arrays are taken as they are.

@@ -332,7 +332,7 @@ class Robot:
         m: Task dimension.
         body_names: One name per moving body (the child link of each joint), shape (n,).
         perturbations: The inertial perturbations applied to this copy (see
-            :mod:`robust_impedance.inertia`), oldest first.
+            :mod:`robust_impedance.arm.inertia`), oldest first.
     """
 
     def __init__(

@@ -2,7 +2,7 @@
 the compensator gains that make it the sliding mode (eqs 15-16), and the reaching-time bound
 (eqs 19-20).
 
-Conventions: task coordinates as in :mod:`robust_impedance.robot`; F is the force (wrench)
+Conventions: task coordinates as in :mod:`robust_impedance.arm.robot`; F is the force (wrench)
 the robot exerts on the environment, in the same task axes [N, N m]. Matrices are (m, m);
 a scalar or a vector of length m stands for a (diagonal) matrix.
 """
@@ -50,7 +50,7 @@ class DesiredImpedance:
         Bm: Desired damping, (m, m) [N s/m].
         Km: Desired stiffness, (m, m) [N/m].
         Kf: Force-error gain, (m, m) (I: impedance to force errors; 0: pure motion control).
-        motion: x_d(t), a :class:`~robust_impedance.references.Trajectory` of dimension m.
+        motion: x_d(t), a :class:`~robust_impedance.controllers.references.Trajectory` of dimension m.
         force: F_d(t), a trajectory of dimension m [N] (default zero).
         force_axes: Indices of the force-controlled task axes (default: those with a non-zero
             K_f diagonal entry; the hybrid and constrained forms name theirs).

@@ -26,10 +26,10 @@ discretisation of eq 12 with the input held over the period, docs/derivations.md
 How a tick is computed (it is the hot path of a 1 kHz loop): every linear step (eqs 11-13,
 18, the D s term and the z update) is one precomputed matrix applied to one stacked vector
 (:meth:`VSMRCController._tick_map`); the references come from one table product
-(:class:`~robust_impedance.references.ReferenceTable`); J⁺ from one LAPACK solve with an exact
+(:class:`~robust_impedance.controllers.references.ReferenceTable`); J⁺ from one LAPACK solve with an exact
 but cheap singularity test (:func:`~robust_impedance.controllers.task_inverse`); M̂ q̈_r +
 Ĉ q̇_r + Ĝ and the bound from the same Pinocchio calls
-(:class:`~robust_impedance.bounds.RegressorModel`: two regressor calls for the lumped bound,
+(:class:`~robust_impedance.arm.bounds.RegressorModel`: two regressor calls for the lumped bound,
 the nominal and stepped models' M, C, G for the composed one), never crba and the regressors
 both. ``benchmarks/tick.py`` measures it against the bare Pinocchio calls.
 """
@@ -179,7 +179,7 @@ class VSMRCController(Controller):
         robot: The controller's model (M̂, Ĉ, Ĝ): the nominal robot, e.g.
             ``uncertainty.nominal_robot()``.
         impedance: Desired impedance (eq 11).
-        gains: Compensator gains from :func:`~robust_impedance.impedance.compensator_gains`.
+        gains: Compensator gains from :func:`~robust_impedance.controllers.impedance.compensator_gains`.
         D: Positive-definite (m, m) gain on s [N s/m].
         eps: ε >= 0 of eq 17 [N].
         boundary_layer: Δ (m,) of Remark 5 (0 for the pure sign function) [m/s].
@@ -204,7 +204,7 @@ class VSMRCController(Controller):
         torque_rate_limit: Per-joint |dτ/dt| limit [N m/s] (None: off; Franka's is 1000).
         anti_windup: While a limit changes the torque, hold the compensator z (docs/derivations.md D16).
         certify: The sub-box of the uncertainty the loop-rate check certifies
-            (:func:`robust_impedance.sampled.sub_box`: parameter name -> (lo, hi); default:
+            (:func:`robust_impedance.arm.bounds.sub_box`: parameter name -> (lo, hi); default:
             the box without its massless corners).
         q0: A start configuration (n,) [rad]: the loop-rate check then runs here, when the
             controller is built (at rest, the reference at t = 0), instead of at the first start.
@@ -213,7 +213,7 @@ class VSMRCController(Controller):
         reading_ages: How old [ticks] the force reading (>= 1: on a constraint it reads the force
             under the previous torque) and the joint readings (>= 0) are when a tick uses them:
             what the loop-rate check at the start assumes (a scenario passes its ``[faults]``'
-            ages, :func:`robust_impedance.scenarios.build.reading_ages`).
+            ages, :func:`robust_impedance.studies.scenarios.build.reading_ages`).
     """
 
     #: The start check (installed by the analysis layer; None: none).
@@ -350,6 +350,10 @@ class VSMRCController(Controller):
     def z(self) -> np.ndarray:
         """The compensator state for the next tick (m,) [m/s] (the run state's)."""
         return self.state.z
+
+    @z.setter
+    def z(self, value: npt.ArrayLike) -> None:
+        self.state.z = as_vector(value, self.m, "z").copy()
 
     @property
     def reaching(self) -> ReachingBound | None:

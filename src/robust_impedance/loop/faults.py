@@ -3,7 +3,7 @@ quantisation and delay, dropped samples, late and missed ticks, actuation latenc
 that saturates at its own effort limits.
 
 :class:`Faults` states them (from Python, or from a scenario's ``[faults]`` section);
-:func:`~robust_impedance.simulation.simulate` applies them between the plant and the
+:func:`~robust_impedance.loop.simulation.simulate` applies them between the plant and the
 controller. The plant stays true: the run records the true state (q, q̇, x, e, the true
 force F) and, beside it, what the controller saw (``q_meas``, ``v_meas``, ``F_meas``,
 ``e_meas``). docs/derivations.md D17 states the model of each fault.

@@ -1,6 +1,6 @@
-"""MuJoCo as a second plant: the same :class:`~robust_impedance.robot.Robot` (its kinematics,
+"""MuJoCo as a second plant: the same :class:`~robust_impedance.arm.robot.Robot` (its kinematics,
 its perturbed inertials and payloads, locked joints already removed) compiled into MuJoCo
-through its model-editing API (``mujoco.MjSpec``), and the :class:`~robust_impedance.plants.Plant`
+through its model-editing API (``mujoco.MjSpec``), and the :class:`~robust_impedance.loop.plants.Plant`
 contract on it. Optional: ``pip install 'robust_impedance[mujoco]'`` (MuJoCo 4).
 
 The model is built from the Pinocchio model, not from the URDF file, which avoids the URDF
@@ -11,7 +11,7 @@ a hinge or slide along the joint's axis, the armature of the Robot and no dampin
 loss, stiffness or limits; the end-effector frame is a site. :func:`terms_check` compares the
 two engines' M, C q̇ + G, J and J̇ at random states.
 
-Contact, by default, is the library's analytic wall (an :class:`~robust_impedance.environments.ElasticWall`,
+Contact, by default, is the library's analytic wall (an :class:`~robust_impedance.loop.environments.ElasticWall`,
 or free space) applied at every stage of the plant's own RK4 at ``max_step``, with MuJoCo's
 forward dynamics (``mj_forward``: qacc from qpos, qvel and qfrc_applied): both engines then run
 the same physics, and differ only in how they compute the arm's dynamics
@@ -350,7 +350,7 @@ class MujocoPlant(Plant):
 
     Args:
         robot: The "true" arm (the perturbed plant): compiled as :func:`model_spec` says.
-        environment: Free space or an :class:`~robust_impedance.environments.ElasticWall`
+        environment: Free space or an :class:`~robust_impedance.loop.environments.ElasticWall`
             (the analytic wall; a rigid wall is a constraint only the library's own plant
             solves); with ``contact``, an elastic or a rigid wall made a MuJoCo plane.
         max_step: Largest RK4 step [s].

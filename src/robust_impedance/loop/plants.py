@@ -13,7 +13,7 @@ A :class:`Plant` owns its state and advances it. The closed loop only ever asks 
 
 :class:`PinocchioPlant` is the implementation on Pinocchio's forward dynamics; another
 physics engine, or a real arm's driver, implements the same five methods and runs in
-:func:`~robust_impedance.simulation.simulate` unchanged.
+:func:`~robust_impedance.loop.simulation.simulate` unchanged.
 """
 
 from __future__ import annotations

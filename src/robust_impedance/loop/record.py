@@ -125,7 +125,7 @@ class PlantInfo:
     Attributes:
         engine: The physics (``"pinocchio"`` for the library's own RK4 plant, or a real arm's
             driver name).
-        robot: How the arm was built (:meth:`~robust_impedance.robot.RobotSource.to_dict`, or
+        robot: How the arm was built (:meth:`~robust_impedance.arm.robot.RobotSource.to_dict`, or
             ``{"name": ...}``): the replay rebuilds the arm from it.
         frame: The contact (end-effector) frame.
         perturbations: The inertial changes from the loaded arm, oldest first.
@@ -204,7 +204,7 @@ class RunInfo:
         versions: Software versions (:func:`software_versions`).
         created: When the run was recorded (ISO 8601, UTC); host: on which machine.
         extra: Any further user metadata (JSON-serialisable).
-        faults: The loop's simulated faults (:meth:`~robust_impedance.faults.Faults.to_dict`;
+        faults: The loop's simulated faults (:meth:`~robust_impedance.loop.faults.Faults.to_dict`;
             empty: none).
     """
 

@@ -1,9 +1,9 @@
 """Closed-loop simulation: a :class:`~robust_impedance.controllers.Controller` and a
-:class:`~robust_impedance.plants.Plant`, one tick per control period, recorded by the public
-:class:`~robust_impedance.record.Recorder`.
+:class:`~robust_impedance.loop.plants.Plant`, one tick per control period, recorded by the public
+:class:`~robust_impedance.loop.record.Recorder`.
 
 The controller runs at its control period with a zero-order hold on the torque; the
-library's plant (:class:`~robust_impedance.plants.PinocchioPlant`, a Pinocchio arm whose
+library's plant (:class:`~robust_impedance.loop.plants.PinocchioPlant`, a Pinocchio arm whose
 inertials may differ from the controller's model) integrates with ``substeps`` RK4 steps per
 period (docs/derivations.md D11). A tick is: read the sensors, compute the torque, record the
 tick (the state at t, the torque held over [t, t + period), the true force), step the plant.
@@ -175,8 +175,8 @@ def simulate(
     """Run ``controller`` on ``plant`` for ``duration`` seconds.
 
     Args:
-        plant: A :class:`~robust_impedance.plants.Plant`, or a :class:`Robot` (the "true"
-            arm), for which a :class:`~robust_impedance.plants.PinocchioPlant` is built
+        plant: A :class:`~robust_impedance.loop.plants.Plant`, or a :class:`Robot` (the "true"
+            arm), for which a :class:`~robust_impedance.loop.plants.PinocchioPlant` is built
             with ``environment``, ``substeps``, ``disturbance``, the sensor options and
             ``max_speed`` (a Plant carries its own: give none of those with one).
         controller: A :class:`~robust_impedance.controllers.Controller` (its ``period`` is
@@ -204,7 +204,7 @@ def simulate(
         envelope: Where a run must stay (:class:`Envelope`; default its defaults); the first
             breach stops the run, status ``"left_envelope"``, the record kept.
         faults: What the real loop does to the readings, the torque and the ticks
-            (:class:`~robust_impedance.faults.Faults`, or a mapping of its fields; default
+            (:class:`~robust_impedance.loop.faults.Faults`, or a mapping of its fields; default
             none). The record keeps the true state and, beside it, what the controller saw.
 
     Returns:

@@ -42,9 +42,9 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
 
 def check_scenario(scenario: Any, delay: int | None = None, state_delay: int | None = None) -> CheckReport:
     """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
-    :class:`~robust_impedance.scenarios.Scenario` or a built one). ``delay`` and
+    :class:`~robust_impedance.studies.scenarios.Scenario` or a built one). ``delay`` and
     ``state_delay`` [ticks] default to the ages of the scenario's readings under its faults
-    (:func:`~robust_impedance.scenarios.build.reading_ages`), whatever its design assumed.
+    (:func:`~robust_impedance.studies.scenarios.build.reading_ages`), whatever its design assumed.
     """
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
     if not isinstance(b.controller, VSMRCController):

@@ -300,7 +300,7 @@ def write_report(
     map_columns: tuple[str, str] | None = None,
 ) -> dict[str, Any]:
     """``summary.json``, the figures, ``report.html`` and the worst samples' scenario files
-    (``map_columns``: the pass/fail map's two columns, from :func:`~robust_impedance.sweeps.map_columns`).
+    (``map_columns``: the pass/fail map's two columns, from :func:`~robust_impedance.studies.sweeps.map_columns`).
     """
     import json
 

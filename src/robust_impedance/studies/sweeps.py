@@ -49,7 +49,7 @@ from robust_impedance.studies.scenarios.build import (
 )
 from robust_impedance.studies.scenarios.schema import SCHEMA, Scenario, ScenarioError, load_scenario
 
-#: The controllers a sweep runs by default (as :data:`~robust_impedance.scenarios.CONTROLLERS`).
+#: The controllers a sweep runs by default (as :data:`~robust_impedance.studies.scenarios.CONTROLLERS`).
 DEFAULT_CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
 #: The metrics of a row: name -> (what, unit).
 METRICS: dict[str, tuple[str, str]] = {

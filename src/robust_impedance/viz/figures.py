@@ -1,4 +1,4 @@
-"""Matplotlib figures of a :class:`~robust_impedance.simulation.Run`: the paper's figures
+"""Matplotlib figures of a :class:`~robust_impedance.loop.simulation.Run`: the paper's figures
 2-10 for its two scenarios, and the same set for any run. PNG files, labelled, with units.
 """
 

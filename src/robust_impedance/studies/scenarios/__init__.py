@@ -5,7 +5,7 @@ TOML file without writing Python.
 The paper's two simulations (section 4) ship as ``paper_elastic`` and ``paper_rigid``, and a
 Panda pressing on and sliding along a table as ``panda_wall``; :func:`load_scenario` takes one
 of these names or a path. A run goes scenario -> :func:`build` (robot, bounds, controller,
-environment) -> :func:`~robust_impedance.simulation.simulate` -> :class:`Run`.
+environment) -> :func:`~robust_impedance.loop.simulation.simulate` -> :class:`Run`.
 
 The project's choice of references for the paper (it prints none; docs/derivations.md D12): the tip starts
 at rest on the undeformed surface at y = 0 on the elbow-down branch (q2 > 0); y_d goes

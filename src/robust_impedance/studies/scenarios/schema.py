@@ -43,7 +43,7 @@ class Key:
         doc: What it is.
         choices: The allowed values of a string key (empty: any).
         param: ``(object, argument)`` whose default must equal ``default`` (checked by the
-            tests), e.g. ``("robust_impedance.environments:ElasticWall", "friction")``.
+            tests), e.g. ``("robust_impedance.loop.environments:ElasticWall", "friction")``.
     """
 
     kind: str
@@ -54,13 +54,13 @@ class Key:
     param: tuple[str, str] | tuple[()] = ()
 
 
-_ENV = "robust_impedance.environments"
+_ENV = "robust_impedance.loop.environments"
 _VSMRC = "robust_impedance.controllers.vsmrc:VSMRCController"
-_SIM = "robust_impedance.simulation:simulate"
-_GAINS = "robust_impedance.impedance:compensator_gains"
-_FAULTS = "robust_impedance.faults:Faults"
-_ENVELOPE = "robust_impedance.simulation:Envelope"
-_SWEEP = "robust_impedance.sweeps:SweepOptions"
+_SIM = "robust_impedance.loop.simulation:simulate"
+_GAINS = "robust_impedance.controllers.impedance:compensator_gains"
+_FAULTS = "robust_impedance.loop.faults:Faults"
+_ENVELOPE = "robust_impedance.loop.simulation:Envelope"
+_SWEEP = "robust_impedance.studies.sweeps:SweepOptions"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -97,7 +97,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "physical",
             doc="box parameterisation",
             choices=("physical", "dynamic"),
-            param=("robust_impedance.bounds:Uncertainty", "parameterization"),
+            param=("robust_impedance.arm.bounds:Uncertainty", "parameterization"),
         ),
         "bodies": Key("table", None, doc="body -> {mass, com, inertia} intervals"),
         "payloads": Key("tables", None, doc="payload intervals: frame, mass, com, inertia"),
@@ -121,7 +121,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("analytic", "mujoco"),
         ),
         "mujoco_contact": Key(
-            "table", None, doc="MuJoCo's contact options (robust_impedance.mujoco_plant.MujocoContact)"
+            "table", None, doc="MuJoCo's contact options (robust_impedance.loop.mujoco_plant.MujocoContact)"
         ),
         "at": Key(
             "string",
@@ -198,7 +198,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "string",
             None,
             doc="'auto': D, eps, boundary_layer and the null-space gains designed for "
-            "the period, the box, the delay and the contact (robust_impedance.sampled)",
+            "the period, the box, the delay and the contact (robust_impedance.analysis.loop_rate)",
             choices=("auto",),
         ),
         "design_delay": Key(
@@ -317,7 +317,7 @@ PROFILE: dict[str, Key] = {
     "goal_offset": Key("numbers", None, doc="goal as an offset from the start"),
     "value": Key("numbers_or_string", "initial", doc="constant profile's value"),
     "duration": Key("positive", 1.0, "s", "minimum-jerk duration"),
-    "t0": Key("number", 0.0, "s", "start time", param=("robust_impedance.references:MinimumJerk", "t0")),
+    "t0": Key("number", 0.0, "s", "start time", param=("robust_impedance.controllers.references:MinimumJerk", "t0")),
 }
 PROFILE_KEYS = set(PROFILE)
 
