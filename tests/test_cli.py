@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from robust_impedance.cli import main
-from robust_impedance.studies.scenarios import list_scenarios
 from robust_impedance.loop.simulation import Run
+from robust_impedance.studies.scenarios import list_scenarios
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 

@@ -7,7 +7,6 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.arm.bounds import Uncertainty, paper_uncertainty, task_bounds
 from robust_impedance.controllers import NominalImpedanceController, VSMRCController
-from robust_impedance.loop.environments import FreeSpace
 from robust_impedance.controllers.impedance import (
     DesiredImpedance,
     ReachingBound,
@@ -17,6 +16,7 @@ from robust_impedance.controllers.impedance import (
     sliding_mode_coefficients,
 )
 from robust_impedance.controllers.references import Constant, MinimumJerk
+from robust_impedance.loop.environments import FreeSpace
 from robust_impedance.loop.simulation import simulate
 
 

@@ -12,8 +12,8 @@ import robust_impedance as ri
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.controllers import task_inverse
 from robust_impedance.controllers.references import Constant, MinimumJerk, ReferenceTable, Stack
-from robust_impedance.studies.scenarios import build
 from robust_impedance.loop.simulation import simulate
+from robust_impedance.studies.scenarios import build
 
 
 def _masses_box(robot, nominal=None):

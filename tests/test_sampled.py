@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.cli import main
 from robust_impedance.analysis.loop_rate import SampledDataWarning, check, inertia_range
+from robust_impedance.cli import main
 from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios import build
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import robust_impedance as ri
-from robust_impedance.studies.scenarios import ScenarioError, build, load_scenario, run_scenario
 from robust_impedance.loop.simulation import Run, simulate
+from robust_impedance.studies.scenarios import ScenarioError, build, load_scenario, run_scenario
 
 
 @pytest.fixture(scope="module")

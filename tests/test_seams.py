@@ -25,9 +25,9 @@ from robust_impedance.controllers import Controller, Diagnostics
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.plants import PinocchioPlant
 from robust_impedance.loop.record import FORMAT_VERSION, Recorder, Run, RunInfo
+from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenarios import build, load_scenario
 from robust_impedance.studies.scenarios.schema import PROFILE, REQUIRED, SCHEMA
-from robust_impedance.loop.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,8 +12,8 @@ import pytest
 
 umsgpack = pytest.importorskip("umsgpack")
 
-from robust_impedance.studies.scenarios import run_scenario  # noqa: E402
 from robust_impedance.loop.simulation import Run  # noqa: E402
+from robust_impedance.studies.scenarios import run_scenario  # noqa: E402
 from robust_impedance.viz.meshcat import export_html  # noqa: E402
 
 

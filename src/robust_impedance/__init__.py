@@ -64,8 +64,8 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     # the arm and what is unknown about it
-    "EXAMPLE_ROBOTS",
     "BodyInertia",
+    "EXAMPLE_ROBOTS",
     "Payload",
     "PayloadUncertainty",
     "Rel",

@@ -173,7 +173,7 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
             scenario, controller, plant, duration=args.duration, progress=not args.quiet, callback=callback
         )
     except RobustImpedanceError as exc:
-        partial = getattr(exc, "run", None)  # a run stopped by a library error keeps its record
+        partial = exc.run  # a run stopped by a library error keeps its record
         print(f"error: {exc}", file=sys.stderr)
         if partial is None:
             raise
@@ -221,10 +221,10 @@ def cmd_compare(args) -> int:
             try:
                 run = run_scenario(scn, ctl, plant, duration=args.duration, progress=not args.quiet)
             except RobustImpedanceError as exc:
-                if getattr(exc, "run", None) is None:
+                if exc.run is None:
                     raise
                 print(f"{label}: {exc}", file=sys.stderr)
-                run = exc.run  # type: ignore[attr-defined]
+                run = exc.run
             runs[label] = run
             STOPS.saving = True
             try:

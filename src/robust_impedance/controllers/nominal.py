@@ -43,6 +43,8 @@ class NominalImpedanceController(Controller):
         torque_limit, torque_rate_limit: The actuator limits (see :class:`Controller`).
     """
 
+    state: NominalState
+
     def __init__(
         self,
         robot: Robot,

@@ -218,6 +218,7 @@ class VSMRCController(Controller):
 
     #: The start check (installed by the analysis layer; None: none).
     start_check: ClassVar[StartCheck | None] = None
+    state: VSMRCState
 
     def __init__(
         self,

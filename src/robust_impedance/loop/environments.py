@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import numbers
 import warnings
+from collections.abc import Iterable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -456,7 +457,7 @@ def contact_stiffness(environment: Environment | None) -> float | None:
     return None if environment is None else environment.stiffness
 
 
-def constrained_axes(environment: Environment | None, force_axes: tuple[int, ...] | None) -> tuple[int, ...]:
+def constrained_axes(environment: Environment | None, force_axes: Iterable[int] | None) -> tuple[int, ...]:
     """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise."""
     if environment is not None and environment.holds:
         return tuple(force_axes or ())

@@ -138,11 +138,12 @@ class MujocoContact:
         """(K [N/m], B [N s/m], μ, friction damping [N s/m]) for this wall and MuJoCo's body
         mass ``mass`` [kg] (1/Â).
         """
-        K = self.stiffness if self.stiffness is not None else float(getattr(wall, "k_e", 1e5))
+        elastic = wall if isinstance(wall, ElasticWall) else None
+        K = self.stiffness if self.stiffness is not None else (1e5 if elastic is None else float(elastic.k_e))
         if self.damping is not None:
             B = self.damping
-        elif hasattr(wall, "k_e"):
-            B = float(getattr(wall, "b_e", 0.0))
+        elif elastic is not None:
+            B = float(elastic.b_e)
         else:
             B = 2.0 * math.sqrt(K * mass)
         mu = self.friction if self.friction is not None else float(wall.mu)
@@ -359,6 +360,8 @@ class MujocoPlant(Plant):
         contact: MuJoCo's own contact (:class:`MujocoContact`) instead of the analytic wall.
     """
 
+    environment: Environment  # a plant of the library always has one (FreeSpace by default)
+
     def __init__(
         self,
         robot: Robot,
@@ -371,7 +374,7 @@ class MujocoPlant(Plant):
         env = environment or FreeSpace()
         if contact is not None and not isinstance(env, (ElasticWall, RigidWall)):
             raise ConfigurationError(f"MuJoCo's contact needs a wall to touch, not {type(env).__name__}")
-        if contact is not None and getattr(env, "bilateral", False):
+        if contact is not None and env.holds:
             warnings.warn(
                 "MuJoCo's contact is one-sided: the bilateral rigid wall becomes a one-sided spring of "
                 f"{contact.targets(env, 1.0)[0]:g} N/m the tip can leave",

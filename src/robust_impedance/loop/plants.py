@@ -146,6 +146,8 @@ class PinocchioPlant(Plant):
     see docs/derivations.md D11.
     """
 
+    environment: Environment  # a plant of the library always has one (FreeSpace by default)
+
     def __init__(
         self,
         robot: Robot,

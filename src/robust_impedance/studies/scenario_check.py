@@ -21,6 +21,8 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
     model (the exact plant): what the check and the design size for.
     """
     ctl = built.controller
+    if not isinstance(ctl, VSMRCController):
+        raise ConfigurationError(f"check is for the VSMRC controller, not {type(ctl).__name__}")
     try:
         run = simulate(
             built.nominal,

@@ -349,12 +349,12 @@ def run_sample(
         run = exc.run
         row["status"], row["reason"] = "diverged", str(exc)
     except SampleTimeout as exc:
-        run = getattr(exc, "run", None)
+        run = exc.run
         row["status"], row["reason"] = "timeout", str(exc)
     except ScenarioError as exc:  # a corner the scenario cannot build (a singular mass matrix)
         row["status"], row["reason"] = "skipped", str(exc)
     except Exception as exc:  # noqa: BLE001 - a sample that raises is recorded, never fatal
-        run = getattr(exc, "run", None)
+        run = exc.run if isinstance(exc, RobustImpedanceError) else None
         row["status"], row["reason"] = "failed", f"{type(exc).__name__}: {exc}"
     row["wall_time"] = time.perf_counter() - start
     if run is not None and len(run) > 1:

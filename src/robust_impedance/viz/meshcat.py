@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from robust_impedance.arm.robot import RobotSource, prepared_urdf
 from robust_impedance.errors import MissingExtraError, RobustImpedanceError
+from robust_impedance.loop.environments import ElasticWall, RigidWall
 from robust_impedance.loop.simulation import Run
 
 
@@ -330,7 +331,7 @@ class LiveViewer:
         self.vis["scene"].set_transform(up)
         reach = _joint_positions(plant.model, plant.neutral()[None, :])
         frame_camera(self.vis, reach, up, set(plant.task.axes) <= {"x", "y"})
-        if environment is not None and hasattr(environment, "normal"):
+        if isinstance(environment, (ElasticWall, RigidWall)):
             g = meshcat.geometry
             self.vis["scene/environment/wall"].set_object(
                 g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True)

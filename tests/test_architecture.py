@@ -1,0 +1,122 @@
+"""The layers, the seams and the public surface (docs/architecture.md)."""
+
+import ast
+import importlib
+import inspect
+import re
+import shutil
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+import robust_impedance as ri
+from robust_impedance import compat
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src" / "robust_impedance"
+
+
+@pytest.mark.skipif(shutil.which("lint-imports") is None, reason="import-linter is in the test extra")
+def test_layers_contract_holds():
+    out = subprocess.run(["lint-imports"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "1 kept, 0 broken" in out.stdout
+
+
+def _function_imports():
+    """(module, line, imported) for each import of the package inside a function."""
+    found = []
+    for path in SRC.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        for fn in ast.walk(tree):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("robust_impedance"):
+                    found.append((path.relative_to(SRC).as_posix(), node.lineno, node.module))
+    return found
+
+
+def test_no_function_level_import_of_the_package_outside_the_cli():
+    # the CLI imports late to keep --help fast; the sweep's Dask plugin needs the optional extra
+    allowed = {"cli.py", "studies/sweeps.py:robust_impedance.studies._dask_workers"}
+    bad = [f for f in _function_imports() if f[0] not in allowed and f"{f[0]}:{f[2]}" not in allowed]
+    assert bad == []
+
+
+_DUCK = re.compile(
+    r"\b(?:getattr|hasattr)\(\s*(?:ctl|controller|the_controller|plant|the_plant|env|environment|wall|exc)\b"
+)
+
+
+def test_no_duck_typing_on_controllers_plants_environments_or_errors():
+    hits = [
+        f"{p.relative_to(SRC)}:{i}"
+        for p in SRC.rglob("*.py")
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if _DUCK.search(line)
+    ]
+    assert hits == []
+
+
+def test_old_module_paths_forward_to_the_new_ones_with_a_warning():
+    code = (
+        "import warnings; warnings.simplefilter('error')\n"
+        "import robust_impedance as ri\n"
+        "try:\n    import robust_impedance.sampled\nexcept DeprecationWarning as w: print('warned', w)\n"
+        "warnings.simplefilter('ignore')\n"
+        "from robust_impedance.sampled import check, designed_controller, sub_box, with_loop_rate, constrained_axes\n"
+        "from robust_impedance.simulation import simulate, Envelope\n"
+        "from robust_impedance.scenarios.build import Built, reading_ages\n"
+        "import robust_impedance.scenarios.build\n"
+        "assert simulate is ri.simulate and ri.scenarios.build is ri.build, 'the same objects'\n"
+        "assert ri.bounds.Rel is ri.Rel\n"
+        "print('ok', designed_controller is ri.designed_controller)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "warned robust_impedance.sampled is now" in out.stdout and "goes in robust_impedance 0.3" in out.stdout
+    assert "ok True" in out.stdout
+
+
+def test_every_old_path_is_importable():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for old, new in compat.MOVED.items():
+            mod = importlib.import_module(old)
+            for name in getattr(importlib.import_module(new), "__all__", [])[:3]:
+                assert getattr(mod, name) is getattr(importlib.import_module(new), name)
+
+
+def test_every_export_is_documented_and_in_the_docs():
+    text = (ROOT / "README.md").read_text() + "".join(p.read_text() for p in (ROOT / "docs").glob("*.md"))
+    missing_doc, missing_text = [], []
+    for name in ri.__all__:
+        obj = getattr(ri, name)
+        if (inspect.isclass(obj) or inspect.isfunction(obj) or inspect.ismodule(obj)) and not inspect.getdoc(obj):
+            missing_doc.append(name)
+        if not re.search(rf"\b{re.escape(name)}\b", text):
+            missing_text.append(name)
+    assert missing_doc == [] and missing_text == []
+
+
+def test_all_is_grouped_and_sorted_within_groups():
+    src = (SRC / "__init__.py").read_text()
+    block = src[src.index("__all__ = [") :]
+    groups, current = [], []
+    for line in block.splitlines()[1:]:
+        line = line.strip()
+        if line.startswith("#") or line == "]":
+            if current:
+                groups.append(current)
+            current = []
+            if line == "]":
+                break
+        elif line:
+            current.append(line.strip('",'))
+    assert len(groups) >= 4
+    assert all(g == sorted(g) for g in groups)
+    assert sorted(n for g in groups for n in g) == sorted(ri.__all__) and len(set(ri.__all__)) == len(ri.__all__)
