@@ -1,5 +1,8 @@
 """The legacy forms of 0.1, in one place, each with its deprecation warning and the release
-that removes it (CHANGELOG.md, "Deprecated").
+that removes it (CHANGELOG.md, "Deprecated"): :data:`DEPRECATED` lists them, and each place
+that still takes one calls :func:`deprecated` with its key, so the text and the release are
+written once. This module sits just above the errors (it imports nothing else statically), so
+any layer may call it.
 
 **Module paths** (removed in 0.3). 0.2 groups the modules into layers
 (docs/architecture.md): ``robust_impedance.robot`` is now ``robust_impedance.arm.robot``,
@@ -27,10 +30,33 @@ from collections.abc import Sequence
 from typing import Any
 
 from robust_impedance.errors import RobustImpedanceDeprecationWarning
-from robust_impedance.loop.environments import constrained_axes
 
 #: The release that removes the old module paths.
 REMOVED_IN = "0.3"
+
+#: Every legacy form still taken: key -> (what to use instead, the release that removes it).
+DEPRECATED: dict[str, tuple[str, str]] = {
+    "module paths": ("the layered paths (docs/architecture.md) or the names of robust_impedance itself", "0.3"),
+    "simulate(sensor_noise, sensor_bias, seed)": ("faults=Faults(force_noise=..., force_bias=..., seed=...)", "0.3"),
+    "constrained_axes(environment, impedance)": ("constrained_axes(environment, impedance.force_axes)", "0.3"),
+    "Run(series, metadata)": ("Run(series, info=RunInfo(...)) (the metadata dict is mapped onto it)", "0.3"),
+    "environment_from_dict": ("build the environment with its class", "0.3"),
+    "MujocoContact(solimp=...)": ("MujocoContact(impedance=d): the impedance is constant", "0.3"),
+    "MujocoContact.resolved": ("MujocoContact.solver()", "0.3"),
+}
+
+
+def deprecated(key: str, stacklevel: int = 3) -> None:
+    """Warn (:class:`~robust_impedance.errors.RobustImpedanceDeprecationWarning`) that the
+    legacy form ``key`` of :data:`DEPRECATED` was used: what to use instead and when it goes.
+    """
+    instead, release = DEPRECATED[key]
+    warnings.warn(
+        f"{key} is deprecated (removed in robust_impedance {release}): use {instead}",
+        RobustImpedanceDeprecationWarning,
+        stacklevel=stacklevel,
+    )
+
 
 #: Old module path -> its new one (one to one).
 MOVED: dict[str, str] = {
@@ -55,7 +81,6 @@ MOVED: dict[str, str] = {
 #: Old module path -> the new modules its names now live in (searched in order).
 SPLIT: dict[str, tuple[str, ...]] = {
     "robust_impedance.sampled": (
-        "robust_impedance.compat._sampled",
         "robust_impedance.analysis.loop_rate",
         "robust_impedance.arm.bounds",
         "robust_impedance.loop.environments",
@@ -99,8 +124,6 @@ class _Forwarding(types.ModuleType):
 
 
 def _module(name: str) -> types.ModuleType:
-    if name == "robust_impedance.compat._sampled":
-        return _SAMPLED
     return importlib.import_module(name)
 
 
@@ -115,7 +138,7 @@ class _OldPaths(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     def create_module(self, spec: importlib.machinery.ModuleSpec) -> types.ModuleType:
         name = spec.name
         targets = SPLIT.get(name) or (MOVED[name],)
-        shown = ", ".join(t for t in targets if not t.startswith("robust_impedance.compat"))
+        shown = ", ".join(targets)
         warnings.warn(
             f"{name} is now {shown}; the old path goes in robust_impedance {REMOVED_IN} "
             "(or import the names from robust_impedance itself)",
@@ -129,15 +152,6 @@ class _OldPaths(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def exec_module(self, module: types.ModuleType) -> None:
         return None
-
-
-def _constrained_axes(environment: Any, impedance: Any) -> tuple[int, ...]:
-    """0.1's ``sampled.constrained_axes(environment, impedance)``."""
-    return constrained_axes(environment, None if impedance is None else impedance.force_axes)
-
-
-_SAMPLED = types.ModuleType("robust_impedance.compat._sampled", "0.1 forms of robust_impedance.sampled's functions.")
-_SAMPLED.constrained_axes = _constrained_axes  # type: ignore[attr-defined]
 
 
 def old_attribute(name: str) -> types.ModuleType:
@@ -159,4 +173,4 @@ def install() -> None:
         sys.meta_path.insert(0, _OldPaths())
 
 
-__all__ = ["MOVED", "REMOVED_IN", "SPLIT", "install", "old_attribute"]
+__all__ = ["DEPRECATED", "MOVED", "REMOVED_IN", "SPLIT", "deprecated", "install", "old_attribute"]

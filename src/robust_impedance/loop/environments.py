@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from collections.abc import Iterable
 from typing import Any, NamedTuple
 
@@ -33,7 +32,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
+from robust_impedance.compat import deprecated
+from robust_impedance.controllers.impedance import DesiredImpedance
+from robust_impedance.errors import ConfigurationError
 
 
 class PlantState(NamedTuple):
@@ -437,11 +438,7 @@ def environment_from_dict(d: dict) -> Environment:
     """Rebuild an environment from :meth:`Environment.to_dict` output (the constructors'
     own defaults fill what the dict lacks). Deprecated: build the environment with its class.
     """
-    warnings.warn(
-        "environment_from_dict is deprecated: build the environment with its class",
-        RobustImpedanceDeprecationWarning,
-        stacklevel=2,
-    )
+    deprecated("environment_from_dict")
     d = dict(d)
     kind = d.pop("type", None)
     if kind not in ENVIRONMENTS:
@@ -457,8 +454,15 @@ def contact_stiffness(environment: Environment | None) -> float | None:
     return None if environment is None else environment.stiffness
 
 
-def constrained_axes(environment: Environment | None, force_axes: Iterable[int] | None) -> tuple[int, ...]:
-    """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise."""
+def constrained_axes(
+    environment: Environment | None, force_axes: Iterable[int] | DesiredImpedance | None
+) -> tuple[int, ...]:
+    """The force axes a bilateral rigid wall holds (the arm cannot leave it); empty otherwise.
+    ``force_axes`` as the impedance itself is 0.1's form, deprecated.
+    """
+    if isinstance(force_axes, DesiredImpedance):
+        deprecated("constrained_axes(environment, impedance)")
+        force_axes = force_axes.force_axes
     if environment is not None and environment.holds:
         return tuple(force_axes or ())
     return ()

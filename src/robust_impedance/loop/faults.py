@@ -225,6 +225,9 @@ class Sensing:
         plant: The plant (its task axes tell forces from moments).
     """
 
+    #: The controller does not get the plant's own readings (the record keeps both).
+    exact = False
+
     def __init__(self, faults: Faults, plant: Plant):
         self.faults = f = faults
         n, m = plant.n, plant.m

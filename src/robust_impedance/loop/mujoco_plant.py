@@ -33,9 +33,9 @@ import pinocchio as pin
 
 from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import deprecated
 from robust_impedance.errors import (
     ConfigurationError,
-    RobustImpedanceDeprecationWarning,
     RobustImpedanceWarning,
     SimulationDiverged,
 )
@@ -105,11 +105,7 @@ class MujocoContact:
 
     def __post_init__(self) -> None:
         if self.solimp is not None:
-            warnings.warn(
-                "MujocoContact(solimp=...) is deprecated: the impedance is constant, set impedance = d",
-                RobustImpedanceDeprecationWarning,
-                stacklevel=3,
-            )
+            deprecated("MujocoContact(solimp=...)", stacklevel=4)
             if len(self.solimp) != 5 or self.solimp[0] != self.solimp[1]:
                 raise ConfigurationError(
                     f"MuJoCo contact: solimp {self.solimp!r} is not a constant impedance (d, d, width, mid, power); "
@@ -152,9 +148,7 @@ class MujocoContact:
 
     def resolved(self, wall: Any, mass: float = 1.0) -> tuple[float, float, float]:
         """Deprecated: (-solref[0], -solref[1], μ) of :meth:`solver`."""
-        warnings.warn(
-            "MujocoContact.resolved is deprecated: use solver()", RobustImpedanceDeprecationWarning, stacklevel=2
-        )
+        deprecated("MujocoContact.resolved")
         sol = self.solver(wall, mass)
         return -sol["solref"][0], -sol["solref"][1], sol["friction"]
 

@@ -15,7 +15,6 @@ import math
 import os
 import platform
 import tempfile
-import warnings
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -30,9 +29,10 @@ import numpy.typing as npt
 
 from robust_impedance._version import __version__
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
 from robust_impedance.controllers.impedance import ReachingBound
-from robust_impedance.errors import RobustImpedanceDeprecationWarning, RunFileError
+from robust_impedance.errors import RunFileError
 
 #: Version of the run-file layout this library writes and reads.
 FORMAT_VERSION = 2
@@ -391,11 +391,7 @@ class Run:
     ):
         self.series = dict(series)
         if metadata is not None:
-            warnings.warn(
-                "Run(series, metadata) is deprecated: pass info=RunInfo(...) (the metadata dict is mapped onto it)",
-                RobustImpedanceDeprecationWarning,
-                stacklevel=2,
-            )
+            deprecated("Run(series, metadata)")
         if info is None:
             info = RunInfo.from_legacy(metadata or {})
         elif metadata:

@@ -21,7 +21,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -29,14 +29,16 @@ import numpy.typing as npt
 
 from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
 from robust_impedance.loop.environments import Environment
-from robust_impedance.loop.faults import Actuation, Faults, Sensing
+from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
 from robust_impedance.loop.run_check import with_loop_rate
+from robust_impedance.loop.stages import Clock, stages
 
 
 class Progress:
@@ -149,6 +151,52 @@ class Envelope:
         return check
 
 
+@dataclass(frozen=True)
+class RunOptions:
+    """How :func:`simulate` runs a loop: everything but the plant, the controller and the start
+    state, as one typed value (checked once).
+
+    Attributes:
+        duration: [s] (> 0); the run covers [t0, t0 + duration], one tick per period.
+        t0: Start time [s].
+        faults: What the real loop does to the readings, the torque and the ticks.
+        envelope: Where the run must stay (the first breach stops it, ``"left_envelope"``).
+        progress: Show a progress bar (None: when stderr is a terminal).
+        callback: Called as ``callback(t, q)`` after every tick (a live viewer, say).
+        scenario: The scenario the run comes from, for the record.
+        settle_time: Start of the metrics' "after settling" window [s] (None: half the run).
+        loop_check: Record in ``info.extra["loop_rate"]`` whether the loop-rate conditions held
+            along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
+        metadata: Extra metadata for the run's info (0.1-style keys are mapped onto its fields).
+    """
+
+    duration: float = 1.0
+    t0: float = 0.0
+    faults: Faults = field(default_factory=Faults)
+    envelope: Envelope = field(default_factory=Envelope)
+    progress: bool | None = None
+    callback: Callable[[float, np.ndarray], None] | None = None
+    scenario: ScenarioInfo | None = None
+    settle_time: float | None = None
+    loop_check: bool = True
+    metadata: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        d = self.duration
+        if isinstance(d, bool) or not (isinstance(d, (int, float)) and math.isfinite(d) and d > 0):
+            raise ConfigurationError(f"duration must be a finite number > 0 [s], got {d!r}")
+        if not (isinstance(self.t0, (int, float)) and math.isfinite(self.t0)):
+            raise ConfigurationError(f"t0 must be a finite number [s], got {self.t0!r}")
+        if not isinstance(self.faults, Faults):
+            raise ConfigurationError(f"faults must be a Faults, got {type(self.faults).__name__}")
+        if not isinstance(self.envelope, Envelope):
+            raise ConfigurationError(f"envelope must be an Envelope, got {self.envelope!r:.80}")
+        if self.metadata is not None and not isinstance(self.metadata, Mapping):
+            raise ConfigurationError(f"metadata must be a mapping, got {type(self.metadata).__name__}")
+        if self.callback is not None and not callable(self.callback):
+            raise ConfigurationError(f"callback must be callable as callback(t, q), got {self.callback!r:.80}")
+
+
 def simulate(
     plant: Robot | Plant,
     controller: Controller,
@@ -171,14 +219,16 @@ def simulate(
     loop_check: bool = True,
     envelope: Envelope | None = None,
     faults: Faults | Mapping[str, Any] | None = None,
+    *,
+    options: RunOptions | None = None,
 ) -> Run:
     """Run ``controller`` on ``plant`` for ``duration`` seconds.
 
     Args:
         plant: A :class:`~robust_impedance.loop.plants.Plant`, or a :class:`Robot` (the "true"
             arm), for which a :class:`~robust_impedance.loop.plants.PinocchioPlant` is built
-            with ``environment``, ``substeps``, ``disturbance``, the sensor options and
-            ``max_speed`` (a Plant carries its own: give none of those with one).
+            with ``environment``, ``substeps``, ``disturbance`` and ``max_speed`` (a Plant
+            carries its own: give none of those with one).
         controller: A :class:`~robust_impedance.controllers.Controller` (its ``period`` is
             the control period).
         environment: Free space by default.
@@ -187,11 +237,8 @@ def simulate(
         t0: Start time [s].
         substeps: RK4 plant steps per control period.
         disturbance: f̃(t) (n,) [N m], the external joint disturbance of eq 1.
-        sensor_bias: Constant force-sensor bias on the task axes (m,) [N] (the same as
-            ``faults.force_bias``).
-        sensor_noise: σ of Gaussian force-sensor noise on every task axis [N] (the same as a
-            per-axis ``faults.force_noise``).
-        seed: Seed of the fault generators (the same as ``faults.seed``).
+        sensor_bias, sensor_noise, seed: 0.1's force-sensor faults (deprecated: ``faults``'
+            ``force_bias``, ``force_noise`` and ``seed``).
         progress: Show a progress bar (default: when stderr is a terminal).
         callback: Called as ``callback(t, q)`` after every tick (e.g. a live viewer).
         metadata: Extra metadata for the Run's info (0.1-style keys such as ``settle_time``
@@ -206,9 +253,11 @@ def simulate(
         faults: What the real loop does to the readings, the torque and the ticks
             (:class:`~robust_impedance.loop.faults.Faults`, or a mapping of its fields; default
             none). The record keeps the true state and, beside it, what the controller saw.
+        options: All of ``duration`` … ``faults`` as one :class:`RunOptions` (then give none
+            of them separately).
 
     Returns:
-        The :class:`Run` (``status`` "completed" or "interrupted").
+        The :class:`Run` (``status`` "completed", "left_envelope" or "interrupted").
 
     Raises:
         SimulationDiverged: non-finite or runaway state; ``exc.run`` holds the record.
@@ -217,15 +266,50 @@ def simulate(
     """
     if not isinstance(controller, Controller):
         raise ConfigurationError(f"controller must be a robust_impedance Controller, got {type(controller).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ConfigurationError(f"duration must be a finite number > 0 [s], got {duration!r}")
-    period = controller.period
     if environment is not None and not isinstance(environment, Environment):
         raise ConfigurationError(f"environment must be an Environment (ElasticWall, ...), got {environment!r:.80}")
-    if metadata is not None and not isinstance(metadata, Mapping):
-        raise ConfigurationError(f"metadata must be a mapping, got {type(metadata).__name__}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise ConfigurationError(f"seed must be an integer, got {seed!r}")
+    loose: dict[str, Any] = dict(
+        duration=duration, t0=t0, progress=progress, callback=callback, metadata=metadata, scenario=scenario,
+        settle_time=settle_time, loop_check=loop_check, envelope=envelope, faults=faults,
+    )  # fmt: skip
+    if options is None:
+        if sensor_noise or sensor_bias is not None or seed:
+            deprecated("simulate(sensor_noise, sensor_bias, seed)")
+        m = plant.m if isinstance(plant, (Robot, Plant)) else 0
+        loose["faults"] = _faults(faults, sensor_noise, sensor_bias, seed, m)
+        loose["envelope"] = Envelope() if envelope is None else envelope
+        options = RunOptions(**loose)
+    else:
+        if not isinstance(options, RunOptions):
+            raise ConfigurationError(f"options must be a RunOptions, got {type(options).__name__}")
+        given = [k for k, v in loose.items() if v != _DEFAULTS[k]]
+        given += ["sensor_*/seed"] if sensor_noise or sensor_bias is not None or seed else []
+        if given:
+            raise ConfigurationError(f"{', '.join(given)}: given in options; give them there only")
+    the_plant, integrator = _plant(plant, environment, substeps, disturbance, max_speed, controller.period)
+    return run_loop(the_plant, controller, q0, v0, options, integrator)
+
+
+#: simulate's loose keywords at their defaults (what ``options=`` excludes).
+_DEFAULTS: dict[str, Any] = dict(
+    duration=1.0, t0=0.0, progress=None, callback=None, metadata=None, scenario=None, settle_time=None,
+    loop_check=True, envelope=None, faults=None,
+)  # fmt: skip
+
+
+def _plant(
+    plant: Robot | Plant,
+    environment: Environment | None,
+    substeps: Any,
+    disturbance: Callable[[float], np.ndarray] | None,
+    max_speed: float,
+    period: float,
+) -> tuple[Plant, dict[str, Any]]:
+    """The plant to run: ``plant`` itself, or the library's plant of a Robot; and what the
+    record adds to the plant's integrator description.
+    """
     if isinstance(plant, Plant):
         given = [
             name for name, value in (("environment", environment), ("disturbance", disturbance)) if value is not None
@@ -237,97 +321,78 @@ def simulate(
         ]
         if given:
             raise ConfigurationError(f"{', '.join(given)}: a Plant carries its own; give them to the plant")
-        the_plant = plant
-    elif isinstance(plant, Robot):
+        return plant, {}
+    if isinstance(plant, Robot):
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ConfigurationError(f"substeps must be an integer >= 1, got {substeps!r}")
-        the_plant = PinocchioPlant(
+        made = PinocchioPlant(
             plant, environment, max_step=period / int(substeps), disturbance=disturbance, max_speed=max_speed
         )
-    else:
-        raise ConfigurationError(f"plant must be a Robot or a Plant, got {type(plant).__name__}")
-    the_faults = _faults(faults, sensor_noise, sensor_bias, seed, the_plant.m)
-    the_faults.check_for(the_plant, period)
-    n, m = the_plant.n, the_plant.m
+        return made, {"substeps": int(substeps)}
+    raise ConfigurationError(f"plant must be a Robot or a Plant, got {type(plant).__name__}")
+
+
+def run_loop(
+    plant: Plant,
+    controller: Controller,
+    q0: npt.ArrayLike | None,
+    v0: npt.ArrayLike | None,
+    options: RunOptions,
+    integrator: Mapping[str, Any] | None = None,
+) -> Run:
+    """The loop itself (docs/derivations.md D11, D17): ``controller`` on ``plant`` with the
+    stages of ``options.faults`` (:mod:`~robust_impedance.loop.stages`), one tick per period,
+    recorded. :func:`simulate` is this with its arguments checked and its plant built.
+    """
+    opts = options
+    period = controller.period
+    faults = opts.faults
+    faults.check_for(plant, period)
+    n, m = plant.n, plant.m
     if controller.n != n or controller.m != m:
         raise ConfigurationError(f"controller is for n={controller.n}, m={controller.m}; the plant has n={n}, m={m}")
-    robot = the_plant.robot
+    robot = plant.robot
     q0 = robot.neutral() if q0 is None else as_vector(q0, n, "q0")
-    ticks = int(round(duration / period)) + 1
+    t0 = float(opts.t0)
+    ticks = int(round(opts.duration / period)) + 1
 
-    the_plant.reset(q0, v0, t0)
-    meas = the_plant.sense()
+    plant.reset(q0, v0, t0)
+    meas = plant.sense()
     controller.reset(t0, meas.q, meas.v, meas.F)
-    plant_info = the_plant.describe()
-    if isinstance(plant, Robot):
-        plant_info = replace(plant_info, integrator={**plant_info.integrator, "substeps": int(substeps)})
-    info = RunInfo(
-        tuple(robot.task.axes),
-        controller.describe(),
-        plant_info,
-        float(duration),
-        float(t0),
-        settle_time,
-        scenario,
-        faults=the_faults.to_dict() if the_faults.active else {},
-    )
-    if metadata:
-        info = RunInfo.from_legacy(metadata, base=info)
-    rec = Recorder(robot, info, capacity=ticks)
-    bar = Progress(duration, enabled=progress)
-    show = bar.enabled
-    compute, sense, state, force, step, record = (
-        controller.compute,
-        the_plant.sense,
-        the_plant.state,
-        the_plant.force,
-        the_plant.step,
-        rec.record,
-    )
-    env_ = Envelope() if envelope is None else envelope
-    bounds_of = env_.checker(robot, controller)
-    # the faulted loop's stages (docs/derivations.md D17); None: the ideal loop, unchanged
-    faulty = the_faults.active
-    sensing = Sensing(the_faults, the_plant) if faulty else None
-    actuation = Actuation(the_faults, the_plant) if faulty else None
-    timing = the_faults if the_faults.times else None
-    true_error = the_plant.task.error_at
-    last = ticks - 1
-    tau = np.zeros(n)
+    rec = Recorder(robot, _run_info(plant, controller, opts, integrator), capacity=ticks)
+    bar = Progress(opts.duration, enabled=opts.progress)
+    sensing, actuation = stages(faults, plant, period)
+    clock = Clock(t0, period, ticks, faults, sensing.events if isinstance(sensing, Sensing) else None)
+    leaves = opts.envelope.checker(robot, controller)
+    exact, show, callback = sensing.exact, bar.enabled, opts.callback
+    compute, sense, state, force, record = controller.compute, plant.sense, plant.state, plant.force, rec.record
+    true_error = plant.task.error_at
     t = t0
     try:
         for k in range(ticks):
-            t = t0 + k * period
+            at = clock.at(k)
+            if at is None:  # a missed tick: the torque is held one period more
+                continue
+            t = at
             if k:
-                if actuation is None:
-                    step(tau, period)
-                else:
-                    if timing is not None:
-                        missed = the_faults.miss_rate and sensing.events.random() < the_faults.miss_rate  # type: ignore[union-attr]
-                        late = the_faults.late_rate and sensing.events.random() < the_faults.late_rate  # type: ignore[union-attr]
-                        if missed and k < last:
-                            continue
-                        if late:
-                            t += the_faults.late_by
-                    actuation.advance(t)
-            truth_meas = sense()
-            meas = truth_meas if sensing is None else sensing.read(truth_meas, t)
+                actuation.advance(t)
+            meas = sensing.read(sense(), t)
             tau, diag = compute(t, meas.q, meas.v, meas.F, diagnostics=True, check=False)
             if not math.isfinite(np.vdot(tau, tau)):
                 raise SimulationDiverged(f"the controller returned a non-finite torque at t = {t:.4f} s: {tau}")
             truth = state()
-            if sensing is None:
+            tau = actuation.send(t, tau)
+            if exact:
                 e = diag.e
                 record(t, truth.q, truth.v, tau, meas.F, diag, F=force(tau), x=truth.x, position=truth.position)
             else:
                 rotation = truth.rotation if truth.rotation is not None else robot.forward(truth.q).rotation
                 e = true_error(truth.position, rotation, diag.x_d)
-                tau = actuation.send(t, tau)  # type: ignore[union-attr]
                 record(
-                    t, truth.q, truth.v, tau, meas.F, diag, F=force(actuation.applied),  # type: ignore[union-attr]
+                    t, truth.q, truth.v, tau, meas.F, diag, F=force(actuation.applied),
                     x=truth.x, position=truth.position, e=e, q_meas=meas.q, v_meas=meas.v,
                 )  # fmt: skip
-            breach = bounds_of(e, diag.tau_cmd if diag.tau_cmd is not None else tau, truth.q, truth.v)
+            breach = leaves(e, diag.tau_cmd if diag.tau_cmd is not None else tau, truth.q, truth.v)
             if breach:
                 bar.close()
                 return rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}")
@@ -348,9 +413,32 @@ def simulate(
         bar.close()
         return rec.run("interrupted")
     bar.close()
-    if not loop_check:
+    if not opts.loop_check:
         return rec.run("completed")
-    return with_loop_rate(rec.run("completed"), controller, stiffness=the_plant.contact_stiffness)
+    return with_loop_rate(rec.run("completed"), controller, stiffness=plant.contact_stiffness)
+
+
+def _run_info(plant: Plant, controller: Controller, opts: RunOptions, integrator: Mapping[str, Any] | None) -> RunInfo:
+    """The run record's info: task axes, the controller's and the plant's descriptions, the
+    options (the faults only when some are set), 0.1-style metadata mapped on.
+    """
+    plant_info = plant.describe()
+    if integrator:
+        plant_info = replace(plant_info, integrator={**plant_info.integrator, **integrator})
+    faults = opts.faults
+    info = RunInfo(
+        tuple(plant.robot.task.axes),
+        controller.describe(),
+        plant_info,
+        float(opts.duration),
+        float(opts.t0),
+        opts.settle_time,
+        opts.scenario,
+        faults=faults.to_dict() if faults.active else {},
+    )
+    if opts.metadata:
+        info = RunInfo.from_legacy(opts.metadata, base=info)
+    return info
 
 
 def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:
@@ -384,4 +472,4 @@ def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int)
     return Faults(**values) if values else Faults()
 
 
-__all__ = ["Envelope", "Progress", "Run", "SERIES", "simulate", "software_versions"]
+__all__ = ["SERIES", "Envelope", "Progress", "Run", "RunOptions", "run_loop", "simulate", "software_versions"]
