@@ -23,8 +23,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.record import jsonable, write_atomically
 from robust_impedance.studies.scenarios.build import CONTROLLERS
@@ -162,16 +160,16 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
     out = _out_folder(args.out)
     stem = _free_stem(out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite)
     callback = None
-    if getattr(args, "live", False):
-        from robust_impedance.studies.scenarios import build
-        from robust_impedance.viz.meshcat import LiveViewer
-
-        b = build(scenario, controller, plant)
-        callback = LiveViewer(b.plant, b.environment, open_browser=True)
     try:
-        run = run_scenario(
-            scenario, controller, plant, duration=args.duration, progress=not args.quiet, callback=callback
-        )
+        if getattr(args, "live", False):  # one build: the viewer and the run share it (a design's sizing runs once)
+            from robust_impedance.studies.scenarios import build
+            from robust_impedance.viz.meshcat import LiveViewer
+
+            b = build(scenario, controller, plant)
+            callback = LiveViewer(b.plant, b.environment, open_browser=True)
+            run = run_scenario(b, duration=args.duration, progress=not args.quiet, callback=callback)
+        else:
+            run = run_scenario(scenario, controller, plant, duration=args.duration, progress=not args.quiet)
     except RobustImpedanceError as exc:
         partial = exc.run  # a run stopped by a library error keeps its record
         print(f"error: {exc}", file=sys.stderr)
@@ -209,32 +207,22 @@ def cmd_run(args) -> int:
 
 def cmd_compare(args) -> int:
     """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact plant."""
-    from robust_impedance.errors import RobustImpedanceError
-    from robust_impedance.studies.scenarios import load_scenario, run_scenario
+    from robust_impedance.studies.scenarios import compare_runs, load_scenario
 
     scn = load_scenario(args.scenario)
     out = _out_folder(args.out)
     runs, rows = {}, []
-    for ctl in CONTROLLERS:
-        for plant in ("true", "exact"):
-            label = f"{ctl}/{plant}"
-            try:
-                run = run_scenario(scn, ctl, plant, duration=args.duration, progress=not args.quiet)
-            except RobustImpedanceError as exc:
-                if exc.run is None:
-                    raise
-                print(f"{label}: {exc}", file=sys.stderr)
-                run = exc.run
-            runs[label] = run
-            STOPS.saving = True
-            try:
-                run.save(out / f"{scn.name}_{ctl}_{plant}.npz")
-            finally:
-                STOPS.saving = False
-            rows.append((label, run.metrics()))
-            if run.status == "interrupted" or STOPS.stopped:
-                break
-        if STOPS.stopped or (runs and next(reversed(runs.values())).status == "interrupted"):
+    for label, run in compare_runs(scn, duration=args.duration, progress=not args.quiet):
+        if run.status in ("diverged", "failed"):
+            print(f"{label}: {run.info.error}", file=sys.stderr)
+        runs[label] = run
+        STOPS.saving = True
+        try:
+            run.save(out / f"{scn.name}_{label.replace('/', '_')}.npz")
+        finally:
+            STOPS.saving = False
+        rows.append((label, run.metrics()))
+        if run.status == "interrupted" or STOPS.stopped:
             print(f"interrupted: {len(runs)} of {2 * len(CONTROLLERS)} runs done; the last is partial", file=sys.stderr)
             break
     STOPS.saving = True
@@ -307,25 +295,9 @@ def cmd_check(args) -> int:
     else:
         print(report.text())
     if args.write:
-        from robust_impedance.controllers import VSMRCController
+        from robust_impedance.studies.scenarios.build import frozen_scenario
 
-        ctl = b.controller
-        assert isinstance(ctl, VSMRCController)  # check_scenario refuses the others
-        data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in scn.data.items()}
-        c = {k: v for k, v in data.get("controller", {}).items() if not k.startswith("design")}  # the design's keys
-        c.update(
-            D=np.diag(ctl.D).tolist(),
-            eps=ctl.eps,
-            boundary_layer=ctl.boundary_layer.tolist(),
-            null_damping=ctl.null_damping,
-            null_boundary_layer=ctl.null_boundary_layer,
-        )
-        data["controller"] = c
-        imp = dict(data.get("impedance", {}))
-        for key, mat in (("Mm", ctl.impedance.Mm), ("Bm", ctl.impedance.Bm), ("Km", ctl.impedance.Km)):
-            if key in imp:  # the design may have raised M_m (with B_m, K_m) on the force axes
-                imp[key] = np.diag(mat).tolist()
-        data["impedance"] = imp
+        data = frozen_scenario(b)
         write_atomically(Path(args.write), lambda fh: fh.write(dump_toml(data).encode()))
         print(f"scenario with these gains frozen: {args.write}")
     return 0 if report.ok else 1

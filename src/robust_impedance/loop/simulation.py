@@ -278,7 +278,7 @@ def simulate(
         if sensor_noise or sensor_bias is not None or seed:
             deprecated("simulate(sensor_noise, sensor_bias, seed)")
         m = plant.m if isinstance(plant, (Robot, Plant)) else 0
-        loose["faults"] = _faults(faults, sensor_noise, sensor_bias, seed, m)
+        loose["faults"] = fold_faults(faults, sensor_noise, sensor_bias, seed, m)
         loose["envelope"] = Envelope() if envelope is None else envelope
         options = RunOptions(**loose)
     else:
@@ -441,7 +441,7 @@ def _run_info(plant: Plant, controller: Controller, opts: RunOptions, integrator
     return info
 
 
-def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:
+def fold_faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int) -> Faults:
     """The run's faults: ``faults`` (a Faults or a mapping of its fields) with the legacy
     sensor arguments folded in (giving one both ways is an error).
     """
@@ -472,4 +472,14 @@ def _faults(faults: Any, sensor_noise: Any, sensor_bias: Any, seed: Any, m: int)
     return Faults(**values) if values else Faults()
 
 
-__all__ = ["SERIES", "Envelope", "Progress", "Run", "RunOptions", "run_loop", "simulate", "software_versions"]
+__all__ = [
+    "SERIES",
+    "Envelope",
+    "Progress",
+    "Run",
+    "RunOptions",
+    "fold_faults",
+    "run_loop",
+    "simulate",
+    "software_versions",
+]

@@ -46,9 +46,61 @@ def designed_controller(
     **controller: Any,
 ) -> VSMRCController:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
-    loop rate (:func:`design`): a first design from the start state, a run of ``duration``
-    seconds on the model itself (against ``environment``) to size δT and β along the path,
-    and the final design on that path (docs/derivations.md D15).
+    loop rate (:func:`~robust_impedance.analysis.loop_rate.design`): a first design from the
+    start state, a run of ``duration`` seconds on the model itself (against ``environment``)
+    to size δT and β along the path, and the final design on that path (docs/derivations.md
+    D15). The arguments are :func:`design_and_controller`'s.
+    """
+    return design_and_controller(
+        model,
+        impedance,
+        A,
+        q0,
+        F1=F1,
+        F2=F2,
+        uncertainty=uncertainty,
+        period=period,
+        environment=environment,
+        duration=duration,
+        v0=v0,
+        delay=delay,
+        margin=margin,
+        no_robust=no_robust,
+        certify=certify,
+        stiffness=stiffness,
+        velocity_noise=velocity_noise,
+        force_noise=force_noise,
+        state_delay=state_delay,
+        **controller,
+    )[0]
+
+
+def design_and_controller(
+    model: Robot,
+    impedance: DesiredImpedance,
+    A: npt.ArrayLike,
+    q0: npt.ArrayLike,
+    *,
+    F1: npt.ArrayLike = 0.0,
+    F2: npt.ArrayLike = 1.0,
+    uncertainty: Uncertainty | None = None,
+    period: float = 1e-3,
+    environment: Environment | None = None,
+    duration: float = 1.0,
+    v0: npt.ArrayLike | None = None,
+    delay: int = 1,
+    margin: float = 0.8,
+    no_robust: bool = False,
+    certify: Any = None,
+    stiffness: float | None | str = "environment",
+    velocity_noise: float = 0.0,
+    force_noise: float = 0.25,
+    state_delay: int = 0,
+    known: Design | None = None,
+    **controller: Any,
+) -> tuple[VSMRCController, Design]:
+    """The designed controller of :func:`designed_controller` and its :class:`Design` (the
+    gains, the M_m scale, the check of the final design).
 
     Args:
         model: The controller's model.
@@ -71,6 +123,8 @@ def designed_controller(
             which the design keeps below ``force_noise`` [N] (default 0: clean readings).
         state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks]: the
             s loop's limit falls from T Λ⁻¹ K < 2 to < 1 for a tick (:func:`state_limit`).
+        known: The design of the same inputs, made before (the sizing run and both designs
+            are skipped; the result is the same controller).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     m = model.m
@@ -101,6 +155,8 @@ def designed_controller(
             **controller,
         )
 
+    if known is not None:
+        return make(known), known
     q0 = np.asarray(q0, dtype=float)
     first = design(
         model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
@@ -111,8 +167,7 @@ def designed_controller(
     run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False, loop_check=False)
     dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
     qs = [q0, *qs]
-    return make(
-        design(
+    final = design(
             model,
             impedance,
             A_,
@@ -132,7 +187,7 @@ def designed_controller(
             force_noise=force_noise,
             state_delay=state_delay,
         )  # fmt: skip
-    )
+    return make(final), final
 
 
-__all__ = ["designed_controller"]
+__all__ = ["design_and_controller", "designed_controller"]

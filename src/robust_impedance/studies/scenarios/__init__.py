@@ -14,7 +14,17 @@ minimum-jerk profile over 0.5 s, then holds (on the elastic wall x_fd = d + F_fd
 eq 32); 3 s in all; control period 1 ms.
 """
 
-from robust_impedance.studies.scenarios.build import Built, build, compare, run_scenario
+from robust_impedance.studies.scenarios.build import Built, build, compare, compare_runs, run_scenario
 from robust_impedance.studies.scenarios.schema import Scenario, ScenarioError, list_scenarios, load_scenario
 
-__all__ = ["Built", "Scenario", "ScenarioError", "build", "compare", "list_scenarios", "load_scenario", "run_scenario"]
+__all__ = [
+    "Built",
+    "Scenario",
+    "ScenarioError",
+    "build",
+    "compare",
+    "compare_runs",
+    "list_scenarios",
+    "load_scenario",
+    "run_scenario",
+]

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robust_impedance.analysis.loop_rate import Design
 from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty
 from robust_impedance.arm.inertia import Payload, perturbed
 from robust_impedance.arm.robot import Robot, load_robot
@@ -34,9 +37,10 @@ from robust_impedance.loop.environments import (
 )
 from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
+from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import ScenarioInfo
-from robust_impedance.loop.simulation import Envelope, Run, simulate
-from robust_impedance.studies.designed import designed_controller
+from robust_impedance.loop.simulation import Envelope, Run, RunOptions, fold_faults, run_loop
+from robust_impedance.studies.designed import design_and_controller
 from robust_impedance.studies.scenarios.schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
 
 
@@ -54,7 +58,12 @@ class Built:
         controller: The controller.
         environment: The environment.
         q0, v0: Initial state.
-        sim: Keyword arguments for :func:`simulate`.
+        sim: Keyword arguments for :func:`simulate` with ``plant`` (a Robot).
+        run_plant: The plant a scenario run steps: the library's Pinocchio plant of ``plant``,
+            or MuJoCo's (``[plant] engine``), built from ``[plant]`` and ``[simulation]``.
+        options: The run's options (duration, faults, envelope) for
+            :func:`~robust_impedance.loop.simulation.run_loop` with ``run_plant``.
+        integrator: What the record adds to ``run_plant``'s integrator description.
     """
 
     scenario: Scenario
@@ -69,6 +78,9 @@ class Built:
     q0: np.ndarray
     v0: np.ndarray
     sim: dict
+    run_plant: Plant
+    options: RunOptions
+    integrator: dict
 
 
 def _required(scn: Scenario, section: str, key: str, why: str) -> Any:
@@ -417,7 +429,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common.setdefault("certify", scn.get("controller", "certify"))
     common["stiffness"] = force_path_stiffness(scn, env)
     ages = common["reading_ages"]  # the scenario's (reading_ages); the design allows for them unless told otherwise
-    ctl = designed_controller(
+    key = design_key(scn, kind)
+    ctl, made = design_and_controller(
         nominal,
         imp,
         A,
@@ -434,9 +447,41 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
         force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
+        known=_DESIGNS.get(key),
         **common,
     )
+    _DESIGNS[key] = made
+    _DESIGNS.move_to_end(key)
+    while len(_DESIGNS) > DESIGN_CACHE_SIZE:
+        _DESIGNS.popitem(last=False)
     return ctl, ctl.gains
+
+
+#: How many designs (``design = "auto"``) a process keeps (:func:`design_key`).
+DESIGN_CACHE_SIZE = 32
+_DESIGNS: OrderedDict[str, Design] = OrderedDict()
+
+
+def design_key(scn: Scenario, kind: str) -> str:
+    """What a ``design = "auto"`` depends on, as a key: the scenario without its plant (but for
+    the MuJoCo contact the force path is designed for), its envelope, its simulation options
+    and its faults (but for the readings' ages). A build of the same scenario on another plant
+    (compare's exact plant, a sweep's samples, the check) then reuses the design and its
+    sizing run: the same inputs give the same gains, so the figures are unchanged.
+    :func:`clear_design_cache` forgets them.
+    """
+    data = scn.data
+    skip = ("name", "description", "plant", "envelope", "sweep", "faults", "simulation")
+    kept: dict[str, Any] = {k: v for k, v in data.items() if k not in skip}
+    plant, faults = data.get("plant") or {}, data.get("faults") or {}
+    kept["plant"] = {k: plant[k] for k in ("engine", "contact", "mujoco_contact") if k in plant}
+    kept["faults"] = {k: faults[k] for k in ("sensing_delay", "force_delay") if k in faults}
+    return json.dumps([kind, str(scn.origin), kept], sort_keys=True, default=repr)
+
+
+def clear_design_cache() -> None:
+    """Forget the designs this process has made (:func:`design_key`)."""
+    _DESIGNS.clear()
 
 
 def _controller(
@@ -614,7 +659,41 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     for key, value in (("faults", _faults(scn)), ("envelope", _envelope(scn))):
         if value is not None:  # only what the scenario states
             sim[key] = value
-    return Built(scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim)
+    run_plant, integrator = _run_plant(scn, true_plant, env, ctl.period, int(sim["substeps"]), sim["disturbance"])
+    try:
+        faults = fold_faults(sim.get("faults"), sim["sensor_noise"], sim["sensor_bias"], sim["seed"], reference.m)
+    except ConfigurationError as exc:
+        raise scn.error("[simulation]", str(exc)) from None
+    options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
+    return Built(
+        scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator
+    )
+
+
+def _run_plant(
+    scn: Scenario, arm: Robot, env: Environment, period: float, substeps: int, disturbance: Any
+) -> tuple[Plant, dict]:
+    """The plant a run steps (``[plant] engine``, ``contact``) and what its record's integrator
+    description adds.
+    """
+    engine, contact = scn.get("plant", "engine"), scn.get("plant", "contact")
+    if contact != "analytic" and engine != "mujoco":
+        raise scn.error("[plant] contact", "MuJoCo's contact goes with engine = 'mujoco'")
+    if engine != "mujoco":
+        return PinocchioPlant(arm, env, max_step=period / substeps, disturbance=disturbance), {"substeps": substeps}
+    try:
+        options = scn.get("plant", "mujoco_contact") or {}
+        return MujocoPlant(
+            arm,
+            env,
+            max_step=period / substeps,
+            disturbance=disturbance,
+            contact=MujocoContact(**options) if contact == "mujoco" else None,
+        ), {}
+    except TypeError as exc:
+        raise scn.error("[plant] mujoco_contact", str(exc)) from None
+    except RobustImpedanceError as exc:
+        raise scn.error("[plant] engine", str(exc)) from None
 
 
 def settle_for(settle_time: float | None, duration: float) -> float | None:
@@ -634,55 +713,24 @@ def run_scenario(
     progress: bool | None = None,
     callback=None,
 ) -> Run:
-    """Build and simulate a scenario; the Run's metadata holds the scenario and the choices.
+    """Build and simulate a scenario (a name, a path, a :class:`Scenario`, or a :class:`Built`
+    one: then ``controller`` and ``plant`` are its own); the Run's metadata holds the scenario
+    and the choices.
 
     Raises:
         SimulationDiverged: with the partial run in ``exc.run``.
     """
-    b = build(scenario, controller, plant)
-    kwargs = dict(b.sim)
-    if duration is not None:
-        kwargs["duration"] = float(duration)
-    info = ScenarioInfo(
-        b.scenario.name,
-        b.scenario.origin,
-        b.scenario.data,
-        controller or b.scenario.get("controller", "type"),
-        plant,
+    b = scenario if isinstance(scenario, Built) else build(scenario, controller, plant)
+    if isinstance(scenario, Built) and (controller is not None or plant != "true"):
+        raise ConfigurationError("a built scenario runs its own controller and plant: build it with them")
+    kind = b.scenario.get("controller", "type") if controller is None else controller
+    info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data, kind, plant)
+    length = b.options.duration if duration is None else float(duration)
+    settle = settle_for(b.scenario.get("", "settle_time"), length)
+    options = replace(
+        b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle
     )
-    settle = settle_for(b.scenario.get("", "settle_time"), kwargs["duration"])
-    plant_or_arm: Any = b.plant
-    env: Environment | None = b.environment
-    engine, contact = b.scenario.get("plant", "engine"), b.scenario.get("plant", "contact")
-    if contact != "analytic" and engine != "mujoco":
-        raise b.scenario.error("[plant] contact", "MuJoCo's contact goes with engine = 'mujoco'")
-    if engine == "mujoco":
-        try:
-            options = b.scenario.get("plant", "mujoco_contact") or {}
-            plant_or_arm = MujocoPlant(
-                b.plant,
-                b.environment,
-                max_step=b.controller.period / int(kwargs.pop("substeps")),
-                disturbance=kwargs.pop("disturbance"),
-                contact=MujocoContact(**options) if contact == "mujoco" else None,
-            )
-        except TypeError as exc:
-            raise b.scenario.error("[plant] mujoco_contact", str(exc)) from None
-        except RobustImpedanceError as exc:
-            raise b.scenario.error("[plant] engine", str(exc)) from None
-        env = None
-    return simulate(
-        plant_or_arm,
-        b.controller,
-        env,
-        q0=b.q0,
-        v0=b.v0,
-        progress=progress,
-        callback=callback,
-        scenario=info,
-        settle_time=settle,
-        **kwargs,
-    )
+    return run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator)
 
 
 #: The shipped controller types: the paper's VSMRC, the same without its robust term
@@ -690,10 +738,49 @@ def run_scenario(
 CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
 
 
-def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:
-    """The scenario with each of :data:`CONTROLLERS`, each on the true and the exact plant."""
-    out = {}
+def frozen_scenario(built: Built) -> dict[str, Any]:
+    """The scenario's data with its controller's gains written in (``check --write``): each of
+    the schema's designed keys (:data:`~robust_impedance.studies.scenarios.schema.DESIGNED_GAINS`)
+    from the controller's :class:`~robust_impedance.controllers.vsmrc.LoopSpec`, the design's own
+    keys dropped, and M_m, B_m, K_m as the design may have raised them on the force axes.
+
+    Raises:
+        ConfigurationError: the controller is not VSMRC (only its gains are designed).
+    """
+    ctl = built.controller
+    if not isinstance(ctl, VSMRCController):
+        raise ConfigurationError(f"only VSMRC's gains are designed, not {type(ctl).__name__}'s")
+    spec = ctl.loop_spec()
+    values = {f.name: getattr(spec, f.name) for f in fields(spec) if f.name in DESIGNED_GAINS}
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in built.scenario.data.items()}
+    c = {k: v for k, v in data.get("controller", {}).items() if not k.startswith("design")}
+    c.update({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in values.items()})
+    data["controller"] = c
+    imp = dict(data.get("impedance", {}))
+    for key, mat in (("Mm", ctl.impedance.Mm), ("Bm", ctl.impedance.Bm), ("Km", ctl.impedance.Km)):
+        if key in imp:
+            imp[key] = np.diag(mat).tolist()
+    data["impedance"] = imp
+    return data
+
+
+def compare_runs(scenario, duration: float | None = None, progress: bool | None = None) -> Iterator[tuple[str, Run]]:
+    """The scenario with each of :data:`CONTROLLERS`, each on the true and the exact plant, one
+    ``("controller/plant", run)`` at a time (a run a library error stopped is its partial
+    record; the error itself when it has none). The command line saves each as it comes.
+    """
+    scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     for ctl in CONTROLLERS:
         for plant in ("true", "exact"):
-            out[f"{ctl}/{plant}"] = run_scenario(scenario, ctl, plant, duration=duration, progress=progress)
-    return out
+            try:
+                run = run_scenario(scn, ctl, plant, duration=duration, progress=progress)
+            except RobustImpedanceError as exc:
+                if exc.run is None:
+                    raise
+                run = exc.run
+            yield f"{ctl}/{plant}", run
+
+
+def compare(scenario, duration: float | None = None, progress: bool | None = None) -> dict[str, Run]:
+    """The scenario with each of :data:`CONTROLLERS`, each on the true and the exact plant."""
+    return dict(compare_runs(scenario, duration, progress))
