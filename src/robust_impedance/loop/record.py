@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -39,56 +39,46 @@ FORMAT_VERSION = 2
 _FORMAT_KEY = "__format__"
 _INFO_KEY = "__info__"
 
-#: Series a Run holds, name -> (what, unit).
-SERIES: dict[str, tuple[str, str]] = {
-    "t": ("time", "s"),
-    "q": ("joint positions", "rad"),
-    "v": ("joint velocities", "rad/s"),
-    "tau": ("joint torques", "N m"),
-    "x": ("task coordinates", "m, rad"),
-    "x_d": ("desired task coordinates", "m, rad"),
-    "e": ("true task error x - x_d", "m, rad"),
-    "F": ("force on the environment, task axes", "N"),
-    "F_meas": ("force sensor reading, task axes", "N"),
-    "F_d": ("desired force, task axes", "N"),
-    "s": ("switching function (NaN for controllers without one)", "m/s"),
-    "z": ("compensator state (NaN for controllers without one)", "m/s"),
-    "delta_T": ("task-space robust bound (NaN for controllers without one)", "N"),
-    "robust": ("robust torque (NaN for controllers without one)", "N m"),
-    "envelope": ("bound on |s| of eq 20 (NaN for controllers without one)", "m/s"),
-    "position": ("contact point, world", "m"),
-    "interval": ("time since the previous tick (NaN at the first)", "s"),
-    "tau_cmd": ("joint torques the law asked for, before the actuator limits", "N m"),
-    "limited": ("joints whose torque the limits changed (1) or not (0)", "-"),
-    "q_meas": ("joint positions the controller got", "rad"),
-    "v_meas": ("joint velocities the controller got", "rad/s"),
-    "e_meas": ("task error the controller saw", "m, rad"),
+
+class Series(NamedTuple):
+    """One series of a run: what it is, its unit, and its width per tick (None: a number;
+    ``"n"``: one per joint; ``"m"``: one per task axis; 3: a 3-vector).
+    """
+
+    what: str
+    unit: str
+    width: str | int | None
+
+
+#: Every series a Run holds, in the order of a :class:`Recorder` row: the one table of them
+#: (a new series is a line here and its value in :meth:`Recorder.record`'s row).
+SERIES_TABLE: dict[str, Series] = {
+    "t": Series("time", "s", None),
+    "q": Series("joint positions", "rad", "n"),
+    "v": Series("joint velocities", "rad/s", "n"),
+    "tau": Series("joint torques", "N m", "n"),
+    "F_meas": Series("force sensor reading, task axes", "N", "m"),
+    "x_d": Series("desired task coordinates", "m, rad", "m"),
+    "e": Series("true task error x - x_d", "m, rad", "m"),
+    "F_d": Series("desired force, task axes", "N", "m"),
+    "s": Series("switching function (NaN for controllers without one)", "m/s", "m"),
+    "z": Series("compensator state (NaN for controllers without one)", "m/s", "m"),
+    "delta_T": Series("task-space robust bound (NaN for controllers without one)", "N", "m"),
+    "robust": Series("robust torque (NaN for controllers without one)", "N m", "n"),
+    "envelope": Series("bound on |s| of eq 20 (NaN for controllers without one)", "m/s", None),
+    "F": Series("force on the environment, task axes", "N", "m"),
+    "x": Series("task coordinates", "m, rad", "m"),
+    "position": Series("contact point, world", "m", 3),
+    "interval": Series("time since the previous tick (NaN at the first)", "s", None),
+    "tau_cmd": Series("joint torques the law asked for, before the actuator limits", "N m", "n"),
+    "limited": Series("joints whose torque the limits changed (1) or not (0)", "-", "n"),
+    "q_meas": Series("joint positions the controller got", "rad", "n"),
+    "v_meas": Series("joint velocities the controller got", "rad/s", "n"),
+    "e_meas": Series("task error the controller saw", "m, rad", "m"),
 }
-# per series: None = scalar per tick, "n" joints, "m" task axes, 3 a 3-vector
-_WIDTH: dict[str, Any] = {
-    "t": None,
-    "q": "n",
-    "v": "n",
-    "tau": "n",
-    "x": "m",
-    "x_d": "m",
-    "e": "m",
-    "F": "m",
-    "F_meas": "m",
-    "F_d": "m",
-    "s": "m",
-    "z": "m",
-    "delta_T": "m",
-    "robust": "n",
-    "envelope": None,
-    "position": 3,
-    "interval": None,
-    "tau_cmd": "n",
-    "limited": "n",
-    "q_meas": "n",
-    "v_meas": "n",
-    "e_meas": "m",
-}
+
+#: Series a Run holds, name -> (what, unit) (the table's first two columns).
+SERIES: dict[str, tuple[str, str]] = {name: (s.what, s.unit) for name, s in SERIES_TABLE.items()}
 
 
 def software_versions() -> dict[str, str]:
@@ -571,33 +561,6 @@ def write_atomically(path: Path, write: Any) -> None:
         raise
 
 
-# the series record() fills, in the order of its row
-_ROW = (
-    "t",
-    "q",
-    "v",
-    "tau",
-    "F_meas",
-    "x_d",
-    "e",
-    "F_d",
-    "s",
-    "z",
-    "delta_T",
-    "robust",
-    "envelope",
-    "F",
-    "x",
-    "position",
-    "interval",
-    "tau_cmd",
-    "limited",
-    "q_meas",
-    "v_meas",
-    "e_meas",
-)
-
-
 class Recorder:
     """Builds a :class:`Run` tick by tick, from the library's simulator or from a user's own
     loop (a real robot's driver, another physics engine).
@@ -621,12 +584,12 @@ class Recorder:
         n, m = robot.n, robot.m
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
         widths = {None: (), "n": (n,), "m": (m,), 3: (3,)}
-        self._shapes = {name: widths[w] for name, w in _WIDTH.items()}
+        self._shapes = {name: widths[s.width] for name, s in SERIES_TABLE.items()}
         cap = max(int(capacity), 1)
         self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
         self._count = 0
         self._capacity = cap
-        self._order = [self._data[k] for k in _ROW]
+        self._order = list(self._data.values())
 
     def __len__(self) -> int:
         return self._count
@@ -637,7 +600,7 @@ class Recorder:
             new[: len(arr)] = arr
             self._data[name] = new
         self._capacity *= 2
-        self._order = [self._data[k] for k in _ROW]
+        self._order = list(self._data.values())
 
     def record(
         self,
@@ -678,17 +641,32 @@ class Recorder:
             placement = self.robot.forward(np.asarray(q, dtype=float))
             x = self.robot.task.coordinates(placement) if x is None else x
             position = placement.translation if position is None else position
-        # one assignment per series, unrolled (the simulator's per-tick path), in _ROW's order
-        o = self._order
-        o[0][k], o[1][k], o[2][k], o[3][k], o[4][k] = t, q, v, tau, F_meas
-        o[5][k], o[6][k], o[7][k], o[8][k], o[9][k] = d.x_d, d.e if e is None else e, d.F_d, d.s, d.z
-        o[10][k], o[11][k], o[12][k] = d.delta_T, d.robust, d.envelope
-        o[13][k], o[14][k], o[15][k], o[16][k] = F_meas if F is None else F, x, position, d.interval
-        o[17][k] = tau if d.tau_cmd is None else d.tau_cmd
-        o[18][k] = 0.0 if d.limited is None else d.limited
-        o[19][k] = q if q_meas is None else q_meas
-        o[20][k] = v if v_meas is None else v_meas
-        o[21][k] = d.e
+        row = (  # one value per series, in SERIES_TABLE's order
+            t,
+            q,
+            v,
+            tau,
+            F_meas,
+            d.x_d,
+            d.e if e is None else e,
+            d.F_d,
+            d.s,
+            d.z,
+            d.delta_T,
+            d.robust,
+            d.envelope,
+            F_meas if F is None else F,
+            x,
+            position,
+            d.interval,
+            tau if d.tau_cmd is None else d.tau_cmd,
+            0.0 if d.limited is None else d.limited,
+            q if q_meas is None else q_meas,
+            v if v_meas is None else v_meas,
+            d.e,
+        )
+        for arr, value in zip(self._order, row, strict=True):
+            arr[k] = value
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:
@@ -699,6 +677,8 @@ class Recorder:
 
 
 __all__ = [
+    "SERIES_TABLE",
+    "Series",
     "FORMAT_VERSION",
     "PlantInfo",
     "Recorder",
