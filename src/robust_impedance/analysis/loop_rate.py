@@ -337,13 +337,15 @@ def _delayed_radius(mu: np.ndarray, d: int) -> float:
     """The largest root modulus of z^(d+1) - z^d + μ over the eigenvalues μ (|1 - μ| for d = 0)."""
     if d == 0:
         return float(np.max(np.abs(1.0 - mu)))
-    poly = np.zeros(d + 2, dtype=complex)
-    poly[0], poly[1] = 1.0, -1.0
-    worst = 0.0
-    for m_ in mu:
-        poly[-1] = m_
-        worst = max(worst, float(np.max(np.abs(np.roots(poly)))))
-    return worst
+    # the roots of every polynomial at once: the eigenvalues of its companion matrix (as np.roots)
+    mu = np.asarray(mu, dtype=complex).ravel()
+    if not mu.size:
+        return 0.0
+    C = np.zeros((mu.size, d + 1, d + 1), dtype=complex)
+    C[:, 0, 0] = 1.0
+    C[:, 0, d] = -mu
+    C[:, np.arange(1, d + 1), np.arange(d)] = 1.0
+    return float(np.max(np.abs(np.linalg.eigvals(C))))
 
 
 def _s_radius(
