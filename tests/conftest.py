@@ -1,4 +1,7 @@
-"""Shared fixtures: robots are loaded once per session (URDF parsing is the slow part)."""
+"""Shared fixtures: robots are loaded once per session (URDF parsing is the slow part); each
+test file is marked with the layer it tests (docs/architecture.md), so ``pytest -m analysis``
+runs that layer's tests.
+"""
 
 import numpy as np
 import pytest
@@ -24,3 +27,40 @@ def panda():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261214)
+
+
+#: The layer each test file is about (a marker of that name; pyproject.toml lists them).
+LAYERS = {
+    "test_robot.py": "arm",
+    "test_robot_errors.py": "arm",
+    "test_bounds.py": "arm",
+    "test_joints_and_names.py": "arm",
+    "test_controller.py": "controllers",
+    "test_ticks.py": "controllers",
+    "test_fast_paths.py": "controllers",
+    "test_limits.py": "controllers",
+    "test_state.py": "controllers",
+    "test_sampled.py": "analysis",
+    "test_stages.py": "loop",
+    "test_faults.py": "loop",
+    "test_mujoco.py": "loop",
+    "test_real_loop.py": "loop",
+    "test_seams.py": "loop",
+    "test_correctness.py": "loop",
+    "test_scenarios.py": "studies",
+    "test_studies.py": "studies",
+    "test_sweep.py": "studies",
+    "test_viz.py": "viz",
+    "test_cli.py": "cli",
+    "test_nothing_lost.py": "cli",
+    "test_bad_input.py": "cli",
+    "test_examples.py": "cli",
+    "test_architecture.py": "architecture",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        layer = LAYERS.get(item.path.name)
+        if layer is not None:
+            item.add_marker(getattr(pytest.mark, layer))

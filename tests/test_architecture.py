@@ -120,3 +120,10 @@ def test_all_is_grouped_and_sorted_within_groups():
     assert len(groups) >= 4
     assert all(g == sorted(g) for g in groups)
     assert sorted(n for g in groups for n in g) == sorted(ri.__all__) and len(set(ri.__all__)) == len(ri.__all__)
+
+
+def test_every_test_file_names_its_layer():
+    from conftest import LAYERS
+
+    files = {p.name for p in (ROOT / "tests").glob("test_*.py")}
+    assert files == set(LAYERS)

@@ -47,7 +47,7 @@ from robust_impedance.loop.environments import ElasticWall, FreeSpace, RigidWall
 from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.plants import Measurement, PinocchioPlant, Plant, TrueState
 from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
-from robust_impedance.loop.simulation import Envelope, simulate
+from robust_impedance.loop.simulation import Envelope, RunOptions, simulate
 from robust_impedance.studies import scenarios
 from robust_impedance.studies.designed import designed_controller
 from robust_impedance.studies.scenario_check import check_scenario
@@ -108,6 +108,7 @@ __all__ = [
     "RigidWall",
     "Run",
     "RunInfo",
+    "RunOptions",
     "ScenarioInfo",
     "TrueState",
     "simulate",
