@@ -23,56 +23,17 @@ from robust_impedance.loop.simulation import simulate
 
 
 def designed_controller(
-    model: Robot,
-    impedance: DesiredImpedance,
-    A: npt.ArrayLike,
-    q0: npt.ArrayLike,
-    *,
-    F1: npt.ArrayLike = 0.0,
-    F2: npt.ArrayLike = 1.0,
-    uncertainty: Uncertainty | None = None,
-    period: float = 1e-3,
-    environment: Environment | None = None,
-    duration: float = 1.0,
-    v0: npt.ArrayLike | None = None,
-    delay: int = 1,
-    margin: float = 0.8,
-    no_robust: bool = False,
-    certify: Any = None,
-    stiffness: float | None | str = "environment",
-    velocity_noise: float = 0.0,
-    force_noise: float = 0.25,
-    state_delay: int = 0,
-    **controller: Any,
+    model: Robot, impedance: DesiredImpedance, A: npt.ArrayLike, q0: npt.ArrayLike, **options: Any
 ) -> VSMRCController:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
     loop rate (:func:`~robust_impedance.analysis.loop_rate.design`): a first design from the
     start state, a run of ``duration`` seconds on the model itself (against ``environment``)
     to size δT and β along the path, and the final design on that path (docs/derivations.md
-    D15). The arguments are :func:`design_and_controller`'s.
+    D15). The keyword options (``F1``, ``F2``, ``uncertainty``, ``period``, ``environment``,
+    ``duration``, ``delay``, ``certify``, ..., and the controller's own such as ``bound``) are
+    :func:`design_and_controller`'s.
     """
-    return design_and_controller(
-        model,
-        impedance,
-        A,
-        q0,
-        F1=F1,
-        F2=F2,
-        uncertainty=uncertainty,
-        period=period,
-        environment=environment,
-        duration=duration,
-        v0=v0,
-        delay=delay,
-        margin=margin,
-        no_robust=no_robust,
-        certify=certify,
-        stiffness=stiffness,
-        velocity_noise=velocity_noise,
-        force_noise=force_noise,
-        state_delay=state_delay,
-        **controller,
-    )[0]
+    return design_and_controller(model, impedance, A, q0, **options)[0]
 
 
 def design_and_controller(
