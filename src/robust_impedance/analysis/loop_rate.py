@@ -28,7 +28,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -230,6 +230,25 @@ class Condition:
         return self.value / self.limit
 
 
+class Verdict(Protocol):
+    """What a report needs of a certificate of the whole loop (the loop layer's
+    :class:`~robust_impedance.loop.certificate.Certificate`).
+    """
+
+    @property
+    def ok(self) -> bool:
+        """Whether the loop holds."""
+        ...
+
+    def text(self) -> str:
+        """Lines for the terminal."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able data."""
+        ...
+
+
 @dataclass(frozen=True)
 class CheckReport:
     """The loop-rate conditions of one controller, and the part of the box they certify.
@@ -242,6 +261,10 @@ class CheckReport:
             (lo, hi) in box coordinates (the whole box when nothing was excluded).
         inertia: The apparent-inertia range behind them.
         state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks].
+        certificate: The one-tick certificate of the whole loop (docs/derivations.md D19), when
+            one was made (:func:`robust_impedance.studies.scenario_check.check_scenario` makes
+            it): then it is the verdict, and the per-loop conditions explain it (which loop
+            limits, which gain to lower).
     """
 
     conditions: list[Condition]
@@ -251,10 +274,20 @@ class CheckReport:
     certified: dict[str, tuple[float, float]]
     inertia: InertiaRange
     state_delay: int = 0
+    certificate: Verdict | None = None
 
     @property
     def ok(self) -> bool:
-        """Whether every condition holds (and the range is not vacuous)."""
+        """The certificate's verdict when there is one; else whether every per-loop condition
+        holds (and the range is not vacuous).
+        """
+        if self.certificate is not None:
+            return bool(self.certificate.ok)
+        return self.conditions_hold
+
+    @property
+    def conditions_hold(self) -> bool:
+        """Whether every per-loop condition holds (and the range is not vacuous)."""
         return self.inertia.vacuous is None and all(c.holds for c in self.conditions)
 
     def text(self) -> str:
@@ -265,6 +298,9 @@ class CheckReport:
             + ("" if self.stiffness is None else f", contact stiffness {self.stiffness:g} N/m")
             + ":"
         ]
+        if self.certificate is not None:
+            lines.append("  " + self.certificate.text().replace("\n", "\n  "))
+            lines.append("  the per-loop conditions (D15), which explain it:")
         if self.inertia.vacuous:
             lines.append(f"  VACUOUS: {self.inertia.vacuous}")
         for c in self.conditions:
@@ -289,6 +325,8 @@ class CheckReport:
             "k_lo": self.inertia.k_lo,
             "k_hi": self.inertia.k_hi,
             "axis_lo": self.inertia.axis_lo.tolist(),
+            "conditions_hold": self.conditions_hold,
+            "certificate": None if self.certificate is None else self.certificate.to_dict(),
             "conditions": [
                 {
                     "name": c.name,
@@ -715,12 +753,23 @@ class Design:
         mass_scale: Factor applied to M_m (and B_m, K_m) per task axis (1 where unchanged).
         report: The check of the designed gains.
         axis_gain: The total gain K_i = D_i + (δT_i + ε)/Δ_i chosen per axis [N s/m].
+        scale: The factor the whole loop's certificate scaled the per-loop design by (1: none;
+            docs/derivations.md D19).
+        certificate: That certificate, of the gains times its gain margin (None: not made).
     """
 
     gains: Gains
     mass_scale: np.ndarray
     report: CheckReport
     axis_gain: np.ndarray
+    scale: float = 1.0
+    certificate: Verdict | None = None
+
+    def scaled(self, c: float, certificate: Verdict | None = None) -> Design:
+        """The design with its gains scaled by c (D, D_N × c; Δ, Δ_N ÷ c; ε unchanged)."""
+        g = self.gains
+        gains = Gains(g.D * c, g.eps, g.boundary_layer / c, g.null_damping * c, g.null_boundary_layer / c)
+        return replace(self, gains=gains, axis_gain=self.axis_gain * c, scale=self.scale * c, certificate=certificate)
 
     def to_dict(self) -> dict[str, Any]:
         """The designed values, as scenario ``[controller]`` keys (plus the M_m scale)."""

@@ -210,8 +210,29 @@ class ControllerState:
     last_out: tuple[np.ndarray, Diagnostics | None] = (np.zeros(0), None)
 
     def copy(self: _S) -> _S:
-        """A deep copy: no array shared with this state."""
-        return type(self)(**{f.name: copy.deepcopy(getattr(self, f.name)) for f in fields(self)})
+        """A copy that shares no array of the state's own with this one (its arrays, and those
+        in its tuples, are copied; the records a tick made, which nothing changes, are shared).
+        """
+        values = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value = value.copy()
+            elif type(value) is tuple:
+                value = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in value)
+            values[f.name] = value
+        return type(self)(**values)
+
+    def vector(self) -> np.ndarray:
+        """The state's continuous part, as one vector (the integrators a linearisation of the
+        loop perturbs; docs/derivations.md D19). The base has none; a controller with an
+        integrator extends it (VSMRC: the compensator z).
+        """
+        return np.zeros(0)
+
+    def with_vector(self: _S, x: np.ndarray) -> _S:
+        """A copy with the continuous part set to ``x`` (the inverse of :meth:`vector`)."""
+        return self.copy()
 
 
 class Controller(ABC):

@@ -36,7 +36,9 @@ both. ``benchmarks/tick.py`` measures it against the bare Pinocchio calls.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
@@ -118,6 +120,16 @@ class VSMRCState(ControllerState):
     q_posture: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reaching: ReachingBound | None = None
 
+    def vector(self) -> np.ndarray:
+        """The compensator state z (m,) [m/s]."""
+        return self.z.copy()
+
+    def with_vector(self, x: np.ndarray) -> VSMRCState:
+        """A copy with z = ``x``."""
+        out = self.copy()
+        out.z = np.array(x, dtype=float)
+        return out
+
 
 @dataclass(frozen=True)
 class LoopSpec:
@@ -170,6 +182,10 @@ class LoopSpec:
 #: ``check(spec, q, delta_T, strict)``. The analysis layer, above the controllers, installs it
 #: (:func:`robust_impedance.analysis.loop_rate.start_check`).
 StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool], object]
+
+
+def _identity(x: np.ndarray) -> np.ndarray:
+    return x
 
 
 class VSMRCController(Controller):
@@ -324,6 +340,7 @@ class VSMRCController(Controller):
         self._w = np.zeros(8 * m)
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
+        self._sat: Callable[[np.ndarray], np.ndarray] = saturate  # inside the layers: identity (in_layer)
         self.state = self.new_state()
         if q0 is not None and not self._loop_checked:  # the check at construction
             q = as_vector(q0, n, "q0").copy()
@@ -360,6 +377,36 @@ class VSMRCController(Controller):
     def reaching(self) -> ReachingBound | None:
         """The reaching-phase bound of eqs 19-20 of the current run (None before a start)."""
         return self.state.reaching
+
+    def scaled(self, c: float) -> VSMRCController:
+        """A fork with the designable gains scaled by c > 0: D and the null-space damping × c,
+        the boundary layers ÷ c (so the switching gains (δT + ε)/Δ and β/Δ_N × c); ε, the
+        impedance and the compensator unchanged (the scaling the loop-rate limits are stated in).
+        """
+        if not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
+            raise ConfigurationError(f"the gain scale must be a finite number > 0, got {c!r}")
+        out = self.fork()
+        out.D = self.D * c
+        out.null_damping = self.null_damping * c
+        out._layer = self._layer / c
+        out._inv_delta = 1.0 / np.where(out._layer > 0, out._layer, 1.0)
+        out.null_boundary_layer = self.null_boundary_layer / c
+        out._inv_null_layer = 1.0 / out.null_boundary_layer if out.null_boundary_layer > 0 else 0.0
+        out._K = out._tick_map()
+        return out
+
+    @contextmanager
+    def in_layer(self) -> Iterator[None]:
+        """Within the block, the switching terms act as if inside their boundary layers:
+        sat(s/Δ) is s/Δ, a linear gain (δT + ε)/Δ (and β/Δ_N in the null space). The loop's
+        linearisation is then exact wherever the real switching is inside its layer
+        (docs/derivations.md D19). Axes with Δ = 0 keep the sign function.
+        """
+        self._sat = _identity
+        try:
+            yield
+        finally:
+            self._sat = saturate
 
     def loop_spec(self) -> LoopSpec:
         """What the loop-rate analysis needs of this controller (:class:`LoopSpec`)."""
@@ -516,14 +563,14 @@ class VSMRCController(Controller):
             g = Jdot.T.dot(wv) - self.posture_gain * v
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
 
-        sat = saturate(y[sl.s_scaled]) if self._smooth else switching(s, self._layer)
+        sat = self._sat(y[sl.s_scaled]) if self._smooth else switching(s, self._layer)
         tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
         robust_task = (delta_T + self.eps) * sat
         tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26
         if N is not None:  # drive the null-space part of σ to zero too
             sigma_N = N.dot(v - qd_r)
             if self.null_boundary_layer > 0:
-                sw_N = saturate(sigma_N * self._inv_null_layer)
+                sw_N = self._sat(sigma_N * self._inv_null_layer)
             else:
                 sw_N = np.sign(sigma_N)
             null_sw = beta * sw_N

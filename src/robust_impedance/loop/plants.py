@@ -68,6 +68,24 @@ class TrueState(NamedTuple):
     rotation: np.ndarray | None = None
 
 
+class PlantSnapshot(NamedTuple):
+    """A plant's whole state at one instant (:meth:`Plant.snapshot`), to restore it there.
+
+    Attributes:
+        t: Time [s].
+        q, v: Joint positions (n,) [rad] and velocities (n,) [rad/s].
+        F: The force reading at this state (m,) [N]: on a constraint it depends on the torque
+            held over the last step, so it is state, not a function of (q, q̇).
+        mode: The environment's contact mode (a rigid wall's; None otherwise).
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    F: np.ndarray
+    mode: Any = None
+
+
 class Plant(ABC):
     """What the closed loop needs of an arm, simulated or real.
 
@@ -122,6 +140,23 @@ class Plant(ABC):
     def describe(self) -> PlantInfo:
         """What the run record keeps of this plant."""
         return PlantInfo(engine=type(self).__name__)
+
+    def snapshot(self) -> PlantSnapshot:
+        """The plant's whole state now, for :meth:`restore` (the one-tick certificate linearises
+        the loop by restoring perturbed copies). A plant that cannot (a real arm) raises.
+
+        Raises:
+            ConfigurationError: this plant cannot be snapshotted.
+        """
+        raise ConfigurationError(f"{type(self).__name__} cannot be snapshotted (no snapshot/restore)")
+
+    def restore(self, snapshot: PlantSnapshot) -> None:
+        """Put the plant back in the state of ``snapshot`` (its q, q̇, reading and mode).
+
+        Raises:
+            ConfigurationError: this plant cannot be restored.
+        """
+        raise ConfigurationError(f"{type(self).__name__} cannot be restored (no snapshot/restore)")
 
 
 class PinocchioPlant(Plant):
@@ -258,6 +293,20 @@ class PinocchioPlant(Plant):
             raise SimulationDiverged(f"the plant diverged at t = {self._t:.4f} s (|v| = {math.sqrt(speed2):.3g} rad/s)")
         self._arrive(sensed, False)
 
+    def snapshot(self) -> PlantSnapshot:
+        """t, q, q̇, the reading (bias and noise included) and the contact mode."""
+        return PlantSnapshot(self._t, self._q.copy(), self._v.copy(), self._reading.F.copy(), self._mode)
+
+    def restore(self, snapshot: PlantSnapshot) -> None:
+        """The state of ``snapshot``; the contact's kinematics are computed anew at its (q, q̇)."""
+        self._t = float(snapshot.t)
+        self._q = as_vector(snapshot.q, self.n, "q").copy()
+        self._v = as_vector(snapshot.v, self.n, "v").copy()
+        self._mode = snapshot.mode
+        self._first = None
+        self._contact = self.environment.contact(self._ps, self._q, self._v)
+        self._reading = Measurement(self._q, self._v, as_vector(snapshot.F, self.m, "F").copy())
+
     def describe(self) -> PlantInfo:
         """Engine, the arm's source and perturbations, environment, integrator, sensors."""
         robot = self.robot
@@ -333,4 +382,4 @@ _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
 
-__all__ = ["Measurement", "PinocchioPlant", "Plant", "TrueState"]
+__all__ = ["Measurement", "PinocchioPlant", "Plant", "PlantSnapshot", "TrueState"]

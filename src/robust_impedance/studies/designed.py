@@ -17,6 +17,7 @@ from robust_impedance.arm.bounds import Uncertainty, sub_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.loop.certificate import box_plants, certified_scale
 from robust_impedance.loop.environments import Environment, constrained_axes, contact_stiffness
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
@@ -57,6 +58,8 @@ def design_and_controller(
     velocity_noise: float = 0.0,
     force_noise: float = 0.25,
     state_delay: int = 0,
+    gain_margin: float | None = 1.25,
+    substeps: int = 2,
     known: Design | None = None,
     **controller: Any,
 ) -> tuple[VSMRCController, Design]:
@@ -84,6 +87,10 @@ def design_and_controller(
             which the design keeps below ``force_noise`` [N] (default 0: clean readings).
         state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks]: the
             s loop's limit falls from T Λ⁻¹ K < 2 to < 1 for a tick (:func:`state_limit`).
+        gain_margin: The whole loop's certificate (docs/derivations.md D19) must hold with the
+            designed gains times this (default 1.25): the per-loop design is scaled down until
+            it does, over the vertices of the certified box (None: the per-loop design only).
+        substeps: Plant RK4 steps per period in the certificate's plant.
         known: The design of the same inputs, made before (the sizing run and both designs
             are skipped; the result is the same controller).
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
@@ -148,6 +155,22 @@ def design_and_controller(
             force_noise=force_noise,
             state_delay=state_delay,
         )  # fmt: skip
+    if gain_margin is not None:
+        plants, skipped = box_plants(uncertainty, box)
+        c, cert = certified_scale(
+            make(final),
+            model,
+            plants,
+            environment,
+            q0,
+            None if v0 is None else np.asarray(v0, dtype=float),
+            duration,
+            (max(int(delay) - 1, 0), int(state_delay)),
+            int(substeps),
+            float(gain_margin),
+            skipped=skipped,
+        )
+        final = final.scaled(c, cert)
     return make(final), final
 
 

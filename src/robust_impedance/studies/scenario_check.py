@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -11,6 +13,7 @@ import numpy as np
 from robust_impedance.analysis.loop_rate import CheckReport, check
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
+from robust_impedance.loop.certificate import Certificate, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenarios.build import Built, build, force_path_stiffness, reading_ages
@@ -42,22 +45,79 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
     return dT, beta, [built.q0, *qs]
 
 
-def check_scenario(scenario: Any, delay: int | None = None, state_delay: int | None = None) -> CheckReport:
-    """:func:`check` of a scenario's controller along its own nominal run (a name, a path, a
-    :class:`~robust_impedance.studies.scenarios.Scenario` or a built one). ``delay`` and
+def check_scenario(
+    scenario: Any,
+    delay: int | None = None,
+    state_delay: int | None = None,
+    certificate: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> CheckReport:
+    """The loop-rate check of a scenario's VSMRC controller (a name, a path, a
+    :class:`~robust_impedance.studies.scenarios.Scenario` or a built one): the one-tick
+    certificate of the whole loop over the certified box (:func:`certify_scenario`, the
+    verdict; docs/derivations.md D19) and the per-loop conditions along its own nominal run
+    (:func:`~robust_impedance.analysis.loop_rate.check`, D15: the explanation). ``delay`` and
     ``state_delay`` [ticks] default to the ages of the scenario's readings under its faults
     (:func:`~robust_impedance.studies.scenarios.build.reading_ages`), whatever its design assumed.
+
+    Args:
+        certificate: Make the certificate (False: the per-loop conditions only, the fast pre-screen).
+        progress: Called as ``progress(done, total)`` as the certificate's linearisations finish.
     """
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
     if not isinstance(b.controller, VSMRCController):
-        raise ConfigurationError(f"check is for the VSMRC controller, not {type(b.controller).__name__}")
+        raise ConfigurationError(
+            f"check is for the VSMRC controller, not {type(b.controller).__name__} (certify_scenario certifies any)"
+        )
+    delay, state_delay = _ages(b, delay, state_delay)
     dT, beta, qs = _nominal_path(b)
-    ages = reading_ages(b.scenario)
-    delay = ages[0] if delay is None else delay
-    state_delay = ages[1] if state_delay is None else state_delay
-    return check(
+    report = check(
         b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay
+    )
+    if not certificate:
+        return report
+    return replace(report, certificate=certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress))
+
+
+def _ages(b: Built, delay: int | None, state_delay: int | None) -> tuple[int, int]:
+    ages = reading_ages(b.scenario)
+    return ages[0] if delay is None else delay, ages[1] if state_delay is None else state_delay
+
+
+def certify_scenario(
+    scenario: Any,
+    controller: str | None = None,
+    delay: int | None = None,
+    state_delay: int | None = None,
+    points: int = 2,
+    progress: Callable[[int, int], None] | None = None,
+) -> Certificate:
+    """The one-tick certificate (docs/derivations.md D19) of a scenario's controller, any
+    :class:`~robust_impedance.controllers.Controller` (``controller``: a type other than the
+    scenario's), over the vertices of its certified box (VSMRC's ``certify``; the box without
+    its massless corners otherwise), at the operating points of a run on the controller's own
+    model, with the scenario's readings in flight (``delay``: the force reading's age, >= 1;
+    ``state_delay``: the joint readings', default the scenario's faults').
+    """
+    b = scenario if isinstance(scenario, Built) else build(scenario, controller, plant="exact")
+    delay, state_delay = _ages(b, delay, state_delay)
+    ctl = b.controller
+    box = ctl.loop_spec().certify_box if isinstance(ctl, VSMRCController) else None
+    plants, skipped = box_plants(b.uncertainty, box)
+    return certify(
+        ctl,
+        b.nominal,
+        plants,
+        b.environment,
+        b.q0,
+        b.v0,
+        duration=b.options.duration,
+        delays=(max(int(delay) - 1, 0), int(state_delay)),
+        substeps=int(b.sim["substeps"]),
+        points=points,
+        skipped=skipped,
+        progress=progress,
     )
 
 
-__all__ = ["check_scenario"]
+__all__ = ["certify_scenario", "check_scenario"]

@@ -447,6 +447,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
         force_noise=float(scn.get("controller", "design_force_noise")),
         no_robust=uncertainty is None and kind == "vsmrc_no_robust",
+        gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
+        substeps=int(scn.get("simulation", "substeps")),
         known=_DESIGNS.get(key),
         **common,
     )

@@ -217,6 +217,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "nonneg", 0.0, "rad/s", "σ of the velocity readings the design allows for (a bilateral wall's normal gain)"
         ),
         "design_force_noise": Key("positive", 0.25, "N", "the contact-force noise σ that velocity noise may cause"),
+        "design_gain_margin": Key(
+            "nonneg",
+            1.25,
+            doc="the whole loop's one-tick certificate must hold with the designed gains times this over the "
+            "certified box (docs/derivations.md D19); 0: the per-loop design only",
+        ),
         "certify": Key(
             "table",
             None,

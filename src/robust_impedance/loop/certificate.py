@@ -1,0 +1,533 @@
+"""The loop-rate certificate: the closed loop's own one-tick map, linearised (docs/derivations.md
+D19).
+
+One tick of the sampled loop (read the sensors, compute the torque, hold it over the period,
+integrate the plant) maps the loop's whole state to the next one, x_(k+1) = Φ(x_k). Its state
+here is
+
+    x = [q (n), q̇ (n), the force reading (m), the controller's own state (its
+         :meth:`~robust_impedance.controllers.base.ControllerState.vector`: VSMRC's z),
+         the joint readings in flight (d_q ticks × 2n), the force readings in flight (d_F × m)]
+
+(on a constraint the force reading depends on the torque held over the last step, so it is
+state). The certificate builds ∂Φ/∂x by central differences of the real tick, the
+controller's ``compute`` and the plant's ``step``, with every switching term inside its
+boundary layer (:meth:`~robust_impedance.controllers.vsmrc.VSMRCController.in_layer`), at the
+operating points of a run on the controller's own model (the start, points along the path,
+the end), for the plant at every vertex of the certified box. Its eigenvalues carry every
+coupling the per-loop conditions of D15 leave out: the task and the null-space loops through
+M⁻¹, the force path through the contact, the compensator, friction, the readings' delays.
+
+The eigenvalues that sampling moves (the over-gain modes, towards -1 and beyond) must lie
+inside the unit circle; the slow ones the continuous design itself puts near 1 (the
+compensator's e^(AT), pure integrators, a free axis) are reported and must not leave the disc.
+
+It needs of a plant :meth:`~robust_impedance.loop.plants.Plant.snapshot` and ``restore``, and
+of a controller only the :class:`~robust_impedance.controllers.base.Controller` contract: the
+nominal baseline and a user's controller are certified the same way.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from robust_impedance.arm.bounds import Uncertainty, certified_box
+from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.base import Controller, ControllerState
+from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError
+from robust_impedance.loop.environments import Environment, FreeSpace
+from robust_impedance.loop.plants import PinocchioPlant, Plant, PlantSnapshot
+
+#: Eigenvalues within this distance of 1 are the continuous design's slow modes (the
+#: compensator, integrators, the impedance itself at 1 kHz); the others are the loop's
+#: sampled, fast modes, which the period limits.
+SLOW = 0.05
+#: A slow mode may sit on the unit circle (a pure integrator) up to this much outside it
+#: (the finite differences' own error).
+SLOW_TOLERANCE = 1e-6
+#: Largest number of box vertices linearised (beyond: a Sobol sample of the box's corners).
+VERTEX_LIMIT = 256
+
+
+@dataclass(frozen=True)
+class LoopPoint:
+    """The loop's whole state just before a tick at time ``t`` [s]: the plant's, the
+    controller's, and the readings in flight (oldest first).
+    """
+
+    t: float
+    plant: PlantSnapshot
+    controller: ControllerState
+    joints_in_flight: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    forces_in_flight: tuple[np.ndarray, ...] = ()
+
+
+class TickMap:
+    """One tick of the ideal sampled loop with readings ``delays = (d_F, d_q)`` ticks in flight
+    (beyond the plant's own reading: on a constraint that one is already a tick old), as a map
+    of the loop's state vector (see the module docstring).
+
+    Args:
+        plant: A plant with ``snapshot``/``restore``.
+        controller: The controller (its run state is overwritten: give it a fork).
+        delays: (force readings, joint readings) in flight [ticks], each >= 0.
+    """
+
+    def __init__(self, plant: Plant, controller: Controller, delays: tuple[int, int] = (0, 0)):
+        self.plant, self.controller = plant, controller
+        self.dF, self.dq = (int(d) for d in delays)
+        if self.dF < 0 or self.dq < 0:
+            raise ConfigurationError(f"delays must be >= 0 ticks, got {delays!r}")
+        self.period = controller.period
+        self._joints: list[tuple[np.ndarray, np.ndarray]] = []
+        self._forces: list[np.ndarray] = []
+
+    # ------------------------------------------------------------------ running
+    def start(self, q0: np.ndarray, v0: np.ndarray | None, t0: float = 0.0) -> float:
+        """Reset the loop at t0 (readings in flight: the first reading repeated); returns t0."""
+        self.plant.reset(q0, v0, t0)
+        meas = self.plant.sense()
+        self.controller.reset(t0, meas.q, meas.v, meas.F)
+        self._joints = [(meas.q.copy(), meas.v.copy())] * self.dq
+        self._forces = [meas.F.copy()] * self.dF
+        return t0
+
+    def tick(self, t: float) -> np.ndarray:
+        """Read, compute and hold the torque over one period from time t [s]; returns τ."""
+        meas = self.plant.sense()
+        q, v, F = meas.q.copy(), meas.v.copy(), meas.F.copy()
+        if self.dq:
+            self._joints.append((q, v))
+            q, v = self._joints.pop(0)
+        if self.dF:
+            self._forces.append(F)
+            F = self._forces.pop(0)
+        tau = self.controller.compute(t, q, v, F)
+        self.plant.step(tau, self.period)
+        return tau
+
+    def point(self, t: float) -> LoopPoint:
+        """The loop's state now, before the tick at t."""
+        return LoopPoint(
+            t,
+            self.plant.snapshot(),
+            self.controller.snapshot(),
+            tuple((a.copy(), b.copy()) for a, b in self._joints),
+            tuple(f.copy() for f in self._forces),
+        )
+
+    def restore(self, point: LoopPoint) -> None:
+        """Put the loop back at ``point``."""
+        self.plant.restore(point.plant)
+        self.controller.restore(point.controller)
+        self._joints = [(a.copy(), b.copy()) for a, b in point.joints_in_flight]
+        self._forces = [f.copy() for f in point.forces_in_flight]
+
+    # ------------------------------------------------------------------ the state vector
+    def vector(self, point: LoopPoint) -> np.ndarray:
+        """The state vector of ``point``."""
+        p = point.plant
+        parts = [p.q, p.v, p.F, point.controller.vector()]
+        parts += [x for pair in point.joints_in_flight for x in pair]
+        parts += list(point.forces_in_flight)
+        return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
+
+    def with_vector(self, point: LoopPoint, x: np.ndarray) -> LoopPoint:
+        """``point`` with its continuous state set to ``x``."""
+        n, m = self.plant.n, self.plant.m
+        c = point.controller.vector().size
+        at = 0
+
+        def take(k: int) -> np.ndarray:
+            nonlocal at
+            out = x[at : at + k].copy()
+            at += k
+            return out
+
+        q, v, F = take(n), take(n), take(m)
+        ctl = point.controller.with_vector(take(c))
+        joints = tuple((take(n), take(n)) for _ in point.joints_in_flight)
+        forces = tuple(take(m) for _ in point.forces_in_flight)
+        return LoopPoint(point.t, point.plant._replace(q=q, v=v, F=F), ctl, joints, forces)
+
+    def labels(self, point: LoopPoint) -> list[str]:
+        """A name per state coordinate (for the report)."""
+        n, m = self.plant.n, self.plant.m
+        c = point.controller.vector().size
+        out = [f"q{i}" for i in range(n)] + [f"v{i}" for i in range(n)] + [f"F{i}" for i in range(m)]
+        out += [f"x_ctl{i}" for i in range(c)]
+        for k in range(len(point.joints_in_flight)):
+            out += [f"q{i}[-{k + 1}]" for i in range(n)] + [f"v{i}[-{k + 1}]" for i in range(n)]
+        for k in range(len(point.forces_in_flight)):
+            out += [f"F{i}[-{k + 1}]" for i in range(m)]
+        return out
+
+    def image(self, point: LoopPoint) -> np.ndarray:
+        """Φ(point): the state vector after one tick from ``point``."""
+        self.restore(point)
+        self.tick(point.t)
+        return self.vector(self.point(point.t + self.period))
+
+    def jacobian(self, point: LoopPoint, rel_step: float = 1e-6) -> np.ndarray:
+        """∂Φ/∂x at ``point`` by central differences (2 N ticks for N state coordinates), with
+        the switching terms inside their layers.
+        """
+        x0 = self.vector(point)
+        N = x0.size
+        A = np.empty((N, N))
+        layer = self.controller.in_layer() if isinstance(self.controller, VSMRCController) else nullcontext()
+        with layer:
+            for j in range(N):
+                h = rel_step * max(1.0, abs(x0[j]))
+                xp, xm = x0.copy(), x0.copy()
+                xp[j] += h
+                xm[j] -= h
+                A[:, j] = (self.image(self.with_vector(point, xp)) - self.image(self.with_vector(point, xm))) / (2 * h)
+        self.restore(point)
+        return A
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """The one-tick map at one operating point for one plant.
+
+    Attributes:
+        plant: The plant's label (its box coordinates).
+        t: The tick's time [s].
+        fast: The largest |μ| of the sampled (fast) modes (|μ - 1| > :data:`SLOW`).
+        slow: The largest |μ| of the slow modes (0 when there is none).
+        eigenvalues: All of ∂Φ/∂x's eigenvalues.
+        light: Whether the plant is the certified box's lightest corner.
+    """
+
+    plant: str
+    t: float
+    fast: float
+    slow: float
+    eigenvalues: np.ndarray = field(repr=False)
+    light: bool = False
+
+    @property
+    def holds(self) -> bool:
+        """The fast modes inside the unit circle, the slow ones not outside it."""
+        return self.fast < 1.0 and self.slow <= 1.0 + SLOW_TOLERANCE
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The one-tick certificate of a loop over the certified box (docs/derivations.md D19).
+
+    Attributes:
+        entries: One :class:`Linearisation` per (plant, operating point).
+        plants: The plants' labels, the box's vertices (or samples) first.
+        period: The control period [s].
+        delays: Readings in flight (force, joints) [ticks] beyond the plant's own.
+        seconds: What it took [s].
+        skipped: Plants of the box that could not be built (not physical), with why.
+        sign_axes: Task axes with a zero boundary layer (the sign function: no linear region,
+            so no certificate: they chatter at the loop rate).
+        points: The operating points linearised at (to linearise again, for another gain scale).
+    """
+
+    entries: tuple[Linearisation, ...]
+    plants: tuple[str, ...]
+    period: float
+    delays: tuple[int, int]
+    seconds: float
+    skipped: tuple[str, ...] = ()
+    sign_axes: tuple[int, ...] = ()
+    points: tuple[LoopPoint, ...] = field(default=(), repr=False)
+
+    @property
+    def fast(self) -> float:
+        """The largest fast |μ| over every plant and operating point."""
+        return max((e.fast for e in self.entries), default=0.0)
+
+    @property
+    def slow(self) -> float:
+        """The largest slow |μ| (1 for an integrator)."""
+        return max((e.slow for e in self.entries), default=0.0)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the loop holds at every plant and operating point."""
+        return bool(self.entries) and not self.sign_axes and all(e.holds for e in self.entries)
+
+    @property
+    def worst(self) -> Linearisation | None:
+        """The (plant, point) whose fast modes are nearest to (or past) the unit circle."""
+        return max(self.entries, key=lambda e: (not e.holds, e.fast), default=None)
+
+    def text(self) -> str:
+        """A few lines for the terminal."""
+        w = self.worst
+        head = "holds" if self.ok else "FAILS"
+        lines = [
+            f"one-tick certificate: {head} - ρ = {self.fast:.3g} (sampled modes, must be < 1), slow modes up to "
+            f"{self.slow:.6g} (must not pass 1) over {len(self.plants)} plants x "
+            f"{len({e.t for e in self.entries})} operating points ({self.seconds:.1f} s)"
+        ]
+        if self.sign_axes:
+            lines.append(f"  task axes {list(self.sign_axes)} have no boundary layer: the sign function chatters")
+        if w is not None:
+            lines.append(f"  worst: plant {w.plant} at t = {w.t:.3f} s (ρ = {w.fast:.3g}, slow {w.slow:.6g})")
+        if self.skipped:
+            lines.append(f"  not certified (not physical plants): {len(self.skipped)}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The certificate as JSON-able data."""
+        w = self.worst
+        return {
+            "ok": self.ok,
+            "fast": self.fast,
+            "slow": self.slow,
+            "plants": list(self.plants),
+            "points": sorted({e.t for e in self.entries}),
+            "worst": None if w is None else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow},
+            "period": self.period,
+            "delays": list(self.delays),
+            "seconds": self.seconds,
+            "skipped": list(self.skipped),
+            "sign_axes": list(self.sign_axes),
+        }
+
+
+def split_modes(mu: np.ndarray) -> tuple[float, float]:
+    """(largest fast |μ|, largest slow |μ|) of the eigenvalues μ (:data:`SLOW`)."""
+    mu = np.asarray(mu).ravel()
+    slow = np.abs(mu - 1.0) <= SLOW
+    fast_r = float(np.max(np.abs(mu[~slow]))) if np.any(~slow) else 0.0
+    slow_r = float(np.max(np.abs(mu[slow]))) if np.any(slow) else 0.0
+    return fast_r, slow_r
+
+
+def box_plants(
+    uncertainty: Uncertainty | None, box: tuple[np.ndarray, np.ndarray] | None, limit: int = VERTEX_LIMIT
+) -> tuple[list[tuple[str, Robot, bool]], list[str]]:
+    """The plants to certify: (label, robot, lightest) for each vertex of the certified box
+    (``box``, else the box without its massless corners); beyond ``limit`` vertices a Sobol
+    sample of them with the lightest and the heaviest corner. And the vertices that are not
+    plants (with why).
+    """
+    if uncertainty is None:
+        return [], []
+    sub, _ = certified_box(uncertainty, box, raise_massless=box is None)
+    assert sub is not None
+    lo, hi = sub
+    free = np.flatnonzero(hi > lo)
+    names = uncertainty.names
+    if 2 ** len(free) <= limit:
+        corners = [np.array(bits) for bits in itertools.product((0, 1), repeat=len(free))]
+    else:
+        from scipy.stats import qmc  # scipy is a dependency; the sampler is only needed for a big box
+
+        bits = (qmc.Sobol(len(free), seed=0).random(limit - 2) > 0.5).astype(int)
+        corners = [np.zeros(len(free), int), np.ones(len(free), int), *bits]
+    out, skipped = [], []
+    for bits in corners:
+        theta = uncertainty.center.copy()
+        theta[free] = np.where(bits == 1, hi[free], lo[free])
+        theta[hi <= lo] = lo[hi <= lo]
+        label = "{" + ", ".join(f"{names[i]}={theta[i]:.4g}" for i in free) + "}"
+        try:
+            robot = uncertainty.robot_at(theta)
+            M = robot.terms(robot.neutral(), np.zeros(robot.n)).M
+            if not np.all(np.linalg.eigvalsh(0.5 * (M + M.T)) > 0):
+                raise ConfigurationError("its mass matrix is singular")
+        except (RobustImpedanceError, ValueError, RuntimeError) as exc:
+            skipped.append(f"{label}: {exc}")
+            continue
+        out.append((label, robot, bool(np.all(bits == 0))))
+    return out, skipped
+
+
+def operating_points(
+    loop: TickMap, q0: np.ndarray, v0: np.ndarray | None, duration: float, count: int = 2
+) -> list[LoopPoint]:
+    """The loop's state at the start (after its first tick), at ``count - 1`` points along a
+    run of ``duration`` [s], and at its end.
+    """
+    T = loop.period
+    ticks = max(int(round(duration / T)), 2)
+    at = sorted({1, *(int(round(f * ticks)) for f in np.linspace(0.0, 1.0, count + 1)[1:])} - {0})
+    t = loop.start(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))
+    points = []
+    for k in range(ticks + 1):
+        if k in at:
+            points.append(loop.point(t))
+        if k == ticks:
+            break
+        loop.tick(t)
+        t += T
+    return points
+
+
+def certify(
+    controller: Controller,
+    model: Robot,
+    plants: Sequence[tuple[str, Robot, bool]],
+    environment: Environment | None,
+    q0: np.ndarray,
+    v0: np.ndarray | None = None,
+    duration: float = 1.0,
+    delays: tuple[int, int] = (0, 0),
+    substeps: int = 2,
+    points: int | Sequence[LoopPoint] = 2,
+    skipped: Sequence[str] = (),
+    plant_factory: Callable[[Robot], Plant] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Certificate:
+    """The one-tick certificate of ``controller`` (docs/derivations.md D19).
+
+    Args:
+        controller: Any controller (its state is not touched: forks are used).
+        model: The controller's own model: the operating points are those of a run on it.
+        plants: (label, robot, lightest) to certify (:func:`box_plants`; empty: the model).
+        environment: What the arm touches (free space by default).
+        q0, v0: The start state (n,) [rad], [rad/s].
+        duration: Length of the run the operating points come from [s].
+        delays: (force, joint) readings in flight [ticks], beyond the plant's own reading.
+        substeps: Plant RK4 steps per period.
+        points: Operating points along the run (besides the start), or the points themselves
+            (a certificate's, to linearise the same loop with other gains).
+        skipped: Plants of the box that could not be built, for the report.
+        plant_factory: Makes the plant of a robot (default: the library's plant against
+            ``environment``).
+        progress: Called as ``progress(done, total)`` after each linearisation.
+    """
+    start = time.perf_counter()
+    env = environment or FreeSpace()
+    make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
+    if isinstance(points, int):
+        pts = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, points)
+    else:
+        pts = list(points)
+    todo = list(plants) or [("the model", model, True)]
+    entries = []
+    total, done = len(todo) * len(pts), 0
+    for label, robot, light in todo:
+        loop = TickMap(make(robot), controller.fork(), delays)
+        for pt in pts:
+            mu = np.linalg.eigvals(loop.jacobian(pt))
+            fast, slow = split_modes(mu)
+            entries.append(Linearisation(label, pt.t, fast, slow, mu, light))
+            done += 1
+            if progress is not None:
+                progress(done, total)
+    sign_axes: tuple[int, ...] = ()
+    if isinstance(controller, VSMRCController):
+        sign_axes = tuple(int(i) for i in np.flatnonzero(controller.boundary_layer <= 0))
+    return Certificate(
+        tuple(entries),
+        tuple(label for label, _, _ in todo),
+        controller.period,
+        (int(delays[0]), int(delays[1])),
+        time.perf_counter() - start,
+        tuple(skipped),
+        sign_axes,
+        tuple(pts),
+    )
+
+
+def certified_scale(
+    controller: VSMRCController,
+    model: Robot,
+    plants: Sequence[tuple[str, Robot, bool]],
+    environment: Environment | None,
+    q0: np.ndarray,
+    v0: np.ndarray | None = None,
+    duration: float = 1.0,
+    delays: tuple[int, int] = (0, 0),
+    substeps: int = 2,
+    margin: float = 1.25,
+    points: int = 2,
+    skipped: Sequence[str] = (),
+) -> tuple[float, Certificate]:
+    """The largest scale c <= 1 of the controller's designable gains (:meth:`VSMRCController.scaled`)
+    such that the loop still holds with the gains ``margin`` × c (a gain margin): the
+    certificate of the design (docs/derivations.md D19). Returns c and the certificate of the
+    gains at ``margin`` × c over every plant.
+
+    The scale is found on the (plant, point) pairs that fail first, then checked on all of them
+    (and the search goes on with a pair that fails there), so a design costs about two
+    certificates.
+
+    Raises:
+        ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
+    """
+
+    def full(c: float, pts: int | Sequence[LoopPoint]) -> Certificate:
+        return certify(
+            controller.scaled(margin * c), model, plants, environment, q0, v0, duration, delays, substeps, pts, skipped
+        )
+
+    cert = full(1.0, points)
+    if cert.ok:
+        return 1.0, cert
+    if cert.sign_axes:
+        raise ConfigurationError(
+            f"task axes {list(cert.sign_axes)} have no boundary layer: no gain scale certifies them"
+        )
+    env = environment or FreeSpace()
+    robots = {label: robot for label, robot, _ in plants} or {"the model": model}
+    pts = {pt.t: pt for pt in cert.points}
+    pairs = sorted(cert.entries, key=lambda e: -e.fast)[:3]
+
+    def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
+        ctl = controller.scaled(margin * c)
+        for e in chosen:
+            loop = TickMap(
+                PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps), ctl.fork(), delays
+            )
+            fast, slow = split_modes(np.linalg.eigvals(loop.jacobian(pts[e.t])))
+            if not (fast < 1.0 and slow <= 1.0 + SLOW_TOLERANCE):
+                return False
+        return True
+
+    hi = 1.0
+    for _ in range(4):  # at most a few rounds: each adds the pair that failed the full check
+        lo = hi
+        while not holds_on(lo, pairs):
+            hi, lo = lo, lo / 2.0
+            if lo < 1.0 / 256:
+                raise ConfigurationError(
+                    f"no scale of the designed gains down to 1/256 holds the loop with a {margin:g} gain margin at "
+                    f"T = {controller.period:g} s: certify a smaller box or shorten the period"
+                )
+        for _ in range(7):  # to 1 % of the bracket's ratio
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if holds_on(mid, pairs) else (lo, mid)
+        cert = full(lo, cert.points)
+        if cert.ok:
+            return lo, cert
+        worst = cert.worst
+        assert worst is not None
+        pairs = [*pairs, worst]
+        hi = lo
+    raise ConfigurationError(f"the certified gain scale did not settle at T = {controller.period:g} s")
+
+
+__all__ = [
+    "SLOW",
+    "SLOW_TOLERANCE",
+    "VERTEX_LIMIT",
+    "Certificate",
+    "Linearisation",
+    "LoopPoint",
+    "TickMap",
+    "box_plants",
+    "certified_scale",
+    "certify",
+    "operating_points",
+    "split_modes",
+]
