@@ -236,6 +236,8 @@ class Certificate:
         sign_axes: Task axes with a zero boundary layer (the sign function: no linear region,
             so no certificate: they chatter at the loop rate).
         points: The operating points linearised at (to linearise again, for another gain scale).
+        stopped: Why the run on the model that gives the operating points stopped early (it
+            diverged: the loop does not hold), or None.
     """
 
     entries: tuple[Linearisation, ...]
@@ -246,6 +248,7 @@ class Certificate:
     skipped: tuple[str, ...] = ()
     sign_axes: tuple[int, ...] = ()
     points: tuple[LoopPoint, ...] = field(default=(), repr=False)
+    stopped: str | None = None
 
     @property
     def fast(self) -> float:
@@ -260,7 +263,7 @@ class Certificate:
     @property
     def ok(self) -> bool:
         """Whether the loop holds at every plant and operating point."""
-        return bool(self.entries) and not self.sign_axes and all(e.holds for e in self.entries)
+        return bool(self.entries) and not self.sign_axes and self.stopped is None and all(e.holds for e in self.entries)
 
     @property
     def worst(self) -> Linearisation | None:
@@ -276,6 +279,8 @@ class Certificate:
             f"{self.slow:.6g} (must not pass 1) over {len(self.plants)} plants x "
             f"{len({e.t for e in self.entries})} operating points ({self.seconds:.1f} s)"
         ]
+        if self.stopped:
+            lines.append(f"  {self.stopped}")
         if self.sign_axes:
             lines.append(f"  task axes {list(self.sign_axes)} have no boundary layer: the sign function chatters")
         if w is not None:
@@ -299,6 +304,7 @@ class Certificate:
             "seconds": self.seconds,
             "skipped": list(self.skipped),
             "sign_axes": list(self.sign_axes),
+            "stopped": self.stopped,
         }
 
 
@@ -353,9 +359,10 @@ def box_plants(
 
 def operating_points(
     loop: TickMap, q0: np.ndarray, v0: np.ndarray | None, duration: float, count: int = 2
-) -> list[LoopPoint]:
+) -> tuple[list[LoopPoint], str | None]:
     """The loop's state at the start (after its first tick), at ``count - 1`` points along a
-    run of ``duration`` [s], and at its end.
+    run of ``duration`` [s], and at its end; and why the run stopped early (it diverged, or a
+    library error stopped it), or None.
     """
     T = loop.period
     ticks = max(int(round(duration / T)), 2)
@@ -367,9 +374,12 @@ def operating_points(
             points.append(loop.point(t))
         if k == ticks:
             break
-        loop.tick(t)
+        try:
+            loop.tick(t)
+        except RobustImpedanceError as exc:
+            return points, f"the run on the model stopped at t = {t:.4f} s: {exc}"
         t += T
-    return points
+    return points, None
 
 
 def certify(
@@ -408,8 +418,9 @@ def certify(
     start = time.perf_counter()
     env = environment or FreeSpace()
     make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
+    stopped = None
     if isinstance(points, int):
-        pts = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, points)
+        pts, stopped = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, points)
     else:
         pts = list(points)
     todo = list(plants) or [("the model", model, True)]
@@ -436,6 +447,7 @@ def certify(
         tuple(skipped),
         sign_axes,
         tuple(pts),
+        stopped,
     )
 
 
@@ -474,6 +486,8 @@ def certified_scale(
     cert = full(1.0, points)
     if cert.ok:
         return 1.0, cert
+    if not cert.points:
+        raise ConfigurationError(f"no operating point to certify: {cert.stopped}")
     if cert.sign_axes:
         raise ConfigurationError(
             f"task axes {list(cert.sign_axes)} have no boundary layer: no gain scale certifies them"

@@ -1,0 +1,132 @@
+"""The one-tick certificate (loop/certificate.py, docs/derivations.md D19): equal to the D15
+conditions where those are exact, right where they are not (a redundant arm), and through the
+contract for any controller."""
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.analysis.loop_rate import _delayed_radius
+from robust_impedance.controllers.base import Controller, Diagnostics
+from robust_impedance.loop.certificate import box_plants, certify, split_modes
+from robust_impedance.studies.scenario_check import certify_scenario
+
+GANTRY = """<robot name="gantry">
+  <link name="base"/>
+  <link name="carriage">
+    <inertial><mass value="{m1}"/><origin xyz="0 0 0"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="slider">
+    <inertial><mass value="{m2}"/><origin xyz="0 0 0"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="tip"/>
+  <joint name="x" type="prismatic"><parent link="base"/><child link="carriage"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="1000" velocity="10"/></joint>
+  <joint name="y" type="prismatic"><parent link="carriage"/><child link="slider"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1000" velocity="10"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="slider"/><child link="tip"/><origin xyz="0 0 0.1"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def gantry(tmp_path_factory):
+    path = tmp_path_factory.mktemp("gantry") / "gantry.urdf"
+    path.write_text(GANTRY.format(m1=3.0, m2=1.0))
+    return ri.load_robot(path, frame="tip", task=["x", "y"], gravity=(0.0, 0.0, 0.0))
+
+
+def _gantry_vsmrc(robot, K, period=1e-3, state_delay=0):
+    """VSMRC with no impedance dynamics (B_m = K_m = 0, A = 0): s = ė + z, z constant in free
+    space, and the s loop alone is s⁺ = s - T M⁻¹ K s(k - d): D15's loop, exactly."""
+    x0 = robot.terms(np.zeros(2), np.zeros(2)).x
+    imp = ri.DesiredImpedance(np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), ri.Constant(x0))
+    gains = ri.compensator_gains(imp, np.zeros((2, 2)))
+    D = np.diag(0.5 * np.asarray(K))
+    layer = 0.05
+    eps = 0.5 * np.asarray(K) * layer  # ε/Δ = the other half of K
+    assert np.allclose(eps, eps[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return ri.VSMRCController(
+            robot, imp, gains, D=D, eps=float(eps[0]), boundary_layer=layer, period=period,
+            torque_limit=None, check_loop_rate=False, reading_ages=(1, state_delay),
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize("d", [0, 1, 2])
+def test_the_one_tick_radius_equals_the_d15_s_loop_where_that_is_exact(gantry, d):
+    """A gravity-free prismatic gantry (M constant, J = I): the sampled s loop of D15 is the
+    loop, so ρ(∂Φ/∂x) is the largest root of z^(d+1) - z^d + T K_i / m_i over the axes."""
+    T = 1e-3
+    masses = np.array([4.0, 1.0])  # M = diag(m1 + m2, m2)
+    for ratio in (0.35, 0.5) if d else (0.4, 1.5, 1.9):  # T K / m on the heavier axis
+        K = np.full(2, ratio * masses[0] / T)
+        ctl = _gantry_vsmrc(gantry, K, T, d)
+        cert = certify(ctl, gantry, [], None, np.zeros(2), duration=0.02, delays=(0, d), points=1)
+        mu = T * K / masses
+        expected = _delayed_radius(mu.astype(complex), d)
+        assert cert.fast == pytest.approx(expected, abs=1e-6)
+        assert cert.ok == (expected < 1.0)
+
+
+class Spring(Controller):
+    """A task-space PD, τ = Jᵀ(-k e - b ė), through the contract (no state of its own)."""
+
+    def __init__(self, robot, impedance, period=1e-3, k=2000.0, b=60.0):
+        super().__init__(robot, impedance, period, torque_limit=None)
+        self.k, self.b = k, b
+
+    def start(self, t, q, v, F):
+        pass
+
+    def tick(self, t, q, v, F, diagnostics):
+        J, _, placement = self.robot.frame_jacobians(q, v)
+        x_d, xd_d, _, _ = self.impedance.reference(t)
+        e = self.robot.task.error_at(placement.translation, placement.rotation, x_d)
+        tau = J.T @ (-self.k * e - self.b * (J @ v - xd_d)) + pin.computeGeneralizedGravity(
+            self.robot.model, self.robot.data, q
+        )
+        return tau, (Diagnostics.blank(t, self.n, self.m) if diagnostics else None)
+
+
+def test_a_users_controller_is_certified_through_the_contract(gantry):
+    """The map of a PD on a constant mass under a zero-order hold is exact:
+    [e, v]⁺ = [[1 - kT²/2m, T - bT²/2m], [-kT/m, 1 - bT/m]] [e, v] per axis."""
+    T = 1e-3
+    x0 = gantry.terms(np.zeros(2), np.zeros(2)).x
+    imp = ri.DesiredImpedance(np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), ri.Constant(x0))
+    for k, b in ((2000.0, 60.0), (4.5e6, 100.0)):
+        ctl = Spring(gantry, imp, T, k, b)
+        cert = certify(ctl, gantry, [], None, np.zeros(2), duration=0.01, points=1)
+        expected = []
+        for m in (4.0, 1.0):
+            A = np.array([[1 - k * T * T / (2 * m), T - b * T * T / (2 * m)], [-k * T / m, 1 - b * T / m]])
+            expected.extend(np.linalg.eigvals(A))
+        mu = cert.entries[0].eigenvalues
+        big = np.sort_complex(mu[np.abs(mu) > 1e-9])
+        np.testing.assert_allclose(np.sort_complex(np.array(expected)), big, atol=1e-6)
+        fast, _ = split_modes(np.array(expected))
+        assert cert.ok == (fast < 1.0 and max(abs(np.array(expected))) <= 1 + 1e-6)
+    assert not cert.ok  # 4.5e6 N/m on a 1 kg axis at 1 ms: past the sampling limit (the test can fail)
+
+
+def test_the_nominal_baseline_and_a_scenario_controller_are_certified():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        nominal = certify_scenario("paper_elastic", controller="nominal")
+    assert nominal.ok and len(nominal.plants) == 4 and nominal.fast < 1.0
+    assert {e.plant for e in nominal.entries} == set(nominal.plants)
+
+
+def test_box_plants_are_the_certified_vertices():
+    b = ri.build("paper_elastic")
+    plants, skipped = box_plants(b.uncertainty, None)
+    assert len(plants) == 4 and not skipped and sum(light for _, _, light in plants) == 1
+    masses = sorted(round(float(r.model.inertias[2].mass), 6) for _, r, _ in plants)
+    assert masses == [0.5, 0.5, 10.0, 10.0]  # the massless corner raised to 5 % of 10 kg
