@@ -130,3 +130,48 @@ def test_box_plants_are_the_certified_vertices():
     assert len(plants) == 4 and not skipped and sum(light for _, _, light in plants) == 1
     masses = sorted(round(float(r.model.inertias[2].mass), 6) for _, r, _ in plants)
     assert masses == [0.5, 0.5, 10.0, 10.0]  # the massless corner raised to 5 % of 10 kg
+
+
+def _hold(robot, ctl, b):
+    run = ri.simulate(
+        robot, ctl.fork(), b.environment, duration=b.options.duration, q0=b.q0, v0=b.v0,
+        substeps=int(b.sim["substeps"]), loop_check=False, envelope=ri.Envelope(torque_factor=1e9, joint_limits=False),
+    )  # fmt: skip
+    late = run.t >= 0.2
+    inside = bool(np.all(np.abs(run.s[late]) <= np.asarray(ctl.boundary_layer) * (1 + 1e-9)))
+    return run.status, max(run.metrics()["tau_total_variation"]), inside
+
+
+def test_tiago_pro_designed_gains_hold_and_the_check_is_not_far_off():
+    """TIAGo Pro's left arm (7 joints), the issue's box and plant: the per-loop design said
+    "holds" while the torque chattered (3194-5846 N m/s); designed by the certificate the check
+    passes and the hold is smooth on the stated plant and on the box's light corner. And the
+    check is not far off: the smallest gain scale that chatters is within 1.3x the largest that
+    the certificate passes."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build("tiago_pro_hold")
+        report = ri.check_scenario(b)
+    assert report.ok and report.certificate is not None and report.certificate.fast < 1.0
+    ctl = b.controller
+    plants, _ = box_plants(b.uncertainty, ctl.loop_spec().certify_box)
+    light = [p for p in plants if p[2]]
+    arms = [("stated", b.plant, False), *light]
+    for _, robot, _ in arms:
+        status, tv, inside = _hold(robot, ctl, b)
+        assert status == "completed" and tv <= 100.0 and inside  # 1.1 N m/s measured
+
+    def passes(c):
+        cert = certify(ctl.scaled(c), b.nominal, arms, b.environment, b.q0, b.v0, b.options.duration, substeps=4)
+        return cert.ok
+
+    lo, hi = 1.0, 4.0
+    assert passes(lo) and not passes(hi)
+    for _ in range(7):
+        mid = float(np.sqrt(lo * hi))
+        lo, hi = (mid, hi) if passes(mid) else (lo, mid)
+    for _, robot, _ in arms:  # where the check passes, the hold is smooth
+        status, tv, _ = _hold(robot, ctl.scaled(lo), b)
+        assert status == "completed" and tv <= 100.0
+    chatter = [_hold(robot, ctl.scaled(1.3 * lo), b)[1] for _, robot, _ in arms]
+    assert max(chatter) > 100.0  # and 1.3x past it, it chatters

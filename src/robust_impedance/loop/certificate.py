@@ -207,6 +207,9 @@ class Linearisation:
         slow: The largest |μ| of the slow modes (0 when there is none).
         eigenvalues: All of ∂Φ/∂x's eigenvalues.
         light: Whether the plant is the certified box's lightest corner.
+        own: Whether the point is the plant's own state after its first tick (else a point of
+            the run on the model).
+        point: The operating point.
     """
 
     plant: str
@@ -215,6 +218,8 @@ class Linearisation:
     slow: float
     eigenvalues: np.ndarray = field(repr=False)
     light: bool = False
+    own: bool = False
+    point: LoopPoint | None = field(default=None, repr=False, compare=False)
 
     @property
     def holds(self) -> bool:
@@ -365,7 +370,7 @@ def operating_points(
     library error stopped it), or None.
     """
     T = loop.period
-    ticks = max(int(round(duration / T)), 2)
+    ticks = max(int(round(duration / T)), 1)
     at = sorted({1, *(int(round(f * ticks)) for f in np.linspace(0.0, 1.0, count + 1)[1:])} - {0})
     t = loop.start(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))
     points = []
@@ -425,13 +430,14 @@ def certify(
         pts = list(points)
     todo = list(plants) or [("the model", model, True)]
     entries = []
-    total, done = len(todo) * len(pts), 0
+    total, done = len(todo) * (len(pts) + 1), 0
     for label, robot, light in todo:
         loop = TickMap(make(robot), controller.fork(), delays)
-        for pt in pts:
+        own, _ = operating_points(loop, q0, v0, 0.0, 0)  # the plant's own state after its first tick
+        for k, pt in enumerate([*own[:1], *pts]):
             mu = np.linalg.eigvals(loop.jacobian(pt))
             fast, slow = split_modes(mu)
-            entries.append(Linearisation(label, pt.t, fast, slow, mu, light))
+            entries.append(Linearisation(label, pt.t, fast, slow, mu, light, k == 0 and bool(own), pt))
             done += 1
             if progress is not None:
                 progress(done, total)
@@ -494,16 +500,16 @@ def certified_scale(
         )
     env = environment or FreeSpace()
     robots = {label: robot for label, robot, _ in plants} or {"the model": model}
-    pts = {pt.t: pt for pt in cert.points}
     pairs = sorted(cert.entries, key=lambda e: -e.fast)[:3]
 
     def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
         ctl = controller.scaled(margin * c)
         for e in chosen:
-            loop = TickMap(
-                PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps), ctl.fork(), delays
-            )
-            fast, slow = split_modes(np.linalg.eigvals(loop.jacobian(pts[e.t])))
+            plant = PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps)
+            loop = TickMap(plant, ctl.fork(), delays)
+            point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
+            assert point is not None
+            fast, slow = split_modes(np.linalg.eigvals(loop.jacobian(point)))
             if not (fast < 1.0 and slow <= 1.0 + SLOW_TOLERANCE):
                 return False
         return True

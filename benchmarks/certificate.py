@@ -1,0 +1,123 @@
+"""How far the loop-rate check is from the truth, per arm (docs/derivations.md D19).
+
+For each scenario, with gains designed for the 1 ms loop (``design = "auto"``): the largest
+scale c of the designable gains (D and D_N × c, the boundary layers ÷ c) that the one-tick
+certificate passes on the stated plant and the box's light corner, and the smallest c at
+which the hold chatters there (torque total variation past 100 N m/s on a joint), both by
+bisection. A check that is right and not far off has c_pass <= c_chatter <= 1.3 c_pass. Also
+the time of the check and of the design.
+
+    python benchmarks/certificate.py [--quick]
+"""
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+import robust_impedance as ri
+from robust_impedance.loop.certificate import box_plants, certify
+from robust_impedance.studies.scenarios.build import clear_design_cache
+
+GAINS = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+
+
+def designed(name: str, **controller) -> dict:
+    data = ri.load_scenario(name).data
+    ctl = {k: v for k, v in data["controller"].items() if k not in GAINS}
+    return {**data, "controller": {**ctl, "design": "auto", **controller}}
+
+
+def ur5_hold() -> dict:
+    data = ri.load_scenario("tiago_pro_hold").data
+    unc = {
+        "parameterization": "physical",
+        "bodies": {"wrist_3_link": {"mass": "±20%"}, "wrist_2_link": {"mass": "±20%"}},
+        "payloads": [{"frame": "tool0", "mass": [0.0, 1.5]}],
+    }
+    plant = {"scale": {"wrist_3_link": {"mass": 1.2}}, "payload": [{"frame": "tool0", "mass": 1.5}]}
+    return {
+        **data,
+        "name": "ur5_hold",
+        "robot": {"source": "ur5", "task": "pose"},
+        "initial": {"q": [0.0, -1.2, 1.4, -1.8, -1.57, 0.3]},
+        "uncertainty": unc,
+        "plant": plant,
+    }
+
+
+def hold_tv(robot, ctl, b) -> float:
+    """The largest torque total variation over the joints [N m/s] (inf: it diverged)."""
+    try:
+        run = ri.simulate(
+            robot, ctl.fork(), b.environment, duration=b.options.duration, q0=b.q0, v0=b.v0,
+            substeps=int(b.sim["substeps"]), loop_check=False,
+            envelope=ri.Envelope(torque_factor=1e9, joint_limits=False, task_error=1e3, rotation_error=1e3),
+        )  # fmt: skip
+    except ri.SimulationDiverged:
+        return float("inf")
+    if run.status != "completed":
+        return float("inf")
+    return max(run.metrics()["tau_total_variation"])
+
+
+def bisect(ok, lo: float, hi: float, steps: int) -> tuple[float, float]:
+    for _ in range(steps):
+        mid = float(np.sqrt(lo * hi))
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo, hi
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one tiny case (CI)")
+    args = parser.parse_args(argv)
+    warnings.simplefilter("ignore")
+    cases = [("paper_elastic", designed("paper_elastic", certify={"link2.Izz": [0.05, 2.0]}))]
+    if not args.quick:
+        cases += [
+            ("tiago_pro_hold", designed("tiago_pro_hold")),
+            ("ur5_hold", ur5_hold()),
+            ("panda_wall", designed("panda_wall")),
+        ]
+    steps = 1 if args.quick else 6
+    print(f"{'scenario':<16}{'design [s]':>11}{'check [s]':>10}{'c_pass':>8}{'c_chatter':>10}{'ratio':>7}")
+    for name, scn in cases:
+        clear_design_cache()
+        t = time.perf_counter()
+        b = ri.build(scn)
+        t_design = time.perf_counter() - t
+        t = time.perf_counter()
+        report = ri.check_scenario(b)
+        t_check = time.perf_counter() - t
+        ctl = b.controller
+        plants, _ = box_plants(b.uncertainty, ctl.loop_spec().certify_box)
+        arms = [("stated", b.plant, False), *[p for p in plants if p[2]]]
+        subs = int(b.sim["substeps"])
+
+        def passes(c, ctl=ctl, b=b, arms=arms, subs=subs):
+            cert = certify(ctl.scaled(c), b.nominal, arms, b.environment, b.q0, b.v0, b.options.duration, substeps=subs)
+            return cert.ok
+
+        def smooth(c, ctl=ctl, b=b, arms=arms):
+            return max(hold_tv(robot, ctl.scaled(c), b) for _, robot, _ in arms) <= 100.0
+
+        hi = 2.0
+        while passes(hi) and hi < 64:
+            hi *= 2.0
+        c_pass, _ = bisect(passes, hi / 2.0 if passes(hi / 2.0) else 0.05, hi, steps)
+        honest = smooth(c_pass)  # where the check passes, the hold must be smooth
+        hi = 2.0 * c_pass
+        while smooth(hi) and hi < 128:
+            hi *= 2.0
+        _, c_chatter = bisect(smooth, c_pass, hi, steps)
+        print(
+            f"{name:<16}{t_design:>11.1f}{t_check:>10.1f}{c_pass:>8.3f}{c_chatter:>10.3f}{c_chatter / c_pass:>7.2f}"
+            f"  (smooth at c_pass: {honest}; check {'ok' if report.ok else 'FAILS'} at c = 1)",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
