@@ -112,7 +112,7 @@ def test_a_users_controller_is_certified_through_the_contract(gantry):
         big = np.sort_complex(mu[np.abs(mu) > 1e-9])
         np.testing.assert_allclose(np.sort_complex(np.array(expected)), big, atol=1e-6)
         fast, _ = split_modes(np.array(expected))
-        assert cert.ok == (fast < 1.0 and max(abs(np.array(expected))) <= 1 + 1e-6)
+        assert cert.ok == (fast < 1.0)
     assert not cert.ok  # 4.5e6 N/m on a 1 kg axis at 1 ms: past the sampling limit (the test can fail)
 
 
