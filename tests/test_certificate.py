@@ -11,7 +11,7 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.analysis.loop_rate import _delayed_radius
 from robust_impedance.controllers.base import Controller, Diagnostics
-from robust_impedance.loop.certificate import box_plants, certify, split_modes
+from robust_impedance.loop.certificate import FAST_LIMIT, box_plants, certify, split_modes
 from robust_impedance.studies.scenario_check import certify_scenario
 
 GANTRY = """<robot name="gantry">
@@ -72,7 +72,7 @@ def test_the_one_tick_radius_equals_the_d15_s_loop_where_that_is_exact(gantry, d
         mu = T * K / masses
         expected = _delayed_radius(mu.astype(complex), d)
         assert cert.fast == pytest.approx(expected, abs=1e-6)
-        assert cert.ok == (expected < 1.0)
+        assert cert.ok == (expected < FAST_LIMIT)
 
 
 class Spring(Controller):
@@ -112,7 +112,7 @@ def test_a_users_controller_is_certified_through_the_contract(gantry):
         big = np.sort_complex(mu[np.abs(mu) > 1e-9])
         np.testing.assert_allclose(np.sort_complex(np.array(expected)), big, atol=1e-6)
         fast, _ = split_modes(np.array(expected))
-        assert cert.ok == (fast < 1.0)
+        assert cert.ok == (fast < FAST_LIMIT)
     assert not cert.ok  # 4.5e6 N/m on a 1 kg axis at 1 ms: past the sampling limit (the test can fail)
 
 

@@ -57,6 +57,10 @@ SLOW = 0.05
 #: finite differences' own error near a regularised friction law (relative (h/v_s)², 1e-6)
 #: and growth slower than 1/s at 1 kHz, which is the continuous design's, not the sampling's.
 SLOW_TOLERANCE = 1e-3
+#: The sampled modes must lie inside this circle (the unit circle with a margin: at 0.98 a
+#: mode decays by half in 34 ticks; past it the hold's torque variation is within a factor of
+#: a few of a limit cycle's onset, measured on paper_elastic's light corner).
+FAST_LIMIT = 0.98
 #: Largest number of box vertices linearised (beyond: a Sobol sample of the box's corners).
 VERTEX_LIMIT = 256
 
@@ -226,8 +230,8 @@ class Linearisation:
 
     @property
     def holds(self) -> bool:
-        """The fast (sampled) modes inside the unit circle."""
-        return self.fast < 1.0
+        """The fast (sampled) modes inside the circle of radius :data:`FAST_LIMIT`."""
+        return self.fast < FAST_LIMIT
 
 
 @dataclass(frozen=True)
@@ -283,7 +287,7 @@ class Certificate:
         w = self.worst
         head = "holds" if self.ok else "FAILS"
         lines = [
-            f"one-tick certificate: {head} - ρ = {self.fast:.3g} (the sampled modes, must be < 1; slow modes up to "
+            f"one-tick certificate: {head} - ρ = {self.fast:.3g} (the sampled modes, must be < {FAST_LIMIT:g}; slow modes up to "
             f"{self.slow:.6g}) over {len(self.plants)} plants x {len({e.t for e in self.entries})} operating points "
             f"({self.seconds:.1f} s)"
         ]
@@ -518,7 +522,7 @@ def certified_scale(
             point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
             assert point is not None
             fast, slow = split_modes(np.linalg.eigvals(loop.jacobian(point)))
-            if not fast < 1.0:
+            if not fast < FAST_LIMIT:
                 return False
         return True
 
@@ -546,6 +550,7 @@ def certified_scale(
 
 
 __all__ = [
+    "FAST_LIMIT",
     "SLOW",
     "SLOW_TOLERANCE",
     "VERTEX_LIMIT",

@@ -217,6 +217,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "nonneg", 0.0, "rad/s", "σ of the velocity readings the design allows for (a bilateral wall's normal gain)"
         ),
         "design_force_noise": Key("positive", 0.25, "N", "the contact-force noise σ that velocity noise may cause"),
+        "design_tolerance": Key(
+            "pair",
+            None,
+            "N, m",
+            "[force, motion]: the settled force error and peak motion error the design aims for over the "
+            "certified box (default [1, 0.005]); given without certify, the design narrows the box until it "
+            "meets them and names the plants it leaves out (docs/derivations.md D19)",
+        ),
         "design_gain_margin": Key(
             "nonneg",
             1.25,
@@ -348,6 +356,10 @@ _CHECKS: dict[str, tuple[Any, str]] = {
     "string": (lambda x: isinstance(x, str), "a string"),
     "bool": (lambda x: isinstance(x, bool), "true or false"),
     "numbers": (_numbers, "a number or a list of finite numbers"),
+    "pair": (
+        lambda x: isinstance(x, list) and len(x) == 2 and all(_is_number(v) and math.isfinite(v) and v > 0 for v in x),
+        "two finite numbers > 0",
+    ),
     "numbers_or_string": (lambda x: isinstance(x, str) or _numbers(x), "a string or numbers"),
     "table": (lambda x: isinstance(x, dict), "a table"),
     "tables": (lambda x: isinstance(x, list) and all(isinstance(v, dict) for v in x), "a list of tables ([[...]])"),
