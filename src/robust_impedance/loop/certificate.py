@@ -287,8 +287,8 @@ class Certificate:
         w = self.worst
         head = "holds" if self.ok else "FAILS"
         lines = [
-            f"one-tick certificate: {head} - ρ = {self.fast:.3g} (the sampled modes, must be < {FAST_LIMIT:g}; slow modes up to "
-            f"{self.slow:.6g}) over {len(self.plants)} plants x {len({e.t for e in self.entries})} operating points "
+            f"one-tick certificate: {head} - ρ = {self.fast:.3g} (the sampled modes, must be < {FAST_LIMIT:g}; "
+            f"slow modes up to {self.slow:.6g}) over {len(self.plants)} plants x {len({e.t for e in self.entries})} operating points "
             f"({self.seconds:.1f} s)"
         ]
         if self.slow > 1.0 + SLOW_TOLERANCE:
