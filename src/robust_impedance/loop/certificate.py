@@ -288,8 +288,8 @@ class Certificate:
         head = "holds" if self.ok else "FAILS"
         lines = [
             f"one-tick certificate: {head} - ρ = {self.fast:.3g} (the sampled modes, must be < {FAST_LIMIT:g}; "
-            f"slow modes up to {self.slow:.6g}) over {len(self.plants)} plants x {len({e.t for e in self.entries})} operating points "
-            f"({self.seconds:.1f} s)"
+            f"slow modes up to {self.slow:.6g}) over {len(self.plants)} plants x "
+            f"{len({e.t for e in self.entries})} operating points ({self.seconds:.1f} s)"
         ]
         if self.slow > 1.0 + SLOW_TOLERANCE:
             lines.append(
