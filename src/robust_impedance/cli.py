@@ -290,10 +290,30 @@ def cmd_check(args) -> int:
         warnings.simplefilter("ignore", SampledDataWarning)
         b = build(scn, plant="exact")
         report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
+    acc = report.accuracy
+    trades = []
+    if acc is not None and not acc.ok:  # past the tolerance: what another choice would give
+        from robust_impedance.studies.scenarios.build import trade
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SampledDataWarning)
+            trades = trade(b)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2, default=jsonable))
+        data = report.to_dict()
+        data["trade"] = [
+            {"choice": label, **(a.to_dict() if not isinstance(a, str) else {"error": a})} for label, a in trades
+        ]
+        print(json.dumps(data, indent=2, default=jsonable))
     else:
         print(report.text())
+        if trades:
+            print("  the trade (predicted over each choice's certified box):")
+            for label, a in trades:
+                if isinstance(a, str):
+                    print(f"    {label}: not designed ({a})")
+                else:
+                    mark = "meets" if a.meets else "past"
+                    print(f"    {label}: {a.force_error:.3g} N, {1e3 * a.motion_error:.3g} mm ({mark} the tolerance)")
     if args.write:
         from robust_impedance.studies.scenarios.build import frozen_scenario
 

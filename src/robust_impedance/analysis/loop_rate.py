@@ -265,6 +265,8 @@ class CheckReport:
             one was made (:func:`robust_impedance.studies.scenario_check.check_scenario` makes
             it): then it is the verdict, and the per-loop conditions explain it (which loop
             limits, which gain to lower).
+        accuracy: The settled force error and peak motion error predicted over the certified
+            box, against the design tolerance (not part of the verdict), when made.
     """
 
     conditions: list[Condition]
@@ -275,6 +277,7 @@ class CheckReport:
     inertia: InertiaRange
     state_delay: int = 0
     certificate: Verdict | None = None
+    accuracy: Verdict | None = None
 
     @property
     def ok(self) -> bool:
@@ -300,6 +303,9 @@ class CheckReport:
         ]
         if self.certificate is not None:
             lines.append("  " + self.certificate.text().replace("\n", "\n  "))
+        if self.accuracy is not None:
+            lines.append("  " + self.accuracy.text().replace("\n", "\n  "))
+        if self.certificate is not None:
             lines.append("  the per-loop conditions (D15), which explain it:")
         if self.inertia.vacuous:
             lines.append(f"  VACUOUS: {self.inertia.vacuous}")
@@ -327,6 +333,7 @@ class CheckReport:
             "axis_lo": self.inertia.axis_lo.tolist(),
             "conditions_hold": self.conditions_hold,
             "certificate": None if self.certificate is None else self.certificate.to_dict(),
+            "accuracy": None if self.accuracy is None else self.accuracy.to_dict(),
             "conditions": [
                 {
                     "name": c.name,

@@ -8,18 +8,19 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from robust_impedance.arm.robot import Robot
-from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.controllers.base import Controller
 from robust_impedance.errors import RobustImpedanceError, RobustImpedanceWarning
-from robust_impedance.loop.certificate import Certificate, box_plants
+from robust_impedance.loop.certificate import Certificate
+from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.plants import PinocchioPlant
-from robust_impedance.loop.simulation import Envelope, run_loop
-from robust_impedance.studies.scenarios.build import Built, settle_for
+from robust_impedance.loop.simulation import RunOptions, run_loop
 
 #: What the design aims for when the scenario says nothing: the force within 1 N after
 #: settling and the motion within 5 mm.
@@ -62,6 +63,11 @@ class Accuracy:
         return _worst(r.motion_error for r in self.rows)
 
     @property
+    def ok(self) -> bool:
+        """The same as :attr:`meets`."""
+        return self.meets
+
+    @property
     def meets(self) -> bool:
         """Whether every run completed within the tolerance (NaN figures do not count)."""
         f, m = self.tolerance
@@ -101,62 +107,54 @@ def _worst(values: Any) -> float:
     return max(vals) if vals else math.nan
 
 
-def tolerance_of(built: Built) -> tuple[float, float]:
-    """The scenario's ``[controller] design_tolerance`` ([force N, motion m]), else the default."""
-    given = built.scenario.get("controller", "design_tolerance")
-    if given is None:
-        return DEFAULT_TOLERANCE
-    f, m = (float(x) for x in given)
-    return f, m
-
-
-def run_accuracy(built: Built, label: str, robot: Robot) -> PlantAccuracy:
-    """The scenario's run of its controller on ``robot``: the settled force error and the peak
-    motion error (a run a library error stops is a row with its status).
+def run_accuracy(
+    controller: Controller,
+    label: str,
+    robot: Robot,
+    environment: Environment,
+    q0: np.ndarray,
+    v0: np.ndarray | None,
+    options: RunOptions,
+    substeps: int,
+    force_axes: Sequence[int],
+    motion_axes: Sequence[int],
+) -> PlantAccuracy:
+    """A run of ``controller`` (a fork) on ``robot`` with ``options``: the settled force error
+    over ``force_axes`` and the peak motion error over ``motion_axes`` (a run a library error
+    stops is a row with its status).
     """
-    b = built
-    ctl = b.controller.fork()
-    plant = PinocchioPlant(robot, b.environment, max_step=ctl.period / int(b.sim["substeps"]))
-    settle = settle_for(b.scenario.get("", "settle_time"), b.options.duration)
-    envelope = b.options.envelope if isinstance(b.options.envelope, Envelope) else Envelope()
-    opts = replace(b.options, progress=False, loop_check=False, settle_time=settle, envelope=envelope)
+    ctl = controller.fork()
+    plant = PinocchioPlant(robot, environment, max_step=ctl.period / int(substeps))
+    opts = replace(options, progress=False, callback=None, loop_check=False)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RobustImpedanceWarning)
-            run = run_loop(plant, ctl, b.q0, b.v0, opts, {})
+            run = run_loop(plant, ctl, q0, v0, opts, {})
     except RobustImpedanceError as exc:
         return PlantAccuracy(label, math.inf, math.inf, f"failed: {exc}"[:120])
     if run.status != "completed" or len(run) < 2:
         return PlantAccuracy(label, math.inf, math.inf, run.status)
     m = run.metrics()
-    force_axes = list(b.impedance.force_axes or ())
-    trans = np.asarray(b.reference.task.translational, dtype=bool)
-    motion = [i for i in range(b.reference.m) if trans[i] and i not in force_axes]
     fe = max((m["force_error_settled"][i] for i in force_axes), default=math.nan)
-    me = max((m["e_peak"][i] for i in motion), default=math.nan)
+    me = max((m["e_peak"][i] for i in motion_axes), default=math.nan)
     return PlantAccuracy(label, float(fe), float(me), run.status)
 
 
-def predict_accuracy(built: Built, certificate: Certificate | None = None, count: int = 4) -> Accuracy:
-    """The accuracy of the scenario's controller over its certified box: runs on all the box's
-    vertices when there are at most ``count``, else on the lightest and the heaviest corner and
-    the plants the certificate found nearest its limit (docs/derivations.md D19).
+def chosen_plants(
+    plants: Sequence[tuple[str, Robot, bool]], certificate: Certificate | None, count: int
+) -> list[tuple[str, Robot, bool]]:
+    """All the plants when there are at most ``count``; else the lightest and the heaviest
+    corner and those the certificate found nearest its limit.
     """
-    ctl = built.controller
-    box = ctl.loop_spec().certify_box if isinstance(ctl, VSMRCController) else None
-    plants, _ = box_plants(built.uncertainty, box)
-    if not plants:
-        plants = [("the model", built.nominal, True)]
-    if len(plants) > count:
-        keep = {plants[0][0], plants[-1][0]}
-        if certificate is not None:
-            for e in sorted(certificate.entries, key=lambda e: -e.fast):
-                if len(keep) >= count:
-                    break
-                keep.add(e.plant)
-        plants = [p for p in plants if p[0] in keep][:count]
-    rows = tuple(run_accuracy(built, label, robot) for label, robot, _ in plants)
-    return Accuracy(rows, tolerance_of(built))
+    if len(plants) <= count:
+        return list(plants)
+    keep = {plants[0][0], plants[-1][0]}
+    if certificate is not None:
+        for e in sorted(certificate.entries, key=lambda e: -e.fast):
+            if len(keep) >= count:
+                break
+            keep.add(e.plant)
+    return [p for p in plants if p[0] in keep][:count]
 
 
-__all__ = ["DEFAULT_TOLERANCE", "Accuracy", "PlantAccuracy", "predict_accuracy", "run_accuracy", "tolerance_of"]
+__all__ = ["DEFAULT_TOLERANCE", "Accuracy", "PlantAccuracy", "chosen_plants", "run_accuracy"]

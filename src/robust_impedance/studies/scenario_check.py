@@ -16,7 +16,7 @@ from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.certificate import Certificate, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
-from robust_impedance.studies.scenarios.build import Built, build, force_path_stiffness, reading_ages
+from robust_impedance.studies.scenarios.build import Built, build, force_path_stiffness, predict_accuracy, reading_ages
 
 
 def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -51,6 +51,7 @@ def check_scenario(
     state_delay: int | None = None,
     certificate: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    accuracy: bool = True,
 ) -> CheckReport:
     """The loop-rate check of a scenario's VSMRC controller (a name, a path, a
     :class:`~robust_impedance.studies.scenarios.Scenario` or a built one): the one-tick
@@ -62,6 +63,8 @@ def check_scenario(
 
     Args:
         certificate: Make the certificate (False: the per-loop conditions only, the fast pre-screen).
+        accuracy: Predict the settled force error and the peak motion error over the certified
+            box (:func:`~robust_impedance.studies.accuracy.predict_accuracy`), beside the margin.
         progress: Called as ``progress(done, total)`` as the certificate's linearisations finish.
     """
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
@@ -76,7 +79,9 @@ def check_scenario(
     )
     if not certificate:
         return report
-    return replace(report, certificate=certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress))
+    cert = certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress)
+    acc = predict_accuracy(b, cert, count=4 if len(cert.plants) <= 4 else 2) if accuracy else None
+    return replace(report, certificate=cert, accuracy=acc)
 
 
 def _ages(b: Built, delay: int | None, state_delay: int | None) -> tuple[int, int]:

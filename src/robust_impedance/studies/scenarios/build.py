@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import importlib
+import itertools
 import json
+import math
 import os
+import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields, replace
@@ -14,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from robust_impedance.analysis.loop_rate import Design
-from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty
+from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty, certified_box
 from robust_impedance.arm.inertia import Payload, perturbed
 from robust_impedance.arm.robot import Robot, load_robot
 from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCController
@@ -26,7 +29,8 @@ from robust_impedance.controllers.impedance import (
     hybrid_impedance,
 )
 from robust_impedance.controllers.references import Constant, MinimumJerk, Trajectory
-from robust_impedance.errors import ConfigurationError, RobustImpedanceError
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning
+from robust_impedance.loop.certificate import Certificate, box_plants
 from robust_impedance.loop.environments import (
     ElasticWall,
     Environment,
@@ -40,6 +44,7 @@ from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import ScenarioInfo
 from robust_impedance.loop.simulation import Envelope, Run, RunOptions, fold_faults, run_loop
+from robust_impedance.studies.accuracy import DEFAULT_TOLERANCE, Accuracy, chosen_plants, run_accuracy
 from robust_impedance.studies.designed import design_and_controller
 from robust_impedance.studies.scenarios.schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
 
@@ -64,6 +69,8 @@ class Built:
         options: The run's options (duration, faults, envelope) for
             :func:`~robust_impedance.loop.simulation.run_loop` with ``run_plant``.
         integrator: What the record adds to ``run_plant``'s integrator description.
+        uncertified: The corners of the stated box a ``design_tolerance`` left out of the
+            certified box (:func:`narrowed_for_tolerance`).
     """
 
     scenario: Scenario
@@ -81,6 +88,7 @@ class Built:
     run_plant: Plant
     options: RunOptions
     integrator: dict
+    uncertified: tuple[str, ...] = ()
 
 
 def _required(scn: Scenario, section: str, key: str, why: str) -> Any:
@@ -636,6 +644,14 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's own model).
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    scn, left_out = narrowed_for_tolerance(scn, controller)
+    if left_out:
+        box = ", ".join(f"{k} in [{a:.4g}, {b:.4g}]" for k, (a, b) in scn.section("controller")["certify"].items())
+        warnings.warn(
+            f"design_tolerance: the design certifies {box}, which meets it; left uncertified: {', '.join(left_out)}",
+            RobustImpedanceWarning,
+            stacklevel=2,
+        )
     reference = scenario_robot(scn)
     q0, v0 = _initial_state(scn, reference)
     unc = scenario_uncertainty(scn, reference)
@@ -668,8 +684,9 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         raise scn.error("[simulation]", str(exc)) from None
     options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
     return Built(
-        scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator
-    )
+        scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator,
+        tuple(left_out),
+    )  # fmt: skip
 
 
 def _run_plant(
@@ -696,6 +713,136 @@ def _run_plant(
         raise scn.error("[plant] mujoco_contact", str(exc)) from None
     except RobustImpedanceError as exc:
         raise scn.error("[plant] engine", str(exc)) from None
+
+
+# ---------------------------------------------------------------------- the accuracy a design buys
+def tolerance_of(scn: Scenario) -> tuple[float, float]:
+    """The scenario's ``[controller] design_tolerance`` ([force N, motion m]), else the default."""
+    given = scn.get("controller", "design_tolerance")
+    if given is None:
+        return DEFAULT_TOLERANCE
+    f, m = (float(x) for x in given)
+    return f, m
+
+
+def predict_accuracy(built: Built, certificate: Certificate | None = None, count: int = 4) -> Accuracy:
+    """The settled force error and the peak motion error of the scenario's controller over its
+    certified box (docs/derivations.md D19): runs of the scenario (no faults) on the box's
+    vertices (:func:`~robust_impedance.studies.accuracy.chosen_plants` picks ``count``), against
+    ``design_tolerance``.
+    """
+    b = built
+    ctl = b.controller
+    box = ctl.loop_spec().certify_box if isinstance(ctl, VSMRCController) else None
+    plants, _ = box_plants(b.uncertainty, box)
+    chosen = chosen_plants(plants or [("the model", b.nominal, True)], certificate, count)
+    force = list(b.impedance.force_axes or ())
+    trans = b.reference.task.translational
+    motion = [i for i in range(b.reference.m) if trans[i] and i not in force]
+    settle = settle_for(b.scenario.get("", "settle_time"), b.options.duration)
+    opts = RunOptions(duration=b.options.duration, settle_time=settle)
+    subs = int(b.sim["substeps"])
+    rows = [run_accuracy(ctl, lab, rob, b.environment, b.q0, b.v0, opts, subs, force, motion) for lab, rob, _ in chosen]
+    return Accuracy(tuple(rows), tolerance_of(b.scenario))
+
+
+def _raised_box(unc: Uncertainty, fraction: float) -> dict[str, list[float]]:
+    """The box with each lower end raised ``fraction`` of the way to the nominal point (the
+    light corner is what costs the gains): a ``certify`` table.
+    """
+    (lo, hi), _ = certified_box(unc, None, raise_massless=True)  # type: ignore[misc]
+    c = unc.center
+    free = np.flatnonzero(hi > lo)
+    return {unc.names[i]: [float(lo[i] + fraction * max(c[i] - lo[i], 0.0)), float(hi[i])] for i in free}
+
+
+def _left_out(unc: Uncertainty, certify: dict[str, list[float]]) -> list[str]:
+    """The corners of the stated box outside the ``certify`` sub-box, as labels."""
+    names = list(unc.names)
+    lo, hi = unc.lo, unc.hi
+    free = [i for i in range(len(names)) if hi[i] > lo[i]]
+    out = []
+    for bits in itertools.product((0, 1), repeat=len(free)):
+        point = {names[i]: (hi[i] if b else lo[i]) for i, b in zip(free, bits, strict=True)}
+        if any(not (certify.get(k, [-math.inf, math.inf])[0] - 1e-12 <= v) for k, v in point.items()):
+            out.append("{" + ", ".join(f"{k}={v:.4g}" for k, v in point.items()) + "}")
+    return out
+
+
+def narrowed_for_tolerance(scn: Scenario, kind: str | None = None, steps: int = 5) -> tuple[Scenario, list[str]]:
+    """With ``design = "auto"``, a ``design_tolerance`` and no ``certify``: the scenario whose
+    ``certify`` is the largest sub-box (the lower ends raised toward the nominal point, by
+    bisection) whose design meets the tolerance, and the corners of the stated box it leaves
+    out (docs/derivations.md D19). The scenario itself when it already meets it.
+    """
+    ctl = scn.section("controller")
+    if ctl.get("design") != "auto" or ctl.get("design_tolerance") is None or ctl.get("certify") is not None:
+        return scn, []
+    unc = scenario_uncertainty(scn, scenario_robot(scn))
+    if unc is None:
+        return scn, []
+
+    def variant(fraction: float) -> Scenario:
+        data = {**scn.data, "controller": {**ctl, "certify": _raised_box(unc, fraction)}}
+        return Scenario(data, scn.origin)
+
+    def meets(s: Scenario) -> bool:
+        try:
+            return predict_accuracy(build(s, kind, plant="exact")).meets
+        except ScenarioError:
+            return False
+
+    if meets(variant(0.0)):  # the whole box (its massless corners raised, as always) meets it
+        return scn, []
+    lo, hi = 0.0, 1.0
+    if not meets(variant(hi)):
+        warnings.warn(
+            "design_tolerance: even the box's upper half (every lower end raised to the nominal point) does not "
+            "meet it; the design certifies the whole box",
+            RobustImpedanceWarning,
+            stacklevel=3,
+        )
+        return scn, []
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if meets(variant(mid)) else (mid, hi)
+    chosen = variant(hi)
+    return chosen, _left_out(unc, chosen.section("controller")["certify"])
+
+
+def trade(built: Built) -> list[tuple[str, Accuracy | str]]:
+    """What another choice would give when the prediction is past the tolerance: a narrower
+    ``certify`` (the lower ends raised halfway to the nominal point), half the period, and a
+    lighter nominal point (a quarter of the way up from the box's lower end): each as
+    (label, its predicted accuracy, or why it could not be designed).
+    """
+    scn = built.scenario
+    unc = built.uncertainty
+    ctl = scn.section("controller")
+    if unc is None or ctl.get("design") != "auto":
+        return []
+    options: list[tuple[str, dict]] = []
+    narrow = _raised_box(unc, 0.5)
+    options.append(("certify " + ", ".join(f"{k} in [{a:.3g}, {b:.3g}]" for k, (a, b) in narrow.items()),
+                    {**scn.data, "controller": {**ctl, "certify": narrow}}))  # fmt: skip
+    period = float(scn.get("controller", "period"))
+    options.append((f"period {0.5 * period * 1e3:g} ms", {**scn.data, "controller": {**ctl, "period": 0.5 * period}}))
+    names = unc.physical_names
+    if names:
+        plo, phi = unc.physical_lo, unc.physical_hi
+        point = {k: float(a + 0.25 * (b - a)) for k, a, b in zip(names, plo, phi, strict=True)}
+        unc_sec = {**scn.section("uncertainty"), "nominal": point}
+        options.append(("nominal " + ", ".join(f"{k}={v:.3g}" for k, v in point.items()),
+                        {**scn.data, "uncertainty": unc_sec}))  # fmt: skip
+    out: list[tuple[str, Accuracy | str]] = []
+    for label, data in options:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RobustImpedanceWarning)
+                out.append((label, predict_accuracy(build(Scenario(data, scn.origin), plant="exact"))))
+        except RobustImpedanceError as exc:
+            out.append((label, str(exc)))
+    return out
 
 
 def settle_for(settle_time: float | None, duration: float) -> float | None:
@@ -729,10 +876,35 @@ def run_scenario(
     info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data, kind, plant)
     length = b.options.duration if duration is None else float(duration)
     settle = settle_for(b.scenario.get("", "settle_time"), length)
+    outside = _outside_certified(b)
+    metadata = None
+    if outside:
+        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=2)
+        metadata = {"outside_certified_box": outside}
     options = replace(
-        b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle
-    )
+        b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle,
+        metadata=metadata,
+    )  # fmt: skip
     return run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator)
+
+
+def _outside_certified(b: Built) -> str | None:
+    """Which box coordinates of the run's plant lie outside the controller's certified box
+    (None when inside, or when there is no box to be outside of).
+    """
+    ctl, unc = b.controller, b.uncertainty
+    if not isinstance(ctl, VSMRCController) or unc is None or b.plant is b.nominal:
+        return None
+    box = ctl.loop_spec().certify_box
+    if box is None:
+        return None
+    try:
+        theta = unc.coordinates_of(b.plant)
+    except RobustImpedanceError:
+        return None
+    lo, hi = box
+    bad = [i for i in range(len(theta)) if not (lo[i] - 1e-9 <= theta[i] <= hi[i] + 1e-9)]
+    return ", ".join(f"{unc.names[i]} = {theta[i]:.4g} not in [{lo[i]:.4g}, {hi[i]:.4g}]" for i in bad) or None
 
 
 #: The shipped controller types: the paper's VSMRC, the same without its robust term
