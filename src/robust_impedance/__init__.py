@@ -50,7 +50,7 @@ from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, Scen
 from robust_impedance.loop.simulation import Envelope, RunOptions, simulate
 from robust_impedance.studies import scenarios
 from robust_impedance.studies.designed import designed_controller
-from robust_impedance.studies.scenario_check import check_scenario
+from robust_impedance.studies.scenario_check import certify_scenario, check_scenario
 from robust_impedance.studies.scenarios import build, load_scenario, run_scenario
 from robust_impedance.studies.sweeps import SweepOptions, sweep
 
@@ -116,6 +116,7 @@ __all__ = [
     "CheckReport",
     "SweepOptions",
     "build",
+    "certify_scenario",
     "check_scenario",
     "designed_controller",
     "load_scenario",
