@@ -41,6 +41,7 @@ LAYERS = {
     "test_limits.py": "controllers",
     "test_state.py": "controllers",
     "test_sampled.py": "analysis",
+    "test_certificate.py": "loop",
     "test_stages.py": "loop",
     "test_faults.py": "loop",
     "test_mujoco.py": "loop",

@@ -49,10 +49,11 @@ from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.environments import Environment, FreeSpace
 from robust_impedance.loop.plants import PinocchioPlant, Plant, PlantSnapshot
 
-#: Eigenvalues within this distance of 1 are the continuous design's slow modes (the
-#: compensator, integrators, the impedance itself at 1 kHz); the others are the loop's
-#: sampled, fast modes, which the period limits.
-SLOW = 0.05
+#: Eigenvalues with |log μ| at most this are the continuous loop's slow modes (slower than
+#: 0.2 rad a tick, 200 rad/s at 1 kHz: the compensator, integrators, the impedance, a stiff
+#: contact's own resonance); the others are the loop's sampled, fast modes, which the period
+#: limits (the over-gain modes near -1 have |log μ| near π).
+SLOW = 0.2
 #: A slow mode may sit on the unit circle (a pure integrator) up to this much outside it: the
 #: finite differences' own error near a regularised friction law (relative (h/v_s)², 1e-6)
 #: and growth slower than 1/s at 1 kHz, which is the continuous design's, not the sampling's.
@@ -210,8 +211,8 @@ class Linearisation:
     Attributes:
         plant: The plant's label (its box coordinates).
         t: The tick's time [s].
-        fast: The largest |μ| of the sampled (fast) modes (|μ - 1| > :data:`SLOW`).
-        slow: The largest |μ| of the slow modes (0 when there is none).
+        fast: The largest |μ| of the sampled (fast) modes (|log μ| > :data:`SLOW`).
+        slow: The largest |μ| of the slow modes (|log μ| <= :data:`SLOW`; 0 when there is none).
         eigenvalues: All of ∂Φ/∂x's eigenvalues.
         light: Whether the plant is the certified box's lightest corner.
         own: Whether the point is the plant's own state after its first tick (else a point of
@@ -326,9 +327,12 @@ class Certificate:
 
 
 def split_modes(mu: np.ndarray) -> tuple[float, float]:
-    """(largest fast |μ|, largest slow |μ|) of the eigenvalues μ (:data:`SLOW`)."""
-    mu = np.asarray(mu).ravel()
-    slow = np.abs(mu - 1.0) <= SLOW
+    """(largest fast |μ|, largest slow |μ|) of the eigenvalues μ (:data:`SLOW`: slow when
+    |log μ| <= SLOW, a continuous-time rate below SLOW / T).
+    """
+    mu = np.asarray(mu, dtype=complex).ravel()
+    with np.errstate(divide="ignore"):
+        slow = np.abs(np.log(mu)) <= SLOW
     fast_r = float(np.max(np.abs(mu[~slow]))) if np.any(~slow) else 0.0
     slow_r = float(np.max(np.abs(mu[slow]))) if np.any(slow) else 0.0
     return fast_r, slow_r
