@@ -175,3 +175,57 @@ def test_tiago_pro_designed_gains_hold_and_the_check_is_not_far_off():
         assert status == "completed" and tv <= 100.0
     chatter = [_hold(robot, ctl.scaled(1.3 * lo), b)[1] for _, robot, _ in arms]
     assert max(chatter) > 100.0  # and 1.3x past it, it chatters
+
+
+def test_a_scenario_s_own_controller_factory_is_certified(tmp_path, monkeypatch):
+    """The task-space PD that test_seams writes to a file, run from a scenario, certified
+    through the contract (no VSMRC anywhere)."""
+    import importlib
+    import inspect
+    import re
+    import sys
+    from pathlib import Path
+
+    import test_seams
+
+    module = tmp_path / "my_controllers.py"
+    module.write_text(inspect.getsource(test_seams))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.invalidate_caches()
+    root = Path(__file__).resolve().parents[1]
+    scn = (root / "src/robust_impedance/studies/scenarios/data/paper_elastic.toml").read_text()
+    scn = re.sub(r"\[controller\].*?\n\n", "", scn, flags=re.S)
+    scn += '\n[controller]\ntype = "my_controllers:make_task_pd"\n[controller.options]\nstiffness = 300.0\n'
+    path = tmp_path / "pd.toml"
+    path.write_text(scn)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cert = certify_scenario(path)
+        stiff = certify_scenario(_write(tmp_path, scn))
+    assert type(ri.build(path).controller).__name__ == "TaskPD"
+    assert cert.ok and len(cert.plants) == 4
+    assert not stiff.ok  # 3e6 N/m of task stiffness at 1 ms on a 0.5 kg link: past the sampling limit
+    sys.modules.pop("my_controllers", None)
+
+
+def _write(tmp_path, scn):
+    path = tmp_path / "pd_stiff.toml"
+    path.write_text(scn.replace("stiffness = 300.0", "stiffness = 3e6"))
+    return path
+
+
+def test_the_check_says_what_the_accuracy_is_and_a_plant_outside_the_box_says_so(tmp_path):
+    from robust_impedance.studies.scenarios.build import _left_out, _raised_box
+
+    b = ri.build("paper_elastic")
+    raised = _raised_box(b.uncertainty, 0.5)
+    assert raised["link2.mass"][0] == pytest.approx(0.5 + 0.5 * 4.5) and raised["link2.Izz"][0] == pytest.approx(0.5)
+    out = _left_out(b.uncertainty, {"link2.mass": [1.0, 10.0], "link2.Izz": [0.05, 2.0]})
+    assert len(out) == 3 and all("link2.mass=10, link2.Izz=2" not in o for o in out)
+    data = ri.load_scenario("paper_elastic").data
+    scn = {**data, "controller": {**data["controller"], "certify": {"link2.Izz": [1.5, 2.0]}}}
+    with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
+        run = ri.run_scenario(
+            {**scn, "plant": {"set": {"link2": {"mass": 10.0, "inertia": {"zz": 1.0}}}}}, duration=0.05
+        )
+    assert "link2.Izz" in run.info.extra["outside_certified_box"]

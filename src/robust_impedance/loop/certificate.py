@@ -10,7 +10,7 @@ here is
          the joint readings in flight (d_q ticks × 2n), the force readings in flight (d_F × m)]
 
 (on a constraint the force reading depends on the torque held over the last step, so it is
-state). The certificate builds ∂Φ/∂x by central differences of the real tick, the
+state). The certificate builds ∂Φ/∂x by finite differences of the real tick, the
 controller's ``compute`` and the plant's ``step``, with every switching term inside its
 boundary layer (:meth:`~robust_impedance.controllers.vsmrc.VSMRCController.in_layer`), at the
 operating points of a run on the controller's own model (the start, points along the path,
@@ -186,21 +186,28 @@ class TickMap:
         self.tick(point.t)
         return self.vector(self.point(point.t + self.period))
 
-    def jacobian(self, point: LoopPoint, rel_step: float = 1e-6) -> np.ndarray:
-        """∂Φ/∂x at ``point`` by central differences (2 N ticks for N state coordinates), with
-        the switching terms inside their layers.
+    def jacobian(self, point: LoopPoint, rel_step: float = 1e-6, central: bool = False) -> np.ndarray:
+        """∂Φ/∂x at ``point`` by finite differences with the switching terms inside their
+        layers: forward (N + 1 ticks for N state coordinates; exact up to rounding where the
+        map is linear, an error of order ``rel_step`` elsewhere) or ``central`` (2 N ticks).
         """
         x0 = self.vector(point)
         N = x0.size
         A = np.empty((N, N))
         layer = self.controller.in_layer() if isinstance(self.controller, VSMRCController) else nullcontext()
         with layer:
+            base = None if central else self.image(point)
             for j in range(N):
                 h = rel_step * max(1.0, abs(x0[j]))
-                xp, xm = x0.copy(), x0.copy()
+                xp = x0.copy()
                 xp[j] += h
-                xm[j] -= h
-                A[:, j] = (self.image(self.with_vector(point, xp)) - self.image(self.with_vector(point, xm))) / (2 * h)
+                up = self.image(self.with_vector(point, xp))
+                if base is None:
+                    xm = x0.copy()
+                    xm[j] -= h
+                    A[:, j] = (up - self.image(self.with_vector(point, xm))) / (2 * h)
+                else:
+                    A[:, j] = (up - base) / h
         self.restore(point)
         return A
 
