@@ -81,10 +81,15 @@ class Accuracy:
         worst_f = max(self.rows, key=lambda r: -1.0 if math.isnan(r.force_error) else r.force_error)
         worst_m = max(self.rows, key=lambda r: -1.0 if math.isnan(r.motion_error) else r.motion_error)
         head = "within" if self.meets else "PAST"
+        force = "no force axes" if math.isnan(self.force_error) else f"{self.force_error:.3g} N (at {worst_f.plant})"
+        motion = (
+            "no motion axes"
+            if math.isnan(self.motion_error)
+            else f"{1e3 * self.motion_error:.3g} mm (at {worst_m.plant})"
+        )
         lines = [
-            f"predicted accuracy over the certified box ({len(self.rows)} plants): settled force error "
-            f"{self.force_error:.3g} N (at {worst_f.plant}), peak motion error {1e3 * self.motion_error:.3g} mm "
-            f"(at {worst_m.plant}): {head} the tolerance {f:g} N, {1e3 * m:g} mm"
+            f"predicted accuracy over the certified box ({len(self.rows)} plants): settled force error {force}, "
+            f"peak motion error {motion}: {head} the tolerance {f:g} N, {1e3 * m:g} mm"
         ]
         bad = [r for r in self.rows if r.status != "completed"]
         if bad:
