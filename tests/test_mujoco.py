@@ -159,8 +159,8 @@ def test_designed_gains_hold_the_force_on_mujocos_contact(name):
 def test_the_check_sees_mujocos_contact_stiffness():
     data = load_scenario("paper_elastic").data
     plant = {"engine": "mujoco", "contact": "mujoco", "mujoco_contact": {"stiffness": 1e5}}
-    assert ri.check_scenario(data).stiffness == 4000.0
-    assert ri.check_scenario({**data, "plant": plant}).stiffness == 1e5
+    assert ri.check_scenario(data, certificate=False, accuracy=False).stiffness == 4000.0
+    assert ri.check_scenario({**data, "plant": plant}, certificate=False, accuracy=False).stiffness == 1e5
 
 
 def test_a_bilateral_wall_on_mujocos_contact_is_said_to_be_one_sided():

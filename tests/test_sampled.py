@@ -40,7 +40,7 @@ def test_a_massless_corner_makes_the_range_vacuous_and_is_said():
     b = build("paper_elastic")
     r = inertia_range(b.nominal, b.uncertainty, [b.q0])
     assert r.k_lo == 0.0 and "singular" in r.vacuous
-    report = check_scenario("paper_elastic")
+    report = check_scenario("paper_elastic", certificate=False, accuracy=False)  # the per-loop range is the point
     assert report.certified["link2.mass"] == (0.5, 10.0)  # the massless corner left out, and said
     assert "certified for: link2.mass in [0.5, 10]" in report.text()
 
@@ -276,7 +276,7 @@ def test_designed_gains_hold_the_paper_plants_on_the_certified_sub_box(plant):
 
 
 def test_certify_names_its_sub_box_and_refuses_a_bad_one():
-    report = check_scenario(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]}))
+    report = check_scenario(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]}), accuracy=False)
     assert report.ok and report.certified == {"link2.mass": (0.5, 10.0), "link2.Izz": (0.05, 2.0)}
     assert "link2.Izz in [0.05, 2]" in report.text()
     with pytest.raises(ri.ConfigurationError, match="'link2.Ixx' is not a parameter of the box"):
@@ -314,7 +314,7 @@ def test_the_force_integrator_condition_is_necessary_on_the_bilateral_wall():
     for Dx in (2500.0, 3000.0):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            report = check_scenario(_rigid_with_Dx(Dx))
+            report = check_scenario(_rigid_with_Dx(Dx), certificate=False, accuracy=False)  # the D15 condition
         values[Dx] = next(c.value for c in report.conditions if c.name == "force integrator axis 0")
     assert values[2500.0] < 1.0 < values[3000.0]
     with warnings.catch_warnings():
@@ -383,7 +383,7 @@ def test_designed_gains_allow_for_joint_readings_a_tick_late():
     assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 1.0
     fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
     assert max(fresh.metrics()["tau_total_variation"]) > 1000.0
-    report = ri.check_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
+    report = ri.check_scenario({**late, "controller": {**ctl, "design_state_delay": 0}}, accuracy=False)
     assert "joint readings 1 tick(s) old" in report.text() and not report.ok
 
 
