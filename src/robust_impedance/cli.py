@@ -289,7 +289,10 @@ def cmd_check(args) -> int:
     with warnings.catch_warnings():  # the controller's own check on its first tick: the report says it all
         warnings.simplefilter("ignore", SampledDataWarning)
         b = build(scn, plant="exact")
-        report = check_scenario(b, delay=args.delay, state_delay=args.state_delay)
+        fast = bool(args.fast)
+        report = check_scenario(
+            b, delay=args.delay, state_delay=args.state_delay, certificate=not fast, accuracy=not fast
+        )
     acc = report.accuracy
     trades = []
     if acc is not None and not acc.ok:  # past the tolerance: what another choice would give
@@ -448,9 +451,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--duration", type=float, default=None)
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(func=cmd_compare)
-    sp = sub.add_parser("check", help="the loop-rate conditions of a scenario's controller (exit 1 if one fails)")
+    sp = sub.add_parser(
+        "check",
+        help="the loop-rate certificate of a scenario's controller and the accuracy it buys (exit 1 if it fails)",
+    )
     sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
     sp.add_argument("--json", action="store_true", help="the report as JSON")
+    sp.add_argument(
+        "--fast",
+        action="store_true",
+        help="the per-loop conditions only (docs/derivations.md D15): the pre-screen, without the one-tick "
+        "certificate, the accuracy runs and the trade",
+    )
     sp.add_argument(
         "--delay",
         type=int,
