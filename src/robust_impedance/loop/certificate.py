@@ -187,15 +187,19 @@ class TickMap:
         return self.vector(self.point(point.t + self.period))
 
     def jacobian(self, point: LoopPoint, rel_step: float = 1e-6, central: bool = False) -> np.ndarray:
-        """∂Φ/∂x at ``point`` by finite differences with the switching terms inside their
-        layers: forward (N + 1 ticks for N state coordinates; exact up to rounding where the
-        map is linear, an error of order ``rel_step`` elsewhere) or ``central`` (2 N ticks).
+        """∂Φ/∂x at ``point`` by finite differences, with the switching terms inside their
+        layers and the contact held in its mode (``Environment.frozen``): forward (N + 1
+        ticks for N state coordinates; exact up to rounding where the map is linear, an error
+        of order ``rel_step`` elsewhere) or ``central`` (2 N ticks).
         """
         x0 = self.vector(point)
         N = x0.size
         A = np.empty((N, N))
         layer = self.controller.in_layer() if isinstance(self.controller, VSMRCController) else nullcontext()
-        with layer:
+        env = self.plant.environment
+        self.restore(point)
+        mode = env.frozen(self.plant.state().position, point.plant.mode) if env is not None else nullcontext()
+        with layer, mode:
             base = None if central else self.image(point)
             for j in range(N):
                 h = rel_step * max(1.0, abs(x0[j]))

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -91,6 +92,15 @@ class Environment:
     kind = "environment"
     #: Whether :meth:`commit` may change anything (False: the plant need not call it).
     has_events = True
+
+    @contextmanager
+    def frozen(self, position: np.ndarray, mode: Any = None) -> Iterator[None]:
+        """Within the block, the contact stays in the mode it has at a point at ``position``
+        [m] with ``mode`` (in contact, or free), whatever the perturbed states do: the one
+        mode's smooth map, which the loop's linearisation is about (docs/derivations.md D19).
+        Nothing to freeze here.
+        """
+        yield
 
     def initial_mode(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Any:
         """The discrete mode at the start of a run (None for an environment without one)."""
@@ -194,6 +204,24 @@ class _Wall(Environment):
         self.v_s = _number(velocity_scale, "friction velocity scale [m/s]", 0.0, strict=True)
         self._offset = float(self.normal.dot(self.point))
         self._n = tuple(self.normal.tolist())
+        #: None: contacts come and go; True: held in contact; False: held free (:meth:`frozen`).
+        self._frozen: bool | None = None
+
+    def in_contact_at(self, position: np.ndarray, mode: Any) -> bool:
+        """Whether a point at ``position`` [m] (with ``mode``) is in contact: on or in the surface."""
+        return self.penetration(position) >= -1e-9
+
+    @contextmanager
+    def frozen(self, position: np.ndarray, mode: Any = None) -> Iterator[None]:
+        """The contact held in its mode at ``position``: in contact (a spring or constraint
+        that may pull, a one-sided wall's release and the elastic wall's edge ignored) or free
+        (no contact, no impact).
+        """
+        self._frozen = self.in_contact_at(position, mode)
+        try:
+            yield
+        finally:
+            self._frozen = None
 
     def penetration(self, p) -> float:
         """Depth [m] of point p past the undeformed surface (> 0 inside the wall)."""
@@ -255,12 +283,13 @@ class ElasticWall(_Wall):
         nx, ny, nz = self._n
         px, py, pz = p.tolist()
         depth = nx * px + ny * py + nz * pz - self._offset
-        if depth <= 0.0:
+        frozen = self._frozen
+        if frozen is False or (depth <= 0.0 and frozen is None):
             return _NO_FORCE
         vx, vy, vz = vel.tolist()
         vn = nx * vx + ny * vy + nz * vz
         f_n = self.k_e * depth + self.b_e * vn
-        if f_n <= 0.0:
+        if f_n <= 0.0 and frozen is None:
             return _NO_FORCE
         g = 0.0
         if self.mu != 0.0:
@@ -337,6 +366,10 @@ class RigidWall(_Wall):
         """A bilateral wall holds the point on the plane."""
         return self.bilateral
 
+    def in_contact_at(self, position: np.ndarray, mode: Any) -> bool:
+        """The rigid wall's contact is its mode's."""
+        return bool(mode is not None and mode.in_contact)
+
     def initial_mode(self, ps, q, v) -> RigidMode:
         """In contact when the point is on (or in) the plane, or always for a bilateral wall."""
         placement, _, _ = _frame_kinematics(ps, q, v)
@@ -389,7 +422,7 @@ class RigidWall(_Wall):
         if not mode.in_contact:
             return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
         a, lam, direction, _ = self._constrained(ps, q, v, tau, mode.sign if self.bilateral else 1.0)
-        if not self.bilateral and lam < 0.0:  # the wall would have to pull: no force, free motion
+        if not self.bilateral and lam < 0.0 and self._frozen is None:  # the wall would pull: free motion
             return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
         return a, lam * direction
 
@@ -400,12 +433,12 @@ class RigidWall(_Wall):
         """
         if mode.in_contact:
             _, lam, direction, sign = self._constrained(ps, q, v, tau, mode.sign if self.bilateral else 1.0)
-            if not self.bilateral and lam < 0.0:
+            if not self.bilateral and lam < 0.0 and self._frozen is None:
                 return q, v, RigidMode(False, mode.sign), _NO_FORCE
             return q, v, RigidMode(True, sign), lam * direction
         model, data = ps.model, ps.data
         placement, J, vel = _frame_kinematics(ps, q, v)
-        if self.penetration(placement.translation) >= 0.0 and self.normal @ vel > 0.0:
+        if self._frozen is None and self.penetration(placement.translation) >= 0.0 and self.normal @ vel > 0.0:
             # inelastic impact: remove the approaching normal velocity, M-weighted
             Jn = self.normal @ J
             Minv_Jn = np.linalg.solve(pin.crba(model, data, q), Jn)
