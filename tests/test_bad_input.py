@@ -195,3 +195,23 @@ def test_plant_set_takes_inertia_components_and_names_a_bad_one():
         ri.scenarios.build({**data, "plant": {"set": {"link2": {"inertia": {"zzz": 0.3}}}}})
     with pytest.raises(ri.ConfigurationError, match=r"inertia \[kg m\^2\] a 3x3 matrix or components"):
         ri.scenarios.build({**data, "plant": {"set": {"link2": {"inertia": "heavy"}}}})
+
+
+def test_issue_24_inputs_that_leaked_raw_errors(two_link):
+    """A bias that is not numbers, a disturbance of the wrong size (in Python and in a
+    scenario), and reading ages a check cannot take: the library's own error, naming the value."""
+    with pytest.raises(ri.ConfigurationError, match="force_bias"):
+        ri.Faults(force_bias="x")
+    b = ri.build("paper_elastic")
+    with pytest.raises(ri.ConfigurationError, match="2 finite joint torques"):
+        ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, disturbance=lambda t: np.zeros(3))
+    with pytest.raises(ri.ConfigurationError, match="function of t"):
+        ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, disturbance=3.0)
+    data = ri.load_scenario("paper_elastic").data
+    with pytest.raises(ri.ConfigurationError, match=r"\[simulation\] disturbance.*one per joint"):
+        ri.build({**data, "simulation": {"disturbance": {"amplitude": [1.0, 2.0, 3.0]}}})
+    for delay, match in (("1", "delay must be"), (0, "delay must be"), (2.5, "delay must be"), (100000, "to 1000")):
+        with pytest.raises(ri.ConfigurationError, match=match):
+            ri.check_scenario(b, delay=delay)
+    with pytest.raises(ri.ConfigurationError, match="state_delay must be"):
+        ri.check_scenario(b, state_delay=-1)

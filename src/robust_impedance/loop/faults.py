@@ -135,7 +135,10 @@ class Faults:
         if self.late_rate > 0 and not self.late_by > 0:
             raise ConfigurationError("faults: late_rate needs late_by > 0 [s] (how late a late tick is)")
         if self.force_bias is not None:
-            bias = np.asarray(self.force_bias, dtype=float).ravel()
+            try:
+                bias = np.asarray(self.force_bias, dtype=float).ravel()
+            except (TypeError, ValueError):
+                bias = np.array([math.nan])
             if bias.size == 0 or not np.all(np.isfinite(bias)):
                 raise ConfigurationError(f"faults: force_bias must be finite numbers [N, N m], got {self.force_bias!r}")
             object.__setattr__(self, "force_bias", tuple(bias.tolist()))

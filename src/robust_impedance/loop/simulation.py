@@ -325,11 +325,33 @@ def _plant(
     if isinstance(plant, Robot):
         if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
             raise ConfigurationError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if disturbance is not None:
+            _check_disturbance(disturbance, plant.n)
         made = PinocchioPlant(
             plant, environment, max_step=period / int(substeps), disturbance=disturbance, max_speed=max_speed
         )
         return made, {"substeps": int(substeps)}
     raise ConfigurationError(f"plant must be a Robot or a Plant, got {type(plant).__name__}")
+
+
+def _check_disturbance(disturbance: Any, n: int) -> None:
+    """f̃(t) must be callable and give n finite joint torques [N m] (checked at t = 0).
+
+    Raises:
+        ConfigurationError: it is not, naming what it gave.
+    """
+    if not callable(disturbance):
+        raise ConfigurationError(
+            f"disturbance must be a function of t giving {n} joint torques [N m], got {disturbance!r:.80}"
+        )
+    try:
+        value = np.asarray(disturbance(0.0), dtype=float)
+    except Exception as exc:  # noqa: BLE001 - a user's function: its failure is said, not leaked raw
+        raise ConfigurationError(f"disturbance(0.0) raised {type(exc).__name__}: {exc}") from exc
+    if value.shape != (n,) or not np.all(np.isfinite(value)):
+        raise ConfigurationError(
+            f"disturbance(t) must give {n} finite joint torques [N m] (one per joint), got shape {value.shape}"
+        )
 
 
 def run_loop(

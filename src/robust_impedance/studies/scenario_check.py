@@ -84,9 +84,27 @@ def check_scenario(
     return replace(report, certificate=cert, accuracy=acc)
 
 
+#: The longest reading age a check takes [ticks] (a longer one is a mistake, and its
+#: per-loop delay polynomials and queues would need memory past any machine's).
+MAX_AGE = 1000
+
+
 def _ages(b: Built, delay: int | None, state_delay: int | None) -> tuple[int, int]:
+    """The readings' ages [ticks]: given, or the scenario's (the force's >= 1, the joints' >= 0).
+
+    Raises:
+        ConfigurationError: an age that is not a whole number of ticks in its range.
+    """
     ages = reading_ages(b.scenario)
-    return ages[0] if delay is None else delay, ages[1] if state_delay is None else state_delay
+    out = []
+    for name, value, default, least in (("delay", delay, ages[0], 1), ("state_delay", state_delay, ages[1], 0)):
+        if value is None:
+            out.append(default)
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not least <= value <= MAX_AGE:
+            raise ConfigurationError(f"{name} must be a whole number of ticks from {least} to {MAX_AGE}, got {value!r}")
+        out.append(int(value))
+    return out[0], out[1]
 
 
 def certify_scenario(

@@ -604,8 +604,13 @@ def _disturbance(scn: Scenario, n: int):
         return None
     if not isinstance(d, dict):
         raise scn.error("[simulation] disturbance", "must be a table {amplitude, frequency, offset}")
-    amp = np.broadcast_to(np.asarray(d.get("amplitude", 0.0), float), (n,)).copy()
-    off = np.broadcast_to(np.asarray(d.get("offset", 0.0), float), (n,)).copy()
+    try:
+        amp = np.broadcast_to(np.asarray(d.get("amplitude", 0.0), float), (n,)).copy()
+        off = np.broadcast_to(np.asarray(d.get("offset", 0.0), float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise scn.error(
+            "[simulation] disturbance", f"amplitude and offset must be one number or {n} (one per joint) [N m]"
+        ) from None
     w = 2 * np.pi * float(d.get("frequency", 1.0))
     return lambda t: off + amp * np.sin(w * t)
 
