@@ -104,7 +104,7 @@ class _Forwarding(types.ModuleType):
         if attr.startswith("__"):
             raise AttributeError(attr)
         for target in self._targets:
-            module = _module(target)
+            module = importlib.import_module(target)
             if hasattr(module, attr):
                 return getattr(module, attr)
         raise AttributeError(f"module {self.__name__!r} (now {', '.join(self._targets)}) has no attribute {attr!r}")
@@ -119,12 +119,8 @@ class _Forwarding(types.ModuleType):
     def __dir__(self) -> list[str]:
         names: set[str] = set()
         for target in self._targets:
-            names.update(dir(_module(target)))
+            names.update(dir(importlib.import_module(target)))
         return sorted(names)
-
-
-def _module(name: str) -> types.ModuleType:
-    return importlib.import_module(name)
 
 
 class _OldPaths(importlib.abc.MetaPathFinder, importlib.abc.Loader):

@@ -395,7 +395,6 @@ class MujocoPlant(Plant):
         self._site = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_SITE, "ee")
         self._sphere = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_GEOM, "ee_sphere")
         self._jacp = np.zeros((3, self.n))
-        self._wall = isinstance(env, ElasticWall)
         self._elastic = env if isinstance(env, ElasticWall) else None
         self._t = 0.0
         self._q = robot.neutral()
