@@ -120,7 +120,8 @@ def test_branching_tree_needs_its_frame_named(tmp_path):
     <limit lower='-3' upper='3' effort='10' velocity='2'/></joint>
 """
     )
-    extra = f"<link name='l2b'>{INERTIAL}</link><link name='l3b'/>"
+    # (l3b has an inertia: a joint that moves none makes M(q) singular and is refused)
+    extra = f"<link name='l2b'>{INERTIAL}</link><link name='l3b'>{INERTIAL}</link>"
     path = _urdf(tmp_path, tree, extra)
     with pytest.raises(ri.RobotLoadError, match="branching tree.*name the end-effector frame"):
         ri.load_robot(path)
@@ -215,3 +216,146 @@ def test_locked_mimic_joint_is_accepted(tmp_path):
 def test_bad_load_arguments_are_the_library_error(kwargs, match):
     with pytest.raises(ri.RobustImpedanceError, match=match):
         ri.load_robot("panda", **kwargs)
+
+
+# ---------------------------------------------------------------------- arms that did not load (#24)
+def _moving(urdf: str, keep: str) -> dict[str, float]:
+    """Lock every moving joint of ``urdf`` whose name does not match ``keep`` (what a user writes)."""
+    import re
+
+    joints = re.findall(r"<joint name=\"([^\"]+)\" type=\"(?!fixed)", open(urdf).read())
+    return {j: 0.0 for j in joints if not re.fullmatch(keep, j)}
+
+
+PR2 = str(ERD / "pr2_description/urdf/pr2.urdf")
+ROMEO = str(ERD / "romeo_description/urdf/romeo.urdf")
+OTHER_ARMS = {
+    "talos_left_arm": (str(ERD / "talos_data/robots/talos_left_arm.urdf"), {"gripper_left_joint": 0.0}, 6),
+    "so100": (str(ERD / "so_arm_description/urdf/so100.urdf"), {"gripper": 0.0}, 5),
+    "pr2_left_arm": (
+        PR2,
+        _moving(PR2, r"l_(shoulder_pan|shoulder_lift|upper_arm_roll|elbow_flex|forearm_roll|wrist_flex|wrist_roll)_joint"),
+        7,
+    ),
+    "romeo_left_arm": (ROMEO, _moving(ROMEO, r"L(Shoulder|Elbow|Wrist)\w+"), 7),
+}
+
+
+@pytest.mark.filterwarnings("error::robust_impedance.analysis.loop_rate.SampledDataWarning")
+@pytest.mark.parametrize("name", sorted(OTHER_ARMS))
+def test_arms_that_were_refused_load_and_hold_a_designed_pose_for_1s(name):
+    """Talos (a mimic tag on a fixed joint), so100 (a locked joint named as a link), pr2 and
+    romeo (a non-physical inertia on a link welded to the base by the locks) load with the locks
+    a user writes, and a designed VSMRC holds a pose on each for 1 s."""
+    urdf, locked, n = OTHER_ARMS[name]
+    arm = ri.load_robot(urdf, locked_joints=locked)
+    assert arm.n == n
+    q0 = 0.5 * (np.clip(arm.model.lowerPositionLimit, -2, 2) + np.clip(arm.model.upperPositionLimit, -2, 2))
+    body = arm.body_names[-1]
+    scn = {
+        "name": f"{name}_hold",
+        "duration": 1.0,
+        "robot": {"source": urdf, "locked_joints": locked, "task": "position"},
+        "initial": {"q": q0.tolist()},
+        "uncertainty": {"parameterization": "physical", "bodies": {body: {"mass": "±20%"}}},
+        "environment": {"type": "free"},
+        "impedance": {
+            "form": "general",
+            "Mm": [2.0] * 3,
+            "Bm": [60.0] * 3,
+            "Km": [450.0] * 3,
+            "motion": {"start": "initial", "goal_offset": [0.0] * 3, "duration": 1.0},
+        },
+        "controller": {"type": "vsmrc", "A": [-10.0] * 3, "design": "auto", "period": 0.001, "torque_limit": "none"},
+    }
+    run = ri.run_scenario(ri.build(scn))
+    assert run.status == "completed"
+    e = run.series["e"]
+    assert np.all(np.isfinite(e)) and np.abs(e).max() < 0.01  # held within 1 cm
+
+
+def test_mimic_tag_on_a_fixed_joint_is_inert(tmp_path):
+    extra = "<link name='l4'/>"
+    fixed = "<joint name='jf' type='fixed'><parent link='l3'/><child link='l4'/><mimic joint='j2'/></joint>"
+    arm = ri.load_robot(_urdf(tmp_path, CHAIN + fixed, extra))
+    assert arm.n == 3
+
+
+def test_locked_joint_named_as_a_link_is_locked(tmp_path):
+    """Pinocchio's reduction refuses a joint named as a link ("Several frames match"); the
+    library renames the joint inside, and the arm is the same as with a distinct name."""
+    clash = CHAIN.replace("name='j3'", "name='l3'")
+    arm = ri.load_robot(_urdf(tmp_path, clash, name="clash.urdf"), locked_joints={"l3": 0.4})
+    ref = ri.load_robot(_urdf(tmp_path, CHAIN), locked_joints={"j3": 0.4})
+    q = np.array([0.2, -0.7])
+    assert arm.joint_names == ["j1", "j2"]
+    np.testing.assert_allclose(arm.terms(q, q).M, ref.terms(q, q).M, rtol=0, atol=1e-15)
+    assert arm.source.locked_joints == {"l3": 0.4}
+    from robust_impedance.viz.meshcat import visual_models  # the replay's model: the same lock
+
+    assert visual_models(arm.source)[0].nv == 2
+
+
+def test_non_physical_link_refused_where_it_moves_only(tmp_path):
+    """A link welded to the fixed base (every joint to it locked) has no dynamics: its
+    inertia is not checked; the same link on a moving joint is refused, naming it."""
+    bad = CHAIN.replace("<axis xyz='0 1 0'/>", "<axis xyz='0 1 0'/>")
+    path = _urdf(tmp_path, bad)
+    text = open(path).read().replace("<link name='l1'><inertial><mass value='1'/>", "<link name='l1'><inertial><mass value='-1'/>", 1)
+    open(path, "w").write(text)
+    with pytest.raises(ri.RobotLoadError, match="link 'l1'.*moves with joint 'j1'"):
+        ri.load_robot(path)
+    # l1 welded to the base by locking j1: it moves nothing, the arm j2, j3 loads
+    assert ri.load_robot(path, locked_joints={"j1": 0.0}).n == 2
+    with pytest.raises(ri.RobotLoadError, match="link 'l1'"):
+        ri.arm.robot.prepared_urdf(path)  # the text alone still names it
+
+
+def test_massless_chain_refused_at_load_naming_the_joints(tmp_path):
+    path = _urdf(tmp_path, CHAIN)
+    text = open(path).read().replace(INERTIAL, "")
+    open(path, "w").write(text)
+    with pytest.raises(ri.RobotLoadError, match=r"joints \['j1', 'j2', 'j3'\] move no mass.*'l1'"):
+        ri.load_robot(path)
+    # only the last link massless: the last joint moves nothing
+    path2 = _urdf(tmp_path, CHAIN, name="tip_massless.urdf")
+    text2 = open(path2).read().replace(f"<link name='l3'>{INERTIAL}</link>", "<link name='l3'/>")
+    open(path2, "w").write(text2)
+    with pytest.raises(ri.RobotLoadError, match=r"joints \['j3'\] move no mass"):
+        ri.load_robot(path2)
+
+
+@pytest.mark.filterwarnings("error::robust_impedance.analysis.loop_rate.SampledDataWarning")
+def test_one_joint_arm_loads_with_a_default_task_and_runs(tmp_path):
+    """Pinocchio gives a one-joint arm's frame Jacobian as a vector (6,): the default task,
+    the terms and a designed run see (6, 1)."""
+    path = str(tmp_path / "one.urdf")
+    open(path, "w").write(
+        f"""<robot name='one'><link name='base'/><link name='l1'>{INERTIAL}</link><link name='tip'/>
+      <joint name='j1' type='revolute'><parent link='base'/><child link='l1'/><axis xyz='0 0 1'/>
+        <limit lower='-3' upper='3' effort='50' velocity='2'/></joint>
+      <joint name='tipj' type='fixed'><parent link='l1'/><child link='tip'/><origin xyz='0.5 0 0'/></joint>
+    </robot>"""
+    )
+    arm = ri.load_robot(path)
+    assert arm.n == 1 and arm.m == 1 and arm.task.axes in (("x",), ("y",))
+    t = arm.terms(np.array([0.3]), np.array([0.5]))
+    assert t.J.shape == (1, 1) and t.Jdot.shape == (1, 1) and t.M.shape == (1, 1)
+    # J = d x / d q of the tip at 0.5 m, by finite differences
+    h = 1e-7
+    x = lambda q: arm.terms(np.array([q]), np.zeros(1)).x[0]  # noqa: E731
+    assert t.J[0, 0] == pytest.approx((x(0.3 + h) - x(0.3 - h)) / (2 * h), rel=1e-6)
+    axis = arm.task.axes[0]
+    scn = {
+        "name": "one_hold",
+        "duration": 0.5,
+        "robot": {"source": path},
+        "initial": {"q": [0.3]},
+        "uncertainty": {"parameterization": "physical", "bodies": {"l1": {"mass": "±20%"}}},
+        "environment": {"type": "free"},
+        "impedance": {"form": "general", "Mm": [1.0], "Bm": [30.0], "Km": [225.0]},
+        "controller": {"type": "vsmrc", "A": [-10.0], "design": "auto", "period": 0.001},
+    }
+    run = ri.run_scenario(ri.build(scn))
+    assert run.status == "completed" and axis in ("x", "y")
+    assert np.abs(run.series["e"]).max() < 1e-3

@@ -55,6 +55,13 @@ def _as_index(idx: np.ndarray):
     return idx
 
 
+def as_6xn(J: np.ndarray) -> np.ndarray:
+    """A frame Jacobian (or its time variation) as (6, n): Pinocchio gives a one-joint arm's
+    as a vector of 6.
+    """
+    return J if J.ndim == 2 else J.reshape(6, 1)
+
+
 class TaskSpace:
     """A selection of task coordinates among ``x, y, z, rx, ry, rz`` (world axes).
 
@@ -435,8 +442,8 @@ class Robot:
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         placement = pin.updateFramePlacement(model, data, fid)
         task = self.task
-        J6 = pin.getFrameJacobian(model, data, fid, self._lwa)
-        Jd6 = pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa)
+        J6 = as_6xn(pin.getFrameJacobian(model, data, fid, self._lwa))
+        Jd6 = as_6xn(pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa))
         if task.partial_rotation:
             J, Jd = task.jacobians(J6, Jd6, placement.rotation, v)
             return J, Jd, placement
@@ -566,7 +573,7 @@ def _default_task(model: pin.Model, fid: int) -> str | tuple[str, ...]:
         q = rng.uniform(lo, hi)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+        J = as_6xn(pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:3]
         reach = np.maximum(reach, np.abs(J).max(axis=1))
     moving = [a for a, r in zip("xyz", reach, strict=True) if r > 1e-9 * max(1.0, reach.max())]
     if len(moving) > model.nv:  # e.g. two joints moving a point in 3-D: the two it moves most along
@@ -669,7 +676,31 @@ _SUPPORTED_JOINTS = ("revolute", "continuous", "prismatic", "fixed")
 UNBOUNDED = 1e9
 
 
+class PreparedURDF(NamedTuple):
+    """A URDF's text as the library builds its models from (:func:`prepare_urdf`).
+
+    Attributes:
+        text: The URDF text.
+        joint_names: Each locked joint's name inside ``text`` (the URDF's, unless it had to
+            change: a locked joint named as a link is renamed ``NAME__locked``).
+    """
+
+    text: str
+    joint_names: dict[str, str]
+    unphysical: dict[str, str]
+
+
 def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
+    """The text of :func:`prepare_urdf` (locked joints keep their names unless they clash with a
+    link's), refusing any link with a non-physical inertia.
+    """
+    prepared = prepare_urdf(urdf, locked)
+    for message in prepared.unphysical.values():
+        raise RobotLoadError(message)
+    return prepared.text
+
+
+def prepare_urdf(urdf: str, locked: Collection[str] = ()) -> PreparedURDF:
     """The URDF text of ``urdf`` as the library builds its models from, after checks.
 
     Checks (each refusal names the joint or link): well-formed XML with a ``<robot>`` root;
@@ -677,7 +708,13 @@ def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
     is refused: the library's arms have a fixed base and one-DOF joints); no ``<mimic>``
     joint unless it is among the ``locked`` ones (they would load as independent joints);
     no joint with a zero axis; every link's
-    inertial physical (mass >= 0, principal moments >= 0, triangle inequality).
+    inertial readable. Links whose inertia is not physical (mass >= 0, principal moments >= 0,
+    triangle inequality) are listed in :attr:`PreparedURDF.unphysical`: :func:`load_robot`
+    refuses those that move once the locked joints are locked.
+
+    A ``<mimic>`` tag on a fixed joint is inert and dropped. A locked joint named as a link
+    is renamed inside the text (Pinocchio's reduction would find two frames of that name);
+    :attr:`PreparedURDF.joint_names` says how.
 
     Continuous joints (Pinocchio's nq = 2, nv = 1 unbounded revolute joints) become revolute
     joints with limits ±:data:`UNBOUNDED`: the same dynamics, and the joint angle [rad] is
@@ -714,7 +751,11 @@ def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
                 f"{urdf}: joint {name!r} is {kind!r}; robust_impedance supports fixed-base arms with "
                 f"{', '.join(_SUPPORTED_JOINTS)} joints"
             )
-        if joint.find("mimic") is not None and name not in locked:
+        mimic = joint.find("mimic")
+        if mimic is not None and kind == "fixed":  # inert on a joint that cannot move
+            joint.remove(mimic)
+            changed = True
+        elif mimic is not None and name not in locked:
             raise RobotLoadError(
                 f"{urdf}: joint {name!r} mimics {joint.find('mimic').get('joint')!r}; mimic joints are not supported "
                 f"(lock it with locked_joints, or remove the <mimic> tag to make it an independent joint)"
@@ -735,15 +776,37 @@ def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
             limit.set("lower", repr(-UNBOUNDED))
             limit.set("upper", repr(UNBOUNDED))
             changed = True
+    link_names = {link.get("name") for link in root.findall("link")}
+    inside = {name: name for name in locked}
+    for joint in root.findall("joint"):
+        # A locked joint named as a link: Pinocchio's reduction then finds two frames of that
+        # name and refuses; the joint disappears from the model, so its name inside may change.
+        name = joint.get("name")
+        if name in inside and name in link_names:
+            inside[name] = _renamed(name, link_names | set(names))
+            joint.set("name", inside[name])
+            changed = True
+    unphysical = {}
     for link in root.findall("link"):
-        _check_link_inertial(urdf, link)
-    return etree.tostring(root, encoding="unicode") if changed else text
+        reason = _link_inertial_problem(urdf, link)
+        if reason:
+            unphysical[link.get("name", "?")] = reason
+    return PreparedURDF(etree.tostring(root, encoding="unicode") if changed else text, inside, unphysical)
 
 
-def _check_link_inertial(urdf: str, link) -> None:
+def _renamed(name: str, taken: Collection[str]) -> str:
+    """A name for a locked joint that clashes with a link's (``NAME__locked``, numbered if taken)."""
+    new, k = f"{name}__locked", 2
+    while new in taken:
+        new, k = f"{name}__locked{k}", k + 1
+    return new
+
+
+def _link_inertial_problem(urdf: str, link) -> str | None:
+    """Why a link's inertia is not physical (None when it is); an unreadable one is refused."""
     inertial = link.find("inertial")
     if inertial is None:
-        return
+        return None
     name = link.get("name", "?")
     try:
         mass = float(inertial.find("mass").get("value"))
@@ -761,16 +824,50 @@ def _check_link_inertial(urdf: str, link) -> None:
     try:
         check_physical(mass, np.zeros(3), I, f"link {name!r}", tol=1e-7)
     except RobustImpedanceError as exc:
-        raise RobotLoadError(f"{urdf}: {exc}") from None
+        return f"{urdf}: {exc}"
+    return None
 
 
-def _read_model(urdf: str, locked: Collection[str]) -> pin.Model:
-    text = prepared_urdf(urdf, locked)
+def _read_model(urdf: str, locked: Collection[str]) -> tuple[pin.Model, PreparedURDF]:
+    prepared = prepare_urdf(urdf, locked)
     try:
-        model = pin.buildModelFromXML(text)
+        model = pin.buildModelFromXML(prepared.text)
     except (RuntimeError, ValueError) as exc:
         raise RobotLoadError(f"Pinocchio could not build a model from {urdf}: {exc}") from exc
-    return model
+    return model, prepared
+
+
+def _refuse_moving_unphysical(model: pin.Model, unphysical: Mapping[str, str]) -> None:
+    """Refuse a non-physical link that moves in the (reduced) model; one welded to the fixed
+    base through locked and fixed joints only has no dynamics (it merges into the world).
+    """
+    for link, reason in unphysical.items():
+        on = [f.parentJoint for f in model.frames if f.name == link and f.type == pin.FrameType.BODY]
+        if any(j != 0 for j in on):
+            raise RobotLoadError(f"{reason} (it moves with joint {model.names[on[0]]!r})")
+
+
+def _refuse_massless(model: pin.Model, urdf: str) -> None:
+    """Refuse an arm whose M(q) is singular (joints that move no mass or inertia), naming the
+    joints and their bodies. Checked at the neutral and two random configurations within ±π:
+    the smallest eigenvalue of M must exceed 1e-12 of the largest.
+    """
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    for k in range(3):
+        q = pin.neutral(model) if k == 0 else rng.uniform(-np.pi, np.pi, model.nq)
+        M = np.atleast_2d(pin.crba(model, data, q))
+        w, V = np.linalg.eigh(0.5 * (M + M.T))
+        null = w <= 1e-12 * max(float(w[-1]), 1e-300)
+        if not np.any(null):
+            continue
+        involved = np.linalg.norm(V[:, null], axis=1) > 0.1  # the joints along M's null space
+        joints = [j for j in range(1, model.njoints) if involved[model.joints[j].idx_v]]
+        bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint in joints]
+        raise RobotLoadError(
+            f"{urdf}: joints {[model.names[j] for j in joints]} move no mass or inertia (bodies {bodies}): "
+            f"M(q) is singular; give their links an <inertial>, or lock those joints"
+        )
 
 
 def load_robot(
@@ -841,7 +938,7 @@ def load_robot(
         raise RobotLoadError(f"locked_joints must be joint names or name -> value, got {locked_joints!r}")
     else:
         locked = {str(k): 0.0 for k in locked_joints}
-    full = _read_model(urdf, locked)
+    full, prepared = _read_model(urdf, locked)
     try:
         gravity = tuple(float(g) for g in (DEFAULT_GRAVITY if gravity is None else gravity))
     except (TypeError, ValueError):
@@ -850,10 +947,12 @@ def load_robot(
         raise TaskSpaceError(f"gravity must be 3 finite numbers [m/s^2], got {gravity}")
     full.gravity.linear = np.array(gravity)
 
-    model = lock_joints(full, locked)
+    model = lock_joints(full, {prepared.joint_names[k]: v for k, v in locked.items()})
 
     if model.nv == 0:
         raise RobotLoadError(f"{urdf}: the model has no moving joint")
+    _refuse_moving_unphysical(model, prepared.unphysical)
+    _refuse_massless(model, urdf)
     if frame is None:
         frame = default_frame or _default_frame(model, urdf)
     if task is None:
@@ -912,6 +1011,7 @@ __all__ = [
     "RobotSource",
     "TaskSpace",
     "Terms",
+    "as_6xn",
     "bundled_urdf",
     "frame_id",
     "load_robot",

@@ -382,6 +382,8 @@ class VSMRCController(Controller):
         """A fork with the designable gains scaled by c > 0: D and the null-space damping × c,
         the boundary layers ÷ c (so the switching gains (δT + ε)/Δ and β/Δ_N × c); ε, the
         impedance and the compensator unchanged (the scaling the loop-rate limits are stated in).
+        The fork does not run the start check: it is a probe of the certificate, which scales
+        past the limits on purpose (check a gain set with :func:`check` or ``robust-impedance check``).
         """
         if not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
             raise ConfigurationError(f"the gain scale must be a finite number > 0, got {c!r}")
@@ -393,6 +395,7 @@ class VSMRCController(Controller):
         out.null_boundary_layer = self.null_boundary_layer / c
         out._inv_null_layer = 1.0 / out.null_boundary_layer if out.null_boundary_layer > 0 else 0.0
         out._K = out._tick_map()
+        out._loop_checked = True
         return out
 
     @contextmanager

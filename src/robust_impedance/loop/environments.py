@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from robust_impedance.arm.robot import as_6xn
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.impedance import DesiredImpedance
 from robust_impedance.errors import ConfigurationError
@@ -76,7 +77,7 @@ def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.nda
     model, data, fid = ps.model, ps.data, ps.frame_id
     pin.computeJointJacobians(model, data, q)
     placement = pin.updateFramePlacement(model, data, fid)
-    J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+    J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))[:3]
     return placement, J, J.dot(v)
 
 
@@ -388,7 +389,7 @@ class RigidWall(_Wall):
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data)  # from the placements just computed
         pin.updateFramePlacement(model, data, fid)
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3]
+        J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))[:3]
         drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
         p = data.oMf[fid].translation
         vel = J @ v

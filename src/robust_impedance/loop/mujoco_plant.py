@@ -32,7 +32,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from robust_impedance._checks import as_vector
-from robust_impedance.arm.robot import Robot
+from robust_impedance.arm.robot import Robot, as_6xn
 from robust_impedance.compat import deprecated
 from robust_impedance.errors import (
     ConfigurationError,
@@ -607,8 +607,8 @@ def terms_check(robot: Robot, samples: int = 5, seed: int = 0) -> dict[str, floa
         worst["bias"] = max(worst["bias"], rel(d.qfrc_bias.copy(), pin.rnea(model, data, q, v, np.zeros(model.nv))))
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
         pin.updateFramePlacements(model, data)
-        J = pin.getFrameJacobian(model, data, robot.frame_id, lwa)
-        Jdot = pin.getFrameJacobianTimeVariation(model, data, robot.frame_id, lwa)
+        J = as_6xn(pin.getFrameJacobian(model, data, robot.frame_id, lwa))
+        Jdot = as_6xn(pin.getFrameJacobianTimeVariation(model, data, robot.frame_id, lwa))
         jacp, jacr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
         mj.mj_jacSite(m, d, jacp, jacr, site)
         worst["J"] = max(worst["J"], rel(np.vstack((jacp, jacr)), J))

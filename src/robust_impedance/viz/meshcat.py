@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from robust_impedance.arm.robot import RobotSource, prepared_urdf
+from robust_impedance.arm.robot import RobotSource, prepare_urdf
 from robust_impedance.errors import MissingExtraError, RobustImpedanceError
 from robust_impedance.loop.environments import ElasticWall, RigidWall
 from robust_impedance.loop.simulation import Run
@@ -54,9 +54,9 @@ class _RecordingWindow:
 
 def visual_models(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
     """Kinematic model and visual geometry of a run's robot, joints locked as in the run."""
-    text = prepared_urdf(
-        source.urdf, list(source.locked_joints)
-    )  # the same model as the run's (continuous joints revolute)
+    # the same model as the run's (continuous joints revolute, clashing locked joints renamed)
+    prepared = prepare_urdf(source.urdf, list(source.locked_joints))
+    text = prepared.text
     try:
         model = pin.buildModelFromXML(text)
         visual = pin.buildGeomFromUrdfString(
@@ -65,9 +65,10 @@ def visual_models(source: RobotSource) -> tuple[pin.Model, pin.GeometryModel]:
     except (RuntimeError, ValueError, OSError) as exc:
         raise RobustImpedanceError(f"cannot load the visuals of {source.urdf}: {exc}") from exc
     if source.locked_joints:
-        ids = [model.getJointId(j) for j in source.locked_joints]
+        inside = {prepared.joint_names[j]: value for j, value in source.locked_joints.items()}
+        ids = [model.getJointId(j) for j in inside]
         q_ref = pin.neutral(model)
-        for j, value in source.locked_joints.items():
+        for j, value in inside.items():
             q_ref[model.joints[model.getJointId(j)].idx_q] = value
         model, geoms = pin.buildReducedModel(model, [visual], ids, q_ref)
         visual = geoms[0]
