@@ -234,7 +234,7 @@ OTHER_ARMS = {
     "so100": (str(ERD / "so_arm_description/urdf/so100.urdf"), {"gripper": 0.0}, 5),
     "pr2_left_arm": (
         PR2,
-        _moving(PR2, r"l_(shoulder_pan|shoulder_lift|upper_arm_roll|elbow_flex|forearm_roll|wrist_flex|wrist_roll)_joint"),
+        _moving(PR2, r"l_(shoulder_pan|shoulder_lift|upper_arm_roll|elbow_flex|forearm_roll|wrist_(flex|roll))_joint"),
         7,
     ),
     "romeo_left_arm": (ROMEO, _moving(ROMEO, r"L(Shoulder|Elbow|Wrist)\w+"), 7),
@@ -299,9 +299,9 @@ def test_locked_joint_named_as_a_link_is_locked(tmp_path):
 def test_non_physical_link_refused_where_it_moves_only(tmp_path):
     """A link welded to the fixed base (every joint to it locked) has no dynamics: its
     inertia is not checked; the same link on a moving joint is refused, naming it."""
-    bad = CHAIN.replace("<axis xyz='0 1 0'/>", "<axis xyz='0 1 0'/>")
-    path = _urdf(tmp_path, bad)
-    text = open(path).read().replace("<link name='l1'><inertial><mass value='1'/>", "<link name='l1'><inertial><mass value='-1'/>", 1)
+    path = _urdf(tmp_path, CHAIN)
+    light = "<link name='l1'><inertial><mass value='-1'/>"
+    text = open(path).read().replace("<link name='l1'><inertial><mass value='1'/>", light, 1)
     open(path, "w").write(text)
     with pytest.raises(ri.RobotLoadError, match="link 'l1'.*moves with joint 'j1'"):
         ri.load_robot(path)
