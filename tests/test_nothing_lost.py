@@ -130,3 +130,118 @@ def test_library_error_mid_run_saves_the_record(tmp_path, capsys):
     run = Run.load(tmp_path / "out" / "paper_elastic_failed.npz")
     assert run.status == "failed" and "singular" in run.info.error and len(run) > 10
     assert np.all(np.isfinite(run.tau))
+
+
+# ---------------------------------------------------------------------- races and dead writers (#24)
+def test_two_runs_started_at_once_never_share_a_name(tmp_path):
+    """The free name is reserved atomically: two runs of one scenario into one folder, started
+    together, give paper_elastic and paper_elastic_2, both complete."""
+    args = ["run", "paper_elastic", "--duration", "0.05", "--out", "out", "--quiet", "--no-html"]
+    procs = [_start(args, tmp_path) for _ in range(3)]
+    results = [p.communicate(timeout=180) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0, 0], [r[1] for r in results]
+    names = sorted(p.name for p in (tmp_path / "out").glob("*.npz"))
+    assert names == ["paper_elastic.npz", "paper_elastic_2.npz", "paper_elastic_3.npz"]
+    for name in names:
+        assert Run.load(tmp_path / "out" / name).status == "completed"
+
+
+def test_a_reservation_not_written_is_released(tmp_path, capsys):
+    """A run that fails at build leaves no empty NAME.npz behind, and says its error once."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text('extends = "paper_elastic"\n[robot]\nsource = "no_such_arm.urdf"\n')
+    assert main(["run", str(bad), "--out", str(tmp_path / "out"), "--quiet", "--no-html"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("error:") == 1 and "no_such_arm.urdf" in err
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+_EXPORT = """
+import sys
+import robust_impedance as ri
+from robust_impedance.loop.record import Run
+from robust_impedance.viz.meshcat import export_html
+run = Run.load(sys.argv[1])
+for _ in range(int(sys.argv[3])):
+    export_html(run, sys.argv[2])
+print("ok")
+"""
+
+
+def test_two_processes_exporting_one_replay(tmp_path):
+    """export_html writes through a temporary of its own: two processes writing the same
+    replay many times never fail (a fixed NAME.html.tmp did, about 1 in 50)."""
+    assert main(["run", "paper_elastic", "--duration", "0.02", "--out", str(tmp_path), "--quiet", "--no-html"]) == 0
+    src = tmp_path / "paper_elastic.npz"
+    script = tmp_path / "export.py"
+    script.write_text(_EXPORT)
+    html = tmp_path / "replay.html"
+    cmd = [sys.executable, str(script), str(src), str(html), "25"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
+    assert html.read_text().rstrip().endswith("</html>")
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+_WRITER = """
+import sys, time
+from pathlib import Path
+from robust_impedance._files import write_atomically
+def slow(fh):
+    fh.write(b"x" * 100000)
+    fh.flush()
+    print("writing", flush=True)
+    time.sleep(600)
+write_atomically(Path(sys.argv[1]), slow)
+"""
+
+
+def _writer(tmp_path, target):
+    script = tmp_path / "writer.py"
+    script.write_text(_WRITER)
+    proc = subprocess.Popen([sys.executable, str(script), str(target)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    tmp = next(p for p in target.parent.iterdir() if p.name.startswith(f".{target.name}.") and p.name.endswith(".tmp"))
+    return proc, tmp
+
+
+def test_kill_9_during_a_save_leaves_no_temporary_after_the_next_write(tmp_path):
+    """A writer killed with SIGKILL leaves its .NAME.XXXXXXXX.tmp; the next write into the
+    folder removes it (once it is a few seconds old), and never a live writer's."""
+    import os
+
+    from robust_impedance._files import STALE_AFTER, write_atomically
+
+    folder = tmp_path / "out"
+    folder.mkdir()
+    dead, dead_tmp = _writer(tmp_path, folder / "a.npz")
+    dead.send_signal(signal.SIGKILL)
+    dead.wait(timeout=30)
+    live, live_tmp = _writer(tmp_path, folder / "b.npz")
+    try:
+        other = folder / ".notes.tmp"  # not of the library's naming: never touched
+        other.write_text("mine")
+        old = time.time() - 2 * STALE_AFTER
+        for p in (dead_tmp, live_tmp, other):
+            os.utime(p, (old, old))
+        write_atomically(folder / "c.json", lambda fh: fh.write(b"{}"))
+        assert not dead_tmp.exists()  # the dead writer's: removed
+        assert live_tmp.exists()  # the live writer holds its lock: kept
+        assert other.exists()
+    finally:
+        live.kill()
+        live.wait(timeout=30)
+    # a young temporary (its writer may be between creating and locking it) is kept
+    young, young_tmp = _writer(tmp_path, folder / "d.npz")
+    young.kill()
+    young.wait(timeout=30)
+    write_atomically(folder / "c.json", lambda fh: fh.write(b"{}"))
+    assert young_tmp.exists()
+
+
+def test_check_write_onto_a_folder_is_refused(tmp_path, capsys):
+    (tmp_path / "d").mkdir()
+    assert main(["check", "paper_elastic", "--fast", "--write", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err
+    assert "is a folder" in err and "Traceback" not in err

@@ -23,8 +23,9 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from robust_impedance._files import release, reserve_free_name, write_atomically
 from robust_impedance.errors import RunFileError
-from robust_impedance.loop.record import jsonable, write_atomically
+from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenarios.build import CONTROLLERS
 
 
@@ -97,15 +98,17 @@ def _out_folder(path: str) -> Path:
     return out
 
 
-def _free_stem(out: Path, stem: str, overwrite: bool) -> str:
-    """``stem``, or ``stem_2``, ``stem_3``... when a run of that name is in ``out`` (said)."""
-    if overwrite or not (out / f"{stem}.npz").exists():
-        return stem
-    k = 2
-    while (out / f"{stem}_{k}.npz").exists():
-        k += 1
-    print(f"note: {out / (stem + '.npz')} exists: writing {stem}_{k} (--overwrite replaces it)", file=sys.stderr)
-    return f"{stem}_{k}"
+def _reserved_stem(out: Path, stem: str, overwrite: bool) -> tuple[str, Path | None]:
+    """``stem``, or ``stem_2``, ``stem_3``... when a run of that name is in ``out`` (said):
+    the name is reserved atomically (two runs started at once never share it). Returns the
+    stem and the reservation to release if the run is not saved (None with ``overwrite``).
+    """
+    if overwrite:
+        return stem, None
+    name, path = reserve_free_name(out, stem, ".npz")
+    if name != stem:
+        print(f"note: {out / (stem + '.npz')} exists: writing {name} (--overwrite replaces it)", file=sys.stderr)
+    return name, path
 
 
 def write_json(path: Path, data: Any) -> Path:
@@ -154,11 +157,21 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:
+    out = _out_folder(args.out)
+    stem, reservation = _reserved_stem(
+        out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite
+    )
+    try:
+        return _simulate_into(args, scenario, controller, plant, out, stem, figures)
+    finally:
+        if reservation is not None:
+            release(reservation)  # the run was not saved under it
+
+
+def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figures: str | None) -> int:
     from robust_impedance.errors import RobustImpedanceError
     from robust_impedance.studies.scenarios import run_scenario
 
-    out = _out_folder(args.out)
-    stem = _free_stem(out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite)
     callback = None
     try:
         if getattr(args, "live", False):  # one build: the viewer and the run share it (a design's sizing runs once)
@@ -172,9 +185,9 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
             run = run_scenario(scenario, controller, plant, duration=args.duration, progress=not args.quiet)
     except RobustImpedanceError as exc:
         partial = exc.run  # a run stopped by a library error keeps its record
-        print(f"error: {exc}", file=sys.stderr)
         if partial is None:
-            raise
+            raise  # bad input, before any tick: main says it once (exit 2)
+        print(f"error: {exc}", file=sys.stderr)
         _finish_run(partial, out, f"{stem}_{partial.status}", None, False)
         return 1
     if run.status == "interrupted":

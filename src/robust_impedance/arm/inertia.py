@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from robust_impedance._files import write_atomically
 from robust_impedance.arm.physical import check_physical
 from robust_impedance.arm.robot import Robot, frame_id, load_robot
 from robust_impedance.errors import InertialParameterError, RobotLoadError, UnknownNameError
@@ -319,10 +320,12 @@ def write_urdf(robot: Robot, path: str | Path) -> Path:
         origin[:3, 3] = body.com
         links[name].inertial = yourdfpy.Inertial(origin=origin, mass=body.mass, inertia=body.inertia)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    urdf.write_xml_file(str(tmp))
-    tmp.replace(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RobotLoadError(f"cannot write the URDF {path}: {exc}") from None
+    text = urdf.write_xml_string()
+    write_atomically(path, lambda fh: fh.write(text.encode() if isinstance(text, str) else text))
     return path
 
 

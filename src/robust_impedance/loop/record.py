@@ -14,7 +14,6 @@ import json
 import math
 import os
 import platform
-import tempfile
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -27,6 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from robust_impedance._files import write_atomically
 from robust_impedance._version import __version__
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
@@ -533,32 +533,6 @@ class Run:
             "settle_time": float(settle_time),
             "status": self.status,
         }
-
-
-def write_atomically(path: Path, write: Any) -> None:
-    """Call ``write(fh)`` on a temporary file of its own beside ``path``, flush it to disk,
-    and rename it over ``path`` (so a reader never sees a partial file and two writers never
-    share a temporary file).
-
-    Raises:
-        RunFileError: the folder is not writable (the message names the path).
-    """
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise RunFileError(f"cannot write {path}: {exc}") from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 class Recorder:

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from robust_impedance.loop.record import jsonable, write_atomically
+from robust_impedance._files import write_atomically, write_bytes
+from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios.schema import Scenario, dump_toml, load_scenario
 from robust_impedance.studies.sweeps import METRICS, Sample, read_results, sample_scenario
@@ -150,7 +151,7 @@ def write_worst(folder: Path, scenario: Scenario, summary_: dict[str, Any], dura
             scn = sample_scenario(scenario, sample_of(rows[sid]), duration)
             data = _absolute_paths(scn)
             path = folder / name
-            write_atomically(path, lambda fh, d=data: fh.write(dump_toml(d).encode()))
+            write_bytes(path, dump_toml(data).encode())
             written.append(path)
     return written
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import copy
 import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -38,8 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from robust_impedance._files import write_atomically
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
-from robust_impedance.loop.record import write_atomically
 from robust_impedance.studies.scenarios.build import (
     build,
     run_scenario,
@@ -431,13 +432,12 @@ class Results:
         text = self.path.read_text()
         if text.endswith("\n"):
             return
-        tmp = self.path.with_suffix(".tmp")
-        with tmp.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, self.columns, extrasaction="ignore")
-            w.writeheader()
-            for r in self.done.values():
-                w.writerow(r)
-        os.replace(tmp, self.path)
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, self.columns, extrasaction="ignore")
+        w.writeheader()
+        for r in self.done.values():
+            w.writerow(r)
+        write_atomically(self.path, lambda fh: fh.write(buf.getvalue().encode()))
 
     def append(self, row: Mapping[str, Any]) -> None:
         """Append one row and flush it to disk.

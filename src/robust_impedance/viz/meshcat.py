@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from robust_impedance._files import write_atomically
 from robust_impedance.arm.robot import RobotSource, prepare_urdf
-from robust_impedance.errors import MissingExtraError, RobustImpedanceError
+from robust_impedance.errors import MissingExtraError, RobustImpedanceError, RunFileError
 from robust_impedance.loop.environments import ElasticWall, RigidWall
 from robust_impedance.loop.simulation import Run
 
@@ -296,10 +297,11 @@ for (var i = 0; i < robustImpedanceCommands.length; i++) {{
 </html>
 """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(page)
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunFileError(f"cannot write the replay {path}: {exc}") from None
+    write_atomically(path, lambda fh: fh.write(page.encode()))
     return path
 
 
