@@ -129,3 +129,27 @@ def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, c
     assert "stopped: left the envelope" in capsys.readouterr().err
     for name in ri.scenarios.list_scenarios():  # the defaults flag none of the shipped scenarios
         assert ri.run_scenario(name, duration=0.5).status == "completed"
+
+
+def test_a_force_error_of_hundreds_of_newtons_leaves_the_envelope(tmp_path, capsys):
+    """paper_rigid with a 20-tick force delay ran to 2030 N of force error and ended
+    "completed": the envelope's force criterion (10x the task's force scale, the largest
+    |F_d| of the reference: 400 N here) stops it, the CLI exits 3."""
+    from robust_impedance.cli import main
+    from robust_impedance.studies.scenarios.schema import dump_toml
+
+    d = {**load_scenario("paper_rigid").data, "faults": {"force_delay": 20}}
+    run = ri.run_scenario(d)
+    assert run.status == "left_envelope" and "force error" in run.info.error and "400 N" in run.info.error
+    fa = list(run.info.force_axes)
+    err = np.abs(run.series["F"] - run.series["F_d"])[:, fa].max(axis=1)
+    assert err[-1] > 400.0 and err[:-1].max() <= 400.0  # stopped at the first tick past it
+    # a bound stated in [envelope]: the first tick past 50 N
+    tight = ri.run_scenario({**d, "envelope": {"force_error": 50.0}})
+    assert tight.status == "left_envelope" and "past 50 N" in tight.info.error and len(tight) < len(run)
+    path = tmp_path / "late.toml"
+    path.write_text(dump_toml({**d, "duration": 2.0}))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-html"]) == 3
+    assert "force error" in capsys.readouterr().err
+    with pytest.raises(ri.ConfigurationError, match="force_error must be a number > 0"):
+        ri.Envelope(force_error=-1.0)

@@ -245,3 +245,37 @@ def test_check_write_onto_a_folder_is_refused(tmp_path, capsys):
     assert main(["check", "paper_elastic", "--fast", "--write", str(tmp_path / "d")]) == 2
     err = capsys.readouterr().err
     assert "is a folder" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("where", ["callback", "controller", "disturbance"])
+def test_a_foreign_exception_that_stops_a_run_keeps_the_record(where):
+    """A user's code raising (a RuntimeError in the callback, a custom controller's ValueError,
+    a disturbance's ZeroDivisionError) stops the run with RunStopped: the original chained,
+    the record up to then in exc.run."""
+    b = ri.build("paper_elastic")
+    kw = {}
+    ctl = b.controller
+
+    def boom(t, *_):
+        if t >= 0.05:
+            raise {"callback": RuntimeError, "controller": ValueError, "disturbance": ZeroDivisionError}[where]("mine")
+        return np.zeros(2)
+
+    if where == "callback":
+        kw["callback"] = boom
+    elif where == "controller":
+        compute = ctl.compute
+
+        def compute_then_boom(t, q, v, F, **k):
+            boom(t)
+            return compute(t, q, v, F, **k)
+
+        ctl.compute = compute_then_boom
+    else:
+        kw["disturbance"] = boom
+    with pytest.raises(ri.RunStopped, match="mine") as info:
+        ri.simulate(b.plant, ctl, b.environment, duration=0.2, q0=b.q0, progress=False, **kw)
+    exc = info.value
+    assert type(exc.__cause__).__name__ in ("RuntimeError", "ValueError", "ZeroDivisionError")
+    assert exc.run is not None and exc.run.status == "failed" and len(exc.run) >= 40
+    assert exc.run.t[-1] < 0.051 and np.all(np.isfinite(exc.run.tau))

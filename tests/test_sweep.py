@@ -76,7 +76,13 @@ def test_the_local_cluster_s_workers_wake_rarely():
         stealing = client.run_on_scheduler(lambda dask_scheduler: "stealing" in dask_scheduler.extensions)
     finally:
         close()
+    # Dask's scheduler sets a worker's heartbeat to 0.5 s (up to 10 workers) in its reply to the
+    # first one, about a second after start (distributed.scheduler.heartbeat_interval, not a
+    # config key): twice a second is not the 50 wake-ups a second this guards against, and which
+    # of the two a run sees depended on the machine's load
+    heartbeat = worker.pop("heartbeat")
     assert worker and min(worker.values()) >= 1000, worker  # [ms]
+    assert heartbeat >= 500
     assert not stealing
 
 

@@ -103,6 +103,20 @@ class SimulationDiverged(RobustImpedanceError, ArithmeticError):
         self.run = run
 
 
+class RunStopped(RobustImpedanceError, RuntimeError):
+    """An exception that is not the library's stopped a run: a user's callback, controller,
+    plant or disturbance raised. The original is chained (``__cause__``) and named in the
+    message; the record up to then is kept.
+
+    Attributes:
+        run: The partial :class:`~robust_impedance.loop.record.Run` (status ``"failed"``).
+    """
+
+    def __init__(self, message: str, run=None):
+        super().__init__(message)
+        self.run = run
+
+
 class TimingError(RobustImpedanceError, ValueError):
     """A controller tick at a time that cannot be: before the previous one, or at the same time
     with other inputs (the message names the times).

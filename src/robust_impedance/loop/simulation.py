@@ -32,7 +32,7 @@ from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
-from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RunStopped, SimulationDiverged
 from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
@@ -90,6 +90,11 @@ class Envelope:
         joint_limits: Stop when a joint leaves its URDF position range (finite limits only)
             or passes ``velocity_factor`` times its URDF velocity limit (default True).
         velocity_factor: The multiple of the velocity limit that stops a run (default 1.5).
+        force_error: Largest |F - F_d| of the true contact force on a force axis [N]; None
+            (the default): ``force_factor`` times the task's force scale, the largest |F_d|
+            of the controller's force reference on the force axes over the run (at least
+            1 N). Runs without force axes are not checked.
+        force_factor: The multiple of the force scale that stops a run (default 10).
     """
 
     task_error: float = 0.25
@@ -97,20 +102,28 @@ class Envelope:
     torque_factor: float = 10.0
     joint_limits: bool = True
     velocity_factor: float = 1.5
+    force_error: float | None = None
+    force_factor: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ("task_error", "rotation_error", "torque_factor", "velocity_factor"):
+        for name in ("task_error", "rotation_error", "torque_factor", "velocity_factor", "force_factor"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
                 raise ConfigurationError(f"envelope: {name} must be a number > 0, got {value!r}")
+        f = self.force_error
+        if f is not None and not (isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0):
+            raise ConfigurationError(f"envelope: force_error must be a number > 0 [N] (or unset), got {f!r}")
         if not isinstance(self.joint_limits, bool):
             raise ConfigurationError(f"envelope: joint_limits must be true or false, got {self.joint_limits!r}")
 
     def checker(
-        self, robot: Robot, controller: Controller
-    ) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], str | None]:
-        """A per-tick test ``(e, τ_cmd, q, q̇) -> reason or None`` for this arm (e the true
-        task error, q and q̇ the true joint state).
+        self, robot: Robot, controller: Controller, t0: float = 0.0, duration: float = 0.0
+    ) -> Callable[..., str | None]:
+        """A per-tick test ``(e, τ_cmd, q, q̇, F, F_d) -> reason or None`` for this arm (e the
+        true task error, q and q̇ the true joint state, F the true contact force and F_d its
+        reference, task components [N]; F and F_d may be omitted). The force scale is the
+        largest |F_d| of the force reference over [t0, t0 + duration] [s] (201 samples) and
+        of the F_d seen.
         """
         trans = robot.task.translational
         e_max = np.where(trans, self.task_error, self.rotation_error)
@@ -125,8 +138,31 @@ class Envelope:
         v_max = np.where(np.isfinite(vel) & (vel > 0), self.velocity_factor * vel, np.inf)
         joints = self.joint_limits and (bounded.any() or np.isfinite(v_max).any())
         axes, names = list(robot.task.axes), robot.joint_names
+        force_axes = list(controller.impedance.force_axes or ())
+        scale = [1.0]  # the largest |F_d| on a force axis [N] (the default bound's scale)
+        if force_axes and self.force_error is None:
+            reference = controller.impedance.force
+            assert reference is not None  # set by DesiredImpedance
+            for t in np.linspace(t0, t0 + duration, 201):
+                scale[0] = max(scale[0], float(np.abs(reference.evaluate(float(t))[0][force_axes]).max()))
 
-        def check(e: np.ndarray, tau_cmd: np.ndarray, q: np.ndarray, v: np.ndarray) -> str | None:
+        def check(
+            e: np.ndarray,
+            tau_cmd: np.ndarray,
+            q: np.ndarray,
+            v: np.ndarray,
+            F: np.ndarray | None = None,
+            F_d: np.ndarray | None = None,
+        ) -> str | None:
+            if force_axes and F is not None and F_d is not None:
+                fd = abs(F_d[force_axes])
+                scale[0] = max(scale[0], float(fd.max()))
+                bound = self.force_error if self.force_error is not None else self.force_factor * scale[0]
+                err = abs(F[force_axes] - F_d[force_axes])
+                if err.max() > bound:
+                    i = force_axes[int(np.argmax(err))]
+                    how = "" if self.force_error is not None else f" ({self.force_factor:g}x the force scale)"
+                    return f"force error {F[i] - F_d[i]:.4g} N on {axes[i]} is past {bound:.4g} N{how}"
             if (abs(e) > e_max).any():
                 i = int(np.argmax(abs(e) / e_max))
                 return f"task error {e[i]:.4g} on {axes[i]} is past {e_max[i]:g}"
@@ -385,7 +421,7 @@ def run_loop(
     bar = Progress(opts.duration, enabled=opts.progress)
     sensing, actuation = stages(faults, plant, period)
     clock = Clock(t0, period, ticks, faults, sensing.events if isinstance(sensing, Sensing) else None)
-    leaves = opts.envelope.checker(robot, controller)
+    leaves = opts.envelope.checker(robot, controller, t0, opts.duration)
     exact, show, callback = sensing.exact, bar.enabled, opts.callback
     compute, sense, state, force, record = controller.compute, plant.sense, plant.state, plant.force, rec.record
     true_error = plant.task.error_at
@@ -406,15 +442,18 @@ def run_loop(
             tau = actuation.send(t, tau)
             if exact:
                 e = diag.e
-                record(t, truth.q, truth.v, tau, meas.F, diag, F=force(tau), x=truth.x, position=truth.position)
+                F_true = force(tau)
+                record(t, truth.q, truth.v, tau, meas.F, diag, F=F_true, x=truth.x, position=truth.position)
             else:
                 rotation = truth.rotation if truth.rotation is not None else robot.forward(truth.q).rotation
                 e = true_error(truth.position, rotation, diag.x_d)
+                F_true = force(actuation.applied)
                 record(
-                    t, truth.q, truth.v, tau, meas.F, diag, F=force(actuation.applied),
+                    t, truth.q, truth.v, tau, meas.F, diag, F=F_true,
                     x=truth.x, position=truth.position, e=e, q_meas=meas.q, v_meas=meas.v,
                 )  # fmt: skip
-            breach = leaves(e, diag.tau_cmd if diag.tau_cmd is not None else tau, truth.q, truth.v)
+            tau_cmd = diag.tau_cmd if diag.tau_cmd is not None else tau
+            breach = leaves(e, tau_cmd, truth.q, truth.v, F_true, diag.F_d)
             if breach:
                 bar.close()
                 return rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}")
@@ -434,6 +473,10 @@ def run_loop(
     except KeyboardInterrupt:
         bar.close()
         return rec.run("interrupted")
+    except Exception as exc:  # a user's callback, controller or plant: the record is kept all the same
+        bar.close()
+        message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}: {exc}; the record up to then is kept"
+        raise RunStopped(message, run=rec.run("failed", message)) from exc
     bar.close()
     if not opts.loop_check:
         return rec.run("completed")

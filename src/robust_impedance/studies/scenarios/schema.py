@@ -320,6 +320,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "velocity_factor": Key(
             "positive", 1.5, doc="multiple of the velocity limit that stops a run", param=(_ENVELOPE, "velocity_factor")
         ),
+        "force_error": Key(
+            "positive", None, "N", "largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
+            param=(_ENVELOPE, "force_error"),
+        ),
+        "force_factor": Key(
+            "positive", 10.0, doc="multiple of the task's force scale that stops a run", param=(_ENVELOPE, "force_factor")
+        ),
     },
 }
 
