@@ -470,3 +470,75 @@ def test_a_row_that_cannot_be_written_stops_the_sweep_with_what_is_kept(tmp_path
     assert len(read_results(tmp_path / "out")) == 2
     resumed = sweep("paper_elastic", tmp_path / "out", opts, workers=0, progress=False)
     assert resumed.ran == 2 and len(resumed.rows) == 4
+
+
+def test_axes_out_of_the_schema_s_range_or_given_twice_are_refused(tmp_path, capsys):
+    """--vary of one key twice dropped the first axis; a range leaving the key's allowed values
+    made every sample outside it a "skipped" row. Both are refused before any run, from the
+    schema (the key's kind), in Python and on the command line (exit 2, one line)."""
+    from robust_impedance.cli import main
+
+    for vary, message in (
+        ((Axis("environment.stiffness", 1e3, 1e4, 2), Axis("environment.stiffness", 1e5, 1e6, 2)), "varied once"),
+        ((Axis("environment.stiffness", -1e3, 1e3, 2),), "must be a finite number > 0 \\[N/m\\]"),
+        ((Axis("faults.drop_rate", 0.0, 3.0, 2),), "must be a probability, 0 to 1"),
+        ((Axis("faults.sensing_delay", -2, 3),), "must be an integer >= 0"),
+    ):
+        with pytest.raises(SweepError, match=message):
+            sweep("paper_elastic", tmp_path / "a", SweepOptions(vary=vary), workers=0)
+    assert not (tmp_path / "a").exists()
+    args = ["sweep", "paper_elastic", "--out", str(tmp_path / "b"), "--workers", "0"]
+    twice = ["--vary", "environment.stiffness=1e3:1e4:2", "--vary", "environment.stiffness=1e5:1e6:2"]
+    assert main([*args, *twice]) == 2
+    assert main([*args, "--vary", "faults.drop_rate=0:3:2"]) == 2
+    err = capsys.readouterr().err
+    assert "varied once" in err and "probability" in err and "Traceback" not in err
+    assert not (tmp_path / "b").exists()
+    # the probabilities are the schema's: a scenario file with drop_rate = 3 is refused at load
+    from robust_impedance.studies.scenarios.schema import ScenarioError
+
+    with pytest.raises(ScenarioError, match="drop_rate: must be a probability"):
+        ri.load_scenario({**ri.load_scenario("paper_elastic").data, "faults": {"drop_rate": 3.0}})
+
+
+def test_controllers_given_as_a_string_and_workers_past_the_cores(tmp_path):
+    assert SweepOptions(controllers="vsmrc").check().controllers == ("vsmrc",)  # not 'v', 's', 'm', 'r', 'c'
+    assert SweepOptions(controllers="vsmrc,nominal").controllers == ("vsmrc", "nominal")
+    with pytest.raises(SweepError, match="unknown controllers \\['vsmr'\\]"):
+        SweepOptions(controllers="vsmr").check()
+    with pytest.raises(SweepError, match="workers must be an integer >= 0"):
+        sweep("paper_elastic", tmp_path / "w", OPTS, workers=2.5)
+    cores = os.cpu_count() or 1
+    from robust_impedance.errors import RobustImpedanceWarning
+
+    small = SweepOptions(samples=0, vertices=1, controllers=("nominal",), duration=0.05)
+    with pytest.warns(RobustImpedanceWarning, match=f"more than this machine's {cores} cores"):
+        result = sweep("paper_elastic", tmp_path / "w", small, workers=1000, progress=False)
+    assert [r["status"] for r in result.rows] == ["completed"]
+
+
+def test_a_serial_sweep_stopped_with_ctrl_c_stops_and_the_resume_runs_the_stopped_sample(tmp_path):
+    """Serial (--workers 0): Ctrl-C stored the running sample as an "interrupted" row, ran on,
+    exited 0, and a resume never ran it again. Now the sweep stops (130) with the rows done,
+    none of them interrupted, and the resume runs the rest."""
+    out = tmp_path / "serial"
+    cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
+           "8", "--controllers", "vsmrc", "--duration", "1.0", "--workers", "0", "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    results = out / "results.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if results.is_file() and len(results.read_text().splitlines()) >= 3:  # the header and 2 rows
+            break
+        time.sleep(0.05)
+    time.sleep(0.3)  # into the next sample
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    kept = read_results(out)
+    assert 2 <= len(kept) < 12 and all(r["status"] != "interrupted" for r in kept), [r["status"] for r in kept]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    rows = read_results(out)
+    assert sorted(r["id"] for r in rows) == list(range(12))  # 4 vertices and 8 Sobol points, each once
+    assert all(r["status"] != "interrupted" for r in rows)

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from robust_impedance._files import write_atomically
-from robust_impedance.errors import ConfigurationError, RobustImpedanceError, SimulationDiverged
+from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning, SimulationDiverged
 from robust_impedance.studies.scenarios.build import (
     build,
     run_scenario,
@@ -58,7 +58,9 @@ METRICS: dict[str, tuple[str, str]] = {
     "force_error": ("largest |F - F_d| on the force axes after settling", "N"),
     "tau_tv": ("largest per-joint torque total variation", "N m/s"),
 }
-_NUMERIC_KINDS = {"number", "positive", "nonneg", "numbers", "index", "count", "numbers_or_string"}
+_NUMERIC_KINDS = {"number", "positive", "nonneg", "probability", "numbers", "index", "count", "numbers_or_string"}
+#: The kinds whose range the schema states (every value of a varied range is checked against it).
+_SCALAR_KINDS = ("number", "positive", "nonneg", "probability", "index", "count")
 
 
 class SweepError(ConfigurationError):
@@ -118,6 +120,12 @@ class Axis:
             raise SweepError(f"--vary {self.key}: n must be >= 1, got {self.n}")
         if self.log and not self.lo > 0:
             raise SweepError(f"--vary {self.key}: a logarithmic axis needs lo > 0")
+        if spec.kind in _SCALAR_KINDS:  # every value of the range must be one the key takes
+            ends = (math.ceil(self.lo), math.floor(self.hi)) if spec.kind in ("index", "count") else (self.lo, self.hi)
+            if ends[0] > ends[1] or not (spec.accepts(ends[0]) and spec.accepts(ends[1])):
+                raise SweepError(
+                    f"--vary {self.key}={self.lo:g}:{self.hi:g}: {self.key} must be {spec.expected} ({spec.doc})"
+                )
         return self
 
     @property
@@ -175,8 +183,8 @@ class SweepOptions:
     Attributes:
         samples: Interior (Sobol) points; rounded up to a power of two by the design.
         vertices: ``"all"`` physical vertices, or at most this many (a seeded random subset).
-        controllers: Controller types.
-        vary: The varied axes.
+        controllers: Controller types (a string is read as the CLI's comma-separated list).
+        vary: The varied axes (each key once).
         duration: Run length [s] (None: the scenario's).
         seed: The sweep's seed (the Sobol scrambling, the vertex subset, each sample's seed).
         time_limit: Wall-clock limit per sample [s] (None: none).
@@ -192,6 +200,15 @@ class SweepOptions:
     seed: int = 0
     time_limit: float | None = None
     max_vertices: int = 256
+
+    def __post_init__(self) -> None:
+        if isinstance(self.controllers, str):  # "vsmrc" is one controller, not five letters
+            names = tuple(c.strip() for c in self.controllers.split(",") if c.strip())
+            object.__setattr__(self, "controllers", names)
+        elif isinstance(self.controllers, (list, tuple)):
+            object.__setattr__(self, "controllers", tuple(self.controllers))
+        if isinstance(self.vary, (list, tuple)):
+            object.__setattr__(self, "vary", tuple(self.vary))
 
     def check(self) -> SweepOptions:
         """The options, checked (the library's own error, before any run)."""
@@ -212,11 +229,19 @@ class SweepOptions:
         count("max_vertices", self.max_vertices, 1)
         seconds("duration", self.duration)
         seconds("time_limit", self.time_limit)
+        if not isinstance(self.controllers, tuple) or not all(isinstance(c, str) for c in self.controllers):
+            raise SweepError(f"controllers must be controller names, got {self.controllers!r}")
         bad = [c for c in self.controllers if c not in DEFAULT_CONTROLLERS and ":" not in str(c)]
         if bad or not self.controllers:
             raise SweepError(
                 f"unknown controllers {bad}; use {', '.join(DEFAULT_CONTROLLERS)} or 'package.module:factory'"
             )
+        if not all(isinstance(a, Axis) for a in self.vary):
+            raise SweepError(f"vary must be Axis values, got {self.vary!r}")
+        keys = [a.key for a in self.vary]
+        twice = sorted({k for k in keys if keys.count(k) > 1})
+        if twice:
+            raise SweepError(f"--vary {', '.join(twice)}: each key may be varied once (one range per key)")
         for a in self.vary:
             a.check()
         return self
@@ -345,6 +370,8 @@ def run_sample(
             warnings.simplefilter("ignore")
             scn = sample_scenario(scenario, sample, duration)
             run = run_scenario(scn, progress=False, callback=watch if time_limit else None)
+        if run.status == "interrupted":  # Ctrl-C: not an outcome; the sweep stops and a resume runs it
+            raise KeyboardInterrupt
         row["status"], row["reason"] = run.status, run.info.error or ""
     except SimulationDiverged as exc:
         run = exc.run
@@ -590,8 +617,17 @@ def sweep(
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)  # type: ignore[arg-type]
     opts = (options if options is not None else options_from(scn)).check()
-    if workers is not None and workers < 0:
-        raise SweepError(f"workers must be >= 0, got {workers}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
+        raise SweepError(f"workers must be an integer >= 0, got {workers!r}")
+    cores = os.cpu_count() or 1
+    if workers is not None and workers > cores and scheduler is None:
+        warnings.warn(
+            f"workers={workers} is more than this machine's {cores} cores: the local cluster starts {cores} "
+            f"(more processes than cores only wait for one another)",
+            RobustImpedanceWarning,
+            stacklevel=2,
+        )
+        workers = cores
     samples = plan(scn, opts)
     _preflight(scn, opts.controllers)
     names = list(samples[0].plant) if samples else []

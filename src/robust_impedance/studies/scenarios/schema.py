@@ -34,7 +34,7 @@ class Key:
     """One scenario key.
 
     Attributes:
-        kind: Its check: ``number``, ``positive`` (> 0), ``nonneg`` (>= 0), ``count``
+        kind: Its check: ``number``, ``positive`` (> 0), ``nonneg`` (>= 0), ``probability`` (0 to 1), ``count``
             (integer >= 1), ``index`` (integer >= 0), ``integer``, ``string``, ``bool``, ``numbers`` (a number or a list
             of numbers), ``numbers_or_string``, ``table``, ``tables`` (a list of tables),
             ``any``.
@@ -52,6 +52,15 @@ class Key:
     doc: str = ""
     choices: tuple[str, ...] = ()
     param: tuple[str, str] | tuple[()] = ()
+
+    def accepts(self, value: Any) -> bool:
+        """Whether ``value`` passes this key's kind check (its choices apart)."""
+        return bool(_CHECKS[self.kind][0](value))
+
+    @property
+    def expected(self) -> str:
+        """What the kind takes, in words, with the unit (``a finite number > 0 [N/m]``)."""
+        return _CHECKS[self.kind][1] + (f" [{self.unit}]" if self.unit else "")
 
 
 _ENV = "robust_impedance.loop.environments"
@@ -291,10 +300,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "index", None, "ticks", "the force reading's delay (default: sensing_delay)", param=(_FAULTS, "force_delay")
         ),
         "actuation_latency": Key("nonneg", 0.0, "s", "tick to torque on the arm", param=(_FAULTS, "actuation_latency")),
-        "drop_rate": Key("nonneg", 0.0, doc="probability a tick's readings are lost", param=(_FAULTS, "drop_rate")),
-        "late_rate": Key("nonneg", 0.0, doc="probability a tick is late", param=(_FAULTS, "late_rate")),
+        "drop_rate": Key(
+            "probability", 0.0, doc="probability a tick's readings are lost", param=(_FAULTS, "drop_rate")
+        ),
+        "late_rate": Key("probability", 0.0, doc="probability a tick is late", param=(_FAULTS, "late_rate")),
         "late_by": Key("nonneg", 0.0, "s", "how late a late tick is", param=(_FAULTS, "late_by")),
-        "miss_rate": Key("nonneg", 0.0, doc="probability a tick is missed", param=(_FAULTS, "miss_rate")),
+        "miss_rate": Key("probability", 0.0, doc="probability a tick is missed", param=(_FAULTS, "miss_rate")),
         "saturate": Key("bool", False, doc="the arm clips τ at its URDF effort", param=(_FAULTS, "saturate")),
         "seed": Key("integer", 0, doc="seed of the fault generators", param=(_FAULTS, "seed")),
     },
@@ -321,11 +332,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "positive", 1.5, doc="multiple of the velocity limit that stops a run", param=(_ENVELOPE, "velocity_factor")
         ),
         "force_error": Key(
-            "positive", None, "N", "largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
+            "positive",
+            None,
+            "N",
+            "largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
             param=(_ENVELOPE, "force_error"),
         ),
         "force_factor": Key(
-            "positive", 10.0, doc="multiple of the task's force scale that stops a run", param=(_ENVELOPE, "force_factor")
+            "positive",
+            10.0,
+            doc="multiple of the task's force scale that stops a run",
+            param=(_ENVELOPE, "force_factor"),
         ),
     },
 }
@@ -357,6 +374,7 @@ _CHECKS: dict[str, tuple[Any, str]] = {
     "number": (lambda x: _is_number(x) and math.isfinite(x), "a finite number"),
     "positive": (lambda x: _is_number(x) and math.isfinite(x) and x > 0, "a finite number > 0"),
     "nonneg": (lambda x: _is_number(x) and math.isfinite(x) and x >= 0, "a finite number >= 0"),
+    "probability": (lambda x: _is_number(x) and math.isfinite(x) and 0 <= x <= 1, "a probability, 0 to 1"),
     "count": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 1, "an integer >= 1"),
     "integer": (lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
     "index": (lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 0, "an integer >= 0"),
