@@ -215,3 +215,85 @@ def test_issue_24_inputs_that_leaked_raw_errors(two_link):
             ri.check_scenario(b, delay=delay)
     with pytest.raises(ri.ConfigurationError, match="state_delay must be"):
         ri.check_scenario(b, state_delay=-1)
+
+
+# ---------------------------------------------------------------------- run files (#24)
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """A short paper_elastic run on disk, and a writer of altered copies of it."""
+    folder = tmp_path_factory.mktemp("runs")
+    path = ri.run_scenario("paper_elastic", duration=0.05, progress=False).save(folder / "good.npz")
+
+    def altered(name, change=None, info=None, drop=()):
+        with np.load(path, allow_pickle=False) as npz:
+            data = {k: npz[k] for k in npz.files if k not in drop}
+        if change:
+            data.update(change(data))
+        if info is not None:
+            import json
+
+            data["__info__"] = np.array(json.dumps(info(json.loads(str(data["__info__"])))))
+        out = folder / f"{name}.npz"
+        np.savez(out, **data)
+        return out
+
+    return path, altered
+
+
+def test_run_files_whose_series_do_not_fit_are_refused_at_load(saved):
+    """q 3 wide beside a 2-wide v, e 1 wide on a 2-axis task, t decreasing, F_d missing, an
+    info of the wrong type: each a RunFileError naming what is wrong (they loaded and gave
+    metrics, or raised AttributeError / KeyError)."""
+    _, altered = saved
+    cases = {
+        "q3": (dict(change=lambda d: {"q": np.hstack([d["q"], d["q"][:, :1]])}), r"v must be \(ticks, 3 joints"),
+        "e1": (dict(change=lambda d: {"e": d["e"][:, :1]}), r"e must be \(ticks, 2 task axes"),
+        "t_back": (dict(change=lambda d: {"t": d["t"][::-1].copy()}), "not finite and increasing"),
+        "t_nan": (dict(change=lambda d: {"t": np.where(d["t"] > 0.02, np.nan, d["t"])}), "not finite"),
+        "no_F_d": (dict(drop=("F_d",)), r"missing series \['F_d'\]"),
+        "short": (dict(change=lambda d: {"tau": d["tau"][:-3]}), "unequal lengths"),
+        "info_type": (dict(info=lambda i: {**i, "controller": "vsmrc"}), "its info is not a run's"),
+        "info_axes": (dict(info=lambda i: {**i, "task_axes": 5}), "its info is not a run's"),
+    }
+    for name, (how, match) in cases.items():
+        with pytest.raises(ri.RunFileError, match=match):
+            ri.Run.load(altered(name, **how))
+
+
+def test_view_of_runs_that_cannot_be_drawn_says_why(saved, tmp_path, capsys):
+    """view of a 0-tick run (IndexError), of a run wider than its arm (inside Pinocchio), to
+    an --html under a file, onto a folder or into an unwritable place: exit 2, one line."""
+    path, altered = saved
+    zero = ri.Run.load(path).truncated(0).save(tmp_path / "zero.npz")
+    wide = altered("wide", change=lambda d: {k: np.hstack([d[k], d[k][:, :1]]) for k in d if k in _JOINT_SERIES})
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "folder.html").mkdir()
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    cases = [
+        ([str(zero)], "no tick"),
+        ([str(wide)], "does not fit its arm 'planar_two_link': q has shape"),
+        ([str(path), "--html", str(tmp_path / "file" / "r.html")], "cannot write the replay"),
+        ([str(path), "--html", str(tmp_path / "folder.html")], "it is a folder"),
+    ]
+    import os
+
+    if os.geteuid() != 0:  # root writes anywhere
+        cases.append(([str(path), "--html", str(locked / "r.html")], "cannot write"))
+    for args, match in cases:
+        assert main(["view", *args, "--no-browser"]) == 2, args
+        err = capsys.readouterr().err
+        assert match in err and "Traceback" not in err and err.count("\n") == 1, err
+
+
+_JOINT_SERIES = ("q", "v", "tau", "robust", "tau_cmd", "limited", "q_meas", "v_meas")
+
+
+def test_view_compares_runs_of_two_arms_each_on_its_own_model(saved, tmp_path, capsys):
+    path, _ = saved
+    panda = ri.run_scenario("panda_wall", duration=0.02, progress=False).save(tmp_path / "panda.npz")
+    html = tmp_path / "both.html"
+    assert main(["view", str(path), "--compare", str(panda), "--html", str(html), "--no-browser"]) == 0
+    page = html.read_text()
+    assert "scene/run1" in page or len(page) > 10000

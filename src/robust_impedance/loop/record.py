@@ -461,7 +461,11 @@ class Run:
                         f"{path} has run-file format {version}; this version of robust_impedance "
                         f"reads format {FORMAT_VERSION} only"
                     )
-                info = RunInfo.from_dict(json.loads(str(npz[_INFO_KEY])))
+                try:
+                    info = RunInfo.from_dict(json.loads(str(npz[_INFO_KEY])))
+                except (AttributeError, TypeError, ValueError, KeyError) as exc:
+                    why = f"{type(exc).__name__}: {exc}"
+                    raise RunFileError(f"{path} is damaged: its info is not a run's ({why})") from None
                 series = {k: npz[k] for k in npz.files if k not in (_FORMAT_KEY, _INFO_KEY)}
         except RunFileError:
             raise
@@ -470,13 +474,9 @@ class Run:
         for view, truth in (("q_meas", "q"), ("v_meas", "v"), ("e_meas", "e")):
             if view not in series and truth in series:  # written before faults were simulated
                 series[view] = series[truth]
-        missing = [k for k in ("t", "q", "v", "tau") if k not in series]
-        lengths = {k: len(v) for k, v in series.items() if np.ndim(v) > 0}
-        if missing or len(set(lengths.values())) > 1:
-            raise RunFileError(
-                f"{path} is damaged: "
-                + (f"missing series {missing}" if missing else f"series of unequal lengths {lengths}")
-            )
+        problem = series_problem(series, len(info.task_axes))
+        if problem:
+            raise RunFileError(f"{path} is damaged: {problem}")
         return cls(series, info=info)
 
     # ------------------------------------------------------------------ metrics
@@ -533,6 +533,41 @@ class Run:
             "settle_time": float(settle_time),
             "status": self.status,
         }
+
+
+#: The series a run file must hold (what the metrics and the replay read).
+REQUIRED_SERIES = ("t", "q", "v", "tau", "e", "F", "F_d", "s", "position")
+
+
+def series_problem(series: Mapping[str, np.ndarray], m: int) -> str | None:
+    """What makes ``series`` not a run's (None when nothing): a required series missing
+    (:data:`REQUIRED_SERIES`), a series whose shape is not its :data:`SERIES_TABLE` entry's
+    (n joints, the same for every joint series; m = ``m`` task axes; 3; or one value a tick),
+    unequal lengths, or times that are not finite and increasing.
+    """
+    missing = [k for k in REQUIRED_SERIES if k not in series]
+    if missing:
+        return f"missing series {missing}"
+    lengths = {k: len(v) for k, v in series.items() if np.ndim(v) > 0}
+    if len(set(lengths.values())) > 1 or any(np.ndim(v) == 0 for v in series.values()):
+        return f"series of unequal lengths {lengths}"
+    n = np.shape(series["q"])[1] if np.ndim(series["q"]) == 2 else None
+    if not n:
+        return f"q must be (ticks, n joints), got shape {np.shape(series['q'])}"
+    for name, spec in SERIES_TABLE.items():
+        if name not in series:
+            continue
+        shape = np.shape(series[name])
+        width = n if spec.width == "n" else m if spec.width == "m" else spec.width
+        if shape != ((shape[0],) if width is None else (shape[0], width)):
+            what = {"n": f", {n} joints (as q)", "m": f", {m} task axes (the info's)"}.get(
+                str(spec.width), "" if width is None else f", {width}"
+            )
+            return f"{name} must be (ticks{what}), got shape {shape}"
+    t = np.asarray(series["t"], dtype=float)
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        return "its times t are not finite and increasing"
+    return None
 
 
 class Recorder:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import base64
 import html as html_lib
+import json
 import os
 import webbrowser
 from collections.abc import Sequence
@@ -182,6 +183,35 @@ def _desired_position(run: Run) -> np.ndarray:
     return p
 
 
+def _replay_models(runs: Sequence[Run]) -> list[tuple[pin.Model, pin.GeometryModel]]:
+    """The kinematic and visual model of each run's arm (built once per arm), each checked
+    against its run: at least one tick, and q as wide as the arm has joints.
+
+    Raises:
+        RobustImpedanceError: a run without a robot source, without ticks, or whose q does
+            not fit its arm (the message names the run).
+    """
+    built: dict[str, tuple[pin.Model, pin.GeometryModel]] = {}
+    out = []
+    for k, r in enumerate(runs):
+        label = "the run" if k == 0 else f"compared run {k}"
+        if "urdf" not in r.info.plant.robot:
+            raise RobustImpedanceError(f"{label} has no robot source in its info (plant.robot); cannot draw it")
+        if len(r) == 0:
+            raise RobustImpedanceError(f"{label} has no tick: there is nothing to replay")
+        key = json.dumps(r.info.plant.robot, sort_keys=True, default=str)
+        if key not in built:
+            built[key] = visual_models(RobotSource.from_dict(r.info.plant.robot))
+        model = built[key][0]
+        if r.q.ndim != 2 or r.q.shape[1] != model.nq:
+            raise RobustImpedanceError(
+                f"{label} does not fit its arm {r.info.plant.robot.get('name') or r.info.plant.robot['urdf']!r}: "
+                f"q has shape {r.q.shape}, the arm has {model.nq} joints"
+            )
+        out.append(built[key])
+    return out
+
+
 def replay_scene(
     vis, run: Run, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005, play: bool = True
 ) -> None:
@@ -198,16 +228,15 @@ def replay_scene(
     """
     meshcat, _, MeshcatVisualizer = _meshcat()
     g = meshcat.geometry
-    if "urdf" not in run.info.plant.robot:
-        raise RobustImpedanceError("this run has no robot source in its info (plant.robot); cannot draw it")
-    source = RobotSource.from_dict(run.info.plant.robot)
-    model, visual = visual_models(source)
-    anim = meshcat.animation.Animation(default_framerate=fps)
     runs = [run, *others]
+    models = _replay_models(runs)  # each run's own arm (a compared run may be of another)
+    source = RobotSource.from_dict(run.info.plant.robot)
+    anim = meshcat.animation.Animation(default_framerate=fps)
     up = scene_rotation(source.gravity)
     vis["scene"].set_transform(up)
     planar = set(list(run.info.task_axes)) <= {"x", "y"}
-    frame_camera(vis, np.vstack([r.position for r in runs] + [_joint_positions(model, r.q) for r in runs]), up, planar)
+    points = [r.position for r in runs] + [_joint_positions(mv[0], r.q) for r, mv in zip(runs, models, strict=True)]
+    frame_camera(vis, np.vstack(points), up, planar)
     # a planar arm's wall is a line in its plane: draw a strip, long in the plane, thin across
     wall_size = [0.01, 2.0, 0.3] if planar else [0.01, 1.2, 1.2]
     palette = [None, [0.9, 0.3, 0.3, 0.35], [0.3, 0.8, 0.3, 0.35], [0.3, 0.3, 0.9, 0.35]]
@@ -220,7 +249,7 @@ def replay_scene(
             g.Box(wall_size), g.MeshLambertMaterial(color=color, opacity=0.45, transparent=True)
         )
         vis["scene/environment/wall"].set_transform(_wall_transform(env["point"], env["normal"]))
-    for k, r in enumerate(runs):
+    for k, (r, (model, visual)) in enumerate(zip(runs, models, strict=True)):
         root = f"scene/run{k}"
         viz = MeshcatVisualizer(model, None, visual)
         viz.initViewer(viewer=vis)
