@@ -1,3 +1,4 @@
+# ruff: noqa: E501 - the probe is a table, one case a line
 """Bad input across the public API: each case gets the library's own error (a
 RobustImpedanceError naming the value, the key or the file), never a raw traceback from a
 dependency, and never silent acceptance."""
@@ -297,3 +298,233 @@ def test_view_compares_runs_of_two_arms_each_on_its_own_model(saved, tmp_path, c
     assert main(["view", str(path), "--compare", str(panda), "--html", str(html), "--no-browser"]) == 0
     page = html.read_text()
     assert "scene/run1" in page or len(page) > 10000
+
+
+# ---------------------------------------------------------------------- the probe of #24
+def _probe_cases(folder):
+    """Bad inputs over the newest surfaces (the certificate, the loop's stages, the controller
+    state, the run files and records): each must raise the library's own error."""
+    import math
+
+    from robust_impedance.loop import certificate as C
+    from robust_impedance.loop import stages as S
+    from robust_impedance.loop.plants import PinocchioPlant
+    from robust_impedance.loop.record import Recorder, Run, RunInfo
+
+    text = folder / "notes.txt"
+    text.write_text("not a run")
+    b = ri.build("paper_elastic")
+    ctl, plant, env, robot = b.controller, b.plant, b.environment, b.nominal
+    q0 = b.q0
+    unc = b.uncertainty
+    pp = PinocchioPlant(robot, env, max_step=5e-4)
+    loop = C.TickMap(pp, ctl.fork())
+    loop.start(q0, None)
+    pt = loop.point(0.0)
+    good_run = ri.run_scenario("paper_elastic", duration=0.02, progress=False)
+    st = ctl.snapshot()
+
+    P = {}
+    # --- certificate
+    P["TickMap(plant=None)"] = lambda: C.TickMap(None, ctl.fork())
+    P["TickMap(plant=Robot)"] = lambda: C.TickMap(robot, ctl.fork())
+    P["TickMap(other arm plant)"] = lambda: C.TickMap(PinocchioPlant(ri.load_robot("ur5")), ctl.fork())
+    P["TickMap(controller=None)"] = lambda: C.TickMap(plant, None)
+    P["TickMap delays=(-1,0)"] = lambda: C.TickMap(plant, ctl.fork(), (-1, 0))
+    P["TickMap delays='ab'"] = lambda: C.TickMap(plant, ctl.fork(), "ab")
+    P["TickMap delays=(1.5,0)"] = lambda: C.TickMap(plant, ctl.fork(), (1.5, 0))
+    P["TickMap delays=(10**9,0)"] = lambda: C.TickMap(pp, ctl.fork(), (10**9, 0))
+    P["TickMap.start q0 wrong size"] = lambda: C.TickMap(pp, ctl.fork()).start(np.zeros(3), None)
+    P["TickMap.start q0 nan"] = lambda: C.TickMap(pp, ctl.fork()).start(np.array([np.nan, 0.0]), None)
+    P["TickMap.start v0 wrong size"] = lambda: C.TickMap(pp, ctl.fork()).start(q0, np.zeros(5))
+    P["TickMap.start q0 str"] = lambda: C.TickMap(pp, ctl.fork()).start("ab", None)
+    P["TickMap.tick t nan"] = lambda: loop.tick(math.nan)
+    P["TickMap.with_vector wrong size"] = lambda: loop.with_vector(pt, np.zeros(3))
+    P["TickMap.with_vector nan"] = lambda: loop.with_vector(pt, np.full(loop.vector(pt).size, np.nan))
+    P["TickMap.restore None"] = lambda: loop.restore(None)
+    P["TickMap.restore str"] = lambda: loop.restore("point")
+    P["TickMap.jacobian rel_step 0"] = lambda: loop.jacobian(pt, rel_step=0.0)
+    P["TickMap.jacobian rel_step -1"] = lambda: loop.jacobian(pt, rel_step=-1.0)
+    P["TickMap.jacobian rel_step nan"] = lambda: loop.jacobian(pt, rel_step=math.nan)
+    P["TickMap.jacobian rel_step 'x'"] = lambda: loop.jacobian(pt, rel_step="x")
+    P["split_modes([])"] = lambda: C.split_modes(np.array([]))
+    P["split_modes nan"] = lambda: C.split_modes(np.array([np.nan]))
+    P["split_modes str"] = lambda: C.split_modes("ab")
+    P["box_plants(unc, box wrong shape)"] = lambda: C.box_plants(unc, (np.zeros(1), np.ones(1)))
+    P["box_plants(unc, box lo>hi)"] = lambda: C.box_plants(unc, (np.ones(2) * 5, np.zeros(2)))
+    P["box_plants(unc, box str)"] = lambda: C.box_plants(unc, "box")
+    P["box_plants(unc, limit 0)"] = lambda: C.box_plants(unc, None, limit=0)
+    P["box_plants(unc, limit -3)"] = lambda: C.box_plants(unc, None, limit=-3)
+    P["box_plants('unc')"] = lambda: C.box_plants("unc", None)
+    P["certify(controller=None)"] = lambda: C.certify(None, robot, [], env, q0)
+    P["certify(model=None)"] = lambda: C.certify(ctl, None, [], env, q0)
+    P["certify(q0 wrong size)"] = lambda: C.certify(ctl, robot, [], env, np.zeros(3))
+    P["certify(q0 nan)"] = lambda: C.certify(ctl, robot, [], env, np.array([np.nan, 0]))
+    P["certify(duration -1)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=-1.0)
+    P["certify(duration nan)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=math.nan)
+    P["certify(duration 'x')"] = lambda: C.certify(ctl, robot, [], env, q0, duration="x")
+    P["certify(substeps 0)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=0)
+    P["certify(substeps -2)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=-2)
+    P["certify(substeps 1.5)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=1.5)
+    P["certify(points -1)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points=-1)
+    P["certify(points 'x')"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points="x")
+    P["certify(points [1,2])"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points=[1, 2])
+    P["certify(plants [1])"] = lambda: C.certify(ctl, robot, [1], env, q0, duration=0.01)
+    P["certify(plants other arm)"] = lambda: C.certify(
+        ctl, robot, [("ur5", ri.load_robot("ur5"), True)], env, q0, duration=0.01
+    )
+    P["certify(environment 'wall')"] = lambda: C.certify(ctl, robot, [], "wall", q0, duration=0.01)
+    P["certify(delays (-1,0))"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, delays=(-1, 0))
+    P["certified_scale(margin 0)"] = lambda: C.certified_scale(ctl, robot, [], env, q0, duration=0.01, margin=0.0)
+    P["certified_scale(margin -1)"] = lambda: C.certified_scale(ctl, robot, [], env, q0, duration=0.01, margin=-1.0)
+    P["certified_scale(margin nan)"] = lambda: C.certified_scale(
+        ctl, robot, [], env, q0, duration=0.01, margin=math.nan
+    )
+    P["certified_scale(nominal ctl)"] = lambda: C.certified_scale(
+        ri.build("paper_elastic", "nominal").controller, robot, [], env, q0, duration=0.01
+    )
+    P["certify_scenario(points -1)"] = lambda: ri.certify_scenario("paper_elastic", points=-1)
+    P["certify_scenario(points 'two')"] = lambda: ri.certify_scenario("paper_elastic", points="two")
+    P["certify_scenario(delay 0)"] = lambda: ri.certify_scenario("paper_elastic", delay=0)
+    P["certify_scenario(delay 'x')"] = lambda: ri.certify_scenario("paper_elastic", delay="x")
+    P["certify_scenario(state_delay -1)"] = lambda: ri.certify_scenario("paper_elastic", state_delay=-1)
+    P["certify_scenario(controller 'pid')"] = lambda: ri.certify_scenario("paper_elastic", controller="pid")
+    P["certify_scenario(progress 3)"] = lambda: ri.certify_scenario("paper_elastic", progress=3)
+    P["certify_scenario(42)"] = lambda: ri.certify_scenario(42)
+    P["check_scenario(certificate 'yes')"] = lambda: ri.check_scenario("paper_elastic", certificate="yes")
+    P["check_scenario(accuracy 'no')"] = lambda: ri.check_scenario("paper_elastic", certificate=False, accuracy="no")
+    P["check_scenario(progress 'x')"] = lambda: ri.check_scenario("paper_elastic", progress="x")
+    P["check_scenario(nominal)"] = lambda: ri.check_scenario(ri.build("paper_elastic", "nominal"))
+    P["ctl.scaled(0)"] = lambda: ctl.scaled(0)
+    P["ctl.scaled(-1)"] = lambda: ctl.scaled(-1.0)
+    P["ctl.scaled(nan)"] = lambda: ctl.scaled(math.nan)
+    P["ctl.scaled('2')"] = lambda: ctl.scaled("2")
+    P["ctl.scaled(True)"] = lambda: ctl.scaled(True)
+    P["ctl.scaled(inf)"] = lambda: ctl.scaled(math.inf)
+    # --- controller state
+    P["restore(None)"] = lambda: ctl.restore(None)
+    P["restore('state')"] = lambda: ctl.restore("state")
+    P["restore(nominal state)"] = lambda: ctl.restore(ri.build("paper_elastic", "nominal").controller.snapshot())
+    P["state.with_vector wrong size"] = lambda: st.with_vector(np.zeros(1))
+    P["state.with_vector nan"] = lambda: st.with_vector(np.full(st.vector().size, np.nan))
+    P["state.with_vector str"] = lambda: st.with_vector("abc")
+    P["restore(state of another arm)"] = lambda: ctl.restore(ri.build("panda_wall").controller.snapshot())
+    # --- environments
+    P["env.frozen(position wrong size)"] = lambda: env.frozen(np.zeros(2), None).__enter__()
+    P["env.frozen(position nan)"] = lambda: env.frozen(np.full(3, np.nan), None).__enter__()
+    P["ElasticWall(stiffness -1)"] = lambda: ri.ElasticWall(point=[1, 0, 0], normal=[-1, 0, 0], stiffness=-1.0)
+    P["ElasticWall(normal 0)"] = lambda: ri.ElasticWall(point=[1, 0, 0], normal=[0, 0, 0], stiffness=1e4)
+    P["RigidWall(point str)"] = lambda: ri.RigidWall(point="here", normal=[1, 0, 0])
+    # --- stages
+    P["Clock(period 0)"] = lambda: S.Clock(0.0, 0.0, 10)
+    P["Clock(period -1)"] = lambda: S.Clock(0.0, -1.0, 10)
+    P["Clock(period nan)"] = lambda: S.Clock(0.0, math.nan, 10)
+    P["Clock(t0 nan)"] = lambda: S.Clock(math.nan, 1e-3, 10)
+    P["Clock(ticks -1)"] = lambda: S.Clock(0.0, 1e-3, -1)
+    P["Clock(ticks 'x')"] = lambda: S.Clock(0.0, 1e-3, "x")
+    P["Clock(timing faults, no events)"] = lambda: S.Clock(0.0, 1e-3, 10, ri.Faults(miss_rate=0.1))
+    P["Clock(faults 'x')"] = lambda: S.Clock(0.0, 1e-3, 10, "x")
+    P["IdealActuation(period 0)"] = lambda: S.IdealActuation(pp, 0.0)
+    P["IdealActuation(plant None)"] = lambda: S.IdealActuation(None, 1e-3)
+    P["IdealActuation.send wrong size"] = lambda: S.IdealActuation(pp, 1e-3).send(0.0, np.zeros(5))
+    P["stages(faults None)"] = lambda: S.stages(None, pp, 1e-3)
+    P["stages(faults dict)"] = lambda: S.stages({"drop_rate": 0.1}, pp, 1e-3)
+    P["stages(period 0)"] = lambda: S.stages(ri.Faults(force_noise=1.0), pp, 0.0)
+    P["Faults(drop_rate 2)"] = lambda: ri.Faults(drop_rate=2.0)
+    P["Faults(sensing_delay -1)"] = lambda: ri.Faults(sensing_delay=-1)
+    P["Faults(sensing_delay 1.5)"] = lambda: ri.Faults(sensing_delay=1.5)
+    P["Faults(force_noise [1,2,3]) on 2 axes"] = lambda: ri.simulate(
+        plant, ctl, env, duration=0.01, q0=q0, faults=ri.Faults(force_noise=(1.0, 2.0, 3.0)), progress=False
+    )
+    P["Faults(velocity 'guess')"] = lambda: ri.Faults(velocity="guess")
+    P["Faults(late_rate .5, late_by 0)"] = lambda: ri.Faults(late_rate=0.5)
+    P["Faults(seed 'x')"] = lambda: ri.Faults(seed="x")
+    P["RunOptions(duration 0)"] = lambda: ri.RunOptions(duration=0.0)
+    P["RunOptions(duration nan)"] = lambda: ri.RunOptions(duration=math.nan)
+    P["RunOptions(duration '1')"] = lambda: ri.RunOptions(duration="1")
+    P["RunOptions(t0 inf)"] = lambda: ri.RunOptions(t0=math.inf)
+    P["RunOptions(callback 3)"] = lambda: ri.RunOptions(callback=3)
+    P["RunOptions(faults 'x')"] = lambda: ri.RunOptions(faults="x")
+    P["RunOptions(envelope 'tight')"] = lambda: ri.RunOptions(envelope="tight")
+    P["simulate(envelope='tight')"] = lambda: ri.simulate(
+        plant, ctl, env, duration=0.01, q0=q0, envelope="tight", progress=False
+    )
+    P["simulate(options + duration)"] = lambda: ri.simulate(
+        plant, ctl, env, q0=q0, options=ri.RunOptions(), duration=2.0
+    )
+    P["simulate(options dict)"] = lambda: ri.simulate(plant, ctl, env, q0=q0, options={"duration": 1.0})
+    P["simulate(substeps 0)"] = lambda: ri.simulate(plant, ctl, env, duration=0.01, q0=q0, substeps=0, progress=False)
+    P["simulate(max_speed -1)"] = lambda: ri.simulate(
+        plant, ctl, env, duration=0.01, q0=q0, max_speed=-1.0, progress=False
+    )
+    P["Envelope(task_error 0)"] = lambda: ri.Envelope(task_error=0.0)
+    P["Envelope(force_error 'x')"] = lambda: ri.Envelope(force_error="x")
+    P["Envelope(force_factor -2)"] = lambda: ri.Envelope(force_factor=-2.0)
+    P["Envelope(joint_limits 1)"] = lambda: ri.Envelope(joint_limits=1)
+    # --- run files and records
+    P["Run.load(directory)"] = lambda: Run.load("/tmp")
+    P["Run.load(text file)"] = lambda: Run.load(text)
+    P["Run.load(3)"] = lambda: Run.load(3)
+    P["Run.save(under a file)"] = lambda: good_run.save(str(text) + "/x.npz")
+    P["Run.truncated(-1)"] = lambda: good_run.truncated(-1)
+    P["Run.truncated('x')"] = lambda: good_run.truncated("x")
+    P["Run.metrics(settle_time 'x')"] = lambda: good_run.metrics(settle_time="x")
+    P["Run.metrics(settle_time nan)"] = lambda: good_run.metrics(settle_time=math.nan)
+    P["Run(series missing t).metrics()"] = lambda: Run({"q": np.zeros((3, 2))}, info=good_run.info).metrics()
+    P["Run(series 'x')"] = lambda: Run("x", info=good_run.info)
+    P["Run(info 'x')"] = lambda: Run(good_run.series, info="x")
+    P["Run.info.with_status('done')"] = lambda: good_run.info.with_status("done")
+    P["RunInfo.from_dict([])"] = lambda: RunInfo.from_dict([])
+    P["RunInfo.from_dict({'task_axes': 3})"] = lambda: RunInfo.from_dict({"task_axes": 3})
+    P["Recorder(robot None)"] = lambda: Recorder(None)
+    P["Recorder(capacity -5)"] = lambda: Recorder(robot, capacity=-5)
+    P["Recorder.record q wrong size"] = lambda: Recorder(robot).record(
+        0.0, np.zeros(3), np.zeros(2), np.zeros(2), np.zeros(2)
+    )
+    P["Recorder.record tau wrong size"] = lambda: Recorder(robot).record(0.0, q0, np.zeros(2), np.zeros(3), np.zeros(2))
+    z2 = np.zeros(2)
+    P["Recorder.record t back"] = lambda: (lambda r: (r.record(1.0, q0, z2, z2, z2), r.record(0.5, q0, z2, z2, z2)))(
+        Recorder(robot)
+    )
+    P["Recorder.record t nan"] = lambda: Recorder(robot).record(math.nan, q0, z2, z2, z2)
+    P["Recorder.record F_meas wrong size"] = lambda: Recorder(robot).record(0.0, q0, z2, z2, np.zeros(4))
+    P["Recorder.record q str"] = lambda: Recorder(robot).record(0.0, "ab", z2, z2, z2)
+    P["Recorder.run(status 'great')"] = lambda: Recorder(robot).run("great")
+
+    return P
+
+
+@pytest.fixture(scope="module")
+def probe(tmp_path_factory):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _probe_cases(tmp_path_factory.mktemp("probe"))
+
+
+#: What the probe found accepted, on purpose: a contact mode is what the plant's snapshot holds
+#: (any value is read as "in contact" or not); IdealActuation.send leaves tau's finiteness to the
+#: loop's check before it (the hot path); Faults(unknown=1) is Python's own TypeError naming the
+#: argument; a settle time before t0 is the whole run; Run.save("dir") writes dir.npz (its
+#: documented suffix); Recorder(capacity=0) starts at one tick and grows.
+PROBE_141 = 141
+
+
+def test_the_probe_of_the_newest_surfaces_gets_the_library_s_errors(probe):
+    import warnings
+
+    assert len(probe) == PROBE_141 >= 100
+    leaked = {}
+    for name, case in probe.items():
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                case()
+        except ri.RobustImpedanceError as exc:
+            assert str(exc), name
+        except Exception as exc:  # noqa: BLE001 - what the probe is for
+            leaked[name] = f"{type(exc).__name__}: {exc}"
+        else:
+            leaked[name] = "accepted"
+    assert not leaked, leaked

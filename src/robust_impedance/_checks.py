@@ -58,3 +58,41 @@ def require(value: Any, kind: type | tuple[type, ...], name: str, what: str) -> 
     """Raise :class:`ConfigurationError` unless ``value`` is a ``kind`` (``what`` says which)."""
     if not isinstance(value, kind):
         raise ConfigurationError(f"{name} must be {what}, got {type(value).__name__} {value!r:.80}")
+
+
+def whole(value: Any, name: str, least: int = 0, most: int | None = None, unit: str = "") -> int:
+    """``value`` as an int in [least, most], else :class:`ConfigurationError` naming it (a bool,
+    a float or a string is not a whole number here).
+    """
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if not ok or value < least or (most is not None and value > most):
+        span = f">= {least}" if most is None else f"from {least} to {most}"
+        units = f" [{unit}]" if unit else ""
+        raise ConfigurationError(f"{name} must be a whole number {span}{units}, got {value!r}")
+    return int(value)
+
+
+def number(value: Any, name: str, unit: str = "", positive: bool = False, nonneg: bool = False) -> float:
+    """``value`` as a finite float (> 0 with ``positive``, >= 0 with ``nonneg``), else
+    :class:`ConfigurationError` naming it and the unit.
+    """
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    ok = ok and math.isfinite(value) and (not positive or value > 0) and (not nonneg or value >= 0)
+    if not ok:
+        what = "> 0" if positive else ">= 0" if nonneg else ""
+        units = f" [{unit}]" if unit else ""
+        raise ConfigurationError(f"{name} must be a finite number{' ' + what if what else ''}{units}, got {value!r}")
+    return float(value)
+
+
+def flag(value: Any, name: str) -> bool:
+    """``value`` if it is a bool, else :class:`ConfigurationError` naming it."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigurationError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def callable_or_none(value: Any, name: str, how: str) -> None:
+    """:class:`ConfigurationError` unless ``value`` is None or callable (``how``: its call)."""
+    if value is not None and not callable(value):
+        raise ConfigurationError(f"{name} must be callable as {how} (or None), got {value!r:.80}")

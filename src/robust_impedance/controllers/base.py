@@ -232,6 +232,7 @@ class ControllerState:
 
     def with_vector(self: _S, x: np.ndarray) -> _S:
         """A copy with the continuous part set to ``x`` (the inverse of :meth:`vector`)."""
+        as_vector(x, 0, "x (the state's continuous part)")
         return self.copy()
 
 
@@ -305,6 +306,18 @@ class Controller(ABC):
                 f"restore takes a {type(self.state).__name__} (this controller's snapshot()), "
                 f"got {type(state).__name__}"
             )
+        fresh = self.new_state()  # a state of this configuration: the arrays' shapes to match
+        for f in fields(state):
+            mine, theirs = getattr(fresh, f.name), getattr(state, f.name)
+            pairs = (
+                zip(mine, theirs, strict=False) if type(mine) is tuple and type(theirs) is tuple else [(mine, theirs)]
+            )
+            for a, b in pairs:
+                if isinstance(a, np.ndarray) and a.size and isinstance(b, np.ndarray) and a.shape != b.shape:
+                    raise ConfigurationError(
+                        f"restore: the state's {f.name} has shape {b.shape}, this controller's {a.shape} "
+                        f"(a snapshot of a controller of another arm or task?)"
+                    )
         self.state = state.copy()
 
     def fork(self: _C) -> _C:

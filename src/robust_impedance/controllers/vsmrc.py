@@ -127,7 +127,7 @@ class VSMRCState(ControllerState):
     def with_vector(self, x: np.ndarray) -> VSMRCState:
         """A copy with z = ``x``."""
         out = self.copy()
-        out.z = np.array(x, dtype=float)
+        out.z = as_vector(x, self.z.size, "x (the compensator state z)").copy()
         return out
 
 
@@ -385,7 +385,7 @@ class VSMRCController(Controller):
         The fork does not run the start check: it is a probe of the certificate, which scales
         past the limits on purpose (check a gain set with :func:`check` or ``robust-impedance check``).
         """
-        if not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
+        if isinstance(c, bool) or not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
             raise ConfigurationError(f"the gain scale must be a finite number > 0, got {c!r}")
         out = self.fork()
         out.D = self.D * c

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from robust_impedance._checks import as_vector, callable_or_none, number, require, whole
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, ControllerState
@@ -65,6 +66,8 @@ SLOW_TOLERANCE = 1e-3
 FAST_LIMIT = 0.99
 #: Largest number of box vertices linearised (beyond: a Sobol sample of the box's corners).
 VERTEX_LIMIT = 256
+#: Most readings in flight a linearisation takes [ticks] (each adds a block of the state).
+MAX_IN_FLIGHT = 1000
 
 
 @dataclass(frozen=True)
@@ -92,10 +95,19 @@ class TickMap:
     """
 
     def __init__(self, plant: Plant, controller: Controller, delays: tuple[int, int] = (0, 0)):
+        require(plant, Plant, "plant", "a Plant (PinocchioPlant(robot, environment), MujocoPlant, ...)")
+        require(controller, Controller, "controller", "a robust_impedance Controller")
+        if controller.n != plant.n or controller.m != plant.m:
+            raise ConfigurationError(
+                f"the controller is for {controller.n} joints and {controller.m} task axes, the plant has "
+                f"{plant.n} and {plant.m}"
+            )
+        if not isinstance(delays, (tuple, list)) or len(delays) != 2:
+            raise ConfigurationError(
+                f"delays must be (force readings, joint readings) in flight [ticks], got {delays!r}"
+            )
         self.plant, self.controller = plant, controller
-        self.dF, self.dq = (int(d) for d in delays)
-        if self.dF < 0 or self.dq < 0:
-            raise ConfigurationError(f"delays must be >= 0 ticks, got {delays!r}")
+        self.dF, self.dq = (whole(d, "delays", 0, MAX_IN_FLIGHT, "ticks") for d in delays)
         self.period = controller.period
         self._joints: list[tuple[np.ndarray, np.ndarray]] = []
         self._forces: list[np.ndarray] = []
@@ -103,6 +115,10 @@ class TickMap:
     # ------------------------------------------------------------------ running
     def start(self, q0: np.ndarray, v0: np.ndarray | None, t0: float = 0.0) -> float:
         """Reset the loop at t0 (readings in flight: the first reading repeated); returns t0."""
+        n = self.plant.n
+        q0 = as_vector(q0, n, "q0")
+        v0 = None if v0 is None else as_vector(v0, n, "v0")
+        t0 = number(t0, "t0", "s")
         self.plant.reset(q0, v0, t0)
         meas = self.plant.sense()
         self.controller.reset(t0, meas.q, meas.v, meas.F)
@@ -136,6 +152,7 @@ class TickMap:
 
     def restore(self, point: LoopPoint) -> None:
         """Put the loop back at ``point``."""
+        require(point, LoopPoint, "point", "a LoopPoint (TickMap.point)")
         self.plant.restore(point.plant)
         self.controller.restore(point.controller)
         self._joints = [(a.copy(), b.copy()) for a, b in point.joints_in_flight]
@@ -154,6 +171,7 @@ class TickMap:
         """``point`` with its continuous state set to ``x``."""
         n, m = self.plant.n, self.plant.m
         c = point.controller.vector().size
+        x = as_vector(x, self.vector(point).size, "x (the loop's state vector)")
         at = 0
 
         def take(k: int) -> np.ndarray:
@@ -192,6 +210,7 @@ class TickMap:
         ticks for N state coordinates; exact up to rounding where the map is linear, an error
         of order ``rel_step`` elsewhere) or ``central`` (2 N ticks).
         """
+        rel_step = number(rel_step, "rel_step", positive=True)
         x0 = self.vector(point)
         N = x0.size
         A = np.empty((N, N))
@@ -342,7 +361,12 @@ def split_modes(mu: np.ndarray) -> tuple[float, float]:
     """(largest fast |μ|, largest slow |μ|) of the eigenvalues μ (:data:`SLOW`: slow when
     |log μ| <= SLOW, a continuous-time rate below SLOW / T).
     """
-    mu = np.asarray(mu, dtype=complex).ravel()
+    try:
+        mu = np.asarray(mu, dtype=complex).ravel()
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"split_modes takes eigenvalues (numbers), got {mu!r:.80}") from None
+    if not mu.size or not np.all(np.isfinite(mu)):
+        raise ConfigurationError(f"split_modes takes one or more finite eigenvalues, got {mu}")
     with np.errstate(divide="ignore"):
         slow = np.abs(np.log(mu)) <= SLOW
     fast_r = float(np.max(np.abs(mu[~slow]))) if np.any(~slow) else 0.0
@@ -360,6 +384,16 @@ def box_plants(
     """
     if uncertainty is None:
         return [], []
+    require(uncertainty, Uncertainty, "uncertainty", "an Uncertainty (or None)")
+    whole(limit, "limit (the most vertices)", 2)
+    if box is not None:
+        if not isinstance(box, (tuple, list)) or len(box) != 2:
+            raise ConfigurationError(f"box must be (lo, hi), each one value per parameter, got {box!r:.80}")
+        k = len(uncertainty.names)
+        box = (as_vector(box[0], k, "box lo"), as_vector(box[1], k, "box hi"))
+        if np.any(box[0] > box[1]):
+            bad = [uncertainty.names[i] for i in np.flatnonzero(box[0] > box[1])]
+            raise ConfigurationError(f"box: lo > hi for {bad}")
     sub, _ = certified_box(uncertainty, box, raise_massless=box is None)
     assert sub is not None
     lo, hi = sub
@@ -449,6 +483,28 @@ def certify(
         progress: Called as ``progress(done, total)`` after each linearisation.
     """
     start = time.perf_counter()
+    require(controller, Controller, "controller", "a robust_impedance Controller")
+    require(model, Robot, "model", "the controller's Robot")
+    if environment is not None:
+        require(environment, Environment, "environment", "an Environment (FreeSpace, ElasticWall, RigidWall) or None")
+    q0 = as_vector(q0, model.n, "q0")
+    v0 = None if v0 is None else as_vector(v0, model.n, "v0")
+    duration = number(duration, "duration", "s", nonneg=True)
+    substeps = whole(substeps, "substeps", 1, 10000)
+    if not isinstance(points, (int, np.integer)) or isinstance(points, bool):
+        if not isinstance(points, Sequence) or not all(isinstance(p, LoopPoint) for p in points):
+            raise ConfigurationError(f"points must be a count >= 0 or a certificate's LoopPoints, got {points!r:.80}")
+    else:
+        whole(points, "points", 0, 10000)
+    for entry in plants:
+        ok = isinstance(entry, tuple) and len(entry) == 3 and isinstance(entry[1], Robot)
+        if not ok or entry[1].n != model.n or entry[1].m != model.m:
+            raise ConfigurationError(
+                f"plants must be (label, robot, lightest) of the model's arm ({model.n} joints; box_plants), "
+                f"got {entry!r:.80}"
+            )
+    callable_or_none(plant_factory, "plant_factory", "plant_factory(robot) -> Plant")
+    callable_or_none(progress, "progress", "progress(done, total)")
     env = environment or FreeSpace()
     make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
     stopped = None
@@ -511,6 +567,8 @@ def certified_scale(
     Raises:
         ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
     """
+    require(controller, VSMRCController, "controller", "a VSMRCController (the gains it scales are VSMRC's)")
+    margin = number(margin, "margin", positive=True)
 
     def full(c: float, pts: int | Sequence[LoopPoint]) -> Certificate:
         return certify(

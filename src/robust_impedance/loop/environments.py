@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import as_6xn
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.impedance import DesiredImpedance
@@ -218,7 +219,7 @@ class _Wall(Environment):
         that may pull, a one-sided wall's release and the elastic wall's edge ignored) or free
         (no contact, no impact).
         """
-        self._frozen = self.in_contact_at(position, mode)
+        self._frozen = self.in_contact_at(as_vector(position, 3, "position"), mode)
         try:
             yield
         finally:

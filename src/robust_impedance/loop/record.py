@@ -26,13 +26,17 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from robust_impedance._checks import number, require, whole
 from robust_impedance._files import write_atomically
 from robust_impedance._version import __version__
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
 from robust_impedance.controllers.impedance import ReachingBound
-from robust_impedance.errors import RunFileError
+from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError, TimingError
+
+#: A run's statuses: how it ended (``running`` while it is recorded).
+STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running")
 
 #: Version of the run-file layout this library writes and reads.
 FORMAT_VERSION = 2
@@ -230,7 +234,9 @@ class RunInfo:
         return self.controller.boundary_layer
 
     def with_status(self, status: str, error: str | None = None) -> RunInfo:
-        """A copy with another status (and error)."""
+        """A copy with another status (one of :data:`STATUSES`) and error."""
+        if status not in STATUSES:
+            raise ConfigurationError(f"a run's status is one of {', '.join(STATUSES)}, got {status!r}")
         return replace(self, status=status, error=error)
 
     # ------------------------------------------------------------------ as a dict
@@ -244,7 +250,20 @@ class RunInfo:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Raises:
+            RunFileError: not a run's info (a field of the wrong type or an unknown one).
+        """
+        if not isinstance(d, Mapping):
+            raise RunFileError(f"a run's info is a mapping, got {type(d).__name__}")
+        try:
+            return cls._from_dict(d)
+        except (AttributeError, TypeError, ValueError, KeyError) as exc:
+            raise RunFileError(f"not a run's info ({type(exc).__name__}: {exc})") from None
+
+    @classmethod
+    def _from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
         kw = dict(d)
         kw["task_axes"] = tuple(kw.get("task_axes", ()))
         kw["controller"] = _controller_from_dict(kw.get("controller") or {})
@@ -379,6 +398,10 @@ class Run:
         *,
         info: RunInfo | None = None,
     ):
+        if not isinstance(series, Mapping) or "t" not in series:
+            raise ConfigurationError(f"a run's series are a mapping of arrays with 't' among them, got {series!r:.80}")
+        if info is not None and not isinstance(info, RunInfo):
+            raise ConfigurationError(f"info must be a RunInfo, got {type(info).__name__}")
         self.series = dict(series)
         if metadata is not None:
             deprecated("Run(series, metadata)")
@@ -411,7 +434,8 @@ class Run:
         return len(self.series["t"])
 
     def truncated(self, count: int) -> Run:
-        """The first ``count`` ticks (copies)."""
+        """The first ``count`` ticks (copies), 0 <= count <= len(run)."""
+        whole(count, "count", 0, len(self), "ticks")
         return Run({k: v[:count].copy() for k, v in self.series.items()}, info=self.info)
 
     # ------------------------------------------------------------------ files
@@ -443,6 +467,8 @@ class Run:
             RunFileError: missing, damaged or truncated file, or a file of another format
                 version (the message says which).
         """
+        if not isinstance(path, (str, os.PathLike)):
+            raise RunFileError(f"a run file's path is a string or a path, got {path!r:.80}")
         path = Path(path)
         if not path.is_file():
             raise RunFileError(f"run file not found: {path}")
@@ -463,9 +489,8 @@ class Run:
                     )
                 try:
                     info = RunInfo.from_dict(json.loads(str(npz[_INFO_KEY])))
-                except (AttributeError, TypeError, ValueError, KeyError) as exc:
-                    why = f"{type(exc).__name__}: {exc}"
-                    raise RunFileError(f"{path} is damaged: its info is not a run's ({why})") from None
+                except RunFileError as exc:
+                    raise RunFileError(f"{path} is damaged: its info is {exc}") from None
                 series = {k: npz[k] for k in npz.files if k not in (_FORMAT_KEY, _INFO_KEY)}
         except RunFileError:
             raise
@@ -499,6 +524,8 @@ class Run:
         t = self.series["t"]
         if len(t) < 2:
             return {"ticks": int(len(t)), "status": self.status}
+        if settle_time is not None:
+            number(settle_time, "settle_time", "s")
         if settle_time is None:
             settle_time = self.info.settle_time if self.info.settle_time is not None else 0.5 * (t[0] + t[-1])
         after = t >= settle_time
@@ -589,6 +616,10 @@ class Recorder:
     """
 
     def __init__(self, robot: Robot, info: RunInfo | None = None, capacity: int = 1024):
+        require(robot, Robot, "robot", "a robust_impedance Robot")
+        if info is not None:
+            require(info, RunInfo, "info", "a RunInfo (or None)")
+        whole(capacity, "capacity", 0, unit="ticks")
         self.robot = robot
         n, m = robot.n, robot.m
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
@@ -597,6 +628,7 @@ class Recorder:
         cap = max(int(capacity), 1)
         self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
         self._count = 0
+        self._t_last = -math.inf
         self._capacity = cap
         self._order = list(self._data.values())
 
@@ -643,11 +675,14 @@ class Recorder:
             q_meas, v_meas: The joint readings the controller got (default: q and v).
         """
         k = self._count
+        if not (k == 0 or t > self._t_last) or not math.isfinite(t):  # also refuses a NaN t
+            raise TimingError(f"record: time {t!r} [s] must be finite and after the previous tick's ({self._t_last})")
+        self._t_last = t
         if k == self._capacity:
             self._grow()
         d = diagnostics if diagnostics is not None else Diagnostics.blank(t, self.robot.n, self.robot.m)
         if x is None or position is None:
-            placement = self.robot.forward(np.asarray(q, dtype=float))
+            placement = self.robot.forward(q)  # checks q: (n,), finite
             x = self.robot.task.coordinates(placement) if x is None else x
             position = placement.translation if position is None else position
         row = (  # one value per series, in SERIES_TABLE's order
@@ -674,8 +709,15 @@ class Recorder:
             v if v_meas is None else v_meas,
             d.e,
         )
-        for arr, value in zip(self._order, row, strict=True):
-            arr[k] = value
+        try:
+            for arr, value in zip(self._order, row, strict=True):
+                arr[k] = value
+        except (ValueError, TypeError):  # say which, by name and shape
+            for (name, shape), value in zip(self._shapes.items(), row, strict=True):
+                got = np.shape(value)
+                if got != shape and not (shape == () and got in ((), (1,))):
+                    raise ShapeError(name, shape, got) from None
+            raise
         self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:

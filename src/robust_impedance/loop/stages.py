@@ -22,6 +22,8 @@ from typing import Protocol
 
 import numpy as np
 
+from robust_impedance._checks import number, require, whole
+from robust_impedance.errors import ConfigurationError, ShapeError
 from robust_impedance.loop.faults import Actuation, Faults, Sensing
 from robust_impedance.loop.plants import Measurement, Plant
 
@@ -78,8 +80,10 @@ class IdealActuation:
     """
 
     def __init__(self, plant: Plant, period: float):
+        require(plant, Plant, "plant", "a Plant (PinocchioPlant(robot, environment), ...)")
         self.plant = plant
-        self.period = float(period)
+        self.period = number(period, "period", "s", positive=True)
+        self._shape = (plant.n,)
         self.reset()
 
     def reset(self) -> None:
@@ -87,7 +91,9 @@ class IdealActuation:
         self.applied = np.zeros(self.plant.n)
 
     def send(self, t: float, tau: np.ndarray) -> np.ndarray:
-        """Apply τ from now on."""
+        """Apply τ (n,) [N m] from now on (its finiteness is the loop's check, before the stage)."""
+        if tau.shape != self._shape:
+            raise ShapeError("tau", self._shape, tau.shape)
         self.applied = tau
         return tau
 
@@ -118,10 +124,13 @@ class Clock:
         faults: Faults | None = None,
         events: np.random.Generator | None = None,
     ):
-        self.t0, self.period, self.ticks = float(t0), float(period), int(ticks)
+        self.t0, self.period = number(t0, "t0", "s"), number(period, "period", "s", positive=True)
+        self.ticks = whole(ticks, "ticks", 0)
+        if faults is not None:
+            require(faults, Faults, "faults", "a Faults (or None)")
         timed = faults is not None and faults.times
-        if timed and events is None:
-            raise ValueError("a clock with timing faults needs the sensing stage's event generator")
+        if timed and not isinstance(events, np.random.Generator):
+            raise ConfigurationError("a clock with timing faults needs the sensing stage's event generator (events=)")
         self._faults = faults if timed else None
         self._events = events
 
@@ -144,6 +153,9 @@ def stages(faults: Faults, plant: Plant, period: float) -> tuple[SensingStage, A
     """The sensing and actuation stages of a loop with ``faults`` (the ideal ones when no fault
     acts on the readings or the torque).
     """
+    require(faults, Faults, "faults", "a Faults")
+    require(plant, Plant, "plant", "a Plant (PinocchioPlant(robot, environment), ...)")
+    number(period, "period", "s", positive=True)
     if not faults.active:
         return IdealSensing(), IdealActuation(plant, period)
     return Sensing(faults, plant), Actuation(faults, plant)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from robust_impedance._checks import callable_or_none, flag, whole
 from robust_impedance.analysis.loop_rate import CheckReport, check
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
@@ -67,6 +68,9 @@ def check_scenario(
             box (:func:`~robust_impedance.studies.accuracy.predict_accuracy`), beside the margin.
         progress: Called as ``progress(done, total)`` as the certificate's linearisations finish.
     """
+    flag(certificate, "certificate")
+    flag(accuracy, "accuracy")
+    callable_or_none(progress, "progress", "progress(done, total)")
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
     if not isinstance(b.controller, VSMRCController):
         raise ConfigurationError(
@@ -122,6 +126,8 @@ def certify_scenario(
     model, with the scenario's readings in flight (``delay``: the force reading's age, >= 1;
     ``state_delay``: the joint readings', default the scenario's faults').
     """
+    whole(points, "points", 0, 10000)
+    callable_or_none(progress, "progress", "progress(done, total)")
     b = scenario if isinstance(scenario, Built) else build(scenario, controller, plant="exact")
     delay, state_delay = _ages(b, delay, state_delay)
     ctl = b.controller
