@@ -34,6 +34,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from robust_impedance._checks import as_vector, require
 from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.contact_task import ContactTask, TaskState
 from robust_impedance.controllers.impedance import DesiredImpedance, ReachingBound
 from robust_impedance.controllers.limits import effort_limit, limited_torque, rate_limit
 from robust_impedance.errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
@@ -121,6 +122,8 @@ class Diagnostics(NamedTuple):
             integrated over (:attr:`Controller.gap_factor` periods or more: a late tick).
         tau_cmd: The torque the law asked for (n,) [N m], before the actuator limits.
         limited: Which joints the limits changed (n,) (1.0 limited, 0.0 not).
+        phase: The contact task's phase (an index into
+            :data:`~robust_impedance.controllers.contact_task.PHASES`; NaN without a task).
     """
 
     t: float
@@ -142,13 +145,16 @@ class Diagnostics(NamedTuple):
     interval: float = math.nan
     tau_cmd: np.ndarray | None = None
     limited: np.ndarray | None = None
+    phase: float = math.nan
 
     @classmethod
     def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
         """A record at time t [s] with every quantity NaN but those given in ``known``."""
         nan_m, nan_n = np.full(m, np.nan), np.full(n, np.nan)
         values: dict[str, Any] = {name: (nan_n if name in _JOINT_FIELDS else nan_m) for name in cls._fields}
-        values.update(t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan, interval=math.nan)
+        values.update(
+            t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan, interval=math.nan, phase=math.nan
+        )
         values.update(known)
         return cls(**values)
 
@@ -200,6 +206,8 @@ class ControllerState:
         last_in: The previous tick's checked q (n,), q̇ (n,) and F (m,) (a repeated tick
             returns the same torque).
         last_out: The previous tick's (τ, Diagnostics or None).
+        task: The contact task's state (:class:`~robust_impedance.controllers.contact_task.TaskState`;
+            None without a task).
     """
 
     started: bool = False
@@ -208,6 +216,7 @@ class ControllerState:
     tau_applied: np.ndarray | None = None
     last_in: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0), np.zeros(0))
     last_out: tuple[np.ndarray, Diagnostics | None] = (np.zeros(0), None)
+    task: TaskState | None = None
 
     def copy(self: _S) -> _S:
         """A copy that shares no array of the state's own with this one (its arrays, and those
@@ -259,6 +268,7 @@ class Controller(ABC):
         torque_limit: str | npt.ArrayLike | None = "urdf",
         torque_rate_limit: float | npt.ArrayLike | None = None,
         anti_windup: bool = True,
+        task: ContactTask | None = None,
     ):
         require(robot, Robot, "robot", "a robust_impedance Robot (load_robot(...))")
         require(impedance, DesiredImpedance, "impedance", "a DesiredImpedance")
@@ -281,6 +291,11 @@ class Controller(ABC):
         self.anti_windup = bool(anti_windup)
         #: A tick more than this many periods after the previous one is flagged as late.
         self.gap_factor = 1.5
+        if task is not None:
+            require(task, ContactTask, "task", "a ContactTask (or None)")
+            task.check(impedance)
+        #: The contact task that drives the references (None: the impedance's own).
+        self.task = task
         self.state = self.new_state()
 
     # ------------------------------------------------------------------ the run state
@@ -362,6 +377,7 @@ class Controller(ABC):
         qc, vc, Fc = self.check_inputs(t, q, v, F)
         self.start(float(t), qc, vc, Fc)
         st = self.state
+        st.task = None if self.task is None else self.task.start(float(t))
         st.started = True
         st.t_last = None
         st.interval = math.nan
@@ -409,7 +425,15 @@ class Controller(ABC):
                     f"or the same time and the same inputs (then the same torque, z unchanged)"
                 )
         if t_last is None or t > t_last:
+            task = self.task
+            if task is not None:  # the task's events, from this tick's reading, before its references
+                before = st.task
+                assert before is not None  # set by reset
+                damping = float(self.impedance.Bm[task.axis, task.axis])
+                st.task = task.update(before, t, F, damping)  # type: ignore[arg-type]
             out = self._limited(self.tick(t, q, v, F, diagnostics))  # type: ignore[arg-type]
+            if task is not None and out[1] is not None:
+                out = (out[0], out[1]._replace(phase=float(st.task.phase)))  # type: ignore[union-attr]
             st.t_last = float(t)
             iq, iv, iF = st.last_in
             np.copyto(iq, q)
@@ -439,6 +463,17 @@ class Controller(ABC):
             return tau, None
         limited = (tau != tau_cmd).astype(float) if tau is not tau_cmd else np.zeros(self.n)
         return tau, rec._replace(tau_cmd=tau_cmd, limited=limited)
+
+    def reference_block(self, t: float) -> np.ndarray:
+        """[x_d, ẋ_d, ẍ_d, F_d] (4m,) at t [s], fresh: the impedance's references, with the
+        contact task's (F_d on its axis, the slide) when there is one.
+        """
+        block = self.impedance.references.block(t)
+        task = self.task
+        if task is not None:
+            assert self.state.task is not None  # set by reset
+            task.adjust(self.state.task, t, block, self.impedance)
+        return block
 
     def hold_integrators(self) -> None:
         """Anti-windup: undo this tick's integration of the controller's own state (a subclass
@@ -471,6 +506,8 @@ class Controller(ABC):
 
     def _info(self, reaching: ReachingBound | None = None, **parameters: Any) -> ControllerInfo:
         layer = self.boundary_layer
+        if self.task is not None:
+            parameters = {**parameters, "task": self.task.describe()}
         return ControllerInfo(
             type(self).__name__,
             self.period,

@@ -199,12 +199,18 @@ def constrained_impedance(
     Mm2,
     Bm2,
     Km2,
+    Bm1=None,
 ) -> DesiredImpedance:
     """Robust constrained motion on a rigid surface x_f = x_e (eqs 36-37).
 
     Along the constrained axes the impedance is M_m1 ë_f = -(F_f - F_fd), with B = K = 0 and
     K_f = I, so that on the surface (ë_f = 0) F_f = F_fd (eq 38); along the motion axes
     M_m2 ë_p + B_m2 ė_p + K_m2 e_p = 0.
+
+    ``Bm1`` (default 0, the paper's) adds a damping M_m1 ë_f + B_m1 ė_f = -(F_f - F_fd): on
+    the surface (ė_f = ë_f = 0) still F_f = F_fd, and off it (a one-sided surface, the approach
+    of a contact task) the free flight is damped instead of accelerating toward the surface
+    (docs/derivations.md D20).
     """
     f, p = _axes_split(force_axes, dim)
     if force_reference.dim != f.size:
@@ -220,7 +226,7 @@ def constrained_impedance(
     zeros = np.zeros((f.size, f.size))
     return DesiredImpedance(
         _blocks(dim, f, p, Mm1, Mm2, "Mm"),
-        _blocks(dim, f, p, zeros, Bm2, "Bm"),
+        _blocks(dim, f, p, zeros if Bm1 is None else Bm1, Bm2, "Bm"),
         _blocks(dim, f, p, zeros, Km2, "Km"),
         Kf,
         Stack(parts, dim),

@@ -18,6 +18,7 @@ import pinocchio as pin
 from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
+from robust_impedance.controllers.contact_task import ContactTask
 from robust_impedance.controllers.impedance import DesiredImpedance
 from robust_impedance.errors import ConfigurationError
 
@@ -56,8 +57,9 @@ class NominalImpedanceController(Controller):
         period: float = 1e-3,
         torque_limit: str | npt.ArrayLike | None = "urdf",
         torque_rate_limit: float | npt.ArrayLike | None = None,
+        task: ContactTask | None = None,
     ):
-        super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit)
+        super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, task=task)
         for name, val in (("posture_stiffness", posture_stiffness), ("posture_damping", posture_damping)):
             if not (isinstance(val, (int, float)) and math.isfinite(val) and val >= 0):
                 raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")
@@ -85,7 +87,9 @@ class NominalImpedanceController(Controller):
         imp = self.impedance
         robot = self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
-        x_d, xd_d, xdd_d, F_d = imp.reference(t)
+        block = self.reference_block(t)
+        m = self.m
+        x_d, xd_d, xdd_d, F_d = block[:m], block[m : 2 * m], block[2 * m : 3 * m], block[3 * m :]
         e = robot.task.error_at(placement.translation, placement.rotation, x_d)
         edot = J @ v - xd_d
         ef = F - F_d

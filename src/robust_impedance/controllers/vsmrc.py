@@ -49,6 +49,7 @@ from robust_impedance._checks import as_matrix, as_vector, require
 from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
+from robust_impedance.controllers.contact_task import APPROACH, ContactTask
 from robust_impedance.controllers.impedance import (
     CompensatorGains,
     DesiredImpedance,
@@ -111,6 +112,8 @@ class VSMRCState(ControllerState):
         t0: Start time of the run [s].
         q_posture: The null-space posture q_p of the run (n,) [rad].
         reaching: The reaching-phase bound of eqs 19-20 of the run (None before a start).
+        edot_axis, s_axis: The contact task's normal ė and s the previous tick [m/s] (NaN:
+            none yet), to see an impact stop the motion within a tick.
     """
 
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -119,6 +122,8 @@ class VSMRCState(ControllerState):
     t0: float = 0.0
     q_posture: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reaching: ReachingBound | None = None
+    edot_axis: float = math.nan
+    s_axis: float = math.nan
 
     def vector(self) -> np.ndarray:
         """The compensator state z (m,) [m/s]."""
@@ -263,8 +268,11 @@ class VSMRCController(Controller):
         q0: npt.ArrayLike | None = None,
         constrained_axes: tuple[int, ...] = (),
         reading_ages: tuple[int, int] = (1, 0),
+        task: ContactTask | None = None,
     ):
-        super().__init__(robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup)
+        super().__init__(
+            robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup, task
+        )
         try:
             force_age, joint_age = (int(a) for a in reading_ages)
             ok = force_age >= 1 and joint_age >= 0 and tuple(reading_ages) == (force_age, joint_age)
@@ -539,7 +547,7 @@ class VSMRCController(Controller):
         J, Jdot, placement = robot.frame_jacobians(q, v)
         # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
         w = self._w
-        w[sl.ref] = ref = self.impedance.references.block(t)
+        w[sl.ref] = ref = self.reference_block(t)
         st = self.state
         dt = st.interval
         if dt == dt and abs(dt - self.period) > 1e-9 * self.period:  # not one period since the last tick
@@ -552,6 +560,19 @@ class VSMRCController(Controller):
         w[sl.F] = F
         w[sl.z] = z
         y = self._K.dot(w)
+        task = self.task
+        if task is not None and st.task is not None and st.task.phase == APPROACH:
+            # An impact stops the normal motion within a tick: ė_i jumps by about v_a, and so
+            # would s_i; z_i takes the jump instead, s_i goes on from where it was (a bumpless
+            # landing, docs/derivations.md D20)
+            i = task.axis
+            edot_i = float(w[sl.xdot][i] - ref[self.m + i])
+            if st.edot_axis == st.edot_axis and abs(edot_i - st.edot_axis) > 0.5 * task.approach_speed:
+                z = z.copy()
+                z[i] -= (y[sl.s][i] - st.s_axis) / self.gains.F2[i, i]
+                w[sl.z] = z
+                y = self._K.dot(w)
+            st.edot_axis, st.s_axis = edot_i, float(y[sl.s][i])
         s, xd_eq, xdd_eq = y[sl.s], y[sl.xd_eq], y[sl.xdd_eq]
 
         inv = task_inverse(J, self.min_singular_value, q)

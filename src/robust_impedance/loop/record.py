@@ -79,6 +79,7 @@ SERIES_TABLE: dict[str, Series] = {
     "q_meas": Series("joint positions the controller got", "rad", "n"),
     "v_meas": Series("joint velocities the controller got", "rad/s", "n"),
     "e_meas": Series("task error the controller saw", "m, rad", "m"),
+    "phase": Series("contact task phase, an index into PHASES (NaN without a task)", "-", None),
 }
 
 #: Series a Run holds, name -> (what, unit) (the table's first two columns).
@@ -708,6 +709,7 @@ class Recorder:
             q if q_meas is None else q_meas,
             v if v_meas is None else v_meas,
             d.e,
+            d.phase,
         )
         try:
             for arr, value in zip(self._order, row, strict=True):

@@ -140,6 +140,8 @@ class Envelope:
         axes, names = list(robot.task.axes), robot.joint_names
         force_axes = list(controller.impedance.force_axes or ())
         scale = [1.0]  # the largest |F_d| on a force axis [N] (the default bound's scale)
+        if controller.task is not None:  # the task's references: its pressing force
+            scale[0] = max(scale[0], abs(controller.task.force))
         if force_axes and self.force_error is None:
             reference = controller.impedance.force
             assert reference is not None  # set by DesiredImpedance

@@ -21,6 +21,7 @@ from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty, certifi
 from robust_impedance.arm.inertia import Payload, perturbed
 from robust_impedance.arm.robot import Robot, load_robot
 from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCController
+from robust_impedance.controllers.contact_task import ContactTask, approach_speed_for, impact_prediction
 from robust_impedance.controllers.impedance import (
     CompensatorGains,
     DesiredImpedance,
@@ -394,11 +395,68 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
             )
         if form == "constrained":
             return constrained_impedance(
-                m, f, surface, force, motion_p, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p])
-            )
+                m, f, surface, force, motion_p, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p]),
+                Bm1=np.diag(Bm[f]),
+            )  # fmt: skip
     except RobustImpedanceError as exc:
         raise scn.error("[impedance]", str(exc)) from exc
     raise scn.error("[impedance] form", f"must be hybrid, constrained or general, got {form!r}")
+
+
+#: The [task] keys that are ContactTask's numbers, as they are.
+_TASK_KEYS = (
+    "contact_threshold", "contact_hold", "ramp_time", "settle_tolerance", "settle_hold", "slide_duration",
+    "release_time", "retract_speed", "retract_height",
+)  # fmt: skip
+
+
+def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: DesiredImpedance) -> ContactTask | None:
+    """The scenario's ``[task]`` (None without one), its approach speed from ``allowed_impact``
+    on an elastic surface, and its predicted landing (docs/derivations.md D20).
+    """
+    if "task" not in scn.data:
+        return None
+    axes = list(robot.task.axes)
+    name = scn.get("task", "axis")
+    if name not in axes:
+        raise scn.error("[task] axis", f"must be a task axis among {axes}, got {name!r}")
+    axis = axes.index(name)
+    speed, allowed = scn.get("task", "approach_speed"), scn.get("task", "allowed_impact")
+    if (speed is None) == (allowed is None):
+        raise scn.error("[task]", "give approach_speed [m/s] or allowed_impact [N] (one of them)")
+    if not isinstance(env, (ElasticWall, RigidWall)):
+        raise scn.error("[task]", "a contact task needs a wall or a table ([environment] type elastic or rigid)")
+    damping = float(imp.Bm[axis, axis])
+    stiffness = env.k_e if isinstance(env, ElasticWall) else None
+    try:
+        if allowed is not None:
+            speed = approach_speed_for(float(allowed), robot, q0, env.normal, damping, stiffness or math.inf)
+        slide = scn.get("task", "slide")
+        keys = _TASK_KEYS
+        task = ContactTask(
+            axis,
+            float(scn.get("task", "force")),
+            float(speed),
+            slide=() if slide is None else tuple(np.atleast_1d(np.asarray(slide, dtype=float)).tolist()),
+            **{k: float(scn.get("task", k)) for k in keys},  # type: ignore[arg-type]
+        )
+    except RobustImpedanceError as exc:
+        raise scn.error("[task]", str(exc)) from None
+    return task
+
+
+def _predicted(ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment) -> None:
+    """The controller's task with its landing predicted, with the impedance the controller
+    holds (a design may have raised B along the normal).
+    """
+    task = ctl.task
+    if task is None or not isinstance(env, (ElasticWall, RigidWall)):
+        return
+    damping = float(ctl.impedance.Bm[task.axis, task.axis])
+    stiffness = env.k_e if isinstance(env, ElasticWall) else None
+    ctl.task = replace(
+        task, predicted=impact_prediction(robot, q0, env.normal, task.approach_speed, damping, stiffness)
+    )
 
 
 def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None:
@@ -503,6 +561,7 @@ def _controller(
     env: Environment | None = None,
     q0: np.ndarray | None = None,
     v0: np.ndarray | None = None,
+    task: ContactTask | None = None,
 ) -> tuple[Controller, CompensatorGains | None]:
     m = nominal.m
     period = float(scn.get("controller", "period"))
@@ -517,6 +576,7 @@ def _controller(
                 period=period,
                 torque_limit=scn.get("controller", "torque_limit"),
                 torque_rate_limit=scn.get("controller", "torque_rate_limit"),
+                task=task,
             )
             return ctl, None
         A, F1, F2 = (np.diag(_floats(scn, "controller", k, m)) for k in ("A", "F1", "F2"))
@@ -531,6 +591,7 @@ def _controller(
             torque_rate_limit=scn.get("controller", "torque_rate_limit"),
             anti_windup=scn.get("controller", "anti_windup"),
             reading_ages=reading_ages(scn),  # what the check at the start assumes
+            task=task,
         )
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":
             common["certify"] = scn.get("controller", "certify")
@@ -669,8 +730,15 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         raise scn.error("plant", f"must be 'true' or 'exact', got {plant!r}")
     env = _environment(scn, reference, q0)
     imp = _impedance(scn, reference, q0, env)
+    task = _task(scn, reference, q0, env, imp)
     kind = controller or scn.get("controller", "type")
-    ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0)
+    try:
+        ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
+    except ScenarioError as exc:
+        if task is not None and "contact task" in str(exc):
+            raise scn.error("[task]", str(exc).split(": ", 2)[-1]) from None
+        raise
+    _predicted(ctl, reference, q0, env)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
         sensor_noise=float(scn.get("simulation", "sensor_noise")),

@@ -69,6 +69,7 @@ _SIM = "robust_impedance.loop.simulation:simulate"
 _GAINS = "robust_impedance.controllers.impedance:compensator_gains"
 _FAULTS = "robust_impedance.loop.faults:Faults"
 _ENVELOPE = "robust_impedance.loop.simulation:Envelope"
+_TASK = "robust_impedance.controllers.contact_task:ContactTask"
 _SWEEP = "robust_impedance.studies.sweeps:SweepOptions"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
@@ -318,6 +319,25 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "seed": Key("integer", 0, doc="the sweep's seed", param=(_SWEEP, "seed")),
         "time_limit": Key("positive", None, "s", "wall-clock limit per sample", param=(_SWEEP, "time_limit")),
         "duration": Key("positive", None, "s", "run length (default: the scenario's)", param=(_SWEEP, "duration")),
+    },
+    "task": {
+        "type": Key("string", "contact", doc="the task", choices=("contact",)),
+        "axis": Key("string", REQUIRED, doc="the surface normal's task axis (a force axis), e.g. 'z'"),
+        "force": Key("number", REQUIRED, "N", "the pressing force F_d on the axis (its sign: the push)"),
+        "approach_speed": Key("positive", None, "m/s", "approach speed (or allowed_impact)"),
+        "allowed_impact": Key("positive", None, "N", "sets the approach speed on an elastic surface"),
+        "contact_threshold": Key(
+            "positive", 1.0, "N", "force that counts as contact", param=(_TASK, "contact_threshold")
+        ),
+        "contact_hold": Key("positive", 0.002, "s", "how long contact must hold", param=(_TASK, "contact_hold")),
+        "ramp_time": Key("positive", 0.2, "s", "the press ramp", param=(_TASK, "ramp_time")),
+        "settle_tolerance": Key("positive", 0.5, "N", "|F - F_d| settled", param=(_TASK, "settle_tolerance")),
+        "settle_hold": Key("positive", 0.05, "s", "how long settled before the slide", param=(_TASK, "settle_hold")),
+        "slide": Key("numbers", None, "m, rad", "the slide's offset per task axis (0 on the normal)"),
+        "slide_duration": Key("positive", 1.0, "s", "the slide", param=(_TASK, "slide_duration")),
+        "release_time": Key("positive", 0.2, "s", "the release ramp", param=(_TASK, "release_time")),
+        "retract_speed": Key("positive", 0.02, "m/s", "retract speed", param=(_TASK, "retract_speed")),
+        "retract_height": Key("positive", 0.02, "m", "how far the tool retracts", param=(_TASK, "retract_height")),
     },
     "envelope": {
         "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),

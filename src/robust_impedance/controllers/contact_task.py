@@ -1,0 +1,359 @@
+"""A contact task from approach to lift-off: guarded approach, soft landing, press, slide,
+release and retract, as phases entered on events (docs/derivations.md D20).
+
+The task acts through the force reference of one force axis (the surface normal) and the
+motion reference of the other axes; the desired impedance along the normal is the force
+law M ë + B ė = -(F - F_d) (K_m = 0 there, B > 0), the same in free flight and in contact:
+
+- **approach**: F_d = σ B v_a (σ the sign of the pressing force). In free flight (F = 0) the
+  normal axis settles at the speed ė = σ v_a with the time constant M / B: a damped descent,
+  never an acceleration toward a surface that is not there yet;
+- **press**: on contact (σ F >= ``contact_threshold`` for ``contact_hold``), F_d ramps
+  (minimum jerk) from the contact force to ``force`` over ``ramp_time``;
+- **slide**: once |F - F_d| <= ``settle_tolerance`` for ``settle_hold`` after the ramp, the
+  motion axes follow ``slide`` (minimum jerk over ``slide_duration``);
+- **release**: F_d ramps to zero over ``release_time``;
+- **retract**: F_d = -σ B v_r, the tool leaves at ``retract_speed`` for ``retract_height``;
+  then F_d = 0 (**done**, the tool at rest).
+
+A contact lost while pressing or sliding (σ F below half the threshold for ``contact_hold``)
+sends the task back to approach (the slide paused where it was), and the landing starts
+again at the approach speed: a re-approach, never a free-flight acceleration. The task's
+state is part of the controller's (:class:`TaskState` in ``ControllerState.task``), so a
+snapshot, a restore and a fork carry it.
+
+The landing's physics (D20): on an elastic surface of stiffness k the peak force is about
+σ F_a + v_a sqrt(k Λ_n) + B v_a (Λ_n the arm's apparent inertia along the normal), on a rigid
+one the impact is an inelastic velocity jump of impulse Λ_n v_a (:func:`impact_prediction`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from robust_impedance._checks import number
+from robust_impedance.arm.robot import Robot, as_6xn
+from robust_impedance.controllers.impedance import DesiredImpedance
+from robust_impedance.controllers.references import MinimumJerkLaw
+from robust_impedance.errors import ConfigurationError
+
+#: The phases, in order (the run's ``phase`` series holds their index).
+PHASES = ("approach", "press", "slide", "release", "retract", "done")
+APPROACH, PRESS, SLIDE, RELEASE, RETRACT, DONE = range(6)
+
+
+@dataclass(frozen=True)
+class TaskState:
+    """Where a contact task is (immutable: each tick that changes it makes a new one).
+
+    Attributes:
+        phase: Index into :data:`PHASES`.
+        since: Time the phase was entered [s].
+        pending: Time the condition of the next event began to hold [s] (None: it does not).
+        losing: Time the contact began to look lost, pressing or sliding [s] (None: it does not).
+        f_start: F_d at the start of the press ramp [N]: the force the arm lands with (the
+            measured one, at most the approach force B v_a, at least the threshold).
+        slid: Slide time done before the current slide phase [s].
+        first_contact: Time of the first contact [s] (None before it).
+        losses: Contacts lost while pressing or sliding.
+    """
+
+    phase: int = APPROACH
+    since: float = 0.0
+    pending: float | None = None
+    losing: float | None = None
+    f_start: float = 0.0
+    slid: float = 0.0
+    first_contact: float | None = None
+    losses: int = 0
+
+
+class ImpactPrediction(NamedTuple):
+    """The landing the physics allows (docs/derivations.md D20).
+
+    Attributes:
+        apparent_inertia: Λ_n, the arm's apparent inertia along the normal [kg].
+        speed: The approach speed v_a [m/s].
+        peak: Predicted peak force on an elastic surface [N] (NaN on a rigid one).
+        impulse: Λ_n v_a, the impulse of an inelastic impact on a rigid one [N s].
+    """
+
+    apparent_inertia: float
+    speed: float
+    peak: float
+    impulse: float
+
+
+@dataclass(frozen=True)
+class ContactTask:
+    """A contact task on one force axis (see the module docstring).
+
+    Attributes:
+        axis: The task axis of the surface normal (one of the impedance's force axes).
+        force: The pressing force F_d on it [N] (its sign says which way pushes).
+        approach_speed: v_a [m/s] (> 0); :func:`approach_speed_for` gives it from an allowed
+            impact on an elastic surface.
+        contact_threshold: |F| that counts as contact [N].
+        contact_hold: How long contact (or its loss) must hold [s].
+        ramp_time: The press ramp's duration [s].
+        settle_tolerance: |F - F_d| that counts as settled [N].
+        settle_hold: How long it must hold after the ramp before the slide [s].
+        slide: The motion reference's offset at the end of the slide, per task axis (m,)
+            [m, rad] (zero on ``axis``; empty: no slide, the phase is a dwell).
+        slide_duration: The slide's duration [s].
+        release_time: The release ramp's duration [s].
+        retract_speed: v_r [m/s] (> 0).
+        retract_height: How far the tool retracts [m] (> 0).
+        predicted: The landing predicted at build (:func:`impact_prediction`), for the record.
+    """
+
+    axis: int
+    force: float
+    approach_speed: float
+    contact_threshold: float = 1.0
+    contact_hold: float = 0.002
+    ramp_time: float = 0.2
+    settle_tolerance: float = 0.5
+    settle_hold: float = 0.05
+    slide: tuple[float, ...] = ()
+    slide_duration: float = 1.0
+    release_time: float = 0.2
+    retract_speed: float = 0.02
+    retract_height: float = 0.02
+    predicted: ImpactPrediction | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.axis, bool) or not isinstance(self.axis, (int, np.integer)) or self.axis < 0:
+            raise ConfigurationError(f"contact task: axis must be a task axis index >= 0, got {self.axis!r}")
+        force = number(self.force, "contact task: force", "N")
+        if force == 0:
+            raise ConfigurationError("contact task: force must not be 0 [N] (its sign says which way presses)")
+        number(self.approach_speed, "contact task: approach_speed", "m/s", positive=True)
+        for name in ("contact_threshold", "contact_hold", "ramp_time", "settle_tolerance"):
+            number(getattr(self, name), f"contact task: {name}", positive=True)
+        for name in ("settle_hold", "slide_duration", "release_time", "retract_speed", "retract_height"):
+            number(getattr(self, name), f"contact task: {name}", positive=True)
+        if self.contact_threshold >= abs(force):
+            raise ConfigurationError(
+                f"contact task: contact_threshold {self.contact_threshold} N must be below |force| {abs(force)} N"
+            )
+        try:
+            slide = tuple(float(x) for x in self.slide)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"contact task: slide must be numbers [m, rad], got {self.slide!r}") from None
+        if not all(math.isfinite(x) for x in slide):
+            raise ConfigurationError(f"contact task: slide must be finite, got {slide}")
+        object.__setattr__(self, "slide", slide)
+        object.__setattr__(self, "force", force)
+        object.__setattr__(self, "axis", int(self.axis))
+
+    # ------------------------------------------------------------------ the controller's use
+    def check(self, impedance: DesiredImpedance) -> None:
+        """Refuse an impedance the task cannot drive: ``axis`` a force axis with K_m = 0 and
+        B > 0 on it (the force law of the module docstring), ``slide`` of the task's size and
+        zero on ``axis``.
+
+        Raises:
+            ConfigurationError: naming what is wrong.
+        """
+        m, i = impedance.dim, self.axis
+        if i >= m or i not in (impedance.force_axes or ()):
+            raise ConfigurationError(
+                f"contact task: axis {i} must be a force axis of the impedance (force axes {impedance.force_axes})"
+            )
+        if impedance.Km[i, i] != 0 or not impedance.Bm[i, i] > 0 or not impedance.Kf[i, i] > 0:
+            raise ConfigurationError(
+                f"contact task: the impedance along axis {i} must be M ë + B ė = -(F - F_d): K_m = 0 and B_m > 0 "
+                f"(damped free flight), got K_m = {impedance.Km[i, i]:g}, B_m = {impedance.Bm[i, i]:g}"
+            )
+        approach = float(impedance.Bm[i, i]) * self.approach_speed
+        if approach <= self.contact_threshold:
+            raise ConfigurationError(
+                f"contact task: the approach force B v_a = {impedance.Bm[i, i]:g} x {self.approach_speed:g} = "
+                f"{approach:.3g} N, the force the tool lands with, must exceed the contact threshold "
+                f"{self.contact_threshold:g} N (a faster approach, more damping along the normal, or a lower threshold)"
+            )
+        if self.slide and (len(self.slide) != m or self.slide[i] != 0):
+            raise ConfigurationError(
+                f"contact task: slide must have {m} values (one per task axis), 0 on the normal axis {i}, "
+                f"got {list(self.slide)}"
+            )
+
+    def start(self, t: float) -> TaskState:
+        """The state at the start of a run at t [s]: approaching."""
+        return TaskState(APPROACH, float(t))
+
+    def update(self, st: TaskState, t: float, F: np.ndarray, damping: float) -> TaskState:
+        """The state at tick t [s] given the measured force F (m,) [N] (the events of the
+        module docstring); ``damping``: B_m along the axis [N s/m].
+        """
+        damping_force = damping * self.approach_speed
+        F_axis = float(F[self.axis])
+        f = F_axis if self.force > 0 else -F_axis  # the pressing force
+        phase = st.phase
+        if phase == APPROACH:
+            st, fired = _timer(st, "pending", t, f >= self.contact_threshold, self.contact_hold)
+            if not fired:
+                return st
+            first = st.first_contact if st.first_contact is not None else st.pending
+            # the ramp starts from the force the arm lands with (the approach force, or the
+            # threshold), not from the impact's transient
+            f0 = math.copysign(max(min(f, damping_force), self.contact_threshold), self.force)
+            return replace(st, phase=PRESS, since=t, pending=None, losing=None, f_start=f0, first_contact=first)
+        if phase in (PRESS, SLIDE):
+            st, lost = _timer(st, "losing", t, f < 0.5 * self.contact_threshold, self.contact_hold)
+            if lost:  # re-approach; the slide paused where it was
+                slid = st.slid + (t - st.since) if phase == SLIDE else st.slid
+                return replace(st, phase=APPROACH, since=t, pending=None, losing=None, slid=slid, losses=st.losses + 1)
+            if phase == PRESS:
+                settled = t - st.since >= self.ramp_time and abs(f - abs(self.force)) <= self.settle_tolerance
+                st, fired = _timer(st, "pending", t, settled, self.settle_hold)
+                return replace(st, phase=SLIDE, since=t, pending=None, losing=None) if fired else st
+            if st.slid + (t - st.since) >= self.slide_duration:
+                return replace(st, phase=RELEASE, since=t, pending=None, losing=None, slid=self.slide_duration)
+            return st
+        if phase == RELEASE and t - st.since >= self.release_time:
+            return replace(st, phase=RETRACT, since=t)
+        if phase == RETRACT and t - st.since >= self.retract_height / self.retract_speed:
+            return replace(st, phase=DONE, since=t)
+        return st
+
+    def force_reference(self, st: TaskState, t: float, damping: float) -> float:
+        """F_d on the task's axis at t [s] [N] (``damping``: B_m along the axis)."""
+        sign = 1.0 if self.force > 0 else -1.0
+        phase = st.phase
+        if phase == APPROACH:
+            return sign * damping * self.approach_speed
+        if phase == PRESS:
+            phi = MinimumJerkLaw(st.since, self.ramp_time)(t)[0]
+            return st.f_start + (self.force - st.f_start) * phi
+        if phase == SLIDE:
+            return self.force
+        if phase == RELEASE:
+            return self.force * (1.0 - MinimumJerkLaw(st.since, self.release_time)(t)[0])
+        if phase == RETRACT:
+            return -sign * damping * self.retract_speed
+        return 0.0
+
+    def slide_offset(self, st: TaskState, t: float) -> tuple[float, float, float]:
+        """The slide's progress φ (0 to 1) and its first two rates [1/s, 1/s²] at t [s]."""
+        T = self.slide_duration
+        if st.phase == SLIDE:
+            done = st.slid + (t - st.since)
+            return MinimumJerkLaw(0.0, T)(done)
+        value = MinimumJerkLaw(0.0, T)(min(st.slid, T))[0]
+        return value, 0.0, 0.0
+
+    def adjust(self, st: TaskState, t: float, block: np.ndarray, impedance: DesiredImpedance) -> None:
+        """Set the task's references in a reference block [x_d, ẋ_d, ẍ_d, F_d] (4m,) at t [s],
+        in place: F_d on the axis (ẋ_d = ẍ_d = 0 there), the slide added on the motion axes.
+        """
+        m, i = impedance.dim, self.axis
+        block[m + i] = block[2 * m + i] = 0.0
+        block[3 * m + i] = self.force_reference(st, t, float(impedance.Bm[i, i]))
+        if self.slide:
+            phi, dphi, ddphi = self.slide_offset(st, t)
+            s = np.asarray(self.slide)
+            block[:m] += phi * s
+            block[m : 2 * m] += dphi * s
+            block[2 * m : 3 * m] += ddphi * s
+
+    def describe(self) -> dict[str, Any]:
+        """What the run record keeps of the task (JSON-ready)."""
+        out: dict[str, Any] = {
+            "axis": self.axis,
+            "force": self.force,
+            "approach_speed": self.approach_speed,
+            "contact_threshold": self.contact_threshold,
+            "retract_height": self.retract_height,
+            "retract_speed": self.retract_speed,
+            "phases": list(PHASES),
+        }
+        if self.predicted is not None:
+            out["predicted"] = self.predicted._asdict()
+        return out
+
+
+def _timer(st: TaskState, name: str, t: float, condition: bool, hold: float) -> tuple[TaskState, bool]:
+    """The state with timer ``name`` running while ``condition`` holds (reset when it does
+    not), and whether it has held for ``hold`` [s].
+    """
+    began = st.pending if name == "pending" else st.losing
+    if not condition:
+        if began is None:
+            return st, False
+        return (replace(st, pending=None) if name == "pending" else replace(st, losing=None)), False
+    if began is None:
+        began = t
+        st = replace(st, pending=t) if name == "pending" else replace(st, losing=t)
+    return st, t - began >= hold - 1e-12
+
+
+def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> float:
+    """Λ_n = 1 / (nᵀ J M⁻¹ Jᵀ n) [kg]: the inertia the arm's frame presents along the world
+    direction ``normal`` at q (J the frame's translational Jacobian).
+    """
+    import pinocchio as pin
+
+    q = robot.check_state(q)[0]
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    model, data = robot.model, robot.data
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    J = as_6xn(pin.getFrameJacobian(model, data, robot.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:3]
+    g = J.T.dot(n)
+    return float(1.0 / g.dot(np.linalg.solve(M, g)))
+
+
+def impact_prediction(
+    robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, speed: float, damping: float, stiffness: float | None
+) -> ImpactPrediction:
+    """The landing at approach speed ``speed`` [m/s] (docs/derivations.md D20): on an elastic
+    surface of ``stiffness`` k [N/m] the peak force ≈ B v + v sqrt(k Λ_n) (``damping`` B the
+    impedance's along the normal: the approach force), on a rigid one (``stiffness`` None or
+    inf) the impulse Λ_n v [N s] of the inelastic impact.
+    """
+    lam = apparent_inertia(robot, q, normal)
+    v = float(speed)
+    peak = math.nan
+    if stiffness is not None and math.isfinite(stiffness):
+        peak = damping * v + v * math.sqrt(stiffness * lam)
+    return ImpactPrediction(lam, v, peak, lam * v)
+
+
+def approach_speed_for(
+    allowed: float, robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, damping: float, stiffness: float
+) -> float:
+    """The approach speed [m/s] whose predicted peak on an elastic surface of ``stiffness``
+    [N/m] is ``allowed`` [N]: v = allowed / (B + sqrt(k Λ_n)).
+
+    Raises:
+        ConfigurationError: a rigid surface (its impact is an impulse: give the speed).
+    """
+    allowed = number(allowed, "allowed_impact", "N", positive=True)
+    if not (stiffness is not None and math.isfinite(stiffness)):
+        raise ConfigurationError(
+            "allowed_impact sets the approach speed on an elastic surface; on a rigid one the impact is an "
+            "impulse Λ_n v: give approach_speed [m/s]"
+        )
+    lam = apparent_inertia(robot, q, normal)
+    return allowed / (damping + math.sqrt(stiffness * lam))
+
+
+__all__ = [
+    "PHASES",
+    "ContactTask",
+    "ImpactPrediction",
+    "TaskState",
+    "apparent_inertia",
+    "approach_speed_for",
+    "impact_prediction",
+]
