@@ -66,6 +66,8 @@ SLOW_TOLERANCE = 1e-3
 FAST_LIMIT = 0.99
 #: Largest number of box vertices linearised (beyond: a Sobol sample of the box's corners).
 VERTEX_LIMIT = 256
+#: How the report names the modes of :attr:`Linearisation.mode`.
+MODE_NAMES = {"contact": "in-contact", "free": "free-flight"}
 #: Most readings in flight a linearisation takes [ticks] (each adds a block of the state).
 MAX_IN_FLIGHT = 1000
 
@@ -249,6 +251,7 @@ class Linearisation:
         own: Whether the point is the plant's own state after its first tick (else a point of
             the run on the model).
         point: The operating point.
+        mode: The contact's mode there: ``"contact"`` or ``"free"`` (free flight, free space).
     """
 
     plant: str
@@ -259,6 +262,7 @@ class Linearisation:
     light: bool = False
     own: bool = False
     point: LoopPoint | None = field(default=None, repr=False, compare=False)
+    mode: str = "free"
 
     @property
     def holds(self) -> bool:
@@ -332,8 +336,16 @@ class Certificate:
             lines.append(f"  {self.stopped}")
         if self.sign_axes:
             lines.append(f"  task axes {list(self.sign_axes)} have no boundary layer: the sign function chatters")
+        modes = {e.mode for e in self.entries}
+        if len(modes) > 1:  # both operating modes of the one loop (a contact task's free flight and contact)
+            per = {mo: max(e.fast for e in self.entries if e.mode == mo) for mo in sorted(modes)}
+            lines.append("  modes: " + ", ".join(f"{MODE_NAMES[mo]} ρ = {r:.3g}" for mo, r in per.items()))
         if w is not None:
-            lines.append(f"  worst: plant {w.plant} at t = {w.t:.3f} s (ρ = {w.fast:.3g}, slow {w.slow:.6g})")
+            where = f", {MODE_NAMES[w.mode]}" if len(modes) > 1 else ""
+            lines.append(
+                f"  worst: plant {w.plant} at t = {w.t:.3f} s{where} (ρ = {w.fast:.3g}, slow {w.slow:.6g})"
+                + (f"; the {MODE_NAMES[w.mode]} mode limits" if len(modes) > 1 else "")
+            )
         if self.skipped:
             lines.append(f"  not certified (not physical plants): {len(self.skipped)}")
         return "\n".join(lines)
@@ -341,13 +353,17 @@ class Certificate:
     def to_dict(self) -> dict[str, Any]:
         """The certificate as JSON-able data."""
         w = self.worst
+        modes = sorted({e.mode for e in self.entries})
         return {
             "ok": self.ok,
             "fast": self.fast,
             "slow": self.slow,
             "plants": list(self.plants),
             "points": sorted({e.t for e in self.entries}),
-            "worst": None if w is None else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow},
+            "worst": None
+            if w is None
+            else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow, "mode": w.mode},
+            "modes": {mo: max(e.fast for e in self.entries if e.mode == mo) for mo in modes},
             "period": self.period,
             "delays": list(self.delays),
             "seconds": self.seconds,
@@ -521,7 +537,11 @@ def certify(
         for k, pt in enumerate([*own[:1], *pts]):
             mu = np.linalg.eigvals(loop.jacobian(pt))
             fast, slow = split_modes(mu)
-            entries.append(Linearisation(label, pt.t, fast, slow, mu, light, k == 0 and bool(own), pt))
+            loop.restore(pt)
+            penv = loop.plant.environment
+            touching = penv is not None and penv.in_contact_at(loop.plant.state().position, pt.plant.mode)
+            mode = "contact" if touching else "free"
+            entries.append(Linearisation(label, pt.t, fast, slow, mu, light, k == 0 and bool(own), pt, mode))
             done += 1
             if progress is not None:
                 progress(done, total)

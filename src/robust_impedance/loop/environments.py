@@ -108,6 +108,10 @@ class Environment:
         """The discrete mode at the start of a run (None for an environment without one)."""
         return None
 
+    def in_contact_at(self, position: np.ndarray, mode: Any) -> bool:
+        """Whether a point at ``position`` [m] (with ``mode``) is in contact (never, here)."""
+        return False
+
     def contact(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Contact:
         """The contact point's kinematics (and state-determined force) at (q, q̇)."""
         pin.forwardKinematics(ps.model, ps.data, q)
