@@ -46,6 +46,17 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
             + fmt(metrics["force_error_settled"], only=force_axes)
             + ("  (force axes)" if force_axes else "")
         )
+    if "first_contact" in metrics:  # a contact task (docs/derivations.md D20)
+        m = metrics
+        predicted = (
+            f"predicted {m['impact_predicted']:.4g} N"
+            if m["impact_predicted"] == m["impact_predicted"]
+            else f"rigid: impulse Λ_n v = {m['impact_impulse_predicted']:.4g} N s"
+        )
+        print(
+            f"  contact task: first contact {m['first_contact']:.3f} s, impact peak {m['impact_peak']:.4g} N "
+            f"({predicted}), {m['bounces']} bounces, {m['off_surface_ticks']} ticks off the surface before release"
+        )
     print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
     print(f"  peak |tau| [N m]:             {', '.join(f'{v:.4g}' for v in metrics['tau_peak'])}")
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")

@@ -506,6 +506,9 @@ class Run:
         return cls(series, info=info)
 
     # ------------------------------------------------------------------ metrics
+    def _task_metrics(self) -> dict[str, Any]:
+        return _contact_metrics(self)
+
     def metrics(self, settle_time: float | None = None) -> dict[str, Any]:
         """Summary figures of the run.
 
@@ -531,6 +534,10 @@ class Run:
             settle_time = self.info.settle_time if self.info.settle_time is not None else 0.5 * (t[0] + t[-1])
         after = t >= settle_time
         e, F, F_d, tau, s = (self.series[k] for k in ("e", "F", "F_d", "tau", "s"))
+        phase = self.series.get("phase")
+        pressing = after  # a contact task's force is held while it presses and slides, not in free air
+        if phase is not None and np.isfinite(phase).any():
+            pressing = after & ((phase == 1) | (phase == 2))
         duration = t[-1] - t[0]
         layer = self.info.boundary_layer
         if layer is None or not np.all(np.isfinite(s)):
@@ -546,13 +553,15 @@ class Run:
             else:
                 reaching = math.nan
         rb = self.info.controller.reaching
+        task = self._task_metrics()
         return {
+            **task,
             "ticks": int(len(t)),
             "duration": float(duration),
             "e_peak": np.abs(e).max(0).tolist(),
             "e_rms": np.sqrt((e**2).mean(0)).tolist(),
             "e_peak_settled": np.abs(e[after]).max(0).tolist() if after.any() else [],
-            "force_error_settled": np.abs(F[after] - F_d[after]).max(0).tolist() if after.any() else [],
+            "force_error_settled": np.abs(F[pressing] - F_d[pressing]).max(0).tolist() if pressing.any() else [],
             "tau_peak": np.abs(tau).max(0).tolist(),
             "tau_total_variation": (np.abs(np.diff(tau, axis=0)).sum(0) / max(duration, 1e-12)).tolist(),
             "s_peak": np.abs(s).max(0).tolist(),
@@ -596,6 +605,52 @@ def series_problem(series: Mapping[str, np.ndarray], m: int) -> str | None:
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         return "its times t are not finite and increasing"
     return None
+
+
+#: The window after the first contact in which the impact peak is taken [s].
+IMPACT_WINDOW = 0.05
+
+
+def _contact_metrics(run: Run) -> dict[str, Any]:
+    """A contact task's figures (docs/derivations.md D20): the first contact [s], the impact
+    peak |F| on the normal within :data:`IMPACT_WINDOW` of it [N] beside its prediction (the
+    peak on an elastic surface, the impulse Λ_n v [N s] on a rigid one), the ticks off the
+    surface and the contacts regained (bounces) from the first contact to the release, and
+    how long after the retract began the tool left the surface [s].
+    """
+    task = run.info.controller.parameters.get("task")
+    phase = run.series.get("phase")
+    if not task or phase is None or not np.isfinite(phase).any():
+        return {}
+    t, axis = run.series["t"], int(task["axis"])
+    push = np.sign(float(task["force"])) * run.series["F"][:, axis]
+    on = push > 1e-9
+    predicted = task.get("predicted") or {}
+    out: dict[str, Any] = {
+        "first_contact": math.nan, "impact_peak": math.nan, "impact_predicted": predicted.get("peak", math.nan),
+        "impact_impulse_predicted": predicted.get("impulse", math.nan), "off_surface_ticks": 0, "bounces": 0,
+        "left_surface_after_retract": math.nan, "phases_reached": sorted({int(p) for p in phase[np.isfinite(phase)]}),
+    }  # fmt: skip
+    if not on.any():
+        return out
+    first = int(np.flatnonzero(on)[0])
+    released = np.flatnonzero(phase >= 3)
+    end = int(released[0]) if released.size else len(t)
+    window = (t >= t[first]) & (t <= t[first] + IMPACT_WINDOW)
+    touching = on[first:end]
+    regained = int(np.count_nonzero(np.diff(touching.astype(int)) == 1))
+    out.update(
+        first_contact=float(t[first]),
+        impact_peak=float(push[window].max()),
+        off_surface_ticks=int(np.count_nonzero(~touching)),
+        bounces=regained,
+    )
+    retract = np.flatnonzero(phase == 4)
+    if retract.size:
+        gone = np.flatnonzero((np.arange(len(t)) >= retract[0]) & ~on)
+        if gone.size:
+            out["left_surface_after_retract"] = float(t[gone[0]] - t[retract[0]])
+    return out
 
 
 class Recorder:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robust_impedance.controllers.contact_task import PHASES
 from robust_impedance.errors import MissingExtraError
 from robust_impedance.loop.simulation import Run
 
@@ -110,7 +111,41 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     ax.legend(fontsize=8, ncol=2)
     ax.grid(alpha=0.3)
     paths.append(_save(fig, fname("torque", "joint_torque")))
+    if "phase" in run.series and np.isfinite(run.series["phase"]).any():
+        paths.append(contact_figure(run, fname("contact", "contact_task")))
     return paths
+
+
+def contact_figure(run: Run, path: str | Path) -> Path:
+    """A contact task's force on the normal with its reference (top) and its phase (bottom)
+    against time, the first contact marked (docs/derivations.md D20).
+    """
+    plt = _plt()
+    task = run.info.controller.parameters.get("task", {})
+    axis = int(task.get("axis", (list(run.info.force_axes) or [0])[0]))
+    names = _axis_names(run)
+    t = run.t
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.0), sharex=True, height_ratios=(3, 1.4))
+    top.plot(t, run.F[:, axis], label=f"F_{names[axis]}")
+    top.plot(t, run.F_d[:, axis], "--", label=f"F_{names[axis]} desired")
+    m = run.metrics()
+    if m.get("first_contact") == m.get("first_contact"):  # not NaN
+        top.axvline(m["first_contact"], color="0.4", ls=":", lw=0.8)
+        predicted = m.get("impact_predicted")
+        label = f"impact {m['impact_peak']:.3g} N" + (
+            f" (predicted {predicted:.3g} N)" if predicted == predicted and predicted is not None else ""
+        )
+        pressing = run.F[:, axis].min() if task.get("force", 1) < 0 else run.F[:, axis].max()
+        top.annotate(label, (m["first_contact"], pressing), fontsize=8, xytext=(8, 0), textcoords="offset points")
+    title = run.info.scenario.name if run.info.scenario else "run"
+    top.set(ylabel="force on the surface [N]", title=f"{title}: contact task")
+    top.legend(fontsize=8)
+    top.grid(alpha=0.3)
+    bottom.step(t, run.series["phase"], where="post")
+    bottom.set(xlabel="time [s]", ylabel="phase", yticks=range(len(PHASES)))
+    bottom.set_yticklabels(PHASES, fontsize=7)
+    bottom.grid(alpha=0.3)
+    return _save(fig, Path(path))
 
 
 #: The paper's figure numbers for its two simulations.
