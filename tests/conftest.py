@@ -49,6 +49,7 @@ LAYERS = {
     "test_seams.py": "loop",
     "test_correctness.py": "loop",
     "test_scenarios.py": "studies",
+    "test_contact_task.py": "studies",
     "test_studies.py": "studies",
     "test_sweep.py": "studies",
     "test_viz.py": "viz",

@@ -198,3 +198,14 @@ def test_a_mujoco_run_replays_and_plots_as_any_other(tmp_path):
     html = export_html(again, tmp_path / "mj.html").read_text()
     assert "meshcat" in html.lower() and len(html) > 10_000
     assert all(p.is_file() for p in plot_run(again, tmp_path / "figs"))
+
+
+def test_panda_touch_lands_and_holds_on_mujocos_contact():
+    """The contact task on MuJoCo's own contact (#23): it lands, holds |F - F_d| <= 2 N after
+    settling, and never loses the contact from the first touch to the release."""
+    data = load_scenario("panda_touch").data
+    run = ri.run_scenario({**data, "plant": {**data["plant"], "engine": "mujoco", "contact": "mujoco"}})
+    m = run.metrics()
+    assert run.status == "completed" and run.info.plant.engine.startswith("mujoco")
+    assert m["off_surface_ticks"] == 0 and m["bounces"] == 0 and m["impact_peak"] <= 15.0
+    assert m["force_error_settled"][2] <= 2.0  # over the pressing phases after settling: 0.11 N

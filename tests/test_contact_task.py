@@ -1,0 +1,272 @@
+"""Contact tasks from approach to lift-off (docs/derivations.md D20): the phase machine on
+forces it is given, the landing physics, and the shipped tasks against the issue's figures."""
+
+import math
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.controllers.contact_task import (
+    APPROACH,
+    DONE,
+    PRESS,
+    RELEASE,
+    RETRACT,
+    SLIDE,
+    ContactTask,
+    apparent_inertia,
+    approach_speed_for,
+    impact_prediction,
+)
+
+T = 1e-3
+
+
+def _drive(task, forces, t0=0.0, damping=300.0):
+    """Step the phase machine through a force sequence [N] (one per tick); the states."""
+    st, out = task.start(t0), []
+    for k, f in enumerate(forces):
+        st = task.update(st, t0 + k * T, np.array([0.0, 0.0, f]), damping)
+        out.append(st)
+    return out
+
+
+TASK = ContactTask(2, -10.0, 0.01, slide=(0.0, 0.05, 0.0), slide_duration=0.1, settle_hold=0.01, ramp_time=0.05)
+
+
+def test_the_phases_follow_the_force_events():
+    # free air, then a landing (contact held 2 ms), then the force at F_d (settled after the ramp and 10 ms)
+    forces = [0.0] * 50 + [-3.0] * 100 + [-10.0] * 400
+    states = _drive(TASK, forces)
+    phases = [s.phase for s in states]
+    first_press = phases.index(PRESS)
+    assert phases[:50] == [APPROACH] * 50
+    assert first_press == 52  # the 2 ms contact hold: ticks 50, 51, then 52
+    assert states[first_press].first_contact == pytest.approx(0.050)
+    assert states[first_press].f_start == pytest.approx(-3.0)  # the force it landed with (<= B v_a)
+    slide = phases.index(SLIDE)
+    assert slide * T >= 0.052 + 0.05  # not before the ramp is over
+    release = phases.index(RELEASE)
+    assert (release - slide) * T == pytest.approx(0.1, abs=2 * T)  # the slide's duration
+    retract = phases.index(RETRACT)
+    assert (retract - release) * T == pytest.approx(TASK.release_time, abs=2 * T)
+    assert DONE not in phases  # 1 s of retract (2 cm at 2 cm/s) is past the sequence
+    # the references of each phase
+    ref = TASK.force_reference
+    assert ref(states[10], 0.01, 300.0) == pytest.approx(-3.0)  # approach: σ B v_a
+    assert ref(states[slide], slide * T, 300.0) == -10.0
+    assert ref(states[retract], retract * T, 300.0) == pytest.approx(+6.0)  # -σ B v_r: away from the surface
+
+
+def test_a_contact_lost_while_pressing_or_sliding_is_a_re_approach_with_the_slide_paused():
+    forces = [0.0] * 20 + [-10.0] * 100 + [0.0] * 10 + [-10.0] * 300
+    states = _drive(TASK, forces)
+    phases = [s.phase for s in states]
+    slid_at = phases.index(SLIDE)
+    lost = next(k for k in range(slid_at, len(phases)) if phases[k] == APPROACH)
+    assert 120 < lost <= 123 and states[lost].losses == 1
+    paused = states[lost].slid
+    assert paused == pytest.approx((lost - slid_at) * T, abs=1e-9)
+    phi_before = TASK.slide_offset(states[lost - 1], (lost - 1) * T)[0]
+    phi_paused = TASK.slide_offset(states[lost], lost * T)
+    # held where it was when the loss was confirmed (the 2 ms of the contact hold later)
+    assert phi_before <= phi_paused[0] <= phi_before + 0.02 and phi_paused[1:] == (0.0, 0.0)
+    regained = next(k for k in range(lost, len(phases)) if phases[k] == PRESS)
+    assert states[regained].slid == paused  # the slide goes on from where it was
+    assert ri.controllers.contact_task.PHASES[DONE] == "done"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"force": 0.0}, "must not be 0"),
+        ({"approach_speed": -0.01}, "approach_speed must be a finite number > 0"),
+        ({"contact_threshold": 20.0}, "below \\|force\\|"),
+        ({"slide": ("a",)}, "slide must be numbers"),
+        ({"axis": -1}, "axis must be a task axis"),
+    ],
+)
+def test_bad_tasks_are_refused(kwargs, match):
+    with pytest.raises(ri.ConfigurationError, match=match):
+        ContactTask(**{"axis": 2, "force": -10.0, "approach_speed": 0.01, **kwargs})
+
+
+def test_a_task_needs_the_force_law_along_its_normal():
+    data = ri.load_scenario("panda_touch").data
+    for impedance, match in (
+        ({"Km": [450.0, 450.0, 100.0, 225.0, 225.0, 225.0]}, "K_m = 0 and B_m > 0"),
+        ({"Bm": [60.0, 60.0, 50.0, 30.0, 30.0, 30.0]}, "approach force B v_a = 50 x 0.01"),
+    ):
+        with pytest.raises(ri.ConfigurationError, match=match):
+            ri.build({**data, "impedance": {**data["impedance"], **impedance}})
+    with pytest.raises(ri.ConfigurationError, match="slide must have 6 values"):
+        ri.build({**data, "task": {**data["task"], "slide": [0.0, 0.05]}})
+    with pytest.raises(ri.ConfigurationError, match="approach_speed .* or allowed_impact"):
+        ri.build({**data, "task": {**data["task"], "allowed_impact": 15.0}})
+
+
+def test_the_apparent_inertia_is_the_task_inertia_along_the_normal(two_link):
+    q = np.array([-0.5054, 2.0214])
+    t = two_link.terms(q, np.zeros(2))
+    Lam = np.linalg.inv(t.J @ np.linalg.solve(t.M, t.J.T))  # the planar task's inertia (x, y)
+    for n in ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.6, 0.8, 0.0]):
+        n2 = np.array(n[:2])
+        expected = 1.0 / (n2 @ np.linalg.inv(Lam) @ n2)
+        assert apparent_inertia(two_link, q, n) == pytest.approx(expected, rel=1e-12)
+    lam = apparent_inertia(two_link, q, [1.0, 0.0, 0.0])
+    p = impact_prediction(two_link, q, [1, 0, 0], 0.05, 140.0, 4000.0)
+    assert p.peak == pytest.approx(140.0 * 0.05 + 0.05 * math.sqrt(4000.0 * lam))
+    assert p.impulse == pytest.approx(lam * 0.05)
+    assert math.isnan(impact_prediction(two_link, q, [1, 0, 0], 0.05, 140.0, None).peak)  # rigid: an impulse
+    v = approach_speed_for(30.0, two_link, q, [1, 0, 0], 140.0, 4000.0)
+    assert impact_prediction(two_link, q, [1, 0, 0], v, 140.0, 4000.0).peak == pytest.approx(30.0)
+    with pytest.raises(ri.ConfigurationError, match="on a rigid one the impact is an impulse"):
+        approach_speed_for(30.0, two_link, q, [1, 0, 0], 140.0, math.inf)
+
+
+def _task_figures(run):
+    """The issue's figures of a contact task run."""
+    m = run.metrics()
+    task = run.info.controller.parameters["task"]
+    axis, sign = task["axis"], np.sign(task["force"])
+    t, phase = run.t, run.series["phase"]
+    F, F_d = sign * run.F[:, axis], sign * run.F_d[:, axis]
+    release = np.flatnonzero(phase >= RELEASE)[0]
+    settled = (t >= m["first_contact"] + 0.5) & (np.arange(len(t)) < release)
+    return m, float(np.abs(F - F_d)[settled].max()), float(np.abs(F - F_d)[phase == SLIDE].max()), F
+
+
+def test_panda_touch_lands_softly_presses_slides_and_lifts_off():
+    """The issue's acceptance (1 ms, designed gains, 10 mm/s, F_d = -10 N on a one-sided
+    1e5 N/m table): impact <= 15 N (predicted beside it), no contact loss from first contact
+    to release, |F - F_d| <= 1 N from 0.5 s after the first contact and <= 2 N sliding, off
+    the surface within 0.2 s of the retract, 2 cm retracted inside the envelope."""
+    run = ri.run_scenario("panda_touch")
+    m, err, err_slide, _ = _task_figures(run)
+    assert run.status == "completed" and m["phases_reached"] == list(range(6))
+    assert m["impact_peak"] <= 15.0  # 5.75 N measured
+    assert m["impact_predicted"] == pytest.approx(9.30, abs=0.01)  # B v + v sqrt(k Λ_n)
+    assert m["off_surface_ticks"] == 0 and m["bounces"] == 0
+    assert err <= 1.0 and err_slide <= 2.0  # 0.11 N, 0.11 N
+    assert m["left_surface_after_retract"] <= 0.2
+    z = run.series["position"][:, 2]
+    assert z[-1] - z[np.flatnonzero(run.series["phase"] == RETRACT)[0]] == pytest.approx(0.02, abs=2e-3)
+
+
+def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():
+    """On a rigid unilateral table the impact is an inelastic velocity jump (impulse Λ_n v,
+    predicted); the force in the 0.3 s after it <= 1.5 |F_d|, no bounce. The bumpless landing
+    (z takes the jump of ė) is what keeps the s loop from pushing the jump back."""
+    data = ri.load_scenario("panda_touch").data
+    env = {k: v for k, v in data["environment"].items() if k != "stiffness"}
+    rigid = {
+        **data,
+        "environment": {**env, "type": "rigid", "bilateral": False},
+        "impedance": {**data["impedance"], "form": "constrained", "Bm": [60.0, 60.0, 80.0, 30.0, 30.0, 30.0]},
+        "task": {**data["task"], "contact_threshold": 0.5},
+    }
+    run = ri.run_scenario(rigid)
+    m, err, err_slide, F = _task_figures(run)
+    first = np.flatnonzero(run.t >= m["first_contact"])[0]
+    assert run.status == "completed" and m["bounces"] == 0 and m["off_surface_ticks"] == 0
+    assert F[first : first + 300].max() <= 15.0  # 10.4 N
+    assert m["impact_impulse_predicted"] == pytest.approx(0.0396, abs=1e-3) and math.isnan(m["impact_predicted"])
+    assert err <= 1.0 and err_slide <= 2.0
+
+
+HEAVY = pytest.param(
+    (10.0, 2.0),
+    marks=pytest.mark.xfail(
+        strict=True,
+        reason="with the gains the box's light corner allows at 1 ms, the heavy corner's force is 1.04 N off at "
+        "the slide's fastest (t = 2.35 s; <= 0.69 N before the slide): docs/derivations.md D20",
+    ),
+)
+
+
+@pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), HEAVY])
+def test_paper_touch_on_the_paper_plants(plant):
+    data = ri.load_scenario("paper_touch").data
+    run = ri.run_scenario({**data, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}})
+    m, err, _, _ = _task_figures(run)
+    assert run.status == "completed" and m["phases_reached"] == list(range(6))
+    assert m["impact_peak"] <= 1.5 * 40.0
+    assert m["off_surface_ticks"] == 0
+    assert err <= 1.0, err
+
+
+@pytest.mark.parametrize("plant", [(10.0, 2.0), (1.0, 0.1)])
+def test_paper_rigid_onesided_with_designed_gains_stays_on_the_wall(plant):
+    """With the damping along the constrained normal and the 5 N preload: no tick off the
+    wall after 0.2 s, no force above 2 x the final F_d; on a one-sided 1e5 N/m wall too."""
+    data = ri.load_scenario("paper_rigid_onesided").data
+    gains = ("D", "eps", "boundary_layer")
+    designed = {**{k: v for k, v in data["controller"].items() if k not in gains}, "design": "auto"}
+    physical = {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}
+    elastic = {
+        "type": "elastic",
+        "point": [1.0, 0.0, 0.0],
+        "normal": [1.0, 0.0, 0.0],
+        "stiffness": 1e5,
+        "friction": 0.2,
+    }
+    for env in (data["environment"], elastic):
+        run = ri.run_scenario({**data, "controller": designed, "plant": physical, "environment": env})
+        late = run.t > 0.2
+        assert run.status == "completed"
+        assert np.all(run.F[late, 0] > 0.0)  # on the wall
+        assert run.F[:, 0].max() <= 2 * 40.0  # 41.3 N
+
+
+def test_the_certificate_covers_both_modes_and_says_which_limits():
+    report = ri.check_scenario("panda_touch", accuracy=False)
+    modes = {e.mode for e in report.certificate.entries}
+    assert modes == {"contact", "free"}
+    assert report.certificate.ok
+    text = report.certificate.text()
+    assert "modes: in-contact" in text and "mode limits" in text
+    assert set(report.certificate.to_dict()["modes"]) == {"contact", "free"}
+
+
+def test_the_task_s_state_is_the_controller_s(tmp_path):
+    """A snapshot mid-task (pressing), run on, restore: bit-equal torques; a fork starts its
+    own task from the approach."""
+    b = ri.build("panda_touch")
+    ctl, plant = b.controller.fork(), ri.PinocchioPlant(b.plant, b.environment, max_step=2.5e-4)
+    plant.reset(b.q0)
+    ctl.reset(0.0, b.q0, np.zeros(7))
+    t, k = 0.0, 0
+    while ctl.state.task.phase < PRESS or k < 2100:
+        m = plant.sense()
+        tau = ctl.compute(t, m.q, m.v, m.F)
+        plant.step(tau, T)
+        t, k = t + T, k + 1
+    snap, psnap = ctl.snapshot(), plant.snapshot()
+    assert snap.task.phase in (PRESS, SLIDE)
+
+    def run_on(n):
+        out = []
+        tt = t
+        for _ in range(n):
+            m = plant.sense()
+            tau = ctl.compute(tt, m.q, m.v, m.F)
+            plant.step(tau, T)
+            out.append(tau)
+            tt += T
+        return np.array(out)
+
+    first = run_on(200)
+    ctl.restore(snap)
+    plant.restore(psnap)
+    np.testing.assert_array_equal(run_on(200), first)
+    assert b.controller.fork().new_state().task is None  # set at its start: approach
+    other = b.controller.fork()
+    other.reset(0.0, b.q0, np.zeros(7))
+    assert other.state.task.phase == APPROACH
+
+
+def test_the_nominal_baseline_runs_the_same_task():
+    run = ri.run_scenario("panda_touch", controller="nominal")
+    assert run.status == "completed" and np.isfinite(run.series["phase"]).all()
+    assert run.metrics()["first_contact"] > 0
