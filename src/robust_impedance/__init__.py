@@ -20,6 +20,7 @@ from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, pa
 from robust_impedance.arm.inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
 from robust_impedance.arm.robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics
+from robust_impedance.controllers.contact_task import ContactTask
 from robust_impedance.controllers.impedance import (
     DesiredImpedance,
     compensator_gains,
@@ -83,6 +84,7 @@ __all__ = [
     "write_urdf",
     # the desired impedance and the controllers
     "Constant",
+    "ContactTask",
     "Controller",
     "ControllerInfo",
     "ControllerState",

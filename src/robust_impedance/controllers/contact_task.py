@@ -81,12 +81,14 @@ class ImpactPrediction(NamedTuple):
         speed: The approach speed v_a [m/s].
         peak: Predicted peak force on an elastic surface [N] (NaN on a rigid one).
         impulse: Λ_n v_a, the impulse of an inelastic impact on a rigid one [N s].
+        quarter_period: π/2 sqrt(Λ_n / k), when the elastic peak comes [s] (NaN on a rigid one).
     """
 
     apparent_inertia: float
     speed: float
     peak: float
     impulse: float
+    quarter_period: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -323,10 +325,11 @@ def impact_prediction(
     """
     lam = apparent_inertia(robot, q, normal)
     v = float(speed)
-    peak = math.nan
+    peak = quarter = math.nan
     if stiffness is not None and math.isfinite(stiffness):
         peak = damping * v + v * math.sqrt(stiffness * lam)
-    return ImpactPrediction(lam, v, peak, lam * v)
+        quarter = 0.5 * math.pi * math.sqrt(lam / stiffness)
+    return ImpactPrediction(lam, v, peak, lam * v, quarter)
 
 
 def approach_speed_for(

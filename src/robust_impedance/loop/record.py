@@ -607,13 +607,15 @@ def series_problem(series: Mapping[str, np.ndarray], m: int) -> str | None:
     return None
 
 
-#: The window after the first contact in which the impact peak is taken [s].
+#: The window after the first contact in which the impact peak is taken [s] (on an elastic
+#: surface at least half its contact period, twice the predicted quarter period).
 IMPACT_WINDOW = 0.05
 
 
 def _contact_metrics(run: Run) -> dict[str, Any]:
     """A contact task's figures (docs/derivations.md D20): the first contact [s], the impact
-    peak |F| on the normal within :data:`IMPACT_WINDOW` of it [N] beside its prediction (the
+    peak |F| on the normal within :data:`IMPACT_WINDOW` of it [N] (or half the elastic
+    contact's period) beside its prediction (the
     peak on an elastic surface, the impulse Λ_n v [N s] on a rigid one), the ticks off the
     surface and the contacts regained (bounces) from the first contact to the release, and
     how long after the retract began the tool left the surface [s].
@@ -636,7 +638,9 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     first = int(np.flatnonzero(on)[0])
     released = np.flatnonzero(phase >= 3)
     end = int(released[0]) if released.size else len(t)
-    window = (t >= t[first]) & (t <= t[first] + IMPACT_WINDOW)
+    quarter = float(predicted.get("quarter_period", math.nan))
+    span = max(IMPACT_WINDOW, 2.0 * quarter) if quarter == quarter else IMPACT_WINDOW
+    window = (t >= t[first]) & (t <= t[first] + span)
     touching = on[first:end]
     regained = int(np.count_nonzero(np.diff(touching.astype(int)) == 1))
     out.update(
