@@ -235,8 +235,9 @@ class _Wall(Environment):
 
     def _slip_direction(self, vel):
         """Regularised sgn of the tangential velocity, (3,)."""
-        vt = vel - (self.normal @ vel) * self.normal
-        return vt / np.sqrt(vt @ vt + self.v_s * self.v_s)
+        n = self.normal
+        vt = vel - n.dot(vel) * n
+        return vt * (1.0 / math.sqrt(vt.dot(vt) + self.v_s * self.v_s))
 
     def to_dict(self) -> dict:
         return {
@@ -389,38 +390,39 @@ class RigidWall(_Wall):
     def _constrained(self, ps: PlantState, q, v, tau, sign: float):
         """q̈, λ, the force direction and the sign used, for the contact held (the KKT system
         of docs/derivations.md D10, friction folded in; the bilateral sign resolved).
+
+        The KKT system [[M, Jdᵀ], [Jn, 0]] [q̈; λ] = [τ - h; c] by its Schur complement: with
+        q̈_free = M⁻¹ (τ - h) (Pinocchio's ``aba``) and M⁻¹ (Pinocchio's ``computeMinverse``),
+        λ = (Jn q̈_free - c) / (Jn M⁻¹ Jdᵀ) and q̈ = q̈_free - M⁻¹ Jdᵀ λ (Jd = J'(n + s μ t̂)).
         """
         model, data, fid = ps.model, ps.data, ps.frame_id
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         pin.computeJointJacobians(model, data)  # from the placements just computed
-        pin.updateFramePlacement(model, data, fid)
+        placement = pin.updateFramePlacement(model, data, fid)
         J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))[:3]
         drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
-        p = data.oMf[fid].translation
-        vel = J @ v
+        depth = self.penetration(placement.translation)
+        vel = J.dot(v)
         n = self.normal
-        M = pin.crba(model, data, q)
-        h = pin.nonLinearEffects(model, data, q, v)
+        Jn = n.dot(J)
+        c = -n.dot(drift_acc) - 2.0 * self.omega * Jn.dot(v) - self.omega**2 * depth
+        a_free = pin.aba(model, data, q, v, tau)
+        Minv = pin.computeMinverse(model, data, q)
+        MJn = Minv.dot(Jn)
         slip = self._slip_direction(vel)
-        Jn = n @ J
-        nv = model.nv
-        K = np.zeros((nv + 1, nv + 1))
-        K[:nv, :nv] = M
-        K[nv, :nv] = Jn
-        rhs = np.empty(nv + 1)
-        rhs[:nv] = tau - h
-        rhs[nv] = -n @ drift_acc - 2.0 * self.omega * (Jn @ v) - self.omega**2 * self.penetration(p)
+        MJt = Minv.dot(slip.dot(J))
+        free_n = Jn.dot(a_free) - c
 
         def solve(sgn):
-            direction = n + (sgn * self.mu) * slip  # so that the force is λ n + μ |λ| t̂
-            K[:nv, nv] = direction @ J
-            return np.linalg.solve(K, rhs), direction
+            mu = sgn * self.mu
+            lam = free_n / (Jn.dot(MJn) + mu * Jn.dot(MJt))
+            return a_free - (MJn + mu * MJt) * lam, lam, n + mu * slip  # so that the force is λ n + μ |λ| t̂
 
-        sol, direction = solve(sign)
-        if self.bilateral and sol[nv] * sign < 0.0 and self.mu > 0.0:  # λ changed sign: friction too
+        a, lam, direction = solve(sign)
+        if self.bilateral and lam * sign < 0.0 and self.mu > 0.0:  # λ changed sign: friction too
             sign = -sign
-            sol, direction = solve(sign)
-        return sol[:nv], float(sol[nv]), direction, sign
+            a, lam, direction = solve(sign)
+        return a, float(lam), direction, sign
 
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """Constrained dynamics while in contact (free motion if a one-sided wall would pull)."""
