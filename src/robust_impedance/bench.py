@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import copy
 import functools
+import gc
 import os
 import platform
 import statistics
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,7 +40,9 @@ from robust_impedance.controllers.base import Diagnostics, task_inverse
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.references import Constant
 from robust_impedance.loop.simulation import simulate, software_versions
+from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios import build, load_scenario
+from robust_impedance.studies.scenarios.build import clear_design_cache
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -548,6 +552,59 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
 
 
 # ---------------------------------------------------------------------- all of it
+def bench_realtime(ticks: int = 10_000, arm: str = "panda", bound: str = "lumped") -> dict:
+    """Single ticks as a 1 kHz loop sees them: the median, p99, p99.9 and the largest of
+    ``ticks`` calls [µs], with Python's garbage collector as a user's loop has it, and after
+    ``gc.freeze()`` once the controller is set up (what the README's loop advises).
+    """
+    (case,) = tick_cases((arm,), (bound,))
+    ctl, t = case.controller, [0.0]
+
+    def singles() -> np.ndarray:
+        out = np.empty(ticks)
+        for k in range(ticks):
+            t[0] += 1e-3
+            t0 = time.perf_counter()
+            ctl.compute(t[0], case.q, case.v, case.F)
+            out[k] = time.perf_counter() - t0
+        return 1e6 * out
+
+    def summary(x: np.ndarray) -> dict[str, float]:
+        p50, p99, p999 = np.percentile(x, [50, 99, 99.9])
+        return {"p50_us": p50, "p99_us": p99, "p99.9_us": p999, "max_us": float(x.max()), "p99_over_p50": p99 / p50}
+
+    gc.collect()
+    default = summary(singles())
+    gc.freeze()  # the objects made so far are never scanned again
+    try:
+        frozen = summary(singles())
+    finally:
+        gc.unfreeze()
+    return {"arm": arm, "bound": bound, "ticks": ticks, "gc_default": default, "gc_frozen": frozen}
+
+
+def bench_analysis(quick: bool = False) -> dict:
+    """What the analysis costs [s]: ``check`` on tiago_pro_hold (the certificate over its box)
+    and a design from scratch on panda_wall (``design = "auto"``, the sizing run, the per-loop
+    design and the certificate's scaling).
+    """
+    out: dict[str, float] = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        check_scenario("paper_elastic" if quick else "tiago_pro_hold", certificate=not quick, accuracy=False)
+        out["check_s"] = time.perf_counter() - t0
+        data = load_scenario("panda_wall").data
+        gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+        designed = {k: v for k, v in data["controller"].items() if k not in gains}
+        designed.update(design="auto", design_gain_margin=0.0 if quick else 1.25)
+        clear_design_cache()
+        t0 = time.perf_counter()
+        build({**data, "duration": 0.05 if quick else data["duration"], "controller": designed})
+        out["design_s"] = time.perf_counter() - t0
+    return out
+
+
 def run_benchmarks(
     repeat: int | None = None, quick: bool = False, progress: Callable[[str], None] | None = None
 ) -> dict:
@@ -568,6 +625,8 @@ def run_benchmarks(
         "bounds": bench_bounds(repeat, progress=progress),
         "simulation": bench_simulation(duration=duration, progress=progress, repeat=1 if quick else 5),
         "lumped_vs_composed": bench_lumped_vs_composed(duration=0.05 if quick else None),
+        "realtime": bench_realtime(100 if quick else 10_000),
+        "analysis": bench_analysis(quick),
     }
 
 
