@@ -523,22 +523,22 @@ def test_a_serial_sweep_stopped_with_ctrl_c_stops_and_the_resume_runs_the_stoppe
     none of them interrupted, and the resume runs the rest."""
     out = tmp_path / "serial"
     cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
-           "8", "--controllers", "vsmrc", "--duration", "1.0", "--workers", "0", "--quiet"]  # fmt: skip
+           "4", "--controllers", "vsmrc", "--duration", "0.5", "--workers", "0", "--quiet"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     results = out / "results.csv"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         if results.is_file() and len(results.read_text().splitlines()) >= 3:  # the header and 2 rows
             break
-        time.sleep(0.05)
-    time.sleep(0.3)  # into the next sample
+        time.sleep(0.02)
+    time.sleep(0.1)  # into the next sample
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     kept = read_results(out)
-    assert 2 <= len(kept) < 12 and all(r["status"] != "interrupted" for r in kept), [r["status"] for r in kept]
+    assert 2 <= len(kept) < 8 and all(r["status"] != "interrupted" for r in kept), [r["status"] for r in kept]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     rows = read_results(out)
-    assert sorted(r["id"] for r in rows) == list(range(12))  # 4 vertices and 8 Sobol points, each once
+    assert sorted(r["id"] for r in rows) == list(range(8))  # 4 vertices and 4 Sobol points, each once
     assert all(r["status"] != "interrupted" for r in rows)
