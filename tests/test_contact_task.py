@@ -175,17 +175,7 @@ def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():
     assert err <= 1.0 and err_slide <= 2.0
 
 
-HEAVY = pytest.param(
-    (10.0, 2.0),
-    marks=pytest.mark.xfail(
-        strict=True,
-        reason="with the gains the box's light corner allows at 1 ms, the heavy corner's force is 1.04 N off at "
-        "the slide's fastest (t = 2.35 s; <= 0.69 N before the slide): docs/derivations.md D20",
-    ),
-)
-
-
-@pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), HEAVY])
+@pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
 def test_paper_touch_on_the_paper_plants(plant):
     data = ri.load_scenario("paper_touch").data
     run = ri.run_scenario({**data, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}})
@@ -193,7 +183,7 @@ def test_paper_touch_on_the_paper_plants(plant):
     assert run.status == "completed" and m["phases_reached"] == list(range(6))
     assert m["impact_peak"] <= 1.5 * 40.0
     assert m["off_surface_ticks"] == 0
-    assert err <= 1.0, err
+    assert err <= 1.0, err  # 0.82, 0.93, 0.82, 0.997 N: the heavy corner is at the limit (docs/derivations.md D20)
 
 
 @pytest.mark.parametrize("plant", [(10.0, 2.0), (1.0, 0.1)])
