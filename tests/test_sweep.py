@@ -322,20 +322,30 @@ def test_a_sample_keeps_the_scenarios_engine():
     assert set(s.plant) == {"link2.mass", "link2.Izz"}
 
 
-def test_ctrl_c_keeps_the_samples_done_and_the_same_command_resumes(tmp_path):
-    """Ctrl-C in a terminal: SIGINT to the whole process group (the Dask workers too)."""
-    out = tmp_path / "stopped"
+def _sweep_stopped(out, samples: int, duration: float, workers: int, rows: int, into: float = 0.0):
+    """A ``sweep paper_elastic`` CLI process sent SIGINT (to its whole process group, as a
+    terminal's Ctrl-C) once ``rows`` rows are on disk and ``into`` s more have passed; the
+    process, its stderr and its command."""
     cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
-           "16", "--controllers", "vsmrc", "--duration", "1.0", "--workers", "1", "--quiet"]  # fmt: skip
+           str(samples), "--controllers", "vsmrc", "--duration", str(duration), "--workers", str(workers),
+           "--quiet"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     results = out / "results.csv"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
-        if results.is_file() and len(results.read_text().splitlines()) >= 6:  # the header and 5 rows
+        if results.is_file() and len(results.read_text().splitlines()) >= rows + 1:  # the header and the rows
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
+    time.sleep(into)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
+    return proc, err, cmd
+
+
+def test_ctrl_c_keeps_the_samples_done_and_the_same_command_resumes(tmp_path):
+    """Ctrl-C in a terminal: SIGINT to the whole process group (the Dask workers too)."""
+    out = tmp_path / "stopped"
+    proc, err, cmd = _sweep_stopped(out, samples=16, duration=1.0, workers=1, rows=5)
     assert proc.returncode == 130, err
     assert "interrupted: the samples done are kept" in err and "Traceback" not in err, err
     kept = read_results(out)
@@ -522,18 +532,7 @@ def test_a_serial_sweep_stopped_with_ctrl_c_stops_and_the_resume_runs_the_stoppe
     exited 0, and a resume never ran it again. Now the sweep stops (130) with the rows done,
     none of them interrupted, and the resume runs the rest."""
     out = tmp_path / "serial"
-    cmd = [sys.executable, "-m", "robust_impedance.cli", "sweep", "paper_elastic", "--out", str(out), "--samples",
-           "4", "--controllers", "vsmrc", "--duration", "0.5", "--workers", "0", "--quiet"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    results = out / "results.csv"
-    deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None:
-        if results.is_file() and len(results.read_text().splitlines()) >= 3:  # the header and 2 rows
-            break
-        time.sleep(0.02)
-    time.sleep(0.1)  # into the next sample
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    proc, err, cmd = _sweep_stopped(out, samples=4, duration=0.5, workers=0, rows=2, into=0.1)
     assert proc.returncode == 130, err
     kept = read_results(out)
     assert 2 <= len(kept) < 8 and all(r["status"] != "interrupted" for r in kept), [r["status"] for r in kept]
