@@ -296,8 +296,11 @@ def test_view_compares_runs_of_two_arms_each_on_its_own_model(saved, tmp_path, c
     panda = ri.run_scenario("panda_wall", duration=0.02, progress=False).save(tmp_path / "panda.npz")
     html = tmp_path / "both.html"
     assert main(["view", str(path), "--compare", str(panda), "--html", str(html), "--no-browser"]) == 0
-    page = html.read_text()
-    assert "scene/run1" in page or len(page) > 10000
+    assert html.read_text().rstrip().endswith("</html>")
+    from robust_impedance.viz.meshcat import _replay_models
+
+    runs = [ri.Run.load(path), ri.Run.load(panda)]
+    assert [model.nq for model, _ in _replay_models(runs)] == [2, 7]  # each on its own arm
 
 
 # ---------------------------------------------------------------------- the probe of #24

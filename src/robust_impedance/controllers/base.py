@@ -296,6 +296,7 @@ class Controller(ABC):
             task.check(impedance)
         #: The contact task that drives the references (None: the impedance's own).
         self.task = task
+        self._task_damping = 0.0 if task is None else float(impedance.Bm[task.axis, task.axis])
         self.state = self.new_state()
 
     # ------------------------------------------------------------------ the run state
@@ -321,9 +322,8 @@ class Controller(ABC):
                 f"restore takes a {type(self.state).__name__} (this controller's snapshot()), "
                 f"got {type(state).__name__}"
             )
-        fresh = self.new_state()  # a state of this configuration: the arrays' shapes to match
-        for f in fields(state):
-            mine, theirs = getattr(fresh, f.name), getattr(state, f.name)
+        for f in fields(state):  # the arrays' shapes must be this configuration's (the state held now)
+            mine, theirs = getattr(self.state, f.name), getattr(state, f.name)
             pairs = (
                 zip(mine, theirs, strict=False) if type(mine) is tuple and type(theirs) is tuple else [(mine, theirs)]
             )
@@ -427,10 +427,8 @@ class Controller(ABC):
         if t_last is None or t > t_last:
             task = self.task
             if task is not None:  # the task's events, from this tick's reading, before its references
-                before = st.task
-                assert before is not None  # set by reset
-                damping = float(self.impedance.Bm[task.axis, task.axis])
-                st.task = task.update(before, t, F, damping)  # type: ignore[arg-type]
+                assert st.task is not None  # set by reset
+                st.task = task.update(st.task, t, F, self._task_damping)  # type: ignore[arg-type]
             out = self._limited(self.tick(t, q, v, F, diagnostics))  # type: ignore[arg-type]
             if task is not None and out[1] is not None:
                 out = (out[0], out[1]._replace(phase=float(st.task.phase)))  # type: ignore[union-attr]
@@ -472,7 +470,7 @@ class Controller(ABC):
         task = self.task
         if task is not None:
             assert self.state.task is not None  # set by reset
-            task.adjust(self.state.task, t, block, self.impedance)
+            task.adjust(self.state.task, t, block, self._task_damping)
         return block
 
     def hold_integrators(self) -> None:

@@ -23,8 +23,9 @@ state is part of the controller's (:class:`TaskState` in ``ControllerState.task`
 snapshot, a restore and a fork carry it.
 
 The landing's physics (D20): on an elastic surface of stiffness k the peak force is about
-σ F_a + v_a sqrt(k Λ_n) + B v_a (Λ_n the arm's apparent inertia along the normal), on a rigid
-one the impact is an inelastic velocity jump of impulse Λ_n v_a (:func:`impact_prediction`).
+B v_a + v_a sqrt(k Λ_n) (the approach force and the arm's momentum against the spring, Λ_n
+its apparent inertia along the normal), on a rigid one the impact is an inelastic velocity
+jump of impulse Λ_n v_a (:func:`impact_prediction`).
 """
 
 from __future__ import annotations
@@ -128,6 +129,7 @@ class ContactTask:
     retract_speed: float = 0.02
     retract_height: float = 0.02
     predicted: ImpactPrediction | None = field(default=None, compare=False)
+    _slide: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.axis, bool) or not isinstance(self.axis, (int, np.integer)) or self.axis < 0:
@@ -151,6 +153,7 @@ class ContactTask:
         if not all(math.isfinite(x) for x in slide):
             raise ConfigurationError(f"contact task: slide must be finite, got {slide}")
         object.__setattr__(self, "slide", slide)
+        object.__setattr__(self, "_slide", np.array(slide))  # the tick's copy, made once
         object.__setattr__(self, "force", force)
         object.__setattr__(self, "axis", int(self.axis))
 
@@ -251,16 +254,17 @@ class ContactTask:
         value = MinimumJerkLaw(0.0, T)(min(st.slid, T))[0]
         return value, 0.0, 0.0
 
-    def adjust(self, st: TaskState, t: float, block: np.ndarray, impedance: DesiredImpedance) -> None:
+    def adjust(self, st: TaskState, t: float, block: np.ndarray, damping: float) -> None:
         """Set the task's references in a reference block [x_d, ẋ_d, ẍ_d, F_d] (4m,) at t [s],
-        in place: F_d on the axis (ẋ_d = ẍ_d = 0 there), the slide added on the motion axes.
+        in place: F_d on the axis (ẋ_d = ẍ_d = 0 there), the slide added on the motion axes
+        (``damping``: B_m along the axis [N s/m]).
         """
-        m, i = impedance.dim, self.axis
+        m, i = block.size // 4, self.axis
         block[m + i] = block[2 * m + i] = 0.0
-        block[3 * m + i] = self.force_reference(st, t, float(impedance.Bm[i, i]))
+        block[3 * m + i] = self.force_reference(st, t, damping)
         if self.slide:
             phi, dphi, ddphi = self.slide_offset(st, t)
-            s = np.asarray(self.slide)
+            s = self._slide
             block[:m] += phi * s
             block[m : 2 * m] += dphi * s
             block[2 * m : 3 * m] += ddphi * s

@@ -506,9 +506,6 @@ class Run:
         return cls(series, info=info)
 
     # ------------------------------------------------------------------ metrics
-    def _task_metrics(self) -> dict[str, Any]:
-        return _contact_metrics(self)
-
     def metrics(self, settle_time: float | None = None) -> dict[str, Any]:
         """Summary figures of the run.
 
@@ -553,7 +550,7 @@ class Run:
             else:
                 reaching = math.nan
         rb = self.info.controller.reaching
-        task = self._task_metrics()
+        task = _contact_metrics(self)
         return {
             **task,
             "ticks": int(len(t)),

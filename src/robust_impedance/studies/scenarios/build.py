@@ -440,6 +440,7 @@ def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: De
             slide=() if slide is None else tuple(np.atleast_1d(np.asarray(slide, dtype=float)).tolist()),
             **{k: float(scn.get("task", k)) for k in keys},  # type: ignore[arg-type]
         )
+        task.check(imp)  # the scenario's impedance (a design only raises B along the normal)
     except RobustImpedanceError as exc:
         raise scn.error("[task]", str(exc)) from None
     return task
@@ -732,12 +733,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     imp = _impedance(scn, reference, q0, env)
     task = _task(scn, reference, q0, env, imp)
     kind = controller or scn.get("controller", "type")
-    try:
-        ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
-    except ScenarioError as exc:
-        if task is not None and "contact task" in str(exc):
-            raise scn.error("[task]", str(exc).split(": ", 2)[-1]) from None
-        raise
+    ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
     _predicted(ctl, reference, q0, env)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
