@@ -38,6 +38,7 @@ LAYERS = {
     "test_controller.py": "controllers",
     "test_ticks.py": "controllers",
     "test_fast_paths.py": "controllers",
+    "test_kernel.py": "controllers",
     "test_limits.py": "controllers",
     "test_state.py": "controllers",
     "test_sampled.py": "analysis",

@@ -73,6 +73,9 @@ def median_times(fns: dict[str, Callable[[], object]], repeat: int = 31, min_sam
             fn()
             out[name] = time.perf_counter() - t
         return out
+    for fn in fns.values():  # warm: a first call may load compiled code (numba's cache) or fill caches
+        for _ in range(3):
+            fn()
     counts = {name: _loop_count(fn, min_sample) for name, fn in fns.items()}
     samples: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(repeat):

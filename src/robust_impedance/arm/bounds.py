@@ -350,13 +350,57 @@ class RegressorModel:
         """Max |W Δθ| over the box, element-wise over W's leading axes (:func:`box_bound`)."""
         return box_bound(W, self._r, None if self.centred else self._c)
 
+    def regressors(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
+        """The two regressors (n, 10n) of :meth:`lumped`: Y(q, (v + b)/2, a) of the model and
+        Y(q, (v - b)/2, 0) of the gravity-free one; (Y - Y0) π = M a + C(q, v) b + G
+        (docs/derivations.md D3).
+        """
+        up = (v + b) * 0.5
+        return self.regressors_at(q, up, up - b, a)
+
+    def regressors_at(self, q, up, um, a) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`regressors` from the velocities up = (v + b)/2 and um = (v - b)/2 (n,)."""
+        Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a)
+        return Y, pin.computeJointTorqueRegressor(self._model0, self._data0, q, um, self._zero)
+
+    @property
+    def parameter_map(self) -> np.ndarray:
+        """Π = [π̂ | P] (10n, 1 + k): the nominal parameters and the map of θ onto π."""
+        return self._Pi
+
+    @property
+    def half_widths(self) -> np.ndarray:
+        """The box's half-widths r (k,) in θ."""
+        return self._r
+
+    @property
+    def centre_offset(self) -> np.ndarray:
+        """The box's centre relative to the nominal point, c (k,) (zero when :attr:`centred`)."""
+        return self._c
+
+    @property
+    def armature(self) -> np.ndarray | None:
+        """The rotor inertias added to M's diagonal (n,), or None."""
+        return self._armature
+
+    def stepped_terms(self, q, v, Ms: np.ndarray, Cs: np.ndarray, Gs: np.ndarray) -> None:
+        """M, C, G of each stepped model (:attr:`model_count` of them, the nominal first) into
+        Ms, Cs (count, n, n) and Gs (count, n), in place: what :meth:`composed` reduces to
+        its bounds with the ``"models"`` method (3 Pinocchio calls a model).
+        """
+        assert self._models is not None  # the caller checked the method
+        crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        for i, (mk, dk) in enumerate(self._models):
+            Ms[i] = crba(mk, dk, q)
+            Cs[i] = coriolis(mk, dk, q, v)
+            Gs[i] = gravity(mk, dk, q)
+
     def lumped(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
         """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:
         two regressor calls.
         """
-        up = (v + b) * 0.5
-        Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a)
-        Y -= pin.computeJointTorqueRegressor(self._model0, self._data0, q, up - b, self._zero)
+        Y, Y0 = self.regressors(q, v, a, b)
+        Y -= Y0
         R = Y.dot(self._Pi)
         tau = R[:, 0]
         if self._armature is not None:

@@ -125,6 +125,21 @@ class TaskSpace:
         self._rot_pos = _as_index(np.flatnonzero(~self.translational))
         self._rot_rows = _as_index(self.rows[~self.translational] - 3)
         self._desired_rotation = (b"", np.eye(3))  # cache: (r_d bytes, R_dᵀ)
+        #: The error's layout for the compiled tick (m, 2): per task coordinate (kind, row) with
+        #: kind 0 e = p[row] - x_d (translation), 1 e = r[row] (a full orientation's r =
+        #: log3(R R_dᵀ)), 2 e = r[row] - x_d (a partial one's r = log3(R R_cᵀ)):
+        #: :meth:`error_at` with r from :meth:`rotation_error`.
+        kind = np.where(self.translational, 0, 2 if self.partial_rotation else 1)
+        self.error_layout = np.ascontiguousarray(np.column_stack([kind, self.rows % 3]).astype(np.int64))
+        #: How the error's rotation vector is read: 0 no rotation axes, 1 log3(R R_dᵀ) (all
+        #: three), 2 log3(R R_cᵀ) (one or two, R_cᵀ = :attr:`origin_transpose`).
+        self.error_mode = 0 if not self.has_rotation else (2 if self.partial_rotation else 1)
+        self._no_rotation = np.zeros(3)
+
+    @property
+    def origin_transpose(self) -> np.ndarray:
+        """R_cᵀ (3, 3) of :attr:`origin` (read-only use)."""
+        return self._originT
 
     def __repr__(self) -> str:
         return f"TaskSpace({list(self.axes)!r})"
@@ -185,18 +200,28 @@ class TaskSpace:
             return position[self._tr_rows] - x_d
         e = np.empty(self.dim)
         e[self._tr_pos] = position[self._tr_rows] - x_d[self._tr_pos]
-        r_d = x_d[self._rot_pos]
+        e[self._rot_pos] = self.rotation_error(rotation, x_d)[self._rot_rows]
         if self.partial_rotation:
-            e[self._rot_pos] = _rotation_vector(rotation.dot(self._originT))[self._rot_rows] - r_d
-            return e
+            e[self._rot_pos] -= x_d[self._rot_pos]
+        return e
+
+    def rotation_error(self, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """The rotation vector (3,) [rad] that :attr:`error_layout` reads: log3(R R_dᵀ) for a
+        full orientation (R_dᵀ cached as in :meth:`error_at`), the rotation-vector coordinates
+        log3(R R_cᵀ) for a partial one, zeros for a task without rotation axes.
+        """
+        if not self.has_rotation:
+            return self._no_rotation
+        if self.partial_rotation:
+            return _rotation_vector(rotation.dot(self._originT))
+        r_d = x_d[self._rot_pos]
         key, RdT = self._desired_rotation
         if key != r_d.tobytes():  # R_dᵀ is recomputed only when r_d changes
             r3 = np.zeros(3)
             r3[self._rot_rows] = r_d
             RdT = pin.exp3(r3).T.copy()
             self._desired_rotation = (r_d.tobytes(), RdT)
-        e[self._rot_pos] = pin.log3(rotation.dot(RdT))[self._rot_rows]
-        return e
+        return pin.log3(rotation.dot(RdT))
 
     def jacobians(
         self, J6: np.ndarray, Jdot6: np.ndarray, rotation: np.ndarray, v: np.ndarray
@@ -243,7 +268,13 @@ def _rotation_matrix(value: Any) -> np.ndarray:
 
 def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
     """log3(R) (3,) [rad], refusing the neighbourhood of a half-turn where the chart is cut."""
-    r = pin.log3(rotation)
+    return check_rotation_vector(pin.log3(rotation))
+
+
+def check_rotation_vector(r: np.ndarray) -> np.ndarray:
+    """Return r (3,) [rad] itself, or raise :class:`TaskSpaceError` within ``HALF_TURN_MARGIN`` of a
+    half-turn, where a partial orientation task's rotation-vector coordinates jump.
+    """
     if r.dot(r) > (math.pi - HALF_TURN_MARGIN) ** 2:
         raise TaskSpaceError(
             f"the frame's orientation is {math.sqrt(r.dot(r)):.4f} rad from the task's origin (its orientation at "

@@ -34,6 +34,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from robust_impedance._checks import as_vector, require
 from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers import kernel
 from robust_impedance.controllers.contact_task import ContactTask, TaskState
 from robust_impedance.controllers.impedance import DesiredImpedance, ReachingBound
 from robust_impedance.controllers.limits import effort_limit, limited_torque, rate_limit
@@ -53,6 +54,7 @@ class TaskInverse(NamedTuple):
 
 
 _EYE: dict[int, np.ndarray] = {}
+_NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)
 
 
 def _eye(k: int) -> np.ndarray:
@@ -286,6 +288,7 @@ class Controller(ABC):
         self.min_singular_value = float(min_singular_value)
         self.n, self.m = robot.n, robot.m
         self._zero_m = np.zeros(self.m)
+        self._shape_n, self._shape_m = (self.n,), (self.m,)
         self.torque_limit = effort_limit(robot, torque_limit)
         self.torque_rate_limit = rate_limit(robot, torque_rate_limit)
         self.anti_windup = bool(anti_windup)
@@ -358,6 +361,24 @@ class Controller(ABC):
         self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Validate one tick's inputs; returns float arrays q (n,), v (n,), F (m,)."""
+        if F is None:
+            F = self._zero_m
+        try:  # a loop's case, float arrays of the right shapes, checked at once
+            if (
+                type(q) is _NDARRAY
+                and type(v) is _NDARRAY
+                and type(F) is _NDARRAY
+                and q.dtype is _FLOAT
+                and v.dtype is _FLOAT
+                and F.dtype is _FLOAT
+                and q.shape == v.shape == self._shape_n
+                and F.shape == self._shape_m
+                and math.isfinite(t)
+                and kernel.all_finite(q, v, F)
+            ):
+                return q, v, F
+        except TypeError:
+            pass
         try:
             finite = math.isfinite(t)
         except TypeError:
@@ -367,7 +388,7 @@ class Controller(ABC):
         return (
             as_vector(q, self.n, "q"),
             as_vector(v, self.n, "v"),
-            as_vector(self._zero_m if F is None else F, self.m, "F (measured force)"),
+            as_vector(F, self.m, "F (measured force)"),
         )
 
     def reset(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None) -> None:

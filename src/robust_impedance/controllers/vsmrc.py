@@ -47,7 +47,8 @@ import numpy.typing as npt
 
 from robust_impedance._checks import as_matrix, as_vector, require
 from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
-from robust_impedance.arm.robot import Robot
+from robust_impedance.arm.robot import Robot, check_rotation_vector
+from robust_impedance.controllers import kernel
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
 from robust_impedance.controllers.contact_task import APPROACH, ContactTask
 from robust_impedance.controllers.impedance import (
@@ -58,7 +59,7 @@ from robust_impedance.controllers.impedance import (
     switching,
     zero_order_hold,
 )
-from robust_impedance.errors import ConfigurationError
+from robust_impedance.errors import ConfigurationError, SingularJacobianError
 
 
 class _Slices(NamedTuple):
@@ -345,10 +346,11 @@ class VSMRCController(Controller):
         self._integrating = (A_abs.sum(axis=0) == 0) & (A_abs.sum(axis=1) == 0)
         self._sl = _slices(m)
         self._K = self._tick_map()
-        self._w = np.zeros(8 * m)
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
+        self._own_buffers()
         self._sat: Callable[[np.ndarray], np.ndarray] = saturate  # inside the layers: identity (in_layer)
+        self._linear = False  # the compiled tick's flag for the same
         self.state = self.new_state()
         if q0 is not None and not self._loop_checked:  # the check at construction
             q = as_vector(q0, n, "q0").copy()
@@ -369,8 +371,27 @@ class VSMRCController(Controller):
         )
 
     def _own_buffers(self) -> None:
+        """The tick's scratch arrays (a fork gets its own): the stacked w and y, J⁺, N, q̇_r,
+        q̈_r, δT, the robust terms, the landing record and the stepped models' M, C, G.
+        """
         super()._own_buffers()
-        self._w = np.zeros(8 * self.m)
+        m, n = self.m, self.n
+        self._w, self._y = np.zeros(8 * m), np.zeros(7 * m)
+        self._Jp, self._N = np.zeros((n, m)), np.zeros((n, n))
+        self._qd_r, self._qdd_r, self._zero_n, self._null_sw = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self._delta_T, self._robust_task = np.zeros(m), np.zeros(m)
+        self._land, self._no_df, self._work = np.zeros(5), np.zeros(0), np.zeros((3, m, m))
+        self._up, self._um, self._rvec = np.zeros(n), np.zeros(n), np.zeros(3)
+        # the error's rotation: R_dᵀ for the r_d last seen (NaN: none yet), or a partial task's R_cᵀ
+        task_space = self.robot.task
+        self._frame_rot = task_space.origin_transpose.copy() if task_space.error_mode == 2 else np.eye(3)
+        self._r_last = np.full(3, np.nan)
+        rm = self._model  # set before the first call
+        k = 0 if rm is None or rm.method != "models" else rm.model_count
+        self._stacks = (
+            np.zeros((k, n, n)), np.zeros((k, n, n)), np.zeros((k, n)),
+            np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
+        )  # fmt: skip
 
     @property
     def z(self) -> np.ndarray:
@@ -413,11 +434,11 @@ class VSMRCController(Controller):
         linearisation is then exact wherever the real switching is inside its layer
         (docs/derivations.md D19). Axes with Δ = 0 keep the sign function.
         """
-        self._sat = _identity
+        self._sat, self._linear = _identity, True
         try:
             yield
         finally:
-            self._sat = saturate
+            self._sat, self._linear = saturate, False
 
     def loop_spec(self) -> LoopSpec:
         """What the loop-rate analysis needs of this controller (:class:`LoopSpec`)."""
@@ -539,8 +560,111 @@ class VSMRCController(Controller):
     ) -> tuple[np.ndarray, Diagnostics | None]:
         """Joint torque of eq 26 for this tick (checked inputs), and advance z by one period.
 
+        Pinocchio's calls here, the arithmetic between and after them in the compiled
+        functions of :mod:`~robust_impedance.controllers.kernel` on the controller's buffers;
+        :meth:`tick_reference` is the same tick in plain numpy (the tests' reference).
+
         Returns:
             τ (n,) [N m] and, with ``diagnostics``, the tick's :class:`Diagnostics`.
+        """
+        m, n = self.m, self.n
+        robot = self.robot
+        J, Jdot, placement = robot.frame_jacobians(q, v)
+        ref = self.reference_block(t)
+        st = self.state
+        dt = st.interval
+        if dt == dt and abs(dt - self.period) > 1e-9 * self.period:  # not one period since the last tick
+            Phi, Gamma = self._zoh(dt)  # the exact zero-order hold over the real interval
+            st.z = Phi.dot(st.z_prev) + Gamma.dot(st.u_prev)
+        z = st.z.copy()
+        land, task, task_space = self._land, self.task, robot.task
+        if task is not None and st.task is not None and st.task.phase == APPROACH:
+            land[:] = (task.axis, task.approach_speed, st.edot_axis, st.s_axis, self.gains.F2[task.axis, task.axis])
+        else:
+            land[0] = -1.0
+        y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
+        frob = kernel.reference_motion(
+            self._K, self._w, y, ref, placement.translation, placement.rotation, self._frame_rot, self._r_last,
+            self._rvec, task_space.error_layout, task_space.error_mode, J, Jdot, q, v, F, z, land, st.q_posture,
+            self.posture_gain, Jp, N, qd_r, qdd_r, up, um, self._work,
+        )  # fmt: skip
+        if task_space.error_mode == 2:
+            check_rotation_vector(self._rvec)
+        if land[0] >= 0:
+            st.edot_axis, st.s_axis = float(land[2]), float(land[3])
+        msv = self.min_singular_value
+        if not frob * msv * msv <= 1.0:  # the exact test of task_inverse, only when the cheap bound fails
+            task_inverse(J, msv, q)
+            if not math.isfinite(frob):
+                raise SingularJacobianError(f"task Jacobian is singular at q = {np.round(q, 4).tolist()}")
+        tau, delta_T, robust_task, null_sw = np.empty(n), self._delta_T, self._robust_task, self._null_sw
+        df = self._no_df
+        unc = self.uncertainty
+        if unc is not None and unc.has_disturbance:
+            df = np.asarray(unc.disturbance(t), dtype=float)
+        common = (df, self.eps, self._layer, self._linear, self.null_damping, self.null_boundary_layer)
+        rm = self._model
+        if rm is None:
+            tau[:] = robot.model_torque(q, v, qdd_r, qd_r)
+            delta_T[:] = 0.0
+            beta = self._zero_n
+            beta[:] = 0.0
+            kernel.robust_terms(tau, delta_T, beta, y, J, Jp, N, v, qd_r, *common, robust_task, null_sw)
+        elif self.bound == "lumped":
+            Y, Y0 = rm.regressors_at(q, up, um, qdd_r)
+            arm = self._no_df if rm.armature is None else rm.armature
+            kernel.lumped_torque(
+                Y, Y0, rm.parameter_map, arm, rm.half_widths, rm.centre_offset, rm.centred, y, J, Jp, N, v, qd_r,
+                qdd_r, *common, tau, delta_T, robust_task, null_sw,
+            )  # fmt: skip
+        else:
+            if rm.method == "models":
+                Ms, Cs, Gs, M, C, G, dM, dC, dG = self._stacks
+                rm.stepped_terms(q, v, Ms, Cs, Gs)
+                kernel.stepped_bounds(Ms, Cs, Gs, rm.centred, M, C, G, dM, dC, dG)
+            else:
+                M, C, G, dM, dC, dG = rm.composed(q, v)
+            kernel.composed_torque(
+                M, C, G, dM, dC, dG, y, J, Jdot, Jp, N, v, qd_r, qdd_r, *common, tau, delta_T, robust_task, null_sw
+            )
+        sl = self._sl
+        st.z_prev, st.u_prev = z, y[sl.u].copy()
+        st.z = y[sl.z_next].copy()
+        if not diagnostics:
+            return tau, None
+        robust = -J.T.dot(robust_task)
+        if m != n:
+            robust -= N.dot(null_sw)
+        x_d, xd_d, F_d = ref[:m], ref[m : 2 * m], ref[3 * m :]  # ref is fresh each tick
+        rb = st.reaching
+        assert rb is not None  # set by start()
+        w = self._w
+        return tau, Diagnostics(
+            float(t),
+            y[sl.s].copy(),
+            z,
+            w[sl.e].copy(),
+            w[sl.xdot] - xd_d,
+            F - F_d,
+            x_d,
+            F_d,
+            delta_T.copy(),
+            robust,
+            v - qd_r,
+            qd_r.copy(),
+            qdd_r.copy(),
+            1.0 / math.sqrt(frob) if frob > 0 else math.inf,
+            rb.t_max,
+            rb.envelope_at(t - st.t0),
+            dt,
+        )
+
+    def tick_reference(
+        self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
+    ) -> tuple[np.ndarray, Diagnostics | None]:
+        """:meth:`tick` in plain numpy, step by step as the module docstring lists: the
+        reference the compiled path is tested against (tests/test_kernel.py); not used by
+        :meth:`compute`. Same arguments, same result, same effect on the run state.
         """
         sl = self._sl
         robot = self.robot
@@ -587,7 +711,12 @@ class VSMRCController(Controller):
             g = Jdot.T.dot(wv) - self.posture_gain * v
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
 
-        sat = self._sat(y[sl.s_scaled]) if self._smooth else switching(s, self._layer)
+        if self._smooth:
+            sat = self._sat(y[sl.s_scaled])
+        else:  # the sign function where Δ = 0
+            sat = switching(s, self._layer)
+            pos = self._layer > 0
+            sat[pos] = self._sat(y[sl.s_scaled][pos])
         tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
         robust_task = (delta_T + self.eps) * sat
         tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26

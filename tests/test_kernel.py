@@ -1,0 +1,272 @@
+"""The compiled tick (controllers/kernel.py) against the plain numpy tick it replaced
+(``VSMRCController.tick_reference``), tick by tick, on every controller option: square and
+redundant arms, lumped and composed bounds (both composed methods), a nominal point off the
+box's centre, a disturbance bound, no uncertainty, sign and mixed switching, the in-layer
+probe, the null space's sign, full and partial orientation tasks, contact tasks (their
+landing), late ticks (the zero-order hold over another interval), actuator limits (anti-windup)
+and a singular Jacobian; and whole runs of the paper scenarios and panda_wall.
+
+The two paths sum in different orders (loops against BLAS), so they agree to rounding: the
+torque to 1e-12 of its scale per tick, the state and every diagnostic likewise.
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty
+from robust_impedance.bench import _ur5_controller
+from robust_impedance.controllers import kernel
+from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
+from robust_impedance.controllers.references import Constant, MinimumJerk
+from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.errors import SingularJacobianError, TaskSpaceError
+from robust_impedance.loop.simulation import simulate
+from robust_impedance.studies.scenarios import build
+
+pytestmark = pytest.mark.filterwarnings("ignore::robust_impedance.analysis.loop_rate.SampledDataWarning")
+
+RTOL = 1e-12
+
+
+def _close(a, b, what):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(b), initial=0.0)))
+    np.testing.assert_allclose(a, b, rtol=RTOL, atol=RTOL * scale, err_msg=what)
+
+
+def _variant(ctl: VSMRCController, **changes) -> VSMRCController:
+    """The controller rebuilt with some constructor arguments changed (no start check)."""
+    kw = dict(
+        robot=ctl.robot,
+        impedance=ctl.impedance,
+        gains=ctl.gains,
+        D=ctl.D,
+        eps=ctl.eps,
+        boundary_layer=ctl.boundary_layer,
+        uncertainty=ctl.uncertainty,
+        bound=ctl.bound,
+        period=ctl.period,
+        posture=ctl.posture,
+        posture_gain=ctl.posture_gain,
+        null_damping=ctl.null_damping,
+        null_boundary_layer=ctl.null_boundary_layer,
+        torque_limit=ctl.torque_limit,
+        torque_rate_limit=ctl.torque_rate_limit,
+        task=ctl.task,
+        check_loop_rate=False,
+    )
+    kw.update(changes)
+    return VSMRCController(**kw)
+
+
+def _pair(ctl: VSMRCController):
+    fast, ref = ctl.fork(), ctl.fork()
+    ref.tick = ref.tick_reference  # compute() calls the plain numpy tick
+    return fast, ref
+
+
+def _drive(ctl, q0, rng, ticks=80, spread=0.03, force=5.0):
+    """Both paths from the same readings: random states about q0, a late tick every seventh,
+    a repeated tick every eleventh; each tick's torque, diagnostics and state compared.
+    """
+    fast, ref = _pair(ctl)
+    n, m = ctl.n, ctl.m
+    t = 0.0
+    for k in range(ticks):
+        q = q0 + rng.uniform(-spread, spread, n)
+        v = rng.normal(0.0, 0.2, n)
+        F = rng.normal(0.0, force, m)
+        t += ctl.period * (1.7 if k % 7 == 3 else 1.0)
+        for _ in range(2 if k % 11 == 5 else 1):
+            tau_a, da = fast.compute(t, q, v, F, diagnostics=True)
+            tau_b, db = ref.compute(t, q, v, F, diagnostics=True)
+            _close(tau_a, tau_b, f"torque at tick {k}")
+            for name, x, y in zip(da._fields, da, db):
+                _close(x, y, f"diagnostics.{name} at tick {k}")
+        sa, sb = fast.state, ref.state
+        for name in ("z", "z_prev", "u_prev"):
+            _close(getattr(sa, name), getattr(sb, name), f"state.{name} at tick {k}")
+        _close([sa.edot_axis, sa.s_axis], [sb.edot_axis, sb.s_axis], f"the landing record at tick {k}")
+        assert (sa.task is None) == (sb.task is None)
+        if sa.task is not None:
+            assert sa.task.phase == sb.task.phase
+    return fast, ref
+
+
+SCENARIOS = ["paper_elastic", "paper_rigid", "paper_rigid_onesided", "paper_touch", "panda_wall", "panda_touch"]
+
+
+@pytest.mark.parametrize("name", SCENARIOS + ["panda_wall_franka"])
+def test_the_scenarios_controllers(name, rng):
+    b = build(name)
+    _drive(b.controller, b.q0, rng)
+
+
+@pytest.mark.parametrize("name", ["paper_elastic", "panda_wall"])
+@pytest.mark.parametrize("bound", ["lumped", "composed"])
+def test_both_bounds_on_square_and_redundant_arms(name, bound, rng):
+    b = build(name)
+    _drive(_variant(b.controller, bound=bound), b.q0, rng)
+
+
+@pytest.mark.parametrize("name", ["paper_elastic", "panda_wall"])
+def test_the_composed_bound_by_regressors(name, rng):
+    b = build(name)
+    ctl = _variant(b.controller, bound="composed")
+    ctl._model._models = None  # the 3n + 1 regressor evaluation instead of the stepped models
+    ctl._own_buffers()
+    assert ctl._model.method == "regressors"
+    _drive(ctl, b.q0, rng)
+
+
+@pytest.mark.parametrize("bound", ["lumped", "composed"])
+def test_off_centre_nominal_and_a_disturbance_bound(two_link, bound, rng):
+    b = build("paper_elastic")
+    for disturbance in ([3.0, 1.5], lambda t: np.array([1.0 + t, 0.5])):
+        unc = Uncertainty(
+            two_link,
+            bodies={"link2": {"mass": (0.0, 10.0), "inertia": {"zz": (0.0, 2.0)}}},
+            nominal={"link2.mass": 7.5, "link2.Izz": 0.4},
+            disturbance=disturbance,
+        )
+        ctl = _variant(b.controller, robot=unc.nominal_robot(), uncertainty=unc, bound=bound)
+        assert not ctl._model.centred and unc.has_disturbance
+        _drive(ctl, b.q0, rng, ticks=40)
+
+
+def test_no_uncertainty(rng):
+    for name in ("paper_elastic", "panda_wall"):
+        b = build(name)
+        _drive(_variant(b.controller, uncertainty=None), b.q0, rng, ticks=40)
+
+
+@pytest.mark.parametrize("layer", ["sign", "mixed"])
+def test_sign_and_mixed_switching_and_the_null_space_sign(layer, rng):
+    for name in ("paper_elastic", "panda_wall"):
+        b = build(name)
+        ctl = b.controller
+        delta = np.zeros(ctl.m) if layer == "sign" else np.where(np.arange(ctl.m) % 2 == 0, 0.0, 0.05)
+        # z0 = 0: off the surface at the start (on it, s = 0 up to rounding, where sgn jumps)
+        variant = _variant(ctl, boundary_layer=delta, null_boundary_layer=0.0, posture_gain=0.0, z0="zero")
+        _drive(variant, b.q0, rng, ticks=40)
+
+
+def test_the_in_layer_probe(rng):
+    for name in ("paper_elastic", "panda_wall"):
+        b = build(name)
+        for ctl in (b.controller, _variant(b.controller, boundary_layer=np.r_[0.0, np.full(b.controller.m - 1, 0.05)])):
+            fast, ref = _pair(ctl)
+            with fast.in_layer(), ref.in_layer():
+                q, v, F = b.q0, rng.normal(0, 0.5, ctl.n), rng.normal(0, 5, ctl.m)
+                for k in range(10):
+                    t = 1e-3 * (k + 1)
+                    _close(fast.compute(t, q, v, F), ref.compute(t, q, v, F), f"in-layer torque at tick {k}")
+
+
+def test_full_and_partial_orientation_tasks(rng):
+    ctl, q0 = _ur5_controller("lumped")  # a 6-D pose, square
+    _drive(ctl, q0, rng, ticks=40)
+    robot = ri.load_robot("ur5", task=["x", "y", "z", "rz"])  # a partial orientation, redundant
+    unc = Uncertainty(robot, payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))])
+    x0 = robot.terms(q0, np.zeros(6)).x
+    imp = DesiredImpedance(np.eye(4), 40.0 * np.eye(4), 300.0 * np.eye(4), np.eye(4), Constant(x0))
+    for bound in ("lumped", "composed"):
+        part = VSMRCController(
+            unc.nominal_robot(),
+            imp,
+            compensator_gains(imp, -10.0 * np.eye(4)),
+            D=100.0 * np.eye(4),
+            eps=0.1,
+            boundary_layer=0.05,
+            uncertainty=unc,
+            bound=bound,
+            check_loop_rate=False,
+        )
+        _drive(part, q0, rng, ticks=40)
+
+
+def test_a_moving_desired_orientation_recomputes_its_rotation(rng):
+    """The compiled tick keeps R_dᵀ for the last r_d: a pose reference that turns (a new r_d
+    each tick) must be followed as the plain tick follows it."""
+    base, q0 = _ur5_controller("lumped")
+    x0 = base.robot.terms(q0, np.zeros(6)).x
+    turn = MinimumJerk(x0, x0 + np.r_[0, 0, 0, 0.3, -0.2, 0.4], duration=0.02)
+    imp = DesiredImpedance(base.impedance.Mm, base.impedance.Bm, base.impedance.Km, base.impedance.Kf, turn)
+    ctl = _variant(base, impedance=imp, gains=compensator_gains(imp, -10.0 * np.eye(6)))
+    fast, ref = _pair(ctl)
+    for k in range(30):
+        t = 1e-3 * (k + 1)
+        _close(fast.compute(t, q0, np.zeros(6)), ref.compute(t, q0, np.zeros(6)), f"torque at tick {k}")
+
+
+def test_limits_and_anti_windup(rng):
+    b = build("paper_rigid")  # an integrating compensator: anti-windup holds it when limited
+    ctl = _variant(b.controller, torque_limit=np.array([20.0, 5.0]), torque_rate_limit=np.array([500.0, 500.0]))
+    _drive(ctl, b.q0, rng, ticks=60, force=30.0)
+
+
+def test_a_singular_jacobian_is_refused_by_both(two_link):
+    b = build("paper_elastic")
+    fast, ref = _pair(b.controller)
+    q = np.array([0.3, 0.0])  # the elbow straight: J singular
+    for ctl in (fast, ref):
+        ctl.reset(0.0, b.q0, np.zeros(2))
+        with pytest.raises(SingularJacobianError, match="singular"):
+            ctl.compute(1e-3, q, np.zeros(2))
+
+
+def test_a_partial_orientation_near_its_half_turn_is_refused():
+    """The compiled error reads log3(R R_cᵀ) as the plain one does, and refuses the chart's
+    cut the same way: the origin R_c set a half-turn (less 0.01 rad) about z from the frame."""
+    q0 = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.4])
+    probe = ri.load_robot("ur5")
+    R0 = probe.frame_jacobians(q0, np.zeros(6))[2].rotation
+    origin = R0 @ pin.exp3(np.array([0.0, 0.0, np.pi - 0.01]))
+    robot = ri.load_robot("ur5", task=ri.TaskSpace(["x", "y", "z", "rz"], origin=origin))
+    x0 = np.r_[probe.frame_jacobians(q0, np.zeros(6))[2].translation, 0.0]
+    imp = DesiredImpedance(np.eye(4), 40.0 * np.eye(4), 300.0 * np.eye(4), np.eye(4), Constant(x0))
+    for reference in (False, True):
+        ctl = VSMRCController(
+            robot, imp, compensator_gains(imp, -10.0 * np.eye(4)), D=100.0 * np.eye(4), eps=0.1, check_loop_rate=False
+        )
+        if reference:
+            ctl.tick = ctl.tick_reference
+        ctl.state.started, ctl.state.task = True, None  # past the start (whose own error read refuses too)
+        ctl.state.reaching = None
+        with pytest.raises(TaskSpaceError, match="half-turn"):
+            ctl.tick(1e-3, q0, np.zeros(6), np.zeros(4), False)
+
+
+def test_log3_and_exp3_match_pinocchio(rng):
+    """The compiled rotation maps against Pinocchio's on random rotations, small ones, and
+    ones near a half-turn (where the axis comes from the symmetric part)."""
+    out, R = np.zeros(3), np.zeros((3, 3))
+    for angle in [1e-9, 1e-6, 1e-4, 3e-4, 0.1, 1.0, 2.5, 3.1, np.pi - 1e-2, np.pi - 1e-4, np.pi - 1e-7]:
+        for _ in range(20):
+            axis = rng.normal(size=3)
+            r = angle * axis / np.linalg.norm(axis)
+            kernel.exp3(r, R)
+            np.testing.assert_allclose(R, pin.exp3(r), rtol=0, atol=1e-15)
+            kernel.log3(pin.exp3(r), out)
+            np.testing.assert_allclose(out, pin.log3(pin.exp3(r)), rtol=0, atol=1e-12 if angle < 3 else 1e-9)
+
+
+@pytest.mark.parametrize("name", ["paper_elastic", "paper_rigid", "panda_wall"])
+def test_whole_runs_agree(name):
+    """A run of the scenario with the compiled tick against one with the plain numpy tick:
+    the recorded torque, force and joint path to 1e-9 of their scales over 0.5 s (500 ticks of
+    the closed loop, which carries the ticks' rounding forward)."""
+    runs = []
+    for reference in (False, True):
+        b = build(name)
+        if reference:
+            b.controller.tick = b.controller.tick_reference
+        kw = {**b.sim, "duration": 0.5}
+        runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
+    a, r = runs
+    for series in ("tau", "F", "q"):
+        x, y = getattr(a, series), getattr(r, series)
+        scale = max(1.0, float(np.max(np.abs(y))))
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * scale, err_msg=series)
