@@ -472,6 +472,8 @@ class Controller(ABC):
         The common case, nothing limited, costs one comparison.
         """
         tau_cmd, rec = out
+        if rec is None and self.torque_limit is None and self.torque_rate_limit is None:
+            return out  # no limits: nothing to do
         st = self.state
         tau = limited_torque(tau_cmd, self.torque_limit, self.torque_rate_limit, st.tau_applied, st.interval)
         if self.torque_rate_limit is not None:

@@ -119,6 +119,31 @@ def _inverse(A, out, work) -> bool:  # pragma: no cover - compiled
     return True
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def minimum_jerk_block(table, laws, t):  # pragma: no cover - compiled
+    """The reference table's [x_d, ẋ_d, ẍ_d, F_d] (4m,) at t [s], fresh: table (4m, 1 + 3k)
+    times φ = [1, φ_i(t), φ_i'(t), φ_i''(t)] of k minimum-jerk laws (``laws`` (k, 2): their
+    start t0 [s] and duration T [s]; ``MinimumJerkLaw``'s formulas, in the same order).
+    """
+    k = laws.shape[0]
+    phi = np.zeros(1 + 3 * k)
+    phi[0] = 1.0
+    for i in range(k):
+        T = laws[i, 1]
+        u = (t - laws[i, 0]) / T
+        if u <= 0.0:
+            continue
+        if u >= 1.0:
+            phi[1 + i] = 1.0
+            continue
+        phi[1 + i] = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        phi[1 + k + i] = 30.0 * u * u * (1.0 - u) ** 2 / T
+        phi[1 + 2 * k + i] = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T)
+    out = np.empty(table.shape[0])
+    _mv(table, phi, out)
+    return out
+
+
 @_jit
 def all_finite(q, v, F) -> bool:  # pragma: no cover - compiled
     """Whether every entry of the three float arrays is finite (a tick's inputs)."""
@@ -600,6 +625,7 @@ __all__ = [
     "composed_torque",
     "exp3",
     "log3",
+    "minimum_jerk_block",
     "lumped_torque",
     "reference_motion",
     "robust_terms",

@@ -19,6 +19,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from robust_impedance.controllers import kernel
 from robust_impedance.errors import ConfigurationError, ShapeError
 
 
@@ -98,6 +99,13 @@ class ReferenceTable:
         self._phi = np.zeros(1 + 3 * k)
         self._phi[0] = 1.0
         self._m, self._k = m, k
+        #: The minimum-jerk laws as (t0, T) rows, when every law is one: then one compiled call
+        #: evaluates the block (:func:`~robust_impedance.controllers.kernel.minimum_jerk_block`).
+        self._jerk = (
+            np.array([(law.t0, law.duration) for law in laws], dtype=float).reshape(k, 2)
+            if all(type(law) is MinimumJerkLaw for law in laws)
+            else None
+        )
 
     def _split(self, out: np.ndarray):
         m = self._m
@@ -110,7 +118,9 @@ class ReferenceTable:
             return np.concatenate((x, xd, xdd, self.force.evaluate(t)[0]))
         if self._k == 0:
             return self._table[:, 0].copy()
-        phi, k = self._phi, self._k
+        if self._jerk is not None:
+            return kernel.minimum_jerk_block(self._table, self._jerk, float(t))
+        phi, k = self._phi, self._k  # laws of another kind: each evaluated in Python
         for i, law in enumerate(self._laws):
             phi[1 + i], phi[1 + k + i], phi[1 + 2 * k + i] = law(t)
         return self._table.dot(phi)

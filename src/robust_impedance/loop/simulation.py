@@ -34,6 +34,7 @@ from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RunStopped, SimulationDiverged
 from robust_impedance.loop.environments import Environment
+from robust_impedance.loop import kernel
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
@@ -74,6 +75,9 @@ class Progress:
             self.update(self.total, force=True)
             self.stream.write("\n")
             self.stream.flush()
+
+
+_NONE = np.zeros(0)  # no force reading for the envelope's test
 
 
 @dataclass(frozen=True)
@@ -148,6 +152,10 @@ class Envelope:
             for t in np.linspace(t0, t0 + duration, 201):
                 scale[0] = max(scale[0], float(np.abs(reference.evaluate(float(t))[0][force_axes]).max()))
 
+        idx = np.array(force_axes, dtype=np.int64)
+        fixed = -1.0 if self.force_error is None else float(self.force_error)
+        scale_box = np.array(scale)
+
         def check(
             e: np.ndarray,
             tau_cmd: np.ndarray,
@@ -156,6 +164,13 @@ class Envelope:
             F: np.ndarray | None = None,
             F_d: np.ndarray | None = None,
         ) -> str | None:
+            has_force = F is not None and F_d is not None
+            if kernel.within_envelope(
+                e, e_max, tau_cmd, tau_max, q, lower, upper, v, v_max, joints,
+                F if has_force else _NONE, F_d if has_force else _NONE, idx, scale_box, fixed, self.force_factor,
+            ):  # fmt: skip
+                return None  # the common case; the tests below say what was left
+            scale[0] = max(scale[0], float(scale_box[0]))
             if force_axes and F is not None and F_d is not None:
                 fd = abs(F_d[force_axes])
                 scale[0] = max(scale[0], float(fd.max()))
