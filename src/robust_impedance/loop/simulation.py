@@ -33,8 +33,8 @@ from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RunStopped, SimulationDiverged
-from robust_impedance.loop.environments import Environment
 from robust_impedance.loop import kernel
+from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
