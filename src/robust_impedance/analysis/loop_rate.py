@@ -28,7 +28,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -789,6 +789,95 @@ class Design:
             "null_boundary_layer": g.null_boundary_layer,
             "Mm_scale": self.mass_scale.tolist(),
         }
+
+
+class RateFit(NamedTuple):
+    """How a controller's torque noise fits a torque-rate limit (:func:`rate_limit_scale`).
+
+    Attributes:
+        scale: The largest c in (0, 1] of the designable gains (:meth:`VSMRCController.scaled`)
+            whose per-tick torque noise fits (1: the gains as they are; 0: none does, the
+            readings' noise alone takes the whole limit).
+        joint: The joint that sets it.
+        step: Its torque step, ``sigmas`` standard deviations, at that c [N m].
+        allowed: The rate limit times the period there [N m].
+    """
+
+    scale: float
+    joint: int
+    step: float
+    allowed: float
+
+
+def rate_limit_scale(
+    controller: VSMRCController,
+    q: npt.ArrayLike,
+    rate: npt.ArrayLike,
+    velocity_noise: float,
+    force_noise: npt.ArrayLike,
+    sigmas: float = 3.0,
+) -> RateFit:
+    """The gain scale at which the torque the readings' noise makes fits a torque-rate limit
+    (docs/derivations.md D22): per joint, ``sigmas`` standard deviations of the tick-to-tick
+    torque change caused by independent noise on q̇ (σ_v [rad/s] on every joint) and on F
+    (``force_noise`` (m,) [N, N m]) stay within ``rate`` (n,) [N m/s] × the period.
+
+    The tick's response to the readings is linear inside the boundary layers
+    (:meth:`VSMRCController.in_layer`) and affine in the gain scale c (D and the switching
+    gains scale with c, the model terms and the force feedback do not): G(c) = G₀ + c G₁,
+    found by finite differences of the tick at q at rest, at c = 1 and c = 1/2. The
+    tick-to-tick change of independent noise has twice its variance, so the step's variance on
+    joint j is 2 Σ_k (σ_k G(c)_jk)², and c is the largest in (0, 1] that fits every joint.
+    """
+    n, m = controller.n, controller.m
+    q = np.asarray(q, dtype=float)
+    rate = np.broadcast_to(np.asarray(rate, dtype=float), (n,))
+    sig = np.r_[np.full(n, float(velocity_noise)), np.broadcast_to(np.asarray(force_noise, dtype=float), (m,))]
+    allowed = rate * controller.period
+
+    def response(c: float) -> np.ndarray:
+        """∂τ/∂(q̇, F) (n, n + m) of the first tick at q, at rest, with the gains × c."""
+        ctl = controller.scaled(c)
+        ctl.torque_limit = ctl.torque_rate_limit = None
+        out = np.empty((n, n + m))
+        with ctl.in_layer():
+            state = None
+            for k in range(-1, n + m):
+                x = np.zeros(n + m)
+                if k >= 0:
+                    x[k] = 1e-6
+                if state is None:
+                    ctl.reset(0.0, q, np.zeros(n))
+                    state = ctl.snapshot()
+                ctl.restore(state)
+                tau = ctl.compute(controller.period, q, x[:n], x[n:])
+                if k < 0:
+                    base = tau
+                else:
+                    out[:, k] = (tau - base) / 1e-6
+        return out
+
+    G1 = 2.0 * (response(1.0) - response(0.5))
+    G0 = response(1.0) - G1
+
+    def steps(c: float) -> np.ndarray:
+        return sigmas * np.sqrt(2.0 * (((G0 + c * G1) * sig) ** 2).sum(axis=1))
+
+    if np.all(steps(1.0) <= allowed):
+        j = int(np.argmax(steps(1.0) / allowed))
+        return RateFit(1.0, j, float(steps(1.0)[j]), float(allowed[j]))
+    lo, hi = 0.0, 1.0  # steps grows with c beyond the fixed part's share: bisect the largest c that fits
+    if np.any(steps(0.0) > allowed):
+        j = int(np.argmax(steps(0.0) / allowed))
+        return RateFit(0.0, j, float(steps(0.0)[j]), float(allowed[j]))
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if np.all(steps(mid) <= allowed):
+            lo = mid
+        else:
+            hi = mid
+    j = int(np.argmax(steps(lo) / allowed))
+    return RateFit(lo, j, float(steps(lo)[j]), float(allowed[j]))
 
 
 def scaled_impedance(impedance: DesiredImpedance, scale: np.ndarray) -> DesiredImpedance:

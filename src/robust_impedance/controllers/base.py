@@ -454,10 +454,7 @@ class Controller(ABC):
             if task is not None and out[1] is not None:
                 out = (out[0], out[1]._replace(phase=float(st.task.phase)))  # type: ignore[union-attr]
             st.t_last = float(t)
-            iq, iv, iF = st.last_in
-            np.copyto(iq, q)
-            np.copyto(iv, v)
-            np.copyto(iF, F)
+            kernel.keep_inputs(q, v, F, *st.last_in)
             st.last_out = out
         if not diagnostics:
             return out[0]

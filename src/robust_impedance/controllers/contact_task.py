@@ -62,6 +62,8 @@ class TaskState:
         slid: Slide time done before the current slide phase [s].
         first_contact: Time of the first contact [s] (None before it).
         losses: Contacts lost while pressing or sliding.
+        f_event, t_event: The low-passed pressing force the events read [N] and its time [s]
+            (NaN: none yet; only with a ``force_filter``).
     """
 
     phase: int = APPROACH
@@ -72,6 +74,8 @@ class TaskState:
     slid: float = 0.0
     first_contact: float | None = None
     losses: int = 0
+    f_event: float = math.nan
+    t_event: float = math.nan
 
 
 class ImpactPrediction(NamedTuple):
@@ -106,6 +110,10 @@ class ContactTask:
         ramp_time: The press ramp's duration [s].
         settle_tolerance: |F - F_d| that counts as settled [N].
         settle_hold: How long it must hold after the ramp before the slide [s].
+        force_filter: Time constant [s] of a first-order low-pass of the pressing force that
+            the events read (contact, its loss, settling); 0: the reading itself. With a noisy
+            force sensor the settle test needs one (0.5 N of noise never stays within a 0.5 N
+            tolerance for 50 ms); the force law itself reads the unfiltered force.
         slide: The motion reference's offset at the end of the slide, per task axis (m,)
             [m, rad] (zero on ``axis``; empty: no slide, the phase is a dwell).
         slide_duration: The slide's duration [s].
@@ -123,6 +131,7 @@ class ContactTask:
     ramp_time: float = 0.2
     settle_tolerance: float = 0.5
     settle_hold: float = 0.05
+    force_filter: float = 0.0
     slide: tuple[float, ...] = ()
     slide_duration: float = 1.0
     release_time: float = 0.2
@@ -142,6 +151,7 @@ class ContactTask:
             number(getattr(self, name), f"contact task: {name}", positive=True)
         for name in ("settle_hold", "slide_duration", "release_time", "retract_speed", "retract_height"):
             number(getattr(self, name), f"contact task: {name}", positive=True)
+        number(self.force_filter, "contact task: force_filter", "s", nonneg=True)
         if self.contact_threshold >= abs(force):
             raise ConfigurationError(
                 f"contact task: contact_threshold {self.contact_threshold} N must be below |force| {abs(force)} N"
@@ -200,6 +210,11 @@ class ContactTask:
         damping_force = damping * self.approach_speed
         F_axis = float(F[self.axis])
         f = F_axis if self.force > 0 else -F_axis  # the pressing force
+        tc = self.force_filter
+        if tc > 0:  # backward Euler of tc ḟ = f_read - f over the time since the last tick
+            if st.t_event == st.t_event and t > st.t_event:
+                f = st.f_event + (t - st.t_event) / (tc + t - st.t_event) * (f - st.f_event)
+            st = replace(st, f_event=f, t_event=t)
         phase = st.phase
         if phase == APPROACH:
             st, fired = _timer(st, "pending", t, f >= self.contact_threshold, self.contact_hold)

@@ -145,6 +145,14 @@ def minimum_jerk_block(table, laws, t):  # pragma: no cover - compiled
 
 
 @_jit
+def keep_inputs(q, v, F, kq, kv, kF) -> None:  # pragma: no cover - compiled
+    """Copy a tick's inputs q, v (n,) and F (m,) into kq, kv, kF (a repeated tick's test)."""
+    kq[:] = q
+    kv[:] = v
+    kF[:] = F
+
+
+@_jit
 def all_finite(q, v, F) -> bool:  # pragma: no cover - compiled
     """Whether every entry of the three float arrays is finite (a tick's inputs)."""
     for x in (q, v, F):
@@ -623,6 +631,7 @@ def composed_torque(
 __all__ = [
     "all_finite",
     "composed_torque",
+    "keep_inputs",
     "exp3",
     "log3",
     "minimum_jerk_block",

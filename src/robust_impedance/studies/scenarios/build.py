@@ -406,7 +406,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
 #: The [task] keys that are ContactTask's numbers, as they are.
 _TASK_KEYS = (
     "contact_threshold", "contact_hold", "ramp_time", "settle_tolerance", "settle_hold", "slide_duration",
-    "release_time", "retract_speed", "retract_height",
+    "release_time", "retract_speed", "retract_height", "force_filter",
 )  # fmt: skip
 
 

@@ -333,6 +333,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "ramp_time": Key("positive", 0.2, "s", "the press ramp", param=(_TASK, "ramp_time")),
         "settle_tolerance": Key("positive", 0.5, "N", "|F - F_d| settled", param=(_TASK, "settle_tolerance")),
         "settle_hold": Key("positive", 0.05, "s", "how long settled before the slide", param=(_TASK, "settle_hold")),
+        "force_filter": Key(
+            "nonneg", 0.0, "s", "low-pass time constant of the force the events read", param=(_TASK, "force_filter")
+        ),
         "slide": Key("numbers", None, "m, rad", "the slide's offset per task axis (0 on the normal)"),
         "slide_duration": Key("positive", 1.0, "s", "the slide", param=(_TASK, "slide_duration")),
         "release_time": Key("positive", 0.2, "s", "the release ramp", param=(_TASK, "release_time")),
