@@ -19,6 +19,7 @@ from robust_impedance.controllers.contact_task import (
     approach_speed_for,
     impact_prediction,
 )
+from robust_impedance.studies.scenarios import build
 
 T = 1e-3
 
@@ -152,6 +153,57 @@ def test_panda_touch_lands_softly_presses_slides_and_lifts_off():
     assert m["left_surface_after_retract"] <= 0.2
     z = run.series["position"][:, 2]
     assert z[-1] - z[np.flatnonzero(run.series["phase"] == RETRACT)[0]] == pytest.approx(0.02, abs=2e-3)
+
+
+def test_panda_touch_with_the_franka_faults():
+    """The issue's acceptance with panda_wall_franka's faults (force and velocity noise, every
+    reading a tick old, effort and 1000 N m/s rate limits): no bounce, |F - F_d| <= 2 N after
+    settling (the true force), the whole task done. The shipped panda_touch_franka: the events
+    read a 20 ms low-passed force and the design fits its gains to the rate limit (D22)."""
+    run = ri.run_scenario("panda_touch_franka")
+    m = run.metrics()
+    assert run.status == "completed" and m["phases_reached"] == list(range(6))
+    assert m["bounces"] == 0 and m["off_surface_ticks"] == 0
+    assert m["force_error_settled"][2] <= 2.0  # 1.85 N measured
+    assert m["left_surface_after_retract"] <= 0.2
+
+
+def test_the_design_fits_its_gains_to_the_rate_limit():
+    """With design_rate_sigmas the designed gains are scaled so that the noise's torque step
+    fits the rate limit; without it the gains (and panda_wall_franka's) are the clean design's."""
+    from robust_impedance.analysis.loop_rate import rate_limit_scale
+
+    fitted = build("panda_touch_franka")
+    data = ri.load_scenario("panda_touch_franka").data
+    plain = build({**data, "controller": {k: v for k, v in data["controller"].items() if k != "design_rate_sigmas"}})
+    c = fitted.controller.D[2, 2] / plain.controller.D[2, 2]
+    assert 0.3 < c < 0.8  # 0.50
+    sigma_F = fitted.options.faults.force_sigmas(fitted.nominal.task.translational)
+    before = rate_limit_scale(plain.controller, fitted.q0, 1000.0, 0.002, sigma_F, 0.9)
+    after = rate_limit_scale(fitted.controller, fitted.q0, 1000.0, 0.002, sigma_F, 0.9)
+    assert before.scale == pytest.approx(c, rel=1e-6) and before.step == pytest.approx(before.allowed)
+    assert after.scale == pytest.approx(1.0) and after.step <= after.allowed * (1 + 1e-9)
+
+
+def test_a_filtered_contact_detection_is_late_by_the_filter_and_starts_at_the_approach_force():
+    """force_filter: the events read the backward-Euler low-pass of the pressing force; a step
+    of the reading to 3 N crosses a 1 N threshold when 1 - (tc / (tc + T))^k >= 1/3, and the
+    press ramp then starts from the approach's F_d (B v_a), not from the lagging estimate."""
+    task = ContactTask(axis=0, force=-10.0, approach_speed=0.01, contact_threshold=1.0, force_filter=0.02)
+    st, B = task.start(0.0), 300.0
+    for k in range(1, 11):  # free air: the filter starts from the first reading, 0 N
+        st = task.update(st, k * T, np.zeros(1), B)
+    ticks = 10
+    while st.phase == APPROACH:
+        ticks += 1
+        st = task.update(st, ticks * T, np.array([-3.0]), B)
+    a = 0.02 / 0.021
+    crossing = next(k for k in range(1, 200) if 3.0 * (1 - a**k) >= 1.0)  # 9 ticks after the step
+    hold = round(task.contact_hold / T)
+    assert ticks == 10 + crossing + hold
+    assert st.f_start == pytest.approx(-B * 0.01)  # -3 N, the approach's F_d
+    with pytest.raises(ri.ConfigurationError, match="force_filter"):
+        ContactTask(axis=0, force=-10.0, approach_speed=0.01, force_filter=-1.0)
 
 
 def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():

@@ -9,7 +9,7 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.cli import main
-from robust_impedance.studies.scenarios import load_scenario
+from robust_impedance.studies.scenarios import build, load_scenario
 from robust_impedance.studies.scenarios.schema import ScenarioError
 
 #: The parts of the Franka-like set that apply to the paper's planar arm (its URDF effort is
@@ -104,3 +104,37 @@ def test_the_design_can_allow_for_velocity_noise_on_a_bilateral_wall():
         errors[sv] = run.metrics()["force_error_settled"][0]
         Dx[sv] = run.info.controller.parameters["D"][0]
     assert Dx[0.002] < 0.2 * Dx[0.0] and errors[0.002] < 0.5 * errors[0.0]
+
+
+def test_the_rate_fit_predicts_the_torque_step_the_readings_noise_makes():
+    """rate_limit_scale's model: inside the layers the tick is linear in the readings and
+    affine in the gain scale, so the tick-to-tick torque step of independent noise has the
+    standard deviation sqrt(2 Σ_k (σ_k G(c)_jk)²). Checked by sampling at a scale between the
+    two the model is built from (c = 0.6), and the returned scale is the largest that fits."""
+    from robust_impedance.analysis.loop_rate import rate_limit_scale
+
+    b = build("panda_wall")
+    ctl = b.controller
+    n, m = ctl.n, ctl.m
+    sigma_v, sigma_F = 0.002, np.array([0.5] * 3 + [0.01] * 3)
+    fit = rate_limit_scale(ctl, b.q0, 1e12, sigma_v, sigma_F, 1.0)  # no limit: the step at c = 1
+    probe = ctl.scaled(0.6)
+    probe.torque_limit = probe.torque_rate_limit = None
+    rng = np.random.default_rng(3)
+    steps = []
+    with probe.in_layer():
+        probe.reset(0.0, b.q0, np.zeros(n))
+        start = probe.snapshot()
+        for _ in range(400):
+            taus = []
+            for _ in range(2):
+                probe.restore(start)
+                taus.append(probe.compute(ctl.period, b.q0, rng.normal(0, sigma_v, n), rng.normal(0, 1, m) * sigma_F))
+            steps.append(taus[1] - taus[0])
+    sampled = np.std(steps, axis=0)
+    joint = int(np.argmax(sampled))
+    limit = np.full(n, 1e12)
+    limit[joint] = sampled[joint] / ctl.period  # the rate limit the sampled 1-sigma step at c = 0.6 just meets
+    at = rate_limit_scale(ctl, b.q0, limit, sigma_v, sigma_F, 1.0)
+    assert fit.scale == 1.0
+    assert at.joint == joint and at.scale == pytest.approx(0.6, abs=0.1)

@@ -222,8 +222,10 @@ class ContactTask:
                 return st
             first = st.first_contact if st.first_contact is not None else st.pending
             # the ramp starts from the force the arm lands with (the approach force, or the
-            # threshold), not from the impact's transient
-            f0 = math.copysign(max(min(f, damping_force), self.contact_threshold), self.force)
+            # threshold), not from the impact's transient; a low-passed force lags the contact,
+            # so with a filter the ramp starts where the approach's F_d is (no step down)
+            landed = damping_force if tc > 0 else min(f, damping_force)
+            f0 = math.copysign(max(landed, self.contact_threshold), self.force)
             return replace(st, phase=PRESS, since=t, pending=None, losing=None, f_start=f0, first_contact=first)
         if phase in (PRESS, SLIDE):
             st, lost = _timer(st, "losing", t, f < 0.5 * self.contact_threshold, self.contact_hold)

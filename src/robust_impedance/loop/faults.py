@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from robust_impedance.controllers.limits import limited_torque, urdf_effort
 from robust_impedance.errors import ConfigurationError
@@ -178,6 +179,15 @@ class Faults:
         """Whether any fault is on."""
         return self.senses or self.acts or self.times
 
+    def force_sigmas(self, translational: npt.ArrayLike) -> np.ndarray:
+        """σ of the force reading per task axis (m,) [N, N m]: ``force_noise`` on the
+        translational axes (``translational``: (m,) booleans) and ``moment_noise`` on the
+        others, or ``force_noise``'s own per-axis values.
+        """
+        if isinstance(self.force_noise, tuple):
+            return np.asarray(self.force_noise, dtype=float)
+        return np.where(np.asarray(translational, dtype=bool), float(self.force_noise), float(self.moment_noise))
+
     def to_dict(self) -> dict[str, Any]:
         """The faults as plain JSON values (the run's record keeps them)."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -234,11 +244,7 @@ class Sensing:
     def __init__(self, faults: Faults, plant: Plant):
         self.faults = f = faults
         n, m = plant.n, plant.m
-        trans = np.asarray(plant.task.translational, dtype=bool)
-        if isinstance(f.force_noise, tuple):
-            sigma = np.asarray(f.force_noise, dtype=float)
-        else:
-            sigma = np.where(trans, float(f.force_noise), float(f.moment_noise))
+        sigma = f.force_sigmas(plant.task.translational)
         self._sigma_F = sigma if np.any(sigma) else None
         self._bias = None if f.force_bias is None else np.asarray(f.force_bias, dtype=float)
         self._n, self._m = n, m

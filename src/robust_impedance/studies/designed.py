@@ -12,11 +12,12 @@ import numpy as np
 import numpy.typing as npt
 
 from robust_impedance._checks import as_matrix
-from robust_impedance.analysis.loop_rate import Design, design, scaled_impedance
+from robust_impedance.analysis.loop_rate import Design, design, rate_limit_scale, scaled_impedance
 from robust_impedance.arm.bounds import Uncertainty, sub_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.errors import ConfigurationError
 from robust_impedance.loop.certificate import box_plants, certified_scale
 from robust_impedance.loop.environments import Environment, constrained_axes, contact_stiffness
 from robust_impedance.loop.run_check import path_sizes
@@ -61,6 +62,7 @@ def design_and_controller(
     gain_margin: float | None = 1.25,
     substeps: int = 2,
     known: Design | None = None,
+    rate_fit: tuple[np.ndarray, float, np.ndarray, float] | None = None,
     **controller: Any,
 ) -> tuple[VSMRCController, Design]:
     """The designed controller of :func:`designed_controller` and its :class:`Design` (the
@@ -93,6 +95,11 @@ def design_and_controller(
         substeps: Plant RK4 steps per period in the certificate's plant.
         known: The design of the same inputs, made before (the sizing run and both designs
             are skipped; the result is the same controller).
+        rate_fit: (torque-rate limit (n,) [N m/s], σ_v [rad/s], σ_F (m,) [N, N m], σ count):
+            scale the gains down until that many standard deviations of the torque step the
+            readings' noise makes per tick fit the rate limit
+            (:func:`~robust_impedance.analysis.loop_rate.rate_limit_scale`, docs/derivations.md
+            D22), before the certificate's scaling; None: not.
         **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
     m = model.m
@@ -155,6 +162,17 @@ def design_and_controller(
             force_noise=force_noise,
             state_delay=state_delay,
         )  # fmt: skip
+    if rate_fit is not None:
+        rate, sigma_v, sigma_F, sigmas = rate_fit
+        fit = rate_limit_scale(make(final), q0, rate, sigma_v, sigma_F, sigmas)
+        if fit.scale <= 0.0:
+            raise ConfigurationError(
+                f"the readings' noise alone makes torque steps of {fit.step:.3g} N m ({sigmas:g} sigma) per tick on "
+                f"joint {fit.joint}, past the {fit.allowed:.3g} N m the torque-rate limit allows: no gains fit "
+                f"(lower the noise, filter the readings, or allow fewer sigmas)"
+            )
+        if fit.scale < 1.0:
+            final = final.scaled(fit.scale)
     if gain_margin is not None:
         plants, skipped = box_plants(uncertainty, box)
         c, cert = certified_scale(

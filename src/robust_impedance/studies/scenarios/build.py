@@ -29,6 +29,7 @@ from robust_impedance.controllers.impedance import (
     constrained_impedance,
     hybrid_impedance,
 )
+from robust_impedance.controllers.limits import rate_limit
 from robust_impedance.controllers.references import Constant, MinimumJerk, Trajectory
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.certificate import Certificate, box_plants
@@ -517,6 +518,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
         gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
         substeps=int(scn.get("simulation", "substeps")),
         known=_DESIGNS.get(key),
+        rate_fit=_rate_fit(scn, nominal, common.get("torque_rate_limit")),
         **common,
     )
     _DESIGNS[key] = made
@@ -524,6 +526,22 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     while len(_DESIGNS) > DESIGN_CACHE_SIZE:
         _DESIGNS.popitem(last=False)
     return ctl, ctl.gains
+
+
+def _rate_fit(scn: Scenario, nominal: Robot, rate: Any) -> tuple[np.ndarray, float, np.ndarray, float] | None:
+    """``design_rate_sigmas``' fit of the gains to the torque-rate limit: (the limit (n,)
+    [N m/s], the [faults]' velocity noise [rad/s] and force noise per task axis (m,), the σ
+    count); None without the key, a rate limit or noise.
+    """
+    sigmas = scn.get("controller", "design_rate_sigmas")
+    limit = rate_limit(nominal, rate)
+    faults = _faults(scn)
+    if sigmas is None or limit is None or faults is None:
+        return None
+    sigma_F = faults.force_sigmas(nominal.task.translational)
+    if not (faults.velocity_noise > 0 or np.any(sigma_F > 0)):
+        return None
+    return limit, float(faults.velocity_noise), sigma_F, float(sigmas)
 
 
 #: How many designs (``design = "auto"``) a process keeps (:func:`design_key`).
@@ -544,7 +562,9 @@ def design_key(scn: Scenario, kind: str) -> str:
     kept: dict[str, Any] = {k: v for k, v in data.items() if k not in skip}
     plant, faults = data.get("plant") or {}, data.get("faults") or {}
     kept["plant"] = {k: plant[k] for k in ("engine", "contact", "mujoco_contact") if k in plant}
-    kept["faults"] = {k: faults[k] for k in ("sensing_delay", "force_delay") if k in faults}
+    rate_fit = "design_rate_sigmas" in (data.get("controller") or {})  # the design then reads the noise
+    noise = ("force_noise", "moment_noise", "velocity_noise") if rate_fit else ()
+    kept["faults"] = {k: faults[k] for k in ("sensing_delay", "force_delay", *noise) if k in faults}
     return json.dumps([kind, str(scn.origin), kept], sort_keys=True, default=repr)
 
 

@@ -235,6 +235,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "certified box (default [1, 0.005]); given without certify, the design narrows the box until it "
             "meets them and names the plants it leaves out (docs/derivations.md D19)",
         ),
+        "design_rate_sigmas": Key(
+            "positive",
+            None,
+            doc="with a torque_rate_limit and [faults] noise: scale the designed gains until this many standard "
+            "deviations of the per-tick torque step the readings' noise makes fit the rate limit "
+            "(docs/derivations.md D22); unset: not",
+        ),
         "design_gain_margin": Key(
             "nonneg",
             1.25,
