@@ -270,3 +270,26 @@ def test_whole_runs_agree(name):
         x, y = getattr(a, series), getattr(r, series)
         scale = max(1.0, float(np.max(np.abs(y))))
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * scale, err_msg=series)
+
+
+def test_the_compiled_limits_are_limited_torque(rng):
+    """kernel.limit_torque against limits.limited_torque (the reference): the same torque
+    bit for bit, and 'changed' exactly when the reference returns a new array."""
+    from robust_impedance.controllers.limits import limited_torque
+
+    none = np.zeros(0)
+    for _ in range(500):
+        n = 7
+        tau = rng.normal(0, 50, n)
+        limit = np.abs(rng.normal(0, 40, n))
+        limit[rng.random(n) < 0.2] = np.inf  # joints without an effort limit
+        rate, previous = np.abs(rng.normal(0, 1000, n)), tau + rng.normal(0, 2, n)
+        for L, R, P, dt in [(limit, None, None, 1e-3), (None, rate, previous, 1e-3), (limit, rate, previous, 2e-3),
+                            (limit, rate, previous, np.nan), (limit, rate, None, 1e-3)]:  # fmt: skip
+            want = limited_torque(tau, L, R, P, dt)
+            out = np.empty(n)
+            changed = kernel.limit_torque(
+                tau, none if L is None else L, none if R is None else R, none if P is None else P, dt, out
+            )
+            assert changed == (want is not tau)
+            np.testing.assert_array_equal(out if changed else tau, want)

@@ -557,16 +557,23 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
 # ---------------------------------------------------------------------- all of it
 def bench_realtime(ticks: int = 10_000, arm: str = "panda", bound: str = "lumped") -> dict:
     """Single ticks as a 1 kHz loop sees them: the median, p99, p99.9 and the largest of
-    ``ticks`` calls [µs], with Python's garbage collector as a user's loop has it, and after
-    ``gc.freeze()`` once the controller is set up (what the README's loop advises).
+    ``ticks`` calls [µs] after 2000 warm-up ticks (the first loads the compiled code), with
+    Python's garbage collector as a user's loop has it, after ``gc.freeze()`` once the
+    controller is set up (what the README's loop advises), and, frozen, paced at 1 kHz by a
+    busy wait (the caches then go cold between ticks, as in a real loop that does other work).
     """
     (case,) = tick_cases((arm,), (bound,))
     ctl, t = case.controller, [0.0]
 
-    def singles() -> np.ndarray:
-        out = np.empty(ticks)
-        for k in range(ticks):
+    def singles(count: int = ticks, paced: bool = False) -> np.ndarray:
+        out = np.empty(count)
+        due = time.perf_counter()
+        for k in range(count):
             t[0] += 1e-3
+            if paced:
+                due += 1e-3
+                while time.perf_counter() < due:
+                    pass
             t0 = time.perf_counter()
             ctl.compute(t[0], case.q, case.v, case.F)
             out[k] = time.perf_counter() - t0
@@ -576,14 +583,23 @@ def bench_realtime(ticks: int = 10_000, arm: str = "panda", bound: str = "lumped
         p50, p99, p999 = np.percentile(x, [50, 99, 99.9])
         return {"p50_us": p50, "p99_us": p99, "p99.9_us": p999, "max_us": float(x.max()), "p99_over_p50": p99 / p50}
 
+    singles(min(2000, ticks))
     gc.collect()
     default = summary(singles())
     gc.freeze()  # the objects made so far are never scanned again
     try:
         frozen = summary(singles())
+        paced = summary(singles(max(ticks // 5, 1), paced=True))
     finally:
         gc.unfreeze()
-    return {"arm": arm, "bound": bound, "ticks": ticks, "gc_default": default, "gc_frozen": frozen}
+    return {
+        "arm": arm,
+        "bound": bound,
+        "ticks": ticks,
+        "gc_default": default,
+        "gc_frozen": frozen,
+        "gc_frozen_paced_1khz": paced,
+    }
 
 
 def bench_analysis(quick: bool = False) -> dict:

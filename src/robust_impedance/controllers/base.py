@@ -37,7 +37,7 @@ from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers import kernel
 from robust_impedance.controllers.contact_task import ContactTask, TaskState
 from robust_impedance.controllers.impedance import DesiredImpedance, ReachingBound
-from robust_impedance.controllers.limits import effort_limit, limited_torque, rate_limit
+from robust_impedance.controllers.limits import effort_limit, rate_limit
 from robust_impedance.errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
 
 
@@ -55,6 +55,7 @@ class TaskInverse(NamedTuple):
 
 _EYE: dict[int, np.ndarray] = {}
 _NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)
+_NO_LIMIT = np.zeros(0)
 
 
 def _eye(k: int) -> np.ndarray:
@@ -472,7 +473,14 @@ class Controller(ABC):
         if rec is None and self.torque_limit is None and self.torque_rate_limit is None:
             return out  # no limits: nothing to do
         st = self.state
-        tau = limited_torque(tau_cmd, self.torque_limit, self.torque_rate_limit, st.tau_applied, st.interval)
+        limit, rate, previous = self.torque_limit, self.torque_rate_limit, st.tau_applied
+        tau = np.empty(self.n)  # limits.limited_torque, compiled
+        none = _NO_LIMIT
+        if not kernel.limit_torque(
+            tau_cmd, none if limit is None else limit, none if rate is None else rate,
+            none if previous is None else previous, st.interval, tau,
+        ):  # fmt: skip
+            tau = tau_cmd
         if self.torque_rate_limit is not None:
             st.tau_applied = tau
         if tau is not tau_cmd and self.anti_windup:

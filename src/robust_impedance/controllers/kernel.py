@@ -145,6 +145,32 @@ def minimum_jerk_block(table, laws, t):  # pragma: no cover - compiled
 
 
 @_jit
+def limit_torque(tau, limit, rate, previous, interval, out) -> bool:  # pragma: no cover - compiled
+    """Write τ within |τ| <= ``limit`` (n,) [N m] and then within |τ - previous| <= ``rate``
+    × ``interval`` [N m/s × s] into out (n,), as ``limits.limited_torque`` does (``limit``,
+    ``rate`` or ``previous`` of size 0, or a NaN interval: that limit off); returns whether
+    any entry changed.
+    """
+    changed = False
+    stepped = rate.shape[0] > 0 and previous.shape[0] > 0 and interval == interval
+    for j in range(tau.shape[0]):
+        x = tau[j]
+        if limit.shape[0] > 0:
+            if x > limit[j]:
+                x, changed = limit[j], True
+            elif x < -limit[j]:
+                x, changed = -limit[j], True
+        if stepped:
+            step = rate[j] * interval
+            if x > previous[j] + step:
+                x, changed = previous[j] + step, True
+            elif x < previous[j] - step:
+                x, changed = previous[j] - step, True
+        out[j] = x
+    return changed
+
+
+@_jit
 def keep_inputs(q, v, F, kq, kv, kF) -> None:  # pragma: no cover - compiled
     """Copy a tick's inputs q, v (n,) and F (m,) into kq, kv, kF (a repeated tick's test)."""
     kq[:] = q
@@ -632,6 +658,7 @@ __all__ = [
     "all_finite",
     "composed_torque",
     "keep_inputs",
+    "limit_torque",
     "exp3",
     "log3",
     "minimum_jerk_block",
