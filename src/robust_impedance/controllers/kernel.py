@@ -145,6 +145,35 @@ def minimum_jerk_block(table, laws, t):  # pragma: no cover - compiled
 
 
 @_jit
+def diagnostics(y, w, ref, F, delta_T, J, N, robust_task, null_sw, v, qd_r, qdd_r):  # pragma: no cover - compiled
+    """The tick's record in one fresh array (5m + 4n,): [s, e, ė, F - F_d, δT] (m each) then
+    [the robust torque -Jᵀ robust_task - N null_sw, σ = q̇ - q̇_r, q̇_r, q̈_r] (n each); N is
+    read only for a redundant arm.
+    """
+    m, n = J.shape
+    out = np.empty(5 * m + 4 * n)
+    for i in range(m):
+        out[i] = y[i]
+        out[m + i] = w[i]
+        out[2 * m + i] = w[m + i] - ref[m + i]
+        out[3 * m + i] = F[i] - ref[3 * m + i]
+        out[4 * m + i] = delta_T[i]
+    r = 5 * m
+    for j in range(n):
+        acc = 0.0
+        for i in range(m):
+            acc -= J[i, j] * robust_task[i]
+        if m != n:
+            for k in range(n):
+                acc -= N[j, k] * null_sw[k]
+        out[r + j] = acc
+        out[r + n + j] = v[j] - qd_r[j]
+        out[r + 2 * n + j] = qd_r[j]
+        out[r + 3 * n + j] = qdd_r[j]
+    return out
+
+
+@_jit
 def limit_torque(tau, limit, rate, previous, interval, out) -> bool:  # pragma: no cover - compiled
     """Write τ within |τ| <= ``limit`` (n,) [N m] and then within |τ - previous| <= ``rate``
     × ``interval`` [N m/s × s] into out (n,), as ``limits.limited_torque`` does (``limit``,
@@ -657,6 +686,7 @@ def composed_torque(
 __all__ = [
     "all_finite",
     "composed_torque",
+    "diagnostics",
     "keep_inputs",
     "limit_torque",
     "exp3",

@@ -632,27 +632,24 @@ class VSMRCController(Controller):
         st.z = y[sl.z_next].copy()
         if not diagnostics:
             return tau, None
-        robust = -J.T.dot(robust_task)
-        if m != n:
-            robust -= N.dot(null_sw)
-        x_d, xd_d, F_d = ref[:m], ref[m : 2 * m], ref[3 * m :]  # ref is fresh each tick
+        d = kernel.diagnostics(y, self._w, ref, F, delta_T, J, N, robust_task, null_sw, v, qd_r, qdd_r)
+        r = 5 * m
         rb = st.reaching
         assert rb is not None  # set by start()
-        w = self._w
-        return tau, Diagnostics(
+        return tau, Diagnostics(  # views of the fresh record d and of the fresh reference block
             float(t),
-            y[sl.s].copy(),
+            d[:m],
             z,
-            w[sl.e].copy(),
-            w[sl.xdot] - xd_d,
-            F - F_d,
-            x_d,
-            F_d,
-            delta_T.copy(),
-            robust,
-            v - qd_r,
-            qd_r.copy(),
-            qdd_r.copy(),
+            d[m : 2 * m],
+            d[2 * m : 3 * m],
+            d[3 * m : 4 * m],
+            ref[:m],
+            ref[3 * m :],
+            d[4 * m : r],
+            d[r : r + n],
+            d[r + n : r + 2 * n],
+            d[r + 2 * n : r + 3 * n],
+            d[r + 3 * n :],
             1.0 / math.sqrt(frob) if frob > 0 else math.inf,
             rb.t_max,
             rb.envelope_at(t - st.t0),
