@@ -24,7 +24,7 @@ from __future__ import annotations
 import copy
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
@@ -225,15 +225,14 @@ class ControllerState:
         """A copy that shares no array of the state's own with this one (its arrays, and those
         in its tuples, are copied; the records a tick made, which nothing changes, are shared).
         """
-        values = {}
-        for f in fields(self):
-            value = getattr(self, f.name)
+        out = copy.copy(self)  # the fields as they are, then their arrays copied
+        own = out.__dict__
+        for name, value in own.items():
             if isinstance(value, np.ndarray):
-                value = value.copy()
+                own[name] = value.copy()
             elif type(value) is tuple:
-                value = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in value)
-            values[f.name] = value
-        return type(self)(**values)
+                own[name] = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in value)
+        return out
 
     def vector(self) -> np.ndarray:
         """The state's continuous part, as one vector (the integrators a linearisation of the
@@ -326,15 +325,16 @@ class Controller(ABC):
                 f"restore takes a {type(self.state).__name__} (this controller's snapshot()), "
                 f"got {type(state).__name__}"
             )
-        for f in fields(state):  # the arrays' shapes must be this configuration's (the state held now)
-            mine, theirs = getattr(self.state, f.name), getattr(state, f.name)
+        held = self.state.__dict__
+        for name, theirs in state.__dict__.items():  # the arrays' shapes must be this configuration's
+            mine = held.get(name)
             pairs = (
                 zip(mine, theirs, strict=False) if type(mine) is tuple and type(theirs) is tuple else [(mine, theirs)]
             )
             for a, b in pairs:
                 if isinstance(a, np.ndarray) and a.size and isinstance(b, np.ndarray) and a.shape != b.shape:
                     raise ConfigurationError(
-                        f"restore: the state's {f.name} has shape {b.shape}, this controller's {a.shape} "
+                        f"restore: the state's {name} has shape {b.shape}, this controller's {a.shape} "
                         f"(a snapshot of a controller of another arm or task?)"
                     )
         self.state = state.copy()

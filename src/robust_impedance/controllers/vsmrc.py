@@ -636,24 +636,27 @@ class VSMRCController(Controller):
         r = 5 * m
         rb = st.reaching
         assert rb is not None  # set by start()
-        return tau, Diagnostics(  # views of the fresh record d and of the fresh reference block
-            float(t),
-            d[:m],
-            z,
-            d[m : 2 * m],
-            d[2 * m : 3 * m],
-            d[3 * m : 4 * m],
-            ref[:m],
-            ref[3 * m :],
-            d[4 * m : r],
-            d[r : r + n],
-            d[r + n : r + 2 * n],
-            d[r + 2 * n : r + 3 * n],
-            d[r + 3 * n :],
-            1.0 / math.sqrt(frob) if frob > 0 else math.inf,
-            rb.t_max,
-            rb.envelope_at(t - st.t0),
-            dt,
+        return (
+            tau,
+            Diagnostics(  # views of the fresh record d and of the fresh reference block
+                float(t),
+                d[:m],
+                z,
+                d[m : 2 * m],
+                d[2 * m : 3 * m],
+                d[3 * m : 4 * m],
+                ref[:m],
+                ref[3 * m :],
+                d[4 * m : r],
+                d[r : r + n],
+                d[r + n : r + 2 * n],
+                d[r + 2 * n : r + 3 * n],
+                d[r + 3 * n :],
+                1.0 / math.sqrt(frob) if frob > 0 else math.inf,
+                rb.t_max,
+                rb.envelope_at(t - st.t0),
+                dt,
+            ),
         )
 
     def tick_reference(
