@@ -53,14 +53,14 @@ def _mv(A, x, out):  # pragma: no cover - compiled
 
 
 @_jit
-def _mtv(A, x, out):  # pragma: no cover - compiled
-    """Write Aᵀ x into out."""
+def _mtv(A, x, out, absolute=False):  # pragma: no cover - compiled
+    """Write Aᵀ x (|A|ᵀ x with ``absolute``) into out."""
     for j in range(A.shape[1]):
         out[j] = 0.0
     for i in range(A.shape[0]):
         xi = x[i]
         for j in range(A.shape[1]):
-            out[j] += A[i, j] * xi
+            out[j] += (abs(A[i, j]) if absolute else A[i, j]) * xi
 
 
 @_jit
@@ -71,17 +71,6 @@ def _amv(A, x, out):  # pragma: no cover - compiled
         for j in range(A.shape[1]):
             acc += abs(A[i, j]) * x[j]
         out[i] += acc
-
-
-@_jit
-def _amtv(A, x, out):  # pragma: no cover - compiled
-    """Write |A|ᵀ x into out."""
-    for j in range(A.shape[1]):
-        out[j] = 0.0
-    for i in range(A.shape[0]):
-        xi = x[i]
-        for j in range(A.shape[1]):
-            out[j] += abs(A[i, j]) * xi
 
 
 @_jit
@@ -272,34 +261,9 @@ def log3(R, out) -> None:  # pragma: no cover - compiled
 
 @_jit
 def reference_motion(
-    K,
-    w,
-    y,
-    ref,
-    position,
-    rotation,
-    frame_rot,
-    r_last,
-    r,
-    layout,
-    mode,
-    J,
-    Jdot,
-    q,
-    v,
-    F,
-    z,
-    land,
-    q_posture,
-    posture_gain,
-    Jp,
-    N,
-    qd_r,
-    qdd_r,
-    up,
-    um,
-    work,
-) -> float:  # pragma: no cover - compiled
+    K, w, y, ref, position, rotation, frame_rot, r_last, r, layout, mode, J, Jdot, q, v, F, z, land,
+    q_posture, posture_gain, Jp, N, qd_r, qdd_r, up, um, work
+) -> float:  # fmt: skip
     """Compute the tick up to the model's terms, in place on the controller's buffers.
 
     1. the task error e (eq 11, docs/derivations.md D13) from the frame's position (3,) [m] and
@@ -481,7 +445,7 @@ def robust_terms(
     """
     m, n = J.shape
     if df.shape[0] > 0:
-        _amtv(Jp, df, robust_task)  # |J⁺ᵀ| df, robust_task as scratch
+        _mtv(Jp, df, robust_task, True)  # |J⁺ᵀ| df, robust_task as scratch
         for i in range(m):
             delta_T[i] += robust_task[i]
         if m != n:
@@ -512,31 +476,9 @@ def robust_terms(
 
 @_jit
 def lumped_torque(
-    Y,
-    Y0,
-    Pi,
-    armature,
-    r,
-    c,
-    centred,
-    y,
-    J,
-    Jp,
-    N,
-    v,
-    qd_r,
-    qdd_r,
-    df,
-    eps,
-    layer,
-    linear,
-    null_damping,
-    null_layer,
-    tau,
-    delta_T,
-    robust_task,
-    null_sw,
-):  # pragma: no cover - compiled
+    Y, Y0, Pi, armature, r, c, centred, y, J, Jp, N, v, qd_r, qdd_r, df, eps, layer, linear,
+    null_damping, null_layer, tau, delta_T, robust_task, null_sw
+):  # fmt: skip
     """τ (n,) of eq 26 with the lumped bound (docs/derivations.md D3), in place, from the two
     regressors Y = Y(q, (v + q̇_r)/2, q̈_r) and Y0 = Y(q, (v - q̇_r)/2, 0) of the gravity-free
     model (n, 10n): R = (Y - Y0) Π gives τ̂ = R[:, 0] (+ armature q̈_r) and W = R[:, 1:];
@@ -601,31 +543,9 @@ def stepped_bounds(Ms, Cs, Gs, centred, M, C, G, dM, dC, dG) -> None:  # pragma:
 
 @_jit
 def composed_torque(
-    M,
-    C,
-    G,
-    dM,
-    dC,
-    dG,
-    y,
-    J,
-    Jdot,
-    Jp,
-    N,
-    v,
-    qd_r,
-    qdd_r,
-    df,
-    eps,
-    layer,
-    linear,
-    null_damping,
-    null_layer,
-    tau,
-    delta_T,
-    robust_task,
-    null_sw,
-):  # pragma: no cover - compiled
+    M, C, G, dM, dC, dG, y, J, Jdot, Jp, N, v, qd_r, qdd_r, df, eps, layer, linear, null_damping,
+    null_layer, tau, delta_T, robust_task, null_sw
+):  # fmt: skip
     """τ (n,) of eq 26 with the composed bound, in place: τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ and eq 18's
     δT from eq 8 evaluated right to left (``composed_task_bound``), with D5's parts of |q̈_r|,
     |q̇_r| that J⁺ does not see and β = δM |q̈_r| + δC |q̇_r| + δG for a redundant arm.
@@ -677,7 +597,7 @@ def composed_torque(
         tn[i] = dG[i]
     _amv(dM, qa, tn)
     _amv(dC, qv, tn)
-    _amtv(Jp, tn, delta_T)
+    _mtv(Jp, tn, delta_T, True)
     robust_terms(
         tau, delta_T, beta, y, J, Jp, N, v, qd_r, df, eps, layer, linear, null_damping, null_layer, robust_task, null_sw
     )
