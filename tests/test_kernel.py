@@ -293,3 +293,31 @@ def test_the_compiled_limits_are_limited_torque(rng):
             )
             assert changed == (want is not tau)
             np.testing.assert_array_equal(out if changed else tau, want)
+
+
+def test_the_compiled_elastic_wall_is_its_python_law(rng):
+    """ElasticWall.force (compiled) against force_reference (Python floats), free and frozen
+    (held in contact: the spring may pull; held free: no force), with friction and damping;
+    and the inner integration stage (kernel.elastic_stage) against τ - Jᵀ F."""
+    from robust_impedance.loop import kernel as loop_kernel
+    from robust_impedance.loop.environments import _NO_FORCE as NONE
+
+    wall = ri.ElasticWall(point=[0.3, 0.1, 0.5], normal=[0.2, -0.1, -1.0], stiffness=1e5, friction=0.3, damping=20.0)
+    for _ in range(300):
+        p = wall.point + rng.normal(0, 2e-3, 3)
+        vel = rng.normal(0, 0.05, 3)
+        for frozen in (None, True, False):
+            wall._frozen = frozen
+            want, got = wall.force_reference(p, vel), wall.force(p, vel)
+            assert (got is want) if want is NONE else np.allclose(got, want, rtol=1e-14, atol=1e-12)
+            J6, v, tau = rng.normal(size=(6, 7)), rng.normal(size=7), rng.normal(size=7)
+            applied, F = np.empty(7), np.empty(3)
+            code = -1 if frozen is None else int(frozen)
+            args = (wall.normal, wall._offset, wall.k_e, wall.b_e, wall.mu, wall.v_s, code)
+            pushed = loop_kernel.elastic_stage(J6, p, v, tau, *args, applied, F)
+            F_ref = wall.force_reference(p, J6[:3] @ v)
+            assert pushed == (F_ref is not NONE)
+            np.testing.assert_allclose(
+                applied, tau - J6[:3].T @ (F_ref if pushed else np.zeros(3)), rtol=1e-13, atol=1e-9
+            )
+    wall._frozen = None

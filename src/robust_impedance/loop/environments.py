@@ -38,6 +38,7 @@ from robust_impedance.arm.robot import as_6xn
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.impedance import DesiredImpedance
 from robust_impedance.errors import ConfigurationError
+from robust_impedance.loop import kernel
 
 
 class PlantState(NamedTuple):
@@ -279,14 +280,26 @@ class ElasticWall(_Wall):
         """k_e [N/m]."""
         return self.k_e
 
+    def _frozen_code(self) -> int:
+        frozen = self._frozen
+        return -1 if frozen is None else int(frozen)
+
     def force(self, p, vel) -> np.ndarray:
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
 
         With v_t = vel - (n·vel) n, f_t = μ f_n v_t / sqrt(|v_t|² + v_s²), so
-        F = f_n n + g v_t = (f_n - g n·vel) n + g vel with g = μ f_n / sqrt(|v_t|² + v_s²).
-        Computed on Python floats: these are 3-vectors, and each numpy call would cost more
-        than the arithmetic (it runs at every integration stage).
+        F = f_n n + g v_t = (f_n - g n·vel) n + g vel with g = μ f_n / sqrt(|v_t|² + v_s²),
+        compiled (:func:`~robust_impedance.loop.kernel.elastic_force`; :meth:`force_reference`
+        is the same in Python, the tests' reference).
         """
+        out = np.empty(3)
+        args = (self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, self._frozen_code())
+        if not kernel.elastic_force(*args, np.asarray(p, dtype=float), np.asarray(vel, dtype=float), out):
+            return _NO_FORCE
+        return out
+
+    def force_reference(self, p, vel) -> np.ndarray:
+        """:meth:`force` on Python floats (the compiled law's reference in the tests)."""
         nx, ny, nz = self._n
         px, py, pz = p.tolist()
         depth = nx * px + ny * py + nz * pz - self._offset
@@ -312,11 +325,17 @@ class ElasticWall(_Wall):
 
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """``aba`` under τ - Jᵀ F."""
-        if contact is None:  # the integrator's inner stages
-            placement, J, vel = _frame_kinematics(ps, q, v)
-            F = self.force(placement.translation, vel)
-        else:
-            J, F = contact.J, contact.force
+        if contact is None:  # the integrator's inner stages: the kinematics, then one compiled call
+            model, data, fid = ps.model, ps.data, ps.frame_id
+            pin.computeJointJacobians(model, data, q)
+            position = pin.updateFramePlacement(model, data, fid).translation
+            J6 = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+            applied, F = np.empty(v.shape[0]), np.empty(3)
+            args = (self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, self._frozen_code())
+            if kernel.elastic_stage(J6, position, v, tau, *args, applied, F):
+                return pin.aba(model, data, q, v, applied), F
+            return pin.aba(model, data, q, v, tau), _NO_FORCE
+        J, F = contact.J, contact.force
         if F is _NO_FORCE:
             return pin.aba(ps.model, ps.data, q, v, tau), F
         return pin.aba(ps.model, ps.data, q, v, tau - J.T.dot(F)), F

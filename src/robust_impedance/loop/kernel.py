@@ -1,13 +1,16 @@
 """The loop's per-tick arithmetic that numpy would spend a call per small array on, compiled
 with numba (as :mod:`robust_impedance.controllers.kernel` is for the tick): the envelope's
-test of a tick.
+test of a tick, and the elastic wall's law and its integration stage (the plant's hot path).
 
 Each function states the plain computation it replaces; tests/test_kernel.py compares them.
 """
 
 from __future__ import annotations
 
+import math
+
 import numba
+import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -44,4 +47,59 @@ def within_envelope(
     return True
 
 
-__all__ = ["within_envelope"]
+@_jit
+def elastic_force(normal, offset, k_e, b_e, mu, v_s, frozen, position, vel, out) -> bool:  # pragma: no cover
+    """The elastic wall's force (``ElasticWall.force``, eq 30 with regularised Coulomb
+    friction) at contact position (3,) [m] and velocity (3,) [m/s] into out (3,) [N]; returns
+    whether it is a contact (False: out untouched, no force). ``frozen``: -1 contacts come and
+    go, 1 held in contact (the spring may pull), 0 held free.
+
+    With v_n = n·vel, f_n = k_e depth + b_e v_n and g = μ f_n / sqrt(|v_t|² + v_s²):
+    F = (f_n - g v_n) n + g vel.
+    """
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    depth = nx * position[0] + ny * position[1] + nz * position[2] - offset
+    if frozen == 0 or (depth <= 0.0 and frozen < 0):
+        return False
+    vx, vy, vz = vel[0], vel[1], vel[2]
+    vn = nx * vx + ny * vy + nz * vz
+    f_n = k_e * depth + b_e * vn
+    if f_n <= 0.0 and frozen < 0:
+        return False
+    g = 0.0
+    if mu != 0.0:
+        vt2 = max(vx * vx + vy * vy + vz * vz - vn * vn, 0.0)
+        g = mu * f_n / math.sqrt(vt2 + v_s * v_s)
+    c = f_n - g * vn
+    out[0] = c * nx + g * vx
+    out[1] = c * ny + g * vy
+    out[2] = c * nz + g * vz
+    return True
+
+
+@_jit
+def elastic_stage(
+    J6, position, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, tau_out, F_out
+) -> bool:  # pragma: no cover - compiled
+    """One integration stage's generalized force against the elastic wall: the contact
+    point's velocity J v (J6's linear rows, (6, n) ``LOCAL_WORLD_ALIGNED``), its force
+    (:func:`elastic_force`) into F_out (3,), and τ - Jᵀ F into tau_out (n,); returns whether
+    there is a force (False: tau_out = τ, F_out untouched).
+    """
+    n = v.shape[0]
+    vel = np.zeros(3)
+    for i in range(3):
+        acc = 0.0
+        for j in range(n):
+            acc += J6[i, j] * v[j]
+        vel[i] = acc
+    if not elastic_force(normal, offset, k_e, b_e, mu, v_s, frozen, position, vel, F_out):
+        for j in range(n):
+            tau_out[j] = tau[j]
+        return False
+    for j in range(n):
+        tau_out[j] = tau[j] - (J6[0, j] * F_out[0] + J6[1, j] * F_out[1] + J6[2, j] * F_out[2])
+    return True
+
+
+__all__ = ["elastic_force", "elastic_stage", "within_envelope"]
