@@ -348,6 +348,7 @@ class VSMRCController(Controller):
         self._K = self._tick_map()
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
+        self._has_disturbance = uncertainty is not None and uncertainty.has_disturbance
         self._own_buffers()
         self._sat: Callable[[np.ndarray], np.ndarray] = saturate  # inside the layers: identity (in_layer)
         self._linear = False  # the compiled tick's flag for the same
@@ -387,6 +388,15 @@ class VSMRCController(Controller):
         self._frame_rot = task_space.origin_transpose.copy() if task_space.error_mode == 2 else np.eye(3)
         self._r_last = np.full(3, np.nan)
         rm = self._model  # set before the first call
+        #: The lumped bound's constants as the kernel takes them: Π, the armature, r, c, centred.
+        self._box_map: tuple[Any, ...] = (
+            ()
+            if rm is None
+            else (
+                rm.parameter_map, self._no_df if rm.armature is None else rm.armature, rm.half_widths,
+                rm.centre_offset, rm.centred,
+            )
+        )  # fmt: skip
         k = 0 if rm is None or rm.method != "models" else rm.model_count
         self._stacks = (
             np.zeros((k, n, n)), np.zeros((k, n, n)), np.zeros((k, n)),
@@ -599,9 +609,8 @@ class VSMRCController(Controller):
                 raise SingularJacobianError(f"task Jacobian is singular at q = {np.round(q, 4).tolist()}")
         tau, delta_T, robust_task, null_sw = np.empty(n), self._delta_T, self._robust_task, self._null_sw
         df = self._no_df
-        unc = self.uncertainty
-        if unc is not None and unc.has_disturbance:
-            df = np.asarray(unc.disturbance(t), dtype=float)
+        if self._has_disturbance:
+            df = np.asarray(self.uncertainty.disturbance(t), dtype=float)  # type: ignore[union-attr]
         common = (df, self.eps, self._layer, self._linear, self.null_damping, self.null_boundary_layer)
         rm = self._model
         if rm is None:
@@ -612,11 +621,10 @@ class VSMRCController(Controller):
             kernel.robust_terms(tau, delta_T, beta, y, J, Jp, N, v, qd_r, *common, robust_task, null_sw)
         elif self.bound == "lumped":
             Y, Y0 = rm.regressors_at(q, up, um, qdd_r)
-            arm = self._no_df if rm.armature is None else rm.armature
+            Pi, arm, r, c, centred = self._box_map
             kernel.lumped_torque(
-                Y, Y0, rm.parameter_map, arm, rm.half_widths, rm.centre_offset, rm.centred, y, J, Jp, N, v, qd_r,
-                qdd_r, *common, tau, delta_T, robust_task, null_sw,
-            )  # fmt: skip
+                Y, Y0, Pi, arm, r, c, centred, y, J, Jp, N, v, qd_r, qdd_r, *common, tau, delta_T, robust_task, null_sw
+            )
         else:
             if rm.method == "models":
                 Ms, Cs, Gs, M, C, G, dM, dC, dG = self._stacks
