@@ -256,8 +256,8 @@ def test_log3_and_exp3_match_pinocchio(rng):
 @pytest.mark.parametrize("name", ["paper_elastic", "paper_rigid", "panda_wall"])
 def test_whole_runs_agree(name):
     """A run of the scenario with the compiled tick against one with the plain numpy tick:
-    the recorded torque, force and joint path to 1e-9 of their scales over 0.5 s (500 ticks of
-    the closed loop, which carries the ticks' rounding forward)."""
+    the recorded torque, force and joint path to 1e-11 of their scales over 0.5 s (500 ticks of
+    the closed loop, which carries the ticks' rounding forward; about 1e-13 measured)."""
     runs = []
     for reference in (False, True):
         b = build(name)
@@ -269,7 +269,7 @@ def test_whole_runs_agree(name):
     for series in ("tau", "F", "q"):
         x, y = getattr(a, series), getattr(r, series)
         scale = max(1.0, float(np.max(np.abs(y))))
-        np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * scale, err_msg=series)
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-11 * scale, err_msg=series)
 
 
 def test_the_compiled_limits_are_limited_torque(rng):
@@ -321,3 +321,16 @@ def test_the_compiled_elastic_wall_is_its_python_law(rng):
                 applied, tau - J6[:3].T @ (F_ref if pushed else np.zeros(3)), rtol=1e-13, atol=1e-9
             )
     wall._frozen = None
+
+
+def test_readings_of_any_strides_tick():
+    """A loop's buffers may be views (a state vector's halves, every other entry): the input
+    check and the compiled tick take them, with the torque of contiguous copies."""
+    b = build("panda_wall")
+    fast = b.controller.fork()
+    state = np.zeros(2 * 7)
+    state[::2] = b.q0  # q as a strided view
+    F = np.zeros(12)
+    a = fast.compute(1e-3, state[::2], state[1::2], F[::2])
+    fast = b.controller.fork()
+    np.testing.assert_array_equal(a, fast.compute(1e-3, b.q0.copy(), np.zeros(7), np.zeros(6)))

@@ -840,44 +840,42 @@ def rate_limit_scale(
         ctl = controller.scaled(c)
         ctl.torque_limit = ctl.torque_rate_limit = None
         out = np.empty((n, n + m))
+        h = 1e-6
         with ctl.in_layer():
-            state = None
-            for k in range(-1, n + m):
+            ctl.reset(0.0, q, np.zeros(n))
+            start = ctl.snapshot()
+            base = ctl.compute(controller.period, q, np.zeros(n), np.zeros(m))
+            for k in range(n + m):
                 x = np.zeros(n + m)
-                if k >= 0:
-                    x[k] = 1e-6
-                if state is None:
-                    ctl.reset(0.0, q, np.zeros(n))
-                    state = ctl.snapshot()
-                ctl.restore(state)
-                tau = ctl.compute(controller.period, q, x[:n], x[n:])
-                if k < 0:
-                    base = tau
-                else:
-                    out[:, k] = (tau - base) / 1e-6
+                x[k] = h
+                ctl.restore(start)
+                out[:, k] = (ctl.compute(controller.period, q, x[:n], x[n:]) - base) / h
         return out
 
-    G1 = 2.0 * (response(1.0) - response(0.5))
-    G0 = response(1.0) - G1
+    at_one = response(1.0)
+    G1 = 2.0 * (at_one - response(0.5))
+    G0 = at_one - G1
 
-    def steps(c: float) -> np.ndarray:
-        return sigmas * np.sqrt(2.0 * (((G0 + c * G1) * sig) ** 2).sum(axis=1))
+    def fit(c: float) -> RateFit:
+        steps = sigmas * np.sqrt(2.0 * (((G0 + c * G1) * sig) ** 2).sum(axis=1))
+        j = int(np.argmax(steps / allowed))
+        return RateFit(c, j, float(steps[j]), float(allowed[j]))
 
-    if np.all(steps(1.0) <= allowed):
-        j = int(np.argmax(steps(1.0) / allowed))
-        return RateFit(1.0, j, float(steps(1.0)[j]), float(allowed[j]))
-    lo, hi = 0.0, 1.0  # steps grows with c beyond the fixed part's share: bisect the largest c that fits
-    if np.any(steps(0.0) > allowed):
-        j = int(np.argmax(steps(0.0) / allowed))
-        return RateFit(0.0, j, float(steps(0.0)[j]), float(allowed[j]))
+    def fits(c: float) -> bool:
+        f = fit(c)
+        return f.step <= f.allowed
+
+    if fits(1.0):
+        return fit(1.0)
+    if not fits(0.0):
+        return fit(0.0)._replace(scale=0.0)
+    # each joint's step is the norm of an affine function of c, convex: the c that fit are an
+    # interval holding 0, and bisection finds its end
+    lo, hi = 0.0, 1.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        if np.all(steps(mid) <= allowed):
-            lo = mid
-        else:
-            hi = mid
-    j = int(np.argmax(steps(lo) / allowed))
-    return RateFit(lo, j, float(steps(lo)[j]), float(allowed[j]))
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return fit(lo)
 
 
 def scaled_impedance(impedance: DesiredImpedance, scale: np.ndarray) -> DesiredImpedance:

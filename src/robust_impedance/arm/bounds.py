@@ -350,16 +350,11 @@ class RegressorModel:
         """Max |W Δθ| over the box, element-wise over W's leading axes (:func:`box_bound`)."""
         return box_bound(W, self._r, None if self.centred else self._c)
 
-    def regressors(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
-        """The two regressors (n, 10n) of :meth:`lumped`: Y(q, (v + b)/2, a) of the model and
-        Y(q, (v - b)/2, 0) of the gravity-free one; (Y - Y0) π = M a + C(q, v) b + G
-        (docs/derivations.md D3).
-        """
-        up = (v + b) * 0.5
-        return self.regressors_at(q, up, up - b, a)
-
     def regressors_at(self, q, up, um, a) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`regressors` from the velocities up = (v + b)/2 and um = (v - b)/2 (n,)."""
+        """The two regressors (n, 10n) of :meth:`lumped`, from up = (v + b)/2 and um = (v - b)/2
+        (n,): Y(q, up, a) of the model and Y(q, um, 0) of the gravity-free one, with
+        (Y - Y0) π = M a + C(q, v) b + G (docs/derivations.md D3).
+        """
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, up, a)
         return Y, pin.computeJointTorqueRegressor(self._model0, self._data0, q, um, self._zero)
 
@@ -399,7 +394,8 @@ class RegressorModel:
         """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:
         two regressor calls.
         """
-        Y, Y0 = self.regressors(q, v, a, b)
+        up = (v + b) * 0.5
+        Y, Y0 = self.regressors_at(q, up, up - b, a)
         Y -= Y0
         R = Y.dot(self._Pi)
         tau = R[:, 0]

@@ -6,12 +6,15 @@ models' M, C, G) cost a fixed amount; what was left, about twenty small matrix p
 their Python dispatch, cost three times as much. The functions here do that arithmetic in one
 compiled call each, on buffers the controller owns:
 
-1. :func:`linear_part`: the stacked input w and y = K w (eqs 11-13 and 18, the D s term, the
-   zero-order hold of z), with the contact task's bumpless landing (docs/derivations.md D20);
-2. :func:`reference_velocities`: J⁺ (one LAPACK solve), N, q̇_r and q̈_r (eq 27; D6 for a
-   redundant arm);
-3. :func:`lumped_torque` / :func:`composed_torque`: τ̂ and δT from the regressors (D3) or from
-   M̂, Ĉ, Ĝ and δM, δC, δG (eq 18 with eq 8), then the robust and null-space terms of eq 26.
+1. :func:`reference_motion`, before the model's terms: the task error (its log3 and exp3
+   here), the stacked input w and y = K w (eqs 11-13 and 18, the D s term, the zero-order
+   hold of z), the contact task's bumpless landing (docs/derivations.md D20), J⁺ and N (by
+   Gauss-Jordan elimination), q̇_r and q̈_r (eq 27; D6 for a redundant arm);
+2. :func:`lumped_torque` / :func:`composed_torque`, after them: τ̂ and δT from the
+   regressors (D3) or from M̂, Ĉ, Ĝ and δM, δC, δG (eq 18 with eq 8), then the robust and
+   null-space terms of eq 26 (:func:`robust_terms`);
+3. around the tick: the input check, the repeated tick's copy, the reference block, the
+   actuator limits and the tick's record (D21).
 
 The plain numpy tick (:meth:`VSMRCController.tick_reference
 <robust_impedance.controllers.vsmrc.VSMRCController.tick_reference>`) is the reference the
@@ -197,13 +200,17 @@ def keep_inputs(q, v, F, kq, kv, kF) -> None:  # pragma: no cover - compiled
 
 
 @_jit
-def all_finite(q, v, F) -> bool:  # pragma: no cover - compiled
-    """Whether every entry of the three float arrays is finite (a tick's inputs)."""
-    for x in (q, v, F):
-        for i in range(x.shape[0]):
-            if not math.isfinite(x[i]):
-                return False
+def _finite(x) -> bool:  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
     return True
+
+
+@_jit
+def all_finite(q, v, F) -> bool:  # pragma: no cover - compiled
+    """Whether every entry of the three float arrays (any strides) is finite (a tick's inputs)."""
+    return _finite(q) and _finite(v) and _finite(F)
 
 
 @_jit
@@ -607,12 +614,12 @@ __all__ = [
     "all_finite",
     "composed_torque",
     "diagnostics",
+    "exp3",
     "keep_inputs",
     "limit_torque",
-    "exp3",
     "log3",
-    "minimum_jerk_block",
     "lumped_torque",
+    "minimum_jerk_block",
     "reference_motion",
     "robust_terms",
     "stepped_bounds",

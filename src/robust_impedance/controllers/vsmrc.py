@@ -350,8 +350,7 @@ class VSMRCController(Controller):
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
         self._has_disturbance = uncertainty is not None and uncertainty.has_disturbance
         self._own_buffers()
-        self._sat: Callable[[np.ndarray], np.ndarray] = saturate  # inside the layers: identity (in_layer)
-        self._linear = False  # the compiled tick's flag for the same
+        self._linear = False  # the switching terms as if inside their layers (in_layer)
         self.state = self.new_state()
         if q0 is not None and not self._loop_checked:  # the check at construction
             q = as_vector(q0, n, "q0").copy()
@@ -379,7 +378,7 @@ class VSMRCController(Controller):
         m, n = self.m, self.n
         self._w, self._y = np.zeros(8 * m), np.zeros(7 * m)
         self._Jp, self._N = np.zeros((n, m)), np.zeros((n, n))
-        self._qd_r, self._qdd_r, self._zero_n, self._null_sw = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self._qd_r, self._qdd_r, self._beta, self._null_sw = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._delta_T, self._robust_task = np.zeros(m), np.zeros(m)
         self._land, self._no_df, self._work = np.zeros(5), np.zeros(0), np.zeros((3, m, m))
         self._up, self._um, self._rvec = np.zeros(n), np.zeros(n), np.zeros(3)
@@ -444,11 +443,11 @@ class VSMRCController(Controller):
         linearisation is then exact wherever the real switching is inside its layer
         (docs/derivations.md D19). Axes with Δ = 0 keep the sign function.
         """
-        self._sat, self._linear = _identity, True
+        self._linear = True
         try:
             yield
         finally:
-            self._sat, self._linear = saturate, False
+            self._linear = False
 
     def loop_spec(self) -> LoopSpec:
         """What the loop-rate analysis needs of this controller (:class:`LoopSpec`)."""
@@ -616,7 +615,7 @@ class VSMRCController(Controller):
         if rm is None:
             tau[:] = robot.model_torque(q, v, qdd_r, qd_r)
             delta_T[:] = 0.0
-            beta = self._zero_n
+            beta = self._beta  # no model error, only the disturbance's part
             beta[:] = 0.0
             kernel.robust_terms(tau, delta_T, beta, y, J, Jp, N, v, qd_r, *common, robust_task, null_sw)
         elif self.bound == "lumped":
@@ -674,6 +673,7 @@ class VSMRCController(Controller):
         reference the compiled path is tested against (tests/test_kernel.py); not used by
         :meth:`compute`. Same arguments, same result, same effect on the run state.
         """
+        sat_fn: Callable[[np.ndarray], np.ndarray] = _identity if self._linear else saturate
         sl = self._sl
         robot = self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
@@ -720,18 +720,18 @@ class VSMRCController(Controller):
             qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
 
         if self._smooth:
-            sat = self._sat(y[sl.s_scaled])
+            sat = sat_fn(y[sl.s_scaled])
         else:  # the sign function where Δ = 0
             sat = switching(s, self._layer)
             pos = self._layer > 0
-            sat[pos] = self._sat(y[sl.s_scaled][pos])
+            sat[pos] = sat_fn(y[sl.s_scaled][pos])
         tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
         robust_task = (delta_T + self.eps) * sat
         tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26
         if N is not None:  # drive the null-space part of σ to zero too
             sigma_N = N.dot(v - qd_r)
             if self.null_boundary_layer > 0:
-                sw_N = self._sat(sigma_N * self._inv_null_layer)
+                sw_N = sat_fn(sigma_N * self._inv_null_layer)
             else:
                 sw_N = np.sign(sigma_N)
             null_sw = beta * sw_N

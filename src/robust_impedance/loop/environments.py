@@ -72,14 +72,20 @@ _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
 
-def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
-    """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes: one
+def _frame_jacobian(ps: PlantState, q) -> tuple[pin.SE3, np.ndarray]:
+    """Contact frame placement and its 6-D ``LOCAL_WORLD_ALIGNED`` Jacobian (6, n): one
     ``computeJointJacobians`` pass (it includes the forward kinematics of q).
     """
     model, data, fid = ps.model, ps.data, ps.frame_id
     pin.computeJointJacobians(model, data, q)
     placement = pin.updateFramePlacement(model, data, fid)
-    J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))[:3]
+    return placement, as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+
+
+def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
+    """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes."""
+    placement, J6 = _frame_jacobian(ps, q)
+    J = J6[:3]
     return placement, J, J.dot(v)
 
 
@@ -280,9 +286,12 @@ class ElasticWall(_Wall):
         """k_e [N/m]."""
         return self.k_e
 
-    def _frozen_code(self) -> int:
+    def _law(self) -> tuple[np.ndarray, float, float, float, float, float, int]:
+        """The compiled law's parameters: n, n·point, k_e, b_e, μ, v_s and the frozen mode
+        (-1 contacts come and go, 1 held in contact, 0 held free).
+        """
         frozen = self._frozen
-        return -1 if frozen is None else int(frozen)
+        return self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, -1 if frozen is None else int(frozen)
 
     def force(self, p, vel) -> np.ndarray:
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
@@ -293,8 +302,7 @@ class ElasticWall(_Wall):
         is the same in Python, the tests' reference).
         """
         out = np.empty(3)
-        args = (self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, self._frozen_code())
-        if not kernel.elastic_force(*args, np.asarray(p, dtype=float), np.asarray(vel, dtype=float), out):
+        if not kernel.elastic_force(*self._law(), np.asarray(p, dtype=float), np.asarray(vel, dtype=float), out):
             return _NO_FORCE
         return out
 
@@ -326,15 +334,11 @@ class ElasticWall(_Wall):
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """``aba`` under τ - Jᵀ F."""
         if contact is None:  # the integrator's inner stages: the kinematics, then one compiled call
-            model, data, fid = ps.model, ps.data, ps.frame_id
-            pin.computeJointJacobians(model, data, q)
-            position = pin.updateFramePlacement(model, data, fid).translation
-            J6 = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+            placement, J6 = _frame_jacobian(ps, q)
             applied, F = np.empty(v.shape[0]), np.empty(3)
-            args = (self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, self._frozen_code())
-            if kernel.elastic_stage(J6, position, v, tau, *args, applied, F):
-                return pin.aba(model, data, q, v, applied), F
-            return pin.aba(model, data, q, v, tau), _NO_FORCE
+            if kernel.elastic_stage(J6, placement.translation, v, tau, *self._law(), applied, F):
+                return pin.aba(ps.model, ps.data, q, v, applied), F
+            return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
         J, F = contact.J, contact.force
         if F is _NO_FORCE:
             return pin.aba(ps.model, ps.data, q, v, tau), F

@@ -143,7 +143,7 @@ class Envelope:
         joints = self.joint_limits and (bounded.any() or np.isfinite(v_max).any())
         axes, names = list(robot.task.axes), robot.joint_names
         force_axes = list(controller.impedance.force_axes or ())
-        scale = [1.0]  # the largest |F_d| on a force axis [N] (the default bound's scale)
+        scale = np.ones(1)  # the largest |F_d| on a force axis [N] (the default bound's scale), raised per tick
         if controller.task is not None:  # the task's references: its pressing force
             scale[0] = max(scale[0], abs(controller.task.force))
         if force_axes and self.force_error is None:
@@ -154,7 +154,6 @@ class Envelope:
 
         idx = np.array(force_axes, dtype=np.int64)
         fixed = -1.0 if self.force_error is None else float(self.force_error)
-        scale_box = np.array(scale)
 
         def check(
             e: np.ndarray,
@@ -167,13 +166,10 @@ class Envelope:
             has_force = F is not None and F_d is not None
             if kernel.within_envelope(
                 e, e_max, tau_cmd, tau_max, q, lower, upper, v, v_max, joints,
-                F if has_force else _NONE, F_d if has_force else _NONE, idx, scale_box, fixed, self.force_factor,
+                F if has_force else _NONE, F_d if has_force else _NONE, idx, scale, fixed, self.force_factor,
             ):  # fmt: skip
-                return None  # the common case; the tests below say what was left
-            scale[0] = max(scale[0], float(scale_box[0]))
+                return None  # the common case; the tests below say what was left (the scale is raised)
             if force_axes and F is not None and F_d is not None:
-                fd = abs(F_d[force_axes])
-                scale[0] = max(scale[0], float(fd.max()))
                 bound = self.force_error if self.force_error is not None else self.force_factor * scale[0]
                 err = abs(F[force_axes] - F_d[force_axes])
                 if err.max() > bound:
