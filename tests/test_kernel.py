@@ -323,6 +323,45 @@ def test_the_compiled_elastic_wall_is_its_python_law(rng):
     wall._frozen = None
 
 
+@pytest.mark.parametrize("where", ["elastic", "free"])
+def test_the_plants_compiled_stages_are_its_environments_dynamics(where, rng):
+    """The RK4 step's inner stages through the environment's stage law (PinocchioPlant's fast
+    path: Pinocchio's calls and kernel.rk4_next) and through Environment.dynamics, as every
+    environment without a law takes: bit-equal states and readings, in and out of contact,
+    with a disturbance and with two substeps."""
+
+    class Generic(ri.ElasticWall):
+        def stage_law(self):
+            return None
+
+    class GenericFree(ri.FreeSpace):
+        def stage_law(self):
+            return None
+
+    b = build("panda_wall")
+    robot, q0 = b.plant, b.q0
+    wall = b.environment
+    args = dict(point=wall.point, normal=wall.normal, stiffness=wall.k_e, friction=0.3, damping=5.0)
+    envs = (ri.ElasticWall(**args), Generic(**args)) if where == "elastic" else (ri.FreeSpace(), GenericFree())
+    assert envs[0].stage_law() is not None and envs[1].stage_law() is None
+    for disturbance, max_step in ((None, 1e-3), (lambda t: np.full(robot.n, np.sin(40.0 * t)), 5e-4)):
+        plants = [ri.PinocchioPlant(robot, env, max_step=max_step, disturbance=disturbance) for env in envs]
+        for p in plants:
+            p.reset(q0, np.zeros(robot.n))
+        contacts = 0
+        for k in range(300):
+            tau = rng.normal(0.0, 3.0, robot.n) + (8.0 if k > 100 else -2.0)
+            for p in plants:
+                p.force(tau) if k % 2 else None  # the loop's first stage from force(τ), or not
+                p.step(tau, 1e-3)
+            a, g = plants[0].sense(), plants[1].sense()
+            np.testing.assert_array_equal(a.q, g.q)
+            np.testing.assert_array_equal(a.v, g.v)
+            np.testing.assert_array_equal(a.F, g.F)
+            contacts += bool(np.any(a.F))
+        assert (contacts > 20) == (where == "elastic")
+
+
 def test_readings_of_any_strides_tick():
     """A loop's buffers may be views (a state vector's halves, every other entry): the input
     check and the compiled tick take them, with the torque of contiguous copies."""

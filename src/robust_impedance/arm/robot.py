@@ -153,6 +153,8 @@ class TaskSpace:
 
     def coordinates(self, placement: pin.SE3) -> np.ndarray:
         """Task coordinates x of a frame placement, shape (m,): [m] and [rad]."""
+        if not self.has_rotation:  # the position's components (a fresh array)
+            return placement.translation[self._tr_rows].copy()
         six = np.empty(6)
         six[:3] = placement.translation
         if self.partial_rotation:
@@ -165,6 +167,8 @@ class TaskSpace:
         """The task components (m,) of a world-axis force (3,) [N]: its translational axes,
         zero on the orientation axes (a contact point exerts no moment).
         """
+        if not self.has_rotation:
+            return force[self._tr_rows].copy()
         out = np.zeros(self.dim)
         out[self._tr_pos] = force[self._tr_rows]
         return out

@@ -67,6 +67,22 @@ class Contact(NamedTuple):
     force: np.ndarray | None
 
 
+class StageLaw(NamedTuple):
+    """How the plant's integrator may evaluate an environment whose force is a function of the
+    state alone at its inner stages, without :meth:`Environment.dynamics`'s Python around
+    Pinocchio's calls (docs/derivations.md D23).
+
+    Attributes:
+        kinematic: The force needs the contact frame's kinematics (an elastic wall); False:
+            there is no force (free space), q̈ is ``aba`` under τ.
+        params: The arguments of :func:`~robust_impedance.loop.kernel.elastic_stage` after
+            (J6, position, q̇, τ) and before its outputs: n, n·point, k_e, b_e, μ, v_s, frozen.
+    """
+
+    kinematic: bool
+    params: tuple[np.ndarray, float, float, float, float, float, int]
+
+
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
@@ -113,6 +129,13 @@ class Environment:
 
     def initial_mode(self, ps: PlantState, q: np.ndarray, v: np.ndarray) -> Any:
         """The discrete mode at the start of a run (None for an environment without one)."""
+        return None
+
+    def stage_law(self) -> StageLaw | None:
+        """The law the integrator's inner stages may evaluate directly, now (a frozen contact
+        included), when the force is a function of the state alone; None (here, and for a
+        constraint): the plant calls :meth:`dynamics`. Both give the same q̈ and F.
+        """
         return None
 
     def in_contact_at(self, position: np.ndarray, mode: Any) -> bool:
@@ -175,6 +198,9 @@ class Environment:
         return {"type": self.kind}
 
 
+_FREE_LAW = StageLaw(False, (_NO_FORCE, 0.0, 0.0, 0.0, 0.0, 0.0, 0))  # (no law's parameters)
+
+
 class FreeSpace(Environment):
     """No contact: F = 0."""
 
@@ -184,6 +210,10 @@ class FreeSpace(Environment):
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """Free motion: ``aba``."""
         return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
+
+    def stage_law(self) -> StageLaw:
+        """No force: ``aba`` under τ."""
+        return _FREE_LAW
 
 
 def _three(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -329,7 +359,16 @@ class ElasticWall(_Wall):
     def contact(self, ps, q, v):
         """Kinematics and the (state-determined) force at (q, q̇)."""
         placement, J, vel = _frame_kinematics(ps, q, v)
-        return Contact(placement, J, vel, self.force(placement.translation, vel))
+        F = np.empty(3)
+        if not kernel.elastic_force(*self._law(), placement.translation, vel, F):  # :meth:`force`
+            F = _NO_FORCE
+        return Contact(placement, J, vel, F)
+
+    def stage_law(self) -> StageLaw:
+        """The compiled law (:func:`~robust_impedance.loop.kernel.elastic_stage`) of
+        :meth:`dynamics`'s inner stages.
+        """
+        return StageLaw(True, self._law())
 
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """``aba`` under τ - Jᵀ F."""
@@ -541,6 +580,7 @@ __all__ = [
     "PlantState",
     "RigidMode",
     "RigidWall",
+    "StageLaw",
     "constrained_axes",
     "contact_stiffness",
     "environment_from_dict",

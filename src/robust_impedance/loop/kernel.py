@@ -102,4 +102,20 @@ def elastic_stage(
     return True
 
 
-__all__ = ["elastic_force", "elastic_stage", "within_envelope"]
+@_jit
+def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
+    """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3) of a step from X[0] = (q, q̇)
+    (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's state
+    X[i + 1] = X[0] + c K[i] (the plant's ``x + c * K[i]``, element by element, as numpy
+    rounds it: no fused multiply-add here).
+    """
+    n = a.shape[0]
+    for j in range(n):
+        K[i, j] = X[i, n + j]
+        K[i, n + j] = a[j]
+    if i < 3:
+        for j in range(2 * n):
+            X[i + 1, j] = X[0, j] + c * K[i, j]
+
+
+__all__ = ["elastic_force", "elastic_stage", "rk4_next", "within_envelope"]

@@ -25,11 +25,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import Robot, TaskSpace
 from robust_impedance.errors import ConfigurationError, SimulationDiverged
+from robust_impedance.loop import kernel
 from robust_impedance.loop.environments import Contact, Environment, FreeSpace, PlantState
+from robust_impedance.loop.kernel import elastic_stage
 from robust_impedance.loop.record import PlantInfo
 
 
@@ -224,6 +227,10 @@ class PinocchioPlant(Plant):
         self._first: tuple[Any, np.ndarray, np.ndarray] | None = None  # (τ, q̈, F) of force(τ)
         self._split: tuple[float, int, float] = (math.nan, 1, 0.0)  # the last step's (duration, count, h)
         self._K = np.empty((4, 2 * self.n))  # the RK4 stages' state derivatives (q̇, q̈)
+        self._X = np.empty((4, 2 * self.n))  # the RK4 stages' states (q, q̇)
+        self._stage_q = [row[: self.n] for row in self._X]
+        self._stage_v = [row[self.n :] for row in self._X]
+        self._applied_buf, self._F_buf = np.empty(self.n), np.empty(3)
 
     # ------------------------------------------------------------------ the contract
     def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
@@ -353,31 +360,55 @@ class PinocchioPlant(Plant):
         """One classical Runge-Kutta step under the held τ (minus f̃(t)); ``first`` is the
         stage-1 derivative if :meth:`force` computed it. Returns (q, q̇) at t + h (views of
         one new state vector).
+
+        The stages' states and derivatives live in two (4, 2n) buffers that
+        :func:`~robust_impedance.loop.kernel.rk4_next` fills; where the environment's force
+        is a law of the state alone (:meth:`Environment.stage_law`), an inner stage is
+        Pinocchio's calls and one compiled call (docs/derivations.md D23).
         """
-        n = self.n
-        ps, dynamics = self._ps, self.environment.dynamics
-        hh, h6 = 0.5 * h, h / 6.0
+        ps, env = self._ps, self.environment
+        hh = 0.5 * h
         if self.disturbance is None:
             tau1 = tau2 = tau4 = tau
         else:
             tau1, tau2, tau4 = self._applied(tau, t), self._applied(tau, t + hh), self._applied(tau, t + h)
-        x = np.concatenate((q, v))
-        K = self._K
-        K[0, :n] = v
-        K[0, n:] = (
-            first[1]
-            if first is not None
-            else dynamics(ps, q, v, tau1, mode, self._contact if q is self._q else None)[0]
-        )
-        for i, (c, tau_i) in enumerate(((hh, tau2), (hh, tau2), (h, tau4)), start=1):
-            xi = x + c * K[i - 1]
-            K[i, :n] = xi[n:]
-            K[i, n:] = dynamics(ps, xi[:n], xi[n:], tau_i, mode)[0]
-        x += h6 * _RK4_WEIGHTS.dot(K)
+        X, K, Xq, Xv = self._X, self._K, self._stage_q, self._stage_v
+        np.concatenate((q, v), out=X[0])
+        if first is not None:
+            a = first[1]
+        else:
+            a = env.dynamics(ps, q, v, tau1, mode, self._contact if q is self._q else None)[0]
+        step_next = kernel.rk4_next
+        step_next(X, K, a, 0, hh)
+        law = env.stage_law()
+        model, data, fid = ps.model, ps.data, ps.frame_id
+        applied_buf, F_buf = self._applied_buf, self._F_buf
+        normal, offset, k_e, b_e, mu, v_s, frozen = _NO_LAW if law is None else law.params
+        for i, c, tau_i in ((1, hh, tau2), (2, h, tau2), (3, 0.0, tau4)):
+            qi, vi = Xq[i], Xv[i]
+            if law is None:
+                a = env.dynamics(ps, qi, vi, tau_i, mode)[0]
+            elif law.kinematic:
+                pin.computeJointJacobians(model, data, qi)
+                position = pin.updateFramePlacement(model, data, fid).translation
+                J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+                applied = applied_buf
+                if not elastic_stage(
+                    J6, position, vi, tau_i, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F_buf
+                ):
+                    applied = tau_i
+                a = pin.aba(model, data, qi, vi, applied)
+            else:
+                a = pin.aba(model, data, qi, vi, tau_i)
+            step_next(X, K, a, i, c)
+        x = X[0] + (h / 6.0) * _RK4_WEIGHTS.dot(K)
+        n = self.n
         return x[:n], x[n:]
 
 
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_NO_LAW = (np.zeros(3), 0.0, 0.0, 0.0, 0.0, 0.0, 0)  # no stage law: its parameters unused
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
