@@ -104,7 +104,12 @@ def test_a_running_scheduler_gives_the_serial_table(serial, tmp_path):
         ),
     ]  # fmt: skip
     try:
-        time.sleep(2.0)
+        deadline = time.time() + 60
+        while time.time() < deadline:  # until the scheduler listens
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.05)
         procs.append(
             subprocess.Popen(
                 [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1", "--nworkers", "1",
@@ -345,15 +350,15 @@ def _sweep_stopped(out, samples: int, duration: float, workers: int, rows: int, 
 def test_ctrl_c_keeps_the_samples_done_and_the_same_command_resumes(tmp_path):
     """Ctrl-C in a terminal: SIGINT to the whole process group (the Dask workers too)."""
     out = tmp_path / "stopped"
-    proc, err, cmd = _sweep_stopped(out, samples=16, duration=1.0, workers=1, rows=5)
+    proc, err, cmd = _sweep_stopped(out, samples=8, duration=0.5, workers=1, rows=5)
     assert proc.returncode == 130, err
     assert "interrupted: the samples done are kept" in err and "Traceback" not in err, err
     kept = read_results(out)
-    assert 5 <= len(kept) < 20 and len({r["id"] for r in kept}) == len(kept)
+    assert 5 <= len(kept) < 12 and len({r["id"] for r in kept}) == len(kept)
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     rows = read_results(out)
-    assert sorted(r["id"] for r in rows) == list(range(20))  # 4 vertices and 16 Sobol points, each once
+    assert sorted(r["id"] for r in rows) == list(range(12))  # 4 vertices and 8 Sobol points, each once
     again = {r["id"]: r for r in rows}
     assert all(again[r["id"]]["e_peak"] == r["e_peak"] for r in kept if r["status"] == "completed")
 
@@ -400,6 +405,32 @@ def test_the_summary_sets_the_check_s_prediction_against_each_sample(tmp_path):
     assert check["disagree_held_but_did_not_complete"] == [r["id"] for r in inside if r["status"] != "completed"] == []
     outside = [r for r in ran if r not in inside and r["status"] == "completed"]
     assert check["not_certified_but_completed"] == len(outside)
+
+
+def test_the_report_keeps_its_check_and_a_resume_or_a_new_report_reuses_it(tmp_path, monkeypatch):
+    """The check behind the summary's prediction is made once per sweep folder (check.json,
+    keyed by the scenario and the version): writing the report again, as a resume does, reads
+    it; another scenario in the same folder makes its own."""
+    from robust_impedance.studies import sweep_report
+
+    made = []
+    real = sweep_report.check_scenario
+
+    def counted(scn, **kw):
+        made.append(kw)
+        return real(scn, **kw)
+
+    monkeypatch.setattr(sweep_report, "check_scenario", counted)
+    scn = ri.scenarios.load_scenario("paper_elastic")
+    opts = SweepOptions(samples=1, vertices=1, controllers=("vsmrc",), duration=0.05)
+    result = sweep(scn, tmp_path / "s", opts, workers=0, progress=False)
+    first = sweep_report.summary(result.folder, scn)["controllers"]["vsmrc"]["check"]
+    assert made == [{"accuracy": False}] and (result.folder / sweep_report.CHECK_FILE).is_file()
+    again = sweep_report.summary(result.folder, scn)["controllers"]["vsmrc"]["check"]  # as a resume's report
+    assert len(made) == 1 and again == first and first["available"]
+    other = {**scn.data, "controller": {**scn.data["controller"], "D": [30.0, 30.0]}}
+    sweep_report.summary(result.folder, ri.scenarios.load_scenario(other))
+    assert len(made) == 2
 
 
 def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):

@@ -6,16 +6,19 @@ figures, a self-contained ``report.html`` and the worst samples as scenario file
 from __future__ import annotations
 
 import base64
+import hashlib
 import html
+import json
 import math
 import os
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from robust_impedance._files import write_atomically, write_bytes
+from robust_impedance._version import __version__
 from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios.schema import Scenario, dump_toml, load_scenario
@@ -34,22 +37,58 @@ def sample_of(row: dict[str, Any]) -> Sample:
     return Sample(int(row["id"]), str(row["kind"]), str(row["controller"]), plant, values, int(row["seed"]))
 
 
-def _scenario_check(scenario: Scenario) -> Any:
+class _Check(NamedTuple):
+    """What a sweep's summary needs of the loop-rate check: its verdict and the certified box."""
+
+    ok: bool
+    certified: dict[str, tuple[float, float]]
+
+
+#: The file in a sweep's folder that keeps the check of its scenario (a resume reuses it).
+CHECK_FILE = "check.json"
+
+
+def _scenario_check(scenario: Scenario, folder: Path | None = None) -> _Check | str:
     """The loop-rate check of the scenario's VSMRC controller (one for both VSMRC variants: the
-    robust term does not enter the conditions' gains), or the reason it did not run.
+    robust term does not enter the conditions' gains), or the reason it did not run. Its
+    verdict and certified box only (the accuracy prediction is not asked for); kept in
+    ``folder``'s :data:`CHECK_FILE` under a key of the scenario and the library's version, so
+    that the report of a resumed sweep does not make it again.
     """
     import warnings
 
+    data = {**scenario.data, "controller": {**scenario.data.get("controller", {}), "type": "vsmrc"}}
+    text = json.dumps([__version__, str(scenario.origin), data], sort_keys=True, default=str)
+    key = hashlib.sha256(text.encode()).hexdigest()
+    path = None if folder is None else folder / CHECK_FILE
+    if path is not None and path.is_file():
+        try:
+            kept = json.loads(path.read_text())
+            if kept.get("key") == key:
+                if "why" in kept:
+                    return str(kept["why"])
+                box = {str(k): (float(lo), float(hi)) for k, (lo, hi) in kept["certified"].items()}
+                return _Check(bool(kept["ok"]), box)
+        except (OSError, ValueError, KeyError, TypeError):
+            pass  # an unreadable or older file: the check is made again and the file rewritten
+    out: _Check | str
     try:
-        data = {**scenario.data, "controller": {**scenario.data.get("controller", {}), "type": "vsmrc"}}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the check's own report is the point here
-            return check_scenario(Scenario(data, scenario.origin))
+            report = check_scenario(Scenario(data, scenario.origin), accuracy=False)
+        out = _Check(report.ok, dict(report.certified))
     except Exception as exc:  # noqa: BLE001 - the check is advice: its failure is reported, not fatal
-        return f"the check did not run: {exc}"
+        out = f"the check did not run: {exc}"
+    if path is not None:
+        kept = (
+            {"key": key, "why": out} if isinstance(out, str) else {"key": key, "ok": out.ok, "certified": out.certified}
+        )
+        body = json.dumps(kept, indent=1, default=jsonable)
+        write_atomically(path, lambda fh: fh.write(body.encode()))
+    return out
 
 
-def _prediction(report: Any, rows: list[dict[str, Any]]) -> dict[str, Any]:
+def _prediction(report: _Check | str, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The loop-rate check's prediction for one controller's samples."""
     if isinstance(report, str):
         return {"available": False, "why": report}
@@ -84,13 +123,15 @@ def _prediction(report: Any, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def summary(folder: str | os.PathLike, scenario: Scenario | None = None) -> dict[str, Any]:
-    """The summary of a sweep's results (``scenario``: for the check's prediction)."""
+    """The summary of a sweep's results (``scenario``: for the check's prediction, whose check
+    is kept in the folder's :data:`CHECK_FILE`).
+    """
     rows = [r for r in read_results(folder) if r["status"] != "skipped"]
     skipped = [r for r in read_results(folder) if r["status"] == "skipped"]
     varied = any(k.startswith("v:") for r in rows[:1] for k in r)
     out: dict[str, Any] = {"statement": STATEMENT, "samples": len(rows) + len(skipped), "controllers": {}}
     out["skipped"] = [{"id": r["id"], "reason": r["reason"]} for r in skipped]
-    check_report: Any = None
+    check_report: _Check | str | None = None
     for ctl in sorted({r["controller"] for r in rows}):
         mine = [r for r in rows if r["controller"] == ctl]
         counts = Counter(r["status"] for r in mine)
@@ -128,7 +169,7 @@ def summary(folder: str | os.PathLike, scenario: Scenario | None = None) -> dict
                 entry["check"] = {"available": False, "why": "a VSMRC controller and no varied keys besides the plant"}
             else:
                 if check_report is None:
-                    check_report = _scenario_check(scenario)
+                    check_report = _scenario_check(scenario, Path(folder))
                 entry["check"] = _prediction(check_report, mine)
         out["controllers"][ctl] = entry
     return out
@@ -303,8 +344,6 @@ def write_report(
     """``summary.json``, the figures, ``report.html`` and the worst samples' scenario files
     (``map_columns``: the pass/fail map's two columns, from :func:`~robust_impedance.studies.sweeps.map_columns`).
     """
-    import json
-
     folder = Path(folder)
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     s = summary(folder, scn)
