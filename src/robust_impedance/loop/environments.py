@@ -98,6 +98,27 @@ def _frame_jacobian(ps: PlantState, q) -> tuple[pin.SE3, np.ndarray]:
     return placement, as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
 
 
+def law_stage(
+    ps: PlantState,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    params: tuple[np.ndarray, float, float, float, float, float, int],
+    applied: np.ndarray,
+    F: np.ndarray,
+) -> tuple[np.ndarray, bool]:
+    """q̈ (n,) [rad/s²] at one integration stage against a state-determined law
+    (:class:`StageLaw` ``params``; docs/derivations.md D23): the contact frame's kinematics,
+    :func:`~robust_impedance.loop.kernel.elastic_stage` into the buffers ``applied`` (n,) and
+    ``F`` (3,) [N], and ``aba`` under τ - Jᵀ F; and whether there is a force (False: F untouched).
+    """
+    placement, J6 = _frame_jacobian(ps, q)
+    normal, offset, k_e, b_e, mu, v_s, frozen = params
+    if kernel.elastic_stage(J6, placement.translation, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F):
+        return pin.aba(ps.model, ps.data, q, v, applied), True
+    return pin.aba(ps.model, ps.data, q, v, tau), False
+
+
 def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
     """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes."""
     placement, J6 = _frame_jacobian(ps, q)
@@ -331,8 +352,12 @@ class ElasticWall(_Wall):
         compiled (:func:`~robust_impedance.loop.kernel.elastic_force`; :meth:`force_reference`
         is the same in Python, the tests' reference).
         """
+        return self._force_at(np.asarray(p, dtype=float), np.asarray(vel, dtype=float))
+
+    def _force_at(self, p: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """:meth:`force` of float arrays (3,), compiled."""
         out = np.empty(3)
-        if not kernel.elastic_force(*self._law(), np.asarray(p, dtype=float), np.asarray(vel, dtype=float), out):
+        if not kernel.elastic_force(*self._law(), p, vel, out):
             return _NO_FORCE
         return out
 
@@ -359,10 +384,7 @@ class ElasticWall(_Wall):
     def contact(self, ps, q, v):
         """Kinematics and the (state-determined) force at (q, q̇)."""
         placement, J, vel = _frame_kinematics(ps, q, v)
-        F = np.empty(3)
-        if not kernel.elastic_force(*self._law(), placement.translation, vel, F):  # :meth:`force`
-            F = _NO_FORCE
-        return Contact(placement, J, vel, F)
+        return Contact(placement, J, vel, self._force_at(placement.translation, vel))
 
     def stage_law(self) -> StageLaw:
         """The compiled law (:func:`~robust_impedance.loop.kernel.elastic_stage`) of
@@ -373,11 +395,9 @@ class ElasticWall(_Wall):
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """``aba`` under τ - Jᵀ F."""
         if contact is None:  # the integrator's inner stages: the kinematics, then one compiled call
-            placement, J6 = _frame_jacobian(ps, q)
-            applied, F = np.empty(v.shape[0]), np.empty(3)
-            if kernel.elastic_stage(J6, placement.translation, v, tau, *self._law(), applied, F):
-                return pin.aba(ps.model, ps.data, q, v, applied), F
-            return pin.aba(ps.model, ps.data, q, v, tau), _NO_FORCE
+            F = np.empty(3)
+            a, pushed = law_stage(ps, q, v, tau, self._law(), np.empty(v.shape[0]), F)
+            return a, F if pushed else _NO_FORCE
         J, F = contact.J, contact.force
         if F is _NO_FORCE:
             return pin.aba(ps.model, ps.data, q, v, tau), F
@@ -584,4 +604,5 @@ __all__ = [
     "constrained_axes",
     "contact_stiffness",
     "environment_from_dict",
+    "law_stage",
 ]

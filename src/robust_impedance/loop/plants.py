@@ -31,8 +31,7 @@ from robust_impedance._checks import as_vector
 from robust_impedance.arm.robot import Robot, TaskSpace
 from robust_impedance.errors import ConfigurationError, SimulationDiverged
 from robust_impedance.loop import kernel
-from robust_impedance.loop.environments import Contact, Environment, FreeSpace, PlantState
-from robust_impedance.loop.kernel import elastic_stage
+from robust_impedance.loop.environments import Contact, Environment, FreeSpace, PlantState, law_stage
 from robust_impedance.loop.record import PlantInfo
 
 
@@ -381,23 +380,14 @@ class PinocchioPlant(Plant):
         step_next = kernel.rk4_next
         step_next(X, K, a, 0, hh)
         law = env.stage_law()
-        model, data, fid = ps.model, ps.data, ps.frame_id
-        applied_buf, F_buf = self._applied_buf, self._F_buf
-        normal, offset, k_e, b_e, mu, v_s, frozen = _NO_LAW if law is None else law.params
+        model, data = ps.model, ps.data
+        applied, F = self._applied_buf, self._F_buf
         for i, c, tau_i in ((1, hh, tau2), (2, h, tau2), (3, 0.0, tau4)):
             qi, vi = Xq[i], Xv[i]
             if law is None:
                 a = env.dynamics(ps, qi, vi, tau_i, mode)[0]
             elif law.kinematic:
-                pin.computeJointJacobians(model, data, qi)
-                position = pin.updateFramePlacement(model, data, fid).translation
-                J6 = pin.getFrameJacobian(model, data, fid, _LWA)
-                applied = applied_buf
-                if not elastic_stage(
-                    J6, position, vi, tau_i, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F_buf
-                ):
-                    applied = tau_i
-                a = pin.aba(model, data, qi, vi, applied)
+                a = law_stage(ps, qi, vi, tau_i, law.params, applied, F)[0]
             else:
                 a = pin.aba(model, data, qi, vi, tau_i)
             step_next(X, K, a, i, c)
@@ -407,8 +397,6 @@ class PinocchioPlant(Plant):
 
 
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_NO_LAW = (np.zeros(3), 0.0, 0.0, 0.0, 0.0, 0.0, 0)  # no stage law: its parameters unused
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
