@@ -11,7 +11,7 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.analysis.loop_rate import _delayed_radius
 from robust_impedance.controllers.base import Controller, Diagnostics
-from robust_impedance.loop.certificate import FAST_LIMIT, box_plants, certify, split_modes
+from robust_impedance.loop.certificate import FAST_LIMIT, TickMap, box_plants, certify, operating_points, split_modes
 from robust_impedance.studies.scenario_check import certify_scenario
 
 GANTRY = """<robot name="gantry">
@@ -122,6 +122,38 @@ def test_the_nominal_baseline_and_a_scenario_controller_are_certified():
         nominal = certify_scenario("paper_elastic", controller="nominal")
     assert nominal.ok and len(nominal.plants) == 4 and nominal.fast < 1.0
     assert {e.plant for e in nominal.entries} == set(nominal.plants)
+
+
+@pytest.mark.parametrize("central", [False, True])
+def test_the_jacobian_is_the_finite_differences_of_the_tick_map_bit_for_bit(central):
+    """TickMap.jacobian's inner step (no snapshots) against the map's public form,
+    image(with_vector(point, x ± h e_j)), on panda_wall with readings in flight."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build("panda_wall")
+    plant = ri.PinocchioPlant(b.nominal, b.environment, max_step=b.controller.period / 2)
+    loop = TickMap(plant, b.controller.fork(), (2, 1))
+    point = operating_points(loop, b.q0, None, 0.05, 1)[0][1]
+    A = loop.jacobian(point, central=central)
+    x0 = loop.vector(point)
+    assert np.array_equal(loop.vector(loop.point(point.t)), x0)  # the loop is back at the point
+    plain = np.empty_like(A)
+    with loop.controller.in_layer():
+        loop.restore(point)
+        with b.environment.frozen(plant.state().position, point.plant.mode):
+            base = loop.image(point)
+            for j in range(x0.size):
+                h = 1e-6 * max(1.0, abs(x0[j]))
+                e = np.zeros(x0.size)
+                e[j] = h
+                up = loop.image(loop.with_vector(point, x0 + e))
+                if central:
+                    plain[:, j] = (up - loop.image(loop.with_vector(point, x0 - e))) / (2 * h)
+                else:
+                    plain[:, j] = (up - base) / h
+    n, m = b.nominal.n, b.nominal.m
+    assert x0.size == 2 * n + m + m + 2 * n + 2 * m  # q, v, F, z, a joint reading and two forces in flight
+    assert np.array_equal(A, plain) and np.abs(A).max() > 1.0
 
 
 def test_box_plants_are_the_certified_vertices():

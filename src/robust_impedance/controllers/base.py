@@ -225,13 +225,14 @@ class ControllerState:
         """A copy that shares no array of the state's own with this one (its arrays, and those
         in its tuples, are copied; the records a tick made, which nothing changes, are shared).
         """
-        out = copy.copy(self)  # the fields as they are, then their arrays copied
+        out = object.__new__(type(self))  # the fields as they are, then their arrays copied
         own = out.__dict__
-        for name, value in own.items():
+        for name, value in self.__dict__.items():
             if isinstance(value, np.ndarray):
-                own[name] = value.copy()
+                value = value.copy()
             elif type(value) is tuple:
-                own[name] = tuple(x.copy() if isinstance(x, np.ndarray) else x for x in value)
+                value = tuple([x.copy() if isinstance(x, np.ndarray) else x for x in value])
+            own[name] = value
         return out
 
     def vector(self) -> np.ndarray:
@@ -313,9 +314,11 @@ class Controller(ABC):
         """A copy of the run state, to :meth:`restore` later (bit-equal torques from there on)."""
         return self.state.copy()
 
-    def restore(self, state: ControllerState) -> None:
+    def restore(self, state: ControllerState, *, copy: bool = True) -> None:
         """Continue from ``state`` (a :meth:`snapshot` of this controller or of a :meth:`fork`);
-        a copy is taken, so the same snapshot can be restored again.
+        a copy is taken, so the same snapshot can be restored again (``copy=False``: the
+        controller takes ``state`` itself, which the caller must then leave alone, as a fresh
+        :meth:`ControllerState.with_vector` that is used once).
 
         Raises:
             ConfigurationError: a state of another controller type.
@@ -337,7 +340,7 @@ class Controller(ABC):
                         f"restore: the state's {name} has shape {b.shape}, this controller's {a.shape} "
                         f"(a snapshot of a controller of another arm or task?)"
                     )
-        self.state = state.copy()
+        self.state = state.copy() if copy else state
 
     def fork(self: _C) -> _C:
         """A controller of the same configuration with a run state of its own (a fresh one):

@@ -220,21 +220,55 @@ class TickMap:
         env = self.plant.environment
         self.restore(point)
         mode = env.frozen(self.plant.state().position, point.plant.mode) if env is not None else nullcontext()
+        self.restore(point)  # checks the point's states against this loop's once
+        up, down = np.empty(N), np.empty(N)
         with layer, mode:
-            base = None if central else self.image(point)
+            if not central:
+                self._image_into(point, x0, down)
             for j in range(N):
                 h = rel_step * max(1.0, abs(x0[j]))
                 xp = x0.copy()
                 xp[j] += h
-                up = self.image(self.with_vector(point, xp))
-                if base is None:
+                self._image_into(point, xp, up)
+                if central:
                     xm = x0.copy()
                     xm[j] -= h
-                    A[:, j] = (up - self.image(self.with_vector(point, xm))) / (2 * h)
+                    self._image_into(point, xm, down)
+                    A[:, j] = (up - down) / (2 * h)
                 else:
-                    A[:, j] = (up - base) / h
+                    A[:, j] = (up - down) / h
         self.restore(point)
         return A
+
+    def _image_into(self, point: LoopPoint, x: np.ndarray, out: np.ndarray) -> None:
+        """Φ of ``point`` with its continuous state ``x`` (as :meth:`image` of
+        :meth:`with_vector`, bit for bit), written into ``out``: the finite differences' inner
+        step, without the snapshots' copies and checks (the point's were checked once).
+        """
+        n, m = self.plant.n, self.plant.m
+        c = x.size - 2 * n - m - 2 * n * len(point.joints_in_flight) - m * len(point.forces_in_flight)
+        self.plant.restore(point.plant._replace(q=x[:n], v=x[n : 2 * n], F=x[2 * n : 2 * n + m]))
+        at = 2 * n + m
+        self.controller.restore(point.controller.with_vector(x[at : at + c]), copy=False)
+        at += c
+        joints = []
+        for _ in point.joints_in_flight:
+            joints.append((x[at : at + n].copy(), x[at + n : at + 2 * n].copy()))
+            at += 2 * n
+        self._joints = joints
+        self._forces = [x[at + k * m : at + (k + 1) * m].copy() for k in range(len(point.forces_in_flight))]
+        self.tick(point.t)
+        p = self.plant.snapshot()
+        out[:n], out[n : 2 * n], out[2 * n : 2 * n + m] = p.q, p.v, p.F
+        at = 2 * n + m
+        out[at : at + c] = self.controller.state.vector()
+        at += c
+        for a, b in self._joints:
+            out[at : at + n], out[at + n : at + 2 * n] = a, b
+            at += 2 * n
+        for f in self._forces:
+            out[at : at + m] = f
+            at += m
 
 
 @dataclass(frozen=True)
