@@ -323,6 +323,54 @@ def test_the_compiled_elastic_wall_is_its_python_law(rng):
     wall._frozen = None
 
 
+def test_the_compiled_rigid_wall_is_its_numpy_law(rng):
+    """RigidWall._constrained (Pinocchio's calls, then kernel.rigid_constraint) against
+    constrained_reference (numpy) on the paper's arm and the Panda: q̈, λ, the force direction
+    and the friction sign, bilateral (the sign turned when λ changes sign) and one-sided, with
+    and without friction, to 1e-12 of their scales (numpy's BLAS sums in another order)."""
+    from robust_impedance.loop.environments import PlantState
+
+    turned = 0
+    for name in ("paper_rigid", "panda_wall"):
+        b = build(name)
+        robot = b.plant
+        for mu, bilateral in ((0.3, True), (0.3, False), (0.0, True)):
+            wall = ri.RigidWall(point=[0.3, 0.1, 0.5], normal=[0.2, -0.1, -1.0], friction=mu, bilateral=bilateral)
+            ps = PlantState(robot.model, robot.model.createData(), robot.frame_id)
+            for _ in range(150):
+                q, v = b.q0 + rng.normal(0.0, 0.1, robot.n), rng.normal(0.0, 1.0, robot.n)
+                tau = rng.normal(0.0, 20.0, robot.n)
+                for sign in (1.0, -1.0):
+                    a, lam, direction, s = wall._constrained(ps, q, v, tau, sign)
+                    a_ref, lam_ref, direction_ref, s_ref = wall.constrained_reference(ps, q, v, tau, sign)
+                    assert s == s_ref
+                    turned += s != sign
+                    _close(a, a_ref, "q̈")
+                    _close(lam, lam_ref, "λ")
+                    _close(direction, direction_ref, "the force direction")
+    assert turned > 10  # the bilateral sign's turn is exercised
+
+
+@pytest.mark.parametrize("name", ["paper_rigid", "paper_rigid_onesided"])
+def test_whole_rigid_runs_agree_with_the_numpy_wall(name):
+    """A run against the compiled rigid wall and one against its numpy law
+    (constrained_reference): the recorded torque, force and joint path to 1e-11 of their scales
+    over 0.5 s."""
+    runs = []
+    for reference in (False, True):
+        b = build(name)
+        if reference:
+            b.environment._constrained = b.environment.constrained_reference  # type: ignore[method-assign]
+        kw = {**b.sim, "duration": 0.5}
+        runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
+    a, r = runs
+    assert np.any(a.F != 0.0)
+    for series in ("tau", "F", "q"):
+        x, y = getattr(a, series), getattr(r, series)
+        scale = max(1.0, float(np.max(np.abs(y))))
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-11 * scale, err_msg=series)
+
+
 @pytest.mark.parametrize("where", ["elastic", "free"])
 def test_the_plants_compiled_stages_are_its_environments_dynamics(where, rng):
     """The RK4 step's inner stages through the environment's stage law (PinocchioPlant's fast

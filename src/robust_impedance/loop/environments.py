@@ -471,7 +471,27 @@ class RigidWall(_Wall):
 
     def _constrained(self, ps: PlantState, q, v, tau, sign: float):
         """q̈, λ, the force direction and the sign used, for the contact held (the KKT system
-        of docs/derivations.md D10, friction folded in; the bilateral sign resolved).
+        of docs/derivations.md D10, friction folded in; the bilateral sign resolved):
+        Pinocchio's calls, then :func:`~robust_impedance.loop.kernel.rigid_constraint`
+        (:meth:`constrained_reference` is the same in numpy, the tests' reference).
+        """
+        model, data, fid = ps.model, ps.data, ps.frame_id
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        pin.computeJointJacobians(model, data)  # from the placements just computed
+        placement = pin.updateFramePlacement(model, data, fid)
+        J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+        drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+        a_free = pin.aba(model, data, q, v, tau)
+        Minv = pin.computeMinverse(model, data, q)
+        a, direction = np.empty(model.nv), np.empty(3)
+        lam, sign = kernel.rigid_constraint(
+            J, drift, placement.translation, v, a_free, Minv, self.normal, self._offset, self.omega, self.mu,
+            self.v_s, sign, self.bilateral, a, direction,
+        )  # fmt: skip
+        return a, lam, direction, sign
+
+    def constrained_reference(self, ps: PlantState, q, v, tau, sign: float):
+        """:meth:`_constrained` in numpy (the compiled law's reference in the tests).
 
         The KKT system [[M, Jdᵀ], [Jn, 0]] [q̈; λ] = [τ - h; c] by its Schur complement: with
         q̈_free = M⁻¹ (τ - h) (Pinocchio's ``aba``) and M⁻¹ (Pinocchio's ``computeMinverse``),

@@ -1,6 +1,7 @@
 """The loop's per-tick arithmetic that numpy would spend a call per small array on, compiled
 with numba (as :mod:`robust_impedance.controllers.kernel` is for the tick): the envelope's
-test of a tick, and the elastic wall's law and its integration stage (the plant's hot path).
+test of a tick, the elastic wall's law and its integration stage, and the rigid wall's held
+contact (the plant's hot path).
 
 Each function states the plain computation it replaces; tests/test_kernel.py compares them.
 """
@@ -103,6 +104,74 @@ def elastic_stage(
 
 
 @_jit
+def rigid_constraint(
+    J, drift, position, v, a_free, Minv, normal, offset, omega, mu, v_s, sign, bilateral, a_out, direction_out
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """The rigid wall's held contact after Pinocchio's calls (docs/derivations.md D10, D23).
+
+    ``RigidWall._constrained`` calls it; ``RigidWall.constrained_reference`` is its numpy form,
+    the tests' reference. From the contact point's Jacobian J ((6, n) or (3, n): its linear
+    rows), its classical acceleration drift (3,) and position (3,), q̇, q̈_free = M⁻¹ (τ - h)
+    and M⁻¹, the Schur complement's
+
+        c = -n·drift - 2ω Jn q̇ - ω² depth,    Jn = nᵀ J,  t̂ = v_t / sqrt(|v_t|² + v_s²),
+        λ = (Jn q̈_free - c) / (Jn M⁻¹ Jnᵀ + s μ Jn M⁻¹ Jᵀ t̂),
+        q̈ = q̈_free - (M⁻¹ Jnᵀ + s μ M⁻¹ Jᵀ t̂) λ,   direction = n + s μ t̂,
+
+    q̈ into a_out (n,), the direction into direction_out (3,); returns (λ, s), with a bilateral
+    wall's friction sign s turned when λ changes sign. Sums run in index order (numpy's BLAS
+    may fuse or reorder them: the two agree to rounding).
+    """
+    n = v.shape[0]
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    depth = nx * position[0] + ny * position[1] + nz * position[2] - offset
+    vel0, vel1, vel2 = 0.0, 0.0, 0.0
+    Jn = np.empty(n)
+    Jt = np.empty(n)
+    jn_v = 0.0
+    for j in range(n):
+        vel0 += J[0, j] * v[j]
+        vel1 += J[1, j] * v[j]
+        vel2 += J[2, j] * v[j]
+        Jn[j] = nx * J[0, j] + ny * J[1, j] + nz * J[2, j]
+        jn_v += Jn[j] * v[j]
+    c = -(nx * drift[0] + ny * drift[1] + nz * drift[2]) - 2.0 * omega * jn_v - omega * omega * depth
+    vn = nx * vel0 + ny * vel1 + nz * vel2
+    t0, t1, t2 = vel0 - vn * nx, vel1 - vn * ny, vel2 - vn * nz
+    scale = 1.0 / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2 + v_s * v_s)
+    t0, t1, t2 = t0 * scale, t1 * scale, t2 * scale
+    free_n = 0.0
+    for j in range(n):
+        Jt[j] = t0 * J[0, j] + t1 * J[1, j] + t2 * J[2, j]
+        free_n += Jn[j] * a_free[j]
+    free_n -= c
+    MJn = np.empty(n)
+    MJt = np.empty(n)
+    nMn, nMt = 0.0, 0.0
+    for i in range(n):
+        an, at = 0.0, 0.0
+        for j in range(n):
+            an += Minv[i, j] * Jn[j]
+            at += Minv[i, j] * Jt[j]
+        MJn[i], MJt[i] = an, at
+    for i in range(n):
+        nMn += Jn[i] * MJn[i]
+        nMt += Jn[i] * MJt[i]
+    mu_s = sign * mu
+    lam = free_n / (nMn + mu_s * nMt)
+    if bilateral and lam * sign < 0.0 and mu > 0.0:  # λ changed sign: friction too
+        sign = -sign
+        mu_s = sign * mu
+        lam = free_n / (nMn + mu_s * nMt)
+    for i in range(n):
+        a_out[i] = a_free[i] - (MJn[i] + mu_s * MJt[i]) * lam
+    direction_out[0] = nx + mu_s * t0
+    direction_out[1] = ny + mu_s * t1
+    direction_out[2] = nz + mu_s * t2
+    return lam, sign
+
+
+@_jit
 def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
     """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3) of a step from X[0] = (q, q̇)
     (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's state
@@ -118,4 +187,4 @@ def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
             X[i + 1, j] = X[0, j] + c * K[i, j]
 
 
-__all__ = ["elastic_force", "elastic_stage", "rk4_next", "within_envelope"]
+__all__ = ["elastic_force", "elastic_stage", "rigid_constraint", "rk4_next", "within_envelope"]
