@@ -5,7 +5,9 @@ scale c of the designable gains (D and D_N × c, the boundary layers ÷ c) that 
 certificate passes on the stated plant and the box's light corner, and the smallest c at
 which the hold chatters there (torque total variation past 100 N m/s on a joint), both by
 bisection. A check that is right and not far off has c_pass <= c_chatter <= 1.3 c_pass. Also
-the time of the check and of the design.
+the time of the check and of the design, and what one column of the certificate's finite
+differences (``TickMap.jacobian``) costs against the bare tick it makes (``TickMap.tick``, the
+controller's compute and the plant's step), measured in the same run.
 
     python benchmarks/certificate.py [--quick]
 """
@@ -17,7 +19,7 @@ import warnings
 import numpy as np
 
 import robust_impedance as ri
-from robust_impedance.loop.certificate import box_plants, certify
+from robust_impedance.loop.certificate import TickMap, box_plants, certify, operating_points
 from robust_impedance.studies.scenarios.build import clear_design_cache
 
 GAINS = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
@@ -69,6 +71,27 @@ def bisect(ok, lo: float, hi: float, steps: int) -> tuple[float, float]:
     return lo, hi
 
 
+def column_cost(name: str, repeat: int) -> tuple[int, float, float]:
+    """(N, µs per column of ``TickMap.jacobian``, µs per bare ``TickMap.tick``) at a point
+    along the scenario's start, medians over ``repeat``."""
+    b = ri.build(name)
+    plant = ri.PinocchioPlant(b.nominal, b.environment, max_step=b.controller.period / int(b.sim["substeps"]))
+    loop = TickMap(plant, b.controller.fork(), (0, 0))
+    point = operating_points(loop, b.q0, b.v0, 0.1, 1)[0][1]
+    N = loop.vector(point).size
+    per_column, per_tick = [], []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        loop.jacobian(point)
+        per_column.append((time.perf_counter() - t) / (N + 1))
+        loop.restore(point)
+        t = time.perf_counter()
+        for k in range(N + 1):
+            loop.tick(point.t + k * b.controller.period)
+        per_tick.append((time.perf_counter() - t) / (N + 1))
+    return N, 1e6 * float(np.median(per_column)), 1e6 * float(np.median(per_tick))
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one tiny case (CI)")
@@ -82,6 +105,10 @@ def main(argv=None) -> None:
             ("panda_wall", designed("panda_wall")),
         ]
     steps = 1 if args.quick else 6
+    print(f"{'scenario':<16}{'N':>4}{'column [us]':>13}{'bare tick [us]':>16}{'ratio':>7}")
+    for name in ("paper_elastic",) if args.quick else ("paper_elastic", "panda_wall", "paper_rigid"):
+        N, column, tick = column_cost(name, 1 if args.quick else 15)
+        print(f"{name:<16}{N:>4}{column:>13.0f}{tick:>16.0f}{column / tick:>7.2f}", flush=True)
     print(f"{'scenario':<16}{'design [s]':>11}{'check [s]':>10}{'c_pass':>8}{'c_chatter':>10}{'ratio':>7}")
     for name, scn in cases:
         clear_design_cache()
