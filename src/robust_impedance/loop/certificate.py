@@ -218,9 +218,8 @@ class TickMap:
         A = np.empty((N, N))
         layer = self.controller.in_layer() if isinstance(self.controller, VSMRCController) else nullcontext()
         env = self.plant.environment
-        self.restore(point)
+        self.restore(point)  # (checks the point's states against this loop's, once)
         mode = env.frozen(self.plant.state().position, point.plant.mode) if env is not None else nullcontext()
-        self.restore(point)  # checks the point's states against this loop's once
         up, down = np.empty(N), np.empty(N)
         with layer, mode:
             if not central:

@@ -119,6 +119,20 @@ def law_stage(
     return pin.aba(ps.model, ps.data, q, v, tau), False
 
 
+def _held_terms(ps: PlantState, q, v, tau) -> tuple[pin.SE3, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What the rigid wall's held contact needs of Pinocchio at (q, q̇, τ): the contact frame's
+    placement, its 6-D ``LOCAL_WORLD_ALIGNED`` Jacobian (6, n), its classical acceleration at
+    q̈ = 0 (3,) [m/s²], q̈_free = M⁻¹ (τ - h) (``aba``) and M⁻¹ (``computeMinverse``).
+    """
+    model, data, fid = ps.model, ps.data, ps.frame_id
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, data)  # from the placements just computed
+    placement = pin.updateFramePlacement(model, data, fid)
+    J6 = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+    drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+    return placement, J6, drift, pin.aba(model, data, q, v, tau), pin.computeMinverse(model, data, q)
+
+
 def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.ndarray]:
     """Contact frame placement, linear Jacobian (3, n) and velocity (3,), world axes."""
     placement, J6 = _frame_jacobian(ps, q)
@@ -475,15 +489,8 @@ class RigidWall(_Wall):
         Pinocchio's calls, then :func:`~robust_impedance.loop.kernel.rigid_constraint`
         (:meth:`constrained_reference` is the same in numpy, the tests' reference).
         """
-        model, data, fid = ps.model, ps.data, ps.frame_id
-        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-        pin.computeJointJacobians(model, data)  # from the placements just computed
-        placement = pin.updateFramePlacement(model, data, fid)
-        J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
-        drift = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
-        a_free = pin.aba(model, data, q, v, tau)
-        Minv = pin.computeMinverse(model, data, q)
-        a, direction = np.empty(model.nv), np.empty(3)
+        placement, J, drift, a_free, Minv = _held_terms(ps, q, v, tau)
+        a, direction = np.empty(v.shape[0]), np.empty(3)
         lam, sign = kernel.rigid_constraint(
             J, drift, placement.translation, v, a_free, Minv, self.normal, self._offset, self.omega, self.mu,
             self.v_s, sign, self.bilateral, a, direction,
@@ -497,19 +504,13 @@ class RigidWall(_Wall):
         q̈_free = M⁻¹ (τ - h) (Pinocchio's ``aba``) and M⁻¹ (Pinocchio's ``computeMinverse``),
         λ = (Jn q̈_free - c) / (Jn M⁻¹ Jdᵀ) and q̈ = q̈_free - M⁻¹ Jdᵀ λ (Jd = J'(n + s μ t̂)).
         """
-        model, data, fid = ps.model, ps.data, ps.frame_id
-        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-        pin.computeJointJacobians(model, data)  # from the placements just computed
-        placement = pin.updateFramePlacement(model, data, fid)
-        J = as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))[:3]
-        drift_acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+        placement, J6, drift_acc, a_free, Minv = _held_terms(ps, q, v, tau)
+        J = J6[:3]
         depth = self.penetration(placement.translation)
         vel = J.dot(v)
         n = self.normal
         Jn = n.dot(J)
         c = -n.dot(drift_acc) - 2.0 * self.omega * Jn.dot(v) - self.omega**2 * depth
-        a_free = pin.aba(model, data, q, v, tau)
-        Minv = pin.computeMinverse(model, data, q)
         MJn = Minv.dot(Jn)
         slip = self._slip_direction(vel)
         MJt = Minv.dot(slip.dot(J))
