@@ -410,6 +410,46 @@ def test_the_plants_compiled_stages_are_its_environments_dynamics(where, rng):
         assert (contacts > 20) == (where == "elastic")
 
 
+@pytest.mark.parametrize("substeps", [1, 2])
+def test_the_plants_rk4_step_is_the_textbook_step(substeps, rng):
+    """PinocchioPlant.step (the compiled bookkeeping of kernel.rk4_first, rk4_next and
+    rk4_last around the stages) against classical RK4 written out in numpy on
+    Environment.dynamics, from the same states, in and out of the elastic wall's contact:
+    q and q̇ to rounding (the weighted sum's order differs from numpy's BLAS dot)."""
+    b = build("panda_wall")
+    robot, wall = b.plant, b.environment
+    env = ri.ElasticWall(point=wall.point, normal=wall.normal, stiffness=wall.k_e, friction=0.3, damping=5.0)
+    plant = ri.PinocchioPlant(robot, env, max_step=1e-3 / substeps)
+    ref = ri.PinocchioPlant(robot, env)  # only its Pinocchio data, for the reference's stages
+    ps = ref._ps
+    q, v = b.q0.copy(), np.zeros(robot.n)
+    contacts = 0
+    for k in range(200):
+        tau = rng.normal(0.0, 3.0, robot.n) + (8.0 if k > 60 else -2.0)
+        plant.reset(q, v)
+        plant.step(tau, 1e-3)
+        h = 1e-3 / substeps
+        x = np.concatenate((q, v))
+        n = robot.n
+        for _ in range(substeps):
+
+            def f(x):
+                a, _ = env.dynamics(ps, x[:n], x[n:], tau)
+                return np.concatenate((x[n:], a))
+
+            k1 = f(x)
+            k2 = f(x + 0.5 * h * k1)
+            k3 = f(x + 0.5 * h * k2)
+            k4 = f(x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        got = plant.sense()
+        np.testing.assert_allclose(got.q, x[:n], rtol=0, atol=1e-14 * max(1.0, np.max(np.abs(x[:n]))))
+        np.testing.assert_allclose(got.v, x[n:], rtol=0, atol=1e-13 * max(1.0, np.max(np.abs(x[n:]))))
+        contacts += bool(np.any(got.F))
+        q, v = got.q.copy(), got.v.copy()
+    assert 20 < contacts < 200
+
+
 def test_readings_of_any_strides_tick():
     """A loop's buffers may be views (a state vector's halves, every other entry): the input
     check and the compiled tick take them, with the torque of contiguous copies."""

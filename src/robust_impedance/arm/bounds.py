@@ -378,17 +378,26 @@ class RegressorModel:
         """The rotor inertias added to M's diagonal (n,), or None."""
         return self._armature
 
-    def stepped_terms(self, q, v, Ms: np.ndarray, Cs: np.ndarray, Gs: np.ndarray) -> None:
-        """M, C, G of each stepped model (:attr:`model_count` of them, the nominal first) into
-        Ms, Cs (count, n, n) and Gs (count, n), in place: what :meth:`composed` reduces to
-        its bounds with the ``"models"`` method (3 Pinocchio calls a model).
+    def stepped_terms(
+        self, q, v, Ms: np.ndarray | None = None, Cs: np.ndarray | None = None, Gs: np.ndarray | None = None
+    ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """M, C, G of each stepped model (:attr:`model_count` of them, the nominal first): what
+        :meth:`composed` reduces to its bounds with the ``"models"`` method (3 Pinocchio calls a
+        model). Returns them as three tuples of Pinocchio's fresh arrays, (n, n), (n, n) and
+        (n,) each, which :func:`~robust_impedance.controllers.kernel.stepped_bounds` takes as
+        they are (no copy into a stack: the tick's path); given Ms, Cs (count, n, n) and Gs
+        (count, n), also writes them there.
         """
         assert self._models is not None  # the caller checked the method
         crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
-        for i, (mk, dk) in enumerate(self._models):
-            Ms[i] = crba(mk, dk, q)
-            Cs[i] = coriolis(mk, dk, q, v)
-            Gs[i] = gravity(mk, dk, q)
+        Ml, Cl, Gl = [], [], []
+        for mk, dk in self._models:
+            Ml.append(crba(mk, dk, q))
+            Cl.append(coriolis(mk, dk, q, v))
+            Gl.append(gravity(mk, dk, q))
+        if Ms is not None and Cs is not None and Gs is not None:
+            Ms[:], Cs[:], Gs[:] = Ml, Cl, Gl
+        return tuple(Ml), tuple(Cl), tuple(Gl)
 
     def lumped(self, q, v, a, b) -> tuple[np.ndarray, np.ndarray]:
         """τ̂ = M̂ a + Ĉ(q, v) b + Ĝ (n,) [N m] and W (n, k) with ΔM a + ΔC b + ΔG = W Δθ:

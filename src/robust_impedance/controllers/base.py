@@ -150,6 +150,12 @@ class Diagnostics(NamedTuple):
     limited: np.ndarray | None = None
     phase: float = math.nan
 
+    def with_limits(self, tau_cmd: np.ndarray, limited: np.ndarray) -> Diagnostics:
+        """This record with ``tau_cmd`` and ``limited`` set (what ``_replace`` gives, without
+        its keyword machinery: the actuator stage's per-tick path).
+        """
+        return _make_diagnostics((*self[:_TAU_CMD], tau_cmd, limited, *self[_TAU_CMD + 2 :]))
+
     @classmethod
     def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
         """A record at time t [s] with every quantity NaN but those given in ``known``."""
@@ -163,6 +169,9 @@ class Diagnostics(NamedTuple):
 
 
 _JOINT_FIELDS = frozenset({"robust", "sigma", "qd_r", "qdd_r"})
+_TAU_CMD = Diagnostics._fields.index("tau_cmd")
+assert Diagnostics._fields[_TAU_CMD + 1] == "limited"  # with_limits sets the two together
+_make_diagnostics = Diagnostics._make
 
 
 @dataclass(frozen=True)
@@ -491,7 +500,7 @@ class Controller(ABC):
         if rec is None:
             return tau, None
         limited = (tau != tau_cmd).astype(float) if tau is not tau_cmd else np.zeros(self.n)
-        return tau, rec._replace(tau_cmd=tau_cmd, limited=limited)
+        return tau, rec.with_limits(tau_cmd, limited)
 
     def reference_block(self, t: float) -> np.ndarray:
         """[x_d, ẋ_d, ẍ_d, F_d] (4m,) at t [s], fresh: the impedance's references, with the

@@ -523,8 +523,9 @@ def lumped_torque(
 
 @_jit
 def stepped_bounds(Ms, Cs, Gs, centred, M, C, G, dM, dC, dG) -> None:  # pragma: no cover - compiled
-    """M̂, Ĉ, Ĝ and δM, δC, δG (eq 4) from the stepped models' M, C, G (k, n, n), (k, n, n),
-    (k, n), in place: entry 0 the nominal model, then (when the nominal point is not the box's
+    """M̂, Ĉ, Ĝ and δM, δC, δG (eq 4) from the stepped models' M, C, G (k of each: stacks
+    (k, n, n), (k, n, n), (k, n), or tuples of k arrays, as ``RegressorModel.stepped_terms``
+    gives them), in place: entry 0 the nominal model, then (when the nominal point is not the box's
     centre) the centre, then the centre stepped by each half-width; M, C, G being linear in π,
     max |T(θ) - T̂| over the box = |T_c - T̂| + Σ_i |T_i - T_c|.
     """
@@ -542,7 +543,7 @@ def stepped_bounds(Ms, Cs, Gs, centred, M, C, G, dM, dC, dG) -> None:  # pragma:
         dM += np.abs(Ms[1] - Ms[0])
         dC += np.abs(Cs[1] - Cs[0])
         dG += np.abs(Gs[1] - Gs[0])
-    for k in range(first, Ms.shape[0]):
+    for k in range(first, len(Ms)):
         dM += np.abs(Ms[k] - Ms[c])
         dC += np.abs(Cs[k] - Cs[c])
         dG += np.abs(Gs[k] - Gs[c])

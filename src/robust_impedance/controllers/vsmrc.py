@@ -396,11 +396,15 @@ class VSMRCController(Controller):
                 rm.centre_offset, rm.centred,
             )
         )  # fmt: skip
-        k = 0 if rm is None or rm.method != "models" else rm.model_count
+        #: The composed bound's M̂, Ĉ, Ĝ, δM, δC, δG, filled by the kernel each tick.
         self._stacks = (
-            np.zeros((k, n, n)), np.zeros((k, n, n)), np.zeros((k, n)),
-            np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
-        )  # fmt: skip
+            np.zeros((n, n)),
+            np.zeros((n, n)),
+            np.zeros(n),
+            np.zeros((n, n)),
+            np.zeros((n, n)),
+            np.zeros(n),
+        )
 
     @property
     def z(self) -> np.ndarray:
@@ -626,9 +630,8 @@ class VSMRCController(Controller):
             )
         else:
             if rm.method == "models":
-                Ms, Cs, Gs, M, C, G, dM, dC, dG = self._stacks
-                rm.stepped_terms(q, v, Ms, Cs, Gs)
-                kernel.stepped_bounds(Ms, Cs, Gs, rm.centred, M, C, G, dM, dC, dG)
+                M, C, G, dM, dC, dG = self._stacks
+                kernel.stepped_bounds(*rm.stepped_terms(q, v), rm.centred, M, C, G, dM, dC, dG)
             else:
                 M, C, G, dM, dC, dG = rm.composed(q, v)
             kernel.composed_torque(

@@ -172,6 +172,22 @@ def rigid_constraint(
 
 
 @_jit
+def rk4_first(X, K, q, v, a, c) -> None:  # pragma: no cover - compiled
+    """Classical Runge-Kutta's bookkeeping after the first stage of a step from (q, q̇):
+    X[0] = (q, q̇) (2n,), K[0] = (q̇, q̈ ``a``) and the second stage's state X[1] = X[0] + c K[0]
+    (element by element, as numpy rounds ``x + c * K[0]``: no fused multiply-add here).
+    """
+    n = q.shape[0]
+    for j in range(n):
+        X[0, j] = q[j]
+        X[0, n + j] = v[j]
+        K[0, j] = v[j]
+        K[0, n + j] = a[j]
+    for j in range(2 * n):
+        X[1, j] = X[0, j] + c * K[0, j]
+
+
+@_jit
 def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
     """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3) of a step from X[0] = (q, q̇)
     (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's state
@@ -187,4 +203,20 @@ def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
             X[i + 1, j] = X[0, j] + c * K[i, j]
 
 
-__all__ = ["elastic_force", "elastic_stage", "rigid_constraint", "rk4_next", "within_envelope"]
+@_jit
+def rk4_last(X, K, a, h, out) -> None:  # pragma: no cover - compiled
+    """Classical Runge-Kutta's last stage and its sum: K[3] = (stage 4's q̇, its q̈ ``a``)
+    and the step's end state out = X[0] + (h / 6) (K[0] + 2 K[1] + 2 K[2] + K[3]) (2n,), the
+    weighted sum in that order (numpy's BLAS ``[1, 2, 2, 1] · K``, which it replaces, may
+    group the four terms otherwise: the two agree to rounding, docs/derivations.md D23).
+    """
+    n = a.shape[0]
+    for j in range(n):
+        K[3, j] = X[3, n + j]
+        K[3, n + j] = a[j]
+    w = h / 6.0
+    for j in range(2 * n):
+        out[j] = X[0, j] + w * (((K[0, j] + 2.0 * K[1, j]) + 2.0 * K[2, j]) + K[3, j])
+
+
+__all__ = ["elastic_force", "elastic_stage", "rigid_constraint", "rk4_first", "rk4_last", "rk4_next", "within_envelope"]

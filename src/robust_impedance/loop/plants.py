@@ -361,7 +361,8 @@ class PinocchioPlant(Plant):
         one new state vector).
 
         The stages' states and derivatives live in two (4, 2n) buffers that
-        :func:`~robust_impedance.loop.kernel.rk4_next` fills; where the environment's force
+        :func:`~robust_impedance.loop.kernel.rk4_first`, ``rk4_next`` and ``rk4_last`` fill
+        (the last also sums the step); where the environment's force
         is a law of the state alone (:meth:`Environment.stage_law`), an inner stage is
         Pinocchio's calls and one compiled call (docs/derivations.md D23).
         """
@@ -372,17 +373,16 @@ class PinocchioPlant(Plant):
         else:
             tau1, tau2, tau4 = self._applied(tau, t), self._applied(tau, t + hh), self._applied(tau, t + h)
         X, K, Xq, Xv = self._X, self._K, self._stage_q, self._stage_v
-        np.concatenate((q, v), out=X[0])
         if first is not None:
             a = first[1]
         else:
             a = env.dynamics(ps, q, v, tau1, mode, self._contact if q is self._q else None)[0]
-        step_next = kernel.rk4_next
-        step_next(X, K, a, 0, hh)
+        kernel.rk4_first(X, K, q, v, a, hh)
         law = env.stage_law()
         model, data = ps.model, ps.data
         applied, F = self._applied_buf, self._F_buf
-        for i, c, tau_i in ((1, hh, tau2), (2, h, tau2), (3, 0.0, tau4)):
+        x = np.empty(2 * self.n)  # the step's end state
+        for i, c, tau_i in ((1, hh, tau2), (2, h, tau2), (3, h, tau4)):
             qi, vi = Xq[i], Xv[i]
             if law is None:
                 a = env.dynamics(ps, qi, vi, tau_i, mode)[0]
@@ -390,13 +390,14 @@ class PinocchioPlant(Plant):
                 a = law_stage(ps, qi, vi, tau_i, law.params, applied, F)[0]
             else:
                 a = pin.aba(model, data, qi, vi, tau_i)
-            step_next(X, K, a, i, c)
-        x = X[0] + (h / 6.0) * _RK4_WEIGHTS.dot(K)
+            if i < 3:
+                kernel.rk4_next(X, K, a, i, c)
+            else:
+                kernel.rk4_last(X, K, a, h, x)
         n = self.n
         return x[:n], x[n:]
 
 
-_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0])
 _NO_FORCE = np.zeros(3)
 _NO_FORCE.flags.writeable = False
 
