@@ -147,10 +147,10 @@ class Envelope:
         if controller.task is not None:  # the task's references: its pressing force
             scale[0] = max(scale[0], abs(controller.task.force))
         if force_axes and self.force_error is None:
-            reference = controller.impedance.force
-            assert reference is not None  # set by DesiredImpedance
+            table, m = controller.impedance.references, controller.m  # F_d is a block's last m
+            axes_in_block = [3 * m + i for i in force_axes]
             for t in np.linspace(t0, t0 + duration, 201):
-                scale[0] = max(scale[0], float(np.abs(reference.evaluate(float(t))[0][force_axes]).max()))
+                scale[0] = max(scale[0], float(np.abs(table.block(float(t))[axes_in_block]).max()))
 
         idx = np.array(force_axes, dtype=np.int64)
         fixed = -1.0 if self.force_error is None else float(self.force_error)
