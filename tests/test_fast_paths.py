@@ -63,6 +63,13 @@ def test_model_terms_and_bounds_both_methods(name, centred, request, rng):
             pin.computeGeneralizedGravity(model, data, q).copy(),
         )
         a, b = fast.composed(q, v), plain.composed(q, v)
+        # the stepped models share one pin.Data: each model's terms as its own Data gives them
+        Ms, Cs, Gs = fast.stepped_terms(q, v)
+        for (mk, _), Mk, Ck, Gk in zip(fast._models, Ms, Cs, Gs, strict=True):
+            own = mk.createData()
+            np.testing.assert_array_equal(Mk, pin.crba(mk, own, q))
+            np.testing.assert_array_equal(Ck, pin.computeCoriolisMatrix(mk, own, q, v))
+            np.testing.assert_array_equal(Gk, pin.computeGeneralizedGravity(mk, own, q))
         for got in (a, b):
             np.testing.assert_allclose(got.M, M, atol=1e-10)
             np.testing.assert_allclose(got.C, C, atol=1e-10)

@@ -329,12 +329,15 @@ class RegressorModel:
     def _stepped_models(self, model: pin.Model, pi_hat: np.ndarray, P: np.ndarray):
         """Models (with their data) at the nominal point, at the box centre π̂ + P c if that
         differs, and at the centre stepped by each non-degenerate coordinate's half-width;
-        None if one of them cannot be represented as a ``pin.Inertia``.
+        None if one of them cannot be represented as a ``pin.Inertia``. The models share one
+        ``pin.Data`` (they differ only in their inertias, and Pinocchio's calls on them return
+        copies): one workspace in the cache instead of one a model.
         """
         centre = pi_hat + P @ self._c
         points = [pi_hat] + ([] if self.centred else [centre])
         points += [centre + self._r[i] * P[:, i] for i in np.flatnonzero(self._r > 0)]
         out = []
+        data = model.createData()  # one for all: Data holds the joints' structure, not inertias
         for pi in points:
             mk = model.copy()
             for j in range(1, self.n + 1):
@@ -343,7 +346,7 @@ class RegressorModel:
                 except InertialParameterError:
                     return None
             mk.armature = np.zeros(self.n) if self._armature is None else self._armature
-            out.append((mk, mk.createData()))
+            out.append((mk, data))
         return out
 
     def bound(self, W: np.ndarray) -> np.ndarray:
