@@ -450,6 +450,22 @@ def test_the_plants_rk4_step_is_the_textbook_step(substeps, rng):
     assert 20 < contacts < 200
 
 
+def test_the_plants_state_test_is_the_speed_and_finiteness(rng):
+    """loop/kernel.speed_squared: |q̇|² to rounding for a finite state, NaN (which fails the
+    plant's speed test) when q or q̇ holds a NaN or an infinity."""
+    from robust_impedance.loop import kernel as loop_kernel
+
+    for n in (1, 2, 7):
+        q, v = rng.normal(size=n), 30.0 * rng.normal(size=n)
+        assert loop_kernel.speed_squared(q, v) == pytest.approx(float(v @ v), rel=1e-15)
+        for bad in (np.nan, np.inf, -np.inf):
+            for which in ("q", "v"):
+                x = (q if which == "q" else v).copy()
+                x[n - 1] = bad
+                got = loop_kernel.speed_squared(x, v) if which == "q" else loop_kernel.speed_squared(q, x)
+                assert np.isnan(got) and not got <= 1e300, (n, bad, which)
+
+
 def test_readings_of_any_strides_tick():
     """A loop's buffers may be views (a state vector's halves, every other entry): the input
     check and the compiled tick take them, with the torque of contiguous copies."""

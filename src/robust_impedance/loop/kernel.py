@@ -219,4 +219,27 @@ def rk4_last(X, K, a, h, out) -> None:  # pragma: no cover - compiled
         out[j] = X[0, j] + w * (((K[0, j] + 2.0 * K[1, j]) + 2.0 * K[2, j]) + K[3, j])
 
 
-__all__ = ["elastic_force", "elastic_stage", "rigid_constraint", "rk4_first", "rk4_last", "rk4_next", "within_envelope"]
+@_jit
+def speed_squared(q, v) -> float:  # pragma: no cover - compiled
+    """|q̇|² [rad²/s²] of a state, or NaN when q or q̇ is not finite (the plant's test of a
+    step's end state: NaN fails every comparison).
+    """
+    s = 0.0
+    for j in range(v.shape[0]):
+        s += v[j] * v[j]
+    for j in range(q.shape[0]):
+        if not math.isfinite(q[j]):
+            return math.nan
+    return s if math.isfinite(s) else math.nan
+
+
+__all__ = [
+    "elastic_force",
+    "elastic_stage",
+    "rigid_constraint",
+    "rk4_first",
+    "rk4_last",
+    "rk4_next",
+    "speed_squared",
+    "within_envelope",
+]

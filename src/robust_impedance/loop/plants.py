@@ -294,9 +294,9 @@ class PinocchioPlant(Plant):
             if events:
                 q, v, mode, sensed = env.commit(ps, q, v, tau, mode)
         self._q, self._v, self._mode, self._t = q, v, mode, t + duration
-        speed2 = np.vdot(v, v)
-        if not (speed2 <= self._max_speed2 and math.isfinite(np.vdot(q, q))):
-            raise SimulationDiverged(f"the plant diverged at t = {self._t:.4f} s (|v| = {math.sqrt(speed2):.3g} rad/s)")
+        if not kernel.speed_squared(q, v) <= self._max_speed2:  # NaN (a non-finite state) fails too
+            speed = float(np.linalg.norm(v))
+            raise SimulationDiverged(f"the plant diverged at t = {self._t:.4f} s (|v| = {speed:.3g} rad/s)")
         self._arrive(sensed, False)
 
     def snapshot(self) -> PlantSnapshot:
