@@ -153,14 +153,20 @@ class TaskSpace:
 
     def coordinates(self, placement: pin.SE3) -> np.ndarray:
         """Task coordinates x of a frame placement, shape (m,): [m] and [rad]."""
+        return self.coordinates_at(placement.translation, placement.rotation)
+
+    def coordinates_at(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """:meth:`coordinates` of a frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
+        world axes (a fresh array (m,)).
+        """
         if not self.has_rotation:  # the position's components (a fresh array)
-            return placement.translation[self._tr_rows].copy()
+            return position[self._tr_rows].copy()
         six = np.empty(6)
-        six[:3] = placement.translation
+        six[:3] = position
         if self.partial_rotation:
-            six[3:] = _rotation_vector(placement.rotation.dot(self._originT))
+            six[3:] = _rotation_vector(rotation.dot(self._originT))
         else:
-            six[3:] = pin.log3(placement.rotation) if self.has_rotation else 0.0
+            six[3:] = pin.log3(rotation)
         return six[self.index]
 
     def force_components(self, force: np.ndarray) -> np.ndarray:

@@ -249,9 +249,8 @@ class PinocchioPlant(Plant):
     def state(self) -> TrueState:
         """The true state now (x from the contact frame's placement)."""
         placement = self._contact.placement  # type: ignore[union-attr]
-        return TrueState(
-            self._t, self._q, self._v, self.task.coordinates(placement), placement.translation, placement.rotation
-        )
+        position, rotation = placement.translation, placement.rotation  # fresh copies from Pinocchio
+        return TrueState(self._t, self._q, self._v, self.task.coordinates_at(position, rotation), position, rotation)
 
     def sense(self) -> Measurement:
         """q, q̇ and the force reading (with the sensor's bias and noise), fixed until the next step."""
