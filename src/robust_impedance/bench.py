@@ -28,7 +28,7 @@ import statistics
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -429,8 +429,10 @@ def bench_simulation(
     """Median wall time (over ``repeat`` runs) of ``duration`` simulated seconds of each
     scenario (a name, or (name, substeps) to override the scenario's integration steps per
     control period); the real-time factor; the
-    bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls)); and the
-    integration-step convergence: the metrics with the step halved (twice the substeps).
+    bare Pinocchio calls of the same run (ticks x (tick's own calls + plant calls), each call
+    repeated on one state: ``ratio``) and the same calls made in the run's order over its states
+    (``ratio_sequence``); and the integration-step convergence: the metrics with the step
+    halved (twice the substeps).
     """
     rows = []
     for entry in scenarios:
@@ -479,6 +481,8 @@ def bench_simulation(
         stages = 4 * kwargs["substeps"] + 2  # RK4 stages, plus the sensor reading and the record
         bare = ticks * (tick_bare + stages * stage_bare)
         row.update({"bare_pinocchio_s": bare, "ratio": wall / bare, "pinocchio_share": bare / wall})
+        sequence = _bare_sequence_s(b, run, case, model, data, stages, repeat)
+        row.update({"bare_sequence_s": sequence, "ratio_sequence": wall / sequence})
         if convergence:
             b2 = build(name)
             k2 = dict(b2.sim)
@@ -490,6 +494,27 @@ def bench_simulation(
             row["halved_step_change"] = _relative_change(run.metrics(), fine.metrics())
         rows.append(row)
     return rows
+
+
+def _bare_sequence_s(b, run, case: TickCase, model, data, stages: int, repeat: int) -> float:
+    """The same bare calls as ``bare_pinocchio_s`` but made in the run's order over the run's own
+    states (a tick's calls, then its plant stages' calls, tick after tick), median of ``repeat``
+    passes [s]: what the calls cost when they follow one another on changing states, as in the
+    loop, rather than one call repeated on one state (about 10 % more on this machine).
+    """
+    calls = []
+    for q, v in zip(run.q, run.v, strict=True):
+        at = replace(case, q=np.array(q), v=np.array(v))
+        calls.append((tick_reference_calls(at)["own"], _plant_stage_calls(model, data, b.plant.frame_id, at.q, at.v)))
+    walls = []
+    for _ in range(max(1, repeat)):
+        t = time.perf_counter()
+        for tick, stage in calls:
+            tick()
+            for _ in range(stages):
+                stage()
+        walls.append(time.perf_counter() - t)
+    return statistics.median(walls)
 
 
 def _plant_stage_calls(model, data, frame_id, q, v):
@@ -701,6 +726,7 @@ SIM_COLUMNS = [
     ("substeps", "substeps", "{}"),
     ("bare_pinocchio_s", "bare pin [s]", "{:.3f}"),
     ("ratio", "ratio", "{:.2f}"),
+    ("ratio_sequence", "ratio in sequence", "{:.2f}"),
     ("pinocchio_share", "pin share", "{:.0%}"),
     ("halved_step_change", "halved step change", "{:.2e}"),
 ]
