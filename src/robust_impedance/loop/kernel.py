@@ -189,9 +189,10 @@ def rk4_first(X, K, q, v, a, c) -> None:  # pragma: no cover - compiled
 
 @_jit
 def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
-    """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3) of a step from X[0] = (q, q̇)
-    (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's state
-    X[i + 1] = X[0] + c K[i] (the plant's ``x + c * K[i]``, element by element, as numpy
+    """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3; the plant's step calls it for
+    the middle two, :func:`rk4_first` and :func:`rk4_last` for the ends) of a step from
+    X[0] = (q, q̇) (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's
+    state X[i + 1] = X[0] + c K[i] (the plant's ``x + c * K[i]``, element by element, as numpy
     rounds it: no fused multiply-add here).
     """
     n = a.shape[0]
