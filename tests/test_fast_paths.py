@@ -64,7 +64,11 @@ def test_model_terms_and_bounds_both_methods(name, centred, request, rng):
         )
         a, b = fast.composed(q, v), plain.composed(q, v)
         # the stepped models share one pin.Data: each model's terms as its own Data gives them
-        Ms, Cs, Gs = fast.stepped_terms(q, v)
+        k, n = fast.model_count, robot.n
+        stacks = np.zeros((k, n, n)), np.zeros((k, n, n)), np.zeros((k, n))
+        Ms, Cs, Gs = fast.stepped_terms(q, v, *stacks)  # the older in-place form fills the stacks too
+        for stack, arrays in zip(stacks, (Ms, Cs, Gs), strict=True):
+            np.testing.assert_array_equal(stack, np.array(arrays))
         for (mk, _), Mk, Ck, Gk in zip(fast._models, Ms, Cs, Gs, strict=True):
             own = mk.createData()
             np.testing.assert_array_equal(Mk, pin.crba(mk, own, q))

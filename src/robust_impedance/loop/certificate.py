@@ -163,30 +163,38 @@ class TickMap:
     # ------------------------------------------------------------------ the state vector
     def vector(self, point: LoopPoint) -> np.ndarray:
         """The state vector of ``point``."""
-        p = point.plant
-        parts = [p.q, p.v, p.F, point.controller.vector()]
-        parts += [x for pair in point.joints_in_flight for x in pair]
-        parts += list(point.forces_in_flight)
+        parts = _layout(point.plant, point.controller.vector(), point.joints_in_flight, point.forces_in_flight)
         return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
+
+    def _pieces(self, point: LoopPoint, x: np.ndarray, c: int):
+        """``x`` cut as :meth:`vector` lays it out (views): q, q̇, F, the controller's ``c``
+        coordinates, the joint readings in flight (pairs) and the force readings in flight.
+        """
+        n, m = self.plant.n, self.plant.m
+        at = 2 * n + m
+        ctl = x[at : at + c]
+        at += c
+        joints, forces = [], []
+        for _ in point.joints_in_flight:
+            joints.append((x[at : at + n], x[at + n : at + 2 * n]))
+            at += 2 * n
+        for _ in point.forces_in_flight:
+            forces.append(x[at : at + m])
+            at += m
+        return x[:n], x[n : 2 * n], x[2 * n : 2 * n + m], ctl, joints, forces
 
     def with_vector(self, point: LoopPoint, x: np.ndarray) -> LoopPoint:
         """``point`` with its continuous state set to ``x``."""
-        n, m = self.plant.n, self.plant.m
         c = point.controller.vector().size
         x = as_vector(x, self.vector(point).size, "x (the loop's state vector)")
-        at = 0
-
-        def take(k: int) -> np.ndarray:
-            nonlocal at
-            out = x[at : at + k].copy()
-            at += k
-            return out
-
-        q, v, F = take(n), take(n), take(m)
-        ctl = point.controller.with_vector(take(c))
-        joints = tuple((take(n), take(n)) for _ in point.joints_in_flight)
-        forces = tuple(take(m) for _ in point.forces_in_flight)
-        return LoopPoint(point.t, point.plant._replace(q=q, v=v, F=F), ctl, joints, forces)
+        q, v, F, ctl, joints, forces = self._pieces(point, x, c)
+        return LoopPoint(
+            point.t,
+            point.plant._replace(q=q.copy(), v=v.copy(), F=F.copy()),
+            point.controller.with_vector(ctl.copy()),
+            tuple((a.copy(), b.copy()) for a, b in joints),
+            tuple(f.copy() for f in forces),
+        )
 
     def labels(self, point: LoopPoint) -> list[str]:
         """A name per state coordinate (for the report)."""
@@ -246,28 +254,21 @@ class TickMap:
         """
         n, m = self.plant.n, self.plant.m
         c = x.size - 2 * n - m - 2 * n * len(point.joints_in_flight) - m * len(point.forces_in_flight)
-        self.plant.restore(point.plant._replace(q=x[:n], v=x[n : 2 * n], F=x[2 * n : 2 * n + m]))
-        at = 2 * n + m
-        self.controller.restore(point.controller.with_vector(x[at : at + c]), copy=False)
-        at += c
-        joints = []
-        for _ in point.joints_in_flight:
-            joints.append((x[at : at + n].copy(), x[at + n : at + 2 * n].copy()))
-            at += 2 * n
-        self._joints = joints
-        self._forces = [x[at + k * m : at + (k + 1) * m].copy() for k in range(len(point.forces_in_flight))]
+        q, v, F, ctl, joints, forces = self._pieces(point, x, c)
+        self.plant.restore(point.plant._replace(q=q, v=v, F=F))  # (it copies them)
+        self.controller.restore(point.controller.with_vector(ctl), copy=False)
+        self._joints = [(a.copy(), b.copy()) for a, b in joints]
+        self._forces = [f.copy() for f in forces]
         self.tick(point.t)
-        p = self.plant.snapshot()
-        out[:n], out[n : 2 * n], out[2 * n : 2 * n + m] = p.q, p.v, p.F
-        at = 2 * n + m
-        out[at : at + c] = self.controller.state.vector()
-        at += c
-        for a, b in self._joints:
-            out[at : at + n], out[at + n : at + 2 * n] = a, b
-            at += 2 * n
-        for f in self._forces:
-            out[at : at + m] = f
-            at += m
+        parts = _layout(self.plant.snapshot(), self.controller.state.vector(), self._joints, self._forces)
+        np.concatenate(parts, out=out)
+
+
+def _layout(plant: PlantSnapshot, controller: np.ndarray, joints, forces) -> list[np.ndarray]:
+    """The loop's state vector's pieces in order: q, q̇, F, the controller's vector, each
+    joint reading in flight (q, q̇) and each force reading in flight.
+    """
+    return [plant.q, plant.v, plant.F, controller, *(x for pair in joints for x in pair), *forces]
 
 
 @dataclass(frozen=True)
