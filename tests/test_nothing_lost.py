@@ -16,29 +16,34 @@ from robust_impedance.cli import main
 from robust_impedance.loop.record import Run
 
 
-def _start(args, cwd):
+def _start(args, cwd, stderr=None):
+    """The CLI in a subprocess (stderr to the file ``stderr``, for :func:`_stop` to watch)."""
     return subprocess.Popen(
         [sys.executable, "-m", "robust_impedance.cli", *args],
         cwd=cwd,
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=subprocess.PIPE if stderr is None else stderr.open("w"),
         text=True,
     )
 
 
-def _stop(proc, signals, wait=2.5, gap=0.05, folder=None):
-    """Signal ``proc`` ``wait`` seconds after its output ``folder`` appears (the imports and the
-    build done: their time varies with the machine's load), then collect it."""
-    if folder is not None:
-        deadline = time.monotonic() + 60.0
-        while not folder.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
-    time.sleep(wait)  # well into the simulation
+def _stop(proc, signals, stderr, runs=1, settle=0.3, gap=0.05):
+    """Signal ``proc`` once the progress bar of its ``runs``-th simulation is in the file
+    ``stderr`` and ``settle`` s more have passed (well into that simulation, however fast or
+    loaded the machine), then collect it: the exit code, stdout and stderr.
+    """
+    deadline = time.monotonic() + 120.0
+    while proc.poll() is None and time.monotonic() < deadline:
+        bars = [line for line in stderr.read_text().split("\n") if "simulating [" in line]
+        if len(bars) >= runs:
+            break
+        time.sleep(0.02)
+    time.sleep(settle)
     for sig in signals:
         proc.send_signal(sig)
         time.sleep(gap)
-    out, err = proc.communicate(timeout=120)
-    return proc.returncode, out, err
+    out, _ = proc.communicate(timeout=120)
+    return proc.returncode, out, stderr.read_text()
 
 
 @pytest.mark.parametrize(
@@ -47,8 +52,9 @@ def _stop(proc, signals, wait=2.5, gap=0.05, folder=None):
     ids=["sigint", "sigterm", "two-sigint", "three-signals"],
 )
 def test_a_stopped_run_is_saved_with_its_status(tmp_path, signals):
-    proc = _start(["run", "paper_elastic", "--duration", "600", "--out", "out", "--quiet", "--no-html"], tmp_path)
-    code, out, err = _stop(proc, signals, folder=tmp_path / "out")
+    log = tmp_path / "stderr.txt"
+    proc = _start(["run", "paper_elastic", "--duration", "600", "--out", "out", "--no-html"], tmp_path, log)
+    code, out, err = _stop(proc, signals, log)
     assert code == 130, err
     run = Run.load(tmp_path / "out" / "paper_elastic.npz")
     assert run.status == "interrupted" and len(run) > 100
@@ -58,8 +64,9 @@ def test_a_stopped_run_is_saved_with_its_status(tmp_path, signals):
 
 
 def test_compare_stops_keeps_what_it_has_and_marks_the_partial_run(tmp_path):
-    proc = _start(["compare", "paper_elastic", "--duration", "25", "--out", "cmp", "--quiet"], tmp_path)
-    code, out, err = _stop(proc, [signal.SIGINT], wait=3.0, folder=tmp_path / "cmp")
+    log = tmp_path / "stderr.txt"
+    proc = _start(["compare", "paper_elastic", "--duration", "25", "--out", "cmp"], tmp_path, log)
+    code, out, err = _stop(proc, [signal.SIGINT], log, runs=2)  # into the second of the six runs
     assert code == 130, err
     saved = sorted(p.name for p in (tmp_path / "cmp").glob("*.npz"))
     assert saved and len(saved) < 6
