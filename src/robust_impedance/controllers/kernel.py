@@ -77,6 +77,15 @@ def _amv(A, x, out):  # pragma: no cover - compiled
 
 
 @_jit
+def _abs(x):  # pragma: no cover - compiled
+    """|x| (k,), fresh, element by element (no array expression to compile)."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = abs(x[i])
+    return out
+
+
+@_jit
 def _inverse(A, out, work) -> bool:  # pragma: no cover - compiled
     """Write A⁻¹ (k, k) into out by Gauss-Jordan elimination with partial pivoting (``work``: (k, k)
     scratch); False when a pivot is zero or not finite (A singular or not finite).
@@ -193,10 +202,16 @@ def limit_torque(tau, limit, rate, previous, interval, out) -> bool:  # pragma: 
 
 @_jit
 def keep_inputs(q, v, F, kq, kv, kF) -> None:  # pragma: no cover - compiled
-    """Copy a tick's inputs q, v (n,) and F (m,) into kq, kv, kF (a repeated tick's test)."""
-    kq[:] = q
-    kv[:] = v
-    kF[:] = F
+    """Copy a tick's inputs q, v (n,) and F (m,) into kq, kv, kF (a repeated tick's test),
+    element by element (a slice assignment's broadcasting costs numba a second to compile).
+    """
+    if q.shape[0] != kq.shape[0] or v.shape[0] != kv.shape[0] or F.shape[0] != kF.shape[0]:
+        raise ValueError("keep_inputs: the inputs and their copies differ in size")
+    for i in range(q.shape[0]):
+        kq[i] = q[i]
+        kv[i] = v[i]
+    for i in range(F.shape[0]):
+        kF[i] = F[i]
 
 
 @_jit
@@ -522,31 +537,44 @@ def lumped_torque(
 
 
 @_jit
+def _add_steps(Mk, Ck, Gk, Mc, Cc, Gc, dM, dC, dG) -> None:  # pragma: no cover - compiled
+    """δM += |M_k - M_c|, δC += |C_k - C_c|, δG += |G_k - G_c|, element by element, in place."""
+    n = dG.shape[0]
+    for i in range(n):
+        for j in range(n):
+            dM[i, j] += abs(Mk[i, j] - Mc[i, j])
+            dC[i, j] += abs(Ck[i, j] - Cc[i, j])
+        dG[i] += abs(Gk[i] - Gc[i])
+
+
+@_jit
 def stepped_bounds(Ms, Cs, Gs, centred, M, C, G, dM, dC, dG) -> None:  # pragma: no cover - compiled
     """M̂, Ĉ, Ĝ and δM, δC, δG (eq 4) from the stepped models' M, C, G (k of each: stacks
     (k, n, n), (k, n, n), (k, n), or tuples of k arrays, as ``RegressorModel.stepped_terms``
     gives them), in place: entry 0 the nominal model, then (when the nominal point is not the box's
     centre) the centre, then the centre stepped by each half-width; M, C, G being linear in π,
     max |T(θ) - T̂| over the box = |T_c - T̂| + Σ_i |T_i - T_c|.
+
+    Element by element (no array expressions): numba compiles it in a tenth of the time, once
+    per tuple length k (each arm and box gives its own).
     """
-    M[:, :] = Ms[0]
-    C[:, :] = Cs[0]
-    G[:] = Gs[0]
-    dM[:, :] = 0.0
-    dC[:, :] = 0.0
-    dG[:] = 0.0
-    first = 1
+    n = G.shape[0]
+    M0, C0, G0 = Ms[0], Cs[0], Gs[0]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = M0[i, j]
+            C[i, j] = C0[i, j]
+            dM[i, j] = 0.0
+            dC[i, j] = 0.0
+        G[i] = G0[i]
+        dG[i] = 0.0
     c = 0
     if not centred:
         c = 1
-        first = 2
-        dM += np.abs(Ms[1] - Ms[0])
-        dC += np.abs(Cs[1] - Cs[0])
-        dG += np.abs(Gs[1] - Gs[0])
-    for k in range(first, len(Ms)):
-        dM += np.abs(Ms[k] - Ms[c])
-        dC += np.abs(Cs[k] - Cs[c])
-        dG += np.abs(Gs[k] - Gs[c])
+        _add_steps(Ms[1], Cs[1], Gs[1], M0, C0, G0, dM, dC, dG)
+    Mc, Cc, Gc = Ms[c], Cs[c], Gs[c]
+    for k in range(c + 1, len(Ms)):
+        _add_steps(Ms[k], Cs[k], Gs[k], Mc, Cc, Gc, dM, dC, dG)
 
 
 @_jit
@@ -567,10 +595,10 @@ def composed_torque(
     for i in range(n):
         tau[i] += tn[i]
         tau[i] += G[i]
-    axd = np.abs(xd_eq)
+    axd = _abs(xd_eq)
     qa = np.zeros(n)
     qv = np.zeros(n)
-    _amv(Jp, np.abs(xdd_eq), qa)
+    _amv(Jp, _abs(xdd_eq), qa)
     JdJp = np.zeros((m, m))  # J̇ J⁺, then |J⁺ J̇ J⁺| |ẋ_eq|
     for i in range(m):
         for k in range(n):
@@ -599,8 +627,8 @@ def composed_torque(
             qv[i] += abs(qd_r[i] - p_xd[i])
         for i in range(n):
             beta[i] = dG[i]
-        _amv(dM, np.abs(qdd_r), beta)  # δM, δC >= 0: |δM| = δM
-        _amv(dC, np.abs(qd_r), beta)
+        _amv(dM, _abs(qdd_r), beta)  # δM, δC >= 0: |δM| = δM
+        _amv(dC, _abs(qd_r), beta)
     for i in range(n):
         tn[i] = dG[i]
     _amv(dM, qa, tn)
