@@ -88,3 +88,67 @@ def test_run_loop_with_options_is_simulate(two_link):
         RunOptions(duration=-1.0)
     with pytest.raises(ri.ConfigurationError, match="envelope"):
         RunOptions(envelope="tight")  # type: ignore[arg-type]
+
+
+def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_link, rng):
+    """Float arrays go through the compiled row (loop/kernel.row_writer), anything else through
+    numpy's assignment: lists, strided and read-only views and ints for t give the same run,
+    bit for bit, growing past the capacity (float32 records too); a value of the wrong size is
+    a ShapeError naming its series either way.
+    """
+    from robust_impedance.controllers.base import Diagnostics
+    from robust_impedance.errors import ShapeError
+    from robust_impedance.loop.record import SERIES_TABLE, Recorder
+
+    n, m = two_link.n, two_link.m
+    ticks = []
+    for k in range(40):
+        d = Diagnostics.blank(float(k), n, m)._replace(s=rng.normal(size=m), robust=rng.normal(size=n), envelope=0.5)
+        if k % 3 == 0:
+            d = d.with_limits(rng.normal(size=n), (rng.random(n) > 0.5).astype(float))
+        arrays = [rng.normal(size=s) for s in (n, n, n, m)]
+        extra = dict(F=rng.normal(size=m), x=rng.normal(size=m), position=rng.normal(size=3), e=rng.normal(size=m))
+        ticks.append((k, arrays, d, extra))
+
+    def recorded(convert):
+        rec = Recorder(two_link, capacity=4)  # grows four times
+        for k, arrays, d, extra in ticks:
+            rec.record(
+                convert(float(k), k),
+                *(convert(a, k) for a in arrays),
+                d,
+                **{key: convert(a, k) for key, a in extra.items()},
+            )
+        return rec.run("completed")
+
+    def wide(a):
+        out = np.zeros(2 * len(a))
+        out[::2] = a
+        return out[::2]
+
+    def frozen(a):
+        a = np.array(a)
+        a.flags.writeable = False
+        return a
+
+    as_is = recorded(lambda a, k: a)
+    others = {
+        "lists": lambda a, k: a.tolist() if isinstance(a, np.ndarray) else a,
+        "float32": lambda a, k: a.astype(np.float32) if isinstance(a, np.ndarray) else a,  # and float32
+        "strided": lambda a, k: wide(a) if isinstance(a, np.ndarray) else a,
+        "read-only": lambda a, k: frozen(a) if isinstance(a, np.ndarray) else a,
+        "int t": lambda a, k: (k if k % 2 else np.int64(k)) if not isinstance(a, np.ndarray) else a,
+    }
+    for label, convert in others.items():
+        run = recorded(convert)
+        if label.startswith("float32"):
+            continue  # rounded values: that it records is what is asked
+        for name in SERIES_TABLE:
+            np.testing.assert_array_equal(getattr(run, name), getattr(as_is, name), err_msg=f"{label}: {name}")
+    assert len(as_is) == 40 and np.array_equal(as_is.t, np.arange(40.0))
+    rec = Recorder(two_link)
+    with pytest.raises(ShapeError, match="v"):
+        rec.record(0.0, np.zeros(n), np.zeros(n + 1), np.zeros(n), np.zeros(m))
+    with pytest.raises(ShapeError, match="position"):
+        rec.record(0.0, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(m), x=np.zeros(m), position=[0.0, 1.0])
+    assert len(rec) == 0

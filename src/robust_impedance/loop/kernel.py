@@ -1,7 +1,7 @@
 """The loop's per-tick arithmetic that numpy would spend a call per small array on, compiled
 with numba (as :mod:`robust_impedance.controllers.kernel` is for the tick): the envelope's
-test of a tick, the elastic wall's law and its integration stage, and the rigid wall's held
-contact (the plant's hot path).
+test of a tick, the elastic wall's law and its integration stage, the rigid wall's held
+contact (the plant's hot path) and the recorder's row.
 
 Each function states the plain computation it replaces; tests/test_kernel.py compares them.
 """
@@ -14,6 +14,48 @@ import numba
 import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+def _write_row(table, k, widths, vectors, scalars) -> bool:  # pragma: no cover - compiled
+    """Row k of a run's ``table`` (ticks, columns): the ``vectors`` (each of its ``widths``
+    entry's length) one after another, then the ``scalars``. False, with the row part written,
+    when a vector's length is not its width or the row's is not the table's: the caller then
+    writes the row its own way, which says which series does not fit.
+    """
+    row = table[k]
+    col = 0
+    i = 0
+    for a in vectors:
+        size = a.shape[0]
+        if size != widths[i] or col + size > row.shape[0]:
+            return False
+        for j in range(size):
+            row[col + j] = a[j]
+        col += size
+        i += 1
+    if col + len(scalars) != row.shape[0]:
+        return False
+    for x in scalars:
+        row[col] = x
+        col += 1
+    return True
+
+
+def row_writer(vectors: int, scalars: int):
+    """:func:`_write_row` compiled for ``vectors`` float arrays (any strides, read-only or not)
+    and ``scalars`` floats: the recorder's per-tick row (loop/record.py). Other inputs (lists,
+    other dtypes, a shape (1,) number) raise TypeError, for the caller to convert them.
+    """
+    t = numba.types
+    vector = t.Array(t.float64, 1, "A", readonly=True)
+    signature = t.boolean(
+        t.Array(t.float64, 2, "C"),
+        t.int64,
+        t.Array(t.int64, 1, "C", readonly=True),
+        t.UniTuple(vector, vectors),
+        t.UniTuple(t.float64, scalars),
+    )
+    return numba.njit([signature], cache=True, nogil=True, error_model="numpy")(_write_row)
 
 
 @_jit
@@ -241,6 +283,7 @@ __all__ = [
     "rk4_first",
     "rk4_last",
     "rk4_next",
+    "row_writer",
     "speed_squared",
     "within_envelope",
 ]

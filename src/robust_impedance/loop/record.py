@@ -34,6 +34,7 @@ from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
 from robust_impedance.controllers.impedance import ReachingBound
 from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError, TimingError
+from robust_impedance.loop import kernel
 
 #: A run's statuses: how it ended (``running`` while it is recorded).
 STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running")
@@ -84,6 +85,12 @@ SERIES_TABLE: dict[str, Series] = {
 
 #: Series a Run holds, name -> (what, unit) (the table's first two columns).
 SERIES: dict[str, tuple[str, str]] = {name: (s.what, s.unit) for name, s in SERIES_TABLE.items()}
+
+#: A :class:`Recorder` row in two groups, each in SERIES_TABLE's order: the series with a
+#: width, then the numbers.
+_VECTORS = tuple(name for name, s in SERIES_TABLE.items() if s.width is not None)
+_SCALARS = tuple(name for name, s in SERIES_TABLE.items() if s.width is None)
+_write_row = kernel.row_writer(len(_VECTORS), len(_SCALARS))
 
 
 def software_versions() -> dict[str, str]:
@@ -682,23 +689,39 @@ class Recorder:
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
         widths = {None: (), "n": (n,), "m": (m,), 3: (3,)}
         self._shapes = {name: widths[s.width] for name, s in SERIES_TABLE.items()}
-        cap = max(int(capacity), 1)
-        self._data = {name: np.zeros((cap, *shape)) for name, shape in self._shapes.items()}
+        self._widths = np.array([self._shapes[name][0] for name in _VECTORS], dtype=np.int64)
+        self._widths.flags.writeable = False
+        self._no_limits = np.zeros(n)  # the row's ``limited`` when a tick's record has none
+        self._no_limits.flags.writeable = False
         self._count = 0
         self._t_last = -math.inf
-        self._capacity = cap
-        self._order = list(self._data.values())
+        self._allocate(max(int(capacity), 1), None)
 
     def __len__(self) -> int:
         return self._count
 
+    def _allocate(self, capacity: int, old: np.ndarray | None) -> None:
+        """One table (capacity, columns) for every series, the vectors' columns first (the
+        row's order), each series a view of its columns; the ``old`` table's rows kept.
+        """
+        columns = int(self._widths.sum()) + len(_SCALARS)
+        self._table = np.zeros((capacity, columns))
+        if old is not None:
+            self._table[: len(old)] = old
+        self._capacity = capacity
+        data, col = {}, 0
+        for name in _VECTORS:
+            width = self._shapes[name][0]
+            data[name] = self._table[:, col : col + width]
+            col += width
+        for name in _SCALARS:
+            data[name] = self._table[:, col]
+            col += 1
+        self._data = {name: data[name] for name in SERIES_TABLE}
+        self._order = [data[name] for name in (*_VECTORS, *_SCALARS)]
+
     def _grow(self) -> None:
-        for name, arr in self._data.items():
-            new = np.zeros((2 * len(arr), *arr.shape[1:]))
-            new[: len(arr)] = arr
-            self._data[name] = new
-        self._capacity *= 2
-        self._order = list(self._data.values())
+        self._allocate(2 * self._capacity, self._table)
 
     def record(
         self,
@@ -742,8 +765,7 @@ class Recorder:
             placement = self.robot.forward(q)  # checks q: (n,), finite
             x = self.robot.task.coordinates(placement) if x is None else x
             position = placement.translation if position is None else position
-        row = (  # one value per series, in SERIES_TABLE's order
-            t,
+        vectors = (  # one value per series with a width, in _VECTORS' order
             q,
             v,
             tau,
@@ -755,28 +777,37 @@ class Recorder:
             d.z,
             d.delta_T,
             d.robust,
-            d.envelope,
             F_meas if F is None else F,
             x,
             position,
-            d.interval,
             tau if d.tau_cmd is None else d.tau_cmd,
-            0.0 if d.limited is None else d.limited,
+            self._no_limits if d.limited is None else d.limited,
             q if q_meas is None else q_meas,
             v if v_meas is None else v_meas,
             d.e,
-            d.phase,
         )
+        scalars = (t, d.envelope, d.interval, d.phase)  # _SCALARS' order
+        try:  # float arrays and floats: one compiled copy into the table's row
+            written = _write_row(self._table, k, self._widths, vectors, scalars)
+        except TypeError:  # lists, other dtypes, (1,) numbers: numpy converts them below
+            written = False
+        if not written:
+            self._write_converted(k, (*vectors, *scalars))
+        self._count = k + 1
+
+    def _write_converted(self, k: int, row: tuple) -> None:
+        """Row k by numpy's assignment, one series at a time (what any array-like takes);
+        a value that does not fit its series raises ShapeError with the series' name.
+        """
         try:
             for arr, value in zip(self._order, row, strict=True):
                 arr[k] = value
         except (ValueError, TypeError):  # say which, by name and shape
-            for (name, shape), value in zip(self._shapes.items(), row, strict=True):
-                got = np.shape(value)
+            for name, value in zip((*_VECTORS, *_SCALARS), row, strict=True):
+                shape, got = self._shapes[name], np.shape(value)
                 if got != shape and not (shape == () and got in ((), (1,))):
                     raise ShapeError(name, shape, got) from None
             raise
-        self._count = k + 1
 
     def run(self, status: str | None = None, error: str | None = None) -> Run:
         """The run recorded so far (copies), with ``status`` (and ``error``) set in its info."""
