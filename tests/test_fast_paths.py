@@ -134,6 +134,13 @@ def test_reference_table_matches_evaluate():
     const = ReferenceTable(Constant([1.0, 2.0]), Constant([0.0, 0.0]))
     const(0.0)[0][0] = 99.0
     assert const(1.0)[0][0] == 1.0
+    # the peak of some rows over a grid (the envelope's force scale) is the blocks' largest |entry|
+    grid = np.linspace(-0.5, 2.5, 201)
+    for tab in (table, plain, const):
+        for rows in ([6, 7], [7], [0, 3, 5], []):
+            want = max((np.abs(tab.block(float(t))[rows]).max() for t in grid), default=0.0) if rows else 0.0
+            assert tab.peak(grid, rows) == want, rows
+    assert table.peak([], [6]) == 0.0 and table.peak(grid, [6]) == 40.0  # F_d's ramp to 40 N
 
 
 @pytest.mark.parametrize("shape", [(2, 2), (6, 6), (6, 7), (3, 7)])

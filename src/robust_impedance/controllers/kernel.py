@@ -145,6 +145,21 @@ def minimum_jerk_block(table, laws, t):  # pragma: no cover - compiled
     return out
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def minimum_jerk_peak(table, laws, times, rows) -> float:  # pragma: no cover - compiled
+    """The largest |entry| of the ``rows`` of :func:`minimum_jerk_block` over ``times`` [s]
+    (0 with none; NaN entries are passed over).
+    """
+    peak = 0.0
+    for t in times:
+        block = minimum_jerk_block(table, laws, t)
+        for r in rows:
+            a = abs(block[r])
+            if a > peak:
+                peak = a
+    return peak
+
+
 @_jit
 def diagnostics(y, w, ref, F, delta_T, J, N, robust_task, null_sw, v, qd_r, qdd_r):  # pragma: no cover - compiled
     """The tick's record in one fresh array (5m + 4n,): [s, e, ė, F - F_d, δT] (m each) then
@@ -649,6 +664,7 @@ __all__ = [
     "log3",
     "lumped_torque",
     "minimum_jerk_block",
+    "minimum_jerk_peak",
     "reference_motion",
     "robust_terms",
     "stepped_bounds",

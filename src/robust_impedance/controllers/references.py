@@ -129,6 +129,26 @@ class ReferenceTable:
         """(x_d, ẋ_d, ẍ_d, F_d) at time t [s], each (m,) (views of :meth:`block`)."""
         return self._split(self.block(t))
 
+    def peak(self, times: npt.ArrayLike, rows: Sequence[int]) -> float:
+        """The largest |entry| of the given ``rows`` of :meth:`block` (indices into its 4m)
+        over ``times`` [s]; 0 with no times or rows. One compiled call when every law is a
+        minimum-jerk one (:func:`~robust_impedance.controllers.kernel.minimum_jerk_peak`).
+        """
+        times = np.asarray(times, dtype=float).ravel()
+        idx = np.asarray(rows, dtype=np.int64).ravel()
+        if not times.size or not idx.size:
+            return 0.0
+        if self.affine and self._k and self._jerk is not None:
+            return float(kernel.minimum_jerk_peak(self._table, self._jerk, times, idx))
+        if self.affine and not self._k:
+            times = times[:1]  # constant references: one block says it
+        peak = 0.0
+        for t in times:
+            for a in np.abs(self.block(float(t))[idx]):
+                if a > peak:
+                    peak = float(a)
+        return peak
+
 
 class Constant:
     """A constant reference, shape (m,)."""

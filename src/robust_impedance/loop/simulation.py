@@ -149,8 +149,7 @@ class Envelope:
         if force_axes and self.force_error is None:
             table, m = controller.impedance.references, controller.m  # F_d is a block's last m
             axes_in_block = [3 * m + i for i in force_axes]
-            for t in np.linspace(t0, t0 + duration, 201):
-                scale[0] = max(scale[0], float(np.abs(table.block(float(t))[axes_in_block]).max()))
+            scale[0] = max(scale[0], table.peak(np.linspace(t0, t0 + duration, 201), axes_in_block))
 
         idx = np.array(force_axes, dtype=np.int64)
         fixed = -1.0 if self.force_error is None else float(self.force_error)
