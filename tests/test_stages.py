@@ -152,3 +152,27 @@ def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_
     with pytest.raises(ShapeError, match="position"):
         rec.record(0.0, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(m), x=np.zeros(m), position=[0.0, 1.0])
     assert len(rec) == 0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 1e200])
+def test_a_non_finite_torque_stops_the_run_with_its_record(bad):
+    """The loop's check of the controller's torque (|τ|² finite): NaN, ±inf, or a torque whose
+    square overflows stops the run at that tick, the ticks before it kept (no torque limit
+    here: the URDF's effort limits would clip all but NaN).
+    """
+    data = ri.load_scenario("paper_elastic").data
+    b = ri.build({**data, "controller": {**data["controller"], "torque_limit": "none"}})
+    ctl = b.controller
+    tick = ctl.tick
+
+    def broken(t, q, v, F, diagnostics):
+        tau, d = tick(t, q, v, F, diagnostics)
+        if t > 0.0045:
+            tau = tau.copy()
+            tau[1] = bad
+        return tau, d
+
+    ctl.tick = broken
+    with pytest.raises(ri.SimulationDiverged, match="non-finite torque at t = 0.0050") as info:
+        ri.run_scenario(b, duration=0.02)
+    assert info.value.run is not None and len(info.value.run) == 5

@@ -448,7 +448,7 @@ def run_loop(
                 actuation.advance(t)
             meas = sensing.read(sense(), t)
             tau, diag = compute(t, meas.q, meas.v, meas.F, diagnostics=True, check=False)
-            if not math.isfinite(np.vdot(tau, tau)):
+            if math.isnan(kernel.speed_squared(_NONE, tau)):  # |τ|², NaN when τ is not finite
                 raise SimulationDiverged(f"the controller returned a non-finite torque at t = {t:.4f} s: {tau}")
             truth = state()
             tau = actuation.send(t, tau)
