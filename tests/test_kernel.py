@@ -477,3 +477,47 @@ def test_readings_of_any_strides_tick():
     a = fast.compute(1e-3, state[::2], state[1::2], F[::2])
     fast = b.controller.fork()
     np.testing.assert_array_equal(a, fast.compute(1e-3, b.q0.copy(), np.zeros(7), np.zeros(6)))
+
+
+@pytest.mark.parametrize("force_error", [None, 30.0])
+def test_the_compiled_envelope_test_is_its_numpy_conditions(force_error, rng):
+    """``Envelope.checker``'s compiled test (loop/kernel.within_envelope, the bounds packed in
+    one array) against the conditions written out in numpy, on random ticks about each bound:
+    the task error, the commanded torque, the joint range and speed, and the force error (a
+    fixed bound, or the factor of the largest |F_d| seen so far).
+    """
+    b = build("panda_wall")
+    robot, ctl = b.plant, b.controller
+    env = ri.Envelope(task_error=0.05, rotation_error=0.3, force_error=force_error, joint_limits=True)
+    leaves = env.checker(robot, ctl, 0.0, 0.0)  # no reference grid: the scale starts at 1 N
+    n, m = robot.n, robot.m
+    trans = robot.task.translational
+    e_max = np.where(trans, 0.05, 0.3)
+    effort = np.asarray(robot.model.effortLimit, dtype=float)
+    tau_max = env.torque_factor * effort
+    lower, upper = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    v_max = env.velocity_factor * np.asarray(robot.model.velocityLimit, dtype=float)
+    axes = list(ctl.impedance.force_axes)
+    scale = 1.0
+    outcomes = set()
+    for _ in range(600):
+        e = e_max * rng.uniform(-1.05, 1.05, m)
+        tau = tau_max * rng.uniform(-1.02, 1.02, n)
+        q = lower + (upper - lower) * rng.uniform(-0.01, 1.01, n)
+        v = v_max * rng.uniform(-1.02, 1.02, n)
+        F_d = np.zeros(m)
+        F_d[axes] = rng.uniform(-20.0, 20.0, len(axes))
+        scale = max(scale, float(np.abs(F_d[axes]).max()))
+        bound = force_error if force_error is not None else env.force_factor * scale
+        F = F_d + bound * rng.uniform(-1.1, 1.1, m) * (rng.random() < 0.5)
+        inside = (
+            np.all(np.abs(e) <= e_max)
+            and np.all(np.abs(tau) <= tau_max)
+            and np.all((lower <= q) & (q <= upper))
+            and np.all(np.abs(v) <= v_max)
+            and np.all(np.abs(F[axes] - F_d[axes]) <= bound)
+        )
+        reason = leaves(e, tau, q, v, F, F_d)
+        assert (reason is None) == inside, reason
+        outcomes.add(reason.split()[0] if reason else "inside")
+    assert {"inside", "task", "commanded", "joint", "force"} <= outcomes, outcomes

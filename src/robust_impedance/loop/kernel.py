@@ -60,14 +60,16 @@ def row_writer(vectors: int, scalars: int):
 
 @_jit
 def within_envelope(
-    e, e_max, tau_cmd, tau_max, q, lower, upper, v, v_max, joints, F, F_d, force_idx, scale, force_error, force_factor
+    e, tau_cmd, q, v, F, F_d, bounds, force_idx, scale, force_error, force_factor, joints
 ) -> bool:  # pragma: no cover - compiled
     """Whether a tick is inside the envelope (``Envelope.checker``'s test, without its
     message): |F - F_d| on the force axes within ``force_error`` [N] (or, when that is
     negative, ``force_factor`` × the force scale, the largest |F_d| seen, kept in ``scale``
     (1,) and raised here), |e| <= e_max, |τ_cmd| <= τ_max, and with ``joints`` q within
-    [lower, upper] and |q̇| <= v_max. F, F_d of size 0: no force test. NaN fails every test.
+    [lower, upper] and |q̇| <= v_max, ``bounds`` being [e_max (m), τ_max, lower, upper, v_max
+    (n each)]. F, F_d of size 0: no force test. NaN fails every test.
     """
+    m, n = e.shape[0], q.shape[0]
     if F.shape[0] > 0:
         for i in force_idx:
             fd = abs(F_d[i])
@@ -77,15 +79,15 @@ def within_envelope(
         for i in force_idx:
             if not abs(F[i] - F_d[i]) <= bound:
                 return False
-    for i in range(e.shape[0]):
-        if not abs(e[i]) <= e_max[i]:
+    for i in range(m):
+        if not abs(e[i]) <= bounds[i]:
             return False
-    for j in range(tau_cmd.shape[0]):
-        if not abs(tau_cmd[j]) <= tau_max[j]:
+    for j in range(n):
+        if not abs(tau_cmd[j]) <= bounds[m + j]:
             return False
     if joints:
-        for j in range(q.shape[0]):
-            if not (lower[j] <= q[j] <= upper[j]) or not abs(v[j]) <= v_max[j]:
+        for j in range(n):
+            if not (bounds[m + n + j] <= q[j] <= bounds[m + 2 * n + j]) or not abs(v[j]) <= bounds[m + 3 * n + j]:
                 return False
     return True
 

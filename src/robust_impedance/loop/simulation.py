@@ -153,6 +153,7 @@ class Envelope:
 
         idx = np.array(force_axes, dtype=np.int64)
         fixed = -1.0 if self.force_error is None else float(self.force_error)
+        bounds = np.concatenate((e_max, tau_max, lower, upper, v_max))  # the compiled test's layout
 
         def check(
             e: np.ndarray,
@@ -164,8 +165,8 @@ class Envelope:
         ) -> str | None:
             has_force = F is not None and F_d is not None
             if kernel.within_envelope(
-                e, e_max, tau_cmd, tau_max, q, lower, upper, v, v_max, joints,
-                F if has_force else _NONE, F_d if has_force else _NONE, idx, scale, fixed, self.force_factor,
+                e, tau_cmd, q, v, F if has_force else _NONE, F_d if has_force else _NONE, bounds, idx, scale, fixed,
+                self.force_factor, joints,
             ):  # fmt: skip
                 return None  # the common case; the tests below say what was left (the scale is raised)
             if force_axes and F is not None and F_d is not None:
