@@ -296,12 +296,54 @@ def log3(R, out) -> None:  # pragma: no cover - compiled
     out[0], out[1], out[2] = th * a0, th * a1, th * a2
 
 
+def scratch_size(m: int, n: int) -> int:
+    """The length of a tick's scratch buffer (:func:`scratch_views`) for m task axes, n joints."""
+    return 8 * m + 7 * m + 9 + 3 + 3 + 5 + n * m + n * n + 4 * n + 3 * m * m
+
+
+@_jit
+def scratch_views(buf, m, n):  # pragma: no cover - compiled
+    """The tick's scratch arrays as views of one buffer (:func:`scratch_size`), in this order:
+    w (8m,), y (7m,), the error's frame rotation (3, 3), the r_d last seen (3,), r (3,), the
+    landing record (5,), J⁺ (n, m), N (n, n), q̇_r, q̈_r, up, um (n each), work (3, m, m).
+    One buffer passes them to :func:`reference_motion` as one argument.
+    """
+    o = 0
+    w = buf[o : o + 8 * m]
+    o += 8 * m
+    y = buf[o : o + 7 * m]
+    o += 7 * m
+    frame_rot = buf[o : o + 9].reshape((3, 3))
+    o += 9
+    r_last = buf[o : o + 3]
+    o += 3
+    r = buf[o : o + 3]
+    o += 3
+    land = buf[o : o + 5]
+    o += 5
+    Jp = buf[o : o + n * m].reshape((n, m))
+    o += n * m
+    N = buf[o : o + n * n].reshape((n, n))
+    o += n * n
+    qd_r = buf[o : o + n]
+    o += n
+    qdd_r = buf[o : o + n]
+    o += n
+    up = buf[o : o + n]
+    o += n
+    um = buf[o : o + n]
+    o += n
+    work = buf[o : o + 3 * m * m].reshape((3, m, m))
+    return w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work
+
+
 @_jit
 def reference_motion(
-    K, w, y, ref, position, rotation, frame_rot, r_last, r, layout, mode, J, Jdot, q, v, F, z, land,
-    q_posture, posture_gain, Jp, N, qd_r, qdd_r, up, um, work
+    K, scratch, ref, position, rotation, layout, mode, J, Jdot, q, v, F, z, q_posture, posture_gain
 ) -> float:  # fmt: skip
-    """Compute the tick up to the model's terms, in place on the controller's buffers.
+    """Compute the tick up to the model's terms, in place on the controller's buffers (the
+    ``scratch`` buffer's views, :func:`scratch_views`: w, y, frame_rot, r_last, r, land, J⁺,
+    N, q̇_r, q̈_r, up, um, work).
 
     1. the task error e (eq 11, docs/derivations.md D13) from the frame's position (3,) [m] and
        rotation (3, 3) per the task's ``error_layout`` (m, 2) (``TaskSpace.error_at``): with
@@ -324,6 +366,7 @@ def reference_motion(
         infinity when J (or J Jᵀ) is singular or not finite.
     """
     m, n = J.shape
+    w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work = scratch_views(scratch, m, n)
     if mode > 0:
         if mode == 1:
             changed = False
@@ -667,5 +710,7 @@ __all__ = [
     "minimum_jerk_peak",
     "reference_motion",
     "robust_terms",
+    "scratch_size",
+    "scratch_views",
     "stepped_bounds",
 ]

@@ -376,16 +376,18 @@ class VSMRCController(Controller):
         """
         super()._own_buffers()
         m, n = self.m, self.n
-        self._w, self._y = np.zeros(8 * m), np.zeros(7 * m)
-        self._Jp, self._N = np.zeros((n, m)), np.zeros((n, n))
-        self._qd_r, self._qdd_r, self._beta, self._null_sw = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-        self._delta_T, self._robust_task = np.zeros(m), np.zeros(m)
-        self._land, self._no_df, self._work = np.zeros(5), np.zeros(0), np.zeros((3, m, m))
-        self._up, self._um, self._rvec = np.zeros(n), np.zeros(n), np.zeros(3)
+        # reference_motion's arrays: views of one buffer, passed to it as one argument
+        self._scratch = np.zeros(kernel.scratch_size(m, n))
+        (
+            self._w, self._y, self._frame_rot, self._r_last, self._rvec, self._land, self._Jp, self._N, self._qd_r,
+            self._qdd_r, self._up, self._um, self._work,
+        ) = kernel.scratch_views(self._scratch, m, n)  # fmt: skip
+        self._beta, self._null_sw = np.zeros(n), np.zeros(n)
+        self._delta_T, self._robust_task, self._no_df = np.zeros(m), np.zeros(m), np.zeros(0)
         # the error's rotation: R_dᵀ for the r_d last seen (NaN: none yet), or a partial task's R_cᵀ
         task_space = self.robot.task
-        self._frame_rot = task_space.origin_transpose.copy() if task_space.error_mode == 2 else np.eye(3)
-        self._r_last = np.full(3, np.nan)
+        self._frame_rot[:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
+        self._r_last[:] = np.nan
         rm = self._model  # set before the first call
         #: The lumped bound's constants as the kernel takes them: Π, the armature, r, c, centred.
         self._box_map: tuple[Any, ...] = (
@@ -597,9 +599,8 @@ class VSMRCController(Controller):
             land[0] = -1.0
         y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
         frob = kernel.reference_motion(
-            self._K, self._w, y, ref, placement.translation, placement.rotation, self._frame_rot, self._r_last,
-            self._rvec, task_space.error_layout, task_space.error_mode, J, Jdot, q, v, F, z, land, st.q_posture,
-            self.posture_gain, Jp, N, qd_r, qdd_r, up, um, self._work,
+            self._K, self._scratch, ref, placement.translation, placement.rotation, task_space.error_layout,
+            task_space.error_mode, J, Jdot, q, v, F, z, st.q_posture, self.posture_gain,
         )  # fmt: skip
         if task_space.error_mode == 2:
             check_rotation_vector(self._rvec)
