@@ -161,12 +161,13 @@ def minimum_jerk_peak(table, laws, times, rows) -> float:  # pragma: no cover - 
 
 
 @_jit
-def diagnostics(y, w, ref, F, delta_T, J, N, robust_task, null_sw, v, qd_r, qdd_r):  # pragma: no cover - compiled
+def diagnostics(scratch, ref, F, J, v):  # pragma: no cover - compiled
     """The tick's record in one fresh array (5m + 4n,): [s, e, ė, F - F_d, δT] (m each) then
-    [the robust torque -Jᵀ robust_task - N null_sw, σ = q̇ - q̇_r, q̇_r, q̈_r] (n each); N is
-    read only for a redundant arm.
+    [the robust torque -Jᵀ robust_task - N null_sw, σ = q̇ - q̇_r, q̇_r, q̈_r] (n each), from the
+    tick's scratch buffer (:func:`scratch_views`); N is read only for a redundant arm.
     """
     m, n = J.shape
+    w, y, _, _, _, _, _, N, qd_r, qdd_r, _, _, _, delta_T, robust_task, null_sw = scratch_views(scratch, m, n)
     out = np.empty(5 * m + 4 * n)
     for i in range(m):
         out[i] = y[i]
@@ -298,15 +299,16 @@ def log3(R, out) -> None:  # pragma: no cover - compiled
 
 def scratch_size(m: int, n: int) -> int:
     """The length of a tick's scratch buffer (:func:`scratch_views`) for m task axes, n joints."""
-    return 8 * m + 7 * m + 9 + 3 + 3 + 5 + n * m + n * n + 4 * n + 3 * m * m
+    return 8 * m + 7 * m + 9 + 3 + 3 + 5 + n * m + n * n + 4 * n + 3 * m * m + 2 * m + n
 
 
 @_jit
 def scratch_views(buf, m, n):  # pragma: no cover - compiled
     """The tick's scratch arrays as views of one buffer (:func:`scratch_size`), in this order:
     w (8m,), y (7m,), the error's frame rotation (3, 3), the r_d last seen (3,), r (3,), the
-    landing record (5,), J⁺ (n, m), N (n, n), q̇_r, q̈_r, up, um (n each), work (3, m, m).
-    One buffer passes them to :func:`reference_motion` as one argument.
+    landing record (5,), J⁺ (n, m), N (n, n), q̇_r, q̈_r, up, um (n each), work (3, m, m),
+    δT (m,), the robust task term (m,) and the null-space switching term (n,). One buffer
+    passes them to the tick's compiled calls as one argument.
     """
     o = 0
     w = buf[o : o + 8 * m]
@@ -334,7 +336,13 @@ def scratch_views(buf, m, n):  # pragma: no cover - compiled
     um = buf[o : o + n]
     o += n
     work = buf[o : o + 3 * m * m].reshape((3, m, m))
-    return w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work
+    o += 3 * m * m
+    delta_T = buf[o : o + m]
+    o += m
+    robust_task = buf[o : o + m]
+    o += m
+    null_sw = buf[o : o + n]
+    return w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work, delta_T, robust_task, null_sw
 
 
 @_jit
@@ -366,7 +374,7 @@ def reference_motion(
         infinity when J (or J Jᵀ) is singular or not finite.
     """
     m, n = J.shape
-    w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work = scratch_views(scratch, m, n)
+    w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work, _, _, _ = scratch_views(scratch, m, n)
     if mode > 0:
         if mode == 1:
             changed = False
@@ -556,15 +564,16 @@ def robust_terms(
 
 @_jit
 def lumped_torque(
-    Y, Y0, Pi, armature, r, c, centred, y, J, Jp, N, v, qd_r, qdd_r, df, eps, layer, linear,
-    null_damping, null_layer, tau, delta_T, robust_task, null_sw
+    Y, Y0, Pi, armature, r, c, centred, J, v, scratch, df, eps, layer, linear, null_damping, null_layer, tau
 ):  # fmt: skip
     """τ (n,) of eq 26 with the lumped bound (docs/derivations.md D3), in place, from the two
     regressors Y = Y(q, (v + q̇_r)/2, q̈_r) and Y0 = Y(q, (v - q̇_r)/2, 0) of the gravity-free
     model (n, 10n): R = (Y - Y0) Π gives τ̂ = R[:, 0] (+ armature q̈_r) and W = R[:, 1:];
-    δT = box(J⁺ᵀ W), β = box(W); ``armature`` of size 0: none.
+    δT = box(J⁺ᵀ W), β = box(W); ``armature`` of size 0: none. y, J⁺, N, q̇_r, q̈_r, δT and the
+    robust terms are the ``scratch`` buffer's (:func:`scratch_views`).
     """
     m, n = J.shape
+    _, y, _, _, _, _, Jp, N, qd_r, qdd_r, _, _, _, delta_T, robust_task, null_sw = scratch_views(scratch, m, n)
     cols = Pi.shape[1]
     R = np.zeros((n, cols))
     for i in range(n):
@@ -637,14 +646,15 @@ def stepped_bounds(Ms, Cs, Gs, centred, M, C, G, dM, dC, dG) -> None:  # pragma:
 
 @_jit
 def composed_torque(
-    M, C, G, dM, dC, dG, y, J, Jdot, Jp, N, v, qd_r, qdd_r, df, eps, layer, linear, null_damping,
-    null_layer, tau, delta_T, robust_task, null_sw
+    M, C, G, dM, dC, dG, J, Jdot, v, scratch, df, eps, layer, linear, null_damping, null_layer, tau
 ):  # fmt: skip
     """τ (n,) of eq 26 with the composed bound, in place: τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ and eq 18's
     δT from eq 8 evaluated right to left (``composed_task_bound``), with D5's parts of |q̈_r|,
-    |q̇_r| that J⁺ does not see and β = δM |q̈_r| + δC |q̇_r| + δG for a redundant arm.
+    |q̇_r| that J⁺ does not see and β = δM |q̈_r| + δC |q̇_r| + δG for a redundant arm. y, J⁺,
+    N, q̇_r, q̈_r, δT and the robust terms are the ``scratch`` buffer's (:func:`scratch_views`).
     """
     m, n = J.shape
+    _, y, _, _, _, _, Jp, N, qd_r, qdd_r, _, _, _, delta_T, robust_task, null_sw = scratch_views(scratch, m, n)
     xd_eq = y[2 * m : 3 * m]
     xdd_eq = y[3 * m : 4 * m]
     tn = np.empty(n)

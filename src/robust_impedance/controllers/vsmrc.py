@@ -376,14 +376,13 @@ class VSMRCController(Controller):
         """
         super()._own_buffers()
         m, n = self.m, self.n
-        # reference_motion's arrays: views of one buffer, passed to it as one argument
+        # the tick's scratch arrays: views of one buffer, passed to its compiled calls as one argument
         self._scratch = np.zeros(kernel.scratch_size(m, n))
         (
             self._w, self._y, self._frame_rot, self._r_last, self._rvec, self._land, self._Jp, self._N, self._qd_r,
-            self._qdd_r, self._up, self._um, self._work,
+            self._qdd_r, self._up, self._um, self._work, self._delta_T, self._robust_task, self._null_sw,
         ) = kernel.scratch_views(self._scratch, m, n)  # fmt: skip
-        self._beta, self._null_sw = np.zeros(n), np.zeros(n)
-        self._delta_T, self._robust_task, self._no_df = np.zeros(m), np.zeros(m), np.zeros(0)
+        self._beta, self._no_df = np.zeros(n), np.zeros(0)
         # the error's rotation: R_dᵀ for the r_d last seen (NaN: none yet), or a partial task's R_cᵀ
         task_space = self.robot.task
         self._frame_rot[:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
@@ -611,7 +610,7 @@ class VSMRCController(Controller):
             task_inverse(J, msv, q)
             if not math.isfinite(frob):
                 raise SingularJacobianError(f"task Jacobian is singular at q = {np.round(q, 4).tolist()}")
-        tau, delta_T, robust_task, null_sw = np.empty(n), self._delta_T, self._robust_task, self._null_sw
+        tau = np.empty(n)
         df = self._no_df
         if self._has_disturbance:
             df = np.asarray(self.uncertainty.disturbance(t), dtype=float)  # type: ignore[union-attr]
@@ -619,31 +618,30 @@ class VSMRCController(Controller):
         rm = self._model
         if rm is None:
             tau[:] = robot.model_torque(q, v, qdd_r, qd_r)
+            delta_T = self._delta_T
             delta_T[:] = 0.0
             beta = self._beta  # no model error, only the disturbance's part
             beta[:] = 0.0
-            kernel.robust_terms(tau, delta_T, beta, y, J, Jp, N, v, qd_r, *common, robust_task, null_sw)
+            kernel.robust_terms(
+                tau, delta_T, beta, y, J, Jp, N, v, qd_r, *common, self._robust_task, self._null_sw
+            )  # fmt: skip
         elif self.bound == "lumped":
             Y, Y0 = rm.regressors_at(q, up, um, qdd_r)
             Pi, arm, r, c, centred = self._box_map
-            kernel.lumped_torque(
-                Y, Y0, Pi, arm, r, c, centred, y, J, Jp, N, v, qd_r, qdd_r, *common, tau, delta_T, robust_task, null_sw
-            )
+            kernel.lumped_torque(Y, Y0, Pi, arm, r, c, centred, J, v, self._scratch, *common, tau)
         else:
             if rm.method == "models":
                 M, C, G, dM, dC, dG = self._stacks
                 kernel.stepped_bounds(*rm.stepped_terms(q, v), rm.centred, M, C, G, dM, dC, dG)
             else:
                 M, C, G, dM, dC, dG = rm.composed(q, v)
-            kernel.composed_torque(
-                M, C, G, dM, dC, dG, y, J, Jdot, Jp, N, v, qd_r, qdd_r, *common, tau, delta_T, robust_task, null_sw
-            )
+            kernel.composed_torque(M, C, G, dM, dC, dG, J, Jdot, v, self._scratch, *common, tau)
         sl = self._sl
         st.z_prev, st.u_prev = z, y[sl.u].copy()
         st.z = y[sl.z_next].copy()
         if not diagnostics:
             return tau, None
-        d = kernel.diagnostics(y, self._w, ref, F, delta_T, J, N, robust_task, null_sw, v, qd_r, qdd_r)
+        d = kernel.diagnostics(self._scratch, ref, F, J, v)
         r = 5 * m
         rb = st.reaching
         assert rb is not None  # set by start()
