@@ -112,11 +112,16 @@ def law_stage(
     :func:`~robust_impedance.loop.kernel.elastic_stage` into the buffers ``applied`` (n,) and
     ``F`` (3,) [N], and ``aba`` under τ - Jᵀ F; and whether there is a force (False: F untouched).
     """
-    placement, J6 = _frame_jacobian(ps, q)
+    model, data, fid = ps.model, ps.data, ps.frame_id
+    pin.computeJointJacobians(model, data, q)  # _frame_jacobian's calls, inline: the integrator's hot path
+    translation = pin.updateFramePlacement(model, data, fid).translation
+    J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+    if J6.ndim != 2:  # as_6xn: a one-joint arm's is a vector of 6
+        J6 = J6.reshape(6, 1)
     normal, offset, k_e, b_e, mu, v_s, frozen = params
-    if kernel.elastic_stage(J6, placement.translation, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F):
-        return pin.aba(ps.model, ps.data, q, v, applied), True
-    return pin.aba(ps.model, ps.data, q, v, tau), False
+    if kernel.elastic_stage(J6, translation, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F):
+        return pin.aba(model, data, q, v, applied), True
+    return pin.aba(model, data, q, v, tau), False
 
 
 def _held_terms(ps: PlantState, q, v, tau) -> tuple[pin.SE3, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -216,11 +216,13 @@ def rigid_constraint(
 
 
 @_jit
-def rk4_first(X, K, q, v, a, c) -> None:  # pragma: no cover - compiled
-    """Classical Runge-Kutta's bookkeeping after the first stage of a step from (q, q̇):
-    X[0] = (q, q̇) (2n,), K[0] = (q̇, q̈ ``a``) and the second stage's state X[1] = X[0] + c K[0]
-    (element by element, as numpy rounds ``x + c * K[0]``: no fused multiply-add here).
+def rk4_first(XK, q, v, a, c) -> None:  # pragma: no cover - compiled
+    """Classical Runge-Kutta's bookkeeping after the first stage of a step from (q, q̇), in the
+    stages' states X = XK[0] and derivatives K = XK[1] (4, 2n each): X[0] = (q, q̇) (2n,),
+    K[0] = (q̇, q̈ ``a``) and the second stage's state X[1] = X[0] + c K[0] (element by element,
+    as numpy rounds ``x + c * K[0]``: no fused multiply-add here).
     """
+    X, K = XK[0], XK[1]
     n = q.shape[0]
     for j in range(n):
         X[0, j] = q[j]
@@ -232,13 +234,14 @@ def rk4_first(X, K, q, v, a, c) -> None:  # pragma: no cover - compiled
 
 
 @_jit
-def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
+def rk4_next(XK, a, i, c) -> None:  # pragma: no cover - compiled
     """Classical Runge-Kutta's bookkeeping after stage ``i`` (0-3; the plant's step calls it for
     the middle two, :func:`rk4_first` and :func:`rk4_last` for the ends) of a step from
     X[0] = (q, q̇) (2n,): K[i] = (stage i's q̇, its q̈ ``a``) and, for i < 3, the next stage's
     state X[i + 1] = X[0] + c K[i] (the plant's ``x + c * K[i]``, element by element, as numpy
-    rounds it: no fused multiply-add here).
+    rounds it: no fused multiply-add here); X = XK[0], K = XK[1] as in :func:`rk4_first`.
     """
+    X, K = XK[0], XK[1]
     n = a.shape[0]
     for j in range(n):
         K[i, j] = X[i, n + j]
@@ -249,12 +252,14 @@ def rk4_next(X, K, a, i, c) -> None:  # pragma: no cover - compiled
 
 
 @_jit
-def rk4_last(X, K, a, h, out) -> None:  # pragma: no cover - compiled
+def rk4_last(XK, a, h, out) -> None:  # pragma: no cover - compiled
     """Classical Runge-Kutta's last stage and its sum: K[3] = (stage 4's q̇, its q̈ ``a``)
     and the step's end state out = X[0] + (h / 6) (K[0] + 2 K[1] + 2 K[2] + K[3]) (2n,), the
     weighted sum in that order (numpy's BLAS ``[1, 2, 2, 1] · K``, which it replaces, may
-    group the four terms otherwise: the two agree to rounding, docs/derivations.md D23).
+    group the four terms otherwise: the two agree to rounding, docs/derivations.md D23);
+    X = XK[0], K = XK[1] as in :func:`rk4_first`.
     """
+    X, K = XK[0], XK[1]
     n = a.shape[0]
     for j in range(n):
         K[3, j] = X[3, n + j]

@@ -225,10 +225,9 @@ class PinocchioPlant(Plant):
         self._reading = Measurement(self._q, self._v, np.zeros(self.m))
         self._first: tuple[Any, np.ndarray, np.ndarray] | None = None  # (τ, q̈, F) of force(τ)
         self._split: tuple[float, int, float] = (math.nan, 1, 0.0)  # the last step's (duration, count, h)
-        self._K = np.empty((4, 2 * self.n))  # the RK4 stages' state derivatives (q̇, q̈)
-        self._X = np.empty((4, 2 * self.n))  # the RK4 stages' states (q, q̇)
-        self._stage_q = [row[: self.n] for row in self._X]
-        self._stage_v = [row[self.n :] for row in self._X]
+        self._XK = np.empty((2, 4, 2 * self.n))  # the RK4 stages' states (q, q̇), then their derivatives
+        self._stage_q = [row[: self.n] for row in self._XK[0]]
+        self._stage_v = [row[self.n :] for row in self._XK[0]]
         self._applied_buf, self._F_buf = np.empty(self.n), np.empty(3)
 
     # ------------------------------------------------------------------ the contract
@@ -371,12 +370,12 @@ class PinocchioPlant(Plant):
             tau1 = tau2 = tau4 = tau
         else:
             tau1, tau2, tau4 = self._applied(tau, t), self._applied(tau, t + hh), self._applied(tau, t + h)
-        X, K, Xq, Xv = self._X, self._K, self._stage_q, self._stage_v
+        XK, Xq, Xv = self._XK, self._stage_q, self._stage_v
         if first is not None:
             a = first[1]
         else:
             a = env.dynamics(ps, q, v, tau1, mode, self._contact if q is self._q else None)[0]
-        kernel.rk4_first(X, K, q, v, a, hh)
+        kernel.rk4_first(XK, q, v, a, hh)
         law = env.stage_law()
         model, data = ps.model, ps.data
         applied, F = self._applied_buf, self._F_buf
@@ -390,9 +389,9 @@ class PinocchioPlant(Plant):
             else:
                 a = pin.aba(model, data, qi, vi, tau_i)
             if i < 3:
-                kernel.rk4_next(X, K, a, i, c)
+                kernel.rk4_next(XK, a, i, c)
             else:
-                kernel.rk4_last(X, K, a, h, x)
+                kernel.rk4_last(XK, a, h, x)
         n = self.n
         return x[:n], x[n:]
 
