@@ -158,12 +158,15 @@ class Diagnostics(NamedTuple):
 
     @classmethod
     def blank(cls, t: float, n: int, m: int, **known: Any) -> Diagnostics:
-        """A record at time t [s] with every quantity NaN but those given in ``known``."""
+        """A record at time t [s] with every quantity NaN but those given in ``known`` (and the
+        actuator stage's ``tau_cmd`` and ``limited``, None: the stage sets them).
+        """
         nan_m, nan_n = np.full(m, np.nan), np.full(n, np.nan)
         values: dict[str, Any] = {name: (nan_n if name in _JOINT_FIELDS else nan_m) for name in cls._fields}
         values.update(
             t=float(t), sigma_bound=math.nan, t_max=math.nan, envelope=math.nan, interval=math.nan, phase=math.nan
         )
+        values.update(tau_cmd=None, limited=None)  # unknown: the actuator stage sets them
         values.update(known)
         return cls(**values)
 
@@ -479,10 +482,12 @@ class Controller(ABC):
         """The actuator limits, applied last: |τ| <= torque_limit, |Δτ| <= torque_rate_limit ×
         the interval since the previous tick; with ``anti_windup``, a limited tick leaves the
         controller's integrators where they were (:meth:`hold_integrators`; docs/derivations.md D16).
-        The common case, nothing limited, costs one comparison.
+        A tick whose record already says what it commanded and that nothing was limited (VSMRC's:
+        ``tau_cmd`` its torque, ``limited`` zeros) is returned as it is when no limit acts.
         """
         tau_cmd, rec = out
-        if rec is None and self.torque_limit is None and self.torque_rate_limit is None:
+        told = rec is None or rec.limited is not None  # nothing to add to the record unless a limit acts
+        if told and self.torque_limit is None and self.torque_rate_limit is None:
             return out  # no limits: nothing to do
         st = self.state
         limit, rate, previous = self.torque_limit, self.torque_rate_limit, st.tau_applied
@@ -499,6 +504,8 @@ class Controller(ABC):
             self.hold_integrators()
         if rec is None:
             return tau, None
+        if told and tau is tau_cmd:
+            return tau, rec
         limited = (tau != tau_cmd).astype(float) if tau is not tau_cmd else np.zeros(self.n)
         return tau, rec.with_limits(tau_cmd, limited)
 

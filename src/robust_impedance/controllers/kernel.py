@@ -162,13 +162,14 @@ def minimum_jerk_peak(table, laws, times, rows) -> float:  # pragma: no cover - 
 
 @_jit
 def diagnostics(scratch, ref, F, J, v):  # pragma: no cover - compiled
-    """The tick's record in one fresh array (5m + 4n,): [s, e, ė, F - F_d, δT] (m each) then
-    [the robust torque -Jᵀ robust_task - N null_sw, σ = q̇ - q̇_r, q̇_r, q̈_r] (n each), from the
-    tick's scratch buffer (:func:`scratch_views`); N is read only for a redundant arm.
+    """The tick's record in one fresh array (5m + 5n,): [s, e, ė, F - F_d, δT] (m each) then
+    [the robust torque -Jᵀ robust_task - N null_sw, σ = q̇ - q̇_r, q̇_r, q̈_r, 0] (n each: the
+    zeros are the record's ``limited``, which the actuator limits replace when they act), from
+    the tick's scratch buffer (:func:`scratch_views`); N is read only for a redundant arm.
     """
     m, n = J.shape
     w, y, _, _, _, _, _, N, qd_r, qdd_r, _, _, _, delta_T, robust_task, null_sw = scratch_views(scratch, m, n)
-    out = np.empty(5 * m + 4 * n)
+    out = np.empty(5 * m + 5 * n)
     for i in range(m):
         out[i] = y[i]
         out[m + i] = w[i]
@@ -187,6 +188,7 @@ def diagnostics(scratch, ref, F, J, v):  # pragma: no cover - compiled
         out[r + n + j] = v[j] - qd_r[j]
         out[r + 2 * n + j] = qd_r[j]
         out[r + 3 * n + j] = qdd_r[j]
+        out[r + 4 * n + j] = 0.0
     return out
 
 

@@ -660,11 +660,13 @@ class VSMRCController(Controller):
                 d[r : r + n],
                 d[r + n : r + 2 * n],
                 d[r + 2 * n : r + 3 * n],
-                d[r + 3 * n :],
+                d[r + 3 * n : r + 4 * n],
                 1.0 / math.sqrt(frob) if frob > 0 else math.inf,
                 rb.t_max,
                 rb.envelope_at(t - st.t0),
                 dt,
+                tau,  # commanded; nothing limited yet (the actuator limits replace these two when they act)
+                d[r + 4 * n :],
             ),
         )
 
@@ -767,6 +769,8 @@ class VSMRCController(Controller):
             rb.t_max,
             rb.envelope_at(t - st.t0),
             dt,
+            tau,
+            np.zeros(self.n),
         )
 
     def hold_integrators(self) -> None:
