@@ -78,11 +78,13 @@ def test_compare_stops_keeps_what_it_has_and_marks_the_partial_run(tmp_path):
 
 def test_second_run_of_the_same_name_is_numbered(tmp_path, capsys):
     args = ["run", "paper_elastic", "--duration", "0.02", "--out", str(tmp_path), "--quiet", "--no-html"]
-    assert main(args) == 0
+    assert main([*args, "--no-figures"]) == 0
+    assert not list(tmp_path.glob("*.png"))  # --no-figures: the run file and metrics only
     assert main(args) == 0
     assert "paper_elastic_2" in capsys.readouterr().err
     assert (tmp_path / "paper_elastic.npz").is_file() and (tmp_path / "paper_elastic_2.npz").is_file()
-    assert main([*args, "--overwrite"]) == 0
+    assert list(tmp_path.glob("paper_elastic_2_*.png"))  # figures by default
+    assert main([*args, "--overwrite", "--no-figures"]) == 0
     assert not (tmp_path / "paper_elastic_3.npz").exists()
 
 
@@ -143,7 +145,7 @@ def test_library_error_mid_run_saves_the_record(tmp_path, capsys):
 def test_two_runs_started_at_once_never_share_a_name(tmp_path):
     """The free name is reserved atomically: two runs of one scenario into one folder, started
     together, give paper_elastic and paper_elastic_2, both complete."""
-    args = ["run", "paper_elastic", "--duration", "0.05", "--out", "out", "--quiet", "--no-html"]
+    args = ["run", "paper_elastic", "--duration", "0.05", "--out", "out", "--quiet", "--no-html", "--no-figures"]
     procs = [_start(args, tmp_path) for _ in range(3)]
     results = [p.communicate(timeout=180) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0], [r[1] for r in results]

@@ -173,7 +173,7 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
         out, stem or f"{getattr(scenario, 'name', Path(str(scenario)).stem)}", args.overwrite
     )
     try:
-        return _simulate_into(args, scenario, controller, plant, out, stem, figures)
+        return _simulate_into(args, scenario, controller, plant, out, stem, None if args.no_figures else figures)
     finally:
         if reservation is not None:
             release(reservation)  # the run was not saved under it
@@ -448,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
         sp.add_argument("--no-html", action="store_true", help="do not write the meshcat replay HTML")
+        sp.add_argument("--no-figures", action="store_true", help="do not draw the figures (a batch of runs)")
         sp.add_argument("--live", action="store_true", help="show the run live in meshcat while it simulates")
         sp.add_argument("--overwrite", action="store_true", help="replace a run of the same name in --out")
 
