@@ -3,6 +3,9 @@ test file is marked with the layer it tests (docs/architecture.md), so ``pytest 
 runs that layer's tests.
 """
 
+import os
+import warnings
+
 import numpy as np
 import pytest
 
@@ -67,3 +70,17 @@ def pytest_collection_modifyitems(config, items):
         layer = LAYERS.get(item.path.name)
         if layer is not None:
             item.add_marker(getattr(pytest.mark, layer))
+
+
+def pytest_configure(config):
+    """Compile the numba kernels the scenarios share once, in the process that starts the
+    suite, before its xdist workers: on a fresh clone each worker (and each CLI subprocess a
+    test starts) would otherwise compile the same kernels itself; with the cache on disk
+    (``cache=True``) this loads it (about a second).
+    """
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return  # a worker: the process that started it compiled them
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the paper's gains fail the loop-rate check: known, beside the point
+        for name in ("paper_elastic", "panda_wall"):
+            ri.run_scenario(name, progress=False, duration=0.01)
