@@ -90,7 +90,14 @@ SERIES: dict[str, tuple[str, str]] = {name: (s.what, s.unit) for name, s in SERI
 #: width, then the numbers.
 _VECTORS = tuple(name for name, s in SERIES_TABLE.items() if s.width is not None)
 _SCALARS = tuple(name for name, s in SERIES_TABLE.items() if s.width is None)
-_write_row = kernel.row_writer(len(_VECTORS), len(_SCALARS))
+_ROW_WRITER: list[Any] = []  # made by the first Recorder, not at import (numba's start-up)
+
+
+def _row_writer() -> Any:
+    """The compiled row writer for these groups (:func:`~robust_impedance.loop.kernel.row_writer`)."""
+    if not _ROW_WRITER:
+        _ROW_WRITER.append(kernel.row_writer(len(_VECTORS), len(_SCALARS)))
+    return _ROW_WRITER[0]
 
 
 def software_versions() -> dict[str, str]:
@@ -696,6 +703,7 @@ class Recorder:
         self._count = 0
         self._t_last = -math.inf
         self._allocate(max(int(capacity), 1), None)
+        self._write_row = _row_writer()
 
     def __len__(self) -> int:
         return self._count
@@ -788,7 +796,7 @@ class Recorder:
         )
         scalars = (t, d.envelope, d.interval, d.phase)  # _SCALARS' order
         try:  # float arrays and floats: one compiled copy into the table's row
-            written = _write_row(self._table, k, self._widths, vectors, scalars)
+            written = self._write_row(self._table, k, self._widths, vectors, scalars)
         except TypeError:  # lists, other dtypes, (1,) numbers: numpy converts them below
             written = False
         if not written:
