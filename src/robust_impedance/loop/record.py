@@ -55,8 +55,9 @@ class Series(NamedTuple):
     width: str | int | None
 
 
-#: Every series a Run holds, in the order of a :class:`Recorder` row: the one table of them
-#: (a new series is a line here and its value in :meth:`Recorder.record`'s row).
+#: Every series a Run holds: the one table of them (a new series is a line here and its value
+#: in :meth:`Recorder.record`'s row, whose two groups, the series with a width and the
+#: numbers, each keep this order).
 SERIES_TABLE: dict[str, Series] = {
     "t": Series("time", "s", None),
     "q": Series("joint positions", "rad", "n"),
