@@ -93,8 +93,8 @@ def test_run_loop_with_options_is_simulate(two_link):
 def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_link, rng):
     """Float arrays go through the compiled row (loop/kernel.row_writer), anything else through
     numpy's assignment: lists, strided and read-only views and ints for t give the same run,
-    bit for bit, growing past the capacity (float32 records too); a value of the wrong size is
-    a ShapeError naming its series either way.
+    bit for bit, growing past the capacity (float32 to its rounding); a value of the wrong size
+    is a ShapeError naming its series either way.
     """
     from robust_impedance.controllers.base import Diagnostics
     from robust_impedance.errors import ShapeError
@@ -134,17 +134,19 @@ def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_
     as_is = recorded(lambda a, k: a)
     others = {
         "lists": lambda a, k: a.tolist() if isinstance(a, np.ndarray) else a,
-        "float32": lambda a, k: a.astype(np.float32) if isinstance(a, np.ndarray) else a,  # and float32
+        "float32": lambda a, k: a.astype(np.float32) if isinstance(a, np.ndarray) else a,
         "strided": lambda a, k: wide(a) if isinstance(a, np.ndarray) else a,
         "read-only": lambda a, k: frozen(a) if isinstance(a, np.ndarray) else a,
         "int t": lambda a, k: (k if k % 2 else np.int64(k)) if not isinstance(a, np.ndarray) else a,
     }
     for label, convert in others.items():
         run = recorded(convert)
-        if label.startswith("float32"):
-            continue  # rounded values: that it records is what is asked
         for name in SERIES_TABLE:
-            np.testing.assert_array_equal(getattr(run, name), getattr(as_is, name), err_msg=f"{label}: {name}")
+            got, want = getattr(run, name), getattr(as_is, name)
+            if label == "float32":  # the values rounded to float32, each where it belongs
+                np.testing.assert_allclose(got, want, rtol=1e-7, atol=0.0, err_msg=f"{label}: {name}")
+            else:
+                np.testing.assert_array_equal(got, want, err_msg=f"{label}: {name}")
     assert len(as_is) == 40 and np.array_equal(as_is.t, np.arange(40.0))
     rec = Recorder(two_link)
     with pytest.raises(ShapeError, match="v"):

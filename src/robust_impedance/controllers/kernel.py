@@ -344,6 +344,8 @@ def scratch_views(buf, m, n):  # pragma: no cover - compiled
     robust_task = buf[o : o + m]
     o += m
     null_sw = buf[o : o + n]
+    if o + n != buf.shape[0]:  # scratch_size and this layout disagree, or the buffer is another's
+        raise ValueError("scratch_views: the buffer's size is not scratch_size(m, n)")
     return w, y, frame_rot, r_last, r, land, Jp, N, qd_r, qdd_r, up, um, work, delta_T, robust_task, null_sw
 
 

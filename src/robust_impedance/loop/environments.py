@@ -95,7 +95,8 @@ def _frame_jacobian(ps: PlantState, q) -> tuple[pin.SE3, np.ndarray]:
     model, data, fid = ps.model, ps.data, ps.frame_id
     pin.computeJointJacobians(model, data, q)
     placement = pin.updateFramePlacement(model, data, fid)
-    return placement, as_6xn(pin.getFrameJacobian(model, data, fid, _LWA))
+    J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+    return placement, (J6 if J6.ndim == 2 else as_6xn(J6))  # as_6xn only for a one-joint arm: the stages' hot path
 
 
 def law_stage(
@@ -112,14 +113,10 @@ def law_stage(
     :func:`~robust_impedance.loop.kernel.elastic_stage` into the buffers ``applied`` (n,) and
     ``F`` (3,) [N], and ``aba`` under τ - Jᵀ F; and whether there is a force (False: F untouched).
     """
-    model, data, fid = ps.model, ps.data, ps.frame_id
-    pin.computeJointJacobians(model, data, q)  # _frame_jacobian's calls, inline: the integrator's hot path
-    translation = pin.updateFramePlacement(model, data, fid).translation
-    J6 = pin.getFrameJacobian(model, data, fid, _LWA)
-    if J6.ndim != 2:  # as_6xn: a one-joint arm's is a vector of 6
-        J6 = J6.reshape(6, 1)
+    placement, J6 = _frame_jacobian(ps, q)
     normal, offset, k_e, b_e, mu, v_s, frozen = params
-    if kernel.elastic_stage(J6, translation, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F):
+    model, data = ps.model, ps.data
+    if kernel.elastic_stage(J6, placement.translation, v, tau, normal, offset, k_e, b_e, mu, v_s, frozen, applied, F):
         return pin.aba(model, data, q, v, applied), True
     return pin.aba(model, data, q, v, tau), False
 

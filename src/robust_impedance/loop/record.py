@@ -10,6 +10,7 @@ info as JSON, with a format version (:data:`FORMAT_VERSION`).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -91,14 +92,14 @@ SERIES: dict[str, tuple[str, str]] = {name: (s.what, s.unit) for name, s in SERI
 #: width, then the numbers.
 _VECTORS = tuple(name for name, s in SERIES_TABLE.items() if s.width is not None)
 _SCALARS = tuple(name for name, s in SERIES_TABLE.items() if s.width is None)
-_ROW_WRITER: list[Any] = []  # made by the first Recorder, not at import (numba's start-up)
 
 
+@functools.cache
 def _row_writer() -> Any:
-    """The compiled row writer for these groups (:func:`~robust_impedance.loop.kernel.row_writer`)."""
-    if not _ROW_WRITER:
-        _ROW_WRITER.append(kernel.row_writer(len(_VECTORS), len(_SCALARS)))
-    return _ROW_WRITER[0]
+    """The compiled row writer for these groups (:func:`~robust_impedance.loop.kernel.row_writer`),
+    made by the first Recorder, not at import (an explicitly typed numba function loads when made).
+    """
+    return kernel.row_writer(len(_VECTORS), len(_SCALARS))
 
 
 def software_versions() -> dict[str, str]:
