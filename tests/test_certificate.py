@@ -120,7 +120,7 @@ def test_the_nominal_baseline_and_a_scenario_controller_are_certified():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         nominal = certify_scenario("paper_elastic", controller="nominal")
-    assert nominal.ok and len(nominal.plants) == 4 and nominal.fast < 1.0
+    assert nominal.ok and len(nominal.plants) == 5 and nominal.fast < 1.0  # the massless corner cut: 2 in its place
     assert {e.plant for e in nominal.entries} == set(nominal.plants)
 
 
@@ -156,12 +156,45 @@ def test_the_jacobian_is_the_finite_differences_of_the_tick_map_bit_for_bit(cent
     assert np.array_equal(A, plain) and np.abs(A).max() > 1.0
 
 
-def test_box_plants_are_the_certified_vertices():
+def test_box_plants_are_the_stated_vertices_a_degenerate_one_replaced_and_named():
+    """The plants are the stated box's vertices (a lower end of 0 is one); the massless corner
+    (m2 = I2 = 0: M singular) is named and the box's corner cut at 5 % of the upper ends is
+    certified in its place."""
     b = ri.build("paper_elastic")
-    plants, skipped = box_plants(b.uncertainty, None)
-    assert len(plants) == 4 and not skipped and sum(light for _, _, light in plants) == 1
-    masses = sorted(round(float(r.model.inertias[2].mass), 6) for _, r, _ in plants)
-    assert masses == [0.5, 0.5, 10.0, 10.0]  # the massless corner raised to 5 % of 10 kg
+    plants, notes = box_plants(b.uncertainty, None)
+    coords = sorted(
+        (round(float(r.model.inertias[2].mass), 6), round(float(r.model.inertias[2].inertia[2, 2]), 6))
+        for _, r, _ in plants
+    )
+    assert [m for m, _ in coords] == [0.0, 0.0, 0.5, 10.0, 10.0]
+    assert len(notes) == 1 and "{link2.mass=0, link2.Izz=0}" in notes[0] and "singular" in notes[0]
+    assert "{link2.mass=0.5, link2.Izz=0} and {link2.mass=0, link2.Izz=0.1}" in notes[0]
+    assert sum(light for _, _, light in plants) == 2
+    assert sum("in place of {link2.mass=0, link2.Izz=0}" in label for label, _, _ in plants) == 2
+    # the tool-less arm is a plant: the Panda's payload at 0 kg is a vertex, not raised
+    p = ri.build("panda_wall")
+    plants, notes = box_plants(p.uncertainty, None)
+    assert len(plants) == 16 and not notes
+    payload = [lab for lab, _, light in plants if light]
+    assert payload and "payload@panda_hand_tcp.mass=0}" in payload[0]
+
+
+def test_a_plant_in_a_cut_corner_or_past_the_box_says_so_at_build_and_in_its_record():
+    data = ri.load_scenario("paper_elastic").data
+    for setting, says in (
+        ({"mass": 0.1, "inertia": {"zz": 0.01}}, "corner cut off at the degenerate vertex"),
+        ({"mass": 12.0, "inertia": {"zz": 1.0}}, "link2.mass = 12 not in [0, 10]"),
+    ):
+        scn = {**data, "plant": {"set": {"link2": setting}}}
+        with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
+            b = ri.build(scn)
+        with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
+            run = ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, progress=False)
+        assert says in run.info.extra["outside_certified_box"]
+    inside = {**data, "plant": {"set": {"link2": {"mass": 0.6, "inertia": {"zz": 0.2}}}}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ri.errors.RobustImpedanceWarning)
+        ri.build(inside)
 
 
 def _hold(robot, ctl, b):
@@ -235,7 +268,7 @@ def test_a_scenario_s_own_controller_factory_is_certified(tmp_path, monkeypatch)
         cert = certify_scenario(path)
         stiff = certify_scenario(_write(tmp_path, scn))
     assert type(ri.build(path).controller).__name__ == "TaskPD"
-    assert cert.ok and len(cert.plants) == 4
+    assert cert.ok and len(cert.plants) == 5
     assert not stiff.ok  # 3e6 N/m of task stiffness at 1 ms on a 0.5 kg link: past the sampling limit
     sys.modules.pop("my_controllers", None)
 
@@ -251,7 +284,7 @@ def test_the_check_says_what_the_accuracy_is_and_a_plant_outside_the_box_says_so
 
     b = ri.build("paper_elastic")
     raised = _raised_box(b.uncertainty, 0.5)
-    assert raised["link2.mass"][0] == pytest.approx(0.5 + 0.5 * 4.5) and raised["link2.Izz"][0] == pytest.approx(0.5)
+    assert raised["link2.mass"][0] == pytest.approx(0.5 * 5.0) and raised["link2.Izz"][0] == pytest.approx(0.5)
     out = _left_out(b.uncertainty, {"link2.mass": [1.0, 10.0], "link2.Izz": [0.05, 2.0]})
     assert len(out) == 3 and all("link2.mass=10, link2.Izz=2" not in o for o in out)
     data = ri.load_scenario("paper_elastic").data

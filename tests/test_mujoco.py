@@ -146,7 +146,7 @@ def test_designed_gains_hold_the_force_on_mujocos_contact(name):
     gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
     controller = {**{k: v for k, v in data["controller"].items() if k not in gains}, "design": "auto"}
     if name == "paper_elastic":
-        controller["certify"] = {"link2.Izz": [0.05, 2.0]}
+        controller["certify"] = {"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]}
     run = ri.run_scenario({**data, "controller": controller, "plant": {"engine": "mujoco", "contact": "mujoco"}})
     f = 0 if name == "paper_elastic" else 2
     after = run.t >= run.info.settle_time

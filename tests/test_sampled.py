@@ -265,7 +265,7 @@ def _designed_paper(name, certify):
 def test_designed_gains_hold_the_paper_plants_on_the_certified_sub_box(plant):
     """The design for m2 in [0.5, 10] kg, I2 in [0.05, 2] kg m² (the box without its lightest
     corner): paper_elastic within 1.1 mm and 0.6 N on every plant (measured)."""
-    base = _designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]})
+    base = _designed_paper("paper_elastic", {"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]})
     m2, I2 = plant
     with warnings.catch_warnings():
         warnings.simplefilter("error", SampledDataWarning)  # the designed gains pass their own check
@@ -276,7 +276,9 @@ def test_designed_gains_hold_the_paper_plants_on_the_certified_sub_box(plant):
 
 
 def test_certify_names_its_sub_box_and_refuses_a_bad_one():
-    report = check_scenario(_designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]}), accuracy=False)
+    report = check_scenario(
+        _designed_paper("paper_elastic", {"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]}), accuracy=False
+    )
     assert report.ok and report.certified == {"link2.mass": (0.5, 10.0), "link2.Izz": (0.05, 2.0)}
     assert "link2.Izz in [0.05, 2]" in report.text()
     with pytest.raises(ri.ConfigurationError, match="'link2.Ixx' is not a parameter of the box"):
@@ -341,7 +343,7 @@ def test_designed_gains_hold_the_paper_plants_on_the_rigid_wall(plant):
 def test_designed_paper_elastic_on_a_stiff_wall():
     """paper_elastic on a 1e5 N/m wall with designed gains (certified I2 in [0.05, 2]): 0.24 N,
     torque variation 50 N m/s against 38 on its own 4000 N/m wall (within 3x)."""
-    base = _designed_paper("paper_elastic", {"link2.Izz": [0.05, 2.0]})
+    base = _designed_paper("paper_elastic", {"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]})
     runs = {}
     for k in (4000.0, 1e5):
         with warnings.catch_warnings():
@@ -395,7 +397,7 @@ def test_on_the_light_corner_a_late_reading_needs_the_delayed_design():
     data = ri.load_scenario("paper_elastic").data
     gains = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
     ctl = {k: v for k, v in data["controller"].items() if k not in gains}
-    ctl.update(design="auto", design_delay=2, certify={"link2.Izz": [0.05, 2.0]})
+    ctl.update(design="auto", design_delay=2, certify={"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]})
     late = {**data, "plant": {"physical": {"link2.mass": 0.5, "link2.Izz": 0.05}}, "faults": {"sensing_delay": 1}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

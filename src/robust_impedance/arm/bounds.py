@@ -36,6 +36,7 @@ bilinear map).
 from __future__ import annotations
 
 import itertools
+import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -1121,19 +1122,28 @@ def certified_box(
 def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
     """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
     (:attr:`~robust_impedance.arm.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
-    range; the others keep theirs (a mass interval from 0 raised to 5 % of its upper end, as
-    :func:`certified_box` does: a massless body has no loop-rate gain set). ``(lo, hi)``
-    arrays are taken as they are.
+    range; the others keep the stated ranges (a lower end of 0 included: the certificate puts
+    the nearest regular plant in place of a degenerate vertex, and says so). ``(lo, hi)``
+    arrays, one value per parameter, are checked the same way.
 
     Raises:
-        ConfigurationError: an unknown name, or a range outside the box.
+        ConfigurationError: an unknown name, a range that is not finite, reversed, or outside
+            the box.
     """
+    names = list(uncertainty.names)
     if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
-        return np.asarray(spec[0], dtype=float), np.asarray(spec[1], dtype=float)
+        try:
+            lo, hi = (np.asarray(x, dtype=float).reshape(-1) for x in spec)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"certify (lo, hi) must be arrays of numbers, got {spec!r:.80}") from None
+        if lo.shape != (len(names),) or hi.shape != (len(names),):
+            raise ConfigurationError(
+                f"certify (lo, hi) must each have one value per box parameter ({len(names)}: {', '.join(names)})"
+            )
+        spec = {name: (a, b) for name, a, b in zip(names, lo, hi, strict=True)}
     if not isinstance(spec, Mapping):
         raise ConfigurationError(f"certify must map box parameters to [lo, hi], got {spec!r:.80}")
-    (lo, hi), _ = certified_box(uncertainty, None, raise_massless=True)  # type: ignore[misc]
-    names = list(uncertainty.names)
+    lo, hi = uncertainty.lo.copy(), uncertainty.hi.copy()
     for name, rng in spec.items():
         if name not in names:
             raise ConfigurationError(
@@ -1144,6 +1154,8 @@ def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray
         except (TypeError, ValueError):
             raise ConfigurationError(f"certify: {name} must be [lo, hi], got {rng!r}") from None
         i = names.index(name)
+        if not (math.isfinite(a) and math.isfinite(b)) or a > b:
+            raise ConfigurationError(f"certify: {name} must be [lo, hi] with finite lo <= hi, got [{a:g}, {b:g}]")
         if not (uncertainty.lo[i] - 1e-12 <= a <= b <= uncertainty.hi[i] + 1e-12):
             raise ConfigurationError(
                 f"certify: {name} [{a:g}, {b:g}] must lie inside the box's "

@@ -13,9 +13,11 @@ import numpy as np
 
 from robust_impedance.analysis.loop_rate import check
 from robust_impedance.arm.bounds import Uncertainty
+from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import RobustImpedanceError
+from robust_impedance.loop.certificate import outside_box
 from robust_impedance.loop.environments import Environment, contact_stiffness
 from robust_impedance.loop.record import Run
 
@@ -64,6 +66,24 @@ def path_check(ctl: VSMRCController, run: Run, stiffness: float | None, configur
     }
 
 
+def outside_certified(controller: Controller, robot: Robot) -> str | None:
+    """Where ``robot`` (a run's plant) lies outside the box a VSMRC controller is certified for
+    (its ``certify`` sub-box, else its whole stated box, less a degenerate vertex's cut
+    corner: :func:`~robust_impedance.loop.certificate.outside_box`); None when inside, for
+    another controller, or for a plant that is not a point of the box's coordinates (another
+    arm's kinematics: :meth:`~robust_impedance.arm.bounds.Uncertainty.coordinates_of` says).
+    """
+    if not isinstance(controller, VSMRCController) or controller.uncertainty is None:
+        return None
+    if robot is controller.robot:
+        return None
+    try:
+        theta = controller.uncertainty.coordinates_of(robot)
+    except RobustImpedanceError:
+        return None
+    return outside_box(controller.uncertainty, controller.loop_spec().certify_box, theta)
+
+
 def with_loop_rate(
     run: Run, controller: Controller, environment: Environment | None = None, stiffness: float | None = None
 ) -> Run:
@@ -82,4 +102,4 @@ def with_loop_rate(
     return Run(run.series, info=replace(run.info, extra={**run.info.extra, "loop_rate": summary}))
 
 
-__all__ = ["path_check", "path_sizes", "with_loop_rate"]
+__all__ = ["outside_certified", "path_check", "path_sizes", "with_loop_rate"]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -32,13 +33,19 @@ from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
-from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RunStopped, SimulationDiverged
+from robust_impedance.errors import (
+    ConfigurationError,
+    RobustImpedanceError,
+    RobustImpedanceWarning,
+    RunStopped,
+    SimulationDiverged,
+)
 from robust_impedance.loop import kernel
 from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
-from robust_impedance.loop.run_check import with_loop_rate
+from robust_impedance.loop.run_check import outside_certified, with_loop_rate
 from robust_impedance.loop.stages import Clock, stages
 
 
@@ -427,6 +434,10 @@ def run_loop(
     t0 = float(opts.t0)
     ticks = int(round(opts.duration / period)) + 1
 
+    outside = outside_certified(controller, robot)
+    if outside:  # always said, in the record too (docs/derivations.md D19)
+        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=3)
+        opts = replace(opts, metadata={**(opts.metadata or {}), "outside_certified_box": outside})
     plant.reset(q0, v0, t0)
     meas = plant.sense()
     controller.reset(t0, meas.q, meas.v, meas.F)

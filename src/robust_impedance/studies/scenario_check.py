@@ -14,7 +14,7 @@ from robust_impedance._checks import callable_or_none, flag, whole
 from robust_impedance.analysis.loop_rate import CheckReport, check
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
-from robust_impedance.loop.certificate import Certificate, box_plants, certify
+from robust_impedance.loop.certificate import Certificate, box_description, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenarios.build import Built, build, force_path_stiffness, predict_accuracy, reading_ages
@@ -85,7 +85,8 @@ def check_scenario(
         return report
     cert = certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress)
     acc = predict_accuracy(b, cert, count=4 if len(cert.plants) <= 4 else 2) if accuracy else None
-    return replace(report, certificate=cert, accuracy=acc)
+    covered = box_description(b.uncertainty, b.controller.loop_spec().certify_box)
+    return replace(report, certificate=cert, accuracy=acc, certified=covered or report.certified)
 
 
 #: The longest reading age a check takes [ticks] (a longer one is a mistake, and its
@@ -121,10 +122,11 @@ def certify_scenario(
 ) -> Certificate:
     """The one-tick certificate (docs/derivations.md D19) of a scenario's controller, any
     :class:`~robust_impedance.controllers.Controller` (``controller``: a type other than the
-    scenario's), over the vertices of its certified box (VSMRC's ``certify``; the box without
-    its massless corners otherwise), at the operating points of a run on the controller's own
-    model, with the scenario's readings in flight (``delay``: the force reading's age, >= 1;
-    ``state_delay``: the joint readings', default the scenario's faults').
+    scenario's), over the vertices of its certified box (VSMRC's ``certify``; the whole stated
+    box otherwise, a degenerate vertex replaced by the nearest regular plants, named), at the
+    operating points of a run on the controller's own model, with the scenario's readings in
+    flight (``delay``: the force reading's age, >= 1; ``state_delay``: the joint readings',
+    default the scenario's faults').
     """
     whole(points, "points", 0, 10000)
     callable_or_none(progress, "progress", "progress(done, total)")

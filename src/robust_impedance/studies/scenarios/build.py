@@ -45,6 +45,7 @@ from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import ScenarioInfo
+from robust_impedance.loop.run_check import outside_certified
 from robust_impedance.loop.simulation import Envelope, Run, RunOptions, fold_faults, run_loop
 from robust_impedance.studies.accuracy import DEFAULT_TOLERANCE, Accuracy, chosen_plants, run_accuracy
 from robust_impedance.studies.designed import design_and_controller
@@ -772,6 +773,9 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     except ConfigurationError as exc:
         raise scn.error("[simulation]", str(exc)) from None
     options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
+    outside = outside_certified(ctl, true_plant)
+    if outside:
+        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=2)
     return Built(
         scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator,
         tuple(left_out),
@@ -839,7 +843,7 @@ def _raised_box(unc: Uncertainty, fraction: float) -> dict[str, list[float]]:
     """The box with each lower end raised ``fraction`` of the way to the nominal point (the
     light corner is what costs the gains): a ``certify`` table.
     """
-    (lo, hi), _ = certified_box(unc, None, raise_massless=True)  # type: ignore[misc]
+    (lo, hi), _ = certified_box(unc, None)  # type: ignore[misc]
     c = unc.center
     free = np.flatnonzero(hi > lo)
     return {unc.names[i]: [float(lo[i] + fraction * max(c[i] - lo[i], 0.0)), float(hi[i])] for i in free}
@@ -881,7 +885,7 @@ def narrowed_for_tolerance(scn: Scenario, kind: str | None = None, steps: int = 
         except ScenarioError:
             return False
 
-    if meets(variant(0.0)):  # the whole box (its massless corners raised, as always) meets it
+    if meets(variant(0.0)):  # the whole stated box meets it
         return scn, []
     lo, hi = 0.0, 1.0
     if not meets(variant(hi)):
@@ -965,35 +969,13 @@ def run_scenario(
     info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data, kind, plant)
     length = b.options.duration if duration is None else float(duration)
     settle = settle_for(b.scenario.get("", "settle_time"), length)
-    outside = _outside_certified(b)
-    metadata = None
-    if outside:
-        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=2)
-        metadata = {"outside_certified_box": outside}
     options = replace(
         b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle,
-        metadata=metadata,
     )  # fmt: skip
-    return run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator)
-
-
-def _outside_certified(b: Built) -> str | None:
-    """Which box coordinates of the run's plant lie outside the controller's certified box
-    (None when inside, or when there is no box to be outside of).
-    """
-    ctl, unc = b.controller, b.uncertainty
-    if not isinstance(ctl, VSMRCController) or unc is None or b.plant is b.nominal:
-        return None
-    box = ctl.loop_spec().certify_box
-    if box is None:
-        return None
-    try:
-        theta = unc.coordinates_of(b.plant)
-    except RobustImpedanceError:
-        return None
-    lo, hi = box
-    bad = [i for i in range(len(theta)) if not (lo[i] - 1e-9 <= theta[i] <= hi[i] + 1e-9)]
-    return ", ".join(f"{unc.names[i]} = {theta[i]:.4g} not in [{lo[i]:.4g}, {hi[i]:.4g}]" for i in bad) or None
+    with warnings.catch_warnings():
+        if not isinstance(scenario, Built):  # build has said it
+            warnings.filterwarnings("ignore", "the plant is outside the certified box", RobustImpedanceWarning)
+        return run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator)
 
 
 #: The shipped controller types: the paper's VSMRC, the same without its robust term
