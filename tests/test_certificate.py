@@ -294,3 +294,65 @@ def test_the_check_says_what_the_accuracy_is_and_a_plant_outside_the_box_says_so
             {**scn, "plant": {"set": {"link2": {"mass": 10.0, "inertia": {"zz": 1.0}}}}}, duration=0.05
         )
     assert "link2.Izz" in run.info.extra["outside_certified_box"]
+
+
+def test_mode_verdict_fails_an_oscillation_past_the_circle_and_exempts_the_design_s_integrators():
+    from robust_impedance.loop.certificate import mode_verdict
+
+    osc = 1.0057 * np.exp(1j * 0.162)  # the TIAGo push's force mode: 26 Hz at 1 kHz
+    mu = np.array([0.5, 0.99, 1.00004, osc, np.conj(osc)])
+    v = mode_verdict(mu, mu + 1e-9, integrators=1)
+    assert v.exempt == 1 and len(v.outside) == 2 and abs(abs(v.outside[0]) - 1.0057) < 1e-12
+    assert v.bound < 1e-8
+    inside = mode_verdict(np.array([0.5, 0.99, 1.00004]), None, integrators=1)
+    assert not inside.outside and inside.exempt == 1
+    # without an integrator of the design the mode at 1 + 4e-5 is no integrator: a drift, said
+    drift = mode_verdict(np.array([0.5, 1.00004]), None, integrators=0)
+    assert drift.exempt == 0 and drift.drift == (1.00004,)
+    # a bound as large as the excess keeps a mode in: the finite differences cannot tell
+    near = 1.0004 * np.exp(1j * 0.1)
+    loose = mode_verdict(np.array([near, np.conj(near)]), np.array([near, np.conj(near)]) * (1 - 1e-3))
+    assert not loose.outside and loose.bound > 4e-4
+    tight = mode_verdict(np.array([near, np.conj(near)]), np.array([near, np.conj(near)]) * (1 + 1e-7))
+    assert len(tight.outside) == 2
+
+
+def test_windowed_variation_finds_a_burst_that_the_average_hides():
+    from robust_impedance.loop.record import windowed_variation
+
+    t = np.arange(0, 2.001, 1e-3)
+    tau = np.zeros((t.size, 2))
+    burst = (t >= 1.0) & (t < 1.2)
+    tau[burst, 1] = np.where(np.arange(burst.sum()) % 2 == 0, 1.0, -1.0)  # 2 N m steps each tick for 0.2 s
+    w = windowed_variation(t, tau)
+    d = np.abs(np.diff(tau[:, 1]))
+    brute = max(d[i : np.searchsorted(t, t[i] + 0.2 + 1e-12, side="right") - 1].sum() for i in range(t.size - 1))
+    assert w[0] == 0.0 and w[1] == pytest.approx(brute / 0.2, rel=1e-9) and brute == 399.0
+    assert d.sum() / 2.0 < 0.15 * w[1]  # the whole run's average is ten times lower
+    assert windowed_variation(t, tau, after=1.3)[1] == 0.0
+    run_metrics_key = "tau_variation_window"
+    b = ri.build("paper_elastic", plant="exact")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = ri.simulate(b.plant, b.controller, b.environment, duration=0.3, q0=b.q0, progress=False)
+    m = run.metrics()
+    assert len(m[run_metrics_key]) == 2
+    np.testing.assert_allclose(m[run_metrics_key], windowed_variation(run.t, run.tau))
+
+
+def test_a_contact_task_is_linearised_at_its_events_in_both_modes():
+    """panda_touch at 50 mm/s (the approach the clock's points missed): the points follow the
+    run's events, and the certificate lists both modes, each with its radius."""
+    data = ri.load_scenario("panda_touch").data
+    scn = {**data, "task": {**data["task"], "approach_speed": 0.05}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        c = certify_scenario(ri.scenarios.build(scn, plant="exact"))
+    d = c.to_dict()
+    assert set(d["mode_radii"]) == {"contact", "free"}
+    assert all(r["fast"] > 0.0 and r["points"] > 0 for r in d["mode_radii"].values())
+    events = [ev for _, ev in d["events"]]
+    assert events[0] == "start" and events[-1] == "end"
+    assert any(ev.startswith("entering contact") for ev in events)
+    states = [s for s, _ in d["sequence"]]
+    assert states[0] == "free/approach" and any(s.startswith("contact/press") for s in states)

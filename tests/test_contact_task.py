@@ -173,9 +173,12 @@ def test_the_design_fits_its_gains_to_the_rate_limit():
     fits the rate limit; without it the gains (and panda_wall_franka's) are the clean design's."""
     from robust_impedance.analysis.loop_rate import rate_limit_scale
 
-    fitted = build("panda_touch_franka")
     data = ri.load_scenario("panda_touch_franka").data
-    plain = build({**data, "controller": {k: v for k, v in data["controller"].items() if k != "design_rate_sigmas"}})
+    # the per-loop design alone on both (without the rate fit the certificate finds a 26 Hz force
+    # mode past the unit circle on the tool-less light corner: no gain scale holds it)
+    per_loop = {**data["controller"], "design_gain_margin": 0.0}
+    fitted = build({**data, "controller": per_loop})
+    plain = build({**data, "controller": {k: v for k, v in per_loop.items() if k != "design_rate_sigmas"}})
     c = fitted.controller.D[2, 2] / plain.controller.D[2, 2]
     assert 0.3 < c < 0.8  # 0.50
     sigma_F = fitted.options.faults.force_sigmas(fitted.nominal.task.translational)

@@ -627,7 +627,12 @@ def conditions(
                         1.0,
                         wT < CONTACT_LIMIT,
                         f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
-                        f"sampled with a one-tick-old force)",
+                        + (
+                            "sampled with a one-tick-old force)"
+                            if delay <= 1
+                            else f"sampled: the limit is a one-tick-old force's, this reading is {delay} ticks old; "
+                            "the certificate decides)"
+                        ),
                         fix_c,
                     )
                 )

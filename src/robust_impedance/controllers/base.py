@@ -543,6 +543,15 @@ class Controller(ABC):
         """Δ per task axis (m,) [m/s] of a switching function, or None (the default)."""
         return None
 
+    def integrators(self) -> int:
+        """How many pure integrators the design itself puts in the closed loop: modes at 1 of
+        its one-tick map that are not the sampling's (docs/derivations.md D19). The base counts
+        the task axes whose K_m is zero (the impedance holds no position there: a free or a
+        force axis out of contact); a subclass with integrators of its own adds them. The
+        certificate exempts at most this many real modes at 1 per operating point.
+        """
+        return int(np.count_nonzero(np.diag(self.impedance.Km) == 0.0))
+
     def describe(self) -> ControllerInfo:
         """What the run record keeps of this controller: its class, period, boundary layer and
         force axes (a subclass adds its reaching bound and parameters).

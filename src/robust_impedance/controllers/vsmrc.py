@@ -441,6 +441,14 @@ class VSMRCController(Controller):
         out._loop_checked = True
         return out
 
+    def integrators(self) -> int:
+        """The base's (axes with K_m zero), one per task axis whose compensator has A zero (z
+        integrates there, eq 16), and the null space's n - m positions when no posture gain
+        holds them (docs/derivations.md D19).
+        """
+        count = super().integrators() + int(np.count_nonzero(np.diag(self.gains.A) == 0.0))
+        return count + (self.n - self.m if self.posture_gain == 0.0 else 0)
+
     @contextmanager
     def in_layer(self) -> Iterator[None]:
         """Within the block, the switching terms act as if inside their boundary layers:

@@ -37,7 +37,7 @@ import time
 from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -45,9 +45,10 @@ from robust_impedance._checks import as_vector, callable_or_none, number, requir
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, ControllerState
+from robust_impedance.controllers.contact_task import PHASES
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
-from robust_impedance.loop.environments import Environment, FreeSpace
+from robust_impedance.loop.environments import Environment, FreeSpace, contact_stiffness
 from robust_impedance.loop.plants import PinocchioPlant, Plant, PlantSnapshot
 
 #: Eigenvalues with |log μ| at most this are the continuous loop's slow modes (slower than
@@ -64,6 +65,23 @@ SLOW_TOLERANCE = 1e-3
 #: variation passes 100 N m/s where ρ passes about 0.99-1.0). The force path with a reading
 #: three ticks old on the rigid wall has a mode at 0.984 set by M_m, not by the scaled gains.
 FAST_LIMIT = 0.99
+#: The second finite-difference step, as a multiple of the first: the two Jacobians' matched
+#: eigenvalues differ by about (1 - 1/4) of the second's error, three times the first's, which
+#: bounds the first's (forward differences: an error of order h).
+SECOND_STEP = 4.0
+#: A real mode within this rate of 1 (|μ - 1| <= rate × T, beyond its finite-difference bound)
+#: is one of the design's own integrators, when the controller says it has that many
+#: (:meth:`Controller.integrators`) [1/s]: the box's mismatch moves an integrator off 1 (on
+#: paper_elastic's light corner the force axis's, K_m = 0, sits at 1 + 7e-5 at 1 kHz with the
+#: designed gains and moves out to 1 + 7e-4 as they shrink); a drift slower than 1/s is the
+#: integrator's, not the loop rate's.
+INTEGRATOR_TOLERANCE = 1.0
+#: A slow mode past the unit circle that turns faster than this [Hz] is an oscillation of the
+#: loop (it fails: the TIAGo push's force mode, 26 Hz, |μ| 1.0057 with a 4-tick-old force);
+#: slower, the pace of the desired impedance itself (sqrt(K_m/M_m) = 2.4 Hz on the shipped
+#: arms), a drift at a frozen point of the path (reported: panda_touch_franka's tool-less corner
+#: shows 1.66 Hz at 1.00135 in its rotational compensators 3 ticks after losing contact).
+OSCILLATION = 5.0
 #: Largest number of box vertices linearised (beyond: a Sobol sample of the box's corners).
 VERTEX_LIMIT = 256
 #: How the report names the modes of :attr:`Linearisation.mode`.
@@ -286,6 +304,17 @@ class Linearisation:
             the run on the model).
         point: The operating point.
         mode: The contact's mode there: ``"contact"`` or ``"free"`` (free flight, free space).
+        bound: The finite differences' error bound on the modes that decide the verdict (the
+            largest over the modes within 1 % of the unit circle or of :data:`FAST_LIMIT`, and
+            the outside ones; :data:`SECOND_STEP`); 0 where no second Jacobian was made.
+        outside: The slow modes past the unit circle by more than their bound (not an
+            integrator of the design): each fails the loop.
+        exempt: How many modes at 1 were taken as the design's own integrators.
+        drift: Real slow modes past 1 beyond the integrators (reported, not failed:
+            :func:`mode_verdict`).
+        named: What the worst outside mode is (its frequency and the state it lives in), or "".
+        event: What the operating point is (``"start"``, ``"contact"``, ``"release"``, a
+            contact task's phase, ``"settled"``, ``"end"``, ...; "" for a point given).
     """
 
     plant: str
@@ -297,11 +326,19 @@ class Linearisation:
     own: bool = False
     point: LoopPoint | None = field(default=None, repr=False, compare=False)
     mode: str = "free"
+    bound: float = 0.0
+    outside: tuple[complex, ...] = ()
+    exempt: int = 0
+    named: str = ""
+    event: str = ""
+    drift: tuple[float, ...] = ()
 
     @property
     def holds(self) -> bool:
-        """The fast (sampled) modes inside the circle of radius :data:`FAST_LIMIT`."""
-        return self.fast < FAST_LIMIT
+        """The fast (sampled) modes inside the circle of radius :data:`FAST_LIMIT`, and no slow
+        mode past the unit circle by more than its bound (an integrator of the design exempt).
+        """
+        return self.fast < FAST_LIMIT and not self.outside
 
 
 @dataclass(frozen=True)
@@ -322,6 +359,11 @@ class Certificate:
         points: The operating points linearised at (to linearise again, for another gain scale).
         stopped: Why the run on the model that gives the operating points stopped early (it
             diverged: the loop does not hold), or None.
+        events: What each of ``points`` is (:func:`event_points`).
+        sequence: The modes and phases the run on the model entered, with their first ticks.
+        plant_points: Per plant label, the (event, point) pairs of its own run linearised
+            besides the model's (where its phases or their entry ticks differ).
+        missing: The modes and phases the task expects that the run on the model never reached.
     """
 
     entries: tuple[Linearisation, ...]
@@ -333,6 +375,10 @@ class Certificate:
     sign_axes: tuple[int, ...] = ()
     points: tuple[LoopPoint, ...] = field(default=(), repr=False)
     stopped: str | None = None
+    events: tuple[str, ...] = ()
+    sequence: tuple[tuple[str, int], ...] = ()
+    plant_points: tuple[tuple[str, tuple[tuple[str, LoopPoint], ...]], ...] = field(default=(), repr=False)
+    missing: tuple[str, ...] = ()
 
     @property
     def fast(self) -> float:
@@ -346,12 +392,16 @@ class Certificate:
 
     @property
     def ok(self) -> bool:
-        """Whether the loop holds at every plant and operating point."""
+        """Whether the loop holds at every plant and operating point (a mode the task expects
+        that the run never reaches is reported in :attr:`missing`, not failed).
+        """
         return bool(self.entries) and not self.sign_axes and self.stopped is None and all(e.holds for e in self.entries)
 
     @property
     def worst(self) -> Linearisation | None:
-        """The (plant, point) whose fast modes are nearest to (or past) the unit circle."""
+        """The (plant, point) whose fast modes are nearest to (or past) their limit, a failing
+        one first.
+        """
         return max(self.entries, key=lambda e: (not e.holds, e.fast), default=None)
 
     def text(self) -> str:
@@ -363,10 +413,31 @@ class Certificate:
             f"slow modes up to {self.slow:.6g}) over {len(self.plants)} plants x "
             f"{len({e.t for e in self.entries})} operating points ({self.seconds:.1f} s)"
         ]
-        if self.slow > 1.0 + SLOW_TOLERANCE:
+        bad = [e for e in self.entries if e.outside]
+        if bad:
+            e = max(bad, key=lambda e: abs(e.outside[0]))
             lines.append(
-                f"  note: a slow mode at {self.slow:.6g} is past the unit circle: the continuous design's "
-                "(at a frozen operating point), not the loop rate's"
+                f"  FAIL: {sum(len(b.outside) for b in bad)} slow mode(s) past the unit circle at {len(bad)} "
+                f"(plant, point) pairs; the worst, {e.named} (finite-difference bound {e.bound:.2g}), at plant "
+                f"{e.plant}, t = {e.t:.3f} s ({e.event or MODE_NAMES[e.mode]}): lower the gains, shorten the period, "
+                "narrow the box or make the readings fresher"
+            )
+        drifting = [e for e in self.entries if e.drift]
+        if drifting:
+            e = max(drifting, key=lambda e: e.drift[0])
+            lines.append(
+                f"  note: a slow mode at {e.drift[0]:.6g} (slower than {OSCILLATION:g} Hz) past the unit circle at "
+                f"plant {e.plant}, t = {e.t:.3f} s ({e.event or MODE_NAMES[e.mode]}): a drift at a frozen "
+                "point of the path, reported, not failed"
+            )
+        exempt = max((e.exempt for e in self.entries), default=0)
+        if exempt:
+            lines.append(
+                f"  exempt: up to {exempt} mode(s) at 1 per point, the design's own integrators (A or K_m zero)"
+            )
+        if self.missing:
+            lines.append(
+                f"  not certified: the task expects {', '.join(self.missing)}; the run on the model never reaches it"
             )
         if self.stopped:
             lines.append(f"  {self.stopped}")
@@ -400,8 +471,33 @@ class Certificate:
             "points": sorted({e.t for e in self.entries}),
             "worst": None
             if w is None
-            else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow, "mode": w.mode},
+            else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow, "mode": w.mode, "event": w.event},
             "modes": {mo: max(e.fast for e in self.entries if e.mode == mo) for mo in modes},
+            "mode_radii": {
+                mo: {
+                    "fast": max(e.fast for e in self.entries if e.mode == mo),
+                    "slow": max(e.slow for e in self.entries if e.mode == mo),
+                    "points": sum(e.mode == mo for e in self.entries),
+                }
+                for mo in modes
+            },
+            "outside": [
+                {
+                    "plant": e.plant,
+                    "t": e.t,
+                    "event": e.event,
+                    "mode": e.mode,
+                    "bound": e.bound,
+                    "modes": [[m.real, m.imag] for m in e.outside],
+                    "named": e.named,
+                }
+                for e in self.entries
+                if e.outside
+            ],  # fmt: skip
+            "bound": max((e.bound for e in self.entries), default=0.0),
+            "events": [[t, ev] for t, ev in zip((p.t for p in self.points), self.events, strict=False)],
+            "sequence": [list(x) for x in self.sequence],
+            "missing": list(self.missing),
             "period": self.period,
             "delays": list(self.delays),
             "seconds": self.seconds,
@@ -426,6 +522,75 @@ def split_modes(mu: np.ndarray) -> tuple[float, float]:
     fast_r = float(np.max(np.abs(mu[~slow]))) if np.any(~slow) else 0.0
     slow_r = float(np.max(np.abs(mu[slow]))) if np.any(slow) else 0.0
     return fast_r, slow_r
+
+
+class ModeVerdict(NamedTuple):
+    """What one Jacobian's eigenvalues say (:func:`mode_verdict`)."""
+
+    fast: float
+    slow: float
+    bound: float
+    outside: tuple[complex, ...]
+    exempt: int
+    drift: tuple[float, ...] = ()
+
+
+def mode_verdict(
+    mu: np.ndarray, nu: np.ndarray | None = None, integrators: int = 0, period: float = 1e-3
+) -> ModeVerdict:
+    """The verdict on the eigenvalues ``mu`` of a one-tick map (docs/derivations.md D19):
+    the largest fast and slow |μ|; each mode's finite-difference error bound from ``nu``, the
+    eigenvalues of the Jacobian at :data:`SECOND_STEP` × the step (matched one to one; None: no
+    bound); up to ``integrators`` real modes within :data:`INTEGRATOR_TOLERANCE` of 1 exempt
+    (the design's own integrators); and the slow modes left whose |μ| minus their bound exceeds 1.
+    """
+    mu = np.asarray(mu, dtype=complex).ravel()
+    fast, slow = split_modes(mu)
+    if nu is None:
+        err = np.zeros(mu.size)
+    else:
+        nu = np.asarray(nu, dtype=complex).ravel()
+        if nu.shape != mu.shape:
+            raise ConfigurationError(f"mode_verdict: {mu.size} eigenvalues against {nu.size} at the second step")
+        from scipy.optimize import linear_sum_assignment  # (scipy.optimize costs 0.1 s at import: when used)
+
+        cost = np.abs(mu[:, None] - nu[None, :])
+        rows, cols = linear_sum_assignment(cost)
+        err = np.empty(mu.size)
+        err[rows] = cost[rows, cols]
+    with np.errstate(divide="ignore"):
+        is_slow = np.abs(np.log(mu)) <= SLOW
+    near_one = [
+        i
+        for i in np.flatnonzero(is_slow)
+        if abs(mu[i].imag) <= err[i] + 1e-9 and abs(mu[i] - 1.0) <= INTEGRATOR_TOLERANCE * period + err[i]
+    ]
+    near_one.sort(key=lambda i: abs(mu[i] - 1.0))
+    exempt = set(near_one[: max(int(integrators), 0)])
+    past = [i for i in np.flatnonzero(is_slow) if i not in exempt and np.abs(mu[i]) - err[i] > 1.0]
+    turn = 2.0 * math.pi * OSCILLATION * period  # [rad a tick]
+    out = [i for i in past if abs(np.angle(mu[i])) > turn + err[i]]  # an oscillation: the loop's own
+    drift = sorted((float(abs(mu[i])) for i in past if i not in out), reverse=True)
+    r = np.abs(mu)
+    deciding = (np.abs(r - 1.0) <= 0.01) | (np.abs(r - FAST_LIMIT) <= 0.01)
+    deciding[out] = True
+    bound = float(err[deciding].max(initial=0.0))
+    out.sort(key=lambda i: -np.abs(mu[i]))
+    return ModeVerdict(fast, slow, bound, tuple(complex(mu[i]) for i in out), len(exempt), tuple(drift))
+
+
+def name_mode(A: np.ndarray, mu: complex, labels: Sequence[str], period: float) -> str:
+    """What the mode μ of the one-tick map A is: its growth per tick, its frequency [Hz] (0:
+    real) and the state coordinates its eigenvector lives in most (the report's name for it).
+    """
+    w, V = np.linalg.eig(A)
+    i = int(np.argmin(np.abs(w - mu)))
+    v = np.abs(V[:, i])
+    v = v / max(float(v.max()), 1e-300)
+    top = [labels[j] for j in np.argsort(-v)[:4] if v[j] > 0.1]
+    freq = abs(np.angle(mu)) / (2.0 * math.pi * period)
+    kind = f"an oscillation at {freq:.3g} Hz" if freq > 0.0 else "a real mode"
+    return f"|μ| = {abs(mu):.6g}, {kind}, in {', '.join(top)}"
 
 
 #: Where a vertex of the box is no plant (its mass matrix is singular: a body whose mass and
@@ -616,6 +781,149 @@ def operating_points(
     return points, None
 
 
+#: Most phase or mode changes a run's event points are taken at (a bouncing contact makes many).
+EVENT_LIMIT = 8
+#: Ticks after a change of phase or mode at which "the first ticks" in it are linearised.
+EVENT_SETTLE_TICKS = 3
+#: States that are a one-sided contact being left (a contact task releasing or retracting while
+#: the surface still touches): the contact frozen there would be a spring that pulls, which the
+#: surface is not, so no point is taken in them (the free flight after them is certified).
+LEAVING = ("contact/release", "contact/retract", "contact/done")
+
+
+@dataclass(frozen=True)
+class EventPoints:
+    """A run's operating points by event (:func:`event_points`).
+
+    Attributes:
+        points: The loop's state at each, in time order.
+        events: What each point is (``"start"``, ``"entering contact/press"``, ``"before
+            leaving free/approach"``, ``"settled"``, ``"end"``, ...).
+        sequence: The run's (mode[/phase], first tick) in order: the phases and modes it entered.
+        stopped: Why the run stopped early, or None.
+    """
+
+    points: tuple[LoopPoint, ...]
+    events: tuple[str, ...]
+    sequence: tuple[tuple[str, int], ...]
+    stopped: str | None = None
+
+
+def _loop_state(loop: TickMap, point: LoopPoint) -> str:
+    """The loop's mode (contact or free) and its contact task's phase at ``point`` (current)."""
+    env = loop.plant.environment
+    touching = env is not None and env.in_contact_at(loop.plant.state().position, point.plant.mode)
+    mode = "contact" if touching else "free"
+    task = point.controller.task
+    return mode if task is None else f"{mode}/{PHASES[task.phase]}"
+
+
+def event_points(
+    loop: TickMap,
+    q0: np.ndarray,
+    v0: np.ndarray | None,
+    duration: float,
+    settle_time: float | None = None,
+    limit: int = EVENT_LIMIT,
+) -> EventPoints:
+    """The operating points of a run of ``duration`` [s] by event, not by clock: the start
+    (after the first tick); at each change of the contact's mode or of a contact task's phase
+    (the first ``limit`` of them) the last tick before it, the first tick after it and
+    :data:`EVENT_SETTLE_TICKS` ticks into it; the settled state (``settle_time`` [s], else the
+    middle of the run); and the end (docs/derivations.md D19). No point is taken in a
+    :data:`LEAVING` state.
+    """
+    T = loop.period
+    ticks = max(int(round(duration / T)), 1)
+    settle = int(round(settle_time / T)) if settle_time is not None and math.isfinite(settle_time) else ticks // 2
+    marks: dict[int, str] = {1: "start", ticks: "end"}
+    if 1 < settle < ticks:
+        marks[settle] = "settled" if settle_time is not None else "middle"
+    t = loop.start(np.asarray(q0, dtype=float), None if v0 is None else np.asarray(v0, dtype=float))
+    chosen: dict[int, tuple[str, LoopPoint]] = {}
+    sequence: list[tuple[str, int]] = []
+    previous: LoopPoint | None = None
+    changes = 0
+    stopped = None
+    for k in range(ticks + 1):
+        point = loop.point(t)
+        state = _loop_state(loop, point)
+        if not sequence:
+            sequence.append((state, k))
+        elif state != sequence[-1][0]:
+            left = sequence[-1][0]
+            sequence.append((state, k))
+            if changes < limit:
+                changes += 1
+                if previous is not None and k - 1 >= 1 and left not in LEAVING:
+                    chosen.setdefault(k - 1, (f"before leaving {left}", previous))
+                if state not in LEAVING:
+                    chosen[k] = (f"entering {state}", point)
+                    if k + EVENT_SETTLE_TICKS < ticks:
+                        marks.setdefault(k + EVENT_SETTLE_TICKS, f"{EVENT_SETTLE_TICKS} ticks into {state}")
+        if k in marks and k not in chosen and state not in LEAVING:
+            chosen[k] = (marks[k], point)
+        if k == ticks:
+            break
+        previous = point
+        try:
+            loop.tick(t)
+        except RobustImpedanceError as exc:
+            stopped = f"the run on the model stopped at t = {t:.4f} s: {exc}"
+            break
+        t += T
+    order = sorted(chosen)
+    return EventPoints(tuple(chosen[k][1] for k in order), tuple(chosen[k][0] for k in order), tuple(sequence), stopped)
+
+
+def _differs(a: Sequence[tuple[str, int]], b: Sequence[tuple[str, int]], ticks: int = 2) -> bool:
+    """Whether two runs' phase and mode sequences differ (a state, or an entry more than
+    ``ticks`` apart).
+    """
+    return len(a) != len(b) or any(x[0] != y[0] or abs(x[1] - y[1]) > ticks for x, y in zip(a, b, strict=True))
+
+
+def _linearise(
+    loop: TickMap, label: str, point: LoopPoint, light: bool, own: bool, event: str, integrators: int
+) -> Linearisation:
+    """The one-tick map's verdict at ``point``: its eigenvalues at the step and at
+    :data:`SECOND_STEP` × it (the bound), the design's integrators exempt, the worst mode
+    outside the disc named.
+    """
+    A = loop.jacobian(point)
+    mu = np.linalg.eigvals(A)
+    nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
+    verdict = mode_verdict(mu, nu, integrators, loop.period)
+    named = name_mode(A, verdict.outside[0], loop.labels(point), loop.period) if verdict.outside else ""
+    loop.restore(point)
+    penv = loop.plant.environment
+    touching = penv is not None and penv.in_contact_at(loop.plant.state().position, point.plant.mode)
+    return Linearisation(
+        label, point.t, verdict.fast, verdict.slow, mu, light, own, point, "contact" if touching else "free",
+        verdict.bound, verdict.outside, verdict.exempt, named, event, verdict.drift,
+    )  # fmt: skip
+
+
+def _missing_states(
+    controller: Controller, environment: Environment, sequence: Sequence[tuple[str, int]]
+) -> tuple[str, ...]:
+    """The modes and phases the task expects that the run (``sequence``) never entered: a
+    contact task's phases (its slide only when it has one), and contact on a surface with a
+    force to hold.
+    """
+    seen = {state for state, _ in sequence}
+    modes = {state.split("/")[0] for state in seen}
+    phases = {state.split("/")[1] for state in seen if "/" in state}
+    out = []
+    task = controller.task
+    touches = contact_stiffness(environment) is not None
+    if (task is not None or (touches and controller.impedance.force_axes)) and "contact" not in modes:
+        out.append("contact")
+    if task is not None:
+        out += [f"phase {p}" for p in PHASES[:-1] if p not in phases]
+    return tuple(out)
+
+
 def certify(
     controller: Controller,
     model: Robot,
@@ -626,10 +934,11 @@ def certify(
     duration: float = 1.0,
     delays: tuple[int, int] = (0, 0),
     substeps: int = 2,
-    points: int | Sequence[LoopPoint] = 2,
+    points: int | Sequence[LoopPoint] | Certificate = 2,
     skipped: Sequence[str] = (),
     plant_factory: Callable[[Robot], Plant] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    settle_time: float | None = None,
 ) -> Certificate:
     """The one-tick certificate of ``controller`` (docs/derivations.md D19).
 
@@ -642,12 +951,16 @@ def certify(
         duration: Length of the run the operating points come from [s].
         delays: (force, joint) readings in flight [ticks], beyond the plant's own reading.
         substeps: Plant RK4 steps per period.
-        points: Operating points along the run (besides the start), or the points themselves
-            (a certificate's, to linearise the same loop with other gains).
+        points: A count: 0 for the start alone, else the run's points by event
+            (:func:`event_points`: the start, each change of mode or phase, the settled state,
+            the end; and each plant's own where its phases differ); or the points themselves;
+            or a certificate, whose points (its plants' own too) are linearised again (the
+            same loop with other gains).
         skipped: Plants of the box that could not be built, for the report.
         plant_factory: Makes the plant of a robot (default: the library's plant against
             ``environment``).
         progress: Called as ``progress(done, total)`` after each linearisation.
+        settle_time: When the run is settled [s] (an operating point; None: its middle).
     """
     start = time.perf_counter()
     require(controller, Controller, "controller", "a robust_impedance Controller")
@@ -658,11 +971,17 @@ def certify(
     v0 = None if v0 is None else as_vector(v0, model.n, "v0")
     duration = number(duration, "duration", "s", nonneg=True)
     substeps = whole(substeps, "substeps", 1, 10000)
-    if not isinstance(points, (int, np.integer)) or isinstance(points, bool):
+    if isinstance(points, Certificate):
+        pass
+    elif not isinstance(points, (int, np.integer)) or isinstance(points, bool):
         if not isinstance(points, Sequence) or not all(isinstance(p, LoopPoint) for p in points):
-            raise ConfigurationError(f"points must be a count >= 0 or a certificate's LoopPoints, got {points!r:.80}")
+            raise ConfigurationError(
+                f"points must be a count >= 0, a certificate's LoopPoints or a Certificate, got {points!r:.80}"
+            )
     else:
-        whole(points, "points", 0, 10000)
+        points = whole(points, "points", 0, 10000)
+    if settle_time is not None:
+        settle_time = number(settle_time, "settle_time", "s", nonneg=True)
     for entry in plants:
         ok = isinstance(entry, tuple) and len(entry) == 3 and isinstance(entry[1], Robot)
         if not ok or entry[1].n != model.n or entry[1].m != model.m:
@@ -675,27 +994,54 @@ def certify(
     env = environment or FreeSpace()
     make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
     stopped = None
-    if isinstance(points, int):
-        pts, stopped = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, points)
+    given: dict[str, tuple[tuple[str, LoopPoint], ...]] = {}
+    if isinstance(points, Certificate):
+        pts, events = list(points.points), list(points.events) or [""] * len(points.points)
+        given = dict(points.plant_points)
+        sequence: tuple[tuple[str, int], ...] = points.sequence
+    elif isinstance(points, int):
+        if points == 0:
+            pts, stopped = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, 0)
+            events, sequence = ["start"] * len(pts), ()
+        else:
+            run = event_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, settle_time)
+            pts, events, sequence, stopped = list(run.points), list(run.events), run.sequence, run.stopped
     else:
-        pts = list(points)
+        pts, events, sequence = list(points), [""] * len(points), ()
+    missing = _missing_states(controller, env, sequence) if sequence else ()
     todo = list(plants) or [("the model", model, True)]
+    by_events = len(sequence) > 1 or controller.task is not None
     entries = []
+    plant_points: list[tuple[str, tuple[tuple[str, LoopPoint], ...]]] = []
+    integrators = controller.integrators()
     total, done = len(todo) * (len(pts) + 1), 0
     for label, robot, light in todo:
         loop = TickMap(make(robot), controller.fork(), delays)
+        if label in given:
+            extra = list(given[label])
+        elif by_events and isinstance(points, int):
+            own_run = event_points(loop, q0, v0, duration, settle_time)
+            keep = {"start", "end", "settled", "middle"}
+            extra = (
+                [
+                    (f"{ev} (its own run)", pt)
+                    for ev, pt in zip(own_run.events, own_run.points, strict=True)
+                    if ev not in keep
+                ]
+                if _differs(own_run.sequence, sequence)
+                else []
+            )
+        else:
+            extra = []
+        plant_points.append((label, tuple(extra)))
         own, _ = operating_points(loop, q0, v0, 0.0, 0)  # the plant's own state after its first tick
-        for k, pt in enumerate([*own[:1], *pts]):
-            mu = np.linalg.eigvals(loop.jacobian(pt))
-            fast, slow = split_modes(mu)
-            loop.restore(pt)
-            penv = loop.plant.environment
-            touching = penv is not None and penv.in_contact_at(loop.plant.state().position, pt.plant.mode)
-            mode = "contact" if touching else "free"
-            entries.append(Linearisation(label, pt.t, fast, slow, mu, light, k == 0 and bool(own), pt, mode))
+        todo_points = [*(("its own start", p) for p in own[:1]), *zip(events, pts, strict=True), *extra]
+        total += len(extra) + len(own[:1]) - 1
+        for k, (event, pt) in enumerate(todo_points):
+            entries.append(_linearise(loop, label, pt, light, k == 0 and bool(own), event, integrators))
             done += 1
             if progress is not None:
-                progress(done, total)
+                progress(done, max(total, done))
     sign_axes: tuple[int, ...] = ()
     if isinstance(controller, VSMRCController):
         sign_axes = tuple(int(i) for i in np.flatnonzero(controller.boundary_layer <= 0))
@@ -709,6 +1055,10 @@ def certify(
         sign_axes,
         tuple(pts),
         stopped,
+        tuple(events),
+        tuple(sequence),
+        tuple(plant_points),
+        missing,
     )
 
 
@@ -725,6 +1075,7 @@ def certified_scale(
     margin: float = 1.25,
     points: int = 2,
     skipped: Sequence[str] = (),
+    settle_time: float | None = None,
 ) -> tuple[float, Certificate]:
     """The largest scale c <= 1 of the controller's designable gains (:meth:`VSMRCController.scaled`)
     such that the loop still holds with the gains ``margin`` × c (a gain margin): the
@@ -741,10 +1092,11 @@ def certified_scale(
     require(controller, VSMRCController, "controller", "a VSMRCController (the gains it scales are VSMRC's)")
     margin = number(margin, "margin", positive=True)
 
-    def full(c: float, pts: int | Sequence[LoopPoint]) -> Certificate:
+    def full(c: float, pts: int | Certificate) -> Certificate:
         return certify(
-            controller.scaled(margin * c), model, plants, environment, q0, v0, duration, delays, substeps, pts, skipped
-        )
+            controller.scaled(margin * c), model, plants, environment, q0, v0, duration, delays, substeps, pts, skipped,
+            settle_time=settle_time,
+        )  # fmt: skip
 
     cert = full(1.0, points)
     if cert.ok:
@@ -757,7 +1109,7 @@ def certified_scale(
         )
     env = environment or FreeSpace()
     robots = {label: robot for label, robot, _ in plants} or {"the model": model}
-    pairs = sorted(cert.entries, key=lambda e: -e.fast)[:3]
+    pairs = sorted(cert.entries, key=lambda e: (not e.outside, -e.fast))[:3]
 
     def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
         ctl = controller.scaled(margin * c)
@@ -766,8 +1118,8 @@ def certified_scale(
             loop = TickMap(plant, ctl.fork(), delays)
             point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
             assert point is not None
-            fast, slow = split_modes(np.linalg.eigvals(loop.jacobian(point)))
-            if not fast < FAST_LIMIT:
+            verdict = mode_verdict(np.linalg.eigvals(loop.jacobian(point)), None, ctl.integrators(), ctl.period)
+            if not verdict.fast < FAST_LIMIT or verdict.outside:
                 return False
         return True
 
@@ -777,14 +1129,22 @@ def certified_scale(
         while not holds_on(lo, pairs):
             hi, lo = lo, lo / 2.0
             if lo < 1.0 / 256:
+                worst = cert.worst
+                what = (
+                    f"; the limiting mode: {worst.named or f'the sampled modes at ρ = {worst.fast:.3g}'} at plant "
+                    f"{worst.plant}, t = {worst.t:.3f} s ({worst.event or MODE_NAMES[worst.mode]})"
+                    if worst is not None
+                    else ""
+                )
                 raise ConfigurationError(
                     f"no scale of the designed gains down to 1/256 holds the loop with a {margin:g} gain margin at "
-                    f"T = {controller.period:g} s: certify a smaller box or shorten the period"
+                    f"T = {controller.period:g} s{what}: certify a smaller box, shorten the period, or make the "
+                    "readings fresher (less delay)"
                 )
         for _ in range(7):  # to 1 % of the bracket's ratio
             mid = math.sqrt(lo * hi)
             lo, hi = (mid, hi) if holds_on(mid, pairs) else (lo, mid)
-        cert = full(lo, cert.points)
+        cert = full(lo, cert)
         if cert.ok:
             return lo, cert
         worst = cert.worst
@@ -799,8 +1159,14 @@ __all__ = [
     "SLOW",
     "SLOW_TOLERANCE",
     "VERTEX_LIMIT",
+    "EVENT_LIMIT",
+    "INTEGRATOR_TOLERANCE",
+    "OSCILLATION",
+    "SECOND_STEP",
     "Certificate",
+    "EventPoints",
     "Linearisation",
+    "ModeVerdict",
     "LoopPoint",
     "TickMap",
     "DEGENERATE_FRACTION",
@@ -809,6 +1175,9 @@ __all__ = [
     "certified_scale",
     "outside_box",
     "certify",
+    "event_points",
+    "mode_verdict",
+    "name_mode",
     "operating_points",
     "split_modes",
 ]

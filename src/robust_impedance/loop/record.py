@@ -533,7 +533,9 @@ class Run:
             A dict: ``e_peak``, ``e_rms`` (per task axis, over the run), ``e_peak_settled``,
             ``force_error_settled`` (max |F - F_d| per axis after settling) [N],
             ``tau_peak`` (per joint) [N m], ``tau_total_variation`` (Σ |Δτ| per joint per
-            second, a chattering measure) [N m/s], ``s_peak`` (per axis), ``reaching_time``
+            second, a chattering measure) [N m/s], ``tau_variation_window`` (the same over each
+            joint's worst window of :data:`VARIATION_WINDOW` seconds: a burst an average hides;
+            :func:`windowed_variation`) [N m/s], ``s_peak`` (per axis), ``reaching_time``
             [s] (first time from which every |s_i| stays within its boundary layer; NaN if
             never, or when the controller has no switching function), ``t_max`` (eq 19's
             bound at the start).
@@ -577,12 +579,44 @@ class Run:
             "force_error_settled": np.abs(F[pressing] - F_d[pressing]).max(0).tolist() if pressing.any() else [],
             "tau_peak": np.abs(tau).max(0).tolist(),
             "tau_total_variation": (np.abs(np.diff(tau, axis=0)).sum(0) / max(duration, 1e-12)).tolist(),
+            "tau_variation_window": windowed_variation(t, tau).tolist(),
             "s_peak": np.abs(s).max(0).tolist(),
             "reaching_time": reaching,
             "t_max": math.nan if rb is None else float(rb.t_max),
             "settle_time": float(settle_time),
             "status": self.status,
         }
+
+
+#: The window of the windowed torque variation [s] (docs/derivations.md D19: chatter is a
+#: windowed variation past 100 N m/s).
+VARIATION_WINDOW = 0.2
+
+
+def windowed_variation(
+    t: np.ndarray, tau: np.ndarray, window: float = VARIATION_WINDOW, after: float = -math.inf
+) -> np.ndarray:
+    """Each joint's torque total variation over its worst window of ``window`` seconds, per
+    second (max over windows of Σ |Δτ| / window) [N m/s], counting only the steps at times
+    >= ``after`` [s]; over the whole span when it is shorter than the window; zeros for fewer
+    than two ticks.
+
+    Args:
+        t: Times (N,) [s], increasing; tau: torques (N, n) [N m].
+    """
+    t = np.asarray(t, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    keep = t >= after
+    t, tau = t[keep], tau[keep]
+    if len(t) < 2:
+        return np.zeros(tau.shape[1] if tau.ndim == 2 else 0)
+    steps = np.abs(np.diff(tau, axis=0))
+    cum = np.vstack([np.zeros((1, tau.shape[1])), np.cumsum(steps, axis=0)])
+    span = t[-1] - t[0]
+    if span <= window:
+        return cum[-1] / max(span, 1e-12)
+    end = np.searchsorted(t, t + window, side="right") - 1  # the last sample within each window
+    return np.max(cum[end] - cum, axis=0) / window
 
 
 #: The series a run file must hold (what the metrics and the replay read).
@@ -827,6 +861,8 @@ class Recorder:
 
 
 __all__ = [
+    "VARIATION_WINDOW",
+    "windowed_variation",
     "SERIES_TABLE",
     "Series",
     "FORMAT_VERSION",

@@ -20,8 +20,11 @@ from robust_impedance.errors import RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.certificate import Certificate
 from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.plants import PinocchioPlant
+from robust_impedance.loop.record import windowed_variation
 from robust_impedance.loop.simulation import RunOptions, run_loop
 
+#: A windowed torque variation past this after the first 0.2 s is chatter [N m/s].
+CHATTER = 100.0
 #: What the design aims for when the scenario says nothing: the force within 1 N after
 #: settling and the motion within 5 mm.
 DEFAULT_TOLERANCE = (1.0, 0.005)
@@ -31,13 +34,16 @@ DEFAULT_TOLERANCE = (1.0, 0.005)
 class PlantAccuracy:
     """One plant's figures: the settled force error (the largest over the force axes) [N] and
     the peak motion error (the largest over the translational motion axes) [m], or NaN; and
-    the run's status.
+    the run's status; and the largest torque variation over a 0.2 s window after the first
+    0.2 s [N m/s] (:func:`~robust_impedance.loop.record.windowed_variation`: past
+    :data:`CHATTER` the run chatters).
     """
 
     plant: str
     force_error: float
     motion_error: float
     status: str
+    variation: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -47,10 +53,13 @@ class Accuracy:
     Attributes:
         rows: One :class:`PlantAccuracy` per plant run.
         tolerance: (force [N], motion [m]) it is judged against.
+        conditions: What the runs' readings were (the scenario's faults: their ages, noise
+            and bias), for the report.
     """
 
     rows: tuple[PlantAccuracy, ...]
     tolerance: tuple[float, float] = DEFAULT_TOLERANCE
+    conditions: str = "no faults"
 
     @property
     def force_error(self) -> float:
@@ -88,9 +97,16 @@ class Accuracy:
             else f"{1e3 * self.motion_error:.3g} mm (at {worst_m.plant})"
         )
         lines = [
-            f"predicted accuracy over the certified box ({len(self.rows)} plants): settled force error {force}, "
-            f"peak motion error {motion}: {head} the tolerance {f:g} N, {1e3 * m:g} mm"
+            f"predicted accuracy over the certified box ({len(self.rows)} plants, {self.conditions}): settled force "
+            f"error {force}, peak motion error {motion}: {head} the tolerance {f:g} N, {1e3 * m:g} mm"
         ]
+        loud = [r for r in self.rows if r.variation > CHATTER]
+        if loud:
+            w = max(loud, key=lambda r: r.variation)
+            lines.append(
+                f"  chatter: the torque varies by {w.variation:.3g} N m/s over its worst 0.2 s window at {w.plant} "
+                f"(past {CHATTER:g} N m/s after the first 0.2 s)"
+            )
         bad = [r for r in self.rows if r.status != "completed"]
         if bad:
             lines.append(f"  runs that did not complete: {', '.join(f'{r.plant} ({r.status})' for r in bad)}")
@@ -102,6 +118,7 @@ class Accuracy:
             "force_error": self.force_error,
             "motion_error": self.motion_error,
             "tolerance": list(self.tolerance),
+            "conditions": self.conditions,
             "meets": self.meets,
             "rows": [r.__dict__ for r in self.rows],
         }
@@ -142,7 +159,8 @@ def run_accuracy(
     m = run.metrics()
     fe = max((m["force_error_settled"][i] for i in force_axes), default=math.nan)
     me = max((m["e_peak"][i] for i in motion_axes), default=math.nan)
-    return PlantAccuracy(label, float(fe), float(me), run.status)
+    tv = windowed_variation(run.t, run.tau, after=float(run.t[0]) + 0.2)
+    return PlantAccuracy(label, float(fe), float(me), run.status, float(tv.max(initial=0.0)))
 
 
 def chosen_plants(
@@ -162,4 +180,4 @@ def chosen_plants(
     return [p for p in plants if p[0] in keep][:count]
 
 
-__all__ = ["DEFAULT_TOLERANCE", "Accuracy", "PlantAccuracy", "chosen_plants", "run_accuracy"]
+__all__ = ["CHATTER", "DEFAULT_TOLERANCE", "Accuracy", "PlantAccuracy", "chosen_plants", "run_accuracy"]

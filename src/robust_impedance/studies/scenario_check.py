@@ -17,7 +17,14 @@ from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.certificate import Certificate, box_description, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
-from robust_impedance.studies.scenarios.build import Built, build, force_path_stiffness, predict_accuracy, reading_ages
+from robust_impedance.studies.scenarios.build import (
+    Built,
+    build,
+    force_path_stiffness,
+    predict_accuracy,
+    reading_ages,
+    settle_for,
+)
 
 
 def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -148,6 +155,7 @@ def certify_scenario(
         points=points,
         skipped=skipped,
         progress=progress,
+        settle_time=settle_for(b.scenario.get("", "settle_time"), b.options.duration),
     )
 
 

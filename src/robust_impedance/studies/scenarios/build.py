@@ -820,7 +820,8 @@ def tolerance_of(scn: Scenario) -> tuple[float, float]:
 
 def predict_accuracy(built: Built, certificate: Certificate | None = None, count: int = 4) -> Accuracy:
     """The settled force error and the peak motion error of the scenario's controller over its
-    certified box (docs/derivations.md D19): runs of the scenario (no faults) on the box's
+    certified box (docs/derivations.md D19): runs of the scenario (with its faults: delays,
+    noise, bias, as the real loop would read) on the box's
     vertices (:func:`~robust_impedance.studies.accuracy.chosen_plants` picks ``count``), against
     ``design_tolerance``.
     """
@@ -833,10 +834,29 @@ def predict_accuracy(built: Built, certificate: Certificate | None = None, count
     trans = b.reference.task.translational
     motion = [i for i in range(b.reference.m) if trans[i] and i not in force]
     settle = settle_for(b.scenario.get("", "settle_time"), b.options.duration)
-    opts = RunOptions(duration=b.options.duration, settle_time=settle)
+    opts = RunOptions(duration=b.options.duration, settle_time=settle, faults=b.options.faults)
     subs = int(b.sim["substeps"])
     rows = [run_accuracy(ctl, lab, rob, b.environment, b.q0, b.v0, opts, subs, force, motion) for lab, rob, _ in chosen]
-    return Accuracy(tuple(rows), tolerance_of(b.scenario))
+    return Accuracy(tuple(rows), tolerance_of(b.scenario), _conditions(b))
+
+
+def _conditions(b: Built) -> str:
+    """The readings of the scenario's runs, as the accuracy report says them: their real ages
+    and the faults' noise (σ) and bias.
+    """
+    force_age, joint_age = reading_ages(b.scenario)
+    f = b.options.faults
+    parts = [f"force reading {force_age} tick(s) old", f"joint readings {joint_age} tick(s) old"]
+    noise = np.atleast_1d(np.asarray(f.force_noise, dtype=float))
+    if np.any(noise > 0):
+        parts.append(f"force noise σ {float(noise.max()):g} N")
+    if f.velocity_noise > 0:
+        parts.append(f"velocity noise σ {f.velocity_noise:g} rad/s")
+    if f.position_noise > 0:
+        parts.append(f"position noise σ {f.position_noise:g} rad")
+    if f.force_bias is not None and np.any(np.asarray(f.force_bias) != 0):
+        parts.append(f"force bias {np.abs(np.asarray(f.force_bias, dtype=float)).max():g} N")
+    return ", ".join(parts)
 
 
 def _raised_box(unc: Uncertainty, fraction: float) -> dict[str, list[float]]:
