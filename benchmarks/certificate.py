@@ -2,9 +2,11 @@
 
 For each scenario, with gains designed for the 1 ms loop (``design = "auto"``): the largest
 scale c of the designable gains (D and D_N × c, the boundary layers ÷ c) that the one-tick
-certificate passes on the stated plant and the box's light corner, and the smallest c at
-which the hold chatters there (torque total variation past 100 N m/s on a joint), both by
-bisection. A check that is right and not far off has c_pass <= c_chatter <= 1.3 c_pass. Also
+certificate passes over the stated box (every vertex, the tool-less corner included: the plants
+``check`` certifies), and the smallest c at which the run chatters on the stated plant or on
+any vertex of the box (after the first 0.2 s, a torque variation past 100 N m/s over a joint's
+worst 0.2 s window, or |s| out of its boundary layer), with the scenario's faults, both by
+bisection. A check that is right and not far off has c_pass < c_chatter <= 1.3 c_pass. Also
 the time of the check and of the design, and what one column of the certificate's finite
 differences (``TickMap.jacobian``) costs against the bare tick it makes (``TickMap.tick``, the
 controller's compute and the plant's step), measured in the same run.
@@ -20,6 +22,7 @@ import numpy as np
 
 import robust_impedance as ri
 from robust_impedance.loop.certificate import TickMap, box_plants, certify, operating_points
+from robust_impedance.loop.record import windowed_variation
 from robust_impedance.studies.scenarios.build import clear_design_cache
 
 GAINS = ("D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
@@ -49,19 +52,37 @@ def ur5_hold() -> dict:
     }
 
 
-def hold_tv(robot, ctl, b) -> float:
-    """The largest torque total variation over the joints [N m/s] (inf: it diverged)."""
+def ur10_hold() -> dict:
+    """The UR10 pose hold of the certificate-box issue: a 0-1.5 kg tool, ±20 % wrist masses."""
+    data = ur5_hold()
+    unc = {
+        "parameterization": "physical",
+        "bodies": {name: {"mass": "±20%"} for name in ("wrist_1_link", "wrist_2_link", "wrist_3_link")},
+        "payloads": [{"frame": "tool0", "mass": [0.0, 1.5]}],
+    }
+    robot = {"source": "ur10", "frame": "tool0", "task": "pose"}
+    return {**data, "name": "ur10_hold", "robot": robot, "uncertainty": unc, "duration": 2.0, "settle_time": 1.0}
+
+
+def chatter(robot, ctl, b) -> float:
+    """How far the run on ``robot`` is from chatter: the largest windowed torque variation
+    after the first 0.2 s over the joints [N m/s] (inf: it diverged, or |s| left its layer).
+    """
     try:
         run = ri.simulate(
             robot, ctl.fork(), b.environment, duration=b.options.duration, q0=b.q0, v0=b.v0,
-            substeps=int(b.sim["substeps"]), loop_check=False,
+            substeps=int(b.sim["substeps"]), loop_check=False, faults=b.options.faults,
             envelope=ri.Envelope(torque_factor=1e9, joint_limits=False, task_error=1e3, rotation_error=1e3),
         )  # fmt: skip
     except ri.SimulationDiverged:
         return float("inf")
     if run.status != "completed":
         return float("inf")
-    return max(run.metrics()["tau_total_variation"])
+    late = run.t >= 0.2
+    layer = np.asarray(ctl.boundary_layer, dtype=float)
+    if np.any(np.abs(run.s[late]) > layer * (1 + 1e-9) + 1e-12):
+        return float("inf")
+    return float(windowed_variation(run.t, run.tau, after=0.2).max())
 
 
 def bisect(ok, lo: float, hi: float, steps: int) -> tuple[float, float]:
@@ -95,18 +116,28 @@ def column_cost(name: str, repeat: int) -> tuple[int, float, float]:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one tiny case (CI)")
+    parser.add_argument("--scenario", action="append", default=[], help="a scenario file to add (repeatable)")
+    parser.add_argument("--only", action="store_true", help="only the --scenario files")
     args = parser.parse_args(argv)
     warnings.simplefilter("ignore")
-    cases = [("paper_elastic", designed("paper_elastic", certify={"link2.Izz": [0.05, 2.0]}))]
+    cases = [
+        ("paper_elastic", designed("paper_elastic", certify={"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]}))
+    ]
     if not args.quick:
         cases += [
+            ("panda_wall", designed("panda_wall")),
+            ("ur10_hold", ur10_hold()),
             ("tiago_pro_hold", designed("tiago_pro_hold")),
             ("ur5_hold", ur5_hold()),
-            ("panda_wall", designed("panda_wall")),
         ]
+    cases = [] if args.only else cases
+    cases += [(path, ri.load_scenario(path).data) for path in args.scenario]
     steps = 1 if args.quick else 6
-    print(f"{'scenario':<16}{'N':>4}{'column [us]':>13}{'bare tick [us]':>16}{'ratio':>7}")
-    for name in ("paper_elastic",) if args.quick else ("paper_elastic", "panda_wall", "paper_rigid"):
+    if not args.only:
+        print(f"{'scenario':<16}{'N':>4}{'column [us]':>13}{'bare tick [us]':>16}{'ratio':>7}")
+    for name in (
+        () if args.only else ("paper_elastic",) if args.quick else ("paper_elastic", "panda_wall", "paper_rigid")
+    ):
         N, column, tick = column_cost(name, 1 if args.quick else 15)
         print(f"{name:<16}{N:>4}{column:>13.0f}{tick:>16.0f}{column / tick:>7.2f}", flush=True)
     print(f"{'scenario':<16}{'design [s]':>11}{'check [s]':>10}{'c_pass':>8}{'c_chatter':>10}{'ratio':>7}")
@@ -120,22 +151,27 @@ def main(argv=None) -> None:
         t_check = time.perf_counter() - t
         ctl = b.controller
         plants, _ = box_plants(b.uncertainty, ctl.loop_spec().certify_box)
-        arms = [("stated", b.plant, False), *[p for p in plants if p[2]]]
+        arms = [("stated", b.plant, False), *plants]
         subs = int(b.sim["substeps"])
+        delays = (max(report.delay - 1, 0), report.state_delay)
 
-        def passes(c, ctl=ctl, b=b, arms=arms, subs=subs):
-            cert = certify(ctl.scaled(c), b.nominal, arms, b.environment, b.q0, b.v0, b.options.duration, substeps=subs)
+        def passes(c, ctl=ctl, b=b, plants=plants, subs=subs, delays=delays):
+            cert = certify(
+                ctl.scaled(c), b.nominal, plants, b.environment, b.q0, b.v0, b.options.duration, delays, subs,
+                settle_time=b.scenario.get("", "settle_time"),
+            )  # fmt: skip
             return cert.ok
 
         def smooth(c, ctl=ctl, b=b, arms=arms):
-            return max(hold_tv(robot, ctl.scaled(c), b) for _, robot, _ in arms) <= 100.0
+            scaled = ctl.scaled(c)
+            return all(chatter(robot, scaled, b) <= 100.0 for _, robot, _ in arms)
 
         hi = 2.0
         while passes(hi) and hi < 64:
             hi *= 2.0
         c_pass, _ = bisect(passes, hi / 2.0 if passes(hi / 2.0) else 0.05, hi, steps)
         honest = smooth(c_pass)  # where the check passes, the hold must be smooth
-        hi = 2.0 * c_pass
+        hi = 1.3 * c_pass
         while smooth(hi) and hi < 128:
             hi *= 2.0
         _, c_chatter = bisect(smooth, c_pass, hi, steps)

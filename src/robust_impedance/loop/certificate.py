@@ -306,7 +306,9 @@ class Linearisation:
         mode: The contact's mode there: ``"contact"`` or ``"free"`` (free flight, free space).
         bound: The finite differences' error bound on the modes that decide the verdict (the
             largest over the modes within 1 % of the unit circle or of :data:`FAST_LIMIT`, and
-            the outside ones; :data:`SECOND_STEP`); 0 where no second Jacobian was made.
+            the outside ones; :data:`SECOND_STEP`); 0 where no mode was within
+            :data:`UNDECIDED` of a boundary (then no second Jacobian is made: the first's
+            error, about 1e-6 relative, cannot move a mode across).
         outside: The slow modes past the unit circle by more than their bound (not an
             integrator of the design): each fails the loop.
         exempt: How many modes at 1 were taken as the design's own integrators.
@@ -876,11 +878,55 @@ def event_points(
     return EventPoints(tuple(chosen[k][1] for k in order), tuple(chosen[k][0] for k in order), tuple(sequence), stopped)
 
 
+def _own_points(own: EventPoints, sequence: Sequence[tuple[str, int]]) -> list[tuple[str, LoopPoint]]:
+    """A vertex plant's own event points to linearise besides the model's: none when its run
+    entered the same modes and phases within 2 ticks of the model's; else those at its changes
+    of contact mode (its own impact and lift-off: the states the model's run does not visit),
+    and at every change when its sequence of modes and phases itself differs.
+    """
+    if not _differs(own.sequence, sequence):
+        return []
+    same_states = [s for s, _ in own.sequence] == [s for s, _ in sequence]
+    out = []
+    for ev, pt in zip(own.events, own.points, strict=True):
+        if ev in ("start", "end", "settled", "middle"):
+            continue
+        if same_states and not _mode_change(ev, own.sequence):
+            continue
+        out.append((f"{ev} (its own run)", pt))
+    return out
+
+
+def _mode_change(event: str, sequence: Sequence[tuple[str, int]]) -> bool:
+    """Whether ``event`` (an :func:`event_points` label) is at a change of contact mode."""
+    states = [s for s, _ in sequence]
+    for a, b in zip(states, states[1:], strict=False):
+        if a.split("/")[0] != b.split("/")[0] and (event.endswith(f" {a}") or event.endswith(f" {b}")):
+            return True
+    return False
+
+
 def _differs(a: Sequence[tuple[str, int]], b: Sequence[tuple[str, int]], ticks: int = 2) -> bool:
     """Whether two runs' phase and mode sequences differ (a state, or an entry more than
     ``ticks`` apart).
     """
     return len(a) != len(b) or any(x[0] != y[0] or abs(x[1] - y[1]) > ticks for x, y in zip(a, b, strict=True))
+
+
+#: A mode within this of the unit circle, or of :data:`FAST_LIMIT`, gets the second
+#: finite-difference step (its bound); farther, the forward differences' error (about 1e-6
+#: relative, D19) cannot move it across.
+UNDECIDED = 1e-4
+
+
+def _undecided(mu: np.ndarray, verdict: ModeVerdict) -> bool:
+    """Whether a mode of ``mu`` is near enough a boundary (the unit circle beyond the exempt
+    integrators, or :data:`FAST_LIMIT` for the fast ones) for the bound to decide it.
+    """
+    if verdict.outside or verdict.drift or abs(verdict.fast - FAST_LIMIT) <= UNDECIDED:
+        return True
+    r = np.abs(mu)
+    return int(np.count_nonzero(r > 1.0 - UNDECIDED)) > verdict.exempt
 
 
 def _linearise(
@@ -892,8 +938,10 @@ def _linearise(
     """
     A = loop.jacobian(point)
     mu = np.linalg.eigvals(A)
-    nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
-    verdict = mode_verdict(mu, nu, integrators, loop.period)
+    verdict = mode_verdict(mu, None, integrators, loop.period)
+    if _undecided(mu, verdict):  # the second step only where the bound could change the verdict
+        nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
+        verdict = mode_verdict(mu, nu, integrators, loop.period)
     named = name_mode(A, verdict.outside[0], loop.labels(point), loop.period) if verdict.outside else ""
     loop.restore(point)
     penv = loop.plant.environment
@@ -1021,16 +1069,7 @@ def certify(
             extra = list(given[label])
         elif by_events and isinstance(points, int):
             own_run = event_points(loop, q0, v0, duration, settle_time)
-            keep = {"start", "end", "settled", "middle"}
-            extra = (
-                [
-                    (f"{ev} (its own run)", pt)
-                    for ev, pt in zip(own_run.events, own_run.points, strict=True)
-                    if ev not in keep
-                ]
-                if _differs(own_run.sequence, sequence)
-                else []
-            )
+            extra = _own_points(own_run, sequence)
         else:
             extra = []
         plant_points.append((label, tuple(extra)))
@@ -1161,6 +1200,7 @@ __all__ = [
     "VERTEX_LIMIT",
     "EVENT_LIMIT",
     "INTEGRATOR_TOLERANCE",
+    "UNDECIDED",
     "OSCILLATION",
     "SECOND_STEP",
     "Certificate",

@@ -157,10 +157,27 @@ def run_accuracy(
     if run.status != "completed" or len(run) < 2:
         return PlantAccuracy(label, math.inf, math.inf, run.status)
     m = run.metrics()
-    fe = max((m["force_error_settled"][i] for i in force_axes), default=math.nan)
+    settled = m["force_error_settled"]
+    if force_axes and not settled:  # the settle time falls after the press: its later half
+        settled = _late_press_error(run)
+    fe = max((settled[i] for i in force_axes), default=math.nan) if settled else math.inf
     me = max((m["e_peak"][i] for i in motion_axes), default=math.nan)
     tv = windowed_variation(run.t, run.tau, after=float(run.t[0]) + 0.2)
     return PlantAccuracy(label, float(fe), float(me), run.status, float(tv.max(initial=0.0)))
+
+
+def _late_press_error(run) -> list[float]:
+    """The largest |F - F_d| per axis over the later half of a contact task's press and slide
+    (phases 1-2) [N], for a run whose settle time falls after them; empty when it never pressed.
+    """
+    phase = run.series.get("phase")
+    if phase is None:
+        return []
+    idx = np.flatnonzero((phase == 1) | (phase == 2))
+    if not idx.size:
+        return []
+    late = idx[idx.size // 2 :]
+    return np.abs(run.F[late] - run.F_d[late]).max(0).tolist()
 
 
 def chosen_plants(
