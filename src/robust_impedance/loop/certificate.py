@@ -1041,6 +1041,9 @@ def certify(
     callable_or_none(progress, "progress", "progress(done, total)")
     env = environment or FreeSpace()
     make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
+    # a vertex's own run only finds the states where its mode changes (any state is an operating
+    # point; each is linearised on ``make``'s plant): one RK4 step a period suffices for that
+    coarse = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period))
     stopped = None
     given: dict[str, tuple[tuple[str, LoopPoint], ...]] = {}
     if isinstance(points, Certificate):
@@ -1068,7 +1071,7 @@ def certify(
         if label in given:
             extra = list(given[label])
         elif by_events and isinstance(points, int):
-            own_run = event_points(loop, q0, v0, duration, settle_time)
+            own_run = event_points(TickMap(coarse(robot), controller.fork(), delays), q0, v0, duration, settle_time)
             extra = _own_points(own_run, sequence)
         else:
             extra = []
