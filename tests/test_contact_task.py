@@ -2,6 +2,8 @@
 forces it is given, the landing physics, and the shipped tasks against the issue's figures."""
 
 import math
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -313,5 +315,65 @@ def test_the_task_s_state_is_the_controller_s(tmp_path):
 
 def test_the_nominal_baseline_runs_the_same_task():
     run = ri.run_scenario("panda_touch", controller="nominal")
-    assert run.status == "completed" and np.isfinite(run.series["phase"]).all()
-    assert run.metrics()["first_contact"] > 0
+    assert np.isfinite(run.series["phase"]).all() and run.metrics()["first_contact"] > 0
+    # its force never settles within 0.5 N (3.79 N off): the press's time limit ends the task
+    assert run.status == "unfinished" and run.metrics()["outcome"] == "not settled"
+
+
+def test_every_phase_has_a_time_limit_and_the_task_says_how_it_ended():
+    """An approach past approach_distance / v_a retracts ("no contact", or "contact lost" for a
+    re-approach); a press not settled settle_limit after its ramp releases ("not settled");
+    the whole task ends "done"."""
+    task = ContactTask(axis=0, force=-10.0, approach_speed=0.01, approach_distance=0.02, settle_limit=0.5)
+    st = task.start(0.0)
+    for k in range(1, 1999):
+        st = task.update(st, k * T, np.zeros(1), 300.0)
+    assert st.phase == APPROACH and task.outcome(st).startswith("unfinished: approach")
+    st = task.update(st, 2.0, np.zeros(1), 300.0)  # 2 cm at 10 mm/s: 2 s
+    assert st.phase == RETRACT and task.outcome(st) == "no contact"
+    # a press whose force never settles: released at ramp + settle_limit
+    st = task.start(0.0)
+    k = 1
+    while st.phase == APPROACH:
+        st = task.update(st, k * T, np.array([-3.0]), 300.0)
+        k += 1
+    t0 = st.since
+    while st.phase == PRESS:
+        st = task.update(st, k * T, np.array([-7.0]), 300.0)  # 3 N off F_d: never within 0.5 N
+        k += 1
+    assert st.phase == RELEASE and task.outcome(st) == "not settled"
+    assert k * T - t0 == pytest.approx(task.ramp_time + task.settle_limit, abs=2 * T)
+    # a lost contact whose re-approach finds nothing: "contact lost"
+    st = replace(task.start(0.0), phase=APPROACH, since=5.0, first_contact=1.0, losses=1)
+    st = task.update(st, 5.0 + 2.0, np.zeros(1), 300.0)
+    assert task.outcome(st) == "contact lost"
+    assert ContactTask(axis=0, force=-10.0, approach_speed=0.01).approach_distance is None  # no limit by default
+    with pytest.raises(ri.ConfigurationError, match="approach_distance"):
+        ContactTask(axis=0, force=-10.0, approach_speed=0.01, approach_distance=-1.0)
+
+
+def test_a_table_farther_than_the_task_expects_ends_no_contact_with_the_task_s_exit_code(tmp_path):
+    """A table 10 cm below where panda_touch expects it, within a 5 cm approach distance: the
+    tool retracts, the outcome is "no contact", the run is not "completed" (exit 4); F_d
+    pointing away from the surface is refused (exit 2)."""
+    from robust_impedance.cli import main
+
+    data = ri.load_scenario("panda_touch").data
+    far = {**data, "environment": {**data["environment"], "point": [0.307, 0.0, 0.36687]}}
+    far = {**far, "task": {**data["task"], "approach_distance": 0.05}, "duration": 5.5}
+    run = ri.run_scenario(far, progress=False)
+    m = run.metrics()
+    assert run.status == "unfinished" and m["outcome"] == "no contact" and "no contact" in run.info.error
+    assert math.isnan(m["first_contact"]) and 4 in m["phases_reached"]  # retracted
+    path = tmp_path / "far.toml"
+    text = (Path(ri.__file__).parent / "studies/scenarios/data/panda_touch.toml").read_text()
+    text = text.replace("point = [0.307, 0.0, 0.46687]", "point = [0.307, 0.0, 0.36687]")
+    text = text.replace("approach_speed = 0.01", "approach_speed = 0.01\napproach_distance = 0.05")
+    text = text.replace("duration = 5.0", "duration = 5.5")
+    path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path), "--quiet", "--no-html", "--no-figures"]) == 4
+    away = tmp_path / "away.toml"
+    away.write_text(text.replace("force = -10.0", "force = 10.0"))
+    assert main(["run", str(away), "--out", str(tmp_path), "--quiet", "--no-html", "--no-figures"]) == 2
+    done = ri.run_scenario("panda_touch", progress=False)
+    assert done.status == "completed" and done.metrics()["outcome"] == "done"

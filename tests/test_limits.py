@@ -128,7 +128,8 @@ def test_an_unreachable_goal_leaves_the_envelope_and_the_cli_says_so(tmp_path, c
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--quiet", "--no-html"]) == 3
     assert "stopped: left the envelope" in capsys.readouterr().err
     for name in ri.scenarios.list_scenarios():  # the defaults flag none of the shipped scenarios
-        assert ri.run_scenario(name, duration=0.5).status == "completed"
+        short = ri.run_scenario(name, duration=0.5)  # (a contact task cut short is unfinished, not stopped)
+        assert short.status == "completed" or (short.status == "unfinished" and "unfinished:" in short.info.error)
 
 
 def test_a_force_error_of_hundreds_of_newtons_leaves_the_envelope(tmp_path, capsys):

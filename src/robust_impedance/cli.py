@@ -57,6 +57,8 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
             f"  contact task: first contact {m['first_contact']:.3f} s, impact peak {m['impact_peak']:.4g} N "
             f"({predicted}), {m['bounces']} bounces, {m['off_surface_ticks']} ticks off the surface before release"
         )
+    if metrics.get("outcome") is not None:
+        print(f"  contact task outcome: {metrics['outcome']}")
     print(f"  peak |s|:                     {fmt(metrics['s_peak'])}")
     print(f"  peak |tau| [N m]:             {', '.join(f'{v:.4g}' for v in metrics['tau_peak'])}")
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
@@ -164,7 +166,9 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         return 130
     if run.status == "left_envelope":
         print(f"stopped: {run.info.error}", file=sys.stderr)
-    return {"completed": 0, "interrupted": 130, "left_envelope": 3}.get(run.status, 1)
+    if run.status == "unfinished":
+        print(f"unfinished: {run.info.error}", file=sys.stderr)
+    return {"completed": 0, "interrupted": 130, "left_envelope": 3, "unfinished": 4}.get(run.status, 1)
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:

@@ -18,7 +18,13 @@ law M ë + B ė = -(F - F_d) (K_m = 0 there, B > 0), the same in free flight and
 
 A contact lost while pressing or sliding (σ F below half the threshold for ``contact_hold``)
 sends the task back to approach (the slide paused where it was), and the landing starts
-again at the approach speed: a re-approach, never a free-flight acceleration. The task's
+again at the approach speed: a re-approach, never a free-flight acceleration.
+
+Every phase has a time limit: an approach longer than ``approach_distance / approach_speed``
+retracts (outcome "no contact", or "contact lost" for a re-approach), a press that has not
+settled ``settle_limit`` after its ramp releases and retracts ("not settled"); the others end
+by construction. :meth:`ContactTask.outcome` says how the task ended, and a run whose task
+did not end "done" is not "completed" (its status is ``"unfinished"``). The task's
 state is part of the controller's (:class:`TaskState` in ``ControllerState.task``), so a
 snapshot, a restore and a fork carry it.
 
@@ -64,6 +70,8 @@ class TaskState:
         losses: Contacts lost while pressing or sliding.
         f_event, t_event: The low-passed pressing force the events read [N] and its time [s]
             (NaN: none yet; only with a ``force_filter``).
+        outcome: Why a guard ended the task early (``"no contact"``, ``"contact lost"``,
+            ``"not settled"``), or "" (:meth:`ContactTask.outcome`).
     """
 
     phase: int = APPROACH
@@ -76,6 +84,7 @@ class TaskState:
     losses: int = 0
     f_event: float = math.nan
     t_event: float = math.nan
+    outcome: str = ""
 
 
 class ImpactPrediction(NamedTuple):
@@ -120,6 +129,13 @@ class ContactTask:
         release_time: The release ramp's duration [s].
         retract_speed: v_r [m/s] (> 0).
         retract_height: How far the tool retracts [m] (> 0).
+        approach_distance: How far an approach may go [m] before the task gives up: past
+            ``approach_distance / approach_speed`` seconds in approach (the first, or a
+            re-approach after a lost contact) the tool retracts, outcome ``"no contact"`` (or
+            ``"contact lost"``); None: no limit (a scenario's default: twice the start gap
+            along the normal and 1 cm, as the approach starts from rest).
+        settle_limit: How long the press may take to settle after its ramp [s]; past it the
+            task releases and retracts, outcome ``"not settled"``.
         predicted: The landing predicted at build (:func:`impact_prediction`), for the record.
     """
 
@@ -137,6 +153,8 @@ class ContactTask:
     release_time: float = 0.2
     retract_speed: float = 0.02
     retract_height: float = 0.02
+    approach_distance: float | None = None
+    settle_limit: float = 2.0
     predicted: ImpactPrediction | None = field(default=None, compare=False)
     _slide: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -152,6 +170,9 @@ class ContactTask:
         for name in ("settle_hold", "slide_duration", "release_time", "retract_speed", "retract_height"):
             number(getattr(self, name), f"contact task: {name}", positive=True)
         number(self.force_filter, "contact task: force_filter", "s", nonneg=True)
+        number(self.settle_limit, "contact task: settle_limit", "s", positive=True)
+        if self.approach_distance is not None:
+            number(self.approach_distance, "contact task: approach_distance", "m", positive=True)
         if self.contact_threshold >= abs(force):
             raise ConfigurationError(
                 f"contact task: contact_threshold {self.contact_threshold} N must be below |force| {abs(force)} N"
@@ -219,6 +240,10 @@ class ContactTask:
         if phase == APPROACH:
             st, fired = _timer(st, "pending", t, f >= self.contact_threshold, self.contact_hold)
             if not fired:
+                limit = self.approach_distance
+                if limit is not None and st.pending is None and t - st.since >= limit / self.approach_speed:
+                    why = "no contact" if st.first_contact is None else "contact lost"
+                    return replace(st, phase=RETRACT, since=t, pending=None, losing=None, outcome=why)
                 return st
             first = st.first_contact if st.first_contact is not None else st.pending
             # the ramp starts from the force the arm lands with (the approach force, or the
@@ -235,7 +260,11 @@ class ContactTask:
             if phase == PRESS:
                 settled = t - st.since >= self.ramp_time and abs(f - abs(self.force)) <= self.settle_tolerance
                 st, fired = _timer(st, "pending", t, settled, self.settle_hold)
-                return replace(st, phase=SLIDE, since=t, pending=None, losing=None) if fired else st
+                if fired:
+                    return replace(st, phase=SLIDE, since=t, pending=None, losing=None)
+                if st.pending is None and t - st.since >= self.ramp_time + self.settle_limit:
+                    return replace(st, phase=RELEASE, since=t, pending=None, losing=None, outcome="not settled")
+                return st
             if st.slid + (t - st.since) >= self.slide_duration:
                 return replace(st, phase=RELEASE, since=t, pending=None, losing=None, slid=self.slide_duration)
             return st
@@ -244,6 +273,16 @@ class ContactTask:
         if phase == RETRACT and t - st.since >= self.retract_height / self.retract_speed:
             return replace(st, phase=DONE, since=t)
         return st
+
+    def outcome(self, st: TaskState) -> str:
+        """The task's outcome in words: ``"done"``; a guard's (``"no contact"``, ``"contact
+        lost"``, ``"not settled"``); or ``"unfinished: <phase> at the end of the run"``.
+        """
+        if st.outcome:
+            return st.outcome
+        if st.phase == DONE:
+            return "done"
+        return f"unfinished: {PHASES[st.phase]} at the end of the run"
 
     def force_reference(self, st: TaskState, t: float, damping: float) -> float:
         """F_d on the task's axis at t [s] [N] (``damping``: B_m along the axis)."""
@@ -295,6 +334,8 @@ class ContactTask:
             "contact_threshold": self.contact_threshold,
             "retract_height": self.retract_height,
             "retract_speed": self.retract_speed,
+            "approach_distance": self.approach_distance,
+            "settle_limit": self.settle_limit,
             "phases": list(PHASES),
         }
         if self.predicted is not None:

@@ -38,7 +38,7 @@ from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError
 from robust_impedance.loop import kernel
 
 #: A run's statuses: how it ended (``running`` while it is recorded).
-STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running")
+STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running", "unfinished")
 
 #: Version of the run-file layout this library writes and reads.
 FORMAT_VERSION = 2
@@ -585,6 +585,7 @@ class Run:
             "t_max": math.nan if rb is None else float(rb.t_max),
             "settle_time": float(settle_time),
             "status": self.status,
+            "outcome": self.info.extra.get("task_outcome"),
         }
 
 

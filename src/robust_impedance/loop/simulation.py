@@ -480,7 +480,7 @@ def run_loop(
             breach = leaves(e, tau_cmd, truth.q, truth.v, F_true, diag.F_d)
             if breach:
                 bar.close()
-                return rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}")
+                return task_ended(rec.run("left_envelope", f"left the envelope at t = {t:.4f} s: {breach}"), controller)
             if callback is not None:
                 callback(t, truth.q)
             if show:
@@ -496,15 +496,32 @@ def run_loop(
         raise
     except KeyboardInterrupt:
         bar.close()
-        return rec.run("interrupted")
+        return task_ended(rec.run("interrupted"), controller)
     except Exception as exc:  # a user's callback, controller or plant: the record is kept all the same
         bar.close()
         message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}: {exc}; the record up to then is kept"
         raise RunStopped(message, run=rec.run("failed", message)) from exc
     bar.close()
+    run = task_ended(rec.run("completed"), controller)
     if not opts.loop_check:
-        return rec.run("completed")
-    return with_loop_rate(rec.run("completed"), controller, stiffness=plant.contact_stiffness)
+        return run
+    return with_loop_rate(run, controller, stiffness=plant.contact_stiffness)
+
+
+def task_ended(run: Run, controller: Controller) -> Run:
+    """The run with its contact task's outcome (``info.extra["task_outcome"]``,
+    :meth:`~robust_impedance.controllers.contact_task.ContactTask.outcome`); a run of the whole
+    duration ("completed") whose task did not end ``"done"`` becomes ``"unfinished"``, with the
+    outcome as its error (another status stays). A hand-written loop may call it.
+    """
+    task, state = controller.task, controller.state.task
+    if task is None or state is None:
+        return run
+    outcome = task.outcome(state)
+    info = replace(run.info, extra={**run.info.extra, "task_outcome": outcome})
+    if outcome != "done" and run.status == "completed":
+        info = info.with_status("unfinished", f"the contact task did not finish: {outcome}")
+    return Run(run.series, info=info)
 
 
 def _run_info(plant: Plant, controller: Controller, opts: RunOptions, integrator: Mapping[str, Any] | None) -> RunInfo:
@@ -571,4 +588,5 @@ __all__ = [
     "run_loop",
     "simulate",
     "software_versions",
+    "task_ended",
 ]

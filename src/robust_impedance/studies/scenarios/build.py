@@ -408,8 +408,10 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
 #: The [task] keys that are ContactTask's numbers, as they are.
 _TASK_KEYS = (
     "contact_threshold", "contact_hold", "ramp_time", "settle_tolerance", "settle_hold", "slide_duration",
-    "release_time", "retract_speed", "retract_height", "force_filter",
+    "release_time", "retract_speed", "retract_height", "force_filter", "settle_limit",
 )  # fmt: skip
+#: A task axis more than this from the surface normal is said [deg] (its force is not the normal's).
+_TILT_WARNING = 1.0
 
 
 def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: DesiredImpedance) -> ContactTask | None:
@@ -428,8 +430,13 @@ def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: De
         raise scn.error("[task]", "give approach_speed [m/s] or allowed_impact [N] (one of them)")
     if not isinstance(env, (ElasticWall, RigidWall)):
         raise scn.error("[task]", "a contact task needs a wall or a table ([environment] type elastic or rigid)")
+    _check_push(scn, robot, axis, env)
     damping = float(imp.Bm[axis, axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
+    distance = scn.get("task", "approach_distance")
+    if distance is None:  # twice the start gap along the normal and 1 cm (the approach starts from rest)
+        gap = max(-env.penetration(robot.forward(q0).translation), 0.0)
+        distance = 2.0 * gap + 0.01
     try:
         if allowed is not None:
             speed = approach_speed_for(float(allowed), robot, q0, env.normal, damping, stiffness or math.inf)
@@ -440,12 +447,45 @@ def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: De
             float(scn.get("task", "force")),
             float(speed),
             slide=() if slide is None else tuple(np.atleast_1d(np.asarray(slide, dtype=float)).tolist()),
+            approach_distance=float(distance),
             **{k: float(scn.get("task", k)) for k in keys},  # type: ignore[arg-type]
         )
         task.check(imp)  # the scenario's impedance (a design only raises B along the normal)
     except RobustImpedanceError as exc:
         raise scn.error("[task]", str(exc)) from None
     return task
+
+
+def _check_push(scn: Scenario, robot: Robot, axis: int, env: ElasticWall | RigidWall) -> None:
+    """Refuse a task whose force pushes away from the surface (its sign times its axis against
+    the wall's normal, the direction the arm pushes in); warn when the axis is tilted from the
+    normal (the force held is then not the normal force).
+
+    Raises:
+        ScenarioError: a rotational axis, or a push away from the surface.
+    """
+    name = robot.task.axes[axis]
+    if name not in ("x", "y", "z"):
+        raise scn.error(
+            "[task] axis", f"must be a translational axis (x, y or z) along the surface normal, got {name!r}"
+        )
+    e = np.eye(3)["xyz".index(name)]
+    sign = math.copysign(1.0, float(scn.get("task", "force")))
+    along = float(sign * e.dot(env.normal))
+    if along <= 0.0:
+        raise scn.error(
+            "[task] force",
+            f"F_d = {float(scn.get('task', 'force')):g} N along {name} pushes away from the surface (its normal, the "
+            f"direction the arm pushes in, is {np.round(env.normal, 4).tolist()}): flip the force's sign",
+        )
+    tilt = math.degrees(math.acos(min(along, 1.0)))
+    if tilt > _TILT_WARNING:
+        warnings.warn(
+            f"[task]: the task axis {name} is {tilt:.1f} deg from the surface normal: the force held along {name} "
+            "is not the normal force, and the slide is not in the surface's plane",
+            RobustImpedanceWarning,
+            stacklevel=4,
+        )
 
 
 def _predicted(ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment) -> None:

@@ -348,6 +348,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "release_time": Key("positive", 0.2, "s", "the release ramp", param=(_TASK, "release_time")),
         "retract_speed": Key("positive", 0.02, "m/s", "retract speed", param=(_TASK, "retract_speed")),
         "retract_height": Key("positive", 0.02, "m", "how far the tool retracts", param=(_TASK, "retract_height")),
+        "approach_distance": Key(
+            "positive",
+            None,
+            "m",
+            "how far an approach may go (approach_distance / approach_speed seconds) before the tool retracts, "
+            "outcome 'no contact' (default: twice the start gap to the surface along its normal, and 1 cm)",
+            param=(_TASK, "approach_distance"),
+        ),
+        "settle_limit": Key(
+            "positive", 2.0, "s", "how long the press may take to settle after its ramp", param=(_TASK, "settle_limit")
+        ),
     },
     "envelope": {
         "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),
