@@ -456,6 +456,35 @@ def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: De
     return task
 
 
+#: A contact task's settle tolerance is at least this many σ of the force reading its events see.
+SETTLE_SIGMAS = 3.0
+
+
+def _settle_above_noise(ctl: Controller, faults: Faults, robot: Robot) -> None:
+    """Raise the controller's contact task's settle tolerance to :data:`SETTLE_SIGMAS` σ of the
+    force reading its events read (the faults' noise on the task's axis through its
+    ``force_filter``: a backward-Euler low-pass of gain a = T / (tc + T) leaves σ sqrt(a / (2 - a))),
+    and say so: a tolerance below the noise never settles.
+    """
+    task = ctl.task
+    if task is None:
+        return
+    sigma = float(faults.force_sigmas(robot.task.translational)[task.axis])
+    if sigma <= 0.0:
+        return
+    a = ctl.period / (task.force_filter + ctl.period)
+    floor = SETTLE_SIGMAS * sigma * math.sqrt(a / (2.0 - a))
+    if floor > task.settle_tolerance:
+        warnings.warn(
+            f"[task] settle_tolerance {task.settle_tolerance:g} N is below {SETTLE_SIGMAS:g} σ of the force reading "
+            f"the task's events read ({sigma:g} N of noise, force_filter {task.force_filter:g} s): raised to "
+            f"{floor:.3g} N (a force_filter lowers it)",
+            RobustImpedanceWarning,
+            stacklevel=4,
+        )
+        ctl.task = replace(task, settle_tolerance=floor)
+
+
 def _check_push(scn: Scenario, robot: Robot, axis: int, env: ElasticWall | RigidWall) -> None:
     """Refuse a task whose force pushes away from the surface (its sign times its axis against
     the wall's normal, the direction the arm pushes in); warn when the axis is tilted from the
@@ -642,6 +671,14 @@ def _controller(
             )
             return ctl, None
         A, F1, F2 = (np.diag(_floats(scn, "controller", k, m)) for k in ("A", "F1", "F2"))
+        if task is not None and A[task.axis, task.axis] != 0.0:  # integral action on the normal (D20)
+            warnings.warn(
+                f"[controller] A on the contact task's normal axis is {A[task.axis, task.axis]:g}: set to 0, so the "
+                "compensator integrates the normal force error (no steady error: docs/derivations.md D20)",
+                RobustImpedanceWarning,
+                stacklevel=4,
+            )
+            A[task.axis, task.axis] = 0.0
         common = dict(
             uncertainty=None if kind == "vsmrc_no_robust" else unc,
             bound=scn.get("controller", "bound"),
@@ -813,6 +850,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     except ConfigurationError as exc:
         raise scn.error("[simulation]", str(exc)) from None
     options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
+    _settle_above_noise(ctl, faults, reference)
     outside = outside_certified(ctl, true_plant)
     if outside:
         warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=2)
