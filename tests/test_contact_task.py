@@ -2,6 +2,7 @@
 forces it is given, the landing physics, and the shipped tasks against the issue's figures."""
 
 import math
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -377,3 +378,24 @@ def test_a_table_farther_than_the_task_expects_ends_no_contact_with_the_task_s_e
     assert main(["run", str(away), "--out", str(tmp_path), "--quiet", "--no-html", "--no-figures"]) == 2
     done = ri.run_scenario("panda_touch", progress=False)
     assert done.status == "completed" and done.metrics()["outcome"] == "done"
+
+
+def test_a_contact_task_integrates_its_normal_force_error_and_settles_above_the_noise():
+    """A = 0 on the task's normal by construction (a nonzero A there is set to 0, said), so the
+    settled force error is nil; a settle tolerance below 3 σ of the force reading the events see
+    is raised (with force_filter the filtered σ counts)."""
+    data = ri.load_scenario("panda_touch").data
+    ctl = {**data["controller"], "A": [-10.0] * 6}
+    with pytest.warns(ri.errors.RobustImpedanceWarning, match="A on the contact task's normal axis is -10: set to 0"):
+        b = build({**data, "controller": ctl})
+    assert b.controller.gains.A[2, 2] == 0.0 and b.controller.gains.A[0, 0] == -10.0
+    noisy = {**data, "faults": {"force_noise": 0.5}}
+    with pytest.warns(ri.errors.RobustImpedanceWarning, match="settle_tolerance 0.5 N is below 3"):
+        b = build(noisy, controller="nominal")
+    assert b.controller.task.settle_tolerance == pytest.approx(1.5)  # 3 x 0.5 N, no filter
+    filtered = {**noisy, "task": {**data["task"], "force_filter": 0.02}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ri.errors.RobustImpedanceWarning)
+        b = build(filtered, controller="nominal")
+    a = 1e-3 / (0.02 + 1e-3)
+    assert 3 * 0.5 * math.sqrt(a / (2 - a)) < 0.5 and b.controller.task.settle_tolerance == 0.5
