@@ -150,7 +150,8 @@ def test_panda_touch_lands_softly_presses_slides_and_lifts_off():
     m, err, err_slide, _ = _task_figures(run)
     assert run.status == "completed" and m["phases_reached"] == list(range(6))
     assert m["impact_peak"] <= 15.0  # 5.75 N measured
-    assert m["impact_predicted"] == pytest.approx(9.30, abs=0.01)  # B v + v sqrt(k Λ_n)
+    # B v + v sqrt(k Λ_n), Λ_n of the box's heaviest plant (7.13 kg; the bare URDF's 3.96 gave 9.30 N)
+    assert m["impact_predicted"] == pytest.approx(11.45, abs=0.01) and m["impact_peak"] <= m["impact_predicted"]
     assert m["off_surface_ticks"] == 0 and m["bounces"] == 0
     assert err <= 1.0 and err_slide <= 2.0  # 0.11 N, 0.11 N
     assert m["left_surface_after_retract"] <= 0.2
@@ -229,7 +230,7 @@ def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():
     first = np.flatnonzero(run.t >= m["first_contact"])[0]
     assert run.status == "completed" and m["bounces"] == 0 and m["off_surface_ticks"] == 0
     assert F[first : first + 300].max() <= 15.0  # 10.4 N
-    assert m["impact_impulse_predicted"] == pytest.approx(0.0396, abs=1e-3) and math.isnan(m["impact_predicted"])
+    assert m["impact_impulse_predicted"] == pytest.approx(0.0713, abs=1e-3) and math.isnan(m["impact_predicted"])
     assert err <= 1.0 and err_slide <= 2.0
 
 

@@ -414,7 +414,9 @@ _TASK_KEYS = (
 _TILT_WARNING = 1.0
 
 
-def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: DesiredImpedance) -> ContactTask | None:
+def _task(
+    scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: DesiredImpedance, unc: Uncertainty | None = None
+) -> ContactTask | None:
     """The scenario's ``[task]`` (None without one), its approach speed from ``allowed_impact``
     on an elastic surface, and its predicted landing (docs/derivations.md D20).
     """
@@ -438,8 +440,9 @@ def _task(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment, imp: De
         gap = max(-env.penetration(robot.forward(q0).translation), 0.0)
         distance = 2.0 * gap + 0.01
     try:
-        if allowed is not None:
-            speed = approach_speed_for(float(allowed), robot, q0, env.normal, damping, stiffness or math.inf)
+        if allowed is not None:  # over the box: its heaviest plant has the largest apparent inertia
+            heavy = unc.robot_at(unc.hi) if unc is not None else robot
+            speed = approach_speed_for(float(allowed), heavy, q0, env.normal, damping, stiffness or math.inf)
         slide = scn.get("task", "slide")
         keys = _TASK_KEYS
         task = ContactTask(
@@ -517,18 +520,46 @@ def _check_push(scn: Scenario, robot: Robot, axis: int, env: ElasticWall | Rigid
         )
 
 
-def _predicted(ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment) -> None:
+def _predicted(
+    ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment, unc: Uncertainty | None, allowed: Any = None
+) -> None:
     """The controller's task with its landing predicted, with the impedance the controller
-    holds (a design may have raised B along the normal).
+    holds (a design may have raised B along the normal) and the box's heaviest plant (every
+    parameter at its upper end: the largest apparent inertia along the normal, the payload's
+    included), so that the prediction holds over the box. Says when the approach force B v_a
+    the design leaves exceeds the press force, or the predicted impact the allowed one.
     """
     task = ctl.task
     if task is None or not isinstance(env, (ElasticWall, RigidWall)):
         return
+    heavy = robot
+    if unc is not None:
+        try:
+            heavy = unc.robot_at(unc.hi)
+        except RobustImpedanceError:
+            heavy = robot
     damping = float(ctl.impedance.Bm[task.axis, task.axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
-    ctl.task = replace(
-        task, predicted=impact_prediction(robot, q0, env.normal, task.approach_speed, damping, stiffness)
-    )
+    predicted = impact_prediction(heavy, q0, env.normal, task.approach_speed, damping, stiffness)
+    ctl.task = replace(task, predicted=predicted)
+    approach = damping * task.approach_speed
+    if approach > abs(task.force):
+        warnings.warn(
+            f"[task]: the approach force B v_a = {damping:g} x {task.approach_speed:g} = {approach:.3g} N (B along the "
+            f"normal as designed) exceeds the press force |F_d| = {abs(task.force):g} N: the tool lands harder than it "
+            f"presses; approach at most {abs(task.force) / damping:.3g} m/s (the design raised B with M_m where the "
+            "contact is too fast for the period: a softer surface or a shorter period keeps it low)",
+            RobustImpedanceWarning,
+            stacklevel=4,
+        )
+    if allowed is not None and predicted.peak == predicted.peak and predicted.peak > float(allowed) * (1 + 1e-9):
+        warnings.warn(
+            f"[task]: with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
+            f"(Λ_n = {predicted.apparent_inertia:.3g} kg), the predicted impact at {task.approach_speed:.3g} m/s is "
+            f"{predicted.peak:.3g} N, past allowed_impact = {float(allowed):g} N",
+            RobustImpedanceWarning,
+            stacklevel=4,
+        )
 
 
 def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None:
@@ -829,10 +860,10 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         raise scn.error("plant", f"must be 'true' or 'exact', got {plant!r}")
     env = _environment(scn, reference, q0)
     imp = _impedance(scn, reference, q0, env)
-    task = _task(scn, reference, q0, env, imp)
+    task = _task(scn, reference, q0, env, imp, unc)
     kind = controller or scn.get("controller", "type")
     ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
-    _predicted(ctl, reference, q0, env)
+    _predicted(ctl, reference, q0, env, unc, scn.get("task", "allowed_impact") if "task" in scn.data else None)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
         sensor_noise=float(scn.get("simulation", "sensor_noise")),
