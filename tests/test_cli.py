@@ -91,3 +91,20 @@ def test_bench_writes_json_with_machine(tmp_path, capsys):
     assert all(r["ratio_terms"] > 0 and r["ratio_own"] > 0 for r in data["tick"])
     assert {r["scenario"] for r in data["simulation"]} == {"paper_elastic", "panda_wall"}
     assert len(data["lumped_vs_composed"]["bound_ratio_median"]) == 2
+
+
+def test_check_fails_on_accuracy_past_the_tolerance_unless_asked_for_stability_only(tmp_path, capsys):
+    """paper_touch holds its loop; its heavy corner's 6.0 mm peak motion error is past a 5 mm
+    design_tolerance: check exits 1 and says why, --stability-only exits 0; at its shipped
+    7.5 mm it exits 0."""
+    from pathlib import Path
+
+    import robust_impedance as ri
+
+    text = (Path(ri.__file__).parent / "studies/scenarios/data/paper_touch.toml").read_text()
+    tight = tmp_path / "tight.toml"
+    tight.write_text(text.replace("design_tolerance = [1.0, 0.0075]", "design_tolerance = [1.0, 0.005]"))
+    assert main(["check", str(tight)]) == 1
+    err = capsys.readouterr().err
+    assert "predicted accuracy is past design_tolerance" in err
+    assert main(["check", str(tight), "--stability-only"]) == 0

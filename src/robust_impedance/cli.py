@@ -301,8 +301,10 @@ def _compare_table(name: str, runs: dict, rows: list, out: Path) -> None:
 
 
 def cmd_check(args) -> int:
-    """``robust-impedance check SCENARIO``: the loop-rate conditions of its controller (exit 0
-    when all hold, 1 when one fails, 2 for bad input).
+    """``robust-impedance check SCENARIO``: the loop-rate certificate of its controller and the
+    accuracy it buys (exit 0 when the loop holds and the predicted accuracy meets
+    ``design_tolerance``, 1 when either fails, ``--stability-only``: the loop alone; 2 for bad
+    input).
     """
     from robust_impedance.analysis.loop_rate import SampledDataWarning
     from robust_impedance.studies.scenario_check import check_scenario
@@ -351,7 +353,14 @@ def cmd_check(args) -> int:
         data = frozen_scenario(b)
         write_atomically(Path(args.write), lambda fh: fh.write(dump_toml(data).encode()))
         print(f"scenario with these gains frozen: {args.write}")
-    return 0 if report.ok else 1
+    past = acc is not None and not acc.ok and not args.stability_only
+    if past and not args.json:
+        print(
+            "FAIL: the predicted accuracy is past design_tolerance (the trade above; --stability-only judges the "
+            "loop alone)",
+            file=sys.stderr,
+        )
+    return 0 if report.ok and not past else 1
 
 
 def cmd_sweep(args) -> int:
@@ -482,7 +491,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_compare)
     sp = sub.add_parser(
         "check",
-        help="the loop-rate certificate of a scenario's controller and the accuracy it buys (exit 1 if it fails)",
+        help="the loop-rate certificate of a scenario's controller and the accuracy it buys (exit 1 if either fails)",
+    )
+    sp.add_argument(
+        "--stability-only",
+        action="store_true",
+        help="exit 0 whenever the loop holds, whatever the predicted accuracy against design_tolerance",
     )
     sp.add_argument("scenario", help="a .toml file or a shipped scenario name")
     sp.add_argument("--json", action="store_true", help="the report as JSON")

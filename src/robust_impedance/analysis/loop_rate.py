@@ -702,8 +702,14 @@ def _certified_range(
     """
     sub, names = certified_box(uncertainty, box)
     irange = inertia_range(model, uncertainty, configurations, box=sub)
-    if irange.vacuous and box is None and uncertainty is not None:
-        sub, names = certified_box(uncertainty, None, raise_massless=True)
+    if irange.vacuous and uncertainty is not None and sub is not None:
+        # a massless corner has no gain set: the per-loop conditions take the box with each
+        # mass interval from 0 raised to 5 % of its upper end (the certificate cuts the corner)
+        lo, hi = sub[0].copy(), sub[1]
+        for i, name in enumerate(uncertainty.names):
+            if name.endswith((".mass", ".m")) and lo[i] <= 0.0 < hi[i]:
+                lo[i] = 0.05 * hi[i]
+        sub, names = certified_box(uncertainty, (lo, hi))
         irange = inertia_range(model, uncertainty, configurations, box=sub)
     return irange, names
 

@@ -1120,7 +1120,8 @@ def certified_box(
 
 
 def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray]:
-    """A sub-box of the uncertainty to certify: ``spec`` maps box parameter names
+    """A sub-box of the uncertainty to certify: ``"box"`` for the stated box itself (as
+    stated: no narrowing by ``design_tolerance``); or ``spec`` maps box parameter names
     (:attr:`~robust_impedance.arm.bounds.Uncertainty.names`) to ``(lo, hi)`` inside the box's own
     range; the others keep the stated ranges (a lower end of 0 included: the certificate puts
     the nearest regular plant in place of a degenerate vertex, and says so). ``(lo, hi)``
@@ -1131,6 +1132,12 @@ def sub_box(uncertainty: Uncertainty, spec: Any) -> tuple[np.ndarray, np.ndarray
             the box.
     """
     names = list(uncertainty.names)
+    if isinstance(spec, str):
+        if spec != "box":
+            raise ConfigurationError(
+                f"certify must be 'box' (the stated box) or map box parameters to [lo, hi], got {spec!r}"
+            )
+        return uncertainty.lo.copy(), uncertainty.hi.copy()
     if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
         try:
             lo, hi = (np.asarray(x, dtype=float).reshape(-1) for x in spec)

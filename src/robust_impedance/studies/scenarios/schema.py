@@ -249,10 +249,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "certified box (docs/derivations.md D19); 0: the per-loop design only",
         ),
         "certify": Key(
-            "table",
+            "any",
             None,
-            doc="the sub-box the loop-rate check (and the design) certify: box parameter -> [lo, hi] "
-            "(default: the box without its massless corners)",
+            doc="the sub-box the loop-rate check (and the design) certify: box parameter -> [lo, hi], or 'box' for "
+            "the stated box as it is (design_tolerance then judges it, never narrows it; default: the stated box, "
+            "narrowed to meet a design_tolerance)",
         ),
         "torque_limit": Key(
             "numbers_or_string",
