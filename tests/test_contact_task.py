@@ -400,3 +400,23 @@ def test_a_contact_task_integrates_its_normal_force_error_and_settles_above_the_
         b = build(filtered, controller="nominal")
     a = 1e-3 / (0.02 + 1e-3)
     assert 3 * 0.5 * math.sqrt(a / (2 - a)) < 0.5 and b.controller.task.settle_tolerance == 0.5
+
+
+def test_a_side_force_past_its_limit_releases_and_retracts():
+    """An obstacle beside the slide: |F| on another axis past side_force_limit ends the task,
+    outcome "side force" (from a press or slide: release first; from an approach: retract)."""
+    task = ContactTask(axis=2, force=-10.0, approach_speed=0.01, side_force_limit=30.0, side_axes=(0, 1))
+    sliding = replace(task.start(0.0), phase=SLIDE, since=1.0, first_contact=0.5)
+    F = np.array([0.0, 1.0, -10.0, 0.0, 0.0, 0.0])  # friction along the slide: under the limit
+    assert task.update(sliding, 1.1, F, 300.0).phase == SLIDE
+    F[1] = 31.0
+    hit = task.update(sliding, 1.1, F, 300.0)
+    assert hit.phase == RELEASE and task.outcome(hit) == "side force"
+    approaching = task.update(task.start(0.0), 0.1, np.array([-40.0, 0.0, 0.0, 0.0, 0.0, 0.0]), 300.0)
+    assert approaching.phase == RETRACT and task.outcome(approaching) == "side force"
+    moments = task.update(sliding, 1.1, np.array([0.0, 0.0, -10.0, 50.0, 0.0, 0.0]), 300.0)
+    assert moments.phase == SLIDE  # the side axes only
+    with pytest.raises(ri.ConfigurationError, match="side_axes"):
+        ContactTask(axis=2, force=-10.0, approach_speed=0.01, side_axes=(2,))
+    b = build("panda_touch", controller="nominal")
+    assert b.controller.task.side_force_limit == 30.0 and b.controller.task.side_axes == (0, 1)

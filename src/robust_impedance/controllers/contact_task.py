@@ -23,7 +23,8 @@ again at the approach speed: a re-approach, never a free-flight acceleration.
 Every phase has a time limit: an approach longer than ``approach_distance / approach_speed``
 retracts (outcome "no contact", or "contact lost" for a re-approach), a press that has not
 settled ``settle_limit`` after its ramp releases and retracts ("not settled"); the others end
-by construction. :meth:`ContactTask.outcome` says how the task ended, and a run whose task
+by construction. A force past ``side_force_limit`` on the other axes (an obstacle) releases
+and retracts ("side force"). :meth:`ContactTask.outcome` says how the task ended, and a run whose task
 did not end "done" is not "completed" (its status is ``"unfinished"``). The task's
 state is part of the controller's (:class:`TaskState` in ``ControllerState.task``), so a
 snapshot, a restore and a fork carry it.
@@ -136,6 +137,10 @@ class ContactTask:
             along the normal and 1 cm, as the approach starts from rest).
         settle_limit: How long the press may take to settle after its ramp [s]; past it the
             task releases and retracts, outcome ``"not settled"``.
+        side_force_limit: The largest |F| on the ``side_axes`` [N] (an obstacle beside the
+            slide): past it the task releases and retracts (from an approach: retracts),
+            outcome ``"side force"``; None: no limit (a scenario's default: 3 |force|).
+        side_axes: The task axes it watches (empty: every axis but ``axis``).
         predicted: The landing predicted at build (:func:`impact_prediction`), for the record.
     """
 
@@ -155,6 +160,8 @@ class ContactTask:
     retract_height: float = 0.02
     approach_distance: float | None = None
     settle_limit: float = 2.0
+    side_force_limit: float | None = None
+    side_axes: tuple[int, ...] = ()
     predicted: ImpactPrediction | None = field(default=None, compare=False)
     _slide: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -173,6 +180,17 @@ class ContactTask:
         number(self.settle_limit, "contact task: settle_limit", "s", positive=True)
         if self.approach_distance is not None:
             number(self.approach_distance, "contact task: approach_distance", "m", positive=True)
+        if self.side_force_limit is not None:
+            number(self.side_force_limit, "contact task: side_force_limit", "N", positive=True)
+        try:
+            side = tuple(int(i) for i in self.side_axes)
+        except (TypeError, ValueError):
+            raise ConfigurationError(
+                f"contact task: side_axes must be task axis indices, got {self.side_axes!r}"
+            ) from None
+        if any(i < 0 or i == self.axis for i in side):
+            raise ConfigurationError(f"contact task: side_axes must be other task axes than {self.axis}, got {side}")
+        object.__setattr__(self, "side_axes", side)
         if self.contact_threshold >= abs(force):
             raise ConfigurationError(
                 f"contact task: contact_threshold {self.contact_threshold} N must be below |force| {abs(force)} N"
@@ -237,6 +255,9 @@ class ContactTask:
                 f = st.f_event + (t - st.t_event) / (tc + t - st.t_event) * (f - st.f_event)
             st = replace(st, f_event=f, t_event=t)
         phase = st.phase
+        if self.side_force_limit is not None and phase in (APPROACH, PRESS, SLIDE) and self._side_force(F):
+            after = RETRACT if phase == APPROACH else RELEASE
+            return replace(st, phase=after, since=t, pending=None, losing=None, outcome="side force")
         if phase == APPROACH:
             st, fired = _timer(st, "pending", t, f >= self.contact_threshold, self.contact_hold)
             if not fired:
@@ -273,6 +294,13 @@ class ContactTask:
         if phase == RETRACT and t - st.since >= self.retract_height / self.retract_speed:
             return replace(st, phase=DONE, since=t)
         return st
+
+    def _side_force(self, F: np.ndarray) -> bool:
+        """Whether |F| on the side axes is past :attr:`side_force_limit`."""
+        limit = self.side_force_limit
+        assert limit is not None
+        axes = self.side_axes or [i for i in range(F.size) if i != self.axis]
+        return any(abs(float(F[i])) > limit for i in axes)
 
     def outcome(self, st: TaskState) -> str:
         """The task's outcome in words: ``"done"``; a guard's (``"no contact"``, ``"contact
@@ -336,6 +364,7 @@ class ContactTask:
             "retract_speed": self.retract_speed,
             "approach_distance": self.approach_distance,
             "settle_limit": self.settle_limit,
+            "side_force_limit": self.side_force_limit,
             "phases": list(PHASES),
         }
         if self.predicted is not None:

@@ -436,6 +436,7 @@ def _task(
     damping = float(imp.Bm[axis, axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
     distance = scn.get("task", "approach_distance")
+    side_limit = scn.get("task", "side_force_limit")
     if distance is None:  # twice the start gap along the normal and 1 cm (the approach starts from rest)
         gap = max(-env.penetration(robot.forward(q0).translation), 0.0)
         distance = 2.0 * gap + 0.01
@@ -451,6 +452,10 @@ def _task(
             float(speed),
             slide=() if slide is None else tuple(np.atleast_1d(np.asarray(slide, dtype=float)).tolist()),
             approach_distance=float(distance),
+            side_force_limit=float(side_limit)
+            if side_limit is not None
+            else 3.0 * abs(float(scn.get("task", "force"))),
+            side_axes=tuple(int(i) for i in np.flatnonzero(robot.task.translational) if int(i) != axis),
             **{k: float(scn.get("task", k)) for k in keys},  # type: ignore[arg-type]
         )
         task.check(imp)  # the scenario's impedance (a design only raises B along the normal)

@@ -360,6 +360,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "settle_limit": Key(
             "positive", 2.0, "s", "how long the press may take to settle after its ramp", param=(_TASK, "settle_limit")
         ),
+        "side_force_limit": Key(
+            "positive",
+            None,
+            "N",
+            "largest |F| on the other translational axes (an obstacle): past it the task releases and retracts, "
+            "outcome 'side force' (default: 3 |force|)",
+            param=(_TASK, "side_force_limit"),
+        ),
     },
     "envelope": {
         "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),
