@@ -1,6 +1,7 @@
 """The studies layer: the design reused across builds, compare one run at a time, frozen gains."""
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,3 +73,30 @@ def test_frozen_scenario_writes_every_designed_key():
         np.testing.assert_allclose(getattr(sa, name), getattr(sb, name), rtol=0, atol=0)
     with pytest.raises(ri.ConfigurationError, match="only VSMRC"):
         frozen_scenario(ri.build("paper_elastic", controller="nominal"))
+
+
+def test_extends_can_unset_a_base_key_and_a_vertex_plant_replaces_the_base_s(tmp_path):
+    """A scenario that extends panda_touch can remove its approach_speed to give allowed_impact
+    instead (unset), and [plant] at = "vertex" is the box's vertex whatever the base's plant
+    (panda_touch states a 1.5 kg tool: the heavy vertex carries 2 kg, not 3.5)."""
+    path = tmp_path / "mine.toml"
+    path.write_text(
+        'extends = "panda_touch"\nunset = ["task.approach_speed"]\n[task]\nallowed_impact = 8.0\n'
+        '[plant]\nat = "vertex"\n'
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build(str(path), controller="nominal")
+    assert "approach_speed" not in b.scenario.data["task"] and b.controller.task.approach_speed < 0.01
+    theta = b.uncertainty.coordinates_of(b.plant)
+    assert theta[-1] == pytest.approx(2.0)  # the payload's upper end, not 1.5 + 2
+    bad = tmp_path / "bad.toml"
+    bad.write_text('extends = "panda_touch"\nunset = ["task.nothing"]\n')
+    with pytest.raises(ri.ConfigurationError, match="'task.nothing' is not a key of the base scenario"):
+        ri.build(str(bad))
+    alone = tmp_path / "alone.toml"
+    alone.write_text(
+        'unset = ["x"]\n' + (Path(ri.__file__).parent / "studies/scenarios/data/paper_elastic.toml").read_text()
+    )
+    with pytest.raises(ri.ConfigurationError, match="goes with extends"):
+        ri.build(str(alone))

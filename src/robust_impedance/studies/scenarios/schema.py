@@ -10,6 +10,7 @@ agree.
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 import tomllib
@@ -81,7 +82,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             None,
             doc="a scenario this one varies (a shipped name or a path relative to this file): "
             "its tables are merged under this file's, key by key ([controller] design = 'auto' "
-            "replaces the base's hand gains, and hand gains the base's design)",
+            "replaces the base's hand gains, and hand gains the base's design; a [plant] with "
+            "'at' replaces the base's [plant] whole)",
+        ),
+        "unset": Key(
+            "any",
+            None,
+            doc="with extends: dotted keys of the base to remove before merging, e.g. "
+            "['task.approach_speed'] (to give allowed_impact instead)",
         ),
         "description": Key("string", "", doc="one line"),
         "duration": Key("positive", REQUIRED, "s", "run length"),
@@ -587,6 +595,8 @@ def _extended(scn: Scenario, seen: tuple[str, ...]) -> Scenario:
     """
     ref = scn.data.get("extends")
     if ref is None:
+        if "unset" in scn.data:
+            raise scn.error("unset", "removes keys of a base scenario: it goes with extends")
         return scn
     if not isinstance(ref, str):
         raise scn.error("extends", f"must be a string (a shipped name or a path), got {ref!r}")
@@ -601,8 +611,36 @@ def _extended(scn: Scenario, seen: tuple[str, ...]) -> Scenario:
         raise scn.error("extends", f"scenarios extend each other in a cycle: {' -> '.join((*seen, key))}")
     base = _extended(Scenario(_read(path), str(path)), (*seen, key))
     data = {k: v for k, v in base.data.items() if k not in ("name", "extends")}
-    own = {k: v for k, v in scn.data.items() if k != "extends"}
+    own = {k: v for k, v in scn.data.items() if k not in ("extends", "unset")}
+    data = _unset(scn, data, scn.data.get("unset", []))
+    plant = own.get("plant")
+    if isinstance(plant, Mapping) and plant.get("at") is not None:
+        data = {k: v for k, v in data.items() if k != "plant"}  # the vertex, whatever the base's plant says
     return Scenario(_merge(_without_replaced_gains(data, own), own), scn.origin)
+
+
+def _unset(scn: Scenario, base: dict, keys: Any) -> dict:
+    """The base without the dotted keys of ``unset`` (``"task.approach_speed"``, ``"plant"``):
+    how an extending scenario removes what it cannot override (a base's ``approach_speed``
+    under its own ``allowed_impact``).
+
+    Raises:
+        ScenarioError: ``unset`` is not a list of dotted names, or names a key the base lacks.
+    """
+    if not isinstance(keys, list) or not all(isinstance(k, str) and k for k in keys):
+        raise scn.error(
+            "unset", f"must be a list of dotted keys of the base, e.g. ['task.approach_speed'], got {keys!r}"
+        )
+    out = copy.deepcopy(base)
+    for dotted in keys:
+        *path, last = dotted.split(".")
+        table = out
+        for part in path:
+            table = table.get(part) if isinstance(table, dict) else None
+        if not isinstance(table, dict) or last not in table:
+            raise scn.error("unset", f"{dotted!r} is not a key of the base scenario")
+        del table[last]
+    return out
 
 
 #: The gains ``[controller] design = "auto"`` picks.
