@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -288,3 +289,142 @@ def test_a_foreign_exception_that_stops_a_run_keeps_the_record(where):
     assert type(exc.__cause__).__name__ in ("RuntimeError", "ValueError", "ZeroDivisionError")
     assert exc.run is not None and exc.run.status == "failed" and len(exc.run) >= 40
     assert exc.run.t[-1] < 0.051 and np.all(np.isfinite(exc.run.tau))
+
+
+def _long_scenario(tmp_path, duration=300.0):
+    from pathlib import Path
+
+    text = (Path(ri.__file__).parent / "studies/scenarios/data/paper_elastic.toml").read_text()
+    text = text.replace("duration = 3.0", f"duration = {duration}").replace('name = "paper_elastic"', 'name = "long"')
+    path = tmp_path / "long.toml"
+    path.write_text(text)
+    return path
+
+
+def test_kill_9_during_a_run_keeps_its_record_and_the_next_run_is_numbered(tmp_path):
+    """The flight recorder: a run killed with SIGKILL leaves NAME.npz holding every tick but
+    at most the last 0.1 s of run time (a journal: Run.load reads it, marked not closed
+    cleanly), and the next run of the name is NAME_2."""
+    scn = _long_scenario(tmp_path)
+    args = ["run", str(scn), "--out", str(tmp_path / "out"), "--quiet", "--no-html", "--no-figures"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robust_impedance.cli", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    journal = tmp_path / "out" / "long.npz"
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and not (journal.exists() and journal.stat().st_size > 200_000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    run = Run.load(journal)
+    assert run.status == "interrupted" and "not closed cleanly" in run.info.error
+    assert len(run) >= 100 and np.all(np.diff(run.t) > 0)
+    size = journal.stat().st_size
+    assert main([*args, "--duration", "0.1"]) == 0
+    assert (tmp_path / "out" / "long_2.npz").is_file() and journal.stat().st_size == size
+
+
+def test_a_journal_cut_mid_row_loses_only_that_row_and_matches_the_run(tmp_path):
+    b = ri.build("paper_elastic")
+    from dataclasses import replace as _replace
+
+    from robust_impedance.loop.simulation import run_loop
+
+    path = tmp_path / "j.npz"
+    with pytest.warns(ri.errors.RobustImpedanceWarning):
+        run = run_loop(
+            b.run_plant, b.controller, b.q0, b.v0, _replace(b.options, duration=0.5, journal=path, progress=False), {}
+        )
+    whole = Run.load(path)
+    for name in run.series:
+        np.testing.assert_array_equal(whole.series[name], run.series[name])
+    raw = path.read_bytes()
+    path.write_bytes(raw[:-100])  # a kill in the middle of the last row's write
+    cut = Run.load(path)
+    assert len(cut) == len(run) - 1 and cut.status == "interrupted"
+    empty = tmp_path / "empty.npz"
+    import struct
+
+    from robust_impedance._files import JOURNAL_MAGIC
+
+    at = len(JOURNAL_MAGIC)
+    (size,) = struct.unpack("<Q", raw[at : at + 8])
+    empty.write_bytes(raw[: at + 8 + size])  # a header, no tick
+    with pytest.raises(ri.errors.RunFileError, match="before its first tick"):
+        Run.load(empty)
+
+
+def test_a_full_disk_keeps_what_was_recorded_and_exits_1(tmp_path, monkeypatch, capsys):
+    """ENOSPC injected into the journal's writes after a few batches, then into the save: the
+    run goes on in memory (a warning), the journal keeps what was written, the CLI exits 1
+    with the library's error naming the path."""
+    import errno
+    import os as _os
+
+    from robust_impedance.loop import record
+
+    calls = {"n": 0}
+    real_write = _os.write
+
+    def full(fd, data):
+        calls["n"] += 1
+        if calls["n"] > 5:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(fd, data)
+
+    monkeypatch.setattr(record.os, "write", full)
+    from robust_impedance import _files
+
+    def no_space(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(_files.os, "fsync", no_space)
+    out = tmp_path / "out"
+    code = main(
+        ["run", "paper_elastic", "--out", str(out), "--quiet", "--no-html", "--no-figures", "--duration", "1.0"]
+    )
+    err = capsys.readouterr().err
+    assert code == 1 and "No space left on device" in err and str(out / "paper_elastic.npz") in err
+    kept = Run.load(out / "paper_elastic.npz")
+    assert kept.status == "interrupted" and 100 <= len(kept) < 1001
+
+
+def test_a_dead_process_s_empty_reservation_is_taken_again(tmp_path):
+    import os as _os
+
+    from robust_impedance._files import STALE_AFTER, release, reserve_free_name
+
+    stale = tmp_path / "run.npz"
+    stale.write_bytes(b"")
+    old = time.time() - 2 * STALE_AFTER
+    _os.utime(stale, (old, old))
+    name, path = reserve_free_name(tmp_path, "run", ".npz")
+    assert name == "run"  # nobody holds it: taken again
+    other, path2 = reserve_free_name(tmp_path, "run", ".npz")
+    assert other == "run_2"  # ours is held while we live
+    release(path)
+    release(path2)
+
+
+def test_the_writer_refuses_a_device_writes_a_pipe_directly_and_keeps_the_umask(tmp_path):
+    import os as _os
+    import threading
+
+    from robust_impedance._files import write_bytes
+
+    with pytest.raises(ri.errors.RunFileError, match="it is a device"):
+        write_bytes(Path("/dev/null"), b"x")
+    fifo = tmp_path / "pipe"
+    _os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()))
+    reader.start()
+    write_bytes(fifo, b"through the pipe")
+    reader.join(5)
+    assert got == [b"through the pipe"] and fifo.exists()
+    old = _os.umask(0o027)
+    try:
+        write_bytes(tmp_path / "f.json", b"{}")
+    finally:
+        _os.umask(old)
+    assert (tmp_path / "f.json").stat().st_mode & 0o777 == 0o640

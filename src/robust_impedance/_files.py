@@ -16,13 +16,14 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import stat
 import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from robust_impedance.errors import RunFileError
+from robust_impedance.errors import OutputError, RunFileError
 
 try:  # POSIX: a writer holds a lock on its temporary; a dead writer's lock is gone
     import fcntl
@@ -43,6 +44,34 @@ def _try_lock(fd: int) -> bool:
     except OSError:
         return False
     return True
+
+
+def lock_file(fd: int) -> bool:
+    """Take an advisory exclusive lock on an open file, without waiting (held until the file
+    is closed: while it is, the file's writer is alive); False when another holds it.
+    """
+    return _try_lock(fd)
+
+
+#: Reservations of this process: path -> the open, locked descriptor that says it is alive.
+_HELD: dict[str, int] = {}
+
+
+def _stale_reservation(path: Path) -> bool:
+    """Whether ``path`` is a reservation whose process is gone: empty, older than
+    :data:`STALE_AFTER`, and unlocked.
+    """
+    try:
+        st = path.stat()
+        if st.st_size != 0 or time.time() - st.st_mtime < STALE_AFTER:
+            return False
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        return _try_lock(fd)
+    finally:
+        os.close(fd)
 
 
 def remove_stale_temporaries(folder: Path) -> list[Path]:
@@ -87,6 +116,15 @@ def write_atomically(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
     path = Path(path)
     if path.is_dir():
         raise RunFileError(f"cannot write {path}: it is a folder")
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        mode = None
+    if mode is not None and (stat.S_ISFIFO(mode) or _is_terminal_or_stdout(path)):
+        _write_directly(path, write)  # a pipe or the terminal: no temporary, no rename
+        return
+    if mode is not None and (stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode)):
+        raise RunFileError(f"cannot write {path}: it is a device, not a file (a rename would replace the device node)")
     remove_stale_temporaries(path.parent)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -94,15 +132,64 @@ def write_atomically(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
         raise RunFileError(f"cannot write {path}: {exc}") from exc
     try:
         _try_lock(fd)  # held until the file is closed: the temporary is alive
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp's 0600 would ignore the user's umask
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
             os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, RunFileError):
+            raise
+        raise OutputError(f"cannot write {path}: {exc}") from exc
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _is_terminal_or_stdout(path: Path) -> bool:
+    """``/dev/stdout``, ``/dev/stderr`` or a terminal: written as they are."""
+    if str(path) in ("/dev/stdout", "/dev/stderr"):
+        return True
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+    except OSError:
+        return False
+    try:
+        return os.isatty(fd)
+    finally:
+        os.close(fd)
+
+
+def _write_directly(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
+    try:
+        with open(path, "wb") as fh:
+            write(fh)
+            fh.flush()
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc}") from exc
+
+
+#: The first bytes of a run's journal (the flight recorder: ``loop/record.Journal``).
+JOURNAL_MAGIC = b"RI-JOURNAL-1\n"
+
+
+def drop_journal(path: Path) -> None:
+    """Remove ``path`` if it is still a run's journal (its run was saved under another name)."""
+    with contextlib.suppress(OSError):
+        with open(path, "rb") as fh:
+            if fh.read(len(JOURNAL_MAGIC)) != JOURNAL_MAGIC:
+                return
+        path.unlink()
 
 
 def write_bytes(path: Path, data: bytes) -> Path:
@@ -113,9 +200,11 @@ def write_bytes(path: Path, data: bytes) -> Path:
 
 def reserve_free_name(folder: Path, stem: str, suffix: str) -> tuple[str, Path]:
     """Reserve ``folder/STEM{suffix}``, else ``STEM_2``, ``STEM_3``...: the first free name,
-    created empty and exclusively (two processes never get the same one). Returns the stem and
-    the path; the caller writes the file over it (:func:`write_atomically`) or removes it
-    (:func:`release`).
+    created empty and exclusively (two processes never get the same one) and locked while this
+    process lives; an empty reservation whose process is gone (unlocked, older than
+    :data:`STALE_AFTER`) is taken again. Returns the stem and the path; the caller writes the
+    file over it (:func:`write_atomically`, or a run's :class:`~robust_impedance.loop.record.Journal`)
+    and then releases it (:func:`release`: removed if still empty).
 
     Raises:
         RunFileError: the folder is not writable.
@@ -125,20 +214,32 @@ def reserve_free_name(folder: Path, stem: str, suffix: str) -> tuple[str, Path]:
         name = stem if k == 1 else f"{stem}_{k}"
         path = folder / f"{name}{suffix}"
         try:
-            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
         except FileExistsError:
+            if _stale_reservation(path):  # a killed process's empty reservation: taken again
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                continue
             k += 1
             continue
         except OSError as exc:
             raise RunFileError(f"cannot write into {folder}: {exc}") from exc
+        _try_lock(fd)  # held while this process lives: the reservation is not stale
+        _HELD[str(path)] = fd
         return name, path
 
 
 def release(path: Path) -> None:
-    """Remove a reservation of :func:`reserve_free_name` that was not written (still empty)."""
+    """Remove a reservation of :func:`reserve_free_name` that was not written (still empty),
+    and let go of its lock.
+    """
+    fd = _HELD.pop(str(path), None)
     with contextlib.suppress(OSError):
         if path.stat().st_size == 0:
             path.unlink()
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
 
 
 @contextlib.contextmanager
@@ -151,4 +252,12 @@ def reserved(folder: Path, stem: str, suffix: str) -> Iterator[tuple[str, Path]]
         release(path)
 
 
-__all__ = ["release", "remove_stale_temporaries", "reserve_free_name", "reserved", "write_atomically", "write_bytes"]
+__all__ = [
+    "lock_file",
+    "release",
+    "remove_stale_temporaries",
+    "reserve_free_name",
+    "reserved",
+    "write_atomically",
+    "write_bytes",
+]

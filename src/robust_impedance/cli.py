@@ -23,7 +23,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from robust_impedance._files import release, reserve_free_name, write_atomically
+from robust_impedance._files import drop_journal, release, reserve_free_name, write_atomically
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenarios.build import CONTROLLERS
@@ -188,6 +188,7 @@ def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figu
     from robust_impedance.studies.scenarios import run_scenario
 
     callback = None
+    journal = out / f"{stem}.npz"  # the flight recorder writes the run file as it goes; the clean end replaces it
     try:
         if getattr(args, "live", False):  # one build: the viewer and the run share it (a design's sizing runs once)
             from robust_impedance.studies.scenarios import build
@@ -195,15 +196,18 @@ def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figu
 
             b = build(scenario, controller, plant)
             callback = LiveViewer(b.plant, b.environment, open_browser=True)
-            run = run_scenario(b, duration=args.duration, progress=not args.quiet, callback=callback)
+            run = run_scenario(b, duration=args.duration, progress=not args.quiet, callback=callback, journal=journal)
         else:
-            run = run_scenario(scenario, controller, plant, duration=args.duration, progress=not args.quiet)
+            run = run_scenario(
+                scenario, controller, plant, duration=args.duration, progress=not args.quiet, journal=journal
+            )
     except RobustImpedanceError as exc:
         partial = exc.run  # a run stopped by a library error keeps its record
         if partial is None:
             raise  # bad input, before any tick: main says it once (exit 2)
         print(f"error: {exc}", file=sys.stderr)
         _finish_run(partial, out, f"{stem}_{partial.status}", None, False)
+        drop_journal(journal)  # the partial run is NAME_STATUS.npz now
         return 1
     if run.status == "interrupted":
         print("interrupted: saving the run so far", file=sys.stderr)
@@ -571,7 +575,7 @@ _PYTHON_SHOWWARNING = warnings.showwarning
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: the process's); returns the exit code."""
-    from robust_impedance.errors import RobustImpedanceError
+    from robust_impedance.errors import OutputError, RobustImpedanceError
 
     args = build_parser().parse_args(argv)
     try:
@@ -579,6 +583,9 @@ def main(argv: list[str] | None = None) -> int:
             warnings.showwarning = _show_warning
             STOPS.count, STOPS.saving = 0, False
             return int(args.func(args) or 0)
+    except OutputError as exc:  # a full disk or an I/O error while writing: not bad input
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except RobustImpedanceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

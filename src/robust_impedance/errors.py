@@ -129,6 +129,12 @@ class RunFileError(RobustImpedanceError, OSError):
     """
 
 
+class OutputError(RunFileError):
+    """Writing an output failed once begun (a full disk, an I/O error): the message names the
+    path; what was written before stays readable. Not bad input: the CLI exits 1.
+    """
+
+
 class RobustImpedanceWarning(UserWarning):
     """Base class of the library's warnings."""
 

@@ -10,11 +10,14 @@ info as JSON, with a format version (:data:`FORMAT_VERSION`).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
 import os
 import platform
+import struct
+import time
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -28,13 +31,13 @@ import numpy as np
 import numpy.typing as npt
 
 from robust_impedance._checks import number, require, whole
-from robust_impedance._files import write_atomically
+from robust_impedance._files import JOURNAL_MAGIC, lock_file, write_atomically
 from robust_impedance._version import __version__
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
 from robust_impedance.controllers.impedance import ReachingBound
-from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError, TimingError
+from robust_impedance.errors import ConfigurationError, OutputError, RunFileError, ShapeError, TimingError
 from robust_impedance.loop import kernel
 
 #: A run's statuses: how it ended (``running`` while it is recorded).
@@ -478,7 +481,9 @@ class Run:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Run:
-        """Read a run written by :meth:`save`.
+        """Read a run written by :meth:`save`, or the flight recorder's journal of a run that
+        was not closed cleanly (:class:`Journal`: every complete tick it holds, status
+        ``"interrupted"``, the error saying so).
 
         Raises:
             RunFileError: missing, damaged or truncated file, or a file of another format
@@ -489,6 +494,8 @@ class Run:
         path = Path(path)
         if not path.is_file():
             raise RunFileError(f"run file not found: {path}")
+        if _is_journal(path):
+            return _load_journal(path)
         try:
             with np.load(path, allow_pickle=False) as npz:
                 names = set(npz.files)
@@ -705,6 +712,133 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     return out
 
 
+#: The longest run time between two journal writes [s] (what a killed process can lose).
+JOURNAL_EVERY = 0.1
+#: The longest wall time between two syncs of the journal to the disk [s] (what a power cut can lose).
+JOURNAL_SYNC = 1.0
+
+
+class Journal:
+    """The flight recorder of a run (docs/architecture.md, "the run file"): the recorder's
+    table appended as it fills, into the file the clean run file will replace.
+
+    The file is ``JOURNAL_MAGIC``, an 8-byte little-endian header length, a JSON header (the
+    run-file format, the run's info at its start, the table's columns: series name and width,
+    in order), then the table's rows, float64 little-endian, appended by :meth:`write`. An
+    append-only file survives a kill at any instant: the rows before the last write are whole,
+    and a reader drops a cut last row (:meth:`Run.load`). The writes go to the operating
+    system (a killed process loses nothing written), and are synced to the disk at most
+    :data:`JOURNAL_SYNC` seconds of wall time apart (a power cut loses at most that). The
+    loop writes every :data:`JOURNAL_EVERY` seconds of run time, a batch of rows: no I/O on
+    the other ticks. The file is created with the user's umask and holds an advisory lock while
+    it is written.
+
+    Raises:
+        RunFileError: the file cannot be created or written (the message names it).
+    """
+
+    def __init__(self, path: str | os.PathLike, info: RunInfo, columns: list[tuple[str, int]]):
+        self.path = Path(path)
+        self._width = sum(w for _, w in columns)
+        header = json.dumps(
+            {"format": FORMAT_VERSION, "info": info.to_dict(), "columns": [list(c) for c in columns]}
+        ).encode()
+        try:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
+        except OSError as exc:
+            raise RunFileError(f"cannot write the run's journal {self.path}: {exc}") from exc
+        lock_file(self._fd)
+        self._written = 0
+        self._synced = time.monotonic()
+        self._write(JOURNAL_MAGIC + struct.pack("<Q", len(header)) + header)
+
+    def _write(self, data: bytes | memoryview) -> None:
+        view = memoryview(data).cast("B")
+        try:
+            while view:
+                n = os.write(self._fd, view)
+                view = view[n:]
+        except OSError as exc:
+            raise OutputError(f"cannot write the run's journal {self.path}: {exc}") from exc
+
+    def write(self, table: np.ndarray, count: int) -> None:
+        """Append the table's rows from the last write up to ``count`` (and sync when the last
+        sync is :data:`JOURNAL_SYNC` old).
+        """
+        if count > self._written:
+            rows = np.ascontiguousarray(table[self._written : count], dtype="<f8")
+            self._write(rows.data)
+            self._written = count
+        now = time.monotonic()
+        if now - self._synced >= JOURNAL_SYNC:
+            self._sync()
+            self._synced = now
+
+    def _sync(self) -> None:
+        try:
+            os.fsync(self._fd)
+        except OSError as exc:
+            raise OutputError(f"cannot sync the run's journal {self.path}: {exc}") from exc
+
+    def close(self) -> None:
+        """Sync and close (the file stays: the clean run file is written over it)."""
+        if self._fd < 0:
+            return
+        try:
+            self._sync()
+        finally:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def _is_journal(path: Path) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(JOURNAL_MAGIC)) == JOURNAL_MAGIC
+    except OSError:
+        return False
+
+
+def _load_journal(path: Path) -> Run:
+    """The run in a journal (:class:`Journal`): its complete rows, status ``"interrupted"``."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise RunFileError(f"cannot read {path}: {exc}") from exc
+    at = len(JOURNAL_MAGIC)
+    try:
+        (size,) = struct.unpack("<Q", raw[at : at + 8])
+        header = json.loads(raw[at + 8 : at + 8 + size].decode())
+        columns = [(str(name), int(width)) for name, width in header["columns"]]
+        info = RunInfo.from_dict(header["info"])
+    except (struct.error, ValueError, KeyError, TypeError, RunFileError) as exc:
+        raise RunFileError(f"{path} is a damaged journal (its header): {exc}") from None
+    if header.get("format") != FORMAT_VERSION:
+        raise RunFileError(
+            f"{path} is a journal of run-file format {header.get('format')}; this version reads {FORMAT_VERSION}"
+        )
+    width = sum(w for _, w in columns)
+    body = raw[at + 8 + size :]
+    rows = len(body) // (8 * width)
+    if rows == 0:
+        raise RunFileError(f"{path} is the journal of a run that stopped before its first tick was written")
+    table = np.frombuffer(body[: rows * 8 * width], dtype="<f8").reshape(rows, width).astype(float)
+    series, col = {}, 0
+    for name, w in columns:
+        shape = SERIES_TABLE[name].width if name in SERIES_TABLE else None
+        series[name] = table[:, col] if shape is None else table[:, col : col + w].copy()
+        col += w
+    t_end = float(series["t"][-1])
+    info = info.with_status(
+        "interrupted",
+        f"the run was not closed cleanly (its process stopped): the journal holds {rows} ticks, to t = {t_end:.4f} s",
+    )
+    problem = series_problem(series, len(info.task_axes))
+    if problem:
+        raise RunFileError(f"{path} is a damaged journal: {problem}")
+    return Run(series, info=info)
+
+
 class Recorder:
     """Builds a :class:`Run` tick by tick, from the library's simulator or from a user's own
     loop (a real robot's driver, another physics engine).
@@ -731,6 +865,7 @@ class Recorder:
         self.robot = robot
         n, m = robot.n, robot.m
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
+        self._journal: Journal | None = None
         widths = {None: (), "n": (n,), "m": (m,), 3: (3,)}
         self._shapes = {name: widths[s.width] for name, s in SERIES_TABLE.items()}
         self._widths = np.array([self._shapes[name][0] for name in _VECTORS], dtype=np.int64)
@@ -854,6 +989,40 @@ class Recorder:
                     raise ShapeError(name, shape, got) from None
             raise
 
+    def journal_to(self, path: str | os.PathLike) -> Journal:
+        """Write the record as it goes into ``path`` (:class:`Journal`), from now on: each
+        :meth:`flush` appends the ticks recorded since the last.
+        """
+        columns = [(name, self._shapes[name][0]) for name in _VECTORS] + [(name, 1) for name in _SCALARS]
+        self._journal = Journal(path, self.info.with_status("running"), columns)
+        return self._journal
+
+    def flush(self) -> None:
+        """Append the ticks recorded since the last flush to the journal (none: nothing)."""
+        if self._journal is not None:
+            self._journal.write(self._table, self._count)
+
+    @property
+    def journaling(self) -> bool:
+        """Whether a journal is open."""
+        return self._journal is not None
+
+    def drop_journal(self) -> None:
+        """Stop journaling (after a write error: the file keeps what was written)."""
+        if self._journal is not None:
+            with contextlib.suppress(RunFileError, OSError):
+                self._journal.close()
+            self._journal = None
+
+    def close_journal(self) -> None:
+        """Flush and close the journal (the file stays; nothing without one)."""
+        if self._journal is not None:
+            try:
+                self.flush()
+            finally:
+                self._journal.close()
+                self._journal = None
+
     def run(self, status: str | None = None, error: str | None = None) -> Run:
         """The run recorded so far (copies), with ``status`` (and ``error``) set in its info."""
         info = self.info if status is None else self.info.with_status(status, error)
@@ -862,6 +1031,10 @@ class Recorder:
 
 
 __all__ = [
+    "JOURNAL_EVERY",
+    "JOURNAL_MAGIC",
+    "JOURNAL_SYNC",
+    "Journal",
     "VARIATION_WINDOW",
     "windowed_variation",
     "SERIES_TABLE",

@@ -18,6 +18,7 @@ the record in ``exc.run`` too; Ctrl-C stops a run early and returns what was com
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 import warnings
@@ -44,7 +45,7 @@ from robust_impedance.loop import kernel
 from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
-from robust_impedance.loop.record import SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
+from robust_impedance.loop.record import JOURNAL_EVERY, SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
 from robust_impedance.loop.run_check import outside_certified, with_loop_rate
 from robust_impedance.loop.stages import Clock, stages
 
@@ -224,6 +225,10 @@ class RunOptions:
         loop_check: Record in ``info.extra["loop_rate"]`` whether the loop-rate conditions held
             along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
         metadata: Extra metadata for the run's info (0.1-style keys are mapped onto its fields).
+        journal: A file the run's record is written into as it goes (the flight recorder,
+            :class:`~robust_impedance.loop.record.Journal`: every 0.1 s of run time, synced
+            every second), which ``Run.load`` reads if the process dies; the clean run file is
+            then saved over it (the CLI's ``run``). None: the record is in memory only.
     """
 
     duration: float = 1.0
@@ -236,6 +241,7 @@ class RunOptions:
     settle_time: float | None = None
     loop_check: bool = True
     metadata: Mapping[str, Any] | None = None
+    journal: str | os.PathLike | None = None
 
     def __post_init__(self) -> None:
         d = self.duration
@@ -249,6 +255,8 @@ class RunOptions:
             raise ConfigurationError(f"envelope must be an Envelope, got {self.envelope!r:.80}")
         if self.metadata is not None and not isinstance(self.metadata, Mapping):
             raise ConfigurationError(f"metadata must be a mapping, got {type(self.metadata).__name__}")
+        if self.journal is not None and not isinstance(self.journal, (str, os.PathLike)):
+            raise ConfigurationError(f"journal must be a path (or None), got {self.journal!r:.80}")
         if self.callback is not None and not callable(self.callback):
             raise ConfigurationError(f"callback must be callable as callback(t, q), got {self.callback!r:.80}")
 
@@ -442,6 +450,25 @@ def run_loop(
     meas = plant.sense()
     controller.reset(t0, meas.q, meas.v, meas.F)
     rec = Recorder(robot, _run_info(plant, controller, opts, integrator), capacity=ticks)
+    if opts.journal is not None:
+        rec.journal_to(opts.journal)
+    try:
+        return _ticks(rec, plant, controller, opts, period, ticks, t0)
+    finally:
+        try:
+            rec.close_journal()
+        except RobustImpedanceError as exc:  # a full disk: what was written stays readable
+            warnings.warn(f"the run's journal was not completed: {exc}", RobustImpedanceWarning, stacklevel=3)
+
+
+def _ticks(
+    rec: Recorder, plant: Plant, controller: Controller, opts: RunOptions, period: float, ticks: int, t0: float
+) -> Run:
+    """The loop's ticks (:func:`run_loop`), recorded by ``rec`` (and its journal, every
+    :data:`~robust_impedance.loop.record.JOURNAL_EVERY` seconds of run time).
+    """
+    faults, robot = opts.faults, plant.robot
+    journal_every = max(1, int(round(JOURNAL_EVERY / period))) if rec.journaling else 0
     bar = Progress(opts.duration, enabled=opts.progress)
     sensing, actuation = stages(faults, plant, period)
     clock = Clock(t0, period, ticks, faults, sensing.events if isinstance(sensing, Sensing) else None)
@@ -485,6 +512,13 @@ def run_loop(
                 callback(t, truth.q)
             if show:
                 bar.update(t - t0 + period)
+            if journal_every and k % journal_every == 0:
+                try:
+                    rec.flush()
+                except RobustImpedanceError as exc:  # the disk is full: the run goes on in memory
+                    warnings.warn(f"{exc}; the run goes on, its record in memory", RobustImpedanceWarning, stacklevel=3)
+                    journal_every = 0
+                    rec.drop_journal()
     except SimulationDiverged as exc:
         bar.close()
         message = f"{exc}; the record up to t = {t:.4f} s is kept"

@@ -1088,6 +1088,7 @@ def run_scenario(
     duration: float | None = None,
     progress: bool | None = None,
     callback=None,
+    journal: str | os.PathLike | None = None,
 ) -> Run:
     """Build and simulate a scenario (a name, a path, a :class:`Scenario`, or a :class:`Built`
     one: then ``controller`` and ``plant`` are its own); the Run's metadata holds the scenario
@@ -1105,6 +1106,7 @@ def run_scenario(
     settle = settle_for(b.scenario.get("", "settle_time"), length)
     options = replace(
         b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle,
+        journal=journal,
     )  # fmt: skip
     with warnings.catch_warnings():
         if not isinstance(scenario, Built):  # build has said it

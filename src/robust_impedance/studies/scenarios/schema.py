@@ -634,7 +634,7 @@ def _unset(scn: Scenario, base: dict, keys: Any) -> dict:
     out = copy.deepcopy(base)
     for dotted in keys:
         *path, last = dotted.split(".")
-        table = out
+        table: Any = out
         for part in path:
             table = table.get(part) if isinstance(table, dict) else None
         if not isinstance(table, dict) or last not in table:
