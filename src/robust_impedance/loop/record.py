@@ -719,7 +719,7 @@ JOURNAL_SYNC = 1.0
 
 
 class Journal:
-    """The flight recorder of a run (docs/architecture.md, "the run file"): the recorder's
+    """The flight recorder of a run (docs/architecture.md, "The run file"): the recorder's
     table appended as it fills, into the file the clean run file will replace.
 
     The file is ``JOURNAL_MAGIC``, an 8-byte little-endian header length, a JSON header (the
