@@ -152,7 +152,51 @@ CASES = {
         2, [0], -1, 1.0, ri.Constant([0]), ri.Constant([0]), 1, 1, 1, 1, 1, 1
     ),
     "inertials bad": lambda: ri.inertials("two"),
+    # RunOptions: every field checked where it is given (they were accepted, then failed late)
+    "options scenario int": lambda: ri.RunOptions(scenario=5),
+    "options settle nan": lambda: ri.RunOptions(settle_time=float("nan")),
+    "options settle negative": lambda: ri.RunOptions(settle_time=-1.0),
+    "options settle past the end": lambda: ri.RunOptions(duration=1.0, settle_time=1.5),
+    "options progress str": lambda: ri.RunOptions(progress="yes"),
+    "options loop_check str": lambda: ri.RunOptions(loop_check="no"),
+    "options journal int": lambda: ri.RunOptions(journal=3),
+    # runs whose record cannot be: a year at 1 kHz (it was numpy's raw MemoryError), one tick
+    "sim a duration past memory": lambda: ri.simulate(two, vs(), duration=1e9, q0=q0),
+    "sim a duration under the period": lambda: ri.simulate(two, vs(), duration=1e-6, q0=q0),
+    # the stated box's sub-box: reversed, NaN, unknown
+    "sub_box reversed": lambda: _sub_box(_unc(), {"link2.mass": [5.0, 1.0]}),
+    "sub_box nan": lambda: _sub_box(_unc(), {"link2.mass": [float("nan"), 1.0]}),
+    "sub_box arrays reversed": lambda: _sub_box(_unc(), (np.array([5.0, 0.0]), np.array([1.0, 2.0]))),
+    "sub_box arrays shape": lambda: _sub_box(_unc(), (np.zeros(3), np.ones(3))),
+    "sub_box str": lambda: _sub_box(_unc(), "all"),
+    # a contact task's force that pushes away, beside a force profile, and its guards
+    "task pushes away": lambda: ri.build(_touch(task={"force": 10.0})),
+    "task with a force profile": lambda: ri.build(
+        _touch(impedance={"force": {"profile": "constant", "value": [-5.0]}})
+    ),
+    "task rotational axis": lambda: ri.build(_touch(task={"axis": "rz"})),
+    "task approach distance negative": lambda: ri.build(_touch(task={"approach_distance": -0.01})),
+    "task settle limit zero": lambda: ri.build(_touch(task={"settle_limit": 0.0})),
+    "task side force limit str": lambda: ri.build(_touch(task={"side_force_limit": "x"})),
+    "unset without extends": lambda: ri.build({**ri.load_scenario("paper_elastic").data, "unset": ["plant"]}),
+    "unset not a list": lambda: ri.build({"extends": "paper_elastic", "unset": "plant"}),
+    "unset a missing key": lambda: ri.build({"extends": "paper_elastic", "unset": ["task.axis"]}),
 }
+
+
+def _unc():
+    return ri.build("paper_elastic").uncertainty
+
+
+def _sub_box(unc, spec):
+    from robust_impedance.arm.bounds import sub_box
+
+    return sub_box(unc, spec)
+
+
+def _touch(**sections):
+    data = ri.load_scenario("panda_touch").data
+    return {**data, **{name: {**data[name], **values} for name, values in sections.items()}}
 
 
 @pytest.mark.parametrize("name", list(CASES))

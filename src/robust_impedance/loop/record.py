@@ -659,6 +659,9 @@ def series_problem(series: Mapping[str, np.ndarray], m: int) -> str | None:
     t = np.asarray(series["t"], dtype=float)
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         return "its times t are not finite and increasing"
+    for name in ("q", "v"):  # the recorder records only finite states (a diverging run stops first)
+        if not np.all(np.isfinite(np.asarray(series[name], dtype=float))):
+            return f"its joint {'positions q' if name == 'q' else 'velocities v'} are not all finite"
     return None
 
 

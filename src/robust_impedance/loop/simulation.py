@@ -259,6 +259,23 @@ class RunOptions:
             raise ConfigurationError(f"journal must be a path (or None), got {self.journal!r:.80}")
         if self.callback is not None and not callable(self.callback):
             raise ConfigurationError(f"callback must be callable as callback(t, q), got {self.callback!r:.80}")
+        if self.scenario is not None and not isinstance(self.scenario, ScenarioInfo):
+            raise ConfigurationError(f"scenario must be a ScenarioInfo (or None), got {self.scenario!r:.80}")
+        for name in ("progress",):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, bool):
+                raise ConfigurationError(f"{name} must be True, False or None, got {value!r:.80}")
+        if not isinstance(self.loop_check, bool):
+            raise ConfigurationError(f"loop_check must be True or False, got {self.loop_check!r:.80}")
+        st = self.settle_time
+        if st is not None:
+            if isinstance(st, bool) or not isinstance(st, (int, float)) or not math.isfinite(st):
+                raise ConfigurationError(f"settle_time must be a finite time [s] (or None), got {st!r:.80}")
+            if not self.t0 <= st < self.t0 + d:
+                raise ConfigurationError(
+                    f"settle_time {st:g} s must lie within the run [{self.t0:g}, {self.t0 + d:g}) s: the settled "
+                    "window would be empty"
+                )
 
 
 def simulate(
@@ -440,7 +457,12 @@ def run_loop(
     robot = plant.robot
     q0 = robot.neutral() if q0 is None else as_vector(q0, n, "q0")
     t0 = float(opts.t0)
+    if opts.duration < period:
+        raise ConfigurationError(
+            f"duration {opts.duration:g} s is shorter than the control period {period:g} s: the run would be one tick"
+        )
     ticks = int(round(opts.duration / period)) + 1
+    _check_memory(ticks, n, m)
 
     outside = outside_certified(controller, robot)
     if outside:  # always said, in the record too (docs/derivations.md D19)
@@ -540,6 +562,22 @@ def _ticks(
     if not opts.loop_check:
         return run
     return with_loop_rate(run, controller, stiffness=plant.contact_stiffness)
+
+
+#: The most memory a run's record may take [bytes] (its whole table is kept: docs/architecture.md).
+RECORD_LIMIT = 8 * 1024**3
+
+
+def _check_memory(ticks: int, n: int, m: int) -> None:
+    """Refuse a run whose record would not fit :data:`RECORD_LIMIT` (about 8 (4n + 7m + 13)
+    bytes a tick), before allocating it.
+    """
+    need = 8.0 * ticks * (5 * n + 8 * m + 16)
+    if need > RECORD_LIMIT:
+        raise ConfigurationError(
+            f"the run's record would take {need / 1024**3:.3g} GiB ({ticks:.3g} ticks): past the "
+            f"{RECORD_LIMIT / 1024**3:g} GiB a run keeps in memory; shorten the duration or lengthen the period"
+        )
 
 
 def task_ended(run: Run, controller: Controller) -> Run:

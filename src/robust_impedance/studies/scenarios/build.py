@@ -422,6 +422,11 @@ def _task(
     """
     if "task" not in scn.data:
         return None
+    if scn.section("impedance").get("force") is not None:
+        raise scn.error(
+            "[impedance.force]",
+            "a contact task sets F_d itself (approach, press ramp, release): remove the force profile, or the [task]",
+        )
     axes = list(robot.task.axes)
     name = scn.get("task", "axis")
     if name not in axes:
