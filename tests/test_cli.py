@@ -108,3 +108,18 @@ def test_check_fails_on_accuracy_past_the_tolerance_unless_asked_for_stability_o
     err = capsys.readouterr().err
     assert "predicted accuracy is past design_tolerance" in err
     assert main(["check", str(tight), "--stability-only"]) == 0
+
+
+def test_a_second_compare_gets_new_names_and_strict_exits_with_the_worst_run(tmp_path, capsys):
+    """A second compare into the same folder writes NAME_2_* (the first one's six runs kept);
+    each run's status is printed; --strict exits with the worst run's code (paper_elastic's
+    hand gains fail the loop-rate check but complete: 0)."""
+    args = ["compare", "paper_elastic", "--out", str(tmp_path), "--duration", "0.2", "--quiet"]
+    assert main(args) == 0
+    first = sorted(p.name for p in tmp_path.glob("paper_elastic_*.npz"))
+    assert main([*args, "--strict"]) == 0
+    out = capsys.readouterr()
+    assert "vsmrc/true: completed" in out.out and "writing paper_elastic_2_*" in out.err
+    assert (tmp_path / "paper_elastic_2_compare.json").is_file()
+    assert sorted(p.name for p in tmp_path.glob("paper_elastic_*.npz") if "_2_" not in p.name) == first
+    assert len(list(tmp_path.glob("paper_elastic_2_*.npz"))) == len(first) == 6

@@ -168,7 +168,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         print(f"stopped: {run.info.error}", file=sys.stderr)
     if run.status == "unfinished":
         print(f"unfinished: {run.info.error}", file=sys.stderr)
-    return {"completed": 0, "interrupted": 130, "left_envelope": 3, "unfinished": 4}.get(run.status, 1)
+    return _status_code(run.status)
 
 
 def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=None) -> int:
@@ -237,20 +237,41 @@ def cmd_run(args) -> int:
     return _simulate(args, scn, args.controller, args.plant, stem=scn.name, figures="generic")
 
 
+#: A run's exit code by its status (``run``; ``compare --strict`` and ``sweep --strict``: the worst).
+STATUS_CODES = {"completed": 0, "interrupted": 130, "left_envelope": 3, "unfinished": 4}
+
+
+def _status_code(status: str) -> int:
+    return STATUS_CODES.get(status, 1)
+
+
 def cmd_compare(args) -> int:
-    """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact plant."""
+    """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact
+    plant, each run's status printed; exit 0 when all ran (``--strict``: the worst run's code),
+    130 when stopped. A second compare into a used folder gets new names (``NAME_2_...``).
+    """
     from robust_impedance.studies.scenarios import compare_runs, load_scenario
 
     scn = load_scenario(args.scenario)
     out = _out_folder(args.out)
+    stem, reservation = reserve_free_name(out, scn.name, "_compare.json")
+    if stem != scn.name:
+        print(f"note: a comparison of {scn.name} is in {out}: writing {stem}_*", file=sys.stderr)
+    try:
+        return _compare_into(args, scn, out, stem, compare_runs)
+    finally:
+        release(reservation)
+
+
+def _compare_into(args, scn, out: Path, stem: str, compare_runs) -> int:
     runs, rows = {}, []
     for label, run in compare_runs(scn, duration=args.duration, progress=not args.quiet):
-        if run.status in ("diverged", "failed"):
-            print(f"{label}: {run.info.error}", file=sys.stderr)
+        why = f" ({run.info.error})" if run.status != "completed" and run.info.error else ""
+        print(f"{label}: {run.status}{why}", file=sys.stderr if run.status != "completed" else sys.stdout)
         runs[label] = run
         STOPS.saving = True
         try:
-            run.save(out / f"{scn.name}_{label.replace('/', '_')}.npz")
+            run.save(out / f"{stem}_{label.replace('/', '_')}.npz")
         finally:
             STOPS.saving = False
         rows.append((label, run.metrics()))
@@ -259,10 +280,14 @@ def cmd_compare(args) -> int:
             break
     STOPS.saving = True
     try:
-        _compare_table(scn.name, runs, rows, out)
+        _compare_table(stem, runs, rows, out)
     finally:
         STOPS.saving = False
-    return 130 if STOPS.stopped or any(r.status == "interrupted" for r in runs.values()) else 0
+    if STOPS.stopped or any(r.status == "interrupted" for r in runs.values()):
+        return 130
+    if args.strict:
+        return max((_status_code(r.status) for r in runs.values()), default=0)
+    return 0
 
 
 def _compare_table(name: str, runs: dict, rows: list, out: Path) -> None:
@@ -455,9 +480,26 @@ def cmd_list(args) -> int:
     return 0
 
 
+#: Every command's exit codes (``--help`` and the README show this table).
+EXIT_CODES = """exit codes (every command):
+  0    done: a run completed; check: the loop holds and the accuracy meets design_tolerance;
+       compare and sweep ran to the end (each run's status printed; compare --strict: the worst run's code)
+  1    a run diverged or a library error stopped it (saved as NAME_diverged / NAME_failed);
+       check: the loop or the predicted accuracy fails; a full disk or an I/O error while writing
+  2    bad input: a scenario, a flag, a file that cannot be read (nothing was run)
+  3    a run left its envelope (saved, with the reason)
+  4    a contact task did not end "done" (no contact, contact lost, not settled, side force, cut short)
+  130  stopped by Ctrl-C or SIGTERM (what was computed is saved; a sweep resumes)"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``robust-impedance`` command."""
-    p = argparse.ArgumentParser(prog="robust-impedance", description="Robust impedance control (VSMRC) of robot arms.")
+    p = argparse.ArgumentParser(
+        prog="robust-impedance",
+        description="Robust impedance control (VSMRC) of robot arms.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp, out_default):
@@ -492,6 +534,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="robust_impedance_compare")
     sp.add_argument("--duration", type=float, default=None)
     sp.add_argument("--quiet", action="store_true")
+    sp.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit with the worst run's code (1 diverged or failed, 3 envelope, 4 unfinished)",
+    )
     sp.set_defaults(func=cmd_compare)
     sp = sub.add_parser(
         "check",
