@@ -572,3 +572,29 @@ def test_a_serial_sweep_stopped_with_ctrl_c_stops_and_the_resume_runs_the_stoppe
     rows = read_results(out)
     assert sorted(r["id"] for r in rows) == list(range(8))  # 4 vertices and 4 Sobol points, each once
     assert all(r["status"] != "interrupted" for r in rows)
+
+
+def test_a_cut_row_is_never_a_result_and_runs_again(tmp_path):
+    """A row cut by a full disk (ending `...,0.00`) or just after its id: its check fails, so
+    a resume drops it (the sample runs again) and read_results never reports it."""
+    from robust_impedance.studies.sweeps import CHECK_COLUMN, Results, read_results
+
+    cols = ["id", "status", "e_peak", "force_error"]
+    res = Results(tmp_path, "fp", cols, {})
+    for i in range(3):
+        res.append({"id": i, "status": "completed", "e_peak": 0.0123 + i, "force_error": 1.5})
+    path = tmp_path / "results.csv"
+    text = path.read_text()
+    lines = text.splitlines()
+    assert lines[0].endswith(CHECK_COLUMN)
+    cut_value = "\n".join([*lines[:3], lines[3].split(",")[0] + ",completed,0.00"]) + "\n"  # a full disk
+    path.write_text(cut_value)
+    again = Results(tmp_path, "fp", cols, {})
+    assert sorted(again.done) == [0, 1]
+    assert [r["id"] for r in read_results(tmp_path)] == [0, 1]
+    assert all(r["e_peak"] > 0.01 for r in read_results(tmp_path))
+    path.write_text("\n".join([*lines[:3], "2,"]) + "\n")  # cut just after the id
+    assert sorted(Results(tmp_path, "fp", cols, {}).done) == [0, 1]
+    tampered = path.read_text().replace("1.0123", "9.0123")
+    path.write_text(tampered)
+    assert sorted(Results(tmp_path, "fp", cols, {}).done) == [0]

@@ -32,6 +32,7 @@ import os
 import sys
 import time
 import warnings
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -409,6 +410,26 @@ def _metrics(run: Any) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------- the results file
+#: The last column of results.csv: a CRC-32 of the row's other fields as written, so that a
+#: row cut by a kill or a full disk is recognised and run again, never read as a result.
+CHECK_COLUMN = "check"
+
+
+def row_check(row: Mapping[str, Any], columns: Sequence[str]) -> str:
+    """The check of a row: CRC-32 (8 hex digits) of its fields as the CSV writes them."""
+    text = "\x1f".join("" if row.get(c) is None else str(row.get(c)) for c in columns if c != CHECK_COLUMN)
+    return f"{zlib.crc32(text.encode()):08x}"
+
+
+def _verified(row: Mapping[str, Any], columns: Sequence[str]) -> bool:
+    """Whether a row read back is whole: its check matches (rows of a file without the
+    column, from an earlier version, are taken as they are).
+    """
+    if CHECK_COLUMN not in columns:
+        return True
+    return row.get(CHECK_COLUMN) == row_check(row, columns)
+
+
 class Results:
     """``DIR/results.csv`` and ``DIR/sweep.json``: appended row by row, resumable.
 
@@ -440,30 +461,40 @@ class Results:
         else:
             text = json.dumps({"fingerprint": fingerprint, **meta}, indent=1, default=str)
             write_atomically(info, lambda fh: fh.write(text.encode()))
-        self.columns = list(columns)
+        self.columns = [*columns, CHECK_COLUMN]
         self.done: dict[int, dict[str, Any]] = {}
         if self.path.is_file():
+            dropped = 0
             with self.path.open(newline="") as fh:
-                for r in csv.DictReader(fh):
+                reader = csv.DictReader(fh)
+                header = list(reader.fieldnames or [])
+                for r in reader:
                     try:
-                        self.done[int(r["id"])] = r
-                    except (KeyError, ValueError):
+                        key = int(r["id"])
+                    except (KeyError, ValueError, TypeError):
+                        dropped += 1
                         continue  # a row cut short by a kill: it is run again
-            self._repair()
+                    if not _verified(r, header):
+                        dropped += 1  # cut by a full disk, or edited: run again
+                        continue
+                    self.done[key] = r
+            self._repair(force=dropped > 0 or header != self.columns)
         else:
             with self.path.open("w", newline="") as fh:
                 csv.writer(fh).writerow(self.columns)
 
-    def _repair(self) -> None:
-        """Rewrite the file from its complete rows (a kill can leave half a line)."""
+    def _repair(self, force: bool = False) -> None:
+        """Rewrite the file from its whole, verified rows (a kill can leave half a line, a
+        full disk a cut one), each with its check.
+        """
         text = self.path.read_text()
-        if text.endswith("\n"):
+        if text.endswith("\n") and not force:
             return
         buf = io.StringIO(newline="")
         w = csv.DictWriter(buf, self.columns, extrasaction="ignore")
         w.writeheader()
         for r in self.done.values():
-            w.writerow(r)
+            w.writerow({**r, CHECK_COLUMN: row_check(r, self.columns)})
         write_atomically(self.path, lambda fh: fh.write(buf.getvalue().encode()))
 
     def append(self, row: Mapping[str, Any]) -> None:
@@ -473,6 +504,7 @@ class Results:
             SweepError: the row cannot be written (a full disk, a folder gone): the sweep stops,
                 with the rows written so far kept for the same command to resume.
         """
+        row = {**row, CHECK_COLUMN: row_check(row, self.columns)}
         try:
             with self.path.open("a", newline="") as fh:
                 csv.DictWriter(fh, self.columns, extrasaction="ignore").writerow(row)
@@ -493,9 +525,15 @@ def read_results(folder: str | os.PathLike) -> list[dict[str, Any]]:
         raise SweepError(f"no sweep results in {folder} (results.csv not found)")
     rows = []
     with path.open(newline="") as fh:
-        for r in csv.DictReader(fh):
+        reader = csv.DictReader(fh)
+        header = list(reader.fieldnames or [])
+        for r in reader:
+            if not _verified(r, header):
+                continue  # a cut row is no result (the next resume runs it again)
             out: dict[str, Any] = {}
             for k, v in r.items():
+                if k == CHECK_COLUMN:
+                    continue
                 if k in ("kind", "controller", "status", "reason"):
                     out[k] = v
                 else:
