@@ -428,3 +428,18 @@ def test_the_writer_refuses_a_device_writes_a_pipe_directly_and_keeps_the_umask(
     finally:
         _os.umask(old)
     assert (tmp_path / "f.json").stat().st_mode & 0o777 == 0o640
+
+
+def test_a_callback_raising_system_exit_keeps_the_partial_run_on_the_exception():
+    """SystemExit (a BaseException) from a callback is re-raised, with the record up to then in
+    ``exc.run``: it is not swallowed, and nothing recorded is lost."""
+    b = ri.build("paper_elastic")
+
+    def leave(t, q):
+        if t >= 0.05:
+            raise SystemExit(3)
+
+    with pytest.raises(SystemExit) as info:
+        ri.simulate(b.plant, b.controller, b.environment, duration=0.5, q0=b.q0, progress=False, callback=leave)
+    run = info.value.run
+    assert run.status == "failed" and "SystemExit" in run.info.error and 45 <= len(run) <= 52

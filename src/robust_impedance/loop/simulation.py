@@ -17,6 +17,7 @@ the record in ``exc.run`` too; Ctrl-C stops a run early and returns what was com
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -557,6 +558,13 @@ def _ticks(
         bar.close()
         message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}: {exc}; the record up to then is kept"
         raise RunStopped(message, run=rec.run("failed", message)) from exc
+    except BaseException as exc:  # SystemExit or GeneratorExit from a callback: re-raised, the record on it
+        bar.close()
+        message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}; the record up to then is kept"
+        with contextlib.suppress(AttributeError, TypeError):
+            exc.run = rec.run("failed", message)  # type: ignore[attr-defined]
+            exc.add_note(f"(the record up to t = {t:.4f} s is in exc.run)")
+        raise
     bar.close()
     run = task_ended(rec.run("completed"), controller)
     if not opts.loop_check:
