@@ -181,7 +181,38 @@ CASES = {
     "unset without extends": lambda: ri.build({**ri.load_scenario("paper_elastic").data, "unset": ["plant"]}),
     "unset not a list": lambda: ri.build({"extends": "paper_elastic", "unset": "plant"}),
     "unset a missing key": lambda: ri.build({"extends": "paper_elastic", "unset": ["task.axis"]}),
+    # values that numpy or the parsers took or dropped: each the library's error naming it
+    "complex q0": lambda: ri.simulate(two, vs(), duration=0.01, q0=np.array([1 + 1j, 0.5])),
+    "complex q compute": lambda: vs().compute(0.0, np.array([1 + 1j, 0.5]), np.zeros(2), np.zeros(2)),
+    "q a string": lambda: vs().compute(0.0, "ab", np.zeros(2), np.zeros(2)),
+    "plant scale a string": lambda: ri.build(
+        {**ri.load_scenario("panda_wall").data, "plant": {"scale": {"panda_link7": {"mass": "x"}}}}
+    ),
+    "plant scale a bool": lambda: ri.build(
+        {**ri.load_scenario("panda_wall").data, "plant": {"scale": {"panda_link7": {"mass": True}}}}
+    ),
+    "metadata not JSON": lambda: ri.RunOptions(metadata={"a": object()}),
+    "urdf revolute without limit": lambda: ri.load_robot(_bad_urdf("limit"), frame="tip"),
+    "urdf nan origin": lambda: ri.load_robot(_bad_urdf("nan"), frame="tip"),
+    "urdf short origin": lambda: ri.load_robot(_bad_urdf("short"), frame="tip"),
 }
+
+
+def _bad_urdf(kind):
+    """The paper arm's URDF with one defect, in a temporary file."""
+    import tempfile
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "urdf/planar_two_link.urdf").read_text()
+    if kind == "limit":
+        text = text.replace('<limit lower="-3.14159" upper="3.14159" effort="1000" velocity="10"/>', "", 1)
+    elif kind == "nan":
+        text = text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>', '<origin xyz="nan 0 0" rpy="0 0 0"/>', 1)
+    else:
+        text = text.replace('<origin xyz="1.0 0 0" rpy="0 0 0"/>', '<origin xyz="1.0 0" rpy="0 0 0"/>', 1)
+    path = Path(tempfile.mkdtemp()) / f"arm_{kind}.urdf"
+    path.write_text(text)
+    return str(path)
 
 
 def _unc():

@@ -20,10 +20,12 @@ def as_vector(value, n: int, name: str) -> np.ndarray:
     if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
         arr = value  # the hot path of a control loop: no conversion
     else:
+        if np.iscomplexobj(value):  # numpy would drop the imaginary part, with only a warning
+            raise ConfigurationError(f"{name} must be real numbers ({n} of them), got complex values {value!r:.80}")
         try:
             arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ShapeError(name, (n,), ()) from exc
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"{name} must be {n} numbers, got {value!r:.80}") from None
         if arr.ndim == 0 and n == 1:
             arr = arr.reshape(1)
         if arr.shape != (n,):

@@ -206,8 +206,13 @@ def _apply_scale(base: BodyInertia, spec, name: str) -> BodyInertia:
             f"scale[{name!r}] must be a number or a dict with keys mass and/or inertia, got {spec!r}"
         )
     for k, f in spec.items():
-        if not np.isfinite(f) or f < 0:
-            raise InertialParameterError(f"scale[{name!r}][{k!r}] must be >= 0, got {f}")
+        if (
+            isinstance(f, bool)
+            or not isinstance(f, (int, float, np.integer, np.floating))
+            or not np.isfinite(f)
+            or f < 0
+        ):
+            raise InertialParameterError(f"scale[{name!r}][{k!r}] must be a number >= 0, got {f!r}")
     return BodyInertia(base.mass * spec.get("mass", 1.0), base.com, base.inertia * spec.get("inertia", 1.0))
 
 

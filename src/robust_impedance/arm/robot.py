@@ -809,6 +809,12 @@ def prepare_urdf(urdf: str, locked: Collection[str] = ()) -> PreparedURDF:
                 raise RobotLoadError(f"{urdf}: joint {name!r} has an unreadable axis {axis.get('xyz')!r}") from None
             if xyz.shape != (3,) or not np.linalg.norm(xyz) > 1e-12:
                 raise RobotLoadError(f"{urdf}: joint {name!r} has a zero (or malformed) axis {axis.get('xyz')!r}")
+        if kind in ("revolute", "prismatic") and joint.find("limit") is None:
+            raise RobotLoadError(
+                f"{urdf}: joint {name!r} is {kind} but has no <limit> (lower, upper, effort, velocity): add one, "
+                "or make it continuous (revolute without limits)"
+            )
+        _check_origin(urdf, f"joint {name!r}", joint.find("origin"))
         if kind == "continuous":
             joint.set("type", "revolute")
             limit = joint.find("limit")
@@ -867,6 +873,24 @@ def _link_inertial_problem(urdf: str, link) -> str | None:
     except RobustImpedanceError as exc:
         return f"{urdf}: {exc}"
     return None
+
+
+def _check_origin(urdf: str, owner: str, origin: Any) -> None:
+    """Refuse an ``<origin>`` whose xyz or rpy is not three finite numbers (urdfdom says only
+    "not a valid URDF model").
+    """
+    if origin is None:
+        return
+    for key in ("xyz", "rpy"):
+        text = origin.get(key)
+        if text is None:
+            continue
+        try:
+            values = [float(x) for x in text.split()]
+        except ValueError:
+            values = []
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise RobotLoadError(f"{urdf}: {owner}'s origin {key}={text!r} must be three finite numbers")
 
 
 def _read_model(urdf: str, locked: Collection[str]) -> tuple[pin.Model, PreparedURDF]:

@@ -18,6 +18,7 @@ the record in ``exc.run`` too; Ctrl-C stops a run early and returns what was com
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import sys
@@ -46,7 +47,16 @@ from robust_impedance.loop import kernel
 from robust_impedance.loop.environments import Environment
 from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import PinocchioPlant, Plant
-from robust_impedance.loop.record import JOURNAL_EVERY, SERIES, Recorder, Run, RunInfo, ScenarioInfo, software_versions
+from robust_impedance.loop.record import (
+    JOURNAL_EVERY,
+    SERIES,
+    Recorder,
+    Run,
+    RunInfo,
+    ScenarioInfo,
+    jsonable,
+    software_versions,
+)
 from robust_impedance.loop.run_check import outside_certified, with_loop_rate
 from robust_impedance.loop.stages import Clock, stages
 
@@ -256,6 +266,13 @@ class RunOptions:
             raise ConfigurationError(f"envelope must be an Envelope, got {self.envelope!r:.80}")
         if self.metadata is not None and not isinstance(self.metadata, Mapping):
             raise ConfigurationError(f"metadata must be a mapping, got {type(self.metadata).__name__}")
+        for key, value in (self.metadata or {}).items():  # the run file keeps it as JSON
+            try:
+                json.dumps({str(key): value}, default=jsonable)
+            except (TypeError, ValueError):
+                raise ConfigurationError(
+                    f"metadata[{key!r}] must be JSON-able (numbers, strings, lists, mappings), got {value!r:.80}"
+                ) from None
         if self.journal is not None and not isinstance(self.journal, (str, os.PathLike)):
             raise ConfigurationError(f"journal must be a path (or None), got {self.journal!r:.80}")
         if self.callback is not None and not callable(self.callback):
