@@ -308,7 +308,9 @@ def test_mode_verdict_fails_an_oscillation_past_the_circle_and_exempts_the_desig
     assert not inside.outside and inside.exempt == 1
     # without an integrator of the design the mode at 1 + 4e-5 is no integrator: a drift, said
     drift = mode_verdict(np.array([0.5, 1.00004]), None, integrators=0)
-    assert drift.exempt == 0 and drift.drift == (1.00004,)
+    assert drift.exempt == 0 and drift.drift == (1.00004,) and not drift.outside
+    settled = mode_verdict(np.array([0.5, 1.00004]), None, integrators=0, settled=True)
+    assert len(settled.outside) == 1  # where the loop has settled a drift past the circle fails too
     # a bound as large as the excess keeps a mode in: the finite differences cannot tell
     near = 1.0004 * np.exp(1j * 0.1)
     loose = mode_verdict(np.array([near, np.conj(near)]), np.array([near, np.conj(near)]) * (1 - 1e-3))

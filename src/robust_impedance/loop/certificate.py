@@ -538,7 +538,7 @@ class ModeVerdict(NamedTuple):
 
 
 def mode_verdict(
-    mu: np.ndarray, nu: np.ndarray | None = None, integrators: int = 0, period: float = 1e-3
+    mu: np.ndarray, nu: np.ndarray | None = None, integrators: int = 0, period: float = 1e-3, settled: bool = False
 ) -> ModeVerdict:
     """The verdict on the eigenvalues ``mu`` of a one-tick map (docs/derivations.md D19):
     the largest fast and slow |μ|; each mode's finite-difference error bound from ``nu``, the
@@ -571,7 +571,9 @@ def mode_verdict(
     exempt = set(near_one[: max(int(integrators), 0)])
     past = [i for i in np.flatnonzero(is_slow) if i not in exempt and np.abs(mu[i]) - err[i] > 1.0]
     turn = 2.0 * math.pi * OSCILLATION * period  # [rad a tick]
-    out = [i for i in past if abs(np.angle(mu[i])) > turn + err[i]]  # an oscillation: the loop's own
+    # where the loop has settled every mode past the circle fails; at a moment of a transient
+    # only an oscillation does (a slow drift there is the path's)
+    out = [i for i in past if settled or abs(np.angle(mu[i])) > turn + err[i]]
     drift = sorted((float(abs(mu[i])) for i in past if i not in out), reverse=True)
     r = np.abs(mu)
     deciding = (np.abs(r - 1.0) <= 0.01) | (np.abs(r - FAST_LIMIT) <= 0.01)
@@ -913,6 +915,9 @@ def _differs(a: Sequence[tuple[str, int]], b: Sequence[tuple[str, int]], ticks: 
     return len(a) != len(b) or any(x[0] != y[0] or abs(x[1] - y[1]) > ticks for x, y in zip(a, b, strict=True))
 
 
+#: The operating points where the loop has settled (near an equilibrium): every slow mode past
+#: the unit circle fails there (:func:`mode_verdict`).
+SETTLED_EVENTS = ("settled", "middle", "end")
 #: A mode within this of the unit circle, or of :data:`FAST_LIMIT`, gets the second
 #: finite-difference step (its bound); farther, the forward differences' error (about 1e-6
 #: relative, D19) cannot move it across.
@@ -938,10 +943,11 @@ def _linearise(
     """
     A = loop.jacobian(point)
     mu = np.linalg.eigvals(A)
-    verdict = mode_verdict(mu, None, integrators, loop.period)
+    settled = event in SETTLED_EVENTS
+    verdict = mode_verdict(mu, None, integrators, loop.period, settled)
     if _undecided(mu, verdict):  # the second step only where the bound could change the verdict
         nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
-        verdict = mode_verdict(mu, nu, integrators, loop.period)
+        verdict = mode_verdict(mu, nu, integrators, loop.period, settled)
     named = name_mode(A, verdict.outside[0], loop.labels(point), loop.period) if verdict.outside else ""
     loop.restore(point)
     penv = loop.plant.environment
