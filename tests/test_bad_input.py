@@ -237,6 +237,73 @@ def test_bad_input_is_the_library_error(name):
     assert str(info.value)  # says what is wrong
 
 
+def _pe(**sections):
+    """paper_elastic with some sections' keys replaced (a non-dict value replaces the key)."""
+    data = ri.load_scenario("paper_elastic").data
+    out = dict(data)
+    for k, v in sections.items():
+        out[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
+    return out
+
+
+def _load_bytes(content: bytes):
+    import tempfile
+    from pathlib import Path
+
+    path = Path(tempfile.mkdtemp()) / "run.npz"
+    path.write_bytes(content)
+    return ri.Run.load(path)
+
+
+#: Probes over the scenario file's sections and Run.load (each must get the library's error).
+SURFACES = {
+    "toml duration str": lambda: ri.build(_pe(duration="long")),
+    "toml duration negative": lambda: ri.build(_pe(duration=-1.0)),
+    "toml settle_time str": lambda: ri.build(_pe(settle_time="x")),
+    "toml robot frame unknown": lambda: ri.build(_pe(robot={"frame": "nosuch"})),
+    "toml robot task unknown": lambda: ri.build(_pe(robot={"task": "yaw"})),
+    "toml initial q short": lambda: ri.build(_pe(initial={"q": [0.1]})),
+    "toml initial q nan": lambda: ri.build(_pe(initial={"q": [float("nan"), 0.1]})),
+    "toml environment stiffness negative": lambda: ri.build(_pe(environment={"stiffness": -5.0})),
+    "toml environment normal zero": lambda: ri.build(_pe(environment={"normal": [0.0, 0.0, 0.0]})),
+    "toml environment type": lambda: ri.build(_pe(environment={"type": "glass"})),
+    "toml environment friction negative": lambda: ri.build(_pe(environment={"friction": -0.1})),
+    "toml controller period 0": lambda: ri.build(_pe(controller={"period": 0.0})),
+    "toml controller type": lambda: ri.build(_pe(controller={"type": "pid"})),
+    "toml controller A too long": lambda: ri.build(_pe(controller={"A": [1.0, 2.0, 3.0]})),
+    "toml controller bound": lambda: ri.build(_pe(controller={"bound": "tight"})),
+    "toml controller certify str": lambda: ri.build(_pe(controller={"certify": "all"})),
+    "toml impedance Mm negative": lambda: ri.build(_pe(impedance={"Mm": [-1.0, 1.0]})),
+    "toml impedance form": lambda: ri.build(_pe(impedance={"form": "soft"})),
+    "toml uncertainty mass str": lambda: ri.build(_pe(uncertainty={"bodies": {"link2": {"mass": "lots"}}})),
+    "toml uncertainty body unknown": lambda: ri.build(_pe(uncertainty={"bodies": {"link9": {"mass": "±20%"}}})),
+    "toml uncertainty reversed": lambda: ri.build(_pe(uncertainty={"bodies": {"link2": {"mass": [10.0, 0.0]}}})),
+    "toml faults drop_rate 2": lambda: ri.build(_pe(faults={"drop_rate": 2.0})),
+    "toml faults delay negative": lambda: ri.build(_pe(faults={"sensing_delay": -1})),
+    "toml faults unknown key": lambda: ri.build(_pe(faults={"noise": 1.0})),
+    "toml simulation substeps 0": lambda: ri.build(_pe(simulation={"substeps": 0})),
+    "toml envelope negative": lambda: ri.build(_pe(envelope={"task_error": -1.0})),
+    "toml plant at unknown": lambda: ri.build(_pe(plant={"at": "corner"})),
+    "toml plant payload without frame": lambda: ri.build(_pe(plant={"payload": [{"mass": 1.0}]})),
+    "toml extends unknown": lambda: ri.build({"extends": "nosuch"}),
+    "toml extends a number": lambda: ri.build({"extends": 5}),
+    "toml unknown section": lambda: ri.build({**ri.load_scenario("paper_elastic").data, "gizmo": {}}),
+    "load an empty file": lambda: _load_bytes(b""),
+    "load text": lambda: _load_bytes(b"hello"),
+    "load a journal's magic alone": lambda: _load_bytes(b"RI-JOURNAL-1\n"),
+    "load a journal with a bad header": lambda: _load_bytes(b"RI-JOURNAL-1\n" + (5).to_bytes(8, "little") + b"{{{{{"),
+    "load a folder": lambda: ri.Run.load("."),
+    "load a number": lambda: ri.Run.load(5),
+}
+
+
+@pytest.mark.parametrize("name", list(SURFACES))
+def test_each_surface_refuses_with_the_library_s_error(name):
+    with pytest.raises(ri.RobustImpedanceError) as info:
+        SURFACES[name]()
+    assert str(info.value)
+
+
 def test_a_one_tick_run_has_metrics(tmp_path):
     run = ri.simulate(two, vs(), duration=1e-3, q0=q0, progress=False)
     assert len(run) == 2 and run.metrics()["status"] == "completed"
