@@ -117,13 +117,18 @@ def write_atomically(path: Path, write: Callable[[IO[bytes]], Any]) -> None:
     if path.is_dir():
         raise RunFileError(f"cannot write {path}: it is a folder")
     try:
-        mode = path.stat().st_mode
+        mode: int | None = path.stat().st_mode
     except OSError:
         mode = None
-    if mode is not None and (stat.S_ISFIFO(mode) or _is_terminal_or_stdout(path)):
-        _write_directly(path, write)  # a pipe or the terminal: no temporary, no rename
+    device = mode is not None and (stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode))
+    if (
+        str(path) in ("/dev/stdout", "/dev/stderr")
+        or (mode is not None and stat.S_ISFIFO(mode))
+        or (device and stat.S_ISCHR(mode or 0) and _is_terminal(path))
+    ):
+        _write_directly(path, write)  # a pipe, the terminal, the standard streams: no temporary, no rename
         return
-    if mode is not None and (stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISSOCK(mode)):
+    if device:
         raise RunFileError(f"cannot write {path}: it is a device, not a file (a rename would replace the device node)")
     remove_stale_temporaries(path.parent)
     try:
@@ -156,10 +161,8 @@ def _umask() -> int:
     return mask
 
 
-def _is_terminal_or_stdout(path: Path) -> bool:
-    """``/dev/stdout``, ``/dev/stderr`` or a terminal: written as they are."""
-    if str(path) in ("/dev/stdout", "/dev/stderr"):
-        return True
+def _is_terminal(path: Path) -> bool:
+    """Whether the character device ``path`` is a terminal."""
     try:
         fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
     except OSError:

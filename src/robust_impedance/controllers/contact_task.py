@@ -164,6 +164,7 @@ class ContactTask:
     side_axes: tuple[int, ...] = ()
     predicted: ImpactPrediction | None = field(default=None, compare=False)
     _slide: np.ndarray = field(init=False, repr=False, compare=False)
+    _side: tuple[int, ...] = field(init=False, repr=False, compare=False, default=())
 
     def __post_init__(self) -> None:
         if isinstance(self.axis, bool) or not isinstance(self.axis, (int, np.integer)) or self.axis < 0:
@@ -191,6 +192,7 @@ class ContactTask:
         if any(i < 0 or i == self.axis for i in side):
             raise ConfigurationError(f"contact task: side_axes must be other task axes than {self.axis}, got {side}")
         object.__setattr__(self, "side_axes", side)
+        object.__setattr__(self, "_side", side)  # the tick's axes, made once (empty: every other axis, at first use)
         if self.contact_threshold >= abs(force):
             raise ConfigurationError(
                 f"contact task: contact_threshold {self.contact_threshold} N must be below |force| {abs(force)} N"
@@ -299,8 +301,9 @@ class ContactTask:
         """Whether |F| on the side axes is past :attr:`side_force_limit`."""
         limit = self.side_force_limit
         assert limit is not None
-        axes = self.side_axes or [i for i in range(F.size) if i != self.axis]
-        return any(abs(float(F[i])) > limit for i in axes)
+        if not self._side:  # every axis but the normal, for this task size (set once)
+            object.__setattr__(self, "_side", tuple(i for i in range(F.size) if i != self.axis))
+        return any(abs(float(F[i])) > limit for i in self._side)
 
     def outcome(self, st: TaskState) -> str:
         """The task's outcome in words: ``"done"``; a guard's (``"no contact"``, ``"contact

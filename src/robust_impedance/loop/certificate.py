@@ -19,10 +19,11 @@ coupling the per-loop conditions of D15 leave out: the task and the null-space l
 M⁻¹, the force path through the contact, the compensator, friction, the readings' delays.
 
 The eigenvalues that sampling moves (the over-gain modes, towards -1 and beyond) must lie
-inside the unit circle: that is the verdict. The slow ones the continuous design itself puts
-near 1 (the compensator's e^(AT), pure integrators, a free axis, the contact's own slow
-dynamics at frozen points) are reported, and a slow mode past 1 + :data:`SLOW_TOLERANCE` is
-said, but they are not a failure of the loop rate.
+inside the circle of radius :data:`FAST_LIMIT`. A slow mode past the unit circle by more than
+its finite-difference bound fails too (:func:`mode_verdict`): anywhere when it oscillates
+faster than :data:`OSCILLATION`, and at the settled points whatever it is; the design's own
+integrators (A or K_m zero on an axis) are exempt, and a slower drift at a moment of a
+transient is reported. That is the verdict.
 
 It needs of a plant :meth:`~robust_impedance.loop.plants.Plant.snapshot` and ``restore``, and
 of a controller only the :class:`~robust_impedance.controllers.base.Controller` contract: the
@@ -56,9 +57,8 @@ from robust_impedance.loop.plants import PinocchioPlant, Plant, PlantSnapshot
 #: contact's own resonance); the others are the loop's sampled, fast modes, which the period
 #: limits (the over-gain modes near -1 have |log μ| near π).
 SLOW = 0.2
-#: A slow mode may sit on the unit circle (a pure integrator) up to this much outside it: the
-#: finite differences' own error near a regularised friction law (relative (h/v_s)², 1e-6)
-#: and growth slower than 1/s at 1 kHz, which is the continuous design's, not the sampling's.
+#: The former tolerance of slow modes past the unit circle (kept for code that reads it; the
+#: verdict now uses each mode's finite-difference bound and :data:`INTEGRATOR_TOLERANCE`).
 SLOW_TOLERANCE = 1e-3
 #: The sampled modes must lie inside this circle (the unit circle with a margin: at 0.99 a
 #: mode decays by half in 69 ticks; on paper_elastic's light corner the hold's torque
@@ -312,8 +312,8 @@ class Linearisation:
         outside: The slow modes past the unit circle by more than their bound (not an
             integrator of the design): each fails the loop.
         exempt: How many modes at 1 were taken as the design's own integrators.
-        drift: Real slow modes past 1 beyond the integrators (reported, not failed:
-            :func:`mode_verdict`).
+        drift: |μ| of the slow modes past 1 beyond the integrators that do not fail (real or
+            slower than :data:`OSCILLATION`, at a transient's moment: reported; :func:`mode_verdict`).
         named: What the worst outside mode is (its frequency and the state it lives in), or "".
         event: What the operating point is (``"start"``, ``"contact"``, ``"release"``, a
             contact task's phase, ``"settled"``, ``"end"``, ...; "" for a point given).
@@ -891,7 +891,7 @@ def _own_points(own: EventPoints, sequence: Sequence[tuple[str, int]]) -> list[t
     same_states = [s for s, _ in own.sequence] == [s for s, _ in sequence]
     out = []
     for ev, pt in zip(own.events, own.points, strict=True):
-        if ev in ("start", "end", "settled", "middle"):
+        if ev == "start" or ev in SETTLED_EVENTS:
             continue
         if same_states and not _mode_change(ev, own.sequence):
             continue
@@ -1166,7 +1166,8 @@ def certified_scale(
             loop = TickMap(plant, ctl.fork(), delays)
             point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
             assert point is not None
-            verdict = mode_verdict(np.linalg.eigvals(loop.jacobian(point)), None, ctl.integrators(), ctl.period)
+            mu = np.linalg.eigvals(loop.jacobian(point))
+            verdict = mode_verdict(mu, None, ctl.integrators(), ctl.period, e.event in SETTLED_EVENTS)
             if not verdict.fast < FAST_LIMIT or verdict.outside:
                 return False
         return True
