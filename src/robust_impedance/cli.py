@@ -360,14 +360,20 @@ def cmd_check(args) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SampledDataWarning)
             trades = trade(b)
+    frame = b.reference.task.frame
     if args.json:
         data = report.to_dict()
+        data["task_axes"] = list(b.reference.task.axes)
+        data["task_frame"] = None if frame is None else frame.tolist()  # columns: the task's axes, world axes
         data["trade"] = [
             {"choice": label, **(a.to_dict() if not isinstance(a, str) else {"error": a})} for label, a in trades
         ]
         print(json.dumps(data, indent=2, default=jsonable))
     else:
         print(report.text())
+        if frame is not None:
+            axes = ", ".join(f"{a} = {[round(float(c), 4) for c in frame[:, k]]}" for k, a in enumerate("xyz"))
+            print(f"  task frame (the surface's; figures on its axes): {axes} in world axes")
         if trades:
             print("  the trade (predicted over each choice's certified box):")
             for label, a in trades:

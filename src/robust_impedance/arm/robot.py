@@ -69,19 +69,34 @@ class TaskSpace:
         axes: A preset name (``"planar"``, ``"position"``, ``"pose"``) or a sequence of axis
             names, in the order the task vector uses them.
         origin: For a partial orientation task (one or two rotation axes), the rotation R_c
-            (3, 3) its rotation-vector coordinates are measured from (default identity; a
-            :class:`Robot` uses the frame's orientation at its neutral configuration).
+            (3, 3) its rotation-vector coordinates are measured from, in the task's frame
+            (default identity; a :class:`Robot` uses the frame's orientation at its neutral
+            configuration).
+        frame: The task's frame R_s (3, 3): a constant rotation whose columns are the task
+            frame's axes in world axes (a contact task's surface frame, docs/derivations.md
+            D24). Every task quantity is then expressed in it: positions R_sᵀ p, orientations
+            R_sᵀ R, velocities and Jacobian rows R_sᵀ J, forces R_sᵀ F. Default (None): the
+            world axes themselves, at no cost. Axes a task leaves out must be the frame's own
+            (a planar task's frame turns about the missing axis).
 
     Attributes:
         axes: The axis names, shape (m,).
         rows: Their row indices in a 6-D ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
         dim: m, the task dimension.
+        frame: R_s (3, 3), or None (world axes).
     """
 
-    def __init__(self, axes: str | Sequence[str] | TaskSpace = "planar", origin: np.ndarray | None = None):
+    def __init__(
+        self,
+        axes: str | Sequence[str] | TaskSpace = "planar",
+        origin: np.ndarray | None = None,
+        frame: np.ndarray | None = None,
+    ):
         if isinstance(axes, TaskSpace):
             if origin is None and axes.origin_given:
                 origin = axes.origin
+            if frame is None:
+                frame = axes.frame
             axes = axes.axes
         if isinstance(axes, str):
             if axes not in TASK_PRESETS:
@@ -135,6 +150,31 @@ class TaskSpace:
         #: three), 2 log3(R R_cᵀ) (one or two, R_cᵀ = :attr:`origin_transpose`).
         self.error_mode = 0 if not self.has_rotation else (2 if self.partial_rotation else 1)
         self._no_rotation = np.zeros(3)
+        self.frame: np.ndarray | None = None
+        self._frameT: np.ndarray | None = None
+        if frame is not None:
+            R_s = _rotation_matrix(frame, "a task's frame")
+            if not np.array_equal(R_s, np.eye(3)):
+                self._check_frame(R_s)
+                self.frame = R_s
+                self._frameT = R_s.T.copy()
+
+    def _check_frame(self, R_s: np.ndarray) -> None:
+        """Refuse a frame that turns a translational axis the task leaves out into the ones it
+        keeps (a planar task's coordinates would then depend on the z it does not control; on
+        a planar arm its Jacobian would lose rank). Rotation coordinates may be turned freely:
+        one or two of them are then the rotation-vector components about the frame's axes.
+        """
+        kept = set(self.rows.tolist())
+        for k in range(3):
+            if k in kept or not self.translational.any():
+                continue
+            if not np.allclose(R_s[:, k], np.eye(3)[k], atol=1e-9):
+                raise TaskSpaceError(
+                    f"the task's frame turns the world's {_AXES[k]} axis, which the task {list(self.axes)} leaves "
+                    f"out, into the ones it keeps: a task without all three translational axes takes a frame "
+                    f"that turns about its missing axis only, got {np.round(R_s, 6).tolist()}"
+                )
 
     @property
     def origin_transpose(self) -> np.ndarray:
@@ -142,6 +182,8 @@ class TaskSpace:
         return self._originT
 
     def __repr__(self) -> str:
+        if self.frame is not None:
+            return f"TaskSpace({list(self.axes)!r}, frame={np.round(self.frame, 6).tolist()!r})"
         return f"TaskSpace({list(self.axes)!r})"
 
     def __eq__(self, other) -> bool:
@@ -149,16 +191,46 @@ class TaskSpace:
             isinstance(other, TaskSpace)
             and other.axes == self.axes
             and (not self.partial_rotation or np.array_equal(other.origin, self.origin))
+            and _same_frame(other.frame, self.frame)
         )
 
+    def to_frame(self, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A frame's world position (3,) [m] and rotation (3, 3) in the task's frame: R_sᵀ p,
+        R_sᵀ R (the same arrays without a :attr:`frame`).
+        """
+        FT = self._frameT
+        if FT is None:
+            return position, rotation
+        return FT.dot(position), FT.dot(rotation)
+
+    def vector_to_frame(self, vector: np.ndarray) -> np.ndarray:
+        """A world vector (3,) (a force [N], a velocity, a direction) in the task's frame:
+        R_sᵀ u (the same array without a :attr:`frame`).
+        """
+        FT = self._frameT
+        return vector if FT is None else FT.dot(vector)
+
+    def frame_axis(self, axis: int) -> np.ndarray:
+        """The world direction (3,) of translational task axis ``axis`` (an index into the task
+        vector): a column of :attr:`frame` (a world axis without one).
+        """
+        if not self.translational[axis]:
+            raise TaskSpaceError(f"task axis {self.axes[axis]!r} is not translational")
+        k = int(self.rows[axis])
+        return np.eye(3)[k] if self.frame is None else self.frame[:, k].copy()
+
     def coordinates(self, placement: pin.SE3) -> np.ndarray:
-        """Task coordinates x of a frame placement, shape (m,): [m] and [rad]."""
+        """Task coordinates x of a frame placement (world), shape (m,): [m] and [rad], in
+        the task's frame.
+        """
         return self.coordinates_at(placement.translation, placement.rotation)
 
     def coordinates_at(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
         """:meth:`coordinates` of a frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
         world axes (a fresh array (m,)).
         """
+        if self._frameT is not None:
+            position, rotation = self.to_frame(position, rotation)
         if not self.has_rotation:  # the position's components (a fresh array)
             return position[self._tr_rows].copy()
         six = np.empty(6)
@@ -173,6 +245,8 @@ class TaskSpace:
         """The task components (m,) of a world-axis force (3,) [N]: its translational axes,
         zero on the orientation axes (a contact point exerts no moment).
         """
+        if self._frameT is not None:
+            force = self._frameT.dot(force)
         if not self.has_rotation:
             return force[self._tr_rows].copy()
         out = np.zeros(self.dim)
@@ -192,25 +266,35 @@ class TaskSpace:
         arm's own) on the free ones, so e = 0 exactly when x = x_d.
 
         Args:
-            x: Measured task coordinates, shape (m,).
-            rotation: Measured frame rotation R, shape (3, 3).
+            x: Measured task coordinates, shape (m,) (in the task's frame).
+            rotation: Measured frame rotation R, shape (3, 3) (world axes).
             x_d: Desired task coordinates, shape (m,).
         """
         position = np.zeros(3)
         position[self._tr_rows] = x[self._tr_pos]
-        return self.error_at(position, rotation, x_d)
+        if self._frameT is not None:
+            rotation = self._frameT.dot(rotation)
+        return self.error_local(position, rotation, x_d)
 
     def error_at(self, position: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
-        """Task error e (m,) from the frame's position (3,) [m] and rotation (3, 3) directly,
-        as :meth:`error` (one log3 for an orientation task, none otherwise). For a full
-        orientation R_dᵀ of the last r_d is kept, so a constant desired orientation costs no
-        exp3 (not thread-safe: give each thread its own robot).
+        """Task error e (m,) from the frame's world position (3,) [m] and rotation (3, 3)
+        directly, as :meth:`error` (one log3 for an orientation task, none otherwise). For a
+        full orientation R_dᵀ of the last r_d is kept, so a constant desired orientation costs
+        no exp3 (not thread-safe: give each thread its own robot).
+        """
+        if self._frameT is not None:
+            position, rotation = self.to_frame(position, rotation)
+        return self.error_local(position, rotation, x_d)
+
+    def error_local(self, position: np.ndarray, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """:meth:`error_at` of a position and rotation already in the task's frame
+        (:meth:`to_frame`).
         """
         if not self.has_rotation:
             return position[self._tr_rows] - x_d
         e = np.empty(self.dim)
         e[self._tr_pos] = position[self._tr_rows] - x_d[self._tr_pos]
-        e[self._rot_pos] = self.rotation_error(rotation, x_d)[self._rot_rows]
+        e[self._rot_pos] = self._rotation_error(rotation, x_d)[self._rot_rows]
         if self.partial_rotation:
             e[self._rot_pos] -= x_d[self._rot_pos]
         return e
@@ -218,8 +302,15 @@ class TaskSpace:
     def rotation_error(self, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         """The rotation vector (3,) [rad] that :attr:`error_layout` reads: log3(R R_dᵀ) for a
         full orientation (R_dᵀ cached as in :meth:`error_at`), the rotation-vector coordinates
-        log3(R R_cᵀ) for a partial one, zeros for a task without rotation axes.
+        log3(R R_cᵀ) for a partial one, zeros for a task without rotation axes; R the world
+        rotation, taken into the task's frame.
         """
+        if self._frameT is not None:
+            rotation = self._frameT.dot(rotation)
+        return self._rotation_error(rotation, x_d)
+
+    def _rotation_error(self, rotation: np.ndarray, x_d: np.ndarray) -> np.ndarray:
+        """:meth:`rotation_error` of a rotation already in the task's frame."""
         if not self.has_rotation:
             return self._no_rotation
         if self.partial_rotation:
@@ -242,8 +333,14 @@ class TaskSpace:
         and angular velocity). A partial orientation task's rotation rows are those of the
         rotation vector r = log3(R): ṙ = Jlog3(R) Rᵀ ω, so J_r = A J_ω with A = Jlog3(R) Rᵀ,
         and J̇_r = Ȧ J_ω + A J̇_ω with Ȧ = Hlog3(R, Rᵀ ω) Rᵀ - Jlog3(R) [Rᵀ ω]× Rᵀ
-        (docs/derivations.md D13).
+        (docs/derivations.md D13). With a :attr:`frame`, J6, J̇6 and R are first taken into
+        it (R_sᵀ on the linear and the angular rows, R_sᵀ R; D24).
         """
+        FT = self._frameT
+        if FT is not None:
+            J6 = np.vstack((FT.dot(J6[:3]), FT.dot(J6[3:])))
+            Jdot6 = np.vstack((FT.dot(Jdot6[:3]), FT.dot(Jdot6[3:])))
+            rotation = FT.dot(rotation)
         if not self.partial_rotation:
             return J6[self.index], Jdot6[self.index]
         Jw, Jwd = J6[3:], Jdot6[3:]
@@ -262,17 +359,24 @@ class TaskSpace:
         return J, Jd
 
 
+def _same_frame(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Whether two task frames are the same (None: the world's axes)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
+
+
 #: Closest a partial orientation task may come to a half-turn [rad] (the rotation-vector chart's cut).
 HALF_TURN_MARGIN = 0.02
 
 
-def _rotation_matrix(value: Any) -> np.ndarray:
+def _rotation_matrix(value: Any, what: str = "a task's origin") -> np.ndarray:
     try:
         R = np.array(value, dtype=float).reshape(3, 3)
     except (TypeError, ValueError):
-        raise TaskSpaceError(f"a task's origin must be a 3x3 rotation matrix, got {value!r}") from None
+        raise TaskSpaceError(f"{what} must be a 3x3 rotation matrix, got {value!r}") from None
     if not (np.all(np.isfinite(R)) and np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
-        raise TaskSpaceError(f"a task's origin must be a rotation matrix (orthonormal, det +1), got {R.tolist()}")
+        raise TaskSpaceError(f"{what} must be a rotation matrix (orthonormal, det +1), got {R.tolist()}")
     return R
 
 
@@ -406,7 +510,8 @@ class Robot:
         if self.task.partial_rotation and not self.task.origin_given:  # measured from the neutral orientation
             neutral_data = model.createData()
             pin.framesForwardKinematics(model, neutral_data, pin.neutral(model))
-            self.task = TaskSpace(self.task.axes, neutral_data.oMf[self.frame_id].rotation)
+            R0 = self.task.to_frame(np.zeros(3), neutral_data.oMf[self.frame_id].rotation)[1]
+            self.task = TaskSpace(self.task.axes, R0, frame=self.task.frame)
         self.n = model.nv
         self.m = self.task.dim
         if self.m > self.n:
@@ -485,7 +590,7 @@ class Robot:
         task = self.task
         J6 = as_6xn(pin.getFrameJacobian(model, data, fid, self._lwa))
         Jd6 = as_6xn(pin.getFrameJacobianTimeVariation(model, data, fid, self._lwa))
-        if task.partial_rotation:
+        if task.partial_rotation or task.frame is not None:
             J, Jd = task.jacobians(J6, Jd6, placement.rotation, v)
             return J, Jd, placement
         idx = task.index

@@ -562,6 +562,9 @@ class Controller(ABC):
         layer = self.boundary_layer
         if self.task is not None:
             parameters = {**parameters, "task": self.task.describe()}
+        frame = self.robot.task.frame
+        if frame is not None:  # the task's axes in world axes (columns; docs/derivations.md D24)
+            parameters = {**parameters, "task_frame": frame.tolist()}
         return ControllerInfo(
             type(self).__name__,
             self.period,

@@ -43,6 +43,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from robust_impedance._checks import number
 from robust_impedance.arm.robot import Robot, as_6xn
@@ -390,12 +391,41 @@ def _timer(st: TaskState, name: str, t: float, condition: bool, hold: float) -> 
     return st, t - began >= hold - 1e-12
 
 
+def surface_frame(direction: npt.ArrayLike, normal: npt.ArrayLike) -> np.ndarray:
+    """The task frame R_s (3, 3) of a contact task on a tilted surface (docs/derivations.md
+    D24): the smallest rotation that turns ``direction`` (the world direction the task axis
+    pushes in: σ e_axis) onto ``normal`` (the direction the arm pushes the surface in), about
+    their common perpendicular. It keeps the surface's level direction (perpendicular to both)
+    a task axis, and turns the others into the surface's plane: on a table tilted about x, x
+    stays level and y runs up the slope. The identity when they agree.
+
+    Raises:
+        ConfigurationError: a zero or non-finite vector, or ``normal`` not within 90° of
+            ``direction`` (the push would be away from the surface).
+    """
+    a = np.asarray(direction, dtype=float).reshape(3)
+    b = np.asarray(normal, dtype=float).reshape(3)
+    for name, u in (("direction", a), ("normal", b)):
+        if not (np.all(np.isfinite(u)) and np.linalg.norm(u) > 0):
+            raise ConfigurationError(f"surface frame: {name} must be a finite non-zero vector, got {u.tolist()}")
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    cos = float(np.clip(a.dot(b), -1.0, 1.0))
+    if cos <= 0.0:
+        raise ConfigurationError(
+            f"surface frame: the task axis pushes along {np.round(a, 4).tolist()}, {math.degrees(math.acos(cos)):.1f} "
+            f"deg from the surface's normal {np.round(b, 4).tolist()}: the push would be away from the surface"
+        )
+    axis = np.cross(a, b)
+    sin = float(np.linalg.norm(axis))
+    if sin < 1e-12:
+        return np.eye(3)
+    return np.asarray(pin.exp3(axis / sin * math.atan2(sin, cos)))
+
+
 def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> float:
     """Λ_n = 1 / (nᵀ J M⁻¹ Jᵀ n) [kg]: the inertia the arm's frame presents along the world
     direction ``normal`` at q (J the frame's translational Jacobian).
     """
-    import pinocchio as pin
-
     q = robot.check_state(q)[0]
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
@@ -453,4 +483,5 @@ __all__ = [
     "apparent_inertia",
     "approach_speed_for",
     "impact_prediction",
+    "surface_frame",
 ]

@@ -605,8 +605,11 @@ class VSMRCController(Controller):
         else:
             land[0] = -1.0
         y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
+        position, rotation = placement.translation, placement.rotation
+        if task_space.frame is not None:  # the task's frame (D24)
+            position, rotation = task_space.to_frame(position, rotation)
         frob = kernel.reference_motion(
-            self._K, self._scratch, ref, placement.translation, placement.rotation, task_space.error_layout,
+            self._K, self._scratch, ref, position, rotation, task_space.error_layout,
             task_space.error_mode, J, Jdot, q, v, F, z, st.q_posture, self.posture_gain,
         )  # fmt: skip
         if task_space.error_mode == 2:

@@ -1164,7 +1164,7 @@ def certified_scale(
         for e in chosen:
             plant = PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps)
             loop = TickMap(plant, ctl.fork(), delays)
-            point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
+            point = e.point if e.point is not None else operating_points(loop, q0, v0, 0.0, 0)[0][0]
             assert point is not None
             mu = np.linalg.eigvals(loop.jacobian(point))
             verdict = mode_verdict(mu, None, ctl.integrators(), ctl.period, e.event in SETTLED_EVENTS)

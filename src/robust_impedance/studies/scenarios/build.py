@@ -12,16 +12,21 @@ from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from robust_impedance.analysis.loop_rate import Design
 from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty, certified_box
 from robust_impedance.arm.inertia import Payload, perturbed
-from robust_impedance.arm.robot import Robot, load_robot
+from robust_impedance.arm.robot import Robot, TaskSpace, load_robot
 from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCController
-from robust_impedance.controllers.contact_task import ContactTask, approach_speed_for, impact_prediction
+from robust_impedance.controllers.contact_task import (
+    ContactTask,
+    approach_speed_for,
+    impact_prediction,
+    surface_frame,
+)
 from robust_impedance.controllers.impedance import (
     CompensatorGains,
     DesiredImpedance,
@@ -368,7 +373,7 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     if "surface" in imp:
         surface = _floats(scn, "impedance", "surface", f.size)
     elif isinstance(env, (ElasticWall, RigidWall)) and np.all(robot.task.rows[f] < 3):
-        surface = env.point[robot.task.rows[f]]
+        surface = robot.task.vector_to_frame(env.point)[robot.task.rows[f]]
     else:
         raise scn.error("[impedance] surface", "is required (no wall to take it from)")
     force = _profile(scn, "force", f.size, np.zeros(f.size))
@@ -435,20 +440,21 @@ def _task(
     speed, allowed = scn.get("task", "approach_speed"), scn.get("task", "allowed_impact")
     if (speed is None) == (allowed is None):
         raise scn.error("[task]", "give approach_speed [m/s] or allowed_impact [N] (one of them)")
-    if not isinstance(env, (ElasticWall, RigidWall)):
-        raise scn.error("[task]", "a contact task needs a wall or a table ([environment] type elastic or rigid)")
-    _check_push(scn, robot, axis, env)
+    surface = expected_surface(scn, env)
     damping = float(imp.Bm[axis, axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
     distance = scn.get("task", "approach_distance")
     side_limit = scn.get("task", "side_force_limit")
-    if distance is None:  # twice the start gap along the normal and 1 cm (the approach starts from rest)
-        gap = max(-env.penetration(robot.forward(q0).translation), 0.0)
-        distance = 2.0 * gap + 0.01
+    if distance is None:  # twice the expected start gap along the normal and 1 cm (the approach starts from rest)
+        distance = 2.0 * max(surface.gap(robot.forward(q0).translation), 0.0) + 0.01
     try:
         if allowed is not None:  # over the box: its heaviest plant has the largest apparent inertia
+            if not isinstance(env, (ElasticWall, RigidWall)):
+                raise scn.error(
+                    "[task] allowed_impact", "needs the surface's stiffness: an [environment] wall or table"
+                )
             heavy = unc.robot_at(unc.hi) if unc is not None else robot
-            speed = approach_speed_for(float(allowed), heavy, q0, env.normal, damping, stiffness or math.inf)
+            speed = approach_speed_for(float(allowed), heavy, q0, surface.normal, damping, stiffness or math.inf)
         slide = scn.get("task", "slide")
         keys = _TASK_KEYS
         task = ContactTask(
@@ -498,40 +504,105 @@ def _settle_above_noise(ctl: Controller, faults: Faults, robot: Robot) -> None:
         ctl.task = replace(task, settle_tolerance=floor)
 
 
-def _check_push(scn: Scenario, robot: Robot, axis: int, env: ElasticWall | RigidWall) -> None:
-    """Refuse a task whose force pushes away from the surface (its sign times its axis against
-    the wall's normal, the direction the arm pushes in); warn when the axis is tilted from the
-    normal (the force held is then not the normal force).
+class ExpectedSurface(NamedTuple):
+    """The surface a contact task expects (``[task] point`` and ``normal``, else the
+    environment's): where it plans its approach, apart from where the table really is.
+
+    Attributes:
+        point: A point of the surface (3,) [m], world axes.
+        normal: The unit direction the arm pushes it in (3,), world axes.
+    """
+
+    point: np.ndarray
+    normal: np.ndarray
+
+    def gap(self, position: np.ndarray) -> float:
+        """The distance [m] from ``position`` (3,) to the surface along the normal (> 0 before it)."""
+        return float(self.normal.dot(self.point - position))
+
+
+def expected_surface(scn: Scenario, env: Environment) -> ExpectedSurface:
+    """The scenario's task's expected surface (:class:`ExpectedSurface`).
 
     Raises:
-        ScenarioError: a rotational axis, or a push away from the surface.
+        ScenarioError: no surface to expect (no wall and no ``[task] point`` and ``normal``),
+            or a zero normal.
     """
-    name = robot.task.axes[axis]
+    wall = env if isinstance(env, (ElasticWall, RigidWall)) else None
+    given = {k: scn.get("task", k) for k in ("point", "normal")}
+    if wall is None and any(v is None for v in given.values()):
+        raise scn.error(
+            "[task]",
+            "a contact task needs a wall or a table ([environment] type elastic or rigid), or the surface it expects "
+            "([task] point and normal)",
+        )
+    point = _floats(scn, "task", "point", 3) if given["point"] is not None else wall.point  # type: ignore[union-attr]
+    normal = _floats(scn, "task", "normal", 3) if given["normal"] is not None else wall.normal  # type: ignore[union-attr]
+    size = float(np.linalg.norm(normal))
+    if not size > 0:
+        raise scn.error("[task] normal", f"must be a non-zero direction, got {normal.tolist()}")
+    return ExpectedSurface(np.asarray(point, dtype=float), normal / size)
+
+
+def _task_frame(scn: Scenario, robot: Robot, env: Environment) -> Robot:
+    """The scenario's arm with its contact task's frame (docs/derivations.md D24): with
+    ``[task] frame = "surface"`` (the default) the task's axes turned (:func:`surface_frame`)
+    so that the task axis lies along the expected surface's normal and the slide in its plane;
+    ``"world"`` keeps the world's and warns when the axis is tilted from the normal (the force
+    held along it is then not the normal force). The arm as it is without a ``[task]``.
+
+    Raises:
+        ScenarioError: a rotational axis, a push away from the surface (exit 2), or a frame
+            the task's axes cannot take (a planar task on a surface tilted out of its plane).
+    """
+    if "task" not in scn.data:
+        return robot
+    axes = list(robot.task.axes)
+    name = scn.get("task", "axis")
+    if name not in axes:
+        raise scn.error("[task] axis", f"must be a task axis among {axes}, got {name!r}")
     if name not in ("x", "y", "z"):
         raise scn.error(
             "[task] axis", f"must be a translational axis (x, y or z) along the surface normal, got {name!r}"
         )
-    e = np.eye(3)["xyz".index(name)]
+    surface = expected_surface(scn, env)
     sign = math.copysign(1.0, float(scn.get("task", "force")))
-    along = float(sign * e.dot(env.normal))
+    push = sign * robot.task.frame_axis(axes.index(name))
+    along = float(push.dot(surface.normal))
     if along <= 0.0:
         raise scn.error(
             "[task] force",
             f"F_d = {float(scn.get('task', 'force')):g} N along {name} pushes away from the surface (its normal, the "
-            f"direction the arm pushes in, is {np.round(env.normal, 4).tolist()}): flip the force's sign",
+            f"direction the arm pushes in, is {np.round(surface.normal, 4).tolist()}): flip the force's sign",
         )
     tilt = math.degrees(math.acos(min(along, 1.0)))
-    if tilt > _TILT_WARNING:
-        warnings.warn(
-            f"[task]: the task axis {name} is {tilt:.1f} deg from the surface normal: the force held along {name} "
-            "is not the normal force, and the slide is not in the surface's plane",
-            RobustImpedanceWarning,
-            stacklevel=4,
-        )
+    if scn.get("task", "frame") == "world":
+        if tilt > _TILT_WARNING:
+            warnings.warn(
+                f"[task]: the task axis {name} is {tilt:.1f} deg from the surface normal: the force held along {name} "
+                "is not the normal force, and the slide is not in the surface's plane (frame = 'surface' turns the "
+                "task's axes onto the surface)",
+                RobustImpedanceWarning,
+                stacklevel=4,
+            )
+        return robot
+    frame = surface_frame(push, surface.normal)
+    if np.array_equal(frame, np.eye(3)):
+        return robot
+    try:
+        return robot.with_task(task=TaskSpace(robot.task.axes, frame=frame))
+    except RobustImpedanceError as exc:
+        raise scn.error("[task] normal", f"the surface {tilt:.1f} deg from the task axis {name}: {exc}") from None
 
 
 def _predicted(
-    ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment, unc: Uncertainty | None, allowed: Any = None
+    scn: Scenario,
+    ctl: Controller,
+    robot: Robot,
+    q0: np.ndarray,
+    env: Environment,
+    unc: Uncertainty | None,
+    allowed: Any = None,
 ) -> None:
     """The controller's task with its landing predicted, with the impedance the controller
     holds (a design may have raised B along the normal) and the box's heaviest plant (every
@@ -540,8 +611,9 @@ def _predicted(
     the design leaves exceeds the press force, or the predicted impact the allowed one.
     """
     task = ctl.task
-    if task is None or not isinstance(env, (ElasticWall, RigidWall)):
+    if task is None:
         return
+    normal = expected_surface(scn, env).normal
     heavy = robot
     if unc is not None:
         try:
@@ -550,7 +622,7 @@ def _predicted(
             heavy = robot
     damping = float(ctl.impedance.Bm[task.axis, task.axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
-    predicted = impact_prediction(heavy, q0, env.normal, task.approach_speed, damping, stiffness)
+    predicted = impact_prediction(heavy, q0, normal, task.approach_speed, damping, stiffness)
     ctl.task = replace(task, predicted=predicted)
     approach = damping * task.approach_speed
     if approach > abs(task.force):
@@ -860,6 +932,8 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         )
     reference = scenario_robot(scn)
     q0, v0 = _initial_state(scn, reference)
+    env = _environment(scn, reference, q0)
+    reference = _task_frame(scn, reference, env)  # a contact task's axes on its surface (D24)
     unc = scenario_uncertainty(scn, reference)
     nominal = unc.nominal_robot() if unc is not None else reference
     if plant == "true":
@@ -868,12 +942,11 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         true_plant = nominal
     else:
         raise scn.error("plant", f"must be 'true' or 'exact', got {plant!r}")
-    env = _environment(scn, reference, q0)
     imp = _impedance(scn, reference, q0, env)
     task = _task(scn, reference, q0, env, imp, unc)
     kind = controller or scn.get("controller", "type")
     ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
-    _predicted(ctl, reference, q0, env, unc, scn.get("task", "allowed_impact") if "task" in scn.data else None)
+    _predicted(scn, ctl, reference, q0, env, unc, scn.get("task", "allowed_impact") if "task" in scn.data else None)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
         sensor_noise=float(scn.get("simulation", "sensor_noise")),

@@ -339,6 +339,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "task": {
         "type": Key("string", "contact", doc="the task", choices=("contact",)),
         "axis": Key("string", REQUIRED, doc="the surface normal's task axis (a force axis), e.g. 'z'"),
+        "point": Key(
+            "numbers", None, "m", "a point of the surface the task expects, world axes (default: the environment's)"
+        ),
+        "normal": Key(
+            "numbers",
+            None,
+            "",
+            "the direction the arm pushes the expected surface in, world axes (default: the environment's normal)",
+        ),
+        "frame": Key(
+            "string",
+            "surface",
+            doc="the task's axes: 'surface' turns them so that axis lies along the normal (the slide in the "
+            "surface's plane); 'world' keeps the world's",
+            choices=("surface", "world"),
+        ),
         "force": Key("number", REQUIRED, "N", "the pressing force F_d on the axis (its sign: the push)"),
         "approach_speed": Key("positive", None, "m/s", "approach speed (or allowed_impact)"),
         "allowed_impact": Key("positive", None, "N", "sets the approach speed on an elastic surface"),

@@ -1,0 +1,176 @@
+"""The surface's frame (docs/derivations.md D24): a task space turned by a constant rotation,
+checked against the world's quantities turned by hand and by finite differences, and a
+contact task on a tilted table run through."""
+
+import math
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.arm.robot import TaskSpace
+from robust_impedance.controllers.contact_task import RELEASE, SLIDE, surface_frame
+from robust_impedance.errors import ConfigurationError, RobustImpedanceWarning, TaskSpaceError
+from robust_impedance.studies.scenarios.schema import ScenarioError
+
+TILT = math.radians(25.0)
+#: The push onto a table tilted 25° about x (down, and toward +y).
+PUSH = np.array([0.0, math.sin(TILT), -math.cos(TILT)])
+
+
+def _frame() -> np.ndarray:
+    return surface_frame([0.0, 0.0, -1.0], PUSH)
+
+
+def test_the_surface_frame_is_the_smallest_rotation_onto_the_normal():
+    R = _frame()
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-14) and np.linalg.det(R) == pytest.approx(1.0)
+    assert np.allclose(R @ [0.0, 0.0, -1.0], PUSH, atol=1e-14)  # the task axis's push onto the normal
+    assert np.allclose(R[:, 0], [1.0, 0.0, 0.0], atol=1e-14)  # the level direction stays
+    assert np.allclose(R[:, 1], [0.0, math.cos(TILT), math.sin(TILT)], atol=1e-14)  # y runs up the slope
+    assert np.array_equal(surface_frame([0, 0, -1], [0, 0, -2]), np.eye(3))
+    rng = np.random.default_rng(3)
+    for _ in range(20):  # any pair within 90°: onto, and about their common perpendicular
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        if a.dot(b) <= 0:
+            b = -b
+        R = surface_frame(a, b)
+        assert np.allclose(R @ (a / np.linalg.norm(a)), b / np.linalg.norm(b), atol=1e-12)
+        k = np.cross(a, b)
+        assert np.allclose(R @ k, k, atol=1e-12)
+    with pytest.raises(ConfigurationError, match="away from the surface"):
+        surface_frame([0, 0, -1], [0, 0, 1])
+    with pytest.raises(ConfigurationError, match="non-zero"):
+        surface_frame([0, 0, 0], [0, 0, 1])
+
+
+@pytest.mark.parametrize("axes", ["position", "pose", ["x", "y", "z", "rz"]])
+def test_the_turned_task_is_the_world_s_turned(axes):
+    """x = R_sᵀ p, J = R_sᵀ J_world (the rates by finite differences), F = R_sᵀ F_world, and
+    the orientation error R_sᵀ log3(R R_dᵀ)."""
+    world = ri.load_robot("panda", frame="panda_hand_tcp", task=axes)
+    R_s = _frame()
+    turned = world.with_task(task=TaskSpace(world.task.axes, frame=R_s))
+    rng = np.random.default_rng(0)
+    q = world.neutral() + 0.3 * rng.normal(size=world.n)
+    v = rng.normal(size=world.n)
+    tw, tt = world.terms(q, v), turned.terms(q, v)
+    trans = world.task.translational
+    assert np.allclose(tt.x[trans], (R_s.T @ tw.position)[world.task.rows[trans]], atol=1e-14)
+    J6 = pin.getFrameJacobian(world.model, world.data, world.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    assert np.allclose(tt.J[trans], (R_s.T @ J6[:3])[world.task.rows[trans]], atol=1e-12)
+    h = 1e-6
+    for i, row in enumerate(turned.task.rows):  # ẋ = J q̇ and ẍ = J q̈ + J̇ q̇ by central differences
+        if row >= 3 and not turned.task.partial_rotation:
+            continue  # a full orientation's rates are the angular velocity (below)
+        xp = turned.terms(q + h * v, v).x
+        xm = turned.terms(q - h * v, v).x
+        assert (xp[i] - xm[i]) / (2 * h) == pytest.approx(tt.J[i] @ v, abs=1e-6)
+    if not turned.task.partial_rotation and turned.task.has_rotation:
+        w_world = tw.J[3:] @ v
+        assert np.allclose(tt.J[3:] @ v, R_s.T @ w_world, atol=1e-12)
+    Jd_fd = (turned.terms(q + h * v, v).J - turned.terms(q - h * v, v).J) / (2 * h)
+    assert np.allclose(tt.Jdot, Jd_fd, atol=1e-5)
+    F = rng.normal(size=3)
+    assert np.allclose(turned.task.force_components(F)[trans], (R_s.T @ F)[turned.task.rows[trans]])
+    # the error against a desired pose: zero there, and the world's error turned
+    qd = q + 0.05 * rng.normal(size=world.n)
+    placement_d = world.forward(qd)
+    e_t = turned.task.error_at(tw.position, tw.rotation, turned.task.coordinates(placement_d))
+    e_w = world.task.error_at(tw.position, tw.rotation, world.task.coordinates(placement_d))
+    assert np.allclose(e_t[trans], (R_s.T @ (tw.position - placement_d.translation))[turned.task.rows[trans]])
+    if world.task.has_rotation and not world.task.partial_rotation:
+        assert np.allclose(e_t[3:], R_s.T @ e_w[3:], atol=1e-12)
+    pd = turned.forward(qd)
+    assert np.allclose(turned.task.error_at(pd.translation, pd.rotation, turned.task.coordinates(pd)), 0.0, atol=1e-12)
+
+
+def test_the_compiled_tick_agrees_with_the_reference_tick_in_a_turned_frame():
+    robot = ri.load_robot("panda", frame="panda_hand_tcp", task="pose")
+    robot = robot.with_task(task=TaskSpace("pose", frame=_frame()))
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    x0 = robot.task.coordinates(robot.forward(q0))
+    imp = ri.DesiredImpedance(np.eye(6) * 2.0, np.eye(6) * 60.0, np.eye(6) * 450.0, np.eye(6),
+                              motion=ri.MinimumJerk(x0, x0 + [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], 0.5))  # fmt: skip
+    a = ri.VSMRCController(robot, imp, ri.compensator_gains(imp, -10.0 * np.eye(6)), D=20.0 * np.eye(6), eps=0.5,
+                           boundary_layer=0.05, period=1e-3, check_loop_rate=False)  # fmt: skip
+    b = a.fork()
+    b.tick = b.tick_reference  # compute() calls the plain numpy tick
+    rng = np.random.default_rng(1)
+    for k in range(20):
+        q = q0 + 0.01 * rng.normal(size=7)
+        v = 0.1 * rng.normal(size=7)
+        F = rng.normal(size=6)
+        ta = np.asarray(a.compute(k * 1e-3, q, v, F)[0])
+        tb = np.asarray(b.compute(k * 1e-3, q, v, F)[0])
+        assert np.allclose(ta, tb, rtol=1e-10, atol=1e-9)
+        assert np.allclose(a.state.z, b.state.z, rtol=1e-12, atol=1e-12)
+
+
+def test_a_frame_must_turn_about_the_axes_a_task_leaves_out():
+    about_z = pin.exp3(np.array([0.0, 0.0, 0.4]))
+    TaskSpace("planar", frame=about_z)  # a planar task turned in its plane
+    with pytest.raises(TaskSpaceError, match="leaves out"):
+        TaskSpace("planar", frame=_frame())
+    TaskSpace(["x", "y", "z", "rz"], frame=_frame())  # rotation coordinates about the frame's axes
+    with pytest.raises(TaskSpaceError, match="rotation matrix"):
+        TaskSpace("position", frame=np.ones((3, 3)))
+    assert TaskSpace("pose", frame=np.eye(3)).frame is None  # the identity is the world's (no cost)
+
+
+def _tilted(slide, **task) -> dict:
+    data = ri.load_scenario("panda_touch").data
+    p = np.array([0.307, 0.0, 0.48687])  # the tool at the start
+    env = {**data["environment"], "point": (p + 0.02 * PUSH).tolist(), "normal": PUSH.tolist()}
+    return {**data, "environment": env, "task": {**data["task"], "slide": slide, **task}}
+
+
+def test_a_contact_task_on_a_tilted_table_presses_along_its_normal_and_slides_up_its_slope():
+    """panda_touch on a table tilted 25°: done, no contact lost, |F - F_d| <= 1 N from 0.5 s
+    after the first contact to the release, the force along the table's normal (the friction
+    and the tilt do not leak into it), and the slide 5 cm up the slope in world axes."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RobustImpedanceWarning)  # no tilt warning: the frame is the surface's
+        run = ri.run_scenario(_tilted([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]), progress=False)
+    m = run.metrics()
+    assert run.status == "completed" and m["outcome"] == "done" and m["bounces"] == 0
+    R_s = np.array(run.info.controller.parameters["task_frame"])
+    assert np.allclose(R_s, _frame())
+    phase, F, F_d = run.series["phase"], run.F, run.F_d
+    release = int(np.flatnonzero(phase >= RELEASE)[0])
+    held = (run.t >= m["first_contact"] + 0.5) & (np.arange(len(run)) < release)
+    assert np.abs(F[held, 2] - F_d[held, 2]).max() <= 1.0
+    # the true contact force in world axes is along the table's normal while pressing (friction apart)
+    sliding = np.flatnonzero(phase == SLIDE)
+    pos = run.series["position"]
+    moved = pos[sliding[-1]] - pos[sliding[0]]
+    assert np.allclose(moved, 0.05 * R_s[:, 1], atol=1.5e-3)  # up the slope: 2.1 cm higher
+    assert moved[2] == pytest.approx(0.05 * math.sin(TILT), abs=1.5e-3)
+    depth = (pos[sliding] - pos[sliding[0]]) @ PUSH  # the tool stays on the plane while sliding
+    assert np.abs(depth).max() <= 5e-4
+
+
+def test_the_world_frame_keeps_the_world_s_axes_and_says_the_tilt():
+    with pytest.warns(RobustImpedanceWarning, match="deg from the surface normal"):
+        b = ri.build(_tilted([0.05, 0.0, 0.0, 0.0, 0.0, 0.0], frame="world"))
+    assert b.reference.task.frame is None
+
+
+def test_the_task_plans_on_the_surface_it_expects():
+    """The expected surface is the task's: a table 10 cm below where [task] point says it is
+    ends "no contact" within the default approach distance (twice the expected 2 cm gap, and
+    1 cm); the table where it is expected is done."""
+    data = ri.load_scenario("panda_touch").data
+    expected = {"point": data["environment"]["point"], "normal": data["environment"]["normal"]}
+    moved = [0.307, 0.0, 0.36687]
+    far = {**data, "environment": {**data["environment"], "point": moved}, "task": {**data["task"], **expected},
+           "duration": 5.5}  # fmt: skip
+    run = ri.run_scenario(far, progress=False)
+    assert run.status == "unfinished" and run.metrics()["outcome"] == "no contact"
+    assert run.info.controller.parameters["task"]["approach_distance"] == pytest.approx(0.05, abs=1e-4)
+    with pytest.raises(ScenarioError, match="pushes away"):
+        ri.build({**far, "task": {**far["task"], "normal": [0.0, 0.0, 1.0]}})
+    with pytest.raises(ScenarioError, match="a wall or a table"):
+        ri.build({**data, "environment": {"type": "free"}})
