@@ -54,6 +54,7 @@ LAYERS = {
     "test_correctness.py": "loop",
     "test_scenarios.py": "studies",
     "test_contact_task.py": "studies",
+    "test_task_frame.py": "studies",
     "test_studies.py": "studies",
     "test_sweep.py": "studies",
     "test_viz.py": "viz",
