@@ -115,7 +115,8 @@ def scenario(arm: str, table, speed: float, plant: str, slope: str = "flat") -> 
 
 
 def figures(run) -> tuple[str, float, float, int, float]:
-    """(outcome, impact peak [N], predicted [N], bounces, |F - F_d| held [N])."""
+    """(outcome, impact peak [N] and its prediction (on a rigid table the impulse [N s] and
+    Λ_n v), bounces, |F - F_d| held [N])."""
     m = run.metrics()
     task = run.info.controller.parameters["task"]
     axis, sign = task["axis"], np.sign(task["force"])
@@ -125,6 +126,8 @@ def figures(run) -> tuple[str, float, float, int, float]:
     held = (run.t >= m["first_contact"] + 0.5) & (np.arange(len(run)) < end)
     err = sign * (run.F[:, axis] - run.F_d[:, axis])
     worst = float(np.abs(err[held]).max()) if held.any() else math.nan
+    if m["impact_predicted"] != m["impact_predicted"]:  # a rigid table: the impulse [N s] against Λ_n v
+        return str(m["outcome"]), m["impact_impulse"], m["impact_impulse_predicted"], int(m["bounces"]), worst
     return str(m["outcome"]), m["impact_peak"], m["impact_predicted"], int(m["bounces"]), worst
 
 
@@ -157,6 +160,7 @@ def main(argv=None) -> None:
     slopes = ("flat", "up") if args.quick else tuple(args.slopes.split(","))
     cases = [(a, t, v, p, s) for a in arms for t in tables for s in slopes for v in speeds for p in plants]
     print(f"{'case':<40}{'outcome':>14}{'impact [N]':>12}{'predicted':>11}{'bounces':>9}{'|F-F_d| [N]':>13}")
+    print("(rigid tables: the impact's impulse [N s] and its prediction Λ_n v)")
     if args.jobs <= 1:
         for case in cases:
             print(row(case), flush=True)

@@ -673,3 +673,154 @@ def test_the_probe_of_the_newest_surfaces_gets_the_library_s_errors(probe):
         else:
             leaked[name] = "accepted"
     assert not leaked, leaked
+
+
+# ---------------------------------------------------------------------- probes that name the value
+def _urdf_with(old: str, new: str) -> str:
+    """The paper arm's URDF with ``old`` replaced by ``new`` once, in a temporary file."""
+    import tempfile
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "urdf/planar_two_link.urdf").read_text()
+    assert old in text, old
+    path = Path(tempfile.mkdtemp()) / "arm.urdf"
+    path.write_text(text.replace(old, new, 1))
+    return str(path)
+
+
+def _npz(**arrays):
+    import tempfile
+    from pathlib import Path
+
+    path = Path(tempfile.mkdtemp()) / "run.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+def _sweep_options(**kw):
+    from robust_impedance.studies.sweeps import SweepOptions
+
+    return SweepOptions(**kw).check()
+
+
+def _compare(*args, **kw):
+    from robust_impedance.studies.scenarios.build import compare
+
+    return compare(*args, **kw)
+
+
+def _cli(*argv):
+    """The CLI's exit code and its standard error, as a probe sees them."""
+    import contextlib
+    import io
+    import tempfile
+
+    err = io.StringIO()
+    out = tempfile.mkdtemp()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main([a.replace("{out}", out) for a in argv])
+        except SystemExit as exc:  # argparse's own refusal of a flag's value: its usage line, exit 2
+            code = exc.code
+    return code, err.getvalue()
+
+
+_LIMIT = '<limit lower="-3.14159" upper="3.14159" effort="1000" velocity="10"/>'
+_MASS = '<mass value="10.0"/>'
+
+#: (probe, a fragment its message must hold: the value, key or file it names), per surface.
+NAMED = {
+    # the CLI's flags: exit 2, one line naming the value
+    "cli run --duration nan": (lambda: _cli("run", "paper_elastic", "--duration", "nan", "--out", "{out}"), "nan"),
+    "cli run --duration inf": (lambda: _cli("run", "paper_elastic", "--duration", "inf", "--out", "{out}"), "inf"),
+    "cli run --duration abc": (lambda: _cli("run", "paper_elastic", "--duration", "abc", "--out", "{out}"), "abc"),
+    "cli run --plant other": (lambda: _cli("run", "paper_elastic", "--plant", "other", "--out", "{out}"), "other"),
+    "cli compare --duration -2": (lambda: _cli("compare", "paper_elastic", "--duration", "-2", "--out", "{out}"), "-2"),
+    "cli check --state-delay -1": (lambda: _cli("check", "paper_elastic", "--state-delay", "-1"), "-1"),
+    "cli check unknown": (lambda: _cli("check", "no_such_scenario"), "no_such_scenario"),
+    "cli sweep --samples -3": (lambda: _cli("sweep", "paper_elastic", "--samples", "-3", "--out", "{out}"), "-3"),
+    "cli sweep --vertices many": (lambda: _cli("sweep", "paper_elastic", "--vertices", "many", "--out", "{out}"), "many"),
+    "cli sweep --vary nonsense": (lambda: _cli("sweep", "paper_elastic", "--vary", "nonsense", "--out", "{out}"), "nonsense"),
+    "cli sweep --vary reversed": (lambda: _cli("sweep", "paper_elastic", "--vary", "environment.stiffness=5e4:1e3", "--out", "{out}"), "[50000, 1000]"),
+    "cli sweep --controllers pid": (lambda: _cli("sweep", "paper_elastic", "--controllers", "pid", "--out", "{out}"), "pid"),
+    "cli sweep --time-limit -1": (lambda: _cli("sweep", "paper_elastic", "--time-limit", "-1", "--out", "{out}"), "-1"),
+    "cli sweep --map one": (lambda: _cli("sweep", "paper_elastic", "--map", "one", "--out", "{out}"), "one"),
+    "cli bench --repeat 0": (lambda: _cli("bench", "--repeat", "0", "--out", "{out}/b.json"), "0"),
+    "cli view missing": (lambda: _cli("view", "{out}/missing.npz", "--no-browser"), "missing.npz"),
+    # the scenario file's [task] (the surface it expects, its frame) and neighbours
+    "toml task normal zero": (lambda: ri.build(_touch(task={"normal": [0.0, 0.0, 0.0]})), "normal"),
+    "toml task normal short": (lambda: ri.build(_touch(task={"normal": [0.0, -1.0]})), "normal"),
+    "toml task point text": (lambda: ri.build(_touch(task={"point": "there"})), "there"),
+    "toml task frame tilted": (lambda: ri.build(_touch(task={"frame": "tilted"})), "tilted"),
+    "toml task axis rx": (lambda: ri.build(_touch(task={"axis": "rx"})), "rx"),
+    "toml task axis w": (lambda: ri.build(_touch(task={"axis": "w"})), "'w'"),
+    "toml task force 0": (lambda: ri.build(_touch(task={"force": 0.0})), "force"),
+    "toml task approach_speed -1": (lambda: ri.build(_touch(task={"approach_speed": -1.0})), "-1"),
+    "toml task slide short": (lambda: ri.build(_touch(task={"slide": [0.0, 0.05]})), "slide"),
+    "toml task slide on the normal": (lambda: ri.build(_touch(task={"slide": [0.0, 0.0, 0.05, 0.0, 0.0, 0.0]})), "slide"),
+    "toml task side_force_limit 0": (lambda: ri.build(_touch(task={"side_force_limit": 0.0})), "side_force_limit"),
+    "toml task approach_distance nan": (lambda: ri.build(_touch(task={"approach_distance": float("nan")})), "nan"),
+    "toml task normal away": (lambda: ri.build(_touch(task={"normal": [0.0, 0.0, 1.0]})), "pushes away"),
+    "toml environment point text": (lambda: ri.build(_touch(environment={"point": "centre"})), "centre"),
+    "toml controller posture_gain -1": (lambda: ri.build(_touch(controller={"posture_gain": -1.0})), "-1"),
+    "toml controller design manual": (lambda: ri.build(_touch(controller={"design": "manual"})), "manual"),
+    "toml uncertainty payload reversed": (lambda: ri.build(_touch(uncertainty={"payloads": [{"frame": "panda_hand_tcp", "mass": [2.0, 1.0]}]})), "2"),
+    "toml task point short": (lambda: ri.build(_touch(task={"point": [0.3, 0.0]})), "point"),
+    "cli sweep --seed -1": (lambda: _cli("sweep", "paper_elastic", "--seed", "-1", "--out", "{out}"), "-1"),
+    # RunOptions
+    "RunOptions progress 3": (lambda: ri.RunOptions(progress=3), "3"),
+    "RunOptions duration text": (lambda: ri.RunOptions(duration="long"), "long"),
+    "RunOptions duration inf": (lambda: ri.RunOptions(duration=float("inf")), "inf"),
+    "RunOptions journal 5": (lambda: ri.RunOptions(journal=5), "5"),
+    "RunOptions callback 3": (lambda: ri.RunOptions(callback=3), "3"),
+    "RunOptions settle_time text": (lambda: ri.RunOptions(settle_time="soon"), "soon"),
+    # Run.load
+    "Run.load npz without series": (lambda: ri.Run.load(_npz(x=np.zeros(3))), "run.npz"),
+    "Run.load path with NUL": (lambda: ri.Run.load("run\0.npz"), "run"),
+    "Run.load a list": (lambda: ri.Run.load(["a.npz"]), "a.npz"),
+    "Run.load q as text": (lambda: ri.Run.load(_npz(t=np.zeros(2), q=np.array([["a", "b"], ["c", "d"]]))), "run.npz"),
+    # URDF files
+    "urdf limit lower > upper": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('lower="-3.14159"', 'lower="4"')), frame="tip"), "4"),
+    "urdf negative mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="-1.0"/>'), frame="tip"), "-1"),
+    "urdf nan mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="nan"/>'), frame="tip"), "nan"),
+    "urdf text mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="heavy"/>'), frame="tip"), "heavy"),
+    "urdf zero axis": (lambda: ri.load_robot(_urdf_with('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), frame="tip"), "axis"),
+    "urdf negative effort": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('effort="1000"', 'effort="-5"')), frame="tip"), "-5"),
+    "urdf text limit": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('upper="3.14159"', 'upper="wide"')), frame="tip"), "wide"),
+    # sub_box
+    "sub_box unknown parameter": (lambda: _sub_box(_unc(), {"link7.mass": [0.5, 1.0]}), "link7.mass"),
+    "sub_box one end": (lambda: _sub_box(_unc(), {"link2.mass": [1.0]}), "link2.mass"),
+    "sub_box text ends": (lambda: _sub_box(_unc(), {"link2.mass": ["a", "b"]}), "link2.mass"),
+    "sub_box past the box": (lambda: _sub_box(_unc(), {"link2.mass": [0.5, 1e6]}), "link2.mass"),
+    # sweep options
+    "SweepOptions samples -1": (lambda: _sweep_options(samples=-1), "-1"),
+    "SweepOptions vertices text": (lambda: _sweep_options(vertices="many"), "many"),
+    "SweepOptions time_limit 0": (lambda: _sweep_options(time_limit=0.0), "time_limit"),
+    "SweepOptions seed text": (lambda: _sweep_options(seed="a"), "'a'"),
+    "SweepOptions controllers pid": (lambda: _sweep_options(controllers="pid"), "pid"),
+    "SweepOptions duration -1": (lambda: _sweep_options(duration=-1.0), "-1"),
+    # compare
+    "compare unknown scenario": (lambda: _compare("no_such_scenario"), "no_such_scenario"),
+    "compare duration -1": (lambda: _compare("paper_elastic", duration=-1.0), "-1"),
+    "compare duration text": (lambda: _compare("paper_elastic", duration="x"), "'x'"),
+    "compare progress text": (lambda: _compare("paper_elastic", duration=0.01, progress="yes"), "yes"),
+}
+
+
+@pytest.mark.parametrize("name", list(NAMED))
+def test_each_probe_gets_the_library_s_error_naming_the_value(name):
+    case, fragment = NAMED[name]
+    if name.startswith("cli "):
+        code, err = case()
+        assert code == 2 and "Traceback" not in err and fragment in err, (code, err)
+        return
+    with pytest.raises(ri.RobustImpedanceError) as info:
+        case()
+    assert fragment in str(info.value), str(info.value)
+
+
+def test_the_probes_reach_a_hundred_over_eight_surfaces():
+    """#36's count: the probes of this file over the CLI's flags, the scenario file's sections,
+    RunOptions, Run.load, URDFs, sub_box, the sweep's options and compare."""
+    surfaces = {name.split(" ")[0].split(".")[0] for name in NAMED}
+    assert len(NAMED) + len(SURFACES) >= 100 and len(surfaces) >= 8, (len(NAMED), sorted(surfaces))

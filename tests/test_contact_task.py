@@ -231,6 +231,8 @@ def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():
     assert run.status == "completed" and m["bounces"] == 0 and m["off_surface_ticks"] == 0
     assert F[first : first + 300].max() <= 15.0  # 10.4 N
     assert m["impact_impulse_predicted"] == pytest.approx(0.0713, abs=1e-3) and math.isnan(m["impact_predicted"])
+    # the measured impulse (the normal force past its reference over the impact window) within the prediction
+    assert 0.0 < m["impact_impulse"] <= m["impact_impulse_predicted"]
     assert err <= 1.0 and err_slide <= 2.0
 
 

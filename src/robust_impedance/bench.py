@@ -33,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from robust_impedance._checks import whole
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty
 from robust_impedance.arm.robot import load_robot
 from robust_impedance.controllers import Controller, VSMRCController
@@ -659,7 +660,9 @@ def run_benchmarks(
         quick: Run each benchmark once with the smallest counts (CI).
         progress: Called with a label before each measurement.
     """
-    repeat = 1 if quick else (31 if repeat is None else int(repeat))
+    if repeat is not None:
+        repeat = whole(repeat, "bench: repeat", 1, 100_000, "samples")
+    repeat = 1 if quick else (31 if repeat is None else repeat)
     duration = 0.02 if quick else 1.0
     return {
         "machine": machine_description(),

@@ -51,7 +51,8 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
         predicted = (
             f"predicted {m['impact_predicted']:.4g} N"
             if m["impact_predicted"] == m["impact_predicted"]
-            else f"rigid: impulse Λ_n v = {m['impact_impulse_predicted']:.4g} N s"
+            else f"rigid: impulse {m['impact_impulse']:.4g} N s, predicted Λ_n v = "
+            f"{m['impact_impulse_predicted']:.4g} N s"
         )
         print(
             f"  contact task: first contact {m['first_contact']:.3f} s, impact peak {m['impact_peak']:.4g} N "

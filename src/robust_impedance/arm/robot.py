@@ -920,6 +920,8 @@ def prepare_urdf(urdf: str, locked: Collection[str] = ()) -> PreparedURDF:
                 "or make it continuous (revolute without limits)"
             )
         _check_origin(urdf, f"joint {name!r}", joint.find("origin"))
+        if kind in ("revolute", "prismatic"):
+            _check_limit(urdf, name, joint.find("limit"))
         if kind == "continuous":
             joint.set("type", "revolute")
             limit = joint.find("limit")
@@ -965,7 +967,10 @@ def _link_inertial_problem(urdf: str, link) -> str | None:
         i = inertial.find("inertia")
         get = {k: float(i.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     except (AttributeError, TypeError, ValueError):
-        raise RobotLoadError(f"{urdf}: link {name!r} has an unreadable <inertial>") from None
+        mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
+        said = [f"mass {mass_el.get('value')!r}" if mass_el is not None else "no <mass>"]
+        said.append(f"inertia {dict(inertia_el.attrib)!r}" if inertia_el is not None else "no <inertia>")
+        raise RobotLoadError(f"{urdf}: link {name!r} has an unreadable <inertial> ({', '.join(said)})") from None
     I = np.array(
         [
             [get["ixx"], get["ixy"], get["ixz"]],
@@ -978,6 +983,30 @@ def _link_inertial_problem(urdf: str, link) -> str | None:
     except RobustImpedanceError as exc:
         return f"{urdf}: {exc}"
     return None
+
+
+def _check_limit(urdf: str, joint: str, limit: Any) -> None:
+    """Refuse a joint ``<limit>`` that is unreadable, not finite where given, with lower above
+    upper, or a negative effort or velocity (Pinocchio would load it and the envelope and the
+    actuator limits would read nonsense).
+    """
+    values = {}
+    for key in ("lower", "upper", "effort", "velocity"):
+        text = limit.get(key)
+        if text is None:
+            continue
+        try:
+            values[key] = float(text)
+        except ValueError:
+            raise RobotLoadError(f"{urdf}: joint {joint!r} has an unreadable <limit {key}={text!r}>") from None
+        if math.isnan(values[key]):
+            raise RobotLoadError(f"{urdf}: joint {joint!r} has <limit {key}={text!r}>: not a number")
+    lo, hi = values.get("lower", 0.0), values.get("upper", 0.0)
+    if lo > hi:
+        raise RobotLoadError(f"{urdf}: joint {joint!r} has <limit lower={lo:g} upper={hi:g}>: lower is above upper")
+    for key in ("effort", "velocity"):
+        if values.get(key, 0.0) < 0:
+            raise RobotLoadError(f"{urdf}: joint {joint!r} has a negative <limit {key}={values[key]:g}>")
 
 
 def _check_origin(urdf: str, owner: str, origin: Any) -> None:

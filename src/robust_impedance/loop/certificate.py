@@ -880,6 +880,10 @@ def event_points(
     return EventPoints(tuple(chosen[k][1] for k in order), tuple(chosen[k][0] for k in order), tuple(sequence), stopped)
 
 
+#: What a point of a plant's own run adds to its event's name.
+OWN_SUFFIX = " (its own run)"
+
+
 def _own_points(own: EventPoints, sequence: Sequence[tuple[str, int]]) -> list[tuple[str, LoopPoint]]:
     """A vertex plant's own event points to linearise besides the model's: none when its run
     entered the same modes and phases within 2 ticks of the model's; else those at its changes
@@ -895,7 +899,7 @@ def _own_points(own: EventPoints, sequence: Sequence[tuple[str, int]]) -> list[t
             continue
         if same_states and not _mode_change(ev, own.sequence):
             continue
-        out.append((f"{ev} (its own run)", pt))
+        out.append((f"{ev}{OWN_SUFFIX}", pt))
     return out
 
 
@@ -1110,6 +1114,11 @@ def certify(
     )
 
 
+def _own_run(e: Linearisation) -> bool:
+    """Whether an entry's point comes from its plant's own run (not the model's)."""
+    return e.own or e.event.endswith(OWN_SUFFIX)
+
+
 def certified_scale(
     controller: VSMRCController,
     model: Robot,
@@ -1157,14 +1166,18 @@ def certified_scale(
         )
     env = environment or FreeSpace()
     robots = {label: robot for label, robot, _ in plants} or {"the model": model}
-    pairs = sorted(cert.entries, key=lambda e: (not e.outside, -e.fast))[:3]
+    # the search starts on the model's run: a plant's own points at these gains may be those of a run
+    # they drive off (its states are not the loop's at a lower scale, where its own run is made again)
+    pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.fast))[:3]
 
     def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
         ctl = controller.scaled(margin * c)
         for e in chosen:
             plant = PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps)
             loop = TickMap(plant, ctl.fork(), delays)
-            point = e.point if e.point is not None else operating_points(loop, q0, v0, 0.0, 0)[0][0]
+            # a plant's own points come from its own run, which another scale changes: the full certificate
+            # below makes them again; the search takes its start
+            point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
             assert point is not None
             mu = np.linalg.eigvals(loop.jacobian(point))
             verdict = mode_verdict(mu, None, ctl.integrators(), ctl.period, e.event in SETTLED_EVENTS)
@@ -1193,7 +1206,7 @@ def certified_scale(
         for _ in range(7):  # to 1 % of the bracket's ratio
             mid = math.sqrt(lo * hi)
             lo, hi = (mid, hi) if holds_on(mid, pairs) else (lo, mid)
-        cert = full(lo, cert)
+        cert = full(lo, points)  # the points made again: the runs (the plants' own too) at this scale
         if cert.ok:
             return lo, cert
         worst = cert.worst

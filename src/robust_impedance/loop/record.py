@@ -674,7 +674,8 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     """A contact task's figures (docs/derivations.md D20): the first contact [s], the impact
     peak |F| on the normal within :data:`IMPACT_WINDOW` of it [N] (or half the elastic
     contact's period) beside its prediction (the
-    peak on an elastic surface, the impulse Λ_n v [N s] on a rigid one), the ticks off the
+    peak on an elastic surface, the impulse Λ_n v [N s] on a rigid one, beside the measured
+    impulse: the normal force past its reference over the same window), the ticks off the
     surface and the contacts regained (bounces) from the first contact to the release, and
     how long after the retract began the tool left the surface [s].
     """
@@ -688,7 +689,8 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     predicted = task.get("predicted") or {}
     out: dict[str, Any] = {
         "first_contact": math.nan, "impact_peak": math.nan, "impact_predicted": predicted.get("peak", math.nan),
-        "impact_impulse_predicted": predicted.get("impulse", math.nan), "off_surface_ticks": 0, "bounces": 0,
+        "impact_impulse": math.nan, "impact_impulse_predicted": predicted.get("impulse", math.nan),
+        "off_surface_ticks": 0, "bounces": 0,
         "left_surface_after_retract": math.nan, "phases_reached": sorted({int(p) for p in phase[np.isfinite(phase)]}),
     }  # fmt: skip
     if not on.any():
@@ -701,9 +703,13 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     window = (t >= t[first]) & (t <= t[first] + span)
     touching = on[first:end]
     regained = int(np.count_nonzero(np.diff(touching.astype(int)) == 1))
+    # the impact's impulse: the normal force past its reference over the window [N s] (rectangles of one tick)
+    excess = np.maximum(push[window] - np.sign(float(task["force"])) * run.series["F_d"][window, axis], 0.0)
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if t.size > 1 else 0.0))[window]
     out.update(
         first_contact=float(t[first]),
         impact_peak=float(push[window].max()),
+        impact_impulse=float(excess.dot(dt)),
         off_surface_ticks=int(np.count_nonzero(~touching)),
         bounces=regained,
     )

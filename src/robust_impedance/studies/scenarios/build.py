@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from robust_impedance._checks import number
 from robust_impedance.analysis.loop_rate import Design
 from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty, certified_box
 from robust_impedance.arm.inertia import Payload, perturbed
@@ -1180,7 +1181,7 @@ def run_scenario(
         raise ConfigurationError("a built scenario runs its own controller and plant: build it with them")
     kind = b.scenario.get("controller", "type") if controller is None else controller
     info = ScenarioInfo(b.scenario.name, b.scenario.origin, b.scenario.data, kind, plant)
-    length = b.options.duration if duration is None else float(duration)
+    length = b.options.duration if duration is None else number(duration, "duration", "s", positive=True)
     settle = settle_for(b.scenario.get("", "settle_time"), length)
     options = replace(
         b.options, duration=length, progress=progress, callback=callback, scenario=info, settle_time=settle,
