@@ -739,10 +739,22 @@ NAMED = {
     "cli check --state-delay -1": (lambda: _cli("check", "paper_elastic", "--state-delay", "-1"), "-1"),
     "cli check unknown": (lambda: _cli("check", "no_such_scenario"), "no_such_scenario"),
     "cli sweep --samples -3": (lambda: _cli("sweep", "paper_elastic", "--samples", "-3", "--out", "{out}"), "-3"),
-    "cli sweep --vertices many": (lambda: _cli("sweep", "paper_elastic", "--vertices", "many", "--out", "{out}"), "many"),
-    "cli sweep --vary nonsense": (lambda: _cli("sweep", "paper_elastic", "--vary", "nonsense", "--out", "{out}"), "nonsense"),
-    "cli sweep --vary reversed": (lambda: _cli("sweep", "paper_elastic", "--vary", "environment.stiffness=5e4:1e3", "--out", "{out}"), "[50000, 1000]"),
-    "cli sweep --controllers pid": (lambda: _cli("sweep", "paper_elastic", "--controllers", "pid", "--out", "{out}"), "pid"),
+    "cli sweep --vertices many": (
+        lambda: _cli("sweep", "paper_elastic", "--vertices", "many", "--out", "{out}"),
+        "many",
+    ),
+    "cli sweep --vary nonsense": (
+        lambda: _cli("sweep", "paper_elastic", "--vary", "nonsense", "--out", "{out}"),
+        "nonsense",
+    ),
+    "cli sweep --vary reversed": (
+        lambda: _cli("sweep", "paper_elastic", "--vary", "environment.stiffness=5e4:1e3", "--out", "{out}"),
+        "[50000, 1000]",
+    ),
+    "cli sweep --controllers pid": (
+        lambda: _cli("sweep", "paper_elastic", "--controllers", "pid", "--out", "{out}"),
+        "pid",
+    ),
     "cli sweep --time-limit -1": (lambda: _cli("sweep", "paper_elastic", "--time-limit", "-1", "--out", "{out}"), "-1"),
     "cli sweep --map one": (lambda: _cli("sweep", "paper_elastic", "--map", "one", "--out", "{out}"), "one"),
     "cli bench --repeat 0": (lambda: _cli("bench", "--repeat", "0", "--out", "{out}/b.json"), "0"),
@@ -757,14 +769,20 @@ NAMED = {
     "toml task force 0": (lambda: ri.build(_touch(task={"force": 0.0})), "force"),
     "toml task approach_speed -1": (lambda: ri.build(_touch(task={"approach_speed": -1.0})), "-1"),
     "toml task slide short": (lambda: ri.build(_touch(task={"slide": [0.0, 0.05]})), "slide"),
-    "toml task slide on the normal": (lambda: ri.build(_touch(task={"slide": [0.0, 0.0, 0.05, 0.0, 0.0, 0.0]})), "slide"),
+    "toml task slide on the normal": (
+        lambda: ri.build(_touch(task={"slide": [0.0, 0.0, 0.05, 0.0, 0.0, 0.0]})),
+        "slide",
+    ),
     "toml task side_force_limit 0": (lambda: ri.build(_touch(task={"side_force_limit": 0.0})), "side_force_limit"),
     "toml task approach_distance nan": (lambda: ri.build(_touch(task={"approach_distance": float("nan")})), "nan"),
     "toml task normal away": (lambda: ri.build(_touch(task={"normal": [0.0, 0.0, 1.0]})), "pushes away"),
     "toml environment point text": (lambda: ri.build(_touch(environment={"point": "centre"})), "centre"),
     "toml controller posture_gain -1": (lambda: ri.build(_touch(controller={"posture_gain": -1.0})), "-1"),
     "toml controller design manual": (lambda: ri.build(_touch(controller={"design": "manual"})), "manual"),
-    "toml uncertainty payload reversed": (lambda: ri.build(_touch(uncertainty={"payloads": [{"frame": "panda_hand_tcp", "mass": [2.0, 1.0]}]})), "2"),
+    "toml uncertainty payload reversed": (
+        lambda: ri.build(_touch(uncertainty={"payloads": [{"frame": "panda_hand_tcp", "mass": [2.0, 1.0]}]})),
+        "2",
+    ),
     "toml task point short": (lambda: ri.build(_touch(task={"point": [0.3, 0.0]})), "point"),
     "cli sweep --seed -1": (lambda: _cli("sweep", "paper_elastic", "--seed", "-1", "--out", "{out}"), "-1"),
     # RunOptions
@@ -780,13 +798,25 @@ NAMED = {
     "Run.load a list": (lambda: ri.Run.load(["a.npz"]), "a.npz"),
     "Run.load q as text": (lambda: ri.Run.load(_npz(t=np.zeros(2), q=np.array([["a", "b"], ["c", "d"]]))), "run.npz"),
     # URDF files
-    "urdf limit lower > upper": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('lower="-3.14159"', 'lower="4"')), frame="tip"), "4"),
+    "urdf limit lower > upper": (
+        lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('lower="-3.14159"', 'lower="4"')), frame="tip"),
+        "4",
+    ),
     "urdf negative mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="-1.0"/>'), frame="tip"), "-1"),
     "urdf nan mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="nan"/>'), frame="tip"), "nan"),
     "urdf text mass": (lambda: ri.load_robot(_urdf_with(_MASS, '<mass value="heavy"/>'), frame="tip"), "heavy"),
-    "urdf zero axis": (lambda: ri.load_robot(_urdf_with('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), frame="tip"), "axis"),
-    "urdf negative effort": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('effort="1000"', 'effort="-5"')), frame="tip"), "-5"),
-    "urdf text limit": (lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('upper="3.14159"', 'upper="wide"')), frame="tip"), "wide"),
+    "urdf zero axis": (
+        lambda: ri.load_robot(_urdf_with('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), frame="tip"),
+        "axis",
+    ),
+    "urdf negative effort": (
+        lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('effort="1000"', 'effort="-5"')), frame="tip"),
+        "-5",
+    ),
+    "urdf text limit": (
+        lambda: ri.load_robot(_urdf_with(_LIMIT, _LIMIT.replace('upper="3.14159"', 'upper="wide"')), frame="tip"),
+        "wide",
+    ),
     # sub_box
     "sub_box unknown parameter": (lambda: _sub_box(_unc(), {"link7.mass": [0.5, 1.0]}), "link7.mass"),
     "sub_box one end": (lambda: _sub_box(_unc(), {"link2.mass": [1.0]}), "link2.mass"),
