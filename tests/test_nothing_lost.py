@@ -443,3 +443,101 @@ def test_a_callback_raising_system_exit_keeps_the_partial_run_on_the_exception()
         ri.simulate(b.plant, b.controller, b.environment, duration=0.5, q0=b.q0, progress=False, callback=leave)
     run = info.value.run
     assert run.status == "failed" and "SystemExit" in run.info.error and 45 <= len(run) <= 52
+
+
+class _SmallDisk:
+    """A disk of ``budget`` bytes, emulated (no mount): the journal's os.write and every
+    write of the atomic writer's file take from it; past it they raise ENOSPC."""
+
+    def __init__(self, monkeypatch, budget: int):
+        import errno
+        import io
+        import os as _os
+
+        self.left = budget
+        real_write, real_fdopen = _os.write, _os.fdopen
+        disk = self
+
+        def take(n: int) -> None:
+            if n > disk.left:
+                disk.left = 0
+                raise OSError(errno.ENOSPC, "No space left on device")
+            disk.left -= n
+
+        def write(fd, data):
+            take(len(data))
+            return real_write(fd, data)
+
+        class Full(io.BufferedWriter):
+            def write(self, data):
+                take(len(data))
+                return super().write(data)
+
+        def fdopen(fd, mode="r", *a, **k):
+            if "w" in mode and "b" in mode:
+                return Full(io.FileIO(fd, "wb", closefd=True))
+            return real_fdopen(fd, mode, *a, **k)
+
+        monkeypatch.setattr(_os, "write", write)
+        monkeypatch.setattr(_os, "fdopen", fdopen)
+
+
+def test_compare_on_a_full_disk_exits_1_and_keeps_the_runs_it_saved(tmp_path, monkeypatch, capsys):
+    """The disk fills during compare's third run: the library's error naming the file, exit 1,
+    the runs saved before it readable and whole."""
+    out = tmp_path / "cmp"
+    _SmallDisk(monkeypatch, 300_000)  # of the 717 kB the six runs write: a few runs, then full
+    code = main(["compare", "paper_elastic", "--out", str(out), "--quiet", "--duration", "0.5"])
+    err = capsys.readouterr().err
+    assert code == 1 and "No space left on device" in err and str(out) in err and "Traceback" not in err
+    kept = sorted(out.glob("*.npz"))
+    assert kept, err
+    for path in kept:
+        run = Run.load(path)
+        assert run.status in ("completed", "interrupted") and len(run) > 0
+
+
+def test_a_sweep_on_a_full_disk_exits_1_and_keeps_its_verified_rows(tmp_path, monkeypatch, capsys):
+    """The disk fills while the sweep writes its report: exit 1 naming the file; the rows of
+    results.csv already written verify, and a resume on a freed disk reruns none of them."""
+    from robust_impedance.studies.sweeps import read_results
+
+    out = tmp_path / "sw"
+    args = ["sweep", "paper_elastic", "--out", str(out), "--samples", "2", "--vertices", "2", "--duration", "0.1",
+            "--controllers", "vsmrc", "--quiet"]  # fmt: skip
+    disk = _SmallDisk(monkeypatch, 40_000)
+    code = main(args)
+    err = capsys.readouterr().err
+    assert code == 1 and "No space left on device" in err and str(out) in err and "Traceback" not in err
+    rows = read_results(out)
+    assert rows  # the rows are appended as they come (not through the emulated writer): they verify
+    disk.left = 10**9  # freed
+    assert main(args) == 0
+    again = read_results(out)
+    assert len(again) >= len(rows)
+
+
+def test_a_real_small_tmpfs_gets_the_library_s_error(tmp_path):
+    """A real 300 kB tmpfs as the output folder of run, compare and sweep (needs the right to
+    mount: root, else skipped; the emulated disks above always run)."""
+    import os as _os
+
+    mnt = tmp_path / "full"
+    mnt.mkdir()
+    if _os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(mnt)],
+                                            capture_output=True).returncode != 0:  # fmt: skip
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        for argv in (
+            ["run", "paper_elastic", "--out", str(mnt / "r"), "--quiet", "--no-html", "--no-figures"],
+            ["compare", "paper_elastic", "--out", str(mnt / "c"), "--quiet", "--duration", "0.5"],
+            ["sweep", "paper_elastic", "--out", str(mnt / "s"), "--samples", "2", "--vertices", "2",
+             "--duration", "0.3", "--quiet"],
+        ):  # fmt: skip
+            proc = subprocess.run([sys.executable, "-m", "robust_impedance.cli", *argv], capture_output=True, text=True)
+            assert proc.returncode == 1 and "No space left on device" in proc.stderr, (argv, proc.stderr[-500:])
+            assert "Traceback" not in proc.stderr
+            for path in Path(argv[argv.index("--out") + 1]).glob("*.npz"):
+                assert len(Run.load(path)) > 0
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
