@@ -156,6 +156,34 @@ def test_the_jacobian_is_the_finite_differences_of_the_tick_map_bit_for_bit(cent
     assert np.array_equal(A, plain) and np.abs(A).max() > 1.0
 
 
+def test_the_growth_through_a_transient_is_the_product_of_the_one_tick_jacobians_along_the_run():
+    """TickMap.growth against its definition: the one-tick Jacobians at the run's successive
+    real states (each frozen in its own step's mode) applied to the direction in turn, in the
+    finite differences' scaled norm; and a perturbation of a stable hold is absorbed."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build("panda_wall")
+    plant = ri.PinocchioPlant(b.nominal, b.environment, max_step=b.controller.period / 2)
+    loop = TickMap(plant, b.controller.fork(), (1, 0))
+    point = operating_points(loop, b.q0, None, 0.05, 1)[0][1]
+    x0 = loop.vector(point)
+    scale = np.maximum(1.0, np.abs(x0))
+    d = np.random.default_rng(4).normal(size=x0.size)
+    ticks = 4
+    u, here = d / scale, point
+    for _ in range(ticks):  # the product, with the scaled coordinates of the start
+        A = loop.jacobian(here)
+        u = (A @ (u * scale)) / scale
+        loop.restore(here)
+        loop.tick(here.t)
+        here = loop.point(here.t + loop.period)
+    expected = np.linalg.norm(u) / np.linalg.norm(d / scale)
+    assert loop.growth(point, d, ticks) == pytest.approx(expected, rel=1e-4)
+    assert np.array_equal(loop.vector(loop.point(point.t)), x0)  # the loop is back at the point
+    absorbed = loop.growth(point, d, 2000, absorbed=0.5)
+    assert absorbed < 0.5
+
+
 def test_box_plants_are_the_stated_vertices_a_degenerate_one_replaced_and_named():
     """The plants are the stated box's vertices (a lower end of 0 is one); the massless corner
     (m2 = I2 = 0: M singular) is named and the box's corner cut at 5 % of the upper ends is

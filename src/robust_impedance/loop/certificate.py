@@ -21,9 +21,10 @@ M⁻¹, the force path through the contact, the compensator, friction, the readi
 The eigenvalues that sampling moves (the over-gain modes, towards -1 and beyond) must lie
 inside the circle of radius :data:`FAST_LIMIT`. A slow mode past the unit circle by more than
 its finite-difference bound fails too (:func:`mode_verdict`): anywhere when it oscillates
-faster than :data:`OSCILLATION`, and at the settled points whatever it is; the design's own
-integrators (A or K_m zero on an axis) are exempt, and a slower drift at a moment of a
-transient is reported. That is the verdict.
+faster than :data:`OSCILLATION`, at the settled points whatever it is, and a slower drift at
+a moment of a transient when the loop's run after it does not absorb it (followed for
+:data:`TRANSIENT_WINDOW` by the Jacobians along the run, :meth:`TickMap.growth`); the design's
+own integrators (A or K_m zero on an axis) are exempt. That is the verdict.
 
 It needs of a plant :meth:`~robust_impedance.loop.plants.Plant.snapshot` and ``restore``, and
 of a controller only the :class:`~robust_impedance.controllers.base.Controller` contract: the
@@ -265,6 +266,52 @@ class TickMap:
         self.restore(point)
         return A
 
+    def growth(
+        self, point: LoopPoint, direction: np.ndarray, ticks: int, rel_step: float = 1e-6, absorbed: float = 0.0
+    ) -> float:
+        """How much a perturbation along ``direction`` (a state vector's shape) grows over
+        ``ticks`` ticks of the loop's real run from ``point``: the product of the one-tick
+        Jacobians along that run applied to it (the time-varying linearisation through a
+        transient, docs/derivations.md D19), each Jacobian-vector product by one forward
+        difference of the tick with its own step's switching terms in their layers and its
+        contact held in its mode (as :meth:`jacobian`), the run itself real. The norm weighs
+        each coordinate by 1 / max(1, |x_j|) at the start (the finite differences' scale).
+        Returns ‖δ_N‖ / ‖δ_0‖, or the growth at the first tick where it falls below
+        ``absorbed`` (the perturbation is absorbed: the run need not be followed further).
+        """
+        x = self.vector(point)
+        scale = np.maximum(1.0, np.abs(x))
+        d = np.asarray(direction, dtype=float).ravel() / scale
+        size = float(np.linalg.norm(d))
+        if not size > 0:
+            return 1.0
+        d /= size
+        log_growth = 0.0
+        here = point
+        base, moved = np.empty(x.size), np.empty(x.size)
+        layer = self.controller.in_layer if isinstance(self.controller, VSMRCController) else nullcontext
+        env = self.plant.environment
+        for _ in range(int(ticks)):
+            xk = self.vector(here)
+            self.restore(here)
+            mode = env.frozen(self.plant.state().position, here.plant.mode) if env is not None else nullcontext()
+            with layer(), mode:
+                self._image_into(here, xk, base)
+                self._image_into(here, xk + rel_step * d * scale, moved)
+            d = (moved - base) / (rel_step * scale)
+            size = float(np.linalg.norm(d))
+            if not (size > 0 and math.isfinite(size)):
+                return math.inf if not math.isfinite(size) else 0.0
+            log_growth += math.log(size)
+            d /= size
+            if absorbed > 0 and log_growth < math.log(absorbed):
+                break
+            self.restore(here)  # the run itself, real: its own switching and contact
+            self.tick(here.t)
+            here = self.point(here.t + self.period)
+        self.restore(point)
+        return math.exp(log_growth)
+
     def _image_into(self, point: LoopPoint, x: np.ndarray, out: np.ndarray) -> None:
         """Φ of ``point`` with its continuous state ``x`` (as :meth:`image` of
         :meth:`with_vector`, bit for bit), written into ``out``: the finite differences' inner
@@ -313,7 +360,10 @@ class Linearisation:
             integrator of the design): each fails the loop.
         exempt: How many modes at 1 were taken as the design's own integrators.
         drift: |μ| of the slow modes past 1 beyond the integrators that do not fail (real or
-            slower than :data:`OSCILLATION`, at a transient's moment: reported; :func:`mode_verdict`).
+            slower than :data:`OSCILLATION`, at a transient's moment, and not growing through
+            the run after it: reported; :func:`mode_verdict`, :data:`TRANSIENT_WINDOW`).
+        through: The largest growth of a perturbation along a drift over the run after the
+            point (:meth:`TickMap.growth`; NaN: no drift, or not followed).
         named: What the worst outside mode is (its frequency and the state it lives in), or "".
         event: What the operating point is (``"start"``, ``"contact"``, ``"release"``, a
             contact task's phase, ``"settled"``, ``"end"``, ...; "" for a point given).
@@ -334,6 +384,7 @@ class Linearisation:
     named: str = ""
     event: str = ""
     drift: tuple[float, ...] = ()
+    through: float = math.nan
 
     @property
     def holds(self) -> bool:
@@ -430,7 +481,12 @@ class Certificate:
             lines.append(
                 f"  note: a slow mode at {e.drift[0]:.6g} (slower than {OSCILLATION:g} Hz) past the unit circle at "
                 f"plant {e.plant}, t = {e.t:.3f} s ({e.event or MODE_NAMES[e.mode]}): a drift at a frozen "
-                "point of the path, reported, not failed"
+                + (
+                    f"point of the path that the run after it absorbs (x{e.through:.3g} at most, followed up "
+                    f"to {TRANSIENT_WINDOW:g} s), reported, not failed"
+                    if e.through == e.through
+                    else "point of the path, reported, not failed"
+                )
             )
         exempt = max((e.exempt for e in self.entries), default=0)
         if exempt:
@@ -938,12 +994,49 @@ def _undecided(mu: np.ndarray, verdict: ModeVerdict) -> bool:
     return int(np.count_nonzero(r > 1.0 - UNDECIDED)) > verdict.exempt
 
 
+#: How long a drift at a moment of a transient is followed through the loop's own run [s]
+#: (:meth:`TickMap.growth`, to the run's end at most): it fails when a perturbation along it
+#: has grown by then by more than an integrator may, exp(:data:`INTEGRATOR_TOLERANCE` × this).
+#: A frozen linearisation away from an equilibrium is no stability test, and the run after a
+#: transient can amplify a perturbation for a while before it absorbs it (panda_touch_franka's
+#: heavy corner at its release: x1.4-2.3 after 0.2 s, x0.05 after 0.5 s, x0.01 after 1 s).
+TRANSIENT_WINDOW = 1.0
+#: A followed perturbation that has shrunk to this fraction of its start is absorbed: the run
+#: is followed no further (it passes).
+ABSORBED = 0.5
+
+
+def _through(loop: TickMap, A: np.ndarray, point: LoopPoint, drifting: Sequence[complex], ticks: int) -> float:
+    """The growth over ``ticks`` ticks of the loop's run from ``point`` of a perturbation
+    along the drifting mode of A farthest out (its eigenvector's real and imaginary parts:
+    the larger), or until it is absorbed (:data:`ABSORBED`).
+    """
+    w, V = np.linalg.eig(A)
+    mu = max(drifting, key=abs)
+    v = V[:, int(np.argmin(np.abs(w - mu)))]
+    worst = 0.0
+    for part in (v.real, v.imag):
+        if np.linalg.norm(part) > 1e-12 * np.linalg.norm(v):
+            worst = max(worst, loop.growth(point, part, ticks, absorbed=ABSORBED))
+    return worst
+
+
 def _linearise(
-    loop: TickMap, label: str, point: LoopPoint, light: bool, own: bool, event: str, integrators: int
+    loop: TickMap,
+    label: str,
+    point: LoopPoint,
+    light: bool,
+    own: bool,
+    event: str,
+    integrators: int,
+    window: int = 0,
 ) -> Linearisation:
     """The one-tick map's verdict at ``point``: its eigenvalues at the step and at
     :data:`SECOND_STEP` × it (the bound), the design's integrators exempt, the worst mode
-    outside the disc named.
+    outside the disc named. A drift at a moment of a transient (a slow mode past the circle
+    that :func:`mode_verdict` does not fail there) is followed through the next ``window``
+    ticks of the loop's own run (:meth:`TickMap.growth`): it fails when it grows there by more
+    than exp(:data:`INTEGRATOR_TOLERANCE` × the window's time); 0 ticks: not followed.
     """
     A = loop.jacobian(point)
     mu = np.linalg.eigvals(A)
@@ -952,13 +1045,27 @@ def _linearise(
     if _undecided(mu, verdict):  # the second step only where the bound could change the verdict
         nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
         verdict = mode_verdict(mu, nu, integrators, loop.period, settled)
-    named = name_mode(A, verdict.outside[0], loop.labels(point), loop.period) if verdict.outside else ""
+    outside, named, growth = verdict.outside, "", math.nan
+    if verdict.drift and window > 0:
+        drifting = [complex(x) for x in mu if any(abs(abs(x) - d) <= 1e-12 for d in verdict.drift)]
+        growth = _through(loop, A, point, drifting, window)
+        allowed = math.exp(INTEGRATOR_TOLERANCE * window * loop.period)
+        if growth > allowed:
+            worst = max(drifting, key=abs)
+            outside = (*outside, worst)
+            named = (
+                f"{name_mode(A, worst, loop.labels(point), loop.period)}, a drift that the run after it does not "
+                f"absorb: x{growth:.3g} after {window * loop.period:.3g} s (an integrator may grow x{allowed:.3g})"
+            )
+    if outside and not named:
+        named = name_mode(A, outside[0], loop.labels(point), loop.period)
     loop.restore(point)
     penv = loop.plant.environment
     touching = penv is not None and penv.in_contact_at(loop.plant.state().position, point.plant.mode)
+    drift = verdict.drift if not (outside and len(outside) > len(verdict.outside)) else ()
     return Linearisation(
         label, point.t, verdict.fast, verdict.slow, mu, light, own, point, "contact" if touching else "free",
-        verdict.bound, verdict.outside, verdict.exempt, named, event, verdict.drift,
+        verdict.bound, tuple(outside), verdict.exempt, named, event, drift, growth,
     )  # fmt: skip
 
 
@@ -1090,7 +1197,8 @@ def certify(
         todo_points = [*(("its own start", p) for p in own[:1]), *zip(events, pts, strict=True), *extra]
         total += len(extra) + len(own[:1]) - 1
         for k, (event, pt) in enumerate(todo_points):
-            entries.append(_linearise(loop, label, pt, light, k == 0 and bool(own), event, integrators))
+            window = int(max(0.0, min(TRANSIENT_WINDOW, duration - pt.t)) / controller.period + 1e-9)
+            entries.append(_linearise(loop, label, pt, light, k == 0 and bool(own), event, integrators, window))
             done += 1
             if progress is not None:
                 progress(done, max(total, done))
@@ -1179,9 +1287,9 @@ def certified_scale(
             # below makes them again; the search takes its start
             point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
             assert point is not None
-            mu = np.linalg.eigvals(loop.jacobian(point))
-            verdict = mode_verdict(mu, None, ctl.integrators(), ctl.period, e.event in SETTLED_EVENTS)
-            if not verdict.fast < FAST_LIMIT or verdict.outside:
+            window = int(max(0.0, min(TRANSIENT_WINDOW, duration - point.t)) / ctl.period + 1e-9)
+            lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
+            if not lin.fast < FAST_LIMIT or lin.outside:
                 return False
         return True
 
@@ -1222,6 +1330,8 @@ __all__ = [
     "SLOW_TOLERANCE",
     "VERTEX_LIMIT",
     "EVENT_LIMIT",
+    "TRANSIENT_WINDOW",
+    "ABSORBED",
     "INTEGRATOR_TOLERANCE",
     "UNDECIDED",
     "OSCILLATION",
