@@ -594,13 +594,22 @@ class ModeVerdict(NamedTuple):
 
 
 def mode_verdict(
-    mu: np.ndarray, nu: np.ndarray | None = None, integrators: int = 0, period: float = 1e-3, settled: bool = False
+    mu: np.ndarray,
+    nu: np.ndarray | None = None,
+    integrators: int = 0,
+    period: float = 1e-3,
+    settled: bool = False,
+    followed: bool = False,
 ) -> ModeVerdict:
     """The verdict on the eigenvalues ``mu`` of a one-tick map (docs/derivations.md D19):
     the largest fast and slow |μ|; each mode's finite-difference error bound from ``nu``, the
     eigenvalues of the Jacobian at :data:`SECOND_STEP` × the step (matched one to one; None: no
     bound); up to ``integrators`` real modes within :data:`INTEGRATOR_TOLERANCE` of 1 exempt
     (the design's own integrators); and the slow modes left whose |μ| minus their bound exceeds 1.
+    Those fail (``outside``) where the loop has ``settled``; at a moment of a transient an
+    oscillation faster than :data:`OSCILLATION` fails and a slower one is a drift, or, when the
+    caller follows them through the run after the point (``followed``: :func:`_linearise`),
+    every one is a drift, its verdict the run's.
     """
     mu = np.asarray(mu, dtype=complex).ravel()
     fast, slow = split_modes(mu)
@@ -629,7 +638,7 @@ def mode_verdict(
     turn = 2.0 * math.pi * OSCILLATION * period  # [rad a tick]
     # where the loop has settled every mode past the circle fails; at a moment of a transient
     # only an oscillation does (a slow drift there is the path's)
-    out = [i for i in past if settled or abs(np.angle(mu[i])) > turn + err[i]]
+    out = [i for i in past if settled or (not followed and abs(np.angle(mu[i])) > turn + err[i])]
     drift = sorted((float(abs(mu[i])) for i in past if i not in out), reverse=True)
     r = np.abs(mu)
     deciding = (np.abs(r - 1.0) <= 0.01) | (np.abs(r - FAST_LIMIT) <= 0.01)
@@ -1033,18 +1042,19 @@ def _linearise(
 ) -> Linearisation:
     """The one-tick map's verdict at ``point``: its eigenvalues at the step and at
     :data:`SECOND_STEP` × it (the bound), the design's integrators exempt, the worst mode
-    outside the disc named. A drift at a moment of a transient (a slow mode past the circle
-    that :func:`mode_verdict` does not fail there) is followed through the next ``window``
-    ticks of the loop's own run (:meth:`TickMap.growth`): it fails when it grows there by more
-    than exp(:data:`INTEGRATOR_TOLERANCE` × the window's time); 0 ticks: not followed.
+    outside the disc named. At a moment of a transient a slow mode past the circle (a drift
+    or an oscillation) is followed through the next ``window`` ticks of the loop's own run
+    (:meth:`TickMap.growth`): it fails when the run has not absorbed it by then (grown by more
+    than exp(:data:`INTEGRATOR_TOLERANCE` × the window's time)); 0 ticks: not followed (an
+    oscillation faster than :data:`OSCILLATION` fails, a slower drift is reported).
     """
     A = loop.jacobian(point)
     mu = np.linalg.eigvals(A)
-    settled = event in SETTLED_EVENTS
-    verdict = mode_verdict(mu, None, integrators, loop.period, settled)
+    settled, followed = event in SETTLED_EVENTS, window > 0
+    verdict = mode_verdict(mu, None, integrators, loop.period, settled, followed)
     if _undecided(mu, verdict):  # the second step only where the bound could change the verdict
         nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
-        verdict = mode_verdict(mu, nu, integrators, loop.period, settled)
+        verdict = mode_verdict(mu, nu, integrators, loop.period, settled, followed)
     outside, named, growth = verdict.outside, "", math.nan
     if verdict.drift and window > 0:
         drifting = [complex(x) for x in mu if any(abs(abs(x) - d) <= 1e-12 for d in verdict.drift)]
