@@ -267,7 +267,13 @@ class TickMap:
         return A
 
     def growth(
-        self, point: LoopPoint, direction: np.ndarray, ticks: int, rel_step: float = 1e-6, absorbed: float = 0.0
+        self,
+        point: LoopPoint,
+        direction: np.ndarray,
+        ticks: int,
+        rel_step: float = 1e-6,
+        absorbed: float = 0.0,
+        escaped: float = math.inf,
     ) -> float:
         """How much a perturbation along ``direction`` (a state vector's shape) grows over
         ``ticks`` ticks of the loop's real run from ``point``: the product of the one-tick
@@ -277,7 +283,8 @@ class TickMap:
         contact held in its mode (as :meth:`jacobian`), the run itself real. The norm weighs
         each coordinate by 1 / max(1, |x_j|) at the start (the finite differences' scale).
         Returns ‖δ_N‖ / ‖δ_0‖, or the growth at the first tick where it falls below
-        ``absorbed`` (the perturbation is absorbed: the run need not be followed further).
+        ``absorbed`` (the perturbation is absorbed: the run need not be followed further) or
+        rises past ``escaped`` (it has left any linear range: the verdict is made).
         """
         x = self.vector(point)
         scale = np.maximum(1.0, np.abs(x))
@@ -304,7 +311,7 @@ class TickMap:
                 return math.inf if not math.isfinite(size) else 0.0
             log_growth += math.log(size)
             d /= size
-            if absorbed > 0 and log_growth < math.log(absorbed):
+            if (absorbed > 0 and log_growth < math.log(absorbed)) or log_growth > math.log(escaped):
                 break
             self.restore(here)  # the run itself, real: its own switching and contact
             self.tick(here.t)
@@ -1013,6 +1020,9 @@ TRANSIENT_WINDOW = 1.0
 #: A followed perturbation that has shrunk to this fraction of its start is absorbed: the run
 #: is followed no further (it passes).
 ABSORBED = 0.5
+#: A followed perturbation amplified this much has escaped: it fails whatever follows (the
+#: loop's state would have left the range where its linearisation says anything).
+ESCAPED = 1e3
 
 
 def _through(loop: TickMap, A: np.ndarray, point: LoopPoint, drifting: Sequence[complex], ticks: int) -> float:
@@ -1026,7 +1036,7 @@ def _through(loop: TickMap, A: np.ndarray, point: LoopPoint, drifting: Sequence[
     worst = 0.0
     for part in (v.real, v.imag):
         if np.linalg.norm(part) > 1e-12 * np.linalg.norm(v):
-            worst = max(worst, loop.growth(point, part, ticks, absorbed=ABSORBED))
+            worst = max(worst, loop.growth(point, part, ticks, absorbed=ABSORBED, escaped=ESCAPED))
     return worst
 
 
@@ -1056,7 +1066,7 @@ def _linearise(
         nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
         verdict = mode_verdict(mu, nu, integrators, loop.period, settled, followed)
     outside, named, growth = verdict.outside, "", math.nan
-    if verdict.drift and window > 0:
+    if verdict.drift and window > 0 and not verdict.outside and verdict.fast < FAST_LIMIT:  # (else it fails anyway)
         drifting = [complex(x) for x in mu if any(abs(abs(x) - d) <= 1e-12 for d in verdict.drift)]
         growth = _through(loop, A, point, drifting, window)
         allowed = math.exp(INTEGRATOR_TOLERANCE * window * loop.period)
@@ -1342,6 +1352,7 @@ __all__ = [
     "EVENT_LIMIT",
     "TRANSIENT_WINDOW",
     "ABSORBED",
+    "ESCAPED",
     "INTEGRATOR_TOLERANCE",
     "UNDECIDED",
     "OSCILLATION",
