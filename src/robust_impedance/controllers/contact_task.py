@@ -440,19 +440,29 @@ def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> f
 
 
 def impact_prediction(
-    robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, speed: float, damping: float, stiffness: float | None
+    robot: Robot,
+    q: npt.ArrayLike,
+    normal: npt.ArrayLike,
+    speed: float,
+    damping: float,
+    stiffness: float | None,
+    rendered: float = 0.0,
 ) -> ImpactPrediction:
     """The landing at approach speed ``speed`` [m/s] (docs/derivations.md D20): on an elastic
-    surface of ``stiffness`` k [N/m] the peak force ≈ B v + v sqrt(k Λ_n) (``damping`` B the
-    impedance's along the normal: the approach force), on a rigid one (``stiffness`` None or
-    inf) the impulse Λ_n v [N s] of the inelastic impact.
+    surface of ``stiffness`` k [N/m] the peak force ≈ B v + v sqrt(k max(Λ_n, M_m))
+    (``damping`` B the impedance's along the normal: the approach force; ``rendered`` M_m the
+    inertia the impedance renders along it [kg], which the loop holds within its bandwidth: a
+    design that raised M_m past the arm's Λ_n lands as the heavier), on a rigid one
+    (``stiffness`` None or inf) the impulse Λ_n v [N s] of the inelastic impact (the arm's own
+    inertia: no loop acts within an impact).
     """
     lam = apparent_inertia(robot, q, normal)
     v = float(speed)
     peak = quarter = math.nan
     if stiffness is not None and math.isfinite(stiffness):
-        peak = damping * v + v * math.sqrt(stiffness * lam)
-        quarter = 0.5 * math.pi * math.sqrt(lam / stiffness)
+        heavier = max(lam, float(rendered))
+        peak = damping * v + v * math.sqrt(stiffness * heavier)
+        quarter = 0.5 * math.pi * math.sqrt(heavier / stiffness)
     return ImpactPrediction(lam, v, peak, lam * v, quarter)
 
 

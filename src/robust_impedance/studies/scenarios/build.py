@@ -623,7 +623,8 @@ def _predicted(
             heavy = robot
     damping = float(ctl.impedance.Bm[task.axis, task.axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
-    predicted = impact_prediction(heavy, q0, normal, task.approach_speed, damping, stiffness)
+    rendered = float(ctl.impedance.Mm[task.axis, task.axis])
+    predicted = impact_prediction(heavy, q0, normal, task.approach_speed, damping, stiffness, rendered)
     ctl.task = replace(task, predicted=predicted)
     approach = damping * task.approach_speed
     if approach > abs(task.force):
