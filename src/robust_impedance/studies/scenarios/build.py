@@ -571,10 +571,17 @@ def _task_frame(scn: Scenario, robot: Robot, env: Environment) -> Robot:
     push = sign * robot.task.frame_axis(axes.index(name))
     along = float(push.dot(surface.normal))
     if along <= 0.0:
+        nearest = "xyz"[int(np.argmax(np.abs(robot.task.vector_to_frame(surface.normal))))]
+        fix = (
+            "flip the force's sign"
+            if along < -math.sin(math.radians(45.0))
+            else f"name the task axis nearest the normal ({nearest}) and give the force the sign that pushes along it"
+        )
         raise scn.error(
             "[task] force",
             f"F_d = {float(scn.get('task', 'force')):g} N along {name} pushes away from the surface (its normal, the "
-            f"direction the arm pushes in, is {np.round(surface.normal, 4).tolist()}): flip the force's sign",
+            f"direction the arm pushes in, is {np.round(surface.normal, 4).tolist()}, "
+            f"{math.degrees(math.acos(max(-1.0, min(1.0, along)))):.1f} deg from the push): {fix}",
         )
     tilt = math.degrees(math.acos(min(along, 1.0)))
     if scn.get("task", "frame") == "world":
