@@ -124,16 +124,21 @@ def test_the_nominal_baseline_and_a_scenario_controller_are_certified():
     assert {e.plant for e in nominal.entries} == set(nominal.plants)
 
 
-@pytest.mark.parametrize("central", [False, True])
-def test_the_jacobian_is_the_finite_differences_of_the_tick_map_bit_for_bit(central):
-    """TickMap.jacobian's inner step (no snapshots) against the map's public form,
-    image(with_vector(point, x ± h e_j)), on panda_wall with readings in flight."""
+def _panda_wall_loop(delays):
+    """panda_wall built, its model's plant, a TickMap with ``delays`` and the point after 50 ms."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         b = ri.build("panda_wall")
     plant = ri.PinocchioPlant(b.nominal, b.environment, max_step=b.controller.period / 2)
-    loop = TickMap(plant, b.controller.fork(), (2, 1))
-    point = operating_points(loop, b.q0, None, 0.05, 1)[0][1]
+    loop = TickMap(plant, b.controller.fork(), delays)
+    return b, plant, loop, operating_points(loop, b.q0, None, 0.05, 1)[0][1]
+
+
+@pytest.mark.parametrize("central", [False, True])
+def test_the_jacobian_is_the_finite_differences_of_the_tick_map_bit_for_bit(central):
+    """TickMap.jacobian's inner step (no snapshots) against the map's public form,
+    image(with_vector(point, x ± h e_j)), on panda_wall with readings in flight."""
+    b, plant, loop, point = _panda_wall_loop((2, 1))
     A = loop.jacobian(point, central=central)
     x0 = loop.vector(point)
     assert np.array_equal(loop.vector(loop.point(point.t)), x0)  # the loop is back at the point
@@ -160,12 +165,7 @@ def test_the_growth_through_a_transient_is_the_product_of_the_one_tick_jacobians
     """TickMap.growth against its definition: the one-tick Jacobians at the run's successive
     real states (each frozen in its own step's mode) applied to the direction in turn, in the
     finite differences' scaled norm; and a perturbation of a stable hold is absorbed."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        b = ri.build("panda_wall")
-    plant = ri.PinocchioPlant(b.nominal, b.environment, max_step=b.controller.period / 2)
-    loop = TickMap(plant, b.controller.fork(), (1, 0))
-    point = operating_points(loop, b.q0, None, 0.05, 1)[0][1]
+    _, _, loop, point = _panda_wall_loop((1, 0))
     x0 = loop.vector(point)
     scale = np.maximum(1.0, np.abs(x0))
     d = np.random.default_rng(4).normal(size=x0.size)
