@@ -1298,14 +1298,28 @@ def certified_scale(
     # they drive off (its states are not the loop's at a lower scale, where its own run is made again)
     pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.fast))[:3]
 
+    def own_point(ctl: VSMRCController, e: Linearisation) -> LoopPoint | None:
+        """The point of ``e``'s event on its plant's own run with ``ctl`` (a run the scale
+        changes: the state of the first gains' run is not the loop's at another), or None
+        when that run does not reach it.
+        """
+        coarse = PinocchioPlant(robots[e.plant], env, max_step=controller.period)
+        run = event_points(TickMap(coarse, ctl.fork(), delays), q0, v0, duration, settle_time)
+        event = e.event[: -len(OWN_SUFFIX)]
+        return next((pt for ev, pt in zip(run.events, run.points, strict=True) if ev == event), None)
+
     def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
         ctl = controller.scaled(margin * c)
         for e in chosen:
             plant = PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps)
             loop = TickMap(plant, ctl.fork(), delays)
-            # a plant's own points come from its own run, which another scale changes: the full certificate
-            # below makes them again; the search takes its start
-            point = operating_points(loop, q0, v0, 0.0, 0)[0][0] if e.own else e.point
+            point: LoopPoint | None = e.point
+            if e.own:  # the plant's own state after its first tick
+                point = operating_points(loop, q0, v0, 0.0, 0)[0][0]
+            elif e.event.endswith(OWN_SUFFIX):
+                point = own_point(ctl, e)
+                if point is None:  # not reached at this scale: the full check below judges the run
+                    continue
             assert point is not None
             window = int(max(0.0, min(TRANSIENT_WINDOW, duration - point.t)) / ctl.period + 1e-9)
             lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
