@@ -174,3 +174,23 @@ def test_the_task_plans_on_the_surface_it_expects():
         ri.build({**far, "task": {**far["task"], "normal": [0.0, 0.0, 1.0]}})
     with pytest.raises(ScenarioError, match="a wall or a table"):
         ri.build({**data, "environment": {"type": "free"}})
+
+
+def test_check_reports_the_task_s_frame(tmp_path, capsys):
+    """`check --json` (the fast pre-screen) carries the task's axes and its frame (columns in
+    world axes); the text says it; a flat table has none."""
+    import json
+
+    from robust_impedance.cli import main
+    from robust_impedance.studies.scenarios.schema import dump_toml
+
+    path = tmp_path / "tilted.toml"
+    path.write_text(dump_toml({k: v for k, v in _tilted([0.0, 0.05, 0.0, 0.0, 0.0, 0.0]).items() if k != "extends"}))
+    assert main(["check", str(path), "--fast", "--json"]) in (0, 1)
+    data = json.loads(capsys.readouterr().out)
+    assert data["task_axes"] == ["x", "y", "z", "rx", "ry", "rz"]
+    assert np.allclose(np.array(data["task_frame"]), _frame())
+    main(["check", str(path), "--fast"])
+    assert "task frame (the surface's" in capsys.readouterr().out
+    assert main(["check", "panda_touch", "--fast", "--json"]) in (0, 1)
+    assert json.loads(capsys.readouterr().out)["task_frame"] is None
