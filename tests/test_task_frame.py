@@ -150,6 +150,13 @@ def test_a_contact_task_on_a_tilted_table_presses_along_its_normal_and_slides_up
     assert moved[2] == pytest.approx(0.05 * math.sin(TILT), abs=1.5e-3)
     depth = (pos[sliding] - pos[sliding[0]]) @ PUSH  # the tool stays on the plane while sliding
     assert np.abs(depth).max() <= 5e-4
+    # the replay turns the task's forces and targets back into world axes
+    from robust_impedance.viz.meshcat import _desired_position, _world_force
+
+    pressing = np.flatnonzero(phase == 1)[-1]  # the press's last tick, before the slide (no friction)
+    Fw = _world_force(run)[pressing]
+    assert np.allclose(Fw / np.linalg.norm(Fw), PUSH, atol=2e-3) and np.linalg.norm(Fw) == pytest.approx(10.0, abs=0.1)
+    assert np.allclose((_desired_position(run) - pos) @ R_s, -run.e[:, :3], atol=1e-12)
 
 
 def test_the_world_frame_keeps_the_world_s_axes_and_says_the_tilt():

@@ -25,7 +25,10 @@ def _plt():
 
 
 def _axis_names(run: Run) -> list[str]:
-    return list(run.info.task_axes) or [f"x{i}" for i in range(run.e.shape[1])]
+    names = list(run.info.task_axes) or [f"x{i}" for i in range(run.e.shape[1])]
+    if run.info.controller.parameters.get("task_frame") is not None:  # the surface's turned axes (D24)
+        names = [f"{a}'" for a in names]
+    return names
 
 
 def _unit(axis: str) -> str:

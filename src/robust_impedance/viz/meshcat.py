@@ -161,26 +161,35 @@ def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
     return T, length
 
 
+def _task_frame(run: Run) -> np.ndarray | None:
+    """The run's task frame R_s (3, 3; its columns the task's axes in world axes), or None
+    (the world's axes; docs/derivations.md D24)."""
+    frame = run.info.controller.parameters.get("task_frame")
+    return None if frame is None else np.asarray(frame, dtype=float).reshape(3, 3)
+
+
 def _world_force(run: Run) -> np.ndarray:
-    """F (ticks, 3) in world axes from the run's task-axis forces."""
+    """F (ticks, 3) in world axes from the run's task-axis forces (turned out of its frame)."""
     axes = list(run.info.task_axes)
     F = np.zeros((len(run), 3))
     for i, a in enumerate(axes):
         if a in ("x", "y", "z"):
             F[:, "xyz".index(a)] = run.F[:, i]
-    return F
+    R = _task_frame(run)
+    return F if R is None else F @ R.T
 
 
 def _desired_position(run: Run) -> np.ndarray:
-    """The desired contact-point position (ticks, 3): the actual one with the task's
-    translational coordinates replaced by x_d.
+    """The desired contact-point position (ticks, 3), world axes: the actual one with the
+    task's translational coordinates (in its frame) replaced by x_d.
     """
     axes = list(run.info.task_axes)
-    p = np.array(run.position, copy=True)
+    R = _task_frame(run)
+    p = np.array(run.position, copy=True) if R is None else np.asarray(run.position) @ R
     for i, a in enumerate(axes):
         if a in ("x", "y", "z"):
             p[:, "xyz".index(a)] = run.x_d[:, i]
-    return p
+    return p if R is None else p @ R.T
 
 
 def _replay_models(runs: Sequence[Run]) -> list[tuple[pin.Model, pin.GeometryModel]]:
