@@ -163,7 +163,8 @@ def _arrow_transform(origin, force, scale) -> tuple[np.ndarray, float]:
 
 def _task_frame(run: Run) -> np.ndarray | None:
     """The run's task frame R_s (3, 3; its columns the task's axes in world axes), or None
-    (the world's axes; docs/derivations.md D24)."""
+    (the world's axes; docs/derivations.md D24).
+    """
     frame = run.info.controller.parameters.get("task_frame")
     return None if frame is None else np.asarray(frame, dtype=float).reshape(3, 3)
 
