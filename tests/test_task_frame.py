@@ -201,3 +201,23 @@ def test_check_reports_the_task_s_frame(tmp_path, capsys):
     assert "task frame (the surface's" in capsys.readouterr().out
     assert main(["check", "panda_touch", "--fast", "--json"]) in (0, 1)
     assert json.loads(capsys.readouterr().out)["task_frame"] is None
+
+
+def test_allowed_impact_takes_the_designed_damping_and_inertia():
+    """On a 1e6 N/m table the design raises B and M_m along the normal (300 -> 2400 N s/m, 2 ->
+    16 kg): the approach speed from allowed_impact is then taken again with them (and the
+    design made again for it), so the predicted landing is the allowed one, not 2x past it."""
+    data = ri.load_scenario("panda_touch").data
+    task = {k: v for k, v in data["task"].items() if k != "approach_speed"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build({**data, "environment": {**data["environment"], "stiffness": 1e6},
+                      "task": {**task, "allowed_impact": 30.0}})  # fmt: skip
+    ctl = b.controller
+    i = ctl.task.axis
+    B, Mm = ctl.impedance.Bm[i, i], ctl.impedance.Mm[i, i]
+    assert B > 300.0 and Mm > 2.0  # raised by the design
+    pred = ctl.task.predicted
+    assert pred.peak == pytest.approx(30.0, rel=1e-6)
+    v = ctl.task.approach_speed
+    assert pred.peak == pytest.approx(B * v + v * math.sqrt(1e6 * max(pred.apparent_inertia, Mm)), rel=1e-9)

@@ -467,10 +467,17 @@ def impact_prediction(
 
 
 def approach_speed_for(
-    allowed: float, robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, damping: float, stiffness: float
+    allowed: float,
+    robot: Robot,
+    q: npt.ArrayLike,
+    normal: npt.ArrayLike,
+    damping: float,
+    stiffness: float,
+    rendered: float = 0.0,
 ) -> float:
     """The approach speed [m/s] whose predicted peak on an elastic surface of ``stiffness``
-    [N/m] is ``allowed`` [N]: v = allowed / (B + sqrt(k Λ_n)).
+    [N/m] is ``allowed`` [N]: v = allowed / (B + sqrt(k max(Λ_n, M_m))) (``rendered`` M_m as in
+    :func:`impact_prediction`).
 
     Raises:
         ConfigurationError: a rigid surface (its impact is an impulse: give the speed).
@@ -481,7 +488,7 @@ def approach_speed_for(
             "allowed_impact sets the approach speed on an elastic surface; on a rigid one the impact is an "
             "impulse Λ_n v: give approach_speed [m/s]"
         )
-    lam = apparent_inertia(robot, q, normal)
+    lam = max(apparent_inertia(robot, q, normal), float(rendered))
     return allowed / (damping + math.sqrt(stiffness * lam))
 
 

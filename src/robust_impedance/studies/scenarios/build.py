@@ -603,6 +603,40 @@ def _task_frame(scn: Scenario, robot: Robot, env: Environment) -> Robot:
         raise scn.error("[task] normal", f"the surface {tilt:.1f} deg from the task axis {name}: {exc}") from None
 
 
+def _heaviest(robot: Robot, unc: Uncertainty | None) -> Robot:
+    """The box's heaviest plant (every parameter at its upper end: the largest apparent inertia
+    along any direction, the payload's included), or ``robot`` without a box (or where that
+    corner is no plant).
+    """
+    if unc is None:
+        return robot
+    try:
+        return unc.robot_at(unc.hi)
+    except RobustImpedanceError:
+        return robot
+
+
+def _designed_speed(
+    scn: Scenario, ctl: Controller, robot: Robot, q0: np.ndarray, env: Environment, unc: Uncertainty | None
+) -> float | None:
+    """The approach speed ``allowed_impact`` gives with the impedance the controller holds (a
+    design may have raised B and M_m along the normal) and the box's heaviest plant, when it
+    is slower than the task's (the speed was first taken from the scenario's B); else None.
+    """
+    task = ctl.task
+    if task is None or "task" not in scn.data or not isinstance(env, ElasticWall):
+        return None
+    allowed = scn.get("task", "allowed_impact")
+    if allowed is None:
+        return None
+    heavy = _heaviest(robot, unc)
+    i = task.axis
+    normal = expected_surface(scn, env).normal
+    damping, rendered = float(ctl.impedance.Bm[i, i]), float(ctl.impedance.Mm[i, i])
+    speed = approach_speed_for(float(allowed), heavy, q0, normal, damping, env.k_e, rendered)
+    return speed if speed < task.approach_speed * (1.0 - 1e-9) else None
+
+
 def _predicted(
     scn: Scenario,
     ctl: Controller,
@@ -622,12 +656,7 @@ def _predicted(
     if task is None:
         return
     normal = expected_surface(scn, env).normal
-    heavy = robot
-    if unc is not None:
-        try:
-            heavy = unc.robot_at(unc.hi)
-        except RobustImpedanceError:
-            heavy = robot
+    heavy = _heaviest(robot, unc)
     damping = float(ctl.impedance.Bm[task.axis, task.axis])
     stiffness = env.k_e if isinstance(env, ElasticWall) else None
     rendered = float(ctl.impedance.Mm[task.axis, task.axis])
@@ -690,6 +719,8 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     common["stiffness"] = force_path_stiffness(scn, env)
     ages = common["reading_ages"]  # the scenario's (reading_ages); the design allows for them unless told otherwise
     key = design_key(scn, kind)
+    if common.get("task") is not None:  # a slower approach (allowed_impact with the designed B) is another design
+        key += f"|approach_speed={common['task'].approach_speed!r}"
     ctl, made = design_and_controller(
         nominal,
         imp,
@@ -955,6 +986,14 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     task = _task(scn, reference, q0, env, imp, unc)
     kind = controller or scn.get("controller", "type")
     ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
+    slower = _designed_speed(scn, ctl, reference, q0, env, unc)
+    if task is not None and slower is not None:  # the design raised B (or M_m): approach slower, designed again
+        task = replace(task, approach_speed=slower)
+        try:
+            task.check(ctl.impedance)
+        except RobustImpedanceError as exc:
+            raise scn.error("[task] allowed_impact", str(exc)) from None
+        ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
     _predicted(scn, ctl, reference, q0, env, unc, scn.get("task", "allowed_impact") if "task" in scn.data else None)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
