@@ -152,12 +152,15 @@ class TaskSpace:
         self._no_rotation = np.zeros(3)
         self.frame: np.ndarray | None = None
         self._frameT: np.ndarray | None = None
+        self._frame6T: np.ndarray | None = None  # blockdiag(R_sᵀ, R_sᵀ): a 6-D Jacobian's rows in one product
         if frame is not None:
             R_s = _rotation_matrix(frame, "a task's frame")
             if not np.array_equal(R_s, np.eye(3)):
                 self._check_frame(R_s)
                 self.frame = R_s
                 self._frameT = R_s.T.copy()
+                self._frame6T = np.zeros((6, 6))
+                self._frame6T[:3, :3] = self._frame6T[3:, 3:] = self._frameT
 
     def _check_frame(self, R_s: np.ndarray) -> None:
         """Refuse a frame that turns a translational axis the task leaves out into the ones it
@@ -336,13 +339,13 @@ class TaskSpace:
         (docs/derivations.md D13). With a :attr:`frame`, J6, J̇6 and R are first taken into
         it (R_sᵀ on the linear and the angular rows, R_sᵀ R; D24).
         """
-        FT = self._frameT
-        if FT is not None:
-            J6 = np.vstack((FT.dot(J6[:3]), FT.dot(J6[3:])))
-            Jdot6 = np.vstack((FT.dot(Jdot6[:3]), FT.dot(Jdot6[3:])))
-            rotation = FT.dot(rotation)
+        T6 = self._frame6T
+        if T6 is not None:
+            J6, Jdot6 = T6.dot(J6), T6.dot(Jdot6)
         if not self.partial_rotation:
             return J6[self.index], Jdot6[self.index]
+        if T6 is not None:
+            rotation = self._frameT.dot(rotation)  # type: ignore[union-attr]
         Jw, Jwd = J6[3:], Jdot6[3:]
         E = rotation.dot(self._originT)  # R R_cᵀ: its world angular velocity is the frame's
         ET = E.T

@@ -21,10 +21,11 @@ M⁻¹, the force path through the contact, the compensator, friction, the readi
 The eigenvalues that sampling moves (the over-gain modes, towards -1 and beyond) must lie
 inside the circle of radius :data:`FAST_LIMIT`. A slow mode past the unit circle by more than
 its finite-difference bound fails too (:func:`mode_verdict`): anywhere when it oscillates
-faster than :data:`OSCILLATION`, at the settled points whatever it is, and a slower drift at
-a moment of a transient when the loop's run after it does not absorb it (followed for
-:data:`TRANSIENT_WINDOW` by the Jacobians along the run, :meth:`TickMap.growth`); the design's
-own integrators (A or K_m zero on an axis) are exempt. That is the verdict.
+at the settled points whatever it is, and at a moment of a transient (drift or oscillation)
+when the loop's run after it does not absorb it (followed for :data:`TRANSIENT_WINDOW` by the
+Jacobians along the run, :meth:`TickMap.growth`; a point the run cannot be followed from fails
+an oscillation faster than :data:`OSCILLATION` and reports a slower drift); the design's own
+integrators (A or K_m zero on an axis) are exempt. That is the verdict.
 
 It needs of a plant :meth:`~robust_impedance.loop.plants.Plant.snapshot` and ``restore``, and
 of a controller only the :class:`~robust_impedance.controllers.base.Controller` contract: the
@@ -294,6 +295,8 @@ class TickMap:
             return 1.0
         d /= size
         log_growth = 0.0
+        log_absorbed = math.log(absorbed) if absorbed > 0 else -math.inf
+        log_escaped = math.log(escaped)
         here = point
         base, moved = np.empty(x.size), np.empty(x.size)
         layer = self.controller.in_layer if isinstance(self.controller, VSMRCController) else nullcontext
@@ -311,7 +314,7 @@ class TickMap:
                 return math.inf if not math.isfinite(size) else 0.0
             log_growth += math.log(size)
             d /= size
-            if (absorbed > 0 and log_growth < math.log(absorbed)) or log_growth > math.log(escaped):
+            if not log_absorbed <= log_growth <= log_escaped:
                 break
             self.restore(here)  # the run itself, real: its own switching and contact
             self.tick(here.t)
@@ -366,10 +369,10 @@ class Linearisation:
         outside: The slow modes past the unit circle by more than their bound (not an
             integrator of the design): each fails the loop.
         exempt: How many modes at 1 were taken as the design's own integrators.
-        drift: |μ| of the slow modes past 1 beyond the integrators that do not fail (real or
-            slower than :data:`OSCILLATION`, at a transient's moment, and not growing through
-            the run after it: reported; :func:`mode_verdict`, :data:`TRANSIENT_WINDOW`).
-        through: The largest growth of a perturbation along a drift over the run after the
+        drift: |μ| of the slow modes past 1 beyond the integrators that do not fail: at a
+            transient's moment, absorbed by the run after it (or, not followed, slower than
+            :data:`OSCILLATION`): reported (:func:`mode_verdict`, :data:`TRANSIENT_WINDOW`).
+        through: The growth of a perturbation along the farthest drift over the run after the
             point (:meth:`TickMap.growth`; NaN: no drift, or not followed).
         named: What the worst outside mode is (its frequency and the state it lives in), or "".
         event: What the operating point is (``"start"``, ``"contact"``, ``"release"``, a
@@ -486,13 +489,13 @@ class Certificate:
         if drifting:
             e = max(drifting, key=lambda e: e.drift[0])
             lines.append(
-                f"  note: a slow mode at {e.drift[0]:.6g} (slower than {OSCILLATION:g} Hz) past the unit circle at "
-                f"plant {e.plant}, t = {e.t:.3f} s ({e.event or MODE_NAMES[e.mode]}): a drift at a frozen "
+                f"  note: a slow mode at {e.drift[0]:.6g} past the unit circle at plant {e.plant}, t = {e.t:.3f} s "
+                f"({e.event or MODE_NAMES[e.mode]}), a frozen point of the path: "
                 + (
-                    f"point of the path that the run after it absorbs (x{e.through:.3g} at most, followed up "
-                    f"to {TRANSIENT_WINDOW:g} s), reported, not failed"
+                    f"the run after it absorbs it (x{e.through:.3g}, followed up to {TRANSIENT_WINDOW:g} s), reported, "
+                    "not failed"
                     if e.through == e.through
-                    else "point of the path, reported, not failed"
+                    else f"slower than {OSCILLATION:g} Hz, reported, not failed"
                 )
             )
         exempt = max((e.exempt for e in self.entries), default=0)
@@ -644,7 +647,7 @@ def mode_verdict(
     past = [i for i in np.flatnonzero(is_slow) if i not in exempt and np.abs(mu[i]) - err[i] > 1.0]
     turn = 2.0 * math.pi * OSCILLATION * period  # [rad a tick]
     # where the loop has settled every mode past the circle fails; at a moment of a transient
-    # only an oscillation does (a slow drift there is the path's)
+    # the run after it decides (followed), or else only an oscillation does
     out = [i for i in past if settled or (not followed and abs(np.angle(mu[i])) > turn + err[i])]
     drift = sorted((float(abs(mu[i])) for i in past if i not in out), reverse=True)
     r = np.abs(mu)
@@ -1025,6 +1028,13 @@ ABSORBED = 0.5
 ESCAPED = 1e3
 
 
+def _window(duration: float, t: float, period: float) -> int:
+    """How many ticks a mode at time t [s] is followed (:data:`TRANSIENT_WINDOW`, to the run's
+    end at most).
+    """
+    return int(max(0.0, min(TRANSIENT_WINDOW, duration - t)) / period + 1e-9)
+
+
 def _through(loop: TickMap, A: np.ndarray, point: LoopPoint, drifting: Sequence[complex], ticks: int) -> float:
     """The growth over ``ticks`` ticks of the loop's run from ``point`` of a perturbation
     along the drifting mode of A farthest out (its eigenvector's real and imaginary parts:
@@ -1065,16 +1075,16 @@ def _linearise(
     if _undecided(mu, verdict):  # the second step only where the bound could change the verdict
         nu = np.linalg.eigvals(loop.jacobian(point, rel_step=SECOND_STEP * 1e-6))
         verdict = mode_verdict(mu, nu, integrators, loop.period, settled, followed)
-    outside, named, growth = verdict.outside, "", math.nan
-    if verdict.drift and window > 0 and not verdict.outside and verdict.fast < FAST_LIMIT:  # (else it fails anyway)
-        drifting = [complex(x) for x in mu if any(abs(abs(x) - d) <= 1e-12 for d in verdict.drift)]
+    outside, drift, named, growth = verdict.outside, verdict.drift, "", math.nan
+    if drift and window > 0 and not outside and verdict.fast < FAST_LIMIT:  # (else the point fails anyway)
+        drifting = [complex(x) for x in mu if any(abs(abs(x) - d) <= 1e-12 for d in drift)]
         growth = _through(loop, A, point, drifting, window)
         allowed = math.exp(INTEGRATOR_TOLERANCE * window * loop.period)
-        if growth > allowed:
+        if growth > allowed:  # not absorbed: it fails, and is no drift
             worst = max(drifting, key=abs)
-            outside = (*outside, worst)
+            outside, drift = (worst,), ()
             named = (
-                f"{name_mode(A, worst, loop.labels(point), loop.period)}, a drift that the run after it does not "
+                f"{name_mode(A, worst, loop.labels(point), loop.period)}, which the run after it does not "
                 f"absorb: x{growth:.3g} after {window * loop.period:.3g} s (an integrator may grow x{allowed:.3g})"
             )
     if outside and not named:
@@ -1082,7 +1092,6 @@ def _linearise(
     loop.restore(point)
     penv = loop.plant.environment
     touching = penv is not None and penv.in_contact_at(loop.plant.state().position, point.plant.mode)
-    drift = verdict.drift if not (outside and len(outside) > len(verdict.outside)) else ()
     return Linearisation(
         label, point.t, verdict.fast, verdict.slow, mu, light, own, point, "contact" if touching else "free",
         verdict.bound, tuple(outside), verdict.exempt, named, event, drift, growth,
@@ -1217,7 +1226,7 @@ def certify(
         todo_points = [*(("its own start", p) for p in own[:1]), *zip(events, pts, strict=True), *extra]
         total += len(extra) + len(own[:1]) - 1
         for k, (event, pt) in enumerate(todo_points):
-            window = int(max(0.0, min(TRANSIENT_WINDOW, duration - pt.t)) / controller.period + 1e-9)
+            window = _window(duration, pt.t, controller.period)
             entries.append(_linearise(loop, label, pt, light, k == 0 and bool(own), event, integrators, window))
             done += 1
             if progress is not None:
@@ -1316,12 +1325,12 @@ def certified_scale(
             point: LoopPoint | None = e.point
             if e.own:  # the plant's own state after its first tick
                 point = operating_points(loop, q0, v0, 0.0, 0)[0][0]
-            elif e.event.endswith(OWN_SUFFIX):
+            elif _own_run(e):
                 point = own_point(ctl, e)
                 if point is None:  # not reached at this scale: the full check below judges the run
                     continue
             assert point is not None
-            window = int(max(0.0, min(TRANSIENT_WINDOW, duration - point.t)) / ctl.period + 1e-9)
+            window = _window(duration, point.t, ctl.period)
             lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
             if not lin.fast < FAST_LIMIT or lin.outside:
                 return False

@@ -454,8 +454,10 @@ def _task(
                 raise scn.error(
                     "[task] allowed_impact", "needs the surface's stiffness: an [environment] wall or table"
                 )
-            heavy = unc.robot_at(unc.hi) if unc is not None else robot
-            speed = approach_speed_for(float(allowed), heavy, q0, surface.normal, damping, stiffness or math.inf)
+            speed = approach_speed_for(
+                float(allowed), _heaviest(robot, unc), q0, surface.normal, damping, stiffness or math.inf,
+                float(imp.Mm[axis, axis]),
+            )  # fmt: skip
         slide = scn.get("task", "slide")
         keys = _TASK_KEYS
         task = ContactTask(
