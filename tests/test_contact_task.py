@@ -236,6 +236,36 @@ def test_panda_touch_on_a_rigid_one_sided_table_lands_without_a_bounce():
     assert err <= 1.0 and err_slide <= 2.0
 
 
+def test_a_rigid_landing_is_bumpless_on_every_axis_and_never_bounces():
+    """On a rigid table tilted 25° the M-weighted impact also jumps the tool's velocity along
+    the slide and its tilt; s on every axis goes on from the tick before (z takes the jump,
+    docs/derivations.md D20), so the s loop does not answer the jump through the contact
+    and the force law never lifts the tool. The box's light corner: it bounced for 2-4 ticks
+    when only the normal's s was kept."""
+    data = ri.load_scenario("panda_touch").data
+    tilt = math.radians(25.0)
+    n = np.array([0.0, math.sin(tilt), -math.cos(tilt)])
+    p = np.array([0.307, 0.0, 0.48687])  # the tool at the start
+    names = [f"panda_link{i}.mass" for i in (5, 6, 7)] + ["payload@panda_hand_tcp.mass"]
+    scn = {
+        **data,
+        "duration": 3.0,
+        "environment": {"type": "rigid", "bilateral": False, "point": (p + 0.02 * n).tolist(), "normal": n.tolist(),
+                        "friction": 0.1},
+        "impedance": {**data["impedance"], "form": "constrained", "Bm": [60.0, 60.0, 80.0, 30.0, 30.0, 30.0]},
+        "task": {**data["task"], "contact_threshold": 0.5, "slide": [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]},
+        "plant": {"at": "vertex", "corner": {name: "lower" for name in names}},
+    }  # fmt: skip
+    run = ri.run_scenario(scn, progress=False)
+    m = run.metrics()
+    assert m["first_contact"] == m["first_contact"] and m["bounces"] == 0 and m["off_surface_ticks"] == 0
+    first = int(np.flatnonzero(run.t >= m["first_contact"])[0])
+    s = run.series["s"]
+    jump = np.abs(s[first] - s[first - 1])
+    assert jump.max() <= 0.1 * 0.01, jump  # the impact tick; without: mm/s along the slide, 1e-2 rad/s of tilt
+    assert 0.0 < m["impact_impulse"] <= m["impact_impulse_predicted"]
+
+
 @pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
 def test_paper_touch_on_the_paper_plants(plant):
     data = ri.load_scenario("paper_touch").data

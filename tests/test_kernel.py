@@ -88,7 +88,7 @@ def _drive(ctl, q0, rng, ticks=80, spread=0.03, force=5.0):
         sa, sb = fast.state, ref.state
         for name in ("z", "z_prev", "u_prev"):
             _close(getattr(sa, name), getattr(sb, name), f"state.{name} at tick {k}")
-        _close([sa.edot_axis, sa.s_axis], [sb.edot_axis, sb.s_axis], f"the landing record at tick {k}")
+        _close([sa.edot_axis, *sa.s_last], [sb.edot_axis, *sb.s_last], f"the landing record at tick {k}")
         assert (sa.task is None) == (sb.task is None)
         if sa.task is not None:
             assert sa.task.phase == sb.task.phase

@@ -301,15 +301,15 @@ def log3(R, out) -> None:  # pragma: no cover - compiled
 
 def scratch_size(m: int, n: int) -> int:
     """The length of a tick's scratch buffer (:func:`scratch_views`) for m task axes, n joints."""
-    return 8 * m + 7 * m + 9 + 3 + 3 + 5 + n * m + n * n + 4 * n + 3 * m * m + 2 * m + n
+    return 8 * m + 7 * m + 9 + 3 + 3 + (3 + m + m * m) + n * m + n * n + 4 * n + 3 * m * m + 2 * m + n
 
 
 @_jit
 def scratch_views(buf, m, n):  # pragma: no cover - compiled
     """The tick's scratch arrays as views of one buffer (:func:`scratch_size`), in this order:
     w (8m,), y (7m,), the error's frame rotation (3, 3), the r_d last seen (3,), r (3,), the
-    landing record (5,), J⁺ (n, m), N (n, n), q̇_r, q̈_r, up, um (n each), work (3, m, m),
-    δT (m,), the robust task term (m,) and the null-space switching term (n,). One buffer
+    landing record (3 + m + m², :func:`reference_motion`), J⁺ (n, m), N (n, n), q̇_r, q̈_r, up,
+    um (n each), work (3, m, m), δT (m,), the robust task term (m,) and the null-space switching term (n,). One buffer
     passes them to the tick's compiled calls as one argument.
     """
     o = 0
@@ -323,8 +323,8 @@ def scratch_views(buf, m, n):  # pragma: no cover - compiled
     o += 3
     r = buf[o : o + 3]
     o += 3
-    land = buf[o : o + 5]
-    o += 5
+    land = buf[o : o + 3 + m + m * m]
+    o += 3 + m + m * m
     Jp = buf[o : o + n * m].reshape((n, m))
     o += n * m
     N = buf[o : o + n * n].reshape((n, n))
@@ -364,10 +364,11 @@ def reference_motion(
        partial one) r = log3(R R_cᵀ), R_cᵀ in ``frame_rot``; 0: no rotation axes; r (3,) is
        written (the caller checks a partial task's distance to the chart's cut);
     2. w = [e, J v, F, z, ref] (8m,) and y = K w (7m,) (eqs 11-13 and 18, D s, z's step), with
-       the contact task's bumpless landing: ``land`` (5,) = [axis, approach speed, ė_axis and
-       s_axis of the previous tick, F2_ii]; axis >= 0 (the approach phase): an impact (ė on
-       the axis jumps by more than half the approach speed) moves z_axis (z in place) so that
-       s_axis goes on from where it was (D20), and land[2:4] take this tick's ė, s on the axis;
+       the contact task's bumpless landing: ``land`` (3 + m + m²) = [axis, approach speed,
+       ė_axis of the previous tick, s of the previous tick (m,), F2⁻¹ (m × m, row-major, set
+       once)]; axis >= 0 (the approach phase): an impact (ė on the axis jumps by more than
+       half the approach speed) moves z (in place) by -F2⁻¹ (s - s_prev), so that s on every
+       axis goes on from where it was (D20), and land takes this tick's ė_axis and s;
     3. J⁺ (n, m), N = I - J⁺ J (n, n; untouched when square), q̇_r and q̈_r (n,): eq 27 for a
        square J, D6's q̇_r = J⁺ ẋ_eq + N ν with ν = -K_ν (q - q_p) and its exact derivative
        for a redundant one; and up, um (n,) = (v ± q̇_r)/2, the lumped bound's regressor
@@ -425,11 +426,16 @@ def reference_motion(
     if axis >= 0:
         edot = w[m + axis] - ref[m + axis]
         if land[2] == land[2] and abs(edot - land[2]) > 0.5 * land[1]:
-            z[axis] -= (y[axis] - land[3]) / land[4]
-            w[3 * m + axis] = z[axis]
+            for i in range(m):
+                acc = 0.0
+                for j in range(m):
+                    acc += land[3 + m + i * m + j] * (y[j] - land[3 + j])
+                z[i] -= acc
+                w[3 * m + i] = z[i]
             _mv(K, w, y)
         land[2] = edot
-        land[3] = y[axis]
+        for i in range(m):
+            land[3 + i] = y[i]
     frob = _reference_velocities(J, Jdot, q, v, q_posture, posture_gain, y, Jp, N, qd_r, qdd_r, work)
     for i in range(n):
         up[i] = (v[i] + qd_r[i]) * 0.5

@@ -113,8 +113,10 @@ class VSMRCState(ControllerState):
         t0: Start time of the run [s].
         q_posture: The null-space posture q_p of the run (n,) [rad].
         reaching: The reaching-phase bound of eqs 19-20 of the run (None before a start).
-        edot_axis, s_axis: The contact task's normal ė and s the previous tick [m/s] (NaN:
-            none yet), to see an impact stop the motion within a tick.
+        edot_axis: The contact task's normal ė the previous tick [m/s] (NaN: none yet), to
+            see an impact stop the motion within a tick.
+        s_last: s the previous tick (m,) [m/s] (empty: none yet), which an impact's bumpless
+            landing keeps (docs/derivations.md D20).
     """
 
     z: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -124,7 +126,7 @@ class VSMRCState(ControllerState):
     q_posture: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reaching: ReachingBound | None = None
     edot_axis: float = math.nan
-    s_axis: float = math.nan
+    s_last: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def vector(self) -> np.ndarray:
         """The compensator state z (m,) [m/s]."""
@@ -346,6 +348,8 @@ class VSMRCController(Controller):
         self._integrating = (A_abs.sum(axis=0) == 0) & (A_abs.sum(axis=1) == 0)
         self._sl = _slices(m)
         self._K = self._tick_map()
+        #: F2⁻¹ (m, m): the bumpless landing's z shift for a jump of s (docs/derivations.md D20)
+        self._F2inv = np.linalg.pinv(gains.F2)
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
         self._has_disturbance = uncertainty is not None and uncertainty.has_disturbance
@@ -368,6 +372,7 @@ class VSMRCController(Controller):
             z_prev=np.zeros(m),
             u_prev=np.zeros(m),
             q_posture=np.zeros(n),
+            s_last=np.full(m, math.nan),
         )
 
     def _own_buffers(self) -> None:
@@ -387,6 +392,7 @@ class VSMRCController(Controller):
         task_space = self.robot.task
         self._frame_rot[:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
         self._r_last[:] = np.nan
+        self._land[3 + m :] = self._F2inv.ravel()  # the landing's F2⁻¹, set once
         rm = self._model  # set before the first call
         #: The lumped bound's constants as the kernel takes them: Π, the armature, r, c, centred.
         self._box_map: tuple[Any, ...] = (
@@ -601,7 +607,8 @@ class VSMRCController(Controller):
         z = st.z.copy()
         land, task, task_space = self._land, self.task, robot.task
         if task is not None and st.task is not None and st.task.phase == APPROACH:
-            land[:] = (task.axis, task.approach_speed, st.edot_axis, st.s_axis, self.gains.F2[task.axis, task.axis])
+            land[:3] = (task.axis, task.approach_speed, st.edot_axis)
+            land[3 : 3 + m] = st.s_last
         else:
             land[0] = -1.0
         y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
@@ -615,7 +622,8 @@ class VSMRCController(Controller):
         if task_space.error_mode == 2:
             check_rotation_vector(self._rvec)
         if land[0] >= 0:
-            st.edot_axis, st.s_axis = float(land[2]), float(land[3])
+            st.edot_axis = float(land[2])
+            st.s_last[:] = land[3 : 3 + m]
         msv = self.min_singular_value
         if not frob * msv * msv <= 1.0:  # the exact test of task_inverse, only when the cheap bound fails
             task_inverse(J, msv, q)
@@ -715,11 +723,11 @@ class VSMRCController(Controller):
             i = task.axis
             edot_i = float(w[sl.xdot][i] - ref[self.m + i])
             if st.edot_axis == st.edot_axis and abs(edot_i - st.edot_axis) > 0.5 * task.approach_speed:
-                z = z.copy()
-                z[i] -= (y[sl.s][i] - st.s_axis) / self.gains.F2[i, i]
+                z = z - self._F2inv.dot(y[sl.s] - st.s_last)
                 w[sl.z] = z
                 y = self._K.dot(w)
-            st.edot_axis, st.s_axis = edot_i, float(y[sl.s][i])
+            st.edot_axis = edot_i
+            st.s_last[:] = y[sl.s]
         s, xd_eq, xdd_eq = y[sl.s], y[sl.xd_eq], y[sl.xdd_eq]
 
         inv = task_inverse(J, self.min_singular_value, q)
