@@ -2,6 +2,7 @@
 checked against the world's quantities turned by hand and by finite differences, and a
 contact task on a tilted table run through."""
 
+import importlib
 import math
 import warnings
 
@@ -181,6 +182,41 @@ def test_the_task_plans_on_the_surface_it_expects():
         ri.build({**far, "task": {**far["task"], "normal": [0.0, 0.0, 1.0]}})
     with pytest.raises(ScenarioError, match="a wall or a table"):
         ri.build({**data, "environment": {"type": "free"}})
+
+
+def test_a_surface_far_below_is_approached_not_refused():
+    """The normal's task error is the gap to the surface, not a tracking error: a table 40 cm
+    below the tool (past the envelope's 0.25 m) is approached and the design made on that
+    approach (it was refused: the sizing run left the envelope at its first tick, so the
+    null-space layer was sized on nothing)."""
+    data = ri.load_scenario("panda_touch").data
+    far = {**data, "environment": {**data["environment"], "point": [0.307, 0.0, 0.08687]}, "duration": 0.5}
+    run = ri.run_scenario(far, progress=False)
+    assert run.status == "unfinished" and run.metrics()["outcome"].startswith("unfinished: approach")
+    assert run.t[-1] == pytest.approx(0.5)
+    assert abs(run.e[-1, 2]) > 0.25  # the gap, still past the envelope's task error
+
+
+def test_a_refused_design_names_a_landing_too_fast(monkeypatch):
+    """A contact task whose design is refused says when its landing is the cause: the impact
+    predicted at its approach speed (the scenario's B and M_m, the box's heaviest plant) past
+    the allowed one; a landing within it adds nothing."""
+    build_module = importlib.import_module("robust_impedance.studies.scenarios.build")
+
+    def refuse(*args, **kwargs):
+        raise ri.ConfigurationError("no scale of the designed gains down to 1/256 holds the loop")
+
+    monkeypatch.setattr(build_module, "design_and_controller", refuse)
+    data = ri.load_scenario("panda_touch").data
+    with pytest.raises(ScenarioError) as fast:
+        ri.build({**data, "task": {**data["task"], "approach_speed": 0.2}})
+    text = str(fast.value)
+    assert "approach_speed = 0.2 m/s" in text and "allowed 30 N" in text and "approach slower" in text
+    peak = float(text.split("a predicted impact of ")[1].split(" N")[0])
+    assert 150.0 < peak < 300.0  # B v + v sqrt(k Λ_n): 60 N + 169 N, Λ_n about 7 kg on the heaviest plant
+    with pytest.raises(ScenarioError) as slow:
+        ri.build(data)
+    assert "1/256" in str(slow.value) and "approach_speed" not in str(slow.value)
 
 
 def test_check_reports_the_task_s_frame(tmp_path, capsys):

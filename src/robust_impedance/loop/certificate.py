@@ -1342,13 +1342,7 @@ def certified_scale(
         while not holds_on(lo, pairs):
             hi, lo = lo, lo / 2.0
             if lo < 1.0 / 256:
-                worst = cert.worst
-                what = (
-                    f"; the limiting mode: {worst.named or f'the sampled modes at ρ = {worst.fast:.3g}'} at plant "
-                    f"{worst.plant}, t = {worst.t:.3f} s ({worst.event or MODE_NAMES[worst.mode]})"
-                    if worst is not None
-                    else ""
-                )
+                what = _limiting(cert.worst)
                 raise ConfigurationError(
                     f"no scale of the designed gains down to 1/256 holds the loop with a {margin:g} gain margin at "
                     f"T = {controller.period:g} s{what}: certify a smaller box, shorten the period, or make the "
@@ -1364,7 +1358,19 @@ def certified_scale(
         assert worst is not None
         pairs = [*pairs, worst]
         hi = lo
-    raise ConfigurationError(f"the certified gain scale did not settle at T = {controller.period:g} s")
+    raise ConfigurationError(
+        f"the certified gain scale did not settle at T = {controller.period:g} s (each scale that held on the "
+        f"pairs searched failed elsewhere: {len(pairs)} pairs, down to {lo:.3g}){_limiting(cert.worst)}"
+    )
+
+
+def _limiting(worst: Linearisation | None) -> str:
+    """What a refused design's last certificate limits on, as the end of its message."""
+    if worst is None:
+        return ""
+    mode = worst.named or f"the sampled modes at ρ = {worst.fast:.3g}"
+    where = worst.event or MODE_NAMES[worst.mode]
+    return f"; the limiting mode: {mode} at plant {worst.plant}, t = {worst.t:.3f} s ({where})"
 
 
 __all__ = [

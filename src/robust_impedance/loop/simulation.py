@@ -106,7 +106,9 @@ class Envelope:
     reach and flag none of the shipped scenarios.
 
     Attributes:
-        task_error: Largest |e| on a translational task axis [m] (default 0.25).
+        task_error: Largest |e| on a translational task axis [m] (default 0.25; not on a
+            contact task's normal, where e is the gap to the surface and the task's approach
+            distance is the guard).
         rotation_error: Largest |e| on a rotational task axis [rad] (default 1.0).
         torque_factor: Largest |τ_cmd| as a multiple of each joint's effort limit (default 10;
             joints without one are not checked).
@@ -150,6 +152,8 @@ class Envelope:
         """
         trans = robot.task.translational
         e_max = np.where(trans, self.task_error, self.rotation_error)
+        if controller.task is not None:  # a contact task's normal: e is the gap to the surface, its guard the task's
+            e_max[controller.task.axis] = np.inf
         model = robot.model
         effort = urdf_effort(robot)
         tau_max = np.where(np.isfinite(effort), self.torque_factor * effort, np.inf)

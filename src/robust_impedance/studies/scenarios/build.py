@@ -723,34 +723,70 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     key = design_key(scn, kind)
     if common.get("task") is not None:  # a slower approach (allowed_impact with the designed B) is another design
         key += f"|approach_speed={common['task'].approach_speed!r}"
-    ctl, made = design_and_controller(
-        nominal,
-        imp,
-        A,
-        q0,
-        F1=F1,
-        F2=F2,
-        uncertainty=unc,
-        period=period,
-        environment=env,
-        duration=float(scn.get("", "duration")),
-        v0=v0,
-        delay=_given_or(scn.get("controller", "design_delay"), ages[0]),
-        velocity_noise=float(scn.get("controller", "design_velocity_noise")),
-        state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
-        force_noise=float(scn.get("controller", "design_force_noise")),
-        no_robust=uncertainty is None and kind == "vsmrc_no_robust",
-        gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
-        substeps=int(scn.get("simulation", "substeps")),
-        known=_DESIGNS.get(key),
-        rate_fit=_rate_fit(scn, nominal, common.get("torque_rate_limit")),
-        **common,
-    )
+    try:
+        ctl, made = design_and_controller(
+            nominal,
+            imp,
+            A,
+            q0,
+            F1=F1,
+            F2=F2,
+            uncertainty=unc,
+            period=period,
+            environment=env,
+            duration=float(scn.get("", "duration")),
+            v0=v0,
+            delay=_given_or(scn.get("controller", "design_delay"), ages[0]),
+            velocity_noise=float(scn.get("controller", "design_velocity_noise")),
+            state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
+            force_noise=float(scn.get("controller", "design_force_noise")),
+            no_robust=uncertainty is None and kind == "vsmrc_no_robust",
+            gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
+            substeps=int(scn.get("simulation", "substeps")),
+            known=_DESIGNS.get(key),
+            rate_fit=_rate_fit(scn, nominal, common.get("torque_rate_limit")),
+            **common,
+        )
+    except ConfigurationError as exc:  # a contact task's landing may be the cause: say so
+        cause = _landing_cause(scn, common.get("task"), nominal, imp, unc, env, q0)
+        raise ConfigurationError(str(exc) + cause) from exc
     _DESIGNS[key] = made
     _DESIGNS.move_to_end(key)
     while len(_DESIGNS) > DESIGN_CACHE_SIZE:
         _DESIGNS.popitem(last=False)
     return ctl, ctl.gains
+
+
+def _landing_cause(
+    scn: Scenario, task: ContactTask | None, robot: Robot, imp: DesiredImpedance, unc: Uncertainty | None,
+    env: Environment, q0: np.ndarray,
+) -> str:  # fmt: skip
+    """What a refused design of a contact task says of its landing: the predicted impact
+    with the scenario's impedance and the box's heaviest plant when it is past the allowed
+    one (``allowed_impact``, default 3 |F_d|): the approach is too fast for the loop; "" else.
+    """
+    k = env.stiffness
+    if task is None or k is None:
+        return ""
+    i = task.axis
+    damping, rendered = float(imp.Bm[i, i]), float(imp.Mm[i, i])
+    stiffness = k if math.isfinite(k) else None
+    normal = expected_surface(scn, env).normal
+    p = impact_prediction(_heaviest(robot, unc), q0, normal, task.approach_speed, damping, stiffness, rendered)
+    allowed = scn.get("task", "allowed_impact")
+    allowed = float(allowed) if allowed is not None else 3.0 * abs(task.force)
+    if p.peak == p.peak:
+        if p.peak <= allowed:
+            return ""
+        what = f"a predicted impact of {p.peak:.3g} N (allowed {allowed:g} N)"
+    else:
+        what = f"an impulse of {p.impulse:.3g} N s on the rigid surface (Λ_n = {p.apparent_inertia:.3g} kg)"
+        if p.impulse <= allowed * 0.01:  # what the allowed force gives over the 10 ms of a landing
+            return ""
+    return (
+        f". The task lands at approach_speed = {task.approach_speed:g} m/s, {what} before the design raises "
+        "the damping: a landing that fast is past what the loop holds; approach slower (or give allowed_impact)"
+    )
 
 
 def _rate_fit(scn: Scenario, nominal: Robot, rate: Any) -> tuple[np.ndarray, float, np.ndarray, float] | None:
