@@ -219,6 +219,48 @@ def test_a_refused_design_names_a_landing_too_fast(monkeypatch):
     assert "1/256" in str(slow.value) and "approach_speed" not in str(slow.value)
 
 
+def test_the_landing_torque_is_the_weight_and_the_force_through_the_jacobian():
+    """landing_torque(q, n, f) = G(q) + Jᵀ n f: the torque that holds the arm still against a
+    force f pushing back along -n at the tool, which is Pinocchio's inverse dynamics at rest
+    with that external force (a wrench on the frame's joint, about the frame's point)."""
+    from robust_impedance.controllers.contact_task import landing_torque
+
+    robot = ri.load_robot("panda", frame="panda_hand_tcp")
+    q = np.array([0.1, -0.6, 0.2, -2.2, 0.1, 1.7, 0.6])
+    n = np.array([0.2, -0.3, -0.9])
+    n /= np.linalg.norm(n)
+    model, data = robot.model, robot.model.createData()
+    frame = model.frames[robot.frame_id]
+    pin.framesForwardKinematics(model, data, q)
+    oMf, oMi = data.oMf[robot.frame_id], data.oMi[frame.parentJoint]
+    wrench = pin.Force(-8.0 * n, np.cross(oMf.translation, -8.0 * n))  # the surface's push, in world axes
+    fext = [pin.Force.Zero() for _ in range(model.njoints)]
+    fext[frame.parentJoint] = oMi.actInv(wrench)
+    zero = np.zeros(model.nv)
+    expected = pin.rnea(model, data, q, zero, zero, fext)
+    assert np.allclose(landing_torque(robot, q, n, 8.0), expected, atol=1e-9)
+
+
+def test_a_landing_past_a_joint_s_effort_is_said_with_the_speed_that_fits():
+    """The landing's peak through the Jacobian, the heaviest plant's weight included, past a
+    joint's URDF effort: said, naming the joint, with the approach speed whose peak fits (the
+    peak scales with the speed); at that speed, nothing to say."""
+    build_module = importlib.import_module("robust_impedance.studies.scenarios.build")
+    from robust_impedance.controllers.contact_task import ContactTask
+
+    robot = ri.load_robot("panda", frame="panda_hand_tcp")
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    down = np.array([0.0, 0.0, -1.0])
+    task = ContactTask(axis=2, force=-10.0, approach_speed=0.1)
+    text = build_module._landing_past_effort(robot, q0, down, task, 400.0)
+    assert "joint panda_joint" in text and "URDF effort limit" in text
+    speed = float(text.split("approach at most about ")[1].split(" m/s")[0])
+    assert 0.0 < speed < 0.1
+    fits = 400.0 * speed / 0.1 * 0.95  # the peak at 95 % of that speed
+    assert build_module._landing_past_effort(robot, q0, down, task, fits) == ""
+    assert build_module._landing_past_effort(robot, q0, down, task, 10.0) == ""
+
+
 def test_check_reports_the_task_s_frame(tmp_path, capsys):
     """`check --json` (the fast pre-screen) carries the task's axes and its frame (columns in
     world axes); the text says it; a flat table has none."""

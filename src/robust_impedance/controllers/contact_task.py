@@ -439,6 +439,22 @@ def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> f
     return float(1.0 / g.dot(np.linalg.solve(M, g)))
 
 
+def landing_torque(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, force: float) -> np.ndarray:
+    """The joint torques (n,) [N m] that hold the arm's weight and a force ``force`` [N] on
+    the surface along the world direction ``normal`` at q: G(q) + Jᵀ n f (J the frame's
+    translational Jacobian), what the landing's peak asks of the joints.
+    """
+    q = robot.check_state(q)[0]
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    model, data = robot.model, robot.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    J = as_6xn(pin.getFrameJacobian(model, data, robot.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:3]
+    G = np.asarray(pin.computeGeneralizedGravity(model, data, q))
+    return G + J.T.dot(n) * float(force)
+
+
 def impact_prediction(
     robot: Robot,
     q: npt.ArrayLike,
@@ -500,5 +516,6 @@ __all__ = [
     "apparent_inertia",
     "approach_speed_for",
     "impact_prediction",
+    "landing_torque",
     "surface_frame",
 ]

@@ -26,6 +26,7 @@ from robust_impedance.controllers.contact_task import (
     ContactTask,
     approach_speed_for,
     impact_prediction,
+    landing_torque,
     surface_frame,
 )
 from robust_impedance.controllers.impedance import (
@@ -35,7 +36,7 @@ from robust_impedance.controllers.impedance import (
     constrained_impedance,
     hybrid_impedance,
 )
-from robust_impedance.controllers.limits import rate_limit
+from robust_impedance.controllers.limits import rate_limit, urdf_effort
 from robust_impedance.controllers.references import Constant, MinimumJerk, Trajectory
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.certificate import Certificate, box_plants
@@ -674,6 +675,10 @@ def _predicted(
             RobustImpedanceWarning,
             stacklevel=4,
         )
+    peak = predicted.peak if predicted.peak == predicted.peak else max(approach, abs(task.force))
+    past = _landing_past_effort(heavy, q0, normal, task, peak)
+    if past:
+        warnings.warn(f"[task]: {past}", RobustImpedanceWarning, stacklevel=4)
     if allowed is not None and predicted.peak == predicted.peak and predicted.peak > float(allowed) * (1 + 1e-9):
         warnings.warn(
             f"[task]: with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
@@ -682,6 +687,32 @@ def _predicted(
             RobustImpedanceWarning,
             stacklevel=4,
         )
+
+
+def _landing_past_effort(heavy: Robot, q0: np.ndarray, normal: np.ndarray, task: ContactTask, peak: float) -> str:
+    """What the landing asks of a joint past its URDF effort limit, in words ("" when none):
+    the peak force ``peak`` [N] on the surface with the weight of the box's heaviest plant at
+    the start. Where the arm saturates the loop does not render the impedance it was certified
+    for.
+    """
+    effort = urdf_effort(heavy)
+    if not np.isfinite(effort).any():
+        return ""
+    weight = landing_torque(heavy, q0, normal, 0.0)
+    per_newton = landing_torque(heavy, q0, normal, 1.0) - weight
+    need = np.abs(weight + per_newton * peak)
+    over = np.flatnonzero(need > effort)
+    if not over.size:
+        return ""
+    j = int(over[np.argmax(need[over] / effort[over])])
+    room = (effort[j] - abs(weight[j])) / max(abs(per_newton[j]), 1e-12)  # the force the joint has left [N]
+    speed = task.approach_speed * room / peak if room > 0 else 0.0  # the peak scales with the speed
+    return (
+        f"the landing's {peak:.3g} N at approach_speed = {task.approach_speed:g} m/s needs {need[j]:.3g} N m at "
+        f"joint {heavy.joint_names[j]} (the box's heaviest plant's weight included), past its URDF effort limit "
+        f"{effort[j]:.3g} N m: the arm may saturate while it lands, and there the loop does not render the "
+        "certified impedance; " + (f"approach at most about {speed:.2g} m/s" if speed > 0 else "it cannot press here")
+    )
 
 
 def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None:
@@ -783,9 +814,11 @@ def _landing_cause(
         what = f"an impulse of {p.impulse:.3g} N s on the rigid surface (Λ_n = {p.apparent_inertia:.3g} kg)"
         if p.impulse <= allowed * 0.01:  # what the allowed force gives over the 10 ms of a landing
             return ""
+    past = _landing_past_effort(_heaviest(robot, unc), q0, normal, task, p.peak) if p.peak == p.peak else ""
     return (
         f". The task lands at approach_speed = {task.approach_speed:g} m/s, {what} before the design raises "
         "the damping: a landing that fast is past what the loop holds; approach slower (or give allowed_impact)"
+        + (f"; and {past}" if past else "")
     )
 
 
