@@ -405,3 +405,39 @@ def test_environment_from_dict_is_deprecated_and_round_trips():
     with pytest.warns(ri.errors.RobustImpedanceDeprecationWarning):
         back = ri.loop.environments.environment_from_dict(wall.to_dict())
     assert back.to_dict() == wall.to_dict()
+
+
+def test_a_trajectory_is_a_protocol_and_one_without_to_dict_says_it_is_not_saved():
+    """Trajectories are duck-typed through declared Protocols (Trajectory, Affine, Savable),
+    not hasattr: a user's trajectory without to_dict is described as unsaved, naming its
+    class (it was saved as {}), and its wrappers keep their own description; one that is no
+    trajectory is refused."""
+    from robust_impedance.controllers.references import (
+        Affine,
+        Constant,
+        MinimumJerk,
+        Offset,
+        Savable,
+        Scaled,
+        Stack,
+        Trajectory,
+        affine_form,
+        describe,
+    )  # fmt: skip
+
+    class Sine:  # a user's trajectory: dim and evaluate, nothing else
+        dim = 1
+
+        def evaluate(self, t):
+            return np.array([np.sin(t)]), np.array([np.cos(t)]), np.array([-np.sin(t)])
+
+    sine = Sine()
+    assert isinstance(sine, Trajectory) and not isinstance(sine, Savable) and not isinstance(sine, Affine)
+    assert affine_form(sine) is None and affine_form(Constant([1.0])) is not None
+    d = describe(Scaled(sine, [2.0]))
+    assert d["type"] == "scaled" and d["of"]["type"] == "unsaved" and d["of"]["class"].endswith("Sine")
+    stacked = Stack([(sine, [0]), (MinimumJerk([0.0], [1.0], 1.0), [1])], 2).to_dict()
+    assert stacked["parts"][0]["type"] == "unsaved" and stacked["parts"][1]["type"] != "unsaved"
+    assert describe(Offset(Constant([1.0]), [0.5]))["of"] == Constant([1.0]).to_dict()
+    with pytest.raises(ri.ConfigurationError, match="reference trajectory"):
+        ri.DesiredImpedance(np.eye(1), np.eye(1), np.eye(1), np.zeros((1, 1)), motion=[0.0])

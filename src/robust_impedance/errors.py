@@ -9,10 +9,7 @@ library raises on purpose.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:  # the record type only; errors sit below every layer
-    from robust_impedance.loop.record import Run
+from typing import Any
 
 
 class RobustImpedanceError(Exception):
@@ -24,7 +21,7 @@ class RobustImpedanceError(Exception):
             no tick ran.
     """
 
-    run: Run | None = None
+    run: Any = None  # a loop.record.Run: errors sit below every layer and import none of them
 
 
 class RobotLoadError(RobustImpedanceError):

@@ -38,7 +38,7 @@ from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import task_inverse
 from robust_impedance.controllers.impedance import CompensatorGains, DesiredImpedance, compensator_gains
-from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController
+from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, register_start_check
 from robust_impedance.errors import ConfigurationError, RobustImpedanceWarning
 
 #: Largest number of box vertices enumerated exactly (beyond: a sound Weyl bound).
@@ -1037,5 +1037,5 @@ def start_check(
     return report
 
 
-# the controllers sit below this layer: the check they run at their first start is installed from here
-VSMRCController.start_check = staticmethod(start_check)
+# the controllers sit below this layer: the check they run at their first start is registered from here
+register_start_check(start_check)

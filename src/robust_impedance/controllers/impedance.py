@@ -65,7 +65,7 @@ class DesiredImpedance:
     force_axes: Iterable[int] | None = None
 
     def __post_init__(self):
-        if not hasattr(self.motion, "dim") or not callable(getattr(self.motion, "evaluate", None)):
+        if not isinstance(self.motion, Trajectory):
             raise ConfigurationError(
                 f"motion must be a reference trajectory (Constant, MinimumJerk, ...), got {self.motion!r:.80}"
             )

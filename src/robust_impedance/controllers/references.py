@@ -14,7 +14,7 @@ through ``evaluate``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +23,7 @@ from robust_impedance.controllers import kernel
 from robust_impedance.errors import ConfigurationError, ShapeError
 
 
+@runtime_checkable
 class Trajectory(Protocol):
     """A reference trajectory: its dimension and (value, rate, acceleration) at t [s]."""
 
@@ -30,6 +31,35 @@ class Trajectory(Protocol):
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Value, rate and second rate at time t [s], each of shape (dim,)."""
+
+
+@runtime_checkable
+class Affine(Protocol):
+    """A trajectory affine in scalar time laws (the module docstring): ``affine()`` gives
+    (c₀, [(law, c_i), ...]), or None when it is not (a wrapper of one that is not).
+    """
+
+    def affine(self) -> tuple[np.ndarray, list] | None:
+        """The affine form, or None."""
+
+
+@runtime_checkable
+class Savable(Protocol):
+    """A trajectory that describes itself for the run record (JSON-ready)."""
+
+    def to_dict(self) -> dict:
+        """A JSON-ready description."""
+
+
+def describe(traj: Trajectory) -> dict[str, Any]:
+    """What the run record keeps of a trajectory: its ``to_dict()`` (:class:`Savable`), or,
+    for one that has none, its class and that it is not saved (the record cannot rebuild it).
+    """
+    if isinstance(traj, Savable):
+        return traj.to_dict()
+    kind = type(traj)
+    return {"type": "unsaved", "class": f"{kind.__module__}.{kind.__qualname__}", "dim": int(traj.dim),
+            "why": "the trajectory has no to_dict(): the record keeps its class, not its values"}  # fmt: skip
 
 
 class MinimumJerkLaw:
@@ -57,10 +87,9 @@ class MinimumJerkLaw:
         )
 
 
-def affine_form(traj) -> tuple[np.ndarray, list] | None:
-    """``traj.affine()`` if the trajectory has one, else None."""
-    fn = getattr(traj, "affine", None)
-    return None if fn is None else fn()
+def affine_form(traj: Trajectory) -> tuple[np.ndarray, list] | None:
+    """``traj.affine()`` if the trajectory has one (:class:`Affine`), else None."""
+    return traj.affine() if isinstance(traj, Affine) else None
 
 
 class ReferenceTable:
@@ -262,7 +291,7 @@ class Stack:
         return {
             "type": "stack",
             "dim": self.dim,
-            "parts": [{"rows": rows.tolist(), **getattr(traj, "to_dict", lambda: {})()} for traj, rows in self.parts],
+            "parts": [{"rows": rows.tolist(), **describe(traj)} for traj, rows in self.parts],
         }
 
 
@@ -288,7 +317,7 @@ class Scaled:
 
     def to_dict(self) -> dict:
         """A JSON-ready description."""
-        return {"type": "scaled", "gain": self.gain.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
+        return {"type": "scaled", "gain": self.gain.tolist(), "of": describe(self.traj)}
 
 
 class Offset:
@@ -313,17 +342,20 @@ class Offset:
 
     def to_dict(self) -> dict:
         """A JSON-ready description."""
-        return {"type": "offset", "offset": self.offset.tolist(), "of": getattr(self.traj, "to_dict", lambda: {})()}
+        return {"type": "offset", "offset": self.offset.tolist(), "of": describe(self.traj)}
 
 
 __all__ = [
+    "Affine",
     "Constant",
     "MinimumJerk",
     "MinimumJerkLaw",
     "Offset",
     "ReferenceTable",
     "Scaled",
+    "Savable",
     "Stack",
     "Trajectory",
     "affine_form",
+    "describe",
 ]

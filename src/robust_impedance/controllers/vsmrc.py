@@ -192,6 +192,18 @@ class LoopSpec:
 StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool], object]
 
 
+#: The registered start check (:func:`register_start_check`), one slot.
+_START_CHECK: list[StartCheck | None] = [None]
+
+
+def register_start_check(check: StartCheck | None) -> None:
+    """Register the loop-rate check a VSMRC controller runs once, at its first start: the seam
+    through which the analysis layer, above the controllers, provides it
+    (:func:`robust_impedance.analysis.loop_rate.start_check`); None removes it.
+    """
+    _START_CHECK[0] = check
+
+
 def _identity(x: np.ndarray) -> np.ndarray:
     return x
 
@@ -240,7 +252,8 @@ class VSMRCController(Controller):
             ages, :func:`robust_impedance.studies.scenarios.build.reading_ages`).
     """
 
-    #: The start check (installed by the analysis layer; None: none).
+    #: A start check of this class's own (None: the one the analysis layer registered with
+    #: :func:`register_start_check`, if any).
     start_check: ClassVar[StartCheck | None] = None
     state: VSMRCState
 
@@ -527,7 +540,7 @@ class VSMRCController(Controller):
         ``strict``); it runs once.
         """
         self._loop_checked = True
-        run_check = type(self).start_check
+        run_check = type(self).start_check or _START_CHECK[0]
         if run_check is None:
             return
         inv = task_inverse(terms.J, self.min_singular_value, q)
