@@ -26,8 +26,14 @@ def _scenarios(only: str | None) -> list[str]:
 
 
 def _info(run) -> dict:
+    """The run info as parsed JSON, without ``created`` and with the scenario file's path from
+    the package on (a checkout elsewhere is the same scenario)."""
     info = json.loads(json.dumps(run.info.to_dict(), default=repr))
     info.pop("created", None)
+    scenario = info.get("scenario")
+    if isinstance(scenario, dict) and isinstance(scenario.get("origin"), str):
+        origin = scenario["origin"]
+        scenario["origin"] = origin[origin.rfind("robust_impedance/") :] if "robust_impedance/" in origin else origin
     return info
 
 
@@ -58,9 +64,12 @@ def compare(folder: Path, only: str | None) -> int:
                     both = np.isfinite(a) & np.isfinite(b)
                     worst = float(np.max(np.abs(a[both] - b[both]))) if both.any() else float("nan")
                     diff.append(f"{key}: differs (largest {worst:.3g})")
-        ref_info = json.loads((folder / f"{name}.json").read_text())
-        if ref_info != _info(run):
-            keys = sorted(k for k in set(ref_info) | set(_info(run)) if ref_info.get(k) != _info(run).get(k))
+        ref_info, info = json.loads((folder / f"{name}.json").read_text()), _info(run)
+        origin = ref_info.get("scenario", {}).get("origin") if isinstance(ref_info.get("scenario"), dict) else None
+        if isinstance(origin, str) and "robust_impedance/" in origin:
+            ref_info["scenario"]["origin"] = origin[origin.rfind("robust_impedance/") :]
+        if ref_info != info:
+            keys = sorted(k for k in set(ref_info) | set(info) if ref_info.get(k) != info.get(k))
             diff.append(f"info differs in {keys}")
         bad += bool(diff)
         print(f"{name:<22} {'identical' if not diff else 'DIFFERS: ' + '; '.join(diff[:3])}", flush=True)

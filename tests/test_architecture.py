@@ -62,6 +62,42 @@ def test_no_duck_typing_on_controllers_plants_environments_or_errors():
     assert hits == []
 
 
+#: Concrete classes generic code must not test for outside the module that defines them: it
+#: asks their contracts (Environment.surface, touches, state_determined; Controller.loop_spec,
+#: in_layer, sign_axes).
+_CONCRETE = {
+    "loop/environments.py": ("ElasticWall", "RigidWall", "FreeSpace"),
+    "controllers/vsmrc.py": ("VSMRCController",),
+}
+#: Where a test for VSMRCController is left (docs/architecture.md, "What is left"): the
+#: benchmarks' tick case reads its private model, and the gain-scale search takes VSMRC's scaling.
+_LEFT = {"bench.py", "loop/certificate.py:certified_scale"}
+
+
+def test_generic_code_asks_contracts_not_concrete_classes():
+    hits = []
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC).as_posix()
+        tree = ast.parse(path.read_text())
+        scopes = {}
+        for fn in ast.walk(tree):
+            if isinstance(fn, ast.FunctionDef):
+                for node in ast.walk(fn):
+                    scopes.setdefault(id(node), fn.name)
+        for node in ast.walk(tree):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
+                continue
+            if node.func.id not in ("isinstance", "require") or len(node.args) < 2:
+                continue
+            named = {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)}
+            for owner, classes in _CONCRETE.items():
+                if owner != rel and named & set(classes):
+                    where = f"{rel}:{scopes.get(id(node), '')}"
+                    if rel not in _LEFT and where not in _LEFT:
+                        hits.append(f"{where} (line {node.lineno}): {sorted(named & set(classes))}")
+    assert hits == []
+
+
 def test_old_module_paths_forward_to_the_new_ones_with_a_warning():
     code = (
         "import warnings; warnings.simplefilter('error')\n"

@@ -441,3 +441,36 @@ def test_a_trajectory_is_a_protocol_and_one_without_to_dict_says_it_is_not_saved
     assert describe(Offset(Constant([1.0]), [0.5]))["of"] == Constant([1.0]).to_dict()
     with pytest.raises(ri.ConfigurationError, match="reference trajectory"):
         ri.DesiredImpedance(np.eye(1), np.eye(1), np.eye(1), np.zeros((1, 1)), motion=[0.0])
+
+
+def test_an_environment_says_what_it_is_through_its_contract():
+    """Generic code asks an environment for its surface (plane, stiffness, friction,
+    damping), whether it touches and whether its force is the contact point's state's: the
+    walls and free space answer, and a user's environment that says nothing is no plane, may
+    touch, and has no state-determined force (MuJoCo's analytic path refuses it, naming it)."""
+    from robust_impedance.loop.environments import Environment
+
+    elastic = ri.ElasticWall([1.0, 0.0, 0.0], [2.0, 0.0, 0.0], friction=0.2, stiffness=5e3, damping=7.0)
+    s = elastic.surface
+    assert np.allclose(s.normal, [1.0, 0.0, 0.0]) and s.stiffness == 5e3 and s.friction == 0.2 and s.damping == 7.0
+    assert not s.rigid and elastic.touches and elastic.state_determined
+    s.point[0] = 9.0  # a copy: the wall is not changed through it
+    assert elastic.point[0] == 1.0
+    rigid = ri.RigidWall([1.0, 0.0, 0.0], [1.0, 0.0, 0.0])
+    assert rigid.surface.rigid and rigid.surface.damping == 0.0 and not rigid.state_determined
+    with pytest.raises(ri.ConfigurationError, match="not set by the contact point's state"):
+        rigid.force(np.zeros(3), np.zeros(3))
+    free = ri.FreeSpace()
+    assert free.surface is None and not free.touches and free.state_determined
+    assert np.array_equal(free.force(np.zeros(3), np.ones(3)), np.zeros(3))
+
+    class Bowl(Environment):  # a user's: no plane, nothing declared
+        pass
+
+    bowl = Bowl()
+    assert bowl.surface is None and bowl.touches and not bowl.state_determined
+    pytest.importorskip("mujoco")
+    from robust_impedance.loop.mujoco_plant import MujocoPlant
+
+    with pytest.raises(ri.ConfigurationError, match="Bowl"):
+        MujocoPlant(ri.paper_arm(), bowl)

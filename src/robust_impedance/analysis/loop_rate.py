@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
-from robust_impedance.controllers.base import task_inverse
+from robust_impedance.controllers.base import Controller, task_inverse
 from robust_impedance.controllers.impedance import CompensatorGains, DesiredImpedance, compensator_gains
 from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, register_start_check
 from robust_impedance.errors import ConfigurationError, RobustImpedanceWarning
@@ -676,16 +676,17 @@ def controller_gains(spec: LoopSpec | VSMRCController) -> Gains:
     return Gains(spec.D.copy(), spec.eps, spec.boundary_layer.copy(), spec.null_damping, spec.null_boundary_layer)
 
 
-def as_spec(what: LoopSpec | VSMRCController) -> LoopSpec:
-    """The :class:`LoopSpec` of ``what`` (a spec, or a VSMRC controller's own).
+def as_spec(what: LoopSpec | Controller) -> LoopSpec:
+    """The :class:`LoopSpec` of ``what`` (a spec, or a controller's own: :meth:`Controller.loop_spec`).
 
     Raises:
         ConfigurationError: anything else (the loop-rate conditions are VSMRC's).
     """
     if isinstance(what, LoopSpec):
         return what
-    if isinstance(what, VSMRCController):
-        return what.loop_spec()
+    spec = what.loop_spec() if isinstance(what, Controller) else None
+    if spec is not None:
+        return spec
     raise ConfigurationError(
         f"the loop-rate check is for a VSMRC controller or its LoopSpec, not {type(what).__name__}"
     )
@@ -715,7 +716,7 @@ def _certified_range(
 
 
 def check(
-    ctl: LoopSpec | VSMRCController,
+    ctl: LoopSpec | Controller,
     configurations: Sequence[npt.ArrayLike],
     delta_T_max: npt.ArrayLike,
     beta_max: npt.ArrayLike = 0.0,

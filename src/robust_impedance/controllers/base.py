@@ -24,6 +24,8 @@ from __future__ import annotations
 import copy
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, TypeVar
 
@@ -33,10 +35,11 @@ from scipy.linalg.lapack import dgesv as _dgesv
 from scipy.linalg.lapack import dposv as _dposv
 
 from robust_impedance._checks import as_vector, require
+from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers import kernel
 from robust_impedance.controllers.contact_task import ContactTask, TaskState
-from robust_impedance.controllers.impedance import DesiredImpedance, ReachingBound
+from robust_impedance.controllers.impedance import CompensatorGains, DesiredImpedance, ReachingBound
 from robust_impedance.controllers.limits import effort_limit, rate_limit
 from robust_impedance.errors import ConfigurationError, NonFiniteError, SingularJacobianError, TimingError
 
@@ -258,6 +261,53 @@ class ControllerState:
         """A copy with the continuous part set to ``x`` (the inverse of :meth:`vector`)."""
         as_vector(x, 0, "x (the state's continuous part)")
         return self.copy()
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """What the loop-rate analysis needs of a VSMRC controller (docs/derivations.md D15), as
+    one typed value: :meth:`Controller.loop_spec` gives it (a VSMRC controller's), the analysis
+    (:func:`robust_impedance.analysis.loop_rate.check`) takes it.
+
+    Attributes:
+        robot: The controller's model.
+        impedance: The desired impedance.
+        gains: The compensator gains (eq 16).
+        period: Control period T [s].
+        D: The diagonal of D (m,) [N s/m].
+        eps: ε [N].
+        boundary_layer: Δ (m,) [m/s].
+        null_damping: D_N [N m s/rad]; null_boundary_layer: Δ_N [rad/s].
+        uncertainty: The box (None: no robust term).
+        certify_box: The sub-box (lo, hi) to certify, or None (the box without its massless
+            corners).
+        constrained_axes: Task axes a bilateral wall holds.
+        reading_ages: Ages [ticks] of the force reading (>= 1) and of the joint readings (>= 0).
+    """
+
+    robot: Robot
+    impedance: DesiredImpedance
+    gains: CompensatorGains
+    period: float
+    D: np.ndarray
+    eps: float
+    boundary_layer: np.ndarray
+    null_damping: float
+    null_boundary_layer: float
+    uncertainty: Uncertainty | None
+    certify_box: tuple[np.ndarray, np.ndarray] | None = None
+    constrained_axes: tuple[int, ...] = ()
+    reading_ages: tuple[int, int] = (1, 0)
+
+    @property
+    def n(self) -> int:
+        """Joints."""
+        return self.robot.n
+
+    @property
+    def m(self) -> int:
+        """Task coordinates."""
+        return self.robot.m
 
 
 class Controller(ABC):
@@ -551,6 +601,28 @@ class Controller(ABC):
         certificate exempts at most this many real modes at 1 per operating point.
         """
         return int(np.count_nonzero(np.diag(self.impedance.Km) == 0.0))
+
+    # ------------------------------------------------------------------ what generic code asks
+    def loop_spec(self) -> LoopSpec | None:
+        """What the loop-rate analysis needs of this controller (:class:`LoopSpec`), or None
+        for a controller it has no conditions for (the one-tick certificate still certifies it).
+        """
+        return None
+
+    @contextmanager
+    def in_layer(self) -> Iterator[None]:
+        """Within the block, a controller with switching terms acts as if inside their
+        boundary layers (the certificate's linearisation, docs/derivations.md D19); nothing for
+        one without.
+        """
+        yield
+
+    @property
+    def sign_axes(self) -> tuple[int, ...]:
+        """Task axes whose switching has no linear region (a zero boundary layer: the sign
+        function), which no linearisation certifies; none here.
+        """
+        return ()
 
     def describe(self) -> ControllerInfo:
         """What the run record keeps of this controller: its class, period, boundary layer and

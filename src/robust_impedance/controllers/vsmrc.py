@@ -49,7 +49,14 @@ from robust_impedance._checks import as_matrix, as_vector, require
 from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
 from robust_impedance.arm.robot import Robot, check_rotation_vector
 from robust_impedance.controllers import kernel
-from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics, task_inverse
+from robust_impedance.controllers.base import (
+    Controller,
+    ControllerInfo,
+    ControllerState,
+    Diagnostics,
+    LoopSpec,
+    task_inverse,
+)
 from robust_impedance.controllers.contact_task import APPROACH, ContactTask
 from robust_impedance.controllers.impedance import (
     CompensatorGains,
@@ -137,53 +144,6 @@ class VSMRCState(ControllerState):
         out = self.copy()
         out.z = as_vector(x, self.z.size, "x (the compensator state z)").copy()
         return out
-
-
-@dataclass(frozen=True)
-class LoopSpec:
-    """What the loop-rate analysis needs of a VSMRC controller (docs/derivations.md D15), as
-    one typed value: :meth:`VSMRCController.loop_spec` gives it, the analysis
-    (:func:`robust_impedance.analysis.loop_rate.check`) takes it.
-
-    Attributes:
-        robot: The controller's model.
-        impedance: The desired impedance.
-        gains: The compensator gains (eq 16).
-        period: Control period T [s].
-        D: The diagonal of D (m,) [N s/m].
-        eps: ε [N].
-        boundary_layer: Δ (m,) [m/s].
-        null_damping: D_N [N m s/rad]; null_boundary_layer: Δ_N [rad/s].
-        uncertainty: The box (None: no robust term).
-        certify_box: The sub-box (lo, hi) to certify, or None (the box without its massless
-            corners).
-        constrained_axes: Task axes a bilateral wall holds.
-        reading_ages: Ages [ticks] of the force reading (>= 1) and of the joint readings (>= 0).
-    """
-
-    robot: Robot
-    impedance: DesiredImpedance
-    gains: CompensatorGains
-    period: float
-    D: np.ndarray
-    eps: float
-    boundary_layer: np.ndarray
-    null_damping: float
-    null_boundary_layer: float
-    uncertainty: Uncertainty | None
-    certify_box: tuple[np.ndarray, np.ndarray] | None = None
-    constrained_axes: tuple[int, ...] = ()
-    reading_ages: tuple[int, int] = (1, 0)
-
-    @property
-    def n(self) -> int:
-        """Joints."""
-        return self.robot.n
-
-    @property
-    def m(self) -> int:
-        """Task coordinates."""
-        return self.robot.m
 
 
 #: The loop-rate check run once at a controller's first start (or at construction, given q0):
@@ -480,6 +440,11 @@ class VSMRCController(Controller):
             yield
         finally:
             self._linear = False
+
+    @property
+    def sign_axes(self) -> tuple[int, ...]:
+        """Task axes with a zero boundary layer (the sign function there)."""
+        return tuple(int(i) for i in np.flatnonzero(self.boundary_layer <= 0))
 
     def loop_spec(self) -> LoopSpec:
         """What the loop-rate analysis needs of this controller (:class:`LoopSpec`)."""

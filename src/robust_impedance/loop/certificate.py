@@ -244,7 +244,7 @@ class TickMap:
         x0 = self.vector(point)
         N = x0.size
         A = np.empty((N, N))
-        layer = self.controller.in_layer() if isinstance(self.controller, VSMRCController) else nullcontext()
+        layer = self.controller.in_layer()
         env = self.plant.environment
         self.restore(point)  # (checks the point's states against this loop's, once)
         mode = env.frozen(self.plant.state().position, point.plant.mode) if env is not None else nullcontext()
@@ -299,7 +299,7 @@ class TickMap:
         log_escaped = math.log(escaped)
         here = point
         base, moved = np.empty(x.size), np.empty(x.size)
-        layer = self.controller.in_layer if isinstance(self.controller, VSMRCController) else nullcontext
+        layer = self.controller.in_layer
         env = self.plant.environment
         for _ in range(int(ticks)):
             xk = self.vector(here)
@@ -1231,9 +1231,7 @@ def certify(
             done += 1
             if progress is not None:
                 progress(done, max(total, done))
-    sign_axes: tuple[int, ...] = ()
-    if isinstance(controller, VSMRCController):
-        sign_axes = tuple(int(i) for i in np.flatnonzero(controller.boundary_layer <= 0))
+    sign_axes = controller.sign_axes
     return Certificate(
         tuple(entries),
         tuple(label for label, _, _ in todo),

@@ -142,8 +142,36 @@ def _frame_kinematics(ps: PlantState, q, v) -> tuple[pin.SE3, np.ndarray, np.nda
     return placement, J, J.dot(v)
 
 
+class Surface(NamedTuple):
+    """What a plane surface is, as generic code (a scenario's task, a plant that builds it in
+    another engine, a viewer) needs it, never the class that models it.
+
+    Attributes:
+        point: A point on the plane (3,) [m, world].
+        normal: Unit normal (3,), the direction the arm pushes the surface in.
+        stiffness: Its stiffness along the normal [N/m] (inf: rigid).
+        friction: Coulomb coefficient μ.
+        damping: Its damping along the normal [N s/m] (0 for a rigid one).
+    """
+
+    point: np.ndarray
+    normal: np.ndarray
+    stiffness: float
+    friction: float
+    damping: float = 0.0
+
+    @property
+    def rigid(self) -> bool:
+        """Whether the surface is rigid (a constraint, not a spring)."""
+        return not math.isfinite(self.stiffness)
+
+
 class Environment:
-    """Base class. Subclasses implement :meth:`contact` and :meth:`dynamics`.
+    """Base class. Subclasses implement :meth:`contact` and :meth:`dynamics`; what generic code
+    asks of one is declared here: :attr:`surface` (the plane, if it is one), :attr:`touches`
+    (whether it can push on the arm), :attr:`state_determined` with :meth:`force` (a force set
+    by the contact point's position and velocity, which another engine can apply), and
+    :attr:`stiffness` and :attr:`holds`.
 
     The plant calls :meth:`initial_mode` once at reset, :meth:`contact` once per state it
     reaches (for the sensor, the record and the integrator's first stage), :meth:`dynamics`
@@ -230,6 +258,34 @@ class Environment:
         """
         return False
 
+    @property
+    def surface(self) -> Surface | None:
+        """The plane the arm touches (:class:`Surface`), or None when the environment is none
+        (free space, or a shape that is not a plane).
+        """
+        return None
+
+    @property
+    def touches(self) -> bool:
+        """Whether the environment can push on the arm (False only where nothing is there)."""
+        return True
+
+    @property
+    def state_determined(self) -> bool:
+        """Whether :meth:`force` gives the contact force from the contact point's position
+        and velocity alone (a spring; not a constraint, whose force depends on the torque).
+        """
+        return False
+
+    def force(self, p: npt.ArrayLike, vel: npt.ArrayLike) -> np.ndarray:
+        """F (3,) [N] the robot exerts on the environment at contact position p (3,) [m] and
+        velocity vel (3,) [m/s], where :attr:`state_determined`.
+
+        Raises:
+            ConfigurationError: the force is not set by the point's state.
+        """
+        raise ConfigurationError(f"{type(self).__name__}'s force is not set by the contact point's state alone")
+
     def to_dict(self) -> dict:
         """A JSON-ready description (``type`` and the parameters)."""
         return {"type": self.kind}
@@ -251,6 +307,20 @@ class FreeSpace(Environment):
     def stage_law(self) -> StageLaw:
         """No force: ``aba`` under τ."""
         return _FREE_LAW
+
+    @property
+    def touches(self) -> bool:
+        """Nothing is there."""
+        return False
+
+    @property
+    def state_determined(self) -> bool:
+        """F = 0 whatever the state."""
+        return True
+
+    def force(self, p: npt.ArrayLike, vel: npt.ArrayLike) -> np.ndarray:
+        """No force."""
+        return _NO_FORCE
 
 
 def _three(value: npt.ArrayLike, what: str) -> np.ndarray:
@@ -286,6 +356,18 @@ class _Wall(Environment):
         self._n = tuple(self.normal.tolist())
         #: None: contacts come and go; True: held in contact; False: held free (:meth:`frozen`).
         self._frozen: bool | None = None
+
+    @property
+    def surface(self) -> Surface:
+        """The wall's plane, stiffness and friction."""
+        k = self.stiffness
+        assert k is not None  # a wall's: k_e, or inf for a rigid one
+        return Surface(self.point.copy(), self.normal.copy(), float(k), self.mu, self.normal_damping)
+
+    @property
+    def normal_damping(self) -> float:
+        """The wall's damping along its normal [N s/m] (none here)."""
+        return 0.0
 
     def in_contact_at(self, position: np.ndarray, mode: Any) -> bool:
         """Whether a point at ``position`` [m] (with ``mode``) is in contact: on or in the surface."""
@@ -353,12 +435,22 @@ class ElasticWall(_Wall):
         """k_e [N/m]."""
         return self.k_e
 
+    @property
+    def normal_damping(self) -> float:
+        """b_e [N s/m]."""
+        return self.b_e
+
     def _law(self) -> tuple[np.ndarray, float, float, float, float, float, int]:
         """The compiled law's parameters: n, n·point, k_e, b_e, μ, v_s and the frozen mode
         (-1 contacts come and go, 1 held in contact, 0 held free).
         """
         frozen = self._frozen
         return self.normal, self._offset, self.k_e, self.b_e, self.mu, self.v_s, -1 if frozen is None else int(frozen)
+
+    @property
+    def state_determined(self) -> bool:
+        """A spring: the force is the state's."""
+        return True
 
     def force(self, p, vel) -> np.ndarray:
         """F (3,) [N] the robot exerts on the wall at contact position p and velocity vel.
@@ -624,6 +716,7 @@ __all__ = [
     "RigidMode",
     "RigidWall",
     "StageLaw",
+    "Surface",
     "constrained_axes",
     "contact_stiffness",
     "environment_from_dict",

@@ -39,7 +39,7 @@ from robust_impedance.errors import (
     RobustImpedanceWarning,
     SimulationDiverged,
 )
-from robust_impedance.loop.environments import ElasticWall, Environment, FreeSpace, RigidWall
+from robust_impedance.loop.environments import Environment, FreeSpace
 from robust_impedance.loop.plants import Measurement, Plant, TrueState
 from robust_impedance.loop.record import PlantInfo
 
@@ -134,15 +134,16 @@ class MujocoContact:
         """(K [N/m], B [N s/m], μ, friction damping [N s/m]) for this wall and MuJoCo's body
         mass ``mass`` [kg] (1/Â).
         """
-        elastic = wall if isinstance(wall, ElasticWall) else None
-        K = self.stiffness if self.stiffness is not None else (1e5 if elastic is None else float(elastic.k_e))
+        surface = wall.surface
+        elastic = surface is not None and not surface.rigid
+        K = self.stiffness if self.stiffness is not None else (float(surface.stiffness) if elastic else 1e5)
         if self.damping is not None:
             B = self.damping
-        elif elastic is not None:
-            B = float(elastic.b_e)
+        elif elastic:
+            B = float(surface.damping)
         else:
             B = 2.0 * math.sqrt(K * mass)
-        mu = self.friction if self.friction is not None else float(wall.mu)
+        mu = self.friction if self.friction is not None else float(surface.friction)
         Bf = self.friction_damping if self.friction_damping is not None else 2.0 * math.sqrt(K * mass)
         return K, B, mu, Bf
 
@@ -366,8 +367,8 @@ class MujocoPlant(Plant):
         contact: MujocoContact | None = None,
     ):
         env = environment or FreeSpace()
-        if contact is not None and not isinstance(env, (ElasticWall, RigidWall)):
-            raise ConfigurationError(f"MuJoCo's contact needs a wall to touch, not {type(env).__name__}")
+        if contact is not None and env.surface is None:
+            raise ConfigurationError(f"MuJoCo's contact needs a plane to touch, not {type(env).__name__}")
         if contact is not None and env.holds:
             warnings.warn(
                 "MuJoCo's contact is one-sided: the bilateral rigid wall becomes a one-sided spring of "
@@ -375,10 +376,10 @@ class MujocoPlant(Plant):
                 RobustImpedanceWarning,
                 stacklevel=2,
             )
-        if contact is None and not isinstance(env, (FreeSpace, ElasticWall)):
+        if contact is None and not env.state_determined:
             raise ConfigurationError(
-                f"the MuJoCo plant takes free space or an elastic wall, not {type(env).__name__} "
-                "(a rigid wall is a constraint only the library's own plant solves)"
+                f"the MuJoCo plant takes free space or an elastic wall (a force set by the contact point's state), not "
+                f"{type(env).__name__} (a rigid wall is a constraint only the library's own plant solves)"
             )
         if not (isinstance(max_step, (int, float)) and math.isfinite(max_step) and max_step > 0):
             raise ConfigurationError(f"max_step must be a finite number > 0 [s], got {max_step!r}")
@@ -395,7 +396,7 @@ class MujocoPlant(Plant):
         self._site = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_SITE, "ee")
         self._sphere = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_GEOM, "ee_sphere")
         self._jacp = np.zeros((3, self.n))
-        self._elastic = env if isinstance(env, ElasticWall) else None
+        self._elastic = env if env.touches and env.state_determined else None  # the analytic law MuJoCo applies
         self._t = 0.0
         self._q = robot.neutral()
         self._v = np.zeros(self.n)

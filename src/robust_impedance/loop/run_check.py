@@ -14,7 +14,7 @@ import numpy as np
 from robust_impedance.analysis.loop_rate import check
 from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.arm.robot import Robot
-from robust_impedance.controllers.base import Controller
+from robust_impedance.controllers.base import Controller, LoopSpec
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import RobustImpedanceError
 from robust_impedance.loop.certificate import outside_box
@@ -48,9 +48,13 @@ def _joint_bound_along(uncertainty: Uncertainty, run: Run, samples: int = 60) ->
     return np.max([uncertainty.lumped(q[i], v[i], a[i], v[i]) for i in idx], axis=0)
 
 
-def path_check(ctl: VSMRCController, run: Run, stiffness: float | None, configurations: int = 4) -> dict[str, Any]:
+def path_check(
+    ctl: LoopSpec | VSMRCController, run: Run, stiffness: float | None, configurations: int = 4
+) -> dict[str, Any]:
     """Whether the loop-rate conditions held along a run's own path (its configurations and
-    its largest δT): a summary for the run record (``info.extra["loop_rate"]``).
+    its largest δT): a summary for the run record (``info.extra["loop_rate"]``). ``ctl``: the
+    controller's :class:`~robust_impedance.controllers.base.LoopSpec` (or, as before, a VSMRC
+    controller).
     """
     n = len(run)
     if n < 2:
@@ -73,15 +77,16 @@ def outside_certified(controller: Controller, robot: Robot) -> str | None:
     another controller, or for a plant that is not a point of the box's coordinates (another
     arm's kinematics: :meth:`~robust_impedance.arm.bounds.Uncertainty.coordinates_of` says).
     """
-    if not isinstance(controller, VSMRCController) or controller.uncertainty is None:
+    spec = controller.loop_spec()
+    if spec is None or spec.uncertainty is None:
         return None
-    if robot is controller.robot:
+    if robot is spec.robot:
         return None
     try:
-        theta = controller.uncertainty.coordinates_of(robot)
+        theta = spec.uncertainty.coordinates_of(robot)
     except RobustImpedanceError:
         return None
-    return outside_box(controller.uncertainty, controller.loop_spec().certify_box, theta)
+    return outside_box(spec.uncertainty, spec.certify_box, theta)
 
 
 def with_loop_rate(
@@ -93,10 +98,11 @@ def with_loop_rate(
     ``stiffness`` [N/m] overrides the environment's (a plant whose contact is its own, as
     MuJoCo's, says it).
     """
-    if not isinstance(controller, VSMRCController) or controller.uncertainty is None or len(run) < 2:
+    spec = controller.loop_spec()
+    if spec is None or spec.uncertainty is None or len(run) < 2:
         return run
     try:
-        summary = path_check(controller, run, stiffness if stiffness is not None else contact_stiffness(environment))
+        summary = path_check(spec, run, stiffness if stiffness is not None else contact_stiffness(environment))
     except RobustImpedanceError as exc:
         summary = {"checked": False, "why": str(exc)}
     return Run(run.series, info=replace(run.info, extra={**run.info.extra, "loop_rate": summary}))

@@ -12,7 +12,6 @@ import numpy as np
 
 from robust_impedance._checks import callable_or_none, flag, whole
 from robust_impedance.analysis.loop_rate import CheckReport, check
-from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.certificate import Certificate, box_description, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
@@ -32,7 +31,8 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
     model (the exact plant): what the check and the design size for.
     """
     ctl = built.controller
-    if not isinstance(ctl, VSMRCController):
+    spec = ctl.loop_spec()
+    if spec is None:
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(ctl).__name__}")
     try:
         run = simulate(
@@ -49,7 +49,7 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
         if exc.run is None or len(exc.run) < 2:
             raise
         run = exc.run
-    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, allowance=1.2)
+    dT, beta, qs = path_sizes(run, spec.uncertainty, spec.n > spec.m, allowance=1.2)
     return dT, beta, [built.q0, *qs]
 
 
@@ -79,20 +79,19 @@ def check_scenario(
     flag(accuracy, "accuracy")
     callable_or_none(progress, "progress", "progress(done, total)")
     b = scenario if isinstance(scenario, Built) else build(scenario, plant="exact")
-    if not isinstance(b.controller, VSMRCController):
+    spec = b.controller.loop_spec()
+    if spec is None:  # the loop-rate conditions are for a controller that has them
         raise ConfigurationError(
             f"check is for the VSMRC controller, not {type(b.controller).__name__} (certify_scenario certifies any)"
         )
     delay, state_delay = _ages(b, delay, state_delay)
     dT, beta, qs = _nominal_path(b)
-    report = check(
-        b.controller, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay
-    )
+    report = check(spec, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay)
     if not certificate:
         return report
     cert = certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress)
     acc = predict_accuracy(b, cert, count=4 if len(cert.plants) <= 4 else 2) if accuracy else None
-    covered = box_description(b.uncertainty, b.controller.loop_spec().certify_box)
+    covered = box_description(b.uncertainty, spec.certify_box)
     return replace(report, certificate=cert, accuracy=acc, certified=covered or report.certified)
 
 
@@ -140,7 +139,8 @@ def certify_scenario(
     b = scenario if isinstance(scenario, Built) else build(scenario, controller, plant="exact")
     delay, state_delay = _ages(b, delay, state_delay)
     ctl = b.controller
-    box = ctl.loop_spec().certify_box if isinstance(ctl, VSMRCController) else None
+    spec = ctl.loop_spec()
+    box = spec.certify_box if spec is not None else None
     plants, skipped = box_plants(b.uncertainty, box)
     return certify(
         ctl,

@@ -27,7 +27,6 @@ import pinocchio as pin
 from robust_impedance._files import write_atomically
 from robust_impedance.arm.robot import RobotSource, prepare_urdf
 from robust_impedance.errors import MissingExtraError, RobustImpedanceError, RunFileError
-from robust_impedance.loop.environments import ElasticWall, RigidWall
 from robust_impedance.loop.simulation import Run
 
 
@@ -373,12 +372,13 @@ class LiveViewer:
         self.vis["scene"].set_transform(up)
         reach = _joint_positions(plant.model, plant.neutral()[None, :])
         frame_camera(self.vis, reach, up, set(plant.task.axes) <= {"x", "y"})
-        if isinstance(environment, (ElasticWall, RigidWall)):
+        surface = environment.surface if environment is not None else None
+        if surface is not None:
             g = meshcat.geometry
             self.vis["scene/environment/wall"].set_object(
                 g.Box([0.01, 1.2, 1.2]), g.MeshLambertMaterial(color=0x8888AA, opacity=0.45, transparent=True)
             )
-            self.vis["scene/environment/wall"].set_transform(_wall_transform(environment.point, environment.normal))
+            self.vis["scene/environment/wall"].set_transform(_wall_transform(surface.point, surface.normal))
         self._clock = time.perf_counter
         self._last = -1.0
         self._period = 1.0 / rate

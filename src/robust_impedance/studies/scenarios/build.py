@@ -374,8 +374,8 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
     p = np.setdiff1d(np.arange(m), f)
     if "surface" in imp:
         surface = _floats(scn, "impedance", "surface", f.size)
-    elif isinstance(env, (ElasticWall, RigidWall)) and np.all(robot.task.rows[f] < 3):
-        surface = robot.task.vector_to_frame(env.point)[robot.task.rows[f]]
+    elif env.surface is not None and np.all(robot.task.rows[f] < 3):
+        surface = robot.task.vector_to_frame(env.surface.point)[robot.task.rows[f]]
     else:
         raise scn.error("[impedance] surface", "is required (no wall to take it from)")
     force = _profile(scn, "force", f.size, np.zeros(f.size))
@@ -384,8 +384,8 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
         if form == "hybrid":
             if "stiffness" in imp:
                 Ke = _floats(scn, "impedance", "stiffness", f.size)
-            elif isinstance(env, ElasticWall):
-                Ke = np.full(f.size, env.k_e)
+            elif env.surface is not None and not env.surface.rigid:
+                Ke = np.full(f.size, env.surface.stiffness)
             else:
                 raise scn.error("[impedance] stiffness", "is required (the environment is not an elastic wall)")
             return hybrid_impedance(
@@ -444,14 +444,14 @@ def _task(
         raise scn.error("[task]", "give approach_speed [m/s] or allowed_impact [N] (one of them)")
     surface = expected_surface(scn, env)
     damping = float(imp.Bm[axis, axis])
-    stiffness = env.k_e if isinstance(env, ElasticWall) else None
+    stiffness = _elastic_stiffness(env)
     distance = scn.get("task", "approach_distance")
     side_limit = scn.get("task", "side_force_limit")
     if distance is None:  # twice the expected start gap along the normal and 1 cm (the approach starts from rest)
         distance = 2.0 * max(surface.gap(robot.forward(q0).translation), 0.0) + 0.01
     try:
         if allowed is not None:  # over the box: its heaviest plant has the largest apparent inertia
-            if not isinstance(env, (ElasticWall, RigidWall)):
+            if env.surface is None:
                 raise scn.error(
                     "[task] allowed_impact", "needs the surface's stiffness: an [environment] wall or table"
                 )
@@ -525,6 +525,12 @@ class ExpectedSurface(NamedTuple):
         return float(self.normal.dot(self.point - position))
 
 
+def _elastic_stiffness(env: Environment) -> float | None:
+    """An elastic surface's stiffness [N/m]; None for a rigid one or none."""
+    surface = env.surface
+    return None if surface is None or surface.rigid else surface.stiffness
+
+
 def expected_surface(scn: Scenario, env: Environment) -> ExpectedSurface:
     """The scenario's task's expected surface (:class:`ExpectedSurface`).
 
@@ -532,7 +538,7 @@ def expected_surface(scn: Scenario, env: Environment) -> ExpectedSurface:
         ScenarioError: no surface to expect (no wall and no ``[task] point`` and ``normal``),
             or a zero normal.
     """
-    wall = env if isinstance(env, (ElasticWall, RigidWall)) else None
+    wall = env.surface
     given = {k: scn.get("task", k) for k in ("point", "normal")}
     if wall is None and any(v is None for v in given.values()):
         raise scn.error(
@@ -627,7 +633,8 @@ def _designed_speed(
     is slower than the task's (the speed was first taken from the scenario's B); else None.
     """
     task = ctl.task
-    if task is None or "task" not in scn.data or not isinstance(env, ElasticWall):
+    k = _elastic_stiffness(env)
+    if task is None or "task" not in scn.data or k is None:
         return None
     allowed = scn.get("task", "allowed_impact")
     if allowed is None:
@@ -636,7 +643,7 @@ def _designed_speed(
     i = task.axis
     normal = expected_surface(scn, env).normal
     damping, rendered = float(ctl.impedance.Bm[i, i]), float(ctl.impedance.Mm[i, i])
-    speed = approach_speed_for(float(allowed), heavy, q0, normal, damping, env.k_e, rendered)
+    speed = approach_speed_for(float(allowed), heavy, q0, normal, damping, k, rendered)
     return speed if speed < task.approach_speed * (1.0 - 1e-9) else None
 
 
@@ -661,7 +668,7 @@ def _predicted(
     normal = expected_surface(scn, env).normal
     heavy = _heaviest(robot, unc)
     damping = float(ctl.impedance.Bm[task.axis, task.axis])
-    stiffness = env.k_e if isinstance(env, ElasticWall) else None
+    stiffness = _elastic_stiffness(env)
     rendered = float(ctl.impedance.Mm[task.axis, task.axis])
     predicted = impact_prediction(heavy, q0, normal, task.approach_speed, damping, stiffness, rendered)
     ctl.task = replace(task, predicted=predicted)
@@ -1138,7 +1145,8 @@ def predict_accuracy(built: Built, certificate: Certificate | None = None, count
     """
     b = built
     ctl = b.controller
-    box = ctl.loop_spec().certify_box if isinstance(ctl, VSMRCController) else None
+    spec = ctl.loop_spec()
+    box = spec.certify_box if spec is not None else None
     plants, _ = box_plants(b.uncertainty, box)
     chosen = chosen_plants(plants or [("the model", b.nominal, True)], certificate, count)
     force = list(b.impedance.force_axes or ())
@@ -1325,17 +1333,20 @@ def frozen_scenario(built: Built) -> dict[str, Any]:
     Raises:
         ConfigurationError: the controller is not VSMRC (only its gains are designed).
     """
-    ctl = built.controller
-    if not isinstance(ctl, VSMRCController):
-        raise ConfigurationError(f"only VSMRC's gains are designed, not {type(ctl).__name__}'s")
-    spec = ctl.loop_spec()
+    spec = built.controller.loop_spec()
+    if spec is None:
+        raise ConfigurationError(f"only VSMRC's gains are designed, not {type(built.controller).__name__}'s")
     values = {f.name: getattr(spec, f.name) for f in fields(spec) if f.name in DESIGNED_GAINS}
     data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in built.scenario.data.items()}
     c = {k: v for k, v in data.get("controller", {}).items() if not k.startswith("design")}
     c.update({k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in values.items()})
     data["controller"] = c
     imp = dict(data.get("impedance", {}))
-    for key, mat in (("Mm", ctl.impedance.Mm), ("Bm", ctl.impedance.Bm), ("Km", ctl.impedance.Km)):
+    for key, mat in (
+        ("Mm", built.controller.impedance.Mm),
+        ("Bm", built.controller.impedance.Bm),
+        ("Km", built.controller.impedance.Km),
+    ):
         if key in imp:
             imp[key] = np.diag(mat).tolist()
     data["impedance"] = imp
