@@ -25,24 +25,38 @@ def _scenarios(only: str | None) -> list[str]:
     return [n for n in list_scenarios() if not only or n in only.split(",")]
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _normalised(info: dict, root: str) -> dict:
+    """``info`` with the checkout's path (``root``) as ``<checkout>`` (another checkout of the
+    same code runs the same scenarios) and without ``created``."""
+    out = json.loads(json.dumps(info, default=repr).replace(root, "<checkout>"))
+    out.pop("created", None)
+    return out
+
+
 def _info(run) -> dict:
-    """The run info as parsed JSON, without ``created`` and with the scenario file's path from
-    the package on (a checkout elsewhere is the same scenario)."""
-    info = json.loads(json.dumps(run.info.to_dict(), default=repr))
-    info.pop("created", None)
-    scenario = info.get("scenario")
-    if isinstance(scenario, dict) and isinstance(scenario.get("origin"), str):
-        origin = scenario["origin"]
-        scenario["origin"] = origin[origin.rfind("robust_impedance/") :] if "robust_impedance/" in origin else origin
-    return info
+    """The run info as parsed JSON, normalised (:func:`_normalised`)."""
+    return _normalised(run.info.to_dict(), str(ROOT))
+
+
+def _reference_root(folder: Path, info: dict) -> str:
+    """The checkout a reference was recorded in (``_root.txt``, or the scenario file's path)."""
+    saved = folder / "_root.txt"
+    if saved.exists():
+        return saved.read_text().strip()
+    origin = str((info.get("scenario") or {}).get("origin", ""))
+    return origin.split("/src/robust_impedance/")[0] if "/src/robust_impedance/" in origin else "<unknown>"
 
 
 def record(folder: Path, only: str | None) -> None:
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / "_root.txt").write_text(str(ROOT))
     for name in _scenarios(only):
         run = ri.run_scenario(name, progress=False)
         np.savez(folder / f"{name}.npz", **run.series)
-        (folder / f"{name}.json").write_text(json.dumps(_info(run), sort_keys=True))
+        (folder / f"{name}.json").write_text(json.dumps(run.info.to_dict(), sort_keys=True, default=repr))
         print(f"{name:<22} recorded ({len(run)} ticks, {run.status})", flush=True)
 
 
@@ -64,10 +78,8 @@ def compare(folder: Path, only: str | None) -> int:
                     both = np.isfinite(a) & np.isfinite(b)
                     worst = float(np.max(np.abs(a[both] - b[both]))) if both.any() else float("nan")
                     diff.append(f"{key}: differs (largest {worst:.3g})")
-        ref_info, info = json.loads((folder / f"{name}.json").read_text()), _info(run)
-        origin = ref_info.get("scenario", {}).get("origin") if isinstance(ref_info.get("scenario"), dict) else None
-        if isinstance(origin, str) and "robust_impedance/" in origin:
-            ref_info["scenario"]["origin"] = origin[origin.rfind("robust_impedance/") :]
+        raw = json.loads((folder / f"{name}.json").read_text())
+        ref_info, info = _normalised(raw, _reference_root(folder, raw)), _info(run)
         if ref_info != info:
             keys = sorted(k for k in set(ref_info) | set(info) if ref_info.get(k) != info.get(k))
             diff.append(f"info differs in {keys}")
