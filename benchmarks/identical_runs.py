@@ -31,7 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def _normalised(info: dict, root: str) -> dict:
     """``info`` with the checkout's path (``root``) as ``<checkout>`` (another checkout of the
     same code runs the same scenarios) and without ``created``."""
-    out = json.loads(json.dumps(info, default=repr).replace(root, "<checkout>"))
+    text = json.dumps(info, default=repr).replace(f'"{Path(root).parent}"', '"<parent>"')  # a search path
+    out = json.loads(text.replace(root, "<checkout>"))
     out.pop("created", None)
     return out
 
