@@ -70,8 +70,8 @@ _CONCRETE = {
     "controllers/vsmrc.py": ("VSMRCController",),
 }
 #: Where a test for VSMRCController is left (docs/architecture.md, "What is left"): the
-#: benchmarks' tick case reads its private model, and the gain-scale search takes VSMRC's scaling.
-_LEFT = {"bench.py", "loop/certificate.py:certified_scale"}
+#: benchmarks' tick case reads its private model.
+_LEFT = {"bench.py"}
 
 
 def test_generic_code_asks_contracts_not_concrete_classes():

@@ -618,6 +618,25 @@ class Controller(ABC):
         yield
 
     @property
+    def scalable(self) -> bool:
+        """Whether :meth:`scaled` scales the controller's designable gains (the certificate's
+        gain-scale search, docs/derivations.md D19); not here.
+        """
+        return False
+
+    def scaled(self: _C, c: float) -> _C:
+        """A fork with the designable gains scaled by c (> 0), for a controller that is
+        :attr:`scalable`.
+
+        Raises:
+            ConfigurationError: this controller does not say how its gains scale.
+        """
+        raise ConfigurationError(
+            f"{type(self).__name__}'s gains do not scale (it is not scalable): the gain-scale search needs a "
+            "controller whose scaled(c) scales its gains, such as a VSMRCController"
+        )
+
+    @property
     def sign_axes(self) -> tuple[int, ...]:
         """Task axes whose switching has no linear region (a zero boundary layer: the sign
         function), which no linearisation certifies; none here.

@@ -400,6 +400,11 @@ class VSMRCController(Controller):
         """The reaching-phase bound of eqs 19-20 of the current run (None before a start)."""
         return self.state.reaching
 
+    @property
+    def scalable(self) -> bool:
+        """D, D_N, and the boundary layers scale (:meth:`scaled`)."""
+        return True
+
     def scaled(self, c: float) -> VSMRCController:
         """A fork with the designable gains scaled by c > 0: D and the null-space damping × c,
         the boundary layers ÷ c (so the switching gains (δT + ε)/Δ and β/Δ_N × c); ε, the

@@ -49,7 +49,6 @@ from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, ControllerState
 from robust_impedance.controllers.contact_task import PHASES
-from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.environments import Environment, FreeSpace, contact_stiffness
 from robust_impedance.loop.plants import PinocchioPlant, Plant, PlantSnapshot
@@ -1255,7 +1254,7 @@ def _own_run(e: Linearisation) -> bool:
 
 
 def certified_scale(
-    controller: VSMRCController,
+    controller: Controller,
     model: Robot,
     plants: Sequence[tuple[str, Robot, bool]],
     environment: Environment | None,
@@ -1281,7 +1280,12 @@ def certified_scale(
     Raises:
         ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
     """
-    require(controller, VSMRCController, "controller", "a VSMRCController (the gains it scales are VSMRC's)")
+    require(controller, Controller, "controller", "a Controller")
+    if not controller.scalable:
+        raise ConfigurationError(
+            f"controller must be one whose gains scale (a VSMRCController: the gains it scales are VSMRC's), got "
+            f"{type(controller).__name__}"
+        )
     margin = number(margin, "margin", positive=True)
 
     def full(c: float, pts: int | Certificate) -> Certificate:
@@ -1305,7 +1309,7 @@ def certified_scale(
     # they drive off (its states are not the loop's at a lower scale, where its own run is made again)
     pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.fast))[:3]
 
-    def own_point(ctl: VSMRCController, e: Linearisation) -> LoopPoint | None:
+    def own_point(ctl: Controller, e: Linearisation) -> LoopPoint | None:
         """The point of ``e``'s event on its plant's own run with ``ctl`` (a run the scale
         changes: the state of the first gains' run is not the loop's at another), or None
         when that run does not reach it.
