@@ -69,9 +69,8 @@ _CONCRETE = {
     "loop/environments.py": ("ElasticWall", "RigidWall", "FreeSpace"),
     "controllers/vsmrc.py": ("VSMRCController",),
 }
-#: Where a test for VSMRCController is left (docs/architecture.md, "What is left"): the
-#: benchmarks' tick case reads its private model.
-_LEFT = {"bench.py"}
+#: Where a test for a concrete class is allowed anyway (none left).
+_LEFT: set[str] = set()
 
 
 def test_generic_code_asks_contracts_not_concrete_classes():

@@ -266,7 +266,8 @@ def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
     regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
     mcgj = _sequence(kin, bare_terms(model, data, case.q, case.v))
     terms = _sequence(mcgj, bare_regressors(model, data, case.q, case.v, regs_terms))
-    rm = case.controller._model if isinstance(case.controller, VSMRCController) else None
+    spec = case.controller.loop_spec()  # the controller's own regressor model, made the same way
+    rm = spec.uncertainty.model_for(spec.robot) if spec is not None and spec.uncertainty is not None else None
     if case.bound == "composed" and rm is not None and rm.method == "models":
         # M, C, G of the nominal model and of one stepped model per uncertain coordinate
         own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * rm.model_count)
@@ -357,8 +358,9 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
     for case in tick_cases(arms, bounds=("lumped",)):
         if progress:
             progress(f"bounds {case.label}")
-        assert isinstance(case.controller, VSMRCController) and case.controller.uncertainty is not None
-        unc = case.controller.uncertainty
+        spec = case.controller.loop_spec()
+        assert spec is not None and spec.uncertainty is not None
+        unc = spec.uncertainty
         robot = case.robot
         model, data = robot.model, robot.model.createData()
         q, v, n = case.q, case.v, robot.n
@@ -470,7 +472,7 @@ def bench_simulation(
         q, v = run.q[ticks // 2], run.v[ticks // 2]
         case = TickCase(
             name,
-            b.controller.bound if isinstance(b.controller, VSMRCController) else "lumped",
+            str(b.controller.describe().parameters.get("bound", "lumped")),
             b.controller,
             q,
             v,
