@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 
 import robust_impedance as ri
-from robust_impedance.loop.certificate import TickMap, box_plants, certify, operating_points
+from robust_impedance.loop.certificate import CertificateCase, TickMap, box_plants, certify, operating_points
 from robust_impedance.loop.record import windowed_variation
 from robust_impedance.studies.scenarios.build import clear_design_cache
 
@@ -156,10 +156,11 @@ def main(argv=None) -> None:
         delays = (max(report.delay - 1, 0), report.state_delay)
 
         def passes(c, ctl=ctl, b=b, plants=plants, subs=subs, delays=delays):
-            cert = certify(
-                ctl.scaled(c), b.nominal, plants, b.environment, b.q0, b.v0, b.options.duration, delays, subs,
+            case = CertificateCase(
+                b.nominal, b.q0, plants, b.environment, b.v0, b.options.duration, delays, subs,
                 settle_time=b.scenario.get("", "settle_time"),
             )  # fmt: skip
+            cert = certify(ctl.scaled(c), case)
             return cert.ok
 
         def smooth(c, ctl=ctl, b=b, arms=arms):

@@ -501,32 +501,35 @@ def _probe_cases(folder):
     P["box_plants(unc, limit 0)"] = lambda: C.box_plants(unc, None, limit=0)
     P["box_plants(unc, limit -3)"] = lambda: C.box_plants(unc, None, limit=-3)
     P["box_plants('unc')"] = lambda: C.box_plants("unc", None)
-    P["certify(controller=None)"] = lambda: C.certify(None, robot, [], env, q0)
-    P["certify(model=None)"] = lambda: C.certify(ctl, None, [], env, q0)
-    P["certify(q0 wrong size)"] = lambda: C.certify(ctl, robot, [], env, np.zeros(3))
-    P["certify(q0 nan)"] = lambda: C.certify(ctl, robot, [], env, np.array([np.nan, 0]))
-    P["certify(duration -1)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=-1.0)
-    P["certify(duration nan)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=math.nan)
-    P["certify(duration 'x')"] = lambda: C.certify(ctl, robot, [], env, q0, duration="x")
-    P["certify(substeps 0)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=0)
-    P["certify(substeps -2)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=-2)
-    P["certify(substeps 1.5)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, substeps=1.5)
-    P["certify(points -1)"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points=-1)
-    P["certify(points 'x')"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points="x")
-    P["certify(points [1,2])"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, points=[1, 2])
-    P["certify(plants [1])"] = lambda: C.certify(ctl, robot, [1], env, q0, duration=0.01)
+    K = C.CertificateCase
+    P["certify(controller=None)"] = lambda: C.certify(None, K(robot, q0, [], env))
+    P["certify(model=None)"] = lambda: C.certify(ctl, K(None, q0, [], env))
+    P["certify(q0 wrong size)"] = lambda: C.certify(ctl, K(robot, np.zeros(3), [], env))
+    P["certify(q0 nan)"] = lambda: C.certify(ctl, K(robot, np.array([np.nan, 0]), [], env))
+    P["certify(duration -1)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=-1.0))
+    P["certify(duration nan)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=math.nan))
+    P["certify(duration 'x')"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration="x"))
+    P["certify(substeps 0)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01, substeps=0))
+    P["certify(substeps -2)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01, substeps=-2))
+    P["certify(substeps 1.5)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01, substeps=1.5))
+    P["certify(points -1)"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01), points=-1)
+    P["certify(points 'x')"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01), points="x")
+    P["certify(points [1,2])"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01), points=[1, 2])
+    P["certify(plants [1])"] = lambda: C.certify(ctl, K(robot, q0, [1], env, duration=0.01))
     P["certify(plants other arm)"] = lambda: C.certify(
-        ctl, robot, [("ur5", ri.load_robot("ur5"), True)], env, q0, duration=0.01
+        ctl, K(robot, q0, [("ur5", ri.load_robot("ur5"), True)], env, duration=0.01)
     )
-    P["certify(environment 'wall')"] = lambda: C.certify(ctl, robot, [], "wall", q0, duration=0.01)
-    P["certify(delays (-1,0))"] = lambda: C.certify(ctl, robot, [], env, q0, duration=0.01, delays=(-1, 0))
-    P["certified_scale(margin 0)"] = lambda: C.certified_scale(ctl, robot, [], env, q0, duration=0.01, margin=0.0)
-    P["certified_scale(margin -1)"] = lambda: C.certified_scale(ctl, robot, [], env, q0, duration=0.01, margin=-1.0)
+    P["certify(environment 'wall')"] = lambda: C.certify(ctl, K(robot, q0, [], "wall", duration=0.01))
+    P["certify(delays (-1,0))"] = lambda: C.certify(ctl, K(robot, q0, [], env, duration=0.01, delays=(-1, 0)))
+    P["certify(case 'x')"] = lambda: C.certify(ctl, "x")
+    P["certify(case, extra positional)"] = lambda: C.certify(ctl, K(robot, q0), 3)
+    P["certified_scale(margin 0)"] = lambda: C.certified_scale(ctl, K(robot, q0, [], env, duration=0.01), margin=0.0)
+    P["certified_scale(margin -1)"] = lambda: C.certified_scale(ctl, K(robot, q0, [], env, duration=0.01), margin=-1.0)
     P["certified_scale(margin nan)"] = lambda: C.certified_scale(
-        ctl, robot, [], env, q0, duration=0.01, margin=math.nan
+        ctl, K(robot, q0, [], env, duration=0.01), margin=math.nan
     )
     P["certified_scale(nominal ctl)"] = lambda: C.certified_scale(
-        ri.build("paper_elastic", "nominal").controller, robot, [], env, q0, duration=0.01
+        ri.build("paper_elastic", "nominal").controller, K(robot, q0, [], env, duration=0.01)
     )
     P["certify_scenario(points -1)"] = lambda: ri.certify_scenario("paper_elastic", points=-1)
     P["certify_scenario(points 'two')"] = lambda: ri.certify_scenario("paper_elastic", points="two")
@@ -653,13 +656,13 @@ def probe(tmp_path_factory):
 #: loop's check before it (the hot path); Faults(unknown=1) is Python's own TypeError naming the
 #: argument; a settle time before t0 is the whole run; Run.save("dir") writes dir.npz (its
 #: documented suffix); Recorder(capacity=0) starts at one tick and grows.
-PROBE_141 = 141
+PROBE_COUNT = 143
 
 
 def test_the_probe_of_the_newest_surfaces_gets_the_library_s_errors(probe):
     import warnings
 
-    assert len(probe) == PROBE_141 >= 100
+    assert len(probe) == PROBE_COUNT >= 100
     leaked = {}
     for name, case in probe.items():
         try:

@@ -11,7 +11,17 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.analysis.loop_rate import _delayed_radius
 from robust_impedance.controllers.base import Controller, Diagnostics
-from robust_impedance.loop.certificate import FAST_LIMIT, TickMap, box_plants, certify, operating_points, split_modes
+from robust_impedance.errors import RobustImpedanceDeprecationWarning
+from robust_impedance.loop.certificate import (
+    FAST_LIMIT,
+    CertificateCase,
+    TickMap,
+    box_plants,
+    certified_scale,
+    certify,
+    operating_points,
+    split_modes,
+)
 from robust_impedance.studies.scenario_check import certify_scenario
 
 GANTRY = """<robot name="gantry">
@@ -68,7 +78,7 @@ def test_the_one_tick_radius_equals_the_d15_s_loop_where_that_is_exact(gantry, d
     for ratio in (0.35, 0.5) if d else (0.4, 1.5, 1.9):  # T K / m on the heavier axis
         K = np.full(2, ratio * masses[0] / T)
         ctl = _gantry_vsmrc(gantry, K, T, d)
-        cert = certify(ctl, gantry, [], None, np.zeros(2), duration=0.02, delays=(0, d), points=1)
+        cert = certify(ctl, CertificateCase(gantry, np.zeros(2), duration=0.02, delays=(0, d)), points=1)
         mu = T * K / masses
         expected = _delayed_radius(mu.astype(complex), d)
         assert cert.fast == pytest.approx(expected, abs=1e-6)
@@ -103,7 +113,7 @@ def test_a_users_controller_is_certified_through_the_contract(gantry):
     imp = ri.DesiredImpedance(np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), ri.Constant(x0))
     for k, b in ((2000.0, 60.0), (4.5e6, 100.0)):
         ctl = Spring(gantry, imp, T, k, b)
-        cert = certify(ctl, gantry, [], None, np.zeros(2), duration=0.01, points=1)
+        cert = certify(ctl, CertificateCase(gantry, np.zeros(2), duration=0.01), points=1)
         expected = []
         for m in (4.0, 1.0):
             A = np.array([[1 - k * T * T / (2 * m), T - b * T * T / (2 * m)], [-k * T / m, 1 - b * T / m]])
@@ -255,7 +265,8 @@ def test_tiago_pro_designed_gains_hold_and_the_check_is_not_far_off():
         assert status == "completed" and tv <= 100.0 and inside  # 1.1 N m/s measured
 
     def passes(c):
-        cert = certify(ctl.scaled(c), b.nominal, arms, b.environment, b.q0, b.v0, b.options.duration, substeps=4)
+        case = CertificateCase(b.nominal, b.q0, arms, b.environment, b.v0, b.options.duration, substeps=4)
+        cert = certify(ctl.scaled(c), case)
         return cert.ok
 
     lo, hi = 1.0, 4.0
@@ -386,3 +397,22 @@ def test_a_contact_task_is_linearised_at_its_events_in_both_modes():
     assert any(ev.startswith("entering contact") for ev in events)
     states = [s for s, _ in d["sequence"]]
     assert states[0] == "free/approach" and any(s.startswith("contact/press") for s in states)
+
+
+def test_the_0_1_form_of_certify_still_works_with_its_warning(gantry):
+    """certify(controller, model, plants, environment, q0, ...) and certified_scale's 0.1 form
+    give what the CertificateCase form gives, with the deprecation warning naming the new one;
+    keywords the form does not have are refused, naming them."""
+    ctl = _gantry_vsmrc(gantry, [100.0, 100.0])
+    new = certify(ctl, CertificateCase(gantry, np.zeros(2), duration=0.01), points=1)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="CertificateCase"):
+        old = certify(ctl, gantry, [], None, np.zeros(2), duration=0.01, points=1)
+    assert [e.fast for e in old.entries] == [e.fast for e in new.entries] and old.ok == new.ok
+    c_new, _ = certified_scale(ctl, CertificateCase(gantry, np.zeros(2), duration=0.01), points=1)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="certified_scale"):
+        c_old, _ = certified_scale(ctl, gantry, [], None, np.zeros(2), duration=0.01, points=1)
+    assert c_old == c_new
+    with pytest.warns(RobustImpedanceDeprecationWarning), pytest.raises(ri.ConfigurationError, match="'speed'"):
+        certify(ctl, gantry, [], None, np.zeros(2), speed=1.0)
+    with pytest.raises(ri.ConfigurationError, match="case must be a CertificateCase, got str"):
+        certify(ctl, "gantry")

@@ -41,6 +41,14 @@ DEPRECATED: dict[str, tuple[str, str]] = {
     "constrained_axes(environment, impedance)": ("constrained_axes(environment, impedance.force_axes)", "0.3"),
     "Run(series, metadata)": ("Run(series, info=RunInfo(...)) (the metadata dict is mapped onto it)", "0.3"),
     "environment_from_dict": ("build the environment with its class", "0.3"),
+    "certify(controller, model, plants, environment, q0, ...)": (
+        "certify(controller, CertificateCase(model, q0, plants, environment, ...), points=...)",
+        "0.3",
+    ),
+    "certified_scale(controller, model, plants, environment, q0, ...)": (
+        "certified_scale(controller, CertificateCase(model, q0, plants, environment, ...), margin=...)",
+        "0.3",
+    ),
     "MujocoContact(solimp=...)": ("MujocoContact(impedance=d): the impedance is constant", "0.3"),
     "MujocoContact.resolved": ("MujocoContact.solver()", "0.3"),
 }

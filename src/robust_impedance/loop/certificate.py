@@ -47,6 +47,7 @@ import numpy as np
 from robust_impedance._checks import as_vector, callable_or_none, number, require, whole
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import Controller, ControllerState
 from robust_impedance.controllers.contact_task import PHASES
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
@@ -1117,33 +1118,132 @@ def _missing_states(
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class CertificateCase:
+    """What a one-tick certificate is of (docs/derivations.md D19), as one typed value: the
+    controller's model and the plants to certify, what the arm touches, and the run on the
+    model its operating points come from. Checked when made.
+
+    Attributes:
+        model: The controller's own model (its :class:`~robust_impedance.arm.robot.Robot`):
+            the operating points are those of a run on it.
+        q0: The start configuration (n,) [rad].
+        plants: (label, robot, lightest) to certify (:func:`box_plants`; empty: the model).
+        environment: What the arm touches (None: free space).
+        v0: The start velocity (n,) [rad/s] (None: at rest).
+        duration: Length of the run the operating points come from [s] (>= 0).
+        delays: (force, joint) readings in flight [ticks] (>= 0), beyond the plant's own.
+        substeps: Plant RK4 steps per control period (1 to 10000).
+        skipped: Plants of the box that could not be built, for the report.
+        settle_time: When the run is settled [s] (an operating point; None: its middle).
+    """
+
+    model: Robot
+    q0: np.ndarray
+    plants: Sequence[tuple[str, Robot, bool]] = ()
+    environment: Environment | None = None
+    v0: np.ndarray | None = None
+    duration: float = field(default=1.0, metadata={"unit": "s", "range": ">= 0"})
+    delays: tuple[int, int] = field(default=(0, 0), metadata={"unit": "ticks", "range": ">= 0"})
+    substeps: int = field(default=2, metadata={"range": "1 to 10000"})
+    skipped: Sequence[str] = ()
+    settle_time: float | None = field(default=None, metadata={"unit": "s", "range": ">= 0"})
+
+    def __post_init__(self) -> None:
+        model = self.model
+        require(model, Robot, "model", "the controller's Robot")
+        if self.environment is not None:
+            what = "an Environment (FreeSpace, ElasticWall, RigidWall) or None"
+            require(self.environment, Environment, "environment", what)
+        put = object.__setattr__
+        put(self, "q0", as_vector(self.q0, model.n, "q0"))
+        put(self, "v0", None if self.v0 is None else as_vector(self.v0, model.n, "v0"))
+        put(self, "duration", number(self.duration, "duration", "s", nonneg=True))
+        put(self, "substeps", whole(self.substeps, "substeps", 1, 10000))
+        if self.settle_time is not None:
+            put(self, "settle_time", number(self.settle_time, "settle_time", "s", nonneg=True))
+        for entry in self.plants:
+            ok = isinstance(entry, tuple) and len(entry) == 3 and isinstance(entry[1], Robot)
+            if not ok or entry[1].n != model.n or entry[1].m != model.m:
+                raise ConfigurationError(
+                    f"plants must be (label, robot, lightest) of the model's arm ({model.n} joints; box_plants), "
+                    f"got {entry!r:.80}"
+                )
+        put(self, "plants", tuple(self.plants))
+        put(self, "skipped", tuple(self.skipped))
+        delays = self.delays
+        if not isinstance(delays, (tuple, list)) or len(delays) != 2:
+            raise ConfigurationError(
+                f"delays must be (force readings, joint readings) in flight [ticks], got {delays!r}"
+            )
+        put(self, "delays", tuple(whole(d, "delays", 0, MAX_IN_FLIGHT, "ticks") for d in delays))
+
+
+#: How many operating points along the run :func:`certify` takes by default (its ``points``).
+DEFAULT_POINTS = 2
+#: The 0.1 positional and keyword arguments of :func:`certify` after the controller, in order
+#: (the deprecated form: ``certify(controller, model, plants, environment, q0, ...)``).
+_LEGACY_CERTIFY = (
+    "plants", "environment", "q0", "v0", "duration", "delays", "substeps", "points", "skipped", "plant_factory",
+    "progress", "settle_time",
+)  # fmt: skip
+_CASE_FIELDS = ("plants", "environment", "q0", "v0", "duration", "delays", "substeps", "skipped", "settle_time")
+
+
+def _legacy_or_refuse(case: Any, legacy: tuple) -> None:
+    """Refuse a ``case`` that is neither a :class:`CertificateCase` nor 0.1's model (a Robot,
+    or anything followed by the 0.1 form's other arguments), naming it.
+    """
+    if not isinstance(case, Robot) and not legacy:
+        raise ConfigurationError(f"case must be a CertificateCase, got {type(case).__name__} {case!r:.80}")
+
+
+def _legacy_case(
+    what: str, model: Any, args: tuple, kwargs: dict, names: Sequence[str]
+) -> tuple[CertificateCase, dict]:
+    """The case of a 0.1-form call (``model`` then the arguments after it), and the other
+    arguments it gave, with the deprecation warning.
+
+    Raises:
+        ConfigurationError: more arguments than the form has, or a keyword it does not.
+    """
+    deprecated(f"{what}(controller, model, plants, environment, q0, ...)", stacklevel=4)
+    if len(args) > len(names):
+        raise ConfigurationError(
+            f"{what} takes at most {len(names) + 2} arguments in its 0.1 form, got {len(args) + 2}"
+        )
+    given = dict(zip(names, args, strict=False))
+    for key, value in kwargs.items():
+        if key not in names or key in given:
+            raise ConfigurationError(
+                f"{what}: unexpected or repeated argument {key!r} (the 0.1 form takes {list(names)})"
+            )
+        given[key] = value
+    if "q0" not in given:
+        raise ConfigurationError(f"{what} needs q0, the start configuration [rad]")
+    case = CertificateCase(model, **{k: given.pop(k) for k in _CASE_FIELDS if k in given})
+    return case, given
+
+
 def certify(
     controller: Controller,
-    model: Robot,
-    plants: Sequence[tuple[str, Robot, bool]],
-    environment: Environment | None,
-    q0: np.ndarray,
-    v0: np.ndarray | None = None,
-    duration: float = 1.0,
-    delays: tuple[int, int] = (0, 0),
-    substeps: int = 2,
-    points: int | Sequence[LoopPoint] | Certificate = 2,
-    skipped: Sequence[str] = (),
+    case: CertificateCase | Robot | None = None,
+    *legacy: Any,
+    points: int | Sequence[LoopPoint] | Certificate = DEFAULT_POINTS,
     plant_factory: Callable[[Robot], Plant] | None = None,
     progress: Callable[[int, int], None] | None = None,
-    settle_time: float | None = None,
+    **legacy_keywords: Any,
 ) -> Certificate:
-    """The one-tick certificate of ``controller`` (docs/derivations.md D19).
+    """The one-tick certificate of ``controller`` over ``case`` (docs/derivations.md D19).
+
+    ``certify(controller, model, plants, environment, q0, ...)``, 0.1's form, still works
+    (deprecated: the case's fields after the model, then points, skipped, plant_factory,
+    progress and settle_time, as before).
 
     Args:
         controller: Any controller (its state is not touched: forks are used).
-        model: The controller's own model: the operating points are those of a run on it.
-        plants: (label, robot, lightest) to certify (:func:`box_plants`; empty: the model).
-        environment: What the arm touches (free space by default).
-        q0, v0: The start state (n,) [rad], [rad/s].
-        duration: Length of the run the operating points come from [s].
-        delays: (force, joint) readings in flight [ticks], beyond the plant's own reading.
-        substeps: Plant RK4 steps per period.
+        case: What to certify (:class:`CertificateCase`: the model, the plants, the
+            environment, the start and the run the points come from).
         points: A count: 0 for the start alone, else the run's points by event
             (:func:`event_points`: the start, each change of mode or phase, the settled state,
             the end; and each plant's own where its phases differ); or the points themselves;
@@ -1153,17 +1253,27 @@ def certify(
         plant_factory: Makes the plant of a robot (default: the library's plant against
             ``environment``).
         progress: Called as ``progress(done, total)`` after each linearisation.
-        settle_time: When the run is settled [s] (an operating point; None: its middle).
     """
     start = time.perf_counter()
     require(controller, Controller, "controller", "a robust_impedance Controller")
-    require(model, Robot, "model", "the controller's Robot")
-    if environment is not None:
-        require(environment, Environment, "environment", "an Environment (FreeSpace, ElasticWall, RigidWall) or None")
-    q0 = as_vector(q0, model.n, "q0")
-    v0 = None if v0 is None else as_vector(v0, model.n, "v0")
-    duration = number(duration, "duration", "s", nonneg=True)
-    substeps = whole(substeps, "substeps", 1, 10000)
+    if not isinstance(case, CertificateCase):
+        _legacy_or_refuse(case, legacy)
+        for key, value, default in (("points", points, DEFAULT_POINTS), ("plant_factory", plant_factory, None),
+                                    ("progress", progress, None)):  # fmt: skip
+            if value is not default:  # given by keyword
+                legacy_keywords[key] = value
+        case, rest = _legacy_case("certify", case, legacy, legacy_keywords, _LEGACY_CERTIFY)
+        points = rest.get("points", DEFAULT_POINTS)
+        plant_factory, progress = rest.get("plant_factory"), rest.get("progress")
+    elif legacy or legacy_keywords:
+        raise ConfigurationError(
+            f"certify(controller, case, ...) takes points, plant_factory and progress by keyword, got "
+            f"{len(legacy)} more positional and {sorted(legacy_keywords)}"
+        )
+    model, plants, environment, q0, v0 = case.model, case.plants, case.environment, case.q0, case.v0
+    duration, delays, substeps, skipped, settle_time = (
+        case.duration, case.delays, case.substeps, case.skipped, case.settle_time
+    )  # fmt: skip
     if isinstance(points, Certificate):
         pass
     elif not isinstance(points, (int, np.integer)) or isinstance(points, bool):
@@ -1173,15 +1283,6 @@ def certify(
             )
     else:
         points = whole(points, "points", 0, 10000)
-    if settle_time is not None:
-        settle_time = number(settle_time, "settle_time", "s", nonneg=True)
-    for entry in plants:
-        ok = isinstance(entry, tuple) and len(entry) == 3 and isinstance(entry[1], Robot)
-        if not ok or entry[1].n != model.n or entry[1].m != model.m:
-            raise ConfigurationError(
-                f"plants must be (label, robot, lightest) of the model's arm ({model.n} joints; box_plants), "
-                f"got {entry!r:.80}"
-            )
     callable_or_none(plant_factory, "plant_factory", "plant_factory(robot) -> Plant")
     callable_or_none(progress, "progress", "progress(done, total)")
     env = environment or FreeSpace()
@@ -1253,20 +1354,19 @@ def _own_run(e: Linearisation) -> bool:
     return e.own or e.event.endswith(OWN_SUFFIX)
 
 
+#: The 0.1 arguments of :func:`certified_scale` after the controller and the model, in order.
+_LEGACY_SCALE = (
+    "plants", "environment", "q0", "v0", "duration", "delays", "substeps", "margin", "points", "skipped", "settle_time",
+)  # fmt: skip
+
+
 def certified_scale(
     controller: Controller,
-    model: Robot,
-    plants: Sequence[tuple[str, Robot, bool]],
-    environment: Environment | None,
-    q0: np.ndarray,
-    v0: np.ndarray | None = None,
-    duration: float = 1.0,
-    delays: tuple[int, int] = (0, 0),
-    substeps: int = 2,
+    case: CertificateCase | Robot | None = None,
+    *legacy: Any,
     margin: float = 1.25,
-    points: int = 2,
-    skipped: Sequence[str] = (),
-    settle_time: float | None = None,
+    points: int = DEFAULT_POINTS,
+    **legacy_keywords: Any,
 ) -> tuple[float, Certificate]:
     """The largest scale c <= 1 of the controller's designable gains (:meth:`VSMRCController.scaled`)
     such that the loop still holds with the gains ``margin`` × c (a gain margin): the
@@ -1277,9 +1377,26 @@ def certified_scale(
     (and the search goes on with a pair that fails there), so a design costs about two
     certificates.
 
+    ``certified_scale(controller, model, plants, environment, q0, ...)``, 0.1's form, still
+    works (deprecated).
+
     Raises:
         ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
     """
+    if not isinstance(case, CertificateCase):
+        _legacy_or_refuse(case, legacy)
+        for key, value, default in (("margin", margin, 1.25), ("points", points, DEFAULT_POINTS)):
+            if value != default:  # given by keyword
+                legacy_keywords[key] = value
+        case, rest = _legacy_case("certified_scale", case, legacy, legacy_keywords, _LEGACY_SCALE)
+        margin, points = rest.get("margin", 1.25), rest.get("points", DEFAULT_POINTS)
+    elif legacy or legacy_keywords:
+        raise ConfigurationError(
+            f"certified_scale(controller, case, ...) takes margin and points by keyword, got {len(legacy)} more "
+            f"positional and {sorted(legacy_keywords)}"
+        )
+    model, plants, environment, q0, v0 = case.model, case.plants, case.environment, case.q0, case.v0
+    duration, delays, substeps = case.duration, case.delays, case.substeps
     require(controller, Controller, "controller", "a Controller")
     if not controller.scalable:
         raise ConfigurationError(
@@ -1289,10 +1406,7 @@ def certified_scale(
     margin = number(margin, "margin", positive=True)
 
     def full(c: float, pts: int | Certificate) -> Certificate:
-        return certify(
-            controller.scaled(margin * c), model, plants, environment, q0, v0, duration, delays, substeps, pts, skipped,
-            settle_time=settle_time,
-        )  # fmt: skip
+        return certify(controller.scaled(margin * c), case, points=pts)
 
     cert = full(1.0, points)
     if cert.ok:
@@ -1315,7 +1429,7 @@ def certified_scale(
         when that run does not reach it.
         """
         coarse = PinocchioPlant(robots[e.plant], env, max_step=controller.period)
-        run = event_points(TickMap(coarse, ctl.fork(), delays), q0, v0, duration, settle_time)
+        run = event_points(TickMap(coarse, ctl.fork(), delays), q0, v0, duration, case.settle_time)
         event = e.event[: -len(OWN_SUFFIX)]
         return next((pt for ev, pt in zip(run.events, run.points, strict=True) if ev == event), None)
 
@@ -1377,6 +1491,7 @@ def _limiting(worst: Linearisation | None) -> str:
 
 __all__ = [
     "FAST_LIMIT",
+    "DEFAULT_POINTS",
     "SLOW",
     "SLOW_TOLERANCE",
     "VERTEX_LIMIT",
@@ -1389,6 +1504,7 @@ __all__ = [
     "OSCILLATION",
     "SECOND_STEP",
     "Certificate",
+    "CertificateCase",
     "EventPoints",
     "Linearisation",
     "ModeVerdict",

@@ -18,7 +18,7 @@ from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError
-from robust_impedance.loop.certificate import box_plants, certified_scale
+from robust_impedance.loop.certificate import CertificateCase, box_plants, certified_scale
 from robust_impedance.loop.environments import Environment, constrained_axes, contact_stiffness
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
@@ -175,19 +175,11 @@ def design_and_controller(
             final = final.scaled(fit.scale)
     if gain_margin is not None:
         plants, skipped = box_plants(uncertainty, box)
-        c, cert = certified_scale(
-            make(final),
-            model,
-            plants,
-            environment,
-            q0,
-            None if v0 is None else np.asarray(v0, dtype=float),
-            duration,
-            (max(int(delay) - 1, 0), int(state_delay)),
-            int(substeps),
-            float(gain_margin),
-            skipped=skipped,
-        )
+        case = CertificateCase(
+            model, q0, plants, environment, None if v0 is None else np.asarray(v0, dtype=float), duration,
+            (max(int(delay) - 1, 0), int(state_delay)), int(substeps), skipped,
+        )  # fmt: skip
+        c, cert = certified_scale(make(final), case, margin=float(gain_margin))
         final = final.scaled(c, cert)
     return make(final), final
 

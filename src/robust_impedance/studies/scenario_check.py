@@ -13,7 +13,7 @@ import numpy as np
 from robust_impedance._checks import callable_or_none, flag, whole
 from robust_impedance.analysis.loop_rate import CheckReport, check
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
-from robust_impedance.loop.certificate import Certificate, box_description, box_plants, certify
+from robust_impedance.loop.certificate import Certificate, CertificateCase, box_description, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
 from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenarios.build import (
@@ -142,21 +142,19 @@ def certify_scenario(
     spec = ctl.loop_spec()
     box = spec.certify_box if spec is not None else None
     plants, skipped = box_plants(b.uncertainty, box)
-    return certify(
-        ctl,
+    case = CertificateCase(
         b.nominal,
+        b.q0,
         plants,
         b.environment,
-        b.q0,
         b.v0,
         duration=b.options.duration,
         delays=(max(int(delay) - 1, 0), int(state_delay)),
         substeps=int(b.sim["substeps"]),
-        points=points,
         skipped=skipped,
-        progress=progress,
         settle_time=settle_for(b.scenario.get("", "settle_time"), b.options.duration),
     )
+    return certify(ctl, case, points=points, progress=progress)
 
 
 __all__ = ["certify_scenario", "check_scenario"]
