@@ -266,6 +266,34 @@ def test_a_rigid_landing_is_bumpless_on_every_axis_and_never_bounces():
     assert 0.0 < m["impact_impulse"] <= m["impact_impulse_predicted"]
 
 
+@pytest.mark.parametrize("arm", ["planar", "position"])
+def test_a_rigid_landing_holds_on_other_task_spaces(arm):
+    """The bumpless landing on task spaces the grid does not use: the paper's planar arm
+    (m = 2) on its wall made rigid and one-sided, light plant; the Panda with a position-only
+    task (m = 3) on a rigid table. Done, no contact lost, the impulse within Λ_n v_a."""
+    if arm == "planar":
+        d = ri.load_scenario("paper_touch").data
+        env = {k: v for k, v in d["environment"].items() if k != "stiffness"}
+        scn = {**d, "environment": {**env, "type": "rigid", "bilateral": False},
+               "impedance": {**d["impedance"], "form": "constrained"},
+               "task": {**d["task"], "contact_threshold": 0.5},
+               "plant": {"physical": {"link2.mass": 0.5, "link2.Izz": 0.05}}}  # fmt: skip
+    else:
+        d = ri.load_scenario("panda_touch").data
+        env = {k: v for k, v in d["environment"].items() if k != "stiffness"}
+        imp = {**d["impedance"], "form": "constrained", "Mm": [2.0] * 3, "Bm": [60.0, 60.0, 80.0],
+               "Km": [450.0, 450.0, 0.0]}  # fmt: skip
+        rigid = {**env, "type": "rigid", "bilateral": False}
+        scn = {**d, "robot": {**d["robot"], "task": "position"}, "environment": rigid, "impedance": imp,
+               "controller": {**d["controller"], "A": [-10.0, -10.0, 0.0]},
+               "task": {**d["task"], "contact_threshold": 0.5, "slide": [0.0, 0.05, 0.0]}}  # fmt: skip
+    run = ri.run_scenario(scn, progress=False)
+    m = run.metrics()
+    assert run.status == "completed" and m["outcome"] == "done"
+    assert m["bounces"] == 0 and m["off_surface_ticks"] == 0
+    assert m["impact_impulse"] <= m["impact_impulse_predicted"]  # planar light: 0.105 against 0.502 N s
+
+
 @pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
 def test_paper_touch_on_the_paper_plants(plant):
     data = ri.load_scenario("paper_touch").data
