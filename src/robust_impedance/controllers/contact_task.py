@@ -422,37 +422,45 @@ def surface_frame(direction: npt.ArrayLike, normal: npt.ArrayLike) -> np.ndarray
     return np.asarray(pin.exp3(axis / sin * math.atan2(sin, cos)))
 
 
-def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> float:
-    """Λ_n = 1 / (nᵀ J M⁻¹ Jᵀ n) [kg]: the inertia the arm's frame presents along the world
-    direction ``normal`` at q (J the frame's translational Jacobian).
+def _along(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """(q checked, Jᵀ n (n_joints,)): the joint-space image of the world direction ``normal``
+    through the frame's translational Jacobian J at q (``robot.data`` holds q's kinematics).
     """
     q = robot.check_state(q)[0]
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
     model, data = robot.model, robot.data
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacements(model, data)
     J = as_6xn(pin.getFrameJacobian(model, data, robot.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:3]
-    g = J.T.dot(n)
+    return q, J.T.dot(n)
+
+
+def apparent_inertia(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> float:
+    """Λ_n = 1 / (nᵀ J M⁻¹ Jᵀ n) [kg]: the inertia the arm's frame presents along the world
+    direction ``normal`` at q (J the frame's translational Jacobian).
+    """
+    q, g = _along(robot, q, normal)
+    M = pin.crba(robot.model, robot.data, q)
+    M = np.triu(M) + np.triu(M, 1).T
     return float(1.0 / g.dot(np.linalg.solve(M, g)))
+
+
+def landing_terms(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """(G(q), Jᵀ n), each (n,): the torque that holds the arm's weight at q [N m] and the
+    torque per newton of force on the surface along the world direction ``normal`` [N m/N].
+    """
+    q, g = _along(robot, q, normal)
+    return np.asarray(pin.computeGeneralizedGravity(robot.model, robot.data, q)).copy(), g
 
 
 def landing_torque(robot: Robot, q: npt.ArrayLike, normal: npt.ArrayLike, force: float) -> np.ndarray:
     """The joint torques (n,) [N m] that hold the arm's weight and a force ``force`` [N] on
     the surface along the world direction ``normal`` at q: G(q) + Jᵀ n f (J the frame's
-    translational Jacobian), what the landing's peak asks of the joints.
+    translational Jacobian, :func:`landing_terms`), what the landing's peak asks of the joints.
     """
-    q = robot.check_state(q)[0]
-    n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    J = as_6xn(pin.getFrameJacobian(model, data, robot.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED))[:3]
-    G = np.asarray(pin.computeGeneralizedGravity(model, data, q))
-    return G + J.T.dot(n) * float(force)
+    G, g = landing_terms(robot, q, normal)
+    return G + g * float(force)
 
 
 def impact_prediction(
@@ -516,6 +524,7 @@ __all__ = [
     "apparent_inertia",
     "approach_speed_for",
     "impact_prediction",
+    "landing_terms",
     "landing_torque",
     "surface_frame",
 ]

@@ -1184,36 +1184,48 @@ DEFAULT_POINTS = 2
 #: The 0.1 positional and keyword arguments of :func:`certify` after the controller, in order
 #: (the deprecated form: ``certify(controller, model, plants, environment, q0, ...)``).
 _LEGACY_CERTIFY = (
-    "plants", "environment", "q0", "v0", "duration", "delays", "substeps", "points", "skipped", "plant_factory",
-    "progress", "settle_time",
+    "plants",
+    "environment",
+    "q0",
+    "v0",
+    "duration",
+    "delays",
+    "substeps",
+    "points",
+    "skipped",
+    "plant_factory",
+    "progress",
+    "settle_time",
 )  # fmt: skip
 _CASE_FIELDS = ("plants", "environment", "q0", "v0", "duration", "delays", "substeps", "skipped", "settle_time")
 
 
-def _legacy_or_refuse(case: Any, legacy: tuple) -> None:
-    """Refuse a ``case`` that is neither a :class:`CertificateCase` nor 0.1's model (a Robot,
-    or anything followed by the 0.1 form's other arguments), naming it.
-    """
-    if not isinstance(case, Robot) and not legacy:
-        raise ConfigurationError(f"case must be a CertificateCase, got {type(case).__name__} {case!r:.80}")
-
-
-def _legacy_case(
-    what: str, model: Any, args: tuple, kwargs: dict, names: Sequence[str]
-) -> tuple[CertificateCase, dict]:
-    """The case of a 0.1-form call (``model`` then the arguments after it), and the other
-    arguments it gave, with the deprecation warning.
+def _case_of(what: str, case: Any, legacy: tuple, keywords: dict, names: Sequence[str]) -> tuple[CertificateCase, dict]:
+    """The :class:`CertificateCase` of a call, and what else its 0.1 form gave by position
+    or keyword (``names``: that form's arguments after the model, in order; empty for the
+    new form). The 0.1 form ``what(controller, model, plants, environment, q0, ...)`` warns
+    that it is deprecated.
 
     Raises:
-        ConfigurationError: more arguments than the form has, or a keyword it does not.
+        ConfigurationError: a case that is neither a CertificateCase nor 0.1's model; more
+            arguments than the form has, a keyword it does not, or q0 missing.
     """
+    if isinstance(case, CertificateCase):
+        if legacy or keywords:
+            raise ConfigurationError(
+                f"{what}(controller, case, ...) takes its other arguments by keyword, got {len(legacy)} more "
+                f"positional and {sorted(keywords)}"
+            )
+        return case, {}
+    if not isinstance(case, Robot) and not legacy:
+        raise ConfigurationError(f"case must be a CertificateCase, got {type(case).__name__} {case!r:.80}")
     deprecated(f"{what}(controller, model, plants, environment, q0, ...)", stacklevel=4)
-    if len(args) > len(names):
+    if len(legacy) > len(names):
         raise ConfigurationError(
-            f"{what} takes at most {len(names) + 2} arguments in its 0.1 form, got {len(args) + 2}"
+            f"{what} takes at most {len(names) + 2} arguments in its 0.1 form, got {len(legacy) + 2}"
         )
-    given = dict(zip(names, args, strict=False))
-    for key, value in kwargs.items():
+    given = dict(zip(names, legacy, strict=False))
+    for key, value in keywords.items():
         if key not in names or key in given:
             raise ConfigurationError(
                 f"{what}: unexpected or repeated argument {key!r} (the 0.1 form takes {list(names)})"
@@ -1221,8 +1233,7 @@ def _legacy_case(
         given[key] = value
     if "q0" not in given:
         raise ConfigurationError(f"{what} needs q0, the start configuration [rad]")
-    case = CertificateCase(model, **{k: given.pop(k) for k in _CASE_FIELDS if k in given})
-    return case, given
+    return CertificateCase(case, **{k: given.pop(k) for k in _CASE_FIELDS if k in given}), given
 
 
 def certify(
@@ -1256,20 +1267,9 @@ def certify(
     """
     start = time.perf_counter()
     require(controller, Controller, "controller", "a robust_impedance Controller")
-    if not isinstance(case, CertificateCase):
-        _legacy_or_refuse(case, legacy)
-        for key, value, default in (("points", points, DEFAULT_POINTS), ("plant_factory", plant_factory, None),
-                                    ("progress", progress, None)):  # fmt: skip
-            if value is not default:  # given by keyword
-                legacy_keywords[key] = value
-        case, rest = _legacy_case("certify", case, legacy, legacy_keywords, _LEGACY_CERTIFY)
-        points = rest.get("points", DEFAULT_POINTS)
-        plant_factory, progress = rest.get("plant_factory"), rest.get("progress")
-    elif legacy or legacy_keywords:
-        raise ConfigurationError(
-            f"certify(controller, case, ...) takes points, plant_factory and progress by keyword, got "
-            f"{len(legacy)} more positional and {sorted(legacy_keywords)}"
-        )
+    case, rest = _case_of("certify", case, legacy, legacy_keywords, _LEGACY_CERTIFY)
+    points = rest.get("points", points)
+    plant_factory, progress = rest.get("plant_factory", plant_factory), rest.get("progress", progress)
     model, plants, environment, q0, v0 = case.model, case.plants, case.environment, case.q0, case.v0
     duration, delays, substeps, skipped, settle_time = (
         case.duration, case.delays, case.substeps, case.skipped, case.settle_time
@@ -1383,18 +1383,8 @@ def certified_scale(
     Raises:
         ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
     """
-    if not isinstance(case, CertificateCase):
-        _legacy_or_refuse(case, legacy)
-        for key, value, default in (("margin", margin, 1.25), ("points", points, DEFAULT_POINTS)):
-            if value != default:  # given by keyword
-                legacy_keywords[key] = value
-        case, rest = _legacy_case("certified_scale", case, legacy, legacy_keywords, _LEGACY_SCALE)
-        margin, points = rest.get("margin", 1.25), rest.get("points", DEFAULT_POINTS)
-    elif legacy or legacy_keywords:
-        raise ConfigurationError(
-            f"certified_scale(controller, case, ...) takes margin and points by keyword, got {len(legacy)} more "
-            f"positional and {sorted(legacy_keywords)}"
-        )
+    case, rest = _case_of("certified_scale", case, legacy, legacy_keywords, _LEGACY_SCALE)
+    margin, points = rest.get("margin", margin), rest.get("points", points)
     model, plants, environment, q0, v0 = case.model, case.plants, case.environment, case.q0, case.v0
     duration, delays, substeps = case.duration, case.delays, case.substeps
     require(controller, Controller, "controller", "a Controller")
@@ -1448,7 +1438,7 @@ def certified_scale(
             assert point is not None
             window = _window(duration, point.t, ctl.period)
             lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
-            if not lin.fast < FAST_LIMIT or lin.outside:
+            if not lin.holds:
                 return False
         return True
 

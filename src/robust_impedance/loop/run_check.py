@@ -11,11 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from robust_impedance.analysis.loop_rate import check
+from robust_impedance.analysis.loop_rate import as_spec, check
 from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller, LoopSpec
-from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import RobustImpedanceError
 from robust_impedance.loop.certificate import outside_box
 from robust_impedance.loop.environments import Environment, contact_stiffness
@@ -49,18 +48,19 @@ def _joint_bound_along(uncertainty: Uncertainty, run: Run, samples: int = 60) ->
 
 
 def path_check(
-    ctl: LoopSpec | VSMRCController, run: Run, stiffness: float | None, configurations: int = 4
+    ctl: LoopSpec | Controller, run: Run, stiffness: float | None, configurations: int = 4
 ) -> dict[str, Any]:
     """Whether the loop-rate conditions held along a run's own path (its configurations and
     its largest δT): a summary for the run record (``info.extra["loop_rate"]``). ``ctl``: the
-    controller's :class:`~robust_impedance.controllers.base.LoopSpec` (or, as before, a VSMRC
-    controller).
+    controller's :class:`~robust_impedance.controllers.base.LoopSpec` (or, as before, the
+    controller itself).
     """
     n = len(run)
     if n < 2:
         return {"checked": False, "why": "too short"}
-    dT, beta, qs = path_sizes(run, ctl.uncertainty, ctl.n > ctl.m, configurations)
-    report = check(ctl, qs, dT, beta, stiffness=stiffness)  # at the controller's reading ages
+    spec = as_spec(ctl)
+    dT, beta, qs = path_sizes(run, spec.uncertainty, spec.n > spec.m, configurations)
+    report = check(spec, qs, dT, beta, stiffness=stiffness)  # at the controller's reading ages
     return {
         "checked": True,
         "ok": report.ok,

@@ -26,7 +26,7 @@ from robust_impedance.controllers.contact_task import (
     ContactTask,
     approach_speed_for,
     impact_prediction,
-    landing_torque,
+    landing_terms,
     surface_frame,
 )
 from robust_impedance.controllers.impedance import (
@@ -705,8 +705,7 @@ def _landing_past_effort(heavy: Robot, q0: np.ndarray, normal: np.ndarray, task:
     effort = urdf_effort(heavy)
     if not np.isfinite(effort).any():
         return ""
-    weight = landing_torque(heavy, q0, normal, 0.0)
-    per_newton = landing_torque(heavy, q0, normal, 1.0) - weight
+    weight, per_newton = landing_terms(heavy, q0, normal)
     need = np.abs(weight + per_newton * peak)
     over = np.flatnonzero(need > effort)
     if not over.size:
@@ -803,14 +802,13 @@ def _landing_cause(
     with the scenario's impedance and the box's heaviest plant when it is past the allowed
     one (``allowed_impact``, default 3 |F_d|): the approach is too fast for the loop; "" else.
     """
-    k = env.stiffness
-    if task is None or k is None:
+    if task is None or env.surface is None:
         return ""
     i = task.axis
     damping, rendered = float(imp.Bm[i, i]), float(imp.Mm[i, i])
-    stiffness = k if math.isfinite(k) else None
     normal = expected_surface(scn, env).normal
-    p = impact_prediction(_heaviest(robot, unc), q0, normal, task.approach_speed, damping, stiffness, rendered)
+    heavy = _heaviest(robot, unc)
+    p = impact_prediction(heavy, q0, normal, task.approach_speed, damping, _elastic_stiffness(env), rendered)
     allowed = scn.get("task", "allowed_impact")
     allowed = float(allowed) if allowed is not None else 3.0 * abs(task.force)
     if p.peak == p.peak:
@@ -821,7 +819,7 @@ def _landing_cause(
         what = f"an impulse of {p.impulse:.3g} N s on the rigid surface (Λ_n = {p.apparent_inertia:.3g} kg)"
         if p.impulse <= allowed * 0.01:  # what the allowed force gives over the 10 ms of a landing
             return ""
-    past = _landing_past_effort(_heaviest(robot, unc), q0, normal, task, p.peak) if p.peak == p.peak else ""
+    past = _landing_past_effort(heavy, q0, normal, task, p.peak) if p.peak == p.peak else ""
     return (
         f". The task lands at approach_speed = {task.approach_speed:g} m/s, {what} before the design raises "
         "the damping: a landing that fast is past what the loop holds; approach slower (or give allowed_impact)"
