@@ -8,6 +8,7 @@ old run files are refused with the library's error.
 
 import importlib
 import inspect
+import dataclasses
 import json
 import re
 import sys
@@ -474,3 +475,23 @@ def test_an_environment_says_what_it_is_through_its_contract():
 
     with pytest.raises(ri.ConfigurationError, match="Bowl"):
         MujocoPlant(ri.paper_arm(), bowl)
+
+
+def test_the_key_reference_is_generated_from_the_schema_and_current():
+    """docs/scenario-keys.md is key_reference()'s text, every schema key in it; a derived key's
+    default and unit are its configuration field's."""
+    from robust_impedance.studies.scenarios.key_reference import key_reference
+
+    root = Path(__file__).resolve().parents[1]
+    text = key_reference()
+    assert (root / "docs" / "scenario-keys.md").read_text() == text, "regenerate docs/scenario-keys.md"
+    for section, keys in SCHEMA.items():
+        for key in keys:
+            assert f"| `{key}` |" in text
+    # a derived key's default is its configuration field's, not a copy
+    from robust_impedance.controllers.vsmrc_config import VSMRCConfig
+
+    field = next(f for f in dataclasses.fields(VSMRCConfig) if f.name == "null_damping")
+    assert SCHEMA["controller"]["null_damping"].default == field.default
+    assert SCHEMA["controller"]["null_damping"].unit == field.metadata["unit"]
+    assert "docs/scenario-keys.md" in (root / "README.md").read_text()  # the README's table points to it

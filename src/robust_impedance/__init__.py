@@ -15,6 +15,7 @@ scenario with :func:`run_scenario` (``robust-impedance list``).
 # The layers are in docs/architecture.md; __all__ groups the names as the README presents them.
 from robust_impedance import compat as _compat
 from robust_impedance._version import __version__ as __version__
+from robust_impedance.analysis.design import DesignConfig
 from robust_impedance.analysis.loop_rate import CheckReport
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.arm.inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
@@ -30,6 +31,7 @@ from robust_impedance.controllers.impedance import (
 from robust_impedance.controllers.nominal import NominalImpedanceController
 from robust_impedance.controllers.references import Constant, MinimumJerk
 from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, VSMRCState
+from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.errors import (
     ConfigurationError,
     InertialParameterError,
@@ -49,7 +51,7 @@ from robust_impedance.loop.environments import ElasticWall, FreeSpace, RigidWall
 from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.plants import Measurement, PinocchioPlant, Plant, TrueState
 from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, ScenarioInfo
-from robust_impedance.loop.simulation import Envelope, RunOptions, simulate
+from robust_impedance.loop.simulation import Envelope, Integration, RunOptions, simulate
 from robust_impedance.studies import scenarios
 from robust_impedance.studies.designed import designed_controller
 from robust_impedance.studies.scenario_check import certify_scenario, check_scenario
@@ -93,6 +95,7 @@ __all__ = [
     "LoopSpec",
     "MinimumJerk",
     "NominalImpedanceController",
+    "VSMRCConfig",
     "VSMRCController",
     "VSMRCState",
     "compensator_gains",
@@ -103,6 +106,7 @@ __all__ = [
     "Envelope",
     "Faults",
     "FreeSpace",
+    "Integration",
     "Measurement",
     "PinocchioPlant",
     "Plant",
@@ -117,6 +121,7 @@ __all__ = [
     "simulate",
     # the studies: the loop-rate check and design, scenarios, sweeps
     "CheckReport",
+    "DesignConfig",
     "SweepOptions",
     "build",
     "certify_scenario",

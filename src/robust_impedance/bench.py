@@ -36,7 +36,7 @@ import pinocchio as pin
 from robust_impedance._checks import whole
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty
 from robust_impedance.arm.robot import load_robot
-from robust_impedance.controllers import Controller, VSMRCController
+from robust_impedance.controllers import Controller, VSMRCConfig, VSMRCController
 from robust_impedance.controllers.base import Diagnostics, task_inverse
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.references import Constant
@@ -212,16 +212,10 @@ def _ur5_controller(bound: str):
         Constant(x0),
     )
     gains = compensator_gains(imp, -10.0 * np.eye(6))
-    ctl = VSMRCController(
-        unc.nominal_robot(),
-        imp,
-        gains,
-        D=np.diag([200.0] * 3 + [2.0] * 3),
-        eps=0.2,
-        boundary_layer=[0.02] * 3 + [0.2] * 3,
-        uncertainty=unc,
-        bound=bound,
+    config = VSMRCConfig(
+        gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, bound=bound
     )
+    ctl = VSMRCController(unc.nominal_robot(), imp, config, unc)
     return ctl, q0
 
 
@@ -445,15 +439,12 @@ def bench_simulation(
         walls = []
         for _ in range(repeat):  # a fresh build each time: the controller and wall keep state
             b = build(name)
-            kwargs = dict(b.sim)
-            kwargs["duration"] = duration
-            if substeps is not None:
-                kwargs["substeps"] = substeps
+            kwargs = {"substeps": int(b.sim["substeps"]) if substeps is None else substeps}
+            options = b.run_options(duration=duration, progress=False, loop_check=False)
+            how = replace(b.integration, substeps=kwargs["substeps"])
             b.controller.reset(0.0, b.q0, b.v0)  # its one-off loop-rate check, outside the timed loop
             t = time.perf_counter()
-            run = simulate(
-                b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, loop_check=False, **kwargs
-            )
+            run = simulate(b.plant, b.controller, options, environment=b.environment, integration=how)
             walls.append(time.perf_counter() - t)
         wall = statistics.median(walls)
         ticks = len(run)
@@ -488,12 +479,9 @@ def bench_simulation(
         row.update({"bare_sequence_s": sequence, "ratio_sequence": wall / sequence})
         if convergence:
             b2 = build(name)
-            k2 = dict(b2.sim)
-            k2["duration"] = duration
-            k2["substeps"] = 2 * kwargs["substeps"]
-            fine = simulate(
-                b2.plant, b2.controller, b2.environment, q0=b2.q0, v0=b2.v0, progress=False, loop_check=False, **k2
-            )
+            how2 = replace(b2.integration, substeps=2 * kwargs["substeps"])
+            options2 = b2.run_options(duration=duration, progress=False, loop_check=False)
+            fine = simulate(b2.plant, b2.controller, options2, environment=b2.environment, integration=how2)
             row["halved_step_change"] = _relative_change(run.metrics(), fine.metrics())
         rows.append(row)
     return rows
@@ -565,10 +553,8 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
             return ctl.describe()
 
     probe = Probe(ctl.robot, ctl.impedance, ctl.period, ctl.min_singular_value)
-    kw = dict(b.sim)
-    if duration is not None:
-        kw["duration"] = duration
-    simulate(b.plant, probe, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
+    options = b.run_options(progress=False, **({} if duration is None else {"duration": duration}))
+    simulate(b.plant, probe, options, environment=b.environment, integration=b.integration)
     r, rr = np.array(ratios), np.array(robust_ratios)
     axes = list(b.reference.task.axes)
     return {

@@ -19,6 +19,7 @@ package is imported; nothing else in the package imports through them.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.abc
 import importlib.machinery
@@ -26,10 +27,10 @@ import importlib.util
 import sys
 import types
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
-from robust_impedance.errors import RobustImpedanceDeprecationWarning
+from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
 #: The release that removes the old module paths.
 REMOVED_IN = "0.3"
@@ -51,6 +52,24 @@ DEPRECATED: dict[str, tuple[str, str]] = {
     ),
     "MujocoContact(solimp=...)": ("MujocoContact(impedance=d): the impedance is constant", "0.3"),
     "MujocoContact.resolved": ("MujocoContact.solver()", "0.3"),
+    "design(model, impedance, comp_A, comp_F1, comp_F2, ...)": (
+        "design(model, impedance, DesignConfig(A, F1, F2, period, ...), DesignPath(configurations, delta_T_max, "
+        "beta_max), uncertainty)",
+        "0.4",
+    ),
+    "designed_controller(model, impedance, A, q0, ...)": (
+        "designed_controller(model, impedance, DesignConfig(A, q0=q0, ...), uncertainty, environment)",
+        "0.4",
+    ),
+    "simulate(plant, controller, environment, duration, q0, ...)": (
+        "simulate(plant, controller, RunOptions(duration=..., q0=..., ...), environment=..., "
+        "integration=Integration(...))",
+        "0.4",
+    ),
+    "VSMRCController(robot, impedance, gains, D, eps, ...)": (
+        "VSMRCController(robot, impedance, VSMRCConfig(gains, D, eps, ...), uncertainty, q0)",
+        "0.4",
+    ),
 }
 
 
@@ -178,3 +197,51 @@ def install() -> None:
 
 
 __all__ = ["DEPRECATED", "MOVED", "REMOVED_IN", "SPLIT", "deprecated", "install", "old_attribute"]
+
+
+#: The keyword forms of 0.1-0.2 that a typed configuration value replaced, and how each
+#: maps onto the new call: see :func:`keyword_form`.
+Translate = Callable[[tuple, dict], tuple[tuple, dict]]
+
+
+def keyword_form(key: str, is_new: Callable[[tuple, dict], bool], translate: Translate) -> Callable:
+    """Decorate a function whose configuration is now one typed value so that its old keyword
+    form still works, with the deprecation warning of :data:`DEPRECATED` ``key``.
+
+    ``is_new(args, kwargs)`` says whether a call is in the new form (then it goes straight
+    through, at the cost of that test); otherwise ``translate(args, kwargs)`` gives the new
+    call's arguments (it checks the old names against the configuration's fields, so a
+    misspelt keyword is named, never dropped).
+    """
+
+    def wrap(f: Callable) -> Callable:
+        @functools.wraps(f)
+        def call(*args: Any, **kwargs: Any) -> Any:
+            if is_new(args, kwargs):
+                return f(*args, **kwargs)
+            deprecated(key, stacklevel=3)
+            new_args, new_kwargs = translate(args, kwargs)
+            return f(*new_args, **new_kwargs)
+
+        return call
+
+    return wrap
+
+
+def legacy_arguments(what: str, names: Sequence[str], args: Sequence[Any], kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The old form's arguments by name: ``args`` in the order of ``names``, then ``kwargs``.
+
+    Raises:
+        ConfigurationError: more arguments than ``names``, a keyword not among them, or one
+            given twice.
+    """
+    if len(args) > len(names):
+        raise ConfigurationError(f"{what} takes at most {len(names)} arguments in its old form, got {len(args)}")
+    given = dict(zip(names, args, strict=False))
+    for name, value in kwargs.items():
+        if name not in names or name in given:
+            raise ConfigurationError(
+                f"{what}: unexpected or repeated argument {name!r} (its old form takes {list(names)})"
+            )
+        given[name] = value
+    return given

@@ -16,6 +16,7 @@ from robust_impedance.controllers.base import (
 )
 from robust_impedance.controllers.nominal import NominalImpedanceController, NominalState
 from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, VSMRCState
+from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 
 __all__ = [
     "Controller",
@@ -26,6 +27,7 @@ __all__ = [
     "NominalImpedanceController",
     "NominalState",
     "TaskInverse",
+    "VSMRCConfig",
     "VSMRCController",
     "VSMRCState",
     "task_inverse",

@@ -48,6 +48,7 @@ import numpy.typing as npt
 from robust_impedance._checks import as_matrix, as_vector, require
 from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
 from robust_impedance.arm.robot import Robot, check_rotation_vector
+from robust_impedance.compat import keyword_form, legacy_arguments
 from robust_impedance.controllers import kernel
 from robust_impedance.controllers.base import (
     Controller,
@@ -57,15 +58,15 @@ from robust_impedance.controllers.base import (
     LoopSpec,
     task_inverse,
 )
-from robust_impedance.controllers.contact_task import APPROACH, ContactTask
+from robust_impedance.controllers.contact_task import APPROACH
 from robust_impedance.controllers.impedance import (
-    CompensatorGains,
     DesiredImpedance,
     ReachingBound,
     saturate,
     switching,
     zero_order_hold,
 )
+from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.errors import ConfigurationError, SingularJacobianError
 
 
@@ -164,6 +165,37 @@ def register_start_check(check: StartCheck | None) -> None:
     _START_CHECK[0] = check
 
 
+#: The controller's keyword form of 0.2 (deprecated): its arguments in order.
+_LEGACY_NAMES = (
+    "robot", "impedance", "gains", "D", "eps", "boundary_layer", "uncertainty", "bound", "period", "z0",
+    "posture", "posture_gain", "null_damping", "null_boundary_layer", "inertia_range", "min_singular_value",
+    "strict", "check_loop_rate", "torque_limit", "torque_rate_limit", "anti_windup", "certify", "q0",
+    "constrained_axes", "reading_ages", "task",
+)  # fmt: skip
+_NEW_NAMES = frozenset(("robot", "impedance", "config", "uncertainty", "q0"))
+_LEGACY_KEY = "VSMRCController(robot, impedance, gains, D, eps, ...)"
+
+
+def _is_new_form(args: tuple, kwargs: dict) -> bool:
+    """Whether a constructor call (``args[0]`` the instance) is the typed form."""
+    return not ((len(args) > 3 and not isinstance(args[3], VSMRCConfig)) or not _NEW_NAMES.issuperset(kwargs))
+
+
+def _translate_legacy(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    """The typed call of a 0.2 keyword-form constructor call."""
+    given = legacy_arguments("VSMRCController", _LEGACY_NAMES, args[1:], kwargs)
+    head = []
+    for name in ("robot", "impedance"):
+        if name not in given:
+            raise ConfigurationError(f"VSMRCController needs {name}")
+        head.append(given.pop(name))
+    uncertainty, q0 = given.pop("uncertainty", None), given.pop("q0", None)
+    missing = [name for name in ("gains", "D", "eps") if name not in given]
+    if missing:
+        raise ConfigurationError(f"VSMRCController needs {', '.join(missing)} (or config=VSMRCConfig(...))")
+    return (args[0], *head, VSMRCConfig(**given), uncertainty, q0), {}
+
+
 def _identity(x: np.ndarray) -> np.ndarray:
     return x
 
@@ -175,41 +207,15 @@ class VSMRCController(Controller):
         robot: The controller's model (M̂, Ĉ, Ĝ): the nominal robot, e.g.
             ``uncertainty.nominal_robot()``.
         impedance: Desired impedance (eq 11).
-        gains: Compensator gains from :func:`~robust_impedance.controllers.impedance.compensator_gains`.
-        D: Positive-definite (m, m) gain on s [N s/m].
-        eps: ε >= 0 of eq 17 [N].
-        boundary_layer: Δ (m,) of Remark 5 (0 for the pure sign function) [m/s].
+        config: The gains, period, bound, limits, reading ages and contact task
+            (:class:`~robust_impedance.controllers.vsmrc_config.VSMRCConfig`, checked against
+            the robot's m task axes and n joints here).
         uncertainty: The bounds; None means no modelling-error term (T_d = 0).
-        bound: ``"composed"`` (eq 18 with eq 8, the paper's) or ``"lumped"``.
-        period: Control period [s] at which z integrates (one ``compute`` call per period).
-        z0: ``"surface"`` (default: z0 = -F2⁻¹(ė0 + F1 e0), so s0 = 0, no reaching phase),
-            ``"zero"``, or an (m,) array.
-        posture: Null-space posture q_p (n,) for redundant arms (default: q at reset).
-        posture_gain: K_ν >= 0 [1/s] of the posture velocity ν = -K_ν (q - q_p).
-        null_damping: D_N > 0 on the null-space part of σ [N m s/rad].
-        null_boundary_layer: Δ_N for the null-space switching [rad/s].
-        inertia_range: (k'_x, k''_x) for eqs 19-20; default: a sound estimate at the start
-            state from M̂(x) and the bound on ΔM(x).
-        min_singular_value: Smallest σ(J) accepted (else :class:`SingularJacobianError`).
-        strict: Raise :class:`ConfigurationError`, instead of warning, when the gains fail the
-            loop-rate conditions at the first start (docs/derivations.md D15).
-        check_loop_rate: Run that check at the first start (``robust-impedance check`` is the
-            full one, sized along the run).
-        torque_limit: Per-joint |τ| limit [N m]: ``"urdf"`` (the effort limits; joints without
-            one are not limited, with a warning), None, or a vector; applied last.
-        torque_rate_limit: Per-joint |dτ/dt| limit [N m/s] (None: off; Franka's is 1000).
-        anti_windup: While a limit changes the torque, hold the compensator z (docs/derivations.md D16).
-        certify: The sub-box of the uncertainty the loop-rate check certifies
-            (:func:`robust_impedance.arm.bounds.sub_box`: parameter name -> (lo, hi); default:
-            the box without its massless corners).
         q0: A start configuration (n,) [rad]: the loop-rate check then runs here, when the
             controller is built (at rest, the reference at t = 0), instead of at the first start.
-        constrained_axes: Task axes a bilateral wall holds (its force axes): the loop-rate check
-            takes the constrained s loop, and the force loops size the gain there.
-        reading_ages: How old [ticks] the force reading (>= 1: on a constraint it reads the force
-            under the previous torque) and the joint readings (>= 0) are when a tick uses them:
-            what the loop-rate check at the start assumes (a scenario passes its ``[faults]``'
-            ages, :func:`robust_impedance.studies.scenarios.build.reading_ages`).
+
+    The 0.2 keyword form ``VSMRCController(robot, impedance, gains, D, eps, ...)`` (the
+    configuration's fields as arguments) still works, deprecated until 0.4.
     """
 
     #: A start check of this class's own (None: the one the analysis layer registered with
@@ -217,52 +223,25 @@ class VSMRCController(Controller):
     start_check: ClassVar[StartCheck | None] = None
     state: VSMRCState
 
+    @keyword_form(_LEGACY_KEY, _is_new_form, _translate_legacy)
     def __init__(
         self,
         robot: Robot,
         impedance: DesiredImpedance,
-        gains: CompensatorGains,
-        D: npt.ArrayLike,
-        eps: float,
-        boundary_layer: npt.ArrayLike = 0.0,
+        config: VSMRCConfig,
         uncertainty: Uncertainty | None = None,
-        bound: str = "composed",
-        period: float = 1e-3,
-        z0: str | npt.ArrayLike = "surface",
-        posture: npt.ArrayLike | None = None,
-        posture_gain: float = 1.0,
-        null_damping: float = 10.0,
-        null_boundary_layer: float = 0.05,
-        inertia_range: tuple[float, float] | None = None,
-        min_singular_value: float = 1e-3,
-        strict: bool = False,
-        check_loop_rate: bool = True,
-        torque_limit: str | npt.ArrayLike | None = "urdf",
-        torque_rate_limit: float | npt.ArrayLike | None = None,
-        anti_windup: bool = True,
-        certify: Any = None,
         q0: npt.ArrayLike | None = None,
-        constrained_axes: tuple[int, ...] = (),
-        reading_ages: tuple[int, int] = (1, 0),
-        task: ContactTask | None = None,
     ):
+        require(config, VSMRCConfig, "config", "a VSMRCConfig (the controller's gains, period, bound, limits)")
+        c = self.config = config
         super().__init__(
-            robot, impedance, period, min_singular_value, torque_limit, torque_rate_limit, anti_windup, task
+            robot, impedance, c.period, c.min_singular_value, c.torque_limit, c.torque_rate_limit, c.anti_windup, c.task
         )
-        try:
-            force_age, joint_age = (int(a) for a in reading_ages)
-            ok = force_age >= 1 and joint_age >= 0 and tuple(reading_ages) == (force_age, joint_age)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise ConfigurationError(
-                f"reading_ages must be (force age >= 1, joint age >= 0) in whole ticks, got {reading_ages!r}"
-            )
-        self.reading_ages = (force_age, joint_age)
-        self.certify_box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
-        self.constrained_axes = tuple(int(i) for i in constrained_axes)
+        gains, D, eps, boundary_layer, bound, z0 = c.gains, c.D, c.eps, c.boundary_layer, c.bound, c.z0
+        self.reading_ages = c.reading_ages
+        self.certify_box = None if c.certify is None or uncertainty is None else sub_box(uncertainty, c.certify)
+        self.constrained_axes = c.constrained_axes
         m, n = self.m, self.n
-        require(gains, CompensatorGains, "gains", "CompensatorGains from compensator_gains(impedance, A)")
         if uncertainty is not None:
             require(uncertainty, Uncertainty, "uncertainty", "an Uncertainty or None")
         for name in ("A", "F1", "F2", "Kpz", "Kvz", "Kfz"):
@@ -274,8 +253,6 @@ class VSMRCController(Controller):
         self.D = as_matrix(D, (m, m), "D")
         if np.abs(self.D - self.D.T).max() > 1e-12 * np.abs(self.D).max() or np.linalg.eigvalsh(self.D).min() <= 0:
             raise ConfigurationError(f"D must be symmetric positive definite, got {self.D.tolist()}")
-        if not (isinstance(eps, (int, float)) and np.isfinite(eps) and eps >= 0):
-            raise ConfigurationError(f"eps must be a finite number >= 0 [N], got {eps!r}")
         self.eps = float(eps)
         try:
             delta = np.broadcast_to(np.asarray(boundary_layer, dtype=float), (m,)).copy()
@@ -289,30 +266,19 @@ class VSMRCController(Controller):
         self._layer = delta
         self._smooth = bool(np.all(delta > 0))
         self._inv_delta = 1.0 / np.where(delta > 0, delta, 1.0)
-        if bound not in ("composed", "lumped"):
-            raise ConfigurationError(f"bound must be 'composed' or 'lumped', got {bound!r}")
         if uncertainty is not None and uncertainty.n != n:
             raise ConfigurationError(f"uncertainty is for {uncertainty.n} joints, the robot has {n}")
         self.uncertainty = uncertainty
         self.bound = bound
-        if isinstance(z0, str) and z0 not in ("surface", "zero"):
-            raise ConfigurationError(f"z0 must be 'surface', 'zero' or an array, got {z0!r}")
         self.z0 = z0 if isinstance(z0, str) else as_vector(z0, m, "z0")
-        for name, val in (
-            ("posture_gain", posture_gain),
-            ("null_damping", null_damping),
-            ("null_boundary_layer", null_boundary_layer),
-        ):
-            if not (isinstance(val, (int, float)) and np.isfinite(val) and val >= 0):
-                raise ConfigurationError(f"{name} must be a finite number >= 0, got {val!r}")
-        self.posture = None if posture is None else as_vector(posture, n, "posture")
-        self.posture_gain = float(posture_gain)
-        self.null_damping = float(null_damping)
-        self.null_boundary_layer = float(null_boundary_layer)
+        self.posture = None if c.posture is None else as_vector(c.posture, n, "posture")
+        self.posture_gain = float(c.posture_gain)
+        self.null_damping = float(c.null_damping)
+        self.null_boundary_layer = float(c.null_boundary_layer)
         self._inv_null_layer = 1.0 / self.null_boundary_layer if self.null_boundary_layer > 0 else 0.0
-        self.inertia_range = inertia_range
-        self.strict = bool(strict)
-        self._loop_checked = not check_loop_rate
+        self.inertia_range = c.inertia_range
+        self.strict = bool(c.strict)
+        self._loop_checked = not c.check_loop_rate
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
         self._Phi, self._Gamma = zero_order_hold(gains.A, self.period)
         self._zoh_cache: tuple[float, np.ndarray, np.ndarray] = (self.period, self._Phi, self._Gamma)
@@ -415,6 +381,12 @@ class VSMRCController(Controller):
         if isinstance(c, bool) or not (isinstance(c, (int, float)) and math.isfinite(c) and c > 0):
             raise ConfigurationError(f"the gain scale must be a finite number > 0, got {c!r}")
         out = self.fork()
+        out.config = self.config.replace(
+            D=self.D * c,
+            null_damping=self.null_damping * c,
+            boundary_layer=self._layer / c,
+            null_boundary_layer=self.null_boundary_layer / c,
+        )
         out.D = self.D * c
         out.null_damping = self.null_damping * c
         out._layer = self._layer / c

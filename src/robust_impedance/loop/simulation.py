@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from robust_impedance._checks import as_vector
+from robust_impedance._checks import as_vector, require
 from robust_impedance.arm.robot import Robot
-from robust_impedance.compat import deprecated
+from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
 from robust_impedance.errors import (
@@ -244,6 +244,8 @@ class RunOptions:
             :class:`~robust_impedance.loop.record.Journal`: every 0.1 s of run time, synced
             every second), which ``Run.load`` reads if the process dies; the clean run file is
             then saved over it (the CLI's ``run``). None: the record is in memory only.
+        q0, v0: The start state (n,) [rad], [rad/s] (None: the arm's neutral configuration, at
+            rest); checked against the plant when the run starts.
     """
 
     duration: float = 1.0
@@ -257,6 +259,8 @@ class RunOptions:
     loop_check: bool = True
     metadata: Mapping[str, Any] | None = None
     journal: str | os.PathLike | None = None
+    q0: npt.ArrayLike | None = None
+    v0: npt.ArrayLike | None = None
 
     def __post_init__(self) -> None:
         d = self.duration
@@ -300,64 +304,99 @@ class RunOptions:
                 )
 
 
+@dataclass(frozen=True)
+class Integration:
+    """How :func:`simulate` integrates the library's plant of a :class:`Robot`
+    (:class:`~robust_impedance.loop.plants.PinocchioPlant`; a Plant given to simulate carries
+    its own).
+
+    Attributes:
+        substeps: RK4 plant steps per control period (>= 1).
+        disturbance: f̃(t) (n,) [N m], the external joint disturbance of eq 1 (None: none).
+        max_speed: Joint speed [rad/s] beyond which the run is declared diverged.
+    """
+
+    substeps: int = 2
+    disturbance: Callable[[float], np.ndarray] | None = None
+    max_speed: float = 1e3
+
+
+#: simulate's keyword form of 0.2 (deprecated): its arguments in order.
+_LEGACY_SIMULATE = (
+    "plant", "controller", "environment", "duration", "q0", "v0", "t0", "substeps", "disturbance", "sensor_bias",
+    "sensor_noise", "seed", "progress", "callback", "metadata", "max_speed", "scenario", "settle_time",
+    "loop_check", "envelope", "faults", "options",
+)  # fmt: skip
+_SIMULATE_NEW = frozenset(("plant", "controller", "options", "environment", "integration"))
+#: simulate's loose run keywords of 0.2 at their defaults (what ``options=`` excludes).
+_LOOSE_DEFAULTS: dict[str, Any] = dict(
+    duration=1.0, t0=0.0, progress=None, callback=None, metadata=None, scenario=None, settle_time=None,
+    loop_check=True, envelope=None, faults=None,
+)  # fmt: skip
+_SIMULATE_KEY = "simulate(plant, controller, environment, duration, q0, ...)"
+
+
+def _simulate_is_new(args: tuple, kwargs: dict) -> bool:
+    third = args[2] if len(args) > 2 else None
+    return (third is None or isinstance(third, RunOptions)) and len(args) <= 3 and _SIMULATE_NEW.issuperset(kwargs)
+
+
+def _simulate_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    """The typed call of a 0.2 keyword-form ``simulate`` call (its checks as they were)."""
+    given = legacy_arguments("simulate", _LEGACY_SIMULATE, args, kwargs)
+    plant, controller, options = given.pop("plant", None), given.pop("controller", None), given.pop("options", None)
+    environment = given.pop("environment", None)
+    integration = Integration(
+        *(given.pop(k, d) for k, d in (("substeps", 2), ("disturbance", None), ("max_speed", 1e3)))
+    )
+    bias, noise, seed = given.pop("sensor_bias", None), given.pop("sensor_noise", 0.0), given.pop("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ConfigurationError(f"seed must be an integer, got {seed!r}")
+    start = {k: given.pop(k) for k in ("q0", "v0") if k in given}
+    if options is None:
+        if noise or bias is not None or seed:
+            deprecated("simulate(sensor_noise, sensor_bias, seed)", stacklevel=4)
+        m = plant.m if isinstance(plant, (Robot, Plant)) else 0
+        given["faults"] = fold_faults(given.get("faults"), noise, bias, seed, m)
+        given["envelope"] = given.get("envelope") or Envelope()
+        options = RunOptions(**given, **start)
+    else:
+        require(options, RunOptions, "options", "a RunOptions")
+        loose = [k for k, v in given.items() if v is not _LOOSE_DEFAULTS[k] and v != _LOOSE_DEFAULTS[k]]
+        loose += ["sensor_*/seed"] if noise or bias is not None or seed else []
+        if loose:
+            raise ConfigurationError(f"{', '.join(loose)}: given in options; give them there only")
+        options = replace(options, **start) if start else options
+    return (plant, controller, options), {"environment": environment, "integration": integration}
+
+
+@keyword_form(_SIMULATE_KEY, _simulate_is_new, _simulate_translate)
 def simulate(
     plant: Robot | Plant,
     controller: Controller,
-    environment: Environment | None = None,
-    duration: float = 1.0,
-    q0: npt.ArrayLike | None = None,
-    v0: npt.ArrayLike | None = None,
-    t0: float = 0.0,
-    substeps: int = 2,
-    disturbance: Callable[[float], np.ndarray] | None = None,
-    sensor_bias: npt.ArrayLike | None = None,
-    sensor_noise: float = 0.0,
-    seed: int = 0,
-    progress: bool | None = None,
-    callback: Callable[[float, np.ndarray], None] | None = None,
-    metadata: Mapping[str, Any] | None = None,
-    max_speed: float = 1e3,
-    scenario: ScenarioInfo | None = None,
-    settle_time: float | None = None,
-    loop_check: bool = True,
-    envelope: Envelope | None = None,
-    faults: Faults | Mapping[str, Any] | None = None,
-    *,
     options: RunOptions | None = None,
+    *,
+    environment: Environment | None = None,
+    integration: Integration | None = None,
 ) -> Run:
-    """Run ``controller`` on ``plant`` for ``duration`` seconds.
+    """Run ``controller`` on ``plant`` as ``options`` say (default: 1 s from the neutral
+    configuration at rest).
 
     Args:
         plant: A :class:`~robust_impedance.loop.plants.Plant`, or a :class:`Robot` (the "true"
             arm), for which a :class:`~robust_impedance.loop.plants.PinocchioPlant` is built
-            with ``environment``, ``substeps``, ``disturbance`` and ``max_speed`` (a Plant
-            carries its own: give none of those with one).
+            against ``environment`` as ``integration`` says (a Plant carries its own: give
+            neither with one).
         controller: A :class:`~robust_impedance.controllers.Controller` (its ``period`` is
             the control period).
-        environment: Free space by default.
-        duration: [s].
-        q0, v0: Initial state (n,) [rad], [rad/s] (default neutral, at rest).
-        t0: Start time [s].
-        substeps: RK4 plant steps per control period.
-        disturbance: f̃(t) (n,) [N m], the external joint disturbance of eq 1.
-        sensor_bias, sensor_noise, seed: 0.1's force-sensor faults (deprecated: ``faults``'
-            ``force_bias``, ``force_noise`` and ``seed``).
-        progress: Show a progress bar (default: when stderr is a terminal).
-        callback: Called as ``callback(t, q)`` after every tick (e.g. a live viewer).
-        metadata: Extra metadata for the Run's info (0.1-style keys such as ``settle_time``
-            are mapped onto its fields; others are kept in ``info.extra``).
-        max_speed: Joint speed [rad/s] beyond which the run is declared diverged.
-        scenario: The scenario the run comes from, for the record.
-        settle_time: Start of the metrics' "after settling" window [s] (default half the run).
-        loop_check: Record in ``info.extra["loop_rate"]`` whether the loop-rate conditions
-            held along the run's path (a VSMRC controller with a box; docs/derivations.md D15).
-        envelope: Where a run must stay (:class:`Envelope`; default its defaults); the first
-            breach stops the run, status ``"left_envelope"``, the record kept.
-        faults: What the real loop does to the readings, the torque and the ticks
-            (:class:`~robust_impedance.loop.faults.Faults`, or a mapping of its fields; default
-            none). The record keeps the true state and, beside it, what the controller saw.
-        options: All of ``duration`` … ``faults`` as one :class:`RunOptions` (then give none
-            of them separately).
+        options: The run (:class:`RunOptions`: duration [s], start state, faults, envelope,
+            progress, callback, journal, ...).
+        environment: What a Robot's plant touches (free space by default).
+        integration: How a Robot's plant is integrated (:class:`Integration`: substeps,
+            disturbance, max_speed).
+
+    The 0.2 form ``simulate(plant, controller, environment, duration, q0, ...)`` (the run's
+    options as keywords) still works, deprecated until 0.4.
 
     Returns:
         The :class:`Run` (``status`` "completed", "left_envelope" or "interrupted").
@@ -371,35 +410,12 @@ def simulate(
         raise ConfigurationError(f"controller must be a robust_impedance Controller, got {type(controller).__name__}")
     if environment is not None and not isinstance(environment, Environment):
         raise ConfigurationError(f"environment must be an Environment (ElasticWall, ...), got {environment!r:.80}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ConfigurationError(f"seed must be an integer, got {seed!r}")
-    loose: dict[str, Any] = dict(
-        duration=duration, t0=t0, progress=progress, callback=callback, metadata=metadata, scenario=scenario,
-        settle_time=settle_time, loop_check=loop_check, envelope=envelope, faults=faults,
-    )  # fmt: skip
-    if options is None:
-        if sensor_noise or sensor_bias is not None or seed:
-            deprecated("simulate(sensor_noise, sensor_bias, seed)")
-        m = plant.m if isinstance(plant, (Robot, Plant)) else 0
-        loose["faults"] = fold_faults(faults, sensor_noise, sensor_bias, seed, m)
-        loose["envelope"] = Envelope() if envelope is None else envelope
-        options = RunOptions(**loose)
-    else:
-        if not isinstance(options, RunOptions):
-            raise ConfigurationError(f"options must be a RunOptions, got {type(options).__name__}")
-        given = [k for k, v in loose.items() if v != _DEFAULTS[k]]
-        given += ["sensor_*/seed"] if sensor_noise or sensor_bias is not None or seed else []
-        if given:
-            raise ConfigurationError(f"{', '.join(given)}: given in options; give them there only")
-    the_plant, integrator = _plant(plant, environment, substeps, disturbance, max_speed, controller.period)
-    return run_loop(the_plant, controller, q0, v0, options, integrator)
-
-
-#: simulate's loose keywords at their defaults (what ``options=`` excludes).
-_DEFAULTS: dict[str, Any] = dict(
-    duration=1.0, t0=0.0, progress=None, callback=None, metadata=None, scenario=None, settle_time=None,
-    loop_check=True, envelope=None, faults=None,
-)  # fmt: skip
+    opts = RunOptions() if options is None else options
+    require(opts, RunOptions, "options", "a RunOptions")
+    how = Integration() if integration is None else integration
+    require(how, Integration, "integration", "an Integration")
+    the_plant, integrator = _plant(plant, environment, how.substeps, how.disturbance, how.max_speed, controller.period)
+    return run_loop(the_plant, controller, opts.q0, opts.v0, opts, integrator)
 
 
 def _plant(

@@ -5,65 +5,85 @@ model that feeds it lives here, above the loop.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import functools
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 
-from robust_impedance._checks import as_matrix
-from robust_impedance.analysis.loop_rate import Design, design, rate_limit_scale, scaled_impedance
+from robust_impedance._checks import require
+from robust_impedance.analysis.design import (
+    Design,
+    DesignConfig,
+    DesignPath,
+    design,
+    rate_limit_scale,
+    scaled_impedance,
+)
 from robust_impedance.arm.bounds import Uncertainty, sub_box
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import keyword_form, legacy_arguments
 from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
 from robust_impedance.controllers.vsmrc import VSMRCController
+from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.errors import ConfigurationError
 from robust_impedance.loop.certificate import CertificateCase, box_plants, certified_scale
 from robust_impedance.loop.environments import Environment, constrained_axes, contact_stiffness
 from robust_impedance.loop.run_check import path_sizes
-from robust_impedance.loop.simulation import simulate
+from robust_impedance.loop.simulation import RunOptions, simulate
+
+#: The designed gains: the design sets these fields of the controller's configuration.
+DESIGNED = ("gains", "D", "eps", "boundary_layer", "null_damping", "null_boundary_layer")
+_NEW = frozenset(("model", "impedance", "config", "uncertainty", "environment", "known"))
+_DESIGN_FIELDS = tuple(f.name for f in fields(DesignConfig))
+_CONTROLLER_FIELDS = tuple(f.name for f in fields(VSMRCConfig) if f.name not in DESIGNED + _DESIGN_FIELDS)
 
 
+def _is_new(args: tuple, kwargs: dict) -> bool:
+    config = args[2] if len(args) > 2 else kwargs.get("config")
+    return isinstance(config, DesignConfig) and _NEW.issuperset(kwargs)
+
+
+def _translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    """The typed call of a 0.2 ``(model, impedance, A, q0, **options)`` call."""
+    names = ("model", "impedance", "A", "q0", *(k for k in _DESIGN_FIELDS if k not in ("A", "q0")), *_NEW)
+    given = legacy_arguments("designed_controller", (*names, *_CONTROLLER_FIELDS), args, kwargs)
+    head = [given.pop(k, None) for k in ("model", "impedance")]
+    rest = {k: given.pop(k) for k in ("uncertainty", "environment", "known") if k in given}
+    controller = {k: given.pop(k) for k in _CONTROLLER_FIELDS if k in given}
+    return (*head, DesignConfig(**given, controller=controller)), rest
+
+
+@keyword_form("designed_controller(model, impedance, A, q0, ...)", _is_new, _translate)
 def designed_controller(
-    model: Robot, impedance: DesiredImpedance, A: npt.ArrayLike, q0: npt.ArrayLike, **options: Any
+    model: Robot,
+    impedance: DesiredImpedance,
+    config: DesignConfig,
+    uncertainty: Uncertainty | None = None,
+    environment: Environment | None = None,
 ) -> VSMRCController:
     """A :class:`~robust_impedance.controllers.VSMRCController` with gains designed for its
     loop rate (:func:`~robust_impedance.analysis.loop_rate.design`): a first design from the
-    start state, a run of ``duration`` seconds on the model itself (against ``environment``)
-    to size δT and β along the path, and the final design on that path (docs/derivations.md
-    D15). The keyword options (``F1``, ``F2``, ``uncertainty``, ``period``, ``environment``,
-    ``duration``, ``delay``, ``certify``, ..., and the controller's own such as ``bound``) are
-    :func:`design_and_controller`'s.
+    start state ``config.q0``, a run of ``config.duration`` seconds on the model itself
+    (against ``environment``) to size δT and β along the path, and the final design on that
+    path (docs/derivations.md D15). :func:`design_and_controller` also returns the design.
+
+    The 0.2 form ``designed_controller(model, impedance, A, q0, **options)`` (the options
+    the fields of :class:`DesignConfig`, ``uncertainty``, ``environment`` and the
+    controller's own such as ``bound``) still works, deprecated until 0.4.
     """
-    return design_and_controller(model, impedance, A, q0, **options)[0]
+    return design_and_controller(model, impedance, config, uncertainty, environment)[0]
 
 
+@keyword_form("designed_controller(model, impedance, A, q0, ...)", _is_new, _translate)
 def design_and_controller(
     model: Robot,
     impedance: DesiredImpedance,
-    A: npt.ArrayLike,
-    q0: npt.ArrayLike,
-    *,
-    F1: npt.ArrayLike = 0.0,
-    F2: npt.ArrayLike = 1.0,
+    config: DesignConfig,
     uncertainty: Uncertainty | None = None,
-    period: float = 1e-3,
     environment: Environment | None = None,
-    duration: float = 1.0,
-    v0: npt.ArrayLike | None = None,
-    delay: int = 1,
-    margin: float = 0.8,
-    no_robust: bool = False,
-    certify: Any = None,
-    stiffness: float | None | str = "environment",
-    velocity_noise: float = 0.0,
-    force_noise: float = 0.25,
-    state_delay: int = 0,
-    gain_margin: float | None = 1.25,
-    substeps: int = 2,
+    *,
     known: Design | None = None,
-    rate_fit: tuple[np.ndarray, float, np.ndarray, float] | None = None,
-    **controller: Any,
 ) -> tuple[VSMRCController, Design]:
     """The designed controller of :func:`designed_controller` and its :class:`Design` (the
     gains, the M_m scale, the check of the final design).
@@ -71,99 +91,41 @@ def design_and_controller(
     Args:
         model: The controller's model.
         impedance: The desired impedance (its M_m, B_m, K_m may be raised on the force axes).
-        A, F1, F2: The compensator's matrices (eq 16), the user's.
-        q0: The start configuration (n,) [rad].
-        uncertainty, period: As for the controller.
-        environment: What the arm will touch (its stiffness sizes the force path).
-        duration: Length of the sizing run [s]; v0: its start velocity.
-        delay: Force-sensing delay [ticks].
-        margin: Fraction of the loop-rate limits to use.
-        no_robust: Without the robust term (T_d = ε = 0), for comparison.
-        certify: The sub-box to design for and certify (:func:`sub_box`; default: the box
-            without its massless corners).
-        stiffness: The contact stiffness the force path is designed for [N/m] (default: the
-            environment's, :func:`contact_stiffness`; ``math.inf`` for a contact that acts
-            like a constraint within a tick, as MuJoCo's soft contact does).
-        velocity_noise: σ of the joint velocity readings [rad/s] the design allows for: on a
-            bilateral wall's normal the gain K turns it into contact-force noise K σ_v ‖J_f‖,
-            which the design keeps below ``force_noise`` [N] (default 0: clean readings).
-        state_delay: Age of the joint readings q, q̇ the torque is computed from [ticks]: the
-            s loop's limit falls from T Λ⁻¹ K < 2 to < 1 for a tick (:func:`state_limit`).
-        gain_margin: The whole loop's certificate (docs/derivations.md D19) must hold with the
-            designed gains times this (default 1.25): the per-loop design is scaled down until
-            it does, over the vertices of the certified box (None: the per-loop design only).
-        substeps: Plant RK4 steps per period in the certificate's plant.
+        config: What the design is for, its sizing run and its certificate
+            (:class:`~robust_impedance.analysis.design.DesignConfig`; ``q0`` is needed).
+        uncertainty: The box (None: the model alone).
+        environment: What the arm will touch (its stiffness sizes the force path, unless
+            ``config.stiffness`` says otherwise; its bilateral axes are ``constrained``).
         known: The design of the same inputs, made before (the sizing run and both designs
             are skipped; the result is the same controller).
-        rate_fit: (torque-rate limit (n,) [N m/s], σ_v [rad/s], σ_F (m,) [N, N m], σ count):
-            scale the gains down until that many standard deviations of the torque step the
-            readings' noise makes per tick fit the rate limit
-            (:func:`~robust_impedance.analysis.loop_rate.rate_limit_scale`, docs/derivations.md
-            D22), before the certificate's scaling; None: not.
-        **controller: Other keyword arguments of the controller (``bound``, ``z0``, ``posture_gain``, ...).
     """
-    m = model.m
-
-    A_, F1_, F2_ = (as_matrix(x, (m, m), name) for x, name in ((A, "A"), (F1, "F1"), (F2, "F2")))
-    stiffness = contact_stiffness(environment) if stiffness == "environment" else stiffness
-    assert not isinstance(stiffness, str)
-    box = None if certify is None or uncertainty is None else sub_box(uncertainty, certify)
-    held = constrained_axes(environment, impedance.force_axes)
-    controller = {"reading_ages": (delay, state_delay), **controller}  # the start check's, by default the design's
-
-    def make(d: Design) -> VSMRCController:
-        imp = scaled_impedance(impedance, d.mass_scale)
-        g = d.gains
-        return VSMRCController(
-            model,
-            imp,
-            compensator_gains(imp, A_, F1_, F2_),
-            D=g.D,
-            eps=0.0 if no_robust else g.eps,
-            boundary_layer=g.boundary_layer,
-            null_damping=g.null_damping,
-            null_boundary_layer=g.null_boundary_layer,
-            uncertainty=None if no_robust else uncertainty,
-            period=period,
-            certify=box,
-            constrained_axes=held,
-            **controller,
+    require(config, DesignConfig, "config", "a DesignConfig")
+    unknown = [k for k in config.controller if k not in _CONTROLLER_FIELDS]
+    if unknown:
+        raise ConfigurationError(
+            f"config.controller: {unknown} are not controller settings the design leaves (those are "
+            f"{', '.join(_CONTROLLER_FIELDS)}; the design sets {', '.join(DESIGNED)})"
         )
-
+    if config.q0 is None:
+        raise ConfigurationError("the design by simulation needs config.q0, the start configuration [rad]")
+    stiffness = contact_stiffness(environment) if config.stiffness == "environment" else config.stiffness
+    held = constrained_axes(environment, impedance.force_axes) if config.constrained is None else config.constrained
+    box = None if config.certify is None or uncertainty is None else sub_box(uncertainty, config.certify)
+    targets = config.replace(stiffness=stiffness, constrained=tuple(held))
+    make = functools.partial(_controller, model, impedance, targets, uncertainty, box)
     if known is not None:
         return make(known), known
-    q0 = np.asarray(q0, dtype=float)
-    first = design(
-        model, impedance, A_, F1_, F2_, uncertainty, period, [q0], np.zeros(m), 0.0, delay, stiffness, box, margin,
-        constrained=held, velocity_noise=velocity_noise, force_noise=force_noise, state_delay=state_delay,
-    )  # fmt: skip
+    m = model.m
+    q0 = np.asarray(config.q0, dtype=float)
+    first = design(model, impedance, targets, DesignPath([q0], np.zeros(m), 0.0), uncertainty)
     # the sizing run: D alone (a boundary layer so wide that the switching gain is nil), δT recorded
     probe = replace(first, gains=replace(first.gains, boundary_layer=np.full(m, 1e9), null_boundary_layer=1e9))
-    run = simulate(model, make(probe), environment, duration=duration, q0=q0, v0=v0, progress=False, loop_check=False)
+    sizing = RunOptions(duration=config.duration, q0=q0, v0=config.v0, progress=False, loop_check=False)
+    run = simulate(model, make(probe), sizing, environment=environment)
     dT, beta, qs = path_sizes(run, uncertainty, model.n > m, allowance=1.2)
-    qs = [q0, *qs]
-    final = design(
-            model,
-            impedance,
-            A_,
-            F1_,
-            F2_,
-            uncertainty,
-            period,
-            qs,
-            dT,
-            beta,
-            delay,
-            stiffness,
-            box,
-            margin,
-            constrained=held,
-            velocity_noise=velocity_noise,
-            force_noise=force_noise,
-            state_delay=state_delay,
-        )  # fmt: skip
-    if rate_fit is not None:
-        rate, sigma_v, sigma_F, sigmas = rate_fit
+    final = design(model, impedance, targets, DesignPath([q0, *qs], dT, beta), uncertainty)
+    if config.rate_fit is not None:
+        rate, sigma_v, sigma_F, sigmas = config.rate_fit
         fit = rate_limit_scale(make(final), q0, rate, sigma_v, sigma_F, sigmas)
         if fit.scale <= 0.0:
             raise ConfigurationError(
@@ -173,15 +135,42 @@ def design_and_controller(
             )
         if fit.scale < 1.0:
             final = final.scaled(fit.scale)
-    if gain_margin is not None:
+    if config.gain_margin is not None:
         plants, skipped = box_plants(uncertainty, box)
-        case = CertificateCase(
-            model, q0, plants, environment, None if v0 is None else np.asarray(v0, dtype=float), duration,
-            (max(int(delay) - 1, 0), int(state_delay)), int(substeps), skipped,
-        )  # fmt: skip
-        c, cert = certified_scale(make(final), case, margin=float(gain_margin))
+        v0 = None if config.v0 is None else np.asarray(config.v0, dtype=float)
+        delays = (max(int(config.delay) - 1, 0), int(config.state_delay))
+        case = CertificateCase(model, q0, plants, environment, v0, config.duration, delays, config.substeps, skipped)
+        c, cert = certified_scale(make(final), case, margin=float(config.gain_margin))
         final = final.scaled(c, cert)
     return make(final), final
 
 
-__all__ = ["design_and_controller", "designed_controller"]
+def _controller(
+    model: Robot,
+    impedance: DesiredImpedance,
+    config: DesignConfig,
+    uncertainty: Uncertainty | None,
+    box: Any,
+    made: Design,
+) -> VSMRCController:
+    """The controller of a design: its gains in the configuration, the rest as ``config`` says."""
+    imp = scaled_impedance(impedance, made.mass_scale)
+    g = made.gains
+    A, F1, F2 = config.compensator(model.m)
+    settings = {"reading_ages": (config.delay, config.state_delay), **config.controller}
+    vc = VSMRCConfig(
+        compensator_gains(imp, A, F1, F2),
+        D=g.D,
+        eps=0.0 if config.no_robust else g.eps,
+        boundary_layer=g.boundary_layer,
+        null_damping=g.null_damping,
+        null_boundary_layer=g.null_boundary_layer,
+        period=config.period,
+        certify=box,
+        constrained_axes=tuple(config.constrained or ()),
+        **settings,
+    )
+    return VSMRCController(model, imp, vc, None if config.no_robust else uncertainty)
+
+
+__all__ = ["DESIGNED", "design_and_controller", "designed_controller"]

@@ -35,16 +35,8 @@ def _nominal_path(built: Built) -> tuple[np.ndarray, np.ndarray, list[np.ndarray
     if spec is None:
         raise ConfigurationError(f"check is for the VSMRC controller, not {type(ctl).__name__}")
     try:
-        run = simulate(
-            built.nominal,
-            ctl,
-            built.environment,
-            q0=built.q0,
-            v0=built.v0,
-            progress=False,
-            loop_check=False,
-            **built.sim,
-        )
+        options = built.run_options(progress=False, loop_check=False)
+        run = simulate(built.nominal, ctl, options, environment=built.environment, integration=built.integration)
     except RobustImpedanceError as exc:  # the gains may not hold even the model: size on what was run
         if exc.run is None or len(exc.run) < 2:
             raise

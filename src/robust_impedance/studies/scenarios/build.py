@@ -17,11 +17,11 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from robust_impedance._checks import number
-from robust_impedance.analysis.loop_rate import Design
+from robust_impedance.analysis.design import Design, DesignConfig
 from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty, certified_box
 from robust_impedance.arm.inertia import Payload, perturbed
 from robust_impedance.arm.robot import Robot, TaskSpace, load_robot
-from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCController
+from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCConfig, VSMRCController
 from robust_impedance.controllers.contact_task import (
     ContactTask,
     approach_speed_for,
@@ -53,7 +53,7 @@ from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.record import ScenarioInfo
 from robust_impedance.loop.run_check import outside_certified
-from robust_impedance.loop.simulation import Envelope, Run, RunOptions, fold_faults, run_loop
+from robust_impedance.loop.simulation import Envelope, Integration, Run, RunOptions, fold_faults, run_loop
 from robust_impedance.studies.accuracy import DEFAULT_TOLERANCE, Accuracy, chosen_plants, run_accuracy
 from robust_impedance.studies.designed import design_and_controller
 from robust_impedance.studies.scenarios.schema import DESIGNED_GAINS, PROFILE, Scenario, ScenarioError, load_scenario
@@ -99,6 +99,15 @@ class Built:
     options: RunOptions
     integrator: dict
     uncertified: tuple[str, ...] = ()
+
+    @property
+    def integration(self) -> Integration:
+        """How :func:`simulate` integrates a plant of a Robot as the scenario says (``[simulation]``)."""
+        return Integration(int(self.sim["substeps"]), self.sim["disturbance"])
+
+    def run_options(self, **changes: Any) -> RunOptions:
+        """The run's options from the scenario's start state, with ``changes``."""
+        return replace(self.options, q0=self.q0, v0=self.v0, **changes)
 
 
 def _required(scn: Scenario, section: str, key: str, why: str) -> Any:
@@ -761,29 +770,27 @@ def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q
     if common.get("task") is not None:  # a slower approach (allowed_impact with the designed B) is another design
         key += f"|approach_speed={common['task'].approach_speed!r}"
     try:
-        ctl, made = design_and_controller(
-            nominal,
-            imp,
+        config = DesignConfig(
             A,
-            q0,
-            F1=F1,
-            F2=F2,
-            uncertainty=unc,
+            F1,
+            F2,
             period=period,
-            environment=env,
-            duration=float(scn.get("", "duration")),
-            v0=v0,
             delay=_given_or(scn.get("controller", "design_delay"), ages[0]),
-            velocity_noise=float(scn.get("controller", "design_velocity_noise")),
             state_delay=_given_or(scn.get("controller", "design_state_delay"), ages[1]),
+            stiffness=common.pop("stiffness"),
+            certify=common.pop("certify"),
+            velocity_noise=float(scn.get("controller", "design_velocity_noise")),
             force_noise=float(scn.get("controller", "design_force_noise")),
-            no_robust=uncertainty is None and kind == "vsmrc_no_robust",
-            gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
+            q0=q0,
+            v0=v0,
+            duration=float(scn.get("", "duration")),
             substeps=int(scn.get("simulation", "substeps")),
-            known=_DESIGNS.get(key),
+            gain_margin=float(scn.get("controller", "design_gain_margin")) or None,
+            no_robust=uncertainty is None and kind == "vsmrc_no_robust",
             rate_fit=_rate_fit(scn, nominal, common.get("torque_rate_limit")),
-            **common,
+            controller=common,
         )
+        ctl, made = design_and_controller(nominal, imp, config, unc, env, known=_DESIGNS.get(key))
     except ConfigurationError as exc:  # a contact task's landing may be the cause: say so
         cause = _landing_cause(scn, common.get("task"), nominal, imp, unc, env, q0)
         raise ConfigurationError(str(exc) + cause) from exc
@@ -931,9 +938,8 @@ def _controller(
             ctl, gains = _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0)
             return ctl, gains
         gains = compensator_gains(imp, A, F1, F2)
-        ctl = VSMRCController(
-            nominal,
-            imp,
+        uncertainty = common.pop("uncertainty")
+        config = VSMRCConfig(
             gains,
             D=np.diag(_floats(scn, "controller", "D", m)),
             eps=0.0 if kind == "vsmrc_no_robust" else float(_required(scn, "controller", "eps", "for vsmrc")),
@@ -943,7 +949,7 @@ def _controller(
             constrained_axes=constrained_axes(env, imp.force_axes),  # (the design finds them itself)
             **common,
         )
-        return ctl, gains
+        return VSMRCController(nominal, imp, config, uncertainty), gains
     except ScenarioError:
         raise
     except RobustImpedanceError as exc:

@@ -11,16 +11,26 @@ agree.
 from __future__ import annotations
 
 import copy
+import dataclasses
+import inspect
 import math
 import numbers
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from robust_impedance.arm.bounds import Uncertainty
+from robust_impedance.controllers.contact_task import ContactTask
+from robust_impedance.controllers.impedance import compensator_gains
+from robust_impedance.controllers.references import MinimumJerk
+from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.errors import ConfigurationError
+from robust_impedance.loop.environments import ElasticWall, RigidWall
+from robust_impedance.loop.faults import Faults
+from robust_impedance.loop.simulation import Envelope, Integration
 
 #: A key without a default: the scenario must give it.
 REQUIRED: Any = type("Required", (), {"__repr__": lambda self: "REQUIRED"})()
@@ -64,13 +74,23 @@ class Key:
         return _CHECKS[self.kind][1] + (f" [{self.unit}]" if self.unit else "")
 
 
-_ENV = "robust_impedance.loop.environments"
-_VSMRC = "robust_impedance.controllers.vsmrc:VSMRCController"
-_SIM = "robust_impedance.loop.simulation:simulate"
-_GAINS = "robust_impedance.controllers.impedance:compensator_gains"
-_FAULTS = "robust_impedance.loop.faults:Faults"
-_ENVELOPE = "robust_impedance.loop.simulation:Envelope"
-_TASK = "robust_impedance.controllers.contact_task:ContactTask"
+def _derived(
+    owner: Callable[..., Any], name: str, kind: str, unit: str = "", doc: str = "", choices: tuple[str, ...] = ()
+) -> Key:
+    """The key of a configuration field or constructor argument ``owner``'s ``name``: its
+    default is the owner's own (written once, there), and its unit and doc the field's
+    metadata (:func:`robust_impedance._config.setting`) where the scenario's wording gives none.
+    """
+    default = inspect.signature(owner).parameters[name].default
+    if default is inspect.Parameter.empty:
+        default = REQUIRED
+    meta: Mapping[str, Any] = {}
+    if dataclasses.is_dataclass(owner):
+        meta = next(f.metadata for f in dataclasses.fields(owner) if f.name == name)
+    path = f"{owner.__module__}:{owner.__qualname__}"
+    return Key(kind, default, unit or meta.get("unit", ""), doc or meta.get("doc", ""), choices, (path, name))
+
+
 _SWEEP = "robust_impedance.studies.sweeps:SweepOptions"
 
 #: section -> key -> :class:`Key`; "" is the top level. A key not listed is an error.
@@ -110,12 +130,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "elbow": Key("string", "down", doc="two-link only: branch for 'position'", choices=("down", "up")),
     },
     "uncertainty": {
-        "parameterization": Key(
-            "string",
-            "physical",
-            doc="box parameterisation",
-            choices=("physical", "dynamic"),
-            param=("robust_impedance.arm.bounds:Uncertainty", "parameterization"),
+        "parameterization": _derived(
+            Uncertainty, "parameterization", "string", doc="box parameterisation", choices=("physical", "dynamic")
         ),
         "bodies": Key("table", None, doc="body -> {mass, com, inertia} intervals"),
         "payloads": Key("tables", None, doc="payload intervals: frame, mass, com, inertia"),
@@ -165,19 +181,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "point": Key("numbers_or_string", "initial", "m", "a point of the surface, or 'initial' (the start tip)"),
         "normal": Key("numbers", None, doc="unit normal into the wall (required for a wall)"),
         "stiffness": Key("positive", None, "N/m", "k_e of an elastic wall (required for one)"),
-        "friction": Key("nonneg", 0.0, doc="Coulomb coefficient μ", param=(f"{_ENV}:ElasticWall", "friction")),
-        "damping": Key("nonneg", 0.0, "N s/m", "b_e of an elastic wall", param=(f"{_ENV}:ElasticWall", "damping")),
-        "velocity_scale": Key(
-            "positive", 0.01, "m/s", "v_s of the regularised sgn", param=(f"{_ENV}:ElasticWall", "velocity_scale")
+        "friction": _derived(ElasticWall, "friction", "nonneg", doc="Coulomb coefficient μ"),
+        "damping": _derived(ElasticWall, "damping", "nonneg", unit="N s/m", doc="b_e of an elastic wall"),
+        "velocity_scale": _derived(
+            ElasticWall, "velocity_scale", "positive", unit="m/s", doc="v_s of the regularised sgn"
         ),
-        "baumgarte": Key(
-            "nonneg", 50.0, "1/s", "rigid-wall drift stabilisation rate", param=(f"{_ENV}:RigidWall", "baumgarte")
-        ),
-        "bilateral": Key(
-            "bool",
-            False,
-            doc="rigid wall: hold the point on the plane (eq 34) or let it leave",
-            param=(f"{_ENV}:RigidWall", "bilateral"),
+        "baumgarte": _derived(RigidWall, "baumgarte", "nonneg", unit="1/s", doc="rigid-wall drift stabilisation rate"),
+        "bilateral": _derived(
+            RigidWall, "bilateral", "bool", doc="rigid wall: hold the point on the plane (eq 34) or let it leave"
         ),
     },
     "impedance": {
@@ -195,22 +206,20 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "controller": {
         "type": Key("string", "vsmrc", doc="vsmrc, nominal, or 'package.module:factory' for your own"),
         "A": Key("numbers", None, "1/s", "compensator matrix (diagonal; required for vsmrc)"),
-        "F1": Key("numbers", 0.0, "1/s", "switching gain", param=(_GAINS, "F1")),
-        "F2": Key("numbers", 1.0, doc="switching gain", param=(_GAINS, "F2")),
+        "F1": _derived(compensator_gains, "F1", "numbers", unit="1/s", doc="switching gain"),
+        "F2": _derived(compensator_gains, "F2", "numbers", doc="switching gain"),
         "D": Key("numbers", None, "N s/m", "gain on s (diagonal; required for vsmrc)"),
         "eps": Key("nonneg", None, "N", "ε (required for vsmrc)"),
-        "boundary_layer": Key("numbers", 0.0, "m/s", "Δ per task axis", param=(_VSMRC, "boundary_layer")),
-        "bound": Key(
-            "string", "composed", doc="the robust bound", choices=("composed", "lumped"), param=(_VSMRC, "bound")
+        "boundary_layer": _derived(VSMRCConfig, "boundary_layer", "numbers", unit="m/s", doc="Δ per task axis"),
+        "bound": _derived(VSMRCConfig, "bound", "string", doc="the robust bound", choices=("composed", "lumped")),
+        "period": _derived(VSMRCConfig, "period", "positive", unit="s", doc="control period"),
+        "z0": _derived(VSMRCConfig, "z0", "string", doc="compensator start", choices=("surface", "zero")),
+        "posture_gain": _derived(
+            VSMRCConfig, "posture_gain", "nonneg", unit="1/s", doc="K_ν of the null-space posture velocity"
         ),
-        "period": Key("positive", 1e-3, "s", "control period", param=(_VSMRC, "period")),
-        "z0": Key("string", "surface", doc="compensator start", choices=("surface", "zero"), param=(_VSMRC, "z0")),
-        "posture_gain": Key(
-            "nonneg", 1.0, "1/s", "K_ν of the null-space posture velocity", param=(_VSMRC, "posture_gain")
-        ),
-        "null_damping": Key("nonneg", 10.0, "N m s/rad", "D_N", param=(_VSMRC, "null_damping")),
-        "null_boundary_layer": Key("nonneg", 0.05, "rad/s", "Δ_N", param=(_VSMRC, "null_boundary_layer")),
-        "min_singular_value": Key("positive", 1e-3, doc="smallest σ(J) accepted", param=(_VSMRC, "min_singular_value")),
+        "null_damping": _derived(VSMRCConfig, "null_damping", "nonneg", unit="N m s/rad", doc="D_N"),
+        "null_boundary_layer": _derived(VSMRCConfig, "null_boundary_layer", "nonneg", unit="rad/s", doc="Δ_N"),
+        "min_singular_value": _derived(VSMRCConfig, "min_singular_value", "positive", doc="smallest σ(J) accepted"),
         "options": Key("table", None, doc="keyword arguments of a 'package.module:factory' controller"),
         "design": Key(
             "string",
@@ -263,68 +272,60 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "the stated box as it is (design_tolerance then judges it, never narrows it; default: the stated box, "
             "narrowed to meet a design_tolerance)",
         ),
-        "torque_limit": Key(
+        "torque_limit": _derived(
+            VSMRCConfig,
+            "torque_limit",
             "numbers_or_string",
-            "urdf",
-            "N m",
-            "per-joint |τ| limit: 'urdf' (the effort limits), 'none', or numbers",
-            param=(_VSMRC, "torque_limit"),
+            unit="N m",
+            doc="per-joint |τ| limit: 'urdf' (the effort limits), 'none', or numbers",
         ),
-        "torque_rate_limit": Key(
-            "numbers", None, "N m/s", "per-joint |dτ/dt| limit (Franka: 1000)", param=(_VSMRC, "torque_rate_limit")
+        "torque_rate_limit": _derived(
+            VSMRCConfig, "torque_rate_limit", "numbers", unit="N m/s", doc="per-joint |dτ/dt| limit (Franka: 1000)"
         ),
-        "anti_windup": Key(
-            "bool", True, doc="hold the compensator while a limit changes the torque", param=(_VSMRC, "anti_windup")
+        "anti_windup": _derived(
+            VSMRCConfig, "anti_windup", "bool", doc="hold the compensator while a limit changes the torque"
         ),
     },
     "simulation": {
-        "substeps": Key("count", 2, doc="RK4 plant steps per control period", param=(_SIM, "substeps")),
-        "sensor_noise": Key("nonneg", 0.0, "N", "σ of Gaussian force noise", param=(_SIM, "sensor_noise")),
-        "sensor_bias": Key("numbers", None, "N", "force bias per task axis", param=(_SIM, "sensor_bias")),
-        "seed": Key("integer", 0, doc="noise seed", param=(_SIM, "seed")),
+        "substeps": _derived(Integration, "substeps", "count", doc="RK4 plant steps per control period"),
+        "sensor_noise": _derived(Faults, "force_noise", "nonneg", unit="N", doc="σ of Gaussian force noise"),
+        "sensor_bias": _derived(Faults, "force_bias", "numbers", unit="N", doc="force bias per task axis"),
+        "seed": _derived(Faults, "seed", "integer", doc="noise seed"),
         "disturbance": Key("table", None, "N m", "{amplitude, frequency, offset}: f̃(t) per joint"),
     },
     "faults": {
-        "force_noise": Key(
-            "numbers", 0.0, "N", "σ on the force axes, or one σ per task axis", param=(_FAULTS, "force_noise")
+        "force_noise": _derived(
+            Faults, "force_noise", "numbers", unit="N", doc="σ on the force axes, or one σ per task axis"
         ),
-        "moment_noise": Key("nonneg", 0.0, "N m", "σ on the moment axes", param=(_FAULTS, "moment_noise")),
-        "force_bias": Key("numbers", None, "N", "bias per task axis", param=(_FAULTS, "force_bias")),
-        "force_filter": Key(
-            "positive", None, "Hz", "F/T first-order low-pass cut-off", param=(_FAULTS, "force_filter")
+        "moment_noise": _derived(Faults, "moment_noise", "nonneg", unit="N m", doc="σ on the moment axes"),
+        "force_bias": _derived(Faults, "force_bias", "numbers", unit="N", doc="bias per task axis"),
+        "force_filter": _derived(Faults, "force_filter", "positive", unit="Hz", doc="F/T first-order low-pass cut-off"),
+        "position_noise": _derived(Faults, "position_noise", "nonneg", unit="rad", doc="σ on q"),
+        "position_resolution": _derived(
+            Faults, "position_resolution", "positive", unit="rad", doc="one encoder count (2π / counts per revolution)"
         ),
-        "position_noise": Key("nonneg", 0.0, "rad", "σ on q", param=(_FAULTS, "position_noise")),
-        "position_resolution": Key(
-            "positive",
-            None,
-            "rad",
-            "one encoder count (2π / counts per revolution)",
-            param=(_FAULTS, "position_resolution"),
-        ),
-        "velocity_noise": Key("nonneg", 0.0, "rad/s", "σ on q̇", param=(_FAULTS, "velocity_noise")),
-        "velocity": Key(
+        "velocity_noise": _derived(Faults, "velocity_noise", "nonneg", unit="rad/s", doc="σ on q̇"),
+        "velocity": _derived(
+            Faults,
+            "velocity",
             "string",
-            "sensor",
             doc="q̇ from the sensor, or differenced from q",
             choices=("sensor", "difference"),
-            param=(_FAULTS, "velocity"),
         ),
-        "velocity_filter": Key(
-            "positive", None, "Hz", "differenced q̇ low-pass cut-off", param=(_FAULTS, "velocity_filter")
+        "velocity_filter": _derived(
+            Faults, "velocity_filter", "positive", unit="Hz", doc="differenced q̇ low-pass cut-off"
         ),
-        "sensing_delay": Key("index", 0, "ticks", "delay of every reading", param=(_FAULTS, "sensing_delay")),
-        "force_delay": Key(
-            "index", None, "ticks", "the force reading's delay (default: sensing_delay)", param=(_FAULTS, "force_delay")
+        "sensing_delay": _derived(Faults, "sensing_delay", "index", unit="ticks", doc="delay of every reading"),
+        "force_delay": _derived(
+            Faults, "force_delay", "index", unit="ticks", doc="the force reading's delay (default: sensing_delay)"
         ),
-        "actuation_latency": Key("nonneg", 0.0, "s", "tick to torque on the arm", param=(_FAULTS, "actuation_latency")),
-        "drop_rate": Key(
-            "probability", 0.0, doc="probability a tick's readings are lost", param=(_FAULTS, "drop_rate")
-        ),
-        "late_rate": Key("probability", 0.0, doc="probability a tick is late", param=(_FAULTS, "late_rate")),
-        "late_by": Key("nonneg", 0.0, "s", "how late a late tick is", param=(_FAULTS, "late_by")),
-        "miss_rate": Key("probability", 0.0, doc="probability a tick is missed", param=(_FAULTS, "miss_rate")),
-        "saturate": Key("bool", False, doc="the arm clips τ at its URDF effort", param=(_FAULTS, "saturate")),
-        "seed": Key("integer", 0, doc="seed of the fault generators", param=(_FAULTS, "seed")),
+        "actuation_latency": _derived(Faults, "actuation_latency", "nonneg", unit="s", doc="tick to torque on the arm"),
+        "drop_rate": _derived(Faults, "drop_rate", "probability", doc="probability a tick's readings are lost"),
+        "late_rate": _derived(Faults, "late_rate", "probability", doc="probability a tick is late"),
+        "late_by": _derived(Faults, "late_by", "nonneg", unit="s", doc="how late a late tick is"),
+        "miss_rate": _derived(Faults, "miss_rate", "probability", doc="probability a tick is missed"),
+        "saturate": _derived(Faults, "saturate", "bool", doc="the arm clips τ at its URDF effort"),
+        "seed": _derived(Faults, "seed", "integer", doc="seed of the fault generators"),
     },
     "sweep": {
         "samples": Key("index", 16, doc="interior (Sobol) samples of the box", param=(_SWEEP, "samples")),
@@ -333,8 +334,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "vary": Key("table", None, doc="'section.key' -> [lo, hi] (Sobol) or [lo, hi, n] (a grid)"),
         "map": Key("any", None, doc="the pass/fail map's two parameters, e.g. ['link2.mass', 'environment.stiffness']"),
         "seed": Key("integer", 0, doc="the sweep's seed", param=(_SWEEP, "seed")),
-        "time_limit": Key("positive", None, "s", "wall-clock limit per sample", param=(_SWEEP, "time_limit")),
-        "duration": Key("positive", None, "s", "run length (default: the scenario's)", param=(_SWEEP, "duration")),
+        "time_limit": Key("positive", None, unit="s", doc="wall-clock limit per sample", param=(_SWEEP, "time_limit")),
+        "duration": Key(
+            "positive", None, unit="s", doc="run length (default: the scenario's)", param=(_SWEEP, "duration")
+        ),
     },
     "task": {
         "type": Key("string", "contact", doc="the task", choices=("contact",)),
@@ -358,65 +361,70 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "force": Key("number", REQUIRED, "N", "the pressing force F_d on the axis (its sign: the push)"),
         "approach_speed": Key("positive", None, "m/s", "approach speed (or allowed_impact)"),
         "allowed_impact": Key("positive", None, "N", "sets the approach speed on an elastic surface"),
-        "contact_threshold": Key(
-            "positive", 1.0, "N", "force that counts as contact", param=(_TASK, "contact_threshold")
+        "contact_threshold": _derived(
+            ContactTask, "contact_threshold", "positive", unit="N", doc="force that counts as contact"
         ),
-        "contact_hold": Key("positive", 0.002, "s", "how long contact must hold", param=(_TASK, "contact_hold")),
-        "ramp_time": Key("positive", 0.2, "s", "the press ramp", param=(_TASK, "ramp_time")),
-        "settle_tolerance": Key("positive", 0.5, "N", "|F - F_d| settled", param=(_TASK, "settle_tolerance")),
-        "settle_hold": Key("positive", 0.05, "s", "how long settled before the slide", param=(_TASK, "settle_hold")),
-        "force_filter": Key(
-            "nonneg", 0.0, "s", "low-pass time constant of the force the events read", param=(_TASK, "force_filter")
+        "contact_hold": _derived(ContactTask, "contact_hold", "positive", unit="s", doc="how long contact must hold"),
+        "ramp_time": _derived(ContactTask, "ramp_time", "positive", unit="s", doc="the press ramp"),
+        "settle_tolerance": _derived(ContactTask, "settle_tolerance", "positive", unit="N", doc="|F - F_d| settled"),
+        "settle_hold": _derived(
+            ContactTask, "settle_hold", "positive", unit="s", doc="how long settled before the slide"
+        ),
+        "force_filter": _derived(
+            ContactTask, "force_filter", "nonneg", unit="s", doc="low-pass time constant of the force the events read"
         ),
         "slide": Key("numbers", None, "m, rad", "the slide's offset per task axis (0 on the normal)"),
-        "slide_duration": Key("positive", 1.0, "s", "the slide", param=(_TASK, "slide_duration")),
-        "release_time": Key("positive", 0.2, "s", "the release ramp", param=(_TASK, "release_time")),
-        "retract_speed": Key("positive", 0.02, "m/s", "retract speed", param=(_TASK, "retract_speed")),
-        "retract_height": Key("positive", 0.02, "m", "how far the tool retracts", param=(_TASK, "retract_height")),
-        "approach_distance": Key(
+        "slide_duration": _derived(ContactTask, "slide_duration", "positive", unit="s", doc="the slide"),
+        "release_time": _derived(ContactTask, "release_time", "positive", unit="s", doc="the release ramp"),
+        "retract_speed": _derived(ContactTask, "retract_speed", "positive", unit="m/s", doc="retract speed"),
+        "retract_height": _derived(
+            ContactTask, "retract_height", "positive", unit="m", doc="how far the tool retracts"
+        ),
+        "approach_distance": _derived(
+            ContactTask,
+            "approach_distance",
             "positive",
-            None,
-            "m",
-            "how far an approach may go (approach_distance / approach_speed seconds) before the tool retracts, "
+            unit="m",
+            doc="how far an approach may go (approach_distance / approach_speed seconds) before the tool retracts, "
             "outcome 'no contact' (default: twice the start gap to the surface along its normal, and 1 cm)",
-            param=(_TASK, "approach_distance"),
         ),
-        "settle_limit": Key(
-            "positive", 2.0, "s", "how long the press may take to settle after its ramp", param=(_TASK, "settle_limit")
-        ),
-        "side_force_limit": Key(
+        "settle_limit": _derived(
+            ContactTask,
+            "settle_limit",
             "positive",
-            None,
-            "N",
-            "largest |F| on the other translational axes (an obstacle): past it the task releases and retracts, "
+            unit="s",
+            doc="how long the press may take to settle after its ramp",
+        ),
+        "side_force_limit": _derived(
+            ContactTask,
+            "side_force_limit",
+            "positive",
+            unit="N",
+            doc="largest |F| on the other translational axes (an obstacle): past it the task releases and retracts, "
             "outcome 'side force' (default: 3 |force|)",
-            param=(_TASK, "side_force_limit"),
         ),
     },
     "envelope": {
-        "task_error": Key("positive", 0.25, "m", "largest translational task error", param=(_ENVELOPE, "task_error")),
-        "rotation_error": Key(
-            "positive", 1.0, "rad", "largest rotational task error", param=(_ENVELOPE, "rotation_error")
+        "task_error": _derived(Envelope, "task_error", "positive", unit="m", doc="largest translational task error"),
+        "rotation_error": _derived(
+            Envelope, "rotation_error", "positive", unit="rad", doc="largest rotational task error"
         ),
-        "torque_factor": Key(
-            "positive", 10.0, doc="largest commanded |τ| as a multiple of effort", param=(_ENVELOPE, "torque_factor")
+        "torque_factor": _derived(
+            Envelope, "torque_factor", "positive", doc="largest commanded |τ| as a multiple of effort"
         ),
-        "joint_limits": Key("bool", True, doc="stop at the URDF joint limits", param=(_ENVELOPE, "joint_limits")),
-        "velocity_factor": Key(
-            "positive", 1.5, doc="multiple of the velocity limit that stops a run", param=(_ENVELOPE, "velocity_factor")
+        "joint_limits": _derived(Envelope, "joint_limits", "bool", doc="stop at the URDF joint limits"),
+        "velocity_factor": _derived(
+            Envelope, "velocity_factor", "positive", doc="multiple of the velocity limit that stops a run"
         ),
-        "force_error": Key(
+        "force_error": _derived(
+            Envelope,
+            "force_error",
             "positive",
-            None,
-            "N",
-            "largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
-            param=(_ENVELOPE, "force_error"),
+            unit="N",
+            doc="largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
         ),
-        "force_factor": Key(
-            "positive",
-            10.0,
-            doc="multiple of the task's force scale that stops a run",
-            param=(_ENVELOPE, "force_factor"),
+        "force_factor": _derived(
+            Envelope, "force_factor", "positive", doc="multiple of the task's force scale that stops a run"
         ),
     },
 }
@@ -429,7 +437,7 @@ PROFILE: dict[str, Key] = {
     "goal_offset": Key("numbers", None, doc="goal as an offset from the start"),
     "value": Key("numbers_or_string", "initial", doc="constant profile's value"),
     "duration": Key("positive", 1.0, "s", "minimum-jerk duration"),
-    "t0": Key("number", 0.0, "s", "start time", param=("robust_impedance.controllers.references:MinimumJerk", "t0")),
+    "t0": _derived(MinimumJerk, "t0", "number", unit="s", doc="start time"),
 }
 PROFILE_KEYS = set(PROFILE)
 
