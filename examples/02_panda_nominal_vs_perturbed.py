@@ -32,17 +32,15 @@ controllers = {
     "VSMRC (lumped bound)": ri.VSMRCController(
         nominal,
         imp,
-        gains,
-        D=np.diag([200.0] * 3 + [2.0] * 3),
-        eps=0.2,
-        boundary_layer=[0.02] * 3 + [0.2] * 3,
-        uncertainty=unc,
-        bound="lumped",
+        ri.VSMRCConfig(
+            gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, bound="lumped"
+        ),
+        unc,
     ),
     "nominal impedance": ri.NominalImpedanceController(nominal, imp),
 }
 for label, ctl in controllers.items():
-    run = ri.simulate(plant, ctl, ri.FreeSpace(), duration=1.0, q0=q0)
+    run = ri.simulate(plant, ctl, ri.RunOptions(duration=1.0, q0=q0))
     m = run.metrics()
     print(
         f"{label:>22}: peak position error {1e3 * max(m['e_peak'][:3]):.3f} mm, "

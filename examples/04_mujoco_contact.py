@@ -33,7 +33,7 @@ runs = {}
 for name, make in plants.items():
     b = build("paper_elastic")  # a fresh controller per run
     plant = make(b, b.controller.period / b.sim["substeps"])
-    runs[name] = run = ri.simulate(plant, b.controller, q0=b.q0, v0=b.v0, duration=3.0, progress=False)
+    runs[name] = run = ri.simulate(plant, b.controller, b.run_options(duration=3.0, progress=False))
     after = run.t >= 1.5
     err = np.abs(run.F[after, 0] - run.F_d[after, 0]).max()
     print(f"{name:22s} {run.info.plant.engine:14s} |F - F_d| after 1.5 s: {err:.3f} N")

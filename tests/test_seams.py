@@ -13,6 +13,7 @@ import json
 import re
 import sys
 import textwrap
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -341,7 +342,9 @@ def test_readme_python_blocks_run(tmp_path, monkeypatch):
     code = textwrap.dedent(block.group(1)).replace("duration=1.0", "duration=0.05")
     code += textwrap.dedent(loop.group(1)).replace("range(1001)", "range(51)")
     namespace: dict = {}
-    exec(compile(code, "README.md", "exec"), namespace)
+    with warnings.catch_warnings():  # the README shows the typed forms: no deprecated call in it
+        warnings.simplefilter("error", ri.errors.RobustImpedanceDeprecationWarning)
+        exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["run"].status == "completed" and (tmp_path / "panda_run.npz").is_file()
     mine, ref = namespace["my_run"], namespace["run"]
     assert len(mine) == len(ref) == 51

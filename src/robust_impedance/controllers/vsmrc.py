@@ -60,6 +60,7 @@ from robust_impedance.controllers.base import (
 )
 from robust_impedance.controllers.contact_task import APPROACH
 from robust_impedance.controllers.impedance import (
+    CompensatorGains,
     DesiredImpedance,
     ReachingBound,
     saturate,
@@ -184,6 +185,10 @@ def _is_new_form(args: tuple, kwargs: dict) -> bool:
 def _translate_legacy(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
     """The typed call of a 0.2 keyword-form constructor call."""
     given = legacy_arguments("VSMRCController", _LEGACY_NAMES, args[1:], kwargs)
+    if "gains" in given and not isinstance(given["gains"], CompensatorGains):
+        raise ConfigurationError(
+            f"config must be a VSMRCConfig (the gains, period, bound, limits), got {type(given['gains']).__name__}"
+        )
     head = []
     for name in ("robot", "impedance"):
         if name not in given:

@@ -1,0 +1,119 @@
+"""One typed configuration per component (#37): the typed forms, and the 0.2 keyword forms they
+replace still working through one deprecation path, to the same numbers."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance._config import settings
+from robust_impedance.analysis.design import DesignConfig, DesignPath, design
+from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
+
+pytestmark = pytest.mark.architecture
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return ri.build("paper_elastic")
+
+
+def _torques(ctl, b, ticks=30):
+    ctl.reset(0.0, b.q0, b.v0)
+    out = []
+    for k in range(ticks):
+        out.append(ctl.compute(k * ctl.period, b.q0 + 1e-3 * k, b.v0 + 0.01, np.full(ctl.m, 2.0)))
+    return np.array(out)
+
+
+def test_the_controller_s_keyword_form_warns_and_is_the_typed_controller(paper):
+    b = paper
+    c = b.controller.config
+    typed = ri.VSMRCController(b.nominal, b.impedance, c, b.uncertainty)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match=r"VSMRCConfig\(gains, D, eps"):
+        old = ri.VSMRCController(
+            b.nominal, b.impedance, c.gains, c.D, c.eps, c.boundary_layer, b.uncertainty, c.bound, c.period,
+            torque_limit=c.torque_limit, reading_ages=c.reading_ages,
+        )  # fmt: skip
+    np.testing.assert_array_equal(_torques(typed, b), _torques(old, b))
+    assert old.config.bound == c.bound and old.uncertainty is b.uncertainty
+    with pytest.raises(ConfigurationError, match="'epsilon'"):
+        ri.VSMRCController(b.nominal, b.impedance, c.gains, D=1.0, epsilon=1.0)
+    with pytest.raises(ConfigurationError, match="needs eps"):
+        ri.VSMRCController(b.nominal, b.impedance, c.gains, D=1.0)
+    with pytest.raises(ConfigurationError, match="bound must be"):
+        c.replace(bound="tight")
+    with pytest.raises(ConfigurationError, match="config must be a VSMRCConfig"):
+        ri.VSMRCController(b.nominal, b.impedance, "gains")  # type: ignore[arg-type]
+
+
+def test_a_fork_and_a_scaled_controller_share_or_carry_their_configuration(paper):
+    ctl = paper.controller
+    assert ctl.fork().config is ctl.config  # the configuration is never copied
+    half = ctl.scaled(0.5)
+    np.testing.assert_array_equal(np.asarray(half.config.D), ctl.D * 0.5)
+    np.testing.assert_array_equal(np.asarray(half.config.boundary_layer), ctl.boundary_layer / 0.5)
+    # the scaled configuration builds the scaled controller: the same torques
+    rebuilt = ri.VSMRCController(ctl.robot, ctl.impedance, half.config.replace(check_loop_rate=False), ctl.uncertainty)
+    np.testing.assert_array_equal(_torques(half, paper), _torques(rebuilt, paper))
+
+
+def test_simulate_s_keyword_form_warns_and_is_the_typed_run(paper):
+    b = paper
+    typed = ri.simulate(
+        b.plant, b.controller, ri.RunOptions(duration=0.1, q0=b.q0, v0=b.v0, progress=False),
+        environment=b.environment, integration=ri.Integration(substeps=3),
+    )  # fmt: skip
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="simulate"):
+        old = ri.simulate(b.plant, b.controller, b.environment, 0.1, b.q0, b.v0, substeps=3, progress=False)
+    for key in ("q", "tau", "F", "z"):
+        np.testing.assert_array_equal(typed.series[key], old.series[key])
+    assert typed.info.plant.integrator == old.info.plant.integrator
+    with pytest.raises(ConfigurationError, match="'durration'"):
+        ri.simulate(b.plant, b.controller, durration=1.0)
+
+
+def test_design_s_positional_form_is_the_typed_design(paper):
+    b = paper
+    m = b.nominal.m
+    A, F1, F2 = -10.0 * np.eye(m), np.zeros((m, m)), np.eye(m)
+    dT = np.full(m, 3.0)
+    config = DesignConfig(A, F1, F2, period=1e-3, stiffness=4000.0)
+    typed = design(b.nominal, b.impedance, config, DesignPath([b.q0], dT), b.uncertainty)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="design"):
+        old = design(b.nominal, b.impedance, A, F1, F2, b.uncertainty, 1e-3, [b.q0], dT, 0.0, 1, 4000.0)
+    for name in ("D", "boundary_layer"):
+        np.testing.assert_array_equal(getattr(typed.gains, name), getattr(old.gains, name))
+    assert typed.gains.eps == old.gains.eps
+    with pytest.raises(ConfigurationError, match="margin must lie"):
+        DesignConfig(A, margin=1.5)
+
+
+def test_designed_controller_s_keyword_form_is_the_typed_design():
+    b = ri.build("paper_elastic")
+    A = -10.0 * np.eye(2)
+    config = DesignConfig(A, q0=b.q0, duration=0.3, gain_margin=None, controller={"bound": "lumped"})
+    typed = ri.designed_controller(b.nominal, b.impedance, config, b.uncertainty, b.environment)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="designed_controller"):
+        old = ri.designed_controller(
+            b.nominal, b.impedance, A=A, q0=b.q0, duration=0.3, gain_margin=None, uncertainty=b.uncertainty,
+            environment=b.environment, bound="lumped",
+        )  # fmt: skip
+    assert typed.bound == old.bound == "lumped"
+    np.testing.assert_array_equal(typed.D, old.D)
+    np.testing.assert_array_equal(typed.boundary_layer, old.boundary_layer)
+    with pytest.raises(ConfigurationError, match="not controller settings"):
+        ri.designed_controller(b.nominal, b.impedance, config.replace(controller={"D": 1.0}), b.uncertainty)
+
+
+@pytest.mark.parametrize("config", [ri.VSMRCConfig, DesignConfig, ri.RunOptions, ri.Integration])
+def test_every_configuration_is_frozen_and_typed(config):
+    assert dataclasses.is_dataclass(config)
+    assert config.__dataclass_params__.frozen  # type: ignore[attr-defined]
+    for f in dataclasses.fields(config):
+        assert f.type, f.name
+    if config in (ri.VSMRCConfig, DesignConfig):  # each field says what it is
+        assert all(s.doc for s in settings(config))
