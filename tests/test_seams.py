@@ -6,9 +6,9 @@ gives the same Run as ``simulate``; the schema's defaults are the constructors';
 old run files are refused with the library's error.
 """
 
+import dataclasses
 import importlib
 import inspect
-import dataclasses
 import json
 import re
 import sys
@@ -489,8 +489,10 @@ def test_the_key_reference_is_generated_from_the_schema_and_current():
     text = key_reference()
     assert (root / "docs" / "scenario-keys.md").read_text() == text, "regenerate docs/scenario-keys.md"
     for section, keys in SCHEMA.items():
+        title = f"## [{section}]" if section else "## top level"
+        part = text[text.index(title + "\n") :]
         for key in keys:
-            assert f"| `{key}` |" in text
+            assert f"| `{key}` |" in part, (section, key)
     # a derived key's default is its configuration field's, not a copy
     from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 
