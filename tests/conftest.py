@@ -35,6 +35,7 @@ def rng():
 #: The layer each test file is about (a marker of that name; pyproject.toml lists them).
 LAYERS = {
     "test_robot.py": "arm",
+    "test_configuration.py": "architecture",
     "test_robot_errors.py": "arm",
     "test_bounds.py": "arm",
     "test_joints_and_names.py": "arm",

@@ -13,7 +13,6 @@ from robust_impedance._config import settings
 from robust_impedance.analysis.design import DesignConfig, DesignPath, design
 from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
-pytestmark = pytest.mark.architecture
 
 
 @pytest.fixture(scope="module")
