@@ -14,7 +14,6 @@ from robust_impedance.analysis.design import DesignConfig, DesignPath, design
 from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
 
-
 @pytest.fixture(scope="module")
 def paper():
     return ri.build("paper_elastic")
