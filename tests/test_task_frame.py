@@ -201,12 +201,12 @@ def test_a_refused_design_names_a_landing_too_fast(monkeypatch):
     """A contact task whose design is refused says when its landing is the cause: the impact
     predicted at its approach speed (the scenario's B and M_m, the box's heaviest plant) past
     the allowed one; a landing within it adds nothing."""
-    build_module = importlib.import_module("robust_impedance.studies.scenarios.build")
+    design_cache = importlib.import_module("robust_impedance.studies.scenarios.design_cache")
 
     def refuse(*args, **kwargs):
         raise ri.ConfigurationError("no scale of the designed gains down to 1/256 holds the loop")
 
-    monkeypatch.setattr(build_module, "design_and_controller", refuse)
+    monkeypatch.setattr(design_cache, "design_and_controller", refuse)
     data = ri.load_scenario("panda_touch").data
     with pytest.raises(ScenarioError) as fast:
         ri.build({**data, "task": {**data["task"], "approach_speed": 0.2}})
