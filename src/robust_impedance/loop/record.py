@@ -11,391 +11,54 @@ info as JSON, with a format version (:data:`FORMAT_VERSION`).
 from __future__ import annotations
 
 import contextlib
-import functools
 import json
 import math
 import os
-import platform
 import struct
-import time
 import zipfile
 import zlib
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
-from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from robust_impedance._checks import number, require, whole
-from robust_impedance._files import JOURNAL_MAGIC, lock_file, write_atomically
-from robust_impedance._version import __version__
+from robust_impedance._files import JOURNAL_MAGIC, write_atomically
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
-from robust_impedance.controllers.impedance import ReachingBound
-from robust_impedance.errors import ConfigurationError, OutputError, RunFileError, ShapeError, TimingError
-from robust_impedance.loop import kernel
-
-#: A run's statuses: how it ended (``running`` while it is recorded).
-STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running", "unfinished")
-
-#: Version of the run-file layout this library writes and reads.
-FORMAT_VERSION = 2
-_FORMAT_KEY = "__format__"
-_INFO_KEY = "__info__"
-
-
-class Series(NamedTuple):
-    """One series of a run: what it is, its unit, and its width per tick (None: a number;
-    ``"n"``: one per joint; ``"m"``: one per task axis; 3: a 3-vector).
-    """
-
-    what: str
-    unit: str
-    width: str | int | None
-
-
-#: Every series a Run holds: the one table of them (a new series is a line here and its value
-#: in :meth:`Recorder.record`'s row, whose two groups, the series with a width and the
-#: numbers, each keep this order).
-SERIES_TABLE: dict[str, Series] = {
-    "t": Series("time", "s", None),
-    "q": Series("joint positions", "rad", "n"),
-    "v": Series("joint velocities", "rad/s", "n"),
-    "tau": Series("joint torques", "N m", "n"),
-    "F_meas": Series("force sensor reading, task axes", "N", "m"),
-    "x_d": Series("desired task coordinates", "m, rad", "m"),
-    "e": Series("true task error x - x_d", "m, rad", "m"),
-    "F_d": Series("desired force, task axes", "N", "m"),
-    "s": Series("switching function (NaN for controllers without one)", "m/s", "m"),
-    "z": Series("compensator state (NaN for controllers without one)", "m/s", "m"),
-    "delta_T": Series("task-space robust bound (NaN for controllers without one)", "N", "m"),
-    "robust": Series("robust torque (NaN for controllers without one)", "N m", "n"),
-    "envelope": Series("bound on |s| of eq 20 (NaN for controllers without one)", "m/s", None),
-    "F": Series("force on the environment, task axes", "N", "m"),
-    "x": Series("task coordinates", "m, rad", "m"),
-    "position": Series("contact point, world", "m", 3),
-    "interval": Series("time since the previous tick (NaN at the first)", "s", None),
-    "tau_cmd": Series("joint torques the law asked for, before the actuator limits", "N m", "n"),
-    "limited": Series("joints whose torque the limits changed (1) or not (0)", "-", "n"),
-    "q_meas": Series("joint positions the controller got", "rad", "n"),
-    "v_meas": Series("joint velocities the controller got", "rad/s", "n"),
-    "e_meas": Series("task error the controller saw", "m, rad", "m"),
-    "phase": Series("contact task phase, an index into PHASES (NaN without a task)", "-", None),
-}
-
-#: Series a Run holds, name -> (what, unit) (the table's first two columns).
-SERIES: dict[str, tuple[str, str]] = {name: (s.what, s.unit) for name, s in SERIES_TABLE.items()}
-
-#: A :class:`Recorder` row in two groups, each in SERIES_TABLE's order: the series with a
-#: width, then the numbers.
-_VECTORS = tuple(name for name, s in SERIES_TABLE.items() if s.width is not None)
-_SCALARS = tuple(name for name, s in SERIES_TABLE.items() if s.width is None)
-
-
-@functools.cache
-def _row_writer() -> Any:
-    """The compiled row writer for these groups (:func:`~robust_impedance.loop.kernel.row_writer`),
-    made by the first Recorder, not at import (an explicitly typed numba function loads when made).
-    """
-    return kernel.row_writer(len(_VECTORS), len(_SCALARS))
-
-
-def software_versions() -> dict[str, str]:
-    """Versions of robust_impedance and of the libraries a run's figures depend on."""
-    import pinocchio as pin
-    import scipy
-
-    return {
-        "robust_impedance": __version__,
-        "pinocchio": pin.__version__,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "python": platform.python_version(),
-    }
-
-
-def jsonable(obj: Any) -> Any:
-    """``json.dumps``'s ``default``: numpy arrays and scalars, paths and tuples as JSON values."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    if isinstance(obj, tuple):
-        return list(obj)
-    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
-
-
-@dataclass(frozen=True)
-class PlantInfo:
-    """What a run record keeps of its plant.
-
-    Attributes:
-        engine: The physics (``"pinocchio"`` for the library's own RK4 plant, or a real arm's
-            driver name).
-        robot: How the arm was built (:meth:`~robust_impedance.arm.robot.RobotSource.to_dict`, or
-            ``{"name": ...}``): the replay rebuilds the arm from it.
-        frame: The contact (end-effector) frame.
-        perturbations: The inertial changes from the loaded arm, oldest first.
-        environment: The environment's description (``type``, wall point and normal, ...).
-        integrator: How the plant integrates (method, largest step [s]).
-        sensors: The sensor model (noise σ [N], bias [N], seed).
-    """
-
-    engine: str = "pinocchio"
-    robot: dict[str, Any] = field(default_factory=dict)
-    frame: str = ""
-    perturbations: tuple[str, ...] = ()
-    environment: dict[str, Any] = field(default_factory=lambda: {"type": "free"})
-    integrator: dict[str, Any] = field(default_factory=dict)
-    sensors: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ScenarioInfo:
-    """The scenario a run came from (None for runs made in Python).
-
-    Attributes:
-        name: The scenario's name.
-        origin: Its file (or ``<dict>``).
-        data: Its content, as parsed.
-        controller: The controller type run (``vsmrc``, ``nominal``, or a factory path).
-        plant: ``"true"`` (the scenario's plant) or ``"exact"`` (the controller's model).
-    """
-
-    name: str
-    origin: str = "<dict>"
-    data: dict[str, Any] = field(default_factory=dict)
-    controller: str = ""
-    plant: str = "true"
-
-
-_CONTROLLER_FIELDS = {f.name for f in fields(ControllerInfo)}
-
-
-def _controller_to_dict(c: ControllerInfo) -> dict[str, Any]:
-    out = {f: getattr(c, f) for f in _CONTROLLER_FIELDS if f != "reaching"}
-    out["reaching"] = None if c.reaching is None else {**asdict(c.reaching), "t_max": float(c.reaching.t_max)}
-    return out
-
-
-def _controller_from_dict(d: Mapping[str, Any]) -> ControllerInfo:
-    r = d.get("reaching")
-    reaching = None if r is None else ReachingBound(**{k: v for k, v in r.items() if k != "t_max"})
-    layer = d.get("boundary_layer")
-    return ControllerInfo(
-        str(d.get("type", "")),
-        float(d.get("period", math.nan)),
-        None if layer is None else tuple(float(x) for x in layer),
-        reaching,
-        dict(d.get("parameters", {})),
-        tuple(int(i) for i in d.get("force_axes", ())),
-    )
-
-
-@dataclass(frozen=True)
-class RunInfo:
-    """Everything a run's metrics, figures and replay need besides its series.
-
-    Attributes:
-        task_axes: The task coordinates' names (m,).
-        controller: The controller's description (its period, boundary layer, force axes and
-            reaching bound).
-        plant: The plant's description.
-        duration: Simulated (or recorded) time asked for [s]; t0: start time [s].
-        settle_time: Start of the "after settling" window of the metrics [s] (None: half the
-            run).
-        scenario: Where the run came from, if from a scenario.
-        status: ``"running"``, ``"completed"``, ``"interrupted"``, ``"diverged"`` or
-            ``"failed"``.
-        error: What stopped a run that did not complete.
-        versions: Software versions (:func:`software_versions`).
-        created: When the run was recorded (ISO 8601, UTC); host: on which machine.
-        extra: Any further user metadata (JSON-serialisable).
-        faults: The loop's simulated faults (:meth:`~robust_impedance.loop.faults.Faults.to_dict`;
-            empty: none).
-    """
-
-    task_axes: tuple[str, ...]
-    controller: ControllerInfo
-    plant: PlantInfo = field(default_factory=PlantInfo)
-    duration: float = math.nan
-    t0: float = 0.0
-    settle_time: float | None = None
-    scenario: ScenarioInfo | None = None
-    status: str = "running"
-    error: str | None = None
-    versions: dict[str, str] = field(default_factory=software_versions)
-    created: str = field(default_factory=lambda: datetime.now(UTC).isoformat(timespec="seconds"))
-    host: str = field(default_factory=platform.node)
-    extra: dict[str, Any] = field(default_factory=dict)
-    faults: dict[str, Any] = field(default_factory=dict)
-
-    # ------------------------------------------------------------------ derived
-    @property
-    def period(self) -> float:
-        """Control period [s]."""
-        return self.controller.period
-
-    @property
-    def force_axes(self) -> tuple[int, ...]:
-        """Indices of the force-controlled task axes."""
-        return self.controller.force_axes
-
-    @property
-    def boundary_layer(self) -> tuple[float, ...] | None:
-        """The controller's boundary layer per task axis [m/s], or None."""
-        return self.controller.boundary_layer
-
-    def with_status(self, status: str, error: str | None = None) -> RunInfo:
-        """A copy with another status (one of :data:`STATUSES`) and error."""
-        if status not in STATUSES:
-            raise ConfigurationError(f"a run's status is one of {', '.join(STATUSES)}, got {status!r}")
-        return replace(self, status=status, error=error)
-
-    # ------------------------------------------------------------------ as a dict
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (the run file's ``__info__``)."""
-        out = {f.name: getattr(self, f.name) for f in fields(self)}
-        out["controller"] = _controller_to_dict(self.controller)
-        out["plant"] = asdict(self.plant)
-        out["scenario"] = None if self.scenario is None else asdict(self.scenario)
-        return json.loads(json.dumps(out, default=jsonable))
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
-        """Inverse of :meth:`to_dict`.
-
-        Raises:
-            RunFileError: not a run's info (a field of the wrong type or an unknown one).
-        """
-        if not isinstance(d, Mapping):
-            raise RunFileError(f"a run's info is a mapping, got {type(d).__name__}")
-        try:
-            return cls._from_dict(d)
-        except (AttributeError, TypeError, ValueError, KeyError) as exc:
-            raise RunFileError(f"not a run's info ({type(exc).__name__}: {exc})") from None
-
-    @classmethod
-    def _from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
-        kw = dict(d)
-        kw["task_axes"] = tuple(kw.get("task_axes", ()))
-        kw["controller"] = _controller_from_dict(kw.get("controller") or {})
-        p = dict(kw.get("plant") or {})
-        p["perturbations"] = tuple(p.get("perturbations", ()))
-        kw["plant"] = PlantInfo(**p)
-        kw["scenario"] = None if kw.get("scenario") is None else ScenarioInfo(**kw["scenario"])
-        return cls(**kw)
-
-    def legacy_mapping(self) -> dict[str, Any]:
-        """The flat metadata dict of robust_impedance 0.1 (``Run.metadata``), for old code."""
-        c, p, s, f = self.controller, self.plant, self.scenario, self.faults
-        noise = f.get("force_noise", p.sensors.get("noise", 0.0))
-        out: dict[str, Any] = {
-            "plant": p.robot,
-            "plant_perturbations": list(p.perturbations),
-            "frame": p.frame,
-            "task_axes": list(self.task_axes),
-            "environment": p.environment,
-            "controller": c.type,
-            "period": c.period,
-            "substeps": p.integrator.get("substeps"),
-            "duration": self.duration,
-            "t0": self.t0,
-            "sensor_noise": float(np.max(noise)) if np.size(noise) else 0.0,
-            "sensor_bias": f.get("force_bias", p.sensors.get("bias")),
-            "seed": f.get("seed", p.sensors.get("seed")),
-            "boundary_layer": None if c.boundary_layer is None else list(c.boundary_layer),
-            "force_axes": list(c.force_axes),
-            "versions": self.versions,
-            "status": self.status,
-            "t_max": math.nan if c.reaching is None else float(c.reaching.t_max),
-            "reaching": None if c.reaching is None else _controller_to_dict(c)["reaching"],
-        }
-        if self.settle_time is not None:
-            out["settle_time"] = self.settle_time
-        if self.error is not None:
-            out["error"] = self.error
-        if s is not None:
-            out.update(
-                scenario=s.data,
-                scenario_name=s.name,
-                scenario_origin=s.origin,
-                controller_type=s.controller,
-                plant_kind=s.plant,
-            )
-        out.update(self.extra)
-        return out
-
-    @classmethod
-    def from_legacy(
-        cls, meta: Mapping[str, Any], task_axes: tuple[str, ...] = (), base: RunInfo | None = None
-    ) -> RunInfo:
-        """A RunInfo from a 0.1-style metadata dict; unknown keys go to ``extra``. With
-        ``base``, the dict's keys update that info.
-        """
-        meta = dict(meta)
-        info = base or cls(tuple(meta.get("task_axes", task_axes)), ControllerInfo("", math.nan))
-        c, p = info.controller, info.plant
-        take = meta.pop
-        layer = take("boundary_layer", c.boundary_layer)
-        c = replace(
-            c,
-            type=str(take("controller", c.type)),
-            period=float(take("period", c.period)),
-            boundary_layer=None if layer is None else tuple(float(x) for x in layer),
-            force_axes=tuple(int(i) for i in take("force_axes", c.force_axes)),
-        )
-        sensors = dict(p.sensors)
-        for old, new in (("sensor_noise", "noise"), ("sensor_bias", "bias"), ("seed", "seed")):
-            if old in meta:
-                sensors[new] = take(old)
-        integrator = dict(p.integrator)
-        if "substeps" in meta:
-            integrator["substeps"] = take("substeps")
-        p = replace(
-            p,
-            robot=dict(take("plant", p.robot)),
-            frame=str(take("frame", p.frame)),
-            perturbations=tuple(take("plant_perturbations", p.perturbations)),
-            environment=dict(take("environment", p.environment)),
-            sensors=sensors,
-            integrator=integrator,
-        )
-        scenario = info.scenario
-        if "scenario_name" in meta or "scenario" in meta:
-            scenario = ScenarioInfo(
-                str(take("scenario_name", "")),
-                str(take("scenario_origin", "<dict>")),
-                dict(take("scenario", {}) or {}),
-                str(take("controller_type", "")),
-                str(take("plant_kind", "true")),
-            )
-        take("t_max", None)  # derived from the reaching bound
-        reaching = take("reaching", None)
-        if isinstance(reaching, Mapping):
-            c = replace(c, reaching=ReachingBound(**{k: v for k, v in reaching.items() if k != "t_max"}))
-        settle = take("settle_time", info.settle_time)
-        return replace(
-            info,
-            task_axes=tuple(take("task_axes", info.task_axes)),
-            controller=c,
-            plant=p,
-            duration=float(take("duration", info.duration)),
-            t0=float(take("t0", info.t0)),
-            settle_time=None if settle is None else float(settle),
-            scenario=scenario,
-            status=str(take("status", info.status)),
-            error=take("error", info.error),
-            versions=dict(take("versions", info.versions)),
-            extra={**info.extra, **meta},
-        )
+from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError, TimingError
+from robust_impedance.loop.journal import (  # noqa: F401 (the module's names, here as before the split)
+    JOURNAL_EVERY,
+    JOURNAL_SYNC,
+    Journal,
+    _is_journal,
+)
+from robust_impedance.loop.run_info import (  # noqa: F401 (the module's names, here as before the split)
+    _CONTROLLER_FIELDS,
+    STATUSES,
+    PlantInfo,
+    RunInfo,
+    ScenarioInfo,
+    _controller_from_dict,
+    _controller_to_dict,
+    jsonable,
+    software_versions,
+)
+from robust_impedance.loop.series import (  # noqa: F401 (the module's names, here as before the split)
+    _FORMAT_KEY,
+    _INFO_KEY,
+    _SCALARS,
+    _VECTORS,
+    FORMAT_VERSION,
+    SERIES,
+    SERIES_TABLE,
+    Series,
+    _row_writer,
+)
 
 
 class Run:
@@ -719,93 +382,6 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
         if gone.size:
             out["left_surface_after_retract"] = float(t[gone[0]] - t[retract[0]])
     return out
-
-
-#: The longest run time between two journal writes [s] (what a killed process can lose).
-JOURNAL_EVERY = 0.1
-#: The longest wall time between two syncs of the journal to the disk [s] (what a power cut can lose).
-JOURNAL_SYNC = 1.0
-
-
-class Journal:
-    """The flight recorder of a run (docs/architecture.md, "The run file"): the recorder's
-    table appended as it fills, into the file the clean run file will replace.
-
-    The file is ``JOURNAL_MAGIC``, an 8-byte little-endian header length, a JSON header (the
-    run-file format, the run's info at its start, the table's columns: series name and width,
-    in order), then the table's rows, float64 little-endian, appended by :meth:`write`. An
-    append-only file survives a kill at any instant: the rows before the last write are whole,
-    and a reader drops a cut last row (:meth:`Run.load`). The writes go to the operating
-    system (a killed process loses nothing written), and are synced to the disk at most
-    :data:`JOURNAL_SYNC` seconds of wall time apart (a power cut loses at most that). The
-    loop writes every :data:`JOURNAL_EVERY` seconds of run time, a batch of rows: no I/O on
-    the other ticks. The file is created with the user's umask and holds an advisory lock while
-    it is written.
-
-    Raises:
-        RunFileError: the file cannot be created or written (the message names it).
-    """
-
-    def __init__(self, path: str | os.PathLike, info: RunInfo, columns: list[tuple[str, int]]):
-        self.path = Path(path)
-        self._width = sum(w for _, w in columns)
-        header = json.dumps(
-            {"format": FORMAT_VERSION, "info": info.to_dict(), "columns": [list(c) for c in columns]}
-        ).encode()
-        try:
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-        except OSError as exc:
-            raise RunFileError(f"cannot write the run's journal {self.path}: {exc}") from exc
-        lock_file(self._fd)
-        self._written = 0
-        self._synced = time.monotonic()
-        self._write(JOURNAL_MAGIC + struct.pack("<Q", len(header)) + header)
-
-    def _write(self, data: bytes | memoryview) -> None:
-        view = memoryview(data).cast("B")
-        try:
-            while view:
-                n = os.write(self._fd, view)
-                view = view[n:]
-        except OSError as exc:
-            raise OutputError(f"cannot write the run's journal {self.path}: {exc}") from exc
-
-    def write(self, table: np.ndarray, count: int) -> None:
-        """Append the table's rows from the last write up to ``count`` (and sync when the last
-        sync is :data:`JOURNAL_SYNC` old).
-        """
-        if count > self._written:
-            rows = np.ascontiguousarray(table[self._written : count], dtype="<f8")
-            self._write(rows.data)
-            self._written = count
-        now = time.monotonic()
-        if now - self._synced >= JOURNAL_SYNC:
-            self._sync()
-            self._synced = now
-
-    def _sync(self) -> None:
-        try:
-            os.fsync(self._fd)
-        except OSError as exc:
-            raise OutputError(f"cannot sync the run's journal {self.path}: {exc}") from exc
-
-    def close(self) -> None:
-        """Sync and close (the file stays: the clean run file is written over it)."""
-        if self._fd < 0:
-            return
-        try:
-            self._sync()
-        finally:
-            os.close(self._fd)
-            self._fd = -1
-
-
-def _is_journal(path: Path) -> bool:
-    try:
-        with open(path, "rb") as fh:
-            return fh.read(len(JOURNAL_MAGIC)) == JOURNAL_MAGIC
-    except OSError:
-        return False
 
 
 def _load_journal(path: Path) -> Run:
