@@ -23,25 +23,21 @@ The worst case found is the worst *sample*, not a bound over the box.
 from __future__ import annotations
 
 import copy
-import csv
 import hashlib
-import io
 import json
 import math
 import os
 import sys
 import time
 import warnings
-import zlib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from robust_impedance._files import write_atomically
-from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning, SimulationDiverged
+from robust_impedance.errors import RobustImpedanceError, RobustImpedanceWarning, SimulationDiverged
 from robust_impedance.studies.scenarios.build import (
     build,
     run_scenario,
@@ -50,212 +46,28 @@ from robust_impedance.studies.scenarios.build import (
     settle_for,
 )
 from robust_impedance.studies.scenarios.schema import SCHEMA, Scenario, ScenarioError, load_scenario
-
-#: The controllers a sweep runs by default (as :data:`~robust_impedance.studies.scenarios.CONTROLLERS`).
-DEFAULT_CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
-#: The metrics of a row: name -> (what, unit).
-METRICS: dict[str, tuple[str, str]] = {
-    "e_peak": ("peak |e| on the motion axes (translational)", "m"),
-    "force_error": ("largest |F - F_d| on the force axes after settling", "N"),
-    "tau_tv": ("largest per-joint torque total variation", "N m/s"),
-}
-_NUMERIC_KINDS = {"number", "positive", "nonneg", "probability", "numbers", "index", "count", "numbers_or_string"}
-#: The kinds whose range the schema states (every value of a varied range is checked against it).
-_SCALAR_KINDS = ("number", "positive", "nonneg", "probability", "index", "count")
-
-
-class SweepError(ConfigurationError):
-    """A sweep that cannot start (bad axes, a folder holding another sweep, no scheduler)."""
-
-
-class SampleTimeout(RobustImpedanceError):
-    """A sample ran past its time limit."""
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One varied scenario key.
-
-    Attributes:
-        key: ``section.key`` of the scenario schema (a numeric key), e.g.
-            ``environment.stiffness``.
-        lo, hi: The range (lo <= hi).
-        n: Grid points (crossed with every plant); None: part of the Sobol design.
-        log: Spaced (or sampled) logarithmically (default: when 0 < lo and hi / lo >= 100).
-    """
-
-    key: str
-    lo: float
-    hi: float
-    n: int | None = None
-    log: bool | None = None
-
-    @classmethod
-    def parse(cls, text: str) -> Axis:
-        """``section.key=lo:hi[:n]`` (the CLI's ``--vary``)."""
-        name, sep, rng = text.partition("=")
-        parts = rng.split(":")
-        if not sep or len(parts) not in (2, 3):
-            raise SweepError(f"--vary {text!r}: write section.key=lo:hi or section.key=lo:hi:n")
-        try:
-            lo, hi = float(parts[0]), float(parts[1])
-            n = int(parts[2]) if len(parts) == 3 else None
-        except ValueError:
-            raise SweepError(f"--vary {text!r}: lo and hi must be numbers and n an integer") from None
-        return cls(name.strip(), lo, hi, n)
-
-    def check(self) -> Axis:
-        """The axis, checked against the scenario schema (its own error, before any run)."""
-        section, _, key = self.key.partition(".")
-        spec = SCHEMA.get(section, {}).get(key) if section else None
-        if spec is None:
-            numeric = sorted(
-                f"{s}.{k}" for s, keys in SCHEMA.items() if s for k, v in keys.items() if v.kind in _NUMERIC_KINDS
-            )
-            raise SweepError(f"cannot vary {self.key!r}: not a scenario key; numeric keys: {', '.join(numeric)}")
-        if spec.kind not in _NUMERIC_KINDS:
-            raise SweepError(f"cannot vary {self.key!r}: it is not a number ({spec.doc})")
-        if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or self.lo > self.hi:
-            raise SweepError(f"--vary {self.key}: the range [{self.lo:g}, {self.hi:g}] is empty or not finite")
-        if self.n is not None and self.n < 1:
-            raise SweepError(f"--vary {self.key}: n must be >= 1, got {self.n}")
-        if self.log and not self.lo > 0:
-            raise SweepError(f"--vary {self.key}: a logarithmic axis needs lo > 0")
-        if spec.kind in _SCALAR_KINDS:  # every value of the range must be one the key takes
-            ends = (math.ceil(self.lo), math.floor(self.hi)) if spec.kind in ("index", "count") else (self.lo, self.hi)
-            if ends[0] > ends[1] or not (spec.accepts(ends[0]) and spec.accepts(ends[1])):
-                raise SweepError(
-                    f"--vary {self.key}={self.lo:g}:{self.hi:g}: {self.key} must be {spec.expected} ({spec.doc})"
-                )
-        return self
-
-    @property
-    def logarithmic(self) -> bool:
-        """Whether values are spaced logarithmically."""
-        return bool(self.log) if self.log is not None else (self.lo > 0 and self.hi >= 100 * self.lo)
-
-    @property
-    def integer(self) -> bool:
-        """Whether the key takes integers (a count of ticks, say)."""
-        section, _, key = self.key.partition(".")
-        return SCHEMA[section][key].kind in ("index", "count")
-
-    def value(self, u: float) -> float:
-        """The value at u in [0, 1]."""
-        if self.logarithmic:
-            v = math.exp(math.log(self.lo) + u * (math.log(self.hi) - math.log(self.lo)))
-        else:
-            v = self.lo + u * (self.hi - self.lo)
-        return float(round(v)) if self.integer else float(f"{v:.12g}")  # 1e4, not 9999.99999999999
-
-    def grid(self) -> list[float]:
-        """The grid's values (n of them)."""
-        n = self.n or 1
-        return [self.value(i / (n - 1) if n > 1 else 0.5) for i in range(n)]
+from robust_impedance.studies.sweep_options import (  # noqa: F401 (the module's names, here as before the split)
+    _NUMERIC_KINDS,
+    _SCALAR_KINDS,
+    DEFAULT_CONTROLLERS,
+    METRICS,
+    Axis,
+    Sample,
+    SampleTimeout,
+    SweepError,
+    SweepOptions,
+)
+from robust_impedance.studies.sweep_results import (  # noqa: F401 (the module's names, here as before the split)
+    _HEAD,
+    _TAIL,
+    CHECK_COLUMN,
+    Results,
+    _verified,
+    read_results,
+    row_check,
+)
 
 
-@dataclass(frozen=True)
-class Sample:
-    """One run of a sweep.
-
-    Attributes:
-        id: Its number in the sweep (rows are keyed by it).
-        kind: ``"vertex"`` (a corner of the physical box) or ``"interior"`` (Sobol).
-        controller: The controller type run.
-        plant: Physical parameter -> value (the plant).
-        values: Varied key -> value.
-        seed: The fault generators' seed of this sample.
-        skip: Why it is not run (a corner that is not a physical plant), or None.
-    """
-
-    id: int
-    kind: str
-    controller: str
-    plant: dict[str, float]
-    values: dict[str, float]
-    seed: int
-    skip: str | None = None
-
-
-@dataclass(frozen=True)
-class SweepOptions:
-    """What a sweep runs (its fingerprint is made of these and the scenario).
-
-    Attributes:
-        samples: Interior (Sobol) points; rounded up to a power of two by the design.
-        vertices: ``"all"`` physical vertices, or at most this many (a seeded random subset).
-        controllers: Controller types (a string is read as the CLI's comma-separated list).
-        vary: The varied axes (each key once).
-        duration: Run length [s] (None: the scenario's).
-        seed: The sweep's seed (the Sobol scrambling, the vertex subset, each sample's seed).
-        time_limit: Wall-clock limit per sample [s] (None: none).
-        max_vertices: With ``vertices="all"``, the largest count enumerated before a random
-            subset of that size is taken.
-    """
-
-    samples: int = 16
-    vertices: int | str = "all"
-    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
-    vary: tuple[Axis, ...] = ()
-    duration: float | None = None
-    seed: int = 0
-    time_limit: float | None = None
-    max_vertices: int = 256
-
-    def __post_init__(self) -> None:
-        if isinstance(self.controllers, str):  # "vsmrc" is one controller, not five letters
-            names = tuple(c.strip() for c in self.controllers.split(",") if c.strip())
-            object.__setattr__(self, "controllers", names)
-        elif isinstance(self.controllers, (list, tuple)):
-            object.__setattr__(self, "controllers", tuple(self.controllers))
-        if isinstance(self.vary, (list, tuple)):
-            object.__setattr__(self, "vary", tuple(self.vary))
-
-    def check(self) -> SweepOptions:
-        """The options, checked (the library's own error, before any run)."""
-
-        def count(name: str, value: Any, least: int) -> None:
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-                raise SweepError(f"{name} must be an integer >= {least}, got {value!r}")
-
-        def seconds(name: str, value: Any) -> None:
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
-            if value is not None and not ok:
-                raise SweepError(f"{name} must be a positive number of seconds, got {value!r}")
-
-        count("samples", self.samples, 0)
-        if self.vertices != "all":
-            count("vertices ('all' or a count)", self.vertices, 0)
-        count("seed", self.seed, 0)
-        count("max_vertices", self.max_vertices, 1)
-        seconds("duration", self.duration)
-        seconds("time_limit", self.time_limit)
-        if not isinstance(self.controllers, tuple) or not all(isinstance(c, str) for c in self.controllers):
-            raise SweepError(f"controllers must be controller names, got {self.controllers!r}")
-        bad = [c for c in self.controllers if c not in DEFAULT_CONTROLLERS and ":" not in str(c)]
-        if bad or not self.controllers:
-            raise SweepError(
-                f"unknown controllers {bad}; use {', '.join(DEFAULT_CONTROLLERS)} or 'package.module:factory'"
-            )
-        if not all(isinstance(a, Axis) for a in self.vary):
-            raise SweepError(f"vary must be Axis values, got {self.vary!r}")
-        keys = [a.key for a in self.vary]
-        twice = sorted({k for k in keys if keys.count(k) > 1})
-        if twice:
-            raise SweepError(f"--vary {', '.join(twice)}: each key may be varied once (one range per key)")
-        for a in self.vary:
-            a.check()
-        return self
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        d = asdict(self)
-        d["vary"] = [asdict(a) for a in self.vary]
-        d["controllers"] = list(self.controllers)
-        return d
-
-
-# ---------------------------------------------------------------------- the design
 def plan(scenario: Scenario, options: SweepOptions) -> list[Sample]:
     """The sweep's samples, in id order (vertices first, then the interior, each crossed with
     the grid axes and the controllers).
@@ -341,12 +153,6 @@ def sample_scenario(scenario: Scenario, sample: Sample, duration: float | None =
     return Scenario(data, scenario.origin)
 
 
-# ---------------------------------------------------------------------- one sample
-#: The columns of results.csv before the parameters.
-_HEAD = ("id", "kind", "controller", "status", "reason", "seed")
-_TAIL = ("e_peak", "force_error", "tau_tv", "ticks", "t_end", "wall_time", "attempts")
-
-
 def run_sample(
     scenario: Scenario,
     sample: Sample,
@@ -409,144 +215,6 @@ def _metrics(run: Any) -> dict[str, float]:
     }
 
 
-# ---------------------------------------------------------------------- the results file
-#: The last column of results.csv: a CRC-32 of the row's other fields as written, so that a
-#: row cut by a kill or a full disk is recognised and run again, never read as a result.
-CHECK_COLUMN = "check"
-
-
-def row_check(row: Mapping[str, Any], columns: Sequence[str]) -> str:
-    """The check of a row: CRC-32 (8 hex digits) of its fields as the CSV writes them."""
-    text = "\x1f".join("" if row.get(c) is None else str(row.get(c)) for c in columns if c != CHECK_COLUMN)
-    return f"{zlib.crc32(text.encode()):08x}"
-
-
-def _verified(row: Mapping[str, Any], columns: Sequence[str]) -> bool:
-    """Whether a row read back is whole: its check matches (rows of a file without the
-    column, from an earlier version, are taken as they are).
-    """
-    if CHECK_COLUMN not in columns:
-        return True
-    return row.get(CHECK_COLUMN) == row_check(row, columns)
-
-
-class Results:
-    """``DIR/results.csv`` and ``DIR/sweep.json``: appended row by row, resumable.
-
-    Args:
-        folder: The sweep's folder (created).
-        fingerprint: The sweep's fingerprint (a folder holding another sweep is refused).
-        columns: The CSV's columns.
-        meta: What ``sweep.json`` records beside the fingerprint.
-    """
-
-    def __init__(self, folder: Path, fingerprint: str, columns: Sequence[str], meta: Mapping[str, Any]):
-        self.folder = Path(folder)
-        try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise SweepError(f"cannot create the sweep folder {self.folder}: {exc}") from None
-        self.path = self.folder / "results.csv"
-        info = self.folder / "sweep.json"
-        if info.is_file():
-            try:
-                old = json.loads(info.read_text())
-            except (OSError, ValueError) as exc:
-                raise SweepError(f"{info} is damaged ({exc}): remove it or use another --out") from None
-            if old.get("fingerprint") != fingerprint:
-                raise SweepError(
-                    f"{self.folder} holds another sweep (fingerprint {old.get('fingerprint', '?')[:12]}, this one "
-                    f"{fingerprint[:12]}): resume it with its own scenario and options, or use another --out"
-                )
-        else:
-            text = json.dumps({"fingerprint": fingerprint, **meta}, indent=1, default=str)
-            write_atomically(info, lambda fh: fh.write(text.encode()))
-        self.columns = [*columns, CHECK_COLUMN]
-        self.done: dict[int, dict[str, Any]] = {}
-        if self.path.is_file():
-            dropped = 0
-            with self.path.open(newline="") as fh:
-                reader = csv.DictReader(fh)
-                header = list(reader.fieldnames or [])
-                for r in reader:
-                    try:
-                        key = int(r["id"])
-                    except (KeyError, ValueError, TypeError):
-                        dropped += 1
-                        continue  # a row cut short by a kill: it is run again
-                    if not _verified(r, header):
-                        dropped += 1  # cut by a full disk, or edited: run again
-                        continue
-                    self.done[key] = r
-            self._repair(force=dropped > 0 or header != self.columns)
-        else:
-            with self.path.open("w", newline="") as fh:
-                csv.writer(fh).writerow(self.columns)
-
-    def _repair(self, force: bool = False) -> None:
-        """Rewrite the file from its whole, verified rows (a kill can leave half a line, a
-        full disk a cut one), each with its check.
-        """
-        text = self.path.read_text()
-        if text.endswith("\n") and not force:
-            return
-        buf = io.StringIO(newline="")
-        w = csv.DictWriter(buf, self.columns, extrasaction="ignore")
-        w.writeheader()
-        for r in self.done.values():
-            w.writerow({**r, CHECK_COLUMN: row_check(r, self.columns)})
-        write_atomically(self.path, lambda fh: fh.write(buf.getvalue().encode()))
-
-    def append(self, row: Mapping[str, Any]) -> None:
-        """Append one row and flush it to disk.
-
-        Raises:
-            SweepError: the row cannot be written (a full disk, a folder gone): the sweep stops,
-                with the rows written so far kept for the same command to resume.
-        """
-        row = {**row, CHECK_COLUMN: row_check(row, self.columns)}
-        try:
-            with self.path.open("a", newline="") as fh:
-                csv.DictWriter(fh, self.columns, extrasaction="ignore").writerow(row)
-                fh.flush()
-                os.fsync(fh.fileno())
-        except OSError as exc:
-            raise SweepError(
-                f"cannot write sample {row['id']}'s row to {self.path} ({exc}): the sweep stops; the "
-                f"{len(self.done)} rows written are kept, and the same command resumes once it can write"
-            ) from None
-        self.done[int(row["id"])] = dict(row)
-
-
-def read_results(folder: str | os.PathLike) -> list[dict[str, Any]]:
-    """The rows of a sweep's ``results.csv``, sorted by sample id, numbers as floats."""
-    path = Path(folder) / "results.csv"
-    if not path.is_file():
-        raise SweepError(f"no sweep results in {folder} (results.csv not found)")
-    rows = []
-    with path.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        header = list(reader.fieldnames or [])
-        for r in reader:
-            if not _verified(r, header):
-                continue  # a cut row is no result (the next resume runs it again)
-            out: dict[str, Any] = {}
-            for k, v in r.items():
-                if k == CHECK_COLUMN:
-                    continue
-                if k in ("kind", "controller", "status", "reason"):
-                    out[k] = v
-                else:
-                    try:
-                        out[k] = float(v) if v != "" else math.nan
-                    except ValueError:
-                        out[k] = v
-            out["id"] = int(out["id"])
-            rows.append(out)
-    return sorted(rows, key=lambda r: r["id"])
-
-
-# ---------------------------------------------------------------------- the engine
 @dataclass
 class SweepResult:
     """What :func:`sweep` did.
