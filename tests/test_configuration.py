@@ -115,3 +115,20 @@ def test_every_configuration_is_frozen_and_typed(config):
         assert f.type, f.name
     if config in (ri.VSMRCConfig, DesignConfig):  # each field says what it is
         assert all(s.doc for s in settings(config))
+
+
+def test_the_kernels_numpy_twins_moved_to_the_tests_and_their_old_methods_still_answer(paper):
+    """tick_reference, force_reference and constrained_reference are deprecated names of the
+    compiled laws (their numpy forms are tests/oracles.py): same answers, with the warning."""
+    b = paper
+    ctl, other = b.controller.fork(), b.controller.fork()
+    for c in (ctl, other):
+        c.reset(0.0, b.q0, b.v0)
+    tau = other.compute(1e-3, b.q0, b.v0, np.zeros(ctl.m))
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="tick_reference"):
+        old, _ = ctl.tick_reference(1e-3, b.q0, b.v0, np.zeros(ctl.m), False)
+    np.testing.assert_array_equal(old, tau)
+    wall = ri.ElasticWall(point=[1.0, 0.0, 0.0], normal=[1.0, 0.0, 0.0], stiffness=4000.0, friction=0.2)
+    p, vel = np.array([1.01, 0.0, 0.0]), np.array([0.0, 0.1, 0.0])
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="force_reference"):
+        np.testing.assert_array_equal(wall.force_reference(p, vel), wall.force(p, vel))

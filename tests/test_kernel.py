@@ -1,5 +1,5 @@
 """The compiled tick (controllers/kernel.py) against the plain numpy tick it replaced
-(``VSMRCController.tick_reference``), tick by tick, on every controller option: square and
+(``tests/oracles.tick``), tick by tick, on every controller option: square and
 redundant arms, lumped and composed bounds (both composed methods), a nominal point off the
 box's centre, a disturbance bound, no uncertainty, sign and mixed switching, the in-layer
 probe, the null space's sign, full and partial orientation tasks, contact tasks (their
@@ -10,10 +10,13 @@ The two paths sum in different orders (loops against BLAS), so they agree to rou
 torque to 1e-12 of its scale per tick, the state and every diagnostic likewise.
 """
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
+import oracles
 import robust_impedance as ri
 from robust_impedance.arm.bounds import PayloadUncertainty, Uncertainty
 from robust_impedance.bench import _ur5_controller
@@ -63,7 +66,7 @@ def _variant(ctl: VSMRCController, **changes) -> VSMRCController:
 
 def _pair(ctl: VSMRCController):
     fast, ref = ctl.fork(), ctl.fork()
-    ref.tick = ref.tick_reference  # compute() calls the plain numpy tick
+    ref.tick = functools.partial(oracles.tick, ref)  # compute() calls the plain numpy tick
     return fast, ref
 
 
@@ -232,7 +235,7 @@ def test_a_partial_orientation_near_its_half_turn_is_refused():
             robot, imp, compensator_gains(imp, -10.0 * np.eye(4)), D=100.0 * np.eye(4), eps=0.1, check_loop_rate=False
         )
         if reference:
-            ctl.tick = ctl.tick_reference
+            ctl.tick = functools.partial(oracles.tick, ctl)
         ctl.state.started, ctl.state.task = True, None  # past the start (whose own error read refuses too)
         ctl.state.reaching = None
         with pytest.raises(TaskSpaceError, match="half-turn"):
@@ -262,7 +265,7 @@ def test_whole_runs_agree(name):
     for reference in (False, True):
         b = build(name)
         if reference:
-            b.controller.tick = b.controller.tick_reference
+            b.controller.tick = functools.partial(oracles.tick, b.controller)
         kw = {**b.sim, "duration": 0.5}
         runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
     a, r = runs
@@ -296,7 +299,7 @@ def test_the_compiled_limits_are_limited_torque(rng):
 
 
 def test_the_compiled_elastic_wall_is_its_python_law(rng):
-    """ElasticWall.force (compiled) against force_reference (Python floats), free and frozen
+    """ElasticWall.force (compiled) against its oracle (oracles.elastic_force, Python floats), free and frozen
     (held in contact: the spring may pull; held free: no force), with friction and damping;
     and the inner integration stage (kernel.elastic_stage) against τ - Jᵀ F."""
     from robust_impedance.loop import kernel as loop_kernel
@@ -308,14 +311,14 @@ def test_the_compiled_elastic_wall_is_its_python_law(rng):
         vel = rng.normal(0, 0.05, 3)
         for frozen in (None, True, False):
             wall._frozen = frozen
-            want, got = wall.force_reference(p, vel), wall.force(p, vel)
+            want, got = oracles.elastic_force(wall, p, vel), wall.force(p, vel)
             assert (got is want) if want is NONE else np.allclose(got, want, rtol=1e-14, atol=1e-12)
             J6, v, tau = rng.normal(size=(6, 7)), rng.normal(size=7), rng.normal(size=7)
             applied, F = np.empty(7), np.empty(3)
             code = -1 if frozen is None else int(frozen)
             args = (wall.normal, wall._offset, wall.k_e, wall.b_e, wall.mu, wall.v_s, code)
             pushed = loop_kernel.elastic_stage(J6, p, v, tau, *args, applied, F)
-            F_ref = wall.force_reference(p, J6[:3] @ v)
+            F_ref = oracles.elastic_force(wall, p, J6[:3] @ v)
             assert pushed == (F_ref is not NONE)
             np.testing.assert_allclose(
                 applied, tau - J6[:3].T @ (F_ref if pushed else np.zeros(3)), rtol=1e-13, atol=1e-9
@@ -325,7 +328,7 @@ def test_the_compiled_elastic_wall_is_its_python_law(rng):
 
 def test_the_compiled_rigid_wall_is_its_numpy_law(rng):
     """RigidWall._constrained (Pinocchio's calls, then kernel.rigid_constraint) against
-    constrained_reference (numpy) on the paper's arm and the Panda: q̈, λ, the force direction
+    its oracle (oracles.rigid_constrained, numpy) on the paper's arm and the Panda: q̈, λ, the force direction
     and the friction sign, bilateral (the sign turned when λ changes sign) and one-sided, with
     and without friction, to 1e-12 of their scales (numpy's BLAS sums in another order)."""
     from robust_impedance.loop.environments import PlantState
@@ -342,7 +345,7 @@ def test_the_compiled_rigid_wall_is_its_numpy_law(rng):
                 tau = rng.normal(0.0, 20.0, robot.n)
                 for sign in (1.0, -1.0):
                     a, lam, direction, s = wall._constrained(ps, q, v, tau, sign)
-                    a_ref, lam_ref, direction_ref, s_ref = wall.constrained_reference(ps, q, v, tau, sign)
+                    a_ref, lam_ref, direction_ref, s_ref = oracles.rigid_constrained(wall, ps, q, v, tau, sign)
                     assert s == s_ref
                     turned += s != sign
                     _close(a, a_ref, "q̈")
@@ -354,13 +357,13 @@ def test_the_compiled_rigid_wall_is_its_numpy_law(rng):
 @pytest.mark.parametrize("name", ["paper_rigid", "paper_rigid_onesided"])
 def test_whole_rigid_runs_agree_with_the_numpy_wall(name):
     """A run against the compiled rigid wall and one against its numpy law
-    (constrained_reference): the recorded torque, force and joint path to 1e-11 of their scales
+    (oracles.rigid_constrained): the recorded torque, force and joint path to 1e-11 of their scales
     over 0.5 s."""
     runs = []
     for reference in (False, True):
         b = build(name)
         if reference:
-            b.environment._constrained = b.environment.constrained_reference  # type: ignore[method-assign]
+            b.environment._constrained = functools.partial(oracles.rigid_constrained, b.environment)  # type: ignore[method-assign]
         kw = {**b.sim, "duration": 0.5}
         runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
     a, r = runs

@@ -2,6 +2,7 @@
 checked against the world's quantities turned by hand and by finite differences, and a
 contact task on a tilted table run through."""
 
+import functools
 import importlib
 import math
 import warnings
@@ -10,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import oracles
 import robust_impedance as ri
 from robust_impedance.arm.robot import TaskSpace
 from robust_impedance.controllers.contact_task import RELEASE, SLIDE, surface_frame
@@ -98,7 +100,7 @@ def test_the_compiled_tick_agrees_with_the_reference_tick_in_a_turned_frame():
     a = ri.VSMRCController(robot, imp, ri.compensator_gains(imp, -10.0 * np.eye(6)), D=20.0 * np.eye(6), eps=0.5,
                            boundary_layer=0.05, period=1e-3, check_loop_rate=False)  # fmt: skip
     b = a.fork()
-    b.tick = b.tick_reference  # compute() calls the plain numpy tick
+    b.tick = functools.partial(oracles.tick, b)  # compute() calls the plain numpy tick
     rng = np.random.default_rng(1)
     for k in range(20):
         q = q0 + 0.01 * rng.normal(size=7)

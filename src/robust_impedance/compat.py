@@ -66,6 +66,12 @@ DEPRECATED: dict[str, tuple[str, str]] = {
         "integration=Integration(...))",
         "0.4",
     ),
+    "VSMRCController.tick_reference": ("tick (the numpy tick is the tests' oracle, tests/oracles.py)", "0.4"),
+    "ElasticWall.force_reference": ("force (its Python form is the tests' oracle)", "0.4"),
+    "RigidWall.constrained_reference": (
+        "the compiled constrained dynamics (its numpy form is the tests' oracle)",
+        "0.4",
+    ),
     "VSMRCController(robot, impedance, gains, D, eps, ...)": (
         "VSMRCController(robot, impedance, VSMRCConfig(gains, D, eps, ...), uncertainty, q0)",
         "0.4",

@@ -16,10 +16,9 @@ compiled call each, on buffers the controller owns:
 3. around the tick: the input check, the repeated tick's copy, the reference block, the
    actuator limits and the tick's record (D21).
 
-The plain numpy tick (:meth:`VSMRCController.tick_reference
-<robust_impedance.controllers.vsmrc.VSMRCController.tick_reference>`) is the reference the
-tests compare this path with (tests/test_kernel.py, to 1e-12 on every controller option); it
-is not used in production, and nothing falls back to it. numba compiles each function at its
+This is the tick's one implementation. The tests state the same tick in plain numpy
+(tests/oracles.py, their oracle) and compare this path with it (tests/test_kernel.py, to 1e-12
+on every controller option); nothing in the library falls back to another path. numba compiles each function at its
 first call and caches the machine code beside this file (``cache=True``), so a new process
 pays the compilation once per installation.
 

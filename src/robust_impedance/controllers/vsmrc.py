@@ -48,7 +48,7 @@ import numpy.typing as npt
 from robust_impedance._checks import as_matrix, as_vector, require
 from robust_impedance.arm.bounds import Uncertainty, composed_task_bound, sub_box, task_inertia_bound
 from robust_impedance.arm.robot import Robot, check_rotation_vector
-from robust_impedance.compat import keyword_form, legacy_arguments
+from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
 from robust_impedance.controllers import kernel
 from robust_impedance.controllers.base import (
     Controller,
@@ -63,8 +63,6 @@ from robust_impedance.controllers.impedance import (
     CompensatorGains,
     DesiredImpedance,
     ReachingBound,
-    saturate,
-    switching,
     zero_order_hold,
 )
 from robust_impedance.controllers.vsmrc_config import VSMRCConfig
@@ -550,7 +548,7 @@ class VSMRCController(Controller):
 
         Pinocchio's calls here, the arithmetic between and after them in the compiled
         functions of :mod:`~robust_impedance.controllers.kernel` on the controller's buffers;
-        :meth:`tick_reference` is the same tick in plain numpy (the tests' reference).
+        tests/oracles.py states the same tick in plain numpy (the tests' oracle).
 
         Returns:
             τ (n,) [N m] and, with ``diagnostics``, the tick's :class:`Diagnostics`.
@@ -652,105 +650,11 @@ class VSMRCController(Controller):
     def tick_reference(
         self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
     ) -> tuple[np.ndarray, Diagnostics | None]:
-        """:meth:`tick` in plain numpy, step by step as the module docstring lists: the
-        reference the compiled path is tested against (tests/test_kernel.py); not used by
-        :meth:`compute`. Same arguments, same result, same effect on the run state.
+        """Deprecated (until 0.4): :meth:`tick` itself. The plain numpy tick it was is now the
+        tests' oracle (tests/oracles.py); the compiled tick is the one implementation.
         """
-        sat_fn: Callable[[np.ndarray], np.ndarray] = _identity if self._linear else saturate
-        sl = self._sl
-        robot = self.robot
-        J, Jdot, placement = robot.frame_jacobians(q, v)
-        # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
-        w = self._w
-        w[sl.ref] = ref = self.reference_block(t)
-        st = self.state
-        dt = st.interval
-        if dt == dt and abs(dt - self.period) > 1e-9 * self.period:  # not one period since the last tick
-            Phi, Gamma = self._zoh(dt)  # the exact zero-order hold over the real interval
-            st.z = z = Phi.dot(st.z_prev) + Gamma.dot(st.u_prev)
-        else:
-            z = st.z
-        w[sl.e] = robot.task.error_at(placement.translation, placement.rotation, ref[sl.e])
-        w[sl.xdot] = J.dot(v)
-        w[sl.F] = F
-        w[sl.z] = z
-        y = self._K.dot(w)
-        task = self.task
-        if task is not None and st.task is not None and st.task.phase == APPROACH:
-            # An impact stops the normal motion within a tick: ė_i jumps by about v_a, and so
-            # would s_i; z_i takes the jump instead, s_i goes on from where it was (a bumpless
-            # landing, docs/derivations.md D20)
-            i = task.axis
-            edot_i = float(w[sl.xdot][i] - ref[self.m + i])
-            if st.edot_axis == st.edot_axis and abs(edot_i - st.edot_axis) > 0.5 * task.approach_speed:
-                z = z - self._F2inv.dot(y[sl.s] - st.s_last)
-                w[sl.z] = z
-                y = self._K.dot(w)
-            st.edot_axis = edot_i
-            st.s_last[:] = y[sl.s]
-        s, xd_eq, xdd_eq = y[sl.s], y[sl.xd_eq], y[sl.xdd_eq]
-
-        inv = task_inverse(J, self.min_singular_value, q)
-        Jp, N = inv.Jp, inv.N
-        if N is None:  # eq 27
-            qd_r = Jp.dot(xd_eq)
-            qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r))
-        else:  # docs/derivations.md D6: q̇_r = J⁺ẋ_eq + Nν and its exact derivative
-            nu = (q - st.q_posture) * -self.posture_gain
-            wv = inv.AAinv.dot(xd_eq - J.dot(nu))  # type: ignore[union-attr]
-            qd_r = J.T.dot(wv) + nu  # = J⁺ ẋ_eq + N ν
-            g = Jdot.T.dot(wv) - self.posture_gain * v
-            qdd_r = Jp.dot(xdd_eq - Jdot.dot(qd_r)) + N.dot(g)
-
-        if self._smooth:
-            sat = sat_fn(y[sl.s_scaled])
-        else:  # the sign function where Δ = 0
-            sat = switching(s, self._layer)
-            pos = self._layer > 0
-            sat[pos] = sat_fn(y[sl.s_scaled][pos])
-        tau_model, delta_T, beta = self._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
-        robust_task = (delta_T + self.eps) * sat
-        tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26
-        if N is not None:  # drive the null-space part of σ to zero too
-            sigma_N = N.dot(v - qd_r)
-            if self.null_boundary_layer > 0:
-                sw_N = sat_fn(sigma_N * self._inv_null_layer)
-            else:
-                sw_N = np.sign(sigma_N)
-            null_sw = beta * sw_N
-            tau -= N.dot(self.null_damping * sigma_N + null_sw)
-        st.z_prev, st.u_prev = z, y[sl.u]
-        st.z = y[sl.z_next]
-        if not diagnostics:
-            return tau, None
-        robust = -J.T.dot(robust_task)
-        if N is not None:
-            robust -= N.dot(null_sw)
-        m = self.m
-        x_d, xd_d, F_d = ref[:m], ref[m : 2 * m], ref[3 * m :]  # ref is fresh each tick
-        rb = st.reaching
-        assert rb is not None  # set by start()
-        return tau, Diagnostics(
-            float(t),
-            s,
-            z,
-            w[sl.e].copy(),
-            w[sl.xdot] - xd_d,
-            F - F_d,
-            x_d,
-            F_d,
-            delta_T,
-            robust,
-            v - qd_r,
-            qd_r,
-            qdd_r,
-            inv.sigma_bound,
-            rb.t_max,
-            rb.envelope_at(t - st.t0),
-            dt,
-            tau,
-            np.zeros(self.n),
-        )
+        deprecated("VSMRCController.tick_reference")
+        return self.tick(t, q, v, F, diagnostics)
 
     def hold_integrators(self) -> None:
         """Anti-windup (docs/derivations.md D16): the compensator's pure integrators (the axes

@@ -457,8 +457,8 @@ class ElasticWall(_Wall):
 
         With v_t = vel - (n·vel) n, f_t = μ f_n v_t / sqrt(|v_t|² + v_s²), so
         F = f_n n + g v_t = (f_n - g n·vel) n + g vel with g = μ f_n / sqrt(|v_t|² + v_s²),
-        compiled (:func:`~robust_impedance.loop.kernel.elastic_force`; :meth:`force_reference`
-        is the same in Python, the tests' reference).
+        compiled (:func:`~robust_impedance.loop.kernel.elastic_force`; tests/oracles.py states it
+        on Python floats, the tests' oracle).
         """
         return self._force_at(np.asarray(p, dtype=float), np.asarray(vel, dtype=float))
 
@@ -470,24 +470,11 @@ class ElasticWall(_Wall):
         return out
 
     def force_reference(self, p, vel) -> np.ndarray:
-        """:meth:`force` on Python floats (the compiled law's reference in the tests)."""
-        nx, ny, nz = self._n
-        px, py, pz = p.tolist()
-        depth = nx * px + ny * py + nz * pz - self._offset
-        frozen = self._frozen
-        if frozen is False or (depth <= 0.0 and frozen is None):
-            return _NO_FORCE
-        vx, vy, vz = vel.tolist()
-        vn = nx * vx + ny * vy + nz * vz
-        f_n = self.k_e * depth + self.b_e * vn
-        if f_n <= 0.0 and frozen is None:
-            return _NO_FORCE
-        g = 0.0
-        if self.mu != 0.0:
-            vt2 = max(vx * vx + vy * vy + vz * vz - vn * vn, 0.0)
-            g = self.mu * f_n / math.sqrt(vt2 + self.v_s * self.v_s)
-        c = f_n - g * vn
-        return np.array((c * nx + g * vx, c * ny + g * vy, c * nz + g * vz))
+        """Deprecated (until 0.4): :meth:`force` itself (its Python form is the tests' oracle,
+        tests/oracles.py).
+        """
+        deprecated("ElasticWall.force_reference")
+        return self.force(p, vel)
 
     def contact(self, ps, q, v):
         """Kinematics and the (state-determined) force at (q, q̇)."""
@@ -581,7 +568,7 @@ class RigidWall(_Wall):
         """q̈, λ, the force direction and the sign used, for the contact held (the KKT system
         of docs/derivations.md D10, friction folded in; the bilateral sign resolved):
         Pinocchio's calls, then :func:`~robust_impedance.loop.kernel.rigid_constraint`
-        (:meth:`constrained_reference` is the same in numpy, the tests' reference).
+        (tests/oracles.py states it in numpy, the tests' oracle).
         """
         placement, J, drift, a_free, Minv = _held_terms(ps, q, v, tau)
         a, direction = np.empty(v.shape[0]), np.empty(3)
@@ -592,34 +579,11 @@ class RigidWall(_Wall):
         return a, lam, direction, sign
 
     def constrained_reference(self, ps: PlantState, q, v, tau, sign: float):
-        """:meth:`_constrained` in numpy (the compiled law's reference in the tests).
-
-        The KKT system [[M, Jdᵀ], [Jn, 0]] [q̈; λ] = [τ - h; c] by its Schur complement: with
-        q̈_free = M⁻¹ (τ - h) (Pinocchio's ``aba``) and M⁻¹ (Pinocchio's ``computeMinverse``),
-        λ = (Jn q̈_free - c) / (Jn M⁻¹ Jdᵀ) and q̈ = q̈_free - M⁻¹ Jdᵀ λ (Jd = J'(n + s μ t̂)).
+        """Deprecated (until 0.4): :meth:`_constrained` itself (its numpy form is the tests'
+        oracle, tests/oracles.py).
         """
-        placement, J6, drift_acc, a_free, Minv = _held_terms(ps, q, v, tau)
-        J = J6[:3]
-        depth = self.penetration(placement.translation)
-        vel = J.dot(v)
-        n = self.normal
-        Jn = n.dot(J)
-        c = -n.dot(drift_acc) - 2.0 * self.omega * Jn.dot(v) - self.omega**2 * depth
-        MJn = Minv.dot(Jn)
-        slip = self._slip_direction(vel)
-        MJt = Minv.dot(slip.dot(J))
-        free_n = Jn.dot(a_free) - c
-
-        def solve(sgn):
-            mu = sgn * self.mu
-            lam = free_n / (Jn.dot(MJn) + mu * Jn.dot(MJt))
-            return a_free - (MJn + mu * MJt) * lam, lam, n + mu * slip  # so that the force is λ n + μ |λ| t̂
-
-        a, lam, direction = solve(sign)
-        if self.bilateral and lam * sign < 0.0 and self.mu > 0.0:  # λ changed sign: friction too
-            sign = -sign
-            a, lam, direction = solve(sign)
-        return a, float(lam), direction, sign
+        deprecated("RigidWall.constrained_reference")
+        return self._constrained(ps, q, v, tau, sign)
 
     def dynamics(self, ps, q, v, tau, mode=None, contact=None):
         """Constrained dynamics while in contact (free motion if a one-sided wall would pull)."""

@@ -153,8 +153,8 @@ def rigid_constraint(
 ) -> tuple[float, float]:  # pragma: no cover - compiled
     """The rigid wall's held contact after Pinocchio's calls (docs/derivations.md D10, D23).
 
-    ``RigidWall._constrained`` calls it; ``RigidWall.constrained_reference`` is its numpy form,
-    the tests' reference. From the contact point's Jacobian J ((6, n) or (3, n): its linear
+    ``RigidWall._constrained`` calls it; tests/oracles.py states it in numpy, the tests'
+    oracle. From the contact point's Jacobian J ((6, n) or (3, n): its linear
     rows), its classical acceleration drift (3,) and position (3,), q̇, q̈_free = M⁻¹ (τ - h)
     and M⁻¹, the Schur complement's
 
