@@ -19,255 +19,42 @@ as JSON with :func:`machine_description`.
 
 from __future__ import annotations
 
-import copy
 import functools
 import gc
-import os
-import platform
 import statistics
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
 
 from robust_impedance._checks import whole
-from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty
-from robust_impedance.arm.robot import load_robot
-from robust_impedance.controllers import Controller, VSMRCConfig, VSMRCController
+from robust_impedance.bench.cases import (  # noqa: F401 (the module's names, here as before the split)
+    TickCase,
+    _scenario_controller,
+    _ur5_controller,
+    tick_cases,
+    tick_reference_calls,
+)
+from robust_impedance.bench.timing import (  # noqa: F401 (the module's names, here as before the split)
+    LWA,
+    _loop_count,
+    _sequence,
+    bare_kinematics,
+    bare_regressors,
+    bare_terms,
+    machine_description,
+    median_time,
+    median_times,
+)
+from robust_impedance.controllers import Controller
 from robust_impedance.controllers.base import Diagnostics, task_inverse
-from robust_impedance.controllers.impedance import DesiredImpedance, compensator_gains
-from robust_impedance.controllers.references import Constant
-from robust_impedance.loop.simulation import simulate, software_versions
+from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios import build, load_scenario
 from robust_impedance.studies.scenarios.build import clear_design_cache
-
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def _loop_count(fn: Callable[[], object], min_sample: float) -> int:
-    """Calls of ``fn`` per sample so that a sample lasts at least ``min_sample`` seconds."""
-    number = 1
-    while True:
-        t = time.perf_counter()
-        for _ in range(number):
-            fn()
-        elapsed = time.perf_counter() - t
-        if elapsed >= min_sample or number >= 1 << 20:
-            return number
-        number *= 2 if elapsed <= 0 else max(2, min(10, int(min_sample / elapsed) + 1))
-
-
-def median_times(fns: dict[str, Callable[[], object]], repeat: int = 31, min_sample: float = 2e-3) -> dict[str, float]:
-    """Median time of one call of each function [s], sampled in turn (round robin) so that all
-    see the same machine conditions: ``repeat`` samples each, a sample being a loop lasting
-    ``min_sample`` seconds. ``repeat=1`` runs each function once (a smoke test, not a
-    measurement).
-    """
-    if repeat <= 1:
-        out = {}
-        for name, fn in fns.items():
-            t = time.perf_counter()
-            fn()
-            out[name] = time.perf_counter() - t
-        return out
-    for fn in fns.values():  # warm: a first call may load compiled code (numba's cache) or fill caches
-        for _ in range(3):
-            fn()
-    counts = {name: _loop_count(fn, min_sample) for name, fn in fns.items()}
-    samples: dict[str, list[float]] = {name: [] for name in fns}
-    for _ in range(repeat):
-        for name, fn in fns.items():
-            number = counts[name]
-            t = time.perf_counter()
-            for _ in range(number):
-                fn()
-            samples[name].append((time.perf_counter() - t) / number)
-    return {name: statistics.median(v) for name, v in samples.items()}
-
-
-def median_time(fn: Callable[[], object], repeat: int = 31, min_sample: float = 2e-3) -> float:
-    """Median time of one call of ``fn`` [s] (see :func:`median_times`)."""
-    return median_times({"fn": fn}, repeat, min_sample)["fn"]
-
-
-def machine_description() -> dict:
-    """Where the benchmark ran: CPU, cores, OS, Python and library versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "machine": platform.machine(),
-        "system": platform.platform(),
-        "versions": software_versions(),
-        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-    }
-
-
-# ---------------------------------------------------------------------- bare Pinocchio calls
-def bare_kinematics(model, data, frame_id: int, q, v, rotation: bool) -> Callable[[], None]:
-    """The task kinematics: joint Jacobians and their time variation, frame placement, J, J̇
-    (and log3 of the frame rotation for an orientation task).
-    """
-    if rotation:
-
-        def call():
-            pin.computeJointJacobiansTimeVariation(model, data, q, v)
-            M = pin.updateFramePlacement(model, data, frame_id)
-            pin.getFrameJacobian(model, data, frame_id, LWA)
-            pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
-            pin.log3(M.rotation)
-    else:
-
-        def call():
-            pin.computeJointJacobiansTimeVariation(model, data, q, v)
-            pin.updateFramePlacement(model, data, frame_id)
-            pin.getFrameJacobian(model, data, frame_id, LWA)
-            pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)
-
-    return call
-
-
-def bare_terms(model, data, q, v) -> Callable[[], None]:
-    """M, C, G: ``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``."""
-
-    def call():
-        pin.crba(model, data, q)
-        pin.computeCoriolisMatrix(model, data, q, v)
-        pin.computeGeneralizedGravity(model, data, q)
-
-    return call
-
-
-def bare_regressors(model, data, q, v, count: int) -> Callable[[], None]:
-    """``count`` joint torque regressor calls."""
-    a = np.full(model.nv, 0.1)
-
-    def call():
-        for _ in range(count):
-            pin.computeJointTorqueRegressor(model, data, q, v, a)
-
-    return call
-
-
-def _sequence(*calls: Callable[[], None]) -> Callable[[], None]:
-    def call():
-        for c in calls:
-            c()
-
-    return call
-
-
-# ---------------------------------------------------------------------- cases
-@dataclass
-class TickCase:
-    """One controller at one state: ``label`` (arm), ``bound``, controller and tick inputs."""
-
-    label: str
-    bound: str
-    controller: Controller
-    q: np.ndarray
-    v: np.ndarray
-    F: np.ndarray
-
-    @property
-    def robot(self):
-        return self.controller.robot
-
-
-def _scenario_controller(name: str, bound: str):
-    scn = load_scenario(name)
-    scn = copy.copy(scn)
-    scn.data = copy.deepcopy(scn.data)
-    scn.data.setdefault("controller", {})["bound"] = bound
-    return build(scn)
-
-
-def _ur5_controller(bound: str):
-    """A UR5 holding a 6-D pose impedance, with uncertain wrist masses and payload."""
-    robot = load_robot("ur5", task="pose")
-    q0 = np.array([0.3, -1.2, 1.6, -1.9, -1.57, 0.4])
-    unc = Uncertainty(
-        robot,
-        bodies={b: {"mass": Rel(0.2)} for b in ("wrist_1_link", "wrist_2_link", "wrist_3_link")},
-        payloads=[PayloadUncertainty(robot.frame, mass=(0.0, 2.0))],
-    )
-    x0 = robot.terms(q0, np.zeros(6)).x
-    imp = DesiredImpedance(
-        np.diag([2.0] * 3 + [1.0] * 3),
-        np.diag([60.0] * 3 + [30.0] * 3),
-        np.diag([450.0] * 3 + [225.0] * 3),
-        np.eye(6),
-        Constant(x0),
-    )
-    gains = compensator_gains(imp, -10.0 * np.eye(6))
-    config = VSMRCConfig(
-        gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, bound=bound
-    )
-    ctl = VSMRCController(unc.nominal_robot(), imp, config, unc)
-    return ctl, q0
-
-
-def tick_cases(arms=("two_link", "ur5", "panda"), bounds=("lumped", "composed"), seed: int = 0) -> list[TickCase]:
-    """Controllers of the benchmark: the paper elastic scenario (two-link), a UR5 pose task, and
-    the Panda wall scenario (fingers locked), each with the lumped and the composed bound, at a
-    moving state near the scenario's start.
-    """
-    rng = np.random.default_rng(seed)
-    out = []
-    for arm in arms:
-        for bound in bounds:
-            if arm == "two_link":
-                b = _scenario_controller("paper_elastic", bound)
-                ctl, q0 = b.controller, b.q0
-            elif arm == "panda":
-                b = _scenario_controller("panda_wall", bound)
-                ctl, q0 = b.controller, b.q0
-            elif arm == "ur5":
-                ctl, q0 = _ur5_controller(bound)
-            else:
-                raise ValueError(f"unknown arm {arm!r}; valid: two_link, ur5, panda")
-            n, m = ctl.n, ctl.m
-            q = q0 + rng.uniform(-0.05, 0.05, n)
-            v = rng.uniform(-0.3, 0.3, n)
-            F = rng.uniform(-5.0, 5.0, m)
-            ctl.reset(0.0, q, v, F)
-            out.append(TickCase(arm, bound, ctl, q, v, F))
-    return out
-
-
-def tick_reference_calls(case: TickCase) -> dict[str, Callable[[], None]]:
-    """The bare Pinocchio calls of one tick: ``mcgj`` (M, C, G, J, J̇ only), ``terms`` (those
-    plus the bound's regressor calls: the straightforward tick's) and ``own`` (the calls this
-    library's tick makes), see the module docstring.
-    """
-    robot = case.robot
-    model, data = robot.model, robot.model.createData()
-    n = robot.n
-    rot = robot.task.has_rotation
-    kin = bare_kinematics(model, data, robot.frame_id, case.q, case.v, rot)
-    regs_terms = 3 if case.bound == "lumped" else 3 * n + 1
-    mcgj = _sequence(kin, bare_terms(model, data, case.q, case.v))
-    terms = _sequence(mcgj, bare_regressors(model, data, case.q, case.v, regs_terms))
-    spec = case.controller.loop_spec()  # the controller's own regressor model, made the same way
-    rm = spec.uncertainty.model_for(spec.robot) if spec is not None and spec.uncertainty is not None else None
-    if case.bound == "composed" and rm is not None and rm.method == "models":
-        # M, C, G of the nominal model and of one stepped model per uncertain coordinate
-        own = _sequence(kin, *[bare_terms(model, data, case.q, case.v)] * rm.model_count)
-    else:
-        own = _sequence(kin, bare_regressors(model, data, case.q, case.v, 2 if case.bound == "lumped" else 3 * n + 1))
-    return {"mcgj": mcgj, "terms": terms, "own": own}
 
 
 def bench_ticks(
@@ -398,7 +185,6 @@ def bench_bounds(repeat: int = 31, arms=("two_link", "ur5", "panda"), progress=N
     return rows
 
 
-# ---------------------------------------------------------------------- simulation
 _SIM_METRICS = ("e_peak", "e_rms", "force_error_settled", "tau_peak", "s_peak")
 
 
@@ -568,7 +354,6 @@ def bench_lumped_vs_composed(scenario: str = "paper_elastic", duration: float | 
     }
 
 
-# ---------------------------------------------------------------------- all of it
 def bench_realtime(ticks: int = 10_000, arm: str = "panda", bound: str = "lumped") -> dict:
     """Single ticks as a 1 kHz loop sees them: the median, p99, p99.9 and the largest of
     ``ticks`` calls [µs] after 2000 warm-up ticks (the first loads the compiled code), with
@@ -692,6 +477,8 @@ TICK_COLUMNS = [
     ("bare_own_us", "bare own [us]", "{:.1f}"),
     ("ratio_own", "ratio own", "{:.2f}"),
 ]
+
+
 BOUNDS_COLUMNS = [
     ("arm", "arm", "{}"),
     ("n", "n", "{}"),
@@ -709,6 +496,8 @@ BOUNDS_COLUMNS = [
     ("ratio_composed_allterms", "composed/allTerms", "{:.1f}"),
     ("ratio_lumped_allterms", "lumped/allTerms", "{:.1f}"),
 ]
+
+
 SIM_COLUMNS = [
     ("scenario", "scenario", "{}"),
     ("simulated_s", "simulated [s]", "{:.2f}"),
