@@ -132,3 +132,17 @@ def test_the_kernels_numpy_twins_moved_to_the_tests_and_their_old_methods_still_
     p, vel = np.array([1.01, 0.0, 0.0]), np.array([0.0, 0.1, 0.0])
     with pytest.warns(RobustImpedanceDeprecationWarning, match="force_reference"):
         np.testing.assert_array_equal(wall.force_reference(p, vel), wall.force(p, vel))
+
+
+def test_the_conditions_positional_form_is_the_loop_setting_form(paper):
+    from robust_impedance.analysis.conditions import LoopSetting, _certified_range, conditions, controller_gains
+
+    spec = paper.controller.loop_spec()
+    irange, _ = _certified_range(spec.robot, spec.uncertainty, [paper.q0], spec.certify_box)
+    dT = np.full(spec.m, 2.0)
+    loop = LoopSetting(spec.period, dT, 0.0, 1, 4000.0, (), 0)
+    typed = conditions(irange, spec.impedance, spec.gains, controller_gains(spec), loop)
+    with pytest.warns(RobustImpedanceDeprecationWarning, match="conditions"):
+        old = conditions(irange, spec.impedance, spec.gains, controller_gains(spec), spec.period, dT, 0.0, 1, 4000.0)
+    assert [(c.name, c.value, c.holds) for c in typed] == [(c.name, c.value, c.holds) for c in old]
+    assert {c.name for c in typed} >= {"s loop", "force path axis 0", "contact sampling axis 0"}

@@ -66,6 +66,10 @@ DEPRECATED: dict[str, tuple[str, str]] = {
         "integration=Integration(...))",
         "0.4",
     ),
+    "conditions(irange, impedance, comp, gains, period, delta_T_max, ...)": (
+        "conditions(irange, impedance, comp, gains, LoopSetting(period, delta_T_max, beta_max, ...))",
+        "0.4",
+    ),
     "VSMRCController.tick_reference": ("tick (the numpy tick is the tests' oracle, tests/oracles.py)", "0.4"),
     "ElasticWall.force_reference": ("force (its Python form is the tests' oracle)", "0.4"),
     "RigidWall.constrained_reference": (

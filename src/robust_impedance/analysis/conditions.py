@@ -10,7 +10,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,7 @@ import numpy.typing as npt
 from robust_impedance.analysis.inertia_range import InertiaRange, InertiaSample, inertia_range
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
+from robust_impedance.compat import keyword_form, legacy_arguments
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.impedance import CompensatorGains, DesiredImpedance
 from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, register_start_check
@@ -316,29 +317,70 @@ def _margin_value(lo: float, hi: float) -> float:
     return max(lo, 1.0 / hi if hi > 0 else math.inf)
 
 
+class LoopSetting(NamedTuple):
+    """The sampled loop the conditions are for.
+
+    Attributes:
+        period: The control period T [s].
+        delta_T_max: The largest δT per task axis (m,) [N].
+        beta_max: The largest null-space bound β (n,) [N m].
+        delay: Age of the force reading [ticks].
+        stiffness: The contact stiffness of the force path [N/m] (None: no contact; inf: rigid).
+        constrained: Task axes a bilateral wall holds (the s loop is the constrained one there).
+        state_delay: Age of the joint readings [ticks] (the s and null-space loops).
+    """
+
+    period: float
+    delta_T_max: np.ndarray
+    beta_max: npt.ArrayLike = 0.0
+    delay: int = 1
+    stiffness: float | None = None
+    constrained: Sequence[int] = ()
+    state_delay: int = 0
+
+
+_LEGACY_CONDITIONS = ("irange", "impedance", "comp", "gains", *LoopSetting._fields)
+
+
+def _conditions_is_new(args: tuple, kwargs: dict) -> bool:
+    return (len(args) == 5 and isinstance(args[4], LoopSetting)) or isinstance(kwargs.get("loop"), LoopSetting)
+
+
+def _conditions_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    given = legacy_arguments("conditions", _LEGACY_CONDITIONS, args, kwargs)
+    given["period"] = given.pop("period")
+    head = tuple(given.pop(k) for k in ("irange", "impedance", "comp", "gains"))
+    return (*head, LoopSetting(**given)), {}
+
+
+@keyword_form(
+    "conditions(irange, impedance, comp, gains, period, delta_T_max, ...)", _conditions_is_new, _conditions_translate
+)
 def conditions(
-    irange: InertiaRange,
-    impedance: DesiredImpedance,
-    comp: CompensatorGains,
-    gains: Gains,
-    period: float,
-    delta_T_max: np.ndarray,
-    beta_max: npt.ArrayLike,
-    delay: int = 1,
-    stiffness: float | None = None,
-    constrained: Sequence[int] = (),
-    state_delay: int = 0,
+    irange: InertiaRange, impedance: DesiredImpedance, comp: CompensatorGains, gains: Gains, loop: LoopSetting
 ) -> list[Condition]:
     """The loop-rate conditions (docs/derivations.md D15) for given gains. Each condition's
     value is 1/c*, c* the factor its loop's gains could be scaled by before the sampled loop
-    goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value. ``constrained``:
-    task axes a bilateral wall holds (the s loop is the constrained one there).
-    ``state_delay``: age of the joint readings [ticks] (the s and null-space loops).
+    goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value. ``loop``: the
+    period, the bounds, the readings' ages, the contact and the constrained axes
+    (:class:`LoopSetting`). The 0.2 form with those as arguments still works (deprecated).
     """
-    T = period
+    out, K = _s_loop(irange, comp, gains, loop)
+    out += _null_loop(irange, gains, loop)
+    if loop.stiffness is not None:
+        for f in impedance.force_axes or ():
+            out += _force_axis(f, irange, impedance, comp, gains, loop, K)
+    return out
+
+
+def _s_loop(
+    irange: InertiaRange, comp: CompensatorGains, gains: Gains, loop: LoopSetting
+) -> tuple[list[Condition], np.ndarray]:
+    """The s loop's condition per task axis, and the total gain K it is about."""
+    T, constrained, state_delay = loop.period, loop.constrained, loop.state_delay
     out: list[Condition] = []
     layer = np.asarray(gains.boundary_layer, dtype=float)
-    push = np.asarray(delta_T_max, dtype=float) + gains.eps
+    push = np.asarray(loop.delta_T_max, dtype=float) + gains.eps
     Kv = comp.F1 + comp.F2 @ comp.Kvz
     if np.any((layer == 0) & (push > 0)):
         axes = np.flatnonzero((layer == 0) & (push > 0)).tolist()
@@ -386,115 +428,138 @@ def conditions(
                 fix,
             )
         )
-    if not math.isnan(irange.null_lo):
-        beta = np.asarray(beta_max, dtype=float)
-        layer_n = gains.null_boundary_layer
+    return out, K
 
-        def null_gain(smp: InertiaSample) -> float:  # T λ_max(Zᵀ M⁻¹ Z Zᵀ K_N Z), K_N = D_N + diag(β)/Δ_N
-            assert smp.null_basis is not None and smp.null_inv is not None
-            Z = smp.null_basis
-            KN = gains.null_damping * np.eye(Z.shape[1])
-            if layer_n > 0:
-                KN = KN + Z.T @ (np.broadcast_to(beta, (Z.shape[0],))[:, None] * Z) / layer_n
-            return float(np.max(np.abs(np.linalg.eigvals(T * smp.null_inv @ KN))))
 
-        worst = max(null_gain(smp) for smp in irange.samples if smp.light and smp.null_basis is not None)
-        cn = state_limit(state_delay) / worst if worst > 0 else math.inf
-        fix = None
-        if not cn > 1.0:
-            f = 0.8 * cn
-            fix = (
-                f"scale D_N and β/Δ_N by {f:.3g}: null_damping = {gains.null_damping * f:.4g}, "
-                f"null_boundary_layer = {layer_n / f:.4g} (or design = 'auto')"
+def _null_loop(irange: InertiaRange, gains: Gains, loop: LoopSetting) -> list[Condition]:
+    """The null-space loop's condition of a redundant arm (none for a square one)."""
+    T, state_delay = loop.period, loop.state_delay
+    if math.isnan(irange.null_lo):
+        return []
+    beta = np.asarray(loop.beta_max, dtype=float)
+    layer_n = gains.null_boundary_layer
+
+    def null_gain(smp: InertiaSample) -> float:  # T λ_max(Zᵀ M⁻¹ Z Zᵀ K_N Z), K_N = D_N + diag(β)/Δ_N
+        assert smp.null_basis is not None and smp.null_inv is not None
+        Z = smp.null_basis
+        KN = gains.null_damping * np.eye(Z.shape[1])
+        if layer_n > 0:
+            KN = KN + Z.T @ (np.broadcast_to(beta, (Z.shape[0],))[:, None] * Z) / layer_n
+        return float(np.max(np.abs(np.linalg.eigvals(T * smp.null_inv @ KN))))
+
+    worst = max(null_gain(smp) for smp in irange.samples if smp.light and smp.null_basis is not None)
+    cn = state_limit(state_delay) / worst if worst > 0 else math.inf
+    fix = None
+    if not cn > 1.0:
+        f = 0.8 * cn
+        fix = (
+            f"scale D_N and β/Δ_N by {f:.3g}: null_damping = {gains.null_damping * f:.4g}, "
+            f"null_boundary_layer = {layer_n / f:.4g} (or design = 'auto')"
+        )
+    return [
+        Condition(
+            "null-space loop",
+            1.0 / cn,
+            1.0,
+            cn > 1.0,
+            f"T λ_max(Zᵀ M⁻¹ Z · Zᵀ (D_N + β/Δ_N) Z) < {state_limit(state_delay):.3g} over the null space Z of J",
+            fix,
+        )
+    ]
+
+
+def _force_axis(
+    f: int,
+    irange: InertiaRange,
+    impedance: DesiredImpedance,
+    comp: CompensatorGains,
+    gains: Gains,
+    loop: LoopSetting,
+    K: np.ndarray,
+) -> list[Condition]:
+    """The force path's conditions on force axis f: the contact's sampling, the feed-through,
+    the compensator's integral of the force error.
+    """
+    T, delay, stiffness = loop.period, loop.delay, loop.stiffness
+    assert stiffness is not None
+    layer = np.asarray(gains.boundary_layer, dtype=float)
+    A_d = np.diag(comp.A)
+    out: list[Condition] = []
+    g = k = 0.0
+    for smp in irange.samples:
+        if not smp.light:
+            continue
+        c_ = _stiff_factor(stiffness, T, 1.0 / smp.Lambda_inv[f, f])
+        g = max(g, c_ * float((smp.Lambda_hat @ comp.F2 @ comp.Kfz)[f, f]))
+        k = max(k, c_ * float(K[f, f] * comp.F2[f, f]))
+    phi = math.exp(A_d[f] * T)
+    gk = (T if A_d[f] == 0 else (phi - 1.0) / A_d[f]) * float(comp.Kfz[f, f])
+    # the feed-through alone (K apart: the next condition): e_k = (1 - g) e_(k-d), stable
+    # while |1 - g| < 1 whatever the delay: M_m could be divided by c* = 2/g
+    cf = 2.0 / g if g > 0 else math.inf
+    fix = None
+    if not cf > 1.0:
+        scale = 1.0 / (0.8 * cf)
+        fix = (
+            f"raise M_m on this axis by {scale:.3g}x (to {impedance.Mm[f, f] * scale:.4g}, "
+            f"B_m and K_m with it) or design = 'auto'"
+        )
+    if math.isfinite(stiffness):
+        wT = T * math.sqrt((stiffness + impedance.Km[f, f]) / impedance.Mm[f, f])
+        fix_c = None
+        if not wT < CONTACT_LIMIT:
+            s_need = (
+                stiffness / (impedance.Mm[f, f] * ((0.8 * CONTACT_LIMIT / T) ** 2) - impedance.Km[f, f])
+                if (0.8 * CONTACT_LIMIT / T) ** 2 * impedance.Mm[f, f] > impedance.Km[f, f]
+                else math.inf
             )
+            fix_c = f"raise M_m on axis {f} by {s_need:.3g}x (B_m and K_m with it), or design = 'auto'"
         out.append(
             Condition(
-                "null-space loop",
-                1.0 / cn,
+                f"contact sampling axis {f}",
+                wT / CONTACT_LIMIT,
                 1.0,
-                cn > 1.0,
-                f"T λ_max(Zᵀ M⁻¹ Z · Zᵀ (D_N + β/Δ_N) Z) < {state_limit(state_delay):.3g} over the null space Z of J",
-                fix,
+                wT < CONTACT_LIMIT,
+                f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
+                + (
+                    "sampled with a one-tick-old force)"
+                    if delay <= 1
+                    else f"sampled: the limit is a one-tick-old force's, this reading is {delay} ticks old; "
+                    "the certificate decides)"
+                ),
+                fix_c,
             )
         )
-    if stiffness is not None:
-        A_d = np.diag(comp.A)
-        for f in impedance.force_axes or ():
-            g = k = 0.0
-            for smp in irange.samples:
-                if not smp.light:
-                    continue
-                c_ = _stiff_factor(stiffness, T, 1.0 / smp.Lambda_inv[f, f])
-                g = max(g, c_ * float((smp.Lambda_hat @ comp.F2 @ comp.Kfz)[f, f]))
-                k = max(k, c_ * float(K[f, f] * comp.F2[f, f]))
-            phi = math.exp(A_d[f] * T)
-            gk = (T if A_d[f] == 0 else (phi - 1.0) / A_d[f]) * float(comp.Kfz[f, f])
-            # the feed-through alone (K apart: the next condition): e_k = (1 - g) e_(k-d), stable
-            # while |1 - g| < 1 whatever the delay: M_m could be divided by c* = 2/g
-            cf = 2.0 / g if g > 0 else math.inf
-            fix = None
-            if not cf > 1.0:
-                scale = 1.0 / (0.8 * cf)
-                fix = (
-                    f"raise M_m on this axis by {scale:.3g}x (to {impedance.Mm[f, f] * scale:.4g}, "
-                    f"B_m and K_m with it) or design = 'auto'"
-                )
-            if math.isfinite(stiffness):
-                wT = T * math.sqrt((stiffness + impedance.Km[f, f]) / impedance.Mm[f, f])
-                fix_c = None
-                if not wT < CONTACT_LIMIT:
-                    s_need = (
-                        stiffness / (impedance.Mm[f, f] * ((0.8 * CONTACT_LIMIT / T) ** 2) - impedance.Km[f, f])
-                        if (0.8 * CONTACT_LIMIT / T) ** 2 * impedance.Mm[f, f] > impedance.Km[f, f]
-                        else math.inf
-                    )
-                    fix_c = f"raise M_m on axis {f} by {s_need:.3g}x (B_m and K_m with it), or design = 'auto'"
-                out.append(
-                    Condition(
-                        f"contact sampling axis {f}",
-                        wT / CONTACT_LIMIT,
-                        1.0,
-                        wT < CONTACT_LIMIT,
-                        f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
-                        + (
-                            "sampled with a one-tick-old force)"
-                            if delay <= 1
-                            else f"sampled: the limit is a one-tick-old force's, this reading is {delay} ticks old; "
-                            "the certificate decides)"
-                        ),
-                        fix_c,
-                    )
-                )
-            out.append(
-                Condition(
-                    f"force path axis {f}",
-                    1.0 / cf,
-                    1.0,
-                    cf > 1.0,
-                    f"e_k = (1 - g) e_(k-{max(delay, 1)}) - K z_k stable, g = Λ̂/M_m <= {g:.3g}",
-                    fix,
-                )
-            )
-            # the compensator's integral of the force error fed back through K: a gain limit
-            _, ck = gain_margin(lambda c, g=g, k=k, p=phi, gk=gk: _force_radius(g, c * k, p, gk, delay))
-            fix_k = None
-            if not ck > 1.0:
-                fk = 0.8 * ck
-                fix_k = (
-                    f"scale D and the switching gain (δT+ε)/Δ on axis {f} by {fk:.3g}: D = {gains.D[f] * fk:.4g}, "
-                    f"boundary_layer = {layer[f] / fk if layer[f] > 0 else 0.0:.4g} (or design = 'auto')"
-                )
-            out.append(
-                Condition(
-                    f"force integrator axis {f}",
-                    1.0 / ck,
-                    1.0,
-                    ck > 1.0,
-                    f"the same loop with K = D + (δT+ε)/Δ <= {k:.4g} on the axis "
-                    f"(K γ K_fz against g: the compensator's integral of the force error)",
-                    fix_k,
-                )
-            )
+    out.append(
+        Condition(
+            f"force path axis {f}",
+            1.0 / cf,
+            1.0,
+            cf > 1.0,
+            f"e_k = (1 - g) e_(k-{max(delay, 1)}) - K z_k stable, g = Λ̂/M_m <= {g:.3g}",
+            fix,
+        )
+    )
+    # the compensator's integral of the force error fed back through K: a gain limit
+    _, ck = gain_margin(lambda c, g=g, k=k, p=phi, gk=gk: _force_radius(g, c * k, p, gk, delay))
+    fix_k = None
+    if not ck > 1.0:
+        fk = 0.8 * ck
+        fix_k = (
+            f"scale D and the switching gain (δT+ε)/Δ on axis {f} by {fk:.3g}: D = {gains.D[f] * fk:.4g}, "
+            f"boundary_layer = {layer[f] / fk if layer[f] > 0 else 0.0:.4g} (or design = 'auto')"
+        )
+    out.append(
+        Condition(
+            f"force integrator axis {f}",
+            1.0 / ck,
+            1.0,
+            ck > 1.0,
+            f"the same loop with K = D + (δT+ε)/Δ <= {k:.4g} on the axis "
+            f"(K γ K_fz against g: the compensator's integral of the force error)",
+            fix_k,
+        )
+    )
     return out
 
 
@@ -575,11 +640,7 @@ def check(
     if box is None:
         box = spec.certify_box
     irange, names = _certified_range(spec.robot, spec.uncertainty, configurations, box)
-    conds = conditions(
-        irange,
-        spec.impedance,
-        spec.gains,
-        controller_gains(spec),
+    loop = LoopSetting(
         spec.period,
         np.broadcast_to(np.asarray(delta_T_max, dtype=float), (spec.m,)),
         np.asarray(beta_max, dtype=float),
@@ -588,6 +649,7 @@ def check(
         spec.constrained_axes,
         state_delay,
     )
+    conds = conditions(irange, spec.impedance, spec.gains, controller_gains(spec), loop)
     return CheckReport(conds, spec.period, delay, stiffness, names, irange, state_delay)
 
 

@@ -19,6 +19,7 @@ from robust_impedance.analysis.conditions import (
     CONTACT_LIMIT,
     CheckReport,
     Gains,
+    LoopSetting,
     Verdict,
     _certified_range,
     _s_radius,
@@ -347,9 +348,9 @@ def design(
     def gains_of(K: np.ndarray) -> Gains:
         return Gains(share * K, eps, (dT + eps) / ((1.0 - share) * K), null_damping, null_layer)
 
-    setting_ = (T, path.beta_max, config.delay, config.stiffness, held, config.state_delay)
+    loop = LoopSetting(T, dT, path.beta_max, config.delay, config.stiffness, held, config.state_delay)
     gains = gains_of(K)
-    conds = conditions(irange, imp, comp, gains, setting_[0], dT, *setting_[1:])
+    conds = conditions(irange, imp, comp, gains, loop)
     if config.stiffness is not None:  # the force integrator's gain limit on each force axis, with the margin
         cut = np.ones(m)
         for c_ in conds:
@@ -358,13 +359,13 @@ def design(
         if np.any(cut < 1.0):
             K = K * cut
             gains = gains_of(K)
-            conds = conditions(irange, imp, comp, gains, setting_[0], dT, *setting_[1:])
+            conds = conditions(irange, imp, comp, gains, loop)
     s_loop = next(c for c in conds if c.name == "s loop")
     if not s_loop.holds:  # the full matrix loop: scale into its stable range
         c = _stable_scale(irange, comp, gains, dT, held, T, config.state_delay)
         gains = Gains(gains.D * c, eps, gains.boundary_layer / c, null_damping, null_layer)
         K = K * c
-        conds = conditions(irange, imp, comp, gains, setting_[0], dT, *setting_[1:])
+        conds = conditions(irange, imp, comp, gains, loop)
     report = CheckReport(conds, T, config.delay, config.stiffness, names, irange, config.state_delay)
     return Design(gains, scale, report, K)
 
