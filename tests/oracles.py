@@ -84,7 +84,7 @@ def tick(
         sat = switching(s, ctl._layer)
         pos = ctl._layer > 0
         sat[pos] = sat_fn(y[sl.s_scaled][pos])
-    tau_model, delta_T, beta = ctl._model_and_bounds(t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq)
+    tau_model, delta_T, beta = ctl._model_and_bounds(t, q, v, (J, Jp, Jdot, N), (qd_r, qdd_r, xd_eq, xdd_eq))
     robust_task = (delta_T + ctl.eps) * sat
     tau = tau_model + J.T.dot(y[sl.force_term] - robust_task)  # eq 26
     if N is not None:  # drive the null-space part of σ to zero too

@@ -403,19 +403,9 @@ class VSMRCController(Controller):
         if run_check is None:
             return
         inv = task_inverse(terms.J, self.min_singular_value, q)
-        _, dT, _ = self._model_and_bounds(
-            t,
-            q,
-            v,
-            terms.J,
-            inv.Jp,
-            terms.Jdot,
-            inv.N,
-            np.zeros(self.n),
-            np.zeros(self.n),
-            np.zeros(self.m),
-            np.zeros(self.m),
-        )
+        zn, zm = np.zeros(self.n), np.zeros(self.m)
+        kinematics = (terms.J, inv.Jp, terms.Jdot, inv.N)
+        _, dT, _ = self._model_and_bounds(t, q, v, kinematics, (zn, zn, zm, zm))
         run_check(self.loop_spec(), q, dT, self.strict)
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
@@ -467,8 +457,7 @@ class VSMRCController(Controller):
         Returns:
             τ (n,) [N m] and, with ``diagnostics``, the tick's :class:`Diagnostics`.
         """
-        m, n = self.m, self.n
-        robot = self.robot
+        m, robot = self.m, self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
         ref = self.reference_block(t)
         st = self.state
@@ -483,7 +472,7 @@ class VSMRCController(Controller):
             land[3 : 3 + m] = st.s_last
         else:
             land[0] = -1.0
-        y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
+        y = self._y
         position, rotation = placement.translation, placement.rotation
         if task_space.frame is not None:  # the task's frame (D24)
             position, rotation = task_space.to_frame(position, rotation)
@@ -501,6 +490,20 @@ class VSMRCController(Controller):
             task_inverse(J, msv, q)
             if not math.isfinite(frob):
                 raise SingularJacobianError(f"task Jacobian is singular at q = {np.round(q, 4).tolist()}")
+        tau = self._torque(t, q, v, J, Jdot)
+        sl = self._sl
+        st.z_prev, st.u_prev = z, y[sl.u].copy()
+        st.z = y[sl.z_next].copy()
+        if not diagnostics:
+            return tau, None
+        return tau, self._diagnostics(t, ref, F, J, v, z, frob, tau)
+
+    def _torque(self, t: float, q: np.ndarray, v: np.ndarray, J: np.ndarray, Jdot: np.ndarray) -> np.ndarray:
+        """τ of eq 26 (n,) [N m] from the tick's references in the buffers: the model's torque
+        and the robust terms, by the bound's compiled path.
+        """
+        n, robot = self.n, self.robot
+        y, Jp, N, qd_r, qdd_r, up, um = self._y, self._Jp, self._N, self._qd_r, self._qdd_r, self._up, self._um
         tau = np.empty(n)
         df = self._no_df
         if self._has_disturbance:
@@ -527,38 +530,36 @@ class VSMRCController(Controller):
             else:
                 M, C, G, dM, dC, dG = rm.composed(q, v)
             kernel.composed_torque(M, C, G, dM, dC, dG, J, Jdot, v, self._scratch, *common, tau)
-        sl = self._sl
-        st.z_prev, st.u_prev = z, y[sl.u].copy()
-        st.z = y[sl.z_next].copy()
-        if not diagnostics:
-            return tau, None
+        return tau
+
+    def _diagnostics(self, t, ref, F, J, v, z, frob, tau) -> Diagnostics:
+        """The tick's :class:`Diagnostics`, views of its fresh record and reference block."""
+        m, n, st = self.m, self.n, self.state
+        dt = st.interval
         d = kernel.diagnostics(self._scratch, ref, F, J, v)
         r = 5 * m
         rb = st.reaching
         assert rb is not None  # set by start()
-        return (
-            tau,
-            Diagnostics(  # views of the fresh record d and of the fresh reference block
-                float(t),
-                d[:m],
-                z,
-                d[m : 2 * m],
-                d[2 * m : 3 * m],
-                d[3 * m : 4 * m],
-                ref[:m],
-                ref[3 * m :],
-                d[4 * m : r],
-                d[r : r + n],
-                d[r + n : r + 2 * n],
-                d[r + 2 * n : r + 3 * n],
-                d[r + 3 * n : r + 4 * n],
-                1.0 / math.sqrt(frob) if frob > 0 else math.inf,
-                rb.t_max,
-                rb.envelope_at(t - st.t0),
-                dt,
-                tau,  # commanded; nothing limited yet (the actuator limits replace these two when they act)
-                d[r + 4 * n :],
-            ),
+        return Diagnostics(  # views of the fresh record d and of the fresh reference block
+            float(t),
+            d[:m],
+            z,
+            d[m : 2 * m],
+            d[2 * m : 3 * m],
+            d[3 * m : 4 * m],
+            ref[:m],
+            ref[3 * m :],
+            d[4 * m : r],
+            d[r : r + n],
+            d[r + n : r + 2 * n],
+            d[r + 2 * n : r + 3 * n],
+            d[r + 3 * n : r + 4 * n],
+            1.0 / math.sqrt(frob) if frob > 0 else math.inf,
+            rb.t_max,
+            rb.envelope_at(t - st.t0),
+            dt,
+            tau,  # commanded; nothing limited yet (the actuator limits replace these two when they act)
+            d[r + 4 * n :],
         )
 
     def tick_reference(
@@ -597,10 +598,13 @@ class VSMRCController(Controller):
         self._zoh_cache = (dt, Phi, Gamma)
         return Phi, Gamma
 
-    def _model_and_bounds(self, t, q, v, J, Jp, Jdot, N, qd_r, qdd_r, xd_eq, xdd_eq):
+    def _model_and_bounds(self, t, q, v, kinematics, reference):
         """τ̂ = M̂ q̈_r + Ĉ q̇_r + Ĝ (n,), δT (m,) for the task part and β (n,) for the
-        null-space part (None if J is square), from one set of regressor calls.
+        null-space part (None if J is square), from one set of regressor calls:
+        ``kinematics`` = (J, J⁺, J̇, N), ``reference`` = (q̇_r, q̈_r, ẋ_eq, ẍ_eq).
         """
+        _, Jp, Jdot, N = kinematics
+        qd_r, qdd_r, xd_eq, xdd_eq = reference
         unc = self.uncertainty
         if unc is None:
             tau = self.robot.model_torque(q, v, qdd_r, qd_r)

@@ -168,7 +168,7 @@ def _controller(
             if given:
                 picks = ", ".join(DESIGNED_GAINS)
                 raise scn.error("[controller] design", f"'auto' picks {picks}; do not give {given} too")
-            ctl, gains = _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0)
+            ctl, gains = _designed_controller(scn, kind, nominal, imp, unc, (A, F1, F2), common, env, q0, v0)
             return ctl, gains
         gains = compensator_gains(imp, A, F1, F2)
         uncertainty = common.pop("uncertainty")

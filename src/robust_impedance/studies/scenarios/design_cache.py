@@ -47,10 +47,11 @@ def force_path_stiffness(scn: Scenario, env: Environment | None) -> float | None
     return contact_stiffness(env)
 
 
-def _designed_controller(scn, kind, nominal, imp, unc, A, F1, F2, common, env, q0, v0):
+def _designed_controller(scn, kind, nominal, imp, unc, compensator, common, env, q0, v0):
     """``design = "auto"``: gains for the loop rate (:func:`~robust_impedance.studies.designed.designed_controller`),
-    sized on the scenario's own run on the controller's model.
+    sized on the scenario's own run on the controller's model. ``compensator``: (A, F1, F2).
     """
+    A, F1, F2 = compensator
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
     common.setdefault("certify", scn.get("controller", "certify"))
