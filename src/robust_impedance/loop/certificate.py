@@ -38,6 +38,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -323,6 +324,60 @@ def _legacy_form(what: str, names: Sequence[str], own: Sequence[str]) -> tuple[C
     return is_new, translate
 
 
+def _plant_makers(
+    period: float, env: Environment, substeps: int, plant_factory: Callable[[Robot], Plant] | None
+) -> tuple[Callable[[Robot], Plant], Callable[[Robot], Plant]]:
+    """The plants a certificate linearises on (``substeps`` RK4 steps a period), and those its
+    vertices' own runs take: those runs only find the states where the mode changes (each state
+    is then linearised on the first kind), for which one RK4 step a period suffices.
+    """
+    if plant_factory is not None:
+        return plant_factory, plant_factory
+    return (
+        lambda robot: PinocchioPlant(robot, env, max_step=period / substeps),
+        lambda robot: PinocchioPlant(robot, env, max_step=period),
+    )
+
+
+def _checked_points(points: Any) -> int | Sequence[LoopPoint] | Certificate:
+    """``certify``'s ``points``, checked: a count, a certificate's points or a certificate."""
+    if isinstance(points, Certificate):
+        return points
+    if not isinstance(points, (int, np.integer)) or isinstance(points, bool):
+        if not isinstance(points, Sequence) or not all(isinstance(p, LoopPoint) for p in points):
+            raise ConfigurationError(
+                f"points must be a count >= 0, a certificate's LoopPoints or a Certificate, got {points!r:.80}"
+            )
+        return points
+    return whole(points, "points", 0, 10000)
+
+
+def _model_points(
+    controller: Controller, case: CertificateCase, points: Any, make: Callable[[Robot], Plant]
+) -> tuple[list[LoopPoint], list[str], tuple[tuple[str, int], ...], str | None, dict]:
+    """The operating points on the model's run (or those given): the points, their events, the
+    run's sequence of modes and phases, why it stopped early (or None), and a certificate's
+    plants' own points.
+    """
+    model, q0, v0, duration, delays = case.model, case.q0, case.v0, case.duration, case.delays
+    stopped = None
+    given: dict[str, tuple[tuple[str, LoopPoint], ...]] = {}
+    if isinstance(points, Certificate):
+        pts, events = list(points.points), list(points.events) or [""] * len(points.points)
+        given = dict(points.plant_points)
+        sequence: tuple[tuple[str, int], ...] = points.sequence
+    elif isinstance(points, int):
+        if points == 0:
+            pts, stopped = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, 0)
+            events, sequence = ["start"] * len(pts), ()
+        else:
+            run = event_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, case.settle_time)
+            pts, events, sequence, stopped = list(run.points), list(run.events), run.sequence, run.stopped
+    else:
+        pts, events, sequence = list(points), [""] * len(points), ()
+    return pts, events, sequence, stopped, given
+
+
 @keyword_form(
     "certify(controller, model, plants, environment, q0, ...)",
     *_legacy_form("certify", _LEGACY_CERTIFY, ("points", "plant_factory", "progress")),
@@ -362,37 +417,12 @@ def certify(
     duration, delays, substeps, skipped, settle_time = (
         case.duration, case.delays, case.substeps, case.skipped, case.settle_time
     )  # fmt: skip
-    if isinstance(points, Certificate):
-        pass
-    elif not isinstance(points, (int, np.integer)) or isinstance(points, bool):
-        if not isinstance(points, Sequence) or not all(isinstance(p, LoopPoint) for p in points):
-            raise ConfigurationError(
-                f"points must be a count >= 0, a certificate's LoopPoints or a Certificate, got {points!r:.80}"
-            )
-    else:
-        points = whole(points, "points", 0, 10000)
+    points = _checked_points(points)
     callable_or_none(plant_factory, "plant_factory", "plant_factory(robot) -> Plant")
     callable_or_none(progress, "progress", "progress(done, total)")
     env = environment or FreeSpace()
-    make = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period / substeps))
-    # a vertex's own run only finds the states where its mode changes (any state is an operating
-    # point; each is linearised on ``make``'s plant): one RK4 step a period suffices for that
-    coarse = plant_factory or (lambda robot: PinocchioPlant(robot, env, max_step=controller.period))
-    stopped = None
-    given: dict[str, tuple[tuple[str, LoopPoint], ...]] = {}
-    if isinstance(points, Certificate):
-        pts, events = list(points.points), list(points.events) or [""] * len(points.points)
-        given = dict(points.plant_points)
-        sequence: tuple[tuple[str, int], ...] = points.sequence
-    elif isinstance(points, int):
-        if points == 0:
-            pts, stopped = operating_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, 0)
-            events, sequence = ["start"] * len(pts), ()
-        else:
-            run = event_points(TickMap(make(model), controller.fork(), delays), q0, v0, duration, settle_time)
-            pts, events, sequence, stopped = list(run.points), list(run.events), run.sequence, run.stopped
-    else:
-        pts, events, sequence = list(points), [""] * len(points), ()
+    make, coarse = _plant_makers(controller.period, env, substeps, plant_factory)
+    pts, events, sequence, stopped, given = _model_points(controller, case, points, make)
     missing = _missing_states(controller, env, sequence) if sequence else ()
     todo = list(plants) or [("the model", model, True)]
     by_events = len(sequence) > 1 or controller.task is not None
@@ -421,20 +451,10 @@ def certify(
                 progress(done, max(total, done))
     sign_axes = controller.sign_axes
     return Certificate(
-        tuple(entries),
-        tuple(label for label, _, _ in todo),
-        controller.period,
-        (int(delays[0]), int(delays[1])),
-        time.perf_counter() - start,
-        tuple(skipped),
-        sign_axes,
-        tuple(pts),
-        stopped,
-        tuple(events),
-        tuple(sequence),
-        tuple(plant_points),
-        missing,
-    )
+        tuple(entries), tuple(label for label, _, _ in todo), controller.period, (int(delays[0]), int(delays[1])),
+        time.perf_counter() - start, tuple(skipped), sign_axes, tuple(pts), stopped, tuple(events), tuple(sequence),
+        tuple(plant_points), missing,
+    )  # fmt: skip
 
 
 def _own_run(e: Linearisation) -> bool:
@@ -446,6 +466,49 @@ def _own_run(e: Linearisation) -> bool:
 _LEGACY_SCALE = (
     "plants", "environment", "q0", "v0", "duration", "delays", "substeps", "margin", "points", "skipped", "settle_time",
 )  # fmt: skip
+
+
+class _ScaleSearch:
+    """What :func:`certified_scale` asks at a trial scale: whether the loop holds on the chosen
+    (plant, point) pairs, each point found again on its plant's own run where it came from one.
+    """
+
+    def __init__(
+        self, controller: Controller, case: CertificateCase, margin: float, robots: dict[str, Robot], env: Environment
+    ):
+        self.controller, self.case, self.margin, self.robots, self.env = controller, case, margin, robots, env
+
+    def own_point(self, ctl: Controller, e: Linearisation) -> LoopPoint | None:
+        """The point of ``e``'s event on its plant's own run with ``ctl`` (a run the scale
+        changes: the state of the first gains' run is not the loop's at another), or None
+        when that run does not reach it.
+        """
+        case = self.case
+        coarse = PinocchioPlant(self.robots[e.plant], self.env, max_step=self.controller.period)
+        run = event_points(TickMap(coarse, ctl.fork(), case.delays), case.q0, case.v0, case.duration, case.settle_time)
+        event = e.event[: -len(OWN_SUFFIX)]
+        return next((pt for ev, pt in zip(run.events, run.points, strict=True) if ev == event), None)
+
+    def holds_on(self, c: float, chosen: Sequence[Linearisation]) -> bool:
+        """Whether the gains × margin × c hold the loop at every chosen pair."""
+        controller, case = self.controller, self.case
+        ctl = controller.scaled(self.margin * c)
+        for e in chosen:
+            plant = PinocchioPlant(self.robots[e.plant], self.env, max_step=controller.period / case.substeps)
+            loop = TickMap(plant, ctl.fork(), case.delays)
+            point: LoopPoint | None = e.point
+            if e.own:  # the plant's own state after its first tick
+                point = operating_points(loop, case.q0, case.v0, 0.0, 0)[0][0]
+            elif _own_run(e):
+                point = self.own_point(ctl, e)
+                if point is None:  # not reached at this scale: the full check below judges the run
+                    continue
+            assert point is not None
+            window = _window(case.duration, point.t, ctl.period)
+            lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
+            if not lin.holds:
+                return False
+        return True
 
 
 @keyword_form(
@@ -475,8 +538,7 @@ def certified_scale(
         ConfigurationError: no scale down to 1/256 holds (the box needs a shorter period).
     """
     require(case, CertificateCase, "case", "a CertificateCase")
-    model, plants, environment, q0, v0 = case.model, case.plants, case.environment, case.q0, case.v0
-    duration, delays, substeps = case.duration, case.delays, case.substeps
+    model, plants, environment = case.model, case.plants, case.environment
     require(controller, Controller, "controller", "a Controller")
     if not controller.scalable:
         raise ConfigurationError(
@@ -503,34 +565,8 @@ def certified_scale(
     # they drive off (its states are not the loop's at a lower scale, where its own run is made again)
     pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.fast))[:3]
 
-    def own_point(ctl: Controller, e: Linearisation) -> LoopPoint | None:
-        """The point of ``e``'s event on its plant's own run with ``ctl`` (a run the scale
-        changes: the state of the first gains' run is not the loop's at another), or None
-        when that run does not reach it.
-        """
-        coarse = PinocchioPlant(robots[e.plant], env, max_step=controller.period)
-        run = event_points(TickMap(coarse, ctl.fork(), delays), q0, v0, duration, case.settle_time)
-        event = e.event[: -len(OWN_SUFFIX)]
-        return next((pt for ev, pt in zip(run.events, run.points, strict=True) if ev == event), None)
-
-    def holds_on(c: float, chosen: Sequence[Linearisation]) -> bool:
-        ctl = controller.scaled(margin * c)
-        for e in chosen:
-            plant = PinocchioPlant(robots[e.plant], env, max_step=controller.period / substeps)
-            loop = TickMap(plant, ctl.fork(), delays)
-            point: LoopPoint | None = e.point
-            if e.own:  # the plant's own state after its first tick
-                point = operating_points(loop, q0, v0, 0.0, 0)[0][0]
-            elif _own_run(e):
-                point = own_point(ctl, e)
-                if point is None:  # not reached at this scale: the full check below judges the run
-                    continue
-            assert point is not None
-            window = _window(duration, point.t, ctl.period)
-            lin = _linearise(loop, e.plant, point, e.light, e.own, e.event, ctl.integrators(), window)
-            if not lin.holds:
-                return False
-        return True
+    search = _ScaleSearch(controller, case, margin, robots, env)
+    holds_on = search.holds_on
 
     hi = 1.0
     for _ in range(4):  # at most a few rounds: each adds the pair that failed the full check
