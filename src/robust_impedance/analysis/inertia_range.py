@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -80,6 +81,36 @@ def _model_terms(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return J, 0.5 * (M + M.T)
 
 
+def _box_mass_matrices(
+    model: Robot, uncertainty: Uncertainty | None, q: np.ndarray, M_hat: np.ndarray, method: str, box: Any
+) -> list[tuple[np.ndarray | None, np.ndarray]]:
+    """The mass matrices of the box's plants at q, each with its coordinates θ: the model's
+    alone (no box), every vertex's (``"vertices"``), or Weyl's two bounds M_c ± ‖δM‖₂ I
+    (``"weyl"``: θ None).
+    """
+    if uncertainty is None:
+        return [(None, M_hat)]
+    lo, hi = box
+    free = np.flatnonzero(hi > lo)
+    center = uncertainty.center
+    ref = uncertainty.nominal_robot()
+    M_c = pin.crba(ref.model, ref.data, q)
+    M_c = 0.5 * (M_c + M_c.T)
+    dM = uncertainty.sensitivities(q, np.zeros(model.n))[0]
+    if method == "vertices":
+        verts = np.tile(center, (2 ** len(free), 1))
+        for r in range(len(verts)):
+            for b, i in enumerate(free):
+                verts[r, i] = hi[i] if (r >> b) & 1 else lo[i]
+        if not len(free):
+            verts = np.array([np.clip(center, lo, hi)])
+        return [(th, M_c + dM @ (th - center)) for th in verts]
+    # Weyl: M(θ) within M_c ± ‖δM‖₂ I for θ in the box
+    r_ = np.maximum(np.abs(hi - center), np.abs(lo - center))
+    spread = float(np.linalg.norm(np.abs(dM) @ r_, 2))
+    return [(None, M_c - spread * np.eye(model.n)), (None, M_c + spread * np.eye(model.n))]
+
+
 def inertia_range(
     model: Robot,
     uncertainty: Uncertainty | None,
@@ -110,33 +141,13 @@ def inertia_range(
     method = "vertices"
     if uncertainty is not None:
         lo, hi = (uncertainty.lo, uncertainty.hi) if box is None else box
-        free = np.flatnonzero(hi > lo)
-        if 2 ** len(free) > vertex_limit:
+        if 2 ** int(np.count_nonzero(hi > lo)) > vertex_limit:
             method = "weyl"
     for q in qs:
         J, M_hat = _model_terms(model, q)
         inv = task_inverse(J, 1e-9)
         Lambda_hat = np.linalg.inv(J @ np.linalg.solve(M_hat, J.T))
-        if uncertainty is None:
-            mats: list[tuple[np.ndarray | None, np.ndarray]] = [(None, M_hat)]
-        else:
-            center = uncertainty.center
-            ref = uncertainty.nominal_robot()
-            M_c = pin.crba(ref.model, ref.data, q)
-            M_c = 0.5 * (M_c + M_c.T)
-            dM = uncertainty.sensitivities(q, np.zeros(model.n))[0]
-            if method == "vertices":
-                verts = np.tile(center, (2 ** len(free), 1))
-                for r in range(len(verts)):
-                    for b, i in enumerate(free):
-                        verts[r, i] = hi[i] if (r >> b) & 1 else lo[i]
-                if not len(free):
-                    verts = np.array([np.clip(center, lo, hi)])
-                mats = [(th, M_c + dM @ (th - center)) for th in verts]
-            else:  # Weyl: M(θ) within M_c ± ‖δM‖₂ I for θ in the box
-                r_ = np.maximum(np.abs(hi - center), np.abs(lo - center))
-                spread = float(np.linalg.norm(np.abs(dM) @ r_, 2))
-                mats = [(None, M_c - spread * np.eye(model.n)), (None, M_c + spread * np.eye(model.n))]
+        mats = _box_mass_matrices(model, uncertainty, q, M_hat, method, (lo, hi) if uncertainty is not None else None)
         for k_, (th, M) in enumerate(mats):
             light = method == "vertices" or uncertainty is None or k_ == 0
             eig = np.linalg.eigvalsh(M)

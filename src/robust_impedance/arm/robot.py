@@ -452,6 +452,38 @@ def _refuse_massless(model: pin.Model, urdf: str) -> None:
         )
 
 
+def _default_package_dirs(urdf: str) -> list[str]:
+    """Where ``package://`` resources of ``urdf`` are looked for: its folder and three parents,
+    and example-robot-data's share/ and robots/ folders.
+    """
+    here = Path(urdf).resolve().parent
+    dirs = [str(p) for p in (here, *here.parents[:3])]
+    try:  # package://example-robot-data/robots/... resolves from the share/ folder
+        erd = example_robot_data_dir()
+        dirs += [str(erd.parent.parent), str(erd)]
+    except RobotLoadError:  # pragma: no cover
+        pass
+    return dirs
+
+
+def _locked(
+    locked_joints: Mapping[str, float] | Sequence[str] | None, default: Mapping[str, float]
+) -> dict[str, float]:
+    """The joints to lock, name -> value [rad or m], checked (None: ``default``)."""
+    if locked_joints is None:
+        return dict(default)
+    if isinstance(locked_joints, Mapping):
+        locked = {}
+        for k, v in locked_joints.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise RobotLoadError(f"locked joint {k!r}: its value must be a finite number [rad or m], got {v!r}")
+            locked[str(k)] = float(v)
+        return locked
+    if isinstance(locked_joints, str) or not all(isinstance(k, str) for k in locked_joints):
+        raise RobotLoadError(f"locked_joints must be joint names or name -> value, got {locked_joints!r}")
+    return {str(k): 0.0 for k in locked_joints}
+
+
 def load_robot(
     source: str | os.PathLike,
     frame: str | None = None,
@@ -501,25 +533,8 @@ def load_robot(
         raise UnknownNameError("robot", src, [*EXAMPLE_ROBOTS, "planar_two_link", "<path to a .urdf file>"])
 
     if package_dirs is None:
-        here = Path(urdf).resolve().parent
-        package_dirs = [str(p) for p in (here, *here.parents[:3])]
-        try:  # package://example-robot-data/robots/... resolves from the share/ folder
-            erd = example_robot_data_dir()
-            package_dirs += [str(erd.parent.parent), str(erd)]
-        except RobotLoadError:  # pragma: no cover
-            pass
-    if locked_joints is None:
-        locked = dict(default_locked)
-    elif isinstance(locked_joints, Mapping):
-        locked = {}
-        for k, v in locked_joints.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise RobotLoadError(f"locked joint {k!r}: its value must be a finite number [rad or m], got {v!r}")
-            locked[str(k)] = float(v)
-    elif isinstance(locked_joints, str) or not all(isinstance(k, str) for k in locked_joints):
-        raise RobotLoadError(f"locked_joints must be joint names or name -> value, got {locked_joints!r}")
-    else:
-        locked = {str(k): 0.0 for k in locked_joints}
+        package_dirs = _default_package_dirs(urdf)
+    locked = _locked(locked_joints, default_locked)
     full, prepared = _read_model(urdf, locked)
     try:
         gravity = tuple(float(g) for g in (DEFAULT_GRAVITY if gravity is None else gravity))

@@ -121,6 +121,58 @@ def prepared_urdf(urdf: str, locked: Collection[str] = ()) -> str:
     return prepared.text
 
 
+def _prepare_joint(urdf: str, joint: Any, locked: Collection[str], etree: Any) -> bool:
+    """One joint of :func:`prepare_urdf`, checked and prepared in place (an inert ``<mimic>``
+    dropped, a continuous joint made revolute with ±:data:`UNBOUNDED` limits); whether the text
+    changed.
+
+    Raises:
+        RobotLoadError: an unsupported kind, a mimic joint not locked, a zero axis, a missing
+            or malformed limit or origin.
+    """
+    changed = False
+    name, kind = joint.get("name", "?"), joint.get("type", "?")
+    if kind not in _SUPPORTED_JOINTS:
+        raise RobotLoadError(
+            f"{urdf}: joint {name!r} is {kind!r}; robust_impedance supports fixed-base arms with "
+            f"{', '.join(_SUPPORTED_JOINTS)} joints"
+        )
+    mimic = joint.find("mimic")
+    if mimic is not None and kind == "fixed":  # inert on a joint that cannot move
+        joint.remove(mimic)
+        changed = True
+    elif mimic is not None and name not in locked:
+        raise RobotLoadError(
+            f"{urdf}: joint {name!r} mimics {joint.find('mimic').get('joint')!r}; mimic joints are not supported "
+            f"(lock it with locked_joints, or remove the <mimic> tag to make it an independent joint)"
+        )
+    axis = joint.find("axis")
+    if kind != "fixed" and axis is not None:
+        try:
+            xyz = np.array([float(x) for x in axis.get("xyz", "1 0 0").split()])
+        except ValueError:
+            raise RobotLoadError(f"{urdf}: joint {name!r} has an unreadable axis {axis.get('xyz')!r}") from None
+        if xyz.shape != (3,) or not np.linalg.norm(xyz) > 1e-12:
+            raise RobotLoadError(f"{urdf}: joint {name!r} has a zero (or malformed) axis {axis.get('xyz')!r}")
+    if kind in ("revolute", "prismatic") and joint.find("limit") is None:
+        raise RobotLoadError(
+            f"{urdf}: joint {name!r} is {kind} but has no <limit> (lower, upper, effort, velocity): add one, "
+            "or make it continuous (revolute without limits)"
+        )
+    _check_origin(urdf, f"joint {name!r}", joint.find("origin"))
+    if kind in ("revolute", "prismatic"):
+        _check_limit(urdf, name, joint.find("limit"))
+    if kind == "continuous":
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
+        limit.set("lower", repr(-UNBOUNDED))
+        limit.set("upper", repr(UNBOUNDED))
+        changed = True
+    return changed
+
+
 def prepare_urdf(urdf: str, locked: Collection[str] = ()) -> PreparedURDF:
     """The URDF text of ``urdf`` as the library builds its models from, after checks.
 
@@ -166,45 +218,7 @@ def prepare_urdf(urdf: str, locked: Collection[str] = ()) -> PreparedURDF:
         if name not in names:
             raise UnknownNameError("joint", name, names)
     for joint in root.findall("joint"):  # the robot's joints (not a <transmission>'s)
-        name, kind = joint.get("name", "?"), joint.get("type", "?")
-        if kind not in _SUPPORTED_JOINTS:
-            raise RobotLoadError(
-                f"{urdf}: joint {name!r} is {kind!r}; robust_impedance supports fixed-base arms with "
-                f"{', '.join(_SUPPORTED_JOINTS)} joints"
-            )
-        mimic = joint.find("mimic")
-        if mimic is not None and kind == "fixed":  # inert on a joint that cannot move
-            joint.remove(mimic)
-            changed = True
-        elif mimic is not None and name not in locked:
-            raise RobotLoadError(
-                f"{urdf}: joint {name!r} mimics {joint.find('mimic').get('joint')!r}; mimic joints are not supported "
-                f"(lock it with locked_joints, or remove the <mimic> tag to make it an independent joint)"
-            )
-        axis = joint.find("axis")
-        if kind != "fixed" and axis is not None:
-            try:
-                xyz = np.array([float(x) for x in axis.get("xyz", "1 0 0").split()])
-            except ValueError:
-                raise RobotLoadError(f"{urdf}: joint {name!r} has an unreadable axis {axis.get('xyz')!r}") from None
-            if xyz.shape != (3,) or not np.linalg.norm(xyz) > 1e-12:
-                raise RobotLoadError(f"{urdf}: joint {name!r} has a zero (or malformed) axis {axis.get('xyz')!r}")
-        if kind in ("revolute", "prismatic") and joint.find("limit") is None:
-            raise RobotLoadError(
-                f"{urdf}: joint {name!r} is {kind} but has no <limit> (lower, upper, effort, velocity): add one, "
-                "or make it continuous (revolute without limits)"
-            )
-        _check_origin(urdf, f"joint {name!r}", joint.find("origin"))
-        if kind in ("revolute", "prismatic"):
-            _check_limit(urdf, name, joint.find("limit"))
-        if kind == "continuous":
-            joint.set("type", "revolute")
-            limit = joint.find("limit")
-            if limit is None:
-                limit = etree.SubElement(joint, "limit", effort="0", velocity="0")
-            limit.set("lower", repr(-UNBOUNDED))
-            limit.set("upper", repr(UNBOUNDED))
-            changed = True
+        changed = _prepare_joint(urdf, joint, locked, etree) or changed
     link_names = {link.get("name") for link in root.findall("link")}
     inside = {name: name for name in locked}
     for joint in root.findall("joint"):
