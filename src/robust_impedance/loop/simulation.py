@@ -458,34 +458,39 @@ def _ticks(
                     warnings.warn(f"{exc}; the run goes on, its record in memory", RobustImpedanceWarning, stacklevel=3)
                     journal_every = 0
                     rec.drop_journal()
-    except SimulationDiverged as exc:
+    except BaseException as exc:  # noqa: BLE001 - every way a run stops keeps its record (_stopped)
         bar.close()
-        message = f"{exc}; the record up to t = {t:.4f} s is kept"
-        raise SimulationDiverged(message, run=rec.run("diverged", message)) from None
-    except RobustImpedanceError as exc:
-        bar.close()
-        exc.add_note(f"(at t = {t:.4f} s of the run; the record up to then is in exc.run)")
-        exc.run = rec.run("failed", f"{exc} (at t = {t:.4f} s)")
-        raise
-    except KeyboardInterrupt:
-        bar.close()
-        return task_ended(rec.run("interrupted"), controller)
-    except Exception as exc:  # a user's callback, controller or plant: the record is kept all the same
-        bar.close()
-        message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}: {exc}; the record up to then is kept"
-        raise RunStopped(message, run=rec.run("failed", message)) from exc
-    except BaseException as exc:  # SystemExit or GeneratorExit from a callback: re-raised, the record on it
-        bar.close()
-        message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}; the record up to then is kept"
-        with contextlib.suppress(AttributeError, TypeError):
-            exc.run = rec.run("failed", message)  # type: ignore[attr-defined]
-            exc.add_note(f"(the record up to t = {t:.4f} s is in exc.run)")
-        raise
+        return _stopped(exc, rec, controller, t)
     bar.close()
     run = task_ended(rec.run("completed"), controller)
     if not opts.loop_check:
         return run
     return with_loop_rate(run, controller, stiffness=plant.contact_stiffness)
+
+
+def _stopped(exc: BaseException, rec: Recorder, controller: Controller, t: float) -> Run:
+    """How a run that ``exc`` stopped at ``t`` ends, its record kept: diverged (a new
+    :class:`SimulationDiverged` with the run), failed (the library's error, with ``exc.run``),
+    interrupted (Ctrl-C: the run returned), or a user's exception wrapped in
+    :class:`RunStopped`; SystemExit and GeneratorExit are re-raised with the record on them.
+    """
+    if isinstance(exc, SimulationDiverged):
+        message = f"{exc}; the record up to t = {t:.4f} s is kept"
+        raise SimulationDiverged(message, run=rec.run("diverged", message)) from None
+    if isinstance(exc, RobustImpedanceError):
+        exc.add_note(f"(at t = {t:.4f} s of the run; the record up to then is in exc.run)")
+        exc.run = rec.run("failed", f"{exc} (at t = {t:.4f} s)")
+        raise exc
+    if isinstance(exc, KeyboardInterrupt):
+        return task_ended(rec.run("interrupted"), controller)
+    if isinstance(exc, Exception):  # a user's callback, controller or plant: the record is kept all the same
+        message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}: {exc}; the record up to then is kept"
+        raise RunStopped(message, run=rec.run("failed", message)) from exc
+    message = f"the run stopped at t = {t:.4f} s: {type(exc).__name__}; the record up to then is kept"
+    with contextlib.suppress(AttributeError, TypeError):
+        exc.run = rec.run("failed", message)  # type: ignore[attr-defined]
+        exc.add_note(f"(the record up to t = {t:.4f} s is in exc.run)")
+    raise exc
 
 
 #: The most memory a run's record may take [bytes] (its whole table is kept: docs/architecture.md).
