@@ -292,6 +292,29 @@ def map_columns(scenario: Scenario, options: SweepOptions, names: Sequence[str] 
     return columns[names[0]], columns[names[1]]
 
 
+def _worker_count(workers: int | None, scheduler: str | None) -> int | None:
+    """The local cluster's worker count, checked (more than the cores: the cores, with a warning)."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
+        raise SweepError(f"workers must be an integer >= 0, got {workers!r}")
+    cores = os.cpu_count() or 1
+    if workers is not None and workers > cores and scheduler is None:
+        warnings.warn(
+            f"workers={workers} is more than this machine's {cores} cores: the local cluster starts {cores} "
+            f"(more processes than cores only wait for one another)",
+            RobustImpedanceWarning,
+            stacklevel=3,
+        )
+        return cores
+    return workers
+
+
+def _runs_folder(folder: Path) -> str:
+    """``DIR/runs``, made, where each sample's run file is kept."""
+    keep = folder / "runs"
+    keep.mkdir(exist_ok=True)
+    return str(keep)
+
+
 def sweep(
     scenario: str | os.PathLike | Mapping | Scenario,
     out: str | os.PathLike,
@@ -323,17 +346,7 @@ def sweep(
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)  # type: ignore[arg-type]
     opts = (options if options is not None else options_from(scn)).check()
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
-        raise SweepError(f"workers must be an integer >= 0, got {workers!r}")
-    cores = os.cpu_count() or 1
-    if workers is not None and workers > cores and scheduler is None:
-        warnings.warn(
-            f"workers={workers} is more than this machine's {cores} cores: the local cluster starts {cores} "
-            f"(more processes than cores only wait for one another)",
-            RobustImpedanceWarning,
-            stacklevel=2,
-        )
-        workers = cores
+    workers = _worker_count(workers, scheduler)
     samples = plan(scn, opts)
     _preflight(scn, opts.controllers)
     names = list(samples[0].plant) if samples else []
@@ -351,12 +364,21 @@ def sweep(
         if close is not None:
             close()
         raise
-    keep = None
-    if keep_runs:
-        keep = str(results.folder / "runs")
-        Path(keep).mkdir(exist_ok=True)
+    keep = _runs_folder(results.folder) if keep_runs else None
     todo = [s for s in samples if s.id not in results.done]
     bar = _Bar(len(samples), len(samples) - len(todo), progress)
+    ran, interrupted, elapsed, shutdown = _run_all(scn, opts, todo, (client, close), results, keep, fp, bar, on_row)
+    result = SweepResult(results.folder, read_results(results.folder), ran, interrupted, startup, elapsed)
+    if close is not None:
+        result.extra["shutdown"] = shutdown
+    return result
+
+
+def _run_all(scn, opts, todo, cluster, results, keep, fp, bar, on_row) -> tuple[int, bool, float, float]:
+    """Run ``todo`` (serially without a cluster, else on it), each row appended as it finishes;
+    (rows run, interrupted, the samples' wall time [s], the cluster's shutdown time [s]).
+    """
+    client, close = cluster
     ran, interrupted = 0, False
 
     def finish(row: dict[str, Any]) -> None:
@@ -386,10 +408,7 @@ def sweep(
     bar.close()
     if math.isnan(elapsed):
         elapsed = time.perf_counter() - t0
-    result = SweepResult(results.folder, read_results(results.folder), ran, interrupted, startup, elapsed)
-    if close is not None:
-        result.extra["shutdown"] = shutdown
-    return result
+    return ran, interrupted, elapsed, shutdown
 
 
 def _preflight(scn: Scenario, controllers: Sequence[str]) -> None:
