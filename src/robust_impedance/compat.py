@@ -70,6 +70,14 @@ DEPRECATED: dict[str, tuple[str, str]] = {
         "conditions(irange, impedance, comp, gains, LoopSetting(period, delta_T_max, beta_max, ...))",
         "0.4",
     ),
+    "hybrid_impedance(dim, ..., Mm1, Bm1, Km1, Mm2, Bm2, Km2)": (
+        "hybrid_impedance(dim, ..., (Mm1, Bm1, Km1), (Mm2, Bm2, Km2))",
+        "0.4",
+    ),
+    "Recorder.record(t, q, v, tau, F_meas, ...)": (
+        "Recorder.record(plant.state(), tau, F_meas, diagnostics, F=..., e=..., readings=(q, v))",
+        "0.4",
+    ),
     "VSMRCController.tick_reference": ("tick (the numpy tick is the tests' oracle, tests/oracles.py)", "0.4"),
     "ElasticWall.force_reference": ("force (its Python form is the tests' oracle)", "0.4"),
     "RigidWall.constrained_reference": (

@@ -468,6 +468,35 @@ def _null_loop(irange: InertiaRange, gains: Gains, loop: LoopSetting) -> list[Co
     ]
 
 
+def _contact_sampling(f: int, impedance: DesiredImpedance, loop: LoopSetting) -> Condition:
+    """The contact impedance's own sampling on force axis f: T ω_n < :data:`CONTACT_LIMIT`."""
+    T, delay, stiffness = loop.period, loop.delay, loop.stiffness
+    assert stiffness is not None
+    wT = T * math.sqrt((stiffness + impedance.Km[f, f]) / impedance.Mm[f, f])
+    fix_c = None
+    if not wT < CONTACT_LIMIT:
+        s_need = (
+            stiffness / (impedance.Mm[f, f] * ((0.8 * CONTACT_LIMIT / T) ** 2) - impedance.Km[f, f])
+            if (0.8 * CONTACT_LIMIT / T) ** 2 * impedance.Mm[f, f] > impedance.Km[f, f]
+            else math.inf
+        )
+        fix_c = f"raise M_m on axis {f} by {s_need:.3g}x (B_m and K_m with it), or design = 'auto'"
+    return Condition(
+        f"contact sampling axis {f}",
+        wT / CONTACT_LIMIT,
+        1.0,
+        wT < CONTACT_LIMIT,
+        f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
+        + (
+            "sampled with a one-tick-old force)"
+            if delay <= 1
+            else f"sampled: the limit is a one-tick-old force's, this reading is {delay} ticks old; "
+            "the certificate decides)"
+        ),
+        fix_c,
+    )
+
+
 def _force_axis(
     f: int,
     irange: InertiaRange,
@@ -505,31 +534,7 @@ def _force_axis(
             f"B_m and K_m with it) or design = 'auto'"
         )
     if math.isfinite(stiffness):
-        wT = T * math.sqrt((stiffness + impedance.Km[f, f]) / impedance.Mm[f, f])
-        fix_c = None
-        if not wT < CONTACT_LIMIT:
-            s_need = (
-                stiffness / (impedance.Mm[f, f] * ((0.8 * CONTACT_LIMIT / T) ** 2) - impedance.Km[f, f])
-                if (0.8 * CONTACT_LIMIT / T) ** 2 * impedance.Mm[f, f] > impedance.Km[f, f]
-                else math.inf
-            )
-            fix_c = f"raise M_m on axis {f} by {s_need:.3g}x (B_m and K_m with it), or design = 'auto'"
-        out.append(
-            Condition(
-                f"contact sampling axis {f}",
-                wT / CONTACT_LIMIT,
-                1.0,
-                wT < CONTACT_LIMIT,
-                f"T sqrt((K_e + K_m)/M_m) = {wT:.3g} < {CONTACT_LIMIT} (the contact's impedance "
-                + (
-                    "sampled with a one-tick-old force)"
-                    if delay <= 1
-                    else f"sampled: the limit is a one-tick-old force's, this reading is {delay} ticks old; "
-                    "the certificate decides)"
-                ),
-                fix_c,
-            )
-        )
+        out.append(_contact_sampling(f, impedance, loop))
     out.append(
         Condition(
             f"force path axis {f}",

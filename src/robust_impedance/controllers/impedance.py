@@ -20,6 +20,7 @@ import numpy.typing as npt
 from scipy.linalg import expm
 
 from robust_impedance._checks import as_matrix
+from robust_impedance.compat import keyword_form, legacy_arguments
 from robust_impedance.controllers.references import Constant, Offset, ReferenceTable, Scaled, Stack, Trajectory
 from robust_impedance.errors import ConfigurationError
 
@@ -130,6 +131,25 @@ def _blocks(dim, f, p, force_block, motion_block, name):
     return out
 
 
+#: hybrid_impedance's 0.2 form: the six impedance blocks as arguments (deprecated).
+_HYBRID_OLD = (
+    "dim", "force_axes", "stiffness", "surface", "force_reference", "motion_reference",
+    "Mm1", "Bm1", "Km1", "Mm2", "Bm2", "Km2",
+)  # fmt: skip
+
+
+def _hybrid_is_new(args: tuple, kwargs: dict) -> bool:
+    return len(args) <= 8 and not set(kwargs) & set(_HYBRID_OLD[6:])
+
+
+def _hybrid_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    given = legacy_arguments("hybrid_impedance", _HYBRID_OLD, args, kwargs)
+    head = tuple(given.pop(k) for k in _HYBRID_OLD[:6])
+    blocks = [given.pop(k) for k in _HYBRID_OLD[6:]]
+    return (*head, tuple(blocks[:3]), tuple(blocks[3:])), {}
+
+
+@keyword_form("hybrid_impedance(dim, ..., Mm1, Bm1, Km1, Mm2, Bm2, Km2)", _hybrid_is_new, _hybrid_translate)
 def hybrid_impedance(
     dim: int,
     force_axes: Iterable[int],
@@ -137,12 +157,8 @@ def hybrid_impedance(
     surface: npt.ArrayLike,
     force_reference: Trajectory,
     motion_reference: Trajectory | None,
-    Mm1,
-    Bm1,
-    Km1,
-    Mm2,
-    Bm2,
-    Km2,
+    force_impedance: tuple[Any, Any, Any],
+    motion_impedance: tuple[Any, Any, Any],
 ) -> DesiredImpedance:
     """Robust hybrid position/force control on an elastic surface (eqs 30-32).
 
@@ -159,9 +175,14 @@ def hybrid_impedance(
         surface: x_e, the undeformed surface position per force axis [m].
         force_reference: F_fd(t) on the force axes [N].
         motion_reference: x_pd(t) on the motion axes [m] (None when every axis is a force axis).
-        Mm1, Bm1, Km1: Desired inertia, damping, stiffness on the force axes.
-        Mm2, Bm2, Km2: The same on the motion axes.
+        force_impedance: (M_m1, B_m1, K_m1), the desired inertia [kg], damping [N s/m] and
+            stiffness [N/m] on the force axes (numbers, one per axis, or matrices).
+        motion_impedance: (M_m2, B_m2, K_m2), the same on the motion axes.
+
+    The 0.2 form with the six blocks as arguments (``..., Mm1, Bm1, Km1, Mm2, Bm2, Km2``)
+    still works, deprecated until 0.4.
     """
+    (Mm1, Bm1, Km1), (Mm2, Bm2, Km2) = force_impedance, motion_impedance
     f, p = _axes_split(force_axes, dim)
     Ke = np.broadcast_to(np.asarray(stiffness, dtype=float), (f.size,)).copy()
     if np.any(Ke <= 0) or not np.all(np.isfinite(Ke)):

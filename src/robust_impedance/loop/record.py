@@ -20,7 +20,7 @@ import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -28,7 +28,7 @@ import numpy.typing as npt
 from robust_impedance._checks import number, require, whole
 from robust_impedance._files import JOURNAL_MAGIC, write_atomically
 from robust_impedance.arm.robot import Robot
-from robust_impedance.compat import deprecated
+from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
 from robust_impedance.controllers.base import ControllerInfo, Diagnostics
 from robust_impedance.errors import ConfigurationError, RunFileError, ShapeError, TimingError
 from robust_impedance.loop.journal import (  # noqa: F401 (the module's names, here as before the split)
@@ -424,6 +424,43 @@ def _load_journal(path: Path) -> Run:
     return Run(series, info=info)
 
 
+class TickState(Protocol):
+    """What :meth:`Recorder.record` reads of a tick's true state (a plant's ``TrueState``)."""
+
+    t: float
+    q: npt.ArrayLike
+    v: npt.ArrayLike
+    x: npt.ArrayLike | None
+    position: npt.ArrayLike | None
+
+
+class _State(NamedTuple):
+    t: float
+    q: npt.ArrayLike
+    v: npt.ArrayLike
+    x: npt.ArrayLike | None
+    position: npt.ArrayLike | None
+
+
+_RECORD_OLD = ("t", "q", "v", "tau", "F_meas", "diagnostics", "F", "x", "position", "e", "q_meas", "v_meas")
+
+
+def _record_is_new(args: tuple, kwargs: dict) -> bool:
+    first = args[1] if len(args) > 1 else kwargs.get("state")
+    return not isinstance(first, (int, float, np.number)) and "t" not in kwargs
+
+
+def _record_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
+    given = legacy_arguments("Recorder.record", _RECORD_OLD, args[1:], kwargs)
+    state = _State(*(given.pop(k, None) for k in ("t", "q", "v", "x", "position")))
+    readings = None
+    if given.get("q_meas") is not None or given.get("v_meas") is not None:
+        readings = (given.pop("q_meas", None), given.pop("v_meas", None))
+    given.pop("q_meas", None), given.pop("v_meas", None)
+    head = (args[0], state, given.pop("tau"), given.pop("F_meas"), given.pop("diagnostics", None))
+    return head, {**given, "readings": readings}
+
+
 class Recorder:
     """Builds a :class:`Run` tick by tick, from the library's simulator or from a user's own
     loop (a real robot's driver, another physics engine).
@@ -438,7 +475,7 @@ class Recorder:
     Example:
         >>> rec = Recorder(robot, info)                               # doctest: +SKIP
         >>> tau, diag = controller.compute(t, q, v, F, diagnostics=True)  # doctest: +SKIP
-        >>> rec.record(t, q, v, tau, F, diag)                         # doctest: +SKIP
+        >>> rec.record(plant.state(), tau, F, diag)                   # doctest: +SKIP
         >>> run = rec.run("completed")                                # doctest: +SKIP
     """
 
@@ -488,37 +525,44 @@ class Recorder:
     def _grow(self) -> None:
         self._allocate(2 * self._capacity, self._table)
 
+    @keyword_form("Recorder.record(t, q, v, tau, F_meas, ...)", _record_is_new, _record_translate)
     def record(
         self,
-        t: float,
-        q: npt.ArrayLike,
-        v: npt.ArrayLike,
+        state: TickState,
         tau: npt.ArrayLike,
         F_meas: npt.ArrayLike,
         diagnostics: Diagnostics | None = None,
         *,
         F: npt.ArrayLike | None = None,
-        x: npt.ArrayLike | None = None,
-        position: npt.ArrayLike | None = None,
         e: npt.ArrayLike | None = None,
-        q_meas: npt.ArrayLike | None = None,
-        v_meas: npt.ArrayLike | None = None,
+        readings: tuple[npt.ArrayLike, npt.ArrayLike] | None = None,
     ) -> None:
         """Append one tick.
 
         Args:
-            t: Time [s].
-            q, v: The arm's true joint positions (n,) [rad] and velocities (n,) [rad/s] at t.
+            state: The arm's true state at the tick (a plant's
+                :class:`~robust_impedance.loop.plants.TrueState`: t [s], q (n,) [rad], v (n,)
+                [rad/s], x (m,) and position (3,) [m], world axes; x or position None: from the
+                robot's kinematics at q).
             tau: The torque sent to the arm at t (n,) [N m].
             F_meas: The force reading the controller got (m,) [N].
             diagnostics: The controller's record of the tick (None: NaN quantities).
             F: The true force on the environment (m,) [N] (default: the reading).
-            x: Task coordinates (m,) and ``position``: the contact point (3,) [m], world axes
-                (default: from the robot's kinematics at q).
             e: The true task error (m,) [m, rad] (default: the controller's, ``diagnostics.e``,
                 which is the true one when it read the true q).
-            q_meas, v_meas: The joint readings the controller got (default: q and v).
+            readings: (q, v), the joint readings the controller got (default: the true ones).
+
+        The 0.2 form ``record(t, q, v, tau, F_meas, diagnostics, F=, x=, position=, e=,
+        q_meas=, v_meas=)`` still works, deprecated until 0.4.
         """
+        self._append(state.t, state, tau, F_meas, diagnostics, F, e, readings)
+
+    def _append(self, t, state, tau, F_meas, diagnostics, F, e, readings) -> None:
+        """:meth:`record` at time ``t`` (the loop's own call: the state's t may differ from the
+        clock's by rounding, and the record keeps the clock's).
+        """
+        q, v, x, position = state.q, state.v, state.x, state.position
+        q_meas, v_meas = (None, None) if readings is None else readings
         k = self._count
         if not (k == 0 or t > self._t_last) or not math.isfinite(t):  # also refuses a NaN t
             raise TimingError(f"record: time {t!r} [s] must be finite and after the previous tick's ({self._t_last})")

@@ -413,7 +413,7 @@ def _ticks(
     clock = Clock(t0, period, ticks, faults, sensing.events if isinstance(sensing, Sensing) else None)
     leaves = opts.envelope.checker(robot, controller, t0, opts.duration)
     exact, show, callback = sensing.exact, bar.enabled, opts.callback
-    compute, sense, state, force, record = controller.compute, plant.sense, plant.state, plant.force, rec.record
+    compute, sense, state, force, record = controller.compute, plant.sense, plant.state, plant.force, rec._append
     true_error = plant.task.error_at
     t = t0
     try:
@@ -433,15 +433,12 @@ def _ticks(
             if exact:
                 e = diag.e
                 F_true = force(tau)
-                record(t, truth.q, truth.v, tau, meas.F, diag, F=F_true, x=truth.x, position=truth.position)
+                record(t, truth, tau, meas.F, diag, F_true, None, None)
             else:
                 rotation = truth.rotation if truth.rotation is not None else robot.forward(truth.q).rotation
                 e = true_error(truth.position, rotation, diag.x_d)
                 F_true = force(actuation.applied)
-                record(
-                    t, truth.q, truth.v, tau, meas.F, diag, F=F_true,
-                    x=truth.x, position=truth.position, e=e, q_meas=meas.q, v_meas=meas.v,
-                )  # fmt: skip
+                record(t, truth, tau, meas.F, diag, F_true, e, (meas.q, meas.v))
             tau_cmd = diag.tau_cmd if diag.tau_cmd is not None else tau
             breach = leaves(e, tau_cmd, truth.q, truth.v, F_true, diag.F_d)
             if breach:

@@ -154,20 +154,9 @@ def _impedance(scn: Scenario, robot: Robot, q0: np.ndarray, env: Environment) ->
                 Ke = np.full(f.size, env.surface.stiffness)
             else:
                 raise scn.error("[impedance] stiffness", "is required (the environment is not an elastic wall)")
-            return hybrid_impedance(
-                m,
-                f,
-                Ke,
-                surface,
-                force,
-                motion_p,
-                np.diag(Mm[f]),
-                np.diag(Bm[f]),
-                np.diag(Km[f]),
-                np.diag(Mm[p]),
-                np.diag(Bm[p]),
-                np.diag(Km[p]),
-            )
+            force_block = (np.diag(Mm[f]), np.diag(Bm[f]), np.diag(Km[f]))
+            motion_block = (np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p]))
+            return hybrid_impedance(m, f, Ke, surface, force, motion_p, force_block, motion_block)
         if form == "constrained":
             return constrained_impedance(
                 m, f, surface, force, motion_p, np.diag(Mm[f]), np.diag(Mm[p]), np.diag(Bm[p]), np.diag(Km[p]),
