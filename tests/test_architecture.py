@@ -162,3 +162,39 @@ def test_every_test_file_names_its_layer():
 
     files = {p.name for p in (ROOT / "tests").glob("test_*.py")}
     assert files == set(LAYERS)
+
+
+#: What the size limits leave out (docs/architecture.md, "Sizes"): the compiled kernels (numba
+#: functions take their arrays one by one, and a module of them is one unit) and the CLI's
+#: argparse table.
+SIZE_EXEMPT_MODULES = ("controllers/kernel.py", "loop/kernel.py")
+SIZE_EXEMPT_FUNCTIONS = ("cli.py:build_parser",)
+
+
+def test_no_function_over_ten_parameters_or_eighty_lines_and_no_module_over_seven_hundred():
+    import ast
+
+    long_modules, wide, long = [], [], []
+    for path in sorted(SRC.rglob("*.py")):
+        rel = path.relative_to(SRC).as_posix()
+        if rel in SIZE_EXEMPT_MODULES:
+            continue
+        text = path.read_text()
+        if text.count("\n") > 700:
+            long_modules.append(f"{rel}: {text.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(text)):
+            if (
+                not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                or f"{rel}:{node.name}" in SIZE_EXEMPT_FUNCTIONS
+            ):
+                continue
+            a = node.args
+            count = (
+                len(a.posonlyargs) + len(a.args) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+            )
+            count -= bool(a.args) and a.args[0].arg in ("self", "cls")
+            if count > 10:
+                wide.append(f"{rel}:{node.lineno} {node.name} ({count} parameters)")
+            if node.end_lineno - node.lineno + 1 > 80:
+                long.append(f"{rel}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)")
+    assert long_modules == [] and wide == [] and long == []

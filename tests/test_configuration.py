@@ -146,3 +146,27 @@ def test_the_conditions_positional_form_is_the_loop_setting_form(paper):
         old = conditions(irange, spec.impedance, spec.gains, controller_gains(spec), spec.period, dT, 0.0, 1, 4000.0)
     assert [(c.name, c.value, c.holds) for c in typed] == [(c.name, c.value, c.holds) for c in old]
     assert {c.name for c in typed} >= {"s loop", "force path axis 0", "contact sampling axis 0"}
+
+
+def test_run_time_data_is_made_from_the_configuration_and_a_fork_copies_only_it(paper):
+    """create_data() makes a fresh state and fresh scratch; a fork runs on its own data and the
+    same configuration; attaching another controller's snapshot-free data changes nothing of the
+    configuration."""
+    ctl = paper.controller
+    data = ctl.create_data()
+    assert data.state is not ctl.state and data.buffers["scratch"] is not ctl.data.buffers["scratch"]
+    assert set(data.buffers) >= {"scratch", "w", "y", "Jp", "stacks", "zero_m"}
+    twin = ctl.fork()
+    assert twin.config is ctl.config and twin.gains is ctl.gains
+    assert twin.data.buffers["scratch"] is not ctl.data.buffers["scratch"]
+    # two controllers on one configuration, run side by side: the same torques as one alone
+    a, b, alone = ctl.fork(), ctl.fork(), ctl.fork()
+    for c in (a, b, alone):
+        c.reset(0.0, paper.q0, paper.v0)
+    for k in range(1, 20):
+        t, q = 1e-3 * k, paper.q0 + 1e-4 * k
+        ta = a.compute(t, q, paper.v0, np.zeros(ctl.m))
+        b.compute(t, q + 0.01, paper.v0, np.ones(ctl.m))  # b's data moves on elsewhere
+        np.testing.assert_array_equal(ta, alone.compute(t, q, paper.v0, np.zeros(ctl.m)))
+    nominal = ri.NominalImpedanceController(paper.nominal, paper.impedance)
+    assert set(nominal.create_data().buffers) == {"zero_m"}

@@ -119,7 +119,7 @@ def test_the_composed_bound_by_regressors(name, rng):
     b = build(name)
     ctl = _variant(b.controller, bound="composed")
     ctl._model._models = None  # the 3n + 1 regressor evaluation instead of the stepped models
-    ctl._own_buffers()
+    ctl.attach(ctl.create_data())
     assert ctl._model.method == "regressors"
     _drive(ctl, b.q0, rng)
 

@@ -193,6 +193,12 @@ class Robot:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # ------------------------------------------------------------------ construction
+    def create_data(self) -> pin.Data:
+        """Fresh Pinocchio data for the robot's model: buffers of its own for a second user of
+        the same model (the robot's own calls use its ``data``, made this way at construction).
+        """
+        return self.model.createData()
+
     def copy(self, model: pin.Model | None = None, **changes) -> Robot:
         """A new Robot (own data) on ``model`` (default: a copy of this one's)."""
         kwargs: dict[str, Any] = dict(

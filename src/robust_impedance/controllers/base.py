@@ -263,6 +263,17 @@ class ControllerState:
         return self.copy()
 
 
+@dataclass
+class ControllerData:
+    """A controller's run-time data, made from its configuration (:meth:`Controller.create_data`):
+    its run state and the tick's scratch buffers (name -> array, or a tuple of arrays). A fork
+    gets its own; the configuration (gains, model, bounds) is never copied.
+    """
+
+    state: ControllerState
+    buffers: dict[str, Any]
+
+
 @dataclass(frozen=True)
 class LoopSpec:
     """What the loop-rate analysis needs of a VSMRC controller (docs/derivations.md D15), as
@@ -324,6 +335,9 @@ class Controller(ABC):
         n, m: Joints and task coordinates.
     """
 
+    state: ControllerState  # the run state (run-time data: create_data, bound by attach)
+    _zero_m: np.ndarray
+
     def __init__(
         self,
         robot: Robot,
@@ -350,7 +364,6 @@ class Controller(ABC):
         self.period = float(period)
         self.min_singular_value = float(min_singular_value)
         self.n, self.m = robot.n, robot.m
-        self._zero_m = np.zeros(self.m)
         self._shape_n, self._shape_m = (self.n,), (self.m,)
         self.torque_limit = effort_limit(robot, torque_limit)
         self.torque_rate_limit = rate_limit(robot, torque_rate_limit)
@@ -363,7 +376,8 @@ class Controller(ABC):
         #: The contact task that drives the references (None: the impedance's own).
         self.task = task
         self._task_damping = 0.0 if task is None else float(impedance.Bm[task.axis, task.axis])
-        self.state = self.new_state()
+        # the base's run-time data (a subclass with buffers of its own attaches its create_data())
+        Controller.attach(self, ControllerData(self.new_state(), Controller._buffers(self)))
 
     # ------------------------------------------------------------------ the run state
     def new_state(self) -> ControllerState:
@@ -405,18 +419,38 @@ class Controller(ABC):
         self.state = state.copy() if copy else state
 
     def fork(self: _C) -> _C:
-        """A controller of the same configuration with a run state of its own (a fresh one):
-        two loops may run them side by side. The configuration (gains, model, bounds) is shared
-        and must not be changed; scratch buffers are the fork's own.
+        """A controller of the same configuration with run-time data of its own (fresh:
+        :meth:`create_data`): two loops may run them side by side. The configuration (gains,
+        model, bounds) is shared and must not be changed.
         """
         other = copy.copy(self)
-        other._own_buffers()
-        other.state = other.new_state()
+        other.attach(other.create_data())
         return other
 
-    def _own_buffers(self) -> None:
-        """Give a fork scratch arrays of its own (a subclass with buffers extends it)."""
-        self._zero_m = np.zeros(self.m)
+    def create_data(self) -> ControllerData:
+        """Fresh run-time data made from the configuration: a new run state
+        (:meth:`new_state`) and the tick's scratch buffers (:meth:`_buffers`).
+        """
+        return ControllerData(self.new_state(), self._buffers())
+
+    def _buffers(self) -> dict[str, Any]:
+        """The tick's scratch buffers, fresh (a subclass with buffers of its own extends them)."""
+        return {"zero_m": np.zeros(self.m)}
+
+    def attach(self, data: ControllerData) -> None:
+        """Run on ``data`` from now on: its state is the run state, its buffers the tick's
+        scratch (bound to the controller for the hot path, as ``_name``).
+        """
+        self.state = data.state
+        for name, value in data.buffers.items():
+            setattr(self, "_" + name, value)
+        self._buffer_names = tuple(data.buffers)
+
+    @property
+    def data(self) -> ControllerData:
+        """The run-time data the controller runs on (:meth:`attach`): its state and buffers."""
+        names = getattr(self, "_buffer_names", ("zero_m",))
+        return ControllerData(self.state, {name: getattr(self, "_" + name) for name in names})
 
     @property
     def interval(self) -> float:

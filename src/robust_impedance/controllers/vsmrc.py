@@ -51,6 +51,7 @@ from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
 from robust_impedance.controllers import kernel
 from robust_impedance.controllers.base import (
     Controller,
+    ControllerData,
     ControllerInfo,
     Diagnostics,
     LoopSpec,
@@ -139,6 +140,27 @@ class VSMRCController(Controller):
     #: :func:`register_start_check`, if any).
     start_check: ClassVar[StartCheck | None] = None
     state: VSMRCState
+    # the tick's scratch (run-time data, :meth:`create_data`; bound by :meth:`attach`)
+    _scratch: np.ndarray
+    _w: np.ndarray
+    _y: np.ndarray
+    _frame_rot: np.ndarray
+    _r_last: np.ndarray
+    _rvec: np.ndarray
+    _land: np.ndarray
+    _Jp: np.ndarray
+    _N: np.ndarray
+    _qd_r: np.ndarray
+    _qdd_r: np.ndarray
+    _up: np.ndarray
+    _um: np.ndarray
+    _work: np.ndarray
+    _delta_T: np.ndarray
+    _robust_task: np.ndarray
+    _null_sw: np.ndarray
+    _beta: np.ndarray
+    _no_df: np.ndarray
+    _stacks: tuple[np.ndarray, ...]
 
     @keyword_form(_LEGACY_KEY, _is_new_form, _translate_legacy)
     def __init__(
@@ -209,9 +231,8 @@ class VSMRCController(Controller):
         # the bound is built about the controller's own model (docs/derivations.md D2: sound off-centre)
         self._model = None if uncertainty is None else uncertainty.model_for(robot)
         self._has_disturbance = uncertainty is not None and uncertainty.has_disturbance
-        self._own_buffers()
         self._linear = False  # the switching terms as if inside their layers (in_layer)
-        self.state = self.new_state()
+        self.attach(self.create_data())
         if q0 is not None and not self._loop_checked:  # the check at construction
             q = as_vector(q0, n, "q0").copy()
             self.state.q_posture = q if self.posture is None else self.posture
@@ -231,26 +252,37 @@ class VSMRCController(Controller):
             s_last=np.full(m, math.nan),
         )
 
-    def _own_buffers(self) -> None:
-        """The tick's scratch arrays (a fork gets its own): the stacked w and y, J⁺, N, q̇_r,
-        q̈_r, δT, the robust terms, the landing record and the stepped models' M, C, G.
+    #: The names of the tick's scratch views (kernel.scratch_views' order).
+    _SCRATCH = (
+        "w", "y", "frame_rot", "r_last", "rvec", "land", "Jp", "N", "qd_r", "qdd_r", "up", "um", "work",
+        "delta_T", "robust_task", "null_sw",
+    )  # fmt: skip
+
+    def _buffers(self) -> dict[str, Any]:
+        """The tick's scratch, fresh: the stacked w and y, J⁺, N, q̇_r, q̈_r, δT, the robust
+        terms, the landing record (views of one buffer, passed to the compiled calls as one
+        argument) and the stepped models' M, C, G, δM, δC, δG.
         """
-        super()._own_buffers()
         m, n = self.m, self.n
-        # the tick's scratch arrays: views of one buffer, passed to its compiled calls as one argument
-        self._scratch = np.zeros(kernel.scratch_size(m, n))
-        (
-            self._w, self._y, self._frame_rot, self._r_last, self._rvec, self._land, self._Jp, self._N, self._qd_r,
-            self._qdd_r, self._up, self._um, self._work, self._delta_T, self._robust_task, self._null_sw,
-        ) = kernel.scratch_views(self._scratch, m, n)  # fmt: skip
-        self._beta, self._no_df = np.zeros(n), np.zeros(0)
+        scratch = np.zeros(kernel.scratch_size(m, n))
+        out: dict[str, Any] = {**super()._buffers(), "scratch": scratch}
+        out.update(zip(self._SCRATCH, kernel.scratch_views(scratch, m, n), strict=True))
+        out["beta"], out["no_df"] = np.zeros(n), np.zeros(0)
         # the error's rotation: R_dᵀ for the r_d last seen (NaN: none yet), or a partial task's R_cᵀ
         task_space = self.robot.task
-        self._frame_rot[:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
-        self._r_last[:] = np.nan
-        self._land[3 + m :] = self._F2inv.ravel()  # the landing's F2⁻¹, set once
-        rm = self._model  # set before the first call
-        #: The lumped bound's constants as the kernel takes them: Π, the armature, r, c, centred.
+        out["frame_rot"][:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
+        out["r_last"][:] = np.nan
+        out["land"][3 + m :] = self._F2inv.ravel()  # the landing's F2⁻¹, set once
+        #: The composed bound's M̂, Ĉ, Ĝ, δM, δC, δG, filled by the kernel each tick.
+        out["stacks"] = tuple(np.zeros(shape) for shape in ((n, n), (n, n), n, (n, n), (n, n), n))
+        return out
+
+    def attach(self, data: ControllerData) -> None:
+        """:meth:`Controller.attach`, and the lumped bound's constants as the kernel takes them
+        (Π, the armature, r, c, centred).
+        """
+        super().attach(data)
+        rm = self._model
         self._box_map: tuple[Any, ...] = (
             ()
             if rm is None
@@ -259,15 +291,6 @@ class VSMRCController(Controller):
                 rm.centre_offset, rm.centred,
             )
         )  # fmt: skip
-        #: The composed bound's M̂, Ĉ, Ĝ, δM, δC, δG, filled by the kernel each tick.
-        self._stacks = (
-            np.zeros((n, n)),
-            np.zeros((n, n)),
-            np.zeros(n),
-            np.zeros((n, n)),
-            np.zeros((n, n)),
-            np.zeros(n),
-        )
 
     @property
     def z(self) -> np.ndarray:
