@@ -107,14 +107,28 @@ def test_designed_controller_s_keyword_form_is_the_typed_design():
         ri.designed_controller(b.nominal, b.impedance, config.replace(controller={"D": 1.0}), b.uncertainty)
 
 
-@pytest.mark.parametrize("config", [ri.VSMRCConfig, DesignConfig, ri.RunOptions, ri.Integration])
-def test_every_configuration_is_frozen_and_typed(config):
+@pytest.mark.parametrize(
+    "config",
+    [
+        ri.VSMRCConfig, DesignConfig, ri.RunOptions, ri.Integration, ri.Faults, ri.Envelope, ri.ContactTask,
+        ri.loop.certificate.CertificateCase,
+    ],
+)  # fmt: skip
+def test_every_configuration_is_frozen_typed_and_says_what_each_field_is(config):
     assert dataclasses.is_dataclass(config)
     assert config.__dataclass_params__.frozen  # type: ignore[attr-defined]
+    public = [s for s in settings(config) if not s.name.startswith("_")]
     for f in dataclasses.fields(config):
         assert f.type, f.name
-    if config in (ri.VSMRCConfig, DesignConfig):  # each field says what it is
-        assert all(s.doc for s in settings(config))
+    missing = [s.name for s in public if not s.doc or s.doc == s.name]
+    assert not missing, f"{config.__name__}: no doc for {missing}"
+    # a field a scenario key feeds names that key, and the key's default is the field's
+    from robust_impedance.studies.scenarios.keys import SCHEMA
+
+    for s in public:
+        if s.key:
+            section, key = s.key.split(".")
+            assert SCHEMA[section][key].default == s.default, s.key
 
 
 def test_the_kernels_numpy_twins_moved_to_the_tests_and_their_old_methods_still_answer(paper):

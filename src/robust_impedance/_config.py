@@ -33,12 +33,15 @@ def setting(
     range: str = "",
     key: str | None = None,
     factory: Callable[[], Any] | None = None,
+    **options: Any,
 ) -> Any:
-    """A dataclass field with its unit, valid range, doc and scenario key in its metadata."""
+    """A dataclass field with its unit, valid range, doc and scenario key in its metadata
+    (``options``: the other arguments of :func:`dataclasses.field`, ``compare`` say).
+    """
     meta = {"doc": doc, "unit": unit, "range": range, "key": key}
     if factory is not None:
-        return dataclasses.field(default_factory=factory, metadata=meta)
-    return dataclasses.field(default=default, metadata=meta)
+        return dataclasses.field(default_factory=factory, metadata=meta, **options)
+    return dataclasses.field(default=default, metadata=meta, **options)
 
 
 def settings(config_type: type) -> tuple[Setting, ...]:

@@ -46,6 +46,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from robust_impedance._checks import number
+from robust_impedance._config import setting
 from robust_impedance.arm.robot import Robot, as_6xn
 from robust_impedance.controllers.impedance import DesiredImpedance
 from robust_impedance.controllers.references import MinimumJerkLaw
@@ -145,25 +146,61 @@ class ContactTask:
         predicted: The landing predicted at build (:func:`impact_prediction`), for the record.
     """
 
-    axis: int
-    force: float
-    approach_speed: float
-    contact_threshold: float = 1.0
-    contact_hold: float = 0.002
-    ramp_time: float = 0.2
-    settle_tolerance: float = 0.5
-    settle_hold: float = 0.05
-    force_filter: float = 0.0
-    slide: tuple[float, ...] = ()
-    slide_duration: float = 1.0
-    release_time: float = 0.2
-    retract_speed: float = 0.02
-    retract_height: float = 0.02
-    approach_distance: float | None = None
-    settle_limit: float = 2.0
-    side_force_limit: float | None = None
-    side_axes: tuple[int, ...] = ()
-    predicted: ImpactPrediction | None = field(default=None, compare=False)
+    axis: int = setting(doc="the task axis of the surface normal (a force axis)", range="0 to m - 1")
+    force: float = setting(doc="the pressing force F_d (its sign says which way pushes)", unit="N", range="nonzero")
+    approach_speed: float = setting(doc="the approach speed v_a", unit="m/s", range="> 0")
+    contact_threshold: float = setting(
+        1.0, doc="force that counts as contact", unit="N", range="> 0", key="task.contact_threshold"
+    )
+    contact_hold: float = setting(
+        0.002, doc="how long contact must hold", unit="s", range="> 0", key="task.contact_hold"
+    )
+    ramp_time: float = setting(0.2, doc="the press ramp", unit="s", range="> 0", key="task.ramp_time")
+    settle_tolerance: float = setting(0.5, doc="|F - F_d| settled", unit="N", range="> 0", key="task.settle_tolerance")
+    settle_hold: float = setting(
+        0.05, doc="how long settled before the slide", unit="s", range="> 0", key="task.settle_hold"
+    )
+    force_filter: float = setting(
+        0.0, doc="low-pass time constant of the force the events read", unit="s", range=">= 0", key="task.force_filter"
+    )
+    slide: tuple[float, ...] = setting(
+        (),
+        doc="the slide's offset of the motion reference per task axis (m,) (0 on the normal; empty: none)",
+        unit="m, rad",
+    )
+    slide_duration: float = setting(1.0, doc="the slide", unit="s", range="> 0", key="task.slide_duration")
+    release_time: float = setting(0.2, doc="the release ramp", unit="s", range="> 0", key="task.release_time")
+    retract_speed: float = setting(0.02, doc="retract speed", unit="m/s", range="> 0", key="task.retract_speed")
+    retract_height: float = setting(
+        0.02, doc="how far the tool retracts", unit="m", range="> 0", key="task.retract_height"
+    )
+    approach_distance: float | None = setting(
+        None,
+        doc=(
+            "how far an approach may go (approach_distance / approach_speed seconds) before the tool retracts, "
+            "outcome 'no contact' (default: twice the start gap to the surface along its normal, and 1 cm)"
+        ),
+        unit="m",
+        range="> 0",
+        key="task.approach_distance",
+    )
+    settle_limit: float = setting(
+        2.0, doc="how long the press may take to settle after its ramp", unit="s", range="> 0", key="task.settle_limit"
+    )
+    side_force_limit: float | None = setting(
+        None,
+        doc=(
+            "largest |F| on the other translational axes (an obstacle): past it the task releases and retracts, "
+            "outcome 'side force' (default: 3 |force|)"
+        ),
+        unit="N",
+        range="> 0",
+        key="task.side_force_limit",
+    )
+    side_axes: tuple[int, ...] = setting((), doc="The task axes it watches (empty: every axis but ``axis``)")
+    predicted: ImpactPrediction | None = setting(
+        None, doc="The landing predicted at build (:func:`impact_prediction`), for the record", compare=False
+    )
     _slide: np.ndarray = field(init=False, repr=False, compare=False)
     _side: tuple[int, ...] = field(init=False, repr=False, compare=False, default=())
 

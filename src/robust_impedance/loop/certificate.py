@@ -37,12 +37,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from robust_impedance._checks import as_vector, callable_or_none, number, require, whole
+from robust_impedance._config import setting
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import keyword_form, legacy_arguments
 from robust_impedance.controllers.base import Controller
@@ -234,16 +235,18 @@ class CertificateCase:
         settle_time: When the run is settled [s] (an operating point; None: its middle).
     """
 
-    model: Robot
-    q0: np.ndarray
-    plants: Sequence[tuple[str, Robot, bool]] = ()
-    environment: Environment | None = None
-    v0: np.ndarray | None = None
-    duration: float = field(default=1.0, metadata={"unit": "s", "range": ">= 0"})
-    delays: tuple[int, int] = field(default=(0, 0), metadata={"unit": "ticks", "range": ">= 0"})
-    substeps: int = field(default=2, metadata={"range": "1 to 10000"})
-    skipped: Sequence[str] = ()
-    settle_time: float | None = field(default=None, metadata={"unit": "s", "range": ">= 0"})
+    model: Robot = setting(doc="the controller's own model, whose run gives the operating points")
+    q0: np.ndarray = setting(doc="start configuration (n,)", unit="rad")
+    plants: Sequence[tuple[str, Robot, bool]] = setting(
+        (), doc="(label, robot, lightest) to certify (empty: the model)"
+    )
+    environment: Environment | None = setting(None, doc="what the arm touches (None: free space)")
+    v0: np.ndarray | None = setting(None, doc="start velocity (n,) (None: at rest)", unit="rad/s")
+    duration: float = setting(1.0, doc="length of the run the operating points come from", unit="s", range=">= 0")
+    delays: tuple[int, int] = setting((0, 0), doc="(force, joint) readings in flight", unit="ticks", range=">= 0")
+    substeps: int = setting(2, doc="plant RK4 steps per control period", range="1 to 10000")
+    skipped: Sequence[str] = setting((), doc="plants of the box that could not be built, for the report")
+    settle_time: float | None = setting(None, doc="when the run is settled (None: its middle)", unit="s", range=">= 0")
 
     def __post_init__(self) -> None:
         model = self.model

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robust_impedance._config import setting
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller
 from robust_impedance.controllers.limits import urdf_effort
@@ -44,13 +45,29 @@ class Envelope:
         force_factor: The multiple of the force scale that stops a run (default 10).
     """
 
-    task_error: float = 0.25
-    rotation_error: float = 1.0
-    torque_factor: float = 10.0
-    joint_limits: bool = True
-    velocity_factor: float = 1.5
-    force_error: float | None = None
-    force_factor: float = 10.0
+    task_error: float = setting(
+        0.25, doc="largest translational task error", unit="m", range="> 0", key="envelope.task_error"
+    )
+    rotation_error: float = setting(
+        1.0, doc="largest rotational task error", unit="rad", range="> 0", key="envelope.rotation_error"
+    )
+    torque_factor: float = setting(
+        10.0, doc="largest commanded |τ| as a multiple of effort", range="> 0", key="envelope.torque_factor"
+    )
+    joint_limits: bool = setting(True, doc="stop at the URDF joint limits", key="envelope.joint_limits")
+    velocity_factor: float = setting(
+        1.5, doc="multiple of the velocity limit that stops a run", range="> 0", key="envelope.velocity_factor"
+    )
+    force_error: float | None = setting(
+        None,
+        doc="largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
+        unit="N",
+        range="> 0",
+        key="envelope.force_error",
+    )
+    force_factor: float = setting(
+        10.0, doc="multiple of the task's force scale that stops a run", range="> 0", key="envelope.force_factor"
+    )
 
     def __post_init__(self) -> None:
         for name in ("task_error", "rotation_error", "torque_factor", "velocity_factor", "force_factor"):

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from robust_impedance._config import setting
 from robust_impedance.controllers.limits import limited_torque, urdf_effort
 from robust_impedance.errors import ConfigurationError
 from robust_impedance.loop.plants import Measurement, Plant
@@ -75,24 +76,48 @@ class Faults:
         seed: Seed of the fault generators.
     """
 
-    force_noise: float | tuple[float, ...] = 0.0
-    moment_noise: float = 0.0
-    force_bias: tuple[float, ...] | None = None
-    force_filter: float | None = None
-    position_noise: float = 0.0
-    position_resolution: float | None = None
-    velocity_noise: float = 0.0
-    velocity: str = "sensor"
-    velocity_filter: float | None = None
-    sensing_delay: int = 0
-    force_delay: int | None = None
-    actuation_latency: float = 0.0
-    drop_rate: float = 0.0
-    late_rate: float = 0.0
-    late_by: float = 0.0
-    miss_rate: float = 0.0
-    saturate: bool = False
-    seed: int = 0
+    force_noise: float | tuple[float, ...] = setting(
+        0.0, doc="σ on the force axes, or one σ per task axis", unit="N", range=">= 0", key="faults.force_noise"
+    )
+    moment_noise: float = setting(0.0, doc="σ on the moment axes", unit="N m", range=">= 0", key="faults.moment_noise")
+    force_bias: tuple[float, ...] | None = setting(None, doc="bias per task axis", unit="N", key="faults.force_bias")
+    force_filter: float | None = setting(
+        None, doc="F/T first-order low-pass cut-off", unit="Hz", range="> 0", key="faults.force_filter"
+    )
+    position_noise: float = setting(0.0, doc="σ on q", unit="rad", range=">= 0", key="faults.position_noise")
+    position_resolution: float | None = setting(
+        None,
+        doc="one encoder count (2π / counts per revolution)",
+        unit="rad",
+        range="> 0",
+        key="faults.position_resolution",
+    )
+    velocity_noise: float = setting(0.0, doc="σ on q̇", unit="rad/s", range=">= 0", key="faults.velocity_noise")
+    velocity: str = setting("sensor", doc="q̇ from the sensor, or differenced from q", key="faults.velocity")
+    velocity_filter: float | None = setting(
+        None, doc="differenced q̇ low-pass cut-off", unit="Hz", range="> 0", key="faults.velocity_filter"
+    )
+    sensing_delay: int = setting(
+        0, doc="delay of every reading", unit="ticks", range=">= 0", key="faults.sensing_delay"
+    )
+    force_delay: int | None = setting(
+        None,
+        doc="the force reading's delay (default: sensing_delay)",
+        unit="ticks",
+        range=">= 0",
+        key="faults.force_delay",
+    )
+    actuation_latency: float = setting(
+        0.0, doc="tick to torque on the arm", unit="s", range=">= 0", key="faults.actuation_latency"
+    )
+    drop_rate: float = setting(
+        0.0, doc="probability a tick's readings are lost", range="0 to 1", key="faults.drop_rate"
+    )
+    late_rate: float = setting(0.0, doc="probability a tick is late", range="0 to 1", key="faults.late_rate")
+    late_by: float = setting(0.0, doc="how late a late tick is", unit="s", range=">= 0", key="faults.late_by")
+    miss_rate: float = setting(0.0, doc="probability a tick is missed", range="0 to 1", key="faults.miss_rate")
+    saturate: bool = setting(False, doc="the arm clips τ at its URDF effort", key="faults.saturate")
+    seed: int = setting(0, doc="seed of the fault generators", key="faults.seed")
 
     def __post_init__(self) -> None:
         def nonneg(name: str, unit: str, upper: float = math.inf) -> None:

@@ -25,13 +25,14 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from robust_impedance._checks import as_vector, require
+from robust_impedance._config import setting
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
 from robust_impedance.controllers.base import Controller
@@ -121,19 +122,21 @@ class RunOptions:
             rest); checked against the plant when the run starts.
     """
 
-    duration: float = 1.0
-    t0: float = 0.0
-    faults: Faults = field(default_factory=Faults)
-    envelope: Envelope = field(default_factory=Envelope)
-    progress: bool | None = None
-    callback: Callable[[float, np.ndarray], None] | None = None
-    scenario: ScenarioInfo | None = None
-    settle_time: float | None = None
-    loop_check: bool = True
-    metadata: Mapping[str, Any] | None = None
-    journal: str | os.PathLike | None = None
-    q0: npt.ArrayLike | None = None
-    v0: npt.ArrayLike | None = None
+    duration: float = setting(1.0, doc="run length: [t0, t0 + duration], one tick per period", unit="s", range="> 0")
+    t0: float = setting(0.0, doc="start time", unit="s", range="finite")
+    faults: Faults = setting(doc="what the real loop does to the readings, the torque and the ticks", factory=Faults)
+    envelope: Envelope = setting(doc="where the run must stay (the first breach stops it)", factory=Envelope)
+    progress: bool | None = setting(None, doc="a progress bar (None: when stderr is a terminal)")
+    callback: Callable[[float, np.ndarray], None] | None = setting(None, doc="callback(t, q) after every tick")
+    scenario: ScenarioInfo | None = setting(None, doc="the scenario the run comes from, for the record")
+    settle_time: float | None = setting(
+        None, doc="start of the metrics' settled window (None: half the run)", unit="s", range="[t0, t0 + duration)"
+    )
+    loop_check: bool = setting(True, doc="record whether the loop-rate conditions held along the run")
+    metadata: Mapping[str, Any] | None = setting(None, doc="extra JSON-able metadata for the run's info")
+    journal: str | os.PathLike | None = setting(None, doc="the file the run's record is journaled to as it goes")
+    q0: npt.ArrayLike | None = setting(None, doc="start configuration (n,) (None: neutral)", unit="rad")
+    v0: npt.ArrayLike | None = setting(None, doc="start velocity (n,) (None: at rest)", unit="rad/s")
 
     def __post_init__(self) -> None:
         d = self.duration
@@ -189,9 +192,13 @@ class Integration:
         max_speed: Joint speed [rad/s] beyond which the run is declared diverged.
     """
 
-    substeps: int = 2
-    disturbance: Callable[[float], np.ndarray] | None = None
-    max_speed: float = 1e3
+    substeps: int = setting(2, doc="RK4 plant steps per control period", range=">= 1", key="simulation.substeps")
+    disturbance: Callable[[float], np.ndarray] | None = setting(
+        None, doc="the external joint disturbance f̃(t) (n,) of eq 1 (None: none)", unit="N m"
+    )
+    max_speed: float = setting(
+        1e3, doc="joint speed past which the run is declared diverged", unit="rad/s", range="> 0"
+    )
 
 
 #: simulate's keyword form of 0.2 (deprecated): its arguments in order.

@@ -202,16 +202,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "F2": _derived(compensator_gains, "F2", "numbers", doc="switching gain"),
         "D": Key("numbers", None, "N s/m", "gain on s (diagonal; required for vsmrc)"),
         "eps": Key("nonneg", None, "N", "ε (required for vsmrc)"),
-        "boundary_layer": _derived(VSMRCConfig, "boundary_layer", "numbers", unit="m/s", doc="Δ per task axis"),
+        "boundary_layer": _derived(VSMRCConfig, "boundary_layer", "numbers", doc="Δ per task axis"),
         "bound": _derived(VSMRCConfig, "bound", "string", doc="the robust bound", choices=("composed", "lumped")),
-        "period": _derived(VSMRCConfig, "period", "positive", unit="s", doc="control period"),
+        "period": _derived(VSMRCConfig, "period", "positive"),
         "z0": _derived(VSMRCConfig, "z0", "string", doc="compensator start", choices=("surface", "zero")),
-        "posture_gain": _derived(
-            VSMRCConfig, "posture_gain", "nonneg", unit="1/s", doc="K_ν of the null-space posture velocity"
-        ),
-        "null_damping": _derived(VSMRCConfig, "null_damping", "nonneg", unit="N m s/rad", doc="D_N"),
-        "null_boundary_layer": _derived(VSMRCConfig, "null_boundary_layer", "nonneg", unit="rad/s", doc="Δ_N"),
-        "min_singular_value": _derived(VSMRCConfig, "min_singular_value", "positive", doc="smallest σ(J) accepted"),
+        "posture_gain": _derived(VSMRCConfig, "posture_gain", "nonneg", doc="K_ν of the null-space posture velocity"),
+        "null_damping": _derived(VSMRCConfig, "null_damping", "nonneg", doc="D_N"),
+        "null_boundary_layer": _derived(VSMRCConfig, "null_boundary_layer", "nonneg", doc="Δ_N"),
+        "min_singular_value": _derived(VSMRCConfig, "min_singular_value", "positive"),
         "options": Key("table", None, doc="keyword arguments of a 'package.module:factory' controller"),
         "design": Key(
             "string",
@@ -268,56 +266,46 @@ SCHEMA: dict[str, dict[str, Key]] = {
             VSMRCConfig,
             "torque_limit",
             "numbers_or_string",
-            unit="N m",
             doc="per-joint |τ| limit: 'urdf' (the effort limits), 'none', or numbers",
         ),
         "torque_rate_limit": _derived(
-            VSMRCConfig, "torque_rate_limit", "numbers", unit="N m/s", doc="per-joint |dτ/dt| limit (Franka: 1000)"
+            VSMRCConfig, "torque_rate_limit", "numbers", doc="per-joint |dτ/dt| limit (Franka: 1000)"
         ),
         "anti_windup": _derived(
             VSMRCConfig, "anti_windup", "bool", doc="hold the compensator while a limit changes the torque"
         ),
     },
     "simulation": {
-        "substeps": _derived(Integration, "substeps", "count", doc="RK4 plant steps per control period"),
-        "sensor_noise": _derived(Faults, "force_noise", "nonneg", unit="N", doc="σ of Gaussian force noise"),
-        "sensor_bias": _derived(Faults, "force_bias", "numbers", unit="N", doc="force bias per task axis"),
+        "substeps": _derived(Integration, "substeps", "count"),
+        "sensor_noise": _derived(Faults, "force_noise", "nonneg", doc="σ of Gaussian force noise"),
+        "sensor_bias": _derived(Faults, "force_bias", "numbers", doc="force bias per task axis"),
         "seed": _derived(Faults, "seed", "integer", doc="noise seed"),
         "disturbance": Key("table", None, "N m", "{amplitude, frequency, offset}: f̃(t) per joint"),
     },
     "faults": {
-        "force_noise": _derived(
-            Faults, "force_noise", "numbers", unit="N", doc="σ on the force axes, or one σ per task axis"
-        ),
-        "moment_noise": _derived(Faults, "moment_noise", "nonneg", unit="N m", doc="σ on the moment axes"),
-        "force_bias": _derived(Faults, "force_bias", "numbers", unit="N", doc="bias per task axis"),
-        "force_filter": _derived(Faults, "force_filter", "positive", unit="Hz", doc="F/T first-order low-pass cut-off"),
-        "position_noise": _derived(Faults, "position_noise", "nonneg", unit="rad", doc="σ on q"),
-        "position_resolution": _derived(
-            Faults, "position_resolution", "positive", unit="rad", doc="one encoder count (2π / counts per revolution)"
-        ),
-        "velocity_noise": _derived(Faults, "velocity_noise", "nonneg", unit="rad/s", doc="σ on q̇"),
+        "force_noise": _derived(Faults, "force_noise", "numbers"),
+        "moment_noise": _derived(Faults, "moment_noise", "nonneg"),
+        "force_bias": _derived(Faults, "force_bias", "numbers"),
+        "force_filter": _derived(Faults, "force_filter", "positive"),
+        "position_noise": _derived(Faults, "position_noise", "nonneg"),
+        "position_resolution": _derived(Faults, "position_resolution", "positive"),
+        "velocity_noise": _derived(Faults, "velocity_noise", "nonneg"),
         "velocity": _derived(
             Faults,
             "velocity",
             "string",
-            doc="q̇ from the sensor, or differenced from q",
             choices=("sensor", "difference"),
         ),
-        "velocity_filter": _derived(
-            Faults, "velocity_filter", "positive", unit="Hz", doc="differenced q̇ low-pass cut-off"
-        ),
-        "sensing_delay": _derived(Faults, "sensing_delay", "index", unit="ticks", doc="delay of every reading"),
-        "force_delay": _derived(
-            Faults, "force_delay", "index", unit="ticks", doc="the force reading's delay (default: sensing_delay)"
-        ),
-        "actuation_latency": _derived(Faults, "actuation_latency", "nonneg", unit="s", doc="tick to torque on the arm"),
-        "drop_rate": _derived(Faults, "drop_rate", "probability", doc="probability a tick's readings are lost"),
-        "late_rate": _derived(Faults, "late_rate", "probability", doc="probability a tick is late"),
-        "late_by": _derived(Faults, "late_by", "nonneg", unit="s", doc="how late a late tick is"),
-        "miss_rate": _derived(Faults, "miss_rate", "probability", doc="probability a tick is missed"),
-        "saturate": _derived(Faults, "saturate", "bool", doc="the arm clips τ at its URDF effort"),
-        "seed": _derived(Faults, "seed", "integer", doc="seed of the fault generators"),
+        "velocity_filter": _derived(Faults, "velocity_filter", "positive"),
+        "sensing_delay": _derived(Faults, "sensing_delay", "index"),
+        "force_delay": _derived(Faults, "force_delay", "index"),
+        "actuation_latency": _derived(Faults, "actuation_latency", "nonneg"),
+        "drop_rate": _derived(Faults, "drop_rate", "probability"),
+        "late_rate": _derived(Faults, "late_rate", "probability"),
+        "late_by": _derived(Faults, "late_by", "nonneg"),
+        "miss_rate": _derived(Faults, "miss_rate", "probability"),
+        "saturate": _derived(Faults, "saturate", "bool"),
+        "seed": _derived(Faults, "seed", "integer"),
     },
     "sweep": {
         "samples": Key("index", 16, doc="interior (Sobol) samples of the box", param=(_SWEEP, "samples")),
@@ -353,71 +341,45 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "force": Key("number", REQUIRED, "N", "the pressing force F_d on the axis (its sign: the push)"),
         "approach_speed": Key("positive", None, "m/s", "approach speed (or allowed_impact)"),
         "allowed_impact": Key("positive", None, "N", "sets the approach speed on an elastic surface"),
-        "contact_threshold": _derived(
-            ContactTask, "contact_threshold", "positive", unit="N", doc="force that counts as contact"
-        ),
-        "contact_hold": _derived(ContactTask, "contact_hold", "positive", unit="s", doc="how long contact must hold"),
-        "ramp_time": _derived(ContactTask, "ramp_time", "positive", unit="s", doc="the press ramp"),
-        "settle_tolerance": _derived(ContactTask, "settle_tolerance", "positive", unit="N", doc="|F - F_d| settled"),
-        "settle_hold": _derived(
-            ContactTask, "settle_hold", "positive", unit="s", doc="how long settled before the slide"
-        ),
-        "force_filter": _derived(
-            ContactTask, "force_filter", "nonneg", unit="s", doc="low-pass time constant of the force the events read"
-        ),
+        "contact_threshold": _derived(ContactTask, "contact_threshold", "positive"),
+        "contact_hold": _derived(ContactTask, "contact_hold", "positive"),
+        "ramp_time": _derived(ContactTask, "ramp_time", "positive"),
+        "settle_tolerance": _derived(ContactTask, "settle_tolerance", "positive"),
+        "settle_hold": _derived(ContactTask, "settle_hold", "positive"),
+        "force_filter": _derived(ContactTask, "force_filter", "nonneg"),
         "slide": Key("numbers", None, "m, rad", "the slide's offset per task axis (0 on the normal)"),
-        "slide_duration": _derived(ContactTask, "slide_duration", "positive", unit="s", doc="the slide"),
-        "release_time": _derived(ContactTask, "release_time", "positive", unit="s", doc="the release ramp"),
-        "retract_speed": _derived(ContactTask, "retract_speed", "positive", unit="m/s", doc="retract speed"),
-        "retract_height": _derived(
-            ContactTask, "retract_height", "positive", unit="m", doc="how far the tool retracts"
-        ),
+        "slide_duration": _derived(ContactTask, "slide_duration", "positive"),
+        "release_time": _derived(ContactTask, "release_time", "positive"),
+        "retract_speed": _derived(ContactTask, "retract_speed", "positive"),
+        "retract_height": _derived(ContactTask, "retract_height", "positive"),
         "approach_distance": _derived(
             ContactTask,
             "approach_distance",
             "positive",
-            unit="m",
-            doc="how far an approach may go (approach_distance / approach_speed seconds) before the tool retracts, "
-            "outcome 'no contact' (default: twice the start gap to the surface along its normal, and 1 cm)",
         ),
         "settle_limit": _derived(
             ContactTask,
             "settle_limit",
             "positive",
-            unit="s",
-            doc="how long the press may take to settle after its ramp",
         ),
         "side_force_limit": _derived(
             ContactTask,
             "side_force_limit",
             "positive",
-            unit="N",
-            doc="largest |F| on the other translational axes (an obstacle): past it the task releases and retracts, "
-            "outcome 'side force' (default: 3 |force|)",
         ),
     },
     "envelope": {
-        "task_error": _derived(Envelope, "task_error", "positive", unit="m", doc="largest translational task error"),
-        "rotation_error": _derived(
-            Envelope, "rotation_error", "positive", unit="rad", doc="largest rotational task error"
-        ),
-        "torque_factor": _derived(
-            Envelope, "torque_factor", "positive", doc="largest commanded |τ| as a multiple of effort"
-        ),
-        "joint_limits": _derived(Envelope, "joint_limits", "bool", doc="stop at the URDF joint limits"),
-        "velocity_factor": _derived(
-            Envelope, "velocity_factor", "positive", doc="multiple of the velocity limit that stops a run"
-        ),
+        "task_error": _derived(Envelope, "task_error", "positive"),
+        "rotation_error": _derived(Envelope, "rotation_error", "positive"),
+        "torque_factor": _derived(Envelope, "torque_factor", "positive"),
+        "joint_limits": _derived(Envelope, "joint_limits", "bool"),
+        "velocity_factor": _derived(Envelope, "velocity_factor", "positive"),
         "force_error": _derived(
             Envelope,
             "force_error",
             "positive",
-            unit="N",
-            doc="largest |F - F_d| on a force axis (default: force_factor x the largest |F_d|)",
         ),
-        "force_factor": _derived(
-            Envelope, "force_factor", "positive", doc="multiple of the task's force scale that stops a run"
-        ),
+        "force_factor": _derived(Envelope, "force_factor", "positive"),
     },
 }
 
