@@ -184,3 +184,22 @@ def test_run_time_data_is_made_from_the_configuration_and_a_fork_copies_only_it(
         np.testing.assert_array_equal(ta, alone.compute(t, q, paper.v0, np.zeros(ctl.m)))
     nominal = ri.NominalImpedanceController(paper.nominal, paper.impedance)
     assert set(nominal.create_data().buffers) == {"zero_m"}
+
+
+def test_a_plant_s_data_is_made_from_its_configuration_and_a_fork_runs_apart(paper):
+    """PinocchioPlant.create_data() gives a fresh state and buffers; a fork of a plant steps
+    on its own data, the same as a plant built anew, and leaves the first where it was."""
+    plant = ri.PinocchioPlant(paper.plant, ri.ElasticWall([1.0, 0.0, 0.0], [1.0, 0.0, 0.0], 4000.0), max_step=5e-4)
+    plant.reset(paper.q0)
+    twin = plant.fork()
+    assert twin.data.ps.data is not plant.data.ps.data and twin.robot is plant.robot
+    twin.reset(paper.q0)
+    tau = np.array([5.0, -2.0])
+    for _ in range(50):
+        twin.step(tau, 1e-3)
+    fresh = ri.PinocchioPlant(paper.plant, plant.environment, max_step=5e-4)
+    fresh.reset(paper.q0)
+    for _ in range(50):
+        fresh.step(tau, 1e-3)
+    np.testing.assert_array_equal(twin.state().q, fresh.state().q)
+    np.testing.assert_array_equal(plant.state().q, paper.q0)  # the original did not move

@@ -18,9 +18,11 @@ physics engine, or a real arm's driver, implements the same five methods and run
 
 from __future__ import annotations
 
+import copy
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -161,6 +163,35 @@ class Plant(ABC):
         raise ConfigurationError(f"{type(self).__name__} cannot be restored (no snapshot/restore)")
 
 
+@dataclass
+class PinocchioPlantData:
+    """A :class:`PinocchioPlant`'s run-time data (:meth:`PinocchioPlant.create_data`):
+    Pinocchio's data, the state, the noise generator and the RK4 stages' buffers; its
+    configuration (robot, environment, step, faults) is the plant's own.
+
+    Attributes:
+        ps: The model, Pinocchio's data for it and the contact frame.
+        rng: The sensor-noise generator.
+        t: Time [s]; q, v: joint positions [rad] and velocities [rad/s] (n,).
+        mode: The environment's contact mode (None before a reset).
+        contact: The contact's kinematics and force at (q, q̇) (None before a reset).
+        reading: The sensor reading at the state.
+        stages: The RK4 stages' states and derivatives (2, 4, 2n).
+        scratch: The applied torque (n,) and the contact force (3,) buffers.
+    """
+
+    ps: PlantState
+    rng: np.random.Generator
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    mode: Any
+    contact: Contact | None
+    reading: Measurement
+    stages: np.ndarray
+    scratch: tuple[np.ndarray, np.ndarray]
+
+
 class PinocchioPlant(Plant):
     """A Pinocchio arm integrated by classical Runge-Kutta (RK4) against an environment.
 
@@ -213,22 +244,59 @@ class PinocchioPlant(Plant):
             raise ConfigurationError(f"max_speed must be > 0 [rad/s], got {max_speed!r}")
         self.max_speed = float(max_speed)
         self._max_speed2 = self.max_speed * self.max_speed
-        self._ps = PlantState(robot.model, robot.model.createData(), robot.frame_id)
         self._has_bias = bool(np.any(self.bias))
         self._to_task = robot.task.force_components
-        self._rng = np.random.default_rng(self.seed)
-        self._t = 0.0
-        self._q = robot.neutral()
-        self._v = np.zeros(self.n)
-        self._mode: Any = None
-        self._contact: Contact | None = None
-        self._reading = Measurement(self._q, self._v, np.zeros(self.m))
+        self.attach(self.create_data())
+
+    # ------------------------------------------------------------------ run-time data
+    def create_data(self) -> PinocchioPlantData:
+        """Fresh run-time data made from the configuration: Pinocchio's data for the robot's
+        model, the state at the neutral configuration at rest, the noise generator at its seed,
+        the RK4 stages' buffers.
+        """
+        robot, n, m = self.robot, self.n, self.m
+        q, v = robot.neutral(), np.zeros(n)
+        return PinocchioPlantData(
+            PlantState(robot.model, robot.model.createData(), robot.frame_id),
+            np.random.default_rng(self.seed),
+            0.0,
+            q,
+            v,
+            None,
+            None,
+            Measurement(q, v, np.zeros(m)),
+            np.empty((2, 4, 2 * n)),
+            (np.empty(n), np.empty(3)),
+        )
+
+    def attach(self, data: PinocchioPlantData) -> None:
+        """Run on ``data`` from now on (bound to the plant for the RK4 stages' hot path)."""
+        self._ps, self._rng, self._t, self._q, self._v = data.ps, data.rng, data.t, data.q, data.v
+        self._mode: Any = data.mode
+        self._contact: Contact | None = data.contact
+        self._reading = data.reading
         self._first: tuple[Any, np.ndarray, np.ndarray] | None = None  # (τ, q̈, F) of force(τ)
         self._split: tuple[float, int, float] = (math.nan, 1, 0.0)  # the last step's (duration, count, h)
-        self._XK = np.empty((2, 4, 2 * self.n))  # the RK4 stages' states (q, q̇), then their derivatives
+        self._XK = data.stages  # the RK4 stages' states (q, q̇), then their derivatives
         self._stage_q = [row[: self.n] for row in self._XK[0]]
         self._stage_v = [row[self.n :] for row in self._XK[0]]
-        self._applied_buf, self._F_buf = np.empty(self.n), np.empty(3)
+        self._applied_buf, self._F_buf = data.scratch
+
+    @property
+    def data(self) -> PinocchioPlantData:
+        """The run-time data the plant runs on, as it stands."""
+        return PinocchioPlantData(
+            self._ps, self._rng, self._t, self._q, self._v, self._mode, self._contact, self._reading, self._XK,
+            (self._applied_buf, self._F_buf),
+        )  # fmt: skip
+
+    def fork(self) -> PinocchioPlant:
+        """A plant of the same configuration (robot, environment, integration, faults) with
+        run-time data of its own, fresh (:meth:`create_data`); the environment is shared.
+        """
+        other = copy.copy(self)
+        other.attach(other.create_data())
+        return other
 
     # ------------------------------------------------------------------ the contract
     def reset(self, q0: npt.ArrayLike, v0: npt.ArrayLike | None = None, t0: float = 0.0) -> None:
