@@ -123,3 +123,18 @@ def test_a_second_compare_gets_new_names_and_strict_exits_with_the_worst_run(tmp
     assert (tmp_path / "paper_elastic_2_compare.json").is_file()
     assert sorted(p.name for p in tmp_path.glob("paper_elastic_*.npz") if "_2_" not in p.name) == first
     assert len(list(tmp_path.glob("paper_elastic_2_*.npz"))) == len(first) == 6
+
+
+def test_version_and_an_aligned_list(capsys):
+    """``--version`` names the package's version; ``list`` starts every description in one
+    column, however long the scenario names."""
+    import robust_impedance as ri
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and ri.__version__ in capsys.readouterr().out
+    assert main(["list"]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.strip()]
+    names = ri.scenarios.list_scenarios()
+    starts = {len(line) - len(line[len(name) :].lstrip()) for line, name in zip(lines, names, strict=True)}
+    assert len(starts) == 1 and min(starts) > max(len(n) for n in names)

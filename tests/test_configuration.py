@@ -203,3 +203,19 @@ def test_a_plant_s_data_is_made_from_its_configuration_and_a_fork_runs_apart(pap
         fresh.step(tau, 1e-3)
     np.testing.assert_array_equal(twin.state().q, fresh.state().q)
     np.testing.assert_array_equal(plant.state().q, paper.q0)  # the original did not move
+
+
+def test_the_library_s_warnings_point_at_the_user_s_line():
+    """A warning raised deep in the library (the loop-rate check at a controller's first start,
+    inside reset) is attributed to the caller's line outside the package, not to base.py."""
+    import warnings
+
+    b = ri.build("paper_elastic")  # the paper's own gains: they fail the 1 ms loop at the start
+    ctl = b.controller.fork()
+    ctl._loop_checked = False
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ctl.reset(0.0, b.q0, b.v0)  # the line the warning must name
+    mine = [w for w in caught if "loop-rate" in str(w.message)]
+    assert mine, [str(w.message)[:80] for w in caught]
+    assert all(w.filename == __file__ for w in mine), [(w.filename, w.lineno) for w in mine]

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
+import warnings
 from typing import Any
 
 import numpy as np
 
-from robust_impedance.errors import ConfigurationError, NonFiniteError, ShapeError
+from robust_impedance.errors import ConfigurationError, NonFiniteError, RobustImpedanceWarning, ShapeError
 
 
 def as_vector(value, n: int, name: str) -> np.ndarray:
@@ -98,3 +101,19 @@ def callable_or_none(value: Any, name: str, how: str) -> None:
     """:class:`ConfigurationError` unless ``value`` is None or callable (``how``: its call)."""
     if value is not None and not callable(value):
         raise ConfigurationError(f"{name} must be callable as {how} (or None), got {value!r:.80}")
+
+
+#: The package's folder: a warning points at the first frame outside it (the user's line).
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def warn(message: str, category: type[Warning] = RobustImpedanceWarning) -> None:
+    """Warn, pointing at the user's line: the first caller outside the package (a test, a
+    script, the CLI's caller), however deep in the library the warning is raised.
+    """
+    frame = sys._getframe(1)
+    level = 2
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    warnings.warn(message, category, stacklevel=level)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from robust_impedance._files import drop_journal, release, reserve_free_name, write_atomically
+from robust_impedance._version import __version__
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenarios.build import CONTROLLERS
@@ -482,8 +483,10 @@ def cmd_list(args) -> int:
     """``robust-impedance list``: the shipped scenarios."""
     from robust_impedance.studies.scenarios import list_scenarios, load_scenario
 
-    for name in list_scenarios():
-        print(f"{name:<16} {load_scenario(name).data.get('description', '')}")
+    names = list_scenarios()
+    width = max((len(n) for n in names), default=0) + 2  # every description starts in one column
+    for name in names:
+        print(f"{name:<{width}}{load_scenario(name).data.get('description', '')}")
     return 0
 
 
@@ -507,6 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp, out_default):
@@ -538,9 +542,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_run)
     sp = sub.add_parser("compare", help="VSMRC against the nominal baseline on the perturbed and exact plant")
     sp.add_argument("scenario")
-    sp.add_argument("--out", default="robust_impedance_compare")
-    sp.add_argument("--duration", type=float, default=None)
-    sp.add_argument("--quiet", action="store_true")
+    sp.add_argument("--out", default="robust_impedance_compare", help="output folder (default %(default)s)")
+    sp.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.add_argument(
         "--strict",
         action="store_true",
@@ -600,10 +604,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("run", help="a .npz run file")
     sp.add_argument("--compare", nargs="*", default=[], help="other runs to show beside it (translucent)")
     sp.add_argument("--html", default=None, help="where to write the replay HTML (default: beside the run)")
-    sp.add_argument("--no-browser", action="store_true")
+    sp.add_argument("--no-browser", action="store_true", help="write the replay HTML only (no browser is opened)")
     sp.set_defaults(func=cmd_view)
     sp = sub.add_parser("bench", help="run the benchmarks and write a JSON of results")
-    sp.add_argument("--out", default="bench_results.json")
+    sp.add_argument("--out", default="bench_results.json", help="the results' JSON file (default %(default)s)")
     sp.add_argument("--repeat", type=int, default=None, help="repetitions per measurement")
     sp.add_argument("--quick", action="store_true", help="a few repetitions only (a smoke test)")
     sp.set_defaults(func=cmd_bench)

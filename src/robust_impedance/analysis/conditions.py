@@ -7,7 +7,6 @@ controllers' seam.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
@@ -15,6 +14,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from robust_impedance._checks import warn
 from robust_impedance.analysis.inertia_range import InertiaRange, InertiaSample, inertia_range
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
@@ -675,7 +675,7 @@ def start_check(
     text = report.text()
     if strict:
         raise ConfigurationError(f"the controller's gains fail the loop-rate conditions:\n{text}")
-    warnings.warn(f"the controller's gains fail the loop-rate conditions:\n{text}", SampledDataWarning, stacklevel=4)
+    warn(f"the controller's gains fail the loop-rate conditions:\n{text}", SampledDataWarning)
     return report
 
 

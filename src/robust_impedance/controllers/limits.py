@@ -7,13 +7,12 @@ which the controller applies last and the faulted arm's own saturation
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from robust_impedance._checks import as_vector
+from robust_impedance._checks import as_vector, warn
 from robust_impedance.arm.robot import Robot
 from robust_impedance.errors import ConfigurationError, RobustImpedanceWarning
 
@@ -45,11 +44,10 @@ def effort_limit(robot: Robot, spec: str | npt.ArrayLike | None) -> np.ndarray |
         bad = np.isinf(effort)
         if bad.any():
             names = [robot.joint_names[i] for i in np.flatnonzero(bad)]
-            warnings.warn(
+            warn(
                 f"joints {names} have no effort limit in the URDF (0, missing or infinite): "
                 f"their torque is not limited",
                 RobustImpedanceWarning,
-                stacklevel=4,
             )
         return None if np.all(bad) else effort
     lim = as_vector(spec, robot.n, "torque_limit")

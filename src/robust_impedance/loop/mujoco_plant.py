@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -31,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from robust_impedance._checks import as_vector
+from robust_impedance._checks import as_vector, warn
 from robust_impedance.arm.robot import Robot, as_6xn
 from robust_impedance.compat import deprecated
 from robust_impedance.errors import (
@@ -370,11 +369,10 @@ class MujocoPlant(Plant):
         if contact is not None and env.surface is None:
             raise ConfigurationError(f"MuJoCo's contact needs a plane to touch, not {type(env).__name__}")
         if contact is not None and env.holds:
-            warnings.warn(
+            warn(
                 "MuJoCo's contact is one-sided: the bilateral rigid wall becomes a one-sided spring of "
                 f"{contact.targets(env, 1.0)[0]:g} N/m the tip can leave",
                 RobustImpedanceWarning,
-                stacklevel=2,
             )
         if contact is None and not env.state_determined:
             raise ConfigurationError(

@@ -23,7 +23,6 @@ import math
 import os
 import sys
 import time
-import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
@@ -31,7 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from robust_impedance._checks import as_vector, require
+from robust_impedance._checks import as_vector, require, warn
 from robust_impedance._config import setting
 from robust_impedance.arm.robot import Robot
 from robust_impedance.compat import deprecated, keyword_form, legacy_arguments
@@ -390,7 +389,7 @@ def run_loop(
 
     outside = outside_certified(controller, robot)
     if outside:  # always said, in the record too (docs/derivations.md D19)
-        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=3)
+        warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning)
         opts = replace(opts, metadata={**(opts.metadata or {}), "outside_certified_box": outside})
     plant.reset(q0, v0, t0)
     meas = plant.sense()
@@ -404,7 +403,7 @@ def run_loop(
         try:
             rec.close_journal()
         except RobustImpedanceError as exc:  # a full disk: what was written stays readable
-            warnings.warn(f"the run's journal was not completed: {exc}", RobustImpedanceWarning, stacklevel=3)
+            warn(f"the run's journal was not completed: {exc}", RobustImpedanceWarning)
 
 
 def _ticks(
@@ -459,7 +458,7 @@ def _ticks(
                 try:
                     rec.flush()
                 except RobustImpedanceError as exc:  # the disk is full: the run goes on in memory
-                    warnings.warn(f"{exc}; the run goes on, its record in memory", RobustImpedanceWarning, stacklevel=3)
+                    warn(f"{exc}; the run goes on, its record in memory", RobustImpedanceWarning)
                     journal_every = 0
                     rec.drop_journal()
     except BaseException as exc:  # noqa: BLE001 - every way a run stops keeps its record (_stopped)

@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from robust_impedance._checks import warn
 from robust_impedance.errors import RobustImpedanceError, RobustImpedanceWarning, SimulationDiverged
 from robust_impedance.studies.scenarios.build import (
     build,
@@ -298,11 +299,10 @@ def _worker_count(workers: int | None, scheduler: str | None) -> int | None:
         raise SweepError(f"workers must be an integer >= 0, got {workers!r}")
     cores = os.cpu_count() or 1
     if workers is not None and workers > cores and scheduler is None:
-        warnings.warn(
+        warn(
             f"workers={workers} is more than this machine's {cores} cores: the local cluster starts {cores} "
             f"(more processes than cores only wait for one another)",
             RobustImpedanceWarning,
-            stacklevel=3,
         )
         return cores
     return workers

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from robust_impedance._checks import warn
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCConfig, VSMRCController
@@ -141,11 +142,10 @@ def _controller(
             return ctl, None
         A, F1, F2 = (np.diag(_floats(scn, "controller", k, m)) for k in ("A", "F1", "F2"))
         if task is not None and A[task.axis, task.axis] != 0.0:  # integral action on the normal (D20)
-            warnings.warn(
+            warn(
                 f"[controller] A on the contact task's normal axis is {A[task.axis, task.axis]:g}: set to 0, so the "
                 "compensator integrates the normal force error (no steady error: docs/derivations.md D20)",
                 RobustImpedanceWarning,
-                stacklevel=4,
             )
             A[task.axis, task.axis] = 0.0
         common = dict(
@@ -239,10 +239,9 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     scn, left_out = narrowed_for_tolerance(scn, controller)
     if left_out:
         box = ", ".join(f"{k} in [{a:.4g}, {b:.4g}]" for k, (a, b) in scn.section("controller")["certify"].items())
-        warnings.warn(
+        warn(
             f"design_tolerance: the design certifies {box}, which meets it; left uncertified: {', '.join(left_out)}",
             RobustImpedanceWarning,
-            stacklevel=2,
         )
     reference = scenario_robot(scn)
     q0, v0 = _initial_state(scn, reference)
@@ -289,7 +288,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     _settle_above_noise(ctl, faults, reference)
     outside = outside_certified(ctl, true_plant)
     if outside:
-        warnings.warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning, stacklevel=2)
+        warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning)
     return Built(
         scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator,
         tuple(left_out),
@@ -423,11 +422,10 @@ def narrowed_for_tolerance(scn: Scenario, kind: str | None = None, steps: int = 
         return scn, []
     lo, hi = 0.0, 1.0
     if not meets(variant(hi)):
-        warnings.warn(
+        warn(
             "design_tolerance: even the box's upper half (every lower end raised to the nominal point) does not "
             "meet it; the design certifies the whole box",
             RobustImpedanceWarning,
-            stacklevel=3,
         )
         return scn, []
     for _ in range(steps):

@@ -6,12 +6,12 @@ the contact task in the surface's frame, and the predictions a contact task is c
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from robust_impedance._checks import warn
 from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.arm.robot import Robot, TaskSpace
 from robust_impedance.controllers import Controller
@@ -255,12 +255,11 @@ def _settle_above_noise(ctl: Controller, faults: Faults, robot: Robot) -> None:
     a = ctl.period / (task.force_filter + ctl.period)
     floor = SETTLE_SIGMAS * sigma * math.sqrt(a / (2.0 - a))
     if floor > task.settle_tolerance:
-        warnings.warn(
+        warn(
             f"[task] settle_tolerance {task.settle_tolerance:g} N is below {SETTLE_SIGMAS:g} σ of the force reading "
             f"the task's events read ({sigma:g} N of noise, force_filter {task.force_filter:g} s): raised to "
             f"{floor:.3g} N (a force_filter lowers it)",
             RobustImpedanceWarning,
-            stacklevel=4,
         )
         ctl.task = replace(task, settle_tolerance=floor)
 
@@ -352,12 +351,11 @@ def _task_frame(scn: Scenario, robot: Robot, env: Environment) -> Robot:
     tilt = math.degrees(math.acos(min(along, 1.0)))
     if scn.get("task", "frame") == "world":
         if tilt > _TILT_WARNING:
-            warnings.warn(
+            warn(
                 f"[task]: the task axis {name} is {tilt:.1f} deg from the surface normal: the force held along {name} "
                 "is not the normal force, and the slide is not in the surface's plane (frame = 'surface' turns the "
                 "task's axes onto the surface)",
                 RobustImpedanceWarning,
-                stacklevel=4,
             )
         return robot
     frame = surface_frame(push, surface.normal)
@@ -418,25 +416,23 @@ def _predicted(
     ctl.task = replace(task, predicted=predicted)
     approach = damping * task.approach_speed
     if approach > abs(task.force):
-        warnings.warn(
+        warn(
             f"[task]: the approach force B v_a = {damping:g} x {task.approach_speed:g} = {approach:.3g} N (B along the "
             f"normal as designed) exceeds the press force |F_d| = {abs(task.force):g} N: the tool lands harder than it "
             f"presses; approach at most {abs(task.force) / damping:.3g} m/s (the design raised B with M_m where the "
             "contact is too fast for the period: a softer surface or a shorter period keeps it low)",
             RobustImpedanceWarning,
-            stacklevel=4,
         )
     peak = predicted.peak if predicted.peak == predicted.peak else max(approach, abs(task.force))
     past = _landing_past_effort(heavy, q0, normal, task, peak)
     if past:
-        warnings.warn(f"[task]: {past}", RobustImpedanceWarning, stacklevel=4)
+        warn(f"[task]: {past}", RobustImpedanceWarning)
     if allowed is not None and predicted.peak == predicted.peak and predicted.peak > float(allowed) * (1 + 1e-9):
-        warnings.warn(
+        warn(
             f"[task]: with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
             f"(Λ_n = {predicted.apparent_inertia:.3g} kg), the predicted impact at {task.approach_speed:.3g} m/s is "
             f"{predicted.peak:.3g} N, past allowed_impact = {float(allowed):g} N",
             RobustImpedanceWarning,
-            stacklevel=4,
         )
 
 
