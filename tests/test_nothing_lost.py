@@ -541,3 +541,28 @@ def test_a_real_small_tmpfs_gets_the_library_s_error(tmp_path):
                 assert len(Run.load(path)) > 0
     finally:
         subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def test_the_progress_rate_leaves_the_first_tick_out_and_a_cold_cache_is_said(tmp_path, capsys, monkeypatch):
+    """The bar's real-time rate is counted from its first update (the first tick, where the
+    kernels load or compile, is not in it); a module without numba's cache is found cold."""
+    import io
+    import time as _time
+
+    from robust_impedance._files import compiled_cache_present
+    from robust_impedance.loop.simulation import Progress
+
+    stream = io.StringIO()
+    bar = Progress(1.0, enabled=True, stream=stream)
+    bar.update(0.001, force=True)  # the first tick: no rate yet
+    assert "real time" not in stream.getvalue()
+    _time.sleep(0.05)
+    bar.update(0.5, force=True)
+    rate = float(stream.getvalue().rsplit("(", 1)[1].split("x")[0])
+    assert 1.0 < rate < 20.0  # 0.499 s simulated in about 0.05 s of wall time
+    cold = tmp_path / "kernel.py"
+    cold.write_text("")
+    assert not compiled_cache_present(str(cold))
+    (tmp_path / "__pycache__").mkdir()
+    (tmp_path / "__pycache__" / "kernel.f-1.py311.nbi").write_text("")
+    assert compiled_cache_present(str(cold))

@@ -264,3 +264,14 @@ __all__ = [
     "write_atomically",
     "write_bytes",
 ]
+
+
+def compiled_cache_present(module_file: str) -> bool:
+    """Whether numba's on-disk cache of a module's compiled functions is there (beside the
+    module, or in ``NUMBA_CACHE_DIR``): without it the first run compiles them (seconds).
+    """
+    module = Path(module_file)
+    folders = [module.parent / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    return any(any(folder.rglob(f"{module.stem}.*.nbi")) for folder in folders if folder.is_dir())

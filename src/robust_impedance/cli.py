@@ -185,12 +185,28 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
             release(reservation)  # the run was not saved under it
 
 
+def _say_if_compiling() -> None:
+    """Say so when the compiled kernels are not cached yet: the first run compiles them."""
+    from robust_impedance._files import compiled_cache_present
+    from robust_impedance.controllers import kernel as tick_kernel
+    from robust_impedance.loop import kernel as loop_kernel
+
+    if not all(compiled_cache_present(str(k.__file__)) for k in (tick_kernel, loop_kernel)):
+        print(
+            "compiling the kernels (the first run after an install only, about 10-20 s; the real-time rate "
+            "leaves it out)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figures: str | None) -> int:
     from robust_impedance.errors import RobustImpedanceError
     from robust_impedance.studies.scenarios import run_scenario
 
     callback = None
     journal = out / f"{stem}.npz"  # the flight recorder writes the run file as it goes; the clean end replaces it
+    _say_if_compiling()
     try:
         if getattr(args, "live", False):  # one build: the viewer and the run share it (a design's sizing runs once)
             from robust_impedance.studies.scenarios import build
