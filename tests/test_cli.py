@@ -17,9 +17,12 @@ def test_demo_writes_figures_metrics_run_and_replay(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--duration", "0.3", "--quiet"]) == 0
     out, err = capsys.readouterr()
     assert "paper_elastic" in out
-    # the paper's gains fail the loop-rate check: said to the user as a line, not as Python code
-    assert "warning: the controller's gains fail the loop-rate conditions" in err
-    assert "SampledDataWarning" not in err and ".py:" not in err and "self.start(" not in err
+    # the paper's gains fail the loop-rate check: said in one line (which loop, by how much, what to
+    # do), not as a warning block; the designed gains' run beside them
+    assert "warning" not in err and "FAIL" not in out + err
+    note = [line for line in out.splitlines() if line.startswith("note: the paper's gains")]
+    assert len(note) == 1 and "s loop at" in note[0] and "x its limit" in note[0] and "check paper_elastic" in note[0]
+    assert "designed gains (design = 'auto'" in out and "status completed" in out.split("designed gains")[1]
     names = {p.name for p in tmp_path.iterdir()}
     for fig in (
         "fig02_position_y.png",

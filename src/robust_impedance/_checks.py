@@ -107,7 +107,7 @@ def callable_or_none(value: Any, name: str, how: str) -> None:
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
-def warn(message: str, category: type[Warning] = RobustImpedanceWarning) -> None:
+def warn(message: str | Warning, category: type[Warning] = RobustImpedanceWarning) -> None:
     """Warn, pointing at the user's line: the first caller outside the package (a test, a
     script, the CLI's caller), however deep in the library the warning is raised.
     """

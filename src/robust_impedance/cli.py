@@ -233,13 +233,59 @@ def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figu
 
 
 def cmd_demo(args) -> int:
-    """``robust-impedance demo``: the paper's elastic simulation with figures, metrics, run and replay."""
+    """``robust-impedance demo``: the paper's elastic simulation with figures, metrics, run and
+    replay; the paper's own gains checked against the 1 ms loop in one line, and the gains
+    designed for it run beside them.
+    """
+    from robust_impedance.analysis.loop_rate import SampledDataWarning
+
     print(f"robust_impedance demo: the paper's elastic-wall simulation (section 4), results in {args.out}/")
-    print(
-        "  with the paper's own gains: at a 1 ms loop they hold this plant but not the box's light corner,\n"
-        "  which the loop-rate check below reports ([controller] design = 'auto' sizes them for it)"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SampledDataWarning)
+        code = _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
+    checks = [w for w in caught if issubclass(w.category, SampledDataWarning)]
+    for w in caught:  # any other warning is said as it would have been
+        if w not in checks:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if checks:
+        print(_loop_rate_line(checks[0].message))
+    if code == 0:
+        _designed_beside(args)
+    return code
+
+
+def _loop_rate_line(warning: Warning | str) -> str:
+    """The start check's failure as one line: which loops fail, by how much, and what to do."""
+    report = getattr(warning, "report", None)
+    failing = [c for c in getattr(report, "conditions", ()) if not c.holds]
+    what = ", ".join(f"{c.name} at {c.value:.3g}x its limit" for c in failing) or "a loop-rate condition"
+    return (
+        f"note: the paper's gains are continuous-time gains; at a 1 ms loop they fail the loop-rate check on the "
+        f"box's light corner ({what}): `robust-impedance check paper_elastic` says why; design = 'auto' sizes them"
     )
-    return _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
+
+
+def _designed_beside(args) -> None:
+    """The same scenario with its gains designed for the loop (``design = "auto"``): its
+    metrics beside the paper's gains' (no files written).
+    """
+    from robust_impedance.studies.scenarios import load_scenario, run_scenario
+
+    data = load_scenario("paper_elastic").data
+    controller = {k: v for k, v in data["controller"].items() if k not in ("D", "eps", "boundary_layer")}
+    scenario = {**data, "controller": {**controller, "design": "auto"}}
+    run = run_scenario(scenario, duration=args.duration, progress=False)
+    m = run.metrics()
+    axes = run.info.task_axes
+    peak = ", ".join(f"{a}={v:.4g}" for a, v in zip(axes, m["e_peak"], strict=False))
+    force = m.get("force_error_settled")
+    worst = max(force) if isinstance(force, (list, tuple)) else force
+    force_text = "" if worst is None else f", |F - F_d| after settling {float(worst):.4g} N"
+    print(
+        f"designed gains (design = 'auto': they hold the 1 ms loop over the whole box, and buy that with accuracy "
+        f"on this plant): status {run.status}, peak |e| {peak}{force_text}; `robust-impedance check "
+        "paper_elastic` prints the trade"
+    )
 
 
 def cmd_paper(args) -> int:

@@ -30,7 +30,11 @@ CONTACT_LIMIT = 0.5
 
 
 class SampledDataWarning(RobustImpedanceWarning):
-    """The gains do not meet the loop-rate conditions (:func:`check`)."""
+    """The gains do not meet the loop-rate conditions (:func:`check`); ``report`` is the check
+    (a :class:`CheckReport`, None when made without one).
+    """
+
+    report: CheckReport | None = None
 
 
 @dataclass(frozen=True)
@@ -675,7 +679,9 @@ def start_check(
     text = report.text()
     if strict:
         raise ConfigurationError(f"the controller's gains fail the loop-rate conditions:\n{text}")
-    warn(f"the controller's gains fail the loop-rate conditions:\n{text}", SampledDataWarning)
+    warning = SampledDataWarning(f"the controller's gains fail the loop-rate conditions:\n{text}")
+    warning.report = report
+    warn(warning, SampledDataWarning)
     return report
 
 
