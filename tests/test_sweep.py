@@ -598,3 +598,10 @@ def test_a_cut_row_is_never_a_result_and_runs_again(tmp_path):
     tampered = path.read_text().replace("1.0123", "9.0123")
     path.write_text(tampered)
     assert sorted(Results(tmp_path, "fp", cols, {}).done) == [0]
+
+
+def test_the_report_shows_numbers_to_four_digits():
+    from robust_impedance.studies.sweep_report import _short
+
+    assert _short({"link2.mass": [0.8240000000000001, 1.236]}) == "{link2.mass: [0.824, 1.236]}"
+    assert _short((1e-9, "x", 3)) == "[1e-09, x, 3]"

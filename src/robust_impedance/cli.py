@@ -497,7 +497,11 @@ def cmd_sweep(args) -> int:
     )
     STOPS.saving = True
     s = write_report(result.folder, scn, opts.duration, pair)
-    print(f"sweep of {scn.name}: {len(result.rows)} samples ({result.ran} run now) in {result.folder}")
+    runs, per = len(result.rows), max(len(opts.controllers), 1)
+    print(
+        f"sweep of {scn.name}: {runs} runs ({result.ran} run now): {per} controller(s) on {runs // per} "
+        f"plant/value samples, in {result.folder}"
+    )
     for ctl, entry in s["controllers"].items():
         counts = ", ".join(f"{k} {v}" for k, v in sorted(entry["counts"].items()))
         worst = "; ".join(

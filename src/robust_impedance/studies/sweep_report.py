@@ -12,6 +12,7 @@ import json
 import math
 import os
 from collections import Counter
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -284,6 +285,17 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
+def _short(value: Any) -> str:
+    """A value for a reader: numbers to 4 significant digits, in lists and mappings too."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k}: {_short(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    return str(value)
+
+
 def report_html(folder: Path, summary_: dict[str, Any], figs: list[Path], title: str) -> Path:
     """A self-contained HTML page: the table, the statement and the figures (embedded)."""
     rows_html = []
@@ -312,7 +324,7 @@ def report_html(folder: Path, summary_: dict[str, Any], figs: list[Path], title:
         if c and c.get("available"):
             checks.append(
                 f"<li>{html.escape(ctl)}: check {'holds' if c['ok'] else 'fails'}; certified "
-                f"{html.escape(str(c['certified']))}; {c['predicted_to_hold']} samples predicted to hold; "
+                f"{html.escape(_short(c['certified']))}; {c['predicted_to_hold']} samples predicted to hold; "
                 f"held but did not complete: {c['disagree_held_but_did_not_complete'] or 'none'}</li>"
             )
     page = f"""<!DOCTYPE html>
