@@ -42,7 +42,7 @@ def _function_imports():
 
 def test_no_function_level_import_of_the_package_outside_the_cli():
     # the CLI imports late to keep --help fast; the sweep's Dask plugin needs the optional extra
-    allowed = {"cli.py", "studies/sweeps.py:robust_impedance.studies._dask_workers"}
+    allowed = {"cli/__init__.py", "cli/demo.py", "studies/sweeps.py:robust_impedance.studies._dask_workers"}
     bad = [f for f in _function_imports() if f[0] not in allowed and f"{f[0]}:{f[2]}" not in allowed]
     assert bad == []
 
@@ -168,7 +168,7 @@ def test_every_test_file_names_its_layer():
 #: functions take their arrays one by one, and a module of them is one unit) and the CLI's
 #: argparse table.
 SIZE_EXEMPT_MODULES = ("controllers/kernel.py", "loop/kernel.py")
-SIZE_EXEMPT_FUNCTIONS = ("cli.py:build_parser",)
+SIZE_EXEMPT_FUNCTIONS = ("cli/__init__.py:build_parser",)
 
 
 def test_no_function_over_ten_parameters_or_eighty_lines_and_no_module_over_seven_hundred():

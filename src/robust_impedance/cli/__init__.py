@@ -25,6 +25,7 @@ from typing import Any
 
 from robust_impedance._files import drop_journal, release, reserve_free_name, write_atomically
 from robust_impedance._version import __version__
+from robust_impedance.cli.demo import _designed_beside, _loop_rate_line, _say_if_compiling
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenarios.build import CONTROLLERS
@@ -185,21 +186,6 @@ def _simulate(args, scenario, controller=None, plant="true", stem=None, figures=
             release(reservation)  # the run was not saved under it
 
 
-def _say_if_compiling() -> None:
-    """Say so when the compiled kernels are not cached yet: the first run compiles them."""
-    from robust_impedance._files import compiled_cache_present
-    from robust_impedance.controllers import kernel as tick_kernel
-    from robust_impedance.loop import kernel as loop_kernel
-
-    if not all(compiled_cache_present(str(k.__file__)) for k in (tick_kernel, loop_kernel)):
-        print(
-            "compiling the kernels (the first run after an install only, about 10-20 s; the real-time rate "
-            "leaves it out)",
-            file=sys.stderr,
-            flush=True,
-        )
-
-
 def _simulate_into(args, scenario, controller, plant, out: Path, stem: str, figures: str | None) -> int:
     from robust_impedance.errors import RobustImpedanceError
     from robust_impedance.studies.scenarios import run_scenario
@@ -252,40 +238,6 @@ def cmd_demo(args) -> int:
     if code == 0:
         _designed_beside(args)
     return code
-
-
-def _loop_rate_line(warning: Warning | str) -> str:
-    """The start check's failure as one line: which loops fail, by how much, and what to do."""
-    report = getattr(warning, "report", None)
-    failing = [c for c in getattr(report, "conditions", ()) if not c.holds]
-    what = ", ".join(f"{c.name} at {c.value:.3g}x its limit" for c in failing) or "a loop-rate condition"
-    return (
-        f"note: the paper's gains are continuous-time gains; at a 1 ms loop they fail the loop-rate check on the "
-        f"box's light corner ({what}): `robust-impedance check paper_elastic` says why; design = 'auto' sizes them"
-    )
-
-
-def _designed_beside(args) -> None:
-    """The same scenario with its gains designed for the loop (``design = "auto"``): its
-    metrics beside the paper's gains' (no files written).
-    """
-    from robust_impedance.studies.scenarios import load_scenario, run_scenario
-
-    data = load_scenario("paper_elastic").data
-    controller = {k: v for k, v in data["controller"].items() if k not in ("D", "eps", "boundary_layer")}
-    scenario = {**data, "controller": {**controller, "design": "auto"}}
-    run = run_scenario(scenario, duration=args.duration, progress=False)
-    m = run.metrics()
-    axes = run.info.task_axes
-    peak = ", ".join(f"{a}={v:.4g}" for a, v in zip(axes, m["e_peak"], strict=False))
-    force = m.get("force_error_settled")
-    worst = max(force) if isinstance(force, (list, tuple)) else force
-    force_text = "" if worst is None else f", |F - F_d| after settling {float(worst):.4g} N"
-    print(
-        f"designed gains (design = 'auto': they hold the 1 ms loop over the whole box, and buy that with accuracy "
-        f"on this plant): status {run.status}, peak |e| {peak}{force_text}; `robust-impedance check "
-        "paper_elastic` prints the trade"
-    )
 
 
 def cmd_paper(args) -> int:
@@ -719,7 +671,3 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into a reader that stopped (e.g. head): not a failure
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
