@@ -219,3 +219,12 @@ def test_the_library_s_warnings_point_at_the_user_s_line():
     mine = [w for w in caught if "loop-rate" in str(w.message)]
     assert mine, [str(w.message)[:80] for w in caught]
     assert all(w.filename == __file__ for w in mine), [(w.filename, w.lineno) for w in mine]
+
+
+def test_from_python_to_pictures(tmp_path):
+    """ri.viz.figures writes a run's figures and ri.viz.replay its self-contained replay."""
+    run = ri.run_scenario("paper_elastic", duration=0.05, progress=False)
+    paths = ri.viz.figures(run, tmp_path / "figs")
+    assert paths and all(p.is_file() and p.suffix == ".png" and p.parent == tmp_path / "figs" for p in paths)
+    page = ri.viz.replay(run, tmp_path / "run.html")
+    assert page.is_file() and "<html" in page.read_text()[:2000].lower()

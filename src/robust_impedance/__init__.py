@@ -14,6 +14,7 @@ scenario with :func:`run_scenario` (``robust-impedance list``).
 
 # The layers are in docs/architecture.md; __all__ groups the names as the README presents them.
 from robust_impedance import compat as _compat
+from robust_impedance import viz
 from robust_impedance._version import __version__ as __version__
 from robust_impedance.analysis.design import DesignConfig
 from robust_impedance.analysis.loop_rate import CheckReport
@@ -131,6 +132,8 @@ __all__ = [
     "run_scenario",
     "scenarios",
     "sweep",
+    # looking at runs: figures and replays (the [viz] extra, imported when used)
+    "viz",
     # errors
     "ConfigurationError",
     "InertialParameterError",
