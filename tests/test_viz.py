@@ -164,3 +164,34 @@ def test_scene_upright_and_camera_framed(short_run, tmp_path):
     cam = next(c for c in cmds if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>")
     x, y_up, z = cam["value"]
     assert z > 1.0 and abs(x) < 1e-9 and 0 < y_up < z  # in front of the arm's plane, a little above
+
+
+def test_the_comparison_pairs_colour_with_controller_and_line_style_with_plant(tmp_path):
+    """One colour per controller, one line style per plant, the legend outside the data."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import importlib
+
+    import robust_impedance as ri
+
+    figs = importlib.import_module("robust_impedance.viz.figures")  # the module (ri.viz.figures is the function)
+
+    runs = {k: v for k, v in ri.scenarios.compare_runs("paper_elastic", duration=0.05) if k.startswith("vsmrc/")}
+    seen = {}
+    real_save = figs._save
+
+    def keep(fig, path):
+        seen["fig"] = fig
+        return real_save(fig, path)
+
+    figs._save = keep
+    try:
+        figs.comparison_figure(runs, tmp_path)
+    finally:
+        figs._save = real_save
+    lines = seen["fig"].axes[0].get_lines()
+    by = {(line.get_color(), line.get_linestyle()) for line in lines}
+    assert len(by) == 2 and len({c for c, _ in by}) == 1 and {s for _, s in by} == {"-", "--"}
+    legend = seen["fig"].axes[0].get_legend()
+    assert legend is not None and legend.get_bbox_to_anchor().x0 > seen["fig"].axes[0].bbox.x1 - 1

@@ -177,22 +177,41 @@ def paper_figures(run: Run, kind: str, outdir: str | Path) -> list[Path]:
     return plot_run(run, outdir, numbers=PAPER_FIGURES[kind])
 
 
+#: The line style of each plant in a comparison (the controller's colour is the other key).
+_PLANT_STYLES = {
+    "true": ("-", "true plant (the perturbed arm)"),
+    "exact": ("--", "exact plant (the controller's model)"),
+}
+
+
 def comparison_figure(runs: dict[str, Run], outdir: str | Path, name: str = "comparison") -> Path:
-    """Tracking error and force error of several runs on one figure."""
+    """Tracking error and force error of several runs on one figure: a colour per controller,
+    a line style per plant (runs named ``"controller/plant"``), the legend beside the axes.
+    """
     plt = _plt()
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(8.5, 5.5), sharex=True)
+    cycle = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0", "C1", "C2", "C3"])
+    colours: dict[str, str] = {}
     for label, run in runs.items():
+        ctl, _, plant = label.partition("/")
+        colour = colours.setdefault(ctl, cycle[len(colours) % len(cycle)])
+        style = _PLANT_STYLES.get(plant, ("-", plant))[0]
         err = np.linalg.norm(run.e[:, [i for i in range(run.e.shape[1]) if _axis_names(run)[i][0] != "r"]], axis=1)
-        axes[0].plot(run.t, 1e3 * err, label=label)
+        axes[0].plot(run.t, 1e3 * err, color=colour, linestyle=style, linewidth=1.2)
         fa = list(run.info.force_axes)
         if fa:
-            axes[1].plot(run.t, np.linalg.norm(run.F[:, fa] - run.F_d[:, fa], axis=1), label=label)
-    axes[0].set(ylabel="|position error| [mm]", title="nominal against perturbed")
+            force_error = np.linalg.norm(run.F[:, fa] - run.F_d[:, fa], axis=1)
+            axes[1].plot(run.t, force_error, color=colour, linestyle=style, linewidth=1.2)
+    axes[0].set(ylabel="|position error| [mm]", title="each controller on the true and the exact plant")
     axes[1].set(xlabel="time [s]", ylabel="|force error| [N]")
     for ax in axes:
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
         ax.set_yscale("log")
+    plants = sorted({label.partition("/")[2] for label in runs}, key=lambda p: p != "true")
+    handles = [plt.Line2D([], [], color=c, label=ctl) for ctl, c in colours.items()]
+    handles += [plt.Line2D([], [], color="0.3", linestyle=_PLANT_STYLES.get(p, ("-", p))[0],
+                           label=_PLANT_STYLES.get(p, ("-", p))[1]) for p in plants]  # fmt: skip
+    axes[0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     return _save(fig, out / f"{name}.png")
