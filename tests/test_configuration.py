@@ -1,4 +1,4 @@
-"""One typed configuration per component (#37): the typed forms, and the 0.2 keyword forms they
+"""One typed configuration per component (#37): the typed forms, and the 0.1 keyword forms they
 replace still working through one deprecation path, to the same numbers."""
 
 from __future__ import annotations

@@ -55,38 +55,38 @@ DEPRECATED: dict[str, tuple[str, str]] = {
     "design(model, impedance, comp_A, comp_F1, comp_F2, ...)": (
         "design(model, impedance, DesignConfig(A, F1, F2, period, ...), DesignPath(configurations, delta_T_max, "
         "beta_max), uncertainty)",
-        "0.4",
+        "0.3",
     ),
     "designed_controller(model, impedance, A, q0, ...)": (
         "designed_controller(model, impedance, DesignConfig(A, q0=q0, ...), uncertainty, environment)",
-        "0.4",
+        "0.3",
     ),
     "simulate(plant, controller, environment, duration, q0, ...)": (
         "simulate(plant, controller, RunOptions(duration=..., q0=..., ...), environment=..., "
         "integration=Integration(...))",
-        "0.4",
+        "0.3",
     ),
     "conditions(irange, impedance, comp, gains, period, delta_T_max, ...)": (
         "conditions(irange, impedance, comp, gains, LoopSetting(period, delta_T_max, beta_max, ...))",
-        "0.4",
+        "0.3",
     ),
     "hybrid_impedance(dim, ..., Mm1, Bm1, Km1, Mm2, Bm2, Km2)": (
         "hybrid_impedance(dim, ..., (Mm1, Bm1, Km1), (Mm2, Bm2, Km2))",
-        "0.4",
+        "0.3",
     ),
     "Recorder.record(t, q, v, tau, F_meas, ...)": (
         "Recorder.record(plant.state(), tau, F_meas, diagnostics, F=..., e=..., readings=(q, v))",
-        "0.4",
+        "0.3",
     ),
-    "VSMRCController.tick_reference": ("tick (the numpy tick is the tests' oracle, tests/oracles.py)", "0.4"),
-    "ElasticWall.force_reference": ("force (its Python form is the tests' oracle)", "0.4"),
+    "VSMRCController.tick_reference": ("tick (the numpy tick is the tests' oracle, tests/oracles.py)", "0.3"),
+    "ElasticWall.force_reference": ("force (its Python form is the tests' oracle)", "0.3"),
     "RigidWall.constrained_reference": (
         "the compiled constrained dynamics (its numpy form is the tests' oracle)",
-        "0.4",
+        "0.3",
     ),
     "VSMRCController(robot, impedance, gains, D, eps, ...)": (
         "VSMRCController(robot, impedance, VSMRCConfig(gains, D, eps, ...), uncertainty, q0)",
-        "0.4",
+        "0.3",
     ),
 }
 

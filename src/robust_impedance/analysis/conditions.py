@@ -367,7 +367,7 @@ def conditions(
     value is 1/c*, c* the factor its loop's gains could be scaled by before the sampled loop
     goes unstable (:func:`gain_margin`): below 1 it holds, with margin 1/value. ``loop``: the
     period, the bounds, the readings' ages, the contact and the constrained axes
-    (:class:`LoopSetting`). The 0.2 form with those as arguments still works (deprecated).
+    (:class:`LoopSetting`). The 0.1 form with those as arguments still works (deprecated).
     """
     out, K = _s_loop(irange, comp, gains, loop)
     out += _null_loop(irange, gains, loop)

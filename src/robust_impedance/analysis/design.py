@@ -267,7 +267,7 @@ class DesignPath(NamedTuple):
     beta_max: npt.ArrayLike = 0.0  # the largest null-space bound β (n,) [N m]
 
 
-#: design's positional form of 0.2 (deprecated), in order.
+#: design's positional form of 0.1 (deprecated), in order.
 _LEGACY_DESIGN = (
     "model", "impedance", "comp_A", "comp_F1", "comp_F2", "uncertainty", "period", "configurations",
     "delta_T_max", "beta_max", "delay", "stiffness", "box", "margin", "damping_share", "constrained",
@@ -316,8 +316,8 @@ def design(
         path: The configurations and the bounds the gains are sized on (:class:`DesignPath`).
         uncertainty: The box (None: the model alone).
 
-    The 0.2 form ``design(model, impedance, comp_A, comp_F1, comp_F2, uncertainty, period,
-    configurations, delta_T_max, ...)`` still works, deprecated until 0.4.
+    The 0.1 form ``design(model, impedance, comp_A, comp_F1, comp_F2, uncertainty, period,
+    configurations, delta_T_max, ...)`` still works, deprecated until 0.3.
 
     Raises:
         ConfigurationError: the (certified) box holds a plant no gain set holds at this period

@@ -131,7 +131,7 @@ def _blocks(dim, f, p, force_block, motion_block, name):
     return out
 
 
-#: hybrid_impedance's 0.2 form: the six impedance blocks as arguments (deprecated).
+#: hybrid_impedance's 0.1 form: the six impedance blocks as arguments (deprecated).
 _HYBRID_OLD = (
     "dim", "force_axes", "stiffness", "surface", "force_reference", "motion_reference",
     "Mm1", "Bm1", "Km1", "Mm2", "Bm2", "Km2",
@@ -179,8 +179,8 @@ def hybrid_impedance(
             stiffness [N/m] on the force axes (numbers, one per axis, or matrices).
         motion_impedance: (M_m2, B_m2, K_m2), the same on the motion axes.
 
-    The 0.2 form with the six blocks as arguments (``..., Mm1, Bm1, Km1, Mm2, Bm2, Km2``)
-    still works, deprecated until 0.4.
+    The 0.1 form with the six blocks as arguments (``..., Mm1, Bm1, Km1, Mm2, Bm2, Km2``)
+    still works, deprecated until 0.3.
     """
     (Mm1, Bm1, Km1), (Mm2, Bm2, Km2) = force_impedance, motion_impedance
     f, p = _axes_split(force_axes, dim)

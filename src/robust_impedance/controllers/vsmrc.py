@@ -75,7 +75,7 @@ from robust_impedance.controllers.vsmrc_state import (  # noqa: F401 (the module
 )
 from robust_impedance.errors import ConfigurationError, SingularJacobianError
 
-#: The controller's keyword form of 0.2 (deprecated): its arguments in order.
+#: The controller's keyword form of 0.1 (deprecated): its arguments in order.
 _LEGACY_NAMES = (
     "robot", "impedance", "gains", "D", "eps", "boundary_layer", "uncertainty", "bound", "period", "z0",
     "posture", "posture_gain", "null_damping", "null_boundary_layer", "inertia_range", "min_singular_value",
@@ -96,7 +96,7 @@ def _is_new_form(args: tuple, kwargs: dict) -> bool:
 
 
 def _translate_legacy(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
-    """The typed call of a 0.2 keyword-form constructor call."""
+    """The typed call of a 0.1 keyword-form constructor call."""
     given = legacy_arguments("VSMRCController", _LEGACY_NAMES, args[1:], kwargs)
     if "gains" in given and not isinstance(given["gains"], CompensatorGains):
         raise ConfigurationError(
@@ -132,8 +132,8 @@ class VSMRCController(Controller):
         q0: A start configuration (n,) [rad]: the loop-rate check then runs here, when the
             controller is built (at rest, the reference at t = 0), instead of at the first start.
 
-    The 0.2 keyword form ``VSMRCController(robot, impedance, gains, D, eps, ...)`` (the
-    configuration's fields as arguments) still works, deprecated until 0.4.
+    The 0.1 keyword form ``VSMRCController(robot, impedance, gains, D, eps, ...)`` (the
+    configuration's fields as arguments) still works, deprecated until 0.3.
     """
 
     #: A start check of this class's own (None: the one the analysis layer registered with
@@ -588,7 +588,7 @@ class VSMRCController(Controller):
     def tick_reference(
         self, t: float, q: np.ndarray, v: np.ndarray, F: np.ndarray, diagnostics: bool
     ) -> tuple[np.ndarray, Diagnostics | None]:
-        """Deprecated (until 0.4): :meth:`tick` itself. The plain numpy tick it was is now the
+        """Deprecated (until 0.3): :meth:`tick` itself. The plain numpy tick it was is now the
         tests' oracle (tests/oracles.py); the compiled tick is the one implementation.
         """
         deprecated("VSMRCController.tick_reference")

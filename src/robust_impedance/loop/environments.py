@@ -470,7 +470,7 @@ class ElasticWall(_Wall):
         return out
 
     def force_reference(self, p, vel) -> np.ndarray:
-        """Deprecated (until 0.4): :meth:`force` itself (its Python form is the tests' oracle,
+        """Deprecated (until 0.3): :meth:`force` itself (its Python form is the tests' oracle,
         tests/oracles.py).
         """
         deprecated("ElasticWall.force_reference")
@@ -579,7 +579,7 @@ class RigidWall(_Wall):
         return a, lam, direction, sign
 
     def constrained_reference(self, ps: PlantState, q, v, tau, sign: float):
-        """Deprecated (until 0.4): :meth:`_constrained` itself (its numpy form is the tests'
+        """Deprecated (until 0.3): :meth:`_constrained` itself (its numpy form is the tests'
         oracle, tests/oracles.py).
         """
         deprecated("RigidWall.constrained_reference")

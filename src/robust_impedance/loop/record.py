@@ -552,8 +552,8 @@ class Recorder:
                 which is the true one when it read the true q).
             readings: (q, v), the joint readings the controller got (default: the true ones).
 
-        The 0.2 form ``record(t, q, v, tau, F_meas, diagnostics, F=, x=, position=, e=,
-        q_meas=, v_meas=)`` still works, deprecated until 0.4.
+        The 0.1 form ``record(t, q, v, tau, F_meas, diagnostics, F=, x=, position=, e=,
+        q_meas=, v_meas=)`` still works, deprecated until 0.3.
         """
         self._append(state.t, state, tau, F_meas, diagnostics, F, e, readings)
 

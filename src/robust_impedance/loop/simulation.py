@@ -204,7 +204,7 @@ class Integration:
     )
 
 
-#: simulate's keyword form of 0.2 (deprecated): its arguments in order.
+#: simulate's keyword form of 0.1 (deprecated): its arguments in order.
 _LEGACY_SIMULATE = (
     "plant", "controller", "environment", "duration", "q0", "v0", "t0", "substeps", "disturbance", "sensor_bias",
     "sensor_noise", "seed", "progress", "callback", "metadata", "max_speed", "scenario", "settle_time",
@@ -215,7 +215,7 @@ _LEGACY_SIMULATE = (
 _SIMULATE_NEW = frozenset(("plant", "controller", "options", "environment", "integration"))
 
 
-#: simulate's loose run keywords of 0.2 at their defaults (what ``options=`` excludes).
+#: simulate's loose run keywords of 0.1 at their defaults (what ``options=`` excludes).
 _LOOSE_DEFAULTS: dict[str, Any] = dict(
     duration=1.0, t0=0.0, progress=None, callback=None, metadata=None, scenario=None, settle_time=None,
     loop_check=True, envelope=None, faults=None,
@@ -231,7 +231,7 @@ def _simulate_is_new(args: tuple, kwargs: dict) -> bool:
 
 
 def _simulate_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
-    """The typed call of a 0.2 keyword-form ``simulate`` call (its checks as they were)."""
+    """The typed call of a 0.1 keyword-form ``simulate`` call (its checks as they were)."""
     given = legacy_arguments("simulate", _LEGACY_SIMULATE, args, kwargs)
     plant, controller, options = given.pop("plant", None), given.pop("controller", None), given.pop("options", None)
     environment = given.pop("environment", None)
@@ -284,8 +284,8 @@ def simulate(
         integration: How a Robot's plant is integrated (:class:`Integration`: substeps,
             disturbance, max_speed).
 
-    The 0.2 form ``simulate(plant, controller, environment, duration, q0, ...)`` (the run's
-    options as keywords) still works, deprecated until 0.4.
+    The 0.1 form ``simulate(plant, controller, environment, duration, q0, ...)`` (the run's
+    options as keywords) still works, deprecated until 0.3.
 
     Returns:
         The :class:`Run` (``status`` "completed", "left_envelope" or "interrupted").

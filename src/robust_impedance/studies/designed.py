@@ -45,7 +45,7 @@ def _is_new(args: tuple, kwargs: dict) -> bool:
 
 
 def _translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
-    """The typed call of a 0.2 ``(model, impedance, A, q0, **options)`` call."""
+    """The typed call of a 0.1 ``(model, impedance, A, q0, **options)`` call."""
     names = ("model", "impedance", "A", "q0", *(k for k in _DESIGN_FIELDS if k not in ("A", "q0")), *_NEW)
     given = legacy_arguments("designed_controller", (*names, *_CONTROLLER_FIELDS), args, kwargs)
     head = [given.pop(k, None) for k in ("model", "impedance")]
@@ -68,9 +68,9 @@ def designed_controller(
     (against ``environment``) to size δT and β along the path, and the final design on that
     path (docs/derivations.md D15). :func:`design_and_controller` also returns the design.
 
-    The 0.2 form ``designed_controller(model, impedance, A, q0, **options)`` (the options
+    The 0.1 form ``designed_controller(model, impedance, A, q0, **options)`` (the options
     the fields of :class:`DesignConfig`, ``uncertainty``, ``environment`` and the
-    controller's own such as ``bound``) still works, deprecated until 0.4.
+    controller's own such as ``bound``) still works, deprecated until 0.3.
     """
     return design_and_controller(model, impedance, config, uncertainty, environment)[0]
 
