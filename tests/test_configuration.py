@@ -228,3 +228,17 @@ def test_from_python_to_pictures(tmp_path):
     assert paths and all(p.is_file() and p.suffix == ".png" and p.parent == tmp_path / "figs" for p in paths)
     page = ri.viz.replay(run, tmp_path / "run.html")
     assert page.is_file() and "<html" in page.read_text()[:2000].lower()
+
+
+def test_a_deprecation_points_at_the_user_s_line_through_any_depth(paper):
+    """The old keyword form's warning names this file's line, not the decorator's or the
+    library's (the same mechanism as every other warning of the package)."""
+    import warnings
+
+    c = paper.controller.config
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ri.VSMRCController(paper.nominal, paper.impedance, c.gains, c.D, c.eps, check_loop_rate=False)
+        ri.simulate(paper.plant, paper.controller.fork(), paper.environment, 0.01, paper.q0, progress=False)
+    mine = [w for w in caught if issubclass(w.category, RobustImpedanceDeprecationWarning)]
+    assert len(mine) >= 2 and all(w.filename == __file__ for w in mine), [(w.filename, w.lineno) for w in mine]

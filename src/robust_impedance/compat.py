@@ -1,8 +1,8 @@
 """The legacy forms of 0.1, in one place, each with its deprecation warning and the release
 that removes it (CHANGELOG.md, "Deprecated"): :data:`DEPRECATED` lists them, and each place
 that still takes one calls :func:`deprecated` with its key, so the text and the release are
-written once. This module sits just above the errors (it imports nothing else statically), so
-any layer may call it.
+written once. This module sits just above the errors and the input checks (it imports nothing
+else statically), so any layer may call it.
 
 **Module paths** (removed in 0.3). 0.2 groups the modules into layers
 (docs/architecture.md): ``robust_impedance.robot`` is now ``robust_impedance.arm.robot``,
@@ -30,6 +30,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from robust_impedance._checks import warn
 from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
 
 #: The release that removes the old module paths.
@@ -91,15 +92,14 @@ DEPRECATED: dict[str, tuple[str, str]] = {
 }
 
 
-def deprecated(key: str, stacklevel: int = 3) -> None:
+def deprecated(key: str) -> None:
     """Warn (:class:`~robust_impedance.errors.RobustImpedanceDeprecationWarning`) that the
-    legacy form ``key`` of :data:`DEPRECATED` was used: what to use instead and when it goes.
+    legacy form ``key`` of :data:`DEPRECATED` was used: what to use instead and when it goes,
+    pointing at the user's line (:func:`robust_impedance._checks.warn`).
     """
     instead, release = DEPRECATED[key]
-    warnings.warn(
-        f"{key} is deprecated (removed in robust_impedance {release}): use {instead}",
-        RobustImpedanceDeprecationWarning,
-        stacklevel=stacklevel,
+    warn(
+        f"{key} is deprecated (removed in robust_impedance {release}): use {instead}", RobustImpedanceDeprecationWarning
     )
 
 
@@ -237,7 +237,7 @@ def keyword_form(key: str, is_new: Callable[[tuple, dict], bool], translate: Tra
         def call(*args: Any, **kwargs: Any) -> Any:
             if is_new(args, kwargs):
                 return f(*args, **kwargs)
-            deprecated(key, stacklevel=3)
+            deprecated(key)
             new_args, new_kwargs = translate(args, kwargs)
             return f(*new_args, **new_kwargs)
 

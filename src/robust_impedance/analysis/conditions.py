@@ -352,7 +352,6 @@ def _conditions_is_new(args: tuple, kwargs: dict) -> bool:
 
 def _conditions_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
     given = legacy_arguments("conditions", _LEGACY_CONDITIONS, args, kwargs)
-    given["period"] = given.pop("period")
     head = tuple(given.pop(k) for k in ("irange", "impedance", "comp", "gains"))
     return (*head, LoopSetting(**given)), {}
 

@@ -334,9 +334,9 @@ def design(
     dT = np.broadcast_to(np.asarray(path.delta_T_max, dtype=float), (m,)).copy()
     eps = float(max(0.02 * dT.max(), 1e-3))
     A, F1, F2 = config.compensator(m)
-    scale = _force_path_scale(irange, impedance, compensator_gains(impedance, A, F1, F2), config)
     imp = impedance
     comp = compensator_gains(imp, A, F1, F2)
+    scale = _force_path_scale(irange, impedance, comp, config)
     if np.any(scale != 1.0):
         imp = scaled_impedance(impedance, scale)
         comp = compensator_gains(imp, A, F1, F2)

@@ -104,7 +104,7 @@ class MujocoContact:
 
     def __post_init__(self) -> None:
         if self.solimp is not None:
-            deprecated("MujocoContact(solimp=...)", stacklevel=4)
+            deprecated("MujocoContact(solimp=...)")
             if len(self.solimp) != 5 or self.solimp[0] != self.solimp[1]:
                 raise ConfigurationError(
                     f"MuJoCo contact: solimp {self.solimp!r} is not a constant impedance (d, d, width, mid, power); "

@@ -244,7 +244,7 @@ def _simulate_translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
     start = {k: given.pop(k) for k in ("q0", "v0") if k in given}
     if options is None:
         if noise or bias is not None or seed:
-            deprecated("simulate(sensor_noise, sensor_bias, seed)", stacklevel=4)
+            deprecated("simulate(sensor_noise, sensor_bias, seed)")
         m = plant.m if isinstance(plant, (Robot, Plant)) else 0
         given["faults"] = fold_faults(given.get("faults"), noise, bias, seed, m)
         given["envelope"] = given.get("envelope") or Envelope()
