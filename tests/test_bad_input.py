@@ -26,10 +26,10 @@ g = ri.compensator_gains(good, -10 * np.eye(2))
 unc = ri.paper_uncertainty(two)
 
 
-def vs(**kw):
-    d = dict(robot=two, impedance=good, gains=g, D=np.diag([100.0, 100.0]), eps=1.0, boundary_layer=[0.03, 0.05])
+def vs(robot=two, impedance=good, gains=g, uncertainty=None, q0=None, **kw):
+    d = dict(D=np.diag([100.0, 100.0]), eps=1.0, boundary_layer=[0.03, 0.05])
     d.update(kw)
-    return ri.VSMRCController(**d)
+    return ri.VSMRCController(robot, impedance, ri.VSMRCConfig(gains, **d), uncertainty, q0)
 
 
 ctl = vs()
@@ -118,22 +118,32 @@ CASES = {
     "elastic point str": lambda: ri.ElasticWall(point="here", normal=[1, 0, 0], stiffness=1),
     "rigid bilateral str": lambda: ri.RigidWall(point=[1, 0, 0], normal=[1, 0, 0], bilateral="yes"),
     "rigid baumgarte neg": lambda: ri.RigidWall(point=[1, 0, 0], normal=[1, 0, 0], baumgarte=-1),
-    "sim duration 0": lambda: ri.simulate(two, ctl, duration=0),
-    "sim duration nan": lambda: ri.simulate(two, ctl, duration=float("nan")),
-    "sim duration str": lambda: ri.simulate(two, ctl, duration="1s"),
-    "sim substeps 0": lambda: ri.simulate(two, ctl, duration=0.01, substeps=0),
-    "sim substeps 1.7": lambda: ri.simulate(two, ctl, duration=0.01, substeps=1.7),
-    "sim controller wrong": lambda: ri.simulate(two, "vsmrc", duration=0.01),
-    "sim plant wrong": lambda: ri.simulate("two", ctl, duration=0.01),
-    "sim q0 shape": lambda: ri.simulate(two, ctl, duration=0.01, q0=[1, 2, 3]),
-    "sim v0 nan": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, v0=[np.nan, 0]),
-    "sim noise neg": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, sensor_noise=-1),
-    "sim bias shape": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, sensor_bias=[1, 2, 3]),
-    "sim env wrong": lambda: ri.simulate(two, ctl, environment="wall", duration=0.01, q0=q0),
-    "sim dims": lambda: ri.simulate(ri.load_robot("ur5"), ctl, duration=0.01),
-    "sim max_speed 0": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, max_speed=0),
-    "sim metadata wrong": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, metadata=[1, 2]),
-    "sim seed str": lambda: ri.simulate(two, ctl, duration=0.01, q0=q0, seed="x"),
+    "sim duration 0": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0)),
+    "sim duration nan": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=float("nan"))),
+    "sim duration str": lambda: ri.simulate(two, ctl, ri.RunOptions(duration="1s")),
+    "sim substeps 0": lambda: ri.simulate(
+        two, ctl, ri.RunOptions(duration=0.01), integration=ri.Integration(substeps=0)
+    ),
+    "sim substeps 1.7": lambda: ri.simulate(
+        two, ctl, ri.RunOptions(duration=0.01), integration=ri.Integration(substeps=1.7)
+    ),
+    "sim controller wrong": lambda: ri.simulate(two, "vsmrc", ri.RunOptions(duration=0.01)),
+    "sim plant wrong": lambda: ri.simulate("two", ctl, ri.RunOptions(duration=0.01)),
+    "sim q0 shape": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0.01, q0=[1, 2, 3])),
+    "sim v0 nan": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0.01, q0=q0, v0=[np.nan, 0])),
+    "sim noise neg": lambda: ri.simulate(
+        two, ctl, ri.RunOptions(duration=0.01, q0=q0, faults=ri.Faults(force_noise=-1))
+    ),
+    "sim bias shape": lambda: ri.simulate(
+        two, ctl, ri.RunOptions(duration=0.01, q0=q0, faults=ri.Faults(force_bias=[1, 2, 3]))
+    ),
+    "sim env wrong": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0.01, q0=q0), environment="wall"),
+    "sim dims": lambda: ri.simulate(ri.load_robot("ur5"), ctl, ri.RunOptions(duration=0.01)),
+    "sim max_speed 0": lambda: ri.simulate(
+        two, ctl, ri.RunOptions(duration=0.01, q0=q0), integration=ri.Integration(max_speed=0)
+    ),
+    "sim metadata wrong": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0.01, q0=q0, metadata=[1, 2])),
+    "sim seed str": lambda: ri.simulate(two, ctl, ri.RunOptions(duration=0.01, q0=q0, faults=ri.Faults(seed="x"))),
     "minjerk duration 0": lambda: ri.MinimumJerk([0], [1], 0),
     "minjerk shapes": lambda: ri.MinimumJerk([0, 1], [1], 1.0),
     "minjerk nan": lambda: ri.MinimumJerk([np.nan], [1], 1.0),
@@ -147,9 +157,11 @@ CASES = {
     "build controller kind": lambda: build("paper_elastic", controller="best"),
     "build plant kind": lambda: build("paper_elastic", plant="ideal"),
     "run_scenario duration": lambda: ri.run_scenario("paper_elastic", duration=-1),
-    "hybrid axes": lambda: ri.hybrid_impedance(2, [5], 1000, 1.0, ri.Constant([0]), ri.Constant([0]), 1, 1, 1, 1, 1, 1),
+    "hybrid axes": lambda: ri.hybrid_impedance(
+        2, [5], 1000, 1.0, ri.Constant([0]), ri.Constant([0]), (1, 1, 1), (1, 1, 1)
+    ),
     "hybrid stiffness": lambda: ri.hybrid_impedance(
-        2, [0], -1, 1.0, ri.Constant([0]), ri.Constant([0]), 1, 1, 1, 1, 1, 1
+        2, [0], -1, 1.0, ri.Constant([0]), ri.Constant([0]), (1, 1, 1), (1, 1, 1)
     ),
     "inertials bad": lambda: ri.inertials("two"),
     # RunOptions: every field checked where it is given (they were accepted, then failed late)
@@ -161,8 +173,8 @@ CASES = {
     "options loop_check str": lambda: ri.RunOptions(loop_check="no"),
     "options journal int": lambda: ri.RunOptions(journal=3),
     # runs whose record cannot be: a year at 1 kHz (it was numpy's raw MemoryError), one tick
-    "sim a duration past memory": lambda: ri.simulate(two, vs(), duration=1e9, q0=q0),
-    "sim a duration under the period": lambda: ri.simulate(two, vs(), duration=1e-6, q0=q0),
+    "sim a duration past memory": lambda: ri.simulate(two, vs(), ri.RunOptions(duration=1e9, q0=q0)),
+    "sim a duration under the period": lambda: ri.simulate(two, vs(), ri.RunOptions(duration=1e-6, q0=q0)),
     # the stated box's sub-box: reversed, NaN, unknown
     "sub_box reversed": lambda: _sub_box(_unc(), {"link2.mass": [5.0, 1.0]}),
     "sub_box nan": lambda: _sub_box(_unc(), {"link2.mass": [float("nan"), 1.0]}),
@@ -182,7 +194,7 @@ CASES = {
     "unset not a list": lambda: ri.build({"extends": "paper_elastic", "unset": "plant"}),
     "unset a missing key": lambda: ri.build({"extends": "paper_elastic", "unset": ["task.axis"]}),
     # values that numpy or the parsers took or dropped: each the library's error naming it
-    "complex q0": lambda: ri.simulate(two, vs(), duration=0.01, q0=np.array([1 + 1j, 0.5])),
+    "complex q0": lambda: ri.simulate(two, vs(), ri.RunOptions(duration=0.01, q0=np.array([1 + 1j, 0.5]))),
     "complex q compute": lambda: vs().compute(0.0, np.array([1 + 1j, 0.5]), np.zeros(2), np.zeros(2)),
     "q a string": lambda: vs().compute(0.0, "ab", np.zeros(2), np.zeros(2)),
     "plant scale a string": lambda: ri.build(
@@ -305,7 +317,7 @@ def test_each_surface_refuses_with_the_library_s_error(name):
 
 
 def test_a_one_tick_run_has_metrics(tmp_path):
-    run = ri.simulate(two, vs(), duration=1e-3, q0=q0, progress=False)
+    run = ri.simulate(two, vs(), ri.RunOptions(duration=1e-3, q0=q0, progress=False))
     assert len(run) == 2 and run.metrics()["status"] == "completed"
     assert ri.Run(run.series, info=run.info).truncated(1).metrics() == {"ticks": 1, "status": "completed"}
 
@@ -347,9 +359,21 @@ def test_issue_24_inputs_that_leaked_raw_errors(two_link):
         ri.Faults(force_bias="x")
     b = ri.build("paper_elastic")
     with pytest.raises(ri.ConfigurationError, match="2 finite joint torques"):
-        ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, disturbance=lambda t: np.zeros(3))
+        ri.simulate(
+            b.plant,
+            b.controller,
+            ri.RunOptions(duration=0.01, q0=b.q0),
+            environment=b.environment,
+            integration=ri.Integration(disturbance=lambda t: np.zeros(3)),
+        )
     with pytest.raises(ri.ConfigurationError, match="function of t"):
-        ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, disturbance=3.0)
+        ri.simulate(
+            b.plant,
+            b.controller,
+            ri.RunOptions(duration=0.01, q0=b.q0),
+            environment=b.environment,
+            integration=ri.Integration(disturbance=3.0),
+        )
     data = ri.load_scenario("paper_elastic").data
     with pytest.raises(ri.ConfigurationError, match=r"\[simulation\] disturbance.*one per joint"):
         ri.build({**data, "simulation": {"disturbance": {"amplitude": [1.0, 2.0, 3.0]}}})
@@ -582,7 +606,10 @@ def _probe_cases(folder):
     P["Faults(sensing_delay -1)"] = lambda: ri.Faults(sensing_delay=-1)
     P["Faults(sensing_delay 1.5)"] = lambda: ri.Faults(sensing_delay=1.5)
     P["Faults(force_noise [1,2,3]) on 2 axes"] = lambda: ri.simulate(
-        plant, ctl, env, duration=0.01, q0=q0, faults=ri.Faults(force_noise=(1.0, 2.0, 3.0)), progress=False
+        plant,
+        ctl,
+        ri.RunOptions(duration=0.01, q0=q0, faults=ri.Faults(force_noise=(1.0, 2.0, 3.0)), progress=False),
+        environment=env,
     )
     P["Faults(velocity 'guess')"] = lambda: ri.Faults(velocity="guess")
     P["Faults(late_rate .5, late_by 0)"] = lambda: ri.Faults(late_rate=0.5)
@@ -595,15 +622,25 @@ def _probe_cases(folder):
     P["RunOptions(faults 'x')"] = lambda: ri.RunOptions(faults="x")
     P["RunOptions(envelope 'tight')"] = lambda: ri.RunOptions(envelope="tight")
     P["simulate(envelope='tight')"] = lambda: ri.simulate(
-        plant, ctl, env, duration=0.01, q0=q0, envelope="tight", progress=False
+        plant, ctl, ri.RunOptions(duration=0.01, q0=q0, envelope="tight", progress=False), environment=env
     )
     P["simulate(options + duration)"] = lambda: ri.simulate(
         plant, ctl, env, q0=q0, options=ri.RunOptions(), duration=2.0
     )
     P["simulate(options dict)"] = lambda: ri.simulate(plant, ctl, env, q0=q0, options={"duration": 1.0})
-    P["simulate(substeps 0)"] = lambda: ri.simulate(plant, ctl, env, duration=0.01, q0=q0, substeps=0, progress=False)
+    P["simulate(substeps 0)"] = lambda: ri.simulate(
+        plant,
+        ctl,
+        ri.RunOptions(duration=0.01, q0=q0, progress=False),
+        environment=env,
+        integration=ri.Integration(substeps=0),
+    )
     P["simulate(max_speed -1)"] = lambda: ri.simulate(
-        plant, ctl, env, duration=0.01, q0=q0, max_speed=-1.0, progress=False
+        plant,
+        ctl,
+        ri.RunOptions(duration=0.01, q0=q0, progress=False),
+        environment=env,
+        integration=ri.Integration(max_speed=-1.0),
     )
     P["Envelope(task_error 0)"] = lambda: ri.Envelope(task_error=0.0)
     P["Envelope(force_error 'x')"] = lambda: ri.Envelope(force_error="x")

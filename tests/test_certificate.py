@@ -64,9 +64,19 @@ def _gantry_vsmrc(robot, K, period=1e-3, state_delay=0):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return ri.VSMRCController(
-            robot, imp, gains, D=D, eps=float(eps[0]), boundary_layer=layer, period=period,
-            torque_limit=None, check_loop_rate=False, reading_ages=(1, state_delay),
-        )  # fmt: skip
+            robot,
+            imp,
+            ri.VSMRCConfig(
+                gains,
+                D=D,
+                eps=float(eps[0]),
+                boundary_layer=layer,
+                period=period,
+                torque_limit=None,
+                check_loop_rate=False,
+                reading_ages=(1, state_delay),
+            ),
+        )
 
 
 @pytest.mark.parametrize("d", [0, 1, 2])
@@ -227,7 +237,9 @@ def test_a_plant_in_a_cut_corner_or_past_the_box_says_so_at_build_and_in_its_rec
         with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
             b = ri.build(scn)
         with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
-            run = ri.simulate(b.plant, b.controller, b.environment, duration=0.01, q0=b.q0, progress=False)
+            run = ri.simulate(
+                b.plant, b.controller, ri.RunOptions(duration=0.01, q0=b.q0, progress=False), environment=b.environment
+            )
         assert says in run.info.extra["outside_certified_box"]
     inside = {**data, "plant": {"set": {"link2": {"mass": 0.6, "inertia": {"zz": 0.2}}}}}
     with warnings.catch_warnings():
@@ -237,9 +249,18 @@ def test_a_plant_in_a_cut_corner_or_past_the_box_says_so_at_build_and_in_its_rec
 
 def _hold(robot, ctl, b):
     run = ri.simulate(
-        robot, ctl.fork(), b.environment, duration=b.options.duration, q0=b.q0, v0=b.v0,
-        substeps=int(b.sim["substeps"]), loop_check=False, envelope=ri.Envelope(torque_factor=1e9, joint_limits=False),
-    )  # fmt: skip
+        robot,
+        ctl.fork(),
+        ri.RunOptions(
+            duration=b.options.duration,
+            q0=b.q0,
+            v0=b.v0,
+            loop_check=False,
+            envelope=ri.Envelope(torque_factor=1e9, joint_limits=False),
+        ),
+        environment=b.environment,
+        integration=ri.Integration(substeps=int(b.sim["substeps"])),
+    )
     late = run.t >= 0.2
     inside = bool(np.all(np.abs(run.s[late]) <= np.asarray(ctl.boundary_layer) * (1 + 1e-9)))
     return run.status, max(run.metrics()["tau_total_variation"]), inside
@@ -375,7 +396,9 @@ def test_windowed_variation_finds_a_burst_that_the_average_hides():
     b = ri.build("paper_elastic", plant="exact")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = ri.simulate(b.plant, b.controller, b.environment, duration=0.3, q0=b.q0, progress=False)
+        run = ri.simulate(
+            b.plant, b.controller, ri.RunOptions(duration=0.3, q0=b.q0, progress=False), environment=b.environment
+        )
     m = run.metrics()
     assert len(m[run_metrics_key]) == 2
     np.testing.assert_allclose(m[run_metrics_key], windowed_variation(run.t, run.tau))
@@ -412,7 +435,7 @@ def test_the_0_1_form_of_certify_still_works_with_its_warning(gantry):
     with pytest.warns(RobustImpedanceDeprecationWarning, match="certified_scale"):
         c_old, _ = certified_scale(ctl, gantry, [], None, np.zeros(2), duration=0.01, points=1)
     assert c_old == c_new
-    with pytest.warns(RobustImpedanceDeprecationWarning), pytest.raises(ri.ConfigurationError, match="'speed'"):
+    with pytest.raises(ri.ConfigurationError, match="'speed'"):  # a call neither form takes: refused, unwarned
         certify(ctl, gantry, [], None, np.zeros(2), speed=1.0)
     with pytest.raises(ri.ConfigurationError, match="case must be a CertificateCase, got str"):
         certify(ctl, "gantry")

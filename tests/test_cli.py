@@ -20,7 +20,7 @@ def test_demo_writes_figures_metrics_run_and_replay(tmp_path, capsys):
     # the paper's gains fail the loop-rate check: said in one line (which loop, by how much, what to
     # do), not as a warning block; the designed gains' run beside them
     assert "warning" not in err and "FAIL" not in out + err
-    note = [line for line in out.splitlines() if line.startswith("note: the paper's gains")]
+    note = [line for line in out.splitlines() if line.strip().startswith("note: the paper's continuous-time gains")]
     assert len(note) == 1 and "s loop at" in note[0] and "x its limit" in note[0] and "check paper_elastic" in note[0]
     assert "designed gains (design = 'auto'" in out and "status completed" in out.split("designed gains")[1]
     names = {p.name for p in tmp_path.iterdir()}

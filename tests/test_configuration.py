@@ -12,6 +12,7 @@ import robust_impedance as ri
 from robust_impedance._config import settings
 from robust_impedance.analysis.design import DesignConfig, DesignPath, design
 from robust_impedance.errors import ConfigurationError, RobustImpedanceDeprecationWarning
+from scenario_data import paper_gains_unexpected
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +35,7 @@ def test_the_controller_s_keyword_form_warns_and_is_the_typed_controller(paper):
     with pytest.warns(RobustImpedanceDeprecationWarning, match=r"VSMRCConfig\(gains, D, eps"):
         old = ri.VSMRCController(
             b.nominal, b.impedance, c.gains, c.D, c.eps, c.boundary_layer, b.uncertainty, c.bound, c.period,
-            torque_limit=c.torque_limit, reading_ages=c.reading_ages,
+            torque_limit=c.torque_limit, reading_ages=c.reading_ages, check_loop_rate=False,
         )  # fmt: skip
     np.testing.assert_array_equal(_torques(typed, b), _torques(old, b))
     assert old.config.bound == c.bound and old.uncertainty is b.uncertainty
@@ -210,7 +211,7 @@ def test_the_library_s_warnings_point_at_the_user_s_line():
     inside reset) is attributed to the caller's line outside the package, not to base.py."""
     import warnings
 
-    b = ri.build("paper_elastic")  # the paper's own gains: they fail the 1 ms loop at the start
+    b = ri.build(paper_gains_unexpected())  # the paper's own gains: they fail the 1 ms loop at the start
     ctl = b.controller.fork()
     ctl._loop_checked = False
     with warnings.catch_warnings(record=True) as caught:

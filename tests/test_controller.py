@@ -98,13 +98,11 @@ def test_exact_model_obeys_desired_impedance(two_link):
         ctl = VSMRCController(
             two_link,
             imp,
-            compensator_gains(imp, -10.0 * np.eye(2)),
-            D=1000.0,
-            eps=1.0,
-            boundary_layer=0.05,
-            period=period,
+            ri.VSMRCConfig(
+                compensator_gains(imp, -10.0 * np.eye(2)), D=1000.0, eps=1.0, boundary_layer=0.05, period=period
+            ),
         )
-        run = simulate(two_link, ctl, FreeSpace(), duration=0.6, q0=q0, progress=False)
+        run = simulate(two_link, ctl, ri.RunOptions(duration=0.6, q0=q0, progress=False), environment=FreeSpace())
         e0 = -offset
         expected = (e0[None, :] + 15 * e0[None, :] * run.t[:, None]) * np.exp(-15 * run.t)[:, None]
         errors.append(np.abs(run.e - expected).max())
@@ -130,9 +128,18 @@ def test_reaching_time_and_envelope(two_link):
     v0 = np.array([0.4, -0.6])
     period = 1e-4
     ctl = VSMRCController(
-        nominal, imp, g, D=50.0, eps=20.0, boundary_layer=0.0, uncertainty=unc, period=period, z0="zero"
+        nominal,
+        imp,
+        ri.VSMRCConfig(g, D=50.0, eps=20.0, boundary_layer=0.0, period=period, z0="zero", check_loop_rate=False),
+        unc,
     )
-    run = simulate(two_link, ctl, FreeSpace(), duration=0.4, q0=q0, v0=v0, substeps=1, progress=False)
+    run = simulate(
+        two_link,
+        ctl,
+        ri.RunOptions(duration=0.4, q0=q0, v0=v0, progress=False),
+        environment=FreeSpace(),
+        integration=ri.Integration(substeps=1),
+    )
     # k'_x, k''_x of the true plant over the run; V0 with the true M(x0)
     lam = np.array([np.linalg.eigvalsh(_true_task_inertia(two_link, q)) for q in run.q[::20]])
     s0 = run.s[0]
@@ -192,7 +199,8 @@ def test_law_equals_theorem_1_on_square_arms(name, request, rng):
     g = compensator_gains(imp, -5 * np.eye(m), F1=2 * np.eye(m), F2=np.eye(m) + 0.1)
     D = 300 * np.eye(m)
     delta = np.full(m, 0.02)
-    ctl = VSMRCController(nominal, imp, g, D=D, eps=2.0, boundary_layer=delta, uncertainty=unc, torque_limit=None)
+    config = ri.VSMRCConfig(g, D=D, eps=2.0, boundary_layer=delta, torque_limit=None, check_loop_rate=False)
+    ctl = VSMRCController(nominal, imp, config, unc)  # the law is tested, not its loop rate
     for _ in range(10):
         q = robot.random_configuration(rng)
         v = rng.normal(size=robot.n)
@@ -217,7 +225,9 @@ def test_redundant_reference_acceleration_is_derivative(panda, rng):
         2 * np.eye(3), 20 * np.eye(3), 100 * np.eye(3), np.eye(3), MinimumJerk(x0, x0 + [0.05, -0.03, 0.02], 1.0)
     )
     g = compensator_gains(imp, -5 * np.eye(3), F1=np.eye(3))
-    ctl = VSMRCController(robot, imp, g, D=100.0, eps=1.0, boundary_layer=0.05, posture_gain=2.0, posture=q_c + 0.1)
+    ctl = VSMRCController(
+        robot, imp, ri.VSMRCConfig(g, D=100.0, eps=1.0, boundary_layer=0.05, posture_gain=2.0, posture=q_c + 0.1)
+    )
     ctl.reset(0.0, q_c, np.zeros(7))
     w = rng.normal(size=7)
 
@@ -270,16 +280,17 @@ def test_redundant_arm_tracks(panda):
         ctl = VSMRCController(
             nominal,
             imp,
-            compensator_gains(imp, -10 * np.eye(3)),
-            D=200.0,
-            eps=1.0,
-            boundary_layer=0.02,
-            uncertainty=unc,
-            bound=bound,
+            ri.VSMRCConfig(compensator_gains(imp, -10 * np.eye(3)), D=200.0, eps=1.0, boundary_layer=0.02, bound=bound),
+            unc,
         )
-        run = simulate(plant, ctl, FreeSpace(), duration=1.5, q0=q0, progress=False)
+        run = simulate(plant, ctl, ri.RunOptions(duration=1.5, q0=q0, progress=False), environment=FreeSpace())
         results[bound] = np.abs(run.e).max()
-    base = simulate(plant, NominalImpedanceController(nominal, imp), FreeSpace(), duration=1.5, q0=q0, progress=False)
+    base = simulate(
+        plant,
+        NominalImpedanceController(nominal, imp),
+        ri.RunOptions(duration=1.5, q0=q0, progress=False),
+        environment=FreeSpace(),
+    )
     assert results["lumped"] < 2e-3 and results["composed"] < 2e-3
     assert np.abs(base.e).max() > 3 * results["lumped"]
 
@@ -296,24 +307,24 @@ def test_bad_configuration(two_link):
     with pytest.raises(err, match="F2"):
         compensator_gains(imp, -np.eye(2), F2=np.zeros((2, 2)))
     with pytest.raises(err, match="D must"):
-        VSMRCController(two_link, imp, g, D=-1.0, eps=1.0)
+        VSMRCController(two_link, imp, ri.VSMRCConfig(g, D=-1.0, eps=1.0))
     with pytest.raises(err, match="eps"):
-        VSMRCController(two_link, imp, g, D=1.0, eps=-1.0)
+        VSMRCController(two_link, imp, ri.VSMRCConfig(g, D=1.0, eps=-1.0))
     with pytest.raises(err, match="boundary_layer"):
-        VSMRCController(two_link, imp, g, D=1.0, eps=1.0, boundary_layer=[-0.1, 0.1])
+        VSMRCController(two_link, imp, ri.VSMRCConfig(g, D=1.0, eps=1.0, boundary_layer=[-0.1, 0.1]))
     with pytest.raises(err, match="bound"):
-        VSMRCController(two_link, imp, g, D=1.0, eps=1.0, bound="tight")
+        VSMRCController(two_link, imp, ri.VSMRCConfig(g, D=1.0, eps=1.0, bound="tight"))
     with pytest.raises(ri.ShapeError):
-        VSMRCController(two_link, imp, g, D=np.eye(3), eps=1.0)
+        VSMRCController(two_link, imp, ri.VSMRCConfig(g, D=np.eye(3), eps=1.0))
     three = DesiredImpedance(np.eye(3), np.eye(3), np.eye(3), np.eye(3), Constant(np.zeros(3)))
     with pytest.raises(err, match="dimension"):
-        VSMRCController(two_link, three, compensator_gains(three, -np.eye(3)), D=1.0, eps=1.0)
+        VSMRCController(two_link, three, ri.VSMRCConfig(compensator_gains(three, -np.eye(3)), D=1.0, eps=1.0))
 
 
 def test_bad_measurements_and_singularity(two_link):
     x0 = two_link.terms(paper_q0(), np.zeros(2)).x
     imp = _free_impedance(x0, np.zeros(2))
-    ctl = VSMRCController(two_link, imp, compensator_gains(imp, -10 * np.eye(2)), D=10.0, eps=1.0)
+    ctl = VSMRCController(two_link, imp, ri.VSMRCConfig(compensator_gains(imp, -10 * np.eye(2)), D=10.0, eps=1.0))
     with pytest.raises(ri.NonFiniteError):
         ctl.compute(0.0, paper_q0(), [np.nan, 0.0], [0.0, 0.0])
     with pytest.raises(ri.NonFiniteError):

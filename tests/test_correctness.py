@@ -7,6 +7,7 @@ import pytest
 
 import robust_impedance as ri
 from robust_impedance.controllers import task_inverse
+from robust_impedance.errors import RobustImpedanceWarning
 from robust_impedance.studies.scenarios import build
 
 
@@ -25,13 +26,16 @@ def _controller(b, robot, bound):
     return ri.VSMRCController(
         robot,
         b.impedance,
-        b.gains,
-        D=c.D,
-        eps=c.eps,
-        boundary_layer=c.boundary_layer,
-        uncertainty=b.uncertainty,
-        bound=bound,
-        null_damping=c.null_damping,
+        ri.VSMRCConfig(
+            b.gains,
+            D=c.D,
+            eps=c.eps,
+            boundary_layer=c.boundary_layer,
+            bound=bound,
+            null_damping=c.null_damping,
+            check_loop_rate=False,  # the bound is tested, not the loop rate
+        ),  # fmt: skip
+        b.uncertainty,
     )
 
 
@@ -156,12 +160,11 @@ def _partial_task_run(robot, q0, goal_offset, duration):
     ctl = ri.VSMRCController(
         robot,
         imp,
-        ri.compensator_gains(imp, -10 * np.eye(4)),
-        D=np.diag([200, 200, 200, 2.0]),
-        eps=0.0,
-        boundary_layer=0.02,
+        ri.VSMRCConfig(
+            ri.compensator_gains(imp, -10 * np.eye(4)), D=np.diag([200, 200, 200, 2.0]), eps=0.0, boundary_layer=0.02
+        ),
     )
-    return ri.simulate(robot, ctl, duration=duration, q0=q0, progress=False), x0
+    return ri.simulate(robot, ctl, ri.RunOptions(duration=duration, q0=q0, progress=False)), x0
 
 
 def test_partial_orientation_tracks_its_listed_axes_and_leaves_the_free_ones(ur5_arm):
@@ -204,7 +207,12 @@ def test_vertex_plants_are_physical_corners_inside_the_box():
         plant={"at": "vertex"},
     )
     data["plant"].pop("scale", None), data["plant"].pop("payload", None)
-    b = build(data)
+    # panda_wall certifies its own box, not this one
+    outside = pytest.warns(
+        RobustImpedanceWarning, match="outside the certified box"
+    )  # panda_wall's certify is its own box's
+    with outside:
+        b = build(data)
     unc = b.uncertainty
     assert unc.physical_names == ["panda_link7.mass", "panda_link7.com.x", "payload@panda_hand_tcp.mass"]
     assert unc.contains(b.plant)
@@ -218,7 +226,8 @@ def test_vertex_plants_are_physical_corners_inside_the_box():
     )
     assert b.plant.model.inertias[j7].isApprox(expected, 1e-10)  # the inertia at the COM is not touched
     data["plant"]["corner"] = {"panda_link7.com.x": "lower", "payload@panda_hand_tcp.mass": "lower"}
-    b = build(data)
+    with pytest.warns(RobustImpedanceWarning, match="outside the certified box"):
+        b = build(data)
     link7 = b.plant.model.inertias[b.plant.model.getJointId("panda_joint7")]
     assert link7.lever[0] == pytest.approx(-0.01) and unc.contains(b.plant)
     data["plant"]["corner"] = {"panda_link7.colour": "lower"}

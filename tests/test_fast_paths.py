@@ -4,6 +4,8 @@ reference tables against trajectory evaluation, the LAPACK task inverse against 
 pseudo-inverse, the cached orientation error, the fast input check, and the convergence of
 the simulation step."""
 
+from dataclasses import replace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -196,9 +198,11 @@ def test_simulation_step_is_converged():
     runs = []
     for substeps in (1, 2):
         b = build("paper_elastic")
-        kw = dict(b.sim)
-        kw.update(substeps=substeps, duration=1.5)
-        runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw).metrics())
+        options = b.run_options(duration=1.5, progress=False)
+        integration = replace(b.integration, substeps=substeps)
+        runs.append(
+            simulate(b.plant, b.controller, options, environment=b.environment, integration=integration).metrics()
+        )
     for key in ("e_peak", "e_rms", "force_error_settled", "tau_peak", "s_peak"):
         a, b = np.asarray(runs[0][key]), np.asarray(runs[1][key])
         assert np.abs(a - b).max() <= 1e-5 * max(np.abs(a).max(), np.abs(b).max()), key
@@ -209,9 +213,8 @@ def test_per_tick_reaching_report(two_link):
     Run records the envelope."""
     b = build("paper_elastic")
     b.controller.z0 = "zero"
-    kw = dict(b.sim)
-    kw["duration"] = 0.05
-    run = simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=[0.2, -0.1], progress=False, **kw)
+    options = b.run_options(duration=0.05, v0=[0.2, -0.1], progress=False)
+    run = simulate(b.plant, b.controller, options, environment=b.environment, integration=b.integration)
     rb = b.controller.reaching
     assert rb.t_max > 0
     np.testing.assert_allclose(run.envelope, rb.envelope(run.t - run.t[0]), rtol=1e-12, atol=1e-15)

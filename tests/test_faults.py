@@ -5,6 +5,7 @@ time, late and missed ticks keep the plant on the held torque, the arm saturates
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,12 +18,11 @@ from robust_impedance.studies.scenarios import build, load_scenario
 T = 1e-3
 
 
-def _run(faults, name="paper_elastic", duration=0.3, **kw):
+def _run(faults, name="paper_elastic", duration=0.3, **integration):
     b = build(name)
-    kw.setdefault("substeps", b.sim["substeps"])
-    return b, ri.simulate(
-        b.plant, b.controller, b.environment, duration=duration, q0=b.q0, progress=False, faults=faults, **kw
-    )
+    options = b.run_options(duration=duration, progress=False, faults=faults or Faults(), v0=None)
+    how = replace(b.integration, **integration)
+    return b, ri.simulate(b.plant, b.controller, options, environment=b.environment, integration=how)
 
 
 @pytest.mark.parametrize("d", [1, 3])
@@ -168,7 +168,10 @@ def test_the_arm_saturates_at_its_own_effort():
     arm = b.plant.copy()
     arm.model.effortLimit = np.array([100.0, 3.0])
     run = ri.simulate(
-        arm, b.controller, b.environment, duration=0.2, q0=b.q0, progress=False, faults=Faults(saturate=True)
+        arm,
+        b.controller,
+        ri.RunOptions(duration=0.2, q0=b.q0, progress=False, faults=Faults(saturate=True)),
+        environment=b.environment,
     )
     assert np.all(np.abs(run.tau) <= [100.0, 3.0])
     assert np.all(np.abs(run.tau_cmd).max(axis=0) > [100.0, 3.0])  # it did ask for more

@@ -58,12 +58,11 @@ def test_continuous_joints_are_angles_everywhere(tmp_path):
     ctl = ri.VSMRCController(
         arm,
         imp,
-        ri.compensator_gains(imp, -10 * np.eye(6)),
-        D=np.diag([100.0] * 3 + [1.0] * 3),
-        eps=0.0,
-        boundary_layer=0.05,
+        ri.VSMRCConfig(
+            ri.compensator_gains(imp, -10 * np.eye(6)), D=np.diag([100.0] * 3 + [1.0] * 3), eps=0.0, boundary_layer=0.05
+        ),
     )
-    run = ri.simulate(arm, ctl, duration=0.6, q0=q0, progress=False)
+    run = ri.simulate(arm, ctl, ri.RunOptions(duration=0.6, q0=q0, progress=False))
     assert run.status == "completed" and run.q.shape == (601, 6)
     assert np.abs(run.e[:, :3]).max() < 2e-3 and np.abs(run.x[-1, 0] - x0[0] - 0.03) < 1e-3
     np.testing.assert_allclose(run.q[0], q0)  # the run file holds the angles given

@@ -40,28 +40,12 @@ def _close(a, b, what):
 
 
 def _variant(ctl: VSMRCController, **changes) -> VSMRCController:
-    """The controller rebuilt with some constructor arguments changed (no start check)."""
-    kw = dict(
-        robot=ctl.robot,
-        impedance=ctl.impedance,
-        gains=ctl.gains,
-        D=ctl.D,
-        eps=ctl.eps,
-        boundary_layer=ctl.boundary_layer,
-        uncertainty=ctl.uncertainty,
-        bound=ctl.bound,
-        period=ctl.period,
-        posture=ctl.posture,
-        posture_gain=ctl.posture_gain,
-        null_damping=ctl.null_damping,
-        null_boundary_layer=ctl.null_boundary_layer,
-        torque_limit=ctl.torque_limit,
-        torque_rate_limit=ctl.torque_rate_limit,
-        task=ctl.task,
-        check_loop_rate=False,
-    )
-    kw.update(changes)
-    return VSMRCController(**kw)
+    """The controller rebuilt with some of its configuration changed (no start check)."""
+    uncertainty = changes.pop("uncertainty", ctl.uncertainty)
+    robot = changes.pop("robot", ctl.robot)
+    impedance = changes.pop("impedance", ctl.impedance)
+    config = ctl.config.replace(check_loop_rate=False, **changes)
+    return VSMRCController(robot, impedance, config, uncertainty)
 
 
 def _pair(ctl: VSMRCController):
@@ -179,13 +163,15 @@ def test_full_and_partial_orientation_tasks(rng):
         part = VSMRCController(
             unc.nominal_robot(),
             imp,
-            compensator_gains(imp, -10.0 * np.eye(4)),
-            D=100.0 * np.eye(4),
-            eps=0.1,
-            boundary_layer=0.05,
-            uncertainty=unc,
-            bound=bound,
-            check_loop_rate=False,
+            ri.VSMRCConfig(
+                compensator_gains(imp, -10.0 * np.eye(4)),
+                D=100.0 * np.eye(4),
+                eps=0.1,
+                boundary_layer=0.05,
+                bound=bound,
+                check_loop_rate=False,
+            ),
+            unc,
         )
         _drive(part, q0, rng, ticks=40)
 
@@ -232,7 +218,11 @@ def test_a_partial_orientation_near_its_half_turn_is_refused():
     imp = DesiredImpedance(np.eye(4), 40.0 * np.eye(4), 300.0 * np.eye(4), np.eye(4), Constant(x0))
     for reference in (False, True):
         ctl = VSMRCController(
-            robot, imp, compensator_gains(imp, -10.0 * np.eye(4)), D=100.0 * np.eye(4), eps=0.1, check_loop_rate=False
+            robot,
+            imp,
+            ri.VSMRCConfig(
+                compensator_gains(imp, -10.0 * np.eye(4)), D=100.0 * np.eye(4), eps=0.1, check_loop_rate=False
+            ),
         )
         if reference:
             ctl.tick = functools.partial(oracles.tick, ctl)
@@ -266,8 +256,8 @@ def test_whole_runs_agree(name):
         b = build(name)
         if reference:
             b.controller.tick = functools.partial(oracles.tick, b.controller)
-        kw = {**b.sim, "duration": 0.5}
-        runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
+        options = b.run_options(duration=0.5, progress=False)
+        runs.append(simulate(b.plant, b.controller, options, environment=b.environment, integration=b.integration))
     a, r = runs
     for series in ("tau", "F", "q"):
         x, y = getattr(a, series), getattr(r, series)
@@ -364,8 +354,8 @@ def test_whole_rigid_runs_agree_with_the_numpy_wall(name):
         b = build(name)
         if reference:
             b.environment._constrained = functools.partial(oracles.rigid_constrained, b.environment)  # type: ignore[method-assign]
-        kw = {**b.sim, "duration": 0.5}
-        runs.append(simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw))
+        options = b.run_options(duration=0.5, progress=False)
+        runs.append(simulate(b.plant, b.controller, options, environment=b.environment, integration=b.integration))
     a, r = runs
     assert np.any(a.F != 0.0)
     for series in ("tau", "F", "q"):

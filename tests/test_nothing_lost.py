@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -263,7 +264,7 @@ def test_a_foreign_exception_that_stops_a_run_keeps_the_record(where):
     a disturbance's ZeroDivisionError) stops the run with RunStopped: the original chained,
     the record up to then in exc.run."""
     b = ri.build("paper_elastic")
-    kw = {}
+    kw, integration = {}, b.integration
     ctl = b.controller
 
     def boom(t, *_):
@@ -282,9 +283,10 @@ def test_a_foreign_exception_that_stops_a_run_keeps_the_record(where):
 
         ctl.compute = compute_then_boom
     else:
-        kw["disturbance"] = boom
+        integration = ri.Integration(integration.substeps, boom)
     with pytest.raises(ri.RunStopped, match="mine") as info:
-        ri.simulate(b.plant, ctl, b.environment, duration=0.2, q0=b.q0, progress=False, **kw)
+        options = ri.RunOptions(duration=0.2, q0=b.q0, progress=False, **kw)
+        ri.simulate(b.plant, ctl, options, environment=b.environment, integration=integration)
     exc = info.value
     assert type(exc.__cause__).__name__ in ("RuntimeError", "ValueError", "ZeroDivisionError")
     assert exc.run is not None and exc.run.status == "failed" and len(exc.run) >= 40
@@ -331,10 +333,9 @@ def test_a_journal_cut_mid_row_loses_only_that_row_and_matches_the_run(tmp_path)
     from robust_impedance.loop.simulation import run_loop
 
     path = tmp_path / "j.npz"
-    with pytest.warns(ri.errors.RobustImpedanceWarning):
-        run = run_loop(
-            b.run_plant, b.controller, b.q0, b.v0, _replace(b.options, duration=0.5, journal=path, progress=False), {}
-        )
+    run = run_loop(
+        b.run_plant, b.controller, b.q0, b.v0, _replace(b.options, duration=0.5, journal=path, progress=False), {}
+    )
     whole = Run.load(path)
     for name in run.series:
         np.testing.assert_array_equal(whole.series[name], run.series[name])
@@ -380,11 +381,14 @@ def test_a_full_disk_keeps_what_was_recorded_and_exits_1(tmp_path, monkeypatch, 
 
     monkeypatch.setattr(_files.os, "fsync", no_space)
     out = tmp_path / "out"
-    code = main(
-        ["run", "paper_elastic", "--out", str(out), "--quiet", "--no-html", "--no-figures", "--duration", "1.0"]
-    )
+    with warnings.catch_warnings():  # the CLI says the warning on stderr; the run goes on
+        warnings.simplefilter("always", ri.errors.RobustImpedanceWarning)
+        code = main(
+            ["run", "paper_elastic", "--out", str(out), "--quiet", "--no-html", "--no-figures", "--duration", "1.0"]
+        )
     err = capsys.readouterr().err
     assert code == 1 and "No space left on device" in err and str(out / "paper_elastic.npz") in err
+    assert "warning: cannot write the run's journal" in err  # said, and the run went on
     kept = Run.load(out / "paper_elastic.npz")
     assert kept.status == "interrupted" and 100 <= len(kept) < 1001
 
@@ -440,7 +444,12 @@ def test_a_callback_raising_system_exit_keeps_the_partial_run_on_the_exception()
             raise SystemExit(3)
 
     with pytest.raises(SystemExit) as info:
-        ri.simulate(b.plant, b.controller, b.environment, duration=0.5, q0=b.q0, progress=False, callback=leave)
+        ri.simulate(
+            b.plant,
+            b.controller,
+            ri.RunOptions(duration=0.5, q0=b.q0, progress=False, callback=leave),
+            environment=b.environment,
+        )
     run = info.value.run
     assert run.status == "failed" and "SystemExit" in run.info.error and 45 <= len(run) <= 52
 

@@ -7,6 +7,7 @@ import json
 import math
 import re
 import warnings
+from contextlib import nullcontext
 
 import numpy as np
 import pytest
@@ -14,8 +15,10 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.analysis.loop_rate import SampledDataWarning, check, inertia_range
 from robust_impedance.cli import main
+from robust_impedance.errors import RobustImpedanceWarning
 from robust_impedance.studies.scenario_check import check_scenario
 from robust_impedance.studies.scenarios import build
+from scenario_data import paper_gains_unexpected
 
 
 def test_inertia_range_is_sound_over_the_box(rng):
@@ -56,29 +59,45 @@ def test_s_loop_condition_is_necessary_on_the_paper_arm():
 
     def controller(D):
         return ri.VSMRCController(
-            light, b.impedance, b.gains, D=np.diag(D), eps=0.0, boundary_layer=[0.03, 0.05], torque_limit=None
-        )  # the law itself (effort limits would bound the chatter)
+            light,
+            b.impedance,
+            ri.VSMRCConfig(
+                b.gains, D=np.diag(D), eps=0.0, boundary_layer=[0.03, 0.05], torque_limit=None, check_loop_rate=False
+            ),
+        )  # the law itself (effort limits would bound the chatter; the test runs the check)
 
     base = controller([100.0, 100.0])
-    run = ri.simulate(light, base, b.environment, q0=b.q0, progress=False, duration=1.0, substeps=1)
+    run = ri.simulate(
+        light,
+        base,
+        ri.RunOptions(q0=b.q0, progress=False, duration=1.0),
+        environment=b.environment,
+        integration=ri.Integration(substeps=1),
+    )
     report = check(base, [b.q0, *run.q[::50]], np.zeros(2), stiffness=4000.0)
     s_loop = next(c for c in report.conditions if c.name == "s loop")
     c_hi = float(re.search(r"to ([0-9.e+]+)\)", s_loop.what).group(1))
     assert 5 < c_hi < 50
     calm = ri.simulate(
-        light, controller([100.0 * 0.8 * c_hi] * 2), b.environment, q0=b.q0, progress=False, duration=1.0, substeps=1
+        light,
+        controller([100.0 * 0.8 * c_hi] * 2),
+        ri.RunOptions(q0=b.q0, progress=False, duration=1.0),
+        environment=b.environment,
+        integration=ri.Integration(substeps=1),
     )
     assert calm.status == "completed" and max(calm.metrics()["tau_total_variation"]) < 100
     with pytest.raises(ri.SimulationDiverged):
         ri.simulate(
             light,
             controller([100.0 * 1.25 * c_hi] * 2),
-            b.environment,
-            q0=b.q0,
-            progress=False,
-            duration=1.0,
-            substeps=1,
-            envelope=ri.loop.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False),  # let it diverge
+            ri.RunOptions(
+                q0=b.q0,
+                progress=False,
+                duration=1.0,
+                envelope=ri.loop.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False),
+            ),
+            environment=b.environment,
+            integration=ri.Integration(substeps=1),
         )
 
 
@@ -109,7 +128,8 @@ def test_readme_panda_gains_fail_on_a_ur10_and_designed_gains_pass(tmp_path, cap
     path = tmp_path / "ur10.toml"
     path.write_text(ri.scenarios.schema.dump_toml(readme))
     assert main(["check", str(path)]) == 1
-    assert ri.run_scenario(readme, duration=0.2).status == "left_envelope"  # stopped at its first breach
+    with pytest.warns(SampledDataWarning, match="fail the loop-rate conditions"):  # the start check says it
+        assert ri.run_scenario(readme, duration=0.2).status == "left_envelope"  # stopped at its first breach
     auto = _ur10_wall(design="auto")
     path.write_text(ri.scenarios.schema.dump_toml(auto))
     frozen = tmp_path / "frozen.toml"
@@ -154,12 +174,14 @@ def test_force_path_condition_on_a_rigid_table():
     ctl = ri.VSMRCController(
         b.nominal,
         heavy,
-        ri.compensator_gains(heavy, b.gains.A),
-        D=b.controller.D,
-        eps=0.2,
-        boundary_layer=b.controller.boundary_layer,
-        uncertainty=b.uncertainty,
-        bound="lumped",
+        ri.VSMRCConfig(
+            ri.compensator_gains(heavy, b.gains.A),
+            D=b.controller.D,
+            eps=0.2,
+            boundary_layer=b.controller.boundary_layer,
+            bound="lumped",
+        ),
+        b.uncertainty,
     )
     fixed = next(
         c for c in check(ctl, [b.q0], np.zeros(6), stiffness=math.inf).conditions if c.name.startswith("force path")
@@ -267,7 +289,9 @@ def test_designed_gains_hold_the_paper_plants_on_the_certified_sub_box(plant):
     corner): paper_elastic within 1.1 mm and 0.6 N on every plant (measured)."""
     base = _designed_paper("paper_elastic", {"link2.mass": [0.5, 10.0], "link2.Izz": [0.05, 2.0]})
     m2, I2 = plant
-    with warnings.catch_warnings():
+    outside = I2 < 0.05  # (2, 0) is a plant of the stated box the certified one leaves out: said
+    said = pytest.warns(RobustImpedanceWarning, match="outside the certified box") if outside else nullcontext()
+    with warnings.catch_warnings(), said:
         warnings.simplefilter("error", SampledDataWarning)  # the designed gains pass their own check
         run = ri.run_scenario({**base, "plant": {"set": {"link2": {"mass": m2, "inertia": {"zz": I2}}}}})
     m = run.metrics()
@@ -289,16 +313,24 @@ def test_certify_names_its_sub_box_and_refuses_a_bad_one():
 
 def test_the_check_runs_at_construction_given_a_start_configuration():
     b = build("paper_elastic")
-    args = (b.nominal, b.impedance, b.gains)
-    kw = dict(D=np.diag([1000.0, 1000.0]), eps=1.0, boundary_layer=[0.03, 0.05], uncertainty=b.uncertainty)
+    config = ri.VSMRCConfig(b.gains, D=np.diag([1000.0, 1000.0]), eps=1.0, boundary_layer=[0.03, 0.05])
+    args = (b.nominal, b.impedance)
     with pytest.warns(SampledDataWarning, match="s loop"):
-        ri.VSMRCController(*args, **kw, q0=b.q0)  # the paper's gains, built: the warning now
+        ri.VSMRCController(*args, config, b.uncertainty, q0=b.q0)  # the paper's gains, built: the warning now
     with pytest.raises(ri.ConfigurationError, match="fail the loop-rate conditions"):
-        ri.VSMRCController(*args, **kw, q0=b.q0, strict=True)
+        ri.VSMRCController(*args, config.replace(strict=True), b.uncertainty, q0=b.q0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", SampledDataWarning)
-        ri.VSMRCController(*args, **kw)  # without q0: at the first start, as before
-        ri.VSMRCController(*args, **kw, q0=b.q0, check_loop_rate=False)
+        ri.VSMRCController(*args, config, b.uncertainty)  # without q0: at the first start, as before
+        ri.VSMRCController(*args, config.replace(check_loop_rate=False), b.uncertainty, q0=b.q0)
+    expected = config.replace(expected_loop_rate_failure="the paper's continuous-time gains")
+    with warnings.catch_warnings():  # an expected failure is a note in the run's description
+        warnings.simplefilter("error", SampledDataWarning)
+        noted = ri.VSMRCController(*args, expected, b.uncertainty, q0=b.q0)
+    note = noted.describe().parameters["loop_rate_note"]
+    assert note.startswith("the paper's continuous-time gains: the gains fail the 1 ms loop (s loop at ")
+    with pytest.raises(ri.ConfigurationError, match="fail the loop-rate conditions"):  # strict still raises
+        ri.VSMRCController(*args, expected.replace(strict=True), b.uncertainty, q0=b.q0)
 
 
 def _rigid_with_Dx(Dx):
@@ -383,7 +415,8 @@ def test_designed_gains_allow_for_joint_readings_a_tick_late():
     after = run.t >= run.info.settle_time
     assert run.status == "completed" and max(run.metrics()["tau_total_variation"]) < 20.0
     assert np.abs(run.F[after, 2] - run.F_d[after, 2]).max() < 1.0
-    fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
+    with pytest.warns(SampledDataWarning, match="joint readings 1 tick"):  # the start check sees the late readings
+        fresh = ri.run_scenario({**late, "controller": {**ctl, "design_state_delay": 0}})
     assert max(fresh.metrics()["tau_total_variation"]) > 1000.0
     report = ri.check_scenario({**late, "controller": {**ctl, "design_state_delay": 0}}, accuracy=False)
     assert "joint readings 1 tick(s) old" in report.text() and not report.ok
@@ -415,7 +448,7 @@ def test_the_start_check_assumes_the_readings_ages_it_is_given():
 
     from robust_impedance.analysis.loop_rate import SampledDataWarning
 
-    base = ri.scenarios.load_scenario("paper_elastic").data
+    base = paper_gains_unexpected()
     ctl = {**base["controller"], "D": [48.0, 48.0], "boundary_layer": [0.62, 1.03]}  # inside the fresh limit
     said = {}
     for delay in (0, 1):
@@ -434,7 +467,7 @@ def test_the_start_check_assumes_the_readings_ages_it_is_given():
             run = ri.run_scenario({**base, "faults": {"sensing_delay": delay}, "controller": ctl}, duration=0.05)
         assert run.info.extra["loop_rate"]["ok"] is ok
     with pytest.raises(ri.errors.ConfigurationError, match="reading_ages must be"):
-        ri.VSMRCController(b.nominal, b.impedance, b.gains, D=np.eye(2), eps=1.0, reading_ages=(0, 0))
+        ri.VSMRCController(b.nominal, b.impedance, ri.VSMRCConfig(b.gains, D=np.eye(2), eps=1.0, reading_ages=(0, 0)))
     # a designed controller checks the ages it was designed for
     designed = ri.build({"extends": "panda_wall", "controller": {"design": "auto"}, "faults": {"sensing_delay": 1}})
     assert designed.controller.reading_ages == (2, 1)

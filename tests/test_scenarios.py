@@ -188,13 +188,13 @@ def test_divergence_keeps_the_record():
         data["controller"],
         D=[200.0, 200.0, 200.0, 20.0, 20.0, 20.0],  # unstable at 1 ms
         torque_limit="none",
+        expected_loop_rate_failure="unstable at 1 ms on purpose",
     )  # (the effort limits would hold it to a bounded chatter)
     b = build(data)
     loose = ri.loop.simulation.Envelope(np.inf, np.inf, np.inf, joint_limits=False)  # let it diverge
     with pytest.raises(ri.SimulationDiverged, match="diverged at t =") as err:
-        simulate(
-            b.plant, b.controller, b.environment, q0=b.q0, progress=False, envelope=loose, **{**b.sim, "duration": 0.5}
-        )
+        options = b.run_options(duration=0.5, progress=False, envelope=loose)
+        simulate(b.plant, b.controller, options, environment=b.environment, integration=b.integration)
     run = err.value.run
     assert run is not None and run.status == "diverged" and 0 < len(run) < 500
     assert np.all(np.isfinite(run.q))
@@ -209,7 +209,12 @@ def test_interrupt_keeps_what_was_computed():
         if t >= 0.1:
             raise KeyboardInterrupt
 
-    run = simulate(b.plant, b.controller, b.environment, duration=1.0, q0=b.q0, callback=stop, progress=False)
+    run = simulate(
+        b.plant,
+        b.controller,
+        ri.RunOptions(duration=1.0, q0=b.q0, callback=stop, progress=False),
+        environment=b.environment,
+    )
     assert run.status == "interrupted"
     assert 90 <= len(run) <= 101 and np.all(np.isfinite(run.tau))
 
@@ -238,9 +243,8 @@ def test_paper_elastic_robust_across_the_box(m2, I2):
     theta = np.array([m2, I2])
     assert b.uncertainty.names == ["link2.mass", "link2.Izz"]
     plant = b.uncertainty.robot_at(theta)
-    kw = dict(b.sim)
-    kw["duration"] = 2.0
-    run = simulate(plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **kw)
+    options = b.run_options(duration=2.0, progress=False)
+    run = simulate(plant, b.controller, options, environment=b.environment, integration=b.integration)
     t = run.t
     assert np.abs(run.e[:, 1]).max() <= 2e-3
     assert np.abs(run.F[t >= 1.5, 0] - 40.0).max() <= 0.02 * 40.0

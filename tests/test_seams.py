@@ -25,7 +25,7 @@ import robust_impedance as ri
 from robust_impedance.cli import main
 from robust_impedance.controllers import Controller, Diagnostics
 from robust_impedance.errors import RunFileError
-from robust_impedance.loop.plants import PinocchioPlant
+from robust_impedance.loop.plants import PinocchioPlant, TrueState
 from robust_impedance.loop.record import FORMAT_VERSION, Recorder, Run, RunInfo
 from robust_impedance.loop.simulation import simulate
 from robust_impedance.studies.scenarios import build, load_scenario
@@ -64,7 +64,7 @@ def test_third_party_controller_runs_in_simulate(two_link):
     x0 = two_link.terms(np.array([0.3, 1.2]), np.zeros(2)).x
     imp = ri.DesiredImpedance(np.eye(2), 40 * np.eye(2), 400 * np.eye(2), np.zeros((2, 2)), ri.Constant(x0 + 0.01))
     ctl = TaskPD(two_link, imp, period=2e-3)
-    run = simulate(two_link, ctl, duration=0.4, q0=[0.3, 1.2], progress=False)
+    run = simulate(two_link, ctl, ri.RunOptions(duration=0.4, q0=[0.3, 1.2], progress=False))
     assert run.status == "completed" and len(run) == 201 and ctl.starts == 1
     assert run.info.period == 2e-3 and run.info.controller.type == "TaskPD"
     assert abs(run.e[-1]).max() < abs(run.e[0]).max()  # it tracks
@@ -123,7 +123,7 @@ def _hand_loop(plant: PinocchioPlant, ctl: Controller, q0, duration: float) -> R
         meas = plant.sense()
         tau, diag = ctl.compute(t, meas.q, meas.v, meas.F, diagnostics=True)
         truth = plant.state()
-        rec.record(t, truth.q, truth.v, tau, meas.F, diag, F=plant.force(tau), x=truth.x, position=truth.position)
+        rec.record(truth._replace(t=t), tau, meas.F, diag, F=plant.force(tau))  # the record keeps the clock's t
         if k < ticks - 1:
             plant.step(tau, period)
     from robust_impedance.loop.run_check import with_loop_rate
@@ -134,9 +134,8 @@ def _hand_loop(plant: PinocchioPlant, ctl: Controller, q0, duration: float) -> R
 @pytest.mark.parametrize("name", ["paper_elastic", "paper_rigid"])
 def test_public_recorder_loop_equals_simulate(name):
     b = build(name)
-    ref = simulate(
-        b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, progress=False, **{**b.sim, "duration": 0.25}
-    )
+    options = b.run_options(duration=0.25, progress=False)
+    ref = simulate(b.plant, b.controller, options, environment=b.environment, integration=b.integration)
     b2 = build(name)
     plant = PinocchioPlant(
         b2.plant,
@@ -160,7 +159,7 @@ def test_recorder_fills_kinematics_and_nan_records(two_link):
     rec = Recorder(two_link, capacity=1)
     q = np.array([0.3, 1.2])
     for k in range(3):
-        rec.record(k * 1e-3, q, np.zeros(2), np.ones(2), np.zeros(2))
+        rec.record(TrueState(k * 1e-3, q, np.zeros(2), None, None), np.ones(2), np.zeros(2))
     run = rec.run("completed")
     assert len(run) == 3 and run.status == "completed"
     np.testing.assert_allclose(run.x[0], two_link.terms(q, np.zeros(2)).x)
@@ -299,7 +298,9 @@ def test_legacy_run_construction_and_metadata_mapping(short_run):
 
 def test_run_from_simulate_knows_its_force_axes(two_link):
     b = build("paper_elastic")
-    run = simulate(b.plant, b.controller, b.environment, duration=0.05, q0=b.q0, progress=False)
+    run = simulate(
+        b.plant, b.controller, ri.RunOptions(duration=0.05, q0=b.q0, progress=False), environment=b.environment
+    )
     assert run.info.force_axes == (0,) and run.info.boundary_layer == (0.03, 0.05)
     assert run.info.scenario is None and run.info.versions["pinocchio"] == pin.__version__
 
@@ -315,7 +316,7 @@ def test_library_error_mid_run_keeps_the_record(two_link):
             return super().tick(t, q, v, F, diagnostics)
 
     with pytest.raises(ri.SingularJacobianError, match="guard tripped") as info:
-        simulate(two_link, Failing(two_link, imp), duration=0.1, q0=[0.3, 1.2], progress=False)
+        simulate(two_link, Failing(two_link, imp), ri.RunOptions(duration=0.1, q0=[0.3, 1.2], progress=False))
     run = info.value.run
     assert run.status == "failed" and len(run) == 11 and "guard tripped" in run.info.error
     assert any("the record up to then" in note for note in info.value.__notes__)
@@ -326,10 +327,17 @@ def test_a_plant_carries_its_own_options(two_link):
     imp = ri.DesiredImpedance(np.eye(2), 40 * np.eye(2), 400 * np.eye(2), np.zeros((2, 2)), ri.Constant(x0))
     plant = PinocchioPlant(two_link)
     with pytest.raises(ri.ConfigurationError, match="substeps: a Plant carries its own"):
-        simulate(plant, TaskPD(two_link, imp), duration=0.01, substeps=4, sensor_noise=1.0)
+        simulate(
+            plant,
+            TaskPD(two_link, imp),
+            ri.RunOptions(duration=0.01, faults=ri.Faults(force_noise=1.0)),
+            integration=ri.Integration(substeps=4),
+        )
     # the sensor options are the loop's faults, for any plant
-    run = simulate(plant, TaskPD(two_link, imp), duration=0.01, sensor_noise=1.0, progress=False)
-    assert run.info.faults["force_noise"] == [1.0, 1.0] and np.any(run.F_meas != run.F)
+    run = simulate(
+        plant, TaskPD(two_link, imp), ri.RunOptions(duration=0.01, progress=False, faults=ri.Faults(force_noise=1.0))
+    )
+    assert np.all(np.asarray(run.info.faults["force_noise"]) == 1.0) and np.any(run.F_meas != run.F)
 
 
 def test_readme_python_blocks_run(tmp_path, monkeypatch):

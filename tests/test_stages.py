@@ -1,5 +1,7 @@
 """The loop's stages, each on its own (loop/stages.py), and the loop they make."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -77,7 +79,7 @@ def test_the_limits_stage_saturates_and_rate_limits(two_link):
 def test_run_loop_with_options_is_simulate(two_link):
     b = ri.build("paper_elastic")
     opts = RunOptions(duration=0.2, faults=ri.Faults(force_noise=0.3, seed=4))
-    ref = ri.simulate(b.plant, b.controller, b.environment, q0=b.q0, v0=b.v0, options=opts, progress=None)
+    ref = ri.simulate(b.plant, b.controller, replace(opts, q0=b.q0, v0=b.v0), environment=b.environment)
     plant = PinocchioPlant(b.plant, b.environment, max_step=b.controller.period / 2)
     again = run_loop(plant, b.controller, b.q0, b.v0, opts, {"substeps": 2})
     for key in ("q", "tau", "F_meas", "s"):
@@ -98,6 +100,7 @@ def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_
     """
     from robust_impedance.controllers.base import Diagnostics
     from robust_impedance.errors import ShapeError
+    from robust_impedance.loop.plants import TrueState
     from robust_impedance.loop.record import SERIES_TABLE, Recorder
 
     n, m = two_link.n, two_link.m
@@ -113,12 +116,10 @@ def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_
     def recorded(convert):
         rec = Recorder(two_link, capacity=4)  # grows four times
         for k, arrays, d, extra in ticks:
-            rec.record(
-                convert(float(k), k),
-                *(convert(a, k) for a in arrays),
-                d,
-                **{key: convert(a, k) for key, a in extra.items()},
-            )
+            q, v, tau, F_meas = (convert(a, k) for a in arrays)
+            got = {key: convert(a, k) for key, a in extra.items()}
+            state = TrueState(convert(float(k), k), q, v, got["x"], got["position"])
+            rec.record(state, tau, F_meas, d, F=got["F"], e=got["e"])
         return rec.run("completed")
 
     def wide(a):
@@ -150,9 +151,9 @@ def test_the_recorders_compiled_row_is_numpys_assignment_for_any_array_like(two_
     assert len(as_is) == 40 and np.array_equal(as_is.t, np.arange(40.0))
     rec = Recorder(two_link)
     with pytest.raises(ShapeError, match="v"):
-        rec.record(0.0, np.zeros(n), np.zeros(n + 1), np.zeros(n), np.zeros(m))
+        rec.record(TrueState(0.0, np.zeros(n), np.zeros(n + 1), None, None), np.zeros(n), np.zeros(m))
     with pytest.raises(ShapeError, match="position"):
-        rec.record(0.0, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(m), x=np.zeros(m), position=[0.0, 1.0])
+        rec.record(TrueState(0.0, np.zeros(n), np.zeros(n), np.zeros(m), [0.0, 1.0]), np.zeros(n), np.zeros(m))
     assert len(rec) == 0
 
 

@@ -488,7 +488,7 @@ def test_a_row_that_cannot_be_written_stops_the_sweep_with_what_is_kept(tmp_path
     """A row that cannot be written (here its folder is gone; a full disk is the same OSError)
     stops the sweep with the library's error; the rows written are kept and the same command
     resumes."""
-    from robust_impedance import sweeps
+    from robust_impedance.studies import sweeps
 
     real = sweeps.Results.append
     calls = []

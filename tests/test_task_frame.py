@@ -97,8 +97,18 @@ def test_the_compiled_tick_agrees_with_the_reference_tick_in_a_turned_frame():
     x0 = robot.task.coordinates(robot.forward(q0))
     imp = ri.DesiredImpedance(np.eye(6) * 2.0, np.eye(6) * 60.0, np.eye(6) * 450.0, np.eye(6),
                               motion=ri.MinimumJerk(x0, x0 + [0.0, 0.03, 0.0, 0.0, 0.0, 0.0], 0.5))  # fmt: skip
-    a = ri.VSMRCController(robot, imp, ri.compensator_gains(imp, -10.0 * np.eye(6)), D=20.0 * np.eye(6), eps=0.5,
-                           boundary_layer=0.05, period=1e-3, check_loop_rate=False)  # fmt: skip
+    a = ri.VSMRCController(
+        robot,
+        imp,
+        ri.VSMRCConfig(
+            ri.compensator_gains(imp, -10.0 * np.eye(6)),
+            D=20.0 * np.eye(6),
+            eps=0.5,
+            boundary_layer=0.05,
+            period=1e-3,
+            check_loop_rate=False,
+        ),
+    )
     b = a.fork()
     b.tick = functools.partial(oracles.tick, b)  # compute() calls the plain numpy tick
     rng = np.random.default_rng(1)

@@ -237,8 +237,8 @@ def keyword_form(key: str, is_new: Callable[[tuple, dict], bool], translate: Tra
         def call(*args: Any, **kwargs: Any) -> Any:
             if is_new(args, kwargs):
                 return f(*args, **kwargs)
+            new_args, new_kwargs = translate(args, kwargs)  # a call neither form takes is refused, unwarned
             deprecated(key)
-            new_args, new_kwargs = translate(args, kwargs)
             return f(*new_args, **new_kwargs)
 
         return call

@@ -127,6 +127,15 @@ class CheckReport:
         """Whether every per-loop condition holds (and the range is not vacuous)."""
         return self.inertia.vacuous is None and all(c.holds for c in self.conditions)
 
+    def summary(self) -> str:
+        """One line: the period and which loops fail by how much (a note's text)."""
+        failing = [c for c in self.conditions if not c.holds]
+        what = ", ".join(f"{c.name} at {c.value:.3g}x its limit" for c in failing)
+        if self.inertia.vacuous:
+            what = ", ".join(filter(None, (what, f"vacuous: {self.inertia.vacuous}")))
+        verdict = "hold" if self.ok else "fail"
+        return f"the gains {verdict} the {self.period * 1e3:g} ms loop" + (f" ({what})" if what else "")
+
     def text(self) -> str:
         """A human-readable report (the CLI's and the warning's)."""
         lines = [
@@ -665,18 +674,19 @@ def check(
 
 
 def start_check(
-    ctl: LoopSpec | VSMRCController, q: np.ndarray, delta_T: np.ndarray, strict: bool
+    ctl: LoopSpec | VSMRCController, q: np.ndarray, delta_T: np.ndarray, strict: bool | str
 ) -> CheckReport | None:
     """The check a VSMRC controller runs once, when a run starts: at the start configuration
-    with the bound there. Warns (:class:`SampledDataWarning`) or, with ``strict``, raises
-    :class:`ConfigurationError` when a condition fails. ``robust-impedance check`` sizes the
-    bound along the whole run and is the one to trust.
+    with the bound there. When a condition fails: warns (:class:`SampledDataWarning`); with
+    ``strict`` (True or ``"raise"``) raises :class:`ConfigurationError`; with ``"note"`` (the
+    configuration expects the failure) only returns the report. ``robust-impedance check``
+    sizes the bound along the whole run and is the one to trust.
     """
     report = check(ctl, [q], delta_T)  # at the controller's reading ages
-    if report.ok:
+    if report.ok or strict == "note":
         return report
     text = report.text()
-    if strict:
+    if strict is True or strict == "raise":
         raise ConfigurationError(f"the controller's gains fail the loop-rate conditions:\n{text}")
     warning = SampledDataWarning(f"the controller's gains fail the loop-rate conditions:\n{text}")
     warning.report = report

@@ -40,7 +40,10 @@ def _scenario_controller(name: str, bound: str):
     scn = load_scenario(name)
     scn = copy.copy(scn)
     scn.data = copy.deepcopy(scn.data)
-    scn.data.setdefault("controller", {})["bound"] = bound
+    controller = scn.data.setdefault("controller", {})
+    controller["bound"] = bound
+    # a timing fixture: the tick's cost is measured; the hand gains may fail the loop with the other bound
+    controller.setdefault("expected_loop_rate_failure", "a timing fixture")
     return build(scn)
 
 
@@ -63,8 +66,9 @@ def _ur5_controller(bound: str):
     )
     gains = compensator_gains(imp, -10.0 * np.eye(6))
     config = VSMRCConfig(
-        gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, bound=bound
-    )
+        gains, D=np.diag([200.0] * 3 + [2.0] * 3), eps=0.2, boundary_layer=[0.02] * 3 + [0.2] * 3, bound=bound,
+        check_loop_rate=False,  # a timing fixture: the tick's cost is measured, not its loop rate
+    )  # fmt: skip
     ctl = VSMRCController(unc.nominal_robot(), imp, config, unc)
     return ctl, q0
 

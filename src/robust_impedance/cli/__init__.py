@@ -25,7 +25,7 @@ from typing import Any
 
 from robust_impedance._files import drop_journal, release, reserve_free_name, write_atomically
 from robust_impedance._version import __version__
-from robust_impedance.cli.demo import _designed_beside, _loop_rate_line, _say_if_compiling
+from robust_impedance.cli.demo import _designed_beside, _say_if_compiling
 from robust_impedance.errors import RunFileError
 from robust_impedance.loop.record import jsonable
 from robust_impedance.studies.scenarios.build import CONTROLLERS
@@ -142,6 +142,10 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         metrics = run.metrics()
         write_json(out / f"{stem}_metrics.json", metrics)
         print(f"  run file: {path} ({run.status}, {len(run)} ticks)")
+        note = run.info.controller.parameters.get("loop_rate_note")
+        if note:  # a failure the scenario expects: one line, and where the full report is
+            name = run.info.scenario.name if run.info.scenario is not None else "SCENARIO"
+            print(f"  note: {note}; `robust-impedance check {name}` prints the full report")
         if len(run) > 1:
             _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
         if figures is not None and len(run) > 1:
@@ -223,18 +227,8 @@ def cmd_demo(args) -> int:
     replay; the paper's own gains checked against the 1 ms loop in one line, and the gains
     designed for it run beside them.
     """
-    from robust_impedance.analysis.loop_rate import SampledDataWarning
-
     print(f"robust_impedance demo: the paper's elastic-wall simulation (section 4), results in {args.out}/")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", SampledDataWarning)
-        code = _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
-    checks = [w for w in caught if issubclass(w.category, SampledDataWarning)]
-    for w in caught:  # any other warning is said as it would have been
-        if w not in checks:
-            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
-    if checks:
-        print(_loop_rate_line(checks[0].message))
+    code = _simulate(args, "paper_elastic", stem="paper_elastic", figures="elastic")
     if code == 0:
         _designed_beside(args)
     return code

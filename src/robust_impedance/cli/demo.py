@@ -1,5 +1,6 @@
-"""The demo's own lines: the paper's gains at the 1 ms loop in one line, the designed gains'
-run beside them, and the note that the kernels compile on a first run.
+"""The demo's own lines: the designed gains' run beside the paper's (whose failing 1 ms
+check the scenario expects, said as a note), and the note that the kernels compile on a
+first run.
 """
 
 from __future__ import annotations
@@ -20,17 +21,6 @@ def _say_if_compiling() -> None:
             file=sys.stderr,
             flush=True,
         )
-
-
-def _loop_rate_line(warning: Warning | str) -> str:
-    """The start check's failure as one line: which loops fail, by how much, and what to do."""
-    report = getattr(warning, "report", None)
-    failing = [c for c in getattr(report, "conditions", ()) if not c.holds]
-    what = ", ".join(f"{c.name} at {c.value:.3g}x its limit" for c in failing) or "a loop-rate condition"
-    return (
-        f"note: the paper's gains are continuous-time gains; at a 1 ms loop they fail the loop-rate check on the "
-        f"box's light corner ({what}): `robust-impedance check paper_elastic` says why; design = 'auto' sizes them"
-    )
 
 
 def _designed_beside(args) -> None:

@@ -218,6 +218,9 @@ class VSMRCController(Controller):
         self.inertia_range = c.inertia_range
         self.strict = bool(c.strict)
         self._loop_checked = not c.check_loop_rate
+        self.expected_loop_rate_failure = c.expected_loop_rate_failure
+        #: The start check's failure, said as a note when the configuration expects it (None: none).
+        self.loop_rate_note: str | None = None
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
         self._Phi, self._Gamma = zero_order_hold(gains.A, self.period)
         self._zoh_cache: tuple[float, np.ndarray, np.ndarray] = (self.period, self._Phi, self._Gamma)
@@ -388,12 +391,14 @@ class VSMRCController(Controller):
 
     def describe(self) -> ControllerInfo:
         """The run record's description: period, Δ, the reaching bound, the gains' sizes."""
+        note = {} if self.loop_rate_note is None else {"loop_rate_note": self.loop_rate_note}
         return self._info(
             self.reaching,
             eps=self.eps,
             bound=self.bound,
             D=np.diag(self.D).tolist(),
             uncertainty=self.uncertainty is not None,
+            **note,
         )
 
     # ------------------------------------------------------------------ run control
@@ -418,8 +423,9 @@ class VSMRCController(Controller):
             self._loop_check(t, q, v, terms)
 
     def _loop_check(self, t: float, q: np.ndarray, v: np.ndarray, terms: Any) -> None:
-        """The loop-rate check at a configuration, with the bound there (warns, or raises with
-        ``strict``); it runs once.
+        """The loop-rate check at a configuration, with the bound there (warns, raises with
+        ``strict``, or, when the configuration expects the failure, keeps it as
+        :attr:`loop_rate_note`); it runs once.
         """
         self._loop_checked = True
         run_check = type(self).start_check or _START_CHECK[0]
@@ -429,7 +435,12 @@ class VSMRCController(Controller):
         zn, zm = np.zeros(self.n), np.zeros(self.m)
         kinematics = (terms.J, inv.Jp, terms.Jdot, inv.N)
         _, dT, _ = self._model_and_bounds(t, q, v, kinematics, (zn, zn, zm, zm))
-        run_check(self.loop_spec(), q, dT, self.strict)
+        expected = self.expected_loop_rate_failure is not None and not self.strict
+        report = run_check(self.loop_spec(), q, dT, "note" if expected else self.strict)
+        if expected and report is not None and not getattr(report, "ok", True):
+            summary = getattr(report, "summary", None)
+            said = summary() if callable(summary) else "the gains fail the loop-rate check"
+            self.loop_rate_note = f"{self.expected_loop_rate_failure}: {said}"
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)

@@ -46,6 +46,9 @@ class VSMRCConfig:
         min_singular_value: Smallest σ(J) accepted (else SingularJacobianError).
         strict: Raise, instead of warning, when the gains fail the loop-rate check at the start.
         check_loop_rate: Run that check at the first start (or at construction, given q0).
+        expected_loop_rate_failure: Why a failing start check is expected (the paper's
+            continuous-time gains, say): the failure is then a note in the run's description
+            (``loop_rate_note``), not a warning (None: a failure warns; ``strict`` still raises).
         torque_limit: Per-joint |τ| limit [N m]: ``"urdf"`` (the effort limits), None, or n numbers.
         torque_rate_limit: Per-joint |dτ/dt| limit [N m/s] (None: off).
         anti_windup: Hold the compensator z while a limit changes the torque (D16).
@@ -73,6 +76,9 @@ class VSMRCConfig:
     min_singular_value: float = setting(1e-3, doc="smallest σ(J) accepted", range="> 0")
     strict: bool = setting(False, doc="raise when the start's loop-rate check fails")
     check_loop_rate: bool = setting(True, doc="run the loop-rate check at the first start")
+    expected_loop_rate_failure: str | None = setting(
+        None, doc="why a failing start check is expected: a note in the run's record, not a warning"
+    )
     torque_limit: str | npt.ArrayLike | None = setting("urdf", doc="per-joint |τ| limit", unit="N m")
     torque_rate_limit: float | npt.ArrayLike | None = setting(None, doc="per-joint |dτ/dt| limit", unit="N m/s")
     anti_windup: bool = setting(True, doc="hold z while a limit acts (D16)")

@@ -100,9 +100,10 @@ class VSMRCState(ControllerState):
 
 
 #: The loop-rate check run once at a controller's first start (or at construction, given q0):
-#: ``check(spec, q, delta_T, strict)``. The analysis layer, above the controllers, installs it
+#: ``check(spec, q, delta_T, mode)``, mode True or ``"raise"``, False (warn) or ``"note"``
+#: (return the report only); it returns the report. The analysis layer, above the controllers, installs it
 #: (:func:`robust_impedance.analysis.loop_rate.start_check`).
-StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool], object]
+StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool | str], object]
 
 
 #: The registered start check (:func:`register_start_check`), one slot.

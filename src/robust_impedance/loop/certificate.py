@@ -308,7 +308,8 @@ def _legacy_form(what: str, names: Sequence[str], own: Sequence[str]) -> tuple[C
 
     def is_new(args: tuple, kwargs: dict) -> bool:
         case = args[1] if len(args) > 1 else kwargs.get("case")
-        return len(args) <= 2 and typed.issuperset(kwargs) and (case is None or isinstance(case, CertificateCase))
+        # the old form's second argument is a Robot: anything else is the typed form's (its check names it)
+        return len(args) <= 2 and typed.issuperset(kwargs) and not isinstance(case, Robot)
 
     def translate(args: tuple, kwargs: dict) -> tuple[tuple, dict]:
         given = legacy_arguments(what, ("controller", "case", *names), args, kwargs)

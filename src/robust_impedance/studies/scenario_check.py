@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -11,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from robust_impedance._checks import callable_or_none, flag, whole
-from robust_impedance.analysis.loop_rate import CheckReport, check
+from robust_impedance.analysis.loop_rate import CheckReport, SampledDataWarning, check
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 from robust_impedance.loop.certificate import Certificate, CertificateCase, box_description, box_plants, certify
 from robust_impedance.loop.run_check import path_sizes
@@ -77,7 +78,9 @@ def check_scenario(
             f"check is for the VSMRC controller, not {type(b.controller).__name__} (certify_scenario certifies any)"
         )
     delay, state_delay = _ages(b, delay, state_delay)
-    dT, beta, qs = _nominal_path(b)
+    with warnings.catch_warnings():  # the controller's own start check on the path: the report says it all
+        warnings.simplefilter("ignore", SampledDataWarning)
+        dT, beta, qs = _nominal_path(b)
     report = check(spec, qs, dT, beta, delay, force_path_stiffness(b.scenario, b.environment), state_delay=state_delay)
     if not certificate:
         return report

@@ -68,7 +68,8 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
         ax.plot(t, run.x[:, i], label=f"{names[i]}")
         ax.plot(t, run.x_d[:, i], "--", label=f"{names[i]} desired")
     ax.set(xlabel="time [s]", ylabel="position [m] / [rad]", title=f"{title}: motion")
-    ax.legend(fontsize=8)
+    if motion_axes:  # (a task all on force axes has no motion to label)
+        ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     paths.append(_save(fig, fname("motion", "motion")))
 
@@ -80,7 +81,8 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
             label=f"e_{names[i]} [{'mm' if _unit(names[i]) == 'm' else 'rad'}]",
         )
     ax.set(xlabel="time [s]", ylabel="tracking error [mm] / [rad]", title=f"{title}: tracking error")
-    ax.legend(fontsize=8)
+    if motion_axes:
+        ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     paths.append(_save(fig, fname("error", "tracking_error")))
 

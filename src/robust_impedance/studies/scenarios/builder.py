@@ -109,8 +109,10 @@ class Built:
         return Integration(int(self.sim["substeps"]), self.sim["disturbance"])
 
     def run_options(self, **changes: Any) -> RunOptions:
-        """The run's options from the scenario's start state, with ``changes``."""
-        return replace(self.options, q0=self.q0, v0=self.v0, **changes)
+        """The run's options from the scenario's start state, with ``changes`` (which may
+        change the start state too).
+        """
+        return replace(self.options, **{"q0": self.q0, "v0": self.v0, **changes})
 
 
 def _controller(
@@ -159,6 +161,7 @@ def _controller(
             torque_rate_limit=scn.get("controller", "torque_rate_limit"),
             anti_windup=scn.get("controller", "anti_windup"),
             reading_ages=reading_ages(scn),  # what the check at the start assumes
+            expected_loop_rate_failure=scn.get("controller", "expected_loop_rate_failure"),
             task=task,
         )
         if scn.get("controller", "certify") is not None and unc is not None and kind != "vsmrc_no_robust":

@@ -54,6 +54,7 @@ def _designed_controller(scn, kind, nominal, imp, unc, compensator, common, env,
     A, F1, F2 = compensator
     common = dict(common)
     period, uncertainty = common.pop("period"), common.pop("uncertainty")
+    common.pop("expected_loop_rate_failure", None)  # the design certifies its gains: no failure is expected
     common.setdefault("certify", scn.get("controller", "certify"))
     common["stiffness"] = force_path_stiffness(scn, env)
     ages = common["reading_ages"]  # the scenario's (reading_ages); the design allows for them unless told otherwise

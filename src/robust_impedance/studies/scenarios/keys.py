@@ -210,6 +210,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "null_damping": _derived(VSMRCConfig, "null_damping", "nonneg", doc="D_N"),
         "null_boundary_layer": _derived(VSMRCConfig, "null_boundary_layer", "nonneg", doc="Δ_N"),
         "min_singular_value": _derived(VSMRCConfig, "min_singular_value", "positive"),
+        "expected_loop_rate_failure": _derived(
+            VSMRCConfig,
+            "expected_loop_rate_failure",
+            "string",
+            doc="why the gains are expected to fail the loop-rate check at the start (the paper's continuous-time "
+            "gains): the run records a note instead of warning; `check` still fails; ignored with design = 'auto', "
+            "whose gains are certified",
+        ),
         "options": Key("table", None, doc="keyword arguments of a 'package.module:factory' controller"),
         "design": Key(
             "string",
