@@ -139,7 +139,7 @@ def test_every_export_is_documented_and_in_the_docs():
 
 
 def test_all_is_grouped_and_sorted_within_groups():
-    src = (SRC / "__init__.py").read_text()
+    src = (SRC / "api.py").read_text()
     block = src[src.index("__all__ = [") :]
     groups, current = [], []
     for line in block.splitlines()[1:]:
@@ -198,3 +198,53 @@ def test_no_function_over_ten_parameters_or_eighty_lines_and_no_module_over_seve
             if node.end_lineno - node.lineno + 1 > 80:
                 long.append(f"{rel}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)")
     assert long_modules == [] and wide == [] and long == []
+
+
+def test_help_and_version_import_none_of_the_numeric_stack():
+    """``--help`` and ``--version`` (and a bare ``import robust_impedance``) load none of numba,
+    Pinocchio, scipy or MuJoCo: the package's names load on first use (robust_impedance.api)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys, contextlib, io\n"
+        "from robust_impedance.cli import main\n"
+        "for argv in (['--help'], ['--version']):\n"
+        "    with contextlib.redirect_stdout(io.StringIO()):\n"
+        "        try:\n"
+        "            main(argv)\n"
+        "        except SystemExit:\n"
+        "            pass\n"
+        "print(sorted(m for m in ('numba', 'pinocchio', 'scipy', 'mujoco') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
+    names = subprocess.run(
+        [sys.executable, "-c", "import robust_impedance as ri, sys; ri.load_robot; print('pinocchio' in sys.modules)"],
+        capture_output=True, text=True, check=True,
+    ).stdout  # fmt: skip
+    assert names.strip() == "True"  # a name's first use loads the layers
+
+
+def test_the_cli_s_controller_kinds_are_the_builder_s():
+    from robust_impedance.cli import CONTROLLERS as said
+    from robust_impedance.studies.scenarios.builder import CONTROLLERS
+
+    assert said == CONTROLLERS
+
+
+def test_a_program_that_imports_only_the_controllers_still_gets_the_start_check():
+    """The loop-rate check at a controller's first start comes from the analysis layer above it;
+    with only the controllers' modules imported, the controller loads it by name."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import sys\n"
+        "from robust_impedance.controllers.vsmrc_state import registered_start_check\n"
+        "before = 'robust_impedance.analysis.conditions' in sys.modules\n"
+        "check = registered_start_check()\n"
+        "print(before, check.__module__)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "robust_impedance.analysis.conditions"]

@@ -24,11 +24,14 @@ from pathlib import Path
 from typing import Any
 
 from robust_impedance._files import drop_journal, release, reserve_free_name, write_atomically
+from robust_impedance._jsonable import jsonable
 from robust_impedance._version import __version__
 from robust_impedance.cli.demo import _designed_beside, _say_if_compiling
 from robust_impedance.errors import RunFileError
-from robust_impedance.loop.record import jsonable
-from robust_impedance.studies.scenarios.build import CONTROLLERS
+
+#: The controller kinds a scenario runs (the builder's ``CONTROLLERS``; a test keeps them
+#: equal): here as words, so that ``--help`` imports none of the numeric stack.
+CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
 
 
 def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:

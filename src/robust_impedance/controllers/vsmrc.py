@@ -66,12 +66,12 @@ from robust_impedance.controllers.impedance import (
 )
 from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.controllers.vsmrc_state import (  # noqa: F401 (the module's names, here as before the split)
-    _START_CHECK,
     StartCheck,
     VSMRCState,
     _Slices,
     _slices,
     register_start_check,
+    registered_start_check,
 )
 from robust_impedance.errors import ConfigurationError, SingularJacobianError
 
@@ -428,7 +428,7 @@ class VSMRCController(Controller):
         :attr:`loop_rate_note`); it runs once.
         """
         self._loop_checked = True
-        run_check = type(self).start_check or _START_CHECK[0]
+        run_check = type(self).start_check or registered_start_check()
         if run_check is None:
             return
         inv = task_inverse(terms.J, self.min_singular_value, q)

@@ -5,6 +5,7 @@ check a controller runs at its first start (:func:`register_start_check`).
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -106,8 +107,13 @@ class VSMRCState(ControllerState):
 StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool | str], object]
 
 
-#: The registered start check (:func:`register_start_check`), one slot.
+#: The registered start check (:func:`register_start_check`), one slot, and whether anything
+#: registered (None registered removes the check).
 _START_CHECK: list[StartCheck | None] = [None]
+_REGISTERED = [False]
+
+#: The module that registers the library's own start check when it is imported.
+_ANALYSIS = "robust_impedance.analysis.conditions"
 
 
 def register_start_check(check: StartCheck | None) -> None:
@@ -116,3 +122,13 @@ def register_start_check(check: StartCheck | None) -> None:
     (:func:`robust_impedance.analysis.loop_rate.start_check`); None removes it.
     """
     _START_CHECK[0] = check
+    _REGISTERED[0] = True
+
+
+def registered_start_check() -> StartCheck | None:
+    """The registered start check; when nothing registered one yet (a program that imported
+    only the controllers' modules), the analysis layer's, loaded by name to register itself.
+    """
+    if not _REGISTERED[0]:
+        importlib.import_module(_ANALYSIS)
+    return _START_CHECK[0]

@@ -10,11 +10,11 @@ import platform
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robust_impedance._jsonable import jsonable as jsonable
 from robust_impedance._version import __version__
 from robust_impedance.controllers.base import ControllerInfo
 from robust_impedance.controllers.impedance import ReachingBound
@@ -36,19 +36,6 @@ def software_versions() -> dict[str, str]:
         "scipy": scipy.__version__,
         "python": platform.python_version(),
     }
-
-
-def jsonable(obj: Any) -> Any:
-    """``json.dumps``'s ``default``: numpy arrays and scalars, paths and tuples as JSON values."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    if isinstance(obj, tuple):
-        return list(obj)
-    raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
 
 
 @dataclass(frozen=True)

@@ -469,8 +469,10 @@ def _client(workers: int | None, scheduler: str | None):
     with dask.config.set(quiet):
         # Every sample's outcome is a row (a lost worker's too), so Dask's own log lines are
         # noise here; at ERROR, a worker's heartbeat racing the shutdown printed a traceback.
+        # The scheduler's HTTP server (its health and metrics routes, and the dashboard when bokeh
+        # is there) on a free port: Dask's own 8787 may be taken by another cluster, and it says so.
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL
         )
         client = Client(cluster)
     from robust_impedance.studies._dask_workers import IgnoreCtrlC  # the sweep extra (dask), imported with it
