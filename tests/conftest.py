@@ -58,6 +58,7 @@ LAYERS = {
     "test_task_frame.py": "studies",
     "test_studies.py": "studies",
     "test_sweep.py": "studies",
+    "test_template.py": "studies",
     "test_viz.py": "viz",
     "test_cli.py": "cli",
     "test_nothing_lost.py": "cli",

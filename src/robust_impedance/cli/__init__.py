@@ -505,6 +505,27 @@ def cmd_list(args) -> int:
     return 0
 
 
+def cmd_init(args) -> int:
+    """``robust-impedance init URDF_OR_NAME``: a commented scenario for that arm, on stdout (or
+    ``--out``); what the template chose (the chain, the frame) on stderr.
+    """
+    from robust_impedance.studies.scenarios.template import template
+
+    text, chain = template(args.source, frame=args.frame, task=args.task)
+    locked = f"; {len(chain.locked)} other joints locked" if chain.locked else ""
+    print(
+        f"arm: the {len(chain.joints)}-joint chain {chain.joints[0]} .. {chain.joints[-1]}{locked}; "
+        f"frame: {chain.frame} (--frame NAME to choose another)",
+        file=sys.stderr,
+    )
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        write_atomically(Path(args.out), lambda fh: fh.write(text.encode()))
+        print(f"scenario written to {args.out}: `robust-impedance check {args.out}`, then `run`", file=sys.stderr)
+    return 0
+
+
 #: Every command's exit codes (``--help`` and the README show this table).
 EXIT_CODES = """exit codes (every command):
   0    done: a run completed; check: the loop holds and the accuracy meets design_tolerance;
@@ -628,6 +649,25 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(func=cmd_bench)
     sp = sub.add_parser("list", help="the shipped scenarios")
     sp.set_defaults(func=cmd_list)
+    sp = sub.add_parser(
+        "init",
+        help="write a commented scenario for your own arm (a URDF path or a robot name)",
+        description="Write a commented scenario for an arm: the longest serial chain of its URDF, its tip as the "
+        "tool frame, a start inside the joint ranges, a box on the last links and a payload, gains designed for "
+        "the 1 ms loop; `check` and `run` take it as written.",
+    )
+    sp.add_argument(
+        "source", metavar="URDF_OR_NAME", help="a .urdf file, or a robot name (ur10, panda, kinova, z1, tiago, ...)"
+    )
+    sp.add_argument("--frame", default=None, help="the tool frame (default: the tip of the longest serial chain)")
+    sp.add_argument(
+        "--task",
+        choices=("hold", "touch"),
+        default="hold",
+        help="a pose hold in free space, or a touch of a table 2 cm below the tool",
+    )
+    sp.add_argument("--out", default=None, help="write the scenario to this file (default: stdout)")
+    sp.set_defaults(func=cmd_init)
     return p
 
 

@@ -153,6 +153,11 @@ def _read(path: Path) -> dict:
     """A scenario file's TOML content."""
     if not path.is_file():
         raise ScenarioError(f"scenario file not found: {path}")
+    if path.suffix.lower() in (".urdf", ".xacro", ".xml", ".mjcf", ".sdf"):
+        raise ScenarioError(
+            f"{path} is a robot description, not a scenario: `robust-impedance init {path} > {path.stem}.toml` "
+            f"writes a scenario for it (its [robot] source = the file), which `run` and `check` take"
+        )
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as exc:
