@@ -59,6 +59,7 @@ LAYERS = {
     "test_studies.py": "studies",
     "test_sweep.py": "studies",
     "test_template.py": "studies",
+    "test_docs.py": "architecture",
     "test_viz.py": "viz",
     "test_cli.py": "cli",
     "test_nothing_lost.py": "cli",

@@ -434,12 +434,12 @@ def test_the_report_keeps_its_check_and_a_resume_or_a_new_report_reuses_it(tmp_p
 
 
 def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):
-    """The README's Python sweep block, run as written but small (1 Sobol point, 0.05 s, serial)."""
+    """docs/sweeps.md's Python sweep block, run as written but small (1 Sobol point, 0.05 s, serial)."""
     import dataclasses
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
     (block,) = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "ri.sweep(" in b]
     real = ri.sweep
 
@@ -448,7 +448,7 @@ def test_the_readme_s_python_sweep_runs(tmp_path, monkeypatch, capsys):
         return real(scenario, tmp_path / out, dataclasses.replace(options, samples=1, duration=0.05), **kw)
 
     monkeypatch.setattr(ri, "sweep", small)
-    exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
+    exec(compile(block, "docs/sweeps.md", "exec"), {"__name__": "__main__"})
     sid, force_error, elapsed = capsys.readouterr().out.split()
     assert float(force_error) >= 0 and float(elapsed) > 0
     assert (tmp_path / "sweep_out" / "results.csv").is_file()

@@ -273,8 +273,8 @@ class Robot:
         """M, C, G, J, J̇, x, ẋ at (q, q̇), computed by Pinocchio in one pass each.
 
         Args:
-            q: Joint positions, shape (n,) [rad or m].
-            v: Joint velocities, shape (n,) [rad/s or m/s].
+            q (array_like): Joint positions, shape (n,) [rad or m].
+            v (array_like): Joint velocities, shape (n,) [rad/s or m/s].
             check: Validate shapes and finiteness (turn off only in a loop that already has).
 
         Returns:

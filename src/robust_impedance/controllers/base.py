@@ -517,7 +517,8 @@ class Controller(ABC):
 
         Args:
             t: Time [s].
-            q, v: Joint positions (n,) [rad] and velocities (n,) [rad/s].
+            q: Joint positions (n,) [rad].
+            v: Joint velocities (n,) [rad/s].
             F: Measured force on the environment, task axes (m,) [N] (None: zero).
             diagnostics: Also return the tick's :class:`Diagnostics`.
             check: Validate the inputs (shapes, finiteness); a loop that already has may skip it.

@@ -269,7 +269,9 @@ class CompensatorGains(NamedTuple):
     Kfz: np.ndarray
 
 
-def compensator_gains(impedance: DesiredImpedance, A, F1=0.0, F2=1.0) -> CompensatorGains:
+def compensator_gains(
+    impedance: DesiredImpedance, A: npt.ArrayLike, F1: npt.ArrayLike = 0.0, F2: npt.ArrayLike = 1.0
+) -> CompensatorGains:
     """Eq 16: the compensator gains that make the sliding mode s = 0 the desired impedance.
 
     K_vz = F2⁻¹ (M_m⁻¹ B_m - F1 + F2 A F2⁻¹), K_pz = F2⁻¹ (M_m⁻¹ K_m + F2 A F2⁻¹ F1),

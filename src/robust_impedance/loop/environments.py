@@ -424,7 +424,13 @@ class ElasticWall(_Wall):
     has_events = False
 
     def __init__(
-        self, point, normal, stiffness: float, friction: float = 0.0, damping: float = 0.0, velocity_scale: float = 0.01
+        self,
+        point: npt.ArrayLike,
+        normal: npt.ArrayLike,
+        stiffness: float,
+        friction: float = 0.0,
+        damping: float = 0.0,
+        velocity_scale: float = 0.01,
     ):
         super().__init__(point, normal, friction, velocity_scale)
         self.k_e = _number(stiffness, "wall stiffness [N/m]", 0.0, strict=True)
@@ -518,7 +524,10 @@ class RigidWall(_Wall):
     may take either sign.
 
     Args:
-        point, normal, friction, velocity_scale: As for :class:`ElasticWall`.
+        point: A point of the plane (3,) [m].
+        normal: Unit normal into the wall (3,).
+        friction: μ.
+        velocity_scale: v_s [m/s] of the regularised sgn.
         baumgarte: ω [1/s] of the drift stabilisation (default 50).
         bilateral: Hold the point on the plane whatever the sign of λ (default False).
     """

@@ -178,7 +178,7 @@ def start_configuration(robot, seed: int = 0, samples: int = 400) -> np.ndarray:
     lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)  # a continuous joint's huge "limits": one turn
     mid, half = 0.5 * (lo + hi), 0.35 * (hi - lo)
     base = None
-    best = {True: (-1.0, None), False: (-1.0, None)}  # above the base or not -> (σ_min, q)
+    best: dict[bool, tuple[float, np.ndarray | None]] = {True: (-1.0, None), False: (-1.0, None)}  # above or not
     for _ in range(samples):
         q = rng.uniform(mid - half, mid + half)
         J, _, placement = robot.frame_jacobians(q, np.zeros(robot.n))
@@ -200,7 +200,7 @@ def _number(value: float, digits: int = 4) -> str:
     return text if any(c in text for c in ".eninf") else text + ".0"
 
 
-def _numbers(values: Sequence[float], digits: int = 4) -> str:
+def _numbers(values: Sequence[float] | np.ndarray, digits: int = 4) -> str:
     return "[" + ", ".join(_number(v, digits) for v in values) + "]"
 
 
