@@ -248,3 +248,16 @@ def test_a_program_that_imports_only_the_controllers_still_gets_the_start_check(
     )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "robust_impedance.analysis.conditions"]
+
+
+def test_one_version_story():
+    """The package's version, the CHANGELOG's next release and the deprecations' removal agree:
+    the next release is the minor after the installed one, and its deprecations go in the one after."""
+    from robust_impedance._version import __version__
+    from robust_impedance.compat import DEPRECATED, REMOVED_IN
+
+    major, minor = (int(x) for x in __version__.split(".")[:2])
+    text = (ROOT / "CHANGELOG.md").read_text()
+    assert f"## Unreleased: {major}.{minor + 1}.0" in text and f"## {__version__}" in text
+    assert REMOVED_IN == f"{major}.{minor + 2}"
+    assert {release for _, release in DEPRECATED.values()} == {REMOVED_IN}

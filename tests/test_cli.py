@@ -141,3 +141,35 @@ def test_version_and_an_aligned_list(capsys):
     names = ri.scenarios.list_scenarios()
     starts = {len(line) - len(line[len(name) :].lstrip()) for line, name in zip(lines, names, strict=True)}
     assert len(starts) == 1 and min(starts) > max(len(n) for n in names)
+
+
+def test_every_option_has_its_help_text():
+    import argparse
+
+    from robust_impedance.cli import build_parser
+
+    missing = []
+
+    def walk(parser, name):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub, sp in action.choices.items():
+                    walk(sp, sub)
+            elif action.help is None and not isinstance(action, argparse._HelpAction):
+                missing.append((name, action.option_strings or action.dest))
+
+    walk(build_parser(), "robust-impedance")
+    assert missing == []
+
+
+def test_view_on_a_machine_without_a_browser_says_where_the_replay_is(tmp_path, capsys, monkeypatch):
+    import webbrowser
+
+    import robust_impedance as ri
+
+    run = ri.run_scenario("paper_elastic", duration=0.02, progress=False)
+    path = run.save(tmp_path / "r.npz")
+    monkeypatch.setattr(webbrowser, "open", lambda *a, **k: False)  # what a headless machine's webbrowser says
+    assert main(["view", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "no browser could be opened" in err and str((tmp_path / "r.html").resolve()) in err

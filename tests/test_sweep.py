@@ -605,3 +605,10 @@ def test_the_report_shows_numbers_to_four_digits():
 
     assert _short({"link2.mass": [0.8240000000000001, 1.236]}) == "{link2.mass: [0.824, 1.236]}"
     assert _short((1e-9, "x", 3)) == "[1e-09, x, 3]"
+
+
+def test_a_sweep_says_what_it_runs_before_its_first_sample(tmp_path, capsys):
+    opts = SweepOptions(samples=1, vertices=0, controllers=("vsmrc", "nominal"), duration=0.02)
+    sweep("paper_elastic", tmp_path / "out", opts, workers=0, progress=True)
+    first = capsys.readouterr().err.splitlines()[0]
+    assert first == "sweep of paper_elastic: 1 plant/value samples x 2 controller(s) = 2 runs, serially"

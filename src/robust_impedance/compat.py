@@ -4,7 +4,8 @@ that still takes one calls :func:`deprecated` with its key, so the text and the 
 written once. This module sits just above the errors and the input checks (it imports nothing
 else statically), so any layer may call it.
 
-**Module paths** (removed in 0.3). 0.2 groups the modules into layers
+**Module paths** (removed in 0.3). The next release, 0.2 (CHANGELOG.md, "Unreleased: 0.2.0";
+the package says 0.1.0 until it is made), groups the modules into layers
 (docs/architecture.md): ``robust_impedance.robot`` is now ``robust_impedance.arm.robot``,
 ``robust_impedance.simulation`` is ``robust_impedance.loop.simulation``, and so on
 (:data:`MOVED`); ``robust_impedance.sampled`` was split between the loop-rate analysis, the

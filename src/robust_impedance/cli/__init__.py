@@ -3,7 +3,7 @@
     robust-impedance demo                      the paper's elastic simulation: figures, metrics, run, replay
     robust-impedance paper elastic|rigid       one of the paper's two simulations (figures 2-10)
     robust-impedance run SCENARIO.toml         any scenario file (or a shipped name)
-    robust-impedance compare SCENARIO.toml     VSMRC against the nominal baseline, perturbed and exact plant
+    robust-impedance compare SCENARIO.toml     VSMRC against the nominal baseline, true and exact plant
     robust-impedance view RUN.npz              replay a saved run in meshcat (browser)
     robust-impedance bench                     the benchmarks, as JSON with the machine description
     robust-impedance list                      the shipped scenarios
@@ -259,7 +259,7 @@ def _status_code(status: str) -> int:
 
 
 def cmd_compare(args) -> int:
-    """``robust-impedance compare SCENARIO``: the controllers on the perturbed and the exact
+    """``robust-impedance compare SCENARIO``: the controllers on the true and the exact
     plant, each run's status printed; exit 0 when all ran (``--strict``: the worst run's code),
     130 when stopped. A second compare into a used folder gets new names (``NAME_2_...``).
     """
@@ -476,8 +476,12 @@ def cmd_view(args) -> int:
     html = Path(args.html) if args.html else Path(args.run).with_suffix(".html")
     export_html(run, html, others=others)
     print(f"replay written to {html}")
-    if not args.no_browser:
-        open_in_browser(html)
+    if not args.no_browser and not open_in_browser(html):
+        print(
+            f"no browser could be opened here (a headless machine?): open {html.resolve()} in a browser "
+            "(it is self-contained: copy it anywhere)",
+            file=sys.stderr,
+        )
     return 0
 
 
@@ -562,7 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
     common(sp, "robust_impedance_demo")
     sp.set_defaults(func=cmd_demo)
     sp = sub.add_parser("paper", help="one of the paper's two simulations")
-    sp.add_argument("kind", choices=["elastic", "rigid"])
+    sp.add_argument("kind", choices=["elastic", "rigid"], help="the elastic wall (figures 2-6) or the rigid one (7-10)")
     common(sp, "robust_impedance_paper")
     sp.set_defaults(func=cmd_paper)
     sp = sub.add_parser("run", help="run a scenario file")
@@ -573,11 +577,19 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="override the scenario's controller (vsmrc_no_robust: VSMRC with T_d = eps = 0)",
     )
-    sp.add_argument("--plant", choices=["true", "exact"], default="true")
+    sp.add_argument(
+        "--plant",
+        choices=["true", "exact"],
+        default="true",
+        help="the true plant (the scenario's arm as it is, the default) or the exact one (the controller's model)",
+    )
     common(sp, "robust_impedance_runs")
     sp.set_defaults(func=cmd_run)
-    sp = sub.add_parser("compare", help="VSMRC against the nominal baseline on the perturbed and exact plant")
-    sp.add_argument("scenario")
+    sp = sub.add_parser(
+        "compare",
+        help="VSMRC against the nominal baseline on the true plant and the exact one (the controller's model)",
+    )
+    sp.add_argument("scenario", help="a scenario file or a shipped name (robust-impedance list)")
     sp.add_argument("--out", default="robust_impedance_compare", help="output folder (default %(default)s)")
     sp.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")

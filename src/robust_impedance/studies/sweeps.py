@@ -353,6 +353,14 @@ def sweep(
     columns = [*_HEAD, *(f"p:{n}" for n in names), *(f"v:{a.key}" for a in opts.vary), *_TAIL]
     fp = fingerprint(scn, opts)
     serial = workers == 0 and scheduler is None
+    if sys.stderr.isatty() if progress is None else progress:  # said at once: the cluster takes seconds to start
+        per = max(len(opts.controllers), 1)
+        where = "serially" if serial else (f"on {scheduler}" if scheduler else f"on {workers} local worker(s)")
+        sys.stderr.write(
+            f"sweep of {scn.name}: {len(samples) // per} plant/value samples x {per} controller(s) = "
+            f"{len(samples)} runs, {where}" + ("" if serial else "; starting the cluster ...") + "\n"
+        )
+        sys.stderr.flush()
     t0 = time.perf_counter()
     client, close = (None, None) if serial else _client(workers, scheduler)  # a dead scheduler: refused now
     startup = time.perf_counter() - t0

@@ -181,7 +181,7 @@ def paper_figures(run: Run, kind: str, outdir: str | Path) -> list[Path]:
 
 #: The line style of each plant in a comparison (the controller's colour is the other key).
 _PLANT_STYLES = {
-    "true": ("-", "true plant (the perturbed arm)"),
+    "true": ("-", "true plant (the arm as it is)"),
     "exact": ("--", "exact plant (the controller's model)"),
 }
 

@@ -343,9 +343,14 @@ for (var i = 0; i < robustImpedanceCommands.length; i++) {{
     return path
 
 
-def open_in_browser(path: str | os.PathLike) -> None:
-    """Open a file in the default web browser."""
-    webbrowser.open(Path(path).resolve().as_uri(), new=2)
+def open_in_browser(path: str | os.PathLike) -> bool:
+    """Open a file in the default web browser; False when no browser could be started (a
+    headless machine: then the caller says where the file is).
+    """
+    try:
+        return bool(webbrowser.open(Path(path).resolve().as_uri(), new=2))
+    except webbrowser.Error:
+        return False
 
 
 class LiveViewer:

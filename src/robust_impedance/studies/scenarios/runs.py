@@ -1,5 +1,5 @@
 """Running a scenario: :func:`run_scenario`, a frozen copy of its designed gains, and the
-comparison of its controllers on the perturbed and the exact plant.
+comparison of its controllers on the true and the exact plant.
 """
 
 from __future__ import annotations
