@@ -2,10 +2,12 @@
 headless browser with no network, and replays a Run from disk."""
 
 import base64
-import re
+import json
 import shutil
 import subprocess
 import tempfile
+from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,9 +26,21 @@ def short_run(tmp_path_factory):
     return path
 
 
+def _pieces(html: str):
+    """A replay's shared blobs and its commands as pieces (the page's two arrays)."""
+    text = html[html.index("var robustImpedanceBlobs = [") :]
+    text = text[text.index("[") : text.index("\n];") + 2]
+    blobs = [base64.b64decode(b) if isinstance(b, str) else b["t"].encode() for b in json.loads(text)]
+    text = html[html.index("var robustImpedanceCommands = [") :]
+    text = text[text.index("[") : text.index("\n];") + 2]
+    return blobs, json.loads(text)
+
+
 def _commands(html: str):
-    blobs = re.findall(r'^"([A-Za-z0-9+/=]+)"', html, flags=re.M)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    """The commands as the page's script joins them (a number a blob's index, a string literal bytes)."""
+    blobs, commands = _pieces(html)
+    joined = [b"".join(blobs[p] if isinstance(p, int) else base64.b64decode(p) for p in parts) for parts in commands]
+    return [umsgpack.unpackb(c) for c in joined]
 
 
 def test_html_holds_scene_and_animation(short_run, tmp_path):
@@ -73,17 +87,10 @@ def _chromium():
     return None
 
 
-def test_renders_in_headless_chromium(short_run, tmp_path):
-    """A real browser loads the HTML from a file, with no network, and draws the scene."""
-    browser = _chromium()
-    if browser is None:
-        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+def _screenshot(browser: str, page: Path, shot: Path) -> np.ndarray:
+    """A headless Chromium's picture of a local page, no network (640 x 480, RGB)."""
     from PIL import Image
 
-    html = export_html(Run.load(short_run), tmp_path / "replay.html")
-    shot = tmp_path / "shot.png"
-    blank = tmp_path / "blank.html"
-    blank.write_text("<html><body style='background:#fff'></body></html>")
     args = [
         browser,
         "--headless",
@@ -102,20 +109,44 @@ def test_renders_in_headless_chromium(short_run, tmp_path):
         "--virtual-time-budget=4000",
     ]
     subprocess.run(
-        args + [f"--screenshot={shot}", html.resolve().as_uri()], timeout=180, check=True, capture_output=True
+        args + [f"--screenshot={shot}", page.resolve().as_uri()], timeout=180, check=True, capture_output=True
     )
-    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    return np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+
+
+def test_renders_in_headless_chromium(short_run, tmp_path):
+    """A real browser loads the HTML from a file, with no network, and draws the scene."""
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+    html = export_html(Run.load(short_run), tmp_path / "replay.html")
+    img = _screenshot(browser, html, tmp_path / "shot.png")
     assert img.shape[:2] == (480, 640)
     assert img.std() > 10.0  # not blank
     # the robot (dark links, orange link 2) is drawn: many distinct colours, not only a gradient
     colours = {tuple(c) for c in (img[::4, ::4] // 16).reshape(-1, 3).astype(int)}
     assert len(colours) > 20
     # and a blank page renders as blank with the same browser call (the check can fail)
-    blank_shot = tmp_path / "blank.png"
-    subprocess.run(
-        args + [f"--screenshot={blank_shot}", blank.resolve().as_uri()], timeout=180, check=True, capture_output=True
-    )
-    assert np.asarray(Image.open(blank_shot).convert("RGB"), dtype=float).std() < 1.0
+    blank = tmp_path / "blank.html"
+    blank.write_text("<html><body style='background:#fff'></body></html>")
+    assert _screenshot(browser, blank, tmp_path / "blank.png").std() < 1.0
+
+
+def test_a_comparison_of_mesh_arms_renders_from_its_shared_meshes(tmp_path):
+    """The page's script joins each command from its pieces and the shared mesh files: two
+    Panda arms are drawn (a page whose meshes did not load shows the floor and the wall only)."""
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium on this machine (.ci/run installs Debian's chromium)")
+    run = run_scenario("panda_wall", duration=0.03, progress=False)
+    both = _screenshot(browser, export_html(run, tmp_path / "two.html", others=[run]), tmp_path / "two.png")
+    page = (tmp_path / "two.html").read_text()
+    broken = tmp_path / "broken.html"  # the same page with its mesh files emptied
+    start = page.index("var robustImpedanceBlobs = [")
+    end = page.index("var robustImpedanceCommands = [")
+    broken.write_text(page[:start] + "var robustImpedanceBlobs = [];\n" + page[end:])
+    bare = _screenshot(browser, broken, tmp_path / "broken.png")
+    assert np.abs(both - bare).mean() > 1.0  # the arms' meshes are what differs
 
 
 def test_mesh_arm_replay_holds_its_meshes(tmp_path):
@@ -195,3 +226,25 @@ def test_the_comparison_pairs_colour_with_controller_and_line_style_with_plant(t
     assert len(by) == 2 and len({c for c, _ in by}) == 1 and {s for _, s in by} == {"-", "--"}
     legend = seen["fig"].axes[0].get_legend()
     assert legend is not None and legend.get_bbox_to_anchor().x0 > seen["fig"].axes[0].bbox.x1 - 1
+
+
+def test_a_comparison_replay_stores_each_mesh_once(tmp_path):
+    """Two Panda arms side by side: every mesh file is one blob, the page's commands join back
+    to meshcat's own, byte for byte, and the page is not much bigger than one arm's."""
+    import meshcat
+
+    from robust_impedance.viz.meshcat import _RecordingWindow, replay_scene, shared_payloads
+
+    run = run_scenario("panda_wall", duration=0.03, progress=False)
+    one = export_html(run, tmp_path / "one.html").stat().st_size
+    page = export_html(run, tmp_path / "two.html", others=[run]).read_text()
+    blobs, commands = _pieces(page)
+    assert len(blobs) >= 8 and len(set(blobs)) == len(blobs)
+    uses = [p for parts in commands for p in parts if isinstance(p, int)]
+    counts = Counter(uses)  # each mesh in both arms (the fingers share one)
+    assert sorted(counts) == list(range(len(blobs))) and all(n % 2 == 0 for n in counts.values())
+    window = _RecordingWindow()
+    replay_scene(meshcat.Visualizer(window=window), run, [run])
+    shared, pieces = shared_payloads(window.commands)
+    assert [b"".join(shared[p] if isinstance(p, int) else p for p in parts) for parts in pieces] == window.commands
+    assert len(page) < 1.25 * one

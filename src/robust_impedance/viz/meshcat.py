@@ -20,6 +20,7 @@ import os
 import webbrowser
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -286,6 +287,69 @@ def replay_scene(
     vis.set_animation(anim, play=play, repetitions=1)
 
 
+def _blob_literal(payload: bytes) -> str:
+    """A shared payload as the page stores it: a mesh file's text as a JS object ``{"t": text}``
+    (no base64 overhead; ``</`` escaped so that no text ends the script), else its base64.
+    """
+    try:
+        text = payload.decode("utf-8")
+    except UnicodeDecodeError:
+        return f'"{base64.b64encode(payload).decode()}"'
+    return '{"t": ' + json.dumps(text).replace("</", "<\\/") + "}"
+
+
+#: Payloads at least this long [bytes] (mesh files) are stored once in a replay.
+SHARED_PAYLOAD = 4096
+
+
+def _payloads(obj: Any, out: list[bytes]) -> None:
+    """The bytes and text values (a mesh file: an STL's bytes, a DAE's or OBJ's text) of a decoded
+    meshcat command at least :data:`SHARED_PAYLOAD` long, as the bytes msgpack stores.
+    """
+    if isinstance(obj, (bytes, bytearray)):
+        if len(obj) >= SHARED_PAYLOAD:
+            out.append(bytes(obj))
+    elif isinstance(obj, str):
+        if len(obj) >= SHARED_PAYLOAD:
+            out.append(obj.encode())
+    elif isinstance(obj, dict):
+        for value in obj.values():
+            _payloads(value, out)
+    elif isinstance(obj, (list, tuple)):
+        for value in obj:
+            _payloads(value, out)
+
+
+def shared_payloads(commands: Sequence[bytes]) -> tuple[list[bytes], list[list[bytes | int]]]:
+    """Meshcat's msgpack commands with each long payload (a mesh file) stored once:
+    ``(blobs, pieces)``, each command the concatenation of its pieces, a bytes piece itself and
+    an int piece ``blobs[i]``. The pieces are cut at the payloads' own bytes, so joining them
+    gives the command back exactly.
+    """
+    import umsgpack  # meshcat's own msgpack (the viz extra)
+
+    index: dict[bytes, int] = {}
+    blobs: list[bytes] = []
+    out: list[list[bytes | int]] = []
+    for raw in commands:
+        found: list[bytes] = []
+        _payloads(umsgpack.unpackb(raw), found)
+        pieces: list[bytes | int] = []
+        at = 0
+        for payload in sorted(set(found), key=raw.find):
+            start = raw.find(payload, at)
+            if start < 0:
+                continue
+            if payload not in index:
+                index[payload] = len(blobs)
+                blobs.append(payload)
+            pieces += [raw[at:start], index[payload]]
+            at = start + len(payload)
+        pieces.append(raw[at:])
+        out.append([p for p in pieces if not (isinstance(p, bytes) and not p)])
+    return blobs, out
+
+
 def export_html(
     run: Run, path: str | os.PathLike, others: Sequence[Run] = (), fps: float = 30.0, force_scale: float = 0.005
 ) -> Path:
@@ -301,7 +365,11 @@ def export_html(
     viewer_js = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
     if not viewer_js.is_file():  # pragma: no cover - depends on the meshcat install
         raise MissingExtraError("meshcat (with its viewer/dist/main.min.js)", "viz")
-    blobs = ",\n".join(f'"{base64.b64encode(c).decode()}"' for c in window.commands)
+    blobs, commands = shared_payloads(window.commands)
+    blob_text = ",\n".join(_blob_literal(b) for b in blobs)
+    command_text = ",\n".join(
+        json.dumps([p if isinstance(p, int) else base64.b64encode(p).decode() for p in parts]) for parts in commands
+    )
     title = html_lib.escape(run.info.scenario.name if run.info.scenario else "run")
     info = html_lib.escape(
         f"{title}: {run.info.controller.type}, {len(run)} ticks, "
@@ -321,13 +389,33 @@ background: rgba(0,0,0,0.45); padding: 4px 8px; border-radius: 4px; }}</style></
 </script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-var robustImpedanceCommands = [
-{blobs}
+// Each mesh file once (a comparison's arms share them): blobs (base64, or {{t: text}} for a text
+// file, its UTF-8 bytes), and the commands as pieces: a string the base64 of literal bytes, a
+// number the index of a blob.
+var robustImpedanceBlobs = [
+{blob_text}
 ];
-for (var i = 0; i < robustImpedanceCommands.length; i++) {{
-  var raw = atob(robustImpedanceCommands[i]);
+var robustImpedanceCommands = [
+{command_text}
+];
+function robustImpedanceBytes(b64) {{
+  var raw = atob(b64);
   var bytes = new Uint8Array(raw.length);
   for (var j = 0; j < raw.length; j++) bytes[j] = raw.charCodeAt(j);
+  return bytes;
+}}
+var robustImpedanceText = new TextEncoder();
+var robustImpedanceShared = robustImpedanceBlobs.map(function (b) {{
+  return typeof b === "string" ? robustImpedanceBytes(b) : robustImpedanceText.encode(b.t);
+}});
+for (var i = 0; i < robustImpedanceCommands.length; i++) {{
+  var parts = robustImpedanceCommands[i].map(function (p) {{
+    return typeof p === "number" ? robustImpedanceShared[p] : robustImpedanceBytes(p);
+  }});
+  var size = parts.reduce(function (n, p) {{ return n + p.length; }}, 0);
+  var bytes = new Uint8Array(size);
+  var at = 0;
+  for (var k = 0; k < parts.length; k++) {{ bytes.set(parts[k], at); at += parts[k].length; }}
   viewer.handle_command_bytearray(bytes);
 }}
 </script>
