@@ -42,8 +42,8 @@ def _function_imports():
 
 def test_no_function_level_import_of_the_package_outside_the_cli():
     # the CLI imports late to keep --help fast; the sweep's Dask plugin needs the optional extra
-    allowed = {"cli/__init__.py", "cli/demo.py", "studies/sweeps.py:robust_impedance.studies._dask_workers"}
-    bad = [f for f in _function_imports() if f[0] not in allowed and f"{f[0]}:{f[2]}" not in allowed]
+    allowed = {"studies/sweeps.py:robust_impedance.studies._dask_workers"}
+    bad = [f for f in _function_imports() if not f[0].startswith("cli/") and f"{f[0]}:{f[2]}" not in allowed]
     assert bad == []
 
 

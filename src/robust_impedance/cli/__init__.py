@@ -27,6 +27,7 @@ from robust_impedance._files import drop_journal, release, reserve_free_name, wr
 from robust_impedance._jsonable import jsonable
 from robust_impedance._version import __version__
 from robust_impedance.cli.demo import _designed_beside, _say_if_compiling
+from robust_impedance.cli.tools import cmd_bench, cmd_init, cmd_list, cmd_view, write_json
 from robust_impedance.errors import RunFileError
 
 #: The controller kinds a scenario runs (the builder's ``CONTROLLERS``; a test keeps them
@@ -128,13 +129,6 @@ def _reserved_stem(out: Path, stem: str, overwrite: bool) -> tuple[str, Path | N
     if name != stem:
         print(f"note: {out / (stem + '.npz')} exists: writing {name} (--overwrite replaces it)", file=sys.stderr)
     return name, path
-
-
-def write_json(path: Path, data: Any) -> Path:
-    """Write JSON atomically (a temporary file of its own, flushed, renamed)."""
-    text = json.dumps(data, indent=2, default=jsonable).encode()
-    write_atomically(path, lambda fh: fh.write(text))
-    return path
 
 
 def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> int:
@@ -463,70 +457,6 @@ def cmd_sweep(args) -> int:
     if result.interrupted:
         print("interrupted: the samples done are kept; run the same command again to resume", file=sys.stderr)
         return 130
-    return 0
-
-
-def cmd_view(args) -> int:
-    """``robust-impedance view RUN.npz``: a meshcat replay in the browser."""
-    from robust_impedance.loop.simulation import Run
-    from robust_impedance.viz.meshcat import export_html, open_in_browser
-
-    run = Run.load(args.run)
-    others = [Run.load(p) for p in args.compare]
-    html = Path(args.html) if args.html else Path(args.run).with_suffix(".html")
-    export_html(run, html, others=others)
-    print(f"replay written to {html}")
-    if not args.no_browser and not open_in_browser(html):
-        print(
-            f"no browser could be opened here (a headless machine?): open {html.resolve()} in a browser "
-            "(it is self-contained: copy it anywhere)",
-            file=sys.stderr,
-        )
-    return 0
-
-
-def cmd_bench(args) -> int:
-    """``robust-impedance bench``: the benchmarks as JSON with the machine description."""
-    from robust_impedance.bench import run_benchmarks
-
-    def progress(label: str) -> None:
-        print(f"  measuring {label} ...", file=sys.stderr, flush=True)
-
-    results = run_benchmarks(repeat=args.repeat, quick=args.quick, progress=progress)
-    write_json(Path(args.out), results)
-    print(f"benchmark results written to {args.out}")
-    return 0
-
-
-def cmd_list(args) -> int:
-    """``robust-impedance list``: the shipped scenarios."""
-    from robust_impedance.studies.scenarios import list_scenarios, load_scenario
-
-    names = list_scenarios()
-    width = max((len(n) for n in names), default=0) + 2  # every description starts in one column
-    for name in names:
-        print(f"{name:<{width}}{load_scenario(name).data.get('description', '')}")
-    return 0
-
-
-def cmd_init(args) -> int:
-    """``robust-impedance init URDF_OR_NAME``: a commented scenario for that arm, on stdout (or
-    ``--out``); what the template chose (the chain, the frame) on stderr.
-    """
-    from robust_impedance.studies.scenarios.template import template
-
-    text, chain = template(args.source, frame=args.frame, task=args.task)
-    locked = f"; {len(chain.locked)} other joints locked" if chain.locked else ""
-    print(
-        f"arm: the {len(chain.joints)}-joint chain {chain.joints[0]} .. {chain.joints[-1]}{locked}; "
-        f"frame: {chain.frame} (--frame NAME to choose another)",
-        file=sys.stderr,
-    )
-    if args.out is None:
-        sys.stdout.write(text)
-    else:
-        write_atomically(Path(args.out), lambda fh: fh.write(text.encode()))
-        print(f"scenario written to {args.out}: `robust-impedance check {args.out}`, then `run`", file=sys.stderr)
     return 0
 
 

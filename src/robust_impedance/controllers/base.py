@@ -525,8 +525,7 @@ class Controller(ABC):
         """
         if check:
             q, v, F = self.check_inputs(t, q, v, F)
-        elif F is None:
-            F = self._zero_m
+        F = self._zero_m if F is None else F
         st = self.state
         if not st.started:
             self.reset(t, q, v, F)

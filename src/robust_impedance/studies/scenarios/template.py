@@ -275,6 +275,14 @@ def template(source: str, frame: str | None = None, task: str = "hold") -> tuple
         f"mass = {_number(0.75 * payload, 3)}   # [kg]",
         "",
     ]
+    lines += _task_lines(task, axes, tip)
+    return "\n".join(lines) + "\n", chain
+
+
+def _task_lines(task: str, axes: list[str], tip: np.ndarray) -> list[str]:
+    """The environment, impedance, task, controller and simulation sections of ``task``."""
+    m = len(axes)
+    lines: list[str] = []
     Mm, Bm, Km = _per_axis(axes, 2.0, 1.0), _per_axis(axes, 60.0, 30.0), _per_axis(axes, 450.0, 225.0)
     A = [-10.0] * m
     if task == "hold":
@@ -333,4 +341,4 @@ def template(source: str, frame: str | None = None, task: str = "hold") -> tuple
         "[simulation]",
         "substeps = 4",
     ]
-    return "\n".join(lines) + "\n", chain
+    return lines
