@@ -86,6 +86,9 @@ def test_readme_commands_match_the_cli():
 def test_bench_writes_json_with_machine(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--out", str(out)]) == 0
+    said, noise = capsys.readouterr()
+    assert said.splitlines()[0].startswith("tick ") and "median / bare terms" in said  # a table on stdout
+    assert "warning" not in noise  # its fixtures' expected notes kept to itself: stderr has the progress only
     data = json.loads(out.read_text())
     assert {"cpu", "cores", "versions"} <= set(data["machine"])
     assert {(r["arm"], r["bound"]) for r in data["tick"]} == {

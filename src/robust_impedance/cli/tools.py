@@ -49,8 +49,26 @@ def cmd_bench(args) -> int:
 
     results = run_benchmarks(repeat=args.repeat, quick=args.quick, progress=progress)
     write_json(Path(args.out), results)
+    print(bench_table(results))
     print(f"benchmark results written to {args.out}")
     return 0
+
+
+def bench_table(results: dict) -> str:
+    """The benchmarks' headline figures as a table: the tick's median and p99 [µs] and the median's
+    ratio to the bare Pinocchio calls of its terms (measured in the same run), and each simulation's
+    real-time factor and ratio to bare Pinocchio.
+    """
+    rows = ["tick            bound     median [µs]   p99 [µs]   median / bare terms"]
+    for r in results.get("tick", []):
+        ratio = r["tick_p50_us"] / r["bare_terms_us"]
+        rows.append(
+            f"{r['arm']:<15} {r['bound']:<9} {r['tick_p50_us']:>11.1f} {r['tick_p99_us']:>10.1f} {ratio:>20.2f}"
+        )
+    rows.append("simulation      substeps  x real time   / bare Pinocchio")
+    for r in results.get("simulation", []):
+        rows.append(f"{r['scenario']:<15} {r['substeps']:<9} {r['real_time_factor']:>11.2f} {r['ratio']:>16.2f}")
+    return "\n".join(rows)
 
 
 def cmd_list(args) -> int:
