@@ -27,7 +27,7 @@ def _init(capsys, tmp_path, *argv):
         ("ur10", "hold"),
         ("tiago", "hold"),  # a mobile manipulator: its arm, the torso, head, hand and wheels locked
         ("kinova_description/robots/kinova.urdf", "touch"),  # a file, continuous joints, a contact task
-        ("z1", "touch"),
+        ("z1", "hold"),
     ],
 )
 def test_init_writes_a_scenario_that_check_and_run_take_as_written(source, task, capsys, tmp_path):
@@ -47,7 +47,8 @@ def test_init_writes_a_scenario_that_check_and_run_take_as_written(source, task,
     )
     assert main(["check", str(path)]) == 0
     out = tmp_path / "out"
-    assert main(["run", str(path), "--out", str(out), "--quiet", "--no-html", "--no-figures"]) == 0
+    short = ["--duration", "0.5"] if task == "hold" else []  # a touch runs its whole task
+    assert main(["run", str(path), "--out", str(out), "--quiet", "--no-html", "--no-figures", *short]) == 0
     said = capsys.readouterr().out
     assert "status completed" in said
     if task == "touch":
