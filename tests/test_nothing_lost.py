@@ -553,8 +553,9 @@ def test_a_real_small_tmpfs_gets_the_library_s_error(tmp_path):
 
 
 def test_the_progress_rate_leaves_the_first_tick_out_and_a_cold_cache_is_said(tmp_path, capsys, monkeypatch):
-    """The bar's real-time rate is counted from its first update (the first tick, where the
-    kernels load or compile, is not in it); a module without numba's cache is found cold."""
+    """The bar's real-time rate is counted from its second update (the first whole tick, where
+    the kernels load or compile, the plant's step's too, is not in it); a module without numba's
+    cache is found cold."""
     import io
     import time as _time
 
@@ -563,7 +564,9 @@ def test_the_progress_rate_leaves_the_first_tick_out_and_a_cold_cache_is_said(tm
 
     stream = io.StringIO()
     bar = Progress(1.0, enabled=True, stream=stream)
-    bar.update(0.001, force=True)  # the first tick: no rate yet
+    bar.update(0.001, force=True)  # the first tick's controller: no rate yet
+    _time.sleep(0.2)  # the plant's first step compiling: not in the rate
+    bar.update(0.002, force=True)  # the rate's clock starts here
     assert "real time" not in stream.getvalue()
     _time.sleep(0.05)
     bar.update(0.5, force=True)

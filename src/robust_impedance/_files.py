@@ -267,11 +267,11 @@ __all__ = [
 
 
 def compiled_cache_present(module_file: str) -> bool:
-    """Whether numba's on-disk cache of a module's compiled functions is there (beside the
-    module, or in ``NUMBA_CACHE_DIR``): without it the first run compiles them (seconds).
+    """Whether numba's on-disk cache of a module's compiled functions is there (in
+    ``NUMBA_CACHE_DIR`` when it is set, as numba looks there first; else beside the module):
+    without it the first run compiles them (seconds).
     """
     module = Path(module_file)
-    folders = [module.parent / "__pycache__"]
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        folders.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    folders = [Path(given)] if given else [module.parent / "__pycache__"]
     return any(any(folder.rglob(f"{module.stem}.*.nbi")) for folder in folders if folder.is_dir())

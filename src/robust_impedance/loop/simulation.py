@@ -70,24 +70,27 @@ class Progress:
         self.total = total
         self.label = label
         self._last = 0.0
-        self._base: tuple[float, float] | None = None  # (done, wall time) at the first update
+        self._base: tuple[float, float] | None = None  # (done, wall time) at the second update
+        self._updates = 0
 
     def update(self, done: float, force: bool = False) -> None:
         """Redraw the bar at ``done`` seconds (at most every 0.2 s unless ``force``). The rate
-        is counted from the first update (after the first tick), so the kernels' loading or
-        compiling at the first tick is not in it.
+        is counted from the second update: the loop updates after each tick's controller and
+        record and before the plant's step, so the first whole tick (where every kernel the loop
+        calls is loaded or compiled, the plant's integrator's too) is not in it.
         """
         if not self.enabled:
             return
         now = time.perf_counter()
-        if self._base is None:
+        self._updates += 1
+        if self._base is None and self._updates >= 2:
             self._base = (done, now)
         if not force and now - self._last < 0.2:
             return
         self._last = now
         frac = min(max(done / self.total, 0.0), 1.0) if self.total > 0 else 1.0
         bar = "#" * int(30 * frac)
-        d0, t0 = self._base
+        d0, t0 = self._base if self._base is not None else (done, now)
         rate = f"  ({(done - d0) / max(now - t0, 1e-9):.2f}x real time)" if done > d0 and now > t0 else ""
         self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  t={done:.3f}/{self.total:.3f} s{rate}")
         self.stream.flush()
