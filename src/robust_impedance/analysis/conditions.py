@@ -678,7 +678,7 @@ def start_check(
 ) -> CheckReport | None:
     """The check a VSMRC controller runs once, when a run starts: at the start configuration
     with the bound there. When a condition fails: warns (:class:`SampledDataWarning`); with
-    ``strict`` (True or ``"raise"``) raises :class:`ConfigurationError`; with ``"note"`` (the
+    ``strict`` True raises :class:`ConfigurationError`; with ``"note"`` (the
     configuration expects the failure) only returns the report. ``robust-impedance check``
     sizes the bound along the whole run and is the one to trust.
     """
@@ -686,7 +686,7 @@ def start_check(
     if report.ok or strict == "note":
         return report
     text = report.text()
-    if strict is True or strict == "raise":
+    if strict is True:
         raise ConfigurationError(f"the controller's gains fail the loop-rate conditions:\n{text}")
     warning = SampledDataWarning(f"the controller's gains fail the loop-rate conditions:\n{text}")
     warning.report = report

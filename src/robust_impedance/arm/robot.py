@@ -366,12 +366,20 @@ def _default_frame(model: pin.Model, urdf: str) -> str:
             f"{urdf} is a branching tree whose longest chains end at joints {[model.names[j] for j in ends]}: "
             f"name the end-effector frame (frame=...), for example one of {candidates}"
         )
-    on_end = [f.name for f in model.frames if f.parentJoint == ends[0] and str(f.type).endswith(("BODY", "OP_FRAME"))]
+    return tool_frame_on(model, ends[0])
+
+
+def tool_frame_on(model: pin.Model, joint: int) -> str:
+    """The tool frame on a joint: a body or operational frame attached to it whose name says
+    tcp, tool, end effector, ... (:data:`_TOOL_HINTS`, in that order; the last such), else the
+    last one, else the joint's own name.
+    """
+    on = [f.name for f in model.frames if f.parentJoint == joint and str(f.type).endswith(("BODY", "OP_FRAME"))]
     for hint in _TOOL_HINTS:
-        hinted = [name for name in on_end if hint in name.lower()]
+        hinted = [name for name in on if hint in name.lower()]
         if hinted:
             return hinted[-1]
-    return on_end[-1] if on_end else model.names[ends[0]]
+    return on[-1] if on else model.names[joint]
 
 
 def _default_task(model: pin.Model, fid: int) -> str | tuple[str, ...]:

@@ -525,7 +525,8 @@ class Controller(ABC):
         """
         if check:
             q, v, F = self.check_inputs(t, q, v, F)
-        F = self._zero_m if F is None else F
+        elif F is None:
+            F = self._zero_m
         st = self.state
         if not st.started:
             self.reset(t, q, v, F)
@@ -690,11 +691,7 @@ class Controller(ABC):
         frame = self.robot.task.frame
         if frame is not None:  # the task's axes in world axes (columns; docs/derivations.md D24)
             parameters = {**parameters, "task_frame": frame.tolist()}
+        widths = None if layer is None else tuple(float(x) for x in layer)
         return ControllerInfo(
-            type(self).__name__,
-            self.period,
-            None if layer is None else tuple(float(x) for x in layer),
-            reaching,
-            parameters,
-            tuple(self.impedance.force_axes or ()),
+            type(self).__name__, self.period, widths, reaching, parameters, tuple(self.impedance.force_axes or ())
         )

@@ -218,7 +218,6 @@ class VSMRCController(Controller):
         self.inertia_range = c.inertia_range
         self.strict = bool(c.strict)
         self._loop_checked = not c.check_loop_rate
-        self.expected_loop_rate_failure = c.expected_loop_rate_failure
         #: The start check's failure, said as a note when the configuration expects it (None: none).
         self.loop_rate_note: str | None = None
         # Exact zero-order-hold discretisation of ż = A z + u over one period.
@@ -435,12 +434,11 @@ class VSMRCController(Controller):
         zn, zm = np.zeros(self.n), np.zeros(self.m)
         kinematics = (terms.J, inv.Jp, terms.Jdot, inv.N)
         _, dT, _ = self._model_and_bounds(t, q, v, kinematics, (zn, zn, zm, zm))
-        expected = self.expected_loop_rate_failure is not None and not self.strict
+        why = self.config.expected_loop_rate_failure
+        expected = why is not None and not self.strict
         report = run_check(self.loop_spec(), q, dT, "note" if expected else self.strict)
-        if expected and report is not None and not getattr(report, "ok", True):
-            summary = getattr(report, "summary", None)
-            said = summary() if callable(summary) else "the gains fail the loop-rate check"
-            self.loop_rate_note = f"{self.expected_loop_rate_failure}: {said}"
+        if expected and report is not None and not report.ok:  # a CheckReport (StartCheck's contract)
+            self.loop_rate_note = f"{why}: {report.summary()}"
 
     def _reaching_bound(self, q, v, terms, s0) -> ReachingBound:
         inv = task_inverse(terms.J, self.min_singular_value, q)

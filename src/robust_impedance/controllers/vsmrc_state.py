@@ -9,7 +9,7 @@ import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -101,10 +101,11 @@ class VSMRCState(ControllerState):
 
 
 #: The loop-rate check run once at a controller's first start (or at construction, given q0):
-#: ``check(spec, q, delta_T, mode)``, mode True or ``"raise"``, False (warn) or ``"note"``
-#: (return the report only); it returns the report. The analysis layer, above the controllers, installs it
+#: ``check(spec, q, delta_T, mode) -> report``: mode True (raise), False (warn) or ``"note"``
+#: (only return the report); the report has ``ok`` and ``summary()`` (a CheckReport). The
+#: analysis layer, above the controllers, installs it
 #: (:func:`robust_impedance.analysis.loop_rate.start_check`).
-StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool | str], object]
+StartCheck = Callable[[LoopSpec, np.ndarray, np.ndarray, bool | str], Any]
 
 
 #: The registered start check (:func:`register_start_check`), one slot, and whether anything

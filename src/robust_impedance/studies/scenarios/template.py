@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from robust_impedance.arm.robot import _TOOL_HINTS, load_robot
+from robust_impedance.arm.robot import load_robot, tool_frame_on
 from robust_impedance.arm.urdf_files import EXAMPLE_ROBOTS, example_robot_data_dir
 from robust_impedance.errors import ConfigurationError, RobotLoadError, UnknownNameError
 
@@ -86,14 +86,10 @@ def _moving(model: pin.Model) -> list[bool]:
     """Per joint: whether it is the arm's to move (a tool's or base's joint, and every joint
     below one, is not).
     """
-    out = [False] * model.njoints
+    tool = [False] * model.njoints  # a tool's joint, or one below a tool's
     for j in range(1, model.njoints):
-        parent = model.parents[j]
-        tool = TOOL_JOINTS.search(model.names[j]) is not None
-        out[j] = not tool and (parent == 0 or out[parent] or not TOOL_JOINTS.search(model.names[parent]))
-        if parent and not out[parent] and TOOL_JOINTS.search(model.names[parent]):
-            out[j] = False
-    return out
+        tool[j] = tool[model.parents[j]] or TOOL_JOINTS.search(model.names[j]) is not None
+    return [j > 0 and not tool[j] for j in range(model.njoints)]
 
 
 def _chains(model: pin.Model) -> list[list[int]]:
@@ -114,26 +110,6 @@ def _chains(model: pin.Model) -> list[list[int]]:
             parent = model.parents[parent]
         chains.append(chain[::-1])
     return chains
-
-
-def _tip_frame(model: pin.Model, joint: int) -> str:
-    """The tool frame on the chain's last joint: one whose name says tcp, tool, ... (in that
-    order of preference), else the last frame attached to it.
-    """
-    below = {joint}
-    for j in range(1, model.njoints):  # the locked tool's joints: their frames are not the arm's
-        if model.parents[j] in below and TOOL_JOINTS.search(model.names[j]):
-            below.add(j)
-    on = [
-        f.name
-        for f in model.frames
-        if f.parentJoint == joint and f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
-    ]
-    for hint in _TOOL_HINTS:
-        hinted = [name for name in on if hint in name.lower()]
-        if hinted:
-            return hinted[-1]
-    return on[-1] if on else model.names[joint]
 
 
 def arm_chain(source: str, frame: str | None = None) -> ArmChain:
@@ -160,7 +136,7 @@ def arm_chain(source: str, frame: str | None = None) -> ArmChain:
         lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
         value = 0.0 if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo) else float(np.clip(0.0, lo, hi))
         locked[model.names[j]] = value
-    tip = frame if frame is not None else _tip_frame(model, chain[-1])
+    tip = frame if frame is not None else tool_frame_on(model, chain[-1])
     return ArmChain(written, urdf, names, tip, locked)
 
 
@@ -226,7 +202,7 @@ def template(source: str, frame: str | None = None, task: str = "hold") -> tuple
     tip = robot.frame_jacobians(q0, np.zeros(robot.n))[2].translation
     masses = [float(robot.model.inertias[j].mass) for j in range(1, robot.model.njoints)]
     payload = max(0.2, min(2.0, round(0.1 * sum(masses), 1)))
-    bodies = [b for b in robot.body_names[-3:]]
+    bodies = list(robot.body_names[-3:])
     stem = re.sub(r"[^A-Za-z0-9_]+", "_", Path(chain.urdf).stem)
     name = f"{stem}_{task}"
     locked = "\n".join(f"{k} = {_number(v)}" for k, v in chain.locked.items())
