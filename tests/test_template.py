@@ -74,6 +74,8 @@ def test_init_refuses_what_it_cannot_read_and_run_of_a_urdf_points_to_it(capsys,
     assert main(["init", "no_such_robot"]) == 2
     err = capsys.readouterr().err
     assert "unknown robot 'no_such_robot'" in err and "kinova" in err and "<path to a .urdf file>" in err
+    assert main(["init", "so_arm"]) == 2  # a folder of two URDFs: named, not guessed
+    assert "valid robots: 'so100', 'so101'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as bad:  # argparse: the valid tasks named
         main(["init", "ur10", "--task", "juggle"])
     assert bad.value.code == 2 and "choose from 'hold', 'touch'" in capsys.readouterr().err

@@ -55,8 +55,9 @@ class ArmChain:
 
 def resolve_urdf(source: str) -> tuple[str, Path]:
     """``(what [robot] source says, the URDF file)`` of a URDF path or a robot name: one of
-    the library's example-robot-data arms, or another example-robot-data robot by its folder's
-    name (``kinova``: ``kinova_description/robots/kinova.urdf``; then the source is the path).
+    the library's example-robot-data arms, or any other example-robot-data URDF by its file's
+    name (``kinova``: ``kinova_description/robots/kinova.urdf``, ``so100``; then the source is
+    the path). A folder's name with several URDFs (``so_arm``) is refused naming them.
 
     Raises:
         UnknownNameError: neither a file nor a known name.
@@ -68,18 +69,15 @@ def resolve_urdf(source: str) -> tuple[str, Path]:
         return str(path.resolve()), path.resolve()
     if source in EXAMPLE_ROBOTS:
         return source, example_robot_data_dir() / EXAMPLE_ROBOTS[source][0]
-    folder = example_robot_data_dir() / f"{source}_description"
-    for sub in ("robots", "urdf"):
-        candidate = folder / sub / f"{source}.urdf"
-        if candidate.is_file():
-            return str(candidate), candidate
-    known = sorted(
-        {
-            *EXAMPLE_ROBOTS,
-            *(p.name.removesuffix("_description") for p in example_robot_data_dir().glob("*_description")),
-        }
-    )
-    raise UnknownNameError("robot", source, [*known, "<path to a .urdf file>"])
+    files = {
+        p.stem: p for sub in ("robots", "urdf") for p in example_robot_data_dir().glob(f"*_description/{sub}/*.urdf")
+    }
+    if source in files:
+        return str(files[source]), files[source]
+    within = sorted(p.stem for p in files.values() if p.parent.parent.name == f"{source}_description")
+    if within:
+        raise UnknownNameError("robot", source, within)  # a folder's name: its URDFs by name
+    raise UnknownNameError("robot", source, [*sorted({*EXAMPLE_ROBOTS, *files}), "<path to a .urdf file>"])
 
 
 def _moving(model: pin.Model) -> list[bool]:
