@@ -132,6 +132,23 @@ class OutputError(RunFileError):
     """
 
 
+class RobotError(RobustImpedanceError, RuntimeError):
+    """A real robot (or the seam's simulated one) stopped the motion: a reflex, a lost
+    connection, a command it refused (:mod:`robust_impedance.robot`).
+
+    Attributes:
+        kind: ``"reflex"`` (the robot's own safety stop: a collision, a limit, a torque
+            discontinuity), ``"communication"`` (cycles lost: the network or the host's timing),
+            ``"network"`` (the connection itself), or ``"command"`` (a command the robot refused).
+        reason: The robot's own words (libfranka's error names, say).
+    """
+
+    def __init__(self, kind: str, reason: str):
+        self.kind = kind
+        self.reason = reason
+        super().__init__(f"the robot stopped the motion ({kind}): {reason}")
+
+
 class RobustImpedanceWarning(UserWarning):
     """Base class of the library's warnings."""
 

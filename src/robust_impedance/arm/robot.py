@@ -510,7 +510,8 @@ def load_robot(
 
     Args:
         source: A path to a ``.urdf`` file, one of :data:`EXAMPLE_ROBOTS` (``"panda"``,
-            ``"ur5"``, ...), or ``"planar_two_link"`` (the paper's arm, see :func:`paper_arm`).
+            ``"ur5"``, ...), ``"planar_two_link"`` (the paper's arm, see :func:`paper_arm`), or
+            ``"fr3"`` (the Franka Research 3 of franka_description, bundled: its flange ``link8``).
         frame: End-effector frame (default: the robot's usual tool frame; for a bare URDF, the
             last frame of the model).
         task: Task space (default ``"planar"`` for the two-link arm, ``"pose"`` if the arm has
@@ -537,6 +538,9 @@ def load_robot(
         gravity = PAPER_GRAVITY if gravity is None else gravity
         task = "planar" if task is None else task
         name = "planar_two_link"
+    elif src == "fr3":  # the Franka Research 3 (franka_description's URDF, as franka-sim ships it)
+        urdf = str(bundled_urdf("fr3"))
+        default_frame = "link8"
     elif src in EXAMPLE_ROBOTS:
         rel, default_frame, default_locked = EXAMPLE_ROBOTS[src]
         urdf = str(example_robot_data_dir() / rel)
@@ -544,7 +548,7 @@ def load_robot(
     elif src.endswith((".urdf", ".xml")) or os.sep in src or Path(src).exists():
         urdf = src
     else:
-        raise UnknownNameError("robot", src, [*EXAMPLE_ROBOTS, "planar_two_link", "<path to a .urdf file>"])
+        raise UnknownNameError("robot", src, [*EXAMPLE_ROBOTS, "planar_two_link", "fr3", "<path to a .urdf file>"])
 
     if package_dirs is None:
         package_dirs = _default_package_dirs(urdf)

@@ -17,7 +17,7 @@ import os
 import struct
 import zipfile
 import zlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, NamedTuple, Protocol
@@ -471,6 +471,9 @@ class Recorder:
         info: The run's info (default: one made from the robot alone; ``status`` is set by
             :meth:`run`).
         capacity: Ticks to preallocate (the arrays grow when it is passed).
+        extra: Names of further series of one number a tick, beyond :data:`SERIES_TABLE`
+            (a robot's loop: the tick's compute time, the robot's command success rate),
+            written with :meth:`record_extra`; NaN for a tick that has none.
 
     Example:
         >>> rec = Recorder(robot, info)                               # doctest: +SKIP
@@ -479,11 +482,15 @@ class Recorder:
         >>> run = rec.run("completed")                                # doctest: +SKIP
     """
 
-    def __init__(self, robot: Robot, info: RunInfo | None = None, capacity: int = 1024):
+    def __init__(self, robot: Robot, info: RunInfo | None = None, capacity: int = 1024, extra: Sequence[str] = ()):
         require(robot, Robot, "robot", "a robust_impedance Robot")
         if info is not None:
             require(info, RunInfo, "info", "a RunInfo (or None)")
         whole(capacity, "capacity", 0, unit="ticks")
+        self._extra = tuple(extra)
+        clash = [name for name in self._extra if not isinstance(name, str) or name in SERIES_TABLE]
+        if clash or len(set(self._extra)) != len(self._extra):
+            raise ConfigurationError(f"extra series must be new, distinct names (not {list(SERIES_TABLE)}), got {extra!r}")
         self.robot = robot
         n, m = robot.n, robot.m
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
@@ -507,7 +514,9 @@ class Recorder:
         row's order), each series a view of its columns; the ``old`` table's rows kept.
         """
         columns = int(self._widths.sum()) + len(_SCALARS)
-        self._table = np.zeros((capacity, columns))
+        self._extra_at = columns
+        self._table = np.zeros((capacity, columns + len(self._extra)))
+        self._table[:, columns:] = np.nan
         if old is not None:
             self._table[: len(old)] = old
         self._capacity = capacity
@@ -519,7 +528,10 @@ class Recorder:
         for name in _SCALARS:
             data[name] = self._table[:, col]
             col += 1
-        self._data = {name: data[name] for name in SERIES_TABLE}
+        for name in self._extra:
+            data[name] = self._table[:, col]
+            col += 1
+        self._data = {name: data[name] for name in (*SERIES_TABLE, *self._extra)}
         self._order = [data[name] for name in (*_VECTORS, *_SCALARS)]
 
     def _grow(self) -> None:
@@ -618,11 +630,21 @@ class Recorder:
                     raise ShapeError(name, shape, got) from None
             raise
 
+    def record_extra(self, values: Sequence[float]) -> None:
+        """The last recorded tick's extra series (one number each, in the ``extra`` order
+        given to the recorder).
+        """
+        if self._count == 0 or len(values) != len(self._extra):
+            raise ConfigurationError(
+                f"record_extra: {len(self._extra)} values after a recorded tick, got {len(values)} at tick {self._count}"
+            )
+        self._table[self._count - 1, self._extra_at :] = values
+
     def journal_to(self, path: str | os.PathLike) -> Journal:
         """Write the record as it goes into ``path`` (:class:`Journal`), from now on: each
         :meth:`flush` appends the ticks recorded since the last.
         """
-        columns = [(name, self._shapes[name][0]) for name in _VECTORS] + [(name, 1) for name in _SCALARS]
+        columns = [(name, self._shapes[name][0]) for name in _VECTORS] + [(name, 1) for name in (*_SCALARS, *self._extra)]
         self._journal = Journal(path, self.info.with_status("running"), columns)
         return self._journal
 

@@ -21,7 +21,9 @@ from robust_impedance.controllers.impedance import ReachingBound
 from robust_impedance.errors import ConfigurationError, RunFileError
 
 #: A run's statuses: how it ended (``running`` while it is recorded).
-STATUSES = ("completed", "interrupted", "diverged", "failed", "left_envelope", "running", "unfinished")
+STATUSES = (
+    "completed", "interrupted", "diverged", "failed", "left_envelope", "running", "unfinished", "robot_stopped",
+)
 
 
 def software_versions() -> dict[str, str]:

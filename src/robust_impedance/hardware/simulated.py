@@ -1,0 +1,117 @@
+"""The library's plants behind the robot seam: a :class:`~robust_impedance.loop.plants.Plant`
+driven as a robot is (its clock the plant's, one period a cycle), for tests and for a dry run of
+a robot's scenario before the robot (docs/franka.md).
+
+The torque written in a cycle is held over the next period (as a robot's is). Cycles can be
+missed on purpose (``missed``: the cycle's reading comes one period late, the torque held over
+both) and the robot's stop can be raised on purpose (``stop_at``: a
+:class:`~robust_impedance.errors.RobotError` from :meth:`SimulatedLink.read` at that time), to
+test what a real robot does that a simulator does not.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection
+
+import numpy as np
+
+from robust_impedance._checks import as_vector
+from robust_impedance.errors import ConfigurationError, RobotError
+from robust_impedance.loop.plants import Plant
+from robust_impedance.loop.record import PlantInfo
+from robust_impedance.hardware.link import RobotLink, RobotReading
+
+
+class SimulatedLink(RobotLink):
+    """A library plant as a robot.
+
+    Args:
+        plant: The plant (already reset at its start state: the "robot" is where it is).
+        period: The robot's cycle [s].
+        missed: Cycle indices whose reading arrives one period late (the robot's clock jumps 2
+            periods; the torque of the cycle before is held over both).
+        stop_at: (t [s], error): the robot stops the motion at t (``error`` raised from
+            :meth:`read`; once).
+        success_rate: What the readings report as the command success rate.
+    """
+
+    name = "simulated"
+
+    def __init__(
+        self,
+        plant: Plant,
+        period: float,
+        *,
+        missed: Collection[int] = (),
+        stop_at: tuple[float, RobotError] | None = None,
+        success_rate: float = 1.0,
+    ):
+        if not isinstance(plant, Plant):
+            raise ConfigurationError(f"plant must be a robust_impedance Plant, got {type(plant).__name__}")
+        if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+            raise ConfigurationError(f"period must be a finite number > 0 [s], got {period!r}")
+        if stop_at is not None and not (len(stop_at) == 2 and isinstance(stop_at[1], RobotError)):
+            raise ConfigurationError(f"stop_at must be (t [s], a RobotError), got {stop_at!r:.80}")
+        self.plant = plant
+        self.robot = plant.robot
+        self.period = float(period)
+        self.missed = frozenset(int(k) for k in missed)
+        self.stop_at = stop_at
+        self.success_rate = float(success_rate)
+        self._tau = np.zeros(plant.n)
+        self._cycle = 0
+        self._moving = False
+        self.recoveries = 0
+        self.finished = False
+
+    def _reading(self) -> RobotReading:
+        meas = self.plant.sense()
+        return RobotReading(self.plant.t, meas.q.copy(), meas.v.copy(), meas.F.copy(), self.success_rate)
+
+    def state(self) -> RobotReading:
+        return self._reading()
+
+    def begin(self) -> RobotReading:
+        self._tau = np.zeros(self.plant.n)
+        self._cycle = 0
+        self._moving = True
+        self.finished = False
+        return self._reading()
+
+    def read(self) -> RobotReading:
+        if not self._moving:
+            raise RobotError("command", "read outside a motion: call begin() first")
+        self._cycle += 1
+        periods = 2 if self._cycle in self.missed else 1
+        self.plant.step(self._tau, periods * self.period)
+        if self.stop_at is not None and self.plant.t >= self.stop_at[0] - 1e-12:
+            error, self.stop_at = self.stop_at[1], None
+            self._moving = False
+            raise error
+        return self._reading()
+
+    def write(self, tau: np.ndarray) -> None:
+        if not self._moving:
+            raise RobotError("command", "torque written outside a motion")
+        self._tau = as_vector(tau, self.plant.n, "tau")
+
+    def finish(self, tau: np.ndarray) -> None:
+        self.write(tau)
+        self._moving = False
+        self.finished = True
+
+    def recover(self) -> str:
+        self.recoveries += 1
+        self._moving = False
+        return "the simulated robot needs no recovery: it holds where it stopped"
+
+    def describe(self) -> PlantInfo:
+        info = self.plant.describe()
+        return PlantInfo(
+            engine=f"simulated robot ({info.engine})", robot=info.robot, frame=info.frame,
+            perturbations=info.perturbations, environment=info.environment, integrator=info.integrator,
+        )  # fmt: skip
+
+
+__all__ = ["SimulatedLink"]
