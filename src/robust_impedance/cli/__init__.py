@@ -28,6 +28,7 @@ from robust_impedance._jsonable import jsonable
 from robust_impedance._version import __version__
 from robust_impedance.cli.demo import _designed_beside, _say_if_compiling
 from robust_impedance.cli.tools import cmd_bench, cmd_init, cmd_list, cmd_view, write_json
+from robust_impedance.cli.robot import add_robot_parser
 from robust_impedance.errors import RunFileError
 
 #: The controller kinds a scenario runs (the builder's ``CONTROLLERS``; a test keeps them
@@ -245,7 +246,7 @@ def cmd_run(args) -> int:
 
 
 #: A run's exit code by its status (``run``; ``compare --strict`` and ``sweep --strict``: the worst).
-STATUS_CODES = {"completed": 0, "interrupted": 130, "left_envelope": 3, "unfinished": 4}
+STATUS_CODES = {"completed": 0, "interrupted": 130, "left_envelope": 3, "unfinished": 4, "robot_stopped": 5}
 
 
 def _status_code(status: str) -> int:
@@ -469,6 +470,8 @@ EXIT_CODES = """exit codes (every command):
   2    bad input: a scenario, a flag, a file that cannot be read (nothing was run)
   3    a run left its envelope (saved, with the reason)
   4    a contact task did not end "done" (no contact, contact lost, not settled, side force, cut short)
+  5    robot: the robot stopped the motion (a reflex, lost cycles, the connection; recorded, then recovered)
+  6    robot: refused before any torque (the gains fail check on the robot's model, or the tick is too slow)
   130  stopped by Ctrl-C or SIGTERM (what was computed is saved; a sweep resumes)"""
 
 
@@ -589,6 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--repeat", type=int, default=None, help="repetitions per measurement")
     sp.add_argument("--quick", action="store_true", help="a few repetitions only (a smoke test)")
     sp.set_defaults(func=cmd_bench)
+    add_robot_parser(sub)
     sp = sub.add_parser("list", help="the shipped scenarios")
     sp.set_defaults(func=cmd_list)
     sp = sub.add_parser(

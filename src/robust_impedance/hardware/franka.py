@@ -45,6 +45,9 @@ FR3_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 #: The FR3's joint torque-rate limit [N m/s] (libfranka's ``kMaxTorqueRate``).
 FR3_TORQUE_RATE = 1000.0
 
+#: The share of the torque-rate limit kept as a margin (the controller's limit is 0.9 × the FR3's).
+RATE_MARGIN = 0.1
+
 #: The FR3's cycle [s].
 FR3_PERIOD = 1e-3
 
@@ -167,6 +170,8 @@ class FrankaLink(RobotLink):
             raise _connection_error(exc, host) from exc
         self._control: Any = None
         self._q = np.zeros(7)
+        self._sent = np.zeros(7)  # the last command sent (the robot's tau_J_d): 0 before a motion
+        self.rate_clamped = 0  # commands the one-cycle rate step held back
         self._model: Any = None
 
     # -- readings -----------------------------------------------------------------------------
@@ -231,6 +236,7 @@ class FrankaLink(RobotLink):
                 inertia = np.zeros((3, 3)) if load.inertia is None else np.asarray(load.inertia, float)
                 self._robot.set_load(float(load.mass), [float(x) for x in load.com], inertia.flatten(order="F").tolist())
             self.state()  # the gravity vector and the model check, before any torque
+            self._sent = np.zeros(7)
             self._control = self._robot.start_torque_control()
             state, _ = self._control.readOnce()
         except RobotError:
@@ -249,7 +255,16 @@ class FrankaLink(RobotLink):
         return self._reading(state)
 
     def _send(self, tau: np.ndarray, finished: bool) -> None:
-        command = self._franka.Torques((tau - self.robot_gravity(self._q)).tolist())
+        """τ - g_robot(q), each command within one cycle's rate step of the last one sent (the
+        robot tests consecutive commands: a late tick's catch-up is spread over the next cycles).
+        """
+        sent = tau - self.robot_gravity(self._q)
+        step = (1.0 - RATE_MARGIN) * FR3_TORQUE_RATE * FR3_PERIOD
+        held = np.clip(sent, self._sent - step, self._sent + step)
+        if not np.array_equal(held, sent):
+            self.rate_clamped += 1
+        self._sent = held
+        command = self._franka.Torques(held.tolist())
         if finished:
             command.motion_finished = True
         try:
@@ -272,8 +287,14 @@ class FrankaLink(RobotLink):
             raise robot_error(exc) from exc
         return "automatic_error_recovery(): the robot's errors cleared, ready for the next motion"
 
+    def applied(self, reading: RobotReading) -> np.ndarray:
+        return self.robot_gravity(reading.q)
+
     def limits(self) -> tuple[tuple[float, ...], float | None]:
-        return FR3_EFFORT, FR3_TORQUE_RATE
+        """The FR3's effort limits and its torque-rate limit less :data:`RATE_MARGIN` (the robot
+        tests the rate of the torque sent, gravity removed, and aborts at the limit itself).
+        """
+        return FR3_EFFORT, (1.0 - RATE_MARGIN) * FR3_TORQUE_RATE
 
     def close(self) -> None:
         self._control = None
@@ -287,6 +308,7 @@ class FrankaLink(RobotLink):
             "realtime": self.realtime,
             "load_mass": 0.0 if self.load is None else float(self.load.mass),
             "notes": list(self.notes),
+            "rate_clamped_commands": int(self.rate_clamped),
         }
         return PlantInfo(engine="franka (libfranka)", robot=info.robot, frame=info.frame, environment=info.environment,
                          integrator={"host": self.host}, sensors=sensors)  # fmt: skip

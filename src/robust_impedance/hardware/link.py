@@ -107,6 +107,13 @@ class RobotLink(ABC):
         state the next motion can start from; says what it did.
         """
 
+    def applied(self, reading: RobotReading) -> np.ndarray | None:
+        """The whole joint torque (n,) [N m] the robot applies at ``reading`` before the first
+        command (a Franka: its own gravity compensation), from which the controller's torque-rate
+        limit ramps; None: not known (no rate step at the first tick).
+        """
+        return None
+
     def limits(self) -> tuple[tuple[float, ...], float | None] | None:
         """The robot's joint torque limits (n,) [N m] and torque-rate limit [N m/s] (None: none
         stated): the controller's limits on it (the tighter of these and the scenario's).

@@ -29,6 +29,7 @@ def run_on_robot(
     link: RobotLink | Callable[[Robot], RobotLink],
     options: RobotRunOptions | None = None,
     *,
+    duration: float | None = None,
     check: bool = True,
     say: Callable[[str], None] | None = None,
 ) -> Run:
@@ -45,7 +46,8 @@ def run_on_robot(
         scenario: A shipped name, a path or a :class:`Scenario` (its ``[robot]`` the URDF the robot is).
         link: The robot (a :class:`RobotLink`), or what makes it from the scenario's model
             (``lambda robot: FrankaLink(host, robot)``).
-        options: The run (duration [s]: default the scenario's; envelope: default the scenario's).
+        options: The run (its envelope None: the scenario's).
+        duration: Control time [s] (None: the scenario's ``duration``).
         check: Refuse a run that fails the pre-flight (False: run it, said).
         say: Where the pre-flight's lines go (default: stderr).
     """
@@ -69,12 +71,12 @@ def run_on_robot(
     if check:
         check_timing(timing, link.period)
     opts = RobotRunOptions() if options is None else options
-    duration = float(scn.get("", "duration")) if options is None else opts.duration
+    duration = float(scn.get("", "duration")) if duration is None else float(duration)
     preflight = {"check": None if report is None else report.summary(), "timing": timing.to_dict(), "checked": check}
     opts = replace(
         opts,
         duration=duration,
-        envelope=built.options.envelope if options is None else opts.envelope,
+        envelope=built.options.envelope if opts.envelope is None else opts.envelope,
         scenario=opts.scenario or ScenarioInfo(scn.name, scn.origin, built.scenario.data, scn.get("controller", "type"), "robot"),
         settle_time=opts.settle_time if opts.settle_time is not None else settle_for(scn.get("", "settle_time"), duration),
         metadata={**dict(opts.metadata), "preflight": preflight},

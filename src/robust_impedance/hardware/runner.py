@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from robust_impedance._checks import warn
 from robust_impedance._config import setting
-from robust_impedance.controllers.base import Controller
+from robust_impedance.controllers.base import Controller, Diagnostics
 from robust_impedance.errors import ConfigurationError, RobotError, RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.envelope import Envelope
 from robust_impedance.loop.plants import TrueState
@@ -62,7 +62,8 @@ class RobotRunOptions:
 
     Attributes:
         duration: Control time before the controlled stop [s] (> 0).
-        envelope: Where the run must stay (its first breach: the controlled stop).
+        envelope: Where the run must stay (its first breach: the controlled stop; None: the
+            scenario's with :func:`~robust_impedance.hardware.robot_run.run_on_robot`, else the default).
         stop_time: The controlled stop's blend to the damping hold [s] (> 0).
         hold_time: The hold after the blend, before the motion ends [s] (>= 0).
         hold_bandwidth: The hold's joint bandwidth ω [rad/s] (> 0; ω T <= 0.1).
@@ -74,7 +75,7 @@ class RobotRunOptions:
     """
 
     duration: float = setting(10.0, doc="control time before the controlled stop", unit="s", range="> 0")
-    envelope: Envelope = setting(doc="where the run must stay (its first breach: the controlled stop)", factory=Envelope)
+    envelope: Envelope | None = setting(None, doc="where the run must stay (its first breach: the controlled stop)")
     stop_time: float = setting(0.2, doc="the controlled stop's blend to the damping hold", unit="s", range="> 0")
     hold_time: float = setting(0.2, doc="the hold after the blend, before the motion ends", unit="s", range=">= 0")
     hold_bandwidth: float = setting(20.0, doc="the hold's joint bandwidth", unit="rad/s", range="> 0")
@@ -91,7 +92,7 @@ class RobotRunOptions:
             ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             if not ok or (value <= least if strict else value < least):
                 raise ConfigurationError(f"{name} must be a finite number {'>' if strict else '>='} {least:g}, got {value!r}")
-        if not isinstance(self.envelope, Envelope):
+        if self.envelope is not None and not isinstance(self.envelope, Envelope):
             raise ConfigurationError(f"envelope must be an Envelope, got {self.envelope!r:.80}")
 
 
@@ -107,6 +108,8 @@ class RecordWriter(threading.Thread):
         self.put = self._queue.put
         self.error: BaseException | None = None
         self._flushed = -math.inf
+        self._last: Diagnostics | None = None
+        self._t_prev = math.nan
 
     def run(self) -> None:
         rec = self.recorder
@@ -118,13 +121,29 @@ class RecordWriter(threading.Thread):
                 continue
             reading, tau, diag, compute = item
             try:
+                if diag is None:  # the controlled stop: the controller's quantities frozen, the error the true one
+                    diag = self._stopping(reading, tau)
+                else:
+                    self._last = diag
                 rec.record(TrueState(reading.t, reading.q, reading.v, None, None), tau, reading.F, diag)
                 rec.record_extra((compute, reading.success_rate))
+                self._t_prev = reading.t
                 if rec.journaling and reading.t - self._flushed >= JOURNAL_EVERY:
                     rec.flush()
                     self._flushed = reading.t
             except BaseException as exc:  # noqa: BLE001 - said by close(); the control thread goes on
                 self.error = exc
+
+    def _stopping(self, reading: RobotReading, tau: np.ndarray) -> Diagnostics:
+        """A controlled-stop tick's record: the last control tick's with this tick's time, true
+        error (against the last reference), torque and interval.
+        """
+        last, robot = self._last, self.recorder.robot
+        if last is None:
+            return Diagnostics.blank(reading.t, robot.n, robot.m)
+        placement = robot.forward(reading.q)
+        e = robot.task.error_at(placement.translation, placement.rotation, last.x_d)
+        return last._replace(t=reading.t, e=e, tau_cmd=tau, interval=reading.t - self._t_prev)
 
     def close(self) -> None:
         """Write what is queued, then stop the thread (the journal stays open: the caller closes it)."""
@@ -198,7 +217,8 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
     except RobotError as exc:
         return _Ending("robot_stopped", exc.reason, robot_error=exc)
     controller.reset(reading.t, reading.q, reading.v, reading.F)
-    leaves = opts.envelope.checker(link.robot, controller, reading.t, opts.duration)
+    _ramp_from(controller, link.applied(reading), reading.t - link.period)
+    leaves = (opts.envelope or Envelope()).checker(link.robot, controller, reading.t, opts.duration)
     compute, clock = controller.compute, time.perf_counter
     t_end = reading.t + opts.duration - 0.5 * link.period
     tau = np.zeros(link.n)
@@ -226,6 +246,18 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
         return _Ending("robot_stopped", f"at t = {reading.t:.4f} s: {exc.reason}", reading, tau, exc)
     ending.reading, ending.tau = reading, np.where(np.isfinite(tau), tau, 0.0)
     return ending
+
+
+def _ramp_from(controller: Controller, applied: np.ndarray | None, t_before: float) -> None:
+    """The controller's torque-rate limit from the torque the robot applies before the first
+    command (as if it had been the last tick's at ``t_before``): a robot that checks its torque's
+    rate (the FR3: ``controller_torque_discontinuity``) sees the first commands ramp.
+    """
+    if applied is None or controller.torque_rate_limit is None:
+        return
+    st = controller.state
+    st.tau_applied = np.asarray(applied, dtype=float).copy()
+    st.t_last = float(t_before)
 
 
 def _controlled_stop(link: RobotLink, controller: Controller, opts: RobotRunOptions, ending: _Ending, put) -> _Ending:

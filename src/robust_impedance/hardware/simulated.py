@@ -101,6 +101,9 @@ class SimulatedLink(RobotLink):
         self._moving = False
         self.finished = True
 
+    def applied(self, reading: RobotReading) -> np.ndarray:
+        return self._tau.copy()
+
     def recover(self) -> str:
         self.recoveries += 1
         self._moving = False

@@ -93,7 +93,8 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     for i in force_axes:
         ax.plot(t, run.F_d[:, i], "--", label=f"F_{names[i]} desired")
     ax.set(xlabel="time [s]", ylabel="force on the environment [N]", title=f"{title}: interaction force")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # free space: no force drawn, nothing to label
+        ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     paths.append(_save(fig, fname("force", "interaction_force")))
 
