@@ -101,8 +101,11 @@ class SimulatedLink(RobotLink):
         self._moving = False
         self.finished = True
 
-    def applied(self, reading: RobotReading) -> np.ndarray:
-        return self._tau.copy()
+    def applied(self, reading: RobotReading) -> None:
+        """None: a simulated start is in the state the scenario says, not held by a robot's own
+        controller; the first tick has no rate step (as in :func:`~robust_impedance.loop.simulation.simulate`).
+        """
+        return None
 
     def recover(self) -> str:
         self.recoveries += 1
