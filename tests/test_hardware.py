@@ -70,10 +70,10 @@ def test_the_robot_stopping_the_motion_is_recorded_and_recovered() -> None:
 
 def test_leaving_the_envelope_is_a_controlled_stop_with_its_reason() -> None:
     scn = ri.load_scenario("fr3_move")
-    scn = Scenario({**scn.data, "envelope": {"task_error": 2e-5}}, scn.origin)
+    scn = Scenario({**scn.data, "envelope": {"torque_factor": 0.3}}, scn.origin)
     link = _link("fr3_move")
     run = run_on_robot(scn, link, RobotRunOptions(), duration=2.0, say=_quiet)
-    assert run.status == "left_envelope" and "left the envelope" in run.info.error
+    assert run.status == "left_envelope" and "left the envelope" in run.info.error and "torque" in run.info.error
     assert link.finished  # motion_finished sent after the hold
 
 
