@@ -43,7 +43,9 @@ def environment() -> Path:
         except subprocess.TimeoutExpired:
             raise Unavailable(f"installing franka-sim {VERSION} took more than {INSTALL_TIME_LIMIT} s") from None
         if done.returncode != 0:
-            raise Unavailable(f"pip could not install franka-sim {VERSION} (the registry unreachable?):\n{done.stderr[-2000:]}")
+            raise Unavailable(
+                f"pip could not install franka-sim {VERSION} (the registry unreachable?):\n{done.stderr[-2000:]}"
+            )
         (root / ".ok").write_text(VERSION)
     return root
 
@@ -75,7 +77,9 @@ def namespace_ok() -> str | None:
     return None if probe.returncode == 0 else f"no private network namespace here: {probe.stderr.strip()}"
 
 
-def session(root: Path, model: Path, clients: list[str], log: Path, flags: str, timeout: float) -> subprocess.CompletedProcess:
+def session(
+    root: Path, model: Path, clients: list[str], log: Path, flags: str, timeout: float
+) -> subprocess.CompletedProcess:
     """Start franka-sim (``flags``) in a private network namespace, run the shell commands
     ``clients`` one after the other in it (each's exit code printed as ``EXIT n``), stop the sim.
     """
@@ -83,16 +87,19 @@ def session(root: Path, model: Path, clients: list[str], log: Path, flags: str, 
     script = "\n".join(
         [
             "ip link set lo up",
-            f"FR3_MJCF={shlex.quote(str(model))} {shlex.quote(str(bin_ / 'run-franka-sim-server'))} --no-gripper {flags} "
-            f"> {shlex.quote(str(log))} 2>&1 &",
+            f"FR3_MJCF={shlex.quote(str(model))} {shlex.quote(str(bin_ / 'run-franka-sim-server'))} --no-gripper "
+            f"{flags} > {shlex.quote(str(log))} 2>&1 &",
             "SIM=$!",
-            f"for i in $(seq 1 120); do {shlex.quote(str(bin_ / 'franka-sim-check'))} >/dev/null 2>&1 && break; sleep 0.25; done",
+            f"for i in $(seq 1 120); do {shlex.quote(str(bin_ / 'franka-sim-check'))} >/dev/null 2>&1 && break; "
+            "sleep 0.25; done",
             *[f"{c}\necho EXIT $?" for c in clients],
             "kill -INT $SIM; wait $SIM",
         ]
     )
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.run(["unshare", "-rn", "sh", "-c", script], capture_output=True, text=True, timeout=timeout, env=env)
+    return subprocess.run(
+        ["unshare", "-rn", "sh", "-c", script], capture_output=True, text=True, timeout=timeout, env=env
+    )
 
 
 def exit_codes(done: subprocess.CompletedProcess) -> list[int]:

@@ -27,8 +27,8 @@ from robust_impedance._files import drop_journal, release, reserve_free_name, wr
 from robust_impedance._jsonable import jsonable
 from robust_impedance._version import __version__
 from robust_impedance.cli.demo import _designed_beside, _say_if_compiling
-from robust_impedance.cli.tools import cmd_bench, cmd_init, cmd_list, cmd_view, write_json
 from robust_impedance.cli.robot import add_robot_parser
+from robust_impedance.cli.tools import cmd_bench, cmd_init, cmd_list, cmd_view, write_json
 from robust_impedance.errors import RunFileError
 
 #: The controller kinds a scenario runs (the builder's ``CONTROLLERS``; a test keeps them

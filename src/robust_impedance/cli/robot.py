@@ -48,7 +48,11 @@ def _link(args: Any, scn: Any) -> Any:
     if args.franka:
         from robust_impedance.hardware.franka import FrankaLink
 
-        why = "a real-time kernel" if args.realtime == "enforce" else "no real-time kernel needed: franka-sim, or a host without one"
+        why = (
+            "a real-time kernel"
+            if args.realtime == "enforce"
+            else "no real-time kernel needed: franka-sim, or a host without one"
+        )
         print(f"  realtime: {args.realtime} ({why})", file=sys.stderr)
         return lambda robot: FrankaLink(args.franka, robot, realtime=args.realtime)
     from robust_impedance.hardware.simulated import SimulatedLink
@@ -74,7 +78,9 @@ def cmd_robot(args: Any) -> int:
         if not Path(args.urdf).is_file():
             print(f"error: --urdf {args.urdf}: no such file", file=sys.stderr)
             return 2
-        scn = Scenario({**scn.data, "robot": {**scn.section("robot"), "source": os.path.abspath(args.urdf)}}, scn.origin)
+        scn = Scenario(
+            {**scn.data, "robot": {**scn.section("robot"), "source": os.path.abspath(args.urdf)}}, scn.origin
+        )
     out = _out_folder(args.out)
     stem, reservation = _reserved_stem(out, f"{scn.name}_{'franka' if args.franka else 'simulated'}", args.overwrite)
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))

@@ -36,8 +36,8 @@ from robust_impedance.arm.inertia import Payload, perturbed
 from robust_impedance.arm.robot import Robot
 from robust_impedance.arm.task_space import TaskSpace
 from robust_impedance.errors import ConfigurationError, MissingExtraError, RobotError
-from robust_impedance.loop.record import PlantInfo
 from robust_impedance.hardware.link import RobotLink, RobotReading
+from robust_impedance.loop.record import PlantInfo
 
 #: The FR3's joint torque limits [N m] (its datasheet; the URDF's effort limits).
 FR3_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
@@ -71,13 +71,19 @@ class CollisionThresholds:
         for name, size in (("torque_lower", 7), ("torque_upper", 7), ("force_lower", 6), ("force_upper", 6)):
             value = np.asarray(getattr(self, name), dtype=float)
             if value.shape != (size,) or not np.all(np.isfinite(value)) or np.any(value <= 0):
-                raise ConfigurationError(f"collision {name} must be {size} finite numbers > 0, got {getattr(self, name)!r}")
+                raise ConfigurationError(
+                    f"collision {name} must be {size} finite numbers > 0, got {getattr(self, name)!r}"
+                )
         for kind in ("torque", "force"):
             if np.any(np.asarray(getattr(self, f"{kind}_upper")) < np.asarray(getattr(self, f"{kind}_lower"))):
                 raise ConfigurationError(f"collision {kind}_upper must be >= {kind}_lower on every axis")
 
     def to_dict(self) -> dict[str, list[float]]:
-        return {name: [float(x) for x in getattr(self, name)] for name in ("torque_lower", "torque_upper", "force_lower", "force_upper")}
+        """The thresholds as lists, for the run record."""
+        return {
+            name: [float(x) for x in getattr(self, name)]
+            for name in ("torque_lower", "torque_upper", "force_lower", "force_upper")
+        }
 
 
 def wrench_in_task(task: TaskSpace, wrench: Sequence[float]) -> np.ndarray:
@@ -91,7 +97,7 @@ def wrench_in_task(task: TaskSpace, wrench: Sequence[float]) -> np.ndarray:
 
 
 def robot_error(exc: BaseException) -> RobotError:
-    """libfranka's exception as a :class:`~robust_impedance.errors.RobotError` (its kind from
+    """Libfranka's exception as a :class:`~robust_impedance.errors.RobotError` (its kind from
     the exception's type and libfranka's error names in its message).
     """
     text = str(exc)
@@ -153,7 +159,9 @@ class FrankaLink(RobotLink):
         if realtime not in ("enforce", "ignore"):
             raise ConfigurationError(f"realtime must be 'enforce' or 'ignore', got {realtime!r}")
         if force != "estimate" and not callable(force):
-            raise ConfigurationError(f"force must be 'estimate' or a callable force(q) -> wrench (6,), got {force!r:.80}")
+            raise ConfigurationError(
+                f"force must be 'estimate' or a callable force(q) -> wrench (6,), got {force!r:.80}"
+            )
         self.host, self.robot, self.realtime = host, robot, realtime
         self.load = load
         self.collision = collision or CollisionThresholds()
@@ -178,14 +186,13 @@ class FrankaLink(RobotLink):
     def _reading(self, state: Any) -> RobotReading:
         q = np.array(state.q, dtype=float)
         self._q = q
-        if self.force_source == "estimate":
-            F = wrench_in_task(self.robot.task, state.O_F_ext_hat_K)
-        else:
-            F = wrench_in_task(self.robot.task, self.force_source(q))
+        source = self.force_source
+        F = wrench_in_task(self.robot.task, state.O_F_ext_hat_K if isinstance(source, str) else source(q))
         rate = float(state.control_command_success_rate)
         return RobotReading(float(state.time.to_sec()), q, np.array(state.dq, dtype=float), F, rate)
 
     def state(self) -> RobotReading:
+        """The robot's state outside a motion (``read_once``); sets the gravity vector and checks the model."""
         try:
             state = self._robot.read_once()
         except Exception as exc:  # noqa: BLE001
@@ -226,6 +233,7 @@ class FrankaLink(RobotLink):
 
     # -- the motion ---------------------------------------------------------------------------
     def begin(self) -> RobotReading:
+        """Collision thresholds, load, the gravity check, then torque control; the first reading."""
         c = self.collision
         try:
             self._robot.set_collision_behavior(
@@ -234,7 +242,9 @@ class FrankaLink(RobotLink):
             load = self.load
             if load is not None:
                 inertia = np.zeros((3, 3)) if load.inertia is None else np.asarray(load.inertia, float)
-                self._robot.set_load(float(load.mass), [float(x) for x in load.com], inertia.flatten(order="F").tolist())
+                self._robot.set_load(
+                    float(load.mass), [float(x) for x in load.com], inertia.flatten(order="F").tolist()
+                )
             self.state()  # the gravity vector and the model check, before any torque
             self._sent = np.zeros(7)
             self._control = self._robot.start_torque_control()
@@ -248,6 +258,7 @@ class FrankaLink(RobotLink):
         return self._reading(state)
 
     def read(self) -> RobotReading:
+        """The next cycle's reading (``readOnce``)."""
         try:
             state, _ = self._control.readOnce()
         except Exception as exc:  # noqa: BLE001
@@ -273,13 +284,16 @@ class FrankaLink(RobotLink):
             raise robot_error(exc) from exc
 
     def write(self, tau: np.ndarray) -> None:
+        """Send τ - g_robot(q) for this cycle (within the one-cycle rate step)."""
         self._send(tau, False)
 
     def finish(self, tau: np.ndarray) -> None:
+        """Send the last command with ``motion_finished``."""
         self._send(tau, True)
         self._control = None
 
     def recover(self) -> str:
+        """``automatic_error_recovery()``."""
         self._control = None
         try:
             self._robot.automatic_error_recovery()
@@ -288,6 +302,7 @@ class FrankaLink(RobotLink):
         return "automatic_error_recovery(): the robot's errors cleared, ready for the next motion"
 
     def applied(self, reading: RobotReading) -> np.ndarray:
+        """The robot's own gravity compensation at the reading: what it applies with a zero command."""
         return self.robot_gravity(reading.q)
 
     def limits(self) -> tuple[tuple[float, ...], float | None]:
@@ -297,10 +312,12 @@ class FrankaLink(RobotLink):
         return FR3_EFFORT, (1.0 - RATE_MARGIN) * FR3_TORQUE_RATE
 
     def close(self) -> None:
+        """Drop the connection."""
         self._control = None
         self._robot = None
 
     def describe(self) -> PlantInfo:
+        """The link's record: force source, collision thresholds, realtime mode, configured load, notes."""
         info = super().describe()
         sensors = {
             "force": "O_F_ext_hat_K" if self.force_source == "estimate" else "user sensor",
@@ -333,4 +350,3 @@ __all__ = [
     "robot_error",
     "wrench_in_task",
 ]
-

@@ -66,10 +66,12 @@ class RobotLink(ABC):
 
     @property
     def n(self) -> int:
+        """Joints (the model's)."""
         return self.robot.n
 
     @property
     def m(self) -> int:
+        """Task coordinates (the model's)."""
         return self.robot.m
 
     @abstractmethod
@@ -120,7 +122,7 @@ class RobotLink(ABC):
         """
         return None
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional: most links hold nothing to release
         """Release the connection (nothing by default)."""
 
     def describe(self) -> PlantInfo:

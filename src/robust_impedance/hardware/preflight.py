@@ -48,6 +48,7 @@ class TickTiming:
     samples: int
 
     def to_dict(self) -> dict[str, float]:
+        """The timing as a JSON-able dict [s]."""
         return {"p50": self.p50, "p99": self.p99, "p99_9": self.p99_9, "max": self.max, "samples": self.samples}
 
 
@@ -110,10 +111,19 @@ def check_timing(timing: TickTiming, period: float, budget: float = COMPUTE_BUDG
     """Refuse (:class:`PreflightError`) a tick whose p99.9 is past ``budget`` of the cycle."""
     if not (math.isfinite(timing.p99_9) and timing.p99_9 <= budget * period):
         raise PreflightError(
-            f"refused before any torque: the tick's compute time p99.9 is {1e6 * timing.p99_9:.0f} µs on this host, past "
+            f"refused before any torque: the tick's compute time p99.9 is {1e6 * timing.p99_9:.0f} µs on this host, "
+            "past "
             f"{budget:.0%} of the {1e3 * period:g} ms cycle ({1e6 * budget * period:.0f} µs): the robot would miss "
             "cycles (an idle host, a real-time kernel, `robust-impedance bench`)"
         )
 
 
-__all__ = ["COMPUTE_BUDGET", "PreflightError", "TickTiming", "at_robot_start", "check_timing", "checked_build", "measure_tick"]
+__all__ = [
+    "COMPUTE_BUDGET",
+    "PreflightError",
+    "TickTiming",
+    "at_robot_start",
+    "check_timing",
+    "checked_build",
+    "measure_tick",
+]

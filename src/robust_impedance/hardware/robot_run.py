@@ -11,10 +11,10 @@ from typing import Any
 
 from robust_impedance.arm.robot import Robot
 from robust_impedance.errors import ConfigurationError
-from robust_impedance.loop.record import Run, ScenarioInfo
 from robust_impedance.hardware.link import RobotLink
 from robust_impedance.hardware.preflight import at_robot_start, check_timing, checked_build, measure_tick
 from robust_impedance.hardware.runner import RobotRunOptions, run_controller
+from robust_impedance.loop.record import Run, ScenarioInfo
 from robust_impedance.studies.scenarios.loading import Scenario, load_scenario
 from robust_impedance.studies.scenarios.reading import settle_for
 from robust_impedance.studies.scenarios.scenario_arm import scenario_robot
@@ -67,18 +67,23 @@ def run_on_robot(
     link.robot = built.reference  # the task's axes as the scenario builds them (a contact task's surface frame)
     say("  check on the robot's model: " + ("skipped (--no-check)" if report is None else report.summary()))
     timing = measure_tick(built.controller, start)
-    say(f"  tick on this host: p50 {1e6 * timing.p50:.1f} µs, p99.9 {1e6 * timing.p99_9:.1f} µs ({timing.samples} ticks)")
+    say(
+        f"  tick on this host: p50 {1e6 * timing.p50:.1f} µs, p99.9 {1e6 * timing.p99_9:.1f} µs "
+        f"({timing.samples} ticks)"
+    )
     if check:
         check_timing(timing, link.period)
     opts = RobotRunOptions() if options is None else options
     duration = float(scn.get("", "duration")) if duration is None else float(duration)
     preflight = {"check": None if report is None else report.summary(), "timing": timing.to_dict(), "checked": check}
+    kind = scn.get("controller", "type")
+    settle = opts.settle_time if opts.settle_time is not None else settle_for(scn.get("", "settle_time"), duration)
     opts = replace(
         opts,
         duration=duration,
         envelope=built.options.envelope if opts.envelope is None else opts.envelope,
-        scenario=opts.scenario or ScenarioInfo(scn.name, scn.origin, built.scenario.data, scn.get("controller", "type"), "robot"),
-        settle_time=opts.settle_time if opts.settle_time is not None else settle_for(scn.get("", "settle_time"), duration),
+        scenario=opts.scenario or ScenarioInfo(scn.name, scn.origin, built.scenario.data, kind, "robot"),
+        settle_time=settle,
         metadata={**dict(opts.metadata), "preflight": preflight},
     )  # fmt: skip
     return run_controller(link, built.controller, opts)

@@ -35,7 +35,7 @@ import threading
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -44,12 +44,11 @@ from robust_impedance._checks import warn
 from robust_impedance._config import setting
 from robust_impedance.controllers.base import Controller, Diagnostics
 from robust_impedance.errors import ConfigurationError, RobotError, RobustImpedanceError, RobustImpedanceWarning
-from robust_impedance.loop.envelope import Envelope
-from robust_impedance.loop.plants import TrueState
-from robust_impedance.loop.record import JOURNAL_EVERY, Recorder, Run, RunInfo, ScenarioInfo
 from robust_impedance.hardware.link import RobotLink, RobotReading
+from robust_impedance.loop.envelope import Envelope
+from robust_impedance.loop.record import JOURNAL_EVERY, Recorder, Run, RunInfo, ScenarioInfo
 
-#: The per-tick series a robot's run adds to a simulation's (:class:`~robust_impedance.loop.record.Recorder`'s ``extra``).
+#: The per-tick series a robot's run adds to a simulation's (the recorder's ``extra``).
 ROBOT_SERIES = {
     "compute_time": ("the tick's compute time on the control thread (the controller and the envelope)", "s"),
     "success_rate": ("the robot's command success rate over its last cycles (NaN: not reported)", "-"),
@@ -91,9 +90,21 @@ class RobotRunOptions:
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             if not ok or (value <= least if strict else value < least):
-                raise ConfigurationError(f"{name} must be a finite number {'>' if strict else '>='} {least:g}, got {value!r}")
+                raise ConfigurationError(
+                    f"{name} must be a finite number {'>' if strict else '>='} {least:g}, got {value!r}"
+                )
         if self.envelope is not None and not isinstance(self.envelope, Envelope):
             raise ConfigurationError(f"envelope must be an Envelope, got {self.envelope!r:.80}")
+
+
+class _Tick(NamedTuple):
+    """A robot tick's state for the recorder (its task coordinates from the model's kinematics)."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    x: np.ndarray | None = None
+    position: np.ndarray | None = None
 
 
 class RecordWriter(threading.Thread):
@@ -112,6 +123,7 @@ class RecordWriter(threading.Thread):
         self._t_prev = math.nan
 
     def run(self) -> None:
+        """Append queued ticks until the end marker (None)."""
         rec = self.recorder
         while True:
             item = self._queue.get()
@@ -125,7 +137,7 @@ class RecordWriter(threading.Thread):
                     diag = self._stopping(reading, tau)
                 else:
                     self._last = diag
-                rec.record(TrueState(reading.t, reading.q, reading.v, None, None), tau, reading.F, diag)
+                rec.record(_Tick(reading.t, reading.q, reading.v), tau, reading.F, diag)
                 rec.record_extra((compute, reading.success_rate))
                 self._t_prev = reading.t
                 if rec.journaling and reading.t - self._flushed >= JOURNAL_EVERY:
@@ -185,9 +197,13 @@ def run_controller(link: RobotLink, controller: Controller, options: RobotRunOpt
     if not isinstance(controller, Controller):
         raise ConfigurationError(f"controller must be a robust_impedance Controller, got {type(controller).__name__}")
     if controller.n != link.n or controller.m != link.m:
-        raise ConfigurationError(f"controller is for n={controller.n}, m={controller.m}; the robot has n={link.n}, m={link.m}")
+        raise ConfigurationError(
+            f"controller is for n={controller.n}, m={controller.m}; the robot has n={link.n}, m={link.m}"
+        )
     if abs(controller.period - link.period) > 1e-9:
-        raise ConfigurationError(f"the controller's period {controller.period:g} s is not the robot's cycle {link.period:g} s")
+        raise ConfigurationError(
+            f"the controller's period {controller.period:g} s is not the robot's cycle {link.period:g} s"
+        )
     ticks = int(math.ceil((opts.duration + opts.stop_time + opts.hold_time) / link.period)) + 8
     rec = Recorder(link.robot, _info(link, controller, opts), capacity=ticks, extra=tuple(ROBOT_SERIES))
     if opts.journal is not None:
@@ -227,6 +243,7 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
             c0 = clock()
             tau, diag = compute(reading.t, reading.q, reading.v, reading.F, diagnostics=True, check=False)
             tau_cmd = diag.tau_cmd if diag.tau_cmd is not None else tau
+            breach: str | None = None
             if not np.all(np.isfinite(tau)):
                 breach = f"the controller returned a non-finite torque: {tau}"
             else:
@@ -268,7 +285,9 @@ def _controlled_stop(link: RobotLink, controller: Controller, opts: RobotRunOpti
     assert reading is not None and start is not None
     q_s, t_stop, w = reading.q.copy(), reading.t, float(opts.hold_bandwidth)
     if w * link.period > 0.1:
-        raise ConfigurationError(f"hold_bandwidth {w:g} rad/s is past 0.1 / period: the hold would not be stable at the loop rate")
+        raise ConfigurationError(
+            f"hold_bandwidth {w:g} rad/s is past 0.1 / period: the hold would not be stable at the loop rate"
+        )
     inertia = pin.crba(model, data, q_s).copy()
     inertia = np.triu(inertia) + np.triu(inertia, 1).T  # crba fills the upper triangle
     K, D = w * w * inertia, 2.0 * w * inertia

@@ -18,9 +18,9 @@ import numpy as np
 
 from robust_impedance._checks import as_vector
 from robust_impedance.errors import ConfigurationError, RobotError
+from robust_impedance.hardware.link import RobotLink, RobotReading
 from robust_impedance.loop.plants import Plant
 from robust_impedance.loop.record import PlantInfo
-from robust_impedance.hardware.link import RobotLink, RobotReading
 
 
 class SimulatedLink(RobotLink):
@@ -70,9 +70,11 @@ class SimulatedLink(RobotLink):
         return RobotReading(self.plant.t, meas.q.copy(), meas.v.copy(), meas.F.copy(), self.success_rate)
 
     def state(self) -> RobotReading:
+        """The plant's reading now, stamped with its time."""
         return self._reading()
 
     def begin(self) -> RobotReading:
+        """The motion starts: no torque held yet; the plant's reading."""
         self._tau = np.zeros(self.plant.n)
         self._cycle = 0
         self._moving = True
@@ -80,6 +82,7 @@ class SimulatedLink(RobotLink):
         return self._reading()
 
     def read(self) -> RobotReading:
+        """Step the plant one period (two on a missed cycle) with the held torque; its reading (or the planned stop)."""
         if not self._moving:
             raise RobotError("command", "read outside a motion: call begin() first")
         self._cycle += 1
@@ -92,11 +95,13 @@ class SimulatedLink(RobotLink):
         return self._reading()
 
     def write(self, tau: np.ndarray) -> None:
+        """Hold τ (n,) [N m] over the next period."""
         if not self._moving:
             raise RobotError("command", "torque written outside a motion")
         self._tau = as_vector(tau, self.plant.n, "tau")
 
     def finish(self, tau: np.ndarray) -> None:
+        """Hold τ and end the motion."""
         self.write(tau)
         self._moving = False
         self.finished = True
@@ -108,11 +113,13 @@ class SimulatedLink(RobotLink):
         return None
 
     def recover(self) -> str:
+        """Nothing to clear on a plant; counted in :attr:`recoveries`."""
         self.recoveries += 1
         self._moving = False
         return "the simulated robot needs no recovery: it holds where it stopped"
 
     def describe(self) -> PlantInfo:
+        """The plant's description, its engine marked as behind the robot seam."""
         info = self.plant.describe()
         return PlantInfo(
             engine=f"simulated robot ({info.engine})", robot=info.robot, frame=info.frame,

@@ -490,7 +490,9 @@ class Recorder:
         self._extra = tuple(extra)
         clash = [name for name in self._extra if not isinstance(name, str) or name in SERIES_TABLE]
         if clash or len(set(self._extra)) != len(self._extra):
-            raise ConfigurationError(f"extra series must be new, distinct names (not {list(SERIES_TABLE)}), got {extra!r}")
+            raise ConfigurationError(
+                f"extra series must be new, distinct names (not {list(SERIES_TABLE)}), got {extra!r}"
+            )
         self.robot = robot
         n, m = robot.n, robot.m
         self.info = info or RunInfo(tuple(robot.task.axes), ControllerInfo("", math.nan))
@@ -636,7 +638,8 @@ class Recorder:
         """
         if self._count == 0 or len(values) != len(self._extra):
             raise ConfigurationError(
-                f"record_extra: {len(self._extra)} values after a recorded tick, got {len(values)} at tick {self._count}"
+                f"record_extra: {len(self._extra)} values after a recorded tick, got {len(values)} "
+                f"at tick {self._count}"
             )
         self._table[self._count - 1, self._extra_at :] = values
 
@@ -644,7 +647,9 @@ class Recorder:
         """Write the record as it goes into ``path`` (:class:`Journal`), from now on: each
         :meth:`flush` appends the ticks recorded since the last.
         """
-        columns = [(name, self._shapes[name][0]) for name in _VECTORS] + [(name, 1) for name in (*_SCALARS, *self._extra)]
+        columns = [(name, self._shapes[name][0]) for name in _VECTORS] + [
+            (name, 1) for name in (*_SCALARS, *self._extra)
+        ]
         self._journal = Journal(path, self.info.with_status("running"), columns)
         return self._journal
 

@@ -22,7 +22,14 @@ from robust_impedance.errors import ConfigurationError, RunFileError
 
 #: A run's statuses: how it ended (``running`` while it is recorded).
 STATUSES = (
-    "completed", "interrupted", "diverged", "failed", "left_envelope", "running", "unfinished", "robot_stopped",
+    "completed",
+    "interrupted",
+    "diverged",
+    "failed",
+    "left_envelope",
+    "running",
+    "unfinished",
+    "robot_stopped",
 )
 
 
