@@ -16,6 +16,7 @@ nav:
   - Scenario keys: scenario-keys.md
   - The command line: cli.md
   - A real loop's conditions: real-loop.md
+  - On a real Franka: franka.md
   - On MuJoCo: mujoco.md
   - Sweeps over the box: sweeps.md
   - The Python API: api.md

@@ -61,6 +61,8 @@ LAYERS = {
     "test_template.py": "studies",
     "test_docs.py": "architecture",
     "test_viz.py": "viz",
+    "test_hardware.py": "hardware",
+    "test_franka_sim.py": "hardware",
     "test_cli.py": "cli",
     "test_nothing_lost.py": "cli",
     "test_bad_input.py": "cli",

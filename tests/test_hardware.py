@@ -102,3 +102,161 @@ def test_the_journal_keeps_the_robot_run(tmp_path) -> None:
     run = run_on_robot("fr3_hold", _link(), RobotRunOptions(journal=journal), duration=0.3, say=_quiet)
     saved = ri.Run.load(journal)
     assert len(saved) == len(run) and "compute_time" in saved.series
+
+
+# -- the FR3 link on a stand-in for libfranka's robot (synthetic states of known pose and wrench) --
+
+
+class _Time:
+    def __init__(self, t: float):
+        self.t = t
+
+    def to_sec(self) -> float:
+        return self.t
+
+
+class _State:
+    def __init__(self, q, t: float, wrench=(0.0,) * 6, tau_J_d=(0.0,) * 7, gravity=(0.0, 0.0, -9.81)):
+        self.q, self.dq = list(q), [0.0] * 7
+        self.time = _Time(t)
+        self.O_F_ext_hat_K = list(wrench)
+        self.control_command_success_rate = 1.0
+        self.tau_J_d = list(tau_J_d)
+        self.O_ddP_O = list(gravity)
+
+
+class _Control:
+    def __init__(self, robot):
+        self.robot = robot
+
+    def readOnce(self):  # noqa: N802 - libfranka's name
+        robot = self.robot
+        if robot.fail_at is not None and robot.cycle >= robot.fail_at:
+            raise robot.franka.ControlException('motion aborted by reflex! ["cartesian_reflex"]')
+        robot.cycle += 1
+        return _State(robot.q, 1e-3 * robot.cycle, robot.wrench, robot.applied), _Time(1e-3)
+
+    def writeOnce(self, command):  # noqa: N802 - libfranka's name
+        self.robot.sent.append((np.array(command.tau_J), bool(command.motion_finished)))
+        self.robot.applied = list(command.tau_J)
+
+
+class _FakeFranka:
+    """libfranka's Robot as the link calls it, with a model gravity of its own (the robot's)."""
+
+    def __init__(self, franka, q, model_gravity, wrench=(0.0,) * 6, fail_at=None):
+        self.franka, self.q, self.wrench, self.fail_at = franka, q, wrench, fail_at
+        self.model_gravity = model_gravity
+        self.cycle, self.sent, self.applied, self.recovered = 0, [], [0.0] * 7, 0
+
+    def read_once(self):
+        return _State(self.q, 0.0, self.wrench)
+
+    def load_model(self):
+        fake = self
+
+        class _Model:
+            def gravity(self, state):
+                return list(fake.model_gravity)
+
+        return _Model()
+
+    def set_collision_behavior(self, *thresholds):
+        self.thresholds = thresholds
+
+    def set_load(self, *load):
+        self.load = load
+
+    def start_torque_control(self):
+        return _Control(self)
+
+    def automatic_error_recovery(self):
+        self.recovered += 1
+
+
+Q_FR3 = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.785])
+
+
+def _franka_link(model_gravity=None, **fake):
+    franka = pytest.importorskip("pylibfranka")
+    robot = ri.load_robot("fr3")
+    ours = robot.terms(Q_FR3, np.zeros(7)).G if model_gravity is None else model_gravity
+    stand_in = _FakeFranka(franka, Q_FR3, ours, **fake)
+    link = ri.FrankaLink("10.0.0.2", robot, connect=lambda host, mode: stand_in)
+    return link, stand_in, robot
+
+
+def test_the_franka_link_sends_the_torque_less_the_robot_s_gravity_within_its_rate_step() -> None:
+    link, robot, model = _franka_link()
+    first = link.begin()
+    assert first.t == pytest.approx(1e-3) and np.allclose(first.q, Q_FR3)
+    g = model.terms(Q_FR3, np.zeros(7)).G
+    link.write(g + 0.3)  # a small correction: sent as it is
+    np.testing.assert_allclose(robot.sent[-1][0], 0.3, atol=1e-12)
+    link.read()
+    link.write(g + 5.0)  # a step past half the FR3's rate in one cycle: held to 0.5 N m from the last
+    np.testing.assert_allclose(robot.sent[-1][0], 0.8, atol=1e-12)
+    assert link.rate_clamped == 1
+    link.read()
+    link.finish(g + 0.8)
+    assert robot.sent[-1][1] is True  # motion_finished
+    assert robot.thresholds[0] == [20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0]
+
+
+def test_the_franka_link_reads_the_wrench_estimate_in_the_task_axes_with_the_library_sign() -> None:
+    wrench = (3.0, -2.0, -10.0, 0.1, 0.2, -0.3)  # the robot pushing down on a table: -z, base axes
+    link, _, model = _franka_link(wrench=wrench)
+    reading = link.begin()
+    np.testing.assert_allclose(reading.F, wrench)  # the pose task's axes are the base's
+    angle = 0.3
+    R = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    link.robot = model.with_task(task=ri.TaskSpace(("x", "y", "z", "rx", "ry", "rz"), frame=R))
+    F = link.read().F
+    np.testing.assert_allclose(F[:3], R.T @ np.array(wrench[:3]), atol=1e-12)
+    np.testing.assert_allclose(F[3:], R.T @ np.array(wrench[3:]), atol=1e-12)
+
+
+def test_the_franka_link_refuses_a_urdf_whose_gravity_is_not_the_robot_s() -> None:
+    link, robot, model = _franka_link(model_gravity=np.full(7, 3.0) + 0.0)
+    with pytest.raises(ri.ConfigurationError, match="not the robot's"):
+        link.begin()
+    assert robot.sent == []  # no torque
+
+
+def test_a_reflex_on_the_franka_link_is_a_robot_error_then_recovered() -> None:
+    link, robot, _ = _franka_link(fail_at=30)
+    b = ri.build("fr3_hold")
+    run = ri.run_controller(link, b.controller, ri.RobotRunOptions(duration=1.0))
+    assert run.status == "robot_stopped" and "cartesian_reflex" in run.info.error
+    assert run.info.extra["robot_error"]["kind"] == "reflex"
+    assert robot.recovered == 1 and not robot.sent[-1][1]  # no motion_finished after the robot's own stop
+    steps = np.diff(np.array([s for s, _ in robot.sent]), axis=0)
+    assert np.abs(steps).max() <= 0.5 + 1e-12  # every command within the rate step
+
+
+class _Interrupting(SimulatedLink):
+    def read(self):
+        if self.plant.t >= 0.1:
+            self.interrupt_at, self.read = self.plant.t, super().read  # once
+            raise KeyboardInterrupt
+        return super().read()
+
+
+def test_ctrl_c_is_a_controlled_stop_and_the_run_is_kept() -> None:
+    b = ri.build("fr3_hold")
+    b.run_plant.reset(b.q0, b.v0, 0.0)
+    link = _Interrupting(b.run_plant, b.controller.period)
+    run = run_on_robot("fr3_hold", link, RobotRunOptions(), duration=1.0, say=_quiet)
+    assert run.status == "interrupted" and link.finished
+    assert any("controlled stop" in note for note in run.info.extra["stop"])
+    assert 0.1 + 0.4 - 2e-3 <= run.t[-1] <= 0.1 + 0.4 + 2e-3  # the stop: 0.2 s blend, 0.2 s hold
+
+
+def test_the_robot_command_runs_a_scenario_behind_the_seam(tmp_path) -> None:
+    from robust_impedance.cli import main
+
+    code = main(["robot", "fr3_hold", "--simulated", "--duration", "0.2", "--out", str(tmp_path), "--no-html",
+                 "--no-figures", "--quiet"])  # fmt: skip
+    assert code == 0
+    run = ri.Run.load(tmp_path / "fr3_hold_simulated.npz")
+    assert run.status == "completed" and "compute_time" in run.series

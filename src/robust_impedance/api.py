@@ -30,6 +30,7 @@ from robust_impedance.errors import (
     InertialParameterError,
     MissingExtraError,
     NonFiniteError,
+    RobotError,
     RobotLoadError,
     RobustImpedanceError,
     RunFileError,
@@ -40,6 +41,11 @@ from robust_impedance.errors import (
     TaskSpaceError,
     UnknownNameError,
 )
+from robust_impedance.hardware.franka import CollisionThresholds, FrankaLink
+from robust_impedance.hardware.link import RobotLink, RobotReading
+from robust_impedance.hardware.robot_run import run_on_robot
+from robust_impedance.hardware.runner import RobotRunOptions, run_controller
+from robust_impedance.hardware.simulated import SimulatedLink
 from robust_impedance.loop.environments import ElasticWall, FreeSpace, RigidWall
 from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.plants import Measurement, PinocchioPlant, Plant, TrueState
@@ -116,6 +122,15 @@ __all__ = [
     "run_scenario",
     "scenarios",
     "sweep",
+    # on a real robot: the robot seam, the FR3 through libfranka, the real-time loop
+    "CollisionThresholds",
+    "FrankaLink",
+    "RobotLink",
+    "RobotReading",
+    "RobotRunOptions",
+    "SimulatedLink",
+    "run_controller",
+    "run_on_robot",
     # looking at runs: figures and replays (the [viz] extra, imported when used)
     "viz",
     # errors
@@ -123,6 +138,7 @@ __all__ = [
     "InertialParameterError",
     "MissingExtraError",
     "NonFiniteError",
+    "RobotError",
     "RobotLoadError",
     "RobustImpedanceError",
     "RunFileError",

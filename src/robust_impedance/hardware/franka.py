@@ -45,8 +45,13 @@ FR3_EFFORT = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
 #: The FR3's joint torque-rate limit [N m/s] (libfranka's ``kMaxTorqueRate``).
 FR3_TORQUE_RATE = 1000.0
 
-#: The share of the torque-rate limit kept as a margin (the controller's limit is 0.9 × the FR3's).
-RATE_MARGIN = 0.1
+#: The share of the torque-rate limit kept as a margin: the controller's limit and the link's
+#: step per command are half the FR3's, so that a command the robot applied but did not count
+#: (one that came late: its check then sees two steps in one cycle) is still within the limit.
+RATE_MARGIN = 0.5
+
+#: The share of the effort limits kept as a margin on the torque sent (gravity removed).
+EFFORT_MARGIN = 0.02
 
 #: The FR3's cycle [s].
 FR3_PERIOD = 1e-3
@@ -178,14 +183,17 @@ class FrankaLink(RobotLink):
             raise _connection_error(exc, host) from exc
         self._control: Any = None
         self._q = np.zeros(7)
-        self._sent = np.zeros(7)  # the last command sent (the robot's tau_J_d): 0 before a motion
-        self.rate_clamped = 0  # commands the one-cycle rate step held back
+        self._sent = np.zeros(7)  # the command the robot applied last (its tau_J_d): 0 before a motion
+        self._last = np.zeros(7)  # the last command the link sent
+        self.rate_clamped = 0  # commands the one-cycle rate step or the effort limit held back
+        self._effort = (1.0 - EFFORT_MARGIN) * np.array(FR3_EFFORT)
         self._model: Any = None
 
     # -- readings -----------------------------------------------------------------------------
     def _reading(self, state: Any) -> RobotReading:
         q = np.array(state.q, dtype=float)
         self._q = q
+        self._sent = np.array(state.tau_J_d, dtype=float)  # the command the robot applied last: the rate's base
         source = self.force_source
         F = wrench_in_task(self.robot.task, state.O_F_ext_hat_K if isinstance(source, str) else source(q))
         rate = float(state.control_command_success_rate)
@@ -246,7 +254,7 @@ class FrankaLink(RobotLink):
                     float(load.mass), [float(x) for x in load.com], inertia.flatten(order="F").tolist()
                 )
             self.state()  # the gravity vector and the model check, before any torque
-            self._sent = np.zeros(7)
+            self._sent, self._last = np.zeros(7), np.zeros(7)
             self._control = self._robot.start_torque_control()
             state, _ = self._control.readOnce()
         except RobotError:
@@ -266,15 +274,22 @@ class FrankaLink(RobotLink):
         return self._reading(state)
 
     def _send(self, tau: np.ndarray, finished: bool) -> None:
-        """τ - g_robot(q), each command within one cycle's rate step of the last one sent (the
-        robot tests consecutive commands: a late tick's catch-up is spread over the next cycles).
+        """τ - g_robot(q), within one cycle's rate step of both the command the robot reports it
+        applied last (``tau_J_d``: the robot tests each command against the one it applied, and a
+        command that came late was not applied) and the link's last (the state read may be a cycle
+        old), and within the effort limits less :data:`EFFORT_MARGIN` (the robot tests
+        the torque sent).
         """
         sent = tau - self.robot_gravity(self._q)
         step = (1.0 - RATE_MARGIN) * FR3_TORQUE_RATE * FR3_PERIOD
-        held = np.clip(sent, self._sent - step, self._sent + step)
+        lo = np.maximum(self._sent, self._last) - step  # within a step of both: the command the robot
+        hi = np.minimum(self._sent, self._last) + step  # applied (a state may be a cycle old) and ours
+        lo, hi = np.where(lo <= hi, lo, self._sent - step), np.where(lo <= hi, hi, self._sent + step)
+        held = np.clip(sent, lo, hi)
+        held = np.clip(held, -self._effort, self._effort)  # the robot tests the torque sent, gravity removed
         if not np.array_equal(held, sent):
             self.rate_clamped += 1
-        self._sent = held
+        self._last = held
         command = self._franka.Torques(held.tolist())
         if finished:
             command.motion_finished = True
@@ -302,8 +317,8 @@ class FrankaLink(RobotLink):
         return "automatic_error_recovery(): the robot's errors cleared, ready for the next motion"
 
     def applied(self, reading: RobotReading) -> np.ndarray:
-        """The robot's own gravity compensation at the reading: what it applies with a zero command."""
-        return self.robot_gravity(reading.q)
+        """What the robot applies at the reading: its own gravity compensation and the last command."""
+        return self.robot_gravity(reading.q) + self._last
 
     def limits(self) -> tuple[tuple[float, ...], float | None]:
         """The FR3's effort limits and its torque-rate limit less :data:`RATE_MARGIN` (the robot

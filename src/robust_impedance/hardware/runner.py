@@ -1,11 +1,15 @@
 """A controller on a robot: the real-time loop over the robot seam (docs/franka.md).
 
 One cycle: the robot's reading (its time, q, q̇, F) -> the controller's torque -> the envelope's
-test -> the torque written. Nothing else runs on the control thread: the record is written by
+test -> the torque written. The run's time is the robot's clock since the first cycle of the
+motion (t = 0 there, as in a simulation: a scenario's references start at 0; the robot's clock
+at that cycle is ``info.extra["robot"]["t0"]``). Nothing else runs on the control thread: the record is written by
 the flight recorder's own thread (:class:`RecordWriter`: the tick goes into a queue; the writer
 appends it to the :class:`~robust_impedance.loop.record.Recorder` and journals it every
 :data:`~robust_impedance.loop.record.JOURNAL_EVERY` s of robot time), so no file I/O and no
-kinematics of the record delay a cycle.
+kinematics of the record delay a cycle. During the run Python's cyclic garbage collector is off
+(a collection of a full heap takes milliseconds: 7.8 ms seen against franka-sim) and its
+thread switch interval is :data:`SWITCH_INTERVAL`.
 
 How a run ends:
 
@@ -28,9 +32,11 @@ rate whatever the mode's inertia).
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import queue
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -53,6 +59,12 @@ ROBOT_SERIES = {
     "compute_time": ("the tick's compute time on the control thread (the controller and the envelope)", "s"),
     "success_rate": ("the robot's command success rate over its last cycles (NaN: not reported)", "-"),
 }
+
+
+#: Python's thread switch interval during a robot's run [s] (its default is 5 ms: the recorder's
+#: thread could hold the interpreter through five cycles; at 50 µs the control thread waits at
+#: most that for it).
+SWITCH_INTERVAL = 5e-5
 
 
 @dataclass(frozen=True)
@@ -176,6 +188,7 @@ class _Ending:
     robot_error: RobotError | None = None
     notes: list[str] = field(default_factory=list)
     stop_tick: bool = False
+    t_robot: float = 0.0
 
 
 def run_controller(link: RobotLink, controller: Controller, options: RobotRunOptions | None = None) -> Run:
@@ -209,6 +222,12 @@ def run_controller(link: RobotLink, controller: Controller, options: RobotRunOpt
     if opts.journal is not None:
         rec.journal_to(opts.journal)
     writer = RecordWriter(rec)
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_INTERVAL)  # the control thread gets the GIL back from the writer within it
+    collecting = gc.isenabled()
+    gc.collect()
+    gc.freeze()  # what exists now is never scanned again
+    gc.disable()  # no collection pause in a cycle (the loop makes no reference cycles: refcounts free it)
     writer.start()
     try:
         ending = _control(link, controller, opts, writer.put)
@@ -218,6 +237,10 @@ def run_controller(link: RobotLink, controller: Controller, options: RobotRunOpt
             ending.notes.append(f"recovery: {_recover(link)}")
     finally:
         writer.close()
+        sys.setswitchinterval(switch)
+        gc.unfreeze()
+        if collecting:
+            gc.enable()
         try:
             rec.close_journal()
         except RobustImpedanceError as exc:
@@ -229,9 +252,16 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
     """The control loop proper, until the duration, a breach, Ctrl-C or the robot's stop."""
     ending = _Ending()
     try:
-        reading = link.begin()
+        first = link.begin()
     except RobotError as exc:
         return _Ending("robot_stopped", exc.reason, robot_error=exc)
+    try:
+        first = _settle(link, first, controller)
+    except RobotError as exc:
+        return _Ending("robot_stopped", exc.reason, robot_error=exc)
+    t_robot = first.t  # the run's time is the robot's since the controller's first cycle (references start at 0)
+    ending.notes.append(f"the robot's clock read {t_robot:.4f} s at the controller's first cycle: the run's t = 0")
+    reading = first._replace(t=0.0)
     controller.reset(reading.t, reading.q, reading.v, reading.F)
     _ramp_from(controller, link.applied(reading), reading.t - link.period)
     leaves = (opts.envelope or Envelope()).checker(link.robot, controller, reading.t, opts.duration)
@@ -257,12 +287,38 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
                 break
             link.write(tau)
             reading = link.read()
+            reading = reading._replace(t=reading.t - t_robot)
     except KeyboardInterrupt:
         ending = _Ending("interrupted", f"stopped by Ctrl-C at t = {reading.t:.4f} s")
     except RobotError as exc:
-        return _Ending("robot_stopped", f"at t = {reading.t:.4f} s: {exc.reason}", reading, tau, exc)
+        stopped = _Ending("robot_stopped", f"at t = {reading.t:.4f} s: {exc.reason}", reading, tau, exc)
+        stopped.notes, stopped.t_robot = ending.notes, t_robot
+        return stopped
     ending.reading, ending.tau = reading, np.where(np.isfinite(tau), tau, 0.0)
+    ending.t_robot = t_robot
     return ending
+
+
+#: Cycles the loop runs before the controller's first torque, sending the controller model's
+#: gravity (the link's rate limit ramps the robot's torque to it): the host's first cycles are slow
+#: (caches, the recorder's thread starting), and a robot that checks its torque's rate counts a
+#: late command against the one before it.
+SETTLE_CYCLES = 20
+
+
+def _settle(link: RobotLink, first: RobotReading, controller: Controller) -> RobotReading:
+    """:data:`SETTLE_CYCLES` cycles of the model's gravity G(q) (none on a link that does not
+    say what the robot applies, a simulated one); the last reading.
+    """
+    if link.applied(first) is None:
+        return first
+    model = controller.robot.model
+    data = model.createData()
+    reading = first
+    for _ in range(SETTLE_CYCLES):
+        link.write(pin.computeGeneralizedGravity(model, data, reading.q))
+        reading = link.read()
+    return reading
 
 
 def _ramp_from(controller: Controller, applied: np.ndarray | None, t_before: float) -> None:
@@ -307,6 +363,7 @@ def _controlled_stop(link: RobotLink, controller: Controller, opts: RobotRunOpti
                 break
             link.write(tau)
             reading = link.read()
+            reading = reading._replace(t=reading.t - ending.t_robot)
         link.finish(tau)
     except KeyboardInterrupt:  # a second Ctrl-C: end the motion with what is being sent
         link.finish(tau)
@@ -335,15 +392,22 @@ def _info(link: RobotLink, controller: Controller, opts: RobotRunOptions) -> Run
     return replace(info, extra={**info.extra, **extra})
 
 
+#: The start of a run whose success rate the summary leaves out [s] (the robot's rolling window
+#: of cycles is filling: franka-sim reports 0 for its first ticks).
+RATE_WARMUP = 0.1
+
+
 def timing_summary(run: Run, period: float) -> dict[str, float]:
     """The run's compute time p50/p99/p99.9/max [s], the share of its cycles on time (an
-    interval within 1.5 periods) and the lowest success rate the robot reported.
+    interval within 1.5 periods) and the lowest success rate the robot reported after its first
+    :data:`RATE_WARMUP` seconds.
     """
     compute = np.asarray(run.series.get("compute_time", np.array([])), dtype=float)
     compute = compute[np.isfinite(compute)]
     interval = np.asarray(run.series["interval"], dtype=float)
     interval = interval[np.isfinite(interval)]
     rate = np.asarray(run.series.get("success_rate", np.array([])), dtype=float)
+    rate = rate[int(round(RATE_WARMUP / period)) :]  # the robot's rolling window fills first
     rate = rate[np.isfinite(rate)]
     out: dict[str, float] = {"ticks": float(len(run))}
     if compute.size:
@@ -360,6 +424,7 @@ def _finished(rec: Recorder, ending: _Ending) -> Run:
     run = rec.run(ending.status if ending.status != "robot_stopped" else "robot_stopped", ending.reason)
     period = float(run.info.extra.get("robot", {}).get("period", run.info.controller.period))
     extra = {**run.info.extra, "timing": timing_summary(run, period), "stop": ending.notes}
+    extra["robot"] = {**extra.get("robot", {}), "t0": ending.t_robot}
     if ending.robot_error is not None:
         extra["robot_error"] = {"kind": ending.robot_error.kind, "reason": ending.robot_error.reason}
     return Run(run.series, info=replace(run.info, extra=extra))

@@ -229,10 +229,14 @@ def _axis(model: pin.Model, data: pin.Data, j: int) -> tuple[str, np.ndarray]:
     raise ConfigurationError(f"joint {model.names[j]!r} is neither a pure rotation nor a pure translation")
 
 
-def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = None) -> Any:
+def model_spec(
+    robot: Robot, wall: Any = None, contact: MujocoContact | None = None, joint_friction: bool = False
+) -> Any:
     """A ``mujoco.MjSpec`` of the robot (its current inertials), with a site ``ee`` at its
     end-effector frame; with ``contact``, the ``wall`` as a plane geom and the end-effector as a
-    sphere (MuJoCo's contact on); ``spec.to_xml()`` gives the MJCF.
+    sphere (MuJoCo's contact on); with ``joint_friction``, the URDF's joint friction and damping
+    (``<dynamics friction damping>``, Pinocchio's ``model.friction`` [N m] and ``model.damping``
+    [N m s/rad]) as MuJoCo's friction loss and damping; ``spec.to_xml()`` gives the MJCF.
     """
     mj = _mujoco()
     model = robot.model
@@ -270,8 +274,8 @@ def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = N
             type=mj.mjtJoint.mjJNT_HINGE if kind == "hinge" else mj.mjtJoint.mjJNT_SLIDE,
             axis=axis,
             armature=float(model.armature[iv]),
-            damping=0.0,
-            frictionloss=0.0,
+            damping=float(model.damping[iv]) if joint_friction else 0.0,
+            frictionloss=float(model.friction[iv]) if joint_friction else 0.0,
             stiffness=0.0,
             limited=mj.mjtLimited.mjLIMITED_FALSE,
         )
@@ -319,12 +323,15 @@ def contact_body_mass(m: Any) -> float:
     return 1.0 / float(m.body_invweight0[body, 0])
 
 
-def compile_model(robot: Robot, wall: Any = None, contact: MujocoContact | None = None) -> tuple[Any, Any]:
+def compile_model(
+    robot: Robot, wall: Any = None, contact: MujocoContact | None = None, joint_friction: bool = False
+) -> tuple[Any, Any]:
     """The compiled ``(MjModel, MjData)``, checked: one DOF per joint in the Robot's order, its
-    armature, and no damping, friction loss or stiffness.
+    armature, no stiffness, and the URDF's damping and friction loss with ``joint_friction``
+    (none without).
     """
     mj = _mujoco()
-    spec = model_spec(robot, wall, contact)
+    spec = model_spec(robot, wall, contact, joint_friction)
     m = spec.compile()
     if m.nv != robot.n:
         raise ConfigurationError(f"the MuJoCo model has {m.nv} DOF, the robot {robot.n}")
@@ -334,8 +341,11 @@ def compile_model(robot: Robot, wall: Any = None, contact: MujocoContact | None 
     arm = np.asarray(robot.model.armature, dtype=float)
     if not np.allclose(m.dof_armature, arm, rtol=0, atol=1e-15):
         raise ConfigurationError(f"MuJoCo's armature {m.dof_armature} is not the robot's {arm}")
-    if np.any(m.dof_damping) or np.any(m.dof_frictionloss) or np.any(m.jnt_stiffness):
-        raise ConfigurationError("MuJoCo's joints have damping, friction loss or stiffness: none was asked for")
+    damping = np.asarray(robot.model.damping, dtype=float) if joint_friction else np.zeros(robot.n)
+    friction = np.asarray(robot.model.friction, dtype=float) if joint_friction else np.zeros(robot.n)
+    joints_as_asked = np.allclose(m.dof_damping, damping) and np.allclose(m.dof_frictionloss, friction)
+    if not joints_as_asked or np.any(m.jnt_stiffness):
+        raise ConfigurationError("MuJoCo's joints' damping, friction loss or stiffness are not what was asked for")
     return m, mj.MjData(m)
 
 
@@ -352,6 +362,8 @@ class MujocoPlant(Plant):
         disturbance: f̃(t) (n,) [N m], subtracted from the applied torque.
         max_speed: Joint speed [rad/s] beyond which a step raises :class:`SimulationDiverged`.
         contact: MuJoCo's own contact (:class:`MujocoContact`) instead of the analytic wall.
+        joint_friction: The URDF's joint friction [N m] and damping [N m s/rad] in MuJoCo's
+            joints (friction loss and damping; the controller's model has neither).
     """
 
     environment: Environment  # a plant of the library always has one (FreeSpace by default)
@@ -364,6 +376,7 @@ class MujocoPlant(Plant):
         disturbance: Callable[[float], np.ndarray] | None = None,
         max_speed: float = 1e3,
         contact: MujocoContact | None = None,
+        joint_friction: bool = False,
     ):
         env = environment or FreeSpace()
         if contact is not None and env.surface is None:
@@ -390,7 +403,8 @@ class MujocoPlant(Plant):
         self.disturbance = disturbance
         self.max_speed = float(max_speed)
         self.contact = contact
-        self.mj_model, self.mj_data = compile_model(robot, env, contact)
+        self.joint_friction = bool(joint_friction)
+        self.mj_model, self.mj_data = compile_model(robot, env, contact, self.joint_friction)
         self._site = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_SITE, "ee")
         self._sphere = self._mj.mj_name2id(self.mj_model, self._mj.mjtObj.mjOBJ_GEOM, "ee_sphere")
         self._jacp = np.zeros((3, self.n))
@@ -557,6 +571,7 @@ class MujocoPlant(Plant):
             integrator={
                 "method": "rk4 (MuJoCo's forward dynamics per stage)" if self.contact is None else "MuJoCo's rk4",
                 "max_step": self.max_step,
+                "joint_friction": self.joint_friction,
                 "contact": "analytic"
                 if self.contact is None
                 else {
@@ -570,7 +585,7 @@ class MujocoPlant(Plant):
 
     def mjcf(self) -> str:
         """The MJCF text of the compiled model."""
-        return model_spec(self.robot, self.environment, self.contact).to_xml()
+        return model_spec(self.robot, self.environment, self.contact, self.joint_friction).to_xml()
 
 
 _NO_FORCE = np.zeros(3)

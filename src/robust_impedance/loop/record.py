@@ -56,8 +56,10 @@ from robust_impedance.loop.series import (  # noqa: F401 (the module's names, he
     FORMAT_VERSION,
     SERIES,
     SERIES_TABLE,
+    VARIATION_WINDOW,
     Series,
     _row_writer,
+    windowed_variation,
 )
 
 
@@ -257,37 +259,6 @@ class Run:
             "status": self.status,
             "outcome": self.info.extra.get("task_outcome"),
         }
-
-
-#: The window of the windowed torque variation [s] (docs/derivations.md D19: chatter is a
-#: windowed variation past 100 N m/s).
-VARIATION_WINDOW = 0.2
-
-
-def windowed_variation(
-    t: np.ndarray, tau: np.ndarray, window: float = VARIATION_WINDOW, after: float = -math.inf
-) -> np.ndarray:
-    """Each joint's torque total variation over its worst window of ``window`` seconds, per
-    second (max over windows of Σ |Δτ| / window) [N m/s], counting only the steps at times
-    >= ``after`` [s]; over the whole span when it is shorter than the window; zeros for fewer
-    than two ticks.
-
-    Args:
-        t: Times (N,) [s], increasing; tau: torques (N, n) [N m].
-    """
-    t = np.asarray(t, dtype=float)
-    tau = np.asarray(tau, dtype=float)
-    keep = t >= after
-    t, tau = t[keep], tau[keep]
-    if len(t) < 2:
-        return np.zeros(tau.shape[1] if tau.ndim == 2 else 0)
-    steps = np.abs(np.diff(tau, axis=0))
-    cum = np.vstack([np.zeros((1, tau.shape[1])), np.cumsum(steps, axis=0)])
-    span = t[-1] - t[0]
-    if span <= window:
-        return cum[-1] / max(span, 1e-12)
-    end = np.searchsorted(t, t + window, side="right") - 1  # the last sample within each window
-    return np.max(cum[end] - cum, axis=0) / window
 
 
 #: The series a run file must hold (what the metrics and the replay read).

@@ -307,6 +307,8 @@ def _run_plant(
     engine, contact = scn.get("plant", "engine"), scn.get("plant", "contact")
     if contact != "analytic" and engine != "mujoco":
         raise scn.error("[plant] contact", "MuJoCo's contact goes with engine = 'mujoco'")
+    if scn.get("plant", "joint_friction") and engine != "mujoco":
+        raise scn.error("[plant] joint_friction", "the URDF's joint friction goes with engine = 'mujoco'")
     if engine != "mujoco":
         return PinocchioPlant(arm, env, max_step=period / substeps, disturbance=disturbance), {"substeps": substeps}
     try:
@@ -317,6 +319,7 @@ def _run_plant(
             max_step=period / substeps,
             disturbance=disturbance,
             contact=MujocoContact(**options) if contact == "mujoco" else None,
+            joint_friction=bool(scn.get("plant", "joint_friction")),
         ), {}
     except TypeError as exc:
         raise scn.error("[plant] mujoco_contact", str(exc)) from None

@@ -114,6 +114,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "locked_joints": Key("any", None, "rad", "joint names, or name -> value"),
         "gravity": Key("numbers", None, "m/s^2", "gravity, 3 numbers"),
         "package_dirs": Key("any", None, doc="folders for package:// paths"),
+        "armature": Key("numbers", None, "kg m^2", "rotor inertia per joint on M's diagonal (one number or n)"),
     },
     "initial": {
         "q": Key("numbers", None, "rad", "initial joint positions (default: neutral)"),
@@ -148,6 +149,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "mujoco_contact": Key(
             "table", None, doc="MuJoCo's contact options (robust_impedance.loop.mujoco_plant.MujocoContact)"
+        ),
+        "joint_friction": Key(
+            "bool", False, doc="with engine = 'mujoco': the URDF's joint friction and damping in MuJoCo's joints"
         ),
         "at": Key(
             "string",

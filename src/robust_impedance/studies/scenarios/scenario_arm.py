@@ -27,7 +27,7 @@ def scenario_robot(scn: Scenario) -> Robot:
             raise scn.error("[robot] package_dirs", f"must be a list of folders, got {dirs!r}")
         dirs = [_path(scn, d) for d in dirs]
     try:
-        return load_robot(
+        robot = load_robot(
             source,
             frame=scn.get("robot", "frame"),
             task=scn.get("robot", "task"),
@@ -37,6 +37,12 @@ def scenario_robot(scn: Scenario) -> Robot:
         )
     except RobustImpedanceError as exc:
         raise scn.error("[robot]", str(exc)) from exc
+    if scn.get("robot", "armature") is not None:  # a URDF has none: the motors' reflected inertia, stated
+        armature = _floats(scn, "robot", "armature", robot.n)
+        if np.any(armature < 0):
+            raise scn.error("[robot] armature", f"must be >= 0 [kg m^2], got {armature.tolist()}")
+        robot.model.armature[:] = armature
+    return robot
 
 
 def _initial_state(scn: Scenario, robot: Robot) -> tuple[np.ndarray, np.ndarray]:

@@ -15,9 +15,8 @@ import argparse
 import pathlib
 import re
 
-import mujoco
-
 import franka_sim
+import mujoco
 
 ARMATURE = 0.195  # kg m², each joint
 ANCHOR_DEPTH = 1000.0  # m below the payload: the spring's pull is vertical to 1e-4 rad over a 10 cm move

@@ -93,7 +93,9 @@ def session(
             f"for i in $(seq 1 120); do {shlex.quote(str(bin_ / 'franka-sim-check'))} >/dev/null 2>&1 && break; "
             "sleep 0.25; done",
             *[f"{c}\necho EXIT $?" for c in clients],
-            "kill -INT $SIM; wait $SIM",
+            # a background job of a script ignores SIGINT: TERM, then KILL if it has not gone in 5 s
+            "kill -TERM $SIM; for i in $(seq 1 50); do kill -0 $SIM 2>/dev/null || break; sleep 0.1; done",
+            "kill -9 $SIM 2>/dev/null; wait $SIM 2>/dev/null; true",
         ]
     )
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -104,6 +106,13 @@ def session(
 
 def exit_codes(done: subprocess.CompletedProcess) -> list[int]:
     return [int(line.split()[1]) for line in done.stdout.splitlines() if line.startswith("EXIT ")]
+
+
+def importable(name: str) -> bool:
+    """Whether ``name`` imports in this interpreter."""
+    import importlib.util
+
+    return importlib.util.find_spec(name) is not None
 
 
 def client(*args: str) -> str:

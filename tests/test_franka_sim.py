@@ -1,0 +1,144 @@
+"""Against franka-sim (libfranka's network protocol, MuJoCo behind it), with the robot's own
+communication and motion limits enforced: the FR3 scenarios in the 1 kHz torque loop through
+pylibfranka, a move that leaves its envelope and the run after it, and the flight recorder
+against kill -9. ``.ci/run`` runs these alone (``pytest -m franka_sim -n 0``: the sim and the
+client each need a core); the fixture makes franka-sim's own environment once (cached outside
+the clone, tests/franka_sim_env/harness.py) and skips, saying why, where it cannot.
+
+The pose error is judged against the same scenario on the library's own MuJoCo plant with the
+URDF's joint friction (franka-sim's MJCF is compiled from the same URDF): e ≤ max(2 e_mj,
+e_mj + 1 mm) on the flange's position, the same with 1 mrad on its orientation.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from franka_sim_env import harness
+from robust_impedance.studies.scenarios.loading import Scenario
+from robust_impedance.studies.scenarios.runs import frozen_scenario
+from robust_impedance.studies.scenarios.schema import dump_toml
+
+pytestmark = pytest.mark.franka_sim
+
+FLAGS = "--enforce-comm-constraints --enforce-motion-limits"
+PAYLOAD = 1.0  # kg at the flange, in the sim's MJCF only
+
+
+@pytest.fixture(scope="module")
+def sim():
+    why = harness.namespace_ok()
+    if why:
+        pytest.skip(why)
+    if not harness.importable("pylibfranka"):
+        pytest.skip("pylibfranka is not installed (the [franka] extra)")
+    try:
+        root = harness.environment()
+    except harness.Unavailable as exc:
+        pytest.skip(str(exc))
+    return root, harness.fr3_urdf(root), harness.mjcf(root, PAYLOAD)
+
+
+def _robot(urdf: Path, out: Path, scenario: str, *extra: str) -> str:
+    return harness.client(
+        "robot", scenario, "--franka", "127.0.0.1", "--urdf", str(urdf), "--out", str(out), "--no-html",
+        "--no-figures", "--quiet", "--overwrite", *extra,
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def session(sim, tmp_path_factory):
+    """One franka-sim session: fr3_hold (10 s), fr3_move, a move that leaves its envelope, then a
+    hold that must start after it, and a hold whose client is killed (-9) 3 s into its motion.
+    """
+    root, urdf, model = sim
+    out = tmp_path_factory.mktemp("franka_sim")
+    tight = out / "fr3_move_tight.toml"
+    tight.write_text('extends = "fr3_move"\nname = "fr3_move_tight"\n[envelope]\ntask_error = 2e-4\n')
+    killed = _robot(urdf, out / "killed", "fr3_hold", "--duration", "10")
+    journal = out / "killed" / "fr3_hold_franka.npz"  # made when the motion starts (after the pre-flight)
+    clients = [
+        _robot(urdf, out / "hold", "fr3_hold", "--duration", "10"),
+        _robot(urdf, out / "move", "fr3_move"),
+        _robot(urdf, out / "tight", str(tight)),
+        _robot(urdf, out / "after", "fr3_hold", "--duration", "1"),
+        f"({killed}) & P=$!; while [ ! -s {journal} ]; do sleep 0.05; done; sleep 3; "
+        f"python3 -c 'import time; print(\"KILL\", time.time())'; kill -9 $P; wait $P",
+    ]
+    done = harness.session(root, model, clients, out / "server.log", FLAGS, timeout=300)
+    codes = harness.exit_codes(done)
+    if len(codes) != len(clients):
+        pytest.fail(f"the session did not run every client ({codes}):\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
+    kill_at = float(next(line.split()[1] for line in done.stdout.splitlines() if line.startswith("KILL ")))
+    return out, codes, kill_at, (out / "server.log").read_text()
+
+
+def _mujoco_reference(name: str) -> ri.Run:
+    scn = ri.load_scenario(name)
+    plant = {**scn.section("plant"), "engine": "mujoco", "joint_friction": True}
+    return ri.run_scenario(Scenario({**scn.data, "plant": plant}, scn.origin), progress=False)
+
+
+def _pose_errors(run: ri.Run, duration: float) -> tuple[float, float]:
+    """Peak |e| of the flange's position [m] and orientation [rad] over the control part."""
+    control = run.t <= duration + 1e-9
+    e = run.e[control]
+    return float(np.linalg.norm(e[:, :3], axis=1).max()), float(np.linalg.norm(e[:, 3:], axis=1).max())
+
+
+@pytest.mark.parametrize(("name", "folder", "duration"), [("fr3_hold", "hold", 10.0), ("fr3_move", "move", 3.0)])
+def test_the_fr3_scenarios_run_in_the_torque_loop_within_the_mujoco_reference(session, name, folder, duration):
+    out, codes, _, log = session
+    assert codes[0 if folder == "hold" else 1] == 0, log[-3000:]
+    run = ri.Run.load(out / folder / f"{name}_franka.npz")
+    assert run.status == "completed" and "robot_error" not in run.info.extra  # no reflex, no lost cycles
+    aborted = [line for line in log.splitlines() if "aborting the motion" in line]
+    assert len(aborted) == 1 and "communication_constraints_violation" in aborted[0]  # the killed client's only
+    e_pos, e_rot = _pose_errors(run, duration)
+    ref_pos, ref_rot = _pose_errors(_mujoco_reference(name), duration)
+    timing = run.info.extra["timing"]
+    report = {"e_pos_mm": 1e3 * e_pos, "e_mj_pos_mm": 1e3 * ref_pos, "e_rot_mrad": 1e3 * e_rot,
+              "e_mj_rot_mrad": 1e3 * ref_rot, **timing}  # fmt: skip
+    print(json.dumps(report))  # the on-time share and the compute p99.9: reported (an idle machine's figures)
+    assert e_pos <= max(2 * ref_pos, ref_pos + 1e-3), report
+    assert e_rot <= max(2 * ref_rot, ref_rot + 1e-3), report
+    assert run.info.extra["preflight"]["checked"] is True
+
+
+def test_a_move_that_leaves_its_envelope_stops_under_control_and_the_next_run_starts(session):
+    out, codes, _, _ = session
+    assert codes[2] == 3  # left the envelope: a controlled stop, saved
+    run = ri.Run.load(out / "tight" / "fr3_move_tight_franka.npz")
+    assert run.status == "left_envelope" and "left the envelope" in run.info.error
+    assert any("controlled stop" in note for note in run.info.extra["stop"])
+    assert "robot_error" not in run.info.extra  # the stop was ours, not a reflex
+    assert codes[3] == 0  # the sim was left where the next run starts
+    assert ri.Run.load(out / "after" / "fr3_hold_franka.npz").status == "completed"
+
+
+def test_kill_9_of_the_client_keeps_all_but_the_last_tenth_of_a_second(session):
+    out, codes, kill_at, _ = session
+    assert codes[4] == 128 + 9  # the client died of SIGKILL
+    journal = out / "killed" / "fr3_hold_franka.npz"
+    run = ri.Run.load(journal)
+    assert run.status == "interrupted"
+    written = journal.stat().st_mtime
+    assert kill_at - written <= 0.15, f"the journal was last written {kill_at - written:.3f} s before the kill"
+    assert 2.0 < run.t[-1] < 4.0  # the motion had run about 3 s of its 10 when the client was killed
+
+
+def test_the_robot_refuses_gains_that_fail_check_on_its_model_before_any_torque(sim, tmp_path):
+    root, urdf, model = sim
+    frozen = frozen_scenario(ri.build("fr3_hold"))
+    frozen["controller"]["D"] = [50.0 * float(d) for d in np.atleast_1d(frozen["controller"]["D"])]
+    bad = tmp_path / "fr3_hold_failing.toml"
+    bad.write_text(dump_toml(frozen))
+    done = harness.session(root, model, [_robot(urdf, tmp_path / "out", str(bad))], tmp_path / "server.log", FLAGS, 120)
+    assert harness.exit_codes(done) == [6], done.stderr[-2000:]
+    assert "refused before any torque" in done.stderr
+    assert "Motion started" not in (tmp_path / "server.log").read_text()  # no torque control was started
