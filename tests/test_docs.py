@@ -45,6 +45,8 @@ def test_every_python_block_is_run_by_a_test():
                 continue  # test_seams.test_readme_python_blocks_run
             if "ri.sweep(" in code and path.name == "sweeps.md":
                 continue  # test_sweep.test_the_readme_s_python_sweep_runs
+            if path.name == "franka.md":
+                continue  # test_hardware.test_the_franka_page_s_python_block_runs
             pytest.fail(f"{path.name}: a Python block no test runs:\n{code[:200]}")
 
 

@@ -260,3 +260,13 @@ def test_the_robot_command_runs_a_scenario_behind_the_seam(tmp_path) -> None:
     assert code == 0
     run = ri.Run.load(tmp_path / "fr3_hold_simulated.npz")
     assert run.status == "completed" and "compute_time" in run.series
+
+
+def test_the_franka_page_s_python_block_runs() -> None:
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "franka.md").read_text()
+    blocks = re.findall(r"^```python\n(.*?)^```", page, re.S | re.M)
+    assert len(blocks) == 1
+    exec(compile(blocks[0], "docs/franka.md", "exec"), {})  # noqa: S102 - the page's example, as written

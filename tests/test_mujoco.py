@@ -209,3 +209,33 @@ def test_panda_touch_lands_and_holds_on_mujocos_contact():
     assert run.status == "completed" and run.info.plant.engine.startswith("mujoco")
     assert m["off_surface_ticks"] == 0 and m["bounces"] == 0 and m["impact_peak"] <= 15.0
     assert m["force_error_settled"][2] <= 2.0  # over the pressing phases after settling: 0.11 N
+
+
+def test_the_urdf_s_joint_friction_and_damping_go_into_mujoco_s_joints_when_asked():
+    robot = ri.load_robot("fr3")  # franka_description's <dynamics damping="0.003" friction="0.2"/>
+    bare, _ = compile_model(robot)
+    assert not np.any(bare.dof_frictionloss) and not np.any(bare.dof_damping)
+    m, _ = compile_model(robot, joint_friction=True)
+    np.testing.assert_allclose(m.dof_frictionloss, 0.2)
+    np.testing.assert_allclose(m.dof_damping, 0.003)
+    # a torque below the friction loss barely moves a joint at rest (MuJoCo's friction loss is a
+    # soft constraint: it creeps), where the frictionless joint turns freely; gravity compensated
+    robot.model.armature[:] = 0.195
+    q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.785])
+    G = robot.terms(q, np.zeros(7)).G
+    moved = []
+    for friction in (True, False):
+        plant = MujocoPlant(robot, joint_friction=friction)
+        plant.reset(q)
+        plant.step(G + np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.15], 0.2)
+        moved.append(abs(plant.state().q[6] - q[6]))
+    assert moved[0] < 0.05 * moved[1], moved  # 0.15 N m for 0.2 s: 15 mrad free
+
+
+def test_joint_friction_is_for_the_mujoco_plant_only():
+    scn = load_scenario("fr3_hold")
+    bad = ri.scenarios.loading.Scenario(
+        {**scn.data, "plant": {**scn.section("plant"), "joint_friction": True}}, scn.origin
+    )
+    with pytest.raises(ri.ConfigurationError, match="joint_friction"):
+        build(bad)

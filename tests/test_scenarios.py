@@ -262,3 +262,21 @@ def test_a_shortened_run_settles_over_its_second_half():
 
     full = load_scenario("paper_elastic")
     assert settle_for(full.get("", "settle_time"), 3.0) == full.get("", "settle_time") == 1.5
+
+
+def test_the_robot_s_armature_is_the_controller_s_model_and_the_plant_s():
+    """[robot] armature: the motors' reflected inertia on M's diagonal (a URDF has none)."""
+    from robust_impedance.studies.scenarios.loading import Scenario
+
+    b = ri.build("fr3_hold")
+    np.testing.assert_allclose(b.reference.model.armature, 0.195)
+    np.testing.assert_allclose(b.nominal.model.armature, 0.195)
+    np.testing.assert_allclose(b.plant.model.armature, 0.195)
+    q = b.q0
+    M = b.nominal.terms(q, np.zeros(7)).M
+    bare = ri.load_robot("fr3").terms(q, np.zeros(7)).M
+    np.testing.assert_allclose(np.diag(M) - np.diag(bare), 0.195, atol=0.05)  # the nominal payload adds a little
+    scn = ri.load_scenario("fr3_hold")
+    bad = Scenario({**scn.data, "robot": {**scn.section("robot"), "armature": -0.1}}, scn.origin)
+    with pytest.raises(ri.ConfigurationError, match="armature"):
+        ri.build(bad)

@@ -510,8 +510,7 @@ def load_robot(
 
     Args:
         source: A path to a ``.urdf`` file, one of :data:`EXAMPLE_ROBOTS` (``"panda"``,
-            ``"ur5"``, ...), ``"planar_two_link"`` (the paper's arm, see :func:`paper_arm`), or
-            ``"fr3"`` (the Franka Research 3 of franka_description, bundled: its flange ``link8``).
+            ``"ur5"``, ...), ``"planar_two_link"`` (the paper's arm, :func:`paper_arm`), ``"fr3"`` (bundled).
         frame: End-effector frame (default: the robot's usual tool frame; for a bare URDF, the
             last frame of the model).
         task: Task space (default ``"planar"`` for the two-link arm, ``"pose"`` if the arm has
@@ -539,8 +538,7 @@ def load_robot(
         task = "planar" if task is None else task
         name = "planar_two_link"
     elif src == "fr3":  # the Franka Research 3 (franka_description's URDF, as franka-sim ships it)
-        urdf = str(bundled_urdf("fr3"))
-        default_frame = "link8"
+        urdf, default_frame = str(bundled_urdf("fr3")), "link8"
     elif src in EXAMPLE_ROBOTS:
         rel, default_frame, default_locked = EXAMPLE_ROBOTS[src]
         urdf = str(example_robot_data_dir() / rel)

@@ -36,7 +36,9 @@ from robust_impedance.errors import RunFileError
 CONTROLLERS = ("vsmrc", "vsmrc_no_robust", "nominal")
 
 
-def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None) -> None:
+def _print_metrics(
+    label: str, metrics: dict, axes: list[str], force_axes: list[int] | None = None, where: str = "simulated"
+) -> None:
     def fmt(values, scale=1.0, only=None):
         return ", ".join(
             f"{a}={v * scale:.4g}"
@@ -44,7 +46,7 @@ def _print_metrics(label: str, metrics: dict, axes: list[str], force_axes: list[
             if only is None or i in only
         )
 
-    print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s simulated")
+    print(f"{label}: status {metrics['status']}, {metrics['duration']:.3f} s {where}")
     print(f"  peak |e| [m, rad]:            {fmt(metrics['e_peak'])}")
     print(f"  rms e [m, rad]:               {fmt(metrics['e_rms'])}")
     if metrics.get("force_error_settled"):
@@ -145,7 +147,8 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
             name = run.info.scenario.name if run.info.scenario is not None else "SCENARIO"
             print(f"  note: {note}; `robust-impedance check {name}` prints the full report")
         if len(run) > 1:
-            _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None)
+            where = "on the robot" if run.info.extra.get("robot", {}).get("driver") == "franka" else "simulated"
+            _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None, where)
         if figures is not None and len(run) > 1:
             from robust_impedance.viz.figures import paper_figures, plot_run
 

@@ -87,7 +87,7 @@ def cmd_robot(args: Any) -> int:
     print(f"robust_impedance robot: {scn.name} on {args.franka or 'the scenario plant (simulated)'}", file=sys.stderr)
     try:
         link = _link(args, scn)
-        options = RobotRunOptions(journal=out / f"{stem}.npz")
+        options = RobotRunOptions(journal=out / f"{stem}.npz", progress=False if args.quiet else None)
         run = run_on_robot(scn, link, options, duration=args.duration, check=not args.no_check, say=say)
     except PreflightError as exc:
         print(f"error: {exc}", file=sys.stderr)

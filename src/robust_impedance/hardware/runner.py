@@ -53,12 +53,18 @@ from robust_impedance.errors import ConfigurationError, RobotError, RobustImpeda
 from robust_impedance.hardware.link import RobotLink, RobotReading
 from robust_impedance.loop.envelope import Envelope
 from robust_impedance.loop.record import JOURNAL_EVERY, Recorder, Run, RunInfo, ScenarioInfo
+from robust_impedance.loop.simulation import Progress
 
 #: The per-tick series a robot's run adds to a simulation's (the recorder's ``extra``).
 ROBOT_SERIES = {
     "compute_time": ("the tick's compute time on the control thread (the controller and the envelope)", "s"),
     "success_rate": ("the robot's command success rate over its last cycles (NaN: not reported)", "-"),
 }
+
+
+#: How often the recorder's thread takes the queued ticks [s] (the journal is written every
+#: 0.1 s of robot time: a kill -9 loses at most that and this).
+WRITE_EVERY = 0.01
 
 
 #: Python's thread switch interval during a robot's run [s] (its default is 5 ms: the recorder's
@@ -124,9 +130,10 @@ class RecordWriter(threading.Thread):
     append: no I/O, no kinematics) into the recorder and its journal.
     """
 
-    def __init__(self, recorder: Recorder):
+    def __init__(self, recorder: Recorder, progress: Progress | None = None):
         super().__init__(name="robust_impedance-record", daemon=True)
         self.recorder = recorder
+        self.progress = progress
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self.put = self._queue.put
         self.error: BaseException | None = None
@@ -135,28 +142,41 @@ class RecordWriter(threading.Thread):
         self._t_prev = math.nan
 
     def run(self) -> None:
-        """Append queued ticks until the end marker (None)."""
-        rec = self.recorder
+        """Append the queued ticks every :data:`WRITE_EVERY` seconds until the end marker (None):
+        a batch a wake-up, not a wake-up a tick (each would take the interpreter from the
+        control thread).
+        """
+        get = self._queue.get_nowait
         while True:
-            item = self._queue.get()
-            if item is None:
-                return
-            if self.error is not None:
-                continue
-            reading, tau, diag, compute = item
-            try:
-                if diag is None:  # the controlled stop: the controller's quantities frozen, the error the true one
-                    diag = self._stopping(reading, tau)
-                else:
-                    self._last = diag
-                rec.record(_Tick(reading.t, reading.q, reading.v), tau, reading.F, diag)
-                rec.record_extra((compute, reading.success_rate))
-                self._t_prev = reading.t
-                if rec.journaling and reading.t - self._flushed >= JOURNAL_EVERY:
-                    rec.flush()
-                    self._flushed = reading.t
-            except BaseException as exc:  # noqa: BLE001 - said by close(); the control thread goes on
-                self.error = exc
+            time.sleep(WRITE_EVERY)
+            while True:
+                try:
+                    item = get()
+                except queue.Empty:
+                    break
+                if item is None:
+                    return
+                if self.error is None:
+                    self._write(*item)
+
+    def _write(self, reading: RobotReading, tau: np.ndarray, diag: Diagnostics | None, compute: float) -> None:
+        """One tick into the recorder (the journal every 0.1 s of robot time, the progress line)."""
+        rec = self.recorder
+        try:
+            if diag is None:  # the controlled stop: the controller's quantities frozen, the error the true one
+                diag = self._stopping(reading, tau)
+            else:
+                self._last = diag
+            rec.record(_Tick(reading.t, reading.q, reading.v), tau, reading.F, diag)
+            rec.record_extra((compute, reading.success_rate))
+            self._t_prev = reading.t
+            if self.progress is not None:
+                self.progress.update(reading.t)
+            if rec.journaling and reading.t - self._flushed >= JOURNAL_EVERY:
+                rec.flush()
+                self._flushed = reading.t
+        except BaseException as exc:  # noqa: BLE001 - said by close(); the control thread goes on
+            self.error = exc
 
     def _stopping(self, reading: RobotReading, tau: np.ndarray) -> Diagnostics:
         """A controlled-stop tick's record: the last control tick's with this tick's time, true
@@ -173,6 +193,8 @@ class RecordWriter(threading.Thread):
         """Write what is queued, then stop the thread (the journal stays open: the caller closes it)."""
         self._queue.put(None)
         self.join()
+        if self.progress is not None:
+            self.progress.close()
         if self.error is not None:
             warn(f"the run's record stopped being written: {self.error}", RobustImpedanceWarning)
 
@@ -221,7 +243,7 @@ def run_controller(link: RobotLink, controller: Controller, options: RobotRunOpt
     rec = Recorder(link.robot, _info(link, controller, opts), capacity=ticks, extra=tuple(ROBOT_SERIES))
     if opts.journal is not None:
         rec.journal_to(opts.journal)
-    writer = RecordWriter(rec)
+    writer = RecordWriter(rec, Progress(opts.duration, label="on the robot", enabled=opts.progress))
     switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL)  # the control thread gets the GIL back from the writer within it
     collecting = gc.isenabled()

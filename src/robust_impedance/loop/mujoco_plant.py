@@ -229,14 +229,11 @@ def _axis(model: pin.Model, data: pin.Data, j: int) -> tuple[str, np.ndarray]:
     raise ConfigurationError(f"joint {model.names[j]!r} is neither a pure rotation nor a pure translation")
 
 
-def model_spec(
-    robot: Robot, wall: Any = None, contact: MujocoContact | None = None, joint_friction: bool = False
-) -> Any:
-    """A ``mujoco.MjSpec`` of the robot (its current inertials), with a site ``ee`` at its
-    end-effector frame; with ``contact``, the ``wall`` as a plane geom and the end-effector as a
-    sphere (MuJoCo's contact on); with ``joint_friction``, the URDF's joint friction and damping
-    (``<dynamics friction damping>``, Pinocchio's ``model.friction`` [N m] and ``model.damping``
-    [N m s/rad]) as MuJoCo's friction loss and damping; ``spec.to_xml()`` gives the MJCF.
+def model_spec(robot: Robot, wall: Any = None, contact: MujocoContact | None = None, joint_friction: bool = False):
+    """A ``mujoco.MjSpec`` of the robot (its current inertials), a site ``ee`` at its end-effector
+    frame; with ``contact``, the ``wall`` a plane geom and the end-effector a sphere (MuJoCo's
+    contact on); with ``joint_friction``, the URDF's ``model.friction`` [N m] and ``model.damping``
+    [N m s/rad] as MuJoCo's friction loss and damping. ``spec.to_xml()`` gives the MJCF.
     """
     mj = _mujoco()
     model = robot.model
