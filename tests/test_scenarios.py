@@ -274,8 +274,9 @@ def test_the_robot_s_armature_is_the_controller_s_model_and_the_plant_s():
     np.testing.assert_allclose(b.plant.model.armature, 0.195)
     q = b.q0
     M = b.nominal.terms(q, np.zeros(7)).M
-    bare = ri.load_robot("fr3").terms(q, np.zeros(7)).M
-    np.testing.assert_allclose(np.diag(M) - np.diag(bare), 0.195, atol=0.05)  # the nominal payload adds a little
+    without = b.nominal.copy(model=b.nominal.model.copy())
+    without.model.armature[:] = 0.0
+    np.testing.assert_allclose(M - without.terms(q, np.zeros(7)).M, 0.195 * np.eye(7), atol=1e-12)
     scn = ri.load_scenario("fr3_hold")
     bad = Scenario({**scn.data, "robot": {**scn.section("robot"), "armature": -0.1}}, scn.origin)
     with pytest.raises(ri.ConfigurationError, match="armature"):
