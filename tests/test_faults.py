@@ -197,3 +197,23 @@ def test_bad_faults_are_named():
         ri.run_scenario({**data, "faults": {"sensing_dealy": 1}})
     with pytest.raises(ri.ConfigurationError, match=r"\[faults\] sensing_delay.*integer >= 0"):
         ri.run_scenario({**data, "faults": {"sensing_delay": 1.5}})
+
+
+def test_bounded_noise_never_passes_its_bound_and_fills_it():
+    """noise = "bounded": every noise uniform within ± its value (the guarantee of a set-membership
+    estimator needs a bound; Gaussian noise has none)."""
+    faults = Faults(force_noise=0.5, moment_noise=0.01, position_noise=1e-4, velocity_noise=1e-3, noise="bounded")
+    _, run = _run(faults, "panda_wall", duration=0.6)
+    trans = np.array([a in "xyz" for a in run.info.task_axes])
+    r = run.F_meas - run.F
+    assert np.abs(r[:, trans]).max() <= 0.5 and np.abs(r[:, trans]).max() > 0.49
+    assert np.abs(r[:, ~trans]).max() <= 0.01
+    dq, dv = run.q_meas - run.q, run.v_meas - run.v
+    assert np.abs(dq).max() <= 1e-4 and np.abs(dv).max() <= 1e-3 and np.abs(dv).max() > 0.98e-3
+    assert abs(r[:, trans].std() / (0.5 / math.sqrt(3)) - 1) < 0.05  # uniform: σ = bound / √3
+    assert run.info.faults["noise"] == "bounded"
+    _, gaussian = _run(replace(faults, noise="gaussian"), "panda_wall", duration=0.6)
+    assert np.abs(gaussian.F_meas - gaussian.F)[:, trans].max() > 0.5  # a σ is not a bound
+    assert "noise" not in gaussian.info.faults  # the default, recorded as before
+    with pytest.raises(ri.ConfigurationError, match="noise"):
+        Faults(noise="uniform")

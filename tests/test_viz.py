@@ -248,3 +248,19 @@ def test_a_comparison_replay_stores_each_mesh_once(tmp_path):
     shared, pieces = shared_payloads(window.commands)
     assert [b"".join(shared[p] if isinstance(p, int) else p for p in parts) for parts in pieces] == window.commands
     assert len(page) < 1.25 * one
+
+
+def test_the_narrowing_figure_draws_the_intervals_that_narrowed(tmp_path):
+    from robust_impedance.studies.narrowing import NarrowingHistory
+    from robust_impedance.viz.figures import narrowing_figure
+
+    t = np.array([0.0, 0.1, 0.2])
+    lo = np.array([[0.0, -1.0], [0.5, -1.0], [0.9, -1.0]])
+    hi = np.array([[2.0, 1.0], [1.5, 1.0], [1.1, 1.0]])
+    history = NarrowingHistory(("m", "c"), t, lo, hi, (), np.array([0, 2, 4]))
+    path = narrowing_figure(history, tmp_path / "narrowing.png", truth=np.array([1.0, 0.0]))
+    assert path.is_file() and path.stat().st_size > 5000
+    lo_m, hi_m = history.interval("m")
+    assert lo_m[-1] == 0.9 and hi_m[-1] == 1.1
+    with pytest.raises(Exception, match="no coordinate"):
+        history.interval("I")

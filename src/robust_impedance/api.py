@@ -13,6 +13,7 @@ from robust_impedance.analysis.loop_rate import CheckReport
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.arm.inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
 from robust_impedance.arm.robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
+from robust_impedance.arm.set_membership import SetMembership
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics
 from robust_impedance.controllers.contact_task import ContactTask
 from robust_impedance.controllers.impedance import (
@@ -53,6 +54,7 @@ from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, Scen
 from robust_impedance.loop.simulation import Envelope, Integration, RunOptions, simulate
 from robust_impedance.studies import scenarios
 from robust_impedance.studies.designed import designed_controller
+from robust_impedance.studies.narrowing import NarrowingHistory, narrowing_of_run
 from robust_impedance.studies.scenario_check import certify_scenario, check_scenario
 from robust_impedance.studies.scenarios import build, load_scenario, run_scenario
 from robust_impedance.studies.sweeps import SweepOptions, sweep
@@ -65,6 +67,7 @@ __all__ = [
     "PayloadUncertainty",
     "Rel",
     "Robot",
+    "SetMembership",
     "TaskSpace",
     "Terms",
     "Uncertainty",
@@ -113,12 +116,14 @@ __all__ = [
     # the studies: the loop-rate check and design, scenarios, sweeps
     "CheckReport",
     "DesignConfig",
+    "NarrowingHistory",
     "SweepOptions",
     "build",
     "certify_scenario",
     "check_scenario",
     "designed_controller",
     "load_scenario",
+    "narrowing_of_run",
     "run_scenario",
     "scenarios",
     "sweep",

@@ -20,8 +20,10 @@ The readings of one tick pass through, in this order (each stage only when it is
    at tick k - d; the first reading until then); the force may have its own delay;
 5. a dropped sample: the controller gets the reading it got at the previous tick.
 
-Random faults are drawn from generators seeded by :attr:`Faults.seed`: the noise from one
-stream, the events (drops, late and missed ticks) from another, so a run repeats exactly.
+Every noise is Gaussian (its value a σ), or bounded (``noise = "bounded"``: uniform within ± its
+value, never past it). Random faults are drawn from generators seeded by :attr:`Faults.seed`: the
+noise from one stream, the events (drops, late and missed ticks) from another, so a run repeats
+exactly.
 """
 
 from __future__ import annotations
@@ -74,6 +76,9 @@ class Faults:
         saturate: The arm clips the torque it is given at its URDF effort limits (joints with
             a finite, positive effort), whatever the controller asks.
         seed: Seed of the fault generators.
+        noise: The law of every noise above: ``"gaussian"`` (each value a σ: unbounded) or
+            ``"bounded"`` (each value a bound: uniform within ± it, never past it; what a
+            guarantee that assumes bounded reading errors needs).
     """
 
     force_noise: float | tuple[float, ...] = setting(
@@ -118,6 +123,9 @@ class Faults:
     miss_rate: float = setting(0.0, doc="probability a tick is missed", range="0 to 1", key="faults.miss_rate")
     saturate: bool = setting(False, doc="the arm clips τ at its URDF effort", key="faults.saturate")
     seed: int = setting(0, doc="seed of the fault generators", key="faults.seed")
+    noise: str = setting(
+        "gaussian", doc="the noises' law: gaussian (σ) or bounded (uniform within ± the value)", key="faults.noise"
+    )
 
     def __post_init__(self) -> None:
         def nonneg(name: str, unit: str, upper: float = math.inf) -> None:
@@ -152,6 +160,8 @@ class Faults:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or (name != "seed" and value < 0):
                 raise ConfigurationError(f"faults: {name} must be an integer >= 0, got {value!r}")
+        if self.noise not in ("gaussian", "bounded"):
+            raise ConfigurationError(f"faults: noise must be 'gaussian' or 'bounded', got {self.noise!r}")
         if self.velocity not in ("sensor", "difference"):
             raise ConfigurationError(f"faults: velocity must be 'sensor' or 'difference', got {self.velocity!r}")
         if self.velocity_filter is not None and self.velocity != "difference":
@@ -215,7 +225,10 @@ class Faults:
 
     def to_dict(self) -> dict[str, Any]:
         """The faults as plain JSON values (the run's record keeps them)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        out = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        if out["noise"] == "gaussian":  # the default, as every record before bounded noise had it
+            del out["noise"]
+        return out
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> Faults:
@@ -273,6 +286,7 @@ class Sensing:
         self._sigma_F = sigma if np.any(sigma) else None
         self._bias = None if f.force_bias is None else np.asarray(f.force_bias, dtype=float)
         self._n, self._m = n, m
+        self._bounded = f.noise == "bounded"
         self._dq = max(int(f.sensing_delay), 0)
         self._dF = self._dq if f.force_delay is None else int(f.force_delay)
         self.reset()
@@ -290,13 +304,19 @@ class Sensing:
         self._t_prev = math.nan
         self._last: Measurement | None = None
 
+    def _draw(self, scale: float, size: int) -> np.ndarray:
+        """One noise sample (size,): N(0, scale²), or uniform in ± scale for bounded noise."""
+        if self._bounded:
+            return self._noise.uniform(-scale, scale, size)
+        return self._noise.normal(scale=scale, size=size)
+
     def read(self, truth: Measurement, t: float) -> Measurement:
         """What the controller gets at a tick at time t [s], from the sensors' ``truth``."""
         f = self.faults
         rng = self._noise
         q = truth.q
         if f.position_noise:
-            q = q + rng.normal(scale=f.position_noise, size=self._n)
+            q = q + self._draw(f.position_noise, self._n)
         if f.position_resolution is not None:
             q = np.round(q / f.position_resolution) * f.position_resolution
         dt = t - self._t_prev
@@ -312,12 +332,13 @@ class Sensing:
             v = truth.v
         self._q_prev = q
         if f.velocity_noise:
-            v = v + rng.normal(scale=f.velocity_noise, size=self._n)
+            v = v + self._draw(f.velocity_noise, self._n)
         F = truth.F
         if self._bias is not None:
             F = F + self._bias
         if self._sigma_F is not None:
-            F = F + rng.normal(size=self._m) * self._sigma_F
+            unit = rng.uniform(-1.0, 1.0, self._m) if self._bounded else rng.normal(size=self._m)
+            F = F + unit * self._sigma_F
         if f.force_filter is not None:
             if self._F_filtered is None or not dt > 0:
                 F = F.copy() if self._F_filtered is None else self._F_filtered

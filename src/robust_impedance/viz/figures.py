@@ -11,6 +11,7 @@ import numpy as np
 from robust_impedance.controllers.contact_task import PHASES
 from robust_impedance.errors import MissingExtraError
 from robust_impedance.loop.simulation import Run
+from robust_impedance.studies.narrowing import NarrowingHistory
 
 
 def _plt():
@@ -218,3 +219,31 @@ def comparison_figure(runs: dict[str, Run], outdir: str | Path, name: str = "com
                            label=_PLANT_STYLES.get(p, ("-", p))[1]) for p in plants]  # fmt: skip
     axes[0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     return _save(fig, out / f"{name}.png")
+
+
+def narrowing_figure(
+    history: NarrowingHistory, path: str | Path, truth: np.ndarray | None = None, names: list[str] | None = None
+) -> Path:
+    """The narrowed box's intervals along a run (docs/derivations.md D25), one panel per
+    coordinate (``names``: default those that narrowed), the true value dashed when known.
+    """
+    plt = _plt()
+    prior_lo, prior_hi = history.lo[0], history.hi[0]
+    shown = names or [
+        n
+        for i, n in enumerate(history.names)
+        if history.hi[-1, i] - history.lo[-1, i] < 0.999 * (prior_hi[i] - prior_lo[i])
+    ]
+    shown = shown or list(history.names[:1])
+    fig, axes = plt.subplots(len(shown), 1, figsize=(6, 1.0 + 1.6 * len(shown)), squeeze=False)
+    for ax, name in zip(axes[:, 0], shown, strict=True):
+        i = history.names.index(name)
+        ax.fill_between(history.t, history.lo[:, i], history.hi[:, i], step="post", alpha=0.35, label="narrowed box")
+        if truth is not None:
+            ax.axhline(float(truth[i]), ls="--", color="k", lw=1, label="the plant's")
+        ax.set(ylabel=name)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set(xlabel="time [s]")
+    axes[0, 0].set_title("the box narrowed by what the arm does")
+    return _save(fig, Path(path))

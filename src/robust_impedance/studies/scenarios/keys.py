@@ -318,6 +318,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "miss_rate": _derived(Faults, "miss_rate", "probability"),
         "saturate": _derived(Faults, "saturate", "bool"),
         "seed": _derived(Faults, "seed", "integer"),
+        "noise": _derived(Faults, "noise", "string", choices=("gaussian", "bounded")),
     },
     "sweep": {
         "samples": Key("index", 16, doc="interior (Sobol) samples of the box", param=(_SWEEP, "samples")),
