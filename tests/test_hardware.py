@@ -270,3 +270,12 @@ def test_the_franka_page_s_python_block_runs() -> None:
     blocks = re.findall(r"^```python\n(.*?)^```", page, re.S | re.M)
     assert len(blocks) == 1
     exec(compile(blocks[0], "docs/franka.md", "exec"), {})  # noqa: S102 - the page's example, as written
+
+
+def test_a_tick_too_slow_for_the_cycle_is_refused_on_a_real_time_link() -> None:
+    from robust_impedance.hardware.preflight import TickTiming, check_timing
+
+    check_timing(TickTiming(3e-5, 8e-5, 1.2e-4, 2e-4, 1990), 1e-3)  # this host's, alone: passes
+    with pytest.raises(PreflightError, match="p99.9 is 600 µs"):
+        check_timing(TickTiming(3e-5, 4e-4, 6e-4, 9e-4, 1990), 1e-3)
+    assert ri.FrankaLink.realtime and not SimulatedLink.realtime

@@ -58,11 +58,15 @@ class RobotLink(ABC):
         m: Task coordinates.
         period: The robot's cycle [s].
         name: The driver's name, for the record (``"franka"``, ``"simulated"``).
+        realtime: Whether the robot keeps its cycle whatever the host does (a real arm: a tick
+            the host computes late is a missed cycle, so the pre-flight refuses a slow host); a
+            simulated one waits for the host.
     """
 
     robot: Robot
     period: float
     name: str = "robot"
+    realtime: bool = True
 
     @property
     def n(self) -> int:

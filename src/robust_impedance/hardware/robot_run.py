@@ -39,8 +39,8 @@ def run_on_robot(
     is replaced by it), the robot's torque and torque-rate limits made the controller's, the
     controller designed there, its gains checked on the robot's model (refused, with the report,
     when the check fails: :class:`~robust_impedance.hardware.preflight.PreflightError`), the tick's
-    compute time measured on this host (refused past half the cycle at its p99.9). ``check=False``
-    overrides both refusals (said in the record).
+    compute time measured on this host (refused past half the cycle at its p99.9 on a real-time
+    link: :attr:`RobotLink.realtime`). ``check=False`` overrides both refusals (said in the record).
 
     Args:
         scenario: A shipped name, a path or a :class:`Scenario` (its ``[robot]`` the URDF the robot is).
@@ -71,7 +71,7 @@ def run_on_robot(
         f"  tick on this host: p50 {1e6 * timing.p50:.1f} µs, p99.9 {1e6 * timing.p99_9:.1f} µs "
         f"({timing.samples} ticks)"
     )
-    if check:
+    if check and link.realtime:  # a simulated link waits for the host: nothing to miss
         check_timing(timing, link.period)
     opts = RobotRunOptions() if options is None else options
     duration = float(scn.get("", "duration")) if duration is None else float(duration)

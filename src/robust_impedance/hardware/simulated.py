@@ -37,6 +37,7 @@ class SimulatedLink(RobotLink):
     """
 
     name = "simulated"
+    realtime = False  # it waits for the host: the pre-flight times the tick and says it, refuses nothing
 
     def __init__(
         self,
