@@ -167,7 +167,7 @@ class FrankaLink(RobotLink):
             raise ConfigurationError(
                 f"force must be 'estimate' or a callable force(q) -> wrench (6,), got {force!r:.80}"
             )
-        self.host, self.robot, self.realtime = host, robot, realtime
+        self.host, self.robot, self.realtime_config = host, robot, realtime
         self.load = load
         self.collision = collision or CollisionThresholds()
         self.force_source = force
@@ -337,7 +337,7 @@ class FrankaLink(RobotLink):
         sensors = {
             "force": "O_F_ext_hat_K" if self.force_source == "estimate" else "user sensor",
             "collision": self.collision.to_dict(),
-            "realtime": self.realtime,
+            "realtime": self.realtime_config,
             "load_mass": 0.0 if self.load is None else float(self.load.mass),
             "notes": list(self.notes),
             "rate_clamped_commands": int(self.rate_clamped),
