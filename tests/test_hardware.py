@@ -279,3 +279,23 @@ def test_a_tick_too_slow_for_the_cycle_is_refused_on_a_real_time_link() -> None:
     with pytest.raises(PreflightError, match="p99.9 is 600 µs"):
         check_timing(TickTiming(3e-5, 4e-4, 6e-4, 9e-4, 1990), 1e-3)
     assert ri.FrankaLink.realtime and not SimulatedLink.realtime
+
+
+def test_a_simulated_link_s_readings_go_through_the_scenario_s_faults() -> None:
+    from robust_impedance.loop.faults import Faults
+
+    b = ri.build("fr3_hold")
+    b.run_plant.reset(b.q0, b.v0, 0.0)
+    link = SimulatedLink(b.run_plant, b.controller.period, faults=Faults(sensing_delay=2))
+    truth = [link.begin().q]
+    readings = []
+    tau = b.reference.terms(b.q0, np.zeros(7)).G * 0.9  # the arm sags: each tick's q differs
+    for _ in range(6):
+        link.write(tau)
+        readings.append(link.read().q)
+        truth.append(b.run_plant.state().q.copy())
+    for k in range(2, 6):
+        np.testing.assert_array_equal(readings[k], truth[k - 1])  # reading k+1 is the state at k-1
+    assert not np.array_equal(truth[3], truth[1])
+    with pytest.raises(ri.ConfigurationError, match="faults"):
+        SimulatedLink(b.run_plant, 1e-3, faults={"sensing_delay": 2})

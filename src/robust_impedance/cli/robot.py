@@ -23,7 +23,9 @@ def add_robot_parser(sub: Any) -> None:
     where = sp.add_mutually_exclusive_group(required=True)
     where.add_argument("--franka", metavar="HOST", default=None, help="the FR3's address (libfranka, port 1337)")
     where.add_argument(
-        "--simulated", action="store_true", help="the scenario's own plant behind the robot seam (a dry run)"
+        "--simulated",
+        action="store_true",
+        help="the scenario's own plant behind the robot seam, its readings through the scenario's [faults] (a dry run)",
     )
     sp.add_argument("--duration", type=float, default=None, help="control time [s] (default: the scenario's)")
     sp.add_argument("--urdf", default=None, help="the URDF the robot is (default: the scenario's [robot] source)")
@@ -60,7 +62,7 @@ def _link(args: Any, scn: Any) -> Any:
 
     b = build(scn)
     b.run_plant.reset(b.q0, b.v0, 0.0)
-    return SimulatedLink(b.run_plant, b.controller.period)
+    return SimulatedLink(b.run_plant, b.controller.period, faults=b.options.faults)  # the readings' faults
 
 
 def cmd_robot(args: Any) -> int:

@@ -2,7 +2,9 @@
 driven as a robot is (its clock the plant's, one period a cycle), for tests and for a dry run of
 a robot's scenario before the robot (docs/franka.md).
 
-The torque written in a cycle is held over the next period (as a robot's is). Cycles can be
+The torque written in a cycle is held over the next period (as a robot's is). The readings may
+pass through a scenario's ``[faults]`` readings path (noise, bias, filters, delays, drops:
+:class:`~robust_impedance.loop.faults.Sensing`), which a robot has of its own. Cycles can be
 missed on purpose (``missed``: the cycle's reading comes one period late, the torque held over
 both) and the robot's stop can be raised on purpose (``stop_at``: a
 :class:`~robust_impedance.errors.RobotError` from :meth:`SimulatedLink.read` at that time), to
@@ -19,6 +21,7 @@ import numpy as np
 from robust_impedance._checks import as_vector
 from robust_impedance.errors import ConfigurationError, RobotError
 from robust_impedance.hardware.link import RobotLink, RobotReading
+from robust_impedance.loop.faults import Faults, Sensing
 from robust_impedance.loop.plants import Plant
 from robust_impedance.loop.record import PlantInfo
 
@@ -34,6 +37,8 @@ class SimulatedLink(RobotLink):
         stop_at: (t [s], error): the robot stops the motion at t (``error`` raised from
             :meth:`read`; once).
         success_rate: What the readings report as the command success rate.
+        faults: What the readings go through (the torque's path and the ticks' timing are the
+            seam's own: missed cycles above); None: the plant's readings as they are.
     """
 
     name = "simulated"
@@ -47,6 +52,7 @@ class SimulatedLink(RobotLink):
         missed: Collection[int] = (),
         stop_at: tuple[float, RobotError] | None = None,
         success_rate: float = 1.0,
+        faults: Faults | None = None,
     ):
         if not isinstance(plant, Plant):
             raise ConfigurationError(f"plant must be a robust_impedance Plant, got {type(plant).__name__}")
@@ -65,9 +71,14 @@ class SimulatedLink(RobotLink):
         self._moving = False
         self.recoveries = 0
         self.finished = False
+        if faults is not None and not isinstance(faults, Faults):
+            raise ConfigurationError(f"faults must be a Faults (or None), got {type(faults).__name__}")
+        self._sensing = Sensing(faults, plant) if faults is not None and faults.senses else None
 
     def _reading(self) -> RobotReading:
         meas = self.plant.sense()
+        if self._sensing is not None:
+            meas = self._sensing.read(meas, self.plant.t)
         return RobotReading(self.plant.t, meas.q.copy(), meas.v.copy(), meas.F.copy(), self.success_rate)
 
     def state(self) -> RobotReading:
@@ -80,6 +91,8 @@ class SimulatedLink(RobotLink):
         self._cycle = 0
         self._moving = True
         self.finished = False
+        if self._sensing is not None:
+            self._sensing.reset()  # the readings' path starts with the motion (its delays empty)
         return self._reading()
 
     def read(self) -> RobotReading:
