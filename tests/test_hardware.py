@@ -54,7 +54,8 @@ def test_a_hold_behind_the_seam_completes_with_a_controlled_stop_and_its_timing(
     assert timing["on_time"] == 1.0 and timing["compute_p99_9"] > 0
     assert np.isfinite(run.series["compute_time"][:301]).all()
     assert np.all(np.isfinite(run.e)) and np.abs(run.e[:301, :3]).max() < 1e-3
-    assert np.abs(run.e[301:, :3]).max() < 1e-2  # the joint hold, on the plant's unknown payload
+    assert np.abs(run.e[301:, :3]).max() < 1e-6  # the joint hold: the last correction frozen, no sag
+    assert "the robot's clock" in run.info.extra["stop"][0]
     assert any("controlled stop" in note for note in run.info.extra["stop"])
     assert run.info.extra["preflight"]["checked"] is True
 
@@ -74,6 +75,10 @@ def test_leaving_the_envelope_is_a_controlled_stop_with_its_reason() -> None:
     link = _link("fr3_move")
     run = run_on_robot(scn, link, RobotRunOptions(), duration=2.0, say=_quiet)
     assert run.status == "left_envelope" and "left the envelope" in run.info.error and "torque" in run.info.error
+    assert "the robot's clock" in run.info.extra["stop"][0]  # the run's notes kept through the stop
+    # the breach is at the first tick, before any torque was written: the blend starts from the zero
+    # torque the plant holds (not from the law's τ, 31 N m on joint 2), 1/200 of the way to the hold
+    assert np.abs(run.tau[1]).max() < 0.5
     assert link.finished  # motion_finished sent after the hold
 
 
@@ -299,3 +304,29 @@ def test_a_simulated_link_s_readings_go_through_the_scenario_s_faults() -> None:
     assert not np.array_equal(truth[3], truth[1])
     with pytest.raises(ri.ConfigurationError, match="faults"):
         SimulatedLink(b.run_plant, 1e-3, faults={"sensing_delay": 2})
+
+
+def test_the_robot_s_limits_are_the_controller_s_where_tighter_joint_by_joint() -> None:
+    from robust_impedance.hardware.link import RobotReading
+    from robust_impedance.hardware.preflight import at_robot_start
+
+    scn = ri.load_scenario("fr3_hold")
+    own = Scenario(
+        {**scn.data, "controller": {**scn.data["controller"], "torque_limit": [50, 90, 50, 90, 5, 20, 5]}}, scn.origin
+    )
+    start = RobotReading(0.0, np.zeros(7), np.zeros(7), np.zeros(6))
+    ctl = at_robot_start(own, start, ((87.0,) * 4 + (12.0,) * 3, 500.0)).data["controller"]
+    assert ctl["torque_limit"] == [50.0, 87.0, 50.0, 87.0, 5.0, 12.0, 5.0]
+    assert ctl["torque_rate_limit"] == [500.0] * 7  # the scenario's 1000, the robot's 500
+    urdf = at_robot_start(scn, start, ((87.0,) * 4 + (12.0,) * 3, None)).data["controller"]
+    assert urdf["torque_limit"] == [87.0] * 4 + [12.0] * 3 and urdf["torque_rate_limit"] == 1000.0
+
+
+def test_a_contact_task_through_the_seam_ends_with_its_outcome() -> None:
+    """An arm, a surface and a task the robot issue did not name: panda_touch behind the seam."""
+    b = ri.build("panda_touch")
+    b.run_plant.reset(b.q0, b.v0, 0.0)
+    run = run_on_robot("panda_touch", SimulatedLink(b.run_plant, b.controller.period), RobotRunOptions(), say=_quiet)
+    assert run.status == "completed" and run.info.extra["task_outcome"] == "done"
+    cut = run_on_robot("panda_touch", _link("panda_touch"), RobotRunOptions(), duration=1.0, say=_quiet)
+    assert cut.status == "unfinished" and cut.info.extra["task_outcome"] != "done"  # not "completed"

@@ -114,6 +114,7 @@ class SetMembership:
         self._rows: list[np.ndarray] = []
         self._rhs: list[np.ndarray] = []
         self._start: tuple[np.ndarray, float] | None = None  # Y_p at the window's start, its time
+        self._arm_start = np.zeros(n)  # the armature's momentum there
         self._last: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None  # t, Y_h, τ, JᵀF
         self._integral = np.zeros((n, 10 * n))  # ∫ Y_h dt so far in the window
         self._impulse = np.zeros(n)  # T Σ τ - ∫ Jᵀ F dt so far

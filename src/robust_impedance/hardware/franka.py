@@ -257,9 +257,7 @@ class FrankaLink(RobotLink):
             self._sent, self._last = np.zeros(7), np.zeros(7)
             self._control = self._robot.start_torque_control()
             state, _ = self._control.readOnce()
-        except RobotError:
-            raise
-        except ConfigurationError:
+        except (RobotError, ConfigurationError):
             raise
         except Exception as exc:  # noqa: BLE001
             raise robot_error(exc) from exc

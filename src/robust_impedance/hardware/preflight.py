@@ -62,11 +62,19 @@ def at_robot_start(scn: Scenario, start: RobotReading, limits: tuple[Any, float 
     data["initial"] = {"q": [float(x) for x in start.q]}
     if limits is not None:
         effort, rate = limits
+        n = len(effort)
         ctl = dict(data.get("controller", {}))
-        ctl["torque_limit"] = [float(x) for x in effort]
-        given = ctl.get("torque_rate_limit")
+        given = ctl.get("torque_limit", "urdf")
+        tighter = np.asarray(effort, dtype=float)
+        if not isinstance(given, str) and given is not None:  # the scenario's own numbers, where tighter
+            tighter = np.minimum(np.broadcast_to(np.asarray(given, dtype=float), (n,)), tighter)
+        ctl["torque_limit"] = tighter.tolist()  # "urdf" and "none" give way to the robot's own
         if rate is not None:
-            ctl["torque_rate_limit"] = float(rate) if given is None else float(np.minimum(given, rate).max())
+            given_rate = ctl.get("torque_rate_limit")
+            both = (
+                rate if given_rate is None else np.minimum(np.broadcast_to(np.asarray(given_rate, float), (n,)), rate)
+            )
+            ctl["torque_rate_limit"] = np.broadcast_to(np.asarray(both, dtype=float), (n,)).tolist()
         data["controller"] = ctl
     return Scenario(data, scn.origin)
 

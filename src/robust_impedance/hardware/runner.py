@@ -53,7 +53,7 @@ from robust_impedance.errors import ConfigurationError, RobotError, RobustImpeda
 from robust_impedance.hardware.link import RobotLink, RobotReading
 from robust_impedance.loop.envelope import Envelope
 from robust_impedance.loop.record import JOURNAL_EVERY, Recorder, Run, RunInfo, ScenarioInfo
-from robust_impedance.loop.simulation import Progress
+from robust_impedance.loop.simulation import Progress, task_ended
 
 #: The per-tick series a robot's run adds to a simulation's (the recorder's ``extra``).
 ROBOT_SERIES = {
@@ -209,7 +209,6 @@ class _Ending:
     tau: np.ndarray | None = None
     robot_error: RobotError | None = None
     notes: list[str] = field(default_factory=list)
-    stop_tick: bool = False
     t_robot: float = 0.0
 
 
@@ -267,7 +266,7 @@ def run_controller(link: RobotLink, controller: Controller, options: RobotRunOpt
             rec.close_journal()
         except RobustImpedanceError as exc:
             warn(f"the run's journal was not completed: {exc}", RobustImpedanceWarning)
-    return _finished(rec, ending)
+    return _finished(rec, ending, controller)
 
 
 def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put) -> _Ending:
@@ -289,7 +288,8 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
     leaves = (opts.envelope or Envelope()).checker(link.robot, controller, reading.t, opts.duration)
     compute, clock = controller.compute, time.perf_counter
     t_end = reading.t + opts.duration - 0.5 * link.period
-    tau = np.zeros(link.n)
+    applied = link.applied(reading)
+    tau = sent = np.zeros(link.n) if applied is None else applied  # what the robot holds: the stop blends from it
     try:
         while True:
             c0 = clock()
@@ -302,22 +302,24 @@ def _control(link: RobotLink, controller: Controller, opts: RobotRunOptions, put
                 breach = leaves(diag.e, tau_cmd, reading.q, reading.v, reading.F, diag.F_d)
             put((reading, tau, diag, clock() - c0))
             if breach:
-                ending = _Ending("left_envelope", f"left the envelope at t = {reading.t:.4f} s: {breach}")
-                tau = diag.tau_cmd if np.all(np.isfinite(tau)) else np.zeros(link.n)
+                ending.status, ending.reason = "left_envelope", f"left the envelope at t = {reading.t:.4f} s: {breach}"
                 break
             if reading.t >= t_end:
+                sent = tau
                 break
             link.write(tau)
+            sent = tau
             reading = link.read()
             reading = reading._replace(t=reading.t - t_robot)
     except KeyboardInterrupt:
-        ending = _Ending("interrupted", f"stopped by Ctrl-C at t = {reading.t:.4f} s")
+        ending.status, ending.reason = "interrupted", f"stopped by Ctrl-C at t = {reading.t:.4f} s"
     except RobotError as exc:
-        stopped = _Ending("robot_stopped", f"at t = {reading.t:.4f} s: {exc.reason}", reading, tau, exc)
-        stopped.notes, stopped.t_robot = ending.notes, t_robot
-        return stopped
-    ending.reading, ending.tau = reading, np.where(np.isfinite(tau), tau, 0.0)
-    ending.t_robot = t_robot
+        ending.status, ending.reason, ending.robot_error = (
+            "robot_stopped",
+            f"at t = {reading.t:.4f} s: {exc.reason}",
+            exc,
+        )
+    ending.reading, ending.tau, ending.t_robot = reading, np.asarray(sent, dtype=float), t_robot
     return ending
 
 
@@ -394,7 +396,6 @@ def _controlled_stop(link: RobotLink, controller: Controller, opts: RobotRunOpti
         ending.notes.append(f"the robot stopped the motion during the controlled stop: {exc.reason}")
         ending.notes.append(f"recovery: {_recover(link)}")
     ending.notes.append(f"controlled stop: {reading.t - t_stop:.3f} s to the joint hold (bandwidth {w:g} rad/s)")
-    ending.stop_tick = True
     return ending
 
 
@@ -442,8 +443,8 @@ def timing_summary(run: Run, period: float) -> dict[str, float]:
     return out
 
 
-def _finished(rec: Recorder, ending: _Ending) -> Run:
-    run = rec.run(ending.status if ending.status != "robot_stopped" else "robot_stopped", ending.reason)
+def _finished(rec: Recorder, ending: _Ending, controller: Controller) -> Run:
+    run = task_ended(rec.run(ending.status, ending.reason), controller)  # a contact task's outcome, as a simulation's
     period = float(run.info.extra.get("robot", {}).get("period", run.info.controller.period))
     extra = {**run.info.extra, "timing": timing_summary(run, period), "stop": ending.notes}
     extra["robot"] = {**extra.get("robot", {}), "t0": ending.t_robot}
