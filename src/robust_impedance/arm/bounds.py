@@ -35,6 +35,7 @@ bilinear map).
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -473,6 +474,74 @@ class Uncertainty:
     def has_disturbance(self) -> bool:
         """Whether a disturbance bound δf̃ was given."""
         return self._disturbance is not None
+
+    # ------------------------------------------------------------------ a narrowed box
+    def narrowed(self, lo: npt.ArrayLike, hi: npt.ArrayLike) -> Uncertainty:
+        """The same uncertainty on the sub-box [lo, hi] of its coordinates (k,) each (the
+        set-membership estimator's narrowed box, docs/derivations.md D25): its nominal point
+        the sub-box's centre, its bounds, vertices and samples the sub-box's, the same
+        reference arm, disturbance bound and parameterization; its physical box narrowed as
+        :meth:`physical_box` says.
+
+        Raises:
+            ConfigurationError: not (k,) each, not finite, reversed, or not inside this box.
+        """
+        k = len(self.names)
+        try:
+            a, b = (np.asarray(x, dtype=float).reshape(-1) for x in (lo, hi))
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"a narrowed box is (lo, hi), {k} numbers each") from None
+        if a.shape != (k,) or b.shape != (k,) or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+            raise ConfigurationError(f"a narrowed box is (lo, hi), {k} finite numbers each ({', '.join(self.names)})")
+        slack = 1e-9 * np.maximum(1.0, np.abs(self.hi - self.lo))
+        if np.any(a > b) or np.any(a < self.lo - slack) or np.any(b > self.hi + slack):
+            bad = [self.names[i] for i in np.flatnonzero((a > b) | (a < self.lo - slack) | (b > self.hi + slack))]
+            raise ConfigurationError(f"the narrowed box must be a sub-box of this one; not so on {', '.join(bad)}")
+        out = copy.copy(self)
+        out.lo, out.hi = np.maximum(a, self.lo), np.minimum(b, self.hi)
+        out.center = 0.5 * (out.lo + out.hi)
+        out.dl, out.dh = out.lo - out.center, out.hi - out.center
+        plo, phi = self.physical_box(out.lo, out.hi)
+        items, at, start = [], 0, 0
+        for it in self.items:
+            width, ph = len(it.names), it.physical
+            if ph is not None:
+                kk = len(ph.names)
+                ph = ph._replace(lo=plo[at : at + kk].copy(), hi=phi[at : at + kk].copy())
+                at += kk
+            items.append(it._replace(lo=out.lo[start : start + width], hi=out.hi[start : start + width], physical=ph))
+            start += width
+        out.items = items
+        out._evaluator = out.regressor_model()
+        return out
+
+    def physical_box(self, lo: npt.ArrayLike, hi: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """The physical box (one interval per :attr:`physical_names`) of a sub-box [lo, hi] of
+        the coordinates: sound, never wider than the stated physical box. A coordinate that is
+        a physical parameter itself (a mass; an inertia coordinate of a fixed-COM body) takes
+        its sub-box interval; a body's mass in the dynamic hull takes the hull's mass
+        coordinate; the others (a COM or an inertia seen only through the hull's products)
+        keep their stated intervals.
+        """
+        a, b = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        plo, phi = self.physical_lo.copy(), self.physical_hi.copy()
+        index = {name: i for i, name in enumerate(self.names)}
+        at, start = 0, 0
+        for it in self.items:
+            ph = it.physical
+            if ph is None:
+                start += len(it.names)
+                continue
+            for j, name in enumerate(ph.names):
+                own = index.get(f"{it.label}.{name}")
+                if own is None and name == "mass" and it.names and it.names[0] != "mass":
+                    own = start  # the dynamic hull: its first coordinate is the mass
+                if own is not None:
+                    plo[at + j] = max(plo[at + j], a[own])
+                    phi[at + j] = min(phi[at + j], b[own])
+            at += len(ph.names)
+            start += len(it.names)
+        return plo, phi
 
 
 def paper_uncertainty(robot: Robot, parameterization: str = "dynamic") -> Uncertainty:

@@ -673,9 +673,7 @@ class Controller(ABC):
 
     @property
     def sign_axes(self) -> tuple[int, ...]:
-        """Task axes whose switching has no linear region (a zero boundary layer: the sign
-        function), which no linearisation certifies; none here.
-        """
+        """Task axes of a switching with no linear region (a zero layer), which no linearisation certifies: none."""
         return ()
 
     def describe(self) -> ControllerInfo:
@@ -683,6 +681,10 @@ class Controller(ABC):
         force axes (a subclass adds its reaching bound and parameters).
         """
         return self._info()
+
+    def run_extra(self) -> dict[str, Any]:
+        """What the record keeps of the run beyond :meth:`describe` (``info.extra``, JSON): none here."""
+        return {}
 
     def _info(self, reaching: ReachingBound | None = None, **parameters: Any) -> ControllerInfo:
         layer = self.boundary_layer

@@ -525,6 +525,9 @@ def task_ended(run: Run, controller: Controller) -> Run:
     duration ("completed") whose task did not end ``"done"`` becomes ``"unfinished"``, with the
     outcome as its error (another status stays). A hand-written loop may call it.
     """
+    kept = controller.run_extra()  # what the controller keeps of the run (a narrowing's box, D26)
+    if kept:
+        run = Run(run.series, info=replace(run.info, extra={**run.info.extra, **kept}))
     task, state = controller.task, controller.state.task
     if task is None or state is None:
         return run

@@ -11,7 +11,7 @@ import itertools
 import math
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ from robust_impedance.controllers.impedance import (
     DesiredImpedance,
     compensator_gains,
 )
+from robust_impedance.controllers.narrowing import NarrowingConfig, NarrowingController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.certificate import Certificate, box_plants
 from robust_impedance.loop.environments import (
@@ -289,6 +290,8 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         raise scn.error("[simulation]", str(exc)) from None
     options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
     _settle_above_noise(ctl, faults, reference)
+    if scn.get("uncertainty", "narrow"):
+        ctl = _narrowing(scn, kind, ctl, imp, unc, env, q0, v0)
     outside = outside_certified(ctl, true_plant)
     if outside:
         warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning)
@@ -296,6 +299,37 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         scn, reference, nominal, true_plant, unc, imp, gains, ctl, env, q0, v0, sim, run_plant, options, integrator,
         tuple(left_out),
     )  # fmt: skip
+
+
+def _narrowing(
+    scn: Scenario, kind: str, prior: Controller, imp: DesiredImpedance, unc: Uncertainty | None,
+    env: Environment, q0: np.ndarray, v0: np.ndarray,
+) -> Controller:  # fmt: skip
+    """``[uncertainty] narrow = true``: the controller whose gains follow the narrowed box
+    (:class:`~robust_impedance.controllers.narrowing.NarrowingController`, docs/derivations.md
+    D26); each narrowed box's controller is the scenario's own (its design and certificate, or
+    its hand gains) on that box, certified whole, about its centre.
+    """
+    if unc is None:
+        raise scn.error("[uncertainty] narrow", "narrows a box: state one ([uncertainty] bodies or payloads)")
+    if kind not in ("vsmrc",):
+        raise scn.error("[uncertainty] narrow", f"the gains that follow the box are VSMRC's, not {kind!r}")
+    section = scn.section("uncertainty")
+    given = {f.name: section[f"narrow_{f.name}"] for f in fields(NarrowingConfig) if f"narrow_{f.name}" in section}
+    try:
+        config = NarrowingConfig(**given, age=reading_ages(scn)[1])
+    except ConfigurationError as exc:
+        raise scn.error("[uncertainty] narrow", str(exc)) from None
+
+    def designer(box: Uncertainty) -> Controller:
+        certify = {n: [float(a), float(b)] for n, a, b in zip(box.names, box.lo, box.hi, strict=True)}
+        section = {**scn.section("controller"), "certify": certify}
+        if config.variation is not None and "design_rate_sigmas" not in section:  # the noise kept in check
+            section.setdefault("design_variation", config.variation)
+        data = {**scn.data, "controller": section}
+        return _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, q0, v0, prior.task)[0]
+
+    return NarrowingController(prior, unc, designer, config)  # type: ignore[return-value]
 
 
 def _run_plant(

@@ -5,6 +5,7 @@ designs (the same inputs give the same design without the sizing run).
 from __future__ import annotations
 
 import json
+import math
 from collections import OrderedDict
 from typing import Any
 
@@ -129,17 +130,28 @@ def _landing_cause(
 def _rate_fit(scn: Scenario, nominal: Robot, rate: Any) -> tuple[np.ndarray, float, np.ndarray, float] | None:
     """``design_rate_sigmas``' fit of the gains to the torque-rate limit: (the limit (n,)
     [N m/s], the [faults]' velocity noise [rad/s] and force noise per task axis (m,), the σ
-    count); None without the key, a rate limit or noise.
+    count); None without the key, a rate limit or noise. ``design_variation`` (a budget on the
+    torque's total variation a second) fits the same way (:data:`VARIATION_SIGMAS`); bounded noise's
+    σ is its bound / √3.
     """
-    sigmas = scn.get("controller", "design_rate_sigmas")
+    sigmas, variation = scn.get("controller", "design_rate_sigmas"), scn.get("controller", "design_variation")
     limit = rate_limit(nominal, rate)
+    if variation is not None:  # the noise's total variation a second: 1.25 σ of its step a tick (E|Δτ| ≈ 0.8 σ)
+        limit, sigmas = np.full(nominal.n, float(variation)), VARIATION_SIGMAS
     faults = _faults(scn)
     if sigmas is None or limit is None or faults is None:
         return None
-    sigma_F = faults.force_sigmas(nominal.task.translational)
+    law = 1.0 / math.sqrt(3.0) if faults.noise == "bounded" else 1.0  # uniform within ±b: σ = b / √3
+    sigma_F = law * faults.force_sigmas(nominal.task.translational)
     if not (faults.velocity_noise > 0 or np.any(sigma_F > 0)):
         return None
-    return limit, float(faults.velocity_noise), sigma_F, float(sigmas)
+    return limit, law * float(faults.velocity_noise), sigma_F, float(sigmas)
+
+
+#: The σ count of the per-tick torque step that ``design_variation`` fits to the budget a tick:
+#: the noise's torque total variation a second is E|Δτ| / T ≈ 0.8 σ / T, so 1.25 σ within the
+#: budget × T keeps it within the budget (docs/derivations.md D22).
+VARIATION_SIGMAS = 1.25
 
 
 #: How many designs (``design = "auto"``) a process keeps (:func:`design_key`).
@@ -162,7 +174,8 @@ def design_key(scn: Scenario, kind: str) -> str:
     kept: dict[str, Any] = {k: v for k, v in data.items() if k not in skip}
     plant, faults = data.get("plant") or {}, data.get("faults") or {}
     kept["plant"] = {k: plant[k] for k in ("engine", "contact", "mujoco_contact") if k in plant}
-    rate_fit = "design_rate_sigmas" in (data.get("controller") or {})  # the design then reads the noise
+    ctl = data.get("controller") or {}
+    rate_fit = "design_rate_sigmas" in ctl or "design_variation" in ctl  # the design then reads the noise
     noise = ("force_noise", "moment_noise", "velocity_noise") if rate_fit else ()
     kept["faults"] = {k: faults[k] for k in ("sensing_delay", "force_delay", *noise) if k in faults}
     return json.dumps([kind, str(scn.origin), kept], sort_keys=True, default=repr)

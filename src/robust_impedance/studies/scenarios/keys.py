@@ -16,6 +16,7 @@ from typing import Any
 from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.controllers.contact_task import ContactTask
 from robust_impedance.controllers.impedance import compensator_gains
+from robust_impedance.controllers.narrowing import NarrowingConfig
 from robust_impedance.controllers.references import MinimumJerk
 from robust_impedance.controllers.vsmrc_config import VSMRCConfig
 from robust_impedance.errors import ConfigurationError
@@ -130,6 +131,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "payloads": Key("tables", None, doc="payload intervals: frame, mass, com, inertia"),
         "disturbance": Key("numbers", None, "N m", "bound δf̃ per joint"),
         "nominal": Key("table", None, doc="parameter -> the controller's nominal value"),
+        "narrow": Key("bool", False, doc="narrow the box along the run and let the gains follow it (D25, D26)"),
+        **{
+            f"narrow_{name}": _derived(NarrowingConfig, name, kind)
+            for name, kind in (
+                ("epsilon", "positive"),
+                ("window", "count"),
+                ("every", "positive"),
+                ("latency", "nonneg"),
+                ("designs", "index"),
+                ("shrink", "positive"),
+                ("blend", "nonneg"),
+            )
+        },  # fmt: skip
     },
     "plant": {
         "set": Key("table", None, doc="body -> {mass, com, inertia}"),
@@ -260,6 +274,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             doc="with a torque_rate_limit and [faults] noise: scale the designed gains until this many standard "
             "deviations of the per-tick torque step the readings' noise makes fit the rate limit "
             "(docs/derivations.md D22); unset: not",
+        ),
+        "design_variation": Key(
+            "positive",
+            None,
+            "N m/s",
+            "with [faults] noise: scale the designed gains until the torque's total variation a second that the "
+            "readings' noise makes stays within this, per joint (docs/derivations.md D22; no rate limit is set); "
+            "unset: not",
         ),
         "design_gain_margin": Key(
             "nonneg",
