@@ -142,6 +142,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
                 ("designs", "index"),
                 ("shrink", "positive"),
                 ("blend", "nonneg"),
+                ("variation", "positive"),
             )
         },  # fmt: skip
     },
