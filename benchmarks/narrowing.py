@@ -39,7 +39,11 @@ def bench(repeat: int) -> list[dict]:
 
         refs = tick_reference_calls(case)
         times = median_times(
-            {"plain": tick(plain, clocks["plain"]), "narrowing": tick(wrapped, clocks["narrowing"]), "own": refs["own"]},
+            {
+                "plain": tick(plain, clocks["plain"]),
+                "narrowing": tick(wrapped, clocks["narrowing"]),
+                "own": refs["own"],
+            },
             repeat,
         )
         # the work beside the tick: 0.1 s of kept ticks fed and the box narrowed (fresh each time)

@@ -22,6 +22,7 @@ from robust_impedance.controllers.impedance import (
     constrained_impedance,
     hybrid_impedance,
 )
+from robust_impedance.controllers.narrowing import NarrowingConfig, NarrowingController
 from robust_impedance.controllers.nominal import NominalImpedanceController
 from robust_impedance.controllers.references import Constant, MinimumJerk
 from robust_impedance.controllers.vsmrc import LoopSpec, VSMRCController, VSMRCState
@@ -54,7 +55,7 @@ from robust_impedance.loop.record import PlantInfo, Recorder, Run, RunInfo, Scen
 from robust_impedance.loop.simulation import Envelope, Integration, RunOptions, simulate
 from robust_impedance.studies import scenarios
 from robust_impedance.studies.designed import designed_controller
-from robust_impedance.studies.narrowing import NarrowingHistory, narrowing_of_run
+from robust_impedance.studies.narrowing import NarrowingHistory, history_of_run, narrowing_of_run
 from robust_impedance.studies.scenario_check import certify_scenario, check_scenario
 from robust_impedance.studies.scenarios import build, load_scenario, run_scenario
 from robust_impedance.studies.sweeps import SweepOptions, sweep
@@ -116,6 +117,8 @@ __all__ = [
     # the studies: the loop-rate check and design, scenarios, sweeps
     "CheckReport",
     "DesignConfig",
+    "NarrowingConfig",
+    "NarrowingController",
     "NarrowingHistory",
     "SweepOptions",
     "build",
@@ -123,6 +126,7 @@ __all__ = [
     "check_scenario",
     "designed_controller",
     "load_scenario",
+    "history_of_run",
     "narrowing_of_run",
     "run_scenario",
     "scenarios",

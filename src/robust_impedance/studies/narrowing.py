@@ -1,6 +1,7 @@
 """The box narrowed along a run (docs/derivations.md D25): a run's record fed to the set-membership
 estimator (:class:`~robust_impedance.arm.set_membership.SetMembership`) as the loop would feed it,
-the narrowed box every ``every`` seconds: what an online estimator would have known, and when.
+the narrowed box every ``every`` seconds: what an online estimator would have known, and when;
+and the box an online run narrowed (:func:`history_of_run`, D26).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ class NarrowingHistory:
         empty: Update times at which the feasible set was empty (the bound or the plant was
             wrong: the estimator restarted from the prior box).
         slabs: Slabs used at each update (u,).
+        switches: Times at which the gains switched to a design for a narrowed box (or back to
+            the prior's) along an online run (:func:`history_of_run`); none offline.
     """
 
     names: tuple[str, ...]
@@ -35,6 +38,7 @@ class NarrowingHistory:
     hi: np.ndarray
     empty: tuple[float, ...]
     slabs: np.ndarray
+    switches: tuple[float, ...] = ()
 
     def interval(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """The interval of one coordinate along the run: (lo (u,), hi (u,))."""
@@ -99,4 +103,29 @@ def narrowing_of_run(
     )  # fmt: skip
 
 
-__all__ = ["NarrowingHistory", "narrowing_of_run"]
+def history_of_run(run: Run) -> NarrowingHistory:
+    """The narrowed box an online run recorded (``[uncertainty] narrow = true``: the run's
+    ``info.extra["narrowing"]``, docs/derivations.md D26), in the box's coordinates.
+
+    Raises:
+        ConfigurationError: the run did not narrow its box.
+    """
+    if not isinstance(run, Run):
+        raise ConfigurationError(f"run must be a Run, got {type(run).__name__}")
+    kept = run.info.extra.get("narrowing")
+    if not kept:
+        raise ConfigurationError(
+            "this run did not narrow its box ([uncertainty] narrow = true does); narrowing_of_run "
+            "narrows a box along any run's record afterwards"
+        )
+    events = kept["events"]
+    k = len(kept["theta_names"])
+    return NarrowingHistory(
+        tuple(kept["theta_names"]), np.array(kept["t"], dtype=float),
+        np.array(kept["theta_lo"], dtype=float).reshape(-1, k), np.array(kept["theta_hi"], dtype=float).reshape(-1, k),
+        tuple(float(e["t"]) for e in events if e["event"] == "empty"), np.array(kept["slabs"]),
+        tuple(float(e["t"]) for e in events if e["event"] == "switch"),
+    )  # fmt: skip
+
+
+__all__ = ["NarrowingHistory", "history_of_run", "narrowing_of_run"]

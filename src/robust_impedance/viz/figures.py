@@ -225,7 +225,8 @@ def narrowing_figure(
     history: NarrowingHistory, path: str | Path, truth: np.ndarray | None = None, names: list[str] | None = None
 ) -> Path:
     """The narrowed box's intervals along a run (docs/derivations.md D25), one panel per
-    coordinate (``names``: default those that narrowed), the true value dashed when known.
+    coordinate (``names``: default those that narrowed), the true value dashed when known, an
+    online run's switches of the gains as vertical lines.
     """
     plt = _plt()
     prior_lo, prior_hi = history.lo[0], history.hi[0]
@@ -241,6 +242,8 @@ def narrowing_figure(
         ax.fill_between(history.t, history.lo[:, i], history.hi[:, i], step="post", alpha=0.35, label="narrowed box")
         if truth is not None:
             ax.axhline(float(truth[i]), ls="--", color="k", lw=1, label="the plant's")
+        for k, at in enumerate(history.switches):  # an online run's switches of the gains (D26)
+            ax.axvline(at, color="C3", lw=0.8, alpha=0.7, label="gains switched" if k == 0 else None)
         ax.set(ylabel=name)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)

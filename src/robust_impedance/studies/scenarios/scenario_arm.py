@@ -79,8 +79,8 @@ def two_link_ik(robot: Robot, tip: np.ndarray, elbow: str = "down") -> np.ndarra
 def scenario_uncertainty(scn: Scenario, robot: Robot) -> Uncertainty | None:
     """The scenario's ``[uncertainty]`` box about ``robot`` (None when it states none)."""
     u = scn.section("uncertainty")
-    if not u:
-        return None
+    if not (u.get("bodies") or u.get("payloads") or u.get("disturbance") is not None):
+        return None  # settings alone ([uncertainty] parameterization, narrow): no interval, no box
     payloads = []
     for i, p in enumerate(scn.get("uncertainty", "payloads") or []):
         try:

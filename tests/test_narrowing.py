@@ -1,0 +1,182 @@
+"""The gains follow the narrowed box (controllers/narrowing.py, docs/derivations.md D26): the
+estimator fed beside the tick, a design certified for each narrowed box, the switch continuous,
+the prior on an empty set; and the sub-box of an Uncertainty (Uncertainty.narrowed)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import robust_impedance as ri
+from robust_impedance.loop.series import windowed_variation
+from robust_impedance.studies.narrowing import history_of_run
+from robust_impedance.studies.scenarios.loading import Scenario
+
+PAPER_PLANTS = [(0.5, 0.05), (1.0, 0.1), (2.0, 0.0), (10.0, 2.0)]
+
+
+def _paper(plant: tuple[float, float], **changes) -> tuple[ri.scenarios.Built, ri.Run]:
+    data = ri.load_scenario("paper_elastic_narrowing").data
+    unc = {**data["uncertainty"], **changes.pop("uncertainty", {})}
+    scn = {**data, "uncertainty": unc, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}}
+    scn.update(changes)
+    built = ri.build(scn)
+    return built, ri.run_scenario(built, progress=False)
+
+
+def _inside(history, theta: np.ndarray) -> bool:
+    slack = 1e-9 * np.maximum(1.0, np.abs(history.hi[0] - history.lo[0]))
+    return bool(np.all(history.lo <= theta + slack) and np.all(theta <= history.hi + slack))
+
+
+# -- the sub-box ---------------------------------------------------------------------------------
+
+
+def test_a_narrowed_uncertainty_bounds_its_sub_box_only():
+    unc = ri.paper_uncertainty(ri.paper_arm(), "physical")
+    sub = unc.narrowed([0.4, 0.0], [0.6, 0.2])
+    assert np.allclose(sub.center, [0.5, 0.1]) and sub.names == unc.names
+    assert np.allclose(sub.physical_lo, [0.4, 0.0]) and np.allclose(sub.physical_hi, [0.6, 0.2])
+    rng = np.random.default_rng(0)
+    for _ in range(5):  # its bounds: never wider than the prior's, and sound for its own plants
+        q, v = rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)
+        wide, narrow = unc.joint_bounds(q, v), sub.joint_bounds(q, v)
+        assert np.all(narrow.dM <= wide.dM + 1e-12) and narrow.dM.max() < 0.5 * wide.dM.max()
+        model = sub.nominal_robot()
+        for theta in sub.vertices():
+            M_true = sub.robot_at(theta).terms(q, v).M
+            assert np.all(np.abs(M_true - model.terms(q, v).M) <= narrow.dM + 1e-9)
+    with pytest.raises(ri.ConfigurationError, match="sub-box"):
+        unc.narrowed([0.4, 0.0], [11.0, 0.2])
+    with pytest.raises(ri.ConfigurationError, match="2 finite numbers"):
+        unc.narrowed([0.4], [0.6])
+
+
+def test_the_physical_box_of_a_hull_narrows_its_mass_and_keeps_its_centre_of_mass():
+    payload = ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0), com=[(-0.05, 0.05)] * 3)
+    unc = ri.Uncertainty(ri.load_robot("panda"), payloads=[payload])
+    lo, hi = unc.lo.copy(), unc.hi.copy()
+    lo[0], hi[0] = 1.2, 1.4
+    plo, phi = unc.physical_box(lo, hi)
+    assert unc.physical_names[0].endswith(".mass")
+    assert (plo[0], phi[0]) == (1.2, 1.4)
+    assert np.array_equal(plo[1:], unc.physical_lo[1:]) and np.array_equal(phi[1:], unc.physical_hi[1:])
+
+
+# -- the paper's box, online ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("plant", PAPER_PLANTS)
+def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switches_smoothly(plant):
+    """The acceptance: the paper's box (m2 0-10 kg, I2 0-2 kg m²), designed gains, bounded noise
+    at the stated bound; without narrowing the same design settles 12-22 N off (the design's
+    gains for the whole box). Measured: 0.003-0.022 N, 80-98 N m/s at the switches."""
+    built, run = _paper(plant)
+    assert run.status == "completed"
+    m = run.metrics()
+    assert m["force_error_settled"][0] <= 1.0
+    history = history_of_run(run)
+    assert history.switches and history.switches[0] <= 0.5  # the first narrowed design within 0.5 s
+    assert not history.empty
+    theta = built.uncertainty.coordinates_of(built.plant)
+    assert _inside(history, theta)  # sound: the truth in every box the run reported
+    t, tau = run.t, run.tau
+    for at in history.switches:  # no chatter at a switch: the blend's 0.3 s and 0.1 s either side
+        near = (t >= at - 0.1) & (t <= at + 0.4)
+        assert windowed_variation(t[near], tau[near]).max() <= 100.0
+        k = int(np.searchsorted(t, at))  # s and z continuous through the switch
+        step = np.abs(np.diff(run.s[k - 20 : k + 20], axis=0)).max(axis=0)
+        assert np.all(np.abs(run.s[k + 1] - run.s[k]) <= 1.5 * step + 1e-12)
+        assert np.all(np.abs(run.z[k + 1] - run.z[k]) <= 1.5 * np.abs(np.diff(run.z[k - 20 : k + 20], axis=0)).max(0))
+
+
+def test_without_narrowing_the_same_design_is_the_whole_box_s():
+    _, run = _paper((0.5, 0.05), uncertainty={"narrow": False})
+    assert run.metrics()["force_error_settled"][0] > 5.0  # what narrowing buys (measured 12.2 N)
+    assert "narrowing" not in run.info.extra
+
+
+def test_a_narrowing_run_is_deterministic_and_its_record_round_trips(tmp_path):
+    _, a = _paper((1.0, 0.1))
+    _, b = _paper((1.0, 0.1))
+    assert np.array_equal(a.tau, b.tau) and np.array_equal(a.F, b.F)  # the designs' latency is run time
+    kept = a.info.extra["narrowing"]
+    assert kept["names"] == ["link2.mass", "link2.Izz"] and len(kept["box_lo"]) == len(kept["t"])
+    assert kept["update_seconds"]["max"] > 0
+    again = ri.Run.load(a.save(tmp_path / "run"))
+    assert again.info.extra["narrowing"]["events"] == kept["events"]
+    np.testing.assert_allclose(history_of_run(again).lo, history_of_run(a).lo)
+
+
+@pytest.mark.parametrize("seed", [3, 8])
+def test_random_plants_of_the_paper_box_stay_inside_every_online_box(seed):
+    rng = np.random.default_rng(seed)
+    plant = tuple(rng.uniform([0.5, 0.05], [10.0, 2.0]))
+    built, run = _paper(plant, faults={**ri.load_scenario("paper_elastic_narrowing").data["faults"], "seed": seed})
+    assert run.status == "completed"
+    history = history_of_run(run)
+    assert _inside(history, built.uncertainty.coordinates_of(built.plant))
+    assert run.metrics()["force_error_settled"][0] <= 1.0
+
+
+def test_a_bound_three_times_too_small_falls_back_and_the_gains_it_reports_hold_on_the_true_plant():
+    """The noise at 3 × the bound the estimator assumes: the feasible set goes empty (the prior
+    gains at once, the estimator restarted); whatever box it reported, the run on the true plant
+    completes, its gains certified for that box."""
+    faults = {**ri.load_scenario("paper_elastic_narrowing").data["faults"]}
+    faults |= {"position_noise": 3e-5, "velocity_noise": 3e-4, "force_noise": 0.15}
+    built, run = _paper((2.0, 0.0), faults=faults, uncertainty={"narrow_epsilon": 0.0035})
+    history = history_of_run(run)
+    assert history.empty  # evidence, said
+    events = run.info.extra["narrowing"]["events"]
+    assert any(e["event"] == "empty" for e in events)
+    assert run.status == "completed" and np.all(np.isfinite(run.tau))
+    assert np.abs(run.e[:, 1]).max() < 0.01  # the motion held whatever box was believed
+
+
+# -- bad input -------------------------------------------------------------------------------------
+
+
+def test_narrowing_refuses_what_it_cannot_do():
+    data = ri.load_scenario("paper_elastic_narrowing").data
+    with pytest.raises(ri.ConfigurationError, match="narrow_epsilon"):
+        ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_epsilon": -1.0}})
+    with pytest.raises(ri.ConfigurationError, match="narrows a box"):
+        ri.build({**data, "uncertainty": {"narrow": True}})
+    with pytest.raises(ri.ConfigurationError, match="VSMRC"):
+        ri.build(data, controller="nominal")
+    with pytest.raises(ri.ConfigurationError, match="designs"):
+        ri.NarrowingConfig(designs=-1)
+    with pytest.raises(ri.ConfigurationError, match="did not narrow"):
+        history_of_run(ri.run_scenario("paper_elastic", duration=0.01, progress=False))
+
+
+# -- a Panda's payload, online ---------------------------------------------------------------------
+
+
+def test_a_panda_carrying_1_3_kg_narrows_online_and_moves_on_the_narrowed_gains():
+    base = ri.load_scenario("fr3_move")
+    data = {key: value for key, value in base.data.items() if key != "extends"}
+    data |= {
+        "name": "panda_narrowing",
+        "robot": {"source": "panda", "frame": "panda_hand_tcp", "task": "pose"},
+        "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
+        "uncertainty": {
+            "parameterization": "physical",
+            "payloads": [{"frame": "panda_hand_tcp", "mass": [0.0, 2.0]}],
+            "narrow": True,
+            "narrow_epsilon": 2e-3,
+        },
+        "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": 1.3}]},
+        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": 1},
+        "duration": 2.0,
+    }
+    built = ri.build(Scenario(data, base.origin))
+    run = ri.run_scenario(built, progress=False)
+    assert run.status == "completed"
+    history = history_of_run(run)
+    lo, hi = history.interval("payload@panda_hand_tcp.mass")
+    assert np.all(lo <= 1.3) and np.all(1.3 <= hi)
+    at = np.flatnonzero(history.t <= 2.0)[-1]
+    assert 1.2 <= lo[at] and hi[at] <= 1.4
+    assert history.switches  # the gains of the narrowed box
