@@ -9,8 +9,8 @@ the tick (the regressors of 0.1 s of ticks and the linear programmes), against t
 import time
 
 import numpy as np
-from _common import parse, progress
 
+from _common import parse, progress
 from robust_impedance.bench import format_table, median_times
 from robust_impedance.bench.cases import tick_cases, tick_reference_calls
 from robust_impedance.controllers.narrowing import NarrowingConfig, NarrowingController
@@ -30,7 +30,7 @@ def bench(repeat: int) -> list[dict]:
         wrapped.reset(0.0, case.q, case.v, case.F)
         clocks = {"plain": [0.0], "narrowing": [0.0]}
 
-        def tick(ctl, clock):
+        def tick(ctl, clock, case=case):
             def run():
                 clock[0] += 1e-3
                 ctl.compute(clock[0], case.q, case.v, case.F, diagnostics=True, check=False)
