@@ -39,6 +39,7 @@ LAYERS = {
     "test_robot_errors.py": "arm",
     "test_bounds.py": "arm",
     "test_set_membership.py": "arm",
+    "test_narrowing.py": "studies",
     "test_joints_and_names.py": "arm",
     "test_controller.py": "controllers",
     "test_ticks.py": "controllers",

@@ -74,6 +74,21 @@ def _print_metrics(
     print(f"  tau total variation [N m/s]:  {', '.join(f'{v:.4g}' for v in metrics['tau_total_variation'])}")
 
 
+def _print_narrowing(run) -> None:
+    """A run that narrowed its box (D26): the last box, the switches, what was said."""
+    kept = run.info.extra.get("narrowing")
+    if not kept:
+        return
+    ends = zip(kept["names"], kept["box_lo"][-1], kept["box_hi"][-1], strict=True)
+    box = ", ".join(f"{n} [{a:.4g}, {b:.4g}]" for n, a, b in ends)
+    switches = [f"{e['t']:.3f} s" for e in kept["events"] if e["event"] == "switch"]
+    print(f"  narrowed box at {kept['t'][-1]:.2f} s: {box}")
+    print(f"  gains switched at: {', '.join(switches) or 'never'} ({kept['designs']} designs)")
+    for e in kept["events"]:
+        if e["event"] != "switch":
+            print(f"  narrowing, {e['t']:.3f} s: {e['said']}")
+
+
 class _Stops:
     """Ctrl-C (SIGINT) and SIGTERM while the command runs: the first stops the simulation
     (which keeps its record); while results are being written, and after the first, a
@@ -149,6 +164,7 @@ def _finish_run(run, out: Path, stem: str, figures: str | None, html: bool) -> i
         if len(run) > 1:
             where = "on the robot" if run.info.extra.get("robot", {}).get("driver") == "franka" else "simulated"
             _print_metrics(stem, metrics, list(run.info.task_axes), list(run.info.force_axes) or None, where)
+            _print_narrowing(run)
         if figures is not None and len(run) > 1:
             from robust_impedance.viz.figures import paper_figures, plot_run
 

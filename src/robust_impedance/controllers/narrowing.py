@@ -33,7 +33,6 @@ from robust_impedance._config import setting
 from robust_impedance.arm.bounds import Uncertainty
 from robust_impedance.arm.set_membership import SetMembership
 from robust_impedance.controllers.base import Controller, ControllerInfo
-from robust_impedance.controllers.vsmrc import VSMRCController
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 
 
@@ -137,20 +136,20 @@ class NarrowingController:
 
     def __init__(
         self,
-        controller: VSMRCController,
+        controller: Controller,
         uncertainty: Uncertainty,
-        designer: Callable[[Uncertainty], VSMRCController],
+        designer: Callable[[Uncertainty], Controller],
         config: NarrowingConfig | None = None,
     ):
-        if not isinstance(controller, VSMRCController):
+        if not isinstance(controller, Controller) or controller.loop_spec() is None:
             raise ConfigurationError(
-                f"controller must be a VSMRCController (the gains that follow the box are VSMRC's), got "
+                f"controller must be a Controller with a loop spec, whose gains a design makes (VSMRC's), got "
                 f"{type(controller).__name__}"
             )
         if not isinstance(uncertainty, Uncertainty) or uncertainty.n != controller.n:
             raise ConfigurationError("uncertainty must be an Uncertainty of the controller's arm")
         if not callable(designer):
-            raise ConfigurationError("designer must be a function of an Uncertainty returning a VSMRCController")
+            raise ConfigurationError("designer must be a function of an Uncertainty returning a Controller")
         self.config = config or NarrowingConfig()
         self.prior, self.uncertainty, self.designer = controller, uncertainty, designer
         self._restart(None)
@@ -169,15 +168,15 @@ class NarrowingController:
     def _restart(self, t: float | None) -> None:
         """A run's start: the prior controller, a fresh estimator, nothing kept."""
         c = self.config
-        self.active: VSMRCController = self.prior
-        self._old: VSMRCController | None = None
+        self.active: Controller = self.prior
+        self._old: Controller | None = None
         self._box = (self.uncertainty.lo.copy(), self.uncertainty.hi.copy())  # the active design's box
         self._sm = SetMembership(self.uncertainty, c.epsilon, c.window)
         self._ticks = _Ticks(self.prior.n, self.prior.m)
         self._fed = 0
         self._t_last = -math.inf
         self._next = math.inf if t is None else t + c.every
-        self._pending: tuple[float, VSMRCController, np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[float, Controller, np.ndarray, np.ndarray] | None = None
         self._designs = 0
         self._blend = (0.0, 0.0)
         self.history: dict[str, list] = {"t": [], "lo": [], "hi": [], "slabs": []}
@@ -291,15 +290,18 @@ class NarrowingController:
             self.events.append({"t": t, "event": "refused", "said": f"no design for the narrowed box: {exc}"})
             self._box = (lo, hi)  # not asked again until the box narrows past this one
             return
-        if not isinstance(ctl, VSMRCController):
-            raise ConfigurationError(f"the designer must return a VSMRCController, got {type(ctl).__name__}")
+        if not isinstance(ctl, Controller) or ctl.loop_spec() is None:
+            raise ConfigurationError(
+                f"the designer must return a Controller with a loop spec, got {type(ctl).__name__}"
+            )
         self._pending = (t + self.config.latency, ctl, lo, hi)
 
-    def _switch(self, t: float, ctl: VSMRCController, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
+    def _switch(self, t: float, ctl: Controller, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
         """To ``ctl`` with the active controller's run state; the torque blends."""
         old = self.active
-        a, b = old.gains, ctl.gains
-        if not (np.array_equal(a.F1, b.F1) and np.array_equal(a.F2, b.F2)):
+        a, b = old.loop_spec(), ctl.loop_spec()
+        assert a is not None and b is not None  # checked when given
+        if not (np.array_equal(a.gains.F1, b.gains.F1) and np.array_equal(a.gains.F2, b.gains.F2)):
             self.events.append({"t": t, "event": "kept", "said": "the design for the narrowed box changes the "
                                 "impedance (s would jump): the active gains kept"})  # fmt: skip
             return
@@ -350,8 +352,15 @@ class NarrowingController:
         }
 
     # ------------------------------------------------------------------ copies
-    def fork(self) -> NarrowingController:
-        """A fresh narrowing controller on a fork of the prior (its own run-time data)."""
+    def fork(self) -> Controller:
+        """A fork of the prior (what generic code forks a controller for, a certificate's or a
+        check's runs, certifies the prior: each narrowed box's design is certified when made);
+        :meth:`again` is a fresh narrowing controller.
+        """
+        return self.prior.fork()
+
+    def again(self) -> NarrowingController:
+        """A fresh narrowing controller on a fork of the prior (run-time data of its own)."""
         return NarrowingController(self.prior.fork(), self.uncertainty, self.designer, self.config)
 
 

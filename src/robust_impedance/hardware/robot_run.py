@@ -10,9 +10,16 @@ from dataclasses import replace
 from typing import Any
 
 from robust_impedance.arm.robot import Robot
+from robust_impedance.controllers.narrowing import NarrowingController
 from robust_impedance.errors import ConfigurationError
 from robust_impedance.hardware.link import RobotLink
-from robust_impedance.hardware.preflight import at_robot_start, check_timing, checked_build, measure_tick
+from robust_impedance.hardware.preflight import (
+    PreflightError,
+    at_robot_start,
+    check_timing,
+    checked_build,
+    measure_tick,
+)
 from robust_impedance.hardware.runner import RobotRunOptions, run_controller
 from robust_impedance.loop.record import Run, ScenarioInfo
 from robust_impedance.studies.scenarios.loading import Scenario, load_scenario
@@ -62,6 +69,12 @@ def run_on_robot(
     start = link.state()
     say(f"  start state read from the robot: q = [{', '.join(f'{x:.4f}' for x in start.q)}] rad")
     built, report = checked_build(at_robot_start(scn, start, link.limits()), check)
+    if link.realtime and isinstance(built.controller, NarrowingController):
+        raise PreflightError(
+            "[uncertainty] narrow = true does its work beside the tick (the regressors and the linear programmes, "
+            "7-10 ms every 0.1 s) between two ticks: not on a real-time link yet (docs/derivations.md D26); run it "
+            "--simulated, or without narrow"
+        )
     if built.reference.n != link.n or built.reference.task.axes != link.robot.task.axes:
         raise ConfigurationError(f"the scenario's arm ({built.reference!r}) is not the robot's ({link.robot!r})")
     link.robot = built.reference  # the task's axes as the scenario builds them (a contact task's surface frame)

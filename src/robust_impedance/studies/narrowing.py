@@ -30,6 +30,7 @@ class NarrowingHistory:
         slabs: Slabs used at each update (u,).
         switches: Times at which the gains switched to a design for a narrowed box (or back to
             the prior's) along an online run (:func:`history_of_run`); none offline.
+        truth: The simulated plant's coordinates (k,) when the record has them (a scenario's run).
     """
 
     names: tuple[str, ...]
@@ -39,6 +40,7 @@ class NarrowingHistory:
     empty: tuple[float, ...]
     slabs: np.ndarray
     switches: tuple[float, ...] = ()
+    truth: np.ndarray | None = None
 
     def interval(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """The interval of one coordinate along the run: (lo (u,), hi (u,))."""
@@ -125,6 +127,7 @@ def history_of_run(run: Run) -> NarrowingHistory:
         np.array(kept["theta_lo"], dtype=float).reshape(-1, k), np.array(kept["theta_hi"], dtype=float).reshape(-1, k),
         tuple(float(e["t"]) for e in events if e["event"] == "empty"), np.array(kept["slabs"]),
         tuple(float(e["t"]) for e in events if e["event"] == "switch"),
+        None if kept.get("theta_true") is None else np.array(kept["theta_true"], dtype=float),
     )  # fmt: skip
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from robust_impedance.controllers.contact_task import PHASES
 from robust_impedance.errors import MissingExtraError
 from robust_impedance.loop.simulation import Run
-from robust_impedance.studies.narrowing import NarrowingHistory
+from robust_impedance.studies.narrowing import NarrowingHistory, history_of_run
 
 
 def _plt():
@@ -48,7 +48,8 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
 
     Figures: motion along each motion axis with its reference, tracking errors, interaction
     forces with their references, the switching function with its boundary layer, and the
-    joint torques. ``numbers`` renames them (e.g. to the paper's figure numbers).
+    joint torques; a contact task's phases, and a narrowed box's intervals (D26), when the run has
+    them. ``numbers`` renames them (e.g. to the paper's figure numbers).
     """
     plt = _plt()
     out = Path(outdir)
@@ -120,7 +121,12 @@ def plot_run(run: Run, outdir: str | Path, prefix: str = "", numbers: dict[str, 
     paths.append(_save(fig, fname("torque", "joint_torque")))
     if "phase" in run.series and np.isfinite(run.series["phase"]).any():
         paths.append(contact_figure(run, fname("contact", "contact_task")))
-    return paths
+    return paths + _narrowing_figures(run, fname("narrowing", "narrowing"))
+
+
+def _narrowing_figures(run: Run, path: Path) -> list[Path]:
+    """The narrowed box's figure of a run that narrowed it (D26); none for another run."""
+    return [narrowing_figure(history_of_run(run), path)] if run.info.extra.get("narrowing") else []
 
 
 def contact_figure(run: Run, path: str | Path) -> Path:
@@ -225,10 +231,11 @@ def narrowing_figure(
     history: NarrowingHistory, path: str | Path, truth: np.ndarray | None = None, names: list[str] | None = None
 ) -> Path:
     """The narrowed box's intervals along a run (docs/derivations.md D25), one panel per
-    coordinate (``names``: default those that narrowed), the true value dashed when known, an
-    online run's switches of the gains as vertical lines.
+    coordinate (``names``: default those that narrowed), the true value dashed when known
+    (``truth``, else the history's own), an online run's switches of the gains as vertical lines.
     """
     plt = _plt()
+    truth = history.truth if truth is None else truth
     prior_lo, prior_hi = history.lo[0], history.hi[0]
     shown = names or [
         n

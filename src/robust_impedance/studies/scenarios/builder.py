@@ -312,7 +312,7 @@ def _narrowing(
     """
     if unc is None:
         raise scn.error("[uncertainty] narrow", "narrows a box: state one ([uncertainty] bodies or payloads)")
-    if kind != "vsmrc" or not isinstance(prior, VSMRCController):
+    if kind != "vsmrc":
         raise scn.error("[uncertainty] narrow", f"the gains that follow the box are VSMRC's, not {kind!r}'s")
     section = scn.section("uncertainty")
     given = {f.name: section[f"narrow_{f.name}"] for f in fields(NarrowingConfig) if f"narrow_{f.name}" in section}
@@ -321,15 +321,13 @@ def _narrowing(
     except ConfigurationError as exc:
         raise scn.error("[uncertainty] narrow", str(exc)) from None
 
-    def designer(box: Uncertainty) -> VSMRCController:
+    def designer(box: Uncertainty) -> Controller:
         certify = {n: [float(a), float(b)] for n, a, b in zip(box.names, box.lo, box.hi, strict=True)}
         section = {**scn.section("controller"), "certify": certify}
         if config.variation is not None and "design_rate_sigmas" not in section:  # the noise kept in check
             section.setdefault("design_variation", config.variation)
         data = {**scn.data, "controller": section}
-        ctl = _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, q0, v0, prior.task)[0]
-        assert isinstance(ctl, VSMRCController)  # kind is "vsmrc"
-        return ctl
+        return _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, q0, v0, prior.task)[0]
 
     return NarrowingController(prior, unc, designer, config)  # type: ignore[return-value]  # a registered Controller
 

@@ -51,7 +51,22 @@ def run_scenario(
     with warnings.catch_warnings():
         if not isinstance(scenario, Built):  # build has said it
             warnings.filterwarnings("ignore", "the plant is outside the certified box", RobustImpedanceWarning)
-        return run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator)
+        return _narrowed_truth(run_loop(b.run_plant, b.controller, b.q0, b.v0, options, b.integrator), b)
+
+
+def _narrowed_truth(run: Run, b: Built) -> Run:
+    """A run that narrowed its box (D26) with the simulated plant's own coordinates beside it
+    (``theta_true``: what its figure draws the intervals around).
+    """
+    kept = run.info.extra.get("narrowing")
+    if not kept or b.uncertainty is None:
+        return run
+    try:
+        theta = b.uncertainty.coordinates_of(b.plant)
+    except RobustImpedanceError:  # a plant off the box's reference arm: no truth to draw
+        return run
+    kept = {**kept, "theta_true": theta.tolist()}
+    return Run(run.series, info=replace(run.info, extra={**run.info.extra, "narrowing": kept}))
 
 
 def frozen_scenario(built: Built) -> dict[str, Any]:
