@@ -17,6 +17,7 @@ import numpy as np
 
 import robust_impedance as ri
 from robust_impedance.loop.series import windowed_variation
+from robust_impedance.loop.simulation import run_loop
 from robust_impedance.studies.scenarios.loading import Scenario
 
 
@@ -36,20 +37,34 @@ def paper_run(plant, seed, noise=1.0):
 
 
 def panda_run(mass, com, seed):
+    """The 10 cm move, its gains designed for the payload's mass alone (a box of free centres of
+    mass has non-physical corners no gain set holds), the estimator on the mass and the centre of
+    mass (designs = 0: the box narrows, the gains stay)."""
     base = ri.load_scenario("fr3_move")
     data = {key: value for key, value in base.data.items() if key != "extends"}
-    box = {"frame": "panda_hand_tcp", "mass": [0.0, 2.0], "com": [[-0.05, 0.05]] * 3}
     data |= {
         "name": "panda_narrowing",
         "robot": {"source": "panda", "frame": "panda_hand_tcp", "task": "pose"},
         "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
-        "uncertainty": {"parameterization": "physical", "payloads": [box], "narrow": True, "narrow_epsilon": 2e-3},
+        "uncertainty": {"parameterization": "physical", "payloads": [{"frame": "panda_hand_tcp", "mass": [0.0, 2.0]}]},
         "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": mass, "com": com}]},
         "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": seed},
         "duration": 2.0,
     }
     built = ri.build(Scenario(data, base.origin))
-    return built, ri.run_scenario(built, progress=False)
+    payload = ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0), com=[(-0.05, 0.05)] * 3)
+    box = ri.Uncertainty(built.reference, payloads=[payload], parameterization="physical")
+    ctl = ri.NarrowingController(built.controller, box, _no_design, ri.NarrowingConfig(epsilon=2e-3, designs=0))
+    run = run_loop(built.run_plant, ctl, built.q0, built.v0, built.run_options(progress=False))
+    return box, built.plant, built.impedance, run
+
+
+def _no_design(_box):
+    raise AssertionError("designs = 0")
+
+
+def paper_row(built, run):
+    return row(built.uncertainty, built.plant, built.impedance, run)
 
 
 def summary(label, rows):
@@ -68,17 +83,48 @@ def summary(label, rows):
         print(f"  torque variation at the switches [N m/s]: max {max(tv):.0f}, <= 100 on {sum(v <= 100 for v in tv)}")
 
 
-def row(built, run):
+def row(unc, plant, impedance, run):
     history = ri.history_of_run(run)
-    theta = built.uncertainty.coordinates_of(built.plant)
+    theta = unc.coordinates_of(plant)
     m = run.metrics()
-    force = m["force_error_settled"][0] if m.get("force_error_settled") and built.impedance.force_axes else np.nan
+    force = m["force_error_settled"][0] if m.get("force_error_settled") and impedance.force_axes else np.nan
     t, tau, tv = run.t, run.tau, np.nan
     for at in history.switches:
         near = (t >= at - 0.1) & (t <= at + 0.4)
         tv = max(tv if tv == tv else 0.0, float(windowed_variation(t[near], tau[near]).max()))
     return {"inside": inside(history, theta), "empty": len(history.empty), "switches": len(history.switches),
             "status": run.status, "force": force, "tv": tv}  # fmt: skip
+
+
+def reported_gains_on_truth(plant, seed, noise=3.0):
+    """The noise at ``noise`` × the bound: the narrowest box the run reported before its first
+    empty set, its gains designed and certified (the scenario's design on that box, no
+    narrowing), run on the true plant with the same readings. (ok, settled force error [N],
+    peak motion error [m], whether that box held the truth), or None when no box narrowed."""
+    built, run = paper_run(plant, seed, noise)
+    history = ri.history_of_run(run)
+    before = history.t < (history.empty[0] if history.empty else np.inf)
+    if before.sum() < 2:
+        return None
+    lo, hi = history.lo[before][-1], history.hi[before][-1]
+    theta = built.uncertainty.coordinates_of(built.plant)
+    held = bool(np.all(lo <= theta) and np.all(theta <= hi))
+    data = ri.load_scenario("paper_elastic_narrowing").data
+    faults = dict(data["faults"], seed=seed)
+    for key in ("position_noise", "velocity_noise", "force_noise"):
+        faults[key] = noise * faults[key]
+    unc = {
+        "parameterization": "physical",
+        "bodies": {"link2": {"mass": [lo[0], hi[0]], "inertia": {"zz": [lo[1], hi[1]]}}},
+    }
+    scn = {**data, "uncertainty": unc, "faults": faults,
+           "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}}  # fmt: skip
+    try:
+        again = ri.run_scenario(scn, progress=False)
+    except ri.RobustImpedanceError as exc:
+        return ("no design: " + str(exc)[:80], np.nan, np.nan, held)
+    m = again.metrics()
+    return (again.status, m["force_error_settled"][0], float(np.abs(again.e[:, 1]).max()), held)
 
 
 if __name__ == "__main__":
@@ -90,13 +136,22 @@ if __name__ == "__main__":
     warnings.simplefilter("ignore")
     rng = np.random.default_rng(2026)
     start = time.time()
-    rows = [row(*paper_run(tuple(rng.uniform([0.0, 0.0], [10.0, 2.0])), 100 + i)) for i in range(count)]
+    rows = [paper_row(*paper_run(tuple(rng.uniform([0.0, 0.0], [10.0, 2.0])), 100 + i)) for i in range(count)]
     summary("paper_elastic_narrowing, plants uniform in m2 [0, 10] kg x I2 [0, 2] kg m^2", rows)
     rows = [
         row(*panda_run(float(rng.uniform(0.0, 2.0)), rng.uniform(-0.05, 0.05, 3).tolist(), 200 + i))
         for i in range(count)
     ]
     summary("Panda, 10 cm move, payload mass 0-2 kg and its centre of mass +-5 cm", rows)
-    rows = [row(*paper_run(tuple(rng.uniform([0.0, 0.0], [10.0, 2.0])), 300 + i, noise=3.0)) for i in range(count)]
+    rows = [
+        paper_row(*paper_run(tuple(rng.uniform([0.0, 0.0], [10.0, 2.0])), 300 + i, noise=3.0)) for i in range(count)
+    ]
     summary("paper_elastic_narrowing with the readings' noise at 3 x the bound", rows)
+    print("  the gains of the narrowest box each run reported before falling back, run on the true plant:")
+    for i in range(min(count, 20)):
+        out = reported_gains_on_truth(tuple(rng.uniform([0.0, 0.0], [10.0, 2.0])), 400 + i)
+        if out is not None:
+            status, force, motion, held = out
+            print(f"    {status}: |F - F_d| settled {force:.3g} N, peak |e_y| {1e3 * motion:.3g} mm "
+                  f"(the box {'held' if held else 'left out'} the truth)")  # fmt: skip
     print(f"({time.time() - start:.0f} s)")

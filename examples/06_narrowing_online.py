@@ -13,6 +13,7 @@ import os
 import warnings
 
 import robust_impedance as ri
+from robust_impedance.errors import RobustImpedanceWarning
 
 data = ri.load_scenario("paper_elastic_narrowing").data
 print("plant (m2, I2)   settled |F - F_d| [N]: narrowed / prior alone   switches [s]   last box")
@@ -20,7 +21,7 @@ shown = None
 for m2, I2 in [(0.5, 0.05), (1.0, 0.1), (2.0, 0.0), (10.0, 2.0)]:
     plant = {"physical": {"link2.mass": m2, "link2.Izz": I2}}
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ri.RobustImpedanceWarning)  # (2, 0) is outside the prior's certified box
+        warnings.simplefilter("ignore", RobustImpedanceWarning)  # (2, 0) is outside the prior's certified box
         run = ri.run_scenario({**data, "plant": plant}, progress=False)
         prior = ri.run_scenario({**data, "plant": plant, "uncertainty": {**data["uncertainty"], "narrow": False}}, progress=False)
     history = ri.history_of_run(run)

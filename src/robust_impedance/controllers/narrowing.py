@@ -60,7 +60,7 @@ class NarrowingConfig:
     blend: float = setting(0.3, doc="time the torque blends from the old gains' to the new", unit="s",
                            range=">= 0", key="uncertainty.narrow_blend")  # fmt: skip
     variation: float | None = setting(
-        100.0, doc="the narrowed designs' gains fit so the readings' noise moves the torque no more than this a "
+        70.0, doc="the narrowed designs' gains fit so the readings' noise moves the torque no more than this a "
         "second (D22; None: as the scenario's own design)", unit="N m/s", range="> 0",
         key="uncertainty.narrow_variation",
     )  # fmt: skip

@@ -251,6 +251,12 @@ def narrowing_figure(
             ax.axhline(float(truth[i]), ls="--", color="k", lw=1, label="the plant's")
         for k, at in enumerate(history.switches):  # an online run's switches of the gains (D26)
             ax.axvline(at, color="C3", lw=0.8, alpha=0.7, label="gains switched" if k == 0 else None)
+        width, prior = history.hi[-1, i] - history.lo[-1, i], prior_hi[i] - prior_lo[i]
+        if len(history.t) > 2 and width < 0.2 * prior:  # narrowed far: zoom past the prior's first step
+            lo, hi = history.lo[1:, i].min(), history.hi[1:, i].max()
+            pad = 0.15 * max(hi - lo, 1e-12)
+            ax.set_ylim(lo - pad, hi + pad)
+            name = f"{name}\n(prior [{prior_lo[i]:.3g}, {prior_hi[i]:.3g}])"
         ax.set(ylabel=name)
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
