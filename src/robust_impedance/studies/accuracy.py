@@ -10,12 +10,13 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from robust_impedance.arm.robot import Robot
 from robust_impedance.controllers.base import Controller
+from robust_impedance.controllers.narrowing import NarrowingController
 from robust_impedance.errors import RobustImpedanceError, RobustImpedanceWarning
 from robust_impedance.loop.certificate import Certificate
 from robust_impedance.loop.environments import Environment
@@ -141,11 +142,13 @@ def run_accuracy(
     force_axes: Sequence[int],
     motion_axes: Sequence[int],
 ) -> PlantAccuracy:
-    """A run of ``controller`` (a fork) on ``robot`` with ``options``: the settled force error
+    """A run of ``controller`` (a fork; a narrowing controller's own fresh copy, which narrows as
+    the scenario's run does) on ``robot`` with ``options``: the settled force error
     over ``force_axes`` and the peak motion error over ``motion_axes`` (a run a library error
     stops is a row with its status).
     """
-    ctl = controller.fork()
+    # a narrowing controller's runs narrow too (its fork is the prior, what a certificate takes)
+    ctl = cast(Controller, controller.again()) if isinstance(controller, NarrowingController) else controller.fork()
     plant = PinocchioPlant(robot, environment, max_step=ctl.period / int(substeps))
     opts = replace(options, progress=False, callback=None, loop_check=False)
     try:
