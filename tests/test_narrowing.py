@@ -180,3 +180,28 @@ def test_a_panda_carrying_1_3_kg_narrows_online_and_moves_on_the_narrowed_gains(
     at = np.flatnonzero(history.t <= 2.0)[-1]
     assert 1.2 <= lo[at] and hi[at] <= 1.4
     assert history.switches  # the gains of the narrowed box
+
+
+# -- the check, and a robot ------------------------------------------------------------------------
+
+
+def test_the_check_predicts_the_narrowing_scenario_s_accuracy_and_certifies_its_prior():
+    report = ri.check_scenario("paper_elastic_narrowing")
+    assert report.ok  # predicted with narrowing on its vertices: 0.0045 N (the prior alone: past 1 N)
+    assert report.certified == {"link2.mass": (0.0, 10.0), "link2.Izz": (0.0, 2.0)}
+
+
+def test_a_real_time_robot_link_refuses_narrowing_and_a_simulated_one_narrows():
+    from robust_impedance.hardware.preflight import PreflightError
+
+    def link(realtime: bool) -> ri.SimulatedLink:
+        b = ri.build("paper_elastic_narrowing")
+        b.run_plant.reset(b.q0, b.v0, 0.0)
+        out = ri.SimulatedLink(b.run_plant, b.controller.period)
+        out.realtime = realtime
+        return out
+
+    with pytest.raises(PreflightError, match="not on a real-time link"):
+        ri.run_on_robot("paper_elastic_narrowing", link(True), say=lambda _: None)
+    run = ri.run_on_robot("paper_elastic_narrowing", link(False), duration=0.5, say=lambda _: None)
+    assert run.status == "completed" and history_of_run(run).switches
