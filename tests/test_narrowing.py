@@ -154,7 +154,7 @@ def test_narrowing_refuses_what_it_cannot_do():
 # -- a Panda's payload, online ---------------------------------------------------------------------
 
 
-def test_a_panda_carrying_1_3_kg_narrows_online_and_moves_on_the_narrowed_gains():
+def test_a_panda_carrying_1_3_kg_narrows_online_with_late_readings_and_moves_on_the_narrowed_gains():
     base = ri.load_scenario("fr3_move")
     data = {key: value for key, value in base.data.items() if key != "extends"}
     data |= {
@@ -168,12 +168,15 @@ def test_a_panda_carrying_1_3_kg_narrows_online_and_moves_on_the_narrowed_gains(
             "narrow_epsilon": 2e-3,
         },
         "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": 1.3}]},
-        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": 1},
+        # the FR3's 3-tick-old readings: each goes with the torque of its own tick (the config's age)
+        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": 1, "sensing_delay": 3},
         "duration": 2.0,
     }
     built = ri.build(Scenario(data, base.origin))
     run = ri.run_scenario(built, progress=False)
-    assert run.status == "completed"
+    assert run.status == "completed" and built.controller.narrowing.age == 3
+    theta = built.uncertainty.coordinates_of(built.plant)
+    assert built.controller._sm.residuals(theta).max() < 0.5 * 2e-3  # measured 4.8e-4 N m s
     history = history_of_run(run)
     lo, hi = history.interval("payload@panda_hand_tcp.mass")
     assert np.all(lo <= 1.3) and np.all(1.3 <= hi)

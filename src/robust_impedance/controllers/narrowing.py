@@ -116,6 +116,16 @@ class _Ticks:
             self.F[k] = F
         self.count = k + 1
 
+    def keep_last(self, rows: int) -> None:
+        """Forget all but the last ``rows`` ticks (those fed already: a long run keeps little)."""
+        drop = self.count - rows
+        if drop <= 0:
+            return
+        for name in ("t", "q", "v", "tau", "F"):
+            a = getattr(self, name)
+            a[:rows] = a[drop : self.count]
+        self.count = rows
+
 
 class NarrowingController:
     """A controller whose gains follow the narrowed box (module docstring).
@@ -131,7 +141,8 @@ class NarrowingController:
         designer: The narrowed box (an :class:`Uncertainty`) -> a controller designed and
             certified for it; raising :class:`~robust_impedance.errors.RobustImpedanceError`
             when no gain set holds it (the prior gains are kept, said).
-        config: The estimator's bound and rates.
+        config: The estimator's bound and rates (kept as :attr:`narrowing`; ``config`` is the
+            active controller's own).
     """
 
     def __init__(
@@ -150,7 +161,7 @@ class NarrowingController:
             raise ConfigurationError("uncertainty must be an Uncertainty of the controller's arm")
         if not callable(designer):
             raise ConfigurationError("designer must be a function of an Uncertainty returning a Controller")
-        self.config = config or NarrowingConfig()
+        self.narrowing = config or NarrowingConfig()
         self.prior, self.uncertainty, self.designer = controller, uncertainty, designer
         self._restart(None)
 
@@ -167,7 +178,7 @@ class NarrowingController:
 
     def _restart(self, t: float | None) -> None:
         """A run's start: the prior controller, a fresh estimator, nothing kept."""
-        c = self.config
+        c = self.narrowing
         self.active: Controller = self.prior
         self._old: Controller | None = None
         self._box = (self.uncertainty.lo.copy(), self.uncertainty.hi.copy())  # the active design's box
@@ -237,7 +248,7 @@ class NarrowingController:
     # ------------------------------------------------------------------ beside the tick
     def _beside(self, t: float) -> None:
         """Feed the kept ticks, narrow, and act on the box: a fallback, a design, a switch."""
-        c = self.config
+        c = self.narrowing
         self._next = t + c.every
         started = time.perf_counter()
         self._feed()
@@ -267,19 +278,20 @@ class NarrowingController:
         """The kept ticks to the estimator: the reading of tick j (``age`` ticks old) with the
         torque held from tick j - age, at that tick's time; Jᵀ F from the reading's q.
         """
-        k, age, ticks, robot = self._ticks.count, self.config.age, self._ticks, self.prior.robot
+        k, age, ticks, robot = self._ticks.count, self.narrowing.age, self._ticks, self.prior.robot
         for j in range(max(self._fed, age), k):
             i = j - age
             F = ticks.F[j]
             JtF = robot.terms(ticks.q[j], ticks.v[j]).J.T @ F if np.any(F) else None
             self._sm.add(float(ticks.t[i]), ticks.q[j], ticks.v[j], ticks.tau[i], JtF)
-        self._fed = k
+        ticks.keep_last(age)  # the torques the next readings go with
+        self._fed = ticks.count
 
     def _narrower(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """Whether some coordinate's interval is ``shrink`` of the active design's or less."""
         width = self._box[1] - self._box[0]
         free = width > 0
-        return bool(np.any((hi - lo)[free] <= self.config.shrink * width[free]))
+        return bool(np.any((hi - lo)[free] <= self.narrowing.shrink * width[free]))
 
     def _design(self, t: float, lo: np.ndarray, hi: np.ndarray) -> None:
         """A design for the box, ready ``latency`` seconds of run time from now (or why none)."""
@@ -294,7 +306,7 @@ class NarrowingController:
             raise ConfigurationError(
                 f"the designer must return a Controller with a loop spec, got {type(ctl).__name__}"
             )
-        self._pending = (t + self.config.latency, ctl, lo, hi)
+        self._pending = (t + self.narrowing.latency, ctl, lo, hi)
 
     def _switch(self, t: float, ctl: Controller, lo: np.ndarray, hi: np.ndarray, what: str) -> None:
         """To ``ctl`` with the active controller's run state; the torque blends."""
@@ -307,7 +319,7 @@ class NarrowingController:
             return
         ctl.restore(old.snapshot())
         self.active, self._old = ctl, old
-        self._blend = (float(t), float(self.config.blend))
+        self._blend = (float(t), float(self.narrowing.blend))
         self._box = (lo, hi)
         box = {n: [float(x), float(y)] for n, x, y in zip(self.uncertainty.names, lo, hi, strict=True)}
         self.events.append({"t": t, "event": "switch", "to": what, "box": box})
@@ -323,7 +335,7 @@ class NarrowingController:
     def describe(self) -> ControllerInfo:
         """The active controller's description, with the narrowing's settings."""
         info = self.active.describe()
-        return replace(info, parameters={**info.parameters, "narrowing": asdict(self.config)})
+        return replace(info, parameters={**info.parameters, "narrowing": asdict(self.narrowing)})
 
     def run_extra(self) -> dict[str, Any]:
         """What the run record keeps (``info.extra["narrowing"]``): the narrowed box at each
@@ -347,7 +359,7 @@ class NarrowingController:
                 "events": list(self.events),
                 "designs": self._designs,
                 "update_seconds": {"mean": float(cost.mean()), "max": float(cost.max())},
-                "config": asdict(self.config),
+                "config": asdict(self.narrowing),
             }
         }
 
@@ -361,7 +373,7 @@ class NarrowingController:
 
     def again(self) -> NarrowingController:
         """A fresh narrowing controller on a fork of the prior (run-time data of its own)."""
-        return NarrowingController(self.prior.fork(), self.uncertainty, self.designer, self.config)
+        return NarrowingController(self.prior.fork(), self.uncertainty, self.designer, self.narrowing)
 
 
 Controller.register(NarrowingController)
