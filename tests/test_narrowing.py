@@ -208,3 +208,21 @@ def test_a_real_time_robot_link_refuses_narrowing_and_a_simulated_one_narrows():
         ri.run_on_robot("paper_elastic_narrowing", link(True), say=lambda _: None)
     run = ri.run_on_robot("paper_elastic_narrowing", link(False), duration=0.5, say=lambda _: None)
     assert run.status == "completed" and history_of_run(run).switches
+
+
+def test_hand_gains_follow_the_box_too_and_the_blend_keeps_the_torque_rate_limit():
+    """paper_elastic's own gains (not designed) on each narrowed box (the same D, ε, Δ, the box's
+    bounds about its centre), a 2000 N m/s torque-rate limit: the switch's blend never steps the
+    torque past it."""
+    data = ri.load_scenario("paper_elastic").data
+    scn = {
+        **data,
+        "uncertainty": {**data["uncertainty"], "narrow": True, "narrow_epsilon": 5e-3},
+        "controller": {**data["controller"], "torque_rate_limit": 2000.0},
+        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "force_noise": 0.05, "seed": 1},
+        "plant": {"physical": {"link2.mass": 2.0, "link2.Izz": 0.5}},
+    }
+    run = ri.run_scenario(scn, progress=False)
+    assert run.status == "completed" and history_of_run(run).switches
+    assert np.abs(np.diff(run.tau, axis=0)).max() <= 2000.0 * 1e-3 * (1 + 1e-9)
+    assert run.metrics()["force_error_settled"][0] <= 1.0  # measured 0.005 N

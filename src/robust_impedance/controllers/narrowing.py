@@ -186,6 +186,7 @@ class NarrowingController:
         self._ticks = _Ticks(self.prior.n, self.prior.m)
         self._fed = 0
         self._t_last = -math.inf
+        self._last_tau: np.ndarray | None = None  # the torque of the last tick [N m]
         self._next = math.inf if t is None else t + c.every
         self._pending: tuple[float, Controller, np.ndarray, np.ndarray] | None = None
         self._designs = 0
@@ -220,7 +221,8 @@ class NarrowingController:
             out = self._blended(t, q, v, F, diagnostics, check)
         if t > self._t_last:
             self._t_last = t
-            self._ticks.add(t, q, v, F, out[0] if diagnostics else out)  # type: ignore[arg-type]
+            self._last_tau = out[0] if diagnostics else out
+            self._ticks.add(t, q, v, F, self._last_tau)  # type: ignore[arg-type]
             if t >= self._next:
                 self._beside(t)
         return out
@@ -228,7 +230,8 @@ class NarrowingController:
     def _blended(self, t, q, v, F, diagnostics, check) -> Any:
         """The tick during a switch's blend: (1 - α) τ_old + α τ_new, α = the minimum-jerk
         profile from 0 to 1 over ``blend`` seconds (zero slope at both ends: a gain schedule from
-        the old gains to the new, which takes s in hand before its torque counts).
+        the old gains to the new, which takes s in hand before its torque counts), within a tick's
+        torque-rate limit of the last torque when the controller has one.
         """
         old, new = self._old, self.active
         assert old is not None
@@ -239,10 +242,15 @@ class NarrowingController:
         x = min(1.0, (t - start) / length) if length > 0 else 1.0
         alpha = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
         tau = (1.0 - alpha) * out_old + alpha * tau_new
+        rate, last = new.torque_rate_limit, self._last_tau
+        if rate is not None and last is not None and t > self._t_last:  # within a tick's rate limit of the last
+            step = rate * (t - self._t_last)
+            tau = np.clip(tau, last - step, last + step)
         if x >= 1.0:
             self._old = None
-        if new.state.tau_applied is not None:  # the rate limit goes on from what the arm got
-            new.state.tau_applied = tau.copy()
+        for law in (new, old):  # each rate limit goes on from what the arm got
+            if law.state.tau_applied is not None:
+                law.state.tau_applied = tau.copy()
         return (tau, out_new[1]) if diagnostics else tau
 
     # ------------------------------------------------------------------ beside the tick
