@@ -18,7 +18,6 @@ import numpy as np
 import robust_impedance as ri
 from robust_impedance.loop.series import windowed_variation
 from robust_impedance.loop.simulation import run_loop
-from robust_impedance.studies.scenarios.loading import Scenario
 
 
 def inside(history, theta) -> bool:
@@ -40,21 +39,14 @@ def panda_run(mass, com, seed):
     """The 10 cm move, its gains designed for the payload's mass alone (a box of free centres of
     mass has non-physical corners no gain set holds), the estimator on the mass and the centre of
     mass (designs = 0: the box narrows, the gains stay)."""
-    base = ri.load_scenario("fr3_move")
-    data = {key: value for key, value in base.data.items() if key != "extends"}
-    data |= {
-        "name": "panda_narrowing",
-        "robot": {"source": "panda", "frame": "panda_hand_tcp", "task": "pose"},
-        "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
-        "uncertainty": {"parameterization": "physical", "payloads": [{"frame": "panda_hand_tcp", "mass": [0.0, 2.0]}]},
-        "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": mass, "com": com}]},
-        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": seed},
-        "duration": 2.0,
-    }
-    built = ri.build(Scenario(data, base.origin))
+    data = ri.load_scenario("panda_narrowing").data
+    data = {**data, "uncertainty": {**data["uncertainty"], "narrow": False},
+            "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": mass, "com": com}]},
+            "faults": {**data["faults"], "seed": seed}}  # fmt: skip
+    built = ri.build(data)
     payload = ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0), com=[(-0.05, 0.05)] * 3)
     box = ri.Uncertainty(built.reference, payloads=[payload], parameterization="physical")
-    ctl = ri.NarrowingController(built.controller, box, _no_design, ri.NarrowingConfig(epsilon=2e-3, designs=0))
+    ctl = ri.NarrowingController(built.controller, box, _no_design, ri.NarrowingConfig(epsilon=2e-3, designs=0, age=3))
     run = run_loop(built.run_plant, ctl, built.q0, built.v0, built.run_options(progress=False))
     return box, built.plant, built.impedance, run
 

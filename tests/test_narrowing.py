@@ -10,7 +10,6 @@ import pytest
 import robust_impedance as ri
 from robust_impedance.loop.series import windowed_variation
 from robust_impedance.studies.narrowing import history_of_run
-from robust_impedance.studies.scenarios.loading import Scenario
 
 PAPER_PLANTS = [(0.5, 0.05), (1.0, 0.1), (2.0, 0.0), (10.0, 2.0)]
 
@@ -155,24 +154,9 @@ def test_narrowing_refuses_what_it_cannot_do():
 
 
 def test_a_panda_carrying_1_3_kg_narrows_online_with_late_readings_and_moves_on_the_narrowed_gains():
-    base = ri.load_scenario("fr3_move")
-    data = {key: value for key, value in base.data.items() if key != "extends"}
-    data |= {
-        "name": "panda_narrowing",
-        "robot": {"source": "panda", "frame": "panda_hand_tcp", "task": "pose"},
-        "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
-        "uncertainty": {
-            "parameterization": "physical",
-            "payloads": [{"frame": "panda_hand_tcp", "mass": [0.0, 2.0]}],
-            "narrow": True,
-            "narrow_epsilon": 2e-3,
-        },
-        "plant": {"payload": [{"frame": "panda_hand_tcp", "mass": 1.3}]},
-        # the FR3's 3-tick-old readings: each goes with the torque of its own tick (the config's age)
-        "faults": {"noise": "bounded", "position_noise": 1e-5, "velocity_noise": 1e-4, "seed": 1, "sensing_delay": 3},
-        "duration": 2.0,
-    }
-    built = ri.build(Scenario(data, base.origin))
+    """panda_narrowing: the FR3's 3-tick-old readings, each going with the torque of its own tick
+    (the config's age); the payload interval within 1.3 ± 0.1 kg within 2 s."""
+    built = ri.build("panda_narrowing")
     run = ri.run_scenario(built, progress=False)
     assert run.status == "completed" and built.controller.narrowing.age == 3
     theta = built.uncertainty.coordinates_of(built.plant)
