@@ -210,3 +210,25 @@ def test_hand_gains_follow_the_box_too_and_the_blend_keeps_the_torque_rate_limit
     assert run.status == "completed" and history_of_run(run).switches
     assert np.abs(np.diff(run.tau, axis=0)).max() <= 2000.0 * 1e-3 * (1 + 1e-9)
     assert run.metrics()["force_error_settled"][0] <= 1.0  # measured 0.005 N
+
+
+def test_a_tool_dropped_mid_run_empties_the_set_the_prior_takes_over_and_the_box_narrows_again():
+    built = ri.build("panda_narrowing")
+    model, bare = built.run_plant.robot.model, built.reference.model
+    j = model.frames[model.getFrameId("panda_hand_tcp")].parentJoint
+    without = bare.inertias[j].copy()  # the arm without its 1.3 kg payload
+
+    def drop(t, q):
+        if t >= 1.0:
+            model.inertias[j] = without
+
+    run = ri.run_scenario(built, progress=False, callback=drop)
+    assert run.status == "completed"
+    history = history_of_run(run)
+    assert len(history.empty) == 1 and 1.0 < history.empty[0] <= 1.11  # the first narrowing after the drop
+    events = [e["event"] + ":" + e.get("to", "") for e in run.info.extra["narrowing"]["events"]]
+    assert events == ["switch:narrowed", "empty:", "switch:prior", "switch:narrowed"]
+    lo, hi = history.interval("payload@panda_hand_tcp.mass")
+    assert lo[-1] <= 0.0 + 1e-9 and hi[-1] < 0.05  # the box around no payload (measured [0, 0.018] kg)
+    before = history.t < 1.0
+    assert np.all(lo[before] <= 1.3) and np.all(1.3 <= hi[before])
