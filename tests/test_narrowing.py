@@ -212,17 +212,22 @@ def test_hand_gains_follow_the_box_too_and_the_blend_keeps_the_torque_rate_limit
     assert run.metrics()["force_error_settled"][0] <= 1.0  # measured 0.005 N
 
 
-def test_a_tool_dropped_mid_run_empties_the_set_the_prior_takes_over_and_the_box_narrows_again():
+def _dropped(at: float) -> ri.Run:
+    """panda_narrowing with its 1.3 kg payload gone from the plant at ``at`` [s]."""
     built = ri.build("panda_narrowing")
     model, bare = built.run_plant.robot.model, built.reference.model
     j = model.frames[model.getFrameId("panda_hand_tcp")].parentJoint
-    without = bare.inertias[j].copy()  # the arm without its 1.3 kg payload
+    without = bare.inertias[j].copy()  # the arm without its payload
 
     def drop(t, q):
-        if t >= 1.0:
+        if t >= at:
             model.inertias[j] = without
 
-    run = ri.run_scenario(built, progress=False, callback=drop)
+    return ri.run_scenario(built, progress=False, callback=drop)
+
+
+def test_a_tool_dropped_mid_run_empties_the_set_the_prior_takes_over_and_the_box_narrows_again():
+    run = _dropped(1.0)
     assert run.status == "completed"
     history = history_of_run(run)
     assert len(history.empty) == 1 and 1.0 < history.empty[0] <= 1.11  # the first narrowing after the drop
@@ -232,3 +237,14 @@ def test_a_tool_dropped_mid_run_empties_the_set_the_prior_takes_over_and_the_box
     assert lo[-1] <= 0.0 + 1e-9 and hi[-1] < 0.05  # the box around no payload (measured [0, 0.018] kg)
     before = history.t < 1.0
     assert np.all(lo[before] <= 1.3) and np.all(1.3 <= hi[before])
+
+
+def test_an_empty_set_within_a_blend_runs_the_blend_back_without_a_step():
+    """The payload dropped at 0.35 s, within the first switch's blend (0.30-0.60 s): the empty set
+    at 0.40 s runs the blend back toward the prior from where it is (no step: 0.09 N m a tick at
+    most there, against 0.96 N m when the plant itself changes at 0.35 s)."""
+    run = _dropped(0.35)
+    events = [(round(e["t"], 3), e["event"]) for e in run.info.extra["narrowing"]["events"]]
+    assert events[:3] == [(0.301, "switch"), (0.401, "empty"), (0.401, "switch")]
+    near = (run.t[1:] > 0.39) & (run.t[1:] < 0.42)
+    assert np.abs(np.diff(run.tau, axis=0)).max(axis=1)[near].max() < 0.2

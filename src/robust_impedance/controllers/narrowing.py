@@ -325,9 +325,15 @@ class NarrowingController:
             self.events.append({"t": t, "event": "kept", "said": "the design for the narrowed box changes the "
                                 "impedance (s would jump): the active gains kept"})  # fmt: skip
             return
-        ctl.restore(old.snapshot())
+        length = float(self.narrowing.blend)
+        if self._old is ctl:  # within a blend away from ctl: run it back from where it is (α is symmetric)
+            start, length = self._blend
+            x = min(1.0, (t - start) / length) if length > 0 else 1.0
+            self._blend = (float(t) - (1.0 - x) * length, length)
+        else:
+            ctl.restore(old.snapshot())
+            self._blend = (float(t), length)
         self.active, self._old = ctl, old
-        self._blend = (float(t), float(self.narrowing.blend))
         self._box = (lo, hi)
         box = {n: [float(x), float(y)] for n, x, y in zip(self.uncertainty.names, lo, hi, strict=True)}
         self.events.append({"t": t, "event": "switch", "to": what, "box": box})
