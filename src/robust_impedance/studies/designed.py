@@ -130,8 +130,8 @@ def design_and_controller(
         if fit.scale <= 0.0:
             raise ConfigurationError(
                 f"the readings' noise alone makes torque steps of {fit.step:.3g} N m ({sigmas:g} sigma) per tick on "
-                f"joint {fit.joint}, past the {fit.allowed:.3g} N m the torque-rate limit allows: no gains fit "
-                f"(lower the noise, filter the readings, or allow fewer sigmas)"
+                f"joint {fit.joint}, past the {fit.allowed:.3g} N m a tick the torque-rate limit (or design_variation) "
+                "allows: no gains fit (lower the noise, filter the readings, or allow fewer sigmas)"
             )
         if fit.scale < 1.0:
             final = final.scaled(fit.scale)
