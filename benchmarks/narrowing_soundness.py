@@ -16,6 +16,7 @@ import warnings
 import numpy as np
 
 import robust_impedance as ri
+from robust_impedance.arm.set_membership import ReadingErrors
 from robust_impedance.loop.series import windowed_variation
 from robust_impedance.loop.simulation import run_loop
 
@@ -30,7 +31,9 @@ def paper_run(plant, seed, noise=1.0):
     faults = dict(data["faults"], seed=seed)
     for key in ("position_noise", "velocity_noise", "force_noise"):
         faults[key] = noise * faults[key]
-    scn = {**data, "faults": faults, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}}
+    told = {"position": 1e-5, "velocity": 1e-4, "force": 0.05}  # the stated bounds, whatever the noise is
+    scn = {**data, "faults": faults, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}},
+           "uncertainty": {**data["uncertainty"], "narrow_errors": told}}  # fmt: skip
     built = ri.build(scn)
     return built, ri.run_scenario(built, progress=False)
 
@@ -46,7 +49,9 @@ def panda_run(mass, com, seed):
     built = ri.build(data)
     payload = ri.PayloadUncertainty("panda_hand_tcp", mass=(0.0, 2.0), com=[(-0.05, 0.05)] * 3)
     box = ri.Uncertainty(built.reference, payloads=[payload], parameterization="physical")
-    ctl = ri.NarrowingController(built.controller, box, _no_design, ri.NarrowingConfig(epsilon=2e-3, designs=0, age=3))
+    ctl = ri.NarrowingController(
+        built.controller, box, _no_design, ri.NarrowingConfig(errors=ReadingErrors(1e-5, 1e-4), designs=0, age=3)
+    )
     run = run_loop(built.run_plant, ctl, built.q0, built.v0, built.run_options(progress=False))
     return box, built.plant, built.impedance, run
 

@@ -79,6 +79,8 @@ def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switch
     assert not history.empty
     theta = built.uncertainty.coordinates_of(built.plant)
     assert _inside(history, theta)  # sound: the truth in every box the run reported
+    sm = built.controller._sm  # each window's ε from the error model covers its error at the truth
+    assert np.all(sm.residuals(theta).reshape(sm.window_epsilon.shape) <= sm.window_epsilon)  # measured <= 0.52 ε
     t, tau = run.t, run.tau
     for at in history.switches:  # no chatter at a switch: the blend's 0.3 s and 0.1 s either side
         near = (t >= at - 0.1) & (t <= at + 0.4)
@@ -124,7 +126,8 @@ def test_a_bound_three_times_too_small_falls_back_and_the_gains_it_reports_hold_
     completes, its gains certified for that box."""
     faults = {**ri.load_scenario("paper_elastic_narrowing").data["faults"]}
     faults |= {"position_noise": 3e-5, "velocity_noise": 3e-4, "force_noise": 0.15}
-    built, run = _paper((2.0, 0.0), faults=faults, uncertainty={"narrow_epsilon": 0.0035})
+    stated = {"position": 1e-5, "velocity": 1e-4, "force": 0.05}  # what the estimator is told: a third
+    built, run = _paper((10.0, 2.0), faults=faults, uncertainty={"narrow_errors": stated})
     history = history_of_run(run)
     assert history.empty  # evidence, said
     events = run.info.extra["narrowing"]["events"]
@@ -136,6 +139,24 @@ def test_a_bound_three_times_too_small_falls_back_and_the_gains_it_reports_hold_
 # -- bad input -------------------------------------------------------------------------------------
 
 
+def test_the_error_model_takes_the_faults_bounds_or_k_sigma_and_refuses_what_it_does_not_model():
+    from robust_impedance.arm.set_membership import ReadingErrors
+
+    data = ri.load_scenario("paper_elastic_narrowing").data
+    errors = ri.build(data).controller.narrowing.errors
+    assert errors == ReadingErrors(1e-5, 1e-4, (0.05, 0.05), 0.0)  # bounded: the bounds themselves
+    gaussian = {**data["faults"], "noise": "gaussian", "position_resolution": 1e-5}
+    built = ri.build({**data, "faults": gaussian, "uncertainty": {**data["uncertainty"], "narrow_sigmas": 4.0}})
+    e = built.controller.narrowing.errors
+    assert e.velocity == pytest.approx(4e-4) and e.position == pytest.approx(4e-5 + 0.5e-5)
+    with pytest.raises(ri.ConfigurationError, match="does not cover .*force_filter"):
+        ri.build({**data, "faults": {**data["faults"], "force_filter": 0.01}})
+    with pytest.raises(ri.ConfigurationError, match="unknown"):
+        ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_errors": {"speed": 1.0}}})
+    stated = ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_errors": {"velocity": 2e-4}}})
+    assert stated.controller.narrowing.errors == ReadingErrors(0.0, 2e-4, 0.0, 0.0)
+
+
 def test_narrowing_refuses_what_it_cannot_do():
     data = ri.load_scenario("paper_elastic_narrowing").data
     with pytest.raises(ri.ConfigurationError, match="narrow_epsilon"):
@@ -145,7 +166,9 @@ def test_narrowing_refuses_what_it_cannot_do():
     with pytest.raises(ri.ConfigurationError, match="VSMRC"):
         ri.build(data, controller="nominal")
     with pytest.raises(ri.ConfigurationError, match="designs"):
-        ri.NarrowingConfig(designs=-1)
+        ri.NarrowingConfig(epsilon=0.01, designs=-1)
+    with pytest.raises(ri.ConfigurationError, match="give epsilon"):
+        ri.NarrowingConfig()
     with pytest.raises(ri.ConfigurationError, match="did not narrow"):
         history_of_run(ri.run_scenario("paper_elastic", duration=0.01, progress=False))
 
@@ -160,7 +183,8 @@ def test_a_panda_carrying_1_3_kg_narrows_online_with_late_readings_and_moves_on_
     run = ri.run_scenario(built, progress=False)
     assert run.status == "completed" and built.controller.narrowing.age == 3
     theta = built.uncertainty.coordinates_of(built.plant)
-    assert built.controller._sm.residuals(theta).max() < 0.5 * 2e-3  # measured 4.8e-4 N m s
+    sm = built.controller._sm  # the error model's ε (4.5e-4 N m s median) covers the error at the truth
+    assert np.all(sm.residuals(theta).reshape(sm.window_epsilon.shape) <= sm.window_epsilon)  # measured 0.66 ε
     history = history_of_run(run)
     lo, hi = history.interval("payload@panda_hand_tcp.mass")
     assert np.all(lo <= 1.3) and np.all(1.3 <= hi)

@@ -38,6 +38,42 @@ DERIVATIVE_STEP = 1e-6
 PAD = 1e-7
 
 
+#: The factor on the error model's ε (:class:`ReadingErrors`): the terms it bounds to first order
+#: only (q's error through M(q) and G(q)) and the quadrature's, which it leaves out.
+ERROR_MARGIN = 1.25
+
+#: The smallest ε [N m s] the error model gives: the quadrature's and the central difference's
+#: error on exact readings (7.6e-7 N m s measured on the paper's arm, D25).
+EPSILON_FLOOR = 1e-5
+
+
+class ReadingErrors(NamedTuple):
+    """Bounds on what the estimator reads, from which each window's ε follows (D25's error model).
+
+    Attributes:
+        position: On each q [rad].
+        velocity: On each q̇ [rad/s].
+        force: On the force reading, one number or one per task axis (m,) [N, N m].
+        torque: On each joint's torque, the one applied against the one the estimator is told [N m].
+    """
+
+    position: float = 0.0
+    velocity: float = 0.0
+    force: float | tuple[float, ...] = 0.0
+    torque: float = 0.0
+
+    def checked(self) -> ReadingErrors:
+        """These errors, or ConfigurationError naming the one that is not a finite number >= 0."""
+        for name in ("position", "velocity", "torque"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value < np.inf):
+                raise ConfigurationError(f"reading errors: {name} must be a finite number >= 0, got {value!r}")
+        force = np.atleast_1d(np.asarray(self.force, dtype=float))
+        if force.ndim != 1 or not np.all(np.isfinite(force)) or np.any(force < 0):
+            raise ConfigurationError(f"reading errors: force must be numbers >= 0 [N, N m], got {self.force!r}")
+        return self
+
+
 class Narrowed(NamedTuple):
     """A narrowed box: its ends (k,) in the box's coordinates, and the slabs it used."""
 
@@ -83,21 +119,37 @@ class SetMembership:
 
     Args:
         uncertainty: The box (its coordinates θ, their prior [lo, hi], π(θ) = π₀ + P θ).
-        epsilon: The bound on a window's equation error per joint [N m s] (one number or n).
+        epsilon: The bound on a window's equation error per joint [N m s] (one number or n);
+            None: each window's own, from ``errors`` (D25's error model).
         window: Ticks per window (>= 2).
+        errors: The readings' and the torque's error bounds the error model takes (with
+            ``epsilon`` None).
 
     Feed every tick with :meth:`add` (the state at the tick, the torque held over the tick
-    after it, the force on the environment and the contact Jacobian's transpose product); call
-    :meth:`update` at a slow rate.
+    after it, the force on the environment and the contact Jacobian's transpose product, and
+    the Jacobian for the error model); call :meth:`update` at a slow rate.
     """
 
-    def __init__(self, uncertainty: Uncertainty, epsilon: float | np.ndarray, window: int = 20):
+    def __init__(
+        self,
+        uncertainty: Uncertainty,
+        epsilon: float | np.ndarray | None,
+        window: int = 20,
+        errors: ReadingErrors | None = None,
+    ):
         if not isinstance(uncertainty, Uncertainty):
             raise ConfigurationError(f"uncertainty must be an Uncertainty, got {type(uncertainty).__name__}")
         n = uncertainty.n
+        if epsilon is None:
+            if not isinstance(errors, ReadingErrors):
+                raise ConfigurationError("give epsilon [N m s] or the reading errors (ReadingErrors) it follows from")
+            errors.checked()
+            epsilon = 0.0
         eps = np.broadcast_to(np.asarray(epsilon, dtype=float), (n,)).copy()
         if not np.all(np.isfinite(eps)) or np.any(eps < 0):
             raise ConfigurationError(f"epsilon must be finite numbers >= 0 [N m s], got {epsilon!r}")
+        self.errors = errors if errors is not None and not np.any(eps) else None
+        self._bounds = uncertainty.regressor_model() if self.errors is not None else None  # M̂, δM at q
         if isinstance(window, bool) or not isinstance(window, int) or window < 2:
             raise ConfigurationError(f"window must be an integer >= 2 ticks, got {window!r}")
         self.uncertainty, self.epsilon, self.window = uncertainty, eps, window
@@ -113,6 +165,8 @@ class SetMembership:
         self._zero = np.zeros(n)
         self._rows: list[np.ndarray] = []
         self._rhs: list[np.ndarray] = []
+        self._eps: list[np.ndarray] = []  # each window's ε (n,) [N m s]
+        self._row_sums = np.zeros(n)  # Σ_k max |M_jk| over the box at the window's start (the error model)
         self._start: tuple[np.ndarray, float] | None = None  # Y_p at the window's start, its time
         self._arm_start = np.zeros(n)  # the armature's momentum there
         self._last: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None  # t, Y_h, τ, JᵀF
@@ -130,9 +184,42 @@ class SetMembership:
         Yh = (plus - minus) / (2 * h) - pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         return Yp, Yh, self._arm * v
 
-    def add(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, JtF: np.ndarray | None = None) -> None:
+    def _box_row_sums(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Σ_k max |M_jk| (n,) over the box at (q, q̇): |M̂| + δM (the error model's), and
+        |Ĝ| + δG (n,) alongside, stacked (2, n).
+        """
+        assert self._bounds is not None
+        mt = self._bounds.composed(q, v)
+        return np.vstack([(np.abs(mt.M) + mt.dM).sum(axis=1), np.abs(mt.G) + mt.dG])
+
+    def _window_epsilon(self, sums_a: np.ndarray, sums_b: np.ndarray, v_a, v_b, span: float, J) -> np.ndarray:
+        """The error model's ε (n,) [N m s] of a window of ``span`` seconds (D25): the velocity's
+        error through M at both ends, q's through M q̇ and G (first order), the torque's and the
+        force's (through |J|ᵀ) over the window; times :data:`ERROR_MARGIN`, at least
+        :data:`EPSILON_FLOOR`.
+        """
+        e = self.errors
+        assert e is not None
+        eps = e.velocity * (sums_a[0] + sums_b[0])
+        eps += e.position * (sums_a[0] * np.abs(v_a).max() + sums_b[0] * np.abs(v_b).max() + span * self.n * sums_b[1])
+        eps += span * e.torque
+        if J is not None:
+            force = np.broadcast_to(np.asarray(e.force, dtype=float), (J.shape[0],))
+            eps += span * np.abs(J).T.dot(force)
+        return np.maximum(ERROR_MARGIN * eps, EPSILON_FLOOR)
+
+    def add(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        JtF: np.ndarray | None = None,
+        J: np.ndarray | None = None,
+    ) -> None:
         """One tick at t [s]: q (n,) [rad], q̇ (n,) [rad/s], the torque τ (n,) [N m] held from t
-        to the next tick, Jᵀ F (n,) [N m] (None: free space).
+        to the next tick, Jᵀ F (n,) [N m] (None: free space), and the task Jacobian J (m, n)
+        the force reading acts through (the error model's force term; None: no force read).
         """
         JtF = self._zero if JtF is None else np.asarray(JtF, dtype=float)
         Yp, Yh, arm_p = self._regressors(q, v)
@@ -143,9 +230,12 @@ class SetMembership:
                 raise ConfigurationError(f"add: time {t!r} [s] must be after the previous tick's ({t0!r})")
             self._integral += 0.5 * dt * (Yh0 + Yh)
             self._impulse += dt * tau0 - 0.5 * dt * (JtF0 + JtF)
+        model = self._bounds is not None
         if self._start is None:
             self._start = (Yp, t)
             self._arm_start = arm_p
+            if model:
+                self._sums_start, self._v_start = self._box_row_sums(q, v), np.array(v, dtype=float)
         self._ticks += 1
         self._last = (t, Yh, np.asarray(tau, dtype=float).copy(), JtF.copy())
         if self._ticks > self.window:
@@ -154,6 +244,13 @@ class SetMembership:
             rhs = self._impulse - (arm_p - self._arm_start) - W @ self._pi0
             self._rows.append(W @ self._P)
             self._rhs.append(rhs)
+            if model:
+                sums = self._box_row_sums(q, v)
+                span = t - self._start[1]
+                self._eps.append(self._window_epsilon(self._sums_start, sums, self._v_start, v, span, J))
+                self._sums_start, self._v_start = sums, np.array(v, dtype=float)
+            else:
+                self._eps.append(self.epsilon)
             self._start, self._arm_start = (Yp, t), arm_p
             self._integral = np.zeros_like(self._integral)
             self._impulse = np.zeros(self.n)
@@ -163,6 +260,11 @@ class SetMembership:
     def slabs(self) -> int:
         """Slabs gathered so far (n a window)."""
         return self.n * len(self._rows)
+
+    @property
+    def window_epsilon(self) -> np.ndarray:
+        """Each window's ε so far (windows, n) [N m s] (the stated one, or the error model's)."""
+        return np.array(self._eps).reshape(-1, self.n)
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
         """|A θ - b| of every slab at θ (r,) [N m s]: within ε on each when θ explains the data."""
@@ -177,11 +279,20 @@ class SetMembership:
         if not self._rows:
             return Narrowed(self.lo.copy(), self.hi.copy(), 0)
         A, b = np.vstack(self._rows), np.concatenate(self._rhs)
-        eps = np.tile(self.epsilon, len(self._rows))
+        eps = np.concatenate(self._eps)
         out = bounding_box(A, b, eps, self.uncertainty.lo, self.uncertainty.hi)
         if out is not None:
             self.lo, self.hi = out.lo, out.hi
         return out
 
 
-__all__ = ["DERIVATIVE_STEP", "PAD", "Narrowed", "SetMembership", "bounding_box"]
+__all__ = [
+    "DERIVATIVE_STEP",
+    "EPSILON_FLOOR",
+    "ERROR_MARGIN",
+    "PAD",
+    "Narrowed",
+    "ReadingErrors",
+    "SetMembership",
+    "bounding_box",
+]

@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from robust_impedance._config import setting
 from robust_impedance.arm.bounds import Uncertainty
-from robust_impedance.arm.set_membership import SetMembership
+from robust_impedance.arm.set_membership import ReadingErrors, SetMembership
 from robust_impedance.controllers.base import Controller, ControllerInfo
 from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 
@@ -40,9 +40,18 @@ from robust_impedance.errors import ConfigurationError, RobustImpedanceError
 class NarrowingConfig:
     """How the box narrows along a run (``[uncertainty] narrow = true`` and its keys)."""
 
-    epsilon: float = setting(
-        0.05, doc="bound on a window's equation error per joint (readings, torque, quadrature)", unit="N m s",
-        range="> 0", key="uncertainty.narrow_epsilon",
+    epsilon: float | None = setting(
+        None, doc="bound on a window's equation error per joint (readings, torque, quadrature); unset: each "
+        "window's own from the reading errors (D25's error model)", unit="N m s", range="> 0",
+        key="uncertainty.narrow_epsilon",
+    )  # fmt: skip
+    errors: ReadingErrors | None = setting(
+        None, doc="the readings' and the torque's error bounds the error model takes (a scenario's: "
+        "narrow_errors, else its [faults]' bounds, or narrow_sigmas of their σ)",
+    )  # fmt: skip
+    sigmas: float = setting(
+        3.0, doc="with Gaussian [faults] and no stated errors: the error model takes this many σ of each reading "
+        "(each past it with probability 2 (1 - Φ(k)): 0.27 % at 3)", range="> 0", key="uncertainty.narrow_sigmas",
     )  # fmt: skip
     window: int = setting(20, doc="ticks per window of the momentum equation", range=">= 2",
                           key="uncertainty.narrow_window")  # fmt: skip
@@ -77,8 +86,19 @@ class NarrowingConfig:
         def count(x: Any, low: int) -> bool:
             return isinstance(x, int) and not isinstance(x, bool) and x >= low
 
-        check("epsilon", number(self.epsilon) and self.epsilon > 0, "a number > 0 [N m s]")
+        check(
+            "epsilon",
+            self.epsilon is None or (number(self.epsilon) and self.epsilon > 0),
+            "None or a number > 0 [N m s]",
+        )
+        if self.epsilon is None and not isinstance(self.errors, ReadingErrors):
+            raise ConfigurationError(
+                "narrowing: give epsilon [N m s] or the reading errors (ReadingErrors) it follows from"
+            )
+        if self.errors is not None:
+            self.errors.checked()
         check("window", count(self.window, 2), "an integer >= 2 [ticks]")
+        check("sigmas", number(self.sigmas) and self.sigmas > 0, "a number > 0")
         check("every", number(self.every) and self.every > 0, "a time > 0 [s]")
         check("latency", number(self.latency) and self.latency >= 0, "a time >= 0 [s]")
         check("designs", count(self.designs, 0), "an integer >= 0")
@@ -182,7 +202,7 @@ class NarrowingController:
         self.active: Controller = self.prior
         self._old: Controller | None = None
         self._box = (self.uncertainty.lo.copy(), self.uncertainty.hi.copy())  # the active design's box
-        self._sm = SetMembership(self.uncertainty, c.epsilon, c.window)
+        self._sm = SetMembership(self.uncertainty, c.epsilon, c.window, c.errors)
         self._ticks = _Ticks(self.prior.n, self.prior.m)
         self._fed = 0
         self._t_last = -math.inf
@@ -265,7 +285,7 @@ class NarrowingController:
         if box is None:  # evidence, not a crash: the prior gains, the prior box, a fresh estimator
             self.events.append({"t": t, "event": "empty", "said": "no plant of the box explains the ticks: the "
                                 "error bound was wrong or the plant changed; back to the prior box"})  # fmt: skip
-            self._sm = SetMembership(self.uncertainty, c.epsilon, c.window)
+            self._sm = SetMembership(self.uncertainty, c.epsilon, c.window, c.errors)
             self._pending = None
             if self.active is not self.prior:
                 self._switch(t, self.prior, self.uncertainty.lo.copy(), self.uncertainty.hi.copy(), "prior")
@@ -290,8 +310,8 @@ class NarrowingController:
         for j in range(max(self._fed, age), k):
             i = j - age
             F = ticks.F[j]
-            JtF = robot.terms(ticks.q[j], ticks.v[j]).J.T @ F if np.any(F) else None
-            self._sm.add(float(ticks.t[i]), ticks.q[j], ticks.v[j], ticks.tau[i], JtF)
+            J = robot.terms(ticks.q[j], ticks.v[j]).J if np.any(F) else None
+            self._sm.add(float(ticks.t[i]), ticks.q[j], ticks.v[j], ticks.tau[i], None if J is None else J.T @ F, J)
         ticks.keep_last(age)  # the torques the next readings go with
         self._fed = ticks.count
 

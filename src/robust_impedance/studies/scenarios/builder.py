@@ -19,6 +19,7 @@ import numpy as np
 from robust_impedance._checks import warn
 from robust_impedance.arm.bounds import Uncertainty, certified_box
 from robust_impedance.arm.robot import Robot
+from robust_impedance.arm.set_membership import ReadingErrors
 from robust_impedance.controllers import Controller, NominalImpedanceController, VSMRCConfig, VSMRCController
 from robust_impedance.controllers.contact_task import (
     ContactTask,
@@ -315,9 +316,15 @@ def _narrowing(
     if kind != "vsmrc":
         raise scn.error("[uncertainty] narrow", f"the gains that follow the box are VSMRC's, not {kind!r}'s")
     section = scn.section("uncertainty")
-    given = {f.name: section[f"narrow_{f.name}"] for f in fields(NarrowingConfig) if f"narrow_{f.name}" in section}
+    given = {
+        f.name: section[f"narrow_{f.name}"]
+        for f in fields(NarrowingConfig)
+        if f"narrow_{f.name}" in section and f.name != "errors"  # (the errors: _reading_errors)
+    }
     try:
-        config = NarrowingConfig(**given, age=reading_ages(scn)[1])
+        config = NarrowingConfig(**given, age=reading_ages(scn)[1], errors=ReadingErrors())
+        if config.epsilon is None:
+            config = replace(config, errors=_reading_errors(scn, prior.robot, config.sigmas))
     except ConfigurationError as exc:
         raise scn.error("[uncertainty] narrow", str(exc)) from None
 
@@ -330,6 +337,43 @@ def _narrowing(
         return _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, q0, v0, prior.task)[0]
 
     return NarrowingController(prior, unc, designer, config)  # type: ignore[return-value]  # a registered Controller
+
+
+def _reading_errors(scn: Scenario, robot: Robot, sigmas: float) -> ReadingErrors:
+    """The reading errors the narrowing's error model takes (D25): ``[uncertainty] narrow_errors``,
+    else the ``[faults]``' own (bounded noise: its bounds; Gaussian: ``sigmas`` σ of it; a force
+    bias and half an encoder count added; none: exact readings). Faults the model does not cover
+    (a filtered or differenced reading's lag, late or dropped readings, the actuation's latency
+    and saturation) need ``narrow_epsilon`` or ``narrow_errors`` stated.
+    """
+    stated = scn.get("uncertainty", "narrow_errors")
+    if stated is not None:
+        unknown = set(stated) - set(ReadingErrors._fields)
+        if unknown:
+            raise ConfigurationError(
+                f"narrow_errors: {sorted(unknown)} unknown; give {', '.join(ReadingErrors._fields)}"
+            )
+        values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in stated.items()}
+        return ReadingErrors(**values).checked()
+    f = _faults(scn)
+    if f is None:
+        return ReadingErrors()
+    lagged = [name for name, on in (
+        ("force_filter", f.force_filter is not None), ("velocity = 'difference'", f.velocity == "difference"),
+        ("drop_rate", f.drop_rate > 0), ("late_rate", f.late_rate > 0), ("actuation_latency", f.actuation_latency > 0),
+        ("saturate", bool(f.saturate)),
+    ) if on]  # fmt: skip
+    if lagged:
+        raise ConfigurationError(
+            f"the error model of the window's ε does not cover [faults] {', '.join(lagged)}: state narrow_epsilon "
+            "[N m s] or narrow_errors"
+        )
+    law = 1.0 if f.noise == "bounded" else float(sigmas)
+    force = law * f.force_sigmas(robot.task.translational)
+    if f.force_bias is not None:
+        force = force + np.abs(np.asarray(f.force_bias, dtype=float))
+    position = law * f.position_noise + 0.5 * (f.position_resolution or 0.0)
+    return ReadingErrors(position, law * f.velocity_noise, tuple(float(x) for x in force), 0.0)
 
 
 def _run_plant(

@@ -132,10 +132,18 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "disturbance": Key("numbers", None, "N m", "bound δf̃ per joint"),
         "nominal": Key("table", None, doc="parameter -> the controller's nominal value"),
         "narrow": Key("bool", False, doc="narrow the box along the run and let the gains follow it (D25, D26)"),
+        "narrow_errors": Key(
+            "table",
+            None,
+            "rad, rad/s, N, N m",
+            "{position, velocity, force, torque}: bounds on the readings' and the torque's errors, from which each "
+            "window's ε follows (default: the [faults]' own; unused with narrow_epsilon)",
+        ),
         **{
             f"narrow_{name}": _derived(NarrowingConfig, name, kind)
             for name, kind in (
                 ("epsilon", "positive"),
+                ("sigmas", "positive"),
                 ("window", "count"),
                 ("every", "positive"),
                 ("latency", "nonneg"),
