@@ -69,7 +69,7 @@ def test_the_physical_box_of_a_hull_narrows_its_mass_and_keeps_its_centre_of_mas
 def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switches_smoothly(plant):
     """The acceptance: the paper's box (m2 0-10 kg, I2 0-2 kg m²), designed gains, bounded noise
     at the stated bound; without narrowing the same design settles 9.3-12.2 N off (the design's
-    gains for the whole box). Measured: 0.020-0.040 N, 77-79 N m/s at the switches."""
+    gains for the whole box). Measured: 0.011-0.041 N, 64-79 N m/s at the switches."""
     built, run = _paper(plant)
     assert run.status == "completed"
     m = run.metrics()
