@@ -153,3 +153,25 @@ def test_random_payloads_of_a_panda_box_never_leave_the_narrowed_box():
         history = narrowing_of_run(run, unc, epsilon=2e-3, window=20, every=0.5)
         assert not history.empty
         assert np.all(history.lo <= theta + 1e-12) and np.all(theta <= history.hi + 1e-12)
+
+
+def test_the_error_model_s_epsilon_covers_each_window_s_error_at_the_truth_and_narrows():
+    """ReadingErrors (D25's error model): readings within ±1e-4 rad, ±1e-3 rad/s and a torque
+    within ±0.05 N m; each window's ε from them covers its error at the truth, and the box narrows."""
+    arm = ri.paper_arm()
+    unc = ri.paper_uncertainty(arm)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        truth, theta = _plant_in_box(unc, rng)
+        sm = SetMembership(unc, None, 20, errors=ri.ReadingErrors(1e-4, 1e-3, 0.0, 0.05))
+        _excite(truth, unc.nominal_robot(), sm, 1.0, rng, bounds=(1e-4, 1e-3, 0.05))
+        eps = sm.window_epsilon
+        assert np.all(sm.residuals(theta).reshape(eps.shape) <= eps)
+        box = sm.update()
+        assert box is not None and np.all(box.lo <= theta) and np.all(theta <= box.hi)
+        m = unc.names.index("link2.m")
+        assert box.hi[m] - box.lo[m] < 0.5 * (unc.hi[m] - unc.lo[m])
+    with pytest.raises(ri.ConfigurationError, match="give epsilon"):
+        SetMembership(unc, None)
+    with pytest.raises(ri.ConfigurationError, match="velocity"):
+        SetMembership(unc, None, errors=ri.ReadingErrors(velocity=-1.0))

@@ -13,7 +13,7 @@ from robust_impedance.analysis.loop_rate import CheckReport
 from robust_impedance.arm.bounds import PayloadUncertainty, Rel, Uncertainty, paper_uncertainty
 from robust_impedance.arm.inertia import BodyInertia, Payload, inertials, perturbed, write_urdf
 from robust_impedance.arm.robot import EXAMPLE_ROBOTS, Robot, TaskSpace, Terms, load_robot, paper_arm, surface_position
-from robust_impedance.arm.set_membership import SetMembership
+from robust_impedance.arm.set_membership import ReadingErrors, SetMembership
 from robust_impedance.controllers.base import Controller, ControllerInfo, ControllerState, Diagnostics
 from robust_impedance.controllers.contact_task import ContactTask
 from robust_impedance.controllers.impedance import (
@@ -66,6 +66,7 @@ __all__ = [
     "EXAMPLE_ROBOTS",
     "Payload",
     "PayloadUncertainty",
+    "ReadingErrors",
     "Rel",
     "Robot",
     "SetMembership",
