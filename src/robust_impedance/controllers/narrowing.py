@@ -13,7 +13,7 @@ happens only if the box it was certified for still contains the feasible set. At
 the new controller takes the old one's run state (z, the task's phase, the rate limit's last
 torque: s and z stay continuous, the impedance and the compensator being the same), and the
 torque blends from the old law's to the new one's over :attr:`NarrowingConfig.blend` seconds
-(longer if the gap needs it to stay within half the torque-rate limit a tick). An empty
+(a minimum-jerk gain schedule, within a tick's torque-rate limit of the last torque). An empty
 feasible set (the error bound was wrong, or the plant changed) is evidence: the prior
 controller at once, the estimator restarted from the prior box, said in the record.
 """
