@@ -11,9 +11,13 @@ import time
 import numpy as np
 
 from _common import parse, progress
+from robust_impedance.arm.set_membership import ReadingErrors
 from robust_impedance.bench import format_table, median_times
 from robust_impedance.bench.cases import tick_cases, tick_reference_calls
 from robust_impedance.controllers.narrowing import NarrowingConfig, NarrowingController
+
+#: The readings' error bounds the error model takes (rad, rad/s, N): paper_elastic_narrowing's.
+ERRORS = ReadingErrors(1e-5, 1e-4, 0.05)
 
 
 def _never(_box):
@@ -26,7 +30,7 @@ def bench(repeat: int) -> list[dict]:
         progress(f"narrowing tick {case.label} {case.bound}")
         plain = case.controller
         unc = plain.uncertainty
-        wrapped = NarrowingController(plain.fork(), unc, _never, NarrowingConfig(every=1e9, designs=0))
+        wrapped = NarrowingController(plain.fork(), unc, _never, NarrowingConfig(every=1e9, designs=0, errors=ERRORS))
         wrapped.reset(0.0, case.q, case.v, case.F)
         clocks = {"plain": [0.0], "narrowing": [0.0]}
 
@@ -47,7 +51,7 @@ def bench(repeat: int) -> list[dict]:
             repeat,
         )
         # the work beside the tick: 0.1 s of kept ticks fed and the box narrowed (fresh each time)
-        beside = NarrowingController(plain.fork(), unc, _never, NarrowingConfig(every=0.1, designs=0))
+        beside = NarrowingController(plain.fork(), unc, _never, NarrowingConfig(every=0.1, designs=0, errors=ERRORS))
         beside.reset(0.0, case.q, case.v, case.F)
         rng = np.random.default_rng(0)
         for k in range(1, 100):  # 99 ticks kept, none fed yet
