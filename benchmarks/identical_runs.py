@@ -64,6 +64,9 @@ def record(folder: Path, only: str | None) -> None:
 def compare(folder: Path, only: str | None) -> int:
     bad = 0
     for name in _scenarios(only):
+        if not (folder / f"{name}.npz").exists():  # a scenario the recorded code did not ship
+            print(f"{name:<22} new (no record to compare)", flush=True)
+            continue
         run = ri.run_scenario(name, progress=False)
         with np.load(folder / f"{name}.npz") as ref:
             names = sorted(set(ref.files) | set(run.series))
