@@ -23,12 +23,14 @@ for m2, I2 in [(0.5, 0.05), (1.0, 0.1), (2.0, 0.0), (10.0, 2.0)]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RobustImpedanceWarning)  # (2, 0) is outside the prior's certified box
         run = ri.run_scenario({**data, "plant": plant}, progress=False)
-        prior = ri.run_scenario({**data, "plant": plant, "uncertainty": {**data["uncertainty"], "narrow": False}}, progress=False)
+        prior = ri.run_scenario(
+            {**data, "plant": plant, "uncertainty": {**data["uncertainty"], "narrow": False}}, progress=False
+        )
     history = ri.history_of_run(run)
     box = ", ".join(f"[{a:.3g}, {b:.3g}]" for a, b in zip(history.lo[-1], history.hi[-1], strict=True))
     narrowed, alone = run.metrics()["force_error_settled"][0], prior.metrics()["force_error_settled"][0]
     switches = ", ".join(f"{t:.2f}" for t in history.switches)
-    print(f"({m2:4.1f}, {I2:4.2f})      {narrowed:8.3f} / {alone:6.2f}                   {switches:12s}   {box}")
+    print(f"({m2:4.1f}, {I2:4.2f})      {narrowed:8.3f} / {alone:6.2f}" + " " * 19 + f"{switches:12s}   {box}")
     shown = shown or history
 figure = os.environ.get("NARROWING_FIGURE")
 if figure and shown is not None:

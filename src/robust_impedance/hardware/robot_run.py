@@ -72,7 +72,7 @@ def run_on_robot(
     if link.realtime and isinstance(built.controller, NarrowingController):
         raise PreflightError(
             "[uncertainty] narrow = true does its work beside the tick (the regressors and the linear programmes, "
-            "7-10 ms every 0.1 s) between two ticks: not on a real-time link yet (docs/derivations.md D26); run it "
+            "8-11 ms every 0.1 s) between two ticks: not on a real-time link yet (docs/derivations.md D26); run it "
             "--simulated, or without narrow"
         )
     if built.reference.n != link.n or built.reference.task.axes != link.robot.task.axes:
