@@ -21,7 +21,7 @@ shown = None
 for m2, I2 in [(0.5, 0.05), (1.0, 0.1), (2.0, 0.0), (10.0, 2.0)]:
     plant = {"physical": {"link2.mass": m2, "link2.Izz": I2}}
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RobustImpedanceWarning)  # (2, 0) is outside the prior's certified box
+        warnings.simplefilter("ignore", RobustImpedanceWarning)  # the builds' own notes stay out of the table
         run = ri.run_scenario({**data, "plant": plant}, progress=False)
         prior = ri.run_scenario(
             {**data, "plant": plant, "uncertainty": {**data["uncertainty"], "narrow": False}}, progress=False
