@@ -85,10 +85,11 @@ def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switch
     for at in history.switches:  # no chatter at a switch: the blend's 0.3 s and 0.1 s either side
         near = (t >= at - 0.1) & (t <= at + 0.4)
         assert windowed_variation(t[near], tau[near]).max() <= 100.0
-        k = int(np.searchsorted(t, at))  # s and z continuous through the switch
-        step = np.abs(np.diff(run.s[k - 20 : k + 20], axis=0)).max(axis=0)
-        assert np.all(np.abs(run.s[k + 1] - run.s[k]) <= 1.5 * step + 1e-12)
-        assert np.all(np.abs(run.z[k + 1] - run.z[k]) <= 1.5 * np.abs(np.diff(run.z[k - 20 : k + 20], axis=0)).max(0))
+        k = int(np.searchsorted(t, at))  # the new gains act from tick k + 1: s and z continuous there
+        for series in (run.s, run.z):
+            steps = np.abs(np.diff(series, axis=0))
+            around = np.vstack([steps[k - 20 : k], steps[k + 1 : k + 21]]).max(axis=0)
+            assert np.all(steps[k] <= 2.0 * around + 1e-12)
 
 
 def test_without_narrowing_the_same_design_is_the_whole_box_s():
@@ -198,7 +199,8 @@ def test_a_panda_carrying_1_3_kg_narrows_online_with_late_readings_and_moves_on_
 
 def test_the_check_predicts_the_narrowing_scenario_s_accuracy_and_certifies_its_prior():
     report = ri.check_scenario("paper_elastic_narrowing")
-    assert report.ok  # predicted with narrowing on its vertices: 0.0045 N (the prior alone: past 1 N)
+    assert report.ok  # the prior's certificate
+    assert report.accuracy is not None and report.accuracy.ok  # with narrowing: 0.0045 N (the prior alone: 1 N, past)
     assert report.certified == {"link2.mass": (0.0, 10.0), "link2.Izz": (0.0, 2.0)}
 
 
