@@ -69,7 +69,7 @@ def test_the_physical_box_of_a_hull_narrows_its_mass_and_keeps_its_centre_of_mas
 def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switches_smoothly(plant):
     """The acceptance: the paper's box (m2 0-10 kg, I2 0-2 kg m²), designed gains, bounded noise
     at the stated bound; without narrowing the same design settles 9.3-12.2 N off (the design's
-    gains for the whole box). Measured: 0.011-0.041 N, 64-79 N m/s at the switches."""
+    gains for the whole box). Measured: 0.012-0.040 N, 64.5-79.3 N m/s at the switches."""
     built, run = _paper(plant)
     assert run.status == "completed"
     m = run.metrics()
@@ -80,7 +80,7 @@ def test_paper_elastic_with_the_paper_box_narrowed_settles_within_1_n_and_switch
     theta = built.uncertainty.coordinates_of(built.plant)
     assert _inside(history, theta)  # sound: the truth in every box the run reported
     sm = built.controller._sm  # each window's ε from the error model covers its error at the truth
-    assert np.all(sm.residuals(theta).reshape(sm.window_epsilon.shape) <= sm.window_epsilon)  # measured <= 0.52 ε
+    assert np.all(sm.residuals(theta).reshape(sm.window_epsilon.shape) <= sm.window_epsilon)  # measured <= 0.49 ε
     t, tau = run.t, run.tau
     for at in history.switches:  # no chatter at a switch: the blend's 0.3 s and 0.1 s either side
         near = (t >= at - 0.1) & (t <= at + 0.4)
@@ -154,6 +154,9 @@ def test_the_error_model_takes_the_faults_bounds_or_k_sigma_and_refuses_what_it_
         ri.build({**data, "faults": {**data["faults"], "force_filter": 0.01}})
     with pytest.raises(ri.ConfigurationError, match="unknown"):
         ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_errors": {"speed": 1.0}}})
+    rigid = ri.load_scenario("paper_rigid").data
+    with pytest.raises(ri.ConfigurationError, match="rigid surface"):
+        ri.build({**rigid, "uncertainty": {**rigid["uncertainty"], "narrow": True}})
     stated = ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_errors": {"velocity": 2e-4}}})
     assert stated.controller.narrowing.errors == ReadingErrors(0.0, 2e-4, 0.0, 0.0)
 

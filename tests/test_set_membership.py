@@ -175,3 +175,15 @@ def test_the_error_model_s_epsilon_covers_each_window_s_error_at_the_truth_and_n
         SetMembership(unc, None)
     with pytest.raises(ri.ConfigurationError, match="velocity"):
         SetMembership(unc, None, errors=ri.ReadingErrors(velocity=-1.0))
+
+
+def test_thin_slabs_about_a_plant_on_the_box_s_boundary_are_feasible_and_a_contradiction_is_empty():
+    """The scaled programmes (D25): exact slabs through the box's corner θ = hi hold the corner;
+    the same slabs moved off it by far more than their width are an empty set."""
+    rng = np.random.default_rng(0)
+    lo, hi = np.array([0.0, 0.0]), np.array([10.0, 2.0])
+    A = rng.normal(size=(300, 2)) * np.array([1e-3, 3e-2])
+    b, eps = A @ hi, np.full(300, 1e-5)
+    box = bounding_box(A, b, eps, lo, hi)
+    assert box is not None and np.all(box.lo <= hi) and np.allclose(box.hi, hi)
+    assert bounding_box(A, b + 1e-2 * np.sign(rng.normal(size=300)), eps, lo, hi) is None

@@ -82,9 +82,21 @@ class Narrowed(NamedTuple):
     slabs: int
 
 
+#: The largest slab violation [in the scaled problem: the box's widths 1, each slab's row of
+#: largest entry 1] the feasibility LP calls solver rounding, not an empty set (HiGHS's own
+#: feasibility tolerance is 1e-7).
+EMPTY_TOLERANCE = 1e-6
+
+
 def bounding_box(A: np.ndarray, b: np.ndarray, eps: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Narrowed | None:
-    """The bounding box of {θ in [lo, hi] : |A θ - b| <= ε} (2k HiGHS linear programmes), padded
-    outward by :data:`PAD` of the prior widths; None when the set is empty.
+    """The bounding box of {θ in [lo, hi] : |A θ - b| <= ε} (2k + 1 HiGHS linear programmes),
+    padded outward by :data:`PAD` of the prior widths; None when the set is empty.
+
+    The programmes are scaled (θ = lo + w x with x in [0, 1], each slab divided by its row's
+    largest entry): thin slabs of exact readings about a plant on the box's boundary are
+    otherwise within the solver's tolerance of infeasible. One programme first finds the least
+    violation t of all slabs (min t: |A θ - b| <= ε + t); past :data:`EMPTY_TOLERANCE` the set
+    is empty, else the bounds are taken with every slab widened by t (a wider set: sound).
 
     Args:
         A: (r, k) slab normals; b, eps: (r,) their centres and half-widths (eps >= 0).
@@ -93,24 +105,40 @@ def bounding_box(A: np.ndarray, b: np.ndarray, eps: np.ndarray, lo: np.ndarray, 
     k = lo.shape[0]
     if A.shape[0] == 0:
         return Narrowed(lo.copy(), hi.copy(), 0)
-    rows = np.vstack([A, -A])
-    rhs = np.concatenate([b + eps, -b + eps])
-    bounds = list(zip(lo.tolist(), hi.tolist(), strict=True))
+    w = np.maximum(hi - lo, 1e-12)
+    As, bs = A * w, b - A @ lo  # in x: |As x - bs| <= eps
+    scale = np.abs(As).max(axis=1)
+    used = scale > 0
+    if np.any(np.abs(bs[~used]) > eps[~used]):  # a slab no θ moves, and the data off it
+        return None
+    As, bs, es = As[used] / scale[used, None], bs[used] / scale[used], eps[used] / scale[used]
+    rows = np.vstack([As, -As])
+    rhs = np.concatenate([bs + es, -bs + es])
+    unit = [(0.0, 1.0)] * k
+    least = linprog(
+        np.r_[np.zeros(k), 1.0], A_ub=np.hstack([rows, -np.ones((rows.shape[0], 1))]), b_ub=rhs,
+        bounds=[*unit, (0.0, None)], method="highs",
+    )  # fmt: skip
+    if least.status != 0:
+        return Narrowed(lo.copy(), hi.copy(), A.shape[0])  # the solver could not say: the prior (sound)
+    violation = float(least.x[-1])
+    if violation > EMPTY_TOLERANCE:
+        return None  # no θ of the box explains the data
+    rhs = rhs + violation
     new_lo, new_hi = lo.copy(), hi.copy()
-    pad = PAD * np.maximum(hi - lo, 1e-12)
+    pad = PAD * w
     for i in range(k):
         for sign in (1.0, -1.0):
             c = np.zeros(k)
             c[i] = sign
-            res = linprog(c, A_ub=rows, b_ub=rhs, bounds=bounds, method="highs")
-            if res.status == 2:  # infeasible: no θ of the box explains the data
-                return None
+            res = linprog(c, A_ub=rows, b_ub=rhs, bounds=unit, method="highs")
             if res.status != 0:
                 continue  # the solver could not say: keep the prior side (sound)
+            x = lo[i] + w[i] * res.x[i]
             if sign > 0:
-                new_lo[i] = max(lo[i], res.x[i] - pad[i])
+                new_lo[i] = max(lo[i], x - pad[i])
             else:
-                new_hi[i] = min(hi[i], res.x[i] + pad[i])
+                new_hi[i] = min(hi[i], x + pad[i])
     return Narrowed(new_lo, new_hi, A.shape[0])
 
 
@@ -153,6 +181,7 @@ class SetMembership:
         if isinstance(window, bool) or not isinstance(window, int) or window < 2:
             raise ConfigurationError(f"window must be an integer >= 2 ticks, got {window!r}")
         self.uncertainty, self.epsilon, self.window = uncertainty, eps, window
+        self._quadrature = np.zeros(n)  # Σ ½ dt |Δ(Jᵀ F)| so far in the window: the trapezoid's error bound
         self.n, self.k = n, len(uncertainty.names)
         self._P = uncertainty.P
         self._pi0 = uncertainty.parameters(np.zeros(self.k))
@@ -230,6 +259,7 @@ class SetMembership:
                 raise ConfigurationError(f"add: time {t!r} [s] must be after the previous tick's ({t0!r})")
             self._integral += 0.5 * dt * (Yh0 + Yh)
             self._impulse += dt * tau0 - 0.5 * dt * (JtF0 + JtF)
+            self._quadrature += 0.5 * dt * np.abs(JtF - JtF0)  # the trapezoid's error on a monotone F
         model = self._bounds is not None
         if self._start is None:
             self._start = (Yp, t)
@@ -247,13 +277,16 @@ class SetMembership:
             if model:
                 sums = self._box_row_sums(q, v)
                 span = t - self._start[1]
-                self._eps.append(self._window_epsilon(self._sums_start, sums, self._v_start, v, span, J))
+                self._eps.append(
+                    self._window_epsilon(self._sums_start, sums, self._v_start, v, span, J) + self._quadrature
+                )
                 self._sums_start, self._v_start = sums, np.array(v, dtype=float)
             else:
                 self._eps.append(self.epsilon)
             self._start, self._arm_start = (Yp, t), arm_p
             self._integral = np.zeros_like(self._integral)
             self._impulse = np.zeros(self.n)
+            self._quadrature = np.zeros(self.n)
             self._ticks = 1
 
     @property
@@ -288,6 +321,7 @@ class SetMembership:
 
 __all__ = [
     "DERIVATIVE_STEP",
+    "EMPTY_TOLERANCE",
     "EPSILON_FLOOR",
     "ERROR_MARGIN",
     "PAD",

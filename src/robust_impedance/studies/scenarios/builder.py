@@ -41,7 +41,7 @@ from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.run_check import outside_certified
 from robust_impedance.loop.simulation import Envelope, Integration, RunOptions, fold_faults
 from robust_impedance.studies.accuracy import DEFAULT_TOLERANCE, Accuracy, chosen_plants, run_accuracy
-from robust_impedance.studies.scenarios.design_cache import _designed_controller
+from robust_impedance.studies.scenarios.design_cache import _designed_controller, force_path_stiffness
 from robust_impedance.studies.scenarios.reading import (
     _disturbance,
     _envelope,
@@ -324,7 +324,7 @@ def _narrowing(
     try:
         config = NarrowingConfig(**given, age=reading_ages(scn)[1], errors=ReadingErrors())
         if config.epsilon is None:
-            config = replace(config, errors=_reading_errors(scn, prior.robot, config.sigmas))
+            config = replace(config, errors=_reading_errors(scn, prior.robot, config.sigmas, env))
     except ConfigurationError as exc:
         raise scn.error("[uncertainty] narrow", str(exc)) from None
 
@@ -339,13 +339,20 @@ def _narrowing(
     return NarrowingController(prior, unc, designer, config)  # type: ignore[return-value]  # a registered Controller
 
 
-def _reading_errors(scn: Scenario, robot: Robot, sigmas: float) -> ReadingErrors:
+def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment | None = None) -> ReadingErrors:
     """The reading errors the narrowing's error model takes (D25): ``[uncertainty] narrow_errors``,
     else the ``[faults]``' own (bounded noise: its bounds; Gaussian: ``sigmas`` σ of it; a force
     bias and half an encoder count added; none: exact readings). Faults the model does not cover
     (a filtered or differenced reading's lag, late or dropped readings, the actuation's latency
-    and saturation) need ``narrow_epsilon`` or ``narrow_errors`` stated.
+    and saturation) need ``narrow_epsilon`` or ``narrow_errors`` stated; so does a constraint
+    (a rigid surface): its force reading's timing within the tick is not in the model (on
+    paper_rigid the error at the truth reached 9 × the model's ε while the force ramped).
     """
+    if env is not None and force_path_stiffness(scn, env) == math.inf:
+        raise ConfigurationError(
+            "the error model of the window's ε does not cover a rigid surface's force (the constraint's force "
+            "reading changes within the tick): state narrow_epsilon [N m s]"
+        )
     stated = scn.get("uncertainty", "narrow_errors")
     if stated is not None:
         unknown = set(stated) - set(ReadingErrors._fields)
