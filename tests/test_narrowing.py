@@ -154,6 +154,8 @@ def test_the_error_model_takes_the_faults_bounds_or_k_sigma_and_refuses_what_it_
         ri.build({**data, "faults": {**data["faults"], "force_filter": 0.01}})
     with pytest.raises(ri.ConfigurationError, match="unknown"):
         ri.build({**data, "uncertainty": {**data["uncertainty"], "narrow_errors": {"speed": 1.0}}})
+    legacy = {k: v for k, v in data.items() if k != "faults"} | {"simulation": {"sensor_noise": 0.3}}
+    assert ri.build(legacy).controller.narrowing.errors.force == pytest.approx((0.9, 0.9))  # 3 σ of the alias
     rigid = ri.load_scenario("paper_rigid").data
     with pytest.raises(ri.ConfigurationError, match="rigid surface"):
         ri.build({**rigid, "uncertainty": {**rigid["uncertainty"], "narrow": True}})

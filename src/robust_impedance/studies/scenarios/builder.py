@@ -342,7 +342,8 @@ def _narrowing(
 def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment | None = None) -> ReadingErrors:
     """The reading errors the narrowing's error model takes (D25): ``[uncertainty] narrow_errors``,
     else the ``[faults]``' own (bounded noise: its bounds; Gaussian: ``sigmas`` σ of it; a force
-    bias and half an encoder count added; none: exact readings). Faults the model does not cover
+    bias and half an encoder count added; ``[simulation] sensor_noise`` and ``sensor_bias`` as
+    the faults they alias; none: exact readings). Faults the model does not cover
     (a filtered or differenced reading's lag, late or dropped readings, the actuation's latency
     and saturation) need ``narrow_epsilon`` or ``narrow_errors`` stated; so does a constraint
     (a rigid surface): its force reading's timing within the tick is not in the model (on
@@ -362,9 +363,8 @@ def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment
             )
         values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in stated.items()}
         return ReadingErrors(**values).checked()
-    f = _faults(scn)
-    if f is None:
-        return ReadingErrors()
+    sim = scn.section("simulation")  # its legacy sensor_noise and sensor_bias are faults too
+    f = fold_faults(_faults(scn), float(sim.get("sensor_noise", 0.0)), sim.get("sensor_bias"), sim.get("seed"), robot.m)
     lagged = [name for name, on in (
         ("force_filter", f.force_filter is not None), ("velocity = 'difference'", f.velocity == "difference"),
         ("drop_rate", f.drop_rate > 0), ("late_rate", f.late_rate > 0), ("actuation_latency", f.actuation_latency > 0),
