@@ -97,8 +97,11 @@ def test_the_fr3_scenarios_run_in_the_torque_loop_within_the_mujoco_reference(se
     assert codes[0 if folder == "hold" else 1] == 0, log[-3000:]
     run = ri.Run.load(out / folder / f"{name}_franka.npz")
     assert run.status == "completed" and "robot_error" not in run.info.extra  # no reflex, no lost cycles
+    # no motion aborted but the killed client's: franka-sim says that one as a communication
+    # constraints violation, or (its socket's end seen first, a race in the sim) as a disconnect
     aborted = [line for line in log.splitlines() if "aborting the motion" in line]
-    assert len(aborted) == 1 and "communication_constraints_violation" in aborted[0]  # the killed client's only
+    assert len(aborted) <= 1 and all("communication_constraints_violation" in line for line in aborted)
+    assert aborted or "Client disconnected" in log
     e_pos, e_rot = _pose_errors(run, duration)
     ref_pos, ref_rot = _pose_errors(_mujoco_reference(name), duration)
     timing = run.info.extra["timing"]
