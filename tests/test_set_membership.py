@@ -179,7 +179,8 @@ def test_the_error_model_s_epsilon_covers_each_window_s_error_at_the_truth_and_n
 
 def test_thin_slabs_about_a_plant_on_the_box_s_boundary_are_feasible_and_a_contradiction_is_empty():
     """The scaled programmes (D25): exact slabs through the box's corner θ = hi hold the corner;
-    the same slabs moved off it by far more than their width are an empty set."""
+    the same slabs moved off it by far more than their width are an empty set. (The unscaled
+    programmes pass this too: a property of bounding_box, not a reproduction of a failure.)"""
     rng = np.random.default_rng(0)
     lo, hi = np.array([0.0, 0.0]), np.array([10.0, 2.0])
     A = rng.normal(size=(300, 2)) * np.array([1e-3, 3e-2])

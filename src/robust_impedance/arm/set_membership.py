@@ -93,8 +93,8 @@ def bounding_box(A: np.ndarray, b: np.ndarray, eps: np.ndarray, lo: np.ndarray, 
     padded outward by :data:`PAD` of the prior widths; None when the set is empty.
 
     The programmes are scaled (θ = lo + w x with x in [0, 1], each slab divided by its row's
-    largest entry): thin slabs of exact readings about a plant on the box's boundary are
-    otherwise within the solver's tolerance of infeasible. One programme first finds the least
+    largest entry: the coordinates and the slabs differ in scale by orders of magnitude, a
+    precaution for the solver's tolerances). One programme first finds the least
     violation t of all slabs (min t: |A θ - b| <= ε + t); past :data:`EMPTY_TOLERANCE` the set
     is empty, else the bounds are taken with every slab widened by t (a wider set: sound).
 

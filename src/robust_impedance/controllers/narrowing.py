@@ -202,7 +202,7 @@ class NarrowingController:
         self.active: Controller = self.prior
         self._old: Controller | None = None
         self._box = (self.uncertainty.lo.copy(), self.uncertainty.hi.copy())  # the active design's box
-        self._sm = SetMembership(self.uncertainty, c.epsilon, c.window, c.errors)
+        self._sm = self._estimator()
         self._ticks = _Ticks(self.prior.n, self.prior.m)
         self._fed = 0
         self._t_last = -math.inf
@@ -216,6 +216,11 @@ class NarrowingController:
         self._cost: list[float] = []
         if t is not None:
             self._note(t, self.uncertainty.lo, self.uncertainty.hi, 0)
+
+    def _estimator(self) -> SetMembership:
+        """A fresh estimator from the prior box."""
+        c = self.narrowing
+        return SetMembership(self.uncertainty, c.epsilon, c.window, c.errors)
 
     # ------------------------------------------------------------------ the loop's calls
     def reset(self, t: float, q: npt.ArrayLike, v: npt.ArrayLike, F: npt.ArrayLike | None = None) -> None:
@@ -285,7 +290,7 @@ class NarrowingController:
         if box is None:  # evidence, not a crash: the prior gains, the prior box, a fresh estimator
             self.events.append({"t": t, "event": "empty", "said": "no plant of the box explains the ticks: the "
                                 "error bound was wrong or the plant changed; back to the prior box"})  # fmt: skip
-            self._sm = SetMembership(self.uncertainty, c.epsilon, c.window, c.errors)
+            self._sm = self._estimator()
             self._pending = None
             if self.active is not self.prior:
                 self._switch(t, self.prior, self.uncertainty.lo.copy(), self.uncertainty.hi.copy(), "prior")

@@ -36,6 +36,7 @@ from robust_impedance.loop.environments import (
     Environment,
     constrained_axes,
 )
+from robust_impedance.loop.faults import Faults
 from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.run_check import outside_certified
@@ -292,7 +293,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
     options = RunOptions(duration=sim["duration"], faults=faults, envelope=sim.get("envelope") or Envelope())
     _settle_above_noise(ctl, faults, reference)
     if scn.get("uncertainty", "narrow"):
-        ctl = _narrowing(scn, kind, ctl, imp, unc, env, q0, v0)
+        ctl = _narrowing(scn, kind, ctl, imp, unc, env, (q0, v0), faults)
     outside = outside_certified(ctl, true_plant)
     if outside:
         warn(f"the plant is outside the certified box: {outside}", RobustImpedanceWarning)
@@ -304,7 +305,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
 
 def _narrowing(
     scn: Scenario, kind: str, prior: Controller, imp: DesiredImpedance, unc: Uncertainty | None,
-    env: Environment, q0: np.ndarray, v0: np.ndarray,
+    env: Environment, start: tuple[np.ndarray, np.ndarray], faults: Faults,
 ) -> Controller:  # fmt: skip
     """``[uncertainty] narrow = true``: the controller whose gains follow the narrowed box
     (:class:`~robust_impedance.controllers.narrowing.NarrowingController`, docs/derivations.md
@@ -324,7 +325,7 @@ def _narrowing(
     try:
         config = NarrowingConfig(**given, age=reading_ages(scn)[1], errors=ReadingErrors())
         if config.epsilon is None:
-            config = replace(config, errors=_reading_errors(scn, prior.robot, config.sigmas, env))
+            config = replace(config, errors=_reading_errors(scn, prior.robot, config.sigmas, env, faults))
     except ConfigurationError as exc:
         raise scn.error("[uncertainty] narrow", str(exc)) from None
 
@@ -334,12 +335,12 @@ def _narrowing(
         if config.variation is not None and "design_rate_sigmas" not in section:  # the noise kept in check
             section.setdefault("design_variation", config.variation)
         data = {**scn.data, "controller": section}
-        return _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, q0, v0, prior.task)[0]
+        return _controller(Scenario(data, scn.origin), kind, box.nominal_robot(), imp, box, env, *start, prior.task)[0]
 
     return NarrowingController(prior, unc, designer, config)  # type: ignore[return-value]  # a registered Controller
 
 
-def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment | None = None) -> ReadingErrors:
+def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment, faults: Faults) -> ReadingErrors:
     """The reading errors the narrowing's error model takes (D25): ``[uncertainty] narrow_errors``,
     else the ``[faults]``' own (bounded noise: its bounds; Gaussian: ``sigmas`` σ of it; a force
     bias and half an encoder count added; ``[simulation] sensor_noise`` and ``sensor_bias`` as
@@ -349,7 +350,7 @@ def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment
     (a rigid surface): its force reading's timing within the tick is not in the model (on
     paper_rigid the error at the truth reached 9 × the model's ε while the force ramped).
     """
-    if env is not None and force_path_stiffness(scn, env) == math.inf:
+    if force_path_stiffness(scn, env) == math.inf:
         raise ConfigurationError(
             "the error model of the window's ε does not cover a rigid surface's force (the constraint's force "
             "reading changes within the tick): state narrow_epsilon [N m s]"
@@ -363,8 +364,7 @@ def _reading_errors(scn: Scenario, robot: Robot, sigmas: float, env: Environment
             )
         values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in stated.items()}
         return ReadingErrors(**values).checked()
-    sim = scn.section("simulation")  # its legacy sensor_noise and sensor_bias are faults too
-    f = fold_faults(_faults(scn), float(sim.get("sensor_noise", 0.0)), sim.get("sensor_bias"), sim.get("seed"), robot.m)
+    f = faults  # the run's, [simulation] sensor_noise and sensor_bias folded in
     lagged = [name for name, on in (
         ("force_filter", f.force_filter is not None), ("velocity = 'difference'", f.velocity == "difference"),
         ("drop_rate", f.drop_rate > 0), ("late_rate", f.late_rate > 0), ("actuation_latency", f.actuation_latency > 0),
