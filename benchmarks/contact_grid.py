@@ -56,9 +56,18 @@ ARMS = {
         ("arm_5_link", "arm_6_link", "arm_7_link"),
         {"arm_6_link": 1.2, "arm_7_link": 1.15},
     ),
+    "ur10": (  # not in the issue's grid: an arm it does not name (../cases' ur10_hold pose)
+        "ur10",
+        "tool0",
+        [0.0, -1.2, 1.4, -1.8, -1.57, 0.3],
+        ("wrist_1_link", "wrist_2_link", "wrist_3_link"),
+        {"wrist_3_link": 1.2},
+    ),
 }
+#: The arms the grid runs unless told (``--arms``).
+GRID_ARMS = ("panda", "ur5", "tiago")
 #: The tool mass box's upper end and the stated tool [kg] per arm.
-TOOLS = {"panda": (2.0, 1.5), "ur5": (2.0, 1.5), "tiago": (1.5, 1.0)}
+TOOLS = {"panda": (2.0, 1.5), "ur5": (2.0, 1.5), "tiago": (1.5, 1.0), "ur10": (1.5, 1.5)}
 #: The table's slope [deg] about x, and the slide per slope (5 cm; task axes, the surface's frame).
 TILT = 25.0
 SLIDES = {"flat": (0.0, 0.05), "level": (0.05, 0.0), "up": (0.0, 0.05)}
@@ -148,7 +157,7 @@ def row(case: tuple) -> str:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two cases: flat and tilted (CI)")
-    parser.add_argument("--arms", default=",".join(ARMS), help="comma-separated among " + ", ".join(ARMS))
+    parser.add_argument("--arms", default=",".join(GRID_ARMS), help="comma-separated among " + ", ".join(ARMS))
     parser.add_argument("--slopes", default=",".join(SLIDES), help="comma-separated among " + ", ".join(SLIDES))
     parser.add_argument("--tables", default="1e4,1e5,1e6,rigid", help="comma-separated stiffnesses [N/m] or rigid")
     parser.add_argument("--jobs", type=int, default=2, help="processes")

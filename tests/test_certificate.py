@@ -98,8 +98,8 @@ def test_the_one_tick_radius_equals_the_d15_s_loop_where_that_is_exact(gantry, d
 class Spring(Controller):
     """A task-space PD, τ = Jᵀ(-k e - b ė), through the contract (no state of its own)."""
 
-    def __init__(self, robot, impedance, period=1e-3, k=2000.0, b=60.0):
-        super().__init__(robot, impedance, period, torque_limit=None)
+    def __init__(self, robot, impedance, period=1e-3, k=2000.0, b=60.0, torque_limit=None):
+        super().__init__(robot, impedance, period, torque_limit=torque_limit)
         self.k, self.b = k, b
 
     def start(self, t, q, v, F):
@@ -134,6 +134,40 @@ def test_a_users_controller_is_certified_through_the_contract(gantry):
         fast, _ = split_modes(np.array(expected))
         assert cert.ok == (fast < FAST_LIMIT)
     assert not cert.ok  # 4.5e6 N/m on a 1 kg axis at 1 ms: past the sampling limit (the test can fail)
+
+
+def _pressed_gantry(gantry, x_d_depth, v0, limit):
+    """The gantry's tip on a stiff one-sided wall along x (2e5 N/m on its 4 kg axis: 225 rad/s,
+    a fast mode at 1 kHz), held by the Spring PD (k = 2000, b = 200 N s/m: 0.975 in contact)
+    toward x_d ``x_d_depth`` [m] into the wall from ``v0`` [m/s] along x, its torque
+    clipped at ``limit`` [N]: the certificate over 0.1 s."""
+    x0 = gantry.terms(np.zeros(2), np.zeros(2)).x
+    imp = ri.DesiredImpedance(
+        np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)), np.eye(2), ri.Constant(x0 + [x_d_depth, 0.0])
+    )
+    wall = ri.ElasticWall(point=[0.0, 0.0, 0.1], normal=[1.0, 0.0, 0.0], stiffness=2e5)
+    ctl = Spring(gantry, imp, 1e-3, 2000.0, 200.0, torque_limit=[limit, limit])
+    case = CertificateCase(gantry, np.zeros(2), environment=wall, v0=np.array([v0, 0.0]), duration=0.1)
+    return certify(ctl, case)
+
+
+def test_a_mode_past_the_limit_where_the_torque_is_limited_is_judged_by_the_run_after_it(gantry):
+    """D19: a tick whose torque is clipped opens the loop on that joint (here the wall's
+    resonance, undamped while the x torque is clipped: |μ| = 1 at 225 rad/s, past 0.99). The
+    frozen map there is no test: the mode is followed through the run after it. A landing whose
+    clip lasts a few ticks is absorbed, and holds; a press clipped for good is not, and fails."""
+    landing = _pressed_gantry(gantry, 0.0, 0.5, 40.0)  # -b v = -100 N clipped at 40 N, then free of it
+    limited = [e for e in landing.entries if e.limited]
+    assert limited and all(e.absorbed and e.fast >= FAST_LIMIT and e.through <= 0.5 for e in limited)
+    assert landing.ok and landing.fast < FAST_LIMIT  # the headline radius leaves the absorbed ones out
+    assert "the torque is limited" in landing.text()
+    free = _pressed_gantry(gantry, 0.0, 0.5, 1e4)  # the same landing unclipped: no such point
+    assert free.ok and not any(e.limited for e in free.entries)
+    pressed = _pressed_gantry(gantry, 0.05, 0.0, 40.0)  # -k e = -100 N clipped at 40 N throughout
+    assert not pressed.ok
+    held = [e for e in pressed.entries if e.limited]
+    assert held and not any(e.absorbed for e in held)
+    assert any("while the torque is limited, which the run after it does not absorb" in e.named for e in held)
 
 
 def test_the_nominal_baseline_and_a_scenario_controller_are_certified():

@@ -117,6 +117,12 @@ def _undecided(mu: np.ndarray, verdict: ModeVerdict) -> bool:
     return int(np.count_nonzero(r > 1.0 - UNDECIDED)) > verdict.exempt
 
 
+#: Rounds of the design's scale search (:func:`certified_scale`): each ends in a full certificate
+#: and, where a pair fails there, adds it and searches below. A contact task's landing moves with
+#: the scale (each scale's own runs land elsewhere), so it may take several (the TIAGo arm on a
+#: 1e6 N/m table at 30 mm/s: 5 rounds, 1 to 0.63).
+SCALE_ROUNDS = 8
+
 #: A followed perturbation that has shrunk to this fraction of its start is absorbed: the run
 #: is followed no further (it passes).
 ABSORBED = 0.5
@@ -186,12 +192,25 @@ def _linearise(
             )
     if outside and not named:
         named = name_mode(A, outside[0], loop.labels(point), loop.period)
+    limited, absorbed = False, False
+    if verdict.fast >= FAST_LIMIT and window > 0 and not settled and not outside and loop.limited(point):
+        # the torque clipped at this tick: the loop is open on a joint, a moment of a transient
+        # whose frozen map is no test; the run after it decides (D19)
+        limited = True
+        fast_modes = [x for x in map(complex, mu) if abs(x) >= FAST_LIMIT and abs(np.log(x)) > SLOW]
+        growth = _through(loop, A, point, fast_modes, window)
+        absorbed = growth <= ABSORBED
+        if not absorbed:
+            named = (
+                f"{name_mode(A, max(fast_modes, key=abs), loop.labels(point), loop.period)} while the torque is "
+                f"limited, which the run after it does not absorb: x{growth:.3g} after {window * loop.period:.3g} s"
+            )
     loop.restore(point)
     penv = loop.plant.environment
     touching = penv is not None and penv.in_contact_at(loop.plant.state().position, point.plant.mode)
     return Linearisation(
         label, point.t, verdict.fast, verdict.slow, mu, light, own, point, "contact" if touching else "free",
-        verdict.bound, tuple(outside), verdict.exempt, named, event, drift, growth,
+        verdict.bound, tuple(outside), verdict.exempt, named, event, drift, growth, limited, absorbed,
     )  # fmt: skip
 
 
@@ -567,13 +586,13 @@ def certified_scale(
     robots = {label: robot for label, robot, _ in plants} or {"the model": model}
     # the search starts on the model's run: a plant's own points at these gains may be those of a run
     # they drive off (its states are not the loop's at a lower scale, where its own run is made again)
-    pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.fast))[:3]
+    pairs = sorted(cert.entries, key=lambda e: (_own_run(e), not e.outside, -e.rho))[:3]
 
     search = _ScaleSearch(controller, case, margin, robots, env)
     holds_on = search.holds_on
 
     hi = 1.0
-    for _ in range(4):  # at most a few rounds: each adds the pair that failed the full check
+    for _ in range(SCALE_ROUNDS):  # each adds the pair that failed the full check; the scale only falls
         lo = hi
         while not holds_on(lo, pairs):
             hi, lo = lo, lo / 2.0

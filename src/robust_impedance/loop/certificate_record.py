@@ -39,8 +39,13 @@ class Linearisation:
         drift: |μ| of the slow modes past 1 beyond the integrators that do not fail: at a
             transient's moment, absorbed by the run after it (or, not followed, slower than
             :data:`OSCILLATION`): reported (:func:`mode_verdict`, :data:`TRANSIENT_WINDOW`).
-        through: The growth of a perturbation along the farthest drift over the run after the
-            point (:meth:`TickMap.growth`; NaN: no drift, or not followed).
+        through: The growth of a perturbation along the farthest drift (or, at a limited tick,
+            the farthest fast mode past :data:`FAST_LIMIT`) over the run after the point
+            (:meth:`TickMap.growth`; NaN: none, or not followed).
+        limited: Whether the actuator limits acted at the point's tick (a torque or its rate
+            clipped: the loop open on that joint) while a fast mode was past the limit there: a
+            moment of a transient, the mode followed through the run (docs/derivations.md D19).
+        absorbed: Whether the run after a limited tick absorbed that mode (``through`` <= 0.5).
         named: What the worst outside mode is (its frequency and the state it lives in), or "".
         event: What the operating point is (``"start"``, ``"contact"``, ``"release"``, a
             contact task's phase, ``"settled"``, ``"end"``, ...; "" for a point given).
@@ -62,13 +67,23 @@ class Linearisation:
     event: str = ""
     drift: tuple[float, ...] = ()
     through: float = math.nan
+    limited: bool = False
+    absorbed: bool = False
 
     @property
     def holds(self) -> bool:
-        """The fast (sampled) modes inside the circle of radius :data:`FAST_LIMIT`, and no slow
-        mode past the unit circle by more than its bound (an integrator of the design exempt).
+        """The fast (sampled) modes inside the circle of radius :data:`FAST_LIMIT` (or, at a
+        tick the actuator limits act on, absorbed by the run after it), and no slow mode past
+        the unit circle by more than its bound (an integrator of the design exempt).
         """
-        return self.fast < FAST_LIMIT and not self.outside
+        return (self.fast < FAST_LIMIT or self.absorbed) and not self.outside
+
+    @property
+    def rho(self) -> float:
+        """The fast radius the verdict takes: :attr:`fast`, or 0 where the modes past the limit
+        at a limited tick were absorbed by the run after it (:attr:`absorbed`).
+        """
+        return 0.0 if self.absorbed else self.fast
 
 
 @dataclass(frozen=True)
@@ -112,8 +127,9 @@ class Certificate:
 
     @property
     def fast(self) -> float:
-        """The largest fast |μ| over every plant and operating point."""
-        return max((e.fast for e in self.entries), default=0.0)
+        """The largest fast |μ| over every plant and operating point (:attr:`Linearisation.rho`:
+        a limited tick's mode that the run absorbed is reported apart)."""
+        return max((e.rho for e in self.entries), default=0.0)
 
     @property
     def slow(self) -> float:
@@ -132,7 +148,7 @@ class Certificate:
         """The (plant, point) whose fast modes are nearest to (or past) their limit, a failing
         one first.
         """
-        return max(self.entries, key=lambda e: (not e.holds, e.fast), default=None)
+        return max(self.entries, key=lambda e: (not e.holds, e.rho), default=None)
 
     def text(self) -> str:
         """A few lines for the terminal."""
@@ -165,6 +181,14 @@ class Certificate:
                     else f"slower than {OSCILLATION:g} Hz, reported, not failed"
                 )
             )
+        saturated = [e for e in self.entries if e.absorbed]
+        if saturated:
+            e = max(saturated, key=lambda e: e.fast)
+            lines.append(
+                f"  note: {len(saturated)} point(s) where the torque is limited (the loop open on a joint) with a "
+                f"sampled mode past {FAST_LIMIT:g}; the worst, {e.fast:.4g} at plant {e.plant}, t = {e.t:.3f} s "
+                f"({e.event or MODE_NAMES[e.mode]}): the run after it absorbs it (x{e.through:.3g}), reported, not failed"
+            )
         exempt = max((e.exempt for e in self.entries), default=0)
         if exempt:
             lines.append(
@@ -180,7 +204,7 @@ class Certificate:
             lines.append(f"  task axes {list(self.sign_axes)} have no boundary layer: the sign function chatters")
         modes = {e.mode for e in self.entries}
         if len(modes) > 1:  # both operating modes of the one loop (a contact task's free flight and contact)
-            per = {mo: max(e.fast for e in self.entries if e.mode == mo) for mo in sorted(modes)}
+            per = {mo: max(e.rho for e in self.entries if e.mode == mo) for mo in sorted(modes)}
             lines.append("  modes: " + ", ".join(f"{MODE_NAMES[mo]} ρ = {r:.3g}" for mo, r in per.items()))
         if w is not None:
             where = f", {MODE_NAMES[w.mode]}" if len(modes) > 1 else ""
@@ -207,10 +231,10 @@ class Certificate:
             "worst": None
             if w is None
             else {"plant": w.plant, "t": w.t, "fast": w.fast, "slow": w.slow, "mode": w.mode, "event": w.event},
-            "modes": {mo: max(e.fast for e in self.entries if e.mode == mo) for mo in modes},
+            "modes": {mo: max(e.rho for e in self.entries if e.mode == mo) for mo in modes},
             "mode_radii": {
                 mo: {
-                    "fast": max(e.fast for e in self.entries if e.mode == mo),
+                    "fast": max(e.rho for e in self.entries if e.mode == mo),
                     "slow": max(e.slow for e in self.entries if e.mode == mo),
                     "points": sum(e.mode == mo for e in self.entries),
                 }

@@ -125,6 +125,13 @@ class TickMap:
 
     def tick(self, t: float) -> np.ndarray:
         """Read, compute and hold the torque over one period from time t [s]; returns τ."""
+        q, v, F = self._read()
+        tau = self.controller.compute(t, q, v, F)
+        self.plant.step(tau, self.period)
+        return tau
+
+    def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The controller's readings this tick (q, q̇, F), through the readings in flight."""
         meas = self.plant.sense()
         q, v, F = meas.q.copy(), meas.v.copy(), meas.F.copy()
         if self.dq:
@@ -133,9 +140,19 @@ class TickMap:
         if self.dF:
             self._forces.append(F)
             F = self._forces.pop(0)
-        tau = self.controller.compute(t, q, v, F)
-        self.plant.step(tau, self.period)
-        return tau
+        return q, v, F
+
+    def limited(self, point: LoopPoint) -> bool:
+        """Whether the controller's actuator limits act at the tick from ``point`` (a joint's
+        torque or torque rate clipped: the loop is open on that joint, docs/derivations.md D16,
+        D19); the loop is put back at ``point``.
+        """
+        self.restore(point)
+        q, v, F = self._read()
+        out = self.controller.compute(point.t, q, v, F, diagnostics=True)
+        self.restore(point)
+        rec = out[1] if isinstance(out, tuple) else None
+        return rec is not None and rec.limited is not None and bool(np.any(rec.limited))
 
     def point(self, t: float) -> LoopPoint:
         """The loop's state now, before the tick at t."""
