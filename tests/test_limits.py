@@ -67,28 +67,77 @@ def _saturated_rigid(anti_windup: bool, limit=(127.0, 16.0), window=(0.0, 0.8)):
     return rec.run("completed")
 
 
-def test_anti_windup_holds_the_pure_integrators_while_limited():
-    """With anti-windup the integrating compensator axis (A_xx = 0) does not move on a tick
-    whose torque was limited; the leaky one (A_yy = -10) and the no-anti-windup variant do."""
+def _windup_decisions(limit, window, ticks):
+    """paper_rigid with its torque limited as :func:`_saturated_rigid` limits it: at each
+    limited tick, whether anti-windup held the pure integrator (z_x), and whether integrating it
+    would have pushed the next tick's demand τ_cmd further past the limit, measured by running
+    the next tick twice from the controller's state, z_x integrated and held (the whole law:
+    D s, the switching term, q̇_r)."""
+    b = build("paper_rigid")
+    ctl = b.controller
+    plant = ri.PinocchioPlant(b.plant, b.environment, max_step=ctl.period / 2)
+    plant.reset(b.q0)
+    meas = plant.sense()
+    ctl.reset(0.0, meas.q, meas.v, meas.F)
+    seen = []
+    hold = ctl.hold_integrators
+
+    def spy(excess=None, q=None, v=None):
+        free = ctl.state.z.copy()
+        hold(excess, q, v)
+        seen.append((excess.copy(), free, ctl.state.z_prev.copy(), ctl.state.z.copy()))
+
+    ctl.hold_integrators = spy
+    out = []
+    for k in range(ticks):
+        t = k * ctl.period
+        ctl.torque_limit = np.array(limit) if window[0] <= t < window[1] else None
+        meas = plant.sense()
+        seen.clear()
+        tau = ctl.compute(t, meas.q, meas.v, meas.F)
+        plant.step(tau, ctl.period)
+        if not seen:
+            continue
+        excess, free, before, after = seen[0]
+        nxt, snap = plant.sense(), ctl.snapshot()
+        demand = []
+        for z in (free, before):
+            ctl.restore(snap)
+            ctl.state.z = np.array([z[0], after[1]])
+            ctl.torque_limit = None
+            demand.append(ctl.compute(t + ctl.period, nxt.q, nxt.v, nxt.F, diagnostics=True)[1].tau_cmd)
+        ctl.restore(snap)
+        deeper = float(np.sign(excess) @ (demand[0] - demand[1])) > 0.0
+        out.append((bool(after[0] == before[0]), deeper))
+    return out
+
+
+@pytest.mark.parametrize(
+    "limit, window", [((127.0, 16.0), (0.0, 0.8)), ((np.inf, 0.9 * 20.1), (1.0, 1.8))], ids=["landing", "pressing"]
+)
+def test_anti_windup_holds_a_pure_integrator_where_its_integration_deepens_the_limit(limit, window):
+    """Conditional integration with the sign condition (D16): on a limited tick the pure
+    integrator (A_xx = 0) is held exactly when integrating it would push the next tick's demand
+    further past the limit (measured on the whole law by running that tick both ways), and
+    integrates where it would unwind the limit (else a limit the integrator alone could lift is
+    held for good: the TIAGo arm's landing below). Landing with the limit at 80 % of the clean
+    peak the integration unwinds it on every limited tick; pressing 40 N with the elbow at
+    90 % of its steady torque, the shortfall winds it up on most."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        aw, no_aw = _saturated_rigid(True), _saturated_rigid(False)
-    limited = aw.limited.any(axis=1)
-    assert limited[aw.t < 0.8].sum() > 700 and not limited[aw.t > 0.81].any()
-    held = np.flatnonzero(limited[:-1])
-    np.testing.assert_array_equal(aw.z[held + 1, 0], aw.z[held, 0])  # the integrator held
-    assert np.abs(np.diff(no_aw.z[: held[-1], 0])).max() > 0  # without it, it winds
-    after = (aw.t > 1.3) & (aw.t < 2.0)  # 0.5-1.2 s after the limit is lifted
-    err_aw = np.abs(aw.F[after, 0] - aw.F_d[after, 0]).max()
-    err_no = np.abs(no_aw.F[after, 0] - no_aw.F_d[after, 0]).max()
-    assert err_aw < err_no  # 1.16 N against 1.62 N: it recovers sooner
+        decisions = _windup_decisions(limit, window, int(round((window[1] + 0.05) / 1e-3)))
+    assert len(decisions) > 500
+    agree = [held == deeper for held, deeper in decisions]
+    assert np.mean(agree) > 0.99  # the rule's one-tick sensitivity, -Jᵀ D F2 Δz, against the law's own
+    held = np.mean([h for h, _ in decisions])
+    assert (held < 0.05) if window[0] == 0.0 else (held > 0.9)
 
 
 def test_anti_windup_recovers_within_its_stated_time_and_the_variant_without_does_not():
     """The elbow limited to 90 % of its steady torque (20.1 N m) for 0.8 s while the arm holds
     40 N on the wall: the force falls short, z_x (A_xx = 0) would integrate the shortfall.
-    Measured: peak |F - F_d| after the lift 8.6 N with anti-windup, 289 N without; back within
-    1 N 0.11 s after the lift with it, 0.26 s without."""
+    Measured: peak |F - F_d| after the lift 8.6 N with anti-windup, 290 N without; back within
+    1 N 0.11 s after the lift with it, 0.20 s without."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         runs = {aw: _saturated_rigid(aw, (np.inf, 0.9 * 20.1), window=(1.0, 1.8)) for aw in (True, False)}

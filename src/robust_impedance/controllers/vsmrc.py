@@ -603,15 +603,30 @@ class VSMRCController(Controller):
         deprecated("VSMRCController.tick_reference")
         return self.tick(t, q, v, F, diagnostics)
 
-    def hold_integrators(self) -> None:
+    def hold_integrators(
+        self, excess: np.ndarray | None = None, q: np.ndarray | None = None, v: np.ndarray | None = None
+    ) -> None:
         """Anti-windup (docs/derivations.md D16): the compensator's pure integrators (the axes
-        where A has a zero row and column) keep the z of this tick, their input set so that
-        ż = 0 over whatever interval comes next; leaky axes (A_ii < 0) are bounded by their leak.
+        where A has a zero row and column) that this tick's integration moves deeper into the
+        limit keep the z of this tick, their input set so that ż = 0 over whatever interval
+        comes next; one whose integration unwinds the limit integrates (else a limit its own z
+        holds never lifts). Leaky axes (A_ii < 0) are bounded by their leak.
+
+        Args:
+            excess: τ_cmd - τ (n,) [N m] (None: every pure integrator held).
+            q, v: The tick's readings [rad, rad/s] (J, through which z acts on τ).
         """
         hold = self._integrating
         if not hold.any():
             return
         st = self.state
+        if excess is not None and q is not None and v is not None:
+            J = self.robot.frame_jacobians(q, v)[0]
+            # the next tick's torque from this tick's Δz on axis i: -Jᵀ D F2 e_i Δz_i (through D s)
+            push = -(J.T @ (self.D @ self.gains.F2)) * (st.z - st.z_prev)[None, :]
+            hold = hold & (np.sign(excess) @ push > 0.0)
+            if not hold.any():
+                return
         z = st.z.copy()
         z[hold] = st.z_prev[hold]
         st.z = z

@@ -169,7 +169,10 @@ def _linearise(
     or an oscillation) is followed through the next ``window`` ticks of the loop's own run
     (:meth:`TickMap.growth`): it fails when the run has not absorbed it by then (grown by more
     than exp(:data:`INTEGRATOR_TOLERANCE` × the window's time)); 0 ticks: not followed (an
-    oscillation faster than :data:`OSCILLATION` fails, a slower drift is reported).
+    oscillation faster than :data:`OSCILLATION` fails, a slower drift is reported). Where the
+    actuator limits act at the point's tick (:meth:`TickMap.limited`: the loop open on a joint)
+    a fast mode past :data:`FAST_LIMIT` is followed the same way, and holds only when the run
+    absorbs it (below :data:`ABSORBED`; ``Linearisation.absorbed``).
     """
     A = loop.jacobian(point)
     mu = np.linalg.eigvals(A)

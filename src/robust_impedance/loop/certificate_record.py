@@ -128,7 +128,8 @@ class Certificate:
     @property
     def fast(self) -> float:
         """The largest fast |μ| over every plant and operating point (:attr:`Linearisation.rho`:
-        a limited tick's mode that the run absorbed is reported apart)."""
+        a limited tick's mode that the run absorbed is reported apart).
+        """
         return max((e.rho for e in self.entries), default=0.0)
 
     @property
@@ -187,7 +188,8 @@ class Certificate:
             lines.append(
                 f"  note: {len(saturated)} point(s) where the torque is limited (the loop open on a joint) with a "
                 f"sampled mode past {FAST_LIMIT:g}; the worst, {e.fast:.4g} at plant {e.plant}, t = {e.t:.3f} s "
-                f"({e.event or MODE_NAMES[e.mode]}): the run after it absorbs it (x{e.through:.3g}), reported, not failed"
+                f"({e.event or MODE_NAMES[e.mode]}): the run after it absorbs it (x{e.through:.3g}), reported, "
+                "not failed"
             )
         exempt = max((e.exempt for e in self.entries), default=0)
         if exempt:
