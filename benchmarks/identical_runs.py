@@ -30,10 +30,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _normalised(info: dict, root: str) -> dict:
     """``info`` with the checkout's path (``root``) as ``<checkout>`` (another checkout of the
-    same code runs the same scenarios) and without ``created``."""
+    same code runs the same scenarios) and without ``created`` or the narrowing's
+    ``update_seconds`` (wall-clock times of the run's making, not of the run)."""
     text = json.dumps(info, default=repr).replace(f'"{Path(root).parent}"', '"<parent>"')  # a search path
     out = json.loads(text.replace(root, "<checkout>"))
     out.pop("created", None)
+    out.get("extra", {}).get("narrowing", {}).pop("update_seconds", None)
     return out
 
 

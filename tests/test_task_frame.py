@@ -273,6 +273,98 @@ def test_a_landing_past_a_joint_s_effort_is_said_with_the_speed_that_fits():
     assert build_module._landing_past_effort(robot, q0, down, task, 10.0) == ""
 
 
+def _tiago_on_a_stiff_table(speed: float, corner: str) -> dict:
+    """panda_touch's task on the TIAGo arm (../cases: joints not the arm's locked, the torso at
+    0.15 m; a 0-1.5 kg tool box and ±20 % on arm_5-7's masses) 2 cm above a flat one-sided
+    1e6 N/m table, at ``speed`` [m/s], on the box's ``corner`` ("lower" or "upper")."""
+    from robust_impedance.arm.robot import example_robot_data_dir
+
+    urdf = str(example_robot_data_dir() / "tiago_description" / "robots" / "tiago.urdf")
+    names = list(pin.buildModelFromUrdf(urdf).names)[1:]
+    locked = {n: (0.15 if n == "torso_lift_joint" else 0.0) for n in names if not n.startswith("arm_")}
+    q0 = [0.2, -0.3, -1.2, 1.8, 1.57, 0.6, 0.0]
+    p = ri.load_robot(urdf, frame="arm_tool_link", locked_joints=locked).forward(np.array(q0)).translation
+    bodies = ("arm_5_link", "arm_6_link", "arm_7_link")
+    base = ri.load_scenario("panda_touch").data
+    return {
+        **base,
+        "name": "tiago_stiff_table",
+        "robot": {"source": urdf, "frame": "arm_tool_link", "task": "pose", "locked_joints": locked},
+        "initial": {"q": q0},
+        "environment": {
+            "type": "elastic", "stiffness": 1e6, "friction": 0.1, "point": (p - [0, 0, 0.02]).tolist(),
+            "normal": [0.0, 0.0, -1.0],
+        },
+        "uncertainty": {
+            "parameterization": "physical",
+            "bodies": {b: {"mass": "±20%"} for b in bodies},
+            "payloads": [{"frame": "arm_tool_link", "mass": [0.0, 1.5]}],
+        },
+        "plant": {
+            "at": "vertex",
+            "corner": {n: corner for n in [f"{b}.mass" for b in bodies] + ["payload@arm_tool_link.mass"]},
+        },
+        "task": {**base["task"], "approach_speed": speed},
+        "duration": 3.5,
+    }  # fmt: skip
+
+
+def test_a_landing_that_clips_a_joint_is_designed_for_and_done():
+    """The TIAGo arm landing at 30 mm/s on 1e6 N/m (the design's B v_a = 72 N; arm_3 clipped at
+    its 17.9 N m effort for a few ticks): the certificate follows the clipped ticks' modes through
+    the run (D19) and the design keeps most of its gains (it was refused, or scaled to 0.0087 of
+    them where its own run missed the event); on the tool-less light corner, where the clip used
+    to be held for good by the anti-windup (D16: "not settled", 73 N of error), the task is done
+    and the force within 1 N from 0.5 s after the first contact to the release."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        built = ri.build(_tiago_on_a_stiff_table(0.03, "lower"))
+        run = ri.run_scenario(built, progress=False)
+    design = built.gains
+    assert design.scale > 0.3 and design.certificate is not None
+    assert any(e.limited and e.absorbed for e in design.certificate.entries)
+    m = run.metrics()
+    assert m["outcome"] == "done" and run.status == "completed" and m["bounces"] == 0
+    assert run.limited.any()  # the landing clips a joint
+    released = np.flatnonzero(run.series["phase"] >= RELEASE)[0]
+    held = (run.t >= m["first_contact"] + 0.5) & (np.arange(len(run)) < released)
+    assert np.abs(run.F[held, 2] - run.F_d[held, 2]).max() <= 1.0  # 5e-4 N measured
+
+
+def test_an_approach_past_the_allowed_impact_is_warned_or_refused_when_asked():
+    """An approach_speed whose predicted impact (the box's heaviest plant, the designed B) is
+    past the allowed one, 3 |F_d| by default, is warned naming the speed, the impact and the
+    speed that fits (at which the impact is not said); ``refuse_impact = true`` refuses it."""
+    from dataclasses import replace
+
+    scenario_task = importlib.import_module("robust_impedance.studies.scenarios.scenario_task")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = ri.build("panda_touch")
+    ctl, scn = b.controller, b.scenario
+    args = (b.reference, b.q0, b.environment, b.uncertainty)
+    ctl.task = replace(ctl.task, approach_speed=0.2)
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        scenario_task._predicted(scn, ctl, *args)
+    text = next(str(w.message) for w in said if "predicted impact" in str(w.message))
+    assert "approach_speed = 0.2 m/s is" in text and "past the allowed 30 N (3 |F_d|, the default)" in text
+    fits = float(text.split("approach at most ")[1].split(" m/s")[0])
+    assert 0.01 < fits < 0.2
+    assert ctl.task.predicted.peak > 30.0
+    ctl.task = replace(ctl.task, approach_speed=0.99 * fits)
+    with warnings.catch_warnings(record=True) as within:
+        warnings.simplefilter("always")
+        scenario_task._predicted(scn, ctl, *args)
+    assert not any("predicted impact" in str(w.message) for w in within)  # within it: not said
+    assert ctl.task.predicted.peak <= 30.0
+    strict = ri.load_scenario({**scn.data, "task": {**scn.data["task"], "refuse_impact": True}})
+    ctl.task = replace(ctl.task, approach_speed=0.2)
+    with warnings.catch_warnings(), pytest.raises(ScenarioError, match="refused: refuse_impact = true"):
+        warnings.simplefilter("ignore")  # (the approach force past the press is said before it)
+        scenario_task._predicted(strict, ctl, *args)
+
+
 def test_check_reports_the_task_s_frame(tmp_path, capsys):
     """`check --json` (the fast pre-screen) carries the task's axes and its frame (columns in
     world axes); the text says it; a flat table has none."""

@@ -385,6 +385,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "force": Key("number", REQUIRED, "N", "the pressing force F_d on the axis (its sign: the push)"),
         "approach_speed": Key("positive", None, "m/s", "approach speed (or allowed_impact)"),
         "allowed_impact": Key("positive", None, "N", "sets the approach speed on an elastic surface"),
+        "refuse_impact": Key(
+            "bool",
+            False,
+            doc="refuse an approach_speed whose predicted impact (the box's heaviest plant, the designed B) is past "
+            "the allowed one (3 |F_d|, or allowed_impact); by default it is warned",
+        ),
         "contact_threshold": _derived(ContactTask, "contact_threshold", "positive"),
         "contact_hold": _derived(ContactTask, "contact_hold", "positive"),
         "ramp_time": _derived(ContactTask, "ramp_time", "positive"),

@@ -402,7 +402,9 @@ def _predicted(
     holds (a design may have raised B along the normal) and the box's heaviest plant (every
     parameter at its upper end: the largest apparent inertia along the normal, the payload's
     included), so that the prediction holds over the box. Says when the approach force B v_a
-    the design leaves exceeds the press force, or the predicted impact the allowed one.
+    the design leaves exceeds the press force, or the predicted impact the allowed one
+    (``allowed`` [N], ``allowed_impact``; None: 3 |F_d|), with the speed that fits; refuses the
+    latter with ``[task] refuse_impact``.
     """
     task = ctl.task
     if task is None:
@@ -427,13 +429,20 @@ def _predicted(
     past = _landing_past_effort(heavy, q0, normal, task, peak)
     if past:
         warn(f"[task]: {past}", RobustImpedanceWarning)
-    if allowed is not None and predicted.peak == predicted.peak and predicted.peak > float(allowed) * (1 + 1e-9):
-        warn(
-            f"[task]: with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
-            f"(Λ_n = {predicted.apparent_inertia:.3g} kg), the predicted impact at {task.approach_speed:.3g} m/s is "
-            f"{predicted.peak:.3g} N, past allowed_impact = {float(allowed):g} N",
-            RobustImpedanceWarning,
+    given = allowed is not None
+    allowed = float(allowed) if given else 3.0 * abs(task.force)  # the default allowed impact
+    if predicted.peak == predicted.peak and predicted.peak > allowed * (1 + 1e-9):
+        fits = approach_speed_for(allowed, heavy, q0, normal, damping, stiffness or math.inf, rendered)
+        text = (
+            f"with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
+            f"(Λ_n = {predicted.apparent_inertia:.3g} kg), the predicted impact at approach_speed = "
+            f"{task.approach_speed:.3g} m/s is {predicted.peak:.3g} N, past "
+            + (f"allowed_impact = {allowed:g} N" if given else f"the allowed {allowed:g} N (3 |F_d|, the default)")
+            + f"; approach at most {fits:.3g} m/s for it"
         )
+        if scn.get("task", "refuse_impact"):
+            raise scn.error("[task] approach_speed", text + " (refused: refuse_impact = true)")
+        warn(f"[task]: {text} (refuse_impact = true refuses it)", RobustImpedanceWarning)
 
 
 def _landing_past_effort(heavy: Robot, q0: np.ndarray, normal: np.ndarray, task: ContactTask, peak: float) -> str:
