@@ -13,6 +13,7 @@ e_mj + 1 mm) on the flange's position, the same with 1 mrad on its orientation.
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +52,20 @@ def _robot(urdf: Path, out: Path, scenario: str, *extra: str) -> str:
     )  # fmt: skip
 
 
+def _timing_retried(command: str, err: Path) -> str:
+    """``command`` run once more when the pre-flight refused it for the host's tick time alone
+    (exit 6 naming the compute time): the sim and the client share two cores, and a burst of the
+    sim's load in the 2000 timed ticks is this host's, not the property a test asks about (once
+    in CI: the run after the envelope stop). The retry is printed (``RETRIED``) with its reason.
+    """
+    e = shlex.quote(str(err))
+    return (
+        f"( {command} 2> {e}; c=$?; cat {e} >&2; "
+        f"if [ $c -eq 6 ] && grep -q 'compute time p99.9' {e}; then "
+        f"echo \"RETRIED $(grep -o 'compute time p99.9 is [0-9]* µs' {e})\"; {command}; else exit $c; fi )"
+    )
+
+
 @pytest.fixture(scope="module")
 def session(sim, tmp_path_factory):
     """One franka-sim session: fr3_hold (10 s), fr3_move, a move that leaves its envelope, then a
@@ -63,18 +78,22 @@ def session(sim, tmp_path_factory):
     killed = _robot(urdf, out / "killed", "fr3_hold", "--duration", "10")
     journal = out / "killed" / "fr3_hold_franka.npz"  # made when the motion starts (after the pre-flight)
     clients = [
-        _robot(urdf, out / "hold", "fr3_hold", "--duration", "10"),
-        _robot(urdf, out / "move", "fr3_move"),
-        _robot(urdf, out / "tight", str(tight)),
-        _robot(urdf, out / "after", "fr3_hold", "--duration", "1"),
+        _timing_retried(_robot(urdf, out / "hold", "fr3_hold", "--duration", "10"), out / "hold.err"),
+        _timing_retried(_robot(urdf, out / "move", "fr3_move"), out / "move.err"),
+        _timing_retried(_robot(urdf, out / "tight", str(tight)), out / "tight.err"),
+        _timing_retried(_robot(urdf, out / "after", "fr3_hold", "--duration", "1"), out / "after.err"),
         f"({killed}) & P=$!; while [ ! -s {journal} ]; do sleep 0.05; done; sleep 3; "
         f"python3 -c 'import time; print(\"KILL\", time.time())'; kill -9 $P; wait $P",
     ]
     done = harness.session(root, model, clients, out / "server.log", FLAGS, timeout=300)
+    (out / "clients.log").write_text(done.stdout + "\n--- stderr ---\n" + done.stderr)  # a failure's why
     codes = harness.exit_codes(done)
     if len(codes) != len(clients):
         pytest.fail(f"the session did not run every client ({codes}):\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}")
     kill_at = float(next(line.split()[1] for line in done.stdout.splitlines() if line.startswith("KILL ")))
+    for line in done.stdout.splitlines():
+        if line.startswith("RETRIED"):
+            print(f"a client refused for the host's tick time ran again: {line}")
     return out, codes, kill_at, (out / "server.log").read_text()
 
 
@@ -139,7 +158,7 @@ def test_a_move_that_leaves_its_envelope_stops_under_control_and_the_next_run_st
     assert run.status == "left_envelope" and "left the envelope" in run.info.error
     assert any("controlled stop" in note for note in run.info.extra["stop"])
     assert "robot_error" not in run.info.extra  # the stop was ours, not a reflex
-    assert codes[3] == 0  # the sim was left where the next run starts
+    assert codes[3] == 0, (out / "clients.log").read_text()[-3000:]  # the sim was left where the next run starts
     assert ri.Run.load(out / "after" / "fr3_hold_franka.npz").status == "completed"
 
 
