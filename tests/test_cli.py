@@ -100,20 +100,29 @@ def test_bench_writes_json_with_machine(tmp_path, capsys):
 
 
 def test_check_fails_on_accuracy_past_the_tolerance_unless_asked_for_stability_only(tmp_path, capsys):
-    """paper_touch holds its loop; its heavy corner's 6.0 mm peak motion error is past a 5 mm
-    design_tolerance: check exits 1 and says why, --stability-only exits 0; at its shipped
-    7.5 mm it exits 0."""
+    """paper_touch holds its loop; its certified box's worst held force error (0.81 N, from 0.5 s
+    after the first contact to the release) is past a 0.5 N design_tolerance: check exits 1 and
+    says why, --stability-only exits 0. With the whole stated box certified as it is
+    (``certify = "box"``), its design's 3.4 N at the massless corner is past the shipped 1 N, the
+    prediction run on every vertex."""
     from pathlib import Path
 
     import robust_impedance as ri
 
     text = (Path(ri.__file__).parent / "studies/scenarios/data/paper_touch.toml").read_text()
     tight = tmp_path / "tight.toml"
-    tight.write_text(text.replace("design_tolerance = [1.0, 0.0075]", "design_tolerance = [1.0, 0.005]"))
+    tight.write_text(text.replace("design_tolerance = [1.0, 0.005]", "design_tolerance = [0.5, 0.005]"))
     assert main(["check", str(tight)]) == 1
     err = capsys.readouterr().err
     assert "predicted accuracy is past design_tolerance" in err
     assert main(["check", str(tight), "--stability-only"]) == 0
+    from robust_impedance.studies.scenarios.builder import predict_accuracy
+
+    data = ri.load_scenario("paper_touch").data
+    whole = ri.build({**data, "controller": {**data["controller"], "certify": "box"}}, plant="exact")
+    acc = predict_accuracy(whole)
+    assert len(acc.rows) == 5 and all(r.held for r in acc.rows)  # every vertex (the massless one by two stand-ins)
+    assert acc.force_error > 1.0 and not acc.meets  # 3.39 N at {link2.mass=0, link2.Izz=2}
 
 
 def test_a_second_compare_gets_new_names_and_strict_exits_with_the_worst_run(tmp_path, capsys):

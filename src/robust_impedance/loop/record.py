@@ -302,6 +302,9 @@ def series_problem(series: Mapping[str, np.ndarray], m: int) -> str | None:
 #: The window after the first contact in which the impact peak is taken [s] (on an elastic
 #: surface at least half its contact period, twice the predicted quarter period).
 IMPACT_WINDOW = 0.05
+#: How long after the first contact the held force error starts to count [s] (the landing's
+#: transient left out): ``force_error_held`` is taken from then until the release.
+HELD_AFTER = 0.5
 
 
 def _contact_metrics(run: Run) -> dict[str, Any]:
@@ -310,7 +313,9 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     contact's period) beside its prediction (the
     peak on an elastic surface, the impulse Λ_n v [N s] on a rigid one, beside the measured
     impulse: the normal force past its reference over the same window), the ticks off the
-    surface and the contacts regained (bounces) from the first contact to the release, and
+    surface and the contacts regained (bounces) from the first contact to the release, the
+    largest |F - F_d| on the normal from :data:`HELD_AFTER` after the first contact to the
+    release (``force_error_held`` [N], the press and the slide; NaN without that window), and
     how long after the retract began the tool left the surface [s].
     """
     task = run.info.controller.parameters.get("task")
@@ -324,7 +329,7 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     out: dict[str, Any] = {
         "first_contact": math.nan, "impact_peak": math.nan, "impact_predicted": predicted.get("peak", math.nan),
         "impact_impulse": math.nan, "impact_impulse_predicted": predicted.get("impulse", math.nan),
-        "off_surface_ticks": 0, "bounces": 0,
+        "off_surface_ticks": 0, "bounces": 0, "force_error_held": math.nan,
         "left_surface_after_retract": math.nan, "phases_reached": sorted({int(p) for p in phase[np.isfinite(phase)]}),
     }  # fmt: skip
     if not on.any():
@@ -340,6 +345,9 @@ def _contact_metrics(run: Run) -> dict[str, Any]:
     # the impact's impulse: the normal force past its reference over the window [N s] (rectangles of one tick)
     excess = np.maximum(push[window] - np.sign(float(task["force"])) * run.series["F_d"][window, axis], 0.0)
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if t.size > 1 else 0.0))[window]
+    held = (t >= t[first] + HELD_AFTER) & (np.arange(len(t)) < end)
+    if held.any():
+        out["force_error_held"] = float(np.abs(run.series["F"][held, axis] - run.series["F_d"][held, axis]).max())
     out.update(
         first_contact=float(t[first]),
         impact_peak=float(push[window].max()),

@@ -29,6 +29,10 @@ CHATTER = 100.0
 #: What the design aims for when the scenario says nothing: the force within 1 N after
 #: settling and the motion within 5 mm.
 DEFAULT_TOLERANCE = (1.0, 0.005)
+#: The most plants an accuracy prediction runs: every vertex of the certified box up to this
+#: many (a box of up to 4 free parameters), else the lightest and the heaviest corner and
+#: those the certificate found nearest its limit (:func:`chosen_plants`).
+ACCURACY_PLANTS = 16
 
 
 @dataclass(frozen=True)
@@ -37,7 +41,8 @@ class PlantAccuracy:
     the peak motion error (the largest over the translational motion axes) [m], or NaN; and
     the run's status; and the largest torque variation over a 0.2 s window after the first
     0.2 s [N m/s] (:func:`~robust_impedance.loop.record.windowed_variation`: past
-    :data:`CHATTER` the run chatters).
+    :data:`CHATTER` the run chatters); ``held``: the force error is a contact task's held one
+    (from 0.5 s after the first contact to the release).
     """
 
     plant: str
@@ -45,6 +50,7 @@ class PlantAccuracy:
     motion_error: float
     status: str
     variation: float = math.nan
+    held: bool = False
 
 
 @dataclass(frozen=True)
@@ -97,9 +103,14 @@ class Accuracy:
             if math.isnan(self.motion_error)
             else f"{1e3 * self.motion_error:.3g} mm (at {worst_m.plant})"
         )
+        what = (
+            "force error from 0.5 s after the first contact to the release"
+            if any(r.held for r in self.rows)
+            else "settled force error"
+        )
         lines = [
-            f"predicted accuracy over the certified box ({len(self.rows)} plants, {self.conditions}): settled force "
-            f"error {force}, peak motion error {motion}: {head} the tolerance {f:g} N, {1e3 * m:g} mm"
+            f"predicted accuracy over the certified box ({len(self.rows)} plants, {self.conditions}): {what} "
+            f"{force}, peak motion error {motion}: {head} the tolerance {f:g} N, {1e3 * m:g} mm"
         ]
         loud = [r for r in self.rows if r.variation > CHATTER]
         if loud:
@@ -144,8 +155,9 @@ def run_accuracy(
 ) -> PlantAccuracy:
     """A run of ``controller`` (a fork; a narrowing controller's own fresh copy, which narrows as
     the scenario's run does) on ``robot`` with ``options``: the settled force error
-    over ``force_axes`` and the peak motion error over ``motion_axes`` (a run a library error
-    stops is a row with its status).
+    over ``force_axes`` (a contact task's: its held force error, from 0.5 s after the first
+    contact to the release, the slide included, which is what the task promises) and the peak
+    motion error over ``motion_axes`` (a run a library error stops is a row with its status).
     """
     # a narrowing controller's runs narrow too (its fork is the prior, what a certificate takes)
     ctl = cast(Controller, controller.again()) if isinstance(controller, NarrowingController) else controller.fork()
@@ -160,13 +172,17 @@ def run_accuracy(
     if run.status != "completed" or len(run) < 2:
         return PlantAccuracy(label, math.inf, math.inf, run.status)
     m = run.metrics()
-    settled = m["force_error_settled"]
-    if force_axes and not settled:  # the settle time falls after the press: its later half
-        settled = _late_press_error(run)
-    fe = max((settled[i] for i in force_axes), default=math.nan) if settled else math.inf
+    held = "force_error_held" in m and bool(force_axes)
+    if held:  # a contact task: the window it promises (D20)
+        fe = m["force_error_held"] if m["force_error_held"] == m["force_error_held"] else math.inf  # NaN: never held
+    else:
+        settled = m["force_error_settled"]
+        if force_axes and not settled:  # the settle time falls after the press: its later half
+            settled = _late_press_error(run)
+        fe = max((settled[i] for i in force_axes), default=math.nan) if settled else math.inf
     me = max((m["e_peak"][i] for i in motion_axes), default=math.nan)
     tv = windowed_variation(run.t, run.tau, after=float(run.t[0]) + 0.2)
-    return PlantAccuracy(label, float(fe), float(me), run.status, float(tv.max(initial=0.0)))
+    return PlantAccuracy(label, float(fe), float(me), run.status, float(tv.max(initial=0.0)), held)
 
 
 def _late_press_error(run) -> list[float]:
@@ -200,4 +216,12 @@ def chosen_plants(
     return [p for p in plants if p[0] in keep][:count]
 
 
-__all__ = ["CHATTER", "DEFAULT_TOLERANCE", "Accuracy", "PlantAccuracy", "chosen_plants", "run_accuracy"]
+__all__ = [
+    "ACCURACY_PLANTS",
+    "CHATTER",
+    "DEFAULT_TOLERANCE",
+    "Accuracy",
+    "PlantAccuracy",
+    "chosen_plants",
+    "run_accuracy",
+]

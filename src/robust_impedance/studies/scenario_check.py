@@ -85,7 +85,7 @@ def check_scenario(
     if not certificate:
         return report
     cert = certify_scenario(b, delay=delay, state_delay=state_delay, progress=progress)
-    acc = predict_accuracy(b, cert, count=4 if len(cert.plants) <= 4 else 2) if accuracy else None
+    acc = predict_accuracy(b, cert) if accuracy else None  # every vertex, up to ACCURACY_PLANTS
     covered = box_description(b.uncertainty, spec.certify_box)
     return replace(report, certificate=cert, accuracy=acc, certified=covered or report.certified)
 

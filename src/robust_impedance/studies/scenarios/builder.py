@@ -41,7 +41,13 @@ from robust_impedance.loop.mujoco_plant import MujocoContact, MujocoPlant
 from robust_impedance.loop.plants import PinocchioPlant, Plant
 from robust_impedance.loop.run_check import outside_certified
 from robust_impedance.loop.simulation import Envelope, Integration, RunOptions, fold_faults
-from robust_impedance.studies.accuracy import DEFAULT_TOLERANCE, Accuracy, chosen_plants, run_accuracy
+from robust_impedance.studies.accuracy import (
+    ACCURACY_PLANTS,
+    DEFAULT_TOLERANCE,
+    Accuracy,
+    chosen_plants,
+    run_accuracy,
+)
 from robust_impedance.studies.scenarios.design_cache import _designed_controller, force_path_stiffness
 from robust_impedance.studies.scenarios.reading import (
     _disturbance,
@@ -421,7 +427,7 @@ def tolerance_of(scn: Scenario) -> tuple[float, float]:
     return f, m
 
 
-def predict_accuracy(built: Built, certificate: Certificate | None = None, count: int = 4) -> Accuracy:
+def predict_accuracy(built: Built, certificate: Certificate | None = None, count: int = ACCURACY_PLANTS) -> Accuracy:
     """The settled force error and the peak motion error of the scenario's controller over its
     certified box (docs/derivations.md D19): runs of the scenario (with its faults: delays,
     noise, bias, as the real loop would read) on the box's
