@@ -302,7 +302,7 @@ def test_paper_touch_on_the_paper_plants(plant):
     assert run.status == "completed" and m["phases_reached"] == list(range(6))
     assert m["impact_peak"] <= 1.5 * 40.0
     assert m["off_surface_ticks"] == 0
-    assert err <= 1.0, err  # 0.82, 0.93, 0.82, 0.997 N: the heavy corner is at the limit (docs/derivations.md D20)
+    assert err <= 1.0, err  # 0.68, 0.72, 0.71 (outside the certified box), 0.72 N (docs/contact-task.md)
 
 
 @pytest.mark.parametrize("plant", [(10.0, 2.0), (1.0, 0.1)])
@@ -407,6 +407,7 @@ def test_every_phase_has_a_time_limit_and_the_task_says_how_it_ended():
     assert k * T - t0 == pytest.approx(task.ramp_time + task.settle_limit, abs=2 * T)
     # a lost contact whose re-approach finds nothing: "contact lost"
     st = replace(task.start(0.0), phase=APPROACH, since=5.0, first_contact=1.0, losses=1)
+    assert task.outcome(st) == "contact lost: not regained by the end of the run"  # the run ended re-approaching
     st = task.update(st, 5.0 + 2.0, np.zeros(1), 300.0)
     assert task.outcome(st) == "contact lost"
     assert ContactTask(axis=0, force=-10.0, approach_speed=0.01).approach_distance is None  # no limit by default

@@ -345,12 +345,15 @@ class ContactTask:
 
     def outcome(self, st: TaskState) -> str:
         """The task's outcome in words: ``"done"``; a guard's (``"no contact"``, ``"contact
-        lost"``, ``"not settled"``); or ``"unfinished: <phase> at the end of the run"``.
+        lost"``, ``"not settled"``); ``"contact lost: not regained by the end of the run"`` (a
+        re-approach the run's end cut short); or ``"unfinished: <phase> at the end of the run"``.
         """
         if st.outcome:
             return st.outcome
         if st.phase == DONE:
             return "done"
+        if st.phase == APPROACH and st.losses:
+            return "contact lost: not regained by the end of the run"
         return f"unfinished: {PHASES[st.phase]} at the end of the run"
 
     def force_reference(self, st: TaskState, t: float, damping: float) -> float:
