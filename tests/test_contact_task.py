@@ -297,7 +297,12 @@ def test_a_rigid_landing_holds_on_other_task_spaces(arm):
 @pytest.mark.parametrize("plant", [(1.0, 0.1), (0.5, 0.05), (2.0, 0.0), (10.0, 2.0)])
 def test_paper_touch_on_the_paper_plants(plant):
     data = ri.load_scenario("paper_touch").data
-    run = ri.run_scenario({**data, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}})
+    scn = {**data, "plant": {"physical": {"link2.mass": plant[0], "link2.Izz": plant[1]}}}
+    if plant[1] < 0.05:  # (2, 0): outside the certified box (I2 >= 0.05 kg m^2), said, and held all the same
+        with pytest.warns(ri.errors.RobustImpedanceWarning, match="outside the certified box"):
+            run = ri.run_scenario(scn)
+    else:
+        run = ri.run_scenario(scn)
     m, err, _, _ = _task_figures(run)
     assert run.status == "completed" and m["phases_reached"] == list(range(6))
     assert m["impact_peak"] <= 1.5 * 40.0
