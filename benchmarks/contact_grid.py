@@ -71,7 +71,6 @@ TOOLS = {"panda": (2.0, 1.5), "ur5": (2.0, 1.5), "tiago": (1.5, 1.0), "ur10": (1
 #: The table's slope [deg] about x, and the slide per slope (5 cm; task axes, the surface's frame).
 TILT = 25.0
 SLIDES = {"flat": (0.0, 0.05), "level": (0.05, 0.0), "up": (0.0, 0.05)}
-RELEASE = 3  # the contact task's release phase (controllers/contact_task.PHASES)
 
 
 def scenario(arm: str, table, speed: float, plant: str, slope: str = "flat") -> dict:
@@ -127,14 +126,7 @@ def figures(run) -> tuple[str, float, float, int, float]:
     """(outcome, impact peak [N] and its prediction (on a rigid table the impulse [N s] and
     Λ_n v), bounces, |F - F_d| held [N])."""
     m = run.metrics()
-    task = run.info.controller.parameters["task"]
-    axis, sign = task["axis"], np.sign(task["force"])
-    phase = run.series["phase"]
-    released = np.flatnonzero(phase >= RELEASE)
-    end = int(released[0]) if released.size else len(run)
-    held = (run.t >= m["first_contact"] + 0.5) & (np.arange(len(run)) < end)
-    err = sign * (run.F[:, axis] - run.F_d[:, axis])
-    worst = float(np.abs(err[held]).max()) if held.any() else math.nan
+    worst = m["force_error_held"]  # from 0.5 s after the first contact to the release
     if m["impact_predicted"] != m["impact_predicted"]:  # a rigid table: the impulse [N s] against Λ_n v
         return str(m["outcome"]), m["impact_impulse"], m["impact_impulse_predicted"], int(m["bounces"]), worst
     return str(m["outcome"]), m["impact_peak"], m["impact_predicted"], int(m["bounces"]), worst

@@ -486,3 +486,42 @@ def test_a_side_force_past_its_limit_releases_and_retracts():
         ContactTask(axis=2, force=-10.0, approach_speed=0.01, side_axes=(2,))
     b = build("panda_touch", controller="nominal")
     assert b.controller.task.side_force_limit == 30.0 and b.controller.task.side_axes == (0, 1)
+
+
+class _TableAndWall(ri.ElasticWall):
+    """A table and an obstacle beside it: the two springs' forces summed (the plant then calls
+    :meth:`dynamics`, the compiled one-surface law left out)."""
+
+    def __init__(self, table, wall):
+        super().__init__(table.point, table.normal, table.k_e, table.mu)
+        self.wall = wall
+
+    def _force_at(self, p, vel):
+        return super()._force_at(p, vel) + self.wall._force_at(p, vel)
+
+    def stage_law(self):
+        return None
+
+    def dynamics(self, ps, q, v, tau, mode=None, contact=None):
+        return super().dynamics(ps, q, v, tau, mode, self.contact(ps, q, v) if contact is None else contact)
+
+
+def test_a_side_wall_hit_while_sliding_stops_the_slide_backs_off_and_retracts():
+    """panda_touch with a 1e5 N/m wall 2.5 cm along its slide (which the issue's run pressed to
+    99.5 N): the side force guard (30 N) ends the slide, the slide backs off to its start over the
+    release (no step of the reference), the tool retracts; the side force is past the limit only
+    during the impact (25 ms measured, its peak the arm's momentum: 81 N) and nil once retracting."""
+    b = build("panda_touch")
+    wall = ri.ElasticWall([0.307, 0.025, 0.4], [0.0, 1.0, 0.0], 1e5, 0.1)
+    plant = ri.PinocchioPlant(b.plant, _TableAndWall(b.environment, wall), max_step=b.controller.period / 4)
+    run = ri.run_scenario(replace(b, run_plant=plant), progress=False)
+    m = run.metrics()
+    assert run.status == "unfinished" and m["outcome"] == "side force" and DONE in m["phases_reached"]
+    phase, side = run.series["phase"], np.abs(run.F[:, 1])
+    trip = int(np.flatnonzero(phase == RELEASE)[0])
+    assert side[trip] > 30.0 and side[:trip].max() <= 30.0  # the guard tripped on the tick past its limit
+    late = np.flatnonzero(side[trip:] > 30.0)
+    assert run.t[trip + late[-1]] - run.t[trip] < 0.05  # the impact's transient only
+    assert side[phase == RETRACT].max() == 0.0 and side[phase == DONE].max() == 0.0
+    ref_y = run.series["x_d"][:, 1]  # the slide's reference goes back to its start without a step
+    assert np.abs(np.diff(ref_y[trip - 1 :])).max() < 1e-3 and abs(ref_y[-1] - ref_y[0]) < 1e-9

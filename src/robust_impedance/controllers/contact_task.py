@@ -74,7 +74,9 @@ class TaskState:
         f_event, t_event: The low-passed pressing force the events read [N] and its time [s]
             (NaN: none yet; only with a ``force_filter``).
         outcome: Why a guard ended the task early (``"no contact"``, ``"contact lost"``,
-            ``"not settled"``), or "" (:meth:`ContactTask.outcome`).
+            ``"not settled"``, ``"side force"``), or "" (:meth:`ContactTask.outcome`).
+        stopped: When a side force stopped the task [s] (NaN: none did): the slide backs off
+            from where it was to its start over the release and the retract.
     """
 
     phase: int = APPROACH
@@ -88,6 +90,7 @@ class TaskState:
     f_event: float = math.nan
     t_event: float = math.nan
     outcome: str = ""
+    stopped: float = math.nan
 
 
 class ImpactPrediction(NamedTuple):
@@ -297,7 +300,10 @@ class ContactTask:
         phase = st.phase
         if self.side_force_limit is not None and phase in (APPROACH, PRESS, SLIDE) and self._side_force(F):
             after = RETRACT if phase == APPROACH else RELEASE
-            return replace(st, phase=after, since=t, pending=None, losing=None, outcome="side force")
+            slid = st.slid + (t - st.since) if phase == SLIDE else st.slid  # where the slide was stopped
+            return replace(
+                st, phase=after, since=t, pending=None, losing=None, slid=slid, outcome="side force", stopped=t
+            )
         if phase == APPROACH:
             st, fired = _timer(st, "pending", t, f >= self.contact_threshold, self.contact_hold)
             if not fired:
@@ -374,12 +380,17 @@ class ContactTask:
         return 0.0
 
     def slide_offset(self, st: TaskState, t: float) -> tuple[float, float, float]:
-        """The slide's progress φ (0 to 1) and its first two rates [1/s, 1/s²] at t [s]."""
+        """The slide's progress φ (0 to 1) and its first two rates [1/s, 1/s²] at t [s] (after a
+        side force, backing off from where the slide was stopped to its start).
+        """
         T = self.slide_duration
         if st.phase == SLIDE:
             done = st.slid + (t - st.since)
             return MinimumJerkLaw(0.0, T)(done)
         value = MinimumJerkLaw(0.0, T)(min(st.slid, T))[0]
+        if st.stopped == st.stopped:  # an obstacle stopped it: back off to the slide's start, away from it
+            back = MinimumJerkLaw(st.stopped, self.release_time)(t)
+            return value * (1.0 - back[0]), -value * back[1], -value * back[2]
         return value, 0.0, 0.0
 
     def adjust(self, st: TaskState, t: float, block: np.ndarray, damping: float) -> None:
