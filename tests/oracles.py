@@ -36,6 +36,7 @@ def tick(
     sl = ctl._sl
     robot = ctl.robot
     J, Jdot, placement = robot.frame_jacobians(q, v)
+    ctl._tick_J[0] = J  # the tick's J, which a limited tick's anti-windup reads (as the tick keeps it)
     # Small arrays: ndarray.dot rather than @ (numpy's matmul costs ~0.5 µs more a call).
     w = ctl._w
     w[sl.ref] = ref = ctl.reference_block(t)

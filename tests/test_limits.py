@@ -82,9 +82,9 @@ def _windup_decisions(limit, window, ticks):
     seen = []
     hold = ctl.hold_integrators
 
-    def spy(excess=None, q=None, v=None):
+    def spy(excess=None):
         free = ctl.state.z.copy()
-        hold(excess, q, v)
+        hold(excess)
         seen.append((excess.copy(), free, ctl.state.z_prev.copy(), ctl.state.z.copy()))
 
     ctl.hold_integrators = spy

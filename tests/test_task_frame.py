@@ -330,7 +330,8 @@ def test_a_landing_that_clips_a_joint_is_designed_for_and_done():
     assert run.limited.any()  # the landing clips a joint
     released = np.flatnonzero(run.series["phase"] >= RELEASE)[0]
     held = (run.t >= m["first_contact"] + 0.5) & (np.arange(len(run)) < released)
-    assert np.abs(run.F[held, 2] - run.F_d[held, 2]).max() <= 1.0  # 5e-4 N measured
+    worst = np.abs(run.F[held, 2] - run.F_d[held, 2]).max()
+    assert worst <= 1.0 and m["force_error_held"] == worst  # 5e-4 N measured; the metric is this window's
 
 
 def test_an_approach_past_the_allowed_impact_is_warned_or_refused_when_asked():

@@ -551,7 +551,7 @@ class Controller(ABC):
             if task is not None:  # the task's events, from this tick's reading, before its references
                 assert st.task is not None  # set by reset
                 st.task = task.update(st.task, t, F, self._task_damping)  # type: ignore[arg-type]
-            out = self._limited(self.tick(t, q, v, F, diagnostics), q, v)  # type: ignore[arg-type]
+            out = self._limited(self.tick(t, q, v, F, diagnostics))  # type: ignore[arg-type]
             if task is not None and out[1] is not None:
                 out = (out[0], out[1]._replace(phase=float(st.task.phase)))  # type: ignore[union-attr]
             st.t_last = float(t)
@@ -563,7 +563,7 @@ class Controller(ABC):
             return out
         return out[0], Diagnostics.blank(t, self.n, self.m, interval=st.interval)
 
-    def _limited(self, out: tuple[np.ndarray, Diagnostics | None], q: Any, v: Any) -> tuple[np.ndarray, Any]:
+    def _limited(self, out: tuple[np.ndarray, Diagnostics | None]) -> tuple[np.ndarray, Diagnostics | None]:
         """The actuator limits, applied last: |τ| <= torque_limit, |Δτ| <= torque_rate_limit ×
         the interval since the previous tick; with ``anti_windup``, a limited tick leaves the
         controller's integrators where they were (:meth:`hold_integrators`; docs/derivations.md D16).
@@ -586,7 +586,7 @@ class Controller(ABC):
         if self.torque_rate_limit is not None:
             st.tau_applied = tau
         if tau is not tau_cmd and self.anti_windup:
-            self.hold_integrators(tau_cmd - tau, q, v)
+            self.hold_integrators(tau_cmd - tau)
         if rec is None:
             return tau, None
         if told and tau is tau_cmd:
@@ -605,10 +605,10 @@ class Controller(ABC):
             task.adjust(self.state.task, t, block, self._task_damping)
         return block
 
-    def hold_integrators(self, excess: np.ndarray | None = None, q: Any = None, v: Any = None) -> None:
+    def hold_integrators(self, excess: np.ndarray | None = None) -> None:
         """Anti-windup: undo this tick's integration of the controller's own state where it would
         push the limited torque further past its limit (``excess`` = τ_cmd - τ (n,) [N m], None:
-        everywhere; ``q``, ``v`` the tick's readings). The base has none to undo.
+        everywhere). The base has none to undo.
         """
         return None
 

@@ -142,6 +142,7 @@ class VSMRCController(Controller):
     state: VSMRCState
     # the tick's scratch (run-time data, :meth:`create_data`; bound by :meth:`attach`)
     _scratch: np.ndarray
+    _tick_J: list[np.ndarray]  # [J] of the last tick (m, n)
     _w: np.ndarray
     _y: np.ndarray
     _frame_rot: np.ndarray
@@ -270,6 +271,7 @@ class VSMRCController(Controller):
         out: dict[str, Any] = {**super()._buffers(), "scratch": scratch}
         out.update(zip(self._SCRATCH, kernel.scratch_views(scratch, m, n), strict=True))
         out["beta"], out["no_df"] = np.zeros(n), np.zeros(0)
+        out["tick_J"] = [np.zeros((m, n))]  # the last tick's J, for the anti-windup of a limited tick
         # the error's rotation: R_dᵀ for the r_d last seen (NaN: none yet), or a partial task's R_cᵀ
         task_space = self.robot.task
         out["frame_rot"][:] = task_space.origin_transpose if task_space.error_mode == 2 else np.eye(3)
@@ -491,6 +493,7 @@ class VSMRCController(Controller):
         """
         m, robot = self.m, self.robot
         J, Jdot, placement = robot.frame_jacobians(q, v)
+        self._tick_J[0] = J  # for hold_integrators on a limited tick (fresh each tick: kept, not copied)
         ref = self.reference_block(t)
         st = self.state
         dt = st.interval
@@ -603,9 +606,7 @@ class VSMRCController(Controller):
         deprecated("VSMRCController.tick_reference")
         return self.tick(t, q, v, F, diagnostics)
 
-    def hold_integrators(
-        self, excess: np.ndarray | None = None, q: np.ndarray | None = None, v: np.ndarray | None = None
-    ) -> None:
+    def hold_integrators(self, excess: np.ndarray | None = None) -> None:
         """Anti-windup (docs/derivations.md D16): the compensator's pure integrators (the axes
         where A has a zero row and column) that this tick's integration moves deeper into the
         limit keep the z of this tick, their input set so that ż = 0 over whatever interval
@@ -613,15 +614,15 @@ class VSMRCController(Controller):
         holds never lifts). Leaky axes (A_ii < 0) are bounded by their leak.
 
         Args:
-            excess: τ_cmd - τ (n,) [N m] (None: every pure integrator held).
-            q, v: The tick's readings [rad, rad/s] (J, through which z acts on τ).
+            excess: τ_cmd - τ (n,) [N m] (None: every pure integrator held); z acts on τ
+                through the tick's own J.
         """
         hold = self._integrating
         if not hold.any():
             return
         st = self.state
-        if excess is not None and q is not None and v is not None:
-            J = self.robot.frame_jacobians(q, v)[0]
+        if excess is not None:
+            J = self._tick_J[0]
             # the next tick's torque from this tick's Δz on axis i: -Jᵀ D F2 e_i Δz_i (through D s)
             push = -(J.T @ (self.D @ self.gains.F2)) * (st.z - st.z_prev)[None, :]
             hold = hold & (np.sign(excess) @ push > 0.0)

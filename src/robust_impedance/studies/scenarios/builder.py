@@ -279,7 +279,7 @@ def build(scenario, controller: str | None = None, plant: str = "true") -> Built
         except RobustImpedanceError as exc:
             raise scn.error("[task] allowed_impact", str(exc)) from None
         ctl, gains = _controller(scn, kind, nominal, imp, unc, env, q0, v0, task)
-    _predicted(scn, ctl, reference, q0, env, unc, scn.get("task", "allowed_impact") if "task" in scn.data else None)
+    _predicted(scn, ctl, reference, q0, env, unc)
     sim = dict(
         substeps=scn.get("simulation", "substeps"),
         sensor_noise=float(scn.get("simulation", "sensor_noise")),

@@ -31,7 +31,12 @@ from robust_impedance.loop.mujoco_plant import MujocoContact
 from robust_impedance.studies.designed import design_and_controller
 from robust_impedance.studies.scenarios.reading import _faults, _given_or
 from robust_impedance.studies.scenarios.scenario_arm import _heaviest
-from robust_impedance.studies.scenarios.scenario_task import _elastic_stiffness, _landing_past_effort, expected_surface
+from robust_impedance.studies.scenarios.scenario_task import (
+    _elastic_stiffness,
+    _landing_past_effort,
+    allowed_impact,
+    expected_surface,
+)
 from robust_impedance.studies.scenarios.schema import Scenario
 
 
@@ -109,8 +114,7 @@ def _landing_cause(
     normal = expected_surface(scn, env).normal
     heavy = _heaviest(robot, unc)
     p = impact_prediction(heavy, q0, normal, task.approach_speed, damping, _elastic_stiffness(env), rendered)
-    allowed = scn.get("task", "allowed_impact")
-    allowed = float(allowed) if allowed is not None else 3.0 * abs(task.force)
+    allowed, _ = allowed_impact(scn, task.force)
     if p.peak == p.peak:
         if p.peak <= allowed:
             return ""

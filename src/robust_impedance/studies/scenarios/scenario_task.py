@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -176,6 +176,16 @@ _TASK_KEYS = (
 
 #: A task axis more than this from the surface normal is said [deg] (its force is not the normal's).
 _TILT_WARNING = 1.0
+#: The guards' default limits in units of |F_d|: the allowed impact and the side force.
+GUARD_FORCES = 3.0
+
+
+def allowed_impact(scn: Scenario, force: float) -> tuple[float, bool]:
+    """The impact a contact task of pressing ``force`` [N] allows [N] (``[task] allowed_impact``,
+    else :data:`GUARD_FORCES` |F_d|), and whether the scenario gave it.
+    """
+    given = scn.get("task", "allowed_impact")
+    return (float(given), True) if given is not None else (GUARD_FORCES * abs(float(force)), False)
 
 
 def _task(
@@ -226,7 +236,7 @@ def _task(
             approach_distance=float(distance),
             side_force_limit=float(side_limit)
             if side_limit is not None
-            else 3.0 * abs(float(scn.get("task", "force"))),
+            else GUARD_FORCES * abs(float(scn.get("task", "force"))),
             side_axes=tuple(int(i) for i in np.flatnonzero(robot.task.translational) if int(i) != axis),
             **{k: float(scn.get("task", k)) for k in keys},  # type: ignore[arg-type]
         )
@@ -396,15 +406,14 @@ def _predicted(
     q0: np.ndarray,
     env: Environment,
     unc: Uncertainty | None,
-    allowed: Any = None,
 ) -> None:
     """The controller's task with its landing predicted, with the impedance the controller
     holds (a design may have raised B along the normal) and the box's heaviest plant (every
     parameter at its upper end: the largest apparent inertia along the normal, the payload's
     included), so that the prediction holds over the box. Says when the approach force B v_a
     the design leaves exceeds the press force, or the predicted impact the allowed one
-    (``allowed`` [N], ``allowed_impact``; None: 3 |F_d|), with the speed that fits; refuses the
-    latter with ``[task] refuse_impact``.
+    (:func:`allowed_impact`), with the speed that fits; refuses the latter with ``[task]
+    refuse_impact``.
     """
     task = ctl.task
     if task is None:
@@ -429,15 +438,18 @@ def _predicted(
     past = _landing_past_effort(heavy, q0, normal, task, peak)
     if past:
         warn(f"[task]: {past}", RobustImpedanceWarning)
-    given = allowed is not None
-    allowed = float(allowed) if given else 3.0 * abs(task.force)  # the default allowed impact
+    allowed, given = allowed_impact(scn, task.force)
     if predicted.peak == predicted.peak and predicted.peak > allowed * (1 + 1e-9):
         fits = approach_speed_for(allowed, heavy, q0, normal, damping, stiffness or math.inf, rendered)
         text = (
             f"with B = {damping:g} N s/m along the normal as designed and the box's heaviest plant "
             f"(Λ_n = {predicted.apparent_inertia:.3g} kg), the predicted impact at approach_speed = "
             f"{task.approach_speed:.3g} m/s is {predicted.peak:.3g} N, past "
-            + (f"allowed_impact = {allowed:g} N" if given else f"the allowed {allowed:g} N (3 |F_d|, the default)")
+            + (
+                f"allowed_impact = {allowed:g} N"
+                if given
+                else f"the allowed {allowed:g} N ({GUARD_FORCES:g} |F_d|, the default)"
+            )
             + f"; approach at most {fits:.3g} m/s for it"
         )
         if scn.get("task", "refuse_impact"):
